@@ -1,0 +1,54 @@
+"""Finite-volume meshes for the DFN plant."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Mesh", "DEFAULT_MESH", "PYBAMM_MESH"]
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """Number of finite volumes per region and per particle (uniform spacing).
+
+    Parameters
+    ----------
+    negative, separator, positive : int
+        Cells across the negative electrode, the separator and the positive
+        electrode (the ``x`` direction).
+    particle_negative, particle_positive : int
+        Radial shells in each negative and positive particle.
+    """
+
+    negative: int = 10
+    separator: int = 5
+    positive: int = 10
+    particle_negative: int = 10
+    particle_positive: int = 10
+
+    def __post_init__(self):
+        for name in (
+            "negative",
+            "separator",
+            "positive",
+            "particle_negative",
+            "particle_positive",
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 2:
+                raise ValueError(f"Mesh.{name} must be an integer >= 2, got {value!r}")
+
+    @property
+    def n_x(self) -> int:
+        """Total number of cells across the cell sandwich."""
+        return self.negative + self.separator + self.positive
+
+
+#: The reduced default, chosen by the convergence study in
+#: ``benchmarks/mesh_study.py`` (lecture 01 shows it): the coarsest mesh whose
+#: voltage, ``Q_l``, surface stoichiometry and electrolyte errors against a fine
+#: reference stay well inside the plant issue's limits.
+DEFAULT_MESH = Mesh(10, 5, 10, 10, 10)
+
+#: PyBaMM's default mesh for its DFN (20 points per region and per particle).
+PYBAMM_MESH = Mesh(20, 20, 20, 20, 20)

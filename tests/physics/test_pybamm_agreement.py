@@ -1,0 +1,71 @@
+"""(a) The plant against PyBaMM's DFN (Chen2020 + asymmetric reaction-limited SEI).
+
+Limits from the plant issue: at PyBaMM's default mesh, voltage RMSE <= 5 mV and
+Q_l within 3 %; at the reduced default mesh (against PyBaMM's default mesh),
+voltage RMSE <= 10 mV, Q_l within 10 %, sn_surf RMSE <= 0.01 and ce0/ceL RMSE
+<= 0.02.
+"""
+
+import numpy as np
+import pytest
+
+from agecharge_edu.protocols import CCCV
+from tests.conftest import dynamic_profile, rmse
+
+pytest.importorskip("pybamm")
+from agecharge_edu.reference import simulate_pybamm  # noqa: E402
+
+pytestmark = pytest.mark.pybamm
+
+
+def _profiles(capacity):
+    return {"cc-60min": np.full(3600, 0.7 * capacity), "dynamic": dynamic_profile()}
+
+
+@pytest.fixture(scope="module")
+def references(plant):
+    return {name: simulate_pybamm(cur) for name, cur in _profiles(plant.capacity_Ah).items()}
+
+
+@pytest.mark.parametrize("profile", ["cc-60min", "dynamic"])
+def test_equal_mesh(plant_pybamm_mesh, references, profile):
+    ref = references[profile]
+    ours = plant_pybamm_mesh.simulate(_profiles(plant_pybamm_mesh.capacity_Ah)[profile])
+    np.testing.assert_allclose(ours.time, ref.time)
+    assert rmse(ours.voltage, ref.voltage) <= 5e-3
+    assert ours.q_loss[-1] == pytest.approx(ref.q_loss[-1], rel=0.03)
+    assert rmse(ours.soc, ref.soc) < 1e-4
+
+
+@pytest.mark.parametrize("profile", ["cc-60min", "dynamic"])
+def test_reduced_default_mesh(plant, references, profile):
+    ref = references[profile]
+    ours = plant.simulate(_profiles(plant.capacity_Ah)[profile])
+    assert rmse(ours.voltage, ref.voltage) <= 10e-3
+    assert ours.q_loss[-1] == pytest.approx(ref.q_loss[-1], rel=0.10)
+    assert rmse(ours.sn_surf, ref.sn_surf) <= 0.01
+    assert rmse(ours.ce0, ref.ce0) <= 0.02
+    assert rmse(ours.ceL, ref.ceL) <= 0.02
+    assert rmse(ours.eta2, ref.eta2) <= 5e-3
+
+
+def test_cccv_time_matches_pybamm_experiment(plant):
+    """A 0.7C CC-CV to SOC 0.9 (stoichiometric SOC) takes as long as in PyBaMM."""
+    import pybamm
+
+    from agecharge_edu.reference import pybamm_simulation
+
+    base = pybamm_simulation()
+    pv = base.parameter_values
+    pv.update({"Current function [A]": 3.5})
+    exp = pybamm.Experiment(
+        ["Charge at 3.5 A until 4.2 V", "Hold at 4.2 V for 30 minutes"], period="1 second"
+    )
+    sol = pybamm.Simulation(
+        base.model, parameter_values=pv, experiment=exp, solver=pybamm.IDAKLUSolver()
+    ).solve()
+    w = plant.cell.window
+    soc = (sol["Average negative particle stoichiometry"].entries - w.x0) / (w.x100 - w.x0)
+    t_ref = np.interp(0.9, soc, sol["Time [s]"].entries)
+    ours = CCCV(3.5, 4.2, 0.9).run(plant)
+    assert ours.charge_time_s == pytest.approx(t_ref, abs=30.0)

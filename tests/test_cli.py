@@ -1,0 +1,51 @@
+"""The command line: the README's main job, in small."""
+
+import csv
+
+import pytest
+
+from agecharge_edu.cli import main
+
+
+def test_simulate_writes_figure_and_csv(tmp_path, capsys):
+    png, out = tmp_path / "charge.png", tmp_path / "charge.csv"
+    code = main(
+        [
+            "simulate",
+            "--protocol",
+            "cccv",
+            "--c-rate",
+            "2",
+            "--soc-target",
+            "0.4",
+            "--plot",
+            str(png),
+            "--csv",
+            str(out),
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "capacity loss" in text and "charge time" in text
+    assert png.stat().st_size > 10_000
+    rows = list(csv.DictReader(out.open()))
+    assert float(rows[0]["soc"]) == pytest.approx(0.2)
+    assert float(rows[-1]["soc"]) == pytest.approx(0.4, abs=1e-6)
+    assert max(float(r["voltage_V"]) for r in rows) <= 4.2 + 1e-9
+
+
+def test_simulate_for_time(capsys):
+    assert main(["simulate", "--protocol", "mscc", "--t-final", "40", "--soc-target", "0.5"]) == 0
+    assert "charge time     40.0" in capsys.readouterr().out
+
+
+def test_infeasible_time_is_a_clear_error(capsys):
+    assert main(["simulate", "--t-final", "10"]) == 2
+    assert "minimum is" in capsys.readouterr().err
+
+
+def test_bad_arguments_exit_with_usage(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--t-final", "-3"])
+    assert info.value.code == 2
+    assert "must be > 0" in capsys.readouterr().err

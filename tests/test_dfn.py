@@ -1,0 +1,249 @@
+"""The plant: interface, physics checks and bad input."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agecharge_edu.cells import SideReaction, chen2020
+from agecharge_edu.dfn import DFN, OUTPUT_NAMES, PlantError
+from agecharge_edu.mesh import Mesh
+
+
+def test_trajectory_fields(plant):
+    traj = plant.simulate(np.full(120, 5.0), soc0=0.3)
+    for name in ("time", "current", "voltage", "soc", *OUTPUT_NAMES, "j2", "q_loss"):
+        arr = getattr(traj, name)
+        assert arr.shape == (121,), name
+        assert np.all(np.isfinite(arr)), name
+    assert traj.outputs.shape == (121, 6)
+    np.testing.assert_array_equal(traj.outputs[:, 0], traj.voltage)
+    np.testing.assert_array_equal(traj.time, np.arange(121.0))
+    assert traj.current[0] == 0.0 and np.all(traj.current[1:] == 5.0)
+    assert traj.soc[0] == pytest.approx(0.3)
+    # charging: voltage, SOC and lithiation rise; the side reaction consumes lithium
+    assert traj.voltage[-1] > traj.voltage[0]
+    assert np.all(np.diff(traj.q_loss) > 0)
+    assert np.all(traj.j2[1:] < 0) and np.all(traj.eta2[1:] < 0)
+
+
+def test_soc_follows_coulomb_counting(plant):
+    """SOC rises by I dt / C, less the lithium the side reaction takes."""
+    traj = plant.simulate(np.full(1800, 5.0), soc0=0.2)
+    charge = 5.0 * 1800 / 3600
+    expected = 0.2 + (charge - traj.q_loss[-1]) / plant.capacity_Ah
+    assert traj.soc[-1] == pytest.approx(expected, abs=1e-9)
+
+
+def test_rest_is_equilibrium_without_side_reaction():
+    """(c) At zero current and no side reaction nothing moves: V = OCV(SOC)."""
+    cell = chen2020(SideReaction(i02_A_m2=0.0))
+    plant = DFN(cell)
+    for soc in (0.05, 0.2, 0.5, 0.9):
+        traj = plant.simulate(np.zeros(300), soc0=soc)
+        assert np.max(np.abs(traj.voltage - cell.ocv(soc))) < 1e-9
+        assert np.max(np.abs(traj.soc - soc)) < 1e-12
+        assert np.max(np.abs(traj.ce0 - 1.0)) < 1e-12
+        assert traj.q_loss[-1] == 0.0
+
+
+def test_rest_with_side_reaction_only_self_discharges(plant):
+    """(c) With the side reaction, rest stays at OCV up to its tiny self-discharge."""
+    traj = plant.simulate(np.zeros(600), soc0=0.5)
+    ocv = plant.cell.ocv(traj.soc)
+    assert np.max(np.abs(traj.voltage - ocv)) < 2e-6
+    # known answer: at rest phi_s - phi_e = U_n, so eq. (5) gives a uniform j2
+    cell = plant.cell
+    x, _ = cell.window.stoichiometries(0.5)
+    beta = 2 * cell.side_reaction.alpha_c2 * 96485.33212 / (8.314462618 * cell.temperature_K)
+    i2 = cell.side_reaction.i02_A_m2 * np.exp(
+        -beta * (cell.negative.ocp(x) - cell.side_reaction.U2_V)
+    )
+    rate = (
+        i2 * cell.negative.surface_area_m2_m3 * cell.negative.thickness_m * cell.electrode_area_m2
+    )
+    assert traj.q_loss[-1] == pytest.approx(rate * 600 / 3600, rel=1e-3)
+
+
+def _conservation_defect(plant, current, soc0=0.2):
+    state = plant.initial_state(soc0)
+    li0 = plant.lithium_mol(state)
+    traj = plant.simulate(current, soc0=soc0)
+    li1 = plant.lithium_mol(traj.final_state)
+    lost = traj.q_loss[-1] * 3600 / 96485.33212
+    return li0, li1, lost
+
+
+def test_lithium_conservation(plant):
+    """(b) Solid + electrolyte lithium changes only by the side-reaction loss."""
+    from tests.conftest import dynamic_profile
+
+    li0, li1, lost = _conservation_defect(plant, dynamic_profile())
+    assert lost > 0
+    assert abs(li0 - li1 - lost) < 1e-10 * li0
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    st.lists(st.floats(min_value=-10.0, max_value=10.0), min_size=1, max_size=4),
+    st.floats(min_value=0.3, max_value=0.7),
+)
+def test_lithium_conservation_property(levels, soc0):
+    plant = DFN()
+    current = np.repeat(np.asarray(levels), 60)
+    li0, li1, lost = _conservation_defect(plant, current, soc0)
+    assert abs(li0 - li1 - lost) < 1e-10 * li0
+
+
+def test_voltage_controlled_step_holds_voltage(plant):
+    state = plant.initial_state(0.5)
+    for _ in range(60):
+        state, out = plant.step(state, 10.0)
+    v_hold = out.voltage - 0.02
+    for _ in range(30):
+        state, out = plant.step_voltage(state, v_hold)
+        assert out.voltage == pytest.approx(v_hold, abs=1e-9)
+    assert 0 < out.current_A < 10.0
+    # the same step driven by that current reproduces the voltage (one system)
+    prev = plant.initial_state(0.5)
+    for _ in range(60):
+        prev, _ = plant.step(prev, 10.0)
+    for _ in range(29):
+        prev, _ = plant.step_voltage(prev, v_hold)
+    _, check = plant.step(prev, out.current_A)
+    assert check.voltage == pytest.approx(v_hold, abs=1e-7)
+
+
+def test_any_dt_converges_to_small_steps(plant):
+    """Implicit Euler is first order: halving dt halves the error."""
+    errs = []
+    ref = plant.simulate(np.full(2400, 5.0), dt=0.25).voltage[-1]
+    for dt in (4.0, 2.0, 1.0):
+        n = int(600 / dt)
+        errs.append(abs(plant.simulate(np.full(n, 5.0), dt=dt).voltage[-1] - ref))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[0] / errs[1] == pytest.approx(2.0, rel=0.35)
+
+
+def test_results_are_reproducible_bit_for_bit(plant):
+    from tests.conftest import dynamic_profile
+
+    a = plant.simulate(dynamic_profile()[:900])
+    b = DFN().simulate(dynamic_profile()[:900])
+    np.testing.assert_array_equal(a.outputs, b.outputs)
+    np.testing.assert_array_equal(a.q_loss, b.q_loss)
+
+
+def test_jacobian_matches_finite_differences(plant):
+    state = plant.initial_state(0.4)
+    for _ in range(30):
+        state, _ = plant.step(state, 7.0)
+    ctx = plant._context(state, 1.0)
+    z = state.z
+    i_cell = -7.0 / plant.cell.electrode_area_m2
+    J = plant._jacobian(z, ctx)
+    fd = np.empty_like(J)
+    for k in range(z.size):
+        h = 1e-6 * max(1.0, abs(z[k]))
+        zp, zm = z.copy(), z.copy()
+        zp[k] += h
+        zm[k] -= h
+        fd[:, k] = (plant._residual(zp, ctx, i_cell) - plant._residual(zm, ctx, i_cell)) / (2 * h)
+    scale = np.abs(fd).max(axis=1, keepdims=True)
+    assert np.max(np.abs(J - fd) / scale) < 1e-6
+
+
+def test_mesh_refinement_reduces_error():
+    """(d) Errors against a fine mesh fall as the mesh refines."""
+    from tests.conftest import dynamic_profile
+
+    current = dynamic_profile()[:1800]
+    fine = DFN(mesh=Mesh(30, 15, 30, 30, 30)).simulate(current)
+    errors = []
+    for n in (4, 8, 16):
+        traj = DFN(mesh=Mesh(n, max(2, n // 2), n, n, n)).simulate(current)
+        errors.append(
+            (
+                np.sqrt(np.mean((traj.voltage - fine.voltage) ** 2)),
+                abs(traj.q_loss[-1] / fine.q_loss[-1] - 1),
+                np.sqrt(np.mean((traj.sn_surf - fine.sn_surf) ** 2)),
+            )
+        )
+    errors = np.array(errors)
+    assert np.all(np.diff(errors, axis=0) < 0), errors
+
+
+def test_capacity_loss_falls_with_charge_time(plant):
+    """(e) The trade-off: CC charges 0.2 -> 0.9 lose less the slower they are."""
+    losses = []
+    for minutes in (60, 80, 100, 120, 140):
+        n = minutes * 60
+        current = np.full(n, 0.7 * plant.capacity_Ah * 3600 / n)
+        traj = plant.simulate(current)
+        assert traj.soc[-1] == pytest.approx(0.9, abs=2e-3)
+        losses.append(traj.q_loss[-1])
+    assert np.all(np.diff(losses) < 0), losses
+    # NOTES.md (PyBaMM): 1.31e-4 at 60 min and 6.5e-5 at 140 min of 5 Ah, for the
+    # nominal 0.7 x 5 Ah; ours charges 0.7 x the window capacity, 3 % more charge.
+    assert losses[0] / 5.0 == pytest.approx(1.31e-4 * 1.16, rel=0.1)
+    assert losses[0] / losses[-1] == pytest.approx(1.31e-4 / 6.5e-5, rel=0.15)
+
+
+# --- bad input -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_current_is_rejected(plant, bad):
+    with pytest.raises(ValueError, match="current"):
+        plant.simulate(np.array([1.0, bad, 1.0]))
+    with pytest.raises(ValueError, match="current"):
+        plant.step(plant.initial_state(0.5), bad)
+
+
+@pytest.mark.parametrize("dt", [0.0, -1.0, np.nan])
+def test_bad_dt_is_rejected(plant, dt):
+    with pytest.raises(ValueError, match="dt"):
+        plant.step(plant.initial_state(0.5), 1.0, dt)
+    with pytest.raises(ValueError, match="dt"):
+        plant.simulate(np.ones(3), dt=dt)
+
+
+@pytest.mark.parametrize("soc", [-0.1, 1.1, np.nan])
+def test_bad_soc_is_rejected(plant, soc):
+    with pytest.raises(ValueError, match="soc"):
+        plant.initial_state(soc)
+    with pytest.raises(ValueError, match="soc"):
+        plant.simulate(np.ones(3), soc0=soc)
+
+
+@pytest.mark.parametrize("field", ["negative", "separator", "positive", "particle_negative"])
+def test_coarse_mesh_is_rejected(field):
+    with pytest.raises(ValueError, match=field):
+        Mesh(**{field: 1})
+
+
+def test_overcharge_raises_plant_error_with_time_and_quantity(plant):
+    with pytest.raises(PlantError) as info:
+        plant.simulate(np.full(3600, 20.0), soc0=0.6)
+    err = info.value
+    assert "stoichiometry" in err.quantity or "concentration" in err.quantity or err.quantity
+    assert err.time_s > 0
+    assert f"t = {err.time_s:.1f} s" in str(err)
+
+
+def test_electrolyte_depletion_raises_plant_error():
+    plant = DFN()
+    with pytest.raises(PlantError) as info:
+        plant.simulate(np.full(600, 60.0), soc0=0.3)
+    assert info.value.time_s >= 0
+
+
+def test_cell_and_mesh_types_are_checked():
+    with pytest.raises(ValueError, match="cell"):
+        DFN(cell="Chen2020")
+    with pytest.raises(ValueError, match="mesh"):
+        DFN(mesh=(10, 5, 10))
+    with pytest.raises(ValueError, match="v_max_V"):
+        dataclasses.replace(chen2020(), v_max_V=1.0)
