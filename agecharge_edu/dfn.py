@@ -385,6 +385,12 @@ class DFN:
     # States
     # ------------------------------------------------------------------
     @property
+    def n_unknowns(self) -> int:
+        """Unknowns per time step: the Newton system plus every particle shell."""
+        m = self.mesh
+        return self._nz + m.negative * m.particle_negative + m.positive * m.particle_positive
+
+    @property
     def capacity_Ah(self) -> float:
         """Capacity between SOC 0 and SOC 1 (the OCV window) [A h]."""
         return self.cell.window.capacity_Ah

@@ -10,7 +10,7 @@ import pandas as pd
 from .dfn import DFN, PlantTrajectory
 from .mesh import Mesh
 
-__all__ = ["MeshStudy", "cc_charge_current", "cc_tradeoff", "mesh_study"]
+__all__ = ["MeshStudy", "cc_charge_current", "cc_tradeoff", "dynamic_profile", "mesh_study"]
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,25 @@ class MeshStudy:
 
     table: pd.DataFrame
     reference: PlantTrajectory
+
+
+def dynamic_profile() -> np.ndarray:
+    """The validation profile of the plant: 2,700 one-second currents [A].
+
+    10 min at 1C (5 A), a 5-min rest, a 2-min 1C discharge, 15 min at 1.5C, a
+    2-min rest, a 1-min 2C discharge pulse and 10 min at 0.5C.
+    """
+    return np.concatenate(
+        [
+            np.full(600, 5.0),
+            np.zeros(300),
+            np.full(120, -5.0),
+            np.full(900, 7.5),
+            np.zeros(120),
+            np.full(60, -10.0),
+            np.full(600, 2.5),
+        ]
+    )
 
 
 def _rmse(a, b):
@@ -63,9 +82,7 @@ def mesh_study(meshes, current, reference: PlantTrajectory | Mesh, cell=None, so
         rows.append(
             dict(
                 mesh=f"{mesh.negative}/{mesh.separator}/{mesh.positive}, r {mesh.particle_negative}/{mesh.particle_positive}",
-                unknowns=plant._nz
-                + plant.mesh.particle_negative * mesh.negative
-                + plant.mesh.particle_positive * mesh.positive,
+                unknowns=plant.n_unknowns,
                 voltage_rmse_V=_rmse(traj.voltage, reference.voltage),
                 q_loss_rel_error=float(traj.q_loss[-1] / reference.q_loss[-1] - 1.0),
                 sn_surf_rmse=_rmse(traj.sn_surf, reference.sn_surf),

@@ -7,11 +7,9 @@ PyBaMM, with our plant on a fine mesh), printing the error table.
     python benchmarks/mesh_study.py
 """
 
-import numpy as np
-
 from agecharge_edu.mesh import Mesh
 from agecharge_edu.reference import pybamm_available, simulate_pybamm
-from agecharge_edu.studies import mesh_study
+from agecharge_edu.studies import dynamic_profile, mesh_study
 
 MESHES = [
     Mesh(4, 2, 4, 4, 4),
@@ -24,22 +22,8 @@ MESHES = [
 ]
 
 
-def profile():
-    return np.concatenate(
-        [
-            np.full(600, 5.0),
-            np.zeros(300),
-            np.full(120, -5.0),
-            np.full(900, 7.5),
-            np.zeros(120),
-            np.full(60, -10.0),
-            np.full(600, 2.5),
-        ]
-    )
-
-
 if __name__ == "__main__":
-    current = profile()
+    current = dynamic_profile()
     reference = simulate_pybamm(current) if pybamm_available() else Mesh(40, 20, 40, 40, 40)
     study = mesh_study(MESHES, current, reference)
     print(

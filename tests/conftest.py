@@ -3,6 +3,7 @@ import pytest
 
 from agecharge_edu.dfn import DFN
 from agecharge_edu.mesh import PYBAMM_MESH
+from agecharge_edu.studies import dynamic_profile  # noqa: F401  (re-exported for tests)
 
 
 @pytest.fixture(scope="session")
@@ -14,21 +15,6 @@ def plant():
 @pytest.fixture(scope="session")
 def plant_pybamm_mesh():
     return DFN(mesh=PYBAMM_MESH)
-
-
-def dynamic_profile():
-    """Charging, rest, discharge pulses and a tail: 2,700 one-second steps [A]."""
-    return np.concatenate(
-        [
-            np.full(600, 5.0),
-            np.zeros(300),
-            np.full(120, -5.0),
-            np.full(900, 7.5),
-            np.zeros(120),
-            np.full(60, -10.0),
-            np.full(600, 2.5),
-        ]
-    )
 
 
 def rmse(a, b):
