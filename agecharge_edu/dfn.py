@@ -200,6 +200,9 @@ class PlantTrajectory:
         folder = os.path.dirname(os.path.abspath(path))
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
         try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 is not what a user expects
             with os.fdopen(fd, "w") as fh:
                 np.savetxt(fh, data, delimiter=",", header=header, comments="", fmt="%.10g")
             os.replace(tmp, path)
@@ -770,7 +773,8 @@ class DFN:
                 mid, _ = self._step(state, half, current, voltage, depth + 1)
                 return self._step(mid, half, current, voltage, depth + 1)
             what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
-            raise PlantError(f"{info} (step of {what})", state.time_s, "Newton iteration")
+            quantity, why = self._limiting_quantity(state, ctx)
+            raise PlantError(f"{why}{info} (step of {what})", state.time_s, quantity)
         if voltage is not None:
             current = -float(z[-1]) * area
         new, out = self._finish_step(state, z, ctx, dt, current, ((dt, voltage is not None), info))
@@ -780,6 +784,23 @@ class DFN:
         if state._hold == hold:
             rates = ((new.z - state.z) / dt, (current - state.current_A) / dt)
         return replace(new, _hold=hold, _rates=rates), out
+
+    def _limiting_quantity(self, state, ctx):
+        """Which physical limit a failed step ran into, for the error message."""
+        neg, pos = self.cell.negative, self.cell.positive
+        sn = ctx["sn_old"] / neg.c_max_mol_m3
+        sp = ctx["sp_old"] / pos.c_max_mol_m3
+        ce = state.z[self._sl["ce"]] / self.cell.electrolyte.c0_mol_m3
+        for quantity, value, bad in (
+            ("negative surface stoichiometry", sn.max(), sn.max() > 0.999),
+            ("negative surface stoichiometry", sn.min(), sn.min() < 0.001),
+            ("positive surface stoichiometry", sp.max(), sp.max() > 0.999),
+            ("positive surface stoichiometry", sp.min(), sp.min() < 0.001),
+            ("electrolyte concentration", ce.min(), ce.min() < 0.01),
+        ):
+            if bad:
+                return quantity, f"the {quantity} reached {value:.4f} (of its range 0-1); "
+        return "Newton iteration", ""
 
     def step(self, state: PlantState, current: float, dt: float = 1.0):
         """Advance ``dt`` seconds at constant ``current`` (implicit Euler).
@@ -872,6 +893,111 @@ class DFN:
             state.z[sl["ip"]] / (F * pos.diffusivity_m2_s)
         )
         return self._outputs(state, state.z, css_n, css_p)
+
+    def linearize(self, soc: float, dt: float = 1.0):
+        """The discretised plant linearised at rest at ``soc``, as a ``control.StateSpace``.
+
+        The implicit-Euler step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns
+        ``z``, then ``x_{k+1} = f(x_k, z)`` for the differential states ``x``
+        (particle shells and electrolyte). The implicit function theorem with the
+        analytical Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``, hence
+        ``x_{k+1} = A x_k + B I_k`` and ``y_k = C x_k + D I_k`` for the six outputs
+        at the end of the step: the time convention of the surrogate's eq. (12).
+
+        Parameters
+        ----------
+        soc : float
+            SOC of the rest state.
+        dt : float
+            Step [s].
+
+        Returns
+        -------
+        control.StateSpace
+            Discrete with sampling time ``dt``; states: the negative shells, the
+            positive shells, then ``c_e``.
+        """
+        import control
+
+        self._check_soc(soc)
+        dt = self._check_dt(dt)
+        state = self.initial_state(soc)
+        ctx = self._context(state, dt)
+        z, info = self._newton(state.z, ctx, 0.0, None, None)
+        if z is None:
+            raise PlantError(f"no rest solution at SOC {soc}: {info}", 0.0, "Newton iteration")
+        J = self._jacobian(z, ctx)
+        sl, nn, np_, n, o = self._sl, self._nn, self._np, self._nx, self._o
+        neg, pos = self.cell.negative, self.cell.positive
+        (GnT, gn, pn, qn), (GpT, gp, pp, qp) = self._particles(dt)
+        rn, rp = self.mesh.particle_negative, self.mesh.particle_positive
+        n_x = nn * rn + np_ * rp + n
+        off_p, off_e = nn * rn, nn * rn + np_ * rp
+        ce, pe, psn, i_n, i_p = z[sl["ce"]], z[sl["pe"]], z[sl["psn"]], z[sl["in_"]], z[sl["ip"]]
+
+        def dbv_dsurface(el, dphi, i1, s_old, q, ce_el):
+            """d(Butler-Volmer residual)/d(surface value carried from the last step)."""
+            cmax = el.c_max_mol_m3
+            css = s_old + q * i1
+            j0 = el.rate_constant * np.sqrt(ce_el * css * (cmax - css))
+            eta = dphi - el.ocp(css / cmax)
+            dj0 = 0.5 * j0 * (1.0 / css - 1.0 / (cmax - css))
+            return (
+                -2.0 * np.sinh(0.5 * self._f * eta) * dj0
+                + j0 * self._f * np.cosh(0.5 * self._f * eta) * el.docp(css / cmax) / cmax
+            )
+
+        dphi = psn - pe[:nn] - self._Rf * i_n
+        i2 = -self._i02 * np.exp(-self._beta2 * (dphi - self._U2))
+        Rx = np.zeros((self._nz, n_x))
+        dn = dbv_dsurface(neg, dphi, i_n - i2, ctx["sn_old"], qn, ce[:nn])
+        dp = dbv_dsurface(pos, z[sl["psp"]] - pe[-np_:], i_p, ctx["sp_old"], qp, ce[-np_:])
+        for k in range(nn):  # the surface value of node k is p_n . (its shells)
+            Rx[o[4] + k, k * rn : (k + 1) * rn] = dn[k] * pn
+        for k in range(np_):
+            Rx[o[5] + k, off_p + k * rp : off_p + (k + 1) * rp] = dp[k] * pp
+        Rx[np.arange(n), off_e + np.arange(n)] = -ctx["capF"]
+        R_I = np.zeros(self._nz)
+        R_I[o[4] - 1] = -1.0 / self.cell.electrode_area_m2  # i_s(L) = i_cell = -I / A
+        sens = -np.linalg.solve(J, np.column_stack([Rx, R_I]))  # dz / d[x, I]
+
+        g2 = -self._beta2 * i2  # d i2 / d dphi
+        d_dphi = sens[sl["psn"]] - sens[sl["pe"]][:nn] - self._Rf * sens[sl["in_"]]
+        di1 = sens[sl["in_"]] - g2[:, None] * d_dphi
+        di_p = sens[sl["ip"]]
+        AB = np.zeros((n_x, n_x + 1))
+        for k in range(nn):
+            rows = slice(k * rn, (k + 1) * rn)
+            AB[rows, rows] += GnT.T
+            AB[rows] += np.outer(gn, di1[k])
+        for k in range(np_):
+            rows = slice(off_p + k * rp, off_p + (k + 1) * rp)
+            AB[rows, rows] += GpT.T
+            AB[rows] += np.outer(gp, di_p[k])
+        AB[off_e:] = sens[sl["ce"]]
+
+        CD = np.zeros((len(OUTPUT_NAMES), n_x + 1))
+        CD[0] = sens[o[4] - 1]
+        CD[0, -1] += 0.5 * self._dxp / self._sig_p / self.cell.electrode_area_m2
+        CD[1] = 1.5 * d_dphi[-1] - 0.5 * d_dphi[-2]
+        dcss_n = qn * di1
+        dcss_n[:, :off_p] += np.kron(np.eye(nn), pn)
+        CD[2] = (1.5 * dcss_n[-1] - 0.5 * dcss_n[-2]) / neg.c_max_mol_m3
+        dcss_p = qp * di_p
+        dcss_p[:, off_p:off_e] += np.kron(np.eye(np_), pp)
+        CD[3] = (1.5 * dcss_p[0] - 0.5 * dcss_p[1]) / pos.c_max_mol_m3
+        c_avg = float(np.sum(self._eps * self._dx * ce) / np.sum(self._eps * self._dx))
+        CD[4] = sens[0] / c_avg
+        CD[5] = sens[n - 1] / c_avg
+        return control.ss(
+            AB[:, :-1],
+            AB[:, -1:],
+            CD[:, :-1],
+            CD[:, -1:],
+            dt,
+            inputs=["current"],
+            outputs=list(OUTPUT_NAMES),
+        )
 
     def simulate(
         self, current, dt: float = 1.0, soc0: float = 0.2, state: PlantState | None = None

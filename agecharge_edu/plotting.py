@@ -8,7 +8,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_trajectory", "plot_comparison", "plot_tradeoff", "plot_mesh_study"]
+__all__ = [
+    "plot_bode",
+    "plot_comparison",
+    "plot_excitation",
+    "plot_mesh_study",
+    "plot_nyquist_impedance",
+    "plot_static_map",
+    "plot_step",
+    "plot_tradeoff",
+    "plot_trajectory",
+    "plot_validation",
+]
 
 
 def _plt():
@@ -111,3 +122,169 @@ def plot_mesh_study(n_points, errors, ax=None, labels=None):
     if labels is not None:
         ax.legend()
     return ax
+
+
+_LABELS = {
+    "voltage": ("voltage [V]", 1.0),
+    "eta2": (r"$\bar\eta_2$ [mV]", 1e3),
+    "sn_surf": (r"$\bar s_n$ [-]", 1.0),
+    "sp_surf": (r"$\bar s_p$ [-]", 1.0),
+    "ce0": (r"$\bar c_{e,0}$ [-]", 1.0),
+    "ceL": (r"$\bar c_{e,L}$ [-]", 1.0),
+    "j2": (r"$j_2(\delta_n)$ [nmol m$^{-2}$ s$^{-1}$]", 1e9),
+}
+
+
+def plot_validation(validation, axes=None):
+    """Fig. 3: the surrogate (blue) against the DFN (red), six outputs and ``j2``.
+
+    The dotted grey line is ``h(s)`` alone, the static map without dynamics.
+    """
+    plt = _plt()
+    if axes is None:
+        _, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True, constrained_layout=True)
+    axes = np.asarray(axes).ravel()
+    dfn, sur = validation.dfn, validation.surrogate
+    t = dfn.time / 60.0
+    for k, (ax, name) in enumerate(zip(axes, _LABELS, strict=False)):
+        ylabel, scale = _LABELS[name]
+        ax.plot(t, getattr(dfn, name) * scale, color="tab:red", lw=2.2, alpha=0.7, label="DFN")
+        ax.plot(t, getattr(sur, name) * scale, color="tab:blue", lw=1.2, label="surrogate")
+        if name != "j2":
+            ax.plot(t, validation.h_only[:, k] * scale, color="grey", ls=":", label="h(s) only")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    ax = axes[7]
+    ax.plot(t, dfn.q_loss * 1e3, color="tab:red", lw=2.2, alpha=0.7, label="DFN")
+    ax.plot(t, sur.q_loss * 1e3, color="tab:blue", lw=1.2, label="surrogate, eq. (13)")
+    ax.set_ylabel(r"$Q_l$ [mAh]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    axes[0].legend(fontsize=8)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [min]")
+    return axes
+
+
+def plot_bode(systems, labels, output, omega=None, axes=None, styles=None):
+    """Bode magnitude and phase of one output channel for several systems.
+
+    Parameters
+    ----------
+    systems : sequence of control.StateSpace
+        Discrete systems with a ``"current"`` input and named outputs.
+    labels : sequence of str
+    output : str
+        Output name, e.g. ``"voltage"``.
+    omega : ndarray, optional
+        Frequencies [rad/s]; default 1e-4 up to the Nyquist frequency.
+    """
+    import control
+
+    plt = _plt()
+    if axes is None:
+        _, axes = plt.subplots(2, 1, figsize=(5, 4.5), sharex=True, constrained_layout=True)
+    dt = systems[0].dt
+    omega = np.logspace(-4, np.log10(np.pi / dt) - 1e-3, 300) if omega is None else omega
+    styles = styles or [{} for _ in systems]
+    for sys, label, style in zip(systems, labels, styles, strict=True):
+        k = list(sys.output_labels).index(output)
+        resp = control.frequency_response(sys[k, 0], omega)
+        axes[0].loglog(omega, np.abs(resp.complex).ravel(), label=label, **style)
+        axes[1].semilogx(omega, np.degrees(np.unwrap(np.angle(resp.complex.ravel()))), **style)
+    axes[0].set_ylabel(f"|{output} / current|")
+    axes[1].set_ylabel("phase [deg]")
+    axes[1].set_xlabel(r"$\omega$ [rad/s]")
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    return axes
+
+
+def plot_nyquist_impedance(systems, labels, omega=None, ax=None, styles=None):
+    """Impedance-style Nyquist plot of the voltage channel: -Im Z against Re Z.
+
+    ``Z = dV/dI`` with charging current positive, so ``Re Z > 0`` is resistance.
+    """
+    import control
+
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
+    dt = systems[0].dt
+    omega = np.logspace(-3.5, np.log10(np.pi / dt) - 1e-3, 400) if omega is None else omega
+    styles = styles or [{} for _ in systems]
+    for sys, label, style in zip(systems, labels, styles, strict=True):
+        k = list(sys.output_labels).index("voltage")
+        z = control.frequency_response(sys[k, 0], omega).complex.ravel()
+        ax.plot(z.real * 1e3, -z.imag * 1e3, label=label, **style)
+    ax.set_xlabel(r"Re $Z$ [m$\Omega$]")
+    ax.set_ylabel(r"$-$Im $Z$ [m$\Omega$]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_step(system, t_final_s=1800.0, axes=None, amplitude=1.0):
+    """Response of every output to a current step of ``amplitude`` A."""
+    import control
+
+    plt = _plt()
+    n = system.noutputs
+    if axes is None:
+        _, axes = plt.subplots(
+            (n + 1) // 2,
+            2,
+            figsize=(10, 2.2 * ((n + 1) // 2)),
+            sharex=True,
+            constrained_layout=True,
+        )
+    axes = np.asarray(axes).ravel()
+    t = np.arange(0.0, t_final_s + system.dt / 2, system.dt)
+    resp = control.step_response(system, T=t)
+    for k, ax in enumerate(axes[:n]):
+        name = system.output_labels[k]
+        ylabel, scale = _LABELS.get(name, (name, 1.0))
+        ax.plot(t / 60.0, amplitude * resp.outputs[k, 0] * scale)
+        ax.set_ylabel(ylabel.replace("[", "per A ["))
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [min]")
+    return axes
+
+
+def plot_static_map(surrogate, axes=None, soc=None):
+    """Phase 1: the equilibrium map ``h(s)`` of the six outputs against SOC."""
+    plt = _plt()
+    if axes is None:
+        _, axes = plt.subplots(2, 3, figsize=(11, 5), sharex=True, constrained_layout=True)
+    axes = np.asarray(axes).ravel()
+    soc = np.linspace(0.02, 1.0, 300) if soc is None else soc
+    h = surrogate.h(soc)
+    for k, (ax, name) in enumerate(zip(axes, list(_LABELS)[:6], strict=True)):
+        ylabel, scale = _LABELS[name]
+        ax.plot(soc, h[:, k] * scale)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-3:]:
+        ax.set_xlabel("SOC [-]")
+    return axes
+
+
+def plot_excitation(soc0, currents, capacity_Ah, dt=1.0, axes=None):
+    """Phase 2's input: the current of each identification experiment and its SOC."""
+    plt = _plt()
+    if axes is None:
+        _, axes = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True, constrained_layout=True)
+    for k, (s0, cur) in enumerate(zip(soc0, currents, strict=True)):
+        t = np.arange(cur.size + 1) * dt / 60.0
+        axes[0].step(t[1:], cur, where="pre", lw=0.8, label=f"experiment {k + 1}")
+        axes[1].plot(t, s0 + np.r_[0.0, np.cumsum(cur)] * dt / (capacity_Ah * 3600.0), lw=1.0)
+    axes[0].set_ylabel("current [A]")
+    axes[1].set_ylabel("SOC [-]")
+    axes[1].set_xlabel("time [min]")
+    axes[0].legend(fontsize=8, ncol=4)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return axes

@@ -6,6 +6,16 @@ from agecharge_edu.mesh import PYBAMM_MESH
 from agecharge_edu.studies import dynamic_profile  # noqa: F401  (re-exported for tests)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def surrogate_cache(tmp_path_factory):
+    """Identified surrogates are cached in a temporary folder, never in ~/.cache."""
+    folder = tmp_path_factory.mktemp("surrogate-cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("AGECHARGE_CACHE", str(folder))  # lecture kernels inherit it
+    yield folder
+    mp.undo()
+
+
 @pytest.fixture(scope="session")
 def plant():
     """The plant at its reduced default mesh (Chen2020 cell)."""

@@ -5,9 +5,34 @@ import inspect
 import pytest
 
 import agecharge_edu
-from agecharge_edu import cells, dfn, mesh, plotting, protocols, reference, studies
+from agecharge_edu import (
+    analysis,
+    arx,
+    cells,
+    dfn,
+    mesh,
+    plotting,
+    protocols,
+    reference,
+    studies,
+    surrogate,
+    validation,
+)
 
-MODULES = [agecharge_edu, cells, dfn, mesh, plotting, protocols, reference, studies]
+MODULES = [
+    agecharge_edu,
+    analysis,
+    arx,
+    cells,
+    dfn,
+    mesh,
+    plotting,
+    protocols,
+    reference,
+    studies,
+    surrogate,
+    validation,
+]
 
 
 def _public(module):

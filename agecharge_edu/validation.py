@@ -1,0 +1,159 @@
+"""Surrogate validation against the DFN (Fig. 3) and the order-selection study."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .dfn import DFN, OUTPUT_NAMES, PlantTrajectory
+from .surrogate import ARXOrders, IdentificationData, Surrogate, identify, validation_profile
+
+__all__ = ["Validation", "order_study", "validate"]
+
+_CHANNELS = (*OUTPUT_NAMES, "j2")
+
+
+@dataclass(frozen=True, eq=False)
+class Validation:
+    """The surrogate against the DFN on one current profile.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Per channel (the six outputs and ``j2``): RMSE and NRMSE (RMSE over the
+        DFN's range) of the surrogate and of ``h(s)`` alone.
+    dfn, surrogate : PlantTrajectory
+        The two trajectories (the surrogate's ``q_loss`` from the paper's constants).
+    h_only : ndarray, (N+1) x 6
+        ``h(s)`` along the Coulomb-counted SOC: the static map without dynamics.
+    q_loss_dfn_Ah, q_loss_calibrated_Ah, q_loss_paper_Ah : float
+        Capacity loss of the DFN and as predicted with the calibrated and with the
+        paper's ``alpha1, alpha2``.
+    """
+
+    table: pd.DataFrame
+    dfn: PlantTrajectory
+    surrogate: PlantTrajectory
+    h_only: np.ndarray
+    q_loss_dfn_Ah: float
+    q_loss_calibrated_Ah: float
+    q_loss_paper_Ah: float
+
+    @property
+    def q_loss_error(self) -> float:
+        """Relative error of the loss predicted with the paper's constants (eq. 13)."""
+        return self.q_loss_paper_Ah / self.q_loss_dfn_Ah - 1.0
+
+    @property
+    def q_loss_error_calibrated(self) -> float:
+        """Relative error of the loss predicted with the calibrated constants."""
+        return self.q_loss_calibrated_Ah / self.q_loss_dfn_Ah - 1.0
+
+
+def _rmse(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+def validate(
+    surrogate: Surrogate,
+    plant: DFN,
+    current=None,
+    soc0: float = 0.2,
+    dfn: PlantTrajectory | None = None,
+) -> Validation:
+    """Compare ``surrogate`` with ``plant`` on ``current`` (default: the 100-min profile).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    plant : DFN
+    current : array_like, optional
+        Default :func:`agecharge_edu.surrogate.validation_profile`.
+    soc0 : float
+    dfn : PlantTrajectory, optional
+        The plant's trajectory for ``current``, if already computed.
+
+    Returns
+    -------
+    Validation
+    """
+    current = validation_profile(plant, surrogate.dt) if current is None else np.asarray(current)
+    dfn = plant.simulate(current, dt=surrogate.dt, soc0=soc0) if dfn is None else dfn
+    sur = surrogate.simulate(current, soc0)
+    h_only = surrogate.h(sur.soc)
+    j2_h = -surrogate.j2_scale * np.exp(surrogate.alpha2 * h_only[:, 1])
+    rows = []
+    for k, name in enumerate(_CHANNELS):
+        truth = getattr(dfn, name)
+        guess = getattr(sur, name)
+        static = j2_h if name == "j2" else h_only[:, k]
+        span = float(np.ptp(truth)) or 1.0
+        rows.append(
+            dict(
+                output=name,
+                rmse=_rmse(guess, truth),
+                nrmse=_rmse(guess, truth) / span,
+                rmse_h_only=_rmse(static, truth),
+                nrmse_h_only=_rmse(static, truth) / span,
+            )
+        )
+    return Validation(
+        table=pd.DataFrame(rows).set_index("output"),
+        dfn=dfn,
+        surrogate=sur,
+        h_only=h_only,
+        q_loss_dfn_Ah=float(dfn.q_loss[-1]),
+        q_loss_calibrated_Ah=float(surrogate.simulate(current, soc0, "calibrated").q_loss[-1]),
+        q_loss_paper_Ah=float(sur.q_loss[-1]),
+    )
+
+
+def order_study(
+    plant: DFN,
+    candidates: dict,
+    data: IdentificationData | None = None,
+    current=None,
+    soc0: float = 0.2,
+) -> pd.DataFrame:
+    """Validation error and state count for several ARX order choices.
+
+    Parameters
+    ----------
+    plant : DFN
+    candidates : dict of str -> ARXOrders
+    data : IdentificationData, optional
+        Shared identification data (collected once when omitted).
+    current : array_like, optional
+        Validation profile (default the 100-min profile).
+    soc0 : float
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per candidate: states, parameters, stability, NRMSE per output and
+        the relative ``Q_l`` errors (paper's and calibrated constants).
+    """
+    from .surrogate import collect_data
+
+    data = collect_data(plant) if data is None else data
+    current = validation_profile(plant) if current is None else np.asarray(current)
+    dfn = plant.simulate(current, soc0=soc0)
+    rows = []
+    for name, orders in candidates.items():
+        if not isinstance(orders, ARXOrders):
+            raise ValueError(f"candidates[{name!r}] must be an ARXOrders")
+        sur = identify(plant, orders, data=data)
+        val = validate(sur, plant, current, soc0, dfn=dfn)
+        row = dict(
+            orders=name,
+            states=sur.lti.nstates,
+            parameters=sur.arx.n_parameters,
+            stable=not sur.arx.unstable,
+        )
+        row.update({f"nrmse_{k}": v for k, v in val.table["nrmse"].items()})
+        row["q_loss_error"] = val.q_loss_error
+        row["q_loss_error_calibrated"] = val.q_loss_error_calibrated
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("orders")
