@@ -277,6 +277,32 @@ class ARXModel:
                 A[p + lag, p + lag - 1] = 1.0
         return A, B, C, D
 
+    def innovation_gain(self) -> np.ndarray:
+        """``K`` of the innovation form ``x_{k+1} = A x_k + B u_k + K e_k``, ``y_k = C x_k + D u_k + e_k``.
+
+        In the shift-register realisation the slot that stores ``y_j(k)`` receives the
+        measured output, i.e. the prediction plus the innovation ``e_j``: ``K`` holds
+        a 1 there and zeros elsewhere.
+
+        Returns
+        -------
+        ndarray, (n_states, ny)
+        """
+        ylag, _, n = self._lags()
+        K = np.zeros((n, self.ny))
+        pos = 0
+        for j in range(self.ny):
+            if ylag[j]:
+                K[pos, j] = 1.0
+            pos += ylag[j]
+        return K
+
+    def residual_covariance(self) -> np.ndarray:
+        """Covariance of the one-step-ahead residuals on the identification data (ny x ny)."""
+        if not self.residuals:
+            raise ValueError("this model carries no residuals (it was not fitted)")
+        return np.atleast_2d(np.cov(np.vstack(self.residuals)))
+
     def to_statespace(self, dt: float = 1.0, minimal: bool = False) -> control.StateSpace:
         """The model as a discrete ``control.StateSpace`` (exact, no slycot needed).
 

@@ -11,6 +11,7 @@ import numpy as np
 __all__ = [
     "plot_bode",
     "plot_comparison",
+    "plot_estimates",
     "plot_excitation",
     "plot_mesh_study",
     "plot_nyquist_impedance",
@@ -287,4 +288,43 @@ def plot_excitation(soc0, currents, capacity_Ah, dt=1.0, axes=None):
     axes[0].legend(fontsize=8, ncol=4)
     for ax in axes:
         ax.grid(True, alpha=0.3)
+    return axes
+
+
+def plot_estimates(results, quantity="soc", axes=None):
+    """Figs. 5 and 6: the DFN (red) against each estimate (blue), one panel each.
+
+    Parameters
+    ----------
+    results : sequence of EstimationResult
+    quantity : {"soc", "voltage"}
+    """
+    plt = _plt()
+    if quantity not in ("soc", "voltage"):
+        raise ValueError(f"quantity must be 'soc' or 'voltage', got {quantity!r}")
+    n = len(results)
+    if axes is None:
+        _, axes = plt.subplots(
+            (n + 1) // 2,
+            2,
+            figsize=(10, 3.2 * ((n + 1) // 2)),
+            sharex=True,
+            sharey=True,
+            constrained_layout=True,
+        )
+    axes = np.asarray(axes).ravel()
+    for ax, res in zip(axes, results, strict=False):
+        t = res.time / 60.0
+        truth = res.soc_true if quantity == "soc" else res.voltage_true
+        est = res.soc_est if quantity == "soc" else res.voltage_est
+        ax.plot(t, truth, color="tab:red", lw=2.2, alpha=0.7, label="DFN")
+        ax.plot(t, est, color="tab:blue", lw=1.1, label="estimate")
+        err = res.soc_rmse if quantity == "soc" else 1e3 * res.voltage_rmse
+        unit = "" if quantity == "soc" else " mV"
+        ax.set_title(f"{res.label}: RMSE {err:.3g}{unit}", fontsize=10)
+        ax.set_ylabel("SOC [-]" if quantity == "soc" else "voltage [V]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [min]")
+    axes[0].legend(fontsize=8)
     return axes

@@ -242,6 +242,67 @@ class Surrogate:
         C[:, 0] = self.dh(float(soc))
         return control.ss(m.A, m.B, C, m.D, self.dt, inputs=m.input_labels, outputs=m.output_labels)
 
+    def noise_model(self, current_std_A: float = 0.01):
+        """Default ``Q, R, S`` of the voltage-only EKF, from the identification residuals.
+
+        The ARX in innovation form has ``w = K e`` and ``v = e`` with ``e`` its
+        one-step prediction error, of covariance ``R6`` (6 x 6, estimated from the
+        residuals). Only the voltage is measured, so with ``K_a = [0; K]`` (no
+        innovation enters the SOC row) NOTES.md's ``Q = K R K^T`` and ``S = K R``
+        become ``Q = K_a R6 K_a^T``, ``S = K_a R6[:, V]``, ``R = R6[V, V]``. The SOC
+        row gets the variance of Coulomb counting with a current sensor of standard
+        deviation ``current_std_A``.
+
+        Returns
+        -------
+        Q, R, S : ndarray
+            (n+1) x (n+1), 1 x 1, (n+1) x 1.
+        """
+        R6 = self.arx.residual_covariance()
+        K = np.vstack([np.zeros((1, R6.shape[0])), self.arx.innovation_gain()])
+        Q = K @ R6 @ K.T
+        Q[0, 0] += (self.dt * current_std_A / (self.capacity_Ah * 3600.0)) ** 2
+        return Q, R6[:1, :1].copy(), K @ R6[:, :1]
+
+    def observer(self, gamma: float = 1.0, soc0: float = 0.2, soc_std: float = 0.1):
+        """The default EKF of this surrogate: state ``[s; x_bar]``, voltage measured.
+
+        Parameters
+        ----------
+        gamma : float
+            Forgetting factor in (0, 1].
+        soc0 : float
+            Prior SOC.
+        soc_std : float
+            Prior standard deviation of the SOC.
+
+        Returns
+        -------
+        agecharge_edu.observer.KalmanFilter
+            Tuned by :meth:`noise_model`; its prior covariance is ``soc_std^2`` on
+            the SOC and one step of innovation noise on the ARX states.
+        """
+        from .observer import KalmanFilter, OutputMap
+
+        m = self.model
+        sys = control.ss(m.A, m.B, m.C[:1], m.D[:1], self.dt)
+        n = m.nstates
+
+        def value(x):
+            return np.atleast_1d(self.h(x[0])[0])
+
+        def jacobian(x):
+            J = np.zeros((1, n))
+            J[0, 0] = self.dh(x[0])[0]
+            return J
+
+        Q, R, S = self.noise_model()
+        kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=OutputMap(value, jacobian))
+        P0 = Q.copy()
+        P0[0, 0] = soc_std**2
+        kf.reset(np.r_[soc0, np.zeros(n - 1)], P0)
+        return kf
+
     def loss_per_step_C(self, eta2, loss_model: str = "paper"):
         """Charge lost per step [C] for overpotentials ``eta2`` (eq. 13's summand)."""
         if loss_model == "paper":

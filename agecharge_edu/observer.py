@@ -1,0 +1,285 @@
+"""Kalman filter with forgetting factor and cross-correlated noise (paper §3.2).
+
+The paper's eqs. (19)-(23) are garbled; these are NOTES.md's corrected equations.
+The model, eq. (17), is
+
+    x_{k+1} = A x_k + B u_k + w_k,     y_k = C x_k + D u_k + g(x_k) + v_k,
+
+with ``E[w w^T] = Q``, ``E[v v^T] = R`` and ``E[w_k v_k^T] = S``: the process noise
+is correlated with the measurement noise **of the same step** (the convention of an
+ARX model in innovation form, ``w = K e``, ``v = e``; Simon's *Optimal State
+Estimation* sec. 7.1 correlates ``w_{k-1}`` with ``v_k`` instead). ``g`` is an
+optional output nonlinearity (the surrogate's ``h(s)``); with it the filter is an
+EKF that linearises the output at each step, ``C_k = C + dg/dx``.
+
+Measurement update (forgetting factor ``0 < gamma <= 1``)::
+
+    Sigma_k = C_k P_prior C_k^T + gamma R
+    L_k     = P_prior C_k^T Sigma_k^-1
+    x_post  = x_prior + L_k e_k,            e_k = y_k - C x_prior - D u_k - g(x_prior)
+    P_post  = (1/gamma) (I - L_k C_k) P_prior
+
+Time update::
+
+    x_prior' = A x_post + B u_k + S R^-1 (y_k - C x_post - D u_k - g(x_post))
+    P_prior' = (A - S R^-1 C_k) P_post (A - S R^-1 C_k)^T + Q - S R^-1 S^T
+
+Forgetting is the same as dividing the prior covariance by ``gamma`` before an
+ordinary measurement update: old information is trusted less, so the filter
+follows new measurements more closely.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+__all__ = ["KalmanFilter", "MissingMeasurementWarning", "OutputMap", "predict", "update"]
+
+
+class MissingMeasurementWarning(UserWarning):
+    """A NaN or inf measurement was skipped (prediction only)."""
+
+
+@dataclass(frozen=True)
+class OutputMap:
+    """An additive output nonlinearity ``g(x)`` and its Jacobian ``dg/dx``.
+
+    Parameters
+    ----------
+    value : callable
+        ``g(x) -> (p,)``.
+    jacobian : callable
+        ``dg/dx (x) -> (p, n)``.
+    """
+
+    value: Callable[[np.ndarray], np.ndarray]
+    jacobian: Callable[[np.ndarray], np.ndarray]
+
+
+def _sym(P):
+    return 0.5 * (P + P.T)
+
+
+def update(x_prior, P_prior, C_k, R, innovation, gamma=1.0):
+    """Measurement update with forgetting factor (Joseph form).
+
+    Parameters
+    ----------
+    x_prior : ndarray, (n,)
+    P_prior : ndarray, (n, n)
+    C_k : ndarray, (p, n)
+        Output matrix, linearised at ``x_prior`` for an EKF.
+    R : ndarray, (p, p)
+    innovation : ndarray, (p,)
+        ``y_k - y_hat(x_prior)``.
+    gamma : float
+
+    Returns
+    -------
+    x_post, P_post, L, Sigma : ndarray
+    """
+    Sigma = _sym(C_k @ P_prior @ C_k.T + gamma * R)
+    chol = cho_factor(Sigma)
+    L = cho_solve(chol, C_k @ P_prior).T  # P C^T Sigma^-1 without an inverse
+    x_post = x_prior + L @ innovation
+    I_LC = np.eye(len(x_prior)) - L @ C_k
+    # Joseph form of (1/gamma)(I - L C) P: equal at this gain, and symmetric PSD
+    P_post = _sym(I_LC @ P_prior @ I_LC.T / gamma + L @ R @ L.T)
+    return x_post, P_post, L, Sigma
+
+
+def predict(x_post, P_post, A, B, u, Q, S=None, R_chol=None, C_k=None, residual=None):
+    """Time update with same-step cross-correlation ``S`` (none when ``S`` is None).
+
+    Parameters
+    ----------
+    x_post, P_post : ndarray
+    A, B : ndarray
+    u : ndarray, (m,)
+    Q : ndarray, (n, n)
+    S : ndarray, (n, p), optional
+    R_chol : tuple, optional
+        ``scipy.linalg.cho_factor(R)``, needed with ``S``.
+    C_k : ndarray, optional
+        Output matrix, needed with ``S``.
+    residual : ndarray, optional
+        ``y_k - y_hat(x_post)``, needed with ``S``; None skips the correction (a
+        missing measurement).
+
+    Returns
+    -------
+    x_prior, P_prior : ndarray
+    """
+    if S is None or residual is None:
+        return A @ x_post + B @ u, _sym(A @ P_post @ A.T + Q)
+    SRinv = cho_solve(R_chol, S.T).T  # S R^-1
+    Abar = A - SRinv @ C_k
+    x_prior = A @ x_post + B @ u + SRinv @ residual
+    P_prior = _sym(Abar @ P_post @ Abar.T + Q - SRinv @ S.T)
+    return x_prior, P_prior
+
+
+def _check_psd(M, name, definite):
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    if M.shape[0] != M.shape[1]:
+        raise ValueError(f"{name} must be square, got shape {M.shape}")
+    if not np.all(np.isfinite(M)) or not np.allclose(M, M.T, rtol=1e-10, atol=1e-14):
+        raise ValueError(f"{name} must be symmetric and finite")
+    eig = np.linalg.eigvalsh(M)
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(eig))))
+    if definite and eig.min() <= 0:
+        raise ValueError(f"{name} must be positive definite (smallest eigenvalue {eig.min():.3g})")
+    if not definite and eig.min() < -tol:
+        raise ValueError(
+            f"{name} must be positive semidefinite (smallest eigenvalue {eig.min():.3g})"
+        )
+    return M
+
+
+class KalmanFilter:
+    """Kalman filter (EKF with ``output_map``) with forgetting and same-step correlation.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete-time model, n states, m inputs, p measured outputs.
+    Q : array_like, (n, n)
+        Process-noise covariance, symmetric positive semidefinite.
+    R : array_like, (p, p)
+        Measurement-noise covariance, symmetric positive definite.
+    S : array_like, (n, p), optional
+        ``E[w_k v_k^T]``, same-step cross-covariance; default none. The joint
+        covariance ``[[Q, S], [S^T, R]]`` must be positive semidefinite.
+    gamma : float, optional
+        Forgetting factor in (0, 1]; 1 is the ordinary Kalman filter.
+    output_map : OutputMap, optional
+        Additive output nonlinearity ``g(x)``; makes the filter an EKF.
+
+    Attributes
+    ----------
+    x_prior, P_prior : ndarray
+        Prediction for the next step (before its measurement).
+    x_post, P_post : ndarray
+        Estimate after the last measurement.
+    K : ndarray
+        The last measurement-update gain ``L_k``.
+    innovation : ndarray
+        The last ``y_k - y_hat(x_prior)``.
+    Sigma : ndarray
+        Its predicted covariance ``C P C^T + gamma R``.
+    """
+
+    def __init__(self, sys, Q, R, S=None, gamma: float = 1.0, output_map: OutputMap | None = None):
+        if not isinstance(sys, control.StateSpace) or not sys.isdtime(strict=True):
+            raise ValueError("sys must be a discrete-time control.StateSpace")
+        if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
+        n, m, p = sys.nstates, sys.ninputs, sys.noutputs
+        self.A, self.B = np.asarray(sys.A, float), np.asarray(sys.B, float)
+        self.C, self.D = np.asarray(sys.C, float), np.asarray(sys.D, float)
+        self.Q = _check_psd(Q, "Q", definite=False)
+        self.R = _check_psd(R, "R", definite=True)
+        if self.Q.shape != (n, n):
+            raise ValueError(f"Q must be {n} x {n} (the number of states), got {self.Q.shape}")
+        if self.R.shape != (p, p):
+            raise ValueError(f"R must be {p} x {p} (the number of outputs), got {self.R.shape}")
+        if S is not None:
+            S = np.asarray(S, dtype=float).reshape(n, -1) if np.size(S) == n * p else np.asarray(S)
+            if S.shape != (n, p):
+                raise ValueError(f"S must be {n} x {p} (states x outputs), got {np.shape(S)}")
+            joint = np.block([[self.Q, S], [S.T, self.R]])
+            _check_psd(joint, "[[Q, S], [S^T, R]]", definite=False)
+        self.S = S
+        self.gamma = float(gamma)
+        self.output_map = output_map
+        self.n, self.m, self.p = n, m, p
+        self._R_chol = cho_factor(self.R)
+        self.reset(np.zeros(n), np.eye(n))
+
+    def reset(self, x0, P0) -> None:
+        """Start again from the prior ``x0`` with covariance ``P0``.
+
+        Parameters
+        ----------
+        x0 : array_like, (n,)
+        P0 : array_like, (n, n)
+            Symmetric positive semidefinite.
+        """
+        x0 = np.asarray(x0, dtype=float).reshape(-1)
+        if x0.shape != (self.n,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be {self.n} finite numbers, got shape {x0.shape}")
+        P0 = _check_psd(P0, "P0", definite=False)
+        if P0.shape != (self.n, self.n):
+            raise ValueError(f"P0 must be {self.n} x {self.n}, got {P0.shape}")
+        self.x_prior, self.P_prior = x0.copy(), P0.copy()
+        self.x_post, self.P_post = x0.copy(), P0.copy()
+        self.K = np.zeros((self.n, self.p))
+        self.innovation = np.zeros(self.p)
+        self.Sigma = np.zeros((self.p, self.p))
+
+    def output(self, x, u) -> np.ndarray:
+        """The model's output ``C x + D u + g(x)`` at state ``x`` and input ``u``."""
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        y = self.C @ x + self.D @ u
+        return y + self.output_map.value(x) if self.output_map is not None else y
+
+    def _C_at(self, x):
+        if self.output_map is None:
+            return self.C
+        return self.C + self.output_map.jacobian(x)
+
+    def update(self, u_k, y_k) -> None:
+        """Process the measurement ``y_k`` taken with input ``u_k``, then predict.
+
+        Leaves ``x_post, P_post`` (after ``y_k``) and ``x_prior, P_prior`` (the
+        prediction for step k+1). A NaN or inf in ``y_k`` skips the measurement
+        update with a :class:`MissingMeasurementWarning`.
+
+        Parameters
+        ----------
+        u_k : array_like, (m,)
+        y_k : array_like, (p,)
+        """
+        u = np.atleast_1d(np.asarray(u_k, dtype=float))
+        y = np.atleast_1d(np.asarray(y_k, dtype=float))
+        if u.shape != (self.m,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u_k must be {self.m} finite number(s), got {u_k!r}")
+        if y.shape != (self.p,):
+            raise ValueError(f"y_k must have {self.p} entries, got shape {y.shape}")
+        if not np.all(np.isfinite(y)):
+            warnings.warn(
+                "measurement is NaN or inf: update skipped (prediction only)",
+                MissingMeasurementWarning,
+                stacklevel=2,
+            )
+            self.x_post, self.P_post = self.x_prior.copy(), self.P_prior.copy()
+            self.K = np.zeros((self.n, self.p))
+            self.innovation = np.full(self.p, np.nan)
+            self.x_prior, self.P_prior = predict(
+                self.x_post, self.P_post, self.A, self.B, u, self.Q
+            )
+            return
+        C_k = self._C_at(self.x_prior)
+        self.innovation = y - self.output(self.x_prior, u)
+        self.x_post, self.P_post, self.K, self.Sigma = update(
+            self.x_prior, self.P_prior, C_k, self.R, self.innovation, self.gamma
+        )
+        residual = y - self.output(self.x_post, u) if self.S is not None else None
+        self.x_prior, self.P_prior = predict(
+            self.x_post,
+            self.P_post,
+            self.A,
+            self.B,
+            u,
+            self.Q,
+            self.S,
+            self._R_chol,
+            self._C_at(self.x_post),
+            residual,
+        )

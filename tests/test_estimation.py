@@ -1,0 +1,62 @@
+"""The surrogate's EKF on the DFN plant (paper §4.3, Figs. 5-6)."""
+
+import numpy as np
+import pytest
+
+from agecharge_edu.estimation import estimate, estimation_table, open_loop
+from agecharge_edu.protocols import cccv_for_time
+from agecharge_edu.surrogate import identify
+
+
+@pytest.fixture(scope="module")
+def surrogate(plant):
+    return identify(plant)
+
+
+@pytest.fixture(scope="module")
+def charge(plant):
+    """The 67-min CC-CV charge of Figs. 5 and 6."""
+    return cccv_for_time(plant, 67 * 60.0).trajectory
+
+
+def test_default_noise_model_is_innovation_form(surrogate):
+    Q, R, S = surrogate.noise_model()
+    R6 = surrogate.arx.residual_covariance()
+    assert R[0, 0] == pytest.approx(R6[0, 0])
+    joint = np.block([[Q, S], [S.T, R]])
+    assert np.min(np.linalg.eigvalsh(joint)) > -1e-15
+    # all six innovations enter the ARX states, none the SOC; S carries the voltage's
+    assert Q[0, 1:].max() == 0 and S[0, 0] == 0
+
+
+def test_soc_converges_from_a_wrong_start(surrogate, charge):
+    """Start at SOC 0.35 when the truth is 0.2: within 0.02 after 10 min (gamma = 1)."""
+    res = estimate(surrogate, charge, gamma=1.0, soc0_guess=0.35)
+    err = np.abs(res.soc_est - res.soc_true)
+    assert err[0] == pytest.approx(0.15)
+    assert np.all(err[charge.time >= 600] < 0.02), err[charge.time >= 600].max()
+
+
+@pytest.mark.parametrize("gamma", [0.999, 0.995])
+def test_forgetting_stays_finite_and_bounded(surrogate, charge, gamma):
+    res = estimate(surrogate, charge, gamma=gamma, soc0_guess=0.35)
+    err = res.soc_est - res.soc_true
+    print(
+        f"gamma {gamma}: SOC error at 10 min {err[600]:+.4f}, max after {np.abs(err[600:]).max():.4f}"
+    )
+    assert np.all(np.isfinite(res.soc_est)) and np.all(np.isfinite(res.voltage_est))
+    assert np.max(np.abs(err[600:])) < 0.1
+
+
+def test_paper_claim_lower_gamma_tracks_voltage_better(surrogate, charge):
+    """§4.3: as gamma falls the voltage is tracked better and the SOC worse.
+
+    Here the voltage half holds at every step of gamma; the SOC half holds between
+    gamma = 1 and 0.995 but not between 1 and 0.999 (lecture 04 reports it).
+    """
+    res = {g: estimate(surrogate, charge, gamma=g) for g in (1.0, 0.999, 0.995)}
+    v = [res[g].voltage_rmse for g in (1.0, 0.999, 0.995)]
+    assert v[0] > v[1] > v[2]
+    assert res[0.995].soc_rmse > res[1.0].soc_rmse
+    table = estimation_table([*res.values(), open_loop(surrogate, charge)])
+    assert table.loc["open-loop surrogate", "voltage_rmse_mV"] > 5 * max(v) * 1e3
