@@ -18,11 +18,67 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-__all__ = ["ARXModel", "UnstableModelWarning", "fit_arx", "minimal_realization"]
+__all__ = ["ARXModel", "UnstableModelWarning", "fit_arx", "lsim", "minimal_realization"]
 
 
 class UnstableModelWarning(UserWarning):
     """An identified ARX model has poles on or outside the unit circle."""
+
+
+def lsim(A, B, C, D, u, x0=None, block: int = 64):
+    """Simulate ``x(k+1) = A x(k) + B u(k)``, ``y(k) = C x(k) + D u(k)`` quickly.
+
+    The same recursion as a step-by-step loop, evaluated in blocks of ``block``
+    steps: the block-start states by the recursion, the outputs inside a block
+    from the free response and the block Toeplitz matrix of Markov parameters.
+    The result equals the loop's to rounding.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Discrete-time state-space matrices (nx x nx, nx x nu, ny x nx, ny x nu).
+    u : array_like, shape (N, nu)
+    x0 : array_like, optional
+        Initial state (default zero).
+    block : int
+        Steps per block.
+
+    Returns
+    -------
+    y : ndarray, shape (N, ny)
+    x_end : ndarray, shape (nx,)
+        The state after the last step.
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C, D))
+    u = np.asarray(u, dtype=float)
+    N, nu = u.shape
+    nx, ny = A.shape[0], C.shape[0]
+    x = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).copy()
+    L = max(1, min(int(block), N))
+    powers = np.empty((L + 1, nx, nx))  # A^j
+    powers[0] = np.eye(nx)
+    for j in range(L):
+        powers[j + 1] = A @ powers[j]
+    CA = np.einsum("ik,jkl->jil", C, powers[:L])  # C A^j, (L, ny, nx)
+    markov = np.zeros((L, ny, nu))  # H_0 = D, H_m = C A^(m-1) B
+    markov[0] = D
+    markov[1:] = np.einsum("jik,kl->jil", CA[: L - 1], B)
+    toeplitz = np.zeros((L, ny, L, nu))  # y_j = sum_l T[j, :, l, :] u_l
+    for j in range(L):
+        toeplitz[j, :, : j + 1, :] = markov[j::-1].transpose(1, 0, 2)
+    to_end = np.einsum("lik,km->lim", powers[L - 1 :: -1], B)  # A^(L-1-l) B
+    y = np.empty((N, ny))
+    for start in range(0, N, L):
+        stop = min(start + L, N)
+        m = stop - start
+        ub = u[start:stop]
+        y[start:stop] = CA[:m] @ x + np.einsum("jilm,lm->ji", toeplitz[:m, :, :m], ub)
+        if m == L:
+            x = powers[L] @ x + np.einsum("lim,lm->i", to_end, ub)
+        else:
+            for k in range(m):
+                x = A @ x + B @ ub[k]
+    return y, x
 
 
 def _as_experiments(data, name, width=None):
@@ -225,13 +281,7 @@ class ARXModel:
         ndarray, shape (N, ny)
         """
         u = self._u(u)
-        A, B, C, D = self._realization()
-        x = np.zeros(A.shape[0])
-        out = np.empty((u.shape[0], self.ny))
-        for k, uk in enumerate(u):
-            out[k] = C @ x + D @ uk
-            x = A @ x + B @ uk
-        return out
+        return lsim(*self._realization(), u)[0]
 
     # -- state space ------------------------------------------------------------
     def _realization(self):

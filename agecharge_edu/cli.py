@@ -7,6 +7,8 @@ import os
 import sys
 import time
 
+import numpy as np
+
 from .dfn import DFN, PlantError
 from .mesh import DEFAULT_MESH, PYBAMM_MESH
 from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
@@ -56,7 +58,168 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--mesh", choices=("default", "pybamm"), default="default")
     sim.add_argument("--plot", metavar="PNG", help="write a figure of the charge")
     sim.add_argument("--csv", metavar="CSV", help="write the trajectory as CSV")
+    ch = sub.add_parser(
+        "charge",
+        help="charge the DFN plant with the MPC (closed or open loop) or a protocol",
+        description="Charge the DFN plant from --soc0 to --soc-target in --t-final minutes, "
+        "minimising the side-reaction loss (paper, Fig. 2), and print a summary. The "
+        "surrogate is identified on first use and cached.",
+    )
+    ch.add_argument(
+        "--strategy",
+        choices=("closed-loop", "offline-surrogate", "cccv", "mscc"),
+        default="closed-loop",
+    )
+    ch.add_argument(
+        "--t-final",
+        type=_positive(float),
+        default=67.0,
+        metavar="MIN",
+        help="charge time in minutes (default 67)",
+    )
+    ch.add_argument(
+        "--gamma",
+        type=float,
+        default=1.0,
+        help="forgetting factor of the closed loop's EKF, in (0, 1] (default 1)",
+    )
+    ch.add_argument(
+        "--i-max",
+        type=_current,
+        default=None,
+        metavar="RATE",
+        help="current cap, as a C-rate ('1C') or in amperes ('5A'); default none",
+    )
+    ch.add_argument(
+        "--i-min",
+        type=_current,
+        default=None,
+        metavar="RATE",
+        help="lowest current, like --i-max (default 0)",
+    )
+    ch.add_argument("--soc0", type=float, default=0.2, help="initial SOC (default 0.2)")
+    ch.add_argument("--soc-target", type=float, default=0.9, help="final SOC (default 0.9)")
+    ch.add_argument(
+        "--intervals",
+        type=_positive(int),
+        default=100,
+        help="piecewise-constant current intervals n (default 100)",
+    )
+    ch.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ch.add_argument("--plot", metavar="PNG", help="write a figure of the charge")
+    ch.add_argument("--json", metavar="JSON", help="write the summary and time series as JSON")
     return parser
+
+
+def _current(text: str):
+    """``"1C"`` (a C-rate of the nominal capacity) or ``"5A"``: kept as (value, unit)."""
+    t = text.strip().upper()
+    unit = t[-1:] if t[-1:] in ("C", "A") else None
+    try:
+        value = float(t[:-1] if unit else t)
+    except ValueError:
+        value = float("nan")
+    if unit is None or not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(
+            f"give a non-negative C-rate like '1C' or a current like '5A', got {text!r}"
+        )
+    return value, unit
+
+
+def _amperes(spec, nominal_Ah: float):
+    if spec is None:
+        return None
+    value, unit = spec
+    return value * nominal_Ah if unit == "C" else value
+
+
+def _charge(args) -> int:
+    from .experiments import closed_loop, offline_surrogate, protocol_charge
+    from .mpc import ChargingProblem, ShrinkingHorizonMPC
+
+    if not 0.0 < args.gamma <= 1.0:
+        raise ValueError(f"--gamma must lie in (0, 1], got {args.gamma}")
+    plant = DFN()
+    nominal = plant.cell.nominal_capacity_Ah
+    i_min = _amperes(args.i_min, nominal)
+    problem = ChargingProblem(
+        t_final_s=60.0 * args.t_final,
+        soc0=args.soc0,
+        soc_final=args.soc_target,
+        n_intervals=args.intervals,
+        i_min_A=0.0 if i_min is None else i_min,
+        i_max_A=_amperes(args.i_max, nominal),
+    )
+    problem.check(plant.capacity_Ah)
+    if args.strategy in ("cccv", "mscc"):
+        result = protocol_charge(plant, problem, args.strategy)
+    else:
+        from .surrogate import identify
+
+        print("surrogate       identifying (cached after the first run) ...", flush=True)
+        surrogate = identify(plant)
+        mpc = ShrinkingHorizonMPC(surrogate, problem)
+        if args.strategy == "offline-surrogate":
+            result = offline_surrogate(plant, surrogate, problem, mpc=mpc)
+        else:
+            bar = None
+            if not args.no_progress:
+                from tqdm import tqdm
+
+                bar = tqdm(
+                    total=problem.n_intervals, unit="plan", desc="closed loop", file=sys.stderr
+                )
+            try:
+                result = closed_loop(
+                    plant,
+                    surrogate,
+                    problem,
+                    gamma=args.gamma,
+                    mpc=mpc,
+                    progress=None if bar is None else bar.update,
+                )
+            finally:
+                if bar is not None:
+                    bar.close()
+    _print_charge(result, plant)
+    if args.json:
+        result.to_json(args.json, plant.capacity_Ah)
+        print(f"wrote {args.json}")
+    if args.plot:
+        from .plotting import _plt, plot_charges
+
+        plt = _plt()
+        axes = plot_charges([result])
+        os.makedirs(os.path.dirname(os.path.abspath(args.plot)), exist_ok=True)
+        axes[0].figure.savefig(args.plot, dpi=120)
+        plt.close(axes[0].figure)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _print_charge(result, plant) -> None:
+    summary = result.summary(plant.capacity_Ah)
+    traj = result.trajectory
+    name = result.label
+    print(f"strategy        {name}")
+    print(f"SOC             {traj.soc[0]:.3f} -> {result.final_soc:.4f}")
+    print(
+        f"charge time     {result.charge_time_s / 60:.2f} min  (peak {traj.current.max():.3f} A = "
+        f"{traj.current.max() / plant.cell.nominal_capacity_Ah:.2f}C)"
+    )
+    print(f"capacity loss   {summary['q_loss_Ah']:.4e} Ah = {summary['q_loss_pct']:.4f} % (DFN)")
+    for key, value in result.max_violation.items():
+        print(f"violation       {key:8s} {value:.3g}")
+    if result.soc_est is not None and result.strategy == "closed-loop":
+        print(
+            f"estimation      SOC RMSE {result.soc_rmse:.4f}, voltage RMSE {1e3 * result.voltage_rmse:.2f} mV"
+        )
+    if result.plan_times_s.size:
+        print(
+            f"plans           {result.plan_times_s.size}, median {1e3 * np.median(result.plan_times_s):.0f} ms, "
+            f"max {1e3 * result.plan_times_s.max():.0f} ms, fallbacks {result.fallbacks}"
+        )
+    print(f"wall time       {result.wall_time_s:.2f} s")
 
 
 def _simulate(args) -> int:
@@ -120,6 +283,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "charge":
+            return _charge(args)
     except (ValueError, PlantError) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2

@@ -10,7 +10,9 @@ import numpy as np
 
 __all__ = [
     "plot_bode",
+    "plot_charges",
     "plot_comparison",
+    "plot_current_profiles",
     "plot_estimates",
     "plot_excitation",
     "plot_mesh_study",
@@ -328,3 +330,69 @@ def plot_estimates(results, quantity="soc", axes=None):
         ax.set_xlabel("time [min]")
     axes[0].legend(fontsize=8)
     return axes
+
+
+_PANEL_OF = {"voltage": 1, "sn_surf": 4, "sp_surf": 5, "ce0": 6, "ceL": 6}
+
+
+def plot_charges(results, axes=None, bounds=None):
+    """Overlay charges (ChargeResult) on the 4 x 2 panels, with the output bounds.
+
+    Parameters
+    ----------
+    results : sequence of ChargeResult
+    axes : array of 8 Axes, optional
+    bounds : dict, optional
+        ``{output: (lower, upper)}``; default the first result's problem bounds.
+
+    Returns
+    -------
+    ndarray of Axes
+    """
+    results = list(results)
+    if not results:
+        raise ValueError("results must hold at least one ChargeResult")
+    for res in results:
+        axes = plot_trajectory(res.trajectory, axes=axes, label=res.label, lw=1.3)
+    if bounds is None and results[0].problem is not None:
+        bounds = results[0].problem.output_bounds
+    for name, pair in (bounds or {}).items():
+        ax = axes[_PANEL_OF[name]]
+        for value in pair:
+            if value is not None:
+                ax.axhline(value, color="k", ls=":", lw=1.0)
+    return axes
+
+
+def plot_current_profiles(results, nominal_capacity_Ah, ax=None, title=None):
+    """Figs. 7 and 8: the applied current of each charge, as a C-rate, vs minutes.
+
+    Parameters
+    ----------
+    results : sequence of ChargeResult
+    nominal_capacity_Ah : float
+        Divides the current into a C-rate.
+    ax : Axes, optional
+    title : str, optional
+    """
+    plt = _plt()
+    if not nominal_capacity_Ah > 0:
+        raise ValueError(f"nominal_capacity_Ah must be > 0, got {nominal_capacity_Ah!r}")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for res in results:
+        traj = res.trajectory
+        ax.step(
+            traj.time[1:] / 60.0,
+            traj.current[1:] / nominal_capacity_Ah,
+            where="pre",
+            label=res.label,
+            lw=1.4,
+        )
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel("current [C-rate]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return ax

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from . import __version__
-from .arx import ARXModel, fit_arx
+from .arx import ARXModel, fit_arx, lsim
 from .constants import F, R
 from .dfn import DFN, OUTPUT_NAMES, PlantError, PlantTrajectory
 
@@ -313,7 +313,7 @@ class Surrogate:
             raise ValueError(f"loss_model must be 'paper' or 'calibrated', got {loss_model!r}")
         return a1 * np.exp(a2 * np.asarray(eta2))
 
-    def simulate(self, current, soc0: float = 0.2, loss_model: str = "paper"):
+    def simulate(self, current, soc0: float = 0.2, loss_model: str = "paper", x0=None):
         """Open-loop prediction of a current profile, aligned like the plant's.
 
         Parameters
@@ -321,25 +321,41 @@ class Surrogate:
         current : array_like
             One current per step [A], positive = charging.
         soc0 : float
-            Initial SOC (a start from rest: ``x_bar = 0``).
+            Initial SOC of a start from rest (``x_bar = 0``).
         loss_model : {"paper", "calibrated"}
             Which loss constants give ``q_loss`` (default the paper's eq. 13).
+        x0 : array_like, optional
+            Start from this state ``[s; x_bar]`` of eq. (12) instead (``soc0`` is
+            then ignored), e.g. an observer's estimate.
 
         Returns
         -------
         PlantTrajectory
-            Row 0 is the rest state ``h(soc0)``; row ``k`` is the prediction at the
-            end of step ``k``; ``j2`` and ``q_loss`` are predicted from ``eta2``.
+            Row 0 is the initial state (``h(soc0)`` at rest); row ``k`` is the
+            prediction at the end of step ``k``; ``j2`` and ``q_loss`` are
+            predicted from ``eta2``.
         """
         current = np.asarray(current, dtype=float)
         if current.ndim != 1 or current.size == 0 or not np.all(np.isfinite(current)):
             raise ValueError("current must be a non-empty 1-D array of finite amperes")
-        if not 0.0 <= soc0 <= 1.0:
-            raise ValueError(f"soc0 must lie in [0, 1], got {soc0!r}")
-        s = _coulomb(soc0, current, self.dt, self.capacity_Ah)
-        y = self.arx.simulate(current) + self.h(s)
-        y = np.vstack([self.h(soc0)[None, :], y])
-        soc = np.concatenate([s, [s[-1] + current[-1] * self.dt / (self.capacity_Ah * 3600.0)]])
+        m = self.model
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
+        if x0 is None:
+            if not 0.0 <= soc0 <= 1.0:
+                raise ValueError(f"soc0 must lie in [0, 1], got {soc0!r}")
+            x = np.zeros(A.shape[0])
+            x[0] = soc0
+        else:
+            x = np.asarray(x0, dtype=float).copy()
+            if x.shape != (A.shape[0],) or not np.all(np.isfinite(x)):
+                raise ValueError(f"x0 must be {A.shape[0]} finite numbers, got shape {x.shape}")
+        self.loss_per_step_C(0.0, loss_model)  # validates loss_model before the loop
+        y = np.empty((current.size + 1, C.shape[0]))
+        y[0] = C @ x
+        y[1:] = lsim(A, B, C, D, current[:, None], x0=x)[0]  # eq. (12): y_k = C x_k + D I_k
+        soc = x[0] + np.concatenate([[0.0], np.cumsum(B[0, 0] * current)])
+        y[0] += self.h(soc[0])  # ... + h(s_k)
+        y[1:] += self.h(soc[:-1])
         loss = self.loss_per_step_C(y[1:, 1], loss_model) / 3600.0
         cols = {name: y[:, k] for k, name in enumerate(OUTPUT_NAMES)}
         return PlantTrajectory(

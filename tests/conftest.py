@@ -23,6 +23,14 @@ def plant():
 
 
 @pytest.fixture(scope="session")
+def surrogate(plant, surrogate_cache):
+    """The paper-order surrogate of the default plant (identified once per session)."""
+    from agecharge_edu.surrogate import identify
+
+    return identify(plant)
+
+
+@pytest.fixture(scope="session")
 def plant_pybamm_mesh():
     return DFN(mesh=PYBAMM_MESH)
 

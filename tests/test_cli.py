@@ -49,3 +49,71 @@ def test_bad_arguments_exit_with_usage(capsys):
         main(["simulate", "--t-final", "-3"])
     assert info.value.code == 2
     assert "must be > 0" in capsys.readouterr().err
+
+
+def test_charge_offline_surrogate_writes_json_and_figure(tmp_path, capsys, surrogate):
+    import json
+
+    png, out = tmp_path / "plan.png", tmp_path / "plan.json"
+    code = main(
+        [
+            "charge",
+            "--strategy",
+            "offline-surrogate",
+            "--t-final",
+            "67",
+            "--plot",
+            str(png),
+            "--json",
+            str(out),
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "offline-surrogate" in text and "capacity loss" in text
+    data = json.loads(out.read_text())
+    assert data["summary"]["t_final_min"] == pytest.approx(67.0)
+    assert data["summary"]["final_soc"] == pytest.approx(0.9, abs=0.005)
+    assert png.stat().st_size > 10_000
+
+
+def test_charge_closed_loop_short_with_cap(capsys, surrogate):
+    code = main(
+        [
+            "charge",
+            "--t-final",
+            "12",
+            "--soc0",
+            "0.3",
+            "--soc-target",
+            "0.45",
+            "--intervals",
+            "6",
+            "--gamma",
+            "0.995",
+            "--i-max",
+            "1.5C",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "closed loop, gamma = 0.995" in text and "plans           6" in text
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["charge", "--strategy", "cccv", "--i-max", "0.5C"], "minimum time is 86.6 min"),
+        (["charge", "--gamma", "1.5"], "--gamma"),
+    ],
+)
+def test_charge_reports_bad_requests(argv, message, capsys):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_charge_rejects_a_current_without_unit(capsys):
+    with pytest.raises(SystemExit):
+        main(["charge", "--i-max", "5"])
+    assert "'1C'" in capsys.readouterr().err

@@ -5,12 +5,6 @@ import pytest
 
 from agecharge_edu.estimation import estimate, estimation_table, open_loop
 from agecharge_edu.protocols import cccv_for_time
-from agecharge_edu.surrogate import identify
-
-
-@pytest.fixture(scope="module")
-def surrogate(plant):
-    return identify(plant)
 
 
 @pytest.fixture(scope="module")

@@ -21,11 +21,6 @@ def cache(surrogate_cache):
 
 
 @pytest.fixture(scope="session")
-def surrogate(plant, cache):
-    return identify(plant)
-
-
-@pytest.fixture(scope="session")
 def validation(surrogate, plant):
     return validate(surrogate, plant)
 

@@ -1,0 +1,401 @@
+"""The paper's charging experiments on the DFN plant (Fig. 2 and §4.4).
+
+* :func:`closed_loop`: the DFN steps at 1 s, the EKF updates every second on the
+  measured voltage, and the MPC re-plans every ``t_f / n`` from the estimate over
+  the remaining intervals; its current is held until the next plan.
+* :func:`offline_surrogate`: one plan at ``t = 0`` applied open loop (Khalik et al.
+  2021).
+* :func:`protocol_charge`: CC-CV or MSCC of the same duration, for comparison.
+
+Each returns a frozen :class:`ChargeResult` whose capacity loss is the DFN's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dfn import DFN, PlantTrajectory
+from .mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
+from .surrogate import Surrogate
+
+__all__ = [
+    "ChargeResult",
+    "charge_table",
+    "closed_loop",
+    "current_profiles",
+    "offline_surrogate",
+    "protocol_charge",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class ChargeResult:
+    """One charge of the DFN plant by one strategy.
+
+    Attributes
+    ----------
+    strategy : str
+        ``"closed-loop"``, ``"offline-surrogate"``, ``"cccv"`` or ``"mscc"``.
+    gamma : float or None
+        Forgetting factor of the closed loop's observer.
+    problem : ChargingProblem or None
+    trajectory : PlantTrajectory
+        The DFN's time series (current, voltage, SOC, virtual outputs, ``q_loss``).
+    soc_est, voltage_est : ndarray or None
+        The observer's SOC and voltage estimates along the trajectory.
+    q_loss_Ah : float
+        The DFN's capacity loss: the true loss.
+    final_soc : float
+    charge_time_s : float
+    max_violation : dict
+        Largest violation of each output bound by the DFN (0 when respected).
+    wall_time_s : float
+    plan_times_s : ndarray
+        Wall time of every plan.
+    fallbacks : int
+        Plans that failed and were replaced by the previous plan.
+    first_plan : Plan or None
+    """
+
+    strategy: str
+    gamma: float | None
+    problem: ChargingProblem | None
+    trajectory: PlantTrajectory
+    soc_est: np.ndarray | None
+    voltage_est: np.ndarray | None
+    q_loss_Ah: float
+    final_soc: float
+    charge_time_s: float
+    max_violation: dict
+    wall_time_s: float
+    plan_times_s: np.ndarray
+    fallbacks: int
+    first_plan: Plan | None
+
+    # the names of EstimationResult, so that plot_estimates draws Figs. 5-6 in closed loop
+    @property
+    def time(self) -> np.ndarray:
+        """Time [s] of each row of the trajectory."""
+        return self.trajectory.time
+
+    @property
+    def soc_true(self) -> np.ndarray:
+        """The DFN's SOC."""
+        return self.trajectory.soc
+
+    @property
+    def voltage_true(self) -> np.ndarray:
+        """The DFN's terminal voltage [V]."""
+        return self.trajectory.voltage
+
+    @property
+    def soc_rmse(self) -> float:
+        """RMSE of the SOC estimate (NaN-free: raises without an estimate)."""
+        return _rmse(self._estimate("soc_est"), self.trajectory.soc)
+
+    @property
+    def voltage_rmse(self) -> float:
+        """RMSE of the voltage estimate [V]."""
+        return _rmse(self._estimate("voltage_est"), self.trajectory.voltage)
+
+    def _estimate(self, name):
+        value = getattr(self, name)
+        if value is None:
+            raise ValueError(f"the {self.strategy} strategy has no {name}")
+        return value
+
+    @property
+    def label(self) -> str:
+        """A short name for legends."""
+        if self.strategy == "closed-loop":
+            return f"closed loop, gamma = {self.gamma:g}"
+        return self.strategy
+
+    def summary(self, capacity_Ah: float) -> dict:
+        """The scalar results, JSON-ready (minutes at this edge)."""
+        return dict(
+            strategy=self.strategy,
+            gamma=self.gamma,
+            t_final_min=None if self.problem is None else self.problem.t_final_s / 60.0,
+            charge_time_min=self.charge_time_s / 60.0,
+            q_loss_Ah=self.q_loss_Ah,
+            q_loss_pct=100.0 * self.q_loss_Ah / capacity_Ah,
+            final_soc=self.final_soc,
+            max_violation=self.max_violation,
+            wall_time_s=self.wall_time_s,
+            plans=int(self.plan_times_s.size),
+            median_plan_s=float(np.median(self.plan_times_s)) if self.plan_times_s.size else None,
+            fallbacks=self.fallbacks,
+        )
+
+    def to_json(self, path, capacity_Ah: float) -> None:
+        """Write :meth:`summary` and the time series as JSON (atomically)."""
+        traj = self.trajectory
+        data = dict(
+            summary=self.summary(capacity_Ah),
+            time_s=traj.time.tolist(),
+            current_A=traj.current.tolist(),
+            voltage_V=traj.voltage.tolist(),
+            soc=traj.soc.tolist(),
+            soc_est=None if self.soc_est is None else self.soc_est.tolist(),
+            q_loss_Ah=traj.q_loss.tolist(),
+        )
+        path = os.fspath(path)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                json.dump(data, fh)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+
+
+def _rmse(a, b) -> float:
+    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
+
+
+def _violations(traj: PlantTrajectory, bounds: dict) -> dict:
+    out = {}
+    for name, (lo, hi) in bounds.items():
+        y = getattr(traj, name)[1:]
+        v = 0.0
+        if hi is not None:
+            v = max(v, float(np.max(y - hi)))
+        if lo is not None:
+            v = max(v, float(np.max(lo - y)))
+        out[name] = max(v, 0.0)
+    return out
+
+
+def closed_loop(
+    plant: DFN,
+    surrogate: Surrogate,
+    problem: ChargingProblem,
+    gamma: float = 1.0,
+    soc0_guess: float | None = None,
+    soc_std: float = 0.02,
+    mpc: ShrinkingHorizonMPC | None = None,
+    progress=None,
+) -> ChargeResult:
+    """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
+
+    Parameters
+    ----------
+    plant : DFN
+    surrogate : Surrogate
+    problem : ChargingProblem
+    gamma : float
+        Forgetting factor of the EKF.
+    soc0_guess : float, optional
+        The observer's initial SOC (default the true ``problem.soc0``).
+    soc_std : float
+        The observer's prior SOC standard deviation.
+    mpc : ShrinkingHorizonMPC, optional
+        Reuse a built planner (it must be for the same problem).
+    progress : callable, optional
+        Called with the number of intervals done (e.g. a tqdm ``update``).
+
+    Returns
+    -------
+    ChargeResult
+
+    Notes
+    -----
+    If a plan fails, the previous plan (or the constant-current guess) is applied
+    and counted in ``fallbacks``; only a failure of the plant itself
+    (:class:`agecharge_edu.dfn.PlantError`) leaves the loop.
+    """
+    start = time.perf_counter()
+    mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
+    if mpc.problem is not problem and mpc.problem != problem:
+        raise ValueError("mpc was built for another problem")
+    guess = problem.soc0 if soc0_guess is None else float(soc0_guess)
+    kf = surrogate.observer(gamma=gamma, soc0=guess, soc_std=soc_std)
+    state = plant.initial_state(problem.soc0)
+    outputs = [plant.rest_outputs(state)]
+    soc_est, volt_est = [guess], [float(surrogate.h(guess)[0])]
+    currents = mpc.initial_guess(guess)
+    plan_times, fallbacks, first = [], 0, None
+    for i, steps in enumerate(mpc.steps):
+        try:
+            plan = mpc.plan(kf.x_prior.copy(), i, warm=currents)
+        except Exception:  # noqa: BLE001 - any planner failure falls back (and is counted)
+            plan = None
+        if plan is not None:
+            plan_times.append(plan.solve_time_s)
+            first = plan if first is None else first
+        if plan is None or not plan.ok:
+            fallbacks += 1  # keep the previous plan (already shifted: indices are absolute)
+        else:
+            currents = plan.currents
+        current = float(currents[i])
+        for _ in range(int(steps)):
+            state, out = plant.step(state, current, problem.dt)
+            kf.update(current, out.voltage)
+            outputs.append(out)
+            soc_est.append(float(kf.x_prior[0]))
+            volt_est.append(float(kf.output(kf.x_post, current)[0]))
+        if progress is not None:
+            progress(1)
+    traj = PlantTrajectory.from_outputs(outputs, state)
+    return ChargeResult(
+        strategy="closed-loop",
+        gamma=float(gamma),
+        problem=problem,
+        trajectory=traj,
+        soc_est=np.array(soc_est),
+        voltage_est=np.array(volt_est),
+        q_loss_Ah=float(traj.q_loss[-1]),
+        final_soc=float(traj.soc[-1]),
+        charge_time_s=float(traj.time[-1]),
+        max_violation=_violations(traj, problem.output_bounds),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array(plan_times),
+        fallbacks=fallbacks,
+        first_plan=first,
+    )
+
+
+def offline_surrogate(
+    plant: DFN,
+    surrogate: Surrogate,
+    problem: ChargingProblem,
+    mpc: ShrinkingHorizonMPC | None = None,
+) -> ChargeResult:
+    """One plan at ``t = 0`` on the surrogate, applied open loop to the DFN.
+
+    Returns
+    -------
+    ChargeResult
+        With the surrogate's open-loop SOC and voltage as the "estimates".
+    """
+    start = time.perf_counter()
+    mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
+    x0 = np.zeros(surrogate.model.nstates)
+    x0[0] = problem.soc0
+    plan = mpc.plan(x0, 0)
+    profile = np.repeat(plan.currents, mpc.steps)
+    traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
+    return ChargeResult(
+        strategy="offline-surrogate",
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=plan.predicted.soc,
+        voltage_est=plan.predicted.voltage,
+        q_loss_Ah=float(traj.q_loss[-1]),
+        final_soc=float(traj.soc[-1]),
+        charge_time_s=float(traj.time[-1]),
+        max_violation=_violations(traj, problem.output_bounds),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array([plan.solve_time_s]),
+        fallbacks=0 if plan.ok else 1,
+        first_plan=plan,
+    )
+
+
+def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv") -> ChargeResult:
+    """A CC-CV or MSCC charge lasting ``problem.t_final_s`` (to ``soc_final``)."""
+    from .protocols import cccv_for_time, mscc_for_time
+
+    if protocol not in ("cccv", "mscc"):
+        raise ValueError(f"protocol must be 'cccv' or 'mscc', got {protocol!r}")
+    start = time.perf_counter()
+    helper = cccv_for_time if protocol == "cccv" else mscc_for_time
+    kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
+    charge = helper(
+        plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs
+    )
+    traj = charge.trajectory
+    return ChargeResult(
+        strategy=protocol,
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=None,
+        voltage_est=None,
+        q_loss_Ah=float(traj.q_loss[-1]),
+        final_soc=float(traj.soc[-1]),
+        charge_time_s=float(charge.charge_time_s),
+        max_violation=_violations(traj, problem.output_bounds),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array([]),
+        fallbacks=0,
+        first_plan=None,
+    )
+
+
+def charge_table(results, capacity_Ah: float):
+    """One row per charge: DFN ``Q_l``, final SOC and the largest bound violations.
+
+    Parameters
+    ----------
+    results : sequence of ChargeResult
+    capacity_Ah : float
+        For ``Q_l`` in % of capacity.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``strategy``, ``t_final_min``, ``i_max_A``, ``Q_l [mAh]``,
+        ``Q_l [%]``, ``final SOC``, one ``max <output> violation`` per bounded
+        output, and ``wall [s]``.
+    """
+    import pandas as pd
+
+    rows = []
+    for res in results:
+        row = {
+            "strategy": res.label,
+            "t_final_min": res.charge_time_s / 60.0,
+            "i_max_A": None if res.problem is None else res.problem.i_max_A,
+            "Q_l [mAh]": 1e3 * res.q_loss_Ah,
+            "Q_l [%]": 100.0 * res.q_loss_Ah / capacity_Ah,
+            "final SOC": res.final_soc,
+        }
+        for name, value in res.max_violation.items():
+            row[f"max {name} violation"] = value
+        row["wall [s]"] = res.wall_time_s
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def current_profiles(
+    plant: DFN,
+    surrogate: Surrogate,
+    t_final_s: float = 67 * 60.0,
+    i_max_A: float | None = None,
+    gammas=(0.995, 0.999, 1.0),
+    n_intervals: int = 100,
+) -> list:
+    """The charges of Figs. 7 and 8: the offline surrogate plan and the closed loops.
+
+    Parameters
+    ----------
+    plant, surrogate
+    t_final_s : float
+        Charge time [s] (the paper's 67 min).
+    i_max_A : float, optional
+        Current cap (Fig. 8 uses 1C); default none (Fig. 7).
+    gammas : sequence of float
+        Forgetting factors of the closed loops.
+    n_intervals : int
+
+    Returns
+    -------
+    list of ChargeResult
+        The offline surrogate charge first, then one closed loop per ``gamma``; one
+        planner (built once) serves them all.
+    """
+    problem = ChargingProblem(t_final_s, n_intervals=n_intervals, i_max_A=i_max_A)
+    mpc = ShrinkingHorizonMPC(surrogate, problem)
+    results = [offline_surrogate(plant, surrogate, problem, mpc=mpc)]
+    results += [closed_loop(plant, surrogate, problem, gamma=g, mpc=mpc) for g in gammas]
+    return results

@@ -1,0 +1,636 @@
+"""Shrinking-horizon MPC for ageing-aware charging, as a sequential convex program (§3.1).
+
+The optimal control problem, eqs. (13)-(16), on the surrogate: choose ``n``
+piecewise-constant currents over ``t_f`` to minimise the side-reaction loss
+
+    sum_k alpha1 exp(alpha2 eta2_k)                                       (13)
+
+subject to the surrogate's dynamics (12), current bounds (14), output bounds (15)
+and the final SOC (16). The 1-s surrogate is lifted exactly over each interval
+(``A^L``, ``sum_l A^l B``); the loss and the output bounds are evaluated at
+``samples_per_interval`` midpoints of every interval, each standing for its share
+of the interval's seconds (a midpoint quadrature of the 1-s sum).
+
+Everything is affine in the decision variables except ``h(s)``. Each SCP iteration
+linearises ``h`` around the previous SOC trajectory, keeps the exponential exact
+(exponential cone), limits the SOC change by a trust region, and solves the convex
+subproblem with Clarabel. The problem is built once with ``cp.Parameter``s (DPP):
+re-linearising, re-planning from a new state, and shrinking the horizon (the
+elapsed intervals are masked out) only change parameter values.
+
+Output bounds and the final SOC are soft, with an exact (l1) penalty, so that a
+mismatch between plant and model never makes a plan infeasible; violations are
+reported. A step is accepted only if it does not raise the true merit (the loss plus
+the penalised violations, evaluated with the nonlinear ``h``), otherwise the trust
+region shrinks. Stopping rule: an accepted step moves the SOC trajectory by less than
+``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit`` (1e-4)
+relative, or ``max_iterations`` is reached. Only the voltage and ``eta2`` rows of
+``h`` are curved (``|h''| <= 41 V`` for this cell; the stoichiometries are affine in
+``s``), so a final move of 1e-3 leaves at most 2e-5 V of linearisation error, and
+the merit test has already priced it. Measured against IPOPT on the same OCP the
+cost agrees to 2e-4 relative and the constraints hold to 1e-6 (``tests/test_mpc.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+
+from .dfn import OUTPUT_NAMES
+from .surrogate import Surrogate
+
+__all__ = [
+    "ChargingProblem",
+    "InfeasibleProblemError",
+    "Plan",
+    "ShrinkingHorizonMPC",
+    "default_output_bounds",
+    "quadrature",
+]
+
+_BOUNDED = ("voltage", "sn_surf", "sp_surf", "ce0", "ceL")
+
+
+def _offsets(steps: int, q: int) -> list:
+    return [min(steps - 1, int((r + 0.5) * steps / q)) for r in range(q)]
+
+
+def quadrature(problem: ChargingProblem):
+    """The sample points at which the OCP evaluates the loss and the output bounds.
+
+    Interval ``i`` (``L`` steps) holds ``q = problem.samples_per_interval`` samples
+    at step offsets ``floor((r + 1/2) L / q)``, ``r = 0..q-1`` (midpoints of ``q``
+    equal sub-intervals), each standing for ``L dt / q`` seconds of eq. (13)'s sum.
+
+    Returns
+    -------
+    interval : ndarray of int, (n q,)
+        Interval of each sample.
+    offset : ndarray of int, (n q,)
+        Steps from the interval's start: the sample is the output during step
+        ``start + offset`` (row ``start + offset + 1`` of a 1-s trajectory).
+    weight_s : ndarray, (n q,)
+        Seconds each sample stands for; they sum to ``t_final_s``.
+    """
+    steps, q = problem.interval_steps(), problem.samples_per_interval
+    n = steps.size
+    interval = np.repeat(np.arange(n), q)
+    offset = np.array([o for L in steps for o in _offsets(int(L), q)], dtype=int)
+    weight = np.repeat(steps / q, q) * problem.dt
+    return interval, offset, weight
+
+
+# Clarabel for the SCP subproblems: a little more static regularisation than the default
+# copes with the wide range of the exponential cone's argument; the gap tolerances are
+# looser than the defaults (1e-8), which Clarabel approaches slowly on exponential cones.
+# They change the SCP optimum by < 1e-6 relative (tests/test_mpc.py compares with IPOPT)
+# and halve the solve time.
+_CLARABEL_OPTIONS = {
+    "static_regularization_constant": 1e-7,
+    "tol_gap_rel": 1e-5,
+    "tol_gap_abs": 1e-6,
+    "tol_feas": 1e-7,
+    "tol_ktratio": 1e-5,
+}
+
+
+class InfeasibleProblemError(ValueError):
+    """The charging request cannot be met whatever the controller does."""
+
+
+def default_output_bounds(v_max: float = 4.2) -> dict:
+    """The default output bounds: ``voltage <= 4.2 V`` and ``sn_surf <= 0.93``.
+
+    Lecture 05 gives the reasons; in short:
+
+    * voltage <= 4.2 V and ``sn_surf <= 0.93`` are the paper's and mean something
+      for this cell; both are active in the 60-min optimum;
+    * no lower bound on ``sn_surf``: the paper's 0.52 is violated at SOC 0.2 (the
+      surface stoichiometry is about 0.20 there);
+    * no electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
+      constant-current charge of this cell (0.79 / 1.16). On the surrogate, the
+      60-min optimum under the two bounds above drives ``ce0`` to 0.32 and ``ceL``
+      to 1.92, and a window of [0.4, 1.6] already makes 60 min infeasible; any
+      window that keeps 60-140 min feasible would never be active. Pass
+      ``output_bounds`` to study them.
+    """
+    return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
+
+
+@dataclass(frozen=True)
+class ChargingProblem:
+    """A charge to plan: from ``soc0`` to ``soc_final`` in ``t_final_s`` seconds.
+
+    Parameters
+    ----------
+    t_final_s : float
+        Charge time [s].
+    soc0, soc_final : float
+        Initial and required final SOC.
+    n_intervals : int
+        Number of piecewise-constant current intervals (the paper's ``n = 100``).
+    i_min_A, i_max_A : float
+        Current bounds [A]; ``i_max_A = None`` is no upper bound.
+    output_bounds : dict
+        ``{name: (lower or None, upper or None)}`` for names among ``voltage``,
+        ``sn_surf``, ``sp_surf``, ``ce0``, ``ceL``; default
+        :func:`default_output_bounds`.
+    samples_per_interval : int
+        Quadrature points per interval for the loss and the output bounds.
+    dt : float
+        Surrogate sampling time [s]; interval lengths are whole multiples of it.
+
+    Raises
+    ------
+    InfeasibleProblemError
+        ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
+        ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
+    """
+
+    t_final_s: float
+    soc0: float = 0.2
+    soc_final: float = 0.9
+    n_intervals: int = 100
+    i_min_A: float = 0.0
+    i_max_A: float | None = None
+    output_bounds: dict = field(default_factory=default_output_bounds)
+    samples_per_interval: int = 2
+    dt: float = 1.0
+
+    def __post_init__(self):
+        if not (isinstance(self.t_final_s, (int, float)) and math.isfinite(self.t_final_s)):
+            raise ValueError(
+                f"t_final_s must be a finite number of seconds, got {self.t_final_s!r}"
+            )
+        for name in ("soc0", "soc_final"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+        if self.soc_final <= self.soc0:
+            raise InfeasibleProblemError(
+                f"soc_final ({self.soc_final}) must exceed soc0 ({self.soc0}): nothing to charge"
+            )
+        if not (isinstance(self.n_intervals, int) and self.n_intervals >= 1):
+            raise ValueError(f"n_intervals must be a positive integer, got {self.n_intervals!r}")
+        if self.t_final_s < self.n_intervals * self.dt:
+            raise ValueError(
+                f"t_final_s must allow at least one dt per interval: >= {self.n_intervals * self.dt} s"
+            )
+        if self.i_max_A is not None and not self.i_max_A > self.i_min_A:
+            raise ValueError(f"i_max_A ({self.i_max_A}) must exceed i_min_A ({self.i_min_A})")
+        if not (isinstance(self.samples_per_interval, int) and self.samples_per_interval >= 1):
+            raise ValueError("samples_per_interval must be a positive integer")
+        for name, pair in self.output_bounds.items():
+            if name not in _BOUNDED:
+                raise ValueError(f"output_bounds: unknown output {name!r}; use one of {_BOUNDED}")
+            lo, hi = pair
+            if lo is not None and hi is not None and not lo < hi:
+                raise ValueError(f"output_bounds[{name!r}]: lower {lo} must be below upper {hi}")
+
+    def interval_steps(self) -> np.ndarray:
+        """Whole steps of ``dt`` in each interval, summing to ``t_final_s / dt``."""
+        total = int(round(self.t_final_s / self.dt))
+        edges = np.round(np.linspace(0, total, self.n_intervals + 1)).astype(int)
+        return np.diff(edges)
+
+    def check(self, capacity_Ah: float) -> None:
+        """Fail before any solve if ``soc_final`` is out of reach at ``i_max_A``.
+
+        Raises
+        ------
+        InfeasibleProblemError
+            With the minimum charge time at ``i_max_A``.
+        """
+        if self.i_max_A is None:
+            return
+        needed_As = (self.soc_final - self.soc0) * capacity_Ah * 3600.0
+        if self.i_max_A * self.t_final_s < needed_As:
+            t_min = needed_As / self.i_max_A
+            raise InfeasibleProblemError(
+                f"soc_final = {self.soc_final} cannot be reached in {self.t_final_s / 60:.1f} min at "
+                f"i_max_A = {self.i_max_A:.3g} A: the minimum time is {t_min / 60:.1f} min"
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One MPC solution, from interval ``k`` to the end.
+
+    Attributes
+    ----------
+    k : int
+        First interval the plan decides (the elapsed ones are masked out).
+    currents : ndarray, (n,)
+        Planned current per interval [A]; entries before ``k`` are zero.
+    steps : ndarray of int, (n,)
+        Steps of ``dt`` per interval.
+    predicted : PlantTrajectory
+        The surrogate's 1-s prediction from the plan's initial state.
+    q_loss_Ah : float
+        Predicted loss over the remaining intervals (eq. 13 at every second).
+    cost : float
+        The sampled objective (eq. 13 at the quadrature points, nonlinear ``h``) of
+        the accepted currents [A h].
+    violation : dict
+        Largest predicted bound violation per bounded output (and ``soc_final``).
+    iterations : int
+    status : str
+        cvxpy's status of the last subproblem.
+    solve_time_s : float
+        Wall time of the whole plan.
+    history : tuple of dict
+        One entry per SCP iteration (0 is the initial guess): ``trust`` radius,
+        SOC ``move``, true ``merit`` of the candidate, whether it was ``accepted``
+        and the subproblem's ``status``.
+    """
+
+    k: int
+    currents: np.ndarray
+    steps: np.ndarray
+    predicted: object
+    q_loss_Ah: float
+    cost: float
+    violation: dict
+    iterations: int
+    status: str
+    solve_time_s: float
+    history: tuple = ()
+
+    @property
+    def ok(self) -> bool:
+        """True when the last subproblem was solved."""
+        return self.status in ("optimal", "optimal_inaccurate")
+
+
+class ShrinkingHorizonMPC:
+    """The shrinking-horizon planner of eqs. (13)-(16) on a surrogate.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+    max_iterations : int
+        SCP iterations per plan.
+    tol_soc : float
+        Stop when an accepted step moves the SOC trajectory by less than this.
+    tol_merit : float
+        Stop when an accepted step lowers the merit by less than this, relative.
+    trust_soc : float
+        Initial trust-region radius on the SOC trajectory.
+    penalty : float
+        Exact-penalty weight of bound and final-SOC violations, per sample and per
+        0.01 of violation (0.001 for the final SOC), in units of the scaled loss
+        (a typical charge's loss is about 1).
+    solver : str
+        cvxpy solver name (default Clarabel).
+    solver_options : dict, optional
+        Passed to the solver (default for Clarabel: static regularisation 1e-7 and
+        gap tolerances 1e-5 relative, 1e-6 absolute).
+    """
+
+    def __init__(
+        self,
+        surrogate: Surrogate,
+        problem: ChargingProblem,
+        max_iterations: int = 8,
+        tol_soc: float = 1e-3,
+        tol_merit: float = 1e-4,
+        trust_soc: float = 0.05,
+        penalty: float = 100.0,
+        solver: str = "CLARABEL",
+        solver_options: dict | None = None,
+    ):
+        if not isinstance(surrogate, Surrogate):
+            raise ValueError("surrogate must be an agecharge_edu.surrogate.Surrogate")
+        if not isinstance(problem, ChargingProblem):
+            raise ValueError("problem must be a ChargingProblem")
+        if abs(problem.dt - surrogate.dt) > 1e-12:
+            raise ValueError(
+                f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
+            )
+        problem.check(surrogate.capacity_Ah)
+        self.surrogate, self.problem = surrogate, problem
+        self.max_iterations, self.tol_soc = int(max_iterations), float(tol_soc)
+        self.tol_merit = float(tol_merit)
+        if not (self.max_iterations >= 1 and self.tol_soc > 0 and self.tol_merit > 0):
+            raise ValueError("max_iterations must be >= 1 and tol_soc, tol_merit > 0")
+        self.trust_soc, self.penalty, self.solver = float(trust_soc), float(penalty), solver
+        self.solver_options = (
+            dict(_CLARABEL_OPTIONS)
+            if solver_options is None and solver == "CLARABEL"
+            else dict(solver_options or {})
+        )
+        self._build()
+
+    # ------------------------------------------------------------------
+    def _build(self):
+        sur, pb = self.surrogate, self.problem
+        m = sur.model
+        A, B, C, D = (np.asarray(M, float) for M in (m.A, m.B, m.C, m.D))
+        nx, n, q = A.shape[0], pb.n_intervals, pb.samples_per_interval
+        steps = pb.interval_steps()
+        self.steps = steps
+        cb = sur.capacity_Ah * 3600.0
+        self._cb = cb
+        # exact lifting over each distinct interval length, and the sample offsets
+        lift = {}
+        for L in np.unique(steps):
+            powers = [np.eye(nx)]
+            for _ in range(L):
+                powers.append(A @ powers[-1])
+            sums = [np.zeros((nx, 1))]
+            for j in range(L):
+                sums.append(sums[-1] + powers[j] @ B)
+            offs = _offsets(L, q)
+            lift[L] = dict(
+                A=powers[L],
+                B=sums[L],
+                offs=offs,
+                M=[C @ powers[j] for j in offs],
+                N=[C @ sums[j] + D for j in offs],
+            )
+        self._lift = lift
+        ns = n * q
+        # sample bookkeeping: interval, offset, weight (seconds it stands for)
+        self._s_int, self._s_off, self._s_w = quadrature(pb)
+        # sample outputs are linear in (X[:, :n], I): constant sparse maps per output
+        Mx = {name: sp.lil_matrix((ns, nx * n)) for name in OUTPUT_NAMES}
+        Ni = {name: sp.lil_matrix((ns, n)) for name in OUTPUT_NAMES}
+        Ps = sp.lil_matrix((ns, nx * n))
+        Pi = sp.lil_matrix((ns, n))
+        for s_idx in range(ns):
+            i, r = self._s_int[s_idx], s_idx % q
+            lf = lift[steps[i]]
+            for o, name in enumerate(OUTPUT_NAMES):
+                Mx[name][s_idx, i * nx : (i + 1) * nx] = lf["M"][r][o]
+                Ni[name][s_idx, i] = lf["N"][r][o, 0]
+            Ps[s_idx, i * nx] = 1.0  # SOC at the sample: interval start + charge so far
+            Pi[s_idx, i] = lf["offs"][r] * pb.dt / cb
+        self._Ps, self._Pi = Ps.tocsr(), Pi.tocsr()
+
+        # --- variables and parameters -----------------------------------------
+        Icur = cp.Variable(n, name="current")
+        X = cp.Variable((nx, n + 1), name="state")
+        # x0 placed in the column of interval k (zeros elsewhere): X[:, k] = x0
+        self.x0_at = cp.Parameter((nx, n + 1), name="x0_at_k")
+        self.live_x = cp.Parameter((nx, n), nonneg=True, name="live_states")
+        self.live_s = cp.Parameter(ns, nonneg=True, name="live_samples")
+        # masks the loss of elapsed samples inside the exponent: 0 live, -200 elapsed
+        self.log_live_s = cp.Parameter(ns, name="log_live_samples")
+        self.i_lo = cp.Parameter(n, name="i_lo")
+        self.i_hi = cp.Parameter(n, name="i_hi")
+        self.sbar = cp.Parameter(n, name="soc_ref")
+        self.trust = cp.Parameter(nonneg=True, name="trust")
+        used = ["eta2"] + [k for k in self.problem.output_bounds]
+        self.G = {k: cp.Parameter(ns, name=f"dh_{k}") for k in used}  # dh/ds at s_bar
+        self.c = {k: cp.Parameter(ns, name=f"h0_{k}") for k in used}  # h(s_bar) - dh s_bar
+        self._Mx = {k: v.tocsr() for k, v in Mx.items()}
+        self._Ni = {k: v.tocsr() for k, v in Ni.items()}
+        xs = cp.vec(X[:, :n], order="F")
+        s_samp = self._Ps @ xs + self._Pi @ Icur
+
+        def output(name):
+            return (
+                self._Mx[name] @ xs
+                + self._Ni[name] @ Icur
+                + self.c[name]
+                + cp.multiply(self.G[name], s_samp)
+            )
+
+        # Eq. (12) lifted: X[:, i+1] = live_i (A_L X[:, i] + B_L I_i) + x0 [i+1 = k]. Before
+        # interval k the states are pinned to zero, X[:, k] is the estimate, after it the
+        # dynamics hold; no row is ever empty, so no recompiling and no degenerate rows.
+        cons = [X[:, 0] == self.x0_at[:, 0], Icur >= self.i_lo, Icur <= self.i_hi]  # eq. (14)
+        for L, lf in lift.items():
+            idx = np.flatnonzero(steps == L)
+            step = lf["A"] @ X[:, idx] + lf["B"] @ cp.reshape(Icur[idx], (1, idx.size), order="F")
+            cons.append(
+                X[:, idx + 1] == cp.multiply(self.live_x[:, idx], step) + self.x0_at[:, idx + 1]
+            )
+        cons.append(cp.abs(X[0, :n] - self.sbar) <= self.trust)  # trust region on the SOC
+        # loss, eq. (13), scaled to order one: each sample stands for w seconds
+        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * steps.sum()  # a typical total [C]
+        log_w = np.log(sur.alpha1 * self._s_w / pb.dt / self._scale)
+        self._log_w = log_w
+        loss = cp.sum(cp.exp(sur.alpha2 * output("eta2") + log_w + self.log_live_s))
+        slack_terms = []
+        self._slacks = {}
+        for name, (lo, hi) in self.problem.output_bounds.items():
+            y = output(name)
+            # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
+            if hi is not None:
+                sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_hi")
+                cons.append(y <= hi + 0.01 * sl)  # eq. (15), softened
+                slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
+            if lo is not None:
+                sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_lo")
+                cons.append(y >= lo - 0.01 * sl)
+                slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
+        soc_slack = cp.Variable(nonneg=True, name="slack_soc_final")
+        cons.append(X[0, n] >= pb.soc_final - 0.001 * soc_slack)  # eq. (16), softened
+        penalty = self.penalty * (sum(slack_terms) + soc_slack)
+        self._prob = cp.Problem(cp.Minimize(loss + penalty), cons)
+        if not self._prob.is_dpp():  # pragma: no cover - a programming error
+            raise RuntimeError("the MPC subproblem is not DPP")
+        self._I, self._X, self._loss = Icur, X, loss
+        self._used = used
+
+    # ------------------------------------------------------------------
+    def _soc_samples(self, s_start, currents):
+        """SOC at interval starts (n+1) and at samples, from Coulomb counting."""
+        charge = np.concatenate([[0.0], np.cumsum(currents * self.steps * self.problem.dt)])
+        s_int = s_start + charge / self._cb
+        s_samp = (
+            s_int[self._s_int] + self._s_off * self.problem.dt * currents[self._s_int] / self._cb
+        )
+        return s_int, s_samp
+
+    def initial_guess(self, soc: float, k: int = 0) -> np.ndarray:
+        """A constant current from interval ``k`` that just reaches ``soc_final``."""
+        remaining = self.steps[k:].sum() * self.problem.dt
+        current = max(0.0, (self.problem.soc_final - soc) * self._cb / remaining)
+        if self.problem.i_max_A is not None:
+            current = min(current, self.problem.i_max_A)
+        out = np.zeros(self.problem.n_intervals)
+        out[k:] = max(current, self.problem.i_min_A)
+        return out
+
+    def _set_masks(self, x0, k):
+        pb, n = self.problem, self.problem.n_intervals
+        live = (np.arange(n) >= k).astype(float)
+        x0_at = np.zeros((self._X.shape[0], n + 1))
+        x0_at[:, k] = np.asarray(x0, dtype=float)
+        self.x0_at.value = x0_at
+        self.live_x.value = np.tile(live, (self._X.shape[0], 1))
+        self.live_s.value = live[self._s_int]
+        self.log_live_s.value = np.where(live[self._s_int] > 0, 0.0, -200.0)
+        # without i_max the solver still needs a finite box: 4C, far above any optimum
+        hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
+        self.i_lo.value = np.where(live > 0, pb.i_min_A, 0.0)
+        self.i_hi.value = np.where(live > 0, hi, 0.0)
+        return live
+
+    def _linearise(self, s_samp):
+        h, dh = self.surrogate.h(s_samp), self.surrogate.dh(s_samp)
+        for name in self._used:
+            o = OUTPUT_NAMES.index(name)
+            self.G[name].value = dh[:, o]
+            self.c[name].value = h[:, o] - dh[:, o] * s_samp
+
+    def _evaluate(self, x0, k, currents):
+        """The true (nonlinear-``h``) sampled objective and merit of ``currents``."""
+        n, nx = self.problem.n_intervals, self._X.shape[0]
+        X = np.zeros((nx, n + 1))
+        X[:, k] = x0
+        for i in range(k, n):
+            lf = self._lift[self.steps[i]]
+            X[:, i + 1] = lf["A"] @ X[:, i] + lf["B"][:, 0] * currents[i]
+        xs = X[:, :n].reshape(-1, order="F")
+        live = (self._s_int >= k).astype(float)
+        s_samp = self._Ps @ xs + self._Pi @ currents
+        h = self.surrogate.h(s_samp)
+
+        def out(name):
+            o = OUTPUT_NAMES.index(name)
+            return self._Mx[name] @ xs + self._Ni[name] @ currents + h[:, o]
+
+        loss = float(np.sum(live * np.exp(self.surrogate.alpha2 * out("eta2") + self._log_w)))
+        viol = 0.0
+        for name, (lo, hi) in self.problem.output_bounds.items():
+            y = out(name)
+            if hi is not None:
+                viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
+            if lo is not None:
+                viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
+        viol += max(0.0, self.problem.soc_final - X[0, n]) / 0.001
+        return loss, loss + self.penalty * viol
+
+    def plan(self, x0, k: int = 0, warm: np.ndarray | None = None) -> Plan:
+        """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
+
+        Parameters
+        ----------
+        x0 : array_like
+            Surrogate state ``[s; x_bar]`` at the start of interval ``k``.
+        k : int
+            First interval to decide (0 at the start of the charge).
+        warm : ndarray, optional
+            Currents to start the SCP from (e.g. the previous plan); default a
+            constant current that just reaches ``soc_final``.
+
+        Returns
+        -------
+        Plan
+        """
+        start = time.perf_counter()
+        n = self.problem.n_intervals
+        if not (isinstance(k, (int, np.integer)) and 0 <= k < n):
+            raise ValueError(f"k must be an interval index in [0, {n - 1}], got {k!r}")
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (self._X.shape[0],) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be {self._X.shape[0]} finite numbers, got shape {x0.shape}")
+        live = self._set_masks(x0, k)
+        guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
+        guess[:k] = 0.0
+        trust = self.trust_soc
+        status, iterations = "not solved", 0
+        best = guess
+        loss, merit = self._evaluate(x0, k, best)
+        solved_once = False
+        history = [
+            dict(iteration=0, trust=trust, move=0.0, merit=merit, accepted=True, status="guess")
+        ]
+        for iterations in range(1, self.max_iterations + 1):
+            s_int, s_samp = self._soc_samples(x0[0], best)
+            self._linearise(s_samp)
+            self.sbar.value = live * s_int[:n]
+            self.trust.value = trust
+            try:
+                with warnings.catch_warnings():  # an inaccurate solve shows in `status`
+                    warnings.simplefilter("ignore", UserWarning)
+                    self._prob.solve(solver=self.solver, warm_start=True, **self.solver_options)
+                status = self._prob.status
+            except cp.SolverError:
+                status = "solver_error"
+            if status not in ("optimal", "optimal_inaccurate"):
+                history.append(
+                    dict(
+                        iteration=iterations,
+                        trust=trust,
+                        move=0.0,
+                        merit=merit,
+                        accepted=False,
+                        status=status,
+                    )
+                )
+                if trust <= 10 * self.tol_soc:
+                    break
+                trust *= 0.5  # a smaller step is an easier subproblem
+                continue
+            solved_once = True
+            new = np.asarray(self._I.value, dtype=float)
+            new[:k] = 0.0
+            new_loss, new_merit = self._evaluate(x0, k, new)
+            s_new, _ = self._soc_samples(x0[0], new)
+            move = float(np.max(np.abs(s_new - s_int)))
+            accepted = new_merit <= merit * (1 + 1e-9)
+            history.append(
+                dict(
+                    iteration=iterations,
+                    trust=trust,
+                    move=move,
+                    merit=new_merit,
+                    accepted=bool(accepted),
+                    status=status,
+                )
+            )
+            if accepted:  # the true merit did not rise
+                gain = merit - new_merit
+                best, loss, merit = new, new_loss, new_merit
+                if move < self.tol_soc or gain < self.tol_merit * merit:
+                    break
+                trust = min(2.0 * trust, 0.25) if move > 0.5 * trust else trust
+            else:  # reject: the linearisation was trusted too far
+                trust = 0.5 * min(trust, move)
+                if trust < self.tol_soc:
+                    break
+        if solved_once and status not in ("optimal", "optimal_inaccurate"):
+            status = "optimal_inaccurate"  # the last accepted iterate came from a solve
+        cost = loss * self._scale / 3600.0
+        predicted = self._predict(x0, k, best)
+        return Plan(
+            k=int(k),
+            currents=best,
+            steps=self.steps.copy(),
+            predicted=predicted,
+            q_loss_Ah=float(predicted.q_loss[-1]),
+            cost=cost,
+            violation=self._violations(predicted),
+            iterations=iterations,
+            status=status,
+            solve_time_s=time.perf_counter() - start,
+            history=tuple(history),
+        )
+
+    def _predict(self, x0, k, currents):
+        """The surrogate's exact 1-s prediction of the remaining intervals."""
+        return self.surrogate.simulate(np.repeat(currents[k:], self.steps[k:]), x0=x0)
+
+    def _violations(self, traj) -> dict:
+        out = {}
+        for name, (lo, hi) in self.problem.output_bounds.items():
+            y = getattr(traj, name)[1:]
+            v = 0.0
+            if hi is not None:
+                v = max(v, float(np.max(y - hi)))
+            if lo is not None:
+                v = max(v, float(np.max(lo - y)))
+            out[name] = max(v, 0.0)
+        out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))
+        return out

@@ -1,0 +1,304 @@
+"""An independent solution of the sampled OCP, eqs. (13)-(16), with CasADi and IPOPT.
+
+This is the yardstick for :class:`agecharge_edu.mpc.ShrinkingHorizonMPC`: the same
+optimal control problem (the same currents, quadrature points, bounds and final
+SOC, see :func:`agecharge_edu.mpc.quadrature`), but built independently of the
+MPC's lifting, linearisation and slacks:
+
+* the outputs at the sample points come from simulating the 1-s surrogate with a
+  unit pulse in each interval (single shooting), not from the lifted matrices;
+* ``h(s)`` is the surrogate's own cubic spline, rewritten exactly as a CasADi
+  B-spline (:func:`casadi_h`), so IPOPT sees the same nonlinearity with exact
+  first and second derivatives;
+* the output bounds and the final SOC are hard constraints.
+
+:func:`evaluate` measures any current profile on this sampled OCP with numpy and
+``Surrogate.simulate``, so that both solutions are judged by a third party.
+
+CasADi is a test extra (``pip install ".[test]"``); it is imported on first use.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dfn import OUTPUT_NAMES
+from .mpc import ChargingProblem, quadrature
+from .surrogate import Surrogate
+
+__all__ = ["IpoptOCP", "ReferenceSolution", "casadi_h", "evaluate", "sample_maps", "solve_ipopt"]
+
+
+def _casadi():
+    try:
+        import casadi
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("the IPOPT reference needs CasADi: pip install casadi") from exc
+    return casadi
+
+
+def casadi_h(surrogate: Surrogate):
+    """``h(s)`` of ``surrogate`` as a CasADi function ``s -> (6,)``, exactly.
+
+    The surrogate's ``scipy`` cubic spline is converted to its B-spline form
+    (knots and coefficients, per output) and handed to ``casadi.bspline``; the two
+    agree to rounding inside the SOC grid.
+    """
+    from scipy.interpolate import BSpline, CubicSpline
+
+    ca = _casadi()
+    columns = [
+        BSpline.from_power_basis(CubicSpline(surrogate.soc_grid, surrogate.h_grid[:, j]))
+        for j in range(surrogate.h_grid.shape[1])
+    ]
+    knots = columns[0].t
+    coeffs = np.stack([b.c for b in columns], axis=1)  # (n_coeffs, n_outputs)
+    s = ca.MX.sym("s")
+    m = coeffs.shape[1]
+    return ca.Function(
+        "h", [s], [ca.bspline(s, ca.DM(coeffs.reshape(-1)), [list(knots)], [3], m, {})]
+    )
+
+
+def sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
+    """Affine maps from the currents to the outputs at the sample points.
+
+    By simulating the 1-s surrogate (eq. 12) from ``x0`` at the start of interval
+    ``k``, and with a unit current in each interval.
+
+    Returns
+    -------
+    dict
+        ``lin`` (ns, 6, n) and ``off`` (ns, 6): ``y - h(s)`` at sample ``j`` is
+        ``lin[j] @ I + off[j]``; ``soc_lin`` (ns, n), ``soc_off`` (ns,): the SOC
+        at the sample; ``final_lin`` (n,), ``final_off``: the final SOC; ``live``
+        (ns,) marks samples in intervals ``>= k``; ``weight_s`` (ns,).
+    """
+    m = surrogate.model
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
+    steps = problem.interval_steps()
+    n, nx = steps.size, A.shape[0]
+    interval, offset, weight = quadrature(problem)
+    starts = np.concatenate([[0], np.cumsum(steps)])
+    sample_step = starts[interval] + offset  # the global step of each sample
+    ns = sample_step.size
+    lin, off = np.zeros((ns, C.shape[0], n)), np.zeros((ns, C.shape[0]))
+    soc_lin, soc_off = np.zeros((ns, n)), np.zeros(ns)
+    X = np.zeros((nx, n))  # state response to a unit current in each interval
+    x = np.asarray(x0, dtype=float).copy()  # free response
+    order = np.argsort(sample_step, kind="stable")
+    pos = int(np.searchsorted(sample_step[order], starts[k]))  # skip elapsed samples
+    for t in range(starts[k], starts[-1]):
+        i = np.searchsorted(starts, t, side="right") - 1  # interval of step t
+        while pos < ns and sample_step[order[pos]] == t:
+            j = order[pos]
+            lin[j] = C @ X
+            lin[j, :, i] += D[:, 0]
+            off[j] = C @ x
+            soc_lin[j], soc_off[j] = X[0], x[0]
+            pos += 1
+        X = A @ X
+        X[:, i] += B[:, 0]
+        x = A @ x
+    live = interval >= k
+    return dict(
+        lin=lin,
+        off=off,
+        soc_lin=soc_lin,
+        soc_off=soc_off,
+        final_lin=X[0].copy(),
+        final_off=float(x[0]),
+        live=live,
+        weight_s=weight,
+    )
+
+
+def evaluate(surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, k: int = 0) -> dict:
+    """Cost and constraint values of ``currents`` on the sampled OCP (numpy only).
+
+    Parameters
+    ----------
+    currents : array_like, (n,)
+        Current per interval [A]; entries before ``k`` are ignored.
+    x0 : array_like, optional
+        Surrogate state at the start of interval ``k`` (default: rest at ``soc0``).
+
+    Returns
+    -------
+    dict
+        ``cost_Ah`` (eq. 13 at the samples), ``outputs`` ``{name: (ns_live,)}``,
+        ``final_soc``, and ``violation``: the largest violation of each output
+        bound, of the current bounds and of the final SOC (0 when met).
+    """
+    currents = np.asarray(currents, dtype=float)
+    steps = problem.interval_steps()
+    if currents.shape != steps.shape:
+        raise ValueError(
+            f"currents must have one entry per interval ({steps.size}), got {currents.shape}"
+        )
+    if x0 is None:
+        x0 = np.zeros(surrogate.model.nstates)
+        x0[0] = problem.soc0
+    interval, offset, weight = quadrature(problem)
+    starts = np.concatenate([[0], np.cumsum(steps)])
+    traj = surrogate.simulate(np.repeat(currents[k:], steps[k:]), x0=x0)
+    live = interval >= k
+    rows = starts[interval[live]] - starts[k] + offset[live] + 1
+    eta2 = traj.eta2[rows]
+    cost = float(np.sum(weight[live] / problem.dt * surrogate.loss_per_step_C(eta2))) / 3600.0
+    outputs = {name: getattr(traj, name)[rows] for name in OUTPUT_NAMES}
+    violation = {}
+    for name, (lo, hi) in problem.output_bounds.items():
+        y = outputs[name]
+        v = 0.0 if hi is None else float(np.max(y - hi))
+        v = v if lo is None else max(v, float(np.max(lo - y)))
+        violation[name] = max(v, 0.0)
+    hi = np.inf if problem.i_max_A is None else problem.i_max_A
+    violation["current"] = max(
+        0.0, float(np.max(problem.i_min_A - currents[k:])), float(np.max(currents[k:] - hi))
+    )
+    violation["soc_final"] = max(0.0, problem.soc_final - float(traj.soc[-1]))
+    return dict(cost_Ah=cost, outputs=outputs, final_soc=float(traj.soc[-1]), violation=violation)
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceSolution:
+    """IPOPT's solution of the sampled OCP.
+
+    Attributes
+    ----------
+    currents : ndarray, (n,)
+        Current per interval [A] (zero before ``k``).
+    cost_Ah : float
+        The sampled loss of eq. (13) at the solution [A h].
+    status : str
+        IPOPT's return status.
+    iterations : int
+    solve_time_s : float
+        Wall time of ``nlpsol`` (building the problem excluded).
+    """
+
+    currents: np.ndarray
+    cost_Ah: float
+    status: str
+    iterations: int
+    solve_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        """True when IPOPT reports success."""
+        return self.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class IpoptOCP:
+    """The sampled OCP from interval ``k`` and state ``x0``, built once for IPOPT.
+
+    Parameters
+    ----------
+    surrogate, problem
+        As for the MPC.
+    x0 : array_like, optional
+        State at the start of interval ``k`` (default rest at ``problem.soc0``).
+    k : int
+        First interval to decide.
+    tol : float
+        IPOPT's ``tol`` and ``constr_viol_tol``.
+    """
+
+    def __init__(
+        self,
+        surrogate: Surrogate,
+        problem: ChargingProblem,
+        x0=None,
+        k: int = 0,
+        tol: float = 1e-10,
+    ):
+        ca = _casadi()
+        if x0 is None:
+            x0 = np.zeros(surrogate.model.nstates)
+            x0[0] = problem.soc0
+        self.problem, self.k, self._cap = problem, int(k), surrogate.capacity_Ah
+        maps = sample_maps(surrogate, problem, x0, k)
+        live = maps["live"]
+        n = problem.n_intervals
+        nl = n - self.k
+        cur = ca.MX.sym("I", nl)
+        lin = maps["lin"][live][:, :, self.k :]
+        off = maps["off"][live]
+        soc = ca.mtimes(ca.DM(maps["soc_lin"][live][:, self.k :]), cur) + ca.DM(
+            maps["soc_off"][live]
+        )
+        h = casadi_h(surrogate).map(int(live.sum()))(soc.T).T  # (ns_live, 6)
+        y = {}
+        for o, name in enumerate(OUTPUT_NAMES):
+            y[name] = ca.mtimes(ca.DM(lin[:, o, :]), cur) + ca.DM(off[:, o]) + h[:, o]
+        w = maps["weight_s"][live] / problem.dt * surrogate.alpha1 / 3600.0  # A h per unit exp
+        self._scale = float(np.sum(w) * np.exp(surrogate.alpha2 * -0.35))
+        cost = ca.dot(ca.DM(w / self._scale), ca.exp(surrogate.alpha2 * y["eta2"]))
+        g, lbg, ubg = [], [], []
+        for name, (lo, hi) in problem.output_bounds.items():
+            g.append(y[name])
+            size = y[name].shape[0]
+            lbg.append(np.full(size, -np.inf if lo is None else lo))
+            ubg.append(np.full(size, np.inf if hi is None else hi))
+        g.append(ca.dot(ca.DM(maps["final_lin"][self.k :]), cur) + maps["final_off"])
+        lbg.append([problem.soc_final])
+        ubg.append([np.inf])
+        opts = {
+            "ipopt.tol": tol,
+            "ipopt.constr_viol_tol": tol,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": 500,
+        }
+        self._solver = ca.nlpsol("ocp", "ipopt", {"x": cur, "f": cost, "g": ca.vertcat(*g)}, opts)
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+        hi = np.inf if problem.i_max_A is None else problem.i_max_A
+        self._lbx, self._ubx = np.full(nl, problem.i_min_A), np.full(nl, hi)
+        self._lam_g = None
+
+    def solve(self, warm=None, warm_duals: bool = False) -> ReferenceSolution:
+        """Solve from ``warm`` currents (n,), default a constant current.
+
+        ``warm_duals=True`` also reuses the multipliers of the previous solve.
+        """
+        pb, k = self.problem, self.k
+        if warm is None:
+            guess = np.full(
+                pb.n_intervals - k, (pb.soc_final - pb.soc0) * self._cap * 3600.0 / pb.t_final_s
+            )
+        else:
+            guess = np.asarray(warm, dtype=float)[k:]
+        args = dict(x0=guess, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        if warm_duals and self._lam_g is not None:
+            args.update(lam_g0=self._lam_g, lam_x0=self._lam_x)
+        start = time.perf_counter()
+        sol = self._solver(**args)
+        elapsed = time.perf_counter() - start
+        stats = self._solver.stats()
+        self._lam_g, self._lam_x = np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
+        currents = np.zeros(pb.n_intervals)
+        currents[k:] = np.array(sol["x"]).ravel()
+        return ReferenceSolution(
+            currents=currents,
+            cost_Ah=float(sol["f"]) * self._scale,
+            status=str(stats["return_status"]),
+            iterations=int(stats["iter_count"]),
+            solve_time_s=elapsed,
+        )
+
+
+def solve_ipopt(
+    surrogate: Surrogate,
+    problem: ChargingProblem,
+    x0=None,
+    k: int = 0,
+    warm=None,
+    tol: float = 1e-10,
+) -> ReferenceSolution:
+    """Build :class:`IpoptOCP` and solve it once (see there)."""
+    return IpoptOCP(surrogate, problem, x0=x0, k=k, tol=tol).solve(warm)

@@ -1,0 +1,117 @@
+"""Closed loop (Fig. 2) and open loop on the DFN plant (paper §4.4)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agecharge_edu.experiments import closed_loop, offline_surrogate, protocol_charge
+from agecharge_edu.mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return ChargingProblem(67 * 60.0)
+
+
+@pytest.fixture(scope="module")
+def cccv(plant, problem):
+    return protocol_charge(plant, problem, "cccv")
+
+
+@pytest.fixture(scope="module")
+def offline(plant, surrogate, problem):
+    return offline_surrogate(plant, surrogate, problem)
+
+
+@pytest.fixture(scope="module")
+def closed(plant, surrogate, problem):
+    return closed_loop(plant, surrogate, problem, gamma=0.999)
+
+
+def test_offline_plan_charges_the_dfn_with_less_loss_than_cccv(offline, cccv, plant):
+    assert offline.final_soc == pytest.approx(0.9, abs=0.005)
+    assert offline.charge_time_s == pytest.approx(67 * 60.0)
+    assert offline.q_loss_Ah < 0.95 * cccv.q_loss_Ah
+    # the plan respects the bounds on the surrogate, by construction
+    assert max(offline.first_plan.violation.values()) < 1e-3
+
+
+def test_closed_loop_charges_the_dfn(closed, cccv, problem):
+    traj = closed.trajectory
+    assert closed.fallbacks == 0
+    assert closed.plan_times_s.size == problem.n_intervals
+    assert traj.time[-1] == pytest.approx(problem.t_final_s)
+    assert closed.final_soc > 0.88  # the surrogate's SOC bias leaves ~1 % short
+    assert closed.q_loss_Ah < 0.95 * cccv.q_loss_Ah
+    # the applied current is piecewise constant over the intervals (zero-order hold)
+    steps = problem.interval_steps()
+    per_interval = np.split(traj.current[1:], np.cumsum(steps)[:-1])
+    assert all(np.ptp(c) == 0.0 for c in per_interval)
+    # the observer tracks the DFN's SOC
+    assert closed.soc_rmse < 0.03
+    assert closed.voltage_rmse < 5e-3
+    # violations of the DFN's bounds are reported, small, and positive only when real
+    assert set(closed.max_violation) == set(problem.output_bounds)
+    assert closed.max_violation["voltage"] == pytest.approx(
+        max(0.0, traj.voltage.max() - 4.2), abs=1e-12
+    )
+    assert closed.max_violation["voltage"] < 0.03
+
+
+def test_closed_loop_summary_and_json(closed, plant, tmp_path):
+    path = tmp_path / "cl.json"
+    closed.to_json(path, plant.capacity_Ah)
+    data = json.loads(path.read_text())
+    assert data["summary"]["strategy"] == "closed-loop"
+    assert data["summary"]["q_loss_Ah"] == pytest.approx(closed.q_loss_Ah)
+    assert len(data["current_A"]) == closed.trajectory.time.size
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+class _FlakyMPC(ShrinkingHorizonMPC):
+    """Fails (raises, or returns an unsolved plan) at chosen intervals."""
+
+    fail_at = {2: "raise", 3: "status"}
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.plans = {}
+
+    def plan(self, x0, k=0, warm=None):
+        mode = self.fail_at.get(k)
+        if mode == "raise":
+            raise ArithmeticError("solver blew up")
+        result = super().plan(x0, k, warm)
+        self.plans[k] = result
+        if mode == "status":
+            fields = {f: getattr(result, f) for f in Plan.__dataclass_fields__}
+            fields["status"] = "infeasible"
+            return Plan(**fields)
+        return result
+
+
+def test_failed_plans_fall_back_to_the_previous_plan(plant, surrogate):
+    problem = ChargingProblem(10 * 60.0, soc0=0.3, soc_final=0.4, n_intervals=6)
+    mpc = _FlakyMPC(surrogate, problem)
+    result = closed_loop(plant, surrogate, problem, mpc=mpc)
+    assert result.fallbacks == 2
+    assert result.final_soc == pytest.approx(0.4, abs=0.02)  # surrogate SOC bias
+    current = result.trajectory.current[1:]
+    steps = problem.interval_steps()
+    starts = np.concatenate([[0], np.cumsum(steps)])
+    # intervals 2 and 3 apply what the plan of interval 1 said for them
+    for i in (2, 3):
+        assert current[starts[i]] == mpc.plans[1].currents[i]
+    assert current[starts[4]] == mpc.plans[4].currents[4]
+
+
+def test_closed_loop_rejects_a_planner_for_another_problem(plant, surrogate, problem):
+    other = ShrinkingHorizonMPC(surrogate, ChargingProblem(80 * 60.0))
+    with pytest.raises(ValueError, match="another problem"):
+        closed_loop(plant, surrogate, problem, mpc=other)
+
+
+def test_protocol_charge_rejects_unknown_protocols(plant, problem):
+    with pytest.raises(ValueError, match="protocol"):
+        protocol_charge(plant, problem, "pulse")

@@ -1,0 +1,229 @@
+"""The shrinking-horizon MPC (paper §3.1): problem checks, DPP, optimality against IPOPT."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agecharge_edu.mpc import (
+    ChargingProblem,
+    InfeasibleProblemError,
+    ShrinkingHorizonMPC,
+    default_output_bounds,
+    quadrature,
+)
+from agecharge_edu.ocp_reference import IpoptOCP, casadi_h, evaluate, sample_maps
+
+NOMINAL_AH = 5.0  # the Chen2020 cell's nominal capacity: 1C = 5 A
+
+
+def rest(surrogate, soc):
+    x0 = np.zeros(surrogate.model.nstates)
+    x0[0] = soc
+    return x0
+
+
+@pytest.fixture(scope="module")
+def planners(surrogate):
+    """The two settings of the optimality check, each planned once from rest."""
+    out = {}
+    for key, i_max in (("67min", None), ("90min-1C", NOMINAL_AH)):
+        t_f = 67 * 60.0 if i_max is None else 90 * 60.0
+        problem = ChargingProblem(t_f, i_max_A=i_max)
+        mpc = ShrinkingHorizonMPC(surrogate, problem)
+        out[key] = (problem, mpc, mpc.plan(rest(surrogate, problem.soc0)))
+    return out
+
+
+# --- the problem ---------------------------------------------------------------
+def test_soc_final_below_soc0_fails_before_any_solve():
+    with pytest.raises(InfeasibleProblemError, match="soc_final"):
+        ChargingProblem(3600.0, soc0=0.5, soc_final=0.5)
+
+
+def test_unreachable_soc_final_names_the_minimum_time(surrogate):
+    # 0.7 of 5.15 Ah at 1C (5 A) needs 43.3 min
+    problem = ChargingProblem(40 * 60.0, i_max_A=NOMINAL_AH)
+    with pytest.raises(InfeasibleProblemError, match=r"minimum time is 43\.\d min"):
+        ShrinkingHorizonMPC(surrogate, problem)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(t_final_s=float("nan")), "t_final_s"),
+        (dict(t_final_s=3600.0, soc0=-0.1), "soc0"),
+        (dict(t_final_s=3600.0, n_intervals=0), "n_intervals"),
+        (dict(t_final_s=50.0), "t_final_s"),
+        (dict(t_final_s=3600.0, i_min_A=2.0, i_max_A=1.0), "i_max_A"),
+        (dict(t_final_s=3600.0, output_bounds={"temperature": (None, 1.0)}), "temperature"),
+        (dict(t_final_s=3600.0, output_bounds={"ce0": (1.2, 0.8)}), "ce0"),
+        (dict(t_final_s=3600.0, samples_per_interval=0), "samples_per_interval"),
+    ],
+)
+def test_bad_problem_arguments_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ChargingProblem(**kwargs)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    t_final=st.integers(min_value=600, max_value=9000),
+    n=st.integers(min_value=1, max_value=150),
+    q=st.integers(min_value=1, max_value=4),
+)
+def test_intervals_and_quadrature_partition_the_charge(t_final, n, q):
+    if t_final < n:
+        return
+    problem = ChargingProblem(float(t_final), n_intervals=n, samples_per_interval=q)
+    steps = problem.interval_steps()
+    assert steps.sum() == t_final and steps.min() >= 1 and steps.max() - steps.min() <= 1
+    interval, offset, weight = quadrature(problem)
+    assert weight.sum() == pytest.approx(t_final)
+    assert np.all(offset >= 0) and np.all(offset < steps[interval])
+
+
+def test_default_bounds_are_the_paper_ones_that_mean_something():
+    assert default_output_bounds() == {"voltage": (None, 4.2), "sn_surf": (None, 0.93)}
+
+
+# --- the convex subproblem --------------------------------------------------------
+def test_subproblem_is_dpp_and_never_rebuilt(surrogate, planners):
+    problem, mpc, first = planners["67min"]
+    prob = mpc._prob
+    assert prob.is_dpp() and prob.is_dcp(dpp=True)
+    assert cp.exp in prob.objective.atoms()  # the exponential cost is kept exact
+    # a re-plan later in the charge, from the plan's own prediction, on the same problem
+    k = 50
+    row = int(first.steps[:k].sum())
+    x_k = _state_at(surrogate, first, row)
+    again = mpc.plan(x_k, k, warm=first.currents)
+    assert mpc._prob is prob
+    assert np.all(again.currents[:k] == 0.0)
+    assert again.predicted.soc[-1] >= problem.soc_final - 1e-6
+
+
+def _state_at(surrogate, plan, row):
+    """The surrogate state after ``row`` steps of ``plan`` (exact 1-s recursion)."""
+    m = surrogate.model
+    A, B = np.asarray(m.A), np.asarray(m.B)[:, 0]
+    x = rest(surrogate, plan.predicted.soc[0])
+    for cur in np.repeat(plan.currents, plan.steps)[:row]:
+        x = A @ x + B * cur
+    return x
+
+
+def test_principle_of_optimality_the_tail_of_a_plan_is_the_replan(surrogate, planners):
+    """Re-planning at k from the predicted state gives the remaining plan back."""
+    problem, mpc, first = planners["67min"]
+    k = 40
+    x_k = _state_at(surrogate, first, int(first.steps[:k].sum()))
+    tail = mpc.plan(x_k, k)  # cold: from a constant current, not from the answer
+    full = evaluate(surrogate, problem, first.currents, x0=x_k, k=k)
+    again = evaluate(surrogate, problem, tail.currents, x0=x_k, k=k)
+    assert again["cost_Ah"] == pytest.approx(full["cost_Ah"], rel=2e-3)
+    assert np.max(np.abs(tail.currents[k:] - first.currents[k:])) < 0.1  # A, of ~5 A
+
+
+def test_lifting_matches_the_one_second_simulation(surrogate, planners):
+    """The plan's sampled cost (lifted matrices) equals an independent evaluation."""
+    problem, mpc, plan = planners["67min"]
+    check = evaluate(surrogate, problem, plan.currents)
+    assert plan.cost == pytest.approx(check["cost_Ah"], rel=1e-9)
+    # and the sampled cost is a good quadrature of the 1-s loss of eq. (13)
+    assert plan.cost == pytest.approx(plan.q_loss_Ah, rel=2e-3)
+
+
+def test_casadi_h_is_the_surrogate_spline(surrogate):
+    h = casadi_h(surrogate)
+    for s in np.linspace(0.0, 1.0, 57):
+        np.testing.assert_allclose(np.array(h(s)).ravel(), surrogate.h(s), atol=1e-12)
+
+
+def test_sample_maps_reproduce_a_simulation(surrogate):
+    problem = ChargingProblem(1200.0, n_intervals=12, samples_per_interval=3)
+    rng = np.random.default_rng(3)
+    currents = rng.uniform(0.0, 10.0, 12)
+    x0 = rest(surrogate, 0.4)
+    x0[1:] = rng.normal(0, 1e-3, x0.size - 1)
+    k = 4
+    maps = sample_maps(surrogate, problem, x0, k)
+    live = maps["live"]
+    soc = maps["soc_lin"][live] @ currents + maps["soc_off"][live]
+    eta2 = maps["lin"][live][:, 1] @ currents + maps["off"][live][:, 1] + surrogate.h(soc)[:, 1]
+    direct = evaluate(surrogate, problem, currents, x0=x0, k=k)
+    np.testing.assert_allclose(eta2, direct["outputs"]["eta2"], atol=1e-12)
+
+
+# --- optimality: SCP against IPOPT on the same OCP -----------------------------------
+@pytest.mark.parametrize("key", ["67min", "90min-1C"])
+def test_scp_reaches_the_ipopt_optimum(surrogate, planners, key):
+    problem, mpc, plan = planners[key]
+    reference = IpoptOCP(surrogate, problem).solve()
+    assert reference.ok, reference.status
+    ours, theirs = (evaluate(surrogate, problem, c) for c in (plan.currents, reference.currents))
+    assert ours["cost_Ah"] == pytest.approx(theirs["cost_Ah"], rel=5e-3)
+    assert ours["cost_Ah"] >= theirs["cost_Ah"] * (1 - 1e-6)  # IPOPT is tight
+    for name, value in ours["violation"].items():
+        assert value <= 1e-6, (name, value)
+    for name, value in theirs["violation"].items():
+        assert value <= 1e-6, (name, value)
+    if problem.i_max_A is not None:  # the cap is active in the 90-min, 1C optimum
+        assert plan.currents.max() == pytest.approx(problem.i_max_A, abs=1e-4)
+
+
+def test_a_bound_is_active_at_60_min(surrogate):
+    problem = ChargingProblem(60 * 60.0)
+    plan = ShrinkingHorizonMPC(surrogate, problem).plan(rest(surrogate, 0.2))
+    out = evaluate(surrogate, problem, plan.currents)
+    margins = {
+        name: hi - out["outputs"][name].max() for name, (_, hi) in problem.output_bounds.items()
+    }
+    assert min(margins.values()) < 1e-4, margins
+    assert max(out["violation"].values()) <= 1e-6
+
+
+@pytest.mark.parametrize("minutes", [60, 80, 100, 120, 140])
+def test_every_charge_time_from_60_to_140_min_is_feasible(surrogate, minutes):
+    problem = ChargingProblem(minutes * 60.0)
+    plan = ShrinkingHorizonMPC(surrogate, problem).plan(rest(surrogate, 0.2))
+    assert plan.ok
+    out = evaluate(surrogate, problem, plan.currents)
+    assert max(out["violation"].values()) <= 1e-6, out["violation"]
+
+
+def test_longer_charges_lose_less(planners, surrogate):
+    losses = [
+        ShrinkingHorizonMPC(surrogate, ChargingProblem(m * 60.0)).plan(rest(surrogate, 0.2)).cost
+        for m in (60, 90, 120)
+    ]
+    assert losses[0] > losses[1] > losses[2]
+
+
+def test_an_impossible_state_is_softened_and_reported(surrogate):
+    """Mid-charge at SOC 0.5 with 10 intervals left at 1C: SOC 0.9 is out of reach."""
+    problem = ChargingProblem(90 * 60.0, i_max_A=NOMINAL_AH)
+    mpc = ShrinkingHorizonMPC(surrogate, problem)
+    plan = mpc.plan(rest(surrogate, 0.5), k=90)
+    assert plan.ok
+    assert plan.violation["soc_final"] > 0.2
+    np.testing.assert_allclose(plan.currents[90:], NOMINAL_AH, atol=1e-3)
+
+
+def test_plan_rejects_bad_input(planners):
+    _, mpc, _ = planners["67min"]
+    x0 = np.zeros(mpc._X.shape[0])
+    with pytest.raises(ValueError, match="k must be"):
+        mpc.plan(x0, k=100)
+    with pytest.raises(ValueError, match="x0 must be"):
+        mpc.plan(np.full(x0.size, np.nan))
+    with pytest.raises(ValueError, match="x0 must be"):
+        mpc.plan(x0[:3])
+
+
+def test_history_records_accepted_descent(planners):
+    _, _, plan = planners["67min"]
+    merits = [h["merit"] for h in plan.history if h["accepted"]]
+    assert len(plan.history) == plan.iterations + 1
+    assert all(b <= a * (1 + 1e-9) for a, b in zip(merits, merits[1:], strict=False))
