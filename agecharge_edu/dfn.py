@@ -894,39 +894,25 @@ class DFN:
         )
         return self._outputs(state, state.z, css_n, css_p)
 
-    def linearize(self, soc: float, dt: float = 1.0):
-        """The discretised plant linearised at rest at ``soc``, as a ``control.StateSpace``.
+    def _tangent(self, z, ctx):
+        """Derivatives of one implicit-Euler step at its converged unknowns ``z``.
 
-        The implicit-Euler step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns
-        ``z``, then ``x_{k+1} = f(x_k, z)`` for the differential states ``x``
-        (particle shells and electrolyte). The implicit function theorem with the
-        analytical Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``, hence
-        ``x_{k+1} = A x_k + B I_k`` and ``y_k = C x_k + D I_k`` for the six outputs
-        at the end of the step: the time convention of the surrogate's eq. (12).
-
-        Parameters
-        ----------
-        soc : float
-            SOC of the rest state.
-        dt : float
-            Step [s].
+        The step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns, then
+        ``x_{k+1} = f(x_k, z)`` for the differential states ``x`` (negative shells,
+        positive shells, ``c_e``). The implicit function theorem with the analytic
+        Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``.
 
         Returns
         -------
-        control.StateSpace
-            Discrete with sampling time ``dt``; states: the negative shells, the
-            positive shells, then ``c_e``.
+        AB : ndarray, (n_x, n_x + 1)
+            ``[dx_{k+1}/dx_k, dx_{k+1}/dI_k]``.
+        CD : ndarray, (6, n_x + 1)
+            Derivatives of the six outputs at the end of the step.
+        dq : ndarray, (n_x + 1,)
+            Derivative of the step's capacity loss increment [A h] (eq. 7).
         """
-        import control
-
-        self._check_soc(soc)
-        dt = self._check_dt(dt)
-        state = self.initial_state(soc)
-        ctx = self._context(state, dt)
-        z, info = self._newton(state.z, ctx, 0.0, None, None)
-        if z is None:
-            raise PlantError(f"no rest solution at SOC {soc}: {info}", 0.0, "Newton iteration")
         J = self._jacobian(z, ctx)
+        dt = ctx["dt"]
         sl, nn, np_, n, o = self._sl, self._nn, self._np, self._nx, self._o
         neg, pos = self.cell.negative, self.cell.positive
         (GnT, gn, pn, qn), (GpT, gp, pp, qp) = self._particles(dt)
@@ -989,6 +975,44 @@ class DFN:
         c_avg = float(np.sum(self._eps * self._dx * ce) / np.sum(self._eps * self._dx))
         CD[4] = sens[0] / c_avg
         CD[5] = sens[n - 1] / c_avg
+        # eq. (7): dq = -dt A sum(a dx i2) / 3600, with d i2 = g2 d dphi
+        w = self.cell.electrode_area_m2 * self._a[:nn] * self._dx[:nn]
+        dq = -dt * (w * g2) @ d_dphi / 3600.0
+        return AB, CD, dq
+
+    def linearize(self, soc: float, dt: float = 1.0):
+        """The discretised plant linearised at rest at ``soc``, as a ``control.StateSpace``.
+
+        The implicit-Euler step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns
+        ``z``, then ``x_{k+1} = f(x_k, z)`` for the differential states ``x``
+        (particle shells and electrolyte). The implicit function theorem with the
+        analytical Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``, hence
+        ``x_{k+1} = A x_k + B I_k`` and ``y_k = C x_k + D I_k`` for the six outputs
+        at the end of the step: the time convention of the surrogate's eq. (12).
+
+        Parameters
+        ----------
+        soc : float
+            SOC of the rest state.
+        dt : float
+            Step [s].
+
+        Returns
+        -------
+        control.StateSpace
+            Discrete with sampling time ``dt``; states: the negative shells, the
+            positive shells, then ``c_e``.
+        """
+        import control
+
+        self._check_soc(soc)
+        dt = self._check_dt(dt)
+        state = self.initial_state(soc)
+        ctx = self._context(state, dt)
+        z, info = self._newton(state.z, ctx, 0.0, None, None)
+        if z is None:
+            raise PlantError(f"no rest solution at SOC {soc}: {info}", 0.0, "Newton iteration")
+        AB, CD, _ = self._tangent(z, ctx)
         return control.ss(
             AB[:, :-1],
             AB[:, -1:],

@@ -16,7 +16,7 @@ import json
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -61,6 +61,8 @@ class ChargeResult:
     fallbacks : int
         Plans that failed and were replaced by the previous plan.
     first_plan : Plan or None
+    info : dict
+        Strategy-specific details (e.g. the offline DFN optimiser's status).
     """
 
     strategy: str
@@ -77,6 +79,7 @@ class ChargeResult:
     plan_times_s: np.ndarray
     fallbacks: int
     first_plan: Plan | None
+    info: dict = field(default_factory=dict)
 
     # the names of EstimationResult, so that plot_estimates draws Figs. 5-6 in closed loop
     @property
@@ -391,11 +394,12 @@ def current_profiles(
     Returns
     -------
     list of ChargeResult
-        The offline surrogate charge first, then one closed loop per ``gamma``; one
-        planner (built once) serves them all.
+        The offline surrogate charge first, then one closed loop per ``gamma``, each
+        with its own planner (as in the sweep, so the numbers agree).
     """
     problem = ChargingProblem(t_final_s, n_intervals=n_intervals, i_max_A=i_max_A)
-    mpc = ShrinkingHorizonMPC(surrogate, problem)
-    results = [offline_surrogate(plant, surrogate, problem, mpc=mpc)]
-    results += [closed_loop(plant, surrogate, problem, gamma=g, mpc=mpc) for g in gammas]
+    # a fresh planner per charge: the solver's cached state must not couple the charges
+    # (with gamma = 0.995 the loop is sensitive to the last bits of a solve)
+    results = [offline_surrogate(plant, surrogate, problem)]
+    results += [closed_loop(plant, surrogate, problem, gamma=g) for g in gammas]
     return results

@@ -17,6 +17,7 @@ __all__ = [
     "plot_excitation",
     "plot_mesh_study",
     "plot_nyquist_impedance",
+    "plot_pareto",
     "plot_static_map",
     "plot_step",
     "plot_tradeoff",
@@ -396,3 +397,53 @@ def plot_current_profiles(results, nominal_capacity_Ah, ax=None, title=None):
     if title:
         ax.set_title(title, fontsize=10)
     return ax
+
+
+_STYLE = {
+    "cccv": dict(color="k", ls="--", marker="s"),
+    "mscc": dict(color="0.45", ls="--", marker="D"),
+    "offline-surrogate": dict(color="tab:orange", marker="^"),
+    "offline-dfn": dict(color="tab:purple", marker="v"),
+    "offline-dfn-star": dict(color="tab:pink", ls=":", marker="*"),
+}
+_GAMMA_COLOR = {1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"}
+
+
+def plot_pareto(table, axes=None, unit="mAh"):
+    """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The sweep's rows (:func:`agecharge_edu.sweep.pareto`); rows whose status is
+        not ``"ok"`` are left out.
+    axes : sequence of Axes, optional
+        One per scenario.
+    unit : {"mAh", "%"}
+    """
+    plt = _plt()
+    if unit not in ("mAh", "%"):
+        raise ValueError(f"unit must be 'mAh' or '%', got {unit!r}")
+    ok = table[table["status"] == "ok"]
+    scenarios = list(dict.fromkeys(table["scenario"]))
+    if axes is None:
+        _, axes = plt.subplots(1, len(scenarios), figsize=(6 * len(scenarios), 4.5), sharey=True,
+                               constrained_layout=True, squeeze=False)
+    axes = np.asarray(axes).ravel()
+    for ax, scenario in zip(axes, scenarios, strict=False):
+        part = ok[ok["scenario"] == scenario]
+        for (strategy, gamma), grp in part.groupby(["strategy", part["gamma"].fillna(-1.0)], sort=False):
+            grp = grp.sort_values("t_final_min")
+            y = 1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]
+            if strategy == "closed-loop":
+                style = dict(color=_GAMMA_COLOR.get(gamma, None), marker="o")
+                label = f"closed loop, gamma = {gamma:g}"
+            else:
+                style, label = _STYLE.get(strategy, {}), strategy
+            ax.plot(grp["t_final_min"], y, label=label, lw=1.3, ms=4, **style)
+        ax.set_title(scenario, fontsize=10)
+        ax.set_xlabel("charge time t_f [min]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("DFN capacity loss " + ("[mAh]" if unit == "mAh" else "[% of capacity]"))
+    axes[0].legend(fontsize=8)
+    return axes

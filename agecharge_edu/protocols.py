@@ -183,37 +183,81 @@ class MSCC:
 
 
 def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
-    """Find the scale current whose charge lasts ``t_final_s`` (within 0.5 s)."""
+    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
+
+    The search runs on a coarse time step (10 dt, about 10 times cheaper) and
+    corrects it with full-resolution runs: the coarse root, then the coarse root of
+    the target shifted by the fine run's error, then secant steps on fine runs.
+    Usually two or three fine charges suffice; a bracketed search on fine runs is
+    the fallback.
+    """
     if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
         raise ValueError(f"t_final_s must be a positive number of seconds, got {t_final_s!r}")
     _check_window(soc0, soc_target)
     t_max = 4.0 * t_final_s + 3600.0
-    runs = {}
+    fine, coarse = {}, {}
+
+    def run(current, step, store):
+        if current not in store:
+            store[current] = make(current).run(plant, soc0, step, t_max)
+        return store[current]
 
     def gap(current):
-        runs[current] = make(current).run(plant, soc0, dt, t_max)
-        return runs[current].charge_time_s - t_final_s
+        return run(current, dt, fine).charge_time_s - t_final_s
+
+    def coarse_gap(current, target):
+        return run(current, 10.0 * dt, coarse).charge_time_s - target
 
     # A pure CC charge at this current would take exactly t_final_s; CV only adds.
     i_low = min(plant.capacity_Ah * (soc_target - soc0) * 3600.0 / t_final_s, i_max)
+
+    def too_slow(current):  # bracket on coarse runs, confirmed on a fine one
+        try:
+            if coarse_gap(current, t_final_s) <= 0:
+                return False
+        except PlantError:
+            pass
+        return gap(current) > 0
+
     if gap(i_low) <= 0:
-        return runs[i_low]
+        return fine[i_low]
     i_high = min(2.0 * i_low, i_max)
-    if i_high <= i_low or gap(i_high) > 0:
+    if i_high <= i_low or too_slow(i_high):
         if i_high < i_max:
             i_low, i_high = i_high, i_max
-        if i_high <= i_low or gap(i_high) > 0:
+        if i_high <= i_low or too_slow(i_high):
             raise ValueError(
                 f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
                 f"from SOC {soc0} to {soc_target} can reach: the minimum is "
-                f"{runs[i_high].charge_time_s / 60:.1f} min (at the largest current "
+                f"{fine[i_high].charge_time_s / 60:.1f} min (at the largest current "
                 f"searched, i_max = {i_max:.3g} A)"
             )
     # the charge time changes by ~1e3 s per ampere: 1e-4 A is well inside 1 s
+    target, points = t_final_s, []
+    try:
+        for _ in range(2):  # coarse root, then shifted by the fine run's error
+            lo, hi = i_low, i_high
+            if coarse_gap(lo, target) <= 0 or coarse_gap(hi, target) >= 0:
+                break
+            current = brentq(coarse_gap, lo, hi, args=(target,), xtol=1e-4, rtol=1e-9)
+            points.append((current, gap(current)))
+            if abs(points[-1][1]) <= 1.0:
+                return fine[current]
+            target -= points[-1][1]
+        for _ in range(4):  # secant steps on fine runs
+            if len(points) < 2 or points[-1][1] == points[-2][1]:
+                break
+            (i1, g1), (i2, g2) = points[-2], points[-1]
+            current = min(max(i2 - g2 * (i2 - i1) / (g2 - g1), i_low), i_high)
+            points.append((current, gap(current)))
+            if abs(points[-1][1]) <= 1.0:
+                return fine[current]
+    except PlantError:
+        pass  # a coarse step failed: fall back to the fine search
     current = brentq(gap, i_low, i_high, xtol=1e-4, rtol=1e-9, maxiter=60)
-    best = runs.get(current) or make(current).run(plant, soc0, dt, t_max)
+    best = fine.get(current) or make(current).run(plant, soc0, dt, t_max)
     if abs(best.charge_time_s - t_final_s) > 1.0:  # a switching step can jump
-        best = min(runs.values(), key=lambda r: abs(r.charge_time_s - t_final_s))
+        best = min(fine.values(), key=lambda r: abs(r.charge_time_s - t_final_s))
     return best
 
 

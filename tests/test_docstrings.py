@@ -16,11 +16,14 @@ from agecharge_edu import (
     mpc,
     observer,
     ocp_reference,
+    offline_dfn,
     plotting,
     protocols,
     reference,
+    reproduce,
     studies,
     surrogate,
+    sweep,
     validation,
 )
 
@@ -36,11 +39,14 @@ MODULES = [
     mpc,
     observer,
     ocp_reference,
+    offline_dfn,
     plotting,
     protocols,
     reference,
+    reproduce,
     studies,
     surrogate,
+    sweep,
     validation,
 ]
 

@@ -28,6 +28,8 @@ def test_lecture_is_committed_without_outputs(path):
 @pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
 def test_lecture_executes_in_quick_mode(path, monkeypatch, tmp_path):
     monkeypatch.setenv("AGECHARGE_QUICK", "1")
+    # lecture 06 reads the committed full sweep (cached results are allowed there)
+    monkeypatch.setenv("AGECHARGE_FIGURES", str(path.parents[1] / "figures"))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(

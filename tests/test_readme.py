@@ -12,6 +12,6 @@ def test_quick_start_has_two_commands_and_ci_runs_the_second():
     commands = re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
     assert len(commands) == 2
     assert all("\n" not in c for c in commands)
-    assert "agecharge-edu simulate" in commands[0]
+    assert "agecharge-edu reproduce --quick" in commands[0]
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert commands[1] in ci

@@ -1,0 +1,380 @@
+"""Open-loop optimal charging on the DFN itself: the paper's benchmark (§4.2, Fig. 4).
+
+The same OCP as the MPC's, eqs. (13)-(16), but posed on the DFN: the decision
+variables are the ``n`` piecewise-constant currents, the cost is the DFN's own
+capacity loss ``Q_l`` (eq. 7) and the constraints are the DFN's output bounds and
+final SOC. The gradients are exact: forward sensitivities through the implicit
+time stepper (:func:`sensitivities`), from the implicit function theorem with the
+plant's analytic Newton Jacobian, ``dz = -J^-1 (R_x dx + R_I dI)``, one step at a
+time. A sequential convex program (cvxpy + Clarabel) does the search.
+
+For speed the optimisation steps the DFN with ``substeps`` implicit-Euler steps per
+interval (default 2, about 20 s each) instead of 1 s; the optimum is then applied to
+the 1-s DFN, whose ``Q_l`` is what is reported. The output bounds are imposed at the
+end of every optimisation step.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dfn import DFN, OUTPUT_NAMES, PlantError
+from .experiments import ChargeResult, _violations
+from .mpc import ChargingProblem
+
+__all__ = ["Sensitivities", "offline_dfn", "offline_dfn_star", "sensitivities"]
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivities:
+    """A DFN run of a piecewise-constant profile and its exact derivatives.
+
+    Attributes
+    ----------
+    time : ndarray, (N + 1,)
+        Time [s] at the end of each step (0 first).
+    outputs : ndarray, (N, 6)
+        The six outputs (``OUTPUT_NAMES``) at the end of each step.
+    q_loss_Ah : float
+        The DFN's capacity loss of the run.
+    final_soc : float
+    d_outputs : ndarray, (N, 6, n)
+        Derivatives of the outputs with respect to the ``n`` interval currents [1/A].
+    d_q_loss : ndarray, (n,)
+        Gradient of ``q_loss_Ah`` [A h / A].
+    d_final_soc : ndarray, (n,)
+    q_steps : ndarray, (N,)
+        The loss increment of each step [A h] (they sum to ``q_loss_Ah``).
+    d_q_steps : ndarray, (N, n)
+        Their gradients.
+    """
+
+    time: np.ndarray
+    outputs: np.ndarray
+    q_loss_Ah: float
+    final_soc: float
+    d_outputs: np.ndarray
+    d_q_loss: np.ndarray
+    d_final_soc: np.ndarray
+    q_steps: np.ndarray
+    d_q_steps: np.ndarray
+
+
+def _step_lengths(durations_s, substeps: int):
+    return [np.full(substeps, d / substeps) for d in durations_s]
+
+
+def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps: int = 1):
+    """Simulate ``currents`` held for ``durations_s`` each, with forward sensitivities.
+
+    Parameters
+    ----------
+    plant : DFN
+    currents : array_like, (n,)
+        Current of each interval [A], positive = charging.
+    durations_s : array_like, (n,)
+        Length of each interval [s].
+    soc0 : float
+        Initial SOC (rest).
+    substeps : int
+        Implicit-Euler steps per interval.
+
+    Returns
+    -------
+    Sensitivities
+
+    Raises
+    ------
+    PlantError
+        If a step needs the plant's sub-stepping fallback (its derivative would not
+        be that of one implicit step): use more ``substeps``.
+    """
+    currents = np.asarray(currents, dtype=float)
+    durations = np.asarray(durations_s, dtype=float)
+    if currents.ndim != 1 or currents.shape != durations.shape:
+        raise ValueError("currents and durations_s must be 1-D arrays of the same length")
+    if not (np.all(np.isfinite(currents)) and np.all(durations > 0)):
+        raise ValueError("currents must be finite and durations_s > 0")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    n = currents.size
+    state = plant.initial_state(soc0)
+    cell, mesh = plant.cell, plant.mesh
+    nn, rn = mesh.negative, mesh.particle_negative
+    n_x = nn * rn + mesh.positive * mesh.particle_positive + plant._nx
+    S = np.zeros((n_x, n))  # dx_k / dI
+    dq = np.zeros(n)
+    times, outs, douts, qs, dqs = [0.0], [], [], [], []
+    for i, (current, steps) in enumerate(zip(currents, _step_lengths(durations, substeps), strict=True)):
+        for dt in steps:
+            ctx = plant._context(state, dt)
+            new, out = plant._step(state, float(dt), current=float(current))
+            if abs(new.time_s - state.time_s - dt) > 1e-9 or not _single_step(plant, new, ctx, current):
+                raise PlantError(
+                    f"the step of {dt:.3g} s at {current:+.4g} A needed sub-steps; "
+                    "sensitivities need more substeps",
+                    state.time_s,
+                    "Newton iteration",
+                )
+            AB, CD, dqk = plant._tangent(new.z, ctx)
+            live = slice(0, i + 1)  # only intervals up to i have influenced the state
+            dy = CD[:, :-1] @ S[:, live]
+            dy[:, i] += CD[:, -1]
+            full = np.zeros((CD.shape[0], n))
+            full[:, live] = dy
+            douts.append(full)
+            row = np.zeros(n)
+            row[live] = dqk[:-1] @ S[:, live]
+            row[i] += dqk[-1]
+            dq += row
+            dqs.append(row)
+            qs.append(new.q_loss_Ah - state.q_loss_Ah)
+            S_new = AB[:, :-1] @ S[:, live]
+            S_new[:, i] += AB[:, -1]
+            S[:, live] = S_new
+            outs.append(out.vector)
+            times.append(new.time_s)
+            state = new
+    # SOC is linear in the negative shells: soc = (mean(c_n @ w) / c_max - x0) / (x100 - x0)
+    w = np.tile(plant._w_n, nn) / nn / cell.negative.c_max_mol_m3
+    w /= cell.window.x100 - cell.window.x0
+    return Sensitivities(
+        time=np.array(times),
+        outputs=np.array(outs),
+        q_loss_Ah=float(state.q_loss_Ah),
+        final_soc=float(state.soc),
+        d_outputs=np.array(douts),
+        d_q_loss=dq,
+        d_final_soc=w @ S[: nn * rn],
+        q_steps=np.array(qs),
+        d_q_steps=np.array(dqs),
+    )
+
+
+def _single_step(plant, new, ctx, current):
+    """The converged unknowns solve the full step's residual (no sub-stepping)."""
+    r = plant._residual(new.z, ctx, -current / plant.cell.electrode_area_m2)
+    return bool(np.max(np.abs(r) / plant._scale) < 1e-5)
+
+
+# The final SOC is the charge's purpose: when the output bounds cannot all be met (the
+# DFN's plating bound at short charge times), the l1 penalty trades them, not the SOC.
+_SOC_WEIGHT = 100.0
+
+
+class _Subproblem:
+    """The convex model of the DFN OCP around a profile, built once (DPP).
+
+    The loss of step ``k`` is modelled as ``q_k exp(g_k . d / q_k)``: convex, and
+    equal to the DFN's in value and gradient at the linearisation point (the
+    exponential is the shape of the side reaction's Tafel kinetics). Outputs and the
+    final SOC are linearised; bounds are soft (exact penalty); ``|d| <= trust``.
+    """
+
+    def __init__(self, n, n_steps, rows, penalty):
+        import cvxpy as cp
+
+        self.d = cp.Variable(n, name="step")
+        self.i_bar = cp.Parameter(n, name="current")
+        self.lo = cp.Parameter(n, name="i_lo")
+        self.hi = cp.Parameter(n, name="i_hi")
+        self.log_q = cp.Parameter(n_steps, name="log_q")
+        self.G = cp.Parameter((n_steps, n), name="dlogq")
+        self.trust = cp.Parameter(nonneg=True, name="trust")
+        self.y = [cp.Parameter(n_steps, name=f"y{j}") for j in range(len(rows))]
+        self.J = [cp.Parameter((n_steps, n), name=f"J{j}") for j in range(len(rows))]
+        self.s_gap = cp.Parameter(name="soc_gap")
+        self.g_s = cp.Parameter(n, name="dsoc")
+        cons = [self.i_bar + self.d >= self.lo, self.i_bar + self.d <= self.hi,
+                cp.abs(self.d) <= self.trust]
+        slack_sum = 0
+        for j in range(len(rows)):
+            sl = cp.Variable(n_steps, nonneg=True)
+            cons.append(self.y[j] + self.J[j] @ self.d + sl >= 0)  # margin >= 0, softened
+            slack_sum = slack_sum + cp.sum(sl)
+        s_sl = cp.Variable(nonneg=True)
+        cons.append(self.s_gap + self.g_s @ self.d + s_sl >= 0)
+        loss = cp.sum(cp.exp(self.G @ self.d + self.log_q))
+        self.prob = cp.Problem(cp.Minimize(loss + penalty * (slack_sum + _SOC_WEIGHT * s_sl)), cons)
+        assert self.prob.is_dpp()
+
+
+def offline_dfn(
+    plant: DFN,
+    problem: ChargingProblem,
+    initial=None,
+    substeps: int = 2,
+    max_iterations: int = 25,
+    tol: float = 1e-3,
+    penalty: float = 100.0,
+    strategy: str = "offline-dfn",
+) -> ChargeResult:
+    """Optimise the ``n`` interval currents on the DFN, open loop (the paper's DFN).
+
+    A sequential convex program on the DFN's exact sensitivities: each iteration
+    builds the convex model of :class:`_Subproblem` from one DFN run with forward
+    sensitivities, solves it (Clarabel), and accepts the step only if the DFN's
+    true merit (loss plus penalised violations) falls; otherwise the trust region
+    shrinks. Stops when an accepted step lowers the merit by less than ``tol``
+    (relative) or the trust region falls below 1e-4 C.
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+        Charge time, SOC window, current bounds and output bounds.
+    initial : array_like, optional
+        Starting currents per interval [A]; default a constant current that just
+        reaches ``soc_final``.
+    substeps : int
+        DFN steps per interval during the optimisation (2: about 20 s each; the
+        1-s DFN's loss of the optimum differs by under 1 %).
+    max_iterations : int
+    tol : float
+    penalty : float
+        Weight of bound violations (per 0.01 of an output, per step) against the
+        loss scaled to the initial profile's; a shortfall of the final SOC weighs
+        100 times more per 0.001, so that the bounds give way first when the DFN
+        cannot meet them all (it cannot keep ``sn_surf <= 0.93`` at short charge
+        times: the result then reports the smallest violations it found).
+    strategy : str
+        Name in the result.
+
+    Returns
+    -------
+    ChargeResult
+        The optimum applied to the 1-s DFN; ``info`` holds the iterations, the
+        merit history, the optimisation's own ``Q_l`` and the currents.
+    """
+    import cvxpy as cp
+
+    start = time.perf_counter()
+    problem.check(plant.capacity_Ah)
+    n = problem.n_intervals
+    durations = problem.interval_steps() * problem.dt
+    one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
+    if initial is None:
+        c = (problem.soc_final - problem.soc0) * plant.capacity_Ah * 3600.0 / problem.t_final_s
+        initial = np.full(n, c)
+    initial = np.asarray(initial, dtype=float)
+    if initial.shape != (n,) or not np.all(np.isfinite(initial)):
+        raise ValueError(f"initial must hold {n} finite currents, got shape {initial.shape}")
+    hi = 4.0 * one_c if problem.i_max_A is None else problem.i_max_A
+    lo_c, hi_c = problem.i_min_A / one_c, hi / one_c
+    x = np.clip(initial / one_c, lo_c, hi_c)
+
+    rows = []  # (output index, sign, offset): margin = sign * y + offset >= 0
+    for name, (lo, hi_b) in problem.output_bounds.items():
+        o = OUTPUT_NAMES.index(name)
+        if hi_b is not None:
+            rows.append((o, -1.0, hi_b))
+        if lo is not None:
+            rows.append((o, 1.0, -lo))
+
+    def evaluate(xc):
+        r = sensitivities(plant, xc * one_c, durations, problem.soc0, substeps)
+        margins = [(sign * r.outputs[:, o] + off) / 0.01 for o, sign, off in rows]
+        soc_gap = (r.final_soc - problem.soc_final) / 0.001
+        viol = sum(float(np.sum(np.maximum(-m, 0.0))) for m in margins)
+        viol += _SOC_WEIGHT * max(-soc_gap, 0.0)
+        return r, margins, soc_gap, viol
+
+    r, margins, soc_gap, viol = evaluate(x)
+    q_ref = max(r.q_loss_Ah, 1e-12)
+    merit = r.q_loss_Ah / q_ref + penalty * viol
+    sub = _Subproblem(n, r.q_steps.size, rows, penalty)
+    sub.lo.value, sub.hi.value = np.full(n, lo_c), np.full(n, hi_c)
+    trust, history, iterations = 0.5, [merit], 0
+    opts = {"static_regularization_constant": 1e-7, "tol_gap_rel": 1e-6, "tol_feas": 1e-7}
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 - reported in info
+        q = np.maximum(r.q_steps, 1e-300)
+        sub.i_bar.value = x
+        sub.log_q.value = np.log(q / q_ref)
+        sub.G.value = r.d_q_steps * one_c / q[:, None]
+        for j, (o, sign, _) in enumerate(rows):
+            sub.y[j].value = margins[j]
+            sub.J[j].value = sign * r.d_outputs[:, o, :] * one_c / 0.01
+        sub.s_gap.value = soc_gap
+        sub.g_s.value = r.d_final_soc * one_c / 0.001
+        accepted = False
+        while trust >= 1e-4:
+            sub.trust.value = trust
+            try:
+                sub.prob.solve(solver=cp.CLARABEL, **opts)
+            except cp.SolverError:
+                trust *= 0.5
+                continue
+            if sub.d.value is None:
+                trust *= 0.5
+                continue
+            x_new = np.clip(x + sub.d.value, lo_c, hi_c)
+            try:
+                r_new, m_new, g_new, v_new = evaluate(x_new)
+            except PlantError:
+                trust *= 0.5
+                continue
+            merit_new = r_new.q_loss_Ah / q_ref + penalty * v_new
+            if merit_new < merit:
+                step = float(np.max(np.abs(x_new - x)))
+                gain = merit - merit_new
+                x, r, margins, soc_gap, viol, merit = x_new, r_new, m_new, g_new, v_new, merit_new
+                history.append(merit)
+                accepted = True
+                trust = min(2.0 * trust, 1.0) if step > 0.9 * trust else trust
+                break
+            trust *= 0.5
+        if not accepted or gain < tol * merit:
+            break
+    currents = x * one_c
+    traj = plant.simulate(np.repeat(currents, problem.interval_steps()), dt=problem.dt, soc0=problem.soc0)
+    return ChargeResult(
+        strategy=strategy,
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=None,
+        voltage_est=None,
+        q_loss_Ah=float(traj.q_loss[-1]),
+        final_soc=float(traj.soc[-1]),
+        charge_time_s=float(traj.time[-1]),
+        max_violation=_violations(traj, problem.output_bounds),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array([]),
+        fallbacks=0,
+        first_plan=None,
+        info=dict(
+            iterations=iterations,
+            merit_history=history,
+            q_loss_opt_Ah=r.q_loss_Ah,
+            violation_opt=viol * 0.01,
+            currents=currents,
+            converged=bool(accepted),
+        ),
+    )
+
+
+def offline_dfn_star(plant: DFN, problem: ChargingProblem, seed, **kwargs) -> ChargeResult:
+    """The paper's DFN*: :func:`offline_dfn` started from a closed-loop profile.
+
+    Parameters
+    ----------
+    plant, problem
+        As :func:`offline_dfn`.
+    seed : ChargeResult or array_like
+        The closed loop at ``gamma = 0.995`` of the same problem (or its applied
+        1-s current); its current averaged over each interval is the start.
+    **kwargs
+        Passed to :func:`offline_dfn`.
+    """
+    steps = problem.interval_steps()
+    applied = seed.trajectory.current[1:] if isinstance(seed, ChargeResult) else np.asarray(seed, float)
+    if applied.shape != (steps.sum(),):
+        raise ValueError(
+            f"seed must be a charge of the same problem: {steps.sum()} steps, got {applied.shape}"
+        )
+    edges = np.concatenate([[0], np.cumsum(steps)])
+    initial = np.array([applied[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    return offline_dfn(plant, problem, initial=initial, strategy="offline-dfn-star", **kwargs)

@@ -1,0 +1,123 @@
+"""``agecharge-edu reproduce``: every figure of the paper (3-8) and the results CSV.
+
+* Fig. 3: the surrogate against the DFN on the validation profile.
+* Fig. 4: the Pareto fronts, DFN capacity loss against charge time (the sweep).
+* Figs. 5-6: SOC and voltage estimates in closed loop, 67 min.
+* Figs. 7-8: current profiles at 67 min, without and with the 1C cap.
+
+The charges go through the sweep runner (:mod:`agecharge_edu.sweep`): parallel,
+cached, resumable. ``quick`` sweeps three charge times (67, 100, 140 min) and the
+``i_min = 0`` scenario only; the 67-min charges of Figs. 5-8 are then part of the
+sweep, and only Fig. 8's capped charges are extra.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+from .sweep import GAMMAS, SCENARIOS, STRATEGIES, T_FINALS_MIN, Case, cases, run_cases, view
+
+__all__ = ["QUICK_T_FINALS_MIN", "figure_cases", "reproduce"]
+
+#: Charge times of ``--quick`` [min].
+QUICK_T_FINALS_MIN = (67, 100, 140)
+
+FREE, CAPPED = tuple(SCENARIOS)
+
+
+def figure_cases(n_intervals: int = 100) -> dict:
+    """The 67-min charges of Figs. 5-8, per scenario: CC-CV, MSCC, offline surrogate, then
+    the closed loops at gamma 0.995, 0.999, 1."""
+    out = {}
+    for scenario in SCENARIOS:
+        out[scenario] = [Case("cccv", scenario, 67.0, None, n_intervals),
+                         Case("mscc", scenario, 67.0, None, n_intervals),
+                         Case("offline-surrogate", scenario, 67.0, None, n_intervals)] + [
+            Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)
+        ]
+    return out
+
+
+def reproduce(out_dir="figures", quick: bool = False, jobs: int | None = None, scheduler=None,
+              cache_dir=None, progress: bool = True, log=print):
+    """Run the sweep and the figure charges; write Figs. 3-8, ``pareto.csv`` and
+    ``charges-67min.csv`` (the charges of Figs. 5-8).
+
+    Parameters
+    ----------
+    out_dir : str
+        Folder for ``fig3-validation.png`` ... ``fig8-current-profiles-1C.png`` and
+        ``pareto.csv``.
+    quick : bool
+        Three charge times and ``i_min = 0`` only.
+    jobs, scheduler, cache_dir, progress
+        As :func:`agecharge_edu.sweep.run_cases`.
+    log : callable
+        Where progress messages go.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The sweep's table (also in ``pareto.csv``).
+    """
+    import pandas as pd
+
+    from . import plotting
+    from .dfn import DFN
+    from .surrogate import identify
+    from .sweep import _atomic
+    from .validation import validate
+
+    start = time.perf_counter()
+    os.makedirs(out_dir, exist_ok=True)
+    t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
+    scenarios = (FREE,) if quick else tuple(SCENARIOS)
+    sweep = cases(t_finals, scenarios, STRATEGIES, GAMMAS)
+    figs = figure_cases()
+    extra = [c for group in figs.values() for c in group if c not in sweep]
+    plant = DFN()
+    log("identifying the surrogate (cached after the first run) ...")
+    surrogate = identify(plant)
+    log(f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} workers")
+    rows = run_cases(sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir,
+                     progress=progress)
+    table = pd.DataFrame(rows[: len(sweep)])
+    _atomic(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
+    plt = plotting._plt()
+
+    def save(fig, name):
+        path = os.path.join(out_dir, name)
+        _atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+        plt.close(fig)
+        log(f"wrote {path}")
+
+    axes = plotting.plot_validation(validate(surrogate, plant))
+    save(axes[0].figure, "fig3-validation.png")
+    axes = plotting.plot_pareto(table)
+    axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
+    save(axes[0].figure, "fig4-pareto.png")
+    figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
+    table67 = pd.DataFrame([figure_rows[c] for group in figs.values() for c in group])
+    _atomic(os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False))
+    def views(group):  # infeasible requests (e.g. MSCC under the cap) have no series
+        for c in group:
+            if figure_rows[c]["status"] != "ok":
+                log(f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}")
+        return [view(c, cache_dir) for c in group if figure_rows[c]["status"] == "ok"]
+
+    free = views(figs[FREE])
+    estimates = [v for v in free if v.case.strategy == "closed-loop"] + [
+        v for v in free if v.case.strategy == "offline-surrogate"
+    ]
+    for quantity, name in (("soc", "fig5-closed-loop-soc.png"), ("voltage", "fig6-closed-loop-voltage.png")):
+        axes = plotting.plot_estimates(estimates, quantity)
+        save(axes[0].figure, name)
+    one_c = plant.cell.nominal_capacity_Ah
+    ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
+    save(ax.figure, "fig7-current-profiles.png")
+    capped = views(figs[CAPPED])
+    ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
+    save(ax.figure, "fig8-current-profiles-1C.png")
+    log(f"reproduce: {time.perf_counter() - start:.0f} s")
+    return table

@@ -1,0 +1,428 @@
+"""The Pareto sweep of §4.2 (Fig. 4): every strategy at every charge time, on the DFN.
+
+A sweep is a list of :class:`Case` s. :func:`run_case` computes one (or loads it
+from the on-disk cache); :func:`run_cases` runs many in parallel, through
+``concurrent.futures`` or a ``dask.distributed`` scheduler, with a progress bar;
+:func:`pareto` is the paper's sweep as a tidy ``pandas.DataFrame``.
+
+The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time series)
+per case, keyed by a hash of the case and the package version. Both are written to
+a temporary file and renamed, the row last, so an interrupted run leaves no corrupt
+entry and a rerun skips every finished case.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import __version__
+
+__all__ = [
+    "GAMMAS",
+    "SCENARIOS",
+    "STRATEGIES",
+    "T_FINALS_MIN",
+    "Case",
+    "ChargeView",
+    "cases",
+    "load_series",
+    "pareto",
+    "run_case",
+    "run_cases",
+    "view",
+]
+
+#: Strategies of Fig. 4, in legend order.
+STRATEGIES = ("cccv", "mscc", "offline-surrogate", "closed-loop", "offline-dfn", "offline-dfn-star")
+#: Scenarios: the current cap as a C-rate (None: only ``i_min = 0``).
+SCENARIOS = {"i_min=0": None, "i_min=0, i_max=1C": 1.0}
+#: Charge times of the sweep [min].
+T_FINALS_MIN = tuple(range(60, 141, 10))
+#: Forgetting factors of the closed loops.
+GAMMAS = (1.0, 0.999, 0.995)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One charge of the sweep.
+
+    Attributes
+    ----------
+    strategy : str
+        One of :data:`STRATEGIES`.
+    scenario : str
+        A key of :data:`SCENARIOS`.
+    t_final_min : float
+        Charge time [min] (the sweep's edge unit).
+    gamma : float or None
+        Forgetting factor (closed loop only).
+    n_intervals : int
+    """
+
+    strategy: str
+    scenario: str
+    t_final_min: float
+    gamma: float | None = None
+    n_intervals: int = 100
+
+    def __post_init__(self):
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
+        if not (isinstance(self.t_final_min, (int, float)) and self.t_final_min > 0):
+            raise ValueError(f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}")
+        if (self.strategy == "closed-loop") != (self.gamma is not None):
+            raise ValueError("gamma is given for closed-loop cases, and only for them")
+        if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        # one key per case: 60 and 60.0 min are the same charge
+        object.__setattr__(self, "t_final_min", float(self.t_final_min))
+        if self.gamma is not None:
+            object.__setattr__(self, "gamma", float(self.gamma))
+
+    def key(self) -> str:
+        """Hash of the case and the package version (the cache file name)."""
+        text = json.dumps({**asdict(self), "version": __version__}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def cases(t_finals_min=T_FINALS_MIN, scenarios=tuple(SCENARIOS), strategies=STRATEGIES,
+          gammas=GAMMAS, n_intervals: int = 100) -> list:
+    """The sweep's cases: every strategy (and gamma) at every charge time and scenario."""
+    out = []
+    for scenario in scenarios:
+        for t in t_finals_min:
+            for strategy in strategies:
+                for g in gammas if strategy == "closed-loop" else (None,):
+                    out.append(Case(strategy, scenario, float(t), g, n_intervals))
+    return out
+
+
+def _cache_dir(cache_dir=None) -> str:
+    if cache_dir is None:
+        from .surrogate import cache_dir as base
+
+        cache_dir = os.path.join(base(), "sweep")
+    os.makedirs(cache_dir, exist_ok=True)
+    return os.fspath(cache_dir)
+
+
+def _atomic(path, write):
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+_SERIES = ("time", "current", "voltage", "soc", "sn_surf", "eta2", "ce0", "ceL", "q_loss")
+
+
+def _compute(case: Case, cache_dir):
+    from .dfn import DFN
+    from .experiments import closed_loop, offline_surrogate, protocol_charge
+    from .mpc import ChargingProblem
+    from .offline_dfn import offline_dfn, offline_dfn_star
+
+    plant = DFN()
+    cap = SCENARIOS[case.scenario]
+    problem = ChargingProblem(
+        60.0 * case.t_final_min,
+        n_intervals=case.n_intervals,
+        i_max_A=None if cap is None else cap * plant.cell.nominal_capacity_Ah,
+    )
+    problem.check(plant.capacity_Ah)
+    if case.strategy in ("cccv", "mscc"):
+        return plant, protocol_charge(plant, problem, case.strategy)
+    if case.strategy == "offline-dfn":
+        return plant, offline_dfn(plant, problem)
+    if case.strategy == "offline-dfn-star":  # started from the closed loop at gamma = 0.995
+        seed = Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals)
+        run_case(seed, cache_dir)
+        series = load_series(seed, cache_dir)
+        return plant, offline_dfn_star(plant, problem, series["current"][1:])
+    from .surrogate import identify
+
+    surrogate = identify(plant)
+    if case.strategy == "offline-surrogate":
+        return plant, offline_surrogate(plant, surrogate, problem)
+    return plant, closed_loop(plant, surrogate, problem, gamma=case.gamma)
+
+
+def run_case(case: Case, cache_dir=None) -> dict:
+    """Compute one case on the DFN, or load it from the cache.
+
+    Returns
+    -------
+    dict
+        The case's row of the sweep table (see :func:`pareto`). A request that
+        cannot be met (e.g. a protocol too slow for ``t_f`` under the cap) gives a
+        row whose ``status`` is ``"infeasible: <reason>"`` and whose results are
+        empty (``None``), never a silent NaN.
+    """
+    folder = _cache_dir(cache_dir)
+    stem = os.path.join(folder, case.key())
+    if os.path.exists(stem + ".json"):
+        with open(stem + ".json") as fh:
+            return json.load(fh)
+    from .mpc import InfeasibleProblemError
+
+    start = time.perf_counter()
+    row = {**asdict(case)}
+    twin = _uncapped_twin(case, folder)
+    if twin is not None:  # the cap does not bind: the same charge as without it
+        row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
+        src = os.path.join(folder, Case(**{**asdict(case), "scenario": "i_min=0"}).key() + ".npz")
+        _atomic(stem + ".npz", lambda tmp: _copy(src, tmp))
+        _atomic(stem + ".json", lambda tmp: _dump(row, tmp))
+        return row
+    try:
+        plant, result = _compute(case, folder)
+    except (InfeasibleProblemError, ValueError) as exc:
+        if not _is_infeasible(exc):
+            raise
+        row.update(status=f"infeasible: {exc}", q_loss_Ah=None, q_loss_pct=None, final_soc=None,
+                   charge_time_min=None, max_violation_voltage=None, max_violation_sn_surf=None,
+                   fallbacks=None, peak_current_A=None, wall_time_s=time.perf_counter() - start)
+    else:
+        traj = result.trajectory
+        row.update(
+            status="ok",
+            q_loss_Ah=result.q_loss_Ah,
+            q_loss_pct=100.0 * result.q_loss_Ah / plant.capacity_Ah,
+            final_soc=result.final_soc,
+            charge_time_min=result.charge_time_s / 60.0,
+            **{f"max_violation_{k}": v for k, v in result.max_violation.items()},
+            fallbacks=result.fallbacks,
+            peak_current_A=float(np.max(traj.current)),
+            wall_time_s=time.perf_counter() - start,
+        )
+        arrays = {name: np.asarray(getattr(traj, name)) for name in _SERIES}
+        if result.soc_est is not None:
+            arrays["soc_est"] = np.asarray(result.soc_est)
+            arrays["voltage_est"] = np.asarray(result.voltage_est)
+
+        def write_npz(tmp):
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+
+        _atomic(stem + ".npz", write_npz)
+
+    _atomic(stem + ".json", lambda tmp: _dump(row, tmp))  # last: marks a finished case
+    return row
+
+
+def _dump(row, path):
+    with open(path, "w") as fh:
+        json.dump(row, fh)
+
+
+def _copy(src, dst):
+    with open(src, "rb") as fi, open(dst, "wb") as fo:
+        fo.write(fi.read())
+
+
+def _uncapped_twin(case: Case, folder):
+    """For a capped CC-CV / MSCC case: the uncapped row, if its peak current obeys the cap."""
+    cap = SCENARIOS[case.scenario]
+    if cap is None or case.strategy not in ("cccv", "mscc"):
+        return None
+    from .cells import chen2020
+
+    twin = run_case(Case(**{**asdict(case), "scenario": "i_min=0"}), folder)
+    limit = cap * chen2020().nominal_capacity_Ah
+    if twin["status"] != "ok" or twin["peak_current_A"] > limit * (1 + 1e-9):
+        return None
+    return twin
+
+
+def _is_infeasible(exc) -> bool:
+    from .mpc import InfeasibleProblemError
+
+    text = str(exc)
+    return isinstance(exc, InfeasibleProblemError) or "minimum" in text
+
+
+def load_series(case: Case, cache_dir=None) -> dict:
+    """The time series of a finished case: ``time``, ``current``, ``voltage``, ``soc``,
+    ``sn_surf``, ``eta2``, ``ce0``, ``ceL``, ``q_loss`` (and ``soc_est``,
+    ``voltage_est`` for the closed loop and the offline surrogate).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the case has not been run (or was infeasible).
+    """
+    path = os.path.join(_cache_dir(cache_dir), case.key() + ".npz")
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def run_cases(case_list, jobs: int | None = None, scheduler=None, cache_dir=None,
+              progress: bool = True) -> list:
+    """Run cases in parallel (finished ones come from the cache).
+
+    Parameters
+    ----------
+    case_list : sequence of Case
+    jobs : int, optional
+        Worker processes (default: all cores). ``1`` runs in this process.
+    scheduler : str or dask.distributed.Client, optional
+        A ``dask.distributed`` scheduler address (``"tcp://host:port"``) or client;
+        the cases then run on its workers instead of local processes.
+    cache_dir : str, optional
+        Default ``<surrogate cache>/sweep``.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    list of dict
+        One row per case, in the order of ``case_list``.
+    """
+    case_list = list(case_list)
+    folder = _cache_dir(cache_dir)
+    jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    # DFN* cases need their closed loop at gamma = 0.995: run those first
+    order = sorted(range(len(case_list)), key=lambda i: case_list[i].strategy == "offline-dfn-star")
+    rows = [None] * len(case_list)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(case_list), unit="case", desc="sweep")
+    try:
+        if scheduler is not None:
+            client = _dask_client(scheduler)
+            futures = {client.submit(run_case, case_list[i], folder, pure=False): i for i in order}
+            from dask.distributed import as_completed as dask_completed
+
+            for fut in dask_completed(list(futures)):
+                rows[futures[fut]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+        elif jobs == 1:
+            for i in order:
+                rows[i] = run_case(case_list[i], folder)
+                if bar is not None:
+                    bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = {pool.submit(run_case, case_list[i], folder): i for i in order}
+                for fut in as_completed(futures):
+                    rows[futures[fut]] = fut.result()
+                    if bar is not None:
+                        bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return rows
+
+
+def _dask_client(scheduler):
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from exc
+    if isinstance(scheduler, Client):
+        return scheduler
+    if isinstance(scheduler, str):
+        return Client(scheduler)
+    return Client(scheduler)  # a cluster object, e.g. LocalCluster
+
+
+def pareto(t_finals_min=T_FINALS_MIN, scenarios=tuple(SCENARIOS), strategies=STRATEGIES,
+           gammas=GAMMAS, jobs: int | None = None, scheduler=None, cache_dir=None, csv=None,
+           progress: bool = True):
+    """The sweep of Fig. 4 as a tidy DataFrame (and optionally a CSV).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case: ``strategy``, ``scenario``, ``t_final_min``, ``gamma``,
+        ``q_loss_Ah``, ``q_loss_pct`` (of capacity), ``final_soc``,
+        ``charge_time_min``, ``max_violation_voltage``, ``max_violation_sn_surf``,
+        ``fallbacks``, ``wall_time_s``, ``status`` and ``n_intervals``.
+    """
+    import pandas as pd
+
+    rows = run_cases(cases(t_finals_min, scenarios, strategies, gammas), jobs, scheduler,
+                     cache_dir, progress)
+    table = pd.DataFrame(rows)
+    if csv is not None:
+        _atomic(os.fspath(csv), lambda tmp: table.to_csv(tmp, index=False))
+    return table
+
+
+@dataclass(frozen=True, eq=False)
+class ChargeView:
+    """A finished case's time series, with the names the plotting functions read.
+
+    (``plot_estimates`` and ``plot_current_profiles`` take it like a ChargeResult.)
+    """
+
+    case: Case
+    series: dict
+
+    @property
+    def label(self) -> str:
+        """Legend text."""
+        if self.case.strategy == "closed-loop":
+            return f"closed loop, gamma = {self.case.gamma:g}"
+        return self.case.strategy
+
+    @property
+    def trajectory(self):
+        """The DFN's series as attributes (``time``, ``current``, ...)."""
+        from types import SimpleNamespace
+
+        return SimpleNamespace(**self.series)
+
+    @property
+    def time(self):
+        return self.series["time"]
+
+    @property
+    def soc_true(self):
+        return self.series["soc"]
+
+    @property
+    def voltage_true(self):
+        return self.series["voltage"]
+
+    @property
+    def soc_est(self):
+        return self.series["soc_est"]
+
+    @property
+    def voltage_est(self):
+        return self.series["voltage_est"]
+
+    @property
+    def soc_rmse(self) -> float:
+        return float(np.sqrt(np.mean((self.soc_est - self.soc_true) ** 2)))
+
+    @property
+    def voltage_rmse(self) -> float:
+        return float(np.sqrt(np.mean((self.voltage_est - self.voltage_true) ** 2)))
+
+
+def view(case: Case, cache_dir=None) -> ChargeView:
+    """The :class:`ChargeView` of a finished case."""
+    return ChargeView(case, load_series(case, cache_dir))

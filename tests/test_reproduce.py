@@ -1,0 +1,62 @@
+"""`agecharge-edu reproduce`: the plumbing from the sweep to Figs. 3-8 and the CSV.
+
+The charges themselves are tested in test_sweep / test_experiments / test_offline_dfn;
+here the runner is replaced by synthetic results so that the test is fast.
+"""
+
+import os
+
+import numpy as np
+import pandas as pd
+
+from agecharge_edu import reproduce as rp
+from agecharge_edu.cli import main
+from agecharge_edu.sweep import _cache_dir
+
+
+def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progress=True):
+    folder = _cache_dir(cache_dir)
+    rows = []
+    for case in case_list:
+        t = np.arange(0.0, 60.0 * case.t_final_min + 1.0)
+        soc = np.linspace(0.2, 0.9, t.size)
+        np.savez(
+            os.path.join(folder, case.key() + ".npz"),
+            time=t,
+            current=np.full(t.size, 4.0),
+            voltage=3.6 + 0.5 * soc,
+            soc=soc,
+            soc_est=soc + 0.01,
+            voltage_est=3.6 + 0.5 * soc,
+        )
+        rows.append(
+            {
+                "strategy": case.strategy,
+                "scenario": case.scenario,
+                "t_final_min": case.t_final_min,
+                "gamma": case.gamma,
+                "status": "ok",
+                "q_loss_Ah": 1e-3 * 60.0 / case.t_final_min,
+                "q_loss_pct": 0.01,
+                "final_soc": 0.9,
+                "n_intervals": case.n_intervals,
+            }
+        )
+    return rows
+
+
+def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, capsys, surrogate):
+    monkeypatch.setattr(rp, "run_cases", fake_run_cases)
+    out = tmp_path / "figs"
+    code = main(
+        ["reproduce", "--quick", "--out", str(out), "--cache", str(tmp_path / "c"), "--no-progress"]
+    )
+    assert code == 0
+    for n in range(3, 9):
+        (png,) = out.glob(f"fig{n}-*.png")
+        assert png.stat().st_size > 10_000, png
+    table = pd.read_csv(out / "pareto.csv")
+    assert len(table) == 3 * (5 + 3)  # three charge times, i_min = 0 only
+    assert set(table["t_final_min"]) == set(rp.QUICK_T_FINALS_MIN)
+    assert not list(out.glob("*.tmp"))
+    assert "capacity loss [mAh]" in capsys.readouterr().out
