@@ -115,16 +115,34 @@ def build_parser() -> argparse.ArgumentParser:
         "and the 67-min charges, and write Figs. 3-8 and pareto.csv. Finished charges are "
         "cached: a rerun skips them.",
     )
-    rp.add_argument("--quick", action="store_true",
-                    help="three charge times (67, 100, 140 min), i_min = 0 only")
-    rp.add_argument("--out", default=None, metavar="DIR",
-                    help="output folder (default figures, or figures/quick with --quick)")
-    rp.add_argument("--jobs", type=_positive(int), default=None, metavar="N",
-                    help="worker processes (default: all cores)")
-    rp.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                    help="run the charges on a dask.distributed scheduler, e.g. tcp://host:8786")
-    rp.add_argument("--cache", default=None, metavar="DIR",
-                    help="case cache (default <AGECHARGE_CACHE or ~/.cache/agecharge-edu>/sweep)")
+    rp.add_argument(
+        "--quick", action="store_true", help="three charge times (67, 100, 140 min), i_min = 0 only"
+    )
+    rp.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default figures, or figures/quick with --quick)",
+    )
+    rp.add_argument(
+        "--jobs",
+        type=_positive(int),
+        default=None,
+        metavar="N",
+        help="worker processes (default: all cores)",
+    )
+    rp.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the charges on a dask.distributed scheduler, e.g. tcp://host:8786",
+    )
+    rp.add_argument(
+        "--cache",
+        default=None,
+        metavar="DIR",
+        help="case cache (default <AGECHARGE_CACHE or ~/.cache/agecharge-edu>/sweep)",
+    )
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -133,11 +151,19 @@ def _reproduce(args) -> int:
     from .reproduce import reproduce
 
     out = args.out or (os.path.join("figures", "quick") if args.quick else "figures")
-    table = reproduce(out, quick=args.quick, jobs=args.jobs, scheduler=args.scheduler,
-                      cache_dir=args.cache, progress=not args.no_progress)
+    table = reproduce(
+        out,
+        quick=args.quick,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        cache_dir=args.cache,
+        progress=not args.no_progress,
+    )
     ok = table[table["status"] == "ok"]
     print(f"{len(ok)} of {len(table)} cases ok; capacity loss [mAh] on the DFN:")
-    label = ok["strategy"] + ok["gamma"].map(lambda g: "" if g != g or g is None else f" {g:g}")
+    import pandas as pd
+
+    label = ok["strategy"] + ok["gamma"].map(lambda g: "" if pd.isna(g) else f" {g:g}")
     wide = (1e3 * ok["q_loss_Ah"]).groupby([ok["scenario"], label, ok["t_final_min"]]).first()
     print(wide.unstack("t_final_min").round(3).to_string())
     return 0

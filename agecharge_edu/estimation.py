@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from .dfn import PlantTrajectory
+from .metrics import rmse
 from .surrogate import Surrogate
 
 __all__ = ["EstimationResult", "estimate", "estimation_table", "open_loop"]
@@ -42,12 +43,12 @@ class EstimationResult:
     @property
     def soc_rmse(self) -> float:
         """RMSE of the SOC estimate."""
-        return float(np.sqrt(np.mean((self.soc_est - self.soc_true) ** 2)))
+        return rmse(self.soc_est, self.soc_true)
 
     @property
     def voltage_rmse(self) -> float:
         """RMSE of the voltage estimate [V]."""
-        return float(np.sqrt(np.mean((self.voltage_est - self.voltage_true) ** 2)))
+        return rmse(self.voltage_est, self.voltage_true)
 
     @property
     def final_soc_error(self) -> float:

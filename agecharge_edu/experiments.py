@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .dfn import DFN, PlantTrajectory
+from .metrics import bound_violations, rmse
 from .mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
 from .surrogate import Surrogate
 
@@ -49,12 +50,7 @@ class ChargeResult:
         The DFN's time series (current, voltage, SOC, virtual outputs, ``q_loss``).
     soc_est, voltage_est : ndarray or None
         The observer's SOC and voltage estimates along the trajectory.
-    q_loss_Ah : float
-        The DFN's capacity loss: the true loss.
-    final_soc : float
     charge_time_s : float
-    max_violation : dict
-        Largest violation of each output bound by the DFN (0 when respected).
     wall_time_s : float
     plan_times_s : ndarray
         Wall time of every plan.
@@ -63,6 +59,9 @@ class ChargeResult:
     first_plan : Plan or None
     info : dict
         Strategy-specific details (e.g. the offline DFN optimiser's status).
+
+    The DFN's capacity loss (:attr:`q_loss_Ah`), :attr:`final_soc` and the bound
+    violations (:attr:`max_violation`) are read off the trajectory.
     """
 
     strategy: str
@@ -71,15 +70,29 @@ class ChargeResult:
     trajectory: PlantTrajectory
     soc_est: np.ndarray | None
     voltage_est: np.ndarray | None
-    q_loss_Ah: float
-    final_soc: float
     charge_time_s: float
-    max_violation: dict
     wall_time_s: float
-    plan_times_s: np.ndarray
-    fallbacks: int
-    first_plan: Plan | None
+    plan_times_s: np.ndarray = field(default_factory=lambda: np.array([]))
+    fallbacks: int = 0
+    first_plan: Plan | None = None
     info: dict = field(default_factory=dict)
+
+    @property
+    def q_loss_Ah(self) -> float:
+        """The DFN's capacity loss: the true loss [A h]."""
+        return float(self.trajectory.q_loss[-1])
+
+    @property
+    def final_soc(self) -> float:
+        """The DFN's SOC at the end of the charge."""
+        return float(self.trajectory.soc[-1])
+
+    @property
+    def max_violation(self) -> dict:
+        """Largest violation of each of the problem's output bounds by the DFN (0 if met)."""
+        bounds = {} if self.problem is None else self.problem.output_bounds
+        traj = self.trajectory
+        return bound_violations({name: getattr(traj, name)[1:] for name in bounds}, bounds)
 
     # the names of EstimationResult, so that plot_estimates draws Figs. 5-6 in closed loop
     @property
@@ -99,13 +112,13 @@ class ChargeResult:
 
     @property
     def soc_rmse(self) -> float:
-        """RMSE of the SOC estimate (NaN-free: raises without an estimate)."""
-        return _rmse(self._estimate("soc_est"), self.trajectory.soc)
+        """RMSE of the SOC estimate (raises if the strategy has none)."""
+        return rmse(self._estimate("soc_est"), self.trajectory.soc)
 
     @property
     def voltage_rmse(self) -> float:
         """RMSE of the voltage estimate [V]."""
-        return _rmse(self._estimate("voltage_est"), self.trajectory.voltage)
+        return rmse(self._estimate("voltage_est"), self.trajectory.voltage)
 
     def _estimate(self, name):
         value = getattr(self, name)
@@ -158,23 +171,6 @@ class ChargeResult:
         except BaseException:
             os.unlink(tmp)
             raise
-
-
-def _rmse(a, b) -> float:
-    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
-
-
-def _violations(traj: PlantTrajectory, bounds: dict) -> dict:
-    out = {}
-    for name, (lo, hi) in bounds.items():
-        y = getattr(traj, name)[1:]
-        v = 0.0
-        if hi is not None:
-            v = max(v, float(np.max(y - hi)))
-        if lo is not None:
-            v = max(v, float(np.max(lo - y)))
-        out[name] = max(v, 0.0)
-    return out
 
 
 def closed_loop(
@@ -255,10 +251,7 @@ def closed_loop(
         trajectory=traj,
         soc_est=np.array(soc_est),
         voltage_est=np.array(volt_est),
-        q_loss_Ah=float(traj.q_loss[-1]),
-        final_soc=float(traj.soc[-1]),
         charge_time_s=float(traj.time[-1]),
-        max_violation=_violations(traj, problem.output_bounds),
         wall_time_s=time.perf_counter() - start,
         plan_times_s=np.array(plan_times),
         fallbacks=fallbacks,
@@ -293,10 +286,7 @@ def offline_surrogate(
         trajectory=traj,
         soc_est=plan.predicted.soc,
         voltage_est=plan.predicted.voltage,
-        q_loss_Ah=float(traj.q_loss[-1]),
-        final_soc=float(traj.soc[-1]),
         charge_time_s=float(traj.time[-1]),
-        max_violation=_violations(traj, problem.output_bounds),
         wall_time_s=time.perf_counter() - start,
         plan_times_s=np.array([plan.solve_time_s]),
         fallbacks=0 if plan.ok else 1,
@@ -324,14 +314,8 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
         trajectory=traj,
         soc_est=None,
         voltage_est=None,
-        q_loss_Ah=float(traj.q_loss[-1]),
-        final_soc=float(traj.soc[-1]),
         charge_time_s=float(charge.charge_time_s),
-        max_violation=_violations(traj, problem.output_bounds),
         wall_time_s=time.perf_counter() - start,
-        plan_times_s=np.array([]),
-        fallbacks=0,
-        first_plan=None,
     )
 
 

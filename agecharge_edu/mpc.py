@@ -26,9 +26,10 @@ region shrinks. Stopping rule: an accepted step moves the SOC trajectory by less
 ``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit`` (1e-4)
 relative, or ``max_iterations`` is reached. Only the voltage and ``eta2`` rows of
 ``h`` are curved (``|h''| <= 41 V`` for this cell; the stoichiometries are affine in
-``s``), so a final move of 1e-3 leaves at most 2e-5 V of linearisation error, and
-the merit test has already priced it. Measured against IPOPT on the same OCP the
-cost agrees to 2e-4 relative and the constraints hold to 1e-6 (``tests/test_mpc.py``).
+``s``, ``tests/test_mpc.py``), so a final move of 1e-3 leaves at most 2e-5 V of
+linearisation error, and the merit test has already priced it. Against IPOPT on the
+same OCP the cost agrees to 1e-6-2e-4 relative with no constraint violated
+(``python benchmarks/mpc_accuracy.py``; ``tests/test_mpc.py`` asserts 0.5 % and 1e-6).
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .dfn import OUTPUT_NAMES
+from .metrics import bound_violations
+from .protocols import InfeasibleProblemError
 from .surrogate import Surrogate
 
 __all__ = [
@@ -89,8 +92,8 @@ def quadrature(problem: ChargingProblem):
 # Clarabel for the SCP subproblems: a little more static regularisation than the default
 # copes with the wide range of the exponential cone's argument; the gap tolerances are
 # looser than the defaults (1e-8), which Clarabel approaches slowly on exponential cones.
-# They change the SCP optimum by < 1e-6 relative (tests/test_mpc.py compares with IPOPT)
-# and halve the solve time.
+# On the 67-min plan they change the cost by 3e-7 relative and cut a warm re-plan from
+# 67 to 52 ms (python benchmarks/mpc_accuracy.py).
 _CLARABEL_OPTIONS = {
     "static_regularization_constant": 1e-7,
     "tol_gap_rel": 1e-5,
@@ -98,10 +101,6 @@ _CLARABEL_OPTIONS = {
     "tol_feas": 1e-7,
     "tol_ktratio": 1e-5,
 }
-
-
-class InfeasibleProblemError(ValueError):
-    """The charging request cannot be met whatever the controller does."""
 
 
 def default_output_bounds(v_max: float = 4.2) -> dict:
@@ -115,8 +114,9 @@ def default_output_bounds(v_max: float = 4.2) -> dict:
       surface stoichiometry is about 0.20 there);
     * no electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
       constant-current charge of this cell (0.79 / 1.16). On the surrogate, the
-      60-min optimum under the two bounds above drives ``ce0`` to 0.32 and ``ceL``
-      to 1.92, and a window of [0.4, 1.6] already makes 60 min infeasible; any
+      60-min optimum under the two bounds above drives ``ce0`` to about 0.3 and
+      ``ceL`` to about 1.9, and a window of [0.4, 1.6] already makes 60 min
+      infeasible (lecture 05 prints both); any
       window that keeps 60-140 min feasible would never be active. Pass
       ``output_bounds`` to study them.
     """
@@ -623,14 +623,7 @@ class ShrinkingHorizonMPC:
         return self.surrogate.simulate(np.repeat(currents[k:], self.steps[k:]), x0=x0)
 
     def _violations(self, traj) -> dict:
-        out = {}
-        for name, (lo, hi) in self.problem.output_bounds.items():
-            y = getattr(traj, name)[1:]
-            v = 0.0
-            if hi is not None:
-                v = max(v, float(np.max(y - hi)))
-            if lo is not None:
-                v = max(v, float(np.max(lo - y)))
-            out[name] = max(v, 0.0)
+        bounds = self.problem.output_bounds
+        out = bound_violations({name: getattr(traj, name)[1:] for name in bounds}, bounds)
         out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))
         return out

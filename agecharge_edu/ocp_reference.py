@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dfn import OUTPUT_NAMES
+from .metrics import bound_violations
 from .mpc import ChargingProblem, quadrature
 from .surrogate import Surrogate
 
@@ -150,12 +151,7 @@ def evaluate(surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, 
     eta2 = traj.eta2[rows]
     cost = float(np.sum(weight[live] / problem.dt * surrogate.loss_per_step_C(eta2))) / 3600.0
     outputs = {name: getattr(traj, name)[rows] for name in OUTPUT_NAMES}
-    violation = {}
-    for name, (lo, hi) in problem.output_bounds.items():
-        y = outputs[name]
-        v = 0.0 if hi is None else float(np.max(y - hi))
-        v = v if lo is None else max(v, float(np.max(lo - y)))
-        violation[name] = max(v, 0.0)
+    violation = bound_violations(outputs, problem.output_bounds)
     hi = np.inf if problem.i_max_A is None else problem.i_max_A
     violation["current"] = max(
         0.0, float(np.max(problem.i_min_A - currents[k:])), float(np.max(currents[k:] - hi))
@@ -220,6 +216,10 @@ class IpoptOCP:
         if x0 is None:
             x0 = np.zeros(surrogate.model.nstates)
             x0[0] = problem.soc0
+        if not (isinstance(k, (int, np.integer)) and 0 <= k < problem.n_intervals):
+            raise ValueError(
+                f"k must be an interval index in [0, {problem.n_intervals - 1}], got {k!r}"
+            )
         self.problem, self.k, self._cap = problem, int(k), surrogate.capacity_Ah
         maps = sample_maps(surrogate, problem, x0, k)
         live = maps["live"]

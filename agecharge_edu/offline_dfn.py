@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dfn import DFN, OUTPUT_NAMES, PlantError
-from .experiments import ChargeResult, _violations
+from .experiments import ChargeResult
 from .mpc import ChargingProblem
 
 __all__ = ["Sensitivities", "offline_dfn", "offline_dfn_star", "sensitivities"]
@@ -108,11 +108,15 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
     S = np.zeros((n_x, n))  # dx_k / dI
     dq = np.zeros(n)
     times, outs, douts, qs, dqs = [0.0], [], [], [], []
-    for i, (current, steps) in enumerate(zip(currents, _step_lengths(durations, substeps), strict=True)):
+    for i, (current, steps) in enumerate(
+        zip(currents, _step_lengths(durations, substeps), strict=True)
+    ):
         for dt in steps:
             ctx = plant._context(state, dt)
             new, out = plant._step(state, float(dt), current=float(current))
-            if abs(new.time_s - state.time_s - dt) > 1e-9 or not _single_step(plant, new, ctx, current):
+            if abs(new.time_s - state.time_s - dt) > 1e-9 or not _single_step(
+                plant, new, ctx, current
+            ):
                 raise PlantError(
                     f"the step of {dt:.3g} s at {current:+.4g} A needed sub-steps; "
                     "sensitivities need more substeps",
@@ -188,8 +192,11 @@ class _Subproblem:
         self.J = [cp.Parameter((n_steps, n), name=f"J{j}") for j in range(len(rows))]
         self.s_gap = cp.Parameter(name="soc_gap")
         self.g_s = cp.Parameter(n, name="dsoc")
-        cons = [self.i_bar + self.d >= self.lo, self.i_bar + self.d <= self.hi,
-                cp.abs(self.d) <= self.trust]
+        cons = [
+            self.i_bar + self.d >= self.lo,
+            self.i_bar + self.d <= self.hi,
+            cp.abs(self.d) <= self.trust,
+        ]
         slack_sum = 0
         for j in range(len(rows)):
             sl = cp.Variable(n_steps, nonneg=True)
@@ -252,6 +259,10 @@ def offline_dfn(
     import cvxpy as cp
 
     start = time.perf_counter()
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    if not (tol > 0 and penalty > 0):
+        raise ValueError(f"tol and penalty must be > 0, got tol={tol!r}, penalty={penalty!r}")
     problem.check(plant.capacity_Ah)
     n = problem.n_intervals
     durations = problem.interval_steps() * problem.dt
@@ -329,7 +340,9 @@ def offline_dfn(
         if not accepted or gain < tol * merit:
             break
     currents = x * one_c
-    traj = plant.simulate(np.repeat(currents, problem.interval_steps()), dt=problem.dt, soc0=problem.soc0)
+    traj = plant.simulate(
+        np.repeat(currents, problem.interval_steps()), dt=problem.dt, soc0=problem.soc0
+    )
     return ChargeResult(
         strategy=strategy,
         gamma=None,
@@ -337,14 +350,8 @@ def offline_dfn(
         trajectory=traj,
         soc_est=None,
         voltage_est=None,
-        q_loss_Ah=float(traj.q_loss[-1]),
-        final_soc=float(traj.soc[-1]),
         charge_time_s=float(traj.time[-1]),
-        max_violation=_violations(traj, problem.output_bounds),
         wall_time_s=time.perf_counter() - start,
-        plan_times_s=np.array([]),
-        fallbacks=0,
-        first_plan=None,
         info=dict(
             iterations=iterations,
             merit_history=history,
@@ -370,7 +377,9 @@ def offline_dfn_star(plant: DFN, problem: ChargingProblem, seed, **kwargs) -> Ch
         Passed to :func:`offline_dfn`.
     """
     steps = problem.interval_steps()
-    applied = seed.trajectory.current[1:] if isinstance(seed, ChargeResult) else np.asarray(seed, float)
+    applied = (
+        seed.trajectory.current[1:] if isinstance(seed, ChargeResult) else np.asarray(seed, float)
+    )
     if applied.shape != (steps.sum(),):
         raise ValueError(
             f"seed must be a charge of the same problem: {steps.sum()} steps, got {applied.shape}"

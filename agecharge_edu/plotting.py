@@ -427,12 +427,20 @@ def plot_pareto(table, axes=None, unit="mAh"):
     ok = table[table["status"] == "ok"]
     scenarios = list(dict.fromkeys(table["scenario"]))
     if axes is None:
-        _, axes = plt.subplots(1, len(scenarios), figsize=(6 * len(scenarios), 4.5), sharey=True,
-                               constrained_layout=True, squeeze=False)
+        _, axes = plt.subplots(
+            1,
+            len(scenarios),
+            figsize=(6 * len(scenarios), 4.5),
+            sharey=True,
+            constrained_layout=True,
+            squeeze=False,
+        )
     axes = np.asarray(axes).ravel()
     for ax, scenario in zip(axes, scenarios, strict=False):
         part = ok[ok["scenario"] == scenario]
-        for (strategy, gamma), grp in part.groupby(["strategy", part["gamma"].fillna(-1.0)], sort=False):
+        for (strategy, gamma), grp in part.groupby(
+            ["strategy", part["gamma"].fillna(-1.0)], sort=False
+        ):
             grp = grp.sort_values("t_final_min")
             y = 1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]
             if strategy == "closed-loop":

@@ -19,10 +19,15 @@ from .dfn import DFN, PlantError, PlantState, PlantTrajectory
 __all__ = [
     "CCCV",
     "MSCC",
+    "InfeasibleProblemError",
     "ProtocolCharge",
     "cccv_for_time",
     "mscc_for_time",
 ]
+
+
+class InfeasibleProblemError(ValueError):
+    """The charging request cannot be met whatever the controller does."""
 
 
 def _check_window(soc0, soc_target):
@@ -226,7 +231,7 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
         if i_high < i_max:
             i_low, i_high = i_high, i_max
         if i_high <= i_low or too_slow(i_high):
-            raise ValueError(
+            raise InfeasibleProblemError(
                 f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
                 f"from SOC {soc0} to {soc_target} can reach: the minimum is "
                 f"{fine[i_high].charge_time_s / 60:.1f} min (at the largest current "
@@ -291,9 +296,9 @@ def cccv_for_time(
 
     Raises
     ------
-    ValueError
-        If no CC current up to ``i_max_A`` is fast enough; the message states the
-        minimum feasible time.
+    InfeasibleProblemError
+        (a ``ValueError``) If no CC current up to ``i_max_A`` is fast enough; the
+        message states the minimum feasible time.
     """
     v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
     i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A

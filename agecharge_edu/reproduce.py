@@ -31,16 +31,23 @@ def figure_cases(n_intervals: int = 100) -> dict:
     the closed loops at gamma 0.995, 0.999, 1."""
     out = {}
     for scenario in SCENARIOS:
-        out[scenario] = [Case("cccv", scenario, 67.0, None, n_intervals),
-                         Case("mscc", scenario, 67.0, None, n_intervals),
-                         Case("offline-surrogate", scenario, 67.0, None, n_intervals)] + [
-            Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)
-        ]
+        out[scenario] = [
+            Case("cccv", scenario, 67.0, None, n_intervals),
+            Case("mscc", scenario, 67.0, None, n_intervals),
+            Case("offline-surrogate", scenario, 67.0, None, n_intervals),
+        ] + [Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)]
     return out
 
 
-def reproduce(out_dir="figures", quick: bool = False, jobs: int | None = None, scheduler=None,
-              cache_dir=None, progress: bool = True, log=print):
+def reproduce(
+    out_dir="figures",
+    quick: bool = False,
+    jobs: int | None = None,
+    scheduler=None,
+    cache_dir=None,
+    progress: bool = True,
+    log=print,
+):
     """Run the sweep and the figure charges; write Figs. 3-8, ``pareto.csv`` and
     ``charges-67min.csv`` (the charges of Figs. 5-8).
 
@@ -80,8 +87,9 @@ def reproduce(out_dir="figures", quick: bool = False, jobs: int | None = None, s
     log("identifying the surrogate (cached after the first run) ...")
     surrogate = identify(plant)
     log(f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} workers")
-    rows = run_cases(sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir,
-                     progress=progress)
+    rows = run_cases(
+        sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir, progress=progress
+    )
     table = pd.DataFrame(rows[: len(sweep)])
     _atomic(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
     plt = plotting._plt()
@@ -99,18 +107,26 @@ def reproduce(out_dir="figures", quick: bool = False, jobs: int | None = None, s
     save(axes[0].figure, "fig4-pareto.png")
     figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
     table67 = pd.DataFrame([figure_rows[c] for group in figs.values() for c in group])
-    _atomic(os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False))
+    _atomic(
+        os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False)
+    )
+
     def views(group):  # infeasible requests (e.g. MSCC under the cap) have no series
         for c in group:
             if figure_rows[c]["status"] != "ok":
-                log(f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}")
+                log(
+                    f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}"
+                )
         return [view(c, cache_dir) for c in group if figure_rows[c]["status"] == "ok"]
 
     free = views(figs[FREE])
     estimates = [v for v in free if v.case.strategy == "closed-loop"] + [
         v for v in free if v.case.strategy == "offline-surrogate"
     ]
-    for quantity, name in (("soc", "fig5-closed-loop-soc.png"), ("voltage", "fig6-closed-loop-voltage.png")):
+    for quantity, name in (
+        ("soc", "fig5-closed-loop-soc.png"),
+        ("voltage", "fig6-closed-loop-voltage.png"),
+    ):
         axes = plotting.plot_estimates(estimates, quantity)
         save(axes[0].figure, name)
     one_c = plant.cell.nominal_capacity_Ah

@@ -9,6 +9,7 @@ import pandas as pd
 
 from .dfn import DFN, PlantTrajectory
 from .mesh import Mesh
+from .metrics import rmse
 
 __all__ = ["MeshStudy", "cc_charge_current", "cc_tradeoff", "dynamic_profile", "mesh_study"]
 
@@ -48,10 +49,6 @@ def dynamic_profile() -> np.ndarray:
     )
 
 
-def _rmse(a, b):
-    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
-
-
 def mesh_study(meshes, current, reference: PlantTrajectory | Mesh, cell=None, soc0=0.2):
     """Run ``current`` on each mesh and compare with ``reference``.
 
@@ -83,11 +80,11 @@ def mesh_study(meshes, current, reference: PlantTrajectory | Mesh, cell=None, so
             dict(
                 mesh=f"{mesh.negative}/{mesh.separator}/{mesh.positive}, r {mesh.particle_negative}/{mesh.particle_positive}",
                 unknowns=plant.n_unknowns,
-                voltage_rmse_V=_rmse(traj.voltage, reference.voltage),
+                voltage_rmse_V=rmse(traj.voltage, reference.voltage),
                 q_loss_rel_error=float(traj.q_loss[-1] / reference.q_loss[-1] - 1.0),
-                sn_surf_rmse=_rmse(traj.sn_surf, reference.sn_surf),
-                ce0_rmse=_rmse(traj.ce0, reference.ce0),
-                ceL_rmse=_rmse(traj.ceL, reference.ceL),
+                sn_surf_rmse=rmse(traj.sn_surf, reference.sn_surf),
+                ce0_rmse=rmse(traj.ce0, reference.ce0),
+                ceL_rmse=rmse(traj.ceL, reference.ceL),
                 wall_s=wall,
             )
         )

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import __version__
+from .metrics import rmse
 
 __all__ = [
     "GAMMAS",
@@ -79,7 +80,9 @@ class Case:
         if self.scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
         if not (isinstance(self.t_final_min, (int, float)) and self.t_final_min > 0):
-            raise ValueError(f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}")
+            raise ValueError(
+                f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}"
+            )
         if (self.strategy == "closed-loop") != (self.gamma is not None):
             raise ValueError("gamma is given for closed-loop cases, and only for them")
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
@@ -95,8 +98,13 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def cases(t_finals_min=T_FINALS_MIN, scenarios=tuple(SCENARIOS), strategies=STRATEGIES,
-          gammas=GAMMAS, n_intervals: int = 100) -> list:
+def cases(
+    t_finals_min=T_FINALS_MIN,
+    scenarios=tuple(SCENARIOS),
+    strategies=STRATEGIES,
+    gammas=GAMMAS,
+    n_intervals: int = 100,
+) -> list:
     """The sweep's cases: every strategy (and gamma) at every charge time and scenario."""
     out = []
     for scenario in scenarios:
@@ -179,7 +187,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     if os.path.exists(stem + ".json"):
         with open(stem + ".json") as fh:
             return json.load(fh)
-    from .mpc import InfeasibleProblemError
+    from .protocols import InfeasibleProblemError
 
     start = time.perf_counter()
     row = {**asdict(case)}
@@ -192,12 +200,19 @@ def run_case(case: Case, cache_dir=None) -> dict:
         return row
     try:
         plant, result = _compute(case, folder)
-    except (InfeasibleProblemError, ValueError) as exc:
-        if not _is_infeasible(exc):
-            raise
-        row.update(status=f"infeasible: {exc}", q_loss_Ah=None, q_loss_pct=None, final_soc=None,
-                   charge_time_min=None, max_violation_voltage=None, max_violation_sn_surf=None,
-                   fallbacks=None, peak_current_A=None, wall_time_s=time.perf_counter() - start)
+    except InfeasibleProblemError as exc:
+        row.update(
+            status=f"infeasible: {exc}",
+            q_loss_Ah=None,
+            q_loss_pct=None,
+            final_soc=None,
+            charge_time_min=None,
+            max_violation_voltage=None,
+            max_violation_sn_surf=None,
+            fallbacks=None,
+            peak_current_A=None,
+            wall_time_s=time.perf_counter() - start,
+        )
     else:
         traj = result.trajectory
         row.update(
@@ -250,13 +265,6 @@ def _uncapped_twin(case: Case, folder):
     return twin
 
 
-def _is_infeasible(exc) -> bool:
-    from .mpc import InfeasibleProblemError
-
-    text = str(exc)
-    return isinstance(exc, InfeasibleProblemError) or "minimum" in text
-
-
 def load_series(case: Case, cache_dir=None) -> dict:
     """The time series of a finished case: ``time``, ``current``, ``voltage``, ``soc``,
     ``sn_surf``, ``eta2``, ``ce0``, ``ceL``, ``q_loss`` (and ``soc_est``,
@@ -272,8 +280,9 @@ def load_series(case: Case, cache_dir=None) -> dict:
         return {k: data[k] for k in data.files}
 
 
-def run_cases(case_list, jobs: int | None = None, scheduler=None, cache_dir=None,
-              progress: bool = True) -> list:
+def run_cases(
+    case_list, jobs: int | None = None, scheduler=None, cache_dir=None, progress: bool = True
+) -> list:
     """Run cases in parallel (finished ones come from the cache).
 
     Parameters
@@ -339,7 +348,9 @@ def _dask_client(scheduler):
     try:
         from dask.distributed import Client
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from exc
+        raise ImportError(
+            "--scheduler needs dask.distributed: pip install 'dask[distributed]'"
+        ) from exc
     if isinstance(scheduler, Client):
         return scheduler
     if isinstance(scheduler, str):
@@ -347,9 +358,17 @@ def _dask_client(scheduler):
     return Client(scheduler)  # a cluster object, e.g. LocalCluster
 
 
-def pareto(t_finals_min=T_FINALS_MIN, scenarios=tuple(SCENARIOS), strategies=STRATEGIES,
-           gammas=GAMMAS, jobs: int | None = None, scheduler=None, cache_dir=None, csv=None,
-           progress: bool = True):
+def pareto(
+    t_finals_min=T_FINALS_MIN,
+    scenarios=tuple(SCENARIOS),
+    strategies=STRATEGIES,
+    gammas=GAMMAS,
+    jobs: int | None = None,
+    scheduler=None,
+    cache_dir=None,
+    csv=None,
+    progress: bool = True,
+):
     """The sweep of Fig. 4 as a tidy DataFrame (and optionally a CSV).
 
     Returns
@@ -362,8 +381,9 @@ def pareto(t_finals_min=T_FINALS_MIN, scenarios=tuple(SCENARIOS), strategies=STR
     """
     import pandas as pd
 
-    rows = run_cases(cases(t_finals_min, scenarios, strategies, gammas), jobs, scheduler,
-                     cache_dir, progress)
+    rows = run_cases(
+        cases(t_finals_min, scenarios, strategies, gammas), jobs, scheduler, cache_dir, progress
+    )
     table = pd.DataFrame(rows)
     if csv is not None:
         _atomic(os.fspath(csv), lambda tmp: table.to_csv(tmp, index=False))
@@ -416,11 +436,11 @@ class ChargeView:
 
     @property
     def soc_rmse(self) -> float:
-        return float(np.sqrt(np.mean((self.soc_est - self.soc_true) ** 2)))
+        return rmse(self.soc_est, self.soc_true)
 
     @property
     def voltage_rmse(self) -> float:
-        return float(np.sqrt(np.mean((self.voltage_est - self.voltage_true) ** 2)))
+        return rmse(self.voltage_est, self.voltage_true)
 
 
 def view(case: Case, cache_dir=None) -> ChargeView:

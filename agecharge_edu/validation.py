@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from .dfn import DFN, OUTPUT_NAMES, PlantTrajectory
+from .metrics import rmse
 from .surrogate import ARXOrders, IdentificationData, Surrogate, identify, validation_profile
 
 __all__ = ["Validation", "order_study", "validate"]
@@ -52,10 +53,6 @@ class Validation:
         return self.q_loss_calibrated_Ah / self.q_loss_dfn_Ah - 1.0
 
 
-def _rmse(a, b):
-    return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
-
-
 def validate(
     surrogate: Surrogate,
     plant: DFN,
@@ -93,10 +90,10 @@ def validate(
         rows.append(
             dict(
                 output=name,
-                rmse=_rmse(guess, truth),
-                nrmse=_rmse(guess, truth) / span,
-                rmse_h_only=_rmse(static, truth),
-                nrmse_h_only=_rmse(static, truth) / span,
+                rmse=rmse(guess, truth),
+                nrmse=rmse(guess, truth) / span,
+                rmse_h_only=rmse(static, truth),
+                nrmse_h_only=rmse(static, truth) / span,
             )
         )
     return Validation(

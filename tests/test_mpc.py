@@ -227,3 +227,12 @@ def test_history_records_accepted_descent(planners):
     merits = [h["merit"] for h in plan.history if h["accepted"]]
     assert len(plan.history) == plan.iterations + 1
     assert all(b <= a * (1 + 1e-9) for a, b in zip(merits, merits[1:], strict=False))
+
+
+def test_only_the_voltage_rows_of_h_are_curved(surrogate):
+    """The bound behind the SCP's stopping rule (mpc.py): |h''| <= 41 V on the voltage and
+    eta2 rows, and the stoichiometry rows affine in the SOC."""
+    soc = np.linspace(0.15, 0.95, 4001)
+    curvature = np.max(np.abs(surrogate._spline(soc, 2)), axis=0)
+    assert curvature[0] < 45.0 and curvature[1] < 45.0
+    assert np.all(curvature[2:4] < 1e-6)

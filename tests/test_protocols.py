@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
+from agecharge_edu.protocols import CCCV, MSCC, InfeasibleProblemError, cccv_for_time, mscc_for_time
 
 
 def test_cccv_respects_voltage_and_ends_on_target(plant):
@@ -38,7 +38,7 @@ def test_faster_cccv_loses_more(cccv_charges):
 
 
 def test_cccv_too_fast_states_minimum_time(plant):
-    with pytest.raises(ValueError, match=r"minimum is 4\d\.\d min"):
+    with pytest.raises(InfeasibleProblemError, match=r"minimum is 4\d\.\d min"):
         cccv_for_time(plant, 30 * 60.0)
 
 

@@ -92,6 +92,7 @@ def test_a_cap_that_does_not_bind_reuses_the_uncapped_charge(folder, monkeypatch
 
 def test_dask_local_cluster_runs_the_same_cases(folder):
     from dask import distributed  # in the test extra
+
     local = run_cases(CHEAP[:1], jobs=1, cache_dir=folder + "-local", progress=False)
     with (
         distributed.LocalCluster(

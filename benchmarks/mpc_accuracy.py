@@ -1,0 +1,94 @@
+"""Accuracy of the MPC's SCP against IPOPT, and what its solver settings cost or buy.
+
+    python benchmarks/mpc_accuracy.py [--repeats 3]
+
+1. The two settings of ``tests/test_mpc.py`` (67 min, no cap; 90 min, 1C cap), plus
+   60 and 140 min: SCP cost against CasADi + IPOPT on the same sampled OCP, and
+   the largest constraint violation of each (``ocp_reference.evaluate``).
+2. Clarabel's default tolerances (1e-8) against the MPC's looser ones, on the
+   67-min plan from rest: cost change and median warm re-plan time.
+3. The largest curvature of ``h(s)`` per output on SOC [0.15, 0.95] (the MPC's
+   linearisation error bound), and the blocked ``lsim`` against a step loop for
+   the surrogate's 4020-step prediction.
+"""
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from agecharge_edu.dfn import DFN, OUTPUT_NAMES
+from agecharge_edu.mpc import _CLARABEL_OPTIONS, ChargingProblem, ShrinkingHorizonMPC
+from agecharge_edu.ocp_reference import IpoptOCP, evaluate
+from agecharge_edu.surrogate import identify
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    plant = DFN()
+    surrogate = identify(plant)
+    one_c = plant.cell.nominal_capacity_Ah
+    x0 = np.zeros(surrogate.model.nstates)
+    x0[0] = 0.2
+
+    print("SCP against IPOPT on the same sampled OCP (cost gap relative, max violation):")
+    for minutes, cap in ((67, None), (90, one_c), (60, None), (140, None)):
+        problem = ChargingProblem(minutes * 60.0, i_max_A=cap)
+        plan = ShrinkingHorizonMPC(surrogate, problem).plan(x0)
+        ref = IpoptOCP(surrogate, problem).solve()
+        ours, theirs = (evaluate(surrogate, problem, c) for c in (plan.currents, ref.currents))
+        label = f"{minutes} min" + ("" if cap is None else ", 1C cap")
+        print(
+            f"  {label:16s} gap {ours['cost_Ah'] / theirs['cost_Ah'] - 1:+.1e}   "
+            f"violation SCP {max(ours['violation'].values()):.1e}, "
+            f"IPOPT {max(theirs['violation'].values()):.1e} ({ref.status})"
+        )
+
+    problem = ChargingProblem(67 * 60.0)
+    print(f"Clarabel tolerances on the 67-min plan (median of {args.repeats} warm re-plans):")
+    costs = {}
+    for name, opts in (
+        ("defaults (1e-8)", {"static_regularization_constant": 1e-7}),
+        ("MPC's", dict(_CLARABEL_OPTIONS)),
+    ):
+        mpc = ShrinkingHorizonMPC(surrogate, problem, solver_options=opts)
+        plan = mpc.plan(x0)
+        wobble = plan.currents * (1 + 0.02 * np.sin(np.arange(plan.currents.size)))
+        times = [mpc.plan(x0, 0, warm=wobble).solve_time_s for _ in range(args.repeats)]
+        costs[name] = evaluate(surrogate, problem, plan.currents)["cost_Ah"]
+        print(
+            f"  {name:16s} cost {costs[name]:.9e} Ah, re-plan {1e3 * statistics.median(times):6.1f} ms"
+        )
+    a, b = costs.values()
+    print(f"  cost change {b / a - 1:+.1e} (relative)")
+
+    soc = np.linspace(0.15, 0.95, 4001)
+    curvature = np.max(np.abs(surrogate._spline(soc, 2)), axis=0)
+    print("max |h''(s)| on SOC [0.15, 0.95]:")
+    print("  " + ", ".join(f"{n} {c:.3g}" for n, c in zip(OUTPUT_NAMES, curvature, strict=True)))
+
+    current = np.full(4020, 5.0)
+    m = surrogate.model
+    A, B, C, D = (np.asarray(M) for M in (m.A, m.B, m.C, m.D))
+    fast, loop = [], []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        surrogate.simulate(current, soc0=0.2)
+        fast.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        x = x0.copy()
+        for cur in current:
+            C @ x + D[:, 0] * cur
+            x = A @ x + B[:, 0] * cur
+        loop.append(time.perf_counter() - t)
+    print(
+        f"surrogate prediction, 4020 steps: Surrogate.simulate (blocked lsim) "
+        f"{1e3 * statistics.median(fast):.1f} ms, step loop {1e3 * statistics.median(loop):.1f} ms"
+    )
+
+
+if __name__ == "__main__":
+    main()
