@@ -206,7 +206,8 @@ class _Subproblem:
         cons.append(self.s_gap + self.g_s @ self.d + s_sl >= 0)
         loss = cp.sum(cp.exp(self.G @ self.d + self.log_q))
         self.prob = cp.Problem(cp.Minimize(loss + penalty * (slack_sum + _SOC_WEIGHT * s_sl)), cons)
-        assert self.prob.is_dpp()
+        if not self.prob.is_dpp():  # pragma: no cover - a programming error
+            raise RuntimeError("the offline DFN subproblem is not DPP")
 
 
 def offline_dfn(
