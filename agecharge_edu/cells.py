@@ -344,16 +344,33 @@ def _stoichiometry_window(cell: Cell) -> StoichiometryWindow:
 # ``pybamm/input/parameters/lithium_ion/Chen2020.py``.
 
 
+# The OCP fits' tanh terms, sum_i w_i tanh(a_i (sto - b_i)), as (w, a, b) arrays
+# (evaluated as one array operation: these run several times per DFN time step).
+_GRAPHITE_TANH = (
+    np.array([-0.0909, -0.04478, -0.0205]),
+    np.array([29.8538, 14.9159, 30.4444]),
+    np.array([0.1234, 0.2769, 0.6103]),
+)
+_NMC_TANH = (
+    np.array([-0.0428, -17.7326, 17.5842]),
+    np.array([18.5138, 15.7890, 15.9308]),
+    np.array([0.5542, 0.3117, 0.3120]),
+)
+
+
+def _tanh_sum(sto, terms):
+    w, a, b = terms
+    return np.tanh(a * (sto[..., None] - b)) @ w
+
+
 def graphite_ocp_chen2020(sto):
-    """LG M50 graphite OCP [V] of the stoichiometry (Chen et al. 2020)."""
+    """LG M50 graphite OCP [V] of the stoichiometry (Chen et al. 2020).
+
+    ``1.9793 exp(-39.3631 x) + 0.2482 - 0.0909 tanh(29.8538 (x - 0.1234))
+    - 0.04478 tanh(14.9159 (x - 0.2769)) - 0.0205 tanh(30.4444 (x - 0.6103))``.
+    """
     sto = np.asarray(sto, dtype=float)
-    return (
-        1.9793 * np.exp(-39.3631 * sto)
-        + 0.2482
-        - 0.0909 * np.tanh(29.8538 * (sto - 0.1234))
-        - 0.04478 * np.tanh(14.9159 * (sto - 0.2769))
-        - 0.0205 * np.tanh(30.4444 * (sto - 0.6103))
-    )
+    return 1.9793 * np.exp(-39.3631 * sto) + 0.2482 + _tanh_sum(sto, _GRAPHITE_TANH)
 
 
 def graphite_docp_chen2020(sto):
@@ -372,15 +389,13 @@ def graphite_docp_chen2020(sto):
 
 
 def nmc_ocp_chen2020(sto):
-    """LG M50 NMC 811 OCP [V] of the stoichiometry (Chen et al. 2020)."""
+    """LG M50 NMC 811 OCP [V] of the stoichiometry (Chen et al. 2020).
+
+    ``-0.8090 x + 4.4875 - 0.0428 tanh(18.5138 (x - 0.5542))
+    - 17.7326 tanh(15.7890 (x - 0.3117)) + 17.5842 tanh(15.9308 (x - 0.3120))``.
+    """
     sto = np.asarray(sto, dtype=float)
-    return (
-        -0.8090 * sto
-        + 4.4875
-        - 0.0428 * np.tanh(18.5138 * (sto - 0.5542))
-        - 17.7326 * np.tanh(15.7890 * (sto - 0.3117))
-        + 17.5842 * np.tanh(15.9308 * (sto - 0.3120))
-    )
+    return -0.8090 * sto + 4.4875 + _tanh_sum(sto, _NMC_TANH)
 
 
 def nmc_docp_chen2020(sto):

@@ -28,7 +28,8 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.linalg import LinAlgWarning, lu_factor, lu_solve
+from scipy.linalg import LinAlgWarning, lu_factor
+from scipy.linalg.lapack import dgetrs
 
 from .cells import Cell, chen2020
 from .constants import F, R
@@ -671,7 +672,18 @@ class DFN:
                 return None, "the initial guess is outside the physical range"
             err_prev, refreshed = np.inf, False
             for iteration in range(40):
-                dz = lu_solve(lu, -r, check_finite=False)
+                dz = dgetrs(lu[0], lu[1], -r)[0]  # = lu_solve, without its checks
+                err = float(np.max(np.abs(dz) / scale))
+                rho = err / err_prev
+                if err < 1e-6 and (err if not 0.0 < rho < 0.5 else err * rho / (1.0 - rho)) < (
+                    self.newton_tol
+                ):
+                    # converged: a correction this small keeps z physical, so the
+                    # residual at the new point (the line search's test) is not needed
+                    z = z + dz
+                    if iteration >= 3 and not refreshed:
+                        lu = _factor(self._jacobian(z, ctx))
+                    return z, lu
                 lam = 1.0
                 while True:
                     z_new = z + lam * dz
@@ -897,10 +909,7 @@ class DFN:
     def _tangent(self, z, ctx):
         """Derivatives of one implicit-Euler step at its converged unknowns ``z``.
 
-        The step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns, then
-        ``x_{k+1} = f(x_k, z)`` for the differential states ``x`` (negative shells,
-        positive shells, ``c_e``). The implicit function theorem with the analytic
-        Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``.
+        :meth:`_tangent_apply` applied to the identity: the dense step matrices.
 
         Returns
         -------
@@ -911,14 +920,50 @@ class DFN:
         dq : ndarray, (n_x + 1,)
             Derivative of the step's capacity loss increment [A h] (eq. 7).
         """
+        n_x = self.n_unknowns - self._nz + self._nx
+        eye = np.eye(n_x, n_x + 1)
+        d_current = np.zeros(n_x + 1)
+        d_current[-1] = 1.0
+        return self._tangent_apply(z, ctx, eye, d_current)
+
+    def _tangent_apply(self, z, ctx, dx, d_current):
+        """One implicit-Euler step's derivative applied to perturbations.
+
+        The step is ``R(z, x_k, I_k) = 0`` for the Newton unknowns, then
+        ``x_{k+1} = f(x_k, z)`` for the differential states ``x`` (negative shells,
+        positive shells, ``c_e``). The implicit function theorem with the analytic
+        Jacobian gives ``dz = -J^-1 (R_x dx + R_I dI)``. ``R_x`` and ``f`` are applied
+        through their structure (each node's surface value is ``p . (its shells)``),
+        so ``m`` perturbations cost one factorisation and ``m`` solves.
+
+        Parameters
+        ----------
+        z : ndarray
+            The step's converged unknowns.
+        ctx : dict
+            The step's context (:meth:`_context`).
+        dx : ndarray, (n_x, m)
+            Perturbations of the differential states at the start of the step.
+        d_current : ndarray, (m,)
+            Perturbations of the step's current [A].
+
+        Returns
+        -------
+        dx_new : ndarray, (n_x, m)
+            The perturbations of the states at the end of the step.
+        dy : ndarray, (6, m)
+            Those of the six outputs at the end of the step.
+        dq : ndarray, (m,)
+            Those of the step's capacity loss increment [A h] (eq. 7).
+        """
         J = self._jacobian(z, ctx)
         dt = ctx["dt"]
         sl, nn, np_, n, o = self._sl, self._nn, self._np, self._nx, self._o
         neg, pos = self.cell.negative, self.cell.positive
         (GnT, gn, pn, qn), (GpT, gp, pp, qp) = self._particles(dt)
         rn, rp = self.mesh.particle_negative, self.mesh.particle_positive
-        n_x = nn * rn + np_ * rp + n
         off_p, off_e = nn * rn, nn * rn + np_ * rp
+        m = dx.shape[1]
         ce, pe, psn, i_n, i_p = z[sl["ce"]], z[sl["pe"]], z[sl["psn"]], z[sl["in_"]], z[sl["ip"]]
 
         def dbv_dsurface(el, dphi, i1, s_old, q, ce_el):
@@ -935,50 +980,51 @@ class DFN:
 
         dphi = psn - pe[:nn] - self._Rf * i_n
         i2 = -self._i02 * np.exp(-self._beta2 * (dphi - self._U2))
-        Rx = np.zeros((self._nz, n_x))
-        dn = dbv_dsurface(neg, dphi, i_n - i2, ctx["sn_old"], qn, ce[:nn])
-        dp = dbv_dsurface(pos, z[sl["psp"]] - pe[-np_:], i_p, ctx["sp_old"], qp, ce[-np_:])
-        for k in range(nn):  # the surface value of node k is p_n . (its shells)
-            Rx[o[4] + k, k * rn : (k + 1) * rn] = dn[k] * pn
-        for k in range(np_):
-            Rx[o[5] + k, off_p + k * rp : off_p + (k + 1) * rp] = dp[k] * pp
-        Rx[np.arange(n), off_e + np.arange(n)] = -ctx["capF"]
-        R_I = np.zeros(self._nz)
-        R_I[o[4] - 1] = -1.0 / self.cell.electrode_area_m2  # i_s(L) = i_cell = -I / A
-        sens = -np.linalg.solve(J, np.column_stack([Rx, R_I]))  # dz / d[x, I]
+        shells_n = dx[:off_p].reshape(nn, rn, m)
+        shells_p = dx[off_p:off_e].reshape(np_, rp, m)
+        surf_n = np.einsum("r,krm->km", pn, shells_n)  # the old surface values' share
+        surf_p = np.einsum("r,krm->km", pp, shells_p)
+        rhs = np.zeros((self._nz, m))  # R_x dx + R_I dI
+        rhs[o[4] : o[5]] = (
+            dbv_dsurface(neg, dphi, i_n - i2, ctx["sn_old"], qn, ce[:nn])[:, None] * surf_n
+        )
+        rhs[o[5] : o[6]] = (
+            dbv_dsurface(pos, z[sl["psp"]] - pe[-np_:], i_p, ctx["sp_old"], qp, ce[-np_:])[:, None]
+            * surf_p
+        )
+        rhs[:n] = -ctx["capF"][:, None] * dx[off_e:]
+        rhs[o[4] - 1] -= d_current / self.cell.electrode_area_m2  # i_s(L) = i_cell = -I / A
+        dz = -np.linalg.solve(J, rhs)
 
         g2 = -self._beta2 * i2  # d i2 / d dphi
-        d_dphi = sens[sl["psn"]] - sens[sl["pe"]][:nn] - self._Rf * sens[sl["in_"]]
-        di1 = sens[sl["in_"]] - g2[:, None] * d_dphi
-        di_p = sens[sl["ip"]]
-        AB = np.zeros((n_x, n_x + 1))
-        for k in range(nn):
-            rows = slice(k * rn, (k + 1) * rn)
-            AB[rows, rows] += GnT.T
-            AB[rows] += np.outer(gn, di1[k])
-        for k in range(np_):
-            rows = slice(off_p + k * rp, off_p + (k + 1) * rp)
-            AB[rows, rows] += GpT.T
-            AB[rows] += np.outer(gp, di_p[k])
-        AB[off_e:] = sens[sl["ce"]]
+        d_dphi = dz[sl["psn"]] - dz[sl["pe"]][:nn] - self._Rf * dz[sl["in_"]]
+        di1 = dz[sl["in_"]] - g2[:, None] * d_dphi
+        di_p = dz[sl["ip"]]
+        dx_new = np.empty_like(dx, dtype=float)
+        dx_new[:off_p] = (
+            np.einsum("ij,kjm->kim", GnT.T, shells_n) + gn[None, :, None] * di1[:, None, :]
+        ).reshape(off_p, m)
+        dx_new[off_p:off_e] = (
+            np.einsum("ij,kjm->kim", GpT.T, shells_p) + gp[None, :, None] * di_p[:, None, :]
+        ).reshape(off_e - off_p, m)
+        dx_new[off_e:] = dz[sl["ce"]]
 
-        CD = np.zeros((len(OUTPUT_NAMES), n_x + 1))
-        CD[0] = sens[o[4] - 1]
-        CD[0, -1] += 0.5 * self._dxp / self._sig_p / self.cell.electrode_area_m2
-        CD[1] = 1.5 * d_dphi[-1] - 0.5 * d_dphi[-2]
-        dcss_n = qn * di1
-        dcss_n[:, :off_p] += np.kron(np.eye(nn), pn)
-        CD[2] = (1.5 * dcss_n[-1] - 0.5 * dcss_n[-2]) / neg.c_max_mol_m3
-        dcss_p = qp * di_p
-        dcss_p[:, off_p:off_e] += np.kron(np.eye(np_), pp)
-        CD[3] = (1.5 * dcss_p[0] - 0.5 * dcss_p[1]) / pos.c_max_mol_m3
+        dy = np.empty((len(OUTPUT_NAMES), m))
+        dy[0] = dz[o[4] - 1] + 0.5 * self._dxp / self._sig_p / self.cell.electrode_area_m2 * (
+            d_current
+        )
+        dy[1] = 1.5 * d_dphi[-1] - 0.5 * d_dphi[-2]
+        dcss_n = qn * di1 + surf_n
+        dy[2] = (1.5 * dcss_n[-1] - 0.5 * dcss_n[-2]) / neg.c_max_mol_m3
+        dcss_p = qp * di_p + surf_p
+        dy[3] = (1.5 * dcss_p[0] - 0.5 * dcss_p[1]) / pos.c_max_mol_m3
         c_avg = float(np.sum(self._eps * self._dx * ce) / np.sum(self._eps * self._dx))
-        CD[4] = sens[0] / c_avg
-        CD[5] = sens[n - 1] / c_avg
+        dy[4] = dz[0] / c_avg
+        dy[5] = dz[n - 1] / c_avg
         # eq. (7): dq = -dt A sum(a dx i2) / 3600, with d i2 = g2 d dphi
         w = self.cell.electrode_area_m2 * self._a[:nn] * self._dx[:nn]
         dq = -dt * (w * g2) @ d_dphi / 3600.0
-        return AB, CD, dq
+        return dx_new, dy, dq
 
     def linearize(self, soc: float, dt: float = 1.0):
         """The discretised plant linearised at rest at ``soc``, as a ``control.StateSpace``.

@@ -105,10 +105,15 @@ def _charge(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s):
                 outputs.append(out)
             state = new
             break
+        if not cv and stage + 1 < len(stages) and new.soc >= stages[stage][1]:
+            # the stage's SOC break falls inside this step: switch there (a partial
+            # step), so that the charge time depends smoothly on the currents
+            theta = (stages[stage][1] - state.soc) / (new.soc - state.soc)
+            if theta > 1e-9:
+                new, out = advance(state, theta * dt)
+            stage += 1
         state = new
         outputs.append(out)
-        if not cv and stage + 1 < len(stages) and state.soc >= stages[stage][1]:
-            stage += 1
     return PlantTrajectory.from_outputs(outputs, state), state.time_s
 
 
@@ -224,7 +229,13 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
             pass
         return gap(current) > 0
 
-    if gap(i_low) <= 0:
+    # i_low is the fastest a charge with a CV phase can be: within 1 s, it is the
+    # answer. The fine run is worth it only when the coarse one is close.
+    try:
+        near = coarse_gap(i_low, t_final_s) <= 10.0 * dt
+    except PlantError:
+        near = True
+    if near and gap(i_low) <= 1.0:
         return fine[i_low]
     i_high = min(2.0 * i_low, i_max)
     if i_high <= i_low or too_slow(i_high):
@@ -234,7 +245,7 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
             raise InfeasibleProblemError(
                 f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
                 f"from SOC {soc0} to {soc_target} can reach: the minimum is "
-                f"{fine[i_high].charge_time_s / 60:.1f} min (at the largest current "
+                f"{run(i_high, dt, fine).charge_time_s / 60:.1f} min (at the largest current "
                 f"searched, i_max = {i_max:.3g} A)"
             )
     # the charge time changes by ~1e3 s per ampere: 1e-4 A is well inside 1 s

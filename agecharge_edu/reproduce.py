@@ -84,12 +84,14 @@ def reproduce(
     figs = figure_cases()
     extra = [c for group in figs.values() for c in group if c not in sweep]
     plant = DFN()
-    log("identifying the surrogate (cached after the first run) ...")
-    surrogate = identify(plant)
-    log(f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} workers")
+    log(
+        f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} "
+        "workers (the surrogate is identified first, and cached)"
+    )
     rows = run_cases(
         sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir, progress=progress
     )
+    surrogate = identify(plant)  # from the cache the sweep filled
     table = pd.DataFrame(rows[: len(sweep)])
     _atomic(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
     plt = plotting._plt()

@@ -18,7 +18,7 @@ import json
 import os
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -183,11 +183,12 @@ def run_case(case: Case, cache_dir=None) -> dict:
         empty (``None``), never a silent NaN.
     """
     folder = _cache_dir(cache_dir)
-    stem = os.path.join(folder, case.key())
-    if os.path.exists(stem + ".json"):
-        with open(stem + ".json") as fh:
-            return json.load(fh)
+    row = _cached_row(case, folder)
+    if row is not None:
+        return row
     from .protocols import InfeasibleProblemError
+
+    stem = os.path.join(folder, case.key())
 
     start = time.perf_counter()
     row = {**asdict(case)}
@@ -239,6 +240,15 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
     _atomic(stem + ".json", lambda tmp: _dump(row, tmp))  # last: marks a finished case
     return row
+
+
+def _cached_row(case: Case, folder):
+    """The cached row of a finished case, or None."""
+    path = os.path.join(folder, case.key() + ".json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        return json.load(fh)
 
 
 def _dump(row, path):
@@ -308,8 +318,6 @@ def run_cases(
     jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    # DFN* cases need their closed loop at gamma = 0.995: run those first
-    order = sorted(range(len(case_list)), key=lambda i: case_list[i].strategy == "offline-dfn-star")
     rows = [None] * len(case_list)
     bar = None
     if progress:
@@ -317,31 +325,123 @@ def run_cases(
 
         bar = tqdm(total=len(case_list), unit="case", desc="sweep")
     try:
+        for i, case in enumerate(case_list):  # finished cases: no worker needed
+            rows[i] = _cached_row(case, folder)
+            if rows[i] is not None and bar is not None:
+                bar.update(1)
+        todo = [i for i, row in enumerate(rows) if row is None]
+        if not todo:
+            return rows
         if scheduler is not None:
             client = _dask_client(scheduler)
-            futures = {client.submit(run_case, case_list[i], folder, pure=False): i for i in order}
-            from dask.distributed import as_completed as dask_completed
-
-            for fut in dask_completed(list(futures)):
-                rows[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update(1)
+            executor = client.get_executor(pure=False)
+            slots = max(1, sum(client.nthreads().values()))
+            _schedule(case_list, todo, rows, executor, slots, folder, bar)
         elif jobs == 1:
-            for i in order:
+            for i in todo:
                 rows[i] = run_case(case_list[i], folder)
                 if bar is not None:
                     bar.update(1)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(run_case, case_list[i], folder): i for i in order}
-                for fut in as_completed(futures):
-                    rows[futures[fut]] = fut.result()
-                    if bar is not None:
-                        bar.update(1)
+                _schedule(case_list, todo, rows, pool, jobs, folder, bar)
     finally:
         if bar is not None:
             bar.close()
     return rows
+
+
+#: Rough relative run times of the strategies, for the schedule (longest first).
+_COST = {
+    "offline-dfn-star": 4.0,
+    "offline-dfn": 3.0,
+    "closed-loop": 1.5,
+    "mscc": 1.2,
+    "cccv": 0.7,
+    "offline-surrogate": 0.5,
+}
+
+#: A task of the schedule besides the cases: the surrogate's identification, which
+#: the surrogate strategies wait for instead of identifying it on every worker.
+IDENTIFY = "identify the surrogate"
+
+
+def _prerequisites(case: Case) -> tuple:
+    """What a case waits for: DFN* its closed loop at gamma = 0.995, a capped
+    protocol its uncapped twin (whose result it may reuse), the surrogate strategies
+    the identification."""
+    if case.strategy == "offline-dfn-star":
+        return (Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals),)
+    if SCENARIOS[case.scenario] is not None and case.strategy in ("cccv", "mscc"):
+        return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
+    if case.strategy in ("offline-surrogate", "closed-loop"):
+        return (IDENTIFY,)
+    return ()
+
+
+def _run_task(task, folder):
+    if task == IDENTIFY:
+        from .surrogate import identify
+
+        identify()  # into the surrogate cache, where the cases find it
+        return None
+    return run_case(task, folder)
+
+
+def _priorities(tasks) -> dict:
+    """Each task's cost plus that of the tasks waiting for it (a critical-path rank:
+    a closed loop that DFN* waits for goes before the other closed loops)."""
+    prio = {t: (_COST[t.strategy] if isinstance(t, Case) else 0.0) for t in tasks}
+    for t in tasks:
+        if isinstance(t, Case):
+            for need in _prerequisites(t):
+                if need in prio:
+                    prio[need] += prio[t] if need != IDENTIFY else 0.0
+    if IDENTIFY in prio:
+        prio[IDENTIFY] = float("inf")
+    return prio
+
+
+def _schedule(case_list, todo, rows, executor, slots, folder, bar):
+    """Priority list scheduling on ``slots`` workers.
+
+    At most ``slots`` tasks are in flight, so a free worker takes the ready task of
+    the highest priority (:func:`_priorities`, longest first). A task whose
+    prerequisite (:func:`_prerequisites`) is still to run waits for it instead of
+    computing it a second time on another worker; prerequisites outside the list
+    are computed (or loaded) by the case itself.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    slots_of = {}  # a case listed twice runs once
+    for i in todo:
+        slots_of.setdefault(case_list[i], []).append(i)
+    tasks = list(slots_of)
+    if any(IDENTIFY in _prerequisites(c) for c in tasks):
+        tasks.insert(0, IDENTIFY)
+    prio = _priorities(tasks)
+    pending = sorted(range(len(tasks)), key=lambda j: -prio[tasks[j]])
+    unfinished = set(tasks)
+    running = {}
+    while pending or running:
+        ready = [
+            j
+            for j in pending
+            if not isinstance(tasks[j], Case)
+            or not any(p in unfinished for p in _prerequisites(tasks[j]))
+        ]
+        for j in ready[: slots - len(running)]:
+            pending.remove(j)
+            running[executor.submit(_run_task, tasks[j], folder)] = j
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for fut in done:
+            task = tasks[running.pop(fut)]
+            result = fut.result()
+            unfinished.discard(task)
+            for i in slots_of.get(task, ()):
+                rows[i] = result
+                if bar is not None:
+                    bar.update(1)
 
 
 def _dask_client(scheduler):

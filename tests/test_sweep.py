@@ -103,3 +103,46 @@ def test_dask_local_cluster_runs_the_same_cases(folder):
         remote = run_cases(CHEAP[:1], scheduler=client, cache_dir=folder, progress=False)
     for key in ("q_loss_Ah", "final_soc", "max_violation_sn_surf"):
         assert remote[0][key] == local[0][key]  # bit for bit: same code, same seeds
+
+
+def test_the_schedule_runs_prerequisites_first_and_longest_cases_first(folder, monkeypatch):
+    """Priority list scheduling: at most ``slots`` in flight; the identification before
+    the surrogate strategies, DFN* after its closed loop and a capped protocol after
+    its uncapped twin; among ready tasks the highest priority first."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    log, lock, running, peak = [], threading.Lock(), [0], [0]
+
+    def fake_task(task, cache_dir):
+        with lock:
+            running[0] += 1
+            peak[0] = max(peak[0], running[0])
+            log.append(("start", task))
+        threading.Event().wait(0.01)
+        with lock:
+            running[0] -= 1
+            log.append(("end", task))
+        return {"case": task}
+
+    monkeypatch.setattr(sweep, "_run_task", fake_task)
+    todo = cases((60, 100), ("i_min=0", "i_min=0, i_max=1C"))
+    todo.append(todo[0])  # listed twice: runs once, fills both rows
+    rows = [None] * len(todo)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        sweep._schedule(todo, list(range(len(todo))), rows, pool, 2, folder, None)
+    assert [r["case"] for r in rows] == todo
+    assert peak[0] == 2
+    starts = [t for what, t in log if what == "start"]
+    assert starts[0] == sweep.IDENTIFY
+    assert len(starts) == len(set(starts)) == len(set(todo)) + 1
+    for case in set(todo):
+        for need in sweep._prerequisites(case):
+            assert log.index(("end", need)) < log.index(("start", case)), case
+    # tasks without prerequisites are always ready: they start in priority order
+    prio = sweep._priorities([sweep.IDENTIFY, *set(todo)])
+    free = [prio[t] for t in starts if t != sweep.IDENTIFY and not sweep._prerequisites(t)]
+    assert free == sorted(free, reverse=True) and free[0] > free[-1]
+    # the closed loops that DFN* waits for outrank the other closed loops
+    loops = [t for t in starts if getattr(t, "strategy", "") == "closed-loop"]
+    assert {t.gamma for t in loops[:4]} == {0.995}
