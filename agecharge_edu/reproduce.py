@@ -7,8 +7,8 @@
 
 The charges go through the sweep runner (:mod:`agecharge_edu.sweep`): parallel,
 cached, resumable. ``quick`` sweeps three charge times (67, 100, 140 min) and the
-``i_min = 0`` scenario only; the 67-min charges of Figs. 5-8 are then part of the
-sweep, and only Fig. 8's capped charges are extra.
+``i_min = 0`` scenario only: the 67-min charges of Figs. 5-7 are then part of the
+sweep, and Fig. 8 (the capped scenario) is left to the full run.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def reproduce(
     progress: bool = True,
     log=print,
 ):
-    """Run the sweep and the figure charges; write Figs. 3-8, ``pareto.csv`` and
+    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv`` and
     ``charges-67min.csv`` (the charges of Figs. 5-8).
 
     Parameters
@@ -57,7 +57,8 @@ def reproduce(
         Folder for ``fig3-validation.png`` ... ``fig8-current-profiles-1C.png`` and
         ``pareto.csv``.
     quick : bool
-        Three charge times and ``i_min = 0`` only.
+        Three charge times and ``i_min = 0`` only (Figs. 3-7; Fig. 8 is the capped
+        scenario's).
     jobs, scheduler, cache_dir, progress
         As :func:`agecharge_edu.sweep.run_cases`.
     log : callable
@@ -81,7 +82,7 @@ def reproduce(
     t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
     scenarios = (FREE,) if quick else tuple(SCENARIOS)
     sweep = cases(t_finals, scenarios, STRATEGIES, GAMMAS)
-    figs = figure_cases()
+    figs = {k: v for k, v in figure_cases().items() if k in scenarios}
     extra = [c for group in figs.values() for c in group if c not in sweep]
     plant = DFN()
     log(
@@ -134,8 +135,11 @@ def reproduce(
     one_c = plant.cell.nominal_capacity_Ah
     ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
     save(ax.figure, "fig7-current-profiles.png")
-    capped = views(figs[CAPPED])
-    ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
-    save(ax.figure, "fig8-current-profiles-1C.png")
+    if CAPPED in figs:
+        capped = views(figs[CAPPED])
+        ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
+        save(ax.figure, "fig8-current-profiles-1C.png")
+    else:
+        log("Fig. 8 (the 1C cap) needs the capped scenario: run without --quick")
     log(f"reproduce: {time.perf_counter() - start:.0f} s")
     return table

@@ -52,11 +52,22 @@ def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, 
         ["reproduce", "--quick", "--out", str(out), "--cache", str(tmp_path / "c"), "--no-progress"]
     )
     assert code == 0
-    for n in range(3, 9):
+    for n in range(3, 8):
         (png,) = out.glob(f"fig{n}-*.png")
         assert png.stat().st_size > 10_000, png
+    assert not list(out.glob("fig8-*.png"))  # the capped scenario is the full run's
     table = pd.read_csv(out / "pareto.csv")
     assert len(table) == 3 * (5 + 3)  # three charge times, i_min = 0 only
     assert set(table["t_final_min"]) == set(rp.QUICK_T_FINALS_MIN)
     assert not list(out.glob("*.tmp"))
     assert "capacity loss [mAh]" in capsys.readouterr().out
+
+
+def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, surrogate):
+    monkeypatch.setattr(rp, "run_cases", fake_run_cases)
+    out = tmp_path / "figs"
+    table = rp.reproduce(out, cache_dir=tmp_path / "c", progress=False, log=lambda *_: None)
+    (png,) = out.glob("fig8-*.png")
+    assert png.stat().st_size > 10_000
+    assert set(table["scenario"]) == {"i_min=0", "i_min=0, i_max=1C"}
+    assert len(pd.read_csv(out / "charges-67min.csv")) == 12
