@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from .course import LectureError
 from .dfn import DFN, PlantError
 from .mesh import DEFAULT_MESH, PYBAMM_MESH
 from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
@@ -144,7 +145,38 @@ def build_parser() -> argparse.ArgumentParser:
         help="case cache (default <AGECHARGE_CACHE or ~/.cache/agecharge-edu>/sweep)",
     )
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    lc = sub.add_parser(
+        "lectures",
+        help="execute every lecture and write the course as static HTML",
+        description="Execute every lecture (lectures/NN-title.ipynb) top to bottom in a fresh "
+        "kernel and write one HTML page per lecture, with its outputs, and an index.html.",
+    )
+    lc.add_argument("--html", required=True, metavar="DIR", help="output folder")
+    lc.add_argument(
+        "--source",
+        default=None,
+        metavar="DIR",
+        help="the lectures' folder (default: lectures/ of this clone)",
+    )
+    lc.add_argument(
+        "--quick", action="store_true", help="quick mode (AGECHARGE_QUICK=1): ~1 min per lecture"
+    )
+    lc.add_argument(
+        "--timeout",
+        type=_positive(float),
+        default=900.0,
+        metavar="S",
+        help="seconds allowed per cell (default 900)",
+    )
     return parser
+
+
+def _lectures(args) -> int:
+    from .course import build_course
+
+    pages = build_course(args.html, source=args.source, quick=args.quick, timeout=args.timeout)
+    print(f"wrote {len(pages)} lectures and {os.path.join(args.html, 'index.html')}")
+    return 0
 
 
 def _reproduce(args) -> int:
@@ -345,7 +377,9 @@ def main(argv=None) -> int:
             return _charge(args)
         if args.command == "reproduce":
             return _reproduce(args)
-    except (ValueError, PlantError) as exc:
+        if args.command == "lectures":
+            return _lectures(args)
+    except (ValueError, PlantError, FileNotFoundError, LectureError) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2
     return 1  # pragma: no cover

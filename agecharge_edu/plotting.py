@@ -15,11 +15,15 @@ __all__ = [
     "plot_current_profiles",
     "plot_estimates",
     "plot_excitation",
+    "plot_explorer",
+    "plot_lifetime",
     "plot_mesh_study",
+    "plot_monte_carlo",
     "plot_nyquist_impedance",
     "plot_pareto",
     "plot_static_map",
     "plot_step",
+    "plot_study",
     "plot_tradeoff",
     "plot_trajectory",
     "plot_validation",
@@ -455,3 +459,197 @@ def plot_pareto(table, axes=None, unit="mAh"):
     axes[0].set_ylabel("DFN capacity loss " + ("[mAh]" if unit == "mAh" else "[% of capacity]"))
     axes[0].legend(fontsize=8)
     return axes
+
+
+def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
+    """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.explore.Snapshot`.
+
+    Panels: the current as a C-rate; SOC and voltage, the DFN's against the
+    estimate; the plating output ``sn_surf`` against its bound; the charge on the
+    Pareto front (``pareto``, the sweep's table, drawn faintly); a summary.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+    nominal_capacity_Ah : float
+        Divides the current into a C-rate.
+    pareto : pandas.DataFrame, optional
+    axes : array of 6 Axes, optional
+    """
+    plt = _plt()
+    if not nominal_capacity_Ah > 0:
+        raise ValueError(f"nominal_capacity_Ah must be > 0, got {nominal_capacity_Ah!r}")
+    if axes is None:
+        _, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
+    axes = np.asarray(axes).ravel()
+    for ax in axes:
+        ax.clear()
+    s = snapshot.setting
+    t = snapshot.time_s / 60.0
+    est = "EKF" if s.strategy == "closed-loop" else "surrogate prediction"
+    if snapshot.status == "ok":
+        axes[0].step(t[1:], snapshot.current_A[1:] / nominal_capacity_Ah, where="pre", lw=1.4)
+        for ax, truth, guess, bound in (
+            (axes[1], snapshot.soc, snapshot.soc_est, None),
+            (axes[2], snapshot.voltage_V, snapshot.voltage_est, s.v_max_V),
+        ):
+            ax.plot(t, truth, color="tab:red", lw=2.0, alpha=0.7, label="DFN")
+            if guess is not None:
+                ax.plot(t[: len(guess)], guess, color="tab:blue", lw=1.1, label=est)
+            if bound is not None:
+                ax.axhline(bound, color="k", ls=":", lw=1.0, label="bound")
+            ax.legend(fontsize=8)
+        axes[3].plot(t, snapshot.sn_surf, color="tab:red", lw=1.6, label="DFN")
+        axes[3].axhline(s.sn_max, color="k", ls=":", lw=1.0, label="bound")
+        axes[3].legend(fontsize=8)
+    for ax, title in zip(
+        axes[:4],
+        ("current [C-rate]", "SOC [-]", "voltage [V]", r"$\bar s_n$ (plating) [-]"),
+        strict=True,
+    ):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("time [min]")
+        ax.grid(True, alpha=0.3)
+    ax = axes[4]
+    if pareto is not None:
+        ok = pareto[pareto["status"] == "ok"]
+        scenario = "i_min=0" if s.i_max_c is None else "i_min=0, i_max=1C"
+        part = ok[ok["scenario"] == scenario]
+        for (strategy, gamma), grp in part.groupby(
+            ["strategy", part["gamma"].fillna(-1.0)], sort=False
+        ):
+            grp = grp.sort_values("t_final_min")
+            label = f"closed loop {gamma:g}" if strategy == "closed-loop" else strategy
+            ax.plot(grp["t_final_min"], 1e3 * grp["q_loss_Ah"], lw=0.9, alpha=0.45, label=label)
+    if snapshot.q_loss_Ah is not None:
+        ax.plot(s.t_final_min, 1e3 * snapshot.q_loss_Ah, "k*", ms=14, label="this charge")
+    ax.set_title("on the Pareto front (DFN)", fontsize=10)
+    ax.set_xlabel("charge time t_f [min]")
+    ax.set_ylabel("capacity loss [mAh]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    ax = axes[5]
+    ax.axis("off")
+    if snapshot.status == "ok":
+        lines = [
+            f"Q_l = {1e3 * snapshot.q_loss_Ah:.4f} mAh",
+            f"final SOC = {snapshot.final_soc:.3f}",
+            *(f"max {k} violation = {v:.3g}" for k, v in snapshot.max_violation.items()),
+        ]
+    else:
+        lines = [snapshot.status[:60], snapshot.status[60:120]]
+    lines += ["", f"{snapshot.source}, {snapshot.compute_s:.1f} s"]
+    ax.text(0.02, 0.95, "\n".join(lines), va="top", family="monospace", fontsize=10)
+    return axes
+
+
+def plot_study(table, group="plant", axes=None, title=None):
+    """A robustness study: loss, final SOC and plating violation per group and strategy.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :mod:`agecharge_edu.experiments.robustness` (``strategy``,
+        ``q_loss_mAh``, ``final_soc``, ``max_violation_sn_surf``, ``status``).
+    group : str
+        The column on the x axis (``"plant"``, ``"soc0_guess"``, ...).
+    axes : array of 3 Axes, optional
+    title : str, optional
+    """
+    plt = _plt()
+    ok = table[table["status"] == "ok"]
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    axes = np.asarray(axes).ravel()
+    groups = list(dict.fromkeys(ok[group].map(lambda v: "-" if v is None else v)))
+    strategies = list(dict.fromkeys(ok["strategy"]))
+    width = 0.8 / max(len(strategies), 1)
+    for ax, column, label in zip(
+        axes,
+        ("q_loss_mAh", "final_soc", "max_violation_sn_surf"),
+        ("DFN capacity loss [mAh]", "final SOC (DFN) [-]", r"max $\bar s_n$ violation [-]"),
+        strict=True,
+    ):
+        for j, strategy in enumerate(strategies):
+            part = ok[ok["strategy"] == strategy]
+            keys = part[group].map(lambda v: "-" if v is None else v)
+            x = [groups.index(k) + (j - (len(strategies) - 1) / 2) * width for k in keys]
+            ax.bar(x, part[column], width=width, label=strategy, **_STYLE_BAR.get(strategy, {}))
+        ax.set_xticks(range(len(groups)), [str(g) for g in groups])
+        ax.set_xlabel(group)
+        ax.set_title(label, fontsize=10)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[1].axhline(0.9, color="k", ls=":", lw=1.0)
+    axes[0].legend(fontsize=8)
+    if title:
+        axes[0].figure.suptitle(title, fontsize=11)
+    return axes
+
+
+_STYLE_BAR = {
+    "closed-loop": dict(color="tab:blue"),
+    "offline-surrogate": dict(color="tab:orange"),
+    "cccv": dict(color="0.3"),
+}
+
+
+def plot_monte_carlo(table, axes=None):
+    """The sensor study: each Monte Carlo closed loop (dots), their mean (bar) and the
+    noise-free charges of every strategy (lines), for the loss and the final SOC."""
+    plt = _plt()
+    ok = table[table["status"] == "ok"]
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    axes = np.asarray(axes).ravel()
+    noisy = ok[(ok["strategy"] == "closed-loop") & (ok["voltage_noise_V"] > 0)]
+    clean = ok[~ok.index.isin(noisy.index)]
+    rng = np.random.default_rng(0)  # jitter of the dots only
+    for ax, column, label in zip(
+        axes, ("q_loss_mAh", "final_soc"), ("DFN capacity loss [mAh]", "final SOC [-]"), strict=True
+    ):
+        x = rng.uniform(-0.15, 0.15, len(noisy))
+        ax.plot(x, noisy[column], "o", color="tab:blue", alpha=0.6, label="noisy closed loops")
+        ax.hlines(noisy[column].mean(), -0.3, 0.3, color="tab:blue", lw=2.5, label="their mean")
+        for _, row in clean.iterrows():
+            ax.axhline(
+                row[column],
+                ls="--",
+                lw=1.2,
+                label=f"{row['strategy']} (no noise)",
+                **{k: v for k, v in _STYLE_BAR.get(row["strategy"], {}).items()},
+            )
+        ax.set_xlim(-1, 1)
+        ax.set_xticks([])
+        ax.set_title(label, fontsize=10)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return axes
+
+
+def plot_lifetime(results, ax=None):
+    """Capacity retention against cycle number, one curve per
+    :class:`~agecharge_edu.lifetime.LifetimeResult`, with the end-of-life line."""
+    plt = _plt()
+    results = list(results)
+    if not results:
+        raise ValueError("results must hold at least one LifetimeResult")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for res in results:
+        ax.plot(
+            res.cycles,
+            100 * res.retention,
+            marker="o",
+            ms=3,
+            lw=1.4,
+            label=f"{res.strategy}: EOL at {res.cycles_to_eol:.0f} cycles"
+            + (" (extrapolated)" if res.extrapolated else ""),
+            **_STYLE_BAR.get(res.strategy, {}),
+        )
+    ax.axhline(100 * results[0].eol_retention, color="k", ls=":", lw=1.0)
+    ax.set_xlabel("cycle")
+    ax.set_ylabel("capacity retention [%]")
+    ax.set_title(f"charges of {results[0].t_final_min:g} min, one side reaction", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax

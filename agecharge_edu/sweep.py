@@ -73,6 +73,11 @@ class Case:
     t_final_min: float
     gamma: float | None = None
     n_intervals: int = 100
+    plant: str = "fresh"
+    soc0_guess: float | None = None
+    voltage_noise_V: float = 0.0
+    current_bias_A: float = 0.0
+    seed: int = 0
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -91,11 +96,62 @@ class Case:
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
         if self.gamma is not None:
             object.__setattr__(self, "gamma", float(self.gamma))
+        self._check_perturbations()
+
+    def _check_perturbations(self):
+        from .ageing import PLANT_CELLS
+
+        if self.plant not in PLANT_CELLS:
+            raise ValueError(f"plant must be one of {tuple(PLANT_CELLS)}, got {self.plant!r}")
+        if self.plant != "fresh" and self.strategy in ("offline-dfn", "offline-dfn-star"):
+            raise ValueError("plant: the offline DFN optimises the fresh plant only")
+        if self.soc0_guess is not None:
+            if self.strategy not in ("closed-loop", "offline-surrogate"):
+                raise ValueError("soc0_guess applies to closed-loop and offline-surrogate cases")
+            if not 0.0 <= self.soc0_guess < 1.0:
+                raise ValueError(f"soc0_guess must lie in [0, 1), got {self.soc0_guess!r}")
+            object.__setattr__(self, "soc0_guess", float(self.soc0_guess))
+        sensors = (self.voltage_noise_V, self.current_bias_A, self.seed) != (0.0, 0.0, 0)
+        if sensors and self.strategy != "closed-loop":
+            raise ValueError(
+                "voltage_noise_V, current_bias_A and seed apply to closed-loop cases only"
+            )
+        if not (
+            isinstance(self.voltage_noise_V, (int, float)) and 0.0 <= self.voltage_noise_V < 0.1
+        ):
+            raise ValueError(
+                f"voltage_noise_V must lie in [0, 0.1) V, got {self.voltage_noise_V!r}"
+            )
+        if not (isinstance(self.current_bias_A, (int, float)) and abs(self.current_bias_A) < 5.0):
+            raise ValueError(f"current_bias_A must lie in (-5, 5) A, got {self.current_bias_A!r}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "voltage_noise_V", float(self.voltage_noise_V))
+        object.__setattr__(self, "current_bias_A", float(self.current_bias_A))
+
+    def fields(self) -> dict:
+        """The case as a dict, without the perturbations left at their defaults (so
+        that the sweep's keys and rows do not depend on the robustness studies)."""
+        out = asdict(self)
+        for name, default in _PERTURBATION_DEFAULTS.items():
+            if out[name] == default:
+                del out[name]
+        return out
 
     def key(self) -> str:
         """Hash of the case and the package version (the cache file name)."""
-        text = json.dumps({**asdict(self), "version": __version__}, sort_keys=True)
+        text = json.dumps({**self.fields(), "version": __version__}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+#: The robustness fields of a Case and their defaults (the nominal charge).
+_PERTURBATION_DEFAULTS = {
+    "plant": "fresh",
+    "soc0_guess": None,
+    "voltage_noise_V": 0.0,
+    "current_bias_A": 0.0,
+    "seed": 0,
+}
 
 
 def cases(
@@ -141,12 +197,13 @@ _SERIES = ("time", "current", "voltage", "soc", "sn_surf", "eta2", "ce0", "ceL",
 
 
 def _compute(case: Case, cache_dir):
+    from .ageing import PLANT_CELLS
     from .dfn import DFN
     from .experiments import closed_loop, offline_surrogate, protocol_charge
     from .mpc import ChargingProblem
     from .offline_dfn import offline_dfn, offline_dfn_star
 
-    plant = DFN()
+    plant = DFN(PLANT_CELLS[case.plant]())
     cap = SCENARIOS[case.scenario]
     problem = ChargingProblem(
         60.0 * case.t_final_min,
@@ -165,10 +222,19 @@ def _compute(case: Case, cache_dir):
         return plant, offline_dfn_star(plant, problem, series["current"][1:])
     from .surrogate import identify
 
-    surrogate = identify(plant)
+    surrogate = identify(DFN())  # always the fresh cell's: the mismatch is the point
     if case.strategy == "offline-surrogate":
-        return plant, offline_surrogate(plant, surrogate, problem)
-    return plant, closed_loop(plant, surrogate, problem, gamma=case.gamma)
+        return plant, offline_surrogate(plant, surrogate, problem, soc0_guess=case.soc0_guess)
+    return plant, closed_loop(
+        plant,
+        surrogate,
+        problem,
+        gamma=case.gamma,
+        soc0_guess=case.soc0_guess,
+        voltage_noise_V=case.voltage_noise_V,
+        current_bias_A=case.current_bias_A,
+        seed=case.seed,
+    )
 
 
 def run_case(case: Case, cache_dir=None) -> dict:
@@ -191,7 +257,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     stem = os.path.join(folder, case.key())
 
     start = time.perf_counter()
-    row = {**asdict(case)}
+    row = case.fields()
     twin = _uncapped_twin(case, folder)
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)

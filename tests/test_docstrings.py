@@ -6,12 +6,17 @@ import pytest
 
 import agecharge_edu
 from agecharge_edu import (
+    ageing,
     analysis,
     arx,
     cells,
+    course,
     dfn,
     estimation,
+    exercises,
     experiments,
+    explore,
+    lifetime,
     mesh,
     metrics,
     mpc,
@@ -27,15 +32,21 @@ from agecharge_edu import (
     sweep,
     validation,
 )
+from agecharge_edu.experiments import robustness
 
 MODULES = [
     agecharge_edu,
+    ageing,
     analysis,
     arx,
     cells,
+    course,
     dfn,
     estimation,
+    exercises,
     experiments,
+    explore,
+    lifetime,
     mesh,
     metrics,
     mpc,
@@ -48,6 +59,7 @@ MODULES = [
     reproduce,
     studies,
     surrogate,
+    robustness,
     sweep,
     validation,
 ]
@@ -86,6 +98,15 @@ def test_public_methods_documented(name):
         protocols.cccv_for_time,
         reference.pybamm_simulation,
         studies.mesh_study,
+        explore.Explorer.update,
+        course.build_course,
+        lifetime.project_lifetime,
+        robustness.mismatch_study,
+        robustness.sensor_study,
+        robustness.initial_soc_study,
+        exercises.check,
+        ageing.aged_cell,
+        ageing.cell_at_temperature,
     ],
 )
 def test_numpydoc_sections(func):

@@ -13,6 +13,7 @@ Each returns a frozen :class:`ChargeResult` whose capacity loss is the DFN's.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import time
@@ -20,10 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dfn import DFN, PlantTrajectory
-from .metrics import bound_violations, rmse
-from .mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
-from .surrogate import Surrogate
+from ..dfn import DFN, PlantTrajectory
+from ..metrics import bound_violations, rmse
+from ..mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
+from ..surrogate import Surrogate
 
 __all__ = [
     "ChargeResult",
@@ -182,6 +183,9 @@ def closed_loop(
     soc_std: float = 0.02,
     mpc: ShrinkingHorizonMPC | None = None,
     progress=None,
+    voltage_noise_V: float = 0.0,
+    current_bias_A: float = 0.0,
+    seed: int = 0,
 ) -> ChargeResult:
     """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
 
@@ -200,6 +204,14 @@ def closed_loop(
         Reuse a built planner (it must be for the same problem).
     progress : callable, optional
         Called with the number of intervals done (e.g. a tqdm ``update``).
+    voltage_noise_V : float
+        Standard deviation of white Gaussian noise on the voltage the EKF measures
+        (the robustness study; 0 = a perfect sensor).
+    current_bias_A : float
+        Offset of the current sensor: the EKF is told ``I + current_bias_A`` while the
+        plant receives ``I``.
+    seed : int
+        Seed of the voltage noise.
 
     Returns
     -------
@@ -212,6 +224,11 @@ def closed_loop(
     (:class:`agecharge_edu.dfn.PlantError`) leaves the loop.
     """
     start = time.perf_counter()
+    if not (isinstance(voltage_noise_V, (int, float)) and 0.0 <= voltage_noise_V < 0.1):
+        raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {voltage_noise_V!r}")
+    if not (isinstance(current_bias_A, (int, float)) and math.isfinite(current_bias_A)):
+        raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
+    rng = np.random.default_rng(seed)
     mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
     if mpc.problem is not problem and mpc.problem != problem:
         raise ValueError("mpc was built for another problem")
@@ -237,10 +254,12 @@ def closed_loop(
         current = float(currents[i])
         for _ in range(int(steps)):
             state, out = plant.step(state, current, problem.dt)
-            kf.update(current, out.voltage)
+            measured = current + current_bias_A  # what the sensors report
+            noise = rng.normal(0.0, voltage_noise_V) if voltage_noise_V > 0 else 0.0
+            kf.update(measured, out.voltage + noise)
             outputs.append(out)
             soc_est.append(float(kf.x_prior[0]))
-            volt_est.append(float(kf.output(kf.x_post, current)[0]))
+            volt_est.append(float(kf.output(kf.x_post, measured)[0]))
         if progress is not None:
             progress(1)
     traj = PlantTrajectory.from_outputs(outputs, state)
@@ -264,8 +283,17 @@ def offline_surrogate(
     surrogate: Surrogate,
     problem: ChargingProblem,
     mpc: ShrinkingHorizonMPC | None = None,
+    soc0_guess: float | None = None,
 ) -> ChargeResult:
     """One plan at ``t = 0`` on the surrogate, applied open loop to the DFN.
+
+    Parameters
+    ----------
+    plant, surrogate, problem, mpc
+        As :func:`closed_loop`.
+    soc0_guess : float, optional
+        The SOC the plan starts from (default the true ``problem.soc0``): a wrong
+        one is never corrected.
 
     Returns
     -------
@@ -275,7 +303,7 @@ def offline_surrogate(
     start = time.perf_counter()
     mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
     x0 = np.zeros(surrogate.model.nstates)
-    x0[0] = problem.soc0
+    x0[0] = problem.soc0 if soc0_guess is None else float(soc0_guess)
     plan = mpc.plan(x0, 0)
     profile = np.repeat(plan.currents, mpc.steps)
     traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
@@ -296,7 +324,7 @@ def offline_surrogate(
 
 def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv") -> ChargeResult:
     """A CC-CV or MSCC charge lasting ``problem.t_final_s`` (to ``soc_final``)."""
-    from .protocols import cccv_for_time, mscc_for_time
+    from ..protocols import cccv_for_time, mscc_for_time
 
     if protocol not in ("cccv", "mscc"):
         raise ValueError(f"protocol must be 'cccv' or 'mscc', got {protocol!r}")

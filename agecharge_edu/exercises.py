@@ -1,0 +1,412 @@
+"""The lectures' exercises and their self-checks.
+
+Each lecture ends with two or three exercises. A student computes an answer with
+the toolkit and calls ``check("05.1", answer)``: the reference answer is computed
+here, by the toolkit, and compared within the exercise's tolerance. The check says
+"correct", or raises an ``AssertionError`` with a hint (never the answer); ``None``
+(not attempted yet) prints the question. Teachers get the reference value with
+:func:`solution`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import pathlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["EXERCISES", "Exercise", "check", "solution"]
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """One exercise.
+
+    Attributes
+    ----------
+    key : str
+        ``"NN.k"``: lecture ``NN``, exercise ``k``.
+    question : str
+    unit : str
+        The unit the answer is expected in.
+    reference : callable
+        Computes the answer with the toolkit (no argument).
+    rel, abs : float
+        Tolerance: ``|answer - reference| <= max(rel |reference|, abs)``.
+    hint : str
+        Shown when an answer is wrong.
+    """
+
+    key: str
+    question: str
+    unit: str
+    reference: Callable[[], float]
+    rel: float = 0.0
+    abs: float = 0.0
+    hint: str = ""
+
+
+@functools.lru_cache(maxsize=1)
+def _plant():
+    from .dfn import DFN
+
+    return DFN()
+
+
+@functools.lru_cache(maxsize=1)
+def _surrogate():
+    from .surrogate import identify
+
+    return identify(_plant())
+
+
+@functools.lru_cache(maxsize=1)
+def _cc_1c():
+    """A 1C (5 A) constant-current charge of the DFN from SOC 0.2, one hour long."""
+    plant = _plant()
+    return plant.simulate(np.full(3600, plant.cell.nominal_capacity_Ah), soc0=0.2)
+
+
+def _crossing(time, values, level):
+    k = int(np.argmax(values >= level))
+    if values[k] < level:
+        raise RuntimeError(f"the series never reaches {level}")
+    t0, t1, v0, v1 = time[k - 1], time[k], values[k - 1], values[k]
+    return t0 + (level - v0) / (v1 - v0) * (t1 - t0)
+
+
+def _ref_01_1():
+    traj = _cc_1c()
+    return _crossing(traj.time, traj.soc, 0.9) / 60.0
+
+
+def _ref_01_2():
+    traj = _cc_1c()
+    t = _crossing(traj.time, traj.soc, 0.9)
+    return 1e3 * float(np.interp(t, traj.time, traj.q_loss))
+
+
+def _ref_02_1():
+    return float(_surrogate().h(0.5)[0])
+
+
+def _ref_02_2():
+    return float(_surrogate().model.nstates)
+
+
+def _ref_03_1():
+    from .analysis import pole_table
+
+    tau = pole_table(_surrogate().model)["time_constant_s"]
+    return float(tau[np.isfinite(tau)].max())
+
+
+def _ref_03_2():
+    sur = _surrogate()
+    rest = sur.simulate(np.zeros(600), soc0=0.5)
+    step = sur.simulate(np.ones(600), soc0=0.5)
+    return 1e3 * float(step.voltage[-1] - rest.voltage[-1])
+
+
+@functools.lru_cache(maxsize=1)
+def _wrong_start():
+    from .estimation import estimate
+
+    traj = _plant().simulate(np.full(1800, 5.0), soc0=0.2)
+    return estimate(_surrogate(), traj, gamma=1.0, soc0_guess=0.4)
+
+
+def _ref_04_1():
+    return float(_wrong_start().soc_est[-1])
+
+
+def _ref_04_2():
+    res = _wrong_start()
+    err = np.abs(np.asarray(res.soc_est) - np.asarray(res.soc_true))
+    return float(res.time[int(np.argmax(err < 0.01))]) / 60.0
+
+
+@functools.lru_cache(maxsize=1)
+def _plan_90():
+    from .mpc import ChargingProblem, ShrinkingHorizonMPC
+
+    mpc = ShrinkingHorizonMPC(_surrogate(), ChargingProblem(90 * 60.0, n_intervals=30))
+    x0 = np.zeros(_surrogate().model.nstates)
+    x0[0] = 0.2
+    return mpc.plan(x0, 0)
+
+
+def _ref_05_1():
+    return 1e3 * float(_plan_90().predicted.q_loss[-1])
+
+
+def _ref_05_2():
+    return float(np.max(_plan_90().currents)) / _plant().cell.nominal_capacity_Ah
+
+
+def _pareto():
+    import pandas as pd
+
+    folder = pathlib.Path(os.environ.get("AGECHARGE_FIGURES", "figures"))
+    path = folder / "pareto.csv"
+    if not path.exists():
+        beside = pathlib.Path(__file__).resolve().parents[1] / "figures" / "pareto.csv"
+        path = beside
+    table = pd.read_csv(path)
+    return table[(table["status"] == "ok") & (table["scenario"] == "i_min=0")]
+
+
+def _ref_06_1():
+    t = _pareto()
+    row = t[(t["strategy"] == "offline-dfn") & (t["t_final_min"] == 100.0)]
+    return 1e3 * float(row["q_loss_Ah"].iloc[0])
+
+
+def _ref_06_2():
+    t = _pareto()
+    pivot = t[t["gamma"].isna()].pivot_table(
+        index="t_final_min", columns="strategy", values="q_loss_Ah"
+    )
+    long = pivot[pivot.index >= 100]
+    return float(np.median(100.0 * (long["cccv"] - long["offline-dfn"]) / long["cccv"]))
+
+
+@functools.lru_cache(maxsize=1)
+def _explorer():
+    from .explore import Explorer
+
+    return Explorer(_plant())
+
+
+def _ref_07_1():
+    snap = _explorer().update(
+        strategy="offline-surrogate", t_final_min=90.0, n_intervals=20, sn_max=0.93
+    )
+    return 1e3 * snap.q_loss_Ah
+
+
+def _ref_07_2():
+    loose = _ref_07_1()
+    tight = _explorer().update(
+        strategy="offline-surrogate", t_final_min=90.0, n_intervals=20, sn_max=0.9
+    )
+    return 100.0 * (1e3 * tight.q_loss_Ah - loose) / loose
+
+
+def _ref_08_1():
+    from .ageing import aged_cell
+
+    return aged_cell(lithium_loss_Ah=0.25).window.capacity_Ah
+
+
+def _ref_08_2():
+    from .ageing import film_growth_Ohm_m2
+    from .cells import chen2020
+
+    return 1e3 * film_growth_Ohm_m2(chen2020(), 0.010)
+
+
+_LIST = [
+    Exercise(
+        "01.1",
+        "Charge the DFN at a constant 1C (5 A) from rest at SOC 0.2. After how many "
+        "minutes does its SOC reach 0.9?",
+        "min",
+        _ref_01_1,
+        abs=0.2,
+        hint="simulate np.full(3600, 5.0) from soc0=0.2 and find where traj.soc crosses 0.9",
+    ),
+    Exercise(
+        "01.2",
+        "How much capacity [mAh] has that 1C charge lost to the side reaction when the "
+        "SOC reaches 0.9?",
+        "mAh",
+        _ref_01_2,
+        rel=0.02,
+        hint="traj.q_loss is in A h; read it where the SOC crosses 0.9",
+    ),
+    Exercise(
+        "02.1",
+        "What open-circuit voltage [V] does the surrogate's static map h(s) give at SOC 0.5?",
+        "V",
+        _ref_02_1,
+        abs=2e-3,
+        hint="h(s) returns all six outputs; the voltage is the first",
+    ),
+    Exercise(
+        "02.2",
+        "How many states has the paper-order surrogate's state-space model (eq. 12)?",
+        "states",
+        _ref_02_2,
+        abs=0.0,
+        hint="surrogate.model is a control.StateSpace",
+    ),
+    Exercise(
+        "03.1",
+        "What is the time constant [s] of the surrogate's slowest pole inside the unit "
+        "circle (not the SOC integrator)?",
+        "s",
+        _ref_03_1,
+        rel=0.01,
+        hint="a pole p of a 1-s model has the time constant -1 / ln|p|",
+    ),
+    Exercise(
+        "03.2",
+        "Start the surrogate at rest at SOC 0.5 and apply 1 A for 600 s. By how many mV "
+        "is its voltage then above that of the same model left at rest?",
+        "mV",
+        _ref_03_2,
+        rel=0.01,
+        hint="surrogate.simulate(np.ones(600), soc0=0.5) against np.zeros(600)",
+    ),
+    Exercise(
+        "04.1",
+        "Charge the DFN at 5 A for 30 min from SOC 0.2 and run the EKF (gamma = 1) on it, "
+        "started wrongly at SOC 0.4. What SOC does it estimate at the end?",
+        "-",
+        _ref_04_1,
+        abs=0.005,
+        hint="agecharge_edu.estimation.estimate(surrogate, trajectory, gamma, soc0_guess)",
+    ),
+    Exercise(
+        "04.2",
+        "In that run, after how many minutes is the SOC error first below 0.01?",
+        "min",
+        _ref_04_2,
+        abs=0.1,
+        hint="the result has soc_est, soc_true and time [s]",
+    ),
+    Exercise(
+        "05.1",
+        "Plan a 90-min charge with 30 intervals on the surrogate from rest at SOC 0.2 "
+        "(one plan, I >= 0, the default bounds). What capacity loss [mAh] does the "
+        "plan predict?",
+        "mAh",
+        _ref_05_1,
+        rel=0.01,
+        hint="ShrinkingHorizonMPC(surrogate, ChargingProblem(5400, n_intervals=30)).plan(x0)",
+    ),
+    Exercise(
+        "05.2",
+        "What is that plan's peak current as a C-rate (of the nominal 5 Ah)?",
+        "C",
+        _ref_05_2,
+        rel=0.01,
+        hint="plan.currents is in A",
+    ),
+    Exercise(
+        "06.1",
+        "From the committed figures/pareto.csv: what is the offline DFN's capacity loss "
+        "[mAh] at t_f = 100 min without the current cap?",
+        "mAh",
+        _ref_06_1,
+        rel=1e-3,
+        hint="filter strategy, scenario 'i_min=0' and t_final_min",
+    ),
+    Exercise(
+        "06.2",
+        "For t_f >= 100 min (no cap), by what median percentage does the offline DFN "
+        "lose less than CC-CV?",
+        "%",
+        _ref_06_2,
+        abs=0.05,
+        hint="100 (Q_cccv - Q_dfn) / Q_cccv at each t_f, then the median",
+    ),
+    Exercise(
+        "07.1",
+        "With the explorer: the offline surrogate at 90 min and 20 intervals, default "
+        "bounds. What is the DFN's capacity loss [mAh]?",
+        "mAh",
+        _ref_07_1,
+        rel=0.005,
+        hint="explorer.update(strategy='offline-surrogate', t_final_min=90, n_intervals=20)",
+    ),
+    Exercise(
+        "07.2",
+        "Tighten the plating bound to sn_max = 0.9 in the same setting. By how many per "
+        "cent does the loss change?",
+        "%",
+        _ref_07_2,
+        abs=0.2,
+        hint="100 (Q_tight - Q_default) / Q_default; it can be either sign",
+    ),
+    Exercise(
+        "08.1",
+        "What is the SOC-window capacity [Ah] of the cell that lost 250 mAh of cyclable "
+        "lithium (agecharge_edu.ageing.aged_cell)?",
+        "Ah",
+        _ref_08_1,
+        abs=1e-3,
+        hint="a Cell's window.capacity_Ah; it is not simply 5.153 - 0.25 (the window moves)",
+    ),
+    Exercise(
+        "08.2",
+        "How much film resistance [mOhm m^2] does the loss of 10 mAh of lithium to the "
+        "SEI add to the fresh cell?",
+        "mOhm m^2",
+        _ref_08_2,
+        rel=0.01,
+        hint="agecharge_edu.ageing.film_growth_Ohm_m2(cell, lithium_loss_Ah), in Ohm m^2",
+    ),
+]
+
+#: Every exercise, by key.
+EXERCISES = {e.key: e for e in _LIST}
+
+
+def _exercise(key) -> Exercise:
+    if key not in EXERCISES:
+        raise ValueError(f"no exercise {key!r}; the exercises are {sorted(EXERCISES)}")
+    return EXERCISES[key]
+
+
+def solution(key: str) -> float:
+    """The reference answer of exercise ``key`` (computed by the toolkit)."""
+    return float(_exercise(key).reference())
+
+
+def check(key: str, answer) -> bool:
+    """Self-check an answer.
+
+    Parameters
+    ----------
+    key : str
+        The exercise, e.g. ``"05.1"``.
+    answer : float or None
+        ``None``: not attempted yet (prints the question, returns False).
+
+    Returns
+    -------
+    bool
+        True if the answer is within the tolerance.
+
+    Raises
+    ------
+    AssertionError
+        If the answer is wrong (with a hint, not the answer).
+    ValueError
+        Unknown ``key``, or an answer that is not a finite number.
+    """
+    ex = _exercise(key)
+    if answer is None:
+        print(f"Exercise {key} (not attempted yet): {ex.question} [{ex.unit}]")
+        return False
+    try:
+        value = float(answer)
+    except (TypeError, ValueError):
+        raise ValueError(f"answer must be a number in {ex.unit}, got {answer!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"answer must be a finite number in {ex.unit}, got {answer!r}")
+    ref = solution(key)
+    tol = max(ex.rel * abs(ref), ex.abs)
+    if abs(value - ref) > tol:
+        raise AssertionError(
+            f"Exercise {key}: {value:g} {ex.unit} is not within {tol:.3g} {ex.unit} of the "
+            f"reference. Hint: {ex.hint}"
+        )
+    print(f"Exercise {key}: correct ({value:g} {ex.unit}).")
+    return True

@@ -1,0 +1,240 @@
+"""Beyond the paper: how far do its conclusions carry off its idealised setting?
+
+Each study charges the DFN with the closed loop, the offline surrogate and CC-CV, and
+reports the DFN's capacity loss, final SOC and bound violations. The charges go
+through the sweep runner (:func:`agecharge_edu.sweep.run_cases`): parallel, cached,
+resumable, and able to run on a ``dask.distributed`` cluster.
+
+* :func:`mismatch_study`: the surrogate is identified on the fresh 25 °C cell; the
+  plant is an aged cell (less cyclable lithium, a thicker SEI film) or the cell at
+  another temperature (:data:`agecharge_edu.ageing.PLANT_CELLS`).
+* :func:`sensor_study`: voltage-sensor noise and a current-sensor offset seen by the
+  closed loop's EKF, as a seeded Monte Carlo of many charges. The offline surrogate
+  and CC-CV use no measurement here (the protocol's switching is exact), so their
+  single charge is the reference.
+* :func:`initial_soc_study`: the controller starts from a wrong SOC. The offline
+  surrogate plans from it; the closed loop's EKF corrects it; CC-CV does not use it.
+"""
+
+from __future__ import annotations
+
+from ..ageing import PLANT_CELLS
+from ..sweep import Case, run_cases
+
+__all__ = ["STUDY_STRATEGIES", "initial_soc_study", "mismatch_study", "sensor_study", "summary"]
+
+#: The strategies every study compares.
+STUDY_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
+
+_COLUMNS = (
+    "status",
+    "q_loss_Ah",
+    "final_soc",
+    "max_violation_voltage",
+    "max_violation_sn_surf",
+    "fallbacks",
+    "wall_time_s",
+)
+
+
+def _table(case_list, rows, **extra_columns):
+    import pandas as pd
+
+    records = []
+    for case, row in zip(case_list, rows, strict=True):
+        rec = {
+            "strategy": case.strategy,
+            "gamma": case.gamma,
+            "t_final_min": case.t_final_min,
+            "plant": case.plant,
+            "soc0_guess": case.soc0_guess,
+            "voltage_noise_V": case.voltage_noise_V,
+            "current_bias_A": case.current_bias_A,
+            "seed": case.seed,
+        }
+        rec.update({k: row.get(k) for k in _COLUMNS})
+        rec["q_loss_mAh"] = None if rec["q_loss_Ah"] is None else 1e3 * rec["q_loss_Ah"]
+        records.append(rec)
+    return pd.DataFrame(records)
+
+
+def _cases(t_final_min, gamma, n_intervals, **fields):
+    return [
+        Case(
+            s,
+            "i_min=0",
+            float(t_final_min),
+            gamma if s == "closed-loop" else None,
+            n_intervals,
+            **{k: v for k, v in fields.items() if s in _APPLIES[k]},
+        )
+        for s in STUDY_STRATEGIES
+    ]
+
+
+# which strategies each perturbation reaches
+_APPLIES = {
+    "plant": STUDY_STRATEGIES,
+    "soc0_guess": ("closed-loop", "offline-surrogate"),
+    "voltage_noise_V": ("closed-loop",),
+    "current_bias_A": ("closed-loop",),
+    "seed": ("closed-loop",),
+}
+
+
+def mismatch_study(
+    plants=tuple(PLANT_CELLS),
+    t_final_min: float = 90.0,
+    gamma: float = 0.999,
+    n_intervals: int = 100,
+    jobs=None,
+    scheduler=None,
+    cache_dir=None,
+    progress: bool = False,
+):
+    """Plant-model mismatch: every strategy on every plant cell.
+
+    Parameters
+    ----------
+    plants : sequence of str
+        Keys of :data:`agecharge_edu.ageing.PLANT_CELLS`.
+    t_final_min : float
+        Charge time [min].
+    gamma : float
+        The closed loop's forgetting factor.
+    n_intervals : int
+    jobs, scheduler, cache_dir, progress
+        As :func:`agecharge_edu.sweep.run_cases`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (plant, strategy): ``q_loss_mAh``, ``final_soc``, the largest
+        violations, ``status``.
+    """
+    case_list = [c for p in plants for c in _cases(t_final_min, gamma, n_intervals, plant=p)]
+    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
+    return _table(case_list, rows)
+
+
+def sensor_study(
+    n_runs: int = 20,
+    voltage_noise_V: float = 0.005,
+    current_bias_A: float = 0.05,
+    t_final_min: float = 90.0,
+    gamma: float = 0.999,
+    seed: int = 0,
+    n_intervals: int = 100,
+    jobs=None,
+    scheduler=None,
+    cache_dir=None,
+    progress: bool = False,
+):
+    """A seeded Monte Carlo of closed loops with noisy, offset sensors.
+
+    Run ``k`` uses the seed ``seed + k`` for the voltage noise (white, Gaussian,
+    standard deviation ``voltage_noise_V``); the current sensor reads
+    ``current_bias_A`` too much throughout. The offline surrogate and CC-CV are
+    charged once, as references, and so is the noise-free closed loop.
+
+    Parameters
+    ----------
+    n_runs : int
+        Monte Carlo charges (>= 1).
+    voltage_noise_V : float
+        Standard deviation of the voltage noise [V], in [0, 0.1).
+    current_bias_A : float
+        Current-sensor offset [A].
+    t_final_min, gamma, n_intervals
+        As :func:`mismatch_study`.
+    seed : int
+        Seed of the first run.
+    jobs, scheduler, cache_dir, progress
+        As :func:`agecharge_edu.sweep.run_cases`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per charge (``seed`` identifies the run).
+    """
+    if not (isinstance(n_runs, int) and n_runs >= 1):
+        raise ValueError(f"n_runs must be a positive integer, got {n_runs!r}")
+    if not voltage_noise_V >= 0:
+        raise ValueError(f"voltage_noise_V must be >= 0, got {voltage_noise_V!r}")
+    loops = [
+        Case(
+            "closed-loop",
+            "i_min=0",
+            float(t_final_min),
+            gamma,
+            n_intervals,
+            voltage_noise_V=float(voltage_noise_V),
+            current_bias_A=float(current_bias_A),
+            seed=int(seed) + k,
+        )
+        for k in range(n_runs)
+    ]
+    refs = [c for c in _cases(t_final_min, gamma, n_intervals) if c.strategy != "closed-loop"]
+    clean = Case("closed-loop", "i_min=0", float(t_final_min), gamma, n_intervals)
+    case_list = [clean, *refs, *loops]
+    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
+    return _table(case_list, rows)
+
+
+def initial_soc_study(
+    guesses=(0.1, 0.15, 0.2, 0.25, 0.3),
+    t_final_min: float = 90.0,
+    gamma: float = 0.999,
+    n_intervals: int = 100,
+    jobs=None,
+    scheduler=None,
+    cache_dir=None,
+    progress: bool = False,
+):
+    """The controller believes the charge starts at ``guess`` (the truth is 0.2).
+
+    Parameters
+    ----------
+    guesses : sequence of float
+        The controller's initial SOC, each in [0, 1).
+    t_final_min, gamma, n_intervals
+        As :func:`mismatch_study`.
+    jobs, scheduler, cache_dir, progress
+        As :func:`agecharge_edu.sweep.run_cases`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (guess, strategy); CC-CV, which uses no SOC estimate, once.
+    """
+    case_list, seen = [], set()
+    for g in guesses:
+        for c in _cases(t_final_min, gamma, n_intervals, soc0_guess=float(g)):
+            if c not in seen:
+                seen.add(c)
+                case_list.append(c)
+    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
+    return _table(case_list, rows)
+
+
+def summary(table, by=("strategy",)):
+    """Mean, standard deviation, minimum and maximum of the loss, the final SOC and
+    the plating violation over the rows of each group (e.g. the Monte Carlo runs).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study's rows; rows whose ``status`` is not ``"ok"`` are left out.
+    by : sequence of str
+        The grouping columns.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per group, columns ``(quantity, statistic)``.
+    """
+    ok = table[table["status"] == "ok"]
+    stats = ok.groupby(list(by))[["q_loss_mAh", "final_soc", "max_violation_sn_surf"]].agg(
+        ["mean", "std", "min", "max", "count"]
+    )
+    return stats.round(4)

@@ -1,0 +1,331 @@
+"""The interactive explorer behind lecture 07: one charge per setting, fast.
+
+An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the
+DFN charge of one strategy at one setting (charge time, forgetting factor, current
+cap, output bounds, surrogate orders), plus where it lands on the Pareto front.
+Everything that does not change between two settings is reused:
+
+* the surrogates, one per choice of orders (:data:`ORDER_CHOICES`), identified once
+  and cached on disk by :func:`agecharge_edu.surrogate.identify`;
+* every charge already computed, in memory, keyed by its :class:`Setting`;
+* the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
+  sweep cases.
+
+On this 2-core machine (``python benchmarks/explore.py``) a closed loop at the
+explorer's default 50 intervals takes 5-7 s, the offline surrogate 3 s, a CC-CV
+search 9 s, a repeated setting nothing. Lecture 07 wires
+:meth:`Explorer.update` to ipywidgets; the tests call it directly (headless).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from .dfn import DFN
+from .metrics import bound_violations
+from .mpc import ChargingProblem, InfeasibleProblemError
+from .surrogate import PAPER_ORDERS, ARXOrders
+
+__all__ = ["ORDER_CHOICES", "STRATEGIES", "Explorer", "Setting", "Snapshot"]
+
+#: The explorer's strategies (the offline DFN takes minutes: it is read from the
+#: sweep's results only, on the Pareto panel).
+STRATEGIES = ("closed-loop", "offline-surrogate", "cccv", "mscc")
+
+#: Surrogate orders to choose from: the paper's eq. (24), a first-order model
+#: (one pole per output, one input lag) and one with a longer input memory.
+ORDER_CHOICES = {
+    "paper (eq. 24)": PAPER_ORDERS,
+    "first order": ARXOrders(
+        na=tuple(tuple(1 if i == j else 0 for j in range(6)) for i in range(6)),
+        nb=(1, 1, 1, 1, 1, 1),
+    ),
+    "paper, nb + 1": ARXOrders(na=PAPER_ORDERS.na, nb=tuple(b + 1 for b in PAPER_ORDERS.nb)),
+}
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the explorer's parameter space.
+
+    Attributes
+    ----------
+    strategy : str
+        One of :data:`STRATEGIES`.
+    t_final_min : float
+        Charge time [min], 30-240.
+    gamma : float
+        Forgetting factor of the closed loop's EKF, in [0.98, 1].
+    i_max_c : float or None
+        Current cap as a C-rate (None: no cap), in [0.5, 4].
+    v_max_V : float
+        Voltage bound [V], in [4.0, 4.3].
+    sn_max : float
+        Bound on the negative surface stoichiometry (plating), in [0.8, 1].
+    orders : str
+        A key of :data:`ORDER_CHOICES`.
+    n_intervals : int
+        Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
+    """
+
+    strategy: str = "closed-loop"
+    t_final_min: float = 67.0
+    gamma: float = 0.999
+    i_max_c: float | None = None
+    v_max_V: float = 4.2
+    sn_max: float = 0.93
+    orders: str = "paper (eq. 24)"
+    n_intervals: int = 50
+
+    def __post_init__(self):
+        def number(name, lo, hi):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and lo <= value <= hi):
+                raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        number("t_final_min", 30.0, 240.0)
+        number("gamma", 0.98, 1.0)
+        number("v_max_V", 4.0, 4.3)
+        number("sn_max", 0.8, 1.0)
+        if self.i_max_c is not None:
+            number("i_max_c", 0.5, 4.0)
+        if self.orders not in ORDER_CHOICES:
+            raise ValueError(f"orders must be one of {tuple(ORDER_CHOICES)}, got {self.orders!r}")
+        if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
+            raise ValueError(
+                f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
+            )
+
+    def problem(self, plant: DFN) -> ChargingProblem:
+        """The charging problem of this setting."""
+        one_c = plant.cell.nominal_capacity_Ah
+        return ChargingProblem(
+            60.0 * self.t_final_min,
+            n_intervals=self.n_intervals,
+            i_max_A=None if self.i_max_c is None else self.i_max_c * one_c,
+            output_bounds={"voltage": (None, self.v_max_V), "sn_surf": (None, self.sn_max)},
+        )
+
+    def relevant(self) -> Setting:
+        """The setting with the fields its strategy ignores reset (the cache key):
+        a protocol (CV at the cell's 4.2 V) does not use the surrogate, gamma, the
+        bounds or n; the offline surrogate does not use gamma. (The bounds still
+        judge every charge: :attr:`Snapshot.max_violation`.)"""
+        default = Setting()
+        if self.strategy in ("cccv", "mscc"):
+            keep = ("strategy", "t_final_min", "i_max_c")
+            return Setting(**{k: getattr(self, k) for k in keep})
+        if self.strategy == "offline-surrogate":
+            return replace(self, gamma=default.gamma)
+        return self
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """What the explorer shows for one setting.
+
+    Attributes
+    ----------
+    setting : Setting
+    status : str
+        ``"ok"``, or ``"infeasible: <reason>"`` (then the series are empty).
+    time_s, current_A, soc, voltage_V, sn_surf : ndarray
+        The DFN's series.
+    soc_est, voltage_est : ndarray or None
+        The estimates (closed loop: the EKF; offline surrogate: its prediction).
+    q_loss_Ah, final_soc : float or None
+        The DFN's capacity loss [A h] and final SOC (None if infeasible).
+    compute_s : float
+        Wall time this update took (0 when it came from a cache).
+    source : str
+        ``"computed"``, ``"memory"`` or ``"sweep cache"``.
+    """
+
+    setting: Setting
+    status: str
+    time_s: np.ndarray
+    current_A: np.ndarray
+    soc: np.ndarray
+    voltage_V: np.ndarray
+    sn_surf: np.ndarray
+    soc_est: np.ndarray | None
+    voltage_est: np.ndarray | None
+    q_loss_Ah: float | None
+    final_soc: float | None
+    compute_s: float
+    source: str
+
+    @property
+    def bounds(self) -> dict:
+        """The setting's output bounds."""
+        return {"voltage": (None, self.setting.v_max_V), "sn_surf": (None, self.setting.sn_max)}
+
+    @property
+    def max_violation(self) -> dict:
+        """Largest excess of the DFN over each of the setting's bounds (empty if
+        infeasible)."""
+        if self.status != "ok":
+            return {}
+        series = {"voltage": self.voltage_V[1:], "sn_surf": self.sn_surf[1:]}
+        return bound_violations(series, self.bounds)
+
+
+class Explorer:
+    """Charges on demand, with everything reusable cached.
+
+    Parameters
+    ----------
+    plant : DFN, optional
+        Default ``DFN()``.
+    pareto : pandas.DataFrame, optional
+        A sweep table (``figures/pareto.csv``) for the Pareto panel.
+    sweep_cache : str, optional
+        The sweep's cache folder (default the sweep's own): settings that are sweep
+        cases are read from it when they have been run.
+    """
+
+    def __init__(self, plant: DFN | None = None, pareto=None, sweep_cache=None):
+        self.plant = plant if plant is not None else DFN()
+        self.pareto = pareto
+        self.sweep_cache = sweep_cache
+        self.setting = Setting()
+        self._surrogates = {}
+        self._memory = {}
+
+    def surrogate(self, orders: str):
+        """The surrogate identified with ``ORDER_CHOICES[orders]`` (cached)."""
+        if orders not in ORDER_CHOICES:
+            raise ValueError(f"orders must be one of {tuple(ORDER_CHOICES)}, got {orders!r}")
+        if orders not in self._surrogates:
+            from .surrogate import identify
+
+            self._surrogates[orders] = identify(self.plant, orders=ORDER_CHOICES[orders])
+        return self._surrogates[orders]
+
+    def update(self, **changes) -> Snapshot:
+        """Change some fields of the current :class:`Setting` and return its charge.
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
+            ``i_max_c``, ``v_max_V``, ``sn_max``, ``orders``, ``n_intervals``).
+
+        Returns
+        -------
+        Snapshot
+        """
+        unknown = set(changes) - set(asdict(self.setting))
+        if unknown:
+            raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
+        setting = replace(self.setting, **changes)  # validates
+        self.setting = setting
+        key = setting.relevant()
+        if key in self._memory:
+            return replace(self._memory[key], setting=setting, compute_s=0.0, source="memory")
+        start = time.perf_counter()
+        snap = self._from_sweep(key) or self._compute(key)
+        snap = replace(snap, setting=setting, compute_s=time.perf_counter() - start)
+        self._memory[key] = snap
+        return snap
+
+    # ------------------------------------------------------------------
+    def _sweep_case(self, s: Setting):
+        """The sweep case this setting is, if any (the sweep plans 100 intervals with
+        the default bounds and the paper's orders; protocols depend on neither)."""
+        from .sweep import GAMMAS, SCENARIOS, Case
+
+        default = Setting()
+        if s.strategy not in ("cccv", "mscc"):
+            if (s.n_intervals, s.v_max_V, s.sn_max, s.orders) != (
+                100,
+                default.v_max_V,
+                default.sn_max,
+                default.orders,
+            ):
+                return None
+            if s.strategy == "closed-loop" and s.gamma not in GAMMAS:
+                return None
+        scenario = {cap: name for name, cap in SCENARIOS.items()}.get(s.i_max_c)
+        if scenario is None:
+            return None
+        gamma = s.gamma if s.strategy == "closed-loop" else None
+        return Case(s.strategy, scenario, s.t_final_min, gamma)
+
+    def _from_sweep(self, s: Setting):
+        import json
+        import os
+
+        from .surrogate import cache_dir
+        from .sweep import load_series
+
+        case = self._sweep_case(s)
+        if case is None:
+            return None
+        folder = self.sweep_cache or os.path.join(cache_dir(), "sweep")  # read, never create
+        path = os.path.join(folder, case.key() + ".json")
+        if not os.path.exists(path):
+            return None
+        with open(path) as fh:
+            row = json.load(fh)
+        if row["status"] != "ok":
+            return self._empty(s, row["status"], "sweep cache")
+        series = load_series(case, folder)
+        return Snapshot(
+            setting=s,
+            status="ok",
+            time_s=series["time"],
+            current_A=series["current"],
+            soc=series["soc"],
+            voltage_V=series["voltage"],
+            sn_surf=series["sn_surf"],
+            soc_est=series.get("soc_est"),
+            voltage_est=series.get("voltage_est"),
+            q_loss_Ah=float(row["q_loss_Ah"]),
+            final_soc=float(row["final_soc"]),
+            compute_s=0.0,
+            source="sweep cache",
+        )
+
+    def _empty(self, s, status, source):
+        empty = np.zeros(0)
+        return Snapshot(
+            s, status, empty, empty, empty, empty, empty, None, None, None, None, 0.0, source
+        )
+
+    def _compute(self, s: Setting) -> Snapshot:
+        from .experiments import closed_loop, offline_surrogate, protocol_charge
+
+        try:
+            problem = s.problem(self.plant)
+            problem.check(self.plant.capacity_Ah)
+            if s.strategy in ("cccv", "mscc"):
+                result = protocol_charge(self.plant, problem, s.strategy)
+            elif s.strategy == "offline-surrogate":
+                result = offline_surrogate(self.plant, self.surrogate(s.orders), problem)
+            else:
+                result = closed_loop(self.plant, self.surrogate(s.orders), problem, gamma=s.gamma)
+        except InfeasibleProblemError as exc:
+            return self._empty(s, f"infeasible: {exc}", "computed")
+        traj = result.trajectory
+        return Snapshot(
+            setting=s,
+            status="ok",
+            time_s=np.asarray(traj.time),
+            current_A=np.asarray(traj.current),
+            soc=np.asarray(traj.soc),
+            voltage_V=np.asarray(traj.voltage),
+            sn_surf=np.asarray(traj.sn_surf),
+            soc_est=result.soc_est,
+            voltage_est=result.voltage_est,
+            q_loss_Ah=result.q_loss_Ah,
+            final_soc=result.final_soc,
+            compute_s=0.0,
+            source="computed",
+        )

@@ -1,0 +1,57 @@
+"""How fast the explorer of lecture 07 answers a change of one control.
+
+    python benchmarks/explore.py [--repeats 3] [--intervals 50]
+
+A fixed sequence of single changes, as a student would make them, each answered by
+``Explorer.update``; the first of every setting is computed, a repeated one comes from
+memory. Prints the median wall time of each step over ``--repeats`` fresh explorers
+(the surrogates come from the disk cache, identified beforehand).
+"""
+
+import argparse
+import statistics
+import tempfile
+import time
+from dataclasses import replace
+
+from agecharge_edu.dfn import DFN
+from agecharge_edu.explore import Explorer
+
+STEPS = [
+    ("closed loop, 67 min", dict(strategy="closed-loop", t_final_min=67.0)),
+    ("t_f -> 90 min", dict(t_final_min=90.0)),
+    ("gamma -> 0.995", dict(gamma=0.995)),
+    ("cap 1C", dict(i_max_c=1.0)),
+    ("sn_max -> 0.95", dict(sn_max=0.95)),
+    ("offline surrogate", dict(strategy="offline-surrogate")),
+    ("gamma -> 1 (ignored by it)", dict(gamma=1.0)),
+    ("CC-CV", dict(strategy="cccv")),
+    ("back to closed loop, gamma 0.995", dict(strategy="closed-loop", gamma=0.995)),
+]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--intervals", type=int, default=50)
+    args = parser.parse_args()
+    plant = DFN()
+    Explorer(plant).surrogate("paper (eq. 24)")  # identified (or loaded) outside the timing
+    empty = tempfile.mkdtemp()
+    times = {label: [] for label, _ in STEPS}
+    sources = {}
+    for _ in range(args.repeats):
+        explorer = Explorer(plant, sweep_cache=empty)  # compute everything
+        explorer.setting = replace(explorer.setting, n_intervals=args.intervals)
+        for label, change in STEPS:
+            start = time.perf_counter()
+            snap = explorer.update(**change)
+            times[label].append(time.perf_counter() - start)
+            sources[label] = snap.source
+    print(f"Explorer.update, {args.intervals} intervals, median of {args.repeats}:")
+    for label, _ in STEPS:
+        print(f"  {label:34s} {statistics.median(times[label]):6.2f} s  ({sources[label]})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""The robustness studies: mismatch, sensors and a wrong initial SOC, via the sweep."""
+
+import numpy as np
+import pytest
+
+from agecharge_edu.experiments import closed_loop, offline_surrogate, robustness
+from agecharge_edu.mpc import ChargingProblem
+from agecharge_edu.sweep import Case
+
+PB = ChargingProblem(60 * 60.0, n_intervals=10)
+
+
+@pytest.fixture()
+def folder(tmp_path):
+    return str(tmp_path / "sweep")
+
+
+def test_nominal_cases_keep_their_keys_and_rows():
+    case = Case("closed-loop", "i_min=0", 90.0, 0.999)
+    assert "plant" not in case.fields() and "seed" not in case.fields()
+    assert case.key() != Case("closed-loop", "i_min=0", 90.0, 0.999, plant="aged").key()
+    assert case.key() != Case("closed-loop", "i_min=0", 90.0, 0.999, seed=1).key()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(strategy="cccv", plant="old"), "plant must be one of"),
+        (dict(strategy="offline-dfn", plant="aged"), "fresh plant only"),
+        (dict(strategy="cccv", soc0_guess=0.3), "soc0_guess applies"),
+        (dict(strategy="offline-surrogate", voltage_noise_V=0.01), "closed-loop cases only"),
+        (dict(strategy="closed-loop", gamma=1.0, voltage_noise_V=0.5), r"\[0, 0.1\) V"),
+        (dict(strategy="closed-loop", gamma=1.0, seed=-1), "seed must be an integer"),
+    ],
+)
+def test_bad_perturbations_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Case(scenario="i_min=0", t_final_min=60.0, **kwargs)
+
+
+def test_sensor_noise_is_seeded_and_reaches_only_the_observer(plant, surrogate):
+    a = closed_loop(plant, surrogate, PB, voltage_noise_V=0.01, seed=3)
+    b = closed_loop(plant, surrogate, PB, voltage_noise_V=0.01, seed=3)
+    c = closed_loop(plant, surrogate, PB, voltage_noise_V=0.01, seed=4)
+    clean = closed_loop(plant, surrogate, PB)
+    assert a.q_loss_Ah == b.q_loss_Ah  # bit for bit
+    assert np.array_equal(a.soc_est, b.soc_est)
+    assert not np.array_equal(a.soc_est, c.soc_est)
+    assert not np.array_equal(a.soc_est, clean.soc_est)
+    # the plant got the commanded current and answered with its own, clean voltage:
+    # replaying that current on the DFN gives the same trajectory bit for bit
+    replay = plant.simulate(a.trajectory.current[1:], dt=PB.dt, soc0=PB.soc0)
+    assert np.array_equal(replay.voltage, a.trajectory.voltage)
+
+
+def test_a_current_offset_biases_the_soc_estimate(plant, surrogate):
+    biased = closed_loop(plant, surrogate, PB, current_bias_A=0.5, gamma=1.0)
+    clean = closed_loop(plant, surrogate, PB, gamma=1.0)
+    err_b = biased.soc_est[-1] - biased.trajectory.soc[-1]
+    err_c = clean.soc_est[-1] - clean.trajectory.soc[-1]
+    assert err_b > err_c  # the EKF believes more charge went in
+    with pytest.raises(ValueError, match="voltage_noise_V"):
+        closed_loop(plant, surrogate, PB, voltage_noise_V=-1.0)
+
+
+def test_a_wrong_start_misleads_the_open_loop_plan_by_its_whole_error(plant, surrogate):
+    right = offline_surrogate(plant, surrogate, PB)
+    wrong = offline_surrogate(plant, surrogate, PB, soc0_guess=0.3)
+    # the plan delivers 0.6 of charge instead of 0.7: the DFN ends about 0.1 short
+    assert right.final_soc - wrong.final_soc == pytest.approx(0.1, abs=0.02)
+    loop = closed_loop(plant, surrogate, PB, soc0_guess=0.3, soc_std=0.1)
+    assert abs(loop.final_soc - 0.9) < abs(wrong.final_soc - 0.9)  # feedback corrects
+
+
+def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypatch):
+    table = robustness.initial_soc_study(
+        (0.2, 0.3), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
+    )
+    assert set(table["strategy"]) == set(robustness.STUDY_STRATEGIES)
+    assert len(table) == 2 * 2 + 1  # CC-CV uses no estimate: once
+    assert (table["status"] == "ok").all()
+    from agecharge_edu import sweep
+
+    def boom(*args, **kwargs):
+        raise AssertionError("a cached case was recomputed")
+
+    monkeypatch.setattr(sweep, "_compute", boom)
+    again = robustness.initial_soc_study(
+        (0.2, 0.3), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=1
+    )
+    assert again["q_loss_mAh"].tolist() == table["q_loss_mAh"].tolist()
+
+
+def test_the_sensor_monte_carlo_has_one_row_per_seed(folder):
+    table = robustness.sensor_study(
+        n_runs=2, t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
+    )
+    noisy = table[table["voltage_noise_V"] > 0]
+    assert sorted(noisy["seed"]) == [0, 1] and (table["status"] == "ok").all()
+    assert noisy["q_loss_mAh"].nunique() == 2  # different draws, different charges
+    stats = robustness.summary(table)
+    assert stats.loc["closed-loop", ("q_loss_mAh", "count")] == 3
+    with pytest.raises(ValueError, match="n_runs"):
+        robustness.sensor_study(n_runs=0)
+
+
+def test_the_mismatch_study_charges_each_plant(folder):
+    table = robustness.mismatch_study(
+        ("fresh", "aged"), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
+    )
+    assert len(table) == 6 and (table["status"] == "ok").all()
+    cccv = table[table["strategy"] == "cccv"].set_index("plant")
+    # CC-CV charges each plant to its own SOC 0.9
+    assert cccv["final_soc"].tolist() == pytest.approx([0.9, 0.9], abs=1e-6)
