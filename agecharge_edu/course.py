@@ -70,13 +70,9 @@ def _title(nb, fallback: str) -> str:
 
 
 def _write(path: pathlib.Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    from .sweep import _atomic  # write to a temporary file, then rename
+
+    _atomic(path, lambda tmp: pathlib.Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def build_course(

@@ -135,12 +135,10 @@ class Snapshot:
     setting : Setting
     status : str
         ``"ok"``, or ``"infeasible: <reason>"`` (then the series are empty).
-    time_s, current_A, soc, voltage_V, sn_surf : ndarray
-        The DFN's series.
+    time_s, current_A, soc, voltage_V, sn_surf, q_loss : ndarray
+        The DFN's series (``q_loss`` in A h).
     soc_est, voltage_est : ndarray or None
         The estimates (closed loop: the EKF; offline surrogate: its prediction).
-    q_loss_Ah, final_soc : float or None
-        The DFN's capacity loss [A h] and final SOC (None if infeasible).
     compute_s : float
         Wall time this update took (0 when it came from a cache).
     source : str
@@ -154,12 +152,51 @@ class Snapshot:
     soc: np.ndarray
     voltage_V: np.ndarray
     sn_surf: np.ndarray
+    q_loss: np.ndarray
     soc_est: np.ndarray | None
     voltage_est: np.ndarray | None
-    q_loss_Ah: float | None
-    final_soc: float | None
     compute_s: float
     source: str
+
+    @classmethod
+    def of(cls, setting, series, soc_est=None, voltage_est=None, source="computed"):
+        """A feasible charge's snapshot from its DFN series (a mapping or an object
+        with the trajectory's names)."""
+        get = series.__getitem__ if isinstance(series, dict) else lambda k: getattr(series, k)
+        arrays = {
+            k: np.asarray(get(k))
+            for k in ("time", "current", "soc", "voltage", "sn_surf", "q_loss")
+        }
+        return cls(
+            setting,
+            "ok",
+            arrays["time"],
+            arrays["current"],
+            arrays["soc"],
+            arrays["voltage"],
+            arrays["sn_surf"],
+            arrays["q_loss"],
+            soc_est,
+            voltage_est,
+            0.0,
+            source,
+        )
+
+    @classmethod
+    def infeasible(cls, setting, status, source="computed"):
+        """A request that cannot be met: empty series, ``status`` says why."""
+        e = np.zeros(0)
+        return cls(setting, status, e, e, e, e, e, e, None, None, 0.0, source)
+
+    @property
+    def q_loss_Ah(self) -> float | None:
+        """The DFN's capacity loss [A h] (None if infeasible)."""
+        return float(self.q_loss[-1]) if self.status == "ok" else None
+
+    @property
+    def final_soc(self) -> float | None:
+        """The DFN's final SOC (None if infeasible)."""
+        return float(self.soc[-1]) if self.status == "ok" else None
 
     @property
     def bounds(self) -> dict:
@@ -259,44 +296,20 @@ class Explorer:
         return Case(s.strategy, scenario, s.t_final_min, gamma)
 
     def _from_sweep(self, s: Setting):
-        import json
-        import os
-
-        from .surrogate import cache_dir
-        from .sweep import load_series
+        from .sweep import _cache_dir, _cached_row, load_series
 
         case = self._sweep_case(s)
         if case is None:
             return None
-        folder = self.sweep_cache or os.path.join(cache_dir(), "sweep")  # read, never create
-        path = os.path.join(folder, case.key() + ".json")
-        if not os.path.exists(path):
+        folder = _cache_dir(self.sweep_cache, create=False)
+        row = _cached_row(case, folder)
+        if row is None:
             return None
-        with open(path) as fh:
-            row = json.load(fh)
         if row["status"] != "ok":
-            return self._empty(s, row["status"], "sweep cache")
+            return Snapshot.infeasible(s, row["status"], "sweep cache")
         series = load_series(case, folder)
-        return Snapshot(
-            setting=s,
-            status="ok",
-            time_s=series["time"],
-            current_A=series["current"],
-            soc=series["soc"],
-            voltage_V=series["voltage"],
-            sn_surf=series["sn_surf"],
-            soc_est=series.get("soc_est"),
-            voltage_est=series.get("voltage_est"),
-            q_loss_Ah=float(row["q_loss_Ah"]),
-            final_soc=float(row["final_soc"]),
-            compute_s=0.0,
-            source="sweep cache",
-        )
-
-    def _empty(self, s, status, source):
-        empty = np.zeros(0)
-        return Snapshot(
-            s, status, empty, empty, empty, empty, empty, None, None, None, None, 0.0, source
+        return Snapshot.of(
+            s, series, series.get("soc_est"), series.get("voltage_est"), "sweep cache"
         )
 
     def _compute(self, s: Setting) -> Snapshot:
@@ -312,20 +325,5 @@ class Explorer:
             else:
                 result = closed_loop(self.plant, self.surrogate(s.orders), problem, gamma=s.gamma)
         except InfeasibleProblemError as exc:
-            return self._empty(s, f"infeasible: {exc}", "computed")
-        traj = result.trajectory
-        return Snapshot(
-            setting=s,
-            status="ok",
-            time_s=np.asarray(traj.time),
-            current_A=np.asarray(traj.current),
-            soc=np.asarray(traj.soc),
-            voltage_V=np.asarray(traj.voltage),
-            sn_surf=np.asarray(traj.sn_surf),
-            soc_est=result.soc_est,
-            voltage_est=result.voltage_est,
-            q_loss_Ah=result.q_loss_Ah,
-            final_soc=result.final_soc,
-            compute_s=0.0,
-            source="computed",
-        )
+            return Snapshot.infeasible(s, f"infeasible: {exc}")
+        return Snapshot.of(s, result.trajectory, result.soc_est, result.voltage_est)

@@ -171,12 +171,13 @@ def cases(
     return out
 
 
-def _cache_dir(cache_dir=None) -> str:
+def _cache_dir(cache_dir=None, create: bool = True) -> str:
     if cache_dir is None:
         from .surrogate import cache_dir as base
 
         cache_dir = os.path.join(base(), "sweep")
-    os.makedirs(cache_dir, exist_ok=True)
+    if create:
+        os.makedirs(cache_dir, exist_ok=True)
     return os.fspath(cache_dir)
 
 

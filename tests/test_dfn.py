@@ -247,3 +247,19 @@ def test_cell_and_mesh_types_are_checked():
         DFN(mesh=(10, 5, 10))
     with pytest.raises(ValueError, match="v_max_V"):
         dataclasses.replace(chen2020(), v_max_V=1.0)
+
+
+def test_a_converged_step_needs_under_three_residual_evaluations(monkeypatch):
+    """The chord iteration with its predictor: a 1C charge converges in about two
+    corrections per step, and the last (tiny) one needs no residual evaluation."""
+    plant = DFN()
+    calls = [0]
+    residual = plant._residual
+
+    def counted(*args, **kwargs):
+        calls[0] += 1
+        return residual(*args, **kwargs)
+
+    monkeypatch.setattr(plant, "_residual", counted)
+    plant.simulate(np.full(600, 5.0))
+    assert calls[0] / 600 < 3.0

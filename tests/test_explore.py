@@ -79,6 +79,7 @@ def test_sweep_cases_come_from_the_sweep_cache(explorer, tmp_path):
         soc=np.linspace(0.2, 0.9, t.size),
         voltage=np.full(t.size, 4.0),
         sn_surf=np.full(t.size, 0.95),
+        q_loss=np.linspace(0.0, 1.25e-3, t.size),
     )
     snap = explorer.update(strategy="cccv", t_final_min=60.0)  # protocols ignore n
     assert snap.source == "sweep cache" and snap.q_loss_Ah == 1.25e-3

@@ -37,21 +37,14 @@ _COLUMNS = (
 )
 
 
-def _table(case_list, rows, **extra_columns):
+def _table(case_list, rows):
+    import dataclasses
+
     import pandas as pd
 
     records = []
     for case, row in zip(case_list, rows, strict=True):
-        rec = {
-            "strategy": case.strategy,
-            "gamma": case.gamma,
-            "t_final_min": case.t_final_min,
-            "plant": case.plant,
-            "soc0_guess": case.soc0_guess,
-            "voltage_noise_V": case.voltage_noise_V,
-            "current_bias_A": case.current_bias_A,
-            "seed": case.seed,
-        }
+        rec = dataclasses.asdict(case)  # every perturbation, defaults included
         rec.update({k: row.get(k) for k in _COLUMNS})
         rec["q_loss_mAh"] = None if rec["q_loss_Ah"] is None else 1e3 * rec["q_loss_Ah"]
         records.append(rec)
