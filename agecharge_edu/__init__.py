@@ -11,7 +11,7 @@ from .dfn import DFN, PlantError, PlantState, PlantTrajectory
 from .mesh import DEFAULT_MESH, PYBAMM_MESH, Mesh
 from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "CCCV",

@@ -6,7 +6,9 @@ The model, with order matrices as MATLAB's ``arx`` takes them::
            = sum_m sum_{l=0}^{nb[i,m]-1} b_iml u_m(k - nk[i,m] - l) + e_i(k)
 
 ``na`` is ny x ny (the leading 1 of ``A_ii`` is not counted), ``nb`` and ``nk``
-are ny x nu; ``nk = 0`` is direct feed-through (NOTES.md, "ARX conventions").
+are ny x nu; ``nk = 0`` is direct feed-through (the ohmic drop shows at once; the
+paper's eq. (12) has ``D != 0``, so its "monic" B polynomials cannot be meant
+literally).
 Each output row is its own linear least-squares problem, eq. (11).
 """
 

@@ -6,7 +6,8 @@ physical region, each field carrying its SI unit in its name. Functions of state
 beside its analytical derivative, because the plant's Newton solver needs both.
 
 The one parameter set shipped is the LG M50 21700 cell of Chen et al. (2020),
-:func:`chen2020`, plus the capacity-loss side reaction of ``shared/paper/NOTES.md``.
+:func:`chen2020`, plus the capacity-loss side reaction of the paper's eqs. (5)-(7), with
+constants from PyBaMM's SEI model (:func:`chen2020` gives the sources).
 Change any value with :func:`dataclasses.replace`; validation runs again.
 """
 
@@ -443,7 +444,7 @@ def chen2020(side_reaction: SideReaction | None = None) -> Cell:
     Parameters
     ----------
     side_reaction : SideReaction, optional
-        Defaults to NOTES.md's values: ``alpha_c2 = 0.5``, ``i02 = 1.5e-10 A/m^2``,
+        Defaults: ``alpha_c2 = 0.5``, ``i02 = 1.5e-10 A/m^2``,
         ``U2 = 0.4 V``, ``R_f = 1e-3 Ohm m^2`` (PyBaMM's "reaction limited
         (asymmetric)" SEI with transfer coefficient 1, its exchange current
         scaled by 1e-3, and its SEI resistivity times initial thickness).

@@ -11,6 +11,7 @@ import numpy as np
 
 from .course import LectureError
 from .dfn import DFN, PlantError
+from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from .mesh import DEFAULT_MESH, PYBAMM_MESH
 from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
 
@@ -65,6 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Charge the DFN plant from --soc0 to --soc-target in --t-final minutes, "
         "minimising the side-reaction loss (paper, Fig. 2), and print a summary. The "
         "surrogate is identified on first use and cached.",
+        epilog="exit codes: 0 the target SOC was delivered (the DFN ends within SOC_TOLERANCE = "
+        "0.002 of it); "
+        "2 bad input or an infeasible request; 3 the charge ran but missed the target "
+        "SOC (the summary, --json and --plot are still written, and stderr says why).",
     )
     ch.add_argument(
         "--strategy",
@@ -83,6 +88,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=1.0,
         help="forgetting factor of the closed loop's EKF, in (0, 1] (default 1)",
+    )
+    ch.add_argument(
+        "--observer",
+        choices=OBSERVER_DESIGNS,
+        default=DEFAULT_OBSERVER,
+        help=f"the closed loop's observer design (default {DEFAULT_OBSERVER}; 'paper' is the "
+        "paper's filter and planner)",
     )
     ch.add_argument(
         "--i-max",
@@ -191,13 +203,23 @@ def _reproduce(args) -> int:
         cache_dir=args.cache,
         progress=not args.no_progress,
     )
-    ok = table[table["status"] == "ok"]
-    print(f"{len(ok)} of {len(table)} cases ok; capacity loss [mAh] on the DFN:")
     import pandas as pd
 
-    label = ok["strategy"] + ok["gamma"].map(lambda g: "" if pd.isna(g) else f" {g:g}")
-    wide = (1e3 * ok["q_loss_Ah"]).groupby([ok["scenario"], label, ok["t_final_min"]]).first()
-    print(wide.unstack("t_final_min").round(3).to_string())
+    from .experiments import SOC_TOLERANCE
+
+    status = table["status"].astype(str)
+    ran = table[~status.str.startswith("infeasible")]
+    missed = ran["status"] != "ok"
+    print(
+        f"{int((status == 'ok').sum())} of {len(table)} charges delivered the target SOC "
+        f"(within {SOC_TOLERANCE:g}), {int(missed.sum())} missed it (marked *), "
+        f"{len(table) - len(ran)} infeasible; capacity loss [mAh] on the DFN:"
+    )
+    own = ran["observer"].eq("paper").map({True: ", paper's filter", False: ""})
+    label = ran["strategy"] + ran["gamma"].map(lambda g: "" if pd.isna(g) else f" {g:g}") + own
+    text = (1e3 * ran["q_loss_Ah"]).map("{:.3f}".format) + missed.map({True: "*", False: ""})
+    wide = text.groupby([ran["scenario"], label, ran["t_final_min"]]).first()
+    print(wide.unstack("t_final_min").fillna("").to_string())
     return 0
 
 
@@ -225,7 +247,7 @@ def _amperes(spec, nominal_Ah: float):
 
 def _charge(args) -> int:
     from .experiments import closed_loop, offline_surrogate, protocol_charge
-    from .mpc import ChargingProblem, ShrinkingHorizonMPC
+    from .mpc import ChargingProblem
 
     if not 0.0 < args.gamma <= 1.0:
         raise ValueError(f"--gamma must lie in (0, 1], got {args.gamma}")
@@ -248,9 +270,8 @@ def _charge(args) -> int:
 
         print("surrogate       identifying (cached after the first run) ...", flush=True)
         surrogate = identify(plant)
-        mpc = ShrinkingHorizonMPC(surrogate, problem)
         if args.strategy == "offline-surrogate":
-            result = offline_surrogate(plant, surrogate, problem, mpc=mpc)
+            result = offline_surrogate(plant, surrogate, problem)
         else:
             bar = None
             if not args.no_progress:
@@ -265,13 +286,14 @@ def _charge(args) -> int:
                     surrogate,
                     problem,
                     gamma=args.gamma,
-                    mpc=mpc,
+                    observer=args.observer,
                     progress=None if bar is None else bar.update,
                 )
             finally:
                 if bar is not None:
                     bar.close()
     _print_charge(result, plant)
+    status = result.status
     if args.json:
         result.to_json(args.json, plant.capacity_Ah)
         print(f"wrote {args.json}")
@@ -284,7 +306,23 @@ def _charge(args) -> int:
         axes[0].figure.savefig(args.plot, dpi=120)
         plt.close(axes[0].figure)
         print(f"wrote {args.plot}")
+    if status != "ok":
+        print(
+            f"agecharge-edu: {_missed(status, problem.soc_final, result.final_soc)}",
+            file=sys.stderr,
+        )
+        return 3
     return 0
+
+
+def _missed(status: str, target: float, final: float) -> str:
+    """The stderr line of a charge whose ``status`` (ChargeResult.status) is not ok."""
+    why = status.partition(" (")[2]  # "<reason>)" of a "short: ... (<reason>)" status
+    if status.startswith("short"):
+        return f"target SOC {target:g} not reached: {final:.4f}" + (f" ({why}" if why else "")
+    if status.startswith("over"):
+        return f"target SOC {target:g} overshot: {final:.4f}"
+    return f"target SOC {target:g} missed: {status}"
 
 
 def _print_charge(result, plant) -> None:
@@ -293,6 +331,7 @@ def _print_charge(result, plant) -> None:
     name = result.label
     print(f"strategy        {name}")
     print(f"SOC             {traj.soc[0]:.3f} -> {result.final_soc:.4f}")
+    print(f"status          {summary['status']}")
     print(
         f"charge time     {result.charge_time_s / 60:.2f} min  (peak {traj.current.max():.3f} A = "
         f"{traj.current.max() / plant.cell.nominal_capacity_Ah:.2f}C)"

@@ -7,7 +7,7 @@ current densities; the particles are linear, so their implicit-Euler update is
 solved once per time step size and their surface concentration enters the Newton
 system as an exact affine function of the intercalation current.
 
-Conventions (``shared/paper/NOTES.md``): the applied current ``I`` is positive
+Conventions (the paper's eq. 9): the applied current ``I`` is positive
 when charging. Inside this module the literature's cell current density
 ``i_cell = -I / A_surf`` (positive on discharge) is used, and interfacial current
 densities ``i = F j`` [A/m^2] are positive for lithium leaving the particles.
@@ -44,7 +44,9 @@ __all__ = [
     "PlantTrajectory",
 ]
 
-#: The surrogate's output vector, in the order of NOTES.md.
+#: The surrogate's output vector. The order follows the paper: §3.1 makes ``eta2`` the
+#: second row of ``C``, ``D`` and ``h``, and the all-zero first column of ``N_A`` in eq. (24)
+#: says output 1 feeds no other output, a read-out of the states, as the voltage is.
 OUTPUT_NAMES = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
 

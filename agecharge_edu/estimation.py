@@ -1,17 +1,239 @@
-"""State estimation on the DFN with the surrogate's EKF (paper §4.3, Figs. 5-6)."""
+"""State estimation with the surrogate: the observer designs and their runs on the DFN.
+
+The paper's observer (§3.2, Figs. 5-6) is an EKF on the surrogate's state
+``[s; x_bar]`` that measures only the terminal voltage, with a forgetting factor
+applied to the whole state. Its SOC row is an integrator of a *measured* current, so
+nothing but the initial-SOC uncertainty and the current sensor's error should move
+it. In the paper's filter the voltage innovation moves it too: the surrogate's own
+voltage error (10-20 mV on a charge) is read as SOC, and forgetting (the prior
+inflated by ``1/gamma`` every second) lets that error pull the SOC without limit.
+On the DFN the closed loop then stops 0.01-0.06 short of its target while its
+estimate says it arrived.
+
+:class:`SurrogateEKF` builds four designs, compared side by side in lecture 04 and
+in ``python benchmarks/observers.py``:
+
+``"paper"``
+    The paper's filter, exactly (scalar forgetting on every state, no start-up).
+``"arx-forgetting"``
+    The same, with forgetting restricted to the ARX states: the SOC's information
+    is never discarded.
+``"coulomb"``
+    The paper's filter with Coulomb counting from the initial guess as a second,
+    pseudo-measured output of standard deviation ``soc_std``.
+``"disturbance"`` (the default)
+    Offset-free estimation (Muske & Badgwell 2002; Pannocchia & Rawlings 2003): an
+    integrating disturbance ``d`` on the measured voltage, ``V = h_V(s) + C_V x_bar
+    + D_V I + d``, takes the surrogate's voltage error; forgetting acts on the
+    disturbance only (forgetting the ARX states too lets them trade places with
+    ``d``, and the MPC, which predicts with both, then mispredicts the voltage). With the voltage as the only measurement an output
+    disturbance and the SOC integrator cannot be told apart: for the pair
+    ``(s, d)`` the rank test ``rank [[I - A, -B_d], [C, C_d]] = n + n_d`` fails
+    (the SOC row of ``I - A`` is zero, so the SOC column carries only ``dh_V/ds``,
+    a multiple of the disturbance column). The design goes around it by giving the
+    two states their information at different times: the charge starts from rest,
+    where the surrogate is exact (``h`` is the rest map and ``x_bar = 0``), so one
+    iterated update on the rest voltage, with the voltage sensor's noise, fixes the
+    SOC (:meth:`SurrogateEKF.start`); during the charge the SOC has only the current
+    sensor's noise and ``d`` takes what the surrogate gets wrong. The estimated
+    ``d`` also corrects the MPC's voltage prediction (offset-free MPC).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import pandas as pd
 
 from .dfn import PlantTrajectory
 from .metrics import rmse
+from .observer import KalmanFilter, OutputMap, update
 from .surrogate import Surrogate
 
-__all__ = ["EstimationResult", "estimate", "estimation_table", "open_loop"]
+__all__ = [
+    "DEFAULT_OBSERVER",
+    "OBSERVER_DESIGNS",
+    "EstimationResult",
+    "SurrogateEKF",
+    "estimate",
+    "estimation_table",
+    "open_loop",
+]
+
+#: The observer designs of :class:`SurrogateEKF`.
+OBSERVER_DESIGNS = ("paper", "arx-forgetting", "coulomb", "disturbance")
+#: The closed loop's default (lecture 04 and ``benchmarks/observers.py`` give the numbers).
+DEFAULT_OBSERVER = "disturbance"
+
+
+class SurrogateEKF:
+    """The surrogate's EKF on the measured voltage, in one of :data:`OBSERVER_DESIGNS`.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    design : str
+        One of :data:`OBSERVER_DESIGNS` (module docstring); default
+        :data:`DEFAULT_OBSERVER`.
+    gamma : float
+        Forgetting factor in (0, 1].
+    soc0 : float
+        Prior SOC.
+    soc_std : float
+        Prior standard deviation of the SOC.
+    current_std_A : float
+        Current-sensor noise [A]: the SOC row's process noise.
+    voltage_std_V : float
+        Voltage-sensor accuracy [V]: the noise of the rest measurement of
+        :meth:`start` (the ``"disturbance"`` design), which averaging does not remove.
+    disturbance_std_V : float
+        Random-walk standard deviation of the voltage disturbance per step [V]
+        (``"disturbance"`` design).
+
+    Attributes
+    ----------
+    kf : agecharge_edu.observer.KalmanFilter
+        The filter; its state is ``[s; x_bar]``, plus ``d`` last for the
+        ``"disturbance"`` design.
+    """
+
+    def __init__(
+        self,
+        surrogate: Surrogate,
+        design: str = DEFAULT_OBSERVER,
+        gamma: float = 1.0,
+        soc0: float = 0.2,
+        soc_std: float = 0.1,
+        current_std_A: float = 0.01,
+        voltage_std_V: float = 1e-3,
+        disturbance_std_V: float = 1e-3,
+    ):
+        if design not in OBSERVER_DESIGNS:
+            raise ValueError(f"design must be one of {OBSERVER_DESIGNS}, got {design!r}")
+        if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
+        if not 0.0 <= soc0 <= 1.0:
+            raise ValueError(f"soc0 must lie in [0, 1], got {soc0!r}")
+        for name, value in (
+            ("soc_std", soc_std),
+            ("current_std_A", current_std_A),
+            ("voltage_std_V", voltage_std_V),
+            ("disturbance_std_V", disturbance_std_V),
+        ):
+            if not (isinstance(value, (int, float)) and 0.0 < value < 1.0):
+                raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
+        self.surrogate, self.design, self.gamma = surrogate, design, float(gamma)
+        self.voltage_std_V = float(voltage_std_V)
+        if design == "paper":  # the paper's filter, built exactly as Figs. 5-6 use it
+            self.kf = surrogate.observer(gamma=gamma, soc0=soc0, soc_std=soc_std)
+            self.nx = self.kf.n
+            return
+        m = surrogate.model
+        nx = self.nx = m.nstates
+        Q, R, S = surrogate.noise_model(current_std_A)
+        A, B = np.asarray(m.A, float), np.asarray(m.B, float)
+        C, D = np.asarray(m.C[:1], float), np.asarray(m.D[:1], float)
+        forget = np.r_[1.0, np.full(nx - 1, gamma)]  # never forget the SOC's information
+        x0 = np.r_[soc0, np.zeros(nx - 1)]
+        P0 = Q.copy()
+        P0[0, 0] = soc_std**2
+        if design == "disturbance":
+            A = np.pad(A, ((0, 1), (0, 1)))
+            A[nx, nx] = 1.0  # d is integrating
+            B, C = np.vstack([B, [[0.0]]]), np.hstack([C, [[1.0]]])
+            Q, S = np.pad(Q, ((0, 1), (0, 1))), np.vstack([S, [[0.0]]])
+            Q[nx, nx] = disturbance_std_V**2
+            P0 = np.pad(P0, ((0, 1), (0, 1)))
+            P0[nx, nx] = voltage_std_V**2  # at rest the surrogate is exact
+            forget, x0 = np.r_[np.ones(nx), gamma], np.r_[x0, 0.0]  # forget d only
+        elif design == "coulomb":  # a second output: the SOC itself, Coulomb-counted
+            C, D = np.vstack([C, np.eye(1, nx)]), np.vstack([D, [[0.0]]])
+            S = np.hstack([S, np.zeros((nx, 1))])
+            R = np.diag([R[0, 0], soc_std**2])
+        n = A.shape[0]
+        sys = control.ss(A, B, C, D, surrogate.dt)
+        kf = KalmanFilter(sys, Q, R, S, gamma=forget, output_map=OutputMap(self._g, self._dg))
+        kf.reset(x0, P0)
+        self.kf, self._n = kf, n
+        self._soc_count = float(soc0)  # the "coulomb" design's pseudo-measurement
+
+    def _g(self, x):
+        h = self.surrogate.h(x[0])
+        return np.array([h[0], 0.0]) if self.design == "coulomb" else np.atleast_1d(h[0])
+
+    def _dg(self, x):
+        J = np.zeros((2 if self.design == "coulomb" else 1, self._n))
+        J[0, 0] = self.surrogate.dh(x[0])[0]
+        return J
+
+    def start(self, voltage_at_rest, iterations: int = 5) -> None:
+        """Take the rest voltage before the charge (``"disturbance"`` design only).
+
+        An iterated EKF update (Gauss-Newton on ``h_V``) on the mean of the rest
+        samples, with the voltage sensor's accuracy ``voltage_std_V`` as its noise
+        (averaging removes white noise, not a sensor's offset): at rest the
+        surrogate's voltage is ``h_V(s)`` exactly, so this is an OCV look-up that
+        fixes a wrong initial SOC. The other designs ignore it (the paper's filter
+        starts with the first step of the charge).
+
+        Parameters
+        ----------
+        voltage_at_rest : float or array_like
+            The measured open-circuit voltage at ``t = 0`` [V], or several samples
+            of it taken during the rest.
+        iterations : int
+            Gauss-Newton iterations of the update.
+        """
+        if self.design != "disturbance":
+            return
+        samples = np.atleast_1d(np.asarray(voltage_at_rest, dtype=float))
+        if samples.size == 0 or not np.all(np.isfinite(samples)):
+            raise ValueError(f"voltage_at_rest must be finite voltages, got {voltage_at_rest!r}")
+        voltage_at_rest = float(np.mean(samples))
+        kf = self.kf
+        x_lin, R = kf.x_prior.copy(), np.array([[self.voltage_std_V**2]])
+        for _ in range(iterations):
+            C = kf.C + self._dg(x_lin)
+            innovation = voltage_at_rest - kf.output(x_lin, 0.0) - C @ (kf.x_prior - x_lin)
+            x_post, P_post, _, _ = update(kf.x_prior, kf.P_prior, C, R, innovation)
+            x_lin = x_post
+        x_post[0] = min(max(x_post[0], 0.0), 1.0)
+        kf.x_prior, kf.P_prior = x_post, P_post
+        self._soc_count = float(x_post[0])
+
+    def update(self, current: float, voltage: float) -> None:
+        """Process one step: the current held over it and the voltage at its end."""
+        if self.design == "coulomb":
+            self.kf.update(current, np.array([voltage, self._soc_count]))
+            self._soc_count += self.surrogate.dt * current / (self.surrogate.capacity_Ah * 3600.0)
+        else:
+            self.kf.update(current, voltage)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The surrogate state ``[s; x_bar]`` predicted for the next step (the MPC's)."""
+        return self.kf.x_prior[: self.nx].copy()
+
+    @property
+    def soc(self) -> float:
+        """The SOC predicted for the next step."""
+        return float(self.kf.x_prior[0])
+
+    @property
+    def soc_std(self) -> float:
+        """Its standard deviation."""
+        return float(np.sqrt(max(self.kf.P_prior[0, 0], 0.0)))
+
+    @property
+    def voltage_offset(self) -> float:
+        """The estimated voltage disturbance ``d`` [V] (0 without one)."""
+        return float(self.kf.x_prior[self.nx]) if self.design == "disturbance" else 0.0
+
+    def voltage(self, current: float) -> float:
+        """The model's voltage after the last measurement update [V]."""
+        return float(self.kf.output(self.kf.x_post, current)[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +284,7 @@ def estimate(
     gamma: float = 1.0,
     soc0_guess: float | None = None,
     soc_std: float = 0.1,
+    design: str = "paper",
 ) -> EstimationResult:
     """Run the surrogate's EKF on a plant trajectory's current and voltage.
 
@@ -77,27 +300,30 @@ def estimate(
         The filter's initial SOC; default the true one.
     soc_std : float
         Prior SOC standard deviation.
+    design : str
+        One of :data:`OBSERVER_DESIGNS`; default the paper's filter (Figs. 5-6).
 
     Returns
     -------
     EstimationResult
     """
     soc0 = float(trajectory.soc[0]) if soc0_guess is None else float(soc0_guess)
-    kf = surrogate.observer(gamma=gamma, soc0=soc0, soc_std=soc_std)
+    ekf = SurrogateEKF(surrogate, design, gamma=gamma, soc0=soc0, soc_std=soc_std)
+    ekf.start(float(trajectory.voltage[0]))  # the trajectory starts from rest
     n = len(trajectory.time) - 1
     soc = np.empty(n + 1)
     std = np.empty(n + 1)
     volt = np.empty(n + 1)
-    soc[0], std[0] = soc0, np.sqrt(kf.P_prior[0, 0])
-    volt[0] = surrogate.h(soc0)[0]
+    soc[0], std[0] = ekf.soc, ekf.soc_std
+    volt[0] = surrogate.h(ekf.soc)[0] + ekf.voltage_offset
     for k in range(n):
         current = trajectory.current[k + 1]
-        kf.update(current, trajectory.voltage[k + 1])
-        volt[k + 1] = kf.output(kf.x_post, current)[0]
-        soc[k + 1] = kf.x_prior[0]
-        std[k + 1] = np.sqrt(max(kf.P_prior[0, 0], 0.0))
+        ekf.update(current, trajectory.voltage[k + 1])
+        volt[k + 1] = ekf.voltage(current)
+        soc[k + 1], std[k + 1] = ekf.soc, ekf.soc_std
+    prefix = "EKF" if design == "paper" else f"EKF ({design})"
     return EstimationResult(
-        label=f"EKF, gamma = {gamma:g}",
+        label=f"{prefix}, gamma = {gamma:g}",
         gamma=float(gamma),
         time=trajectory.time,
         current=trajectory.current,

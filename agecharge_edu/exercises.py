@@ -149,6 +149,8 @@ def _ref_05_2():
 
 
 def _pareto():
+    """The committed sweep's uncapped rows, every status (``"ok"``, ``"short: ..."``,
+    ``"over: ..."``, ``"infeasible: ..."``): each exercise filters what it needs."""
     import pandas as pd
 
     folder = pathlib.Path(os.environ.get("AGECHARGE_FIGURES", "figures"))
@@ -157,21 +159,29 @@ def _pareto():
         beside = pathlib.Path(__file__).resolve().parents[1] / "figures" / "pareto.csv"
         path = beside
     table = pd.read_csv(path)
-    return table[(table["status"] == "ok") & (table["scenario"] == "i_min=0")]
+    return table[table["scenario"] == "i_min=0"]
 
 
 def _ref_06_1():
+    # the charge as made: a charge that missed SOC 0.9 still has a loss (only an
+    # infeasible row has none)
     t = _pareto()
     row = t[(t["strategy"] == "offline-dfn") & (t["t_final_min"] == 100.0)]
+    row = row[~row["status"].astype(str).str.startswith("infeasible")]
+    if row.empty:
+        raise RuntimeError("pareto.csv has no offline-DFN charge at t_f = 100 min (no cap)")
     return 1e3 * float(row["q_loss_Ah"].iloc[0])
 
 
 def _ref_06_2():
+    # losses compare only between charges that delivered the same SOC: delivered
+    # charges only (status "ok"), at the charge times where both strategies delivered
     t = _pareto()
-    pivot = t[t["gamma"].isna()].pivot_table(
-        index="t_final_min", columns="strategy", values="q_loss_Ah"
-    )
-    long = pivot[pivot.index >= 100]
+    ok = t[(t["status"] == "ok") & t["gamma"].isna()]
+    pivot = ok.pivot_table(index="t_final_min", columns="strategy", values="q_loss_Ah")
+    long = pivot.loc[pivot.index >= 100, ["cccv", "offline-dfn"]].dropna()
+    if long.empty:
+        raise RuntimeError("pareto.csv has no t_f >= 100 min where CC-CV and the DFN delivered")
     return float(np.median(100.0 * (long["cccv"] - long["offline-dfn"]) / long["cccv"]))
 
 
@@ -182,19 +192,37 @@ def _explorer():
     return Explorer(_plant())
 
 
+#: Exercise 07's strategy and intervals; 07.1 charges in 90 min, 07.2 in 60 min, where
+#: the plating bound binds (at 90 min the DFN's eta2 stays above -0.38 V whatever the
+#: bound), and tightens the bound to this [V].
+_SETTING_07 = dict(strategy="offline-surrogate", n_intervals=20)
+_TIGHT_ETA2_MIN_V = -0.39
+
+
+def _charge_07(t_final_min, eta2_min_V=None):
+    """The explorer's charge of exercise 07 in ``t_final_min`` with the plating bound
+    ``eta2_min_V`` (default the default bound; every other field at its default: the
+    shared explorer keeps its last setting). It must be a delivered charge."""
+    from dataclasses import asdict
+
+    from .explore import Setting
+
+    bound = {} if eta2_min_V is None else {"eta2_min_V": eta2_min_V}
+    setting = Setting(**_SETTING_07, t_final_min=t_final_min, **bound)
+    snap = _explorer().update(**asdict(setting))
+    if not snap.delivered:
+        raise RuntimeError(f"exercise 07: the explorer's charge is not delivered: {snap.status}")
+    return snap
+
+
 def _ref_07_1():
-    snap = _explorer().update(
-        strategy="offline-surrogate", t_final_min=90.0, n_intervals=20, sn_max=0.93
-    )
-    return 1e3 * snap.q_loss_Ah
+    return 1e3 * _charge_07(90.0).q_loss_Ah  # the default bounds
 
 
 def _ref_07_2():
-    loose = _ref_07_1()
-    tight = _explorer().update(
-        strategy="offline-surrogate", t_final_min=90.0, n_intervals=20, sn_max=0.9
-    )
-    return 100.0 * (1e3 * tight.q_loss_Ah - loose) / loose
+    default = _charge_07(60.0).q_loss_Ah
+    tight = _charge_07(60.0, _TIGHT_ETA2_MIN_V).q_loss_Ah
+    return 100.0 * (tight - default) / default
 
 
 def _ref_08_1():
@@ -301,7 +329,8 @@ _LIST = [
     Exercise(
         "06.1",
         "From the committed figures/pareto.csv: what is the offline DFN's capacity loss "
-        "[mAh] at t_f = 100 min without the current cap?",
+        "[mAh] at t_f = 100 min without the current cap? (Its status column says whether "
+        "the charge delivered SOC 0.9; the loss is that of the charge as made.)",
         "mAh",
         _ref_06_1,
         rel=1e-3,
@@ -310,16 +339,19 @@ _LIST = [
     Exercise(
         "06.2",
         "For t_f >= 100 min (no cap), by what median percentage does the offline DFN "
-        "lose less than CC-CV?",
+        "lose less than CC-CV? Use delivered charges only (status 'ok'): the charge "
+        "times at which both delivered SOC 0.9.",
         "%",
         _ref_06_2,
         abs=0.05,
-        hint="100 (Q_cccv - Q_dfn) / Q_cccv at each t_f, then the median",
+        hint="keep rows with status == 'ok'; 100 (Q_cccv - Q_dfn) / Q_cccv at each t_f where "
+        "both are present, then the median",
     ),
     Exercise(
         "07.1",
         "With the explorer: the offline surrogate at 90 min and 20 intervals, default "
-        "bounds. What is the DFN's capacity loss [mAh]?",
+        "bounds (voltage <= 4.2 V, no plating: eta2 >= -0.4 V). What is the DFN's "
+        "capacity loss [mAh]?",
         "mAh",
         _ref_07_1,
         rel=0.005,
@@ -327,12 +359,15 @@ _LIST = [
     ),
     Exercise(
         "07.2",
-        "Tighten the plating bound to sn_max = 0.9 in the same setting. By how many per "
-        "cent does the loss change?",
+        "The same strategy and intervals at t_f = 60 min, where the plating bound binds: "
+        "tighten it to eta2 >= -0.39 V (eta2_min_V = -0.39). By how many per cent does "
+        "the loss change against 60 min with the default bound (both charges deliver "
+        "SOC 0.9)?",
         "%",
         _ref_07_2,
         abs=0.2,
-        hint="100 (Q_tight - Q_default) / Q_default; it can be either sign",
+        hint="explorer.update(t_final_min=60, eta2_min_V=-0.4), then eta2_min_V=-0.39; "
+        "100 (Q_tight - Q_default) / Q_default; it can be either sign",
     ),
     Exercise(
         "08.1",

@@ -2,7 +2,10 @@
 
 An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the
 DFN charge of one strategy at one setting (charge time, forgetting factor, current
-cap, output bounds, surrogate orders), plus where it lands on the Pareto front.
+cap, output bounds, surrogate orders), plus where it lands on the Pareto front. The
+output bounds are those of :func:`agecharge_edu.mpc.default_output_bounds`, the
+upper voltage and the lithium-plating condition ``eta2 >= -U2``, each with its own
+control (:attr:`Setting.v_max_V`, :attr:`Setting.eta2_min_V`).
 Everything that does not change between two settings is reused:
 
 * the surrogates, one per choice of orders (:data:`ORDER_CHOICES`), identified once
@@ -26,7 +29,7 @@ import numpy as np
 
 from .dfn import DFN
 from .metrics import bound_violations
-from .mpc import ChargingProblem, InfeasibleProblemError
+from .mpc import ChargingProblem, InfeasibleProblemError, default_output_bounds
 from .surrogate import PAPER_ORDERS, ARXOrders
 
 __all__ = ["ORDER_CHOICES", "STRATEGIES", "Explorer", "Setting", "Snapshot"]
@@ -46,6 +49,10 @@ ORDER_CHOICES = {
     "paper, nb + 1": ARXOrders(na=PAPER_ORDERS.na, nb=tuple(b + 1 for b in PAPER_ORDERS.nb)),
 }
 
+#: The default bounds, whose values are the defaults of the two bound controls (so a
+#: default setting plans with exactly the sweep's bounds and can be a sweep case).
+_DEFAULT_BOUNDS = default_output_bounds()
+
 
 @dataclass(frozen=True)
 class Setting:
@@ -63,8 +70,12 @@ class Setting:
         Current cap as a C-rate (None: no cap), in [0.5, 4].
     v_max_V : float
         Voltage bound [V], in [4.0, 4.3].
-    sn_max : float
-        Bound on the negative surface stoichiometry (plating), in [0.8, 1].
+    eta2_min_V : float
+        The plating bound [V]: the lower bound of the side-reaction overpotential
+        ``eta2`` at the negative electrode / separator boundary, in [-0.5, -0.3].
+        The default ``-0.4`` is ``-U2`` of the cell's side reaction: no lithium
+        plating (:func:`agecharge_edu.mpc.default_output_bounds`); a value above it
+        (e.g. ``-0.39``) is tighter, one below it looser.
     orders : str
         A key of :data:`ORDER_CHOICES`.
     n_intervals : int
@@ -75,8 +86,8 @@ class Setting:
     t_final_min: float = 67.0
     gamma: float = 0.999
     i_max_c: float | None = None
-    v_max_V: float = 4.2
-    sn_max: float = 0.93
+    v_max_V: float = _DEFAULT_BOUNDS["voltage"][1]
+    eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
     orders: str = "paper (eq. 24)"
     n_intervals: int = 50
 
@@ -92,7 +103,7 @@ class Setting:
         number("t_final_min", 30.0, 240.0)
         number("gamma", 0.98, 1.0)
         number("v_max_V", 4.0, 4.3)
-        number("sn_max", 0.8, 1.0)
+        number("eta2_min_V", -0.5, -0.3)
         if self.i_max_c is not None:
             number("i_max_c", 0.5, 4.0)
         if self.orders not in ORDER_CHOICES:
@@ -102,6 +113,17 @@ class Setting:
                 f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
             )
 
+    def output_bounds(self) -> dict:
+        """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``.
+
+        Returns
+        -------
+        dict
+            ``{"voltage": (None, v_max_V), "eta2": (eta2_min_V, None)}``; at the
+            default setting this equals :func:`agecharge_edu.mpc.default_output_bounds`.
+        """
+        return {"voltage": (None, self.v_max_V), "eta2": (self.eta2_min_V, None)}
+
     def problem(self, plant: DFN) -> ChargingProblem:
         """The charging problem of this setting."""
         one_c = plant.cell.nominal_capacity_Ah
@@ -109,7 +131,7 @@ class Setting:
             60.0 * self.t_final_min,
             n_intervals=self.n_intervals,
             i_max_A=None if self.i_max_c is None else self.i_max_c * one_c,
-            output_bounds={"voltage": (None, self.v_max_V), "sn_surf": (None, self.sn_max)},
+            output_bounds=self.output_bounds(),
         )
 
     def relevant(self) -> Setting:
@@ -134,9 +156,13 @@ class Snapshot:
     ----------
     setting : Setting
     status : str
-        ``"ok"``, or ``"infeasible: <reason>"`` (then the series are empty).
-    time_s, current_A, soc, voltage_V, sn_surf, q_loss : ndarray
-        The DFN's series (``q_loss`` in A h).
+        The charge's :attr:`agecharge_edu.experiments.ChargeResult.status`:
+        ``"ok"`` (the target SOC delivered), ``"short: ..."`` or ``"over: ..."``
+        (a real charge that missed it: its series and results are kept), or
+        ``"infeasible: <reason>"`` (no charge: the series are empty).
+    time_s, current_A, soc, voltage_V, eta2_V, sn_surf, q_loss : ndarray
+        The DFN's series (``eta2_V``, the side-reaction overpotential that the
+        plating bound holds, in V; ``q_loss`` in A h).
     soc_est, voltage_est : ndarray or None
         The estimates (closed loop: the EKF; offline surrogate: its prediction).
     compute_s : float
@@ -151,6 +177,7 @@ class Snapshot:
     current_A: np.ndarray
     soc: np.ndarray
     voltage_V: np.ndarray
+    eta2_V: np.ndarray
     sn_surf: np.ndarray
     q_loss: np.ndarray
     soc_est: np.ndarray | None
@@ -159,21 +186,41 @@ class Snapshot:
     source: str
 
     @classmethod
-    def of(cls, setting, series, soc_est=None, voltage_est=None, source="computed"):
-        """A feasible charge's snapshot from its DFN series (a mapping or an object
-        with the trajectory's names)."""
+    def of(cls, setting, series, soc_est=None, voltage_est=None, source="computed", status="ok"):
+        """A charge's snapshot from its DFN series.
+
+        Parameters
+        ----------
+        setting : Setting
+        series : mapping or object
+            The DFN's ``time``, ``current``, ``soc``, ``voltage``, ``eta2``,
+            ``sn_surf`` and ``q_loss`` (a mapping, e.g. a sweep case's series, or
+            an object with the trajectory's names).
+        soc_est, voltage_est : ndarray, optional
+        source : str
+        status : str
+            ``"ok"``, or ``"short: ..."`` / ``"over: ..."`` for a charge that
+            missed its target SOC (not ``"infeasible: ..."``: use :meth:`infeasible`).
+
+        Returns
+        -------
+        Snapshot
+        """
+        if str(status).startswith("infeasible"):
+            raise ValueError("an infeasible request has no charge: use Snapshot.infeasible")
         get = series.__getitem__ if isinstance(series, dict) else lambda k: getattr(series, k)
         arrays = {
             k: np.asarray(get(k))
-            for k in ("time", "current", "soc", "voltage", "sn_surf", "q_loss")
+            for k in ("time", "current", "soc", "voltage", "eta2", "sn_surf", "q_loss")
         }
         return cls(
             setting,
-            "ok",
+            status,
             arrays["time"],
             arrays["current"],
             arrays["soc"],
             arrays["voltage"],
+            arrays["eta2"],
             arrays["sn_surf"],
             arrays["q_loss"],
             soc_est,
@@ -186,30 +233,41 @@ class Snapshot:
     def infeasible(cls, setting, status, source="computed"):
         """A request that cannot be met: empty series, ``status`` says why."""
         e = np.zeros(0)
-        return cls(setting, status, e, e, e, e, e, e, None, None, 0.0, source)
+        return cls(setting, status, e, e, e, e, e, e, e, None, None, 0.0, source)
+
+    @property
+    def charged(self) -> bool:
+        """Whether there is a charge to show (every status but ``"infeasible: ..."``)."""
+        return self.time_s.size > 0
+
+    @property
+    def delivered(self) -> bool:
+        """Whether the charge delivered its target SOC (status ``"ok"``)."""
+        return self.status == "ok" and self.charged
 
     @property
     def q_loss_Ah(self) -> float | None:
-        """The DFN's capacity loss [A h] (None if infeasible)."""
-        return float(self.q_loss[-1]) if self.status == "ok" else None
+        """The DFN's capacity loss [A h], also of a charge that missed its target
+        (None if infeasible)."""
+        return float(self.q_loss[-1]) if self.charged else None
 
     @property
     def final_soc(self) -> float | None:
         """The DFN's final SOC (None if infeasible)."""
-        return float(self.soc[-1]) if self.status == "ok" else None
+        return float(self.soc[-1]) if self.charged else None
 
     @property
     def bounds(self) -> dict:
-        """The setting's output bounds."""
-        return {"voltage": (None, self.setting.v_max_V), "sn_surf": (None, self.setting.sn_max)}
+        """The setting's output bounds (:meth:`Setting.output_bounds`)."""
+        return self.setting.output_bounds()
 
     @property
     def max_violation(self) -> dict:
-        """Largest excess of the DFN over each of the setting's bounds (empty if
+        """Largest violation of each of the setting's bounds by the DFN, in V (empty if
         infeasible)."""
-        if self.status != "ok":
+        if not self.charged:
             return {}
-        series = {"voltage": self.voltage_V[1:], "sn_surf": self.sn_surf[1:]}
+        series = {"voltage": self.voltage_V[1:], "eta2": self.eta2_V[1:]}
         return bound_violations(series, self.bounds)
 
 
@@ -252,7 +310,7 @@ class Explorer:
         ----------
         **changes
             Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
-            ``i_max_c``, ``v_max_V``, ``sn_max``, ``orders``, ``n_intervals``).
+            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``orders``, ``n_intervals``).
 
         Returns
         -------
@@ -275,17 +333,14 @@ class Explorer:
     # ------------------------------------------------------------------
     def _sweep_case(self, s: Setting):
         """The sweep case this setting is, if any (the sweep plans 100 intervals with
-        the default bounds and the paper's orders; protocols depend on neither)."""
+        the default bounds, :func:`agecharge_edu.mpc.default_output_bounds`, and the
+        paper's orders; protocols depend on neither)."""
         from .sweep import GAMMAS, SCENARIOS, Case
 
-        default = Setting()
         if s.strategy not in ("cccv", "mscc"):
-            if (s.n_intervals, s.v_max_V, s.sn_max, s.orders) != (
-                100,
-                default.v_max_V,
-                default.sn_max,
-                default.orders,
-            ):
+            if s.n_intervals != 100 or s.orders != Setting().orders:
+                return None
+            if s.output_bounds() != default_output_bounds():
                 return None
             if s.strategy == "closed-loop" and s.gamma not in GAMMAS:
                 return None
@@ -305,15 +360,20 @@ class Explorer:
         row = _cached_row(case, folder)
         if row is None:
             return None
-        if row["status"] != "ok":
-            return Snapshot.infeasible(s, row["status"], "sweep cache")
-        series = load_series(case, folder)
+        status = row["status"]
+        if status.startswith("infeasible"):
+            return Snapshot.infeasible(s, status, "sweep cache")
+        try:  # "ok", or a charge that missed its target ("short: ...", "over: ...")
+            series = load_series(case, folder)
+        except FileNotFoundError:  # a row without its series: compute it instead
+            return None
         return Snapshot.of(
-            s, series, series.get("soc_est"), series.get("voltage_est"), "sweep cache"
+            s, series, series.get("soc_est"), series.get("voltage_est"), "sweep cache", status
         )
 
     def _compute(self, s: Setting) -> Snapshot:
-        from .experiments import closed_loop, offline_surrogate, protocol_charge
+        from .estimation import DEFAULT_OBSERVER
+        from .experiments import closed_loop, offline_surrogate, planner, protocol_charge
 
         try:
             problem = s.problem(self.plant)
@@ -321,9 +381,22 @@ class Explorer:
             if s.strategy in ("cccv", "mscc"):
                 result = protocol_charge(self.plant, problem, s.strategy)
             elif s.strategy == "offline-surrogate":
-                result = offline_surrogate(self.plant, self.surrogate(s.orders), problem)
-            else:
-                result = closed_loop(self.plant, self.surrogate(s.orders), problem, gamma=s.gamma)
+                surrogate = self.surrogate(s.orders)
+                mpc = planner(surrogate, problem)  # open loop: no observer
+                result = offline_surrogate(self.plant, surrogate, problem, mpc=mpc)
+            else:  # the sweep's closed loop: its default observer and that planner
+                surrogate = self.surrogate(s.orders)
+                mpc = planner(surrogate, problem, DEFAULT_OBSERVER)
+                result = closed_loop(
+                    self.plant,
+                    surrogate,
+                    problem,
+                    gamma=s.gamma,
+                    mpc=mpc,
+                    observer=DEFAULT_OBSERVER,
+                )
         except InfeasibleProblemError as exc:
             return Snapshot.infeasible(s, f"infeasible: {exc}")
-        return Snapshot.of(s, result.trajectory, result.soc_est, result.voltage_est)
+        return Snapshot.of(
+            s, result.trajectory, result.soc_est, result.voltage_est, status=result.status
+        )

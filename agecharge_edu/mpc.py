@@ -54,10 +54,11 @@ __all__ = [
     "Plan",
     "ShrinkingHorizonMPC",
     "default_output_bounds",
+    "paper_output_bounds",
     "quadrature",
 ]
 
-_BOUNDED = ("voltage", "sn_surf", "sp_surf", "ce0", "ceL")
+_BOUNDED = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
 
 def _offsets(steps: int, q: int) -> list:
@@ -103,23 +104,43 @@ _CLARABEL_OPTIONS = {
 }
 
 
-def default_output_bounds(v_max: float = 4.2) -> dict:
-    """The default output bounds: ``voltage <= 4.2 V`` and ``sn_surf <= 0.93``.
+def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
+    """The default output bounds: ``voltage <= 4.2 V`` and no lithium plating.
 
-    Lecture 05 gives the reasons; in short:
+    * ``voltage <= v_max``: the cell's upper cut-off, the paper's bound.
+    * ``eta2 >= eta2_min``: the lithium-plating condition at the negative electrode /
+      separator boundary, where plating starts (Arora, Doyle & White 1999): the
+      graphite surface must stay above the potential of lithium metal in the
+      electrolyte beside it, ``phi_s - phi_e - R_f i_n >= 0``. The side-reaction
+      overpotential of eq. (6) is ``eta2 = phi_s - phi_e - R_f i_n - U2``, so the
+      condition is ``eta2 >= -U2`` (``U2 = 0.4 V`` for the default cell): a bound on
+      an output the surrogate already has, at the point where ``eta2`` is taken.
 
-    * voltage <= 4.2 V and ``sn_surf <= 0.93`` are the paper's and mean something
-      for this cell; both are active in the 60-min optimum;
-    * no lower bound on ``sn_surf``: the paper's 0.52 is violated at SOC 0.2 (the
-      surface stoichiometry is about 0.20 there);
-    * no electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
-      constant-current charge of this cell (0.79 / 1.16). On the surrogate, the
-      60-min optimum under the two bounds above drives ``ce0`` to about 0.3 and
-      ``ceL`` to about 1.9, and a window of [0.4, 1.6] already makes 60 min
-      infeasible (lecture 05 prints both); any
-      window that keeps 60-140 min feasible would never be active. Pass
-      ``output_bounds`` to study them.
+    These replace the paper's ``sn_surf <= 0.93`` (:func:`paper_output_bounds`),
+    a stand-in for plating that the paper calls "chosen artificially": on this
+    cell even the DFN's own optimum cannot keep it below 90 min (it needs 0.98 at
+    60 min), so Fig. 4 would compare charges that break it by different amounts,
+    while the plating condition holds on the DFN's optimum at every charge time of
+    60-140 min, with and without the 1C cap. Lecture 05 gives the numbers. No
+    electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
+    constant-current charge of this cell (0.79 / 1.16); pass ``output_bounds`` to
+    study them.
+
+    Parameters
+    ----------
+    v_max : float
+        Upper voltage [V].
+    eta2_min : float
+        Lower bound of ``eta2`` [V]: ``-U2`` of the cell's side reaction.
     """
+    return {"voltage": (None, v_max), "eta2": (eta2_min, None)}
+
+
+def paper_output_bounds(v_max: float = 4.2) -> dict:
+    """The paper's bounds that this cell can meaningfully take: ``voltage <= 4.2 V``
+    and ``sn_surf <= 0.93`` (§4.1). Its ``sn_surf >= 0.52`` is violated at SOC 0.2
+    (the surface stoichiometry is about 0.20 there) and its electrolyte window even
+    by a 140-min constant-current charge, so they are left out."""
     return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
 
 
@@ -292,6 +313,16 @@ class ShrinkingHorizonMPC:
     solver_options : dict, optional
         Passed to the solver (default for Clarabel: static regularisation 1e-7 and
         gap tolerances 1e-5 relative, 1e-6 absolute).
+    backoff : dict, optional
+        ``{name: margin}``: the planner keeps each bounded output ``margin`` inside
+        the problem's bound (a constraint back-off for the surrogate's error, e.g.
+        :func:`agecharge_edu.validation.validation_backoff`); default none.
+
+    Attributes
+    ----------
+    bounds : dict
+        The output bounds the planner imposes: the problem's, tightened by the
+        back-off.
     """
 
     def __init__(
@@ -305,6 +336,7 @@ class ShrinkingHorizonMPC:
         penalty: float = 100.0,
         solver: str = "CLARABEL",
         solver_options: dict | None = None,
+        backoff: dict | None = None,
     ):
         if not isinstance(surrogate, Surrogate):
             raise ValueError("surrogate must be an agecharge_edu.surrogate.Surrogate")
@@ -316,6 +348,23 @@ class ShrinkingHorizonMPC:
             )
         problem.check(surrogate.capacity_Ah)
         self.surrogate, self.problem = surrogate, problem
+        self.backoff = dict(backoff or {})
+        for name, margin in self.backoff.items():
+            if name not in problem.output_bounds:
+                raise ValueError(
+                    f"backoff: {name!r} has no bound in the problem; use one of "
+                    f"{tuple(problem.output_bounds)}"
+                )
+            if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
+                raise ValueError(f"backoff[{name!r}] must lie in [0, 1), got {margin!r}")
+        self.bounds = {
+            name: (
+                None if lo is None else lo + self.backoff.get(name, 0.0),
+                None if hi is None else hi - self.backoff.get(name, 0.0),
+            )
+            for name, (lo, hi) in problem.output_bounds.items()
+        }
+        self._offset, self._offset_1s = {}, {}
         self.max_iterations, self.tol_soc = int(max_iterations), float(tol_soc)
         self.tol_merit = float(tol_merit)
         if not (self.max_iterations >= 1 and self.tol_soc > 0 and self.tol_merit > 0):
@@ -387,7 +436,7 @@ class ShrinkingHorizonMPC:
         self.i_hi = cp.Parameter(n, name="i_hi")
         self.sbar = cp.Parameter(n, name="soc_ref")
         self.trust = cp.Parameter(nonneg=True, name="trust")
-        used = ["eta2"] + [k for k in self.problem.output_bounds]
+        used = ["eta2"] + [k for k in self.bounds if k != "eta2"]
         self.G = {k: cp.Parameter(ns, name=f"dh_{k}") for k in used}  # dh/ds at s_bar
         self.c = {k: cp.Parameter(ns, name=f"h0_{k}") for k in used}  # h(s_bar) - dh s_bar
         self._Mx = {k: v.tocsr() for k, v in Mx.items()}
@@ -421,7 +470,7 @@ class ShrinkingHorizonMPC:
         loss = cp.sum(cp.exp(sur.alpha2 * output("eta2") + log_w + self.log_live_s))
         slack_terms = []
         self._slacks = {}
-        for name, (lo, hi) in self.problem.output_bounds.items():
+        for name, (lo, hi) in self.bounds.items():
             y = output(name)
             # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
             if hi is not None:
@@ -481,7 +530,7 @@ class ShrinkingHorizonMPC:
         for name in self._used:
             o = OUTPUT_NAMES.index(name)
             self.G[name].value = dh[:, o]
-            self.c[name].value = h[:, o] - dh[:, o] * s_samp
+            self.c[name].value = h[:, o] - dh[:, o] * s_samp + self._offset.get(name, 0.0)
 
     def _evaluate(self, x0, k, currents):
         """The true (nonlinear-``h``) sampled objective and merit of ``currents``."""
@@ -498,11 +547,12 @@ class ShrinkingHorizonMPC:
 
         def out(name):
             o = OUTPUT_NAMES.index(name)
-            return self._Mx[name] @ xs + self._Ni[name] @ currents + h[:, o]
+            offset = self._offset.get(name, 0.0)
+            return self._Mx[name] @ xs + self._Ni[name] @ currents + h[:, o] + offset
 
         loss = float(np.sum(live * np.exp(self.surrogate.alpha2 * out("eta2") + self._log_w)))
         viol = 0.0
-        for name, (lo, hi) in self.problem.output_bounds.items():
+        for name, (lo, hi) in self.bounds.items():
             y = out(name)
             if hi is not None:
                 viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
@@ -511,7 +561,9 @@ class ShrinkingHorizonMPC:
         viol += max(0.0, self.problem.soc_final - X[0, n]) / 0.001
         return loss, loss + self.penalty * viol
 
-    def plan(self, x0, k: int = 0, warm: np.ndarray | None = None) -> Plan:
+    def plan(
+        self, x0, k: int = 0, warm: np.ndarray | None = None, output_offset: dict | None = None
+    ) -> Plan:
         """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
 
         Parameters
@@ -523,6 +575,13 @@ class ShrinkingHorizonMPC:
         warm : ndarray, optional
             Currents to start the SCP from (e.g. the previous plan); default a
             constant current that just reaches ``soc_final``.
+        output_offset : dict, optional
+            ``{name: offset}`` added to the surrogate's prediction of an output: an
+            observer's estimated output disturbance (offset-free MPC, Pannocchia &
+            Rawlings 2003), e.g. ``{"voltage": d}``. A number holds over the whole
+            horizon; an array gives the offset at each second from the start of
+            interval ``k`` (at least as many entries as seconds remain), e.g. an
+            estimate that fades into a prior. Only parameter values change: no rebuild.
 
         Returns
         -------
@@ -535,6 +594,7 @@ class ShrinkingHorizonMPC:
         x0 = np.asarray(x0, dtype=float)
         if x0.shape != (self._X.shape[0],) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {self._X.shape[0]} finite numbers, got shape {x0.shape}")
+        self._offset, self._offset_1s = self._offsets_at_samples(output_offset or {}, k)
         live = self._set_masks(x0, k)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
@@ -618,12 +678,39 @@ class ShrinkingHorizonMPC:
             history=tuple(history),
         )
 
+    def _offsets_at_samples(self, output_offset: dict, k: int):
+        """The offsets at the quadrature samples (for the OCP) and at every remaining
+        second (for the reported violations)."""
+        remaining = int(self.steps[k:].sum())
+        start = np.concatenate([[0], np.cumsum(self.steps)])
+        # seconds from the start of interval k to each sample (elapsed samples: 0)
+        second = np.maximum(start[self._s_int] + self._s_off - start[k], 0)
+        at_samples, at_seconds = {}, {}
+        for name, value in output_offset.items():
+            arr = np.asarray(value, dtype=float)
+            if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"output_offset: {name!r}: {value!r} must be a finite offset (a number, or "
+                    f"one per remaining second) of one of {OUTPUT_NAMES}"
+                )
+            if arr.ndim == 0:
+                at_samples[name], at_seconds[name] = float(arr), float(arr)
+                continue
+            if arr.size < remaining:
+                raise ValueError(
+                    f"output_offset[{name!r}] needs an offset for each of the {remaining} "
+                    f"remaining seconds, got {arr.size}"
+                )
+            at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
+        return at_samples, at_seconds
+
     def _predict(self, x0, k, currents):
         """The surrogate's exact 1-s prediction of the remaining intervals."""
         return self.surrogate.simulate(np.repeat(currents[k:], self.steps[k:]), x0=x0)
 
     def _violations(self, traj) -> dict:
-        bounds = self.problem.output_bounds
-        out = bound_violations({name: getattr(traj, name)[1:] for name in bounds}, bounds)
+        bounds, off = self.bounds, self._offset_1s
+        series = {name: getattr(traj, name)[1:] + off.get(name, 0.0) for name in bounds}
+        out = bound_violations(series, bounds)
         out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))
         return out

@@ -1,7 +1,9 @@
 """Kalman filter with forgetting factor and cross-correlated noise (paper §3.2).
 
-The paper's eqs. (19)-(23) are garbled; these are NOTES.md's corrected equations.
-The model, eq. (17), is
+The paper's eqs. (19)-(23) are garbled (e.g. ``L_k = P + C^T(...)^-1``) and its ``+``/``-``
+superscripts are swapped against the usual meaning; these are the equations of the
+filter of Beelen et al. (2020), written with prior and posterior quantities. The
+model, eq. (17), is
 
     x_{k+1} = A x_k + B u_k + w_k,     y_k = C x_k + D u_k + g(x_k) + v_k,
 
@@ -78,13 +80,22 @@ def update(x_prior, P_prior, C_k, R, innovation, gamma=1.0):
     R : ndarray, (p, p)
     innovation : ndarray, (p,)
         ``y_k - y_hat(x_prior)``.
-    gamma : float
+    gamma : float or ndarray, (n,)
+        Forgetting factor. A scalar is the paper's eqs. (19)-(21), applied to the
+        whole state. An array gives each state its own factor: the prior is
+        inflated as ``W P_prior W`` with ``W = diag(gamma)^(-1/2)`` before an ordinary
+        update, so that a factor of 1 leaves a state's information (and its
+        correlations with the other states) untouched. A uniform array equals the
+        scalar form.
 
     Returns
     -------
     x_post, P_post, L, Sigma : ndarray
     """
-    Sigma = _sym(C_k @ P_prior @ C_k.T + gamma * R)
+    if np.ndim(gamma):  # per-state forgetting: inflate the prior, then an ordinary update
+        w = 1.0 / np.sqrt(np.asarray(gamma, dtype=float))
+        return update(x_prior, _sym(P_prior * np.outer(w, w)), C_k, R, innovation, 1.0)
+    Sigma = _sym(C_k @ P_prior @ C_k.T + gamma * R)  # eq. (19)
     chol = cho_factor(Sigma)
     L = cho_solve(chol, C_k @ P_prior).T  # P C^T Sigma^-1 without an inverse
     x_post = x_prior + L @ innovation
@@ -156,8 +167,9 @@ class KalmanFilter:
     S : array_like, (n, p), optional
         ``E[w_k v_k^T]``, same-step cross-covariance; default none. The joint
         covariance ``[[Q, S], [S^T, R]]`` must be positive semidefinite.
-    gamma : float, optional
-        Forgetting factor in (0, 1]; 1 is the ordinary Kalman filter.
+    gamma : float or array_like, optional
+        Forgetting factor in (0, 1]; 1 is the ordinary Kalman filter. An array of
+        ``n`` factors forgets each state at its own rate (see :func:`update`).
     output_map : OutputMap, optional
         Additive output nonlinearity ``g(x)``; makes the filter an EKF.
 
@@ -178,9 +190,17 @@ class KalmanFilter:
     def __init__(self, sys, Q, R, S=None, gamma: float = 1.0, output_map: OutputMap | None = None):
         if not isinstance(sys, control.StateSpace) or not sys.isdtime(strict=True):
             raise ValueError("sys must be a discrete-time control.StateSpace")
-        if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
-            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
         n, m, p = sys.nstates, sys.ninputs, sys.noutputs
+        if np.ndim(gamma):
+            g = np.asarray(gamma, dtype=float)
+            if g.shape != (n,) or not np.all((g > 0.0) & (g <= 1.0)):
+                raise ValueError(
+                    f"gamma must be a number in (0, 1] or {n} such numbers (one per state), "
+                    f"got {gamma!r}"
+                )
+            gamma = g.copy()
+        elif not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
         self.A, self.B = np.asarray(sys.A, float), np.asarray(sys.B, float)
         self.C, self.D = np.asarray(sys.C, float), np.asarray(sys.D, float)
         self.Q = _check_psd(Q, "Q", definite=False)
@@ -196,7 +216,7 @@ class KalmanFilter:
             joint = np.block([[self.Q, S], [S.T, self.R]])
             _check_psd(joint, "[[Q, S], [S^T, R]]", definite=False)
         self.S = S
-        self.gamma = float(gamma)
+        self.gamma = gamma if np.ndim(gamma) else float(gamma)
         self.output_map = output_map
         self.n, self.m, self.p = n, m, p
         self._R_chol = cho_factor(self.R)

@@ -6,6 +6,8 @@ times are shown in minutes and currents in A, at this edge only.
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 __all__ = [
@@ -337,7 +339,7 @@ def plot_estimates(results, quantity="soc", axes=None):
     return axes
 
 
-_PANEL_OF = {"voltage": 1, "sn_surf": 4, "sp_surf": 5, "ce0": 6, "ceL": 6}
+_PANEL_OF = {"voltage": 1, "eta2": 3, "sn_surf": 4, "sp_surf": 5, "ce0": 6, "ceL": 6}
 
 
 def plot_charges(results, axes=None, bounds=None):
@@ -362,10 +364,10 @@ def plot_charges(results, axes=None, bounds=None):
     if bounds is None and results[0].problem is not None:
         bounds = results[0].problem.output_bounds
     for name, pair in (bounds or {}).items():
-        ax = axes[_PANEL_OF[name]]
+        panel = _PANEL_OF[name]
         for value in pair:
-            if value is not None:
-                ax.axhline(value, color="k", ls=":", lw=1.0)
+            if value is not None:  # drawn in the panel's units (eta2 in mV)
+                axes[panel].axhline(value * _PANELS[panel][2], color="k", ls=":", lw=1.0)
     return axes
 
 
@@ -411,6 +413,43 @@ _STYLE = {
     "offline-dfn-star": dict(color="tab:pink", ls=":", marker="*"),
 }
 _GAMMA_COLOR = {1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"}
+#: Legend text of the hollow markers: charges that missed their target SOC.
+_MISSED_NOTE = "hollow: target SOC missed"
+
+
+def _missed(rows) -> np.ndarray:
+    """Which rows missed their target SOC: status ``"short: ..."`` or ``"over: ..."``
+    (:attr:`agecharge_edu.experiments.ChargeResult.status`)."""
+    return rows["status"].astype(str).str.startswith(("short:", "over:")).to_numpy()
+
+
+def _front_rows(table):
+    """The rows a Pareto front draws: ``"ok"`` and those that missed the target SOC
+    (drawn hollow); infeasible rows (no charge) are left out."""
+    return table[(table["status"] == "ok").to_numpy() | _missed(table)]
+
+
+def _hollow(ax, x, y, missed, color, marker, size):
+    """Hollow markers at the points of ``x, y`` whose ``missed`` is true; True if any."""
+    missed = np.asarray(missed, dtype=bool)
+    if not missed.any():
+        return False
+    ax.scatter(
+        np.asarray(x)[missed],
+        np.asarray(y)[missed],
+        marker=marker or "o",
+        s=size**2,
+        facecolors="none",
+        edgecolors=color,
+        linewidths=1.0,
+        zorder=3,
+    )
+    return True
+
+
+def _note_missed(ax, size=4):
+    """A legend entry explaining the hollow markers."""
+    ax.plot([], [], ls="none", marker="o", ms=size, mfc="none", mec="0.3", label=_MISSED_NOTE)
 
 
 def plot_pareto(table, axes=None, unit="mAh"):
@@ -419,8 +458,9 @@ def plot_pareto(table, axes=None, unit="mAh"):
     Parameters
     ----------
     table : pandas.DataFrame
-        The sweep's rows (:func:`agecharge_edu.sweep.pareto`); rows whose status is
-        not ``"ok"`` are left out.
+        The sweep's rows (:func:`agecharge_edu.sweep.pareto`). Charges that missed
+        their target SOC (status ``"short: ..."`` or ``"over: ..."``) are drawn
+        with hollow markers (and a legend note); infeasible rows are left out.
     axes : sequence of Axes, optional
         One per scenario.
     unit : {"mAh", "%"}
@@ -428,7 +468,7 @@ def plot_pareto(table, axes=None, unit="mAh"):
     plt = _plt()
     if unit not in ("mAh", "%"):
         raise ValueError(f"unit must be 'mAh' or '%', got {unit!r}")
-    ok = table[table["status"] == "ok"]
+    drawn = _front_rows(table)
     scenarios = list(dict.fromkeys(table["scenario"]))
     if axes is None:
         _, axes = plt.subplots(
@@ -440,23 +480,35 @@ def plot_pareto(table, axes=None, unit="mAh"):
             squeeze=False,
         )
     axes = np.asarray(axes).ravel()
+    any_missed = False
     for ax, scenario in zip(axes, scenarios, strict=False):
-        part = ok[ok["scenario"] == scenario]
-        for (strategy, gamma), grp in part.groupby(
-            ["strategy", part["gamma"].fillna(-1.0)], sort=False
+        part = drawn[drawn["scenario"] == scenario]
+        observer = part["observer"] if "observer" in part else part["strategy"].map(lambda _: "")
+        for (strategy, gamma, obs), grp in part.groupby(
+            ["strategy", part["gamma"].fillna(-1.0), observer.fillna("")], sort=False
         ):
             grp = grp.sort_values("t_final_min")
+            miss = _missed(grp)
             y = 1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]
             if strategy == "closed-loop":
                 style = dict(color=_GAMMA_COLOR.get(gamma, None), marker="o")
                 label = f"closed loop, gamma = {gamma:g}"
+                if obs == "paper":  # the paper's filter and planner (lecture 06)
+                    style.update(ls="--", marker="s")
+                    label += ", paper's filter"
             else:
                 style, label = _STYLE.get(strategy, {}), strategy
-            ax.plot(grp["t_final_min"], y, label=label, lw=1.3, ms=4, **style)
+            (line,) = ax.plot(
+                grp["t_final_min"], y, label=label, lw=1.3, ms=4, markevery=list(~miss), **style
+            )
+            marker = style.get("marker", "o")
+            any_missed |= _hollow(ax, grp["t_final_min"], y, miss, line.get_color(), marker, 4)
         ax.set_title(scenario, fontsize=10)
         ax.set_xlabel("charge time t_f [min]")
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("DFN capacity loss " + ("[mAh]" if unit == "mAh" else "[% of capacity]"))
+    if any_missed:
+        _note_missed(axes[0])
     axes[0].legend(fontsize=8)
     return axes
 
@@ -465,8 +517,12 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.explore.Snapshot`.
 
     Panels: the current as a C-rate; SOC and voltage, the DFN's against the
-    estimate; the plating output ``sn_surf`` against its bound; the charge on the
-    Pareto front (``pareto``, the sweep's table, drawn faintly); a summary.
+    estimate; the DFN's side-reaction overpotential ``eta2`` [mV] against the
+    plating bound ``eta2 >= eta2_min_V`` (:attr:`~agecharge_edu.explore.Setting.eta2_min_V`);
+    the charge on the Pareto front (``pareto``, the sweep's table, drawn faintly;
+    charges that missed their target SOC as hollow markers, this one too); a
+    summary (the status first when it is not ``"ok"``). A charge that missed its
+    target SOC is drawn like a delivered one; an infeasible request has no series.
 
     Parameters
     ----------
@@ -475,6 +531,11 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         Divides the current into a C-rate.
     pareto : pandas.DataFrame, optional
     axes : array of 6 Axes, optional
+
+    Returns
+    -------
+    ndarray of Axes
+        The six panels.
     """
     plt = _plt()
     if not nominal_capacity_Ah > 0:
@@ -487,7 +548,8 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     s = snapshot.setting
     t = snapshot.time_s / 60.0
     est = "EKF" if s.strategy == "closed-loop" else "surrogate prediction"
-    if snapshot.status == "ok":
+    charged = snapshot.time_s.size > 0  # ok, or a real charge that missed its target
+    if charged:
         axes[0].step(t[1:], snapshot.current_A[1:] / nominal_capacity_Ah, where="pre", lw=1.4)
         for ax, truth, guess, bound in (
             (axes[1], snapshot.soc, snapshot.soc_est, None),
@@ -499,12 +561,12 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
             if bound is not None:
                 ax.axhline(bound, color="k", ls=":", lw=1.0, label="bound")
             ax.legend(fontsize=8)
-        axes[3].plot(t, snapshot.sn_surf, color="tab:red", lw=1.6, label="DFN")
-        axes[3].axhline(s.sn_max, color="k", ls=":", lw=1.0, label="bound")
+        axes[3].plot(t, 1e3 * snapshot.eta2_V, color="tab:red", lw=1.6, label="DFN")
+        axes[3].axhline(1e3 * s.eta2_min_V, color="k", ls=":", lw=1.0, label="plating bound")
         axes[3].legend(fontsize=8)
     for ax, title in zip(
         axes[:4],
-        ("current [C-rate]", "SOC [-]", "voltage [V]", r"$\bar s_n$ (plating) [-]"),
+        ("current [C-rate]", "SOC [-]", "voltage [V]", r"$\bar\eta_2$ (plating) [mV]"),
         strict=True,
     ):
         ax.set_title(title, fontsize=10)
@@ -512,17 +574,31 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         ax.grid(True, alpha=0.3)
     ax = axes[4]
     if pareto is not None:
-        ok = pareto[pareto["status"] == "ok"]
+        drawn = _front_rows(pareto)
         scenario = "i_min=0" if s.i_max_c is None else "i_min=0, i_max=1C"
-        part = ok[ok["scenario"] == scenario]
+        part = drawn[drawn["scenario"] == scenario]
+        any_missed = False
         for (strategy, gamma), grp in part.groupby(
             ["strategy", part["gamma"].fillna(-1.0)], sort=False
         ):
             grp = grp.sort_values("t_final_min")
             label = f"closed loop {gamma:g}" if strategy == "closed-loop" else strategy
-            ax.plot(grp["t_final_min"], 1e3 * grp["q_loss_Ah"], lw=0.9, alpha=0.45, label=label)
-    if snapshot.q_loss_Ah is not None:
-        ax.plot(s.t_final_min, 1e3 * snapshot.q_loss_Ah, "k*", ms=14, label="this charge")
+            x, y = grp["t_final_min"], 1e3 * grp["q_loss_Ah"]
+            (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
+            any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
+        if any_missed:
+            _note_missed(ax, 3)
+    if charged:
+        missed = snapshot.status != "ok"  # hollow, like the sweep's charges that missed
+        ax.plot(
+            s.t_final_min,
+            1e3 * snapshot.q_loss_Ah,
+            "*",
+            color="k",
+            mfc="none" if missed else "k",
+            ms=14,
+            label="this charge" + (" (target SOC missed)" if missed else ""),
+        )
     ax.set_title("on the Pareto front (DFN)", fontsize=10)
     ax.set_xlabel("charge time t_f [min]")
     ax.set_ylabel("capacity loss [mAh]")
@@ -530,34 +606,38 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     ax.legend(fontsize=6, ncol=2)
     ax = axes[5]
     ax.axis("off")
-    if snapshot.status == "ok":
-        lines = [
+    lines = []
+    if snapshot.status != "ok":  # infeasible, or a charge that missed its target SOC: why
+        lines = textwrap.wrap(snapshot.status, 60)[:3]
+    if charged:
+        lines += [
             f"Q_l = {1e3 * snapshot.q_loss_Ah:.4f} mAh",
             f"final SOC = {snapshot.final_soc:.3f}",
-            *(f"max {k} violation = {v:.3g}" for k, v in snapshot.max_violation.items()),
+            *(f"max {k} violation = {1e3 * v:.3g} mV" for k, v in snapshot.max_violation.items()),
         ]
-    else:
-        lines = [snapshot.status[:60], snapshot.status[60:120]]
     lines += ["", f"{snapshot.source}, {snapshot.compute_s:.1f} s"]
     ax.text(0.02, 0.95, "\n".join(lines), va="top", family="monospace", fontsize=10)
     return axes
 
 
 def plot_study(table, group="plant", axes=None, title=None):
-    """A robustness study: loss, final SOC and plating violation per group and strategy.
+    """A robustness study: loss, final SOC and bound excess per group and strategy.
 
     Parameters
     ----------
     table : pandas.DataFrame
         Rows of :mod:`agecharge_edu.experiments.robustness` (``strategy``,
-        ``q_loss_mAh``, ``final_soc``, ``max_violation_sn_surf``, ``status``).
+        ``q_loss_mAh``, ``final_soc``, ``max_violation_voltage``,
+        ``max_violation_eta2``, ``status``). Charges that missed their target SOC
+        are drawn hatched; infeasible ones are left out.
     group : str
         The column on the x axis (``"plant"``, ``"soc0_guess"``, ...).
     axes : array of 3 Axes, optional
     title : str, optional
     """
     plt = _plt()
-    ok = table[table["status"] == "ok"]
+    ok = _front_rows(table).copy()
+    ok["excess_mV"] = 1e3 * ok[["max_violation_voltage", "max_violation_eta2"]].max(axis=1)
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
     axes = np.asarray(axes).ravel()
@@ -566,20 +646,30 @@ def plot_study(table, group="plant", axes=None, title=None):
     width = 0.8 / max(len(strategies), 1)
     for ax, column, label in zip(
         axes,
-        ("q_loss_mAh", "final_soc", "max_violation_sn_surf"),
-        ("DFN capacity loss [mAh]", "final SOC (DFN) [-]", r"max $\bar s_n$ violation [-]"),
+        ("q_loss_mAh", "final_soc", "excess_mV"),
+        ("DFN capacity loss [mAh]", "final SOC (DFN) [-]", "max excess over 4.2 V / plating [mV]"),
         strict=True,
     ):
         for j, strategy in enumerate(strategies):
             part = ok[ok["strategy"] == strategy]
             keys = part[group].map(lambda v: "-" if v is None else v)
             x = [groups.index(k) + (j - (len(strategies) - 1) / 2) * width for k in keys]
-            ax.bar(x, part[column], width=width, label=strategy, **_STYLE_BAR.get(strategy, {}))
+            bars = ax.bar(
+                x, part[column], width=width, label=strategy, **_STYLE_BAR.get(strategy, {})
+            )
+            for bar, missed in zip(bars, _missed(part), strict=True):
+                if missed:
+                    bar.set_hatch("//")
+                    bar.set_edgecolor("k")
         ax.set_xticks(range(len(groups)), [str(g) for g in groups])
         ax.set_xlabel(group)
         ax.set_title(label, fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)
     axes[1].axhline(0.9, color="k", ls=":", lw=1.0)
+    if _missed(ok).any():
+        axes[0].bar(
+            [], [], color="w", edgecolor="k", hatch="//", label="hatched: target SOC missed"
+        )
     axes[0].legend(fontsize=8)
     if title:
         axes[0].figure.suptitle(title, fontsize=11)
@@ -595,9 +685,11 @@ _STYLE_BAR = {
 
 def plot_monte_carlo(table, axes=None):
     """The sensor study: each Monte Carlo closed loop (dots), their mean (bar) and the
-    noise-free charges of every strategy (lines), for the loss and the final SOC."""
+    noise-free charges of every strategy (lines), for the loss and the final SOC. Every
+    charge that ran is drawn, those that missed their target SOC too (the final-SOC
+    panel shows by how much)."""
     plt = _plt()
-    ok = table[table["status"] == "ok"]
+    ok = _front_rows(table)
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     axes = np.asarray(axes).ravel()

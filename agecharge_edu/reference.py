@@ -2,7 +2,8 @@
 
 The reference is PyBaMM's full DFN with ``{"SEI": "reaction limited
 (asymmetric)"}`` on the ``Chen2020`` parameter set, with the side reaction of
-``shared/paper/NOTES.md`` mapped onto PyBaMM's SEI parameters:
+this toolkit's side reaction (:func:`agecharge_edu.cells.chen2020`) mapped onto PyBaMM's
+SEI parameters:
 
 ===============================  ===============================================
 paper                            PyBaMM

@@ -24,6 +24,13 @@ __all__ = ["QUICK_T_FINALS_MIN", "figure_cases", "reproduce"]
 QUICK_T_FINALS_MIN = (67, 100, 140)
 
 FREE, CAPPED = tuple(SCENARIOS)
+#: The key of :func:`figure_cases` for the paper's own closed loops (Figs. 5-6 as published).
+PAPER = "paper's filter"
+
+
+def _has_series(row) -> bool:
+    """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such)."""
+    return not str(row["status"]).startswith("infeasible")
 
 
 def figure_cases(n_intervals: int = 100) -> dict:
@@ -36,6 +43,10 @@ def figure_cases(n_intervals: int = 100) -> dict:
             Case("mscc", scenario, 67.0, None, n_intervals),
             Case("offline-surrogate", scenario, 67.0, None, n_intervals),
         ] + [Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)]
+    out[PAPER] = [  # Figs. 5-6 as the paper draws them: its own filter and planner
+        Case("closed-loop", FREE, 67.0, g, n_intervals, observer="paper")
+        for g in (0.995, 0.999, 1.0)
+    ] + [Case("offline-surrogate", FREE, 67.0, None, n_intervals)]
     return out
 
 
@@ -82,7 +93,9 @@ def reproduce(
     t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
     scenarios = (FREE,) if quick else tuple(SCENARIOS)
     sweep = cases(t_finals, scenarios, STRATEGIES, GAMMAS)
-    figs = {k: v for k, v in figure_cases().items() if k in scenarios}
+    # the paper's own closed loop (its filter and planner) beside the fair one: lecture 06
+    sweep += cases(t_finals, (FREE,), ("closed-loop",), GAMMAS, observers=("paper",))
+    figs = {k: v for k, v in figure_cases().items() if k in scenarios or k == PAPER}
     extra = [c for group in figs.values() for c in group if c not in sweep]
     plant = DFN()
     log(
@@ -105,11 +118,20 @@ def reproduce(
 
     axes = plotting.plot_validation(validate(surrogate, plant))
     save(axes[0].figure, "fig3-validation.png")
-    axes = plotting.plot_pareto(table)
+    paper = table["observer"].eq("paper").to_numpy()
+    axes = plotting.plot_pareto(table[~paper])
     axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
     save(axes[0].figure, "fig4-pareto.png")
+    # the paper's own closed loop beside the fair one and the benchmark (lecture 06)
+    own = table["strategy"].isin(["closed-loop", "offline-dfn"]).to_numpy()
+    axes = plotting.plot_pareto(table[own & (table["scenario"] == FREE).to_numpy()])
+    axes[0].figure.suptitle(
+        "Fig. 4 with the paper's filter: hollow = target SOC missed", fontsize=11
+    )
+    save(axes[0].figure, "fig4-paper-filter.png")
     figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
-    table67 = pd.DataFrame([figure_rows[c] for group in figs.values() for c in group])
+    shown = dict.fromkeys(c for group in figs.values() for c in group)
+    table67 = pd.DataFrame([figure_rows[c] for c in shown])
     _atomic(
         os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False)
     )
@@ -120,18 +142,25 @@ def reproduce(
                 log(
                     f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}"
                 )
-        return [view(c, cache_dir) for c in group if figure_rows[c]["status"] == "ok"]
+        return [view(c, cache_dir) for c in group if _has_series(figure_rows[c])]
 
     free = views(figs[FREE])
     estimates = [v for v in free if v.case.strategy == "closed-loop"] + [
         v for v in free if v.case.strategy == "offline-surrogate"
     ]
+    own = views(figs[PAPER])
+    own = [v for v in own if v.case.strategy == "closed-loop"] + [
+        v for v in own if v.case.strategy == "offline-surrogate"
+    ]
     for quantity, name in (
-        ("soc", "fig5-closed-loop-soc.png"),
-        ("voltage", "fig6-closed-loop-voltage.png"),
+        ("soc", "fig5-closed-loop-soc"),
+        ("voltage", "fig6-closed-loop-voltage"),
     ):
         axes = plotting.plot_estimates(estimates, quantity)
-        save(axes[0].figure, name)
+        save(axes[0].figure, name + ".png")
+        axes = plotting.plot_estimates(own, quantity)  # the paper's filter, as published
+        axes[0].figure.suptitle("with the paper's filter", fontsize=10)
+        save(axes[0].figure, name + "-paper-filter.png")
     one_c = plant.cell.nominal_capacity_Ah
     ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
     save(ax.figure, "fig7-current-profiles.png")

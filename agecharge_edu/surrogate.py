@@ -248,7 +248,7 @@ class Surrogate:
         The ARX in innovation form has ``w = K e`` and ``v = e`` with ``e`` its
         one-step prediction error, of covariance ``R6`` (6 x 6, estimated from the
         residuals). Only the voltage is measured, so with ``K_a = [0; K]`` (no
-        innovation enters the SOC row) NOTES.md's ``Q = K R K^T`` and ``S = K R``
+        innovation enters the SOC row) the innovation form's ``Q = K R K^T`` and ``S = K R``
         become ``Q = K_a R6 K_a^T``, ``S = K_a R6[:, V]``, ``R = R6[V, V]``. The SOC
         row gets the variance of Coulomb counting with a current sensor of standard
         deviation ``current_std_A``.

@@ -24,7 +24,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import __version__
+from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from .metrics import rmse
+from .mpc import default_output_bounds
 
 __all__ = [
     "GAMMAS",
@@ -66,6 +68,11 @@ class Case:
     gamma : float or None
         Forgetting factor (closed loop only).
     n_intervals : int
+    plant, soc0_guess, voltage_noise_V, current_bias_A, seed
+        The robustness study's perturbations (:mod:`agecharge_edu.experiments.robustness`).
+    observer : str
+        The closed loop's observer design (:data:`agecharge_edu.estimation.OBSERVER_DESIGNS`);
+        ``"paper"`` is the paper's filter and planner, for its own Fig. 4.
     """
 
     strategy: str
@@ -78,6 +85,7 @@ class Case:
     voltage_noise_V: float = 0.0
     current_bias_A: float = 0.0
     seed: int = 0
+    observer: str = DEFAULT_OBSERVER
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -92,6 +100,10 @@ class Case:
             raise ValueError("gamma is given for closed-loop cases, and only for them")
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        if self.observer not in OBSERVER_DESIGNS:
+            raise ValueError(f"observer must be one of {OBSERVER_DESIGNS}, got {self.observer!r}")
+        if self.observer != DEFAULT_OBSERVER and self.strategy != "closed-loop":
+            raise ValueError("observer applies to closed-loop cases only")
         # one key per case: 60 and 60.0 min are the same charge
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
         if self.gamma is not None:
@@ -151,6 +163,7 @@ _PERTURBATION_DEFAULTS = {
     "voltage_noise_V": 0.0,
     "current_bias_A": 0.0,
     "seed": 0,
+    "observer": DEFAULT_OBSERVER,
 }
 
 
@@ -160,14 +173,18 @@ def cases(
     strategies=STRATEGIES,
     gammas=GAMMAS,
     n_intervals: int = 100,
+    observers=(DEFAULT_OBSERVER,),
 ) -> list:
-    """The sweep's cases: every strategy (and gamma) at every charge time and scenario."""
+    """The sweep's cases: every strategy (and gamma, and observer for the closed loop)
+    at every charge time and scenario."""
     out = []
     for scenario in scenarios:
         for t in t_finals_min:
             for strategy in strategies:
-                for g in gammas if strategy == "closed-loop" else (None,):
-                    out.append(Case(strategy, scenario, float(t), g, n_intervals))
+                loop = strategy == "closed-loop"
+                for obs in observers if loop else (DEFAULT_OBSERVER,):
+                    for g in gammas if loop else (None,):
+                        out.append(Case(strategy, scenario, float(t), g, n_intervals, observer=obs))
     return out
 
 
@@ -235,6 +252,7 @@ def _compute(case: Case, cache_dir):
         voltage_noise_V=case.voltage_noise_V,
         current_bias_A=case.current_bias_A,
         seed=case.seed,
+        observer=case.observer,
     )
 
 
@@ -244,10 +262,14 @@ def run_case(case: Case, cache_dir=None) -> dict:
     Returns
     -------
     dict
-        The case's row of the sweep table (see :func:`pareto`). A request that
-        cannot be met (e.g. a protocol too slow for ``t_f`` under the cap) gives a
-        row whose ``status`` is ``"infeasible: <reason>"`` and whose results are
-        empty (``None``), never a silent NaN.
+        The case's row of the sweep table (see :func:`pareto`). Its ``status`` is
+        the charge's :attr:`~agecharge_edu.experiments.ChargeResult.status`:
+        ``"ok"`` when the DFN delivered the target SOC, ``"short: ..."`` or
+        ``"over: ..."`` when it missed it (the results are kept, and ``shortfall``
+        says by how much SOC it stayed below). A request that cannot be met (e.g.
+        a protocol too slow for ``t_f`` under the cap) gives a row whose
+        ``status`` is ``"infeasible: <reason>"`` and whose results are empty
+        (``None``, ``shortfall`` included), never a silent NaN.
     """
     folder = _cache_dir(cache_dir)
     row = _cached_row(case, folder)
@@ -259,6 +281,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
     start = time.perf_counter()
     row = case.fields()
+    row["observer"] = case.observer if case.strategy == "closed-loop" else None
     twin = _uncapped_twin(case, folder)
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
@@ -275,24 +298,27 @@ def run_case(case: Case, cache_dir=None) -> dict:
             q_loss_pct=None,
             final_soc=None,
             charge_time_min=None,
-            max_violation_voltage=None,
-            max_violation_sn_surf=None,
+            **{f"max_violation_{k}": None for k in default_output_bounds()},
+            max_sn_surf=None,
             fallbacks=None,
             peak_current_A=None,
             wall_time_s=time.perf_counter() - start,
+            shortfall=None,
         )
     else:
         traj = result.trajectory
         row.update(
-            status="ok",
+            status=result.status,
             q_loss_Ah=result.q_loss_Ah,
             q_loss_pct=100.0 * result.q_loss_Ah / plant.capacity_Ah,
             final_soc=result.final_soc,
             charge_time_min=result.charge_time_s / 60.0,
             **{f"max_violation_{k}": v for k, v in result.max_violation.items()},
+            max_sn_surf=float(np.max(traj.sn_surf)),
             fallbacks=result.fallbacks,
             peak_current_A=float(np.max(traj.current)),
             wall_time_s=time.perf_counter() - start,
+            shortfall=result.shortfall,
         )
         arrays = {name: np.asarray(getattr(traj, name)) for name in _SERIES}
         if result.soc_est is not None:
@@ -543,7 +569,8 @@ def pareto(
     pandas.DataFrame
         One row per case: ``strategy``, ``scenario``, ``t_final_min``, ``gamma``,
         ``q_loss_Ah``, ``q_loss_pct`` (of capacity), ``final_soc``,
-        ``charge_time_min``, ``max_violation_voltage``, ``max_violation_sn_surf``,
+        ``charge_time_min``, ``max_violation_voltage``, ``max_violation_eta2``,
+        ``max_sn_surf``, ``shortfall``, ``observer`` (closed loops),
         ``fallbacks``, ``wall_time_s``, ``status`` and ``n_intervals``.
     """
     import pandas as pd
@@ -571,7 +598,8 @@ class ChargeView:
     def label(self) -> str:
         """Legend text."""
         if self.case.strategy == "closed-loop":
-            return f"closed loop, gamma = {self.case.gamma:g}"
+            own = ", paper's filter" if self.case.observer == "paper" else ""
+            return f"closed loop, gamma = {self.case.gamma:g}{own}"
         return self.case.strategy
 
     @property

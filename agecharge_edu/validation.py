@@ -11,7 +11,7 @@ from .dfn import DFN, OUTPUT_NAMES, PlantTrajectory
 from .metrics import rmse
 from .surrogate import ARXOrders, IdentificationData, Surrogate, identify, validation_profile
 
-__all__ = ["Validation", "order_study", "validate"]
+__all__ = ["Validation", "order_study", "validate", "validation_backoff"]
 
 _CHANNELS = (*OUTPUT_NAMES, "j2")
 
@@ -41,6 +41,41 @@ class Validation:
     q_loss_dfn_Ah: float
     q_loss_calibrated_Ah: float
     q_loss_paper_Ah: float
+
+    def backoff(self, bounds: dict, exclude=()) -> dict:
+        """The constraint back-off for ``bounds``: the surrogate's worst error on this
+        profile in each bound's unsafe direction.
+
+        For an upper bound it is the most the DFN's output exceeds the surrogate's
+        prediction, ``max(y_DFN - y_sur, 0)``; for a lower bound the most it falls
+        short. A planner that keeps the surrogate's output that far inside the bound
+        keeps the DFN's inside it wherever the surrogate errs no worse than here.
+
+        Parameters
+        ----------
+        bounds : dict
+            ``{name: (lower or None, upper or None)}``, as ``ChargingProblem``'s.
+        exclude : sequence of str
+            Outputs to leave without a back-off (e.g. the voltage, which a closed
+            loop corrects with its estimated disturbance instead).
+
+        Returns
+        -------
+        dict
+            ``{name: margin}`` for every bounded output not excluded.
+        """
+        out = {}
+        for name, (lo, hi) in bounds.items():
+            if name in exclude:
+                continue
+            err = getattr(self.dfn, name)[1:] - getattr(self.surrogate, name)[1:]
+            margin = 0.0
+            if hi is not None:
+                margin = max(margin, float(np.max(err)))
+            if lo is not None:
+                margin = max(margin, float(np.max(-err)))
+            out[name] = margin
+        return out
 
     @property
     def q_loss_error(self) -> float:
@@ -154,3 +189,24 @@ def order_study(
         row["q_loss_error_calibrated"] = val.q_loss_error_calibrated
         rows.append(row)
     return pd.DataFrame(rows).set_index("orders")
+
+
+def validation_backoff(surrogate: Surrogate, plant: DFN, bounds: dict, exclude=()) -> dict:
+    """:meth:`Validation.backoff` on the default validation profile (Fig. 3).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    plant : DFN
+    bounds : dict
+        ``{name: (lower or None, upper or None)}``.
+    exclude : sequence of str
+        Outputs to leave without a back-off.
+
+    Returns
+    -------
+    dict
+        ``{name: margin}``, e.g. ``{"voltage": 0.020, "eta2": 0.031}`` for the default
+        surrogate and bounds.
+    """
+    return validate(surrogate, plant).backoff(bounds, exclude)

@@ -32,9 +32,11 @@ class RecordingMPC(ShrinkingHorizonMPC):
         super().__init__(*args, **kwargs)
         self.calls = []
 
-    def plan(self, x0, k=0, warm=None):
+    def plan(self, x0, k=0, warm=None, **kwargs):
+        # the re-solves below (SCP and IPOPT alike) leave out the observer's voltage
+        # offset, which IpoptOCP does not model: the same OCP for both
         self.calls.append((np.array(x0), int(k), None if warm is None else np.array(warm)))
-        return super().plan(x0, k, warm)
+        return super().plan(x0, k, warm, **kwargs)
 
 
 def main():

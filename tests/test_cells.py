@@ -66,7 +66,7 @@ def test_area_and_side_reaction(pv):
     area = pv["Electrode height [m]"] * pv["Electrode width [m]"]
     assert cell.electrode_area_m2 == pytest.approx(area, rel=1e-12)
     side = cell.side_reaction
-    # NOTES.md: i02 is PyBaMM's exchange current scaled by 1e-3, R_f its resistivity
+    # i02 is PyBaMM's exchange current scaled by 1e-3, R_f its resistivity
     # times its initial thickness, 2 alpha_c2 = 1 the asymmetric transfer coefficient
     assert side.i02_A_m2 == pytest.approx(
         1e-3 * pv["SEI reaction exchange current density [A.m-2]"]
@@ -147,7 +147,7 @@ def test_derivatives_match_finite_differences(fn, dfn_, points):
 
 
 def test_soc_window_matches_pybamm_initial_state(pv):
-    """set_initial_state(0.2) gives the stoichiometries NOTES.md measured."""
+    """PyBaMM's set_initial_state(0.2) gives these stoichiometries (0.2032, 0.7359)."""
     x, y = chen2020().window.stoichiometries(0.2)
     pv = pv.copy()
     pv.set_initial_state(0.2)

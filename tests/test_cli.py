@@ -117,3 +117,44 @@ def test_charge_rejects_a_current_without_unit(capsys):
     with pytest.raises(SystemExit):
         main(["charge", "--i-max", "5"])
     assert "'1C'" in capsys.readouterr().err
+
+
+def test_charge_that_misses_its_target_exits_3_and_says_why(tmp_path, capsys, surrogate):
+    import json
+
+    png, out = tmp_path / "short.png", tmp_path / "short.json"
+    argv = ["charge", "--strategy", "offline-surrogate", "--t-final", "10"]
+    code = main([*argv, "--plot", str(png), "--json", str(out)])
+    assert code == 3
+    captured = capsys.readouterr()
+    summary = json.loads(out.read_text())["summary"]  # still written
+    assert png.stat().st_size > 10_000
+    final = summary["final_soc"]
+    assert final < 0.7
+    assert summary["shortfall"] == pytest.approx(0.9 - final)
+    assert summary["status"].startswith(f"short: final SOC {final:.4f} < target 0.9 (")
+    assert f"status          {summary['status']}" in captured.out
+    err = captured.err.strip().splitlines()[-1]
+    assert err.startswith(f"agecharge-edu: target SOC 0.9 not reached: {final:.4f} (")
+    assert "voltage bound 4.2 V reached" in err  # the DFN peaks above 4.2 V
+    assert err.endswith(")") and summary["status"].endswith(err.partition(" (")[2])
+
+
+def test_charge_that_delivers_exits_0_with_status_ok(capsys):
+    code = main(["charge", "--strategy", "cccv", "--t-final", "10", "--soc-target", "0.25"])
+    captured = capsys.readouterr()
+    assert code == 0
+    assert "status          ok" in captured.out
+    assert "not reached" not in captured.err
+
+
+def test_charge_help_documents_the_exit_codes(capsys):
+    from agecharge_edu.experiments import SOC_TOLERANCE
+
+    with pytest.raises(SystemExit) as info:
+        main(["charge", "--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "exit codes: 0 the target SOC was delivered" in text
+    assert f"SOC_TOLERANCE = {SOC_TOLERANCE:g}" in text
+    assert "2 bad input" in text and "3 the charge ran but missed the target SOC" in text

@@ -185,7 +185,7 @@ def test_capacity_loss_falls_with_charge_time(plant):
         assert traj.soc[-1] == pytest.approx(0.9, abs=2e-3)
         losses.append(traj.q_loss[-1])
     assert np.all(np.diff(losses) < 0), losses
-    # NOTES.md (PyBaMM): 1.31e-4 at 60 min and 6.5e-5 at 140 min of 5 Ah, for the
+    # PyBaMM's DFN (measured once, 26.10): 1.31e-4 at 60 min and 6.5e-5 at 140 min of 5 Ah, for the
     # nominal 0.7 x 5 Ah; ours charges 0.7 x the window capacity, 3 % more charge.
     assert losses[0] / 5.0 == pytest.approx(1.31e-4 * 1.16, rel=0.1)
     assert losses[0] / losses[-1] == pytest.approx(1.31e-4 / 6.5e-5, rel=0.15)

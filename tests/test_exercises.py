@@ -59,3 +59,55 @@ def test_every_lecture_ends_with_two_or_three_self_checked_exercises(path):
     assert 2 <= len(keys) <= 3, f"{path.name}: {len(keys)} exercises"
     for key in keys:
         assert f'check("{key}"' in code, f"{path.name} does not self-check {key}"
+
+
+def _sweep_csv(folder, rows):
+    import pandas as pd
+
+    table = pd.DataFrame(
+        [
+            dict(strategy=s, scenario="i_min=0", t_final_min=t, gamma=None, q_loss_Ah=q, status=st)
+            for s, t, q, st in rows
+        ]
+    )
+    table.to_csv(folder / "pareto.csv", index=False)
+
+
+def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypatch):
+    short = "short: final SOC 0.8500 < target 0.9 (the plan fell short: ...)"
+    _sweep_csv(
+        tmp_path,
+        [
+            ("cccv", 100.0, 1.0e-3, "ok"),
+            ("offline-dfn", 100.0, 0.9e-3, short),  # a real charge: 06.1 reads its loss
+            ("cccv", 110.0, 1.0e-3, "ok"),
+            ("offline-dfn", 110.0, 0.8e-3, "ok"),  # 20 %
+            ("cccv", 120.0, 1.0e-3, "ok"),
+            ("offline-dfn", 120.0, 0.6e-3, "ok"),  # 40 %
+            ("cccv", 130.0, 1.0e-3, "infeasible: slow"),
+            ("offline-dfn", 130.0, 0.5e-3, "ok"),  # no delivered CC-CV to compare with
+        ],
+    )
+    monkeypatch.setenv("AGECHARGE_FIGURES", str(tmp_path))
+    assert solution("06.1") == pytest.approx(0.9)
+    # the short 100-min charge (10 %) and the lone 130-min one are left out
+    assert solution("06.2") == pytest.approx(30.0)
+    assert "status 'ok'" in EXERCISES["06.2"].question
+
+
+def test_lecture_07_exercises_move_the_plating_bound(plant, surrogate):
+    from agecharge_edu.explore import Explorer
+
+    for key in ("07.1", "07.2"):
+        assert "sn_max" not in EXERCISES[key].question + EXERCISES[key].hint
+    assert "eta2_min_V = -0.39" in EXERCISES["07.2"].question
+    explorer = Explorer(plant)  # the reference is what a student's explorer gives
+    setting = dict(strategy="offline-surrogate", n_intervals=20)
+    at_90 = explorer.update(**setting, t_final_min=90.0)
+    assert solution("07.1") == pytest.approx(1e3 * at_90.q_loss_Ah, rel=1e-6)
+    default = explorer.update(**setting, t_final_min=60.0)
+    tight = explorer.update(**setting, t_final_min=60.0, eta2_min_V=-0.39)
+    assert default.delivered and tight.delivered
+    change = 100.0 * (tight.q_loss_Ah - default.q_loss_Ah) / default.q_loss_Ah
+    assert solution("07.2") == pytest.approx(change, rel=1e-6)
+    assert abs(change) > 3 * EXERCISES["07.2"].abs  # the bound binds: not a guess of 0

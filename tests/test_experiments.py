@@ -33,8 +33,11 @@ def test_offline_plan_charges_the_dfn_with_less_loss_than_cccv(offline, cccv, pl
     assert offline.final_soc == pytest.approx(0.9, abs=0.005)
     assert offline.charge_time_s == pytest.approx(67 * 60.0)
     assert offline.q_loss_Ah < 0.95 * cccv.q_loss_Ah
-    # the plan respects the bounds on the surrogate, by construction
-    assert max(offline.first_plan.violation.values()) < 1e-3
+    # the plan respects its (backed-off) bounds on the surrogate at the quadrature samples,
+    # so on the 1-s prediction to within the between-sample variation (about 1 mV)
+    assert offline.first_plan.violation["soc_final"] < 1e-3
+    assert max(offline.first_plan.violation.values()) < 2e-3
+    assert max(offline.max_violation.values()) < 1e-3  # and the DFN's, thanks to the back-off
 
 
 def test_closed_loop_charges_the_dfn(closed, cccv, problem):
@@ -42,7 +45,8 @@ def test_closed_loop_charges_the_dfn(closed, cccv, problem):
     assert closed.fallbacks == 0
     assert closed.plan_times_s.size == problem.n_intervals
     assert traj.time[-1] == pytest.approx(problem.t_final_s)
-    assert closed.final_soc > 0.88  # the surrogate's SOC bias leaves ~1 % short
+    assert closed.final_soc == pytest.approx(0.9, abs=2e-3)  # the charge is delivered
+    assert closed.status == "ok"
     assert closed.q_loss_Ah < 0.95 * cccv.q_loss_Ah
     # the applied current is piecewise constant over the intervals (zero-order hold)
     steps = problem.interval_steps()
@@ -78,11 +82,11 @@ class _FlakyMPC(ShrinkingHorizonMPC):
         super().__init__(*args, **kwargs)
         self.plans = {}
 
-    def plan(self, x0, k=0, warm=None):
+    def plan(self, x0, k=0, warm=None, **kwargs):
         mode = self.fail_at.get(k)
         if mode == "raise":
             raise ArithmeticError("solver blew up")
-        result = super().plan(x0, k, warm)
+        result = super().plan(x0, k, warm, **kwargs)
         self.plans[k] = result
         if mode == "status":
             fields = {f: getattr(result, f) for f in Plan.__dataclass_fields__}
@@ -96,7 +100,7 @@ def test_failed_plans_fall_back_to_the_previous_plan(plant, surrogate):
     mpc = _FlakyMPC(surrogate, problem)
     result = closed_loop(plant, surrogate, problem, mpc=mpc)
     assert result.fallbacks == 2
-    assert result.final_soc == pytest.approx(0.4, abs=0.02)  # surrogate SOC bias
+    assert result.final_soc == pytest.approx(0.4, abs=0.005)  # fallbacks cost some accuracy
     current = result.trajectory.current[1:]
     steps = problem.interval_steps()
     starts = np.concatenate([[0], np.cumsum(steps)])

@@ -7,7 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from agecharge_edu.explore import ORDER_CHOICES, Explorer, Setting
+from agecharge_edu.explore import ORDER_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.mpc import default_output_bounds
 from agecharge_edu.sweep import Case
 
 
@@ -23,7 +24,9 @@ def explorer(plant, surrogate, tmp_path):
         (dict(t_final_min=10.0), r"t_final_min must be a number in \[30.0, 240.0\]"),
         (dict(gamma=0.5), r"gamma must be a number in \[0.98, 1.0\]"),
         (dict(i_max_c=9.0), r"i_max_c must be a number in \[0.5, 4.0\]"),
-        (dict(sn_max=1.2), r"sn_max must be a number in \[0.8, 1.0\]"),
+        (dict(eta2_min_V=-0.2), r"eta2_min_V must be a number in \[-0.5, -0.3\], got -0.2"),
+        (dict(eta2_min_V=-0.6), r"eta2_min_V must be a number in \[-0.5, -0.3\], got -0.6"),
+        (dict(eta2_min_V="-0.4"), r"eta2_min_V must be a number in \[-0.5, -0.3\]"),
         (dict(orders="tenth"), "orders must be one of"),
         (dict(n_intervals=5), r"n_intervals must be an integer in \[10, 100\]"),
     ],
@@ -31,6 +34,28 @@ def explorer(plant, surrogate, tmp_path):
 def test_bad_settings_name_the_argument_and_its_range(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Setting(**kwargs)
+
+
+def test_the_default_setting_plans_with_the_default_bounds(plant):
+    default = Setting()
+    assert default.output_bounds() == default_output_bounds()
+    assert default.problem(plant).output_bounds == default_output_bounds()
+    assert default.eta2_min_V == -plant.cell.side_reaction.U2_V  # no plating: eta2 >= -U2
+    tight = Setting(eta2_min_V=-0.39, v_max_V=4.1)
+    assert tight.problem(plant).output_bounds == {"voltage": (None, 4.1), "eta2": (-0.39, None)}
+    assert not hasattr(default, "sn_max")
+
+
+def test_only_a_default_bounds_setting_is_a_sweep_case(explorer):
+    closed = dict(strategy="closed-loop", t_final_min=60.0, n_intervals=100, gamma=0.999)
+    case = explorer._sweep_case(Setting(**closed))
+    assert case == Case("closed-loop", "i_min=0", 60.0, 0.999)  # the sweep's own key
+    assert explorer._sweep_case(Setting(**closed, eta2_min_V=-0.39)) is None
+    assert explorer._sweep_case(Setting(**closed, v_max_V=4.1)) is None
+    # a protocol ignores the bounds: still its sweep case
+    assert explorer._sweep_case(Setting("cccv", 60.0, eta2_min_V=-0.39)) == Case(
+        "cccv", "i_min=0", 60.0
+    )
 
 
 def test_an_update_computes_once_and_reuses_what_did_not_change(explorer):
@@ -43,13 +68,19 @@ def test_an_update_computes_once_and_reuses_what_did_not_change(explorer):
     again = explorer.update(gamma=0.995)
     assert again.source == "memory" and again.compute_s == 0.0
     assert again.q_loss_Ah == first.q_loss_Ah and again.setting.gamma == 0.995
-    # a tighter plating bound changes the plan and judges the charge by the new bound
-    tight = explorer.update(sn_max=0.9)
-    assert tight.source == "computed"
-    assert tight.max_violation["sn_surf"] == pytest.approx(
-        max(0.0, float(np.max(tight.sn_surf[1:]) - 0.9))
+    assert set(first.max_violation) == {"voltage", "eta2"}
+    assert first.max_violation["eta2"] == pytest.approx(
+        max(0.0, -0.4 - float(np.min(first.eta2_V[1:])))
     )
-    assert explorer.setting.sn_max == 0.9
+    # a tighter plating bound changes the plan and judges the charge by the new bound
+    tight = explorer.update(eta2_min_V=-0.39)
+    assert tight.source == "computed"
+    assert tight.q_loss_Ah != first.q_loss_Ah  # the bound reached the planner
+    assert tight.bounds == {"voltage": (None, 4.2), "eta2": (-0.39, None)}
+    assert tight.max_violation["eta2"] == pytest.approx(
+        max(0.0, -0.39 - float(np.min(tight.eta2_V[1:])))
+    )
+    assert explorer.setting.eta2_min_V == -0.39
 
 
 def test_the_closed_loop_shows_true_and_estimated_states(explorer):
@@ -70,20 +101,75 @@ def test_sweep_cases_come_from_the_sweep_cache(explorer, tmp_path):
     folder = tmp_path / "sweep"
     folder.mkdir()
     row = {"status": "ok", "q_loss_Ah": 1.25e-3, "final_soc": 0.9, "max_violation_voltage": 0.0}
+    _fake_case(folder, case, row, final_soc=0.9)
+    snap = explorer.update(strategy="cccv", t_final_min=60.0)  # protocols ignore n
+    assert snap.source == "sweep cache" and snap.q_loss_Ah == 1.25e-3 and snap.delivered
+    assert snap.max_violation["eta2"] == pytest.approx(0.02)  # eta2 = -0.42 < -0.4
+    assert snap.max_violation["voltage"] == 0.0
+    assert snap.eta2_V[-1] == -0.42 and snap.sn_surf[-1] == 0.95
+
+
+def _fake_case(folder, case, row, final_soc):
     (folder / (case.key() + ".json")).write_text(json.dumps(row))
     t = np.arange(3601.0)
     np.savez(
         os.path.join(folder, case.key() + ".npz"),
         time=t,
         current=np.full(t.size, 4.0),
-        soc=np.linspace(0.2, 0.9, t.size),
+        soc=np.linspace(0.2, final_soc, t.size),
         voltage=np.full(t.size, 4.0),
+        eta2=np.full(t.size, -0.42),
         sn_surf=np.full(t.size, 0.95),
         q_loss=np.linspace(0.0, 1.25e-3, t.size),
     )
-    snap = explorer.update(strategy="cccv", t_final_min=60.0)  # protocols ignore n
-    assert snap.source == "sweep cache" and snap.q_loss_Ah == 1.25e-3
-    assert snap.max_violation["sn_surf"] == pytest.approx(0.02)
+
+
+def test_a_cached_short_charge_is_shown_flagged_not_emptied(explorer, tmp_path):
+    case = Case("mscc", "i_min=0", 60.0)
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    status = "short: final SOC 0.8500 < target 0.9 (the plan fell short: ...)"
+    _fake_case(folder, case, {"status": status, "q_loss_Ah": 1.25e-3}, final_soc=0.85)
+    snap = explorer.update(strategy="mscc", t_final_min=60.0)
+    assert snap.source == "sweep cache" and snap.status == status
+    assert snap.charged and not snap.delivered
+    assert snap.q_loss_Ah == 1.25e-3 and snap.final_soc == pytest.approx(0.85)
+    assert snap.time_s.size == 3601 and snap.max_violation["eta2"] == pytest.approx(0.02)
+    # an infeasible cached row is an empty snapshot
+    other = Case("cccv", "i_min=0", 60.0)
+    (folder / (other.key() + ".json")).write_text(json.dumps({"status": "infeasible: slow"}))
+    empty = explorer.update(strategy="cccv")
+    assert empty.status == "infeasible: slow" and not empty.charged and empty.q_loss_Ah is None
+
+
+def test_a_computed_charge_that_misses_its_target_keeps_its_status(explorer, monkeypatch):
+    from agecharge_edu import experiments
+
+    def short_protocol(plant, problem, protocol):  # 10 min at 1 A: SOC 0.2 -> 0.23
+        traj = plant.simulate(np.full(600, 1.0), soc0=problem.soc0)
+        return experiments.ChargeResult(protocol, None, problem, traj, None, None, 600.0, 0.0)
+
+    monkeypatch.setattr(experiments, "protocol_charge", short_protocol)
+    snap = explorer.update(strategy="cccv", t_final_min=60.0)
+    assert snap.source == "computed"
+    assert snap.status.startswith("short: final SOC 0.2")
+    assert snap.charged and not snap.delivered and snap.final_soc < 0.25
+    assert snap.q_loss_Ah == pytest.approx(float(np.max(snap.q_loss))) and snap.q_loss_Ah > 0
+    with pytest.raises(ValueError, match="infeasible"):
+        Snapshot.of(snap.setting, {}, status="infeasible: no")
+    # the dashboard draws it like a delivered charge, its star hollow, and says why
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from agecharge_edu import plotting
+
+    axes = plotting.plot_explorer(snap, explorer.plant.cell.nominal_capacity_Ah)
+    assert np.array_equal(axes[3].lines[0].get_ydata(), 1e3 * snap.eta2_V)
+    (star,) = [line for line in axes[4].lines if line.get_marker() == "*"]
+    assert star.get_markerfacecolor() == "none" and "missed" in star.get_label()
+    text = axes[5].texts[0].get_text()
+    assert text.startswith("short: final SOC") and "Q_l = " in text
+    matplotlib.pyplot.close(axes[0].figure)
 
 
 def test_unknown_fields_are_refused(explorer):
@@ -119,6 +205,11 @@ def test_the_dashboard_draws_a_snapshot_and_the_front(explorer):
     )
     axes = plotting.plot_explorer(snap, explorer.plant.cell.nominal_capacity_Ah, pareto=table)
     assert len(axes) == 6
+    # the plating panel: the DFN's eta2 in mV against the bound at -400 mV
+    assert "eta_2" in axes[3].get_title() and "mV" in axes[3].get_title()
+    dfn, bound = axes[3].lines
+    assert np.array_equal(dfn.get_ydata(), 1e3 * snap.eta2_V)
+    assert list(bound.get_ydata()) == [-400.0, -400.0]
     star = [line for line in axes[4].lines if line.get_marker() == "*"]
     assert star and star[0].get_xdata()[0] == 60.0
     assert "Q_l" in axes[5].texts[0].get_text()

@@ -11,6 +11,7 @@ from agecharge_edu.mpc import (
     InfeasibleProblemError,
     ShrinkingHorizonMPC,
     default_output_bounds,
+    paper_output_bounds,
     quadrature,
 )
 from agecharge_edu.ocp_reference import IpoptOCP, casadi_h, evaluate, sample_maps
@@ -84,8 +85,11 @@ def test_intervals_and_quadrature_partition_the_charge(t_final, n, q):
     assert np.all(offset >= 0) and np.all(offset < steps[interval])
 
 
-def test_default_bounds_are_the_paper_ones_that_mean_something():
-    assert default_output_bounds() == {"voltage": (None, 4.2), "sn_surf": (None, 0.93)}
+def test_default_bounds_are_the_cut_off_voltage_and_the_plating_condition(plant):
+    """``eta2 = phi_s - phi_e - R_f i_n - U2``, so no plating is ``eta2 >= -U2``."""
+    U2 = plant.cell.side_reaction.U2_V
+    assert default_output_bounds() == {"voltage": (None, 4.2), "eta2": (-U2, None)}
+    assert paper_output_bounds() == {"voltage": (None, 4.2), "sn_surf": (None, 0.93)}
 
 
 # --- the convex subproblem --------------------------------------------------------
@@ -178,7 +182,8 @@ def test_a_bound_is_active_at_60_min(surrogate):
     plan = ShrinkingHorizonMPC(surrogate, problem).plan(rest(surrogate, 0.2))
     out = evaluate(surrogate, problem, plan.currents)
     margins = {
-        name: hi - out["outputs"][name].max() for name, (_, hi) in problem.output_bounds.items()
+        name: hi - out["outputs"][name].max() if hi is not None else out["outputs"][name].min() - lo
+        for name, (lo, hi) in problem.output_bounds.items()
     }
     assert min(margins.values()) < 1e-4, margins
     assert max(out["violation"].values()) <= 1e-6

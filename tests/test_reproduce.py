@@ -35,6 +35,7 @@ def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progres
                 "scenario": case.scenario,
                 "t_final_min": case.t_final_min,
                 "gamma": case.gamma,
+                "observer": case.observer if case.strategy == "closed-loop" else None,
                 "status": "ok",
                 "q_loss_Ah": 1e-3 * 60.0 / case.t_final_min,
                 "q_loss_pct": 0.01,
@@ -53,11 +54,20 @@ def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, 
     )
     assert code == 0
     for n in range(3, 8):
-        (png,) = out.glob(f"fig{n}-*.png")
-        assert png.stat().st_size > 10_000, png
+        pngs = list(out.glob(f"fig{n}-*.png"))
+        assert pngs and all(p.stat().st_size > 10_000 for p in pngs), pngs
+    # Figs. 4-6 also with the paper's own filter, beside the fair ones
+    assert {p.name for p in out.glob("*-paper-filter.png")} == {
+        "fig4-paper-filter.png",
+        "fig5-closed-loop-soc-paper-filter.png",
+        "fig6-closed-loop-voltage-paper-filter.png",
+    }
     assert not list(out.glob("fig8-*.png"))  # the capped scenario is the full run's
     table = pd.read_csv(out / "pareto.csv")
-    assert len(table) == 3 * (5 + 3)  # three charge times, i_min = 0 only
+    # three charge times, i_min = 0 only: five strategies, three closed loops, and the
+    # three closed loops with the paper's filter
+    assert len(table) == 3 * (5 + 3 + 3)
+    assert (table["observer"] == "paper").sum() == 9
     assert set(table["t_final_min"]) == set(rp.QUICK_T_FINALS_MIN)
     assert not list(out.glob("*.tmp"))
     assert "capacity loss [mAh]" in capsys.readouterr().out
@@ -70,4 +80,5 @@ def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, su
     (png,) = out.glob("fig8-*.png")
     assert png.stat().st_size > 10_000
     assert set(table["scenario"]) == {"i_min=0", "i_min=0, i_max=1C"}
-    assert len(pd.read_csv(out / "charges-67min.csv")) == 12
+    # six charges per scenario, and the paper's three closed loops (its offline plan is shared)
+    assert len(pd.read_csv(out / "charges-67min.csv")) == 12 + 3

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.experiments import closed_loop, offline_surrogate, robustness
+from agecharge_edu.experiments import SOC_TOLERANCE, closed_loop, offline_surrogate, robustness
 from agecharge_edu.mpc import ChargingProblem
 from agecharge_edu.sweep import Case
 
@@ -78,7 +78,21 @@ def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypa
     )
     assert set(table["strategy"]) == set(robustness.STUDY_STRATEGIES)
     assert len(table) == 2 * 2 + 1  # CC-CV uses no estimate: once
-    assert (table["status"] == "ok").all()
+    for column in ("max_violation_voltage", "max_violation_eta2", "max_sn_surf", "shortfall"):
+        assert table[column].notna().all(), column
+    assert "max_violation_sn_surf" not in table
+    # the open-loop plan from a wrong start (0.3) misses SOC 0.9: kept, flagged, with its loss
+    wrong = table[(table["strategy"] == "offline-surrogate") & (table["soc0_guess"] == 0.3)]
+    assert len(wrong) == 1 and wrong["status"].iloc[0].startswith("short: final SOC")
+    assert wrong["q_loss_mAh"].iloc[0] > 0
+    assert wrong["shortfall"].iloc[0] == pytest.approx(0.9 - wrong["final_soc"].iloc[0])
+    others = table.drop(wrong.index)
+    assert (others["status"] == "ok").all()
+    stats = robustness.summary(table, by=("strategy", "soc0_guess"))
+    assert stats.loc[("offline-surrogate", 0.3), ("missed target", "count")] == 1
+    assert stats.loc[("offline-surrogate", 0.3), ("q_loss_mAh", "count")] == 1  # not dropped
+    # CC-CV's row, which has no guess, is a group too (not dropped by the grouping)
+    assert "cccv" in stats.index.get_level_values("strategy")
     from agecharge_edu import sweep
 
     def boom(*args, **kwargs):
@@ -96,19 +110,72 @@ def test_the_sensor_monte_carlo_has_one_row_per_seed(folder):
         n_runs=2, t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
     )
     noisy = table[table["voltage_noise_V"] > 0]
-    assert sorted(noisy["seed"]) == [0, 1] and (table["status"] == "ok").all()
+    assert len(table) == 5 and sorted(noisy["seed"]) == [0, 1]
+    assert (table.drop(noisy.index)["status"] == "ok").all()  # the references deliver
+    # a noisy charge may end short of SOC 0.9 (the biased EKF believes more went in):
+    # it is a result of the study, kept with its status and its loss
+    assert noisy["status"].str.startswith(("ok", "short: final SOC")).all()
+    assert noisy["q_loss_mAh"].notna().all() and noisy["max_violation_eta2"].notna().all()
     assert noisy["q_loss_mAh"].nunique() == 2  # different draws, different charges
     stats = robustness.summary(table)
-    assert stats.loc["closed-loop", ("q_loss_mAh", "count")] == 3
+    assert stats.loc["closed-loop", ("q_loss_mAh", "count")] == 3  # short ones included
+    loops = table[table["strategy"] == "closed-loop"]
+    missed = int((loops["status"] != "ok").sum())
+    assert stats.loc["closed-loop", ("missed target", "count")] == missed
+    assert stats.loc["closed-loop", ("final_soc", "min")] == pytest.approx(
+        loops["final_soc"].min(), abs=1e-4
+    )
     with pytest.raises(ValueError, match="n_runs"):
         robustness.sensor_study(n_runs=0)
+
+
+def test_the_summary_keeps_short_charges_and_counts_them():
+    import pandas as pd
+
+    def row(strategy, status, q, eta2):
+        charged = not status.startswith("infeasible")
+        return dict(
+            strategy=strategy,
+            status=status,
+            q_loss_mAh=q,
+            final_soc=0.9 if status == "ok" else (0.8 if charged else None),
+            max_violation_voltage=0.0 if charged else None,
+            max_violation_eta2=eta2,
+        )
+
+    table = pd.DataFrame(
+        [
+            row("closed-loop", "ok", 0.5, 0.0),
+            row("closed-loop", "short: final SOC 0.8000 < target 0.9 (...)", 0.3, 0.004),
+            row("cccv", "ok", 0.6, 0.0),
+            row("mscc", "infeasible: too slow", None, None),
+        ]
+    )
+    stats = robustness.summary(table)
+    loop = stats.loc["closed-loop"]
+    assert loop[("q_loss_mAh", "count")] == 2 and loop[("q_loss_mAh", "mean")] == 0.4
+    assert loop[("max_violation_eta2", "max")] == 0.004
+    assert (
+        loop[("missed target", "count")] == 1 and stats.loc["cccv", ("missed target", "count")] == 0
+    )
+    assert stats.loc["mscc", ("infeasible", "count")] == 1
+    assert stats.loc["mscc", ("q_loss_mAh", "count")] == 0
+    assert "max_violation_sn_surf" not in stats.columns.get_level_values(0)
 
 
 def test_the_mismatch_study_charges_each_plant(folder):
     table = robustness.mismatch_study(
         ("fresh", "aged"), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
     )
-    assert len(table) == 6 and (table["status"] == "ok").all()
+    assert len(table) == 6 and table["q_loss_mAh"].notna().all()  # every charge kept
+    assert (table[table["plant"] == "fresh"]["status"] == "ok").all()
+    aged = table[table["plant"] == "aged"].set_index("strategy")
+    # the fresh cell's plan, open loop, puts its charge into the aged cell's smaller
+    # window: the DFN ends above SOC 0.9, a result the study reports, flagged
+    assert aged.loc["offline-surrogate", "final_soc"] > 0.9 + SOC_TOLERANCE
+    assert aged.loc["offline-surrogate", "status"].startswith("over: final SOC")
+    assert aged.loc["offline-surrogate", "shortfall"] == 0.0
+    assert aged.loc["closed-loop", "status"].startswith(("ok", "over:", "short:"))
     cccv = table[table["strategy"] == "cccv"].set_index("plant")
     # CC-CV charges each plant to its own SOC 0.9
     assert cccv["final_soc"].tolist() == pytest.approx([0.9, 0.9], abs=1e-6)

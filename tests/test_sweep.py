@@ -101,7 +101,7 @@ def test_dask_local_cluster_runs_the_same_cases(folder):
         distributed.Client(cluster) as client,
     ):
         remote = run_cases(CHEAP[:1], scheduler=client, cache_dir=folder, progress=False)
-    for key in ("q_loss_Ah", "final_soc", "max_violation_sn_surf"):
+    for key in ("q_loss_Ah", "final_soc", "max_violation_eta2"):
         assert remote[0][key] == local[0][key]  # bit for bit: same code, same seeds
 
 

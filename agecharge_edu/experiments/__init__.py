@@ -12,6 +12,7 @@ Each returns a frozen :class:`ChargeResult` whose capacity loss is the DFN's.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -22,18 +23,31 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..dfn import DFN, PlantTrajectory
+from ..estimation import DEFAULT_OBSERVER, SurrogateEKF
 from ..metrics import bound_violations, rmse
 from ..mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
 from ..surrogate import Surrogate
 
 __all__ = [
+    "SOC_TOLERANCE",
     "ChargeResult",
     "charge_table",
     "closed_loop",
     "current_profiles",
     "offline_surrogate",
+    "planner",
     "protocol_charge",
 ]
+
+#: A charge counts as delivered (:attr:`ChargeResult.status` ``"ok"``) when the DFN's
+#: final SOC is within this of ``problem.soc_final`` (either side).
+SOC_TOLERANCE = 2e-3
+
+#: How close the DFN must come to an output bound [V for voltage and eta2, else the
+#: output's own unit] for the bound to be named as what stopped a short charge.
+_BOUND_REACHED = 5e-3
+#: A cap counts as held by the currents within this fraction of ``i_max_A``.
+_CAP_REL = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,8 +75,9 @@ class ChargeResult:
     info : dict
         Strategy-specific details (e.g. the offline DFN optimiser's status).
 
-    The DFN's capacity loss (:attr:`q_loss_Ah`), :attr:`final_soc` and the bound
-    violations (:attr:`max_violation`) are read off the trajectory.
+    The DFN's capacity loss (:attr:`q_loss_Ah`), :attr:`final_soc`, the bound
+    violations (:attr:`max_violation`) and whether the target SOC was delivered
+    (:attr:`status`, :attr:`shortfall`) are read off the trajectory.
     """
 
     strategy: str
@@ -87,6 +102,68 @@ class ChargeResult:
     def final_soc(self) -> float:
         """The DFN's SOC at the end of the charge."""
         return float(self.trajectory.soc[-1])
+
+    @property
+    def shortfall(self) -> float:
+        """How far the DFN's final SOC stays below ``problem.soc_final`` (0 if it
+        reaches it, or if there is no problem)."""
+        if self.problem is None:
+            return 0.0
+        return max(0.0, float(self.problem.soc_final) - self.final_soc)
+
+    @property
+    def status(self) -> str:
+        """Whether the charge delivered its target SOC, judged on the DFN.
+
+        Returns
+        -------
+        str
+            ``"ok"`` when the final SOC is within :data:`SOC_TOLERANCE` of
+            ``problem.soc_final`` (or there is no problem, hence no target);
+            ``"short: final SOC 0.5668 < target 0.9 (<reason>)"`` below it, the
+            reason naming what the trajectory shows was binding (the current cap,
+            an output bound, or neither: ``"the plan fell short ..."``);
+            ``"over: final SOC 0.9150 > target 0.9"`` above it.
+        """
+        if self.problem is None:
+            return "ok"
+        target, final = float(self.problem.soc_final), self.final_soc
+        if abs(final - target) <= SOC_TOLERANCE:
+            return "ok"
+        if final > target:
+            return f"over: final SOC {final:.4f} > target {target:g}"
+        reason = self._binding()
+        if self.soc_est is not None:  # what the strategy believed it delivered
+            reason += f"; its own SOC estimate ended at {float(self.soc_est[-1]):.4f}"
+        return f"short: final SOC {final:.4f} < target {target:g} ({reason})"
+
+    def _binding(self) -> str:
+        """What the DFN trajectory shows was binding: the current cap held for most of
+        the charge, the output bounds the DFN came within ``_BOUND_REACHED`` of, or
+        neither (then it says so)."""
+        problem, traj = self.problem, self.trajectory
+        found = []
+        current = np.asarray(traj.current[1:])
+        cap = problem.i_max_A
+        if cap is not None and current.size:
+            held = float(np.mean(current >= cap * (1.0 - _CAP_REL)))
+            if held > 0.5:
+                found.append(
+                    f"charge time: the current cap i_max = {cap:.3g} A is held for "
+                    f"{100 * held:.0f} % of the charge"
+                )
+        for name, (lo, hi) in problem.output_bounds.items():
+            series = np.asarray(getattr(traj, name)[1:])
+            unit = " V" if name in ("voltage", "eta2") else ""
+            if hi is not None and series.size and series.max() >= hi - _BOUND_REACHED:
+                found.append(f"{name} bound {hi:g}{unit} reached, max {series.max():.4g}{unit}")
+            if lo is not None and series.size and series.min() <= lo + _BOUND_REACHED:
+                found.append(f"{name} bound {lo:g}{unit} reached, min {series.min():.4g}{unit}")
+        if not found:
+            return (
+                "the plan fell short: the DFN reached neither the current cap nor an output bound"
+            )
+        return "; ".join(found)
 
     @property
     def max_violation(self) -> dict:
@@ -131,11 +208,13 @@ class ChargeResult:
     def label(self) -> str:
         """A short name for legends."""
         if self.strategy == "closed-loop":
-            return f"closed loop, gamma = {self.gamma:g}"
+            own = ", paper's filter" if self.info.get("observer") == "paper" else ""
+            return f"closed loop, gamma = {self.gamma:g}{own}"
         return self.strategy
 
     def summary(self, capacity_Ah: float) -> dict:
-        """The scalar results, JSON-ready (minutes at this edge)."""
+        """The scalar results, JSON-ready (minutes at this edge), with :attr:`status`
+        and :attr:`shortfall`."""
         return dict(
             strategy=self.strategy,
             gamma=self.gamma,
@@ -144,6 +223,8 @@ class ChargeResult:
             q_loss_Ah=self.q_loss_Ah,
             q_loss_pct=100.0 * self.q_loss_Ah / capacity_Ah,
             final_soc=self.final_soc,
+            status=self.status,
+            shortfall=self.shortfall,
             max_violation=self.max_violation,
             wall_time_s=self.wall_time_s,
             plans=int(self.plan_times_s.size),
@@ -174,6 +255,60 @@ class ChargeResult:
             raise
 
 
+@functools.lru_cache(maxsize=8)
+def _validation(surrogate: Surrogate):
+    from ..validation import validate
+
+    return validate(surrogate, DFN())
+
+
+def planner(
+    surrogate: Surrogate, problem: ChargingProblem, observer: str | None = None, **kwargs
+) -> ShrinkingHorizonMPC:
+    """The shrinking-horizon MPC of a surrogate strategy, with its constraint back-off.
+
+    The surrogate errs, so a plan that only just keeps the surrogate's outputs inside
+    the bounds takes the DFN's outside them: the offline plan at 60 min takes the
+    DFN 12 mV over 4.2 V. A bounded output is therefore kept inside its bound by the
+    surrogate's worst error on the validation profile
+    (:meth:`agecharge_edu.validation.Validation.backoff`, Fig. 3, on the nominal
+    ``DFN()``: 20 mV for the voltage), with two exceptions:
+
+    * where the observer measures the error instead: with the ``"disturbance"``
+      observer the voltage prediction is corrected by the estimated disturbance
+      (offset-free MPC), so the voltage gets no back-off;
+    * the plating bound on ``eta2``: its worst validation error (31 mV, the
+      surrogate's ``eta2`` too high) arises at low SOC and high current, far from
+      where the bound binds, and a back-off of that size leaves the closed loop at
+      SOC 0.853 at 60 min, while without it the DFN's ``eta2`` stays at least 7 mV
+      inside the bound at every charge time of the sweep (``pareto.csv`` reports it).
+
+    The paper's planner has no back-off (``observer="paper"``), so its charges
+    reproduce the paper's. The DFN's own worst violation is reported for every
+    charge (:attr:`ChargeResult.max_violation`).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+    observer : str, optional
+        The closed loop's observer design (:data:`agecharge_edu.estimation.OBSERVER_DESIGNS`);
+        None for the open-loop (offline) plan.
+    **kwargs
+        Passed to :class:`agecharge_edu.mpc.ShrinkingHorizonMPC`.
+
+    Returns
+    -------
+    ShrinkingHorizonMPC
+    """
+    if observer == "paper":
+        backoff = {}
+    else:
+        exclude = ("eta2", "voltage") if observer == "disturbance" else ("eta2",)
+        backoff = _validation(surrogate).backoff(problem.output_bounds, exclude)
+    return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
+
+
 def closed_loop(
     plant: DFN,
     surrogate: Surrogate,
@@ -186,6 +321,8 @@ def closed_loop(
     voltage_noise_V: float = 0.0,
     current_bias_A: float = 0.0,
     seed: int = 0,
+    observer: str = DEFAULT_OBSERVER,
+    fade_s: float = 600.0,
 ) -> ChargeResult:
     """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
 
@@ -212,6 +349,18 @@ def closed_loop(
         plant receives ``I``.
     seed : int
         Seed of the voltage noise.
+    observer : str
+        The observer design (:class:`agecharge_edu.estimation.SurrogateEKF`):
+        default the offset-free ``"disturbance"`` filter, which starts from the
+        rest voltage and corrects the MPC's voltage prediction with its estimated
+        disturbance; ``"paper"`` is the paper's filter, as in its Figs. 5-6.
+    fade_s : float
+        With the ``"disturbance"`` observer: how long the estimated voltage
+        disturbance is trusted ahead [s]. The MPC's voltage prediction ``tau``
+        seconds ahead is corrected by ``b + (d - b) exp(-tau / fade_s)``: the
+        measured ``d`` now, fading into the offline plan's back-off ``b`` (the
+        surrogate's worst validation error) for the far future, since the
+        surrogate's error changes along a charge (validation: -20 to +6 mV).
 
     Returns
     -------
@@ -221,7 +370,8 @@ def closed_loop(
     -----
     If a plan fails, the previous plan (or the constant-current guess) is applied
     and counted in ``fallbacks``; only a failure of the plant itself
-    (:class:`agecharge_edu.dfn.PlantError`) leaves the loop.
+    (:class:`agecharge_edu.dfn.PlantError`) leaves the loop. The default planner is
+    :func:`planner` for ``observer``.
     """
     start = time.perf_counter()
     if not (isinstance(voltage_noise_V, (int, float)) and 0.0 <= voltage_noise_V < 0.1):
@@ -229,19 +379,34 @@ def closed_loop(
     if not (isinstance(current_bias_A, (int, float)) and math.isfinite(current_bias_A)):
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
     rng = np.random.default_rng(seed)
-    mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
+    mpc = mpc if mpc is not None else planner(surrogate, problem, observer)
     if mpc.problem is not problem and mpc.problem != problem:
         raise ValueError("mpc was built for another problem")
     guess = problem.soc0 if soc0_guess is None else float(soc0_guess)
-    kf = surrogate.observer(gamma=gamma, soc0=guess, soc_std=soc_std)
+    ekf = SurrogateEKF(surrogate, observer, gamma=gamma, soc0=guess, soc_std=soc_std)
     state = plant.initial_state(problem.soc0)
     outputs = [plant.rest_outputs(state)]
-    soc_est, volt_est = [guess], [float(surrogate.h(guess)[0])]
-    currents = mpc.initial_guess(guess)
+    # the rest voltage, read once a second for a minute before the charge starts
+    rest = np.full(60, outputs[0].voltage)
+    ekf.start(rest + rng.normal(0.0, voltage_noise_V, rest.size) if voltage_noise_V > 0 else rest)
+    soc_est = [ekf.soc]
+    volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
+    currents = mpc.initial_guess(ekf.soc)
     plan_times, fallbacks, first = [], 0, None
+    if not (isinstance(fade_s, (int, float)) and fade_s > 0):
+        raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
+    fade = observer == "disturbance" and "voltage" in problem.output_bounds
+    if fade:
+        prior = _validation(surrogate).backoff({"voltage": problem.output_bounds["voltage"]})
+        tau = np.arange(int(mpc.steps.sum())) * problem.dt
+        decay = np.exp(-tau / fade_s)
     for i, steps in enumerate(mpc.steps):
+        offset = None
+        if fade:  # eq. (12) + d: the disturbance now, fading into the validation prior
+            b = prior["voltage"]
+            offset = {"voltage": b + (ekf.voltage_offset - b) * decay[: int(mpc.steps[i:].sum())]}
         try:
-            plan = mpc.plan(kf.x_prior.copy(), i, warm=currents)
+            plan = mpc.plan(ekf.state, i, warm=currents, output_offset=offset)
         except Exception:  # noqa: BLE001 - any planner failure falls back (and is counted)
             plan = None
         if plan is not None:
@@ -256,10 +421,10 @@ def closed_loop(
             state, out = plant.step(state, current, problem.dt)
             measured = current + current_bias_A  # what the sensors report
             noise = rng.normal(0.0, voltage_noise_V) if voltage_noise_V > 0 else 0.0
-            kf.update(measured, out.voltage + noise)
+            ekf.update(measured, out.voltage + noise)
             outputs.append(out)
-            soc_est.append(float(kf.x_prior[0]))
-            volt_est.append(float(kf.output(kf.x_post, measured)[0]))
+            soc_est.append(ekf.soc)
+            volt_est.append(ekf.voltage(measured))
         if progress is not None:
             progress(1)
     traj = PlantTrajectory.from_outputs(outputs, state)
@@ -275,6 +440,7 @@ def closed_loop(
         plan_times_s=np.array(plan_times),
         fallbacks=fallbacks,
         first_plan=first,
+        info=dict(observer=observer, backoff=dict(mpc.backoff)),
     )
 
 
@@ -301,7 +467,7 @@ def offline_surrogate(
         With the surrogate's open-loop SOC and voltage as the "estimates".
     """
     start = time.perf_counter()
-    mpc = mpc if mpc is not None else ShrinkingHorizonMPC(surrogate, problem)
+    mpc = mpc if mpc is not None else planner(surrogate, problem)
     x0 = np.zeros(surrogate.model.nstates)
     x0[0] = problem.soc0 if soc0_guess is None else float(soc0_guess)
     plan = mpc.plan(x0, 0)
@@ -323,7 +489,21 @@ def offline_surrogate(
 
 
 def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv") -> ChargeResult:
-    """A CC-CV or MSCC charge lasting ``problem.t_final_s`` (to ``soc_final``)."""
+    """A CC-CV or MSCC charge lasting ``problem.t_final_s`` (to ``soc_final``).
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+        Its ``t_final_s``, ``soc0``, ``soc_final`` and ``i_max_A`` (the largest CC
+        current searched) are used.
+    protocol : {"cccv", "mscc"}
+
+    Returns
+    -------
+    ChargeResult
+        Its :attr:`~ChargeResult.status` says whether the DFN reached ``soc_final``.
+    """
     from ..protocols import cccv_for_time, mscc_for_time
 
     if protocol not in ("cccv", "mscc"):
@@ -348,7 +528,8 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
 
 
 def charge_table(results, capacity_Ah: float):
-    """One row per charge: DFN ``Q_l``, final SOC and the largest bound violations.
+    """One row per charge: DFN ``Q_l``, final SOC, its status and the largest bound
+    violations.
 
     Parameters
     ----------
@@ -360,8 +541,9 @@ def charge_table(results, capacity_Ah: float):
     -------
     pandas.DataFrame
         Columns ``strategy``, ``t_final_min``, ``i_max_A``, ``Q_l [mAh]``,
-        ``Q_l [%]``, ``final SOC``, one ``max <output> violation`` per bounded
-        output, and ``wall [s]``.
+        ``Q_l [%]``, ``final SOC``, ``status`` (:attr:`ChargeResult.status`: ``ok``
+        or why the target SOC was missed), one ``max <output> violation`` per
+        bounded output, and ``wall [s]``.
     """
     import pandas as pd
 
@@ -374,6 +556,7 @@ def charge_table(results, capacity_Ah: float):
             "Q_l [mAh]": 1e3 * res.q_loss_Ah,
             "Q_l [%]": 100.0 * res.q_loss_Ah / capacity_Ah,
             "final SOC": res.final_soc,
+            "status": res.status,
         }
         for name, value in res.max_violation.items():
             row[f"max {name} violation"] = value

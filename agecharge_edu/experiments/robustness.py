@@ -1,7 +1,10 @@
 """Beyond the paper: how far do its conclusions carry off its idealised setting?
 
 Each study charges the DFN with the closed loop, the offline surrogate and CC-CV, and
-reports the DFN's capacity loss, final SOC and bound violations. The charges go
+reports the DFN's capacity loss, final SOC, bound violations (the default bounds:
+``voltage <= 4.2 V`` and the plating condition ``eta2 >= -0.4 V``) and each charge's
+``status``: a charge that missed its target SOC (``"short: ..."``, ``"over: ..."``)
+is a result of the study and stays in its tables, flagged. The charges go
 through the sweep runner (:func:`agecharge_edu.sweep.run_cases`): parallel, cached,
 resumable, and able to run on a ``dask.distributed`` cluster.
 
@@ -28,13 +31,29 @@ STUDY_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
 
 _COLUMNS = (
     "status",
+    "shortfall",
     "q_loss_Ah",
     "final_soc",
     "max_violation_voltage",
-    "max_violation_sn_surf",
+    "max_violation_eta2",
+    "max_sn_surf",
     "fallbacks",
     "wall_time_s",
 )
+
+#: The quantities :func:`summary` describes.
+_STATS = ("q_loss_mAh", "final_soc", "max_violation_voltage", "max_violation_eta2")
+
+
+def _missed(status):
+    """Which rows are charges that missed their target SOC (``"short: ..."``,
+    ``"over: ..."``)."""
+    return status.astype(str).str.startswith(("short:", "over:"))
+
+
+def _infeasible(status):
+    """Which rows are requests that could not be met (no charge, no results)."""
+    return status.astype(str).str.startswith("infeasible")
 
 
 def _table(case_list, rows):
@@ -102,8 +121,11 @@ def mismatch_study(
     Returns
     -------
     pandas.DataFrame
-        One row per (plant, strategy): ``q_loss_mAh``, ``final_soc``, the largest
-        violations, ``status``.
+        One row per (plant, strategy), every charge kept: ``q_loss_mAh``,
+        ``final_soc``, the largest violations (``max_violation_voltage``,
+        ``max_violation_eta2``), ``max_sn_surf``, ``status`` (``"ok"``,
+        ``"short: ..."``, ``"over: ..."`` or ``"infeasible: ..."``) and
+        ``shortfall``.
     """
     case_list = [c for p in plants for c in _cases(t_final_min, gamma, n_intervals, plant=p)]
     rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
@@ -148,7 +170,8 @@ def sensor_study(
     Returns
     -------
     pandas.DataFrame
-        One row per charge (``seed`` identifies the run).
+        One row per charge (``seed`` identifies the run), with the columns of
+        :func:`mismatch_study`.
     """
     if not (isinstance(n_runs, int) and n_runs >= 1):
         raise ValueError(f"n_runs must be a positive integer, got {n_runs!r}")
@@ -198,7 +221,9 @@ def initial_soc_study(
     Returns
     -------
     pandas.DataFrame
-        One row per (guess, strategy); CC-CV, which uses no SOC estimate, once.
+        One row per (guess, strategy); CC-CV, which uses no SOC estimate, once. The
+        columns of :func:`mismatch_study`: a wrong start that leaves the charge
+        short of its target is a row with a ``"short: ..."`` status.
     """
     case_list, seen = [], set()
     for g in guesses:
@@ -212,22 +237,41 @@ def initial_soc_study(
 
 def summary(table, by=("strategy",)):
     """Mean, standard deviation, minimum and maximum of the loss, the final SOC and
-    the plating violation over the rows of each group (e.g. the Monte Carlo runs).
+    the voltage and plating violations over the charges of each group (e.g. the
+    Monte Carlo runs), with how many of them missed their target SOC.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        A study's rows; rows whose ``status`` is not ``"ok"`` are left out.
+        A study's rows. Every charge counts, also one that missed its target SOC
+        (status ``"short: ..."`` or ``"over: ..."``); only infeasible requests,
+        which have no results, are left out of the statistics (and counted).
     by : sequence of str
         The grouping columns.
 
     Returns
     -------
     pandas.DataFrame
-        One row per group, columns ``(quantity, statistic)``.
+        One row per group, columns ``(quantity, statistic)`` for ``q_loss_mAh``,
+        ``final_soc``, ``max_violation_voltage`` and ``max_violation_eta2``
+        (``mean``, ``std``, ``min``, ``max``, ``count``), then
+        ``("missed target", "count")``: the charges whose status is not ``"ok"``
+        (short or over), and ``("infeasible", "count")``.
     """
-    ok = table[table["status"] == "ok"]
-    stats = ok.groupby(list(by))[["q_loss_mAh", "final_soc", "max_violation_sn_surf"]].agg(
+    import pandas as pd
+
+    by = list(by)
+    status = table["status"]
+    charged = table[~_infeasible(status)].astype({k: float for k in _STATS})
+    stats = charged.groupby(by, dropna=False)[list(_STATS)].agg(
         ["mean", "std", "min", "max", "count"]
     )
-    return stats.round(4)
+    flags = table[by].assign(missed=_missed(status), infeasible=_infeasible(status))
+    counts = flags.groupby(by, dropna=False)[["missed", "infeasible"]].sum().astype(int)
+    counts.columns = pd.MultiIndex.from_tuples(
+        [("missed target", "count"), ("infeasible", "count")]
+    )
+    out = stats.join(counts, how="outer")  # a group of infeasible requests only: no stats
+    whole = [c for c in out.columns if c[1] == "count"]
+    out[whole] = out[whole].fillna(0).astype(int)
+    return out.round(4)

@@ -1,0 +1,119 @@
+"""The observer designs side by side (lecture 04): which one keeps the SOC honest?
+
+Part 1 runs every design of ``agecharge_edu.estimation.OBSERVER_DESIGNS`` on two DFN
+charges (the 100-min validation profile and a 67-min CC-CV), from the true initial
+SOC and from a wrong one (0.35 for 0.2), and prints the final and the largest SOC
+error after the first minute and the voltage RMSE. Part 2 closes the loop with each
+design at 67 and 100 min and prints what the DFN received: its final SOC, its loss
+and its worst violation of the bounds.
+
+    python benchmarks/observers.py [--no-loops]
+"""
+
+import argparse
+
+import numpy as np
+import pandas as pd
+
+from agecharge_edu.dfn import DFN
+from agecharge_edu.estimation import OBSERVER_DESIGNS, estimate
+from agecharge_edu.experiments import closed_loop
+from agecharge_edu.mpc import ChargingProblem
+from agecharge_edu.protocols import cccv_for_time
+from agecharge_edu.surrogate import identify, validation_profile
+
+GAMMAS = (1.0, 0.999, 0.995)
+
+
+def estimation(plant, surrogate):
+    charges = {
+        "validation 100 min": plant.simulate(validation_profile(plant), soc0=0.2),
+        "CC-CV 67 min": cccv_for_time(plant, 67 * 60.0).trajectory,
+    }
+    rows = []
+    for name, traj in charges.items():
+        for guess in (None, 0.35):
+            for design in OBSERVER_DESIGNS:
+                for g in GAMMAS:
+                    r = estimate(surrogate, traj, gamma=g, soc0_guess=guess, design=design)
+                    err = r.soc_est - r.soc_true
+                    rows.append(
+                        dict(
+                            charge=name,
+                            start="true" if guess is None else "0.35",
+                            design=design,
+                            gamma=g,
+                            final_soc_error=err[-1],
+                            max_error_after_1min=np.abs(err[60:]).max(),
+                            voltage_rmse_mV=1e3 * r.voltage_rmse,
+                        )
+                    )
+    table = pd.DataFrame(rows).set_index(["charge", "start", "design", "gamma"])
+    print("1. SOC estimation on the DFN (error = estimate - truth)")
+    print(table.round(4).to_string())
+
+
+def loops(plant, surrogate):
+    rows = []
+    for minutes in (67.0, 100.0):
+        problem = ChargingProblem(60.0 * minutes)
+        for design in OBSERVER_DESIGNS:
+            for g in (1.0, 0.995):
+                r = closed_loop(plant, surrogate, problem, gamma=g, observer=design)
+                rows.append(
+                    dict(
+                        t_final_min=minutes,
+                        design=design,
+                        gamma=g,
+                        final_soc=r.final_soc,
+                        soc_estimate=r.soc_est[-1],
+                        q_loss_mAh=1e3 * r.q_loss_Ah,
+                        over_4_2V_mV=1e3 * r.max_violation["voltage"],
+                        plating_mV=1e3 * r.max_violation["eta2"],
+                        status=r.status[:5],
+                    )
+                )
+    table = pd.DataFrame(rows).set_index(["t_final_min", "design", "gamma"])
+    print("\n2. Closed loops on the DFN, target SOC 0.9")
+    print(table.round(4).to_string())
+
+
+def mpc_use(plant, surrogate):
+    """How the MPC uses what the observer knows: the fading disturbance, and the offline
+    plan's back-off."""
+    from agecharge_edu.experiments import offline_surrogate, planner
+    from agecharge_edu.mpc import ShrinkingHorizonMPC
+
+    print("\n3. The voltage disturbance in the MPC, 70 min, gamma = 1")
+    problem = ChargingProblem(70 * 60.0)
+    for fade in (600.0, 1e12):
+        r = closed_loop(plant, surrogate, problem, fade_s=fade)
+        name = "fade over 10 min" if fade < 1e6 else "constant over the horizon"
+        print(
+            f"   {name:26s}: Q_l {1e3 * r.q_loss_Ah:.4f} mAh, SOC {r.final_soc:.4f}, "
+            f"{1e3 * r.max_violation['voltage']:.1f} mV over 4.2 V"
+        )
+    print("   the offline plan, 60 and 67 min, with and without its validation back-off")
+    for minutes in (60.0, 67.0):
+        problem = ChargingProblem(60.0 * minutes)
+        for name, mpc in (
+            ("back-off", planner(surrogate, problem)),
+            ("none", ShrinkingHorizonMPC(surrogate, problem)),
+        ):
+            r = offline_surrogate(plant, surrogate, problem, mpc=mpc)
+            print(
+                f"   {minutes:g} min, {name:8s} {mpc.backoff}: Q_l {1e3 * r.q_loss_Ah:.4f} mAh, "
+                f"{1e3 * r.max_violation['voltage']:.1f} mV over 4.2 V"
+            )
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-loops", action="store_true", help="part 1 only")
+    args = ap.parse_args()
+    plant = DFN()
+    surrogate = identify(plant)
+    estimation(plant, surrogate)
+    if not args.no_loops:
+        loops(plant, surrogate)
+        mpc_use(plant, surrogate)
