@@ -78,6 +78,15 @@ def loops(plant, surrogate):
     print(table.round(4).to_string())
 
 
+def _validation_backoff(surrogate, problem):
+    from agecharge_edu.validation import validation_backoff
+
+    return {
+        k: round(v, 4)
+        for k, v in validation_backoff(surrogate, DFN(), problem.output_bounds).items()
+    }
+
+
 def mpc_use(plant, surrogate):
     """How the MPC uses what the observer knows: the fading disturbance, and the offline
     plan's back-off."""
@@ -93,6 +102,15 @@ def mpc_use(plant, surrogate):
             f"   {name:26s}: Q_l {1e3 * r.q_loss_Ah:.4f} mAh, SOC {r.final_soc:.4f}, "
             f"{1e3 * r.max_violation['voltage']:.1f} mV over 4.2 V"
         )
+    problem = ChargingProblem(60 * 60.0)
+    full = _validation_backoff(surrogate, problem)
+    print(f"   the validation back-off of every bound: {full}")
+    eta2_only = ShrinkingHorizonMPC(surrogate, problem, backoff={"eta2": full["eta2"]})
+    r = closed_loop(plant, surrogate, problem, mpc=eta2_only)
+    print(
+        f"   closed loop, 60 min, backing eta2 off by it as well: SOC {r.final_soc:.4f} "
+        f"({r.status[:5]}), Q_l {1e3 * r.q_loss_Ah:.4f} mAh"
+    )
     print("   the offline plan, 60 and 67 min, with and without its validation back-off")
     for minutes in (60.0, 67.0):
         problem = ChargingProblem(60.0 * minutes)

@@ -280,8 +280,9 @@ def planner(
     * the plating bound on ``eta2``: its worst validation error (31 mV, the
       surrogate's ``eta2`` too high) arises at low SOC and high current, far from
       where the bound binds, and a back-off of that size leaves the closed loop at
-      SOC 0.853 at 60 min, while without it the DFN's ``eta2`` stays at least 7 mV
-      inside the bound at every charge time of the sweep (``pareto.csv`` reports it).
+      SOC 0.853 at 60 min (``python benchmarks/observers.py``), while without it the
+      DFN's ``eta2`` comes within 1.3 mV of the bound at worst over the whole sweep
+      (``pareto.csv`` reports it for every charge).
 
     The paper's planner has no back-off (``observer="paper"``), so its charges
     reproduce the paper's. The DFN's own worst violation is reported for every
@@ -378,6 +379,8 @@ def closed_loop(
         raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {voltage_noise_V!r}")
     if not (isinstance(current_bias_A, (int, float)) and math.isfinite(current_bias_A)):
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
+    if not (isinstance(fade_s, (int, float)) and fade_s > 0):
+        raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
     rng = np.random.default_rng(seed)
     mpc = mpc if mpc is not None else planner(surrogate, problem, observer)
     if mpc.problem is not problem and mpc.problem != problem:
@@ -393,8 +396,6 @@ def closed_loop(
     volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
     currents = mpc.initial_guess(ekf.soc)
     plan_times, fallbacks, first = [], 0, None
-    if not (isinstance(fade_s, (int, float)) and fade_s > 0):
-        raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
     fade = observer == "disturbance" and "voltage" in problem.output_bounds
     if fade:
         prior = _validation(surrogate).backoff({"voltage": problem.output_bounds["voltage"]})
