@@ -63,6 +63,9 @@ class LifetimeResult:
         the last block, extrapolated at the last block's rate.
     extrapolated : bool
         True if ``cycles_to_eol`` lies beyond the simulated blocks.
+    status : tuple of str
+        :attr:`agecharge_edu.experiments.ChargeResult.status` of each simulated
+        charge: ``"ok"``, or how the charge missed its target SOC on the aged cell.
     """
 
     strategy: str
@@ -76,6 +79,12 @@ class LifetimeResult:
     eol_retention: float
     cycles_to_eol: float
     extrapolated: bool
+    status: tuple = ()
+
+    @property
+    def missed(self) -> int:
+        """How many of the simulated charges missed their target SOC (not ``"ok"``)."""
+        return sum(s != "ok" for s in self.status)
 
 
 def _charge(strategy, plant, surrogate, t_final_min, gamma, n_intervals):
@@ -159,7 +168,7 @@ def project_lifetime(
 
         surrogate = identify(DFN(fresh))
     lost, cycles, caps = 0.0, [0], [fresh.window.capacity_Ah]
-    per_cycle, charge_loss, socs = [], [], []
+    per_cycle, charge_loss, socs, statuses = [], [], [], []
     for _ in range(n_blocks):
         plant = DFN(aged_cell(fresh, lithium_loss_Ah=lost))
         result = _charge(strategy, plant, surrogate, t_final_min, gamma, n_intervals)
@@ -170,6 +179,7 @@ def project_lifetime(
         per_cycle.append(q_charge + q_dis)
         charge_loss.append(q_charge)
         socs.append(result.final_soc)
+        statuses.append(result.status)
         lost += block_cycles * per_cycle[-1]
         if lost >= 0.5 * caps[0]:
             raise ValueError(
@@ -208,4 +218,5 @@ def project_lifetime(
         eol_retention=float(eol_retention),
         cycles_to_eol=eol,
         extrapolated=extrapolated,
+        status=tuple(statuses),
     )

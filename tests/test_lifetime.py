@@ -19,6 +19,7 @@ def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():
     assert np.all(res.charge_loss_Ah < res.loss_per_cycle_Ah)
     assert np.all(res.loss_per_cycle_Ah < 2 * res.charge_loss_Ah)
     assert np.allclose(res.final_soc, 0.9, atol=1e-6)  # CC-CV ends at the true SOC
+    assert res.status == ("ok", "ok") and res.missed == 0
     # end of life extrapolated at the last block's rate
     assert res.extrapolated
     slope = (res.retention[-1] - res.retention[-2]) / 1000.0
@@ -51,3 +52,14 @@ def test_end_of_life_is_interpolated_when_it_is_reached():
 def test_bad_input_is_named(kwargs, match):
     with pytest.raises(ValueError, match=match):
         project_lifetime(**kwargs)
+
+
+def test_a_charge_that_misses_its_target_on_the_aged_cell_is_counted():
+    """The offline plan, made for the fresh cell, overcharges the aged one: each such
+    simulated charge carries its ``over: ...`` status, and ``missed`` counts it."""
+    res = project_lifetime(
+        "offline-surrogate", t_final_min=90.0, block_cycles=1000, n_blocks=2, n_intervals=10
+    )
+    assert res.status[0] == "ok"  # the fresh cell: the plan fits
+    assert res.status[1].startswith("over:") and res.final_soc[1] > 0.9 + 2e-3
+    assert res.missed == 1
