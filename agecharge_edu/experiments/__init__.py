@@ -12,7 +12,7 @@ Each returns a frozen :class:`ChargeResult` whose capacity loss is the DFN's.
 
 from __future__ import annotations
 
-import functools
+import hashlib
 import json
 import math
 import os
@@ -255,11 +255,24 @@ class ChargeResult:
             raise
 
 
-@functools.lru_cache(maxsize=8)
+#: Validations by the surrogate's content: the sweep's workers load the same surrogate
+#: for every case, and validating it (a 100-min DFN charge) once per process is enough.
+_VALIDATIONS: dict = {}
+
+
 def _validation(surrogate: Surrogate):
     from ..validation import validate
 
-    return validate(surrogate, DFN())
+    key = hashlib.sha256(
+        b"".join(
+            np.ascontiguousarray(v, dtype=float).tobytes()
+            for v in (surrogate.arx.a, surrogate.arx.b, surrogate.h_grid, surrogate.capacity_Ah)
+        )
+        + surrogate.description.encode()
+    ).hexdigest()
+    if key not in _VALIDATIONS:
+        _VALIDATIONS[key] = validate(surrogate, DFN())
+    return _VALIDATIONS[key]
 
 
 def planner(
