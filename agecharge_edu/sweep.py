@@ -24,9 +24,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import __version__
-from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from .metrics import rmse
-from .mpc import default_output_bounds
 
 __all__ = [
     "GAMMAS",
@@ -35,6 +33,7 @@ __all__ = [
     "T_FINALS_MIN",
     "Case",
     "ChargeView",
+    "observer_of",
     "cases",
     "load_series",
     "pareto",
@@ -70,9 +69,12 @@ class Case:
     n_intervals : int
     plant, soc0_guess, voltage_noise_V, current_bias_A, seed
         The robustness study's perturbations (:mod:`agecharge_edu.experiments.robustness`).
-    observer : str
+    observer : str or None
         The closed loop's observer design (:data:`agecharge_edu.estimation.OBSERVER_DESIGNS`);
-        ``"paper"`` is the paper's filter and planner, for its own Fig. 4.
+        None (or the name of the default) is the default,
+        :data:`agecharge_edu.estimation.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
+        filter and planner, for its own Fig. 4. (Resolved when the case runs, so that
+        the sweep module imports no solver.)
     """
 
     strategy: str
@@ -85,7 +87,7 @@ class Case:
     voltage_noise_V: float = 0.0
     current_bias_A: float = 0.0
     seed: int = 0
-    observer: str = DEFAULT_OBSERVER
+    observer: str | None = None
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -100,10 +102,17 @@ class Case:
             raise ValueError("gamma is given for closed-loop cases, and only for them")
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
-        if self.observer not in OBSERVER_DESIGNS:
-            raise ValueError(f"observer must be one of {OBSERVER_DESIGNS}, got {self.observer!r}")
-        if self.observer != DEFAULT_OBSERVER and self.strategy != "closed-loop":
-            raise ValueError("observer applies to closed-loop cases only")
+        if self.observer is not None:
+            from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+
+            if self.observer not in OBSERVER_DESIGNS:
+                raise ValueError(
+                    f"observer must be one of {OBSERVER_DESIGNS} (or None), got {self.observer!r}"
+                )
+            if self.observer == DEFAULT_OBSERVER:  # one key per charge
+                object.__setattr__(self, "observer", None)
+            elif self.strategy != "closed-loop":
+                raise ValueError("observer applies to closed-loop cases only")
         # one key per case: 60 and 60.0 min are the same charge
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
         if self.gamma is not None:
@@ -163,7 +172,7 @@ _PERTURBATION_DEFAULTS = {
     "voltage_noise_V": 0.0,
     "current_bias_A": 0.0,
     "seed": 0,
-    "observer": DEFAULT_OBSERVER,
+    "observer": None,
 }
 
 
@@ -173,7 +182,7 @@ def cases(
     strategies=STRATEGIES,
     gammas=GAMMAS,
     n_intervals: int = 100,
-    observers=(DEFAULT_OBSERVER,),
+    observers=(None,),
 ) -> list:
     """The sweep's cases: every strategy (and gamma, and observer for the closed loop)
     at every charge time and scenario."""
@@ -182,10 +191,23 @@ def cases(
         for t in t_finals_min:
             for strategy in strategies:
                 loop = strategy == "closed-loop"
-                for obs in observers if loop else (DEFAULT_OBSERVER,):
+                for obs in observers if loop else (None,):
                     for g in gammas if loop else (None,):
                         out.append(Case(strategy, scenario, float(t), g, n_intervals, observer=obs))
     return out
+
+
+def observer_of(case: Case) -> str:
+    """The observer design a closed-loop case runs (its own, or the default)."""
+    from .estimation import DEFAULT_OBSERVER
+
+    return DEFAULT_OBSERVER if case.observer is None else case.observer
+
+
+def _default_bounds() -> dict:
+    from .mpc import default_output_bounds
+
+    return default_output_bounds()
 
 
 def _cache_dir(cache_dir=None, create: bool = True) -> str:
@@ -252,7 +274,7 @@ def _compute(case: Case, cache_dir):
         voltage_noise_V=case.voltage_noise_V,
         current_bias_A=case.current_bias_A,
         seed=case.seed,
-        observer=case.observer,
+        observer=observer_of(case),
     )
 
 
@@ -281,7 +303,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
     start = time.perf_counter()
     row = case.fields()
-    row["observer"] = case.observer if case.strategy == "closed-loop" else None
+    row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
     twin = _uncapped_twin(case, folder)
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
@@ -298,7 +320,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
             q_loss_pct=None,
             final_soc=None,
             charge_time_min=None,
-            **{f"max_violation_{k}": None for k in default_output_bounds()},
+            **{f"max_violation_{k}": None for k in _default_bounds()},
             max_sn_surf=None,
             fallbacks=None,
             peak_current_A=None,

@@ -50,7 +50,7 @@ def test_uniform_per_state_forgetting_is_the_scalar_form(surrogate):
     np.testing.assert_allclose(filters[0].P_prior, filters[1].P_prior, rtol=1e-8, atol=1e-16)
 
 
-def test_bad_forgetting_vectors_are_named(surrogate):
+def test_bad_forgetting_vectors_and_designs_are_named(plant, surrogate):
     sys = surrogate.model[0, 0]
     Q, R, S = surrogate.noise_model()
     with pytest.raises(ValueError, match=r"gamma must be a number in \(0, 1\] or"):
@@ -59,6 +59,9 @@ def test_bad_forgetting_vectors_are_named(surrogate):
         SurrogateEKF(surrogate, design="luenberger")
     with pytest.raises(ValueError, match=r"disturbance_std_V must lie in \(0, 1\)"):
         SurrogateEKF(surrogate, disturbance_std_V=0.0)
+    pb = ChargingProblem(60 * 60.0, n_intervals=20)
+    with pytest.raises(ValueError, match="observer must be one of"):
+        planner(surrogate, pb, "luenberger")
 
 
 def test_an_output_disturbance_and_the_soc_cannot_be_told_apart(surrogate):
@@ -166,3 +169,11 @@ def test_an_offset_per_second_equals_a_constant_one(surrogate):
     np.testing.assert_allclose(number.currents, array.currents, rtol=1e-6, atol=1e-6)
     with pytest.raises(ValueError, match=f"each of the {remaining} remaining seconds"):
         mpc.plan(x0, k, output_offset={"voltage": np.zeros(remaining - 1)})
+
+
+def test_a_closed_loop_names_its_bad_arguments(plant, surrogate):
+    pb = ChargingProblem(10 * 60.0, soc0=0.3, soc_final=0.4, n_intervals=10)
+    with pytest.raises(ValueError, match="observer must be one of"):
+        closed_loop(plant, surrogate, pb, observer="kalman")
+    with pytest.raises(ValueError, match="fade_s must be a positive number"):
+        closed_loop(plant, surrogate, pb, fade_s=0.0)

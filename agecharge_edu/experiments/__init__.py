@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..dfn import DFN, PlantTrajectory
-from ..estimation import DEFAULT_OBSERVER, SurrogateEKF
+from ..estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS, SurrogateEKF
 from ..metrics import bound_violations, rmse
 from ..mpc import ChargingProblem, Plan, ShrinkingHorizonMPC
 from ..surrogate import Surrogate
@@ -315,6 +315,8 @@ def planner(
     -------
     ShrinkingHorizonMPC
     """
+    if observer is not None and observer not in OBSERVER_DESIGNS:
+        raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
     if observer == "paper":
         backoff = {}
     else:
@@ -394,6 +396,8 @@ def closed_loop(
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
     if not (isinstance(fade_s, (int, float)) and fade_s > 0):
         raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
+    if observer not in OBSERVER_DESIGNS:
+        raise ValueError(f"observer must be one of {OBSERVER_DESIGNS}, got {observer!r}")
     rng = np.random.default_rng(seed)
     mpc = mpc if mpc is not None else planner(surrogate, problem, observer)
     if mpc.problem is not problem and mpc.problem != problem:
