@@ -361,7 +361,7 @@ _NMC_TANH = (
 
 def _tanh_sum(sto, terms):
     w, a, b = terms
-    return np.tanh(a * (sto[..., None] - b)) @ w
+    return np.dot(np.tanh(a * (sto[..., None] - b)), w)
 
 
 def graphite_ocp_chen2020(sto):
@@ -417,7 +417,7 @@ def nmc_docp_chen2020(sto):
 def electrolyte_diffusivity_nyman2008(c_e):
     """LiPF6 in EC:EMC (3:7) diffusivity [m^2/s] (Nyman et al. 2008)."""
     c = np.asarray(c_e, dtype=float) / 1000.0
-    return 8.794e-11 * c**2 - 3.972e-10 * c + 4.862e-10
+    return (8.794e-11 * c - 3.972e-10) * c + 4.862e-10  # Horner: 8.794e-11 c^2 - ...
 
 
 def electrolyte_ddiffusivity_nyman2008(c_e):
@@ -429,7 +429,7 @@ def electrolyte_ddiffusivity_nyman2008(c_e):
 def electrolyte_conductivity_nyman2008(c_e):
     """LiPF6 in EC:EMC (3:7) conductivity [S/m] (Nyman et al. 2008)."""
     c = np.asarray(c_e, dtype=float) / 1000.0
-    return 0.1297 * c**3 - 2.51 * c**1.5 + 3.329 * c
+    return c * (0.1297 * c * c - 2.51 * np.sqrt(c) + 3.329)  # 0.1297 c^3 - 2.51 c^1.5 + 3.329 c
 
 
 def electrolyte_dconductivity_nyman2008(c_e):

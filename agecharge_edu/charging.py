@@ -100,16 +100,43 @@ def _run_protocol(name):
     return run
 
 
-def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None):
-    mpc = planner(_fresh_surrogate(surrogate), problem)  # open loop: no observer
+def _planner_options(options) -> dict:
+    """``planner_options`` checked: settings of :class:`~agecharge_edu.mpc.ShrinkingHorizonMPC`."""
+    if options is None:
+        return {}
+    import inspect
+
+    from .mpc import ShrinkingHorizonMPC
+
+    settable = set(inspect.signature(ShrinkingHorizonMPC).parameters) - {
+        "surrogate",
+        "problem",
+        "backoff",  # the planner's own (planner)
+    }
+    if not isinstance(options, dict):
+        raise ValueError(f"planner_options must be a dict, got {options!r}")
+    unknown = sorted(set(options) - settable)
+    if unknown:
+        raise ValueError(
+            f"planner_options: {unknown} is not a planner setting; use {sorted(settable)}"
+        )
+    return dict(options)
+
+
+def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, planner_options=None):
+    options = _planner_options(planner_options)
+    mpc = planner(_fresh_surrogate(surrogate), problem, **options)  # open loop: no observer
     return offline_surrogate(plant, mpc, soc0_guess=soc0_guess)
 
 
-def _run_closed_loop(plant, problem, surrogate=None, gamma=1.0, observer=None, **options):
+def _run_closed_loop(
+    plant, problem, surrogate=None, gamma=1.0, observer=None, planner_options=None, **options
+):
     from .estimation import DEFAULT_OBSERVER
 
     observer = DEFAULT_OBSERVER if observer is None else observer
-    mpc = planner(_fresh_surrogate(surrogate), problem, observer)
+    settings = _planner_options(planner_options)
+    mpc = planner(_fresh_surrogate(surrogate), problem, observer, **settings)
     return closed_loop(plant, mpc, gamma=gamma, observer=observer, **options)
 
 
@@ -140,6 +167,7 @@ _CLOSED_LOOP_OPTIONS = frozenset(
         "seed",
         "fade_s",
         "progress",
+        "planner_options",
     }
 )
 
@@ -154,7 +182,7 @@ STRATEGIES = {
         Strategy(
             "offline-surrogate",
             "one plan on the surrogate at t = 0, applied open loop",
-            frozenset({"surrogate", "soc0_guess"}),
+            frozenset({"surrogate", "soc0_guess", "planner_options"}),
             True,
             _run_offline_surrogate,
         ),
@@ -199,8 +227,11 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
         The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``
         (default: the fresh cell's, identified once and cached), ``gamma`` and
         ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
-        of :func:`closed_loop`, ``initial_currents`` for DFN*. An option the
-        strategy does not take is an error, not ignored.
+        of :func:`closed_loop`, ``initial_currents`` for DFN*, and for the two
+        surrogate planners ``planner_options``: settings of
+        :class:`agecharge_edu.mpc.ShrinkingHorizonMPC` (e.g. ``{"loss_model":
+        "quadratic"}``, a faster subproblem, or ``{"real_time": True}``; default its
+        exact SCP). An option the strategy does not take is an error, not ignored.
 
     Returns
     -------

@@ -17,7 +17,8 @@ Newton system as an exact affine function of the intercalation current.
 outputs and capacity loss. Newton's method and the time stepping (``DFN.step``,
 ``step_voltage``, ``simulate``) are in :mod:`agecharge_edu.stepping`, the
 derivatives of a step and ``DFN.linearize`` in :mod:`agecharge_edu.sensitivity`;
-both use only the public methods of these classes.
+both use only the public methods of these classes. The stepping's residual is
+``DFNEquations.kernel`` (:mod:`agecharge_edu.kernel`): these methods' numbers, fused.
 
 Conventions (the paper's eq. (9)): the applied current ``I`` is positive when
 charging. Inside this module the literature's cell current density
@@ -49,6 +50,7 @@ import numpy as np
 from . import sensitivity
 from .cells import Cell, chen2020
 from .constants import F, R
+from .kernel import StepKernel
 from .mesh import DEFAULT_MESH, Mesh, at_delta_n, at_delta_p
 from .plant import PlantOutputs, PlantState
 from .stepping import StepContext, SteppedPlant, check_dt
@@ -227,6 +229,10 @@ class DFNEquations:
         self._w_p = self._vol_p / self._vol_p.sum()
         self._particle_cache: dict[float, tuple] = {}
         self._jac_cache: dict[int, np.ndarray] = {}
+        self._ce_weights, self._ce_volume = eps * dx, np.sum(eps * dx)  # electrolyte volumes
+        self._loss_weights = self._a[:nn] * dx[:nn]  # eq. (7)'s quadrature
+        self._delta_n_entries = np.add.outer(o[[2, 1, 4]], [nn - 2, nn - 1]).ravel()
+        self.kernel = StepKernel(cell, mesh)  #: :meth:`residual`, fused (the stepping's)
 
     def unknowns(self, z) -> Unknowns:
         """The blocks of ``z`` (unknowns, a residual, or perturbations: rows), as views."""
@@ -256,14 +262,18 @@ class DFNEquations:
     def step_context(self, state: PlantState, dt: float) -> StepContext:
         """What a step of ``dt`` seconds [s] from ``state`` keeps fixed (its old values)."""
         neg, pos = self.particle_step(dt)
+        surface = np.concatenate([state.c_s_n @ neg.p, state.c_s_p @ pos.p])
+        capacity, gain = self.kernel.step_arrays(dt, neg.q, pos.q)  # F eps dx / dt; q per node
         return StepContext(
             dt=dt,
-            capacity=F * self._eps * self._dx / dt,
-            ce_old=self.unknowns(state.z).ce,
-            sn_old=state.c_s_n @ neg.p,
-            sp_old=state.c_s_p @ pos.p,
+            capacity=capacity,
+            ce_old=state.z[: self._nx],
+            sn_old=surface[: self._nn],
+            sp_old=surface[self._nn :],
             qn=neg.q,
             qp=pos.q,
+            surface_old=surface,
+            surface_gain=gain,
         )
 
     # ------------------------------------------------------------------
@@ -414,8 +424,8 @@ class DFNEquations:
         step (``Reactions.i1`` and ``Unknowns.i_p``).
         """
         neg, pos = self.particle_step(dt)
-        c_n = state.c_s_n @ neg.G_T + np.outer(i1_n, neg.g)  # eq. (1)
-        return c_n, state.c_s_p @ pos.G_T + np.outer(i1_p, pos.g)
+        c_n = state.c_s_n @ neg.G_T + i1_n[:, None] * neg.g  # eq. (1)
+        return c_n, state.c_s_p @ pos.G_T + i1_p[:, None] * pos.g
 
     # ------------------------------------------------------------------
     # Current in the solid: eq. (3)
@@ -633,8 +643,7 @@ class DFN(DFNEquations, SteppedPlant):
         eq. (7), ``dQ_l/dt = -a A F int_0^delta_n j_2 dx``, with ``i2`` at the end of
         the step (implicit Euler, like the rest).
         """
-        nn = self._nn
-        dq = -dt * self.cell.electrode_area_m2 * float(np.sum(self._a[:nn] * self._dx[:nn] * i2))
+        dq = -dt * self.cell.electrode_area_m2 * float((self._loss_weights * i2).sum())
         return dq / 3600.0  # eq. (7)
 
     def capacity_loss_tangent(self, g2, d_dphi, dt: float):
@@ -651,7 +660,7 @@ class DFN(DFNEquations, SteppedPlant):
     # ------------------------------------------------------------------
     def mean_electrolyte(self, ce) -> float:
         """Volume-averaged electrolyte concentration [mol/m^3]."""
-        return float(np.sum(self._eps * self._dx * ce) / np.sum(self._eps * self._dx))
+        return float((self._ce_weights * ce).sum() / self._ce_volume)
 
     def outputs(self, state: PlantState, z, css_n, css_p) -> PlantOutputs:
         """The outputs at ``state`` from its Newton unknowns and surface concentrations.
@@ -669,10 +678,10 @@ class DFN(DFNEquations, SteppedPlant):
         PlantOutputs
         """
         neg, pos = self.cell.negative, self.cell.positive
-        u = self.unknowns(z)
-        eta2 = self.side_reaction_overpotential(self.potential_differences(u)[0])
-        eta2_b = float(at_delta_n(eta2))
-        c_avg = self.mean_electrolyte(u.ce)
+        n, (psn, pe, i_n) = self._nx, z[self._delta_n_entries].reshape(3, 2).tolist()
+        eta2 = [psn[k] - pe[k] - self._Rf * i_n[k] - self._U2 for k in (0, 1)]  # eq. (6)
+        eta2_b = at_delta_n(eta2)
+        c_avg = self.mean_electrolyte(z[:n])
         i_cell = -state.current_A / self.cell.electrode_area_m2
         return PlantOutputs(
             time_s=state.time_s,
@@ -681,8 +690,8 @@ class DFN(DFNEquations, SteppedPlant):
             eta2=eta2_b,
             sn_surf=float(at_delta_n(css_n)) / neg.c_max_mol_m3,
             sp_surf=float(at_delta_p(css_p)) / pos.c_max_mol_m3,
-            ce0=float(u.ce[0]) / c_avg,
-            ceL=float(u.ce[-1]) / c_avg,
+            ce0=float(z[0]) / c_avg,
+            ceL=float(z[n - 1]) / c_avg,
             j2=float(self.side_reaction_current(eta2_b)) / F,  # eq. (5) at delta_n
             soc=state.soc,
             q_loss_Ah=state.q_loss_Ah,
@@ -746,7 +755,7 @@ class DFN(DFNEquations, SteppedPlant):
     def soc_of(self, c_s_n: np.ndarray) -> float:
         """SOC from the lithium in the negative particles (``PlantState.c_s_n``)."""
         neg, w = self.cell.negative, self.cell.window
-        x_avg = float(np.mean(c_s_n @ self._w_n)) / neg.c_max_mol_m3
+        x_avg = float((c_s_n @ self._w_n).sum() / self._nn) / neg.c_max_mol_m3  # the mean
         return (x_avg - w.x0) / (w.x100 - w.x0)
 
     def soc_gradient(self) -> np.ndarray:

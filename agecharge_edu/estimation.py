@@ -44,11 +44,14 @@ in ``python benchmarks/observers.py``:
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import control
 import numpy as np
 import pandas as pd
+from scipy.interpolate import CubicSpline
 
 from .metrics import EstimateErrors
 from .observer import KalmanFilter, OutputMap, update
@@ -60,6 +63,7 @@ __all__ = [
     "OBSERVER_DESIGNS",
     "EstimationResult",
     "SurrogateEKF",
+    "VoltageMap",
     "estimate",
     "estimation_table",
     "noise_model",
@@ -119,6 +123,93 @@ def noise_model(surrogate: Surrogate, current_std_A: float = 0.01):
     return Q, R6[:1, :1].copy(), K @ R6[:, :1]
 
 
+class VoltageMap:
+    """The surrogate's rest voltage ``h_V(s)`` and its slope, in one float evaluation.
+
+    The EKF needs ``h_V`` and ``dh_V/ds`` at two states per step; the surrogate's
+    :meth:`~agecharge_edu.surrogate.Surrogate.h` and ``dh`` evaluate all six outputs
+    through scipy, ~10 us a call. This evaluates the voltage column of the same cubic
+    spline (``CubicSpline(soc_grid, h_grid, axis=0)``, extrapolated beyond the grid)
+    with scipy's own arithmetic, term by term, so that the numbers are the same to
+    the last bit; the constructor checks that against ``surrogate.h`` and
+    ``surrogate.dh`` and otherwise (e.g. a subclass with another ``h``) calls them.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    """
+
+    def __init__(self, surrogate: Surrogate):
+        self.surrogate = surrogate
+        spline = CubicSpline(surrogate.soc_grid, surrogate.h_grid, axis=0)
+        self._breaks = [float(b) for b in spline.x]
+        self._coef = [tuple(float(c) for c in spline.c[:, i, 0]) for i in range(spline.c.shape[1])]
+        self._last = len(self._breaks) - 2
+        lo, hi = self._breaks[0], self._breaks[-1]
+        probes = np.r_[lo - 0.05, np.linspace(lo, hi, 23), 0.5 * (lo + hi) + 1e-7, hi + 0.05]
+        self.exact = all(
+            (self._both(s) == (float(surrogate.h(s)[0]), float(surrogate.dh(s)[0]))) for s in probes
+        )
+
+    def _both(self, s):
+        if math.isnan(s):
+            return math.nan, math.nan
+        i = min(max(bisect_right(self._breaks, s) - 1, 0), self._last)
+        c0, c1, c2, c3 = self._coef[i]
+        d = s - self._breaks[i]
+        # scipy's evaluate_poly1: sum of c[k] * z * prefactor, z = d^j built up
+        value = 0.0 + c3 * 1.0 * 1.0
+        z = d
+        value = value + c2 * z * 1.0
+        z = z * d
+        value = value + c1 * z * 1.0
+        value = value + c0 * (z * d) * 1.0
+        slope = 0.0 + c2 * 1.0 * 1.0
+        slope = slope + c1 * d * 2.0
+        slope = slope + c0 * (d * d) * 3.0
+        return value, slope
+
+    def __call__(self, s: float):
+        """``(h_V(s), dh_V/ds(s))`` as floats.
+
+        Parameters
+        ----------
+        s : float
+            State of charge.
+
+        Returns
+        -------
+        tuple of float
+        """
+        s = float(s)
+        if self.exact:
+            return self._both(s)
+        return float(self.surrogate.h(s)[0]), float(self.surrogate.dh(s)[0])
+
+
+def _output_map(surrogate: Surrogate, n: int, p: int) -> OutputMap:
+    """``g(x) = [h_V(s), 0, ...]`` (p outputs) and its Jacobian on ``n`` states."""
+    voltage = VoltageMap(surrogate)
+
+    def value(x):
+        g = np.zeros(p)
+        g[0] = voltage(x[0])[0]
+        return g
+
+    def jacobian(x):
+        J = np.zeros((p, n))
+        J[0, 0] = voltage(x[0])[1]
+        return J
+
+    def both(x):
+        h, dh = voltage(x[0])
+        g, J = np.zeros(p), np.zeros((p, n))
+        g[0], J[0, 0] = h, dh
+        return g, J
+
+    return OutputMap(value, jacobian, both)
+
+
 def paper_filter(
     surrogate: Surrogate,
     gamma: float = 1.0,
@@ -163,18 +254,9 @@ def paper_filter(
     x0 = surrogate.rest_state(soc0)
     m = surrogate.model
     sys = control.ss(m.A, m.B, m.C[:1], m.D[:1], surrogate.dt)
-    n = m.nstates
-
-    def value(x):
-        return np.atleast_1d(surrogate.h(x[0])[0])
-
-    def jacobian(x):
-        J = np.zeros((1, n))
-        J[0, 0] = surrogate.dh(x[0])[0]
-        return J
-
     Q, R, S = noise_model(surrogate, current_std_A)
-    kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=OutputMap(value, jacobian))
+    output_map = _output_map(surrogate, m.nstates, 1)
+    kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=output_map)
     P0 = Q.copy()
     P0[0, 0] = soc_std**2
     kf.reset(x0, P0)
@@ -261,19 +343,11 @@ class SurrogateEKF:
             R = np.diag([R[0, 0], soc_std**2])
         n = A.shape[0]
         sys = control.ss(A, B, C, D, surrogate.dt)
-        kf = KalmanFilter(sys, Q, R, S, gamma=forget, output_map=OutputMap(self._g, self._dg))
+        output_map = _output_map(surrogate, n, 2 if design == "coulomb" else 1)
+        kf = KalmanFilter(sys, Q, R, S, gamma=forget, output_map=output_map)
         kf.reset(x0, P0)
-        self.kf, self._n = kf, n
+        self.kf = kf
         self._soc_count = float(soc0)  # the "coulomb" design's pseudo-measurement
-
-    def _g(self, x):
-        h = self.surrogate.h(x[0])
-        return np.array([h[0], 0.0]) if self.design == "coulomb" else np.atleast_1d(h[0])
-
-    def _dg(self, x):
-        J = np.zeros((2 if self.design == "coulomb" else 1, self._n))
-        J[0, 0] = self.surrogate.dh(x[0])[0]
-        return J
 
     def start(self, voltage_at_rest, iterations: int = 5) -> None:
         """Take the rest voltage before the charge (``"disturbance"`` design only).
@@ -302,7 +376,7 @@ class SurrogateEKF:
         kf = self.kf
         x_lin, R = kf.x_prior.copy(), np.array([[self.voltage_std_V**2]])
         for _ in range(iterations):
-            C = kf.C + self._dg(x_lin)
+            C = kf.C + kf.output_map.jacobian(x_lin)
             innovation = voltage_at_rest - kf.output(x_lin, 0.0) - C @ (kf.x_prior - x_lin)
             x_post, P_post, _, _ = update(kf.x_prior, kf.P_prior, C, R, innovation)
             x_lin = x_post

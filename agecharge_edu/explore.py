@@ -30,6 +30,7 @@ import numpy as np
 from .charging import STRATEGIES as _CHARGING_STRATEGIES
 from .dfn import DFN
 from .metrics import bound_violations
+from .mpc import LOSS_MODELS
 from .problem import ChargingProblem, InfeasibleProblemError, default_output_bounds
 from .result import ChargeResult
 from .surrogate import PAPER_ORDERS, ARXOrders
@@ -83,6 +84,12 @@ class Setting:
         A key of :data:`ORDER_CHOICES`.
     n_intervals : int
         Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
+    loss_model : str
+        The planner's model of the loss in its subproblems
+        (:data:`agecharge_edu.mpc.LOSS_MODELS`): ``"exp"`` (default, the exact
+        exponential, as the sweep plans) or ``"quadratic"`` (its second-order model,
+        QP subproblems: a re-plan in about 0.6 of the time, the DFN's loss within
+        about 2e-4 relative, ``python benchmarks/rti.py``).
     """
 
     strategy: str = "closed-loop"
@@ -93,6 +100,7 @@ class Setting:
     eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
     orders: str = "paper (eq. 24)"
     n_intervals: int = 50
+    loss_model: str = "exp"
 
     def __post_init__(self):
         def number(name, lo, hi):
@@ -111,6 +119,8 @@ class Setting:
             number("i_max_c", 0.5, 4.0)
         if self.orders not in ORDER_CHOICES:
             raise ValueError(f"orders must be one of {tuple(ORDER_CHOICES)}, got {self.orders!r}")
+        if self.loss_model not in LOSS_MODELS:
+            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
         if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
             raise ValueError(
                 f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
@@ -314,11 +324,16 @@ class Explorer:
             self._surrogates[orders] = identify(self.plant, orders=ORDER_CHOICES[orders])
         return self._surrogates[orders]
 
-    def update(self, **changes) -> Snapshot:
+    def update(self, progress=None, **changes) -> Snapshot:
         """Change some fields of the current :class:`Setting` and return its charge.
 
         Parameters
         ----------
+        progress : callable, optional
+            Called with the fraction of the charge done, from 0 to 1, while a charge
+            is computed (a progress bar's setter; e.g. an ipywidgets
+            ``FloatProgress``): once per planned interval for the closed loop, at the
+            start and the end for the other strategies. Not called for a cache hit.
         **changes
             Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
             ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``orders``, ``n_intervals``).
@@ -327,6 +342,8 @@ class Explorer:
         -------
         Snapshot
         """
+        if progress is not None and not callable(progress):
+            raise ValueError(f"progress must be a callable taking a fraction, got {progress!r}")
         unknown = set(changes) - set(asdict(self.setting))
         if unknown:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
@@ -336,7 +353,7 @@ class Explorer:
         if key in self._memory:
             return replace(self._memory[key], setting=setting, compute_s=0.0, source="memory")
         start = time.perf_counter()
-        snap = self._from_sweep(key) or self._compute(key)
+        snap = self._from_sweep(key) or self._compute(key, progress)
         snap = replace(snap, setting=setting, compute_s=time.perf_counter() - start)
         self._memory[key] = snap
         return snap
@@ -349,7 +366,7 @@ class Explorer:
         from .sweep import GAMMAS, SCENARIOS, Case
 
         if s.strategy not in ("cccv", "mscc"):
-            if s.n_intervals != 100 or s.orders != Setting().orders:
+            if s.n_intervals != 100 or s.orders != Setting().orders or s.loss_model != "exp":
                 return None
             if s.output_bounds() != default_output_bounds():
                 return None
@@ -379,17 +396,31 @@ class Explorer:
             return None
         return Snapshot(s, status, result, source="sweep cache")
 
-    def _compute(self, s: Setting) -> Snapshot:
+    def _compute(self, s: Setting, progress=None) -> Snapshot:
         from .charging import charge
 
         entry = _CHARGING_STRATEGIES[s.strategy]
         options = {}
+        report = progress if progress is not None else (lambda fraction: None)
+        if "progress" in entry.options:  # the closed loop reports each interval
+            done = [0]
+
+            def interval_done(count):
+                done[0] += count
+                report(min(1.0, done[0] / s.n_intervals))
+
+            options["progress"] = interval_done
+        report(0.0)
         if entry.needs_surrogate:
             options["surrogate"] = self.surrogate(s.orders)
         if "gamma" in entry.options:  # the sweep's closed loop: its default observer
             options["gamma"] = s.gamma
+        if "planner_options" in entry.options and s.loss_model != "exp":
+            options["planner_options"] = {"loss_model": s.loss_model}
         try:
             result = charge(s.strategy, self.plant, s.problem(self.plant), **options)
         except InfeasibleProblemError as exc:
+            report(1.0)
             return Snapshot.infeasible(s, f"infeasible: {exc}")
+        report(1.0)
         return Snapshot(s, result.status, result)

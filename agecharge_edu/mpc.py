@@ -13,7 +13,8 @@ of the interval's seconds (a midpoint quadrature of the 1-s sum).
 
 Everything is affine in the decision variables except ``h(s)``. Each SCP iteration
 linearises ``h`` around the previous SOC trajectory, keeps the exponential exact
-(exponential cone), limits the SOC change by a trust region, and solves the convex
+(exponential cone; or, with ``loss_model="quadratic"``, takes its second-order model
+around the previous ``eta2`` samples, a QP), limits the SOC change by a trust region, and solves the convex
 subproblem with Clarabel. The problem is built once with ``cp.Parameter``s (DPP):
 re-linearising, re-planning from a new state, and shrinking the horizon (the
 elapsed intervals are masked out) only change parameter values.
@@ -51,21 +52,56 @@ from .problem import (
 )
 from .surrogate import Surrogate
 
-__all__ = ["CLARABEL_OPTIONS", "Plan", "ShrinkingHorizonMPC"]
+__all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
+
+#: The subproblem's models of the loss (eq. 13): ``"exp"`` exact (exponential cones),
+#: ``"quadratic"`` its second-order Taylor model around the iterate (a QP, SQP-style).
+LOSS_MODELS = ("exp", "quadratic")
 
 #: Clarabel's settings for the SCP subproblems (:class:`ShrinkingHorizonMPC`'s default
-#: ``solver_options``): a little more static regularisation than Clarabel's default copes
-#: with the wide range of the exponential cone's argument; the gap tolerances are looser
-#: than its defaults (1e-8), which Clarabel approaches slowly on exponential cones. On the
-#: 67-min plan they change the cost by 3e-7 relative and cut a warm re-plan from 67 to
-#: 52 ms (``python benchmarks/mpc_accuracy.py``). The MPC copies it: change a copy.
+#: ``solver_options``): the gap tolerances are looser than its defaults (1e-8), which
+#: Clarabel approaches slowly on exponential cones. The static regularisation is
+#: Clarabel's default (1e-8): at 1e-7, which the MPC used before, every KKT solve needed
+#: many steps of iterative refinement, a third of a plan's time. On the 67-min plan from
+#: rest ``python benchmarks/mpc_accuracy.py`` prints, for 1e-8 against 1e-7, a cost change
+#: of -8e-10 relative and a median warm re-plan of 26.7 ms against 32.2 ms (-17 %; 3
+#: repeats on a shared 2-core machine), and +5e-7 against Clarabel's default tolerances.
+#: The MPC copies it: change a copy.
 CLARABEL_OPTIONS = {
-    "static_regularization_constant": 1e-7,
+    "static_regularization_constant": 1e-8,
     "tol_gap_rel": 1e-5,
     "tol_gap_abs": 1e-6,
     "tol_feas": 1e-7,
     "tol_ktratio": 1e-5,
 }
+
+
+def _quadratic_loss(eta2, ns: int) -> dict:
+    """The second-order model of eq. (13) in the eta2 samples, and its parameters.
+
+    Around the iterate's samples ``ebar``, with ``E = exp(alpha2 ebar + log w)`` (0 for
+    elapsed samples): ``exp(alpha2 e + log w) ~ E (1 + alpha2 (e - ebar)
+    + alpha2^2 / 2 (e - ebar)^2)``, constants dropped: ``grad e + (root e - shift)^2``
+    per sample with ``grad = alpha2 E``, ``root = sqrt(alpha2^2 E / 2)`` and
+    ``shift = root ebar``, each a parameter times the variable (DPP).
+
+    Parameters
+    ----------
+    eta2 : cvxpy.Variable, (ns,)
+        The eta2 samples (tied to the outputs by equality rows).
+    ns : int
+        Number of samples.
+
+    Returns
+    -------
+    dict
+        ``loss`` (the expression) and the parameters ``grad``, ``root``, ``shift``.
+    """
+    grad = cp.Parameter(ns, name="loss_grad")
+    root = cp.Parameter(ns, nonneg=True, name="loss_sqrt_curvature")
+    shift = cp.Parameter(ns, name="loss_shift")
+    loss = grad @ eta2 + cp.sum_squares(cp.multiply(root, eta2) - shift)
+    return dict(loss=loss, grad=grad, root=root, shift=shift)
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +184,24 @@ class ShrinkingHorizonMPC:
         ``{name: margin}``: the planner keeps each bounded output ``margin`` inside
         the problem's bound (a constraint back-off for the surrogate's error, e.g.
         :func:`agecharge_edu.validation.validation_backoff`); default none.
+    real_time : bool
+        False (default): every plan runs the full SCP to its stopping rule. True: the
+        real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the
+        start of a charge) runs the full SCP, every later plan exactly one SCP
+        iteration, linearised around ``warm`` (the closed loop's previous plan, whose
+        indices are absolute, so it is already shifted). The step is kept unless it
+        raises the true merit (then ``warm`` is); the plan then is not converged, but
+        the loop converges it over the following plans
+        (``python benchmarks/rti.py`` measures the loss this costs).
+    loss_model : {"exp", "quadratic"}
+        The subproblem's model of the loss (eq. 13): ``"exp"`` (default) exact, one
+        exponential cone per sample; ``"quadratic"`` its second-order Taylor model
+        around the iterate's ``eta2`` samples (SQP-style), so each subproblem is a QP.
+        The acceptance test prices the true merit either way, so both converge to the
+        same plan (from rest 2e-6-6e-5 relative above IPOPT's cost at 60-140 min,
+        ``python benchmarks/mpc_accuracy.py``); the QP takes 10-15 interior-point
+        iterations instead of 16-26, a warm re-plan about 0.6 of the time, still
+        about 20 ms (``python benchmarks/rti.py``).
 
     Attributes
     ----------
@@ -177,6 +231,8 @@ class ShrinkingHorizonMPC:
         solver: str = "CLARABEL",
         solver_options: dict | None = None,
         backoff: dict | None = None,
+        real_time: bool = False,
+        loss_model: str = "exp",
     ):
         if not isinstance(surrogate, Surrogate):
             raise ValueError("surrogate must be an agecharge_edu.surrogate.Surrogate")
@@ -186,6 +242,12 @@ class ShrinkingHorizonMPC:
             raise ValueError(
                 f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
             )
+        if not isinstance(real_time, (bool, np.bool_)):
+            raise ValueError(f"real_time must be True or False, got {real_time!r}")
+        self.real_time = bool(real_time)
+        if loss_model not in LOSS_MODELS:
+            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {loss_model!r}")
+        self.loss_model = loss_model
         problem.check(surrogate.capacity_Ah)
         self.surrogate, self.problem = surrogate, problem
         self.backoff = dict(backoff or {})
@@ -307,7 +369,13 @@ class ShrinkingHorizonMPC:
         self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * steps.sum()  # a typical total [C]
         log_w = np.log(sur.alpha1 * self._s_w / pb.dt / self._scale)
         self._log_w = log_w
-        loss = cp.sum(cp.exp(sur.alpha2 * output("eta2") + log_w + self.log_live_s))
+        if self.loss_model == "exp":  # eq. (13), exact: one exponential cone per sample
+            loss = cp.sum(cp.exp(sur.alpha2 * output("eta2") + log_w + self.log_live_s))
+        else:  # eq. (13), its second-order model around the iterate's eta2 samples
+            eta2 = cp.Variable(ns, name="eta2")
+            cons.append(eta2 == output("eta2"))
+            self._quad = _quadratic_loss(eta2, ns)
+            loss = self._quad["loss"]
         slack_terms = []
         self._slacks = {}
         for name, (lo, hi) in self.bounds.items():
@@ -372,6 +440,16 @@ class ShrinkingHorizonMPC:
             self.G[name].value = dh[:, o]
             self.c[name].value = h[:, o] - dh[:, o] * s_samp + self._offset.get(name, 0.0)
 
+    def _set_quadratic(self, x0, k, currents, live_s):
+        """The quadratic model's parameters around ``currents``' eta2 samples."""
+        self._evaluate(x0, k, currents)
+        a, ebar = self.surrogate.alpha2, self._eta2_last
+        E = live_s * np.exp(a * ebar + self._log_w)  # elapsed samples: weight 0
+        root = np.sqrt(0.5 * a * a * E)
+        self._quad["grad"].value = a * E
+        self._quad["root"].value = root
+        self._quad["shift"].value = root * ebar
+
     def _evaluate(self, x0, k, currents):
         """The true (nonlinear-``h``) sampled objective and merit of ``currents``."""
         n, nx = self.problem.n_intervals, self._X.shape[0]
@@ -399,12 +477,16 @@ class ShrinkingHorizonMPC:
             if lo is not None:
                 viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
         viol += max(0.0, self.problem.soc_final - X[0, n]) / 0.001
+        self._eta2_last = out("eta2")  # the iterate's samples, for the quadratic model
         return loss, loss + self.penalty * viol
 
     def plan(
         self, x0, k: int = 0, warm: np.ndarray | None = None, output_offset: dict | None = None
     ) -> Plan:
         """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
+
+        With ``real_time`` and ``k >= 1`` this is one SCP iteration from ``warm``
+        (a single solve); otherwise the full SCP.
 
         Parameters
         ----------
@@ -454,9 +536,12 @@ class ShrinkingHorizonMPC:
                 compile_s=0.0,
             )
         ]
-        for iterations in range(1, self.max_iterations + 1):
+        one_step = self.real_time and k > 0  # the real-time iteration
+        for iterations in range(1, 2 if one_step else self.max_iterations + 1):
             s_int, s_samp = self._soc_samples(x0[0], best)
             self._linearise(s_samp)
+            if self.loss_model == "quadratic":
+                self._set_quadratic(x0, k, best, live[self._s_int])
             self.sbar.value = live * s_int[:n]
             self.trust.value = trust
             try:
@@ -482,7 +567,7 @@ class ShrinkingHorizonMPC:
                         compile_s=compile_s,
                     )
                 )
-                if trust <= 10 * self.tol_soc:
+                if one_step or trust <= 10 * self.tol_soc:
                     break
                 trust *= 0.5  # a smaller step is an easier subproblem
                 continue

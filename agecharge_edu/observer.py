@@ -81,6 +81,7 @@ derives and tests all of it.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -88,6 +89,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf, dpotrs
 
 __all__ = ["KalmanFilter", "MissingMeasurementWarning", "OutputMap", "predict", "update"]
 
@@ -106,10 +108,21 @@ class OutputMap:
         ``g(x) -> (p,)``.
     jacobian : callable
         ``dg/dx (x) -> (p, n)``.
+    value_and_jacobian : callable, optional
+        ``x -> (g(x), dg/dx (x))`` in one call, the same numbers as ``value`` and
+        ``jacobian``; :meth:`KalmanFilter.update` uses it when given (an EKF step
+        needs both at two states), to evaluate ``g`` once per state.
     """
 
     value: Callable[[np.ndarray], np.ndarray]
     jacobian: Callable[[np.ndarray], np.ndarray]
+    value_and_jacobian: Callable[[np.ndarray], tuple] | None = None
+
+    def both(self, x):
+        """``(g(x), dg/dx (x))``, from ``value_and_jacobian`` when it is given."""
+        if self.value_and_jacobian is not None:
+            return self.value_and_jacobian(x)
+        return self.value(x), self.jacobian(x)
 
 
 def _sym(P):
@@ -268,6 +281,17 @@ class KalmanFilter:
         self.output_map = output_map
         self.n, self.m, self.p = n, m, p
         self._R_chol = cho_factor(self.R)
+        # constant for the life of the filter: computed once, as predict() would
+        self._eye = np.eye(n)
+        self._W2 = None
+        self._gamma_R = (1.0 if np.ndim(self.gamma) else self.gamma) * self.R
+        if np.ndim(self.gamma):
+            w = 1.0 / np.sqrt(self.gamma)
+            self._W2 = np.outer(w, w)  # per-state forgetting: P_prior * W2 (update())
+        self._SRinv = self._SRS = None
+        if S is not None:
+            self._SRinv = cho_solve(self._R_chol, S.T).T  # S R^-1
+            self._SRS = self._SRinv @ S.T
         self.reset(np.zeros(n), np.eye(n))
 
     def reset(self, x0, P0) -> None:
@@ -302,6 +326,13 @@ class KalmanFilter:
             return self.C
         return self.C + self.output_map.jacobian(x)
 
+    def _vector(self, value, size, name):
+        """``value`` as ``size`` floats, or None if it has another shape."""
+        if size == 1 and isinstance(value, (float, int, np.number)) and not isinstance(value, bool):
+            return np.array([float(value)])  # a plain number: without numpy's conversions
+        vec = np.atleast_1d(np.asarray(value, dtype=float))
+        return vec if vec.shape == (size,) else None
+
     def update(self, u_k, y_k) -> None:
         """Process the measurement ``y_k`` taken with input ``u_k``, then predict.
 
@@ -309,18 +340,27 @@ class KalmanFilter:
         prediction for step k+1). A NaN or inf in ``y_k`` skips the measurement
         update with a :class:`MissingMeasurementWarning`.
 
+        The step is :func:`update` followed by :func:`predict`, operation for
+        operation (the same numbers to the last bit), without their per-call work:
+        ``S R^-1``, ``S R^-1 S^T``, ``gamma R`` and the forgetting weights are
+        computed once, in the constructor, the Cholesky factor of ``Sigma_k`` comes
+        from LAPACK directly, the output map is evaluated once per state, and
+        operations that are exact no-ops (symmetrising a 1 x 1 ``Sigma_k``, dividing
+        by ``gamma = 1``) are left out.
+
         Parameters
         ----------
         u_k : array_like, (m,)
         y_k : array_like, (p,)
         """
-        u = np.atleast_1d(np.asarray(u_k, dtype=float))
-        y = np.atleast_1d(np.asarray(y_k, dtype=float))
-        if u.shape != (self.m,) or not np.all(np.isfinite(u)):
+        u = self._vector(u_k, self.m, "u_k")
+        if u is None or not all(map(math.isfinite, u.tolist())):
             raise ValueError(f"u_k must be {self.m} finite number(s), got {u_k!r}")
-        if y.shape != (self.p,):
-            raise ValueError(f"y_k must have {self.p} entries, got shape {y.shape}")
-        if not np.all(np.isfinite(y)):
+        y = self._vector(y_k, self.p, "y_k")
+        if y is None:
+            shape = np.shape(np.atleast_1d(np.asarray(y_k, dtype=float)))
+            raise ValueError(f"y_k must have {self.p} entries, got shape {shape}")
+        if not all(map(math.isfinite, y.tolist())):
             warnings.warn(
                 "measurement is NaN or inf: update skipped (prediction only)",
                 MissingMeasurementWarning,
@@ -333,21 +373,59 @@ class KalmanFilter:
                 self.x_post, self.P_post, self.A, self.B, u, self.Q
             )
             return
-        C_k = self._C_at(self.x_prior)
-        self.innovation = y - self.output(self.x_prior, u)
-        self.x_post, self.P_post, self.K, self.Sigma = update(
-            self.x_prior, self.P_prior, C_k, self.R, self.innovation, self.gamma
-        )
-        residual = y - self.output(self.x_post, u) if self.S is not None else None
-        self.x_prior, self.P_prior = predict(
-            self.x_post,
-            self.P_post,
-            self.A,
-            self.B,
-            u,
-            self.Q,
-            self.S,
-            self._R_chol,
-            self._C_at(self.x_post),
-            residual,
-        )
+        A, C, D, R = self.A, self.C, self.D, self.R
+        om = self.output_map
+        x, P = self.x_prior, self.P_prior
+        Du = D @ u
+        # measurement update: update(x, P, C_k, R, innovation, gamma)
+        if om is None:
+            C_k, y_hat = C, C @ x + Du
+        else:
+            g, J = om.both(x)
+            C_k, y_hat = C + J, C @ x + Du + g
+        self.innovation = innovation = y - y_hat
+        gamma, gamma_R = self.gamma, self._gamma_R
+        if self._W2 is not None:  # per-state forgetting: inflate, then gamma = 1
+            P = P * self._W2
+            P = P + P.T
+            P *= 0.5
+            gamma = 1.0
+        CP = C_k @ P
+        Sigma = CP @ C_k.T + gamma_R  # eq. (19)
+        if self.p > 1:  # (a 1 x 1 Sigma is symmetric)
+            Sigma = Sigma + Sigma.T
+            Sigma *= 0.5
+        chol, info = dpotrf(Sigma, lower=0, clean=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"Sigma_k is not positive definite (potrf info {info})")
+        LT, info = dpotrs(chol, CP, lower=0)
+        L = LT.T
+        x_post = x + L @ innovation
+        I_LC = self._eye - L @ C_k
+        P_post = I_LC @ P @ I_LC.T
+        if gamma != 1.0:
+            P_post /= gamma
+        P_post += L @ R @ L.T
+        P_post = P_post + P_post.T
+        P_post *= 0.5
+        self.x_post, self.P_post, self.K, self.Sigma = x_post, P_post, L, Sigma
+        # time update: predict(x_post, P_post, A, B, u, Q, S, R_chol, C_post, residual)
+        SRinv = self._SRinv
+        if SRinv is None:
+            x_prior = A @ x_post + self.B @ u
+            P_prior = A @ P_post @ A.T
+            P_prior += self.Q
+        else:
+            if om is None:
+                C_post, y_post = C, C @ x_post + Du
+            else:
+                g, J = om.both(x_post)
+                C_post, y_post = C + J, C @ x_post + Du + g
+            Abar = A - SRinv @ C_post
+            x_prior = A @ x_post + self.B @ u + SRinv @ (y - y_post)
+            P_prior = Abar @ P_post @ Abar.T
+            P_prior += self.Q
+            P_prior -= self._SRS
+        P_prior = P_prior + P_prior.T
+        P_prior *= 0.5
+        self.x_prior, self.P_prior = x_prior, P_prior

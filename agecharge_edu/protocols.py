@@ -10,7 +10,7 @@ current and the ``*_for_time`` helpers can solve for it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 from scipy.optimize import brentq
 
@@ -20,8 +20,10 @@ from .problem import InfeasibleProblemError
 
 __all__ = [
     "CCCV",
+    "COARSE_STEPS",
     "MSCC",
     "ProtocolCharge",
+    "TIME_TOLERANCE_S",
     "cccv_for_time",
     "mscc_for_time",
 ]
@@ -48,11 +50,16 @@ class ProtocolCharge:
         Time to reach the SOC target [s].
     q_loss_Ah : float
         Capacity lost to the side reaction during the charge [A h].
+    fine_runs, coarse_runs : int
+        The charges simulated to find this one, at ``dt`` and on coarser steps: 1
+        and 0 for a plain :meth:`CCCV.run`; the ``*_for_time`` searches count theirs.
     """
 
     protocol: object
     trajectory: PlantTrajectory
     charge_time_s: float
+    fine_runs: int = field(default=1, compare=False)
+    coarse_runs: int = field(default=0, compare=False)
 
     @property
     def q_loss_Ah(self) -> float:
@@ -189,89 +196,177 @@ class MSCC:
         return ProtocolCharge(self, traj, t)
 
 
+class _Search:
+    """The runs of one ``*_for_time`` search, each kept, and how many of each kind."""
+
+    def __init__(self, make, plant, t_final_s, soc0, t_max, dt):
+        self.make, self.plant, self.t_final_s = make, plant, t_final_s
+        self.soc0, self.t_max, self.dt = soc0, t_max, dt
+        self.runs = {}
+        self.fine_runs = self.coarse_runs = 0
+
+    def run(self, current, step=None):
+        step = self.dt if step is None else step
+        key = (current, step)
+        if key not in self.runs:
+            if step == self.dt:
+                self.fine_runs += 1
+            else:
+                self.coarse_runs += 1
+            self.runs[key] = self.make(current).run(self.plant, self.soc0, step, self.t_max)
+        return self.runs[key]
+
+    def gap(self, current, step=None):
+        return self.run(current, step).charge_time_s - self.t_final_s
+
+    def predicted_gap(self, current):
+        """The fine run's gap, extrapolated from runs on 20 and 10 steps (Richardson).
+
+        The charge time's error is first order in the step, ``t(h) = t(0) + a h``, so
+        ``t(dt) = t(h2) - (t(h1) - t(h2)) (h2 - dt) / (h1 - h2)``.
+        """
+        h1, h2 = COARSE_STEPS[0] * self.dt, COARSE_STEPS[1] * self.dt
+        g1, g2 = self.gap(current, h1), self.gap(current, h2)
+        return g2 - (g1 - g2) * (h2 - self.dt) / (h1 - h2)
+
+    def result(self, current):
+        charge = self.run(current)
+        return replace(charge, fine_runs=self.fine_runs, coarse_runs=self.coarse_runs)
+
+
+#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``: the search
+#: runs on the first, and the pair extrapolates the fine run's charge time.
+COARSE_STEPS = (20.0, 10.0)
+#: A ``*_for_time`` charge lasts ``t_final_s`` within this [s].
+TIME_TOLERANCE_S = 1.0
+
+
+def _coarse_root(search, i_low, i_high, g_low):
+    """Secant in ``x = 1 / I`` on the coarsest runs, safeguarded by bisection.
+
+    ``g_low`` (> 0) is the coarse gap at ``i_low``. Returns the last current and the
+    slope ``d gap / dx`` of the last secant (None if unknown), or None when even
+    ``i_high`` is too slow on coarse runs.
+    """
+    h = COARSE_STEPS[0] * search.dt
+    x_slow, x_min = 1.0 / i_low, 1.0 / i_high  # the gap grows with x
+    x_fast = None  # the largest x known to be fast enough
+    # t ~ 1/I: the first step scales the current by the charge-time ratio
+    x = min(max(x_slow * search.t_final_s / (search.t_final_s + g_low), x_min), x_slow)
+    points = [(x_slow, g_low)]
+    for _ in range(12):
+        g = search.gap(1.0 / x, h)
+        points.append((x, g))
+        if abs(g) <= 2.0 * TIME_TOLERANCE_S:  # the fine run's shift corrects the rest
+            break
+        if g > 0:
+            x_slow = x
+            if x <= x_min:
+                return None  # i_high, and still too slow
+        else:
+            x_fast = x
+        (x1, g1), (x2, g2) = points[-2], points[-1]
+        x_new = x2 - g2 * (x2 - x1) / (g2 - g1) if g2 != g1 else None
+        end = x_min if x_fast is None else x_fast
+        if x_new is None or not end < x_new < x_slow:  # outside the bracket
+            x_new = end if x_fast is None else 0.5 * (end + x_slow)
+        if abs(x_new - x) < 1e-5 * x * x:  # a step of less than 10 uA
+            break
+        x = x_new
+    (x1, g1), (x2, g2) = points[-2], points[-1]
+    slope = (g2 - g1) / (x2 - x1) if x2 != x1 else None
+    return 1.0 / x, slope
+
+
 def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
     """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
 
-    The search runs on a coarse time step (10 dt, about 10 times cheaper) and
-    corrects it with full-resolution runs: the coarse root, then the coarse root of
-    the target shifted by the fine run's error, then secant steps on fine runs.
-    Usually two or three fine charges suffice; a bracketed search on fine runs is
-    the fallback.
+    The search runs on coarse steps (:data:`COARSE_STEPS`): a secant in ``1 / I`` on
+    20-dt runs from the capacity's current, then the fine run's gap at that root is
+    extrapolated from a 10-dt run (Richardson) and the current shifted by it along
+    the secant's slope. One fine (dt) run at that current usually lands within
+    :data:`TIME_TOLERANCE_S`; if it does not, Newton and secant steps on fine runs
+    correct it, and a bracketed search on fine runs is the last fallback.
     """
     if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
         raise ValueError(f"t_final_s must be a positive number of seconds, got {t_final_s!r}")
     _check_window(soc0, soc_target)
-    t_max = 4.0 * t_final_s + 3600.0
-    fine, coarse = {}, {}
+    tol = TIME_TOLERANCE_S
+    search = _Search(make, plant, t_final_s, soc0, 4.0 * t_final_s + 3600.0, dt)
+    gap = search.gap
 
-    def run(current, step, store):
-        if current not in store:
-            store[current] = make(current).run(plant, soc0, step, t_max)
-        return store[current]
+    def infeasible():
+        return InfeasibleProblemError(
+            f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
+            f"from SOC {soc0} to {soc_target} can reach: the minimum is "
+            f"{search.run(i_max).charge_time_s / 60:.1f} min (at the largest current "
+            f"searched, i_max = {i_max:.3g} A)"
+        )
 
-    def gap(current):
-        return run(current, dt, fine).charge_time_s - t_final_s
-
-    def coarse_gap(current, target):
-        return run(current, 10.0 * dt, coarse).charge_time_s - target
-
-    # A pure CC charge at this current would take exactly t_final_s; CV only adds.
+    # A pure CC charge at this current would take exactly t_final_s; CV only adds:
+    # i_low is the fastest a charge with a CV phase can be, within 1 s the answer.
     i_low = min(plant.capacity_Ah * (soc_target - soc0) * 3600.0 / t_final_s, i_max)
-
-    def too_slow(current):  # bracket on coarse runs, confirmed on a fine one
-        try:
-            if coarse_gap(current, t_final_s) <= 0:
-                return False
-        except PlantError:
-            pass
-        return gap(current) > 0
-
-    # i_low is the fastest a charge with a CV phase can be: within 1 s, it is the
-    # answer. The fine run is worth it only when the coarse one is close.
+    fine = []  # (current, gap) of the fine runs
     try:
-        near = coarse_gap(i_low, t_final_s) <= 10.0 * dt
+        g_low = gap(i_low, COARSE_STEPS[0] * dt)
+        if g_low <= 20.0 * dt and search.predicted_gap(i_low) <= 1.5 * tol:
+            fine.append((i_low, gap(i_low)))
+            if fine[-1][1] <= tol:
+                return search.result(i_low)
+        if i_low >= i_max:
+            raise infeasible()
+        root = _coarse_root(search, i_low, i_max, g_low)
+        if root is None:  # too slow at i_max on coarse runs: the fine run decides
+            fine.append((i_max, gap(i_max)))
+            if fine[-1][1] > 0:
+                raise infeasible()
+            if fine[-1][1] >= -tol:
+                return search.result(i_max)
+            slope = None
+            current = i_max
+        else:
+            current, slope = root
+            predicted = search.predicted_gap(current)
+            if slope:  # move along the coarse slope by the fine run's predicted gap
+                x = 1.0 / current - predicted / slope
+                current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
+            fine.append((current, gap(current)))
+            if abs(fine[-1][1]) <= tol:
+                return search.result(current)
     except PlantError:
-        near = True
-    if near and gap(i_low) <= 1.0:
-        return fine[i_low]
-    i_high = min(2.0 * i_low, i_max)
-    if i_high <= i_low or too_slow(i_high):
-        if i_high < i_max:
-            i_low, i_high = i_high, i_max
-        if i_high <= i_low or too_slow(i_high):
-            raise InfeasibleProblemError(
-                f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
-                f"from SOC {soc0} to {soc_target} can reach: the minimum is "
-                f"{run(i_high, dt, fine).charge_time_s / 60:.1f} min (at the largest current "
-                f"searched, i_max = {i_max:.3g} A)"
-            )
-    # the charge time changes by ~1e3 s per ampere: 1e-4 A is well inside 1 s
-    target, points = t_final_s, []
-    try:
-        for _ in range(2):  # coarse root, then shifted by the fine run's error
-            lo, hi = i_low, i_high
-            if coarse_gap(lo, target) <= 0 or coarse_gap(hi, target) >= 0:
-                break
-            current = brentq(coarse_gap, lo, hi, args=(target,), xtol=1e-4, rtol=1e-9)
-            points.append((current, gap(current)))
-            if abs(points[-1][1]) <= 1.0:
-                return fine[current]
-            target -= points[-1][1]
-        for _ in range(4):  # secant steps on fine runs
-            if len(points) < 2 or points[-1][1] == points[-2][1]:
-                break
-            (i1, g1), (i2, g2) = points[-2], points[-1]
-            current = min(max(i2 - g2 * (i2 - i1) / (g2 - g1), i_low), i_high)
-            points.append((current, gap(current)))
-            if abs(points[-1][1]) <= 1.0:
-                return fine[current]
-    except PlantError:
-        pass  # a coarse step failed: fall back to the fine search
-    current = brentq(gap, i_low, i_high, xtol=1e-4, rtol=1e-9, maxiter=60)
-    best = fine.get(current) or make(current).run(plant, soc0, dt, t_max)
-    if abs(best.charge_time_s - t_final_s) > 1.0:  # a switching step can jump
-        best = min(fine.values(), key=lambda r: abs(r.charge_time_s - t_final_s))
-    return best
+        slope = None  # a coarse step failed: correct on fine runs only
+    # corrections on fine runs: a Newton step on the coarse slope, then secant steps
+    for _ in range(4):
+        if fine and slope and (len(fine) < 2 or fine[-1][1] == fine[-2][1]):
+            x = 1.0 / fine[-1][0] - fine[-1][1] / slope
+        elif len(fine) >= 2 and fine[-1][1] != fine[-2][1]:
+            (i1, g1), (i2, g2) = fine[-2], fine[-1]
+            x1, x2 = 1.0 / i1, 1.0 / i2
+            x = x2 - g2 * (x2 - x1) / (g2 - g1)
+        else:
+            break
+        current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
+        if any(current == c for c, _ in fine):
+            break
+        fine.append((current, gap(current)))
+        if abs(fine[-1][1]) <= tol:
+            return search.result(current)
+    # the fallback: a bracketed search on fine runs
+    above = [c for c, g in fine if g > 0] or [i_low]
+    below = [c for c, g in fine if g < 0]
+    if not below:
+        if gap(i_max) > 0:
+            raise infeasible()
+        below = [i_max]
+    lo, hi = max(above), min(below)
+    if gap(lo) <= 0:
+        lo = i_low
+    current = brentq(gap, lo, hi, xtol=1e-4, rtol=1e-9, maxiter=60)
+    best = search.run(current)
+    if abs(best.charge_time_s - t_final_s) > tol:  # a switching step can jump
+        fines = [c for c, step in search.runs if step == dt]
+        current = min(fines, key=lambda c: abs(search.run(c).charge_time_s - t_final_s))
+    return search.result(current)
 
 
 def cccv_for_time(

@@ -14,8 +14,12 @@ The solver (:func:`newton`) is a chord iteration: it reuses the LU factors of th
 last step's Jacobian, refreshing them (full Newton) when the contraction is slower
 than 0.3 per iteration, with a backtracking line search that keeps the unknowns
 in the physical range. A step that continues the previous step's input starts
-from a linear extrapolation of the last two states. Factors and extrapolation
-rates travel with the state as its :class:`WarmStart`, so the same sequence of
+from an extrapolation of the last states: the quadratic through the last three
+when they all held that input, else the line through the last two. Its residual
+is the model's :class:`~agecharge_edu.kernel.StepKernel` (``model.kernel``), the
+same numbers as :meth:`~agecharge_edu.dfn.DFNEquations.residual` in fewer array
+operations, and so are the step's reactions (:func:`finish_step`). Factors and
+extrapolation rates travel with the state as its :class:`WarmStart`, so the same sequence of
 states gives bit-identical results, and results depend on them only to the Newton
 tolerance. A step that fails is retried as two half steps (four levels deep)
 before it raises :class:`~agecharge_edu.plant.PlantError`.
@@ -23,10 +27,10 @@ before it raises :class:`~agecharge_edu.plant.PlantError`.
 :class:`SteppedPlant` gives the plant its public ``step``, ``step_voltage`` and
 ``simulate`` (``DFN.linearize`` is the plant's own, through
 :mod:`agecharge_edu.sensitivity`, which sits above this module). The model is used through its public interface
-only: ``cell``, ``newton_size``, ``newton_scale``, ``newton_tol``,
-``step_context``, ``residual``, ``jacobian``, ``terminal_voltage``, ``unknowns``,
-``reactions``, ``update_particles``, ``capacity_loss_Ah``, ``soc_of``,
-``outputs``, ``initial_state`` and ``rest_outputs``.
+only: ``cell``, ``kernel``, ``newton_size``, ``newton_scale``, ``newton_tol``,
+``step_context``, ``jacobian``, ``terminal_voltage``, ``unknowns``,
+``update_particles``, ``capacity_loss_Ah``, ``soc_of``, ``outputs``,
+``initial_state`` and ``rest_outputs``.
 """
 
 from __future__ import annotations
@@ -77,6 +81,11 @@ class StepContext:
         The start shells' share ``c @ p`` of each node's surface concentration.
     qn, qp : float
         The intercalation current's share ``q`` (:class:`agecharge_edu.dfn.ParticleStep`).
+    surface_old : ndarray
+        ``sn_old`` and ``sp_old`` in one array (negative nodes first; those two
+        are views of it), for the fused residual (:mod:`agecharge_edu.kernel`).
+    surface_gain : ndarray
+        ``qn`` at each negative node and ``qp`` at each positive node.
     """
 
     dt: float
@@ -86,6 +95,8 @@ class StepContext:
     sp_old: np.ndarray
     qn: float
     qp: float
+    surface_old: np.ndarray
+    surface_gain: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,11 +116,19 @@ class WarmStart:
     rates : tuple or None
         ``(dz/dt, dI/dt)`` over the step, the predictor of a next step that holds
         the same input (None after a change of input).
+    curvature : tuple or None
+        ``(d2z/dt2, d2I/dt2) / 2`` from this step's and the last step's rates
+        (second divided differences), when both held this input: with it the
+        predictor is the quadratic through the last three states.
+    dt : float
+        The step's length [s].
     """
 
     factors: tuple
     hold: tuple
     rates: tuple | None = None
+    curvature: tuple | None = None
+    dt: float = 0.0
 
 
 def factor(J):
@@ -155,8 +174,8 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
         Terminal voltage to hold [V]; None in current control.
     lu : tuple or None
         LU factors to start the chord iteration with (None: factor at ``z``).
-    z_fallback : ndarray, optional
-        Guess to use instead when ``z`` is outside the physical range.
+    z_fallback : sequence of ndarray, optional
+        Guesses to try in turn when ``z`` is outside the physical range.
 
     Returns
     -------
@@ -168,11 +187,14 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     nz, tol = model.newton_size, model.newton_tol
     scale = model.newton_scale if not voltage_mode else np.append(model.newton_scale, 1.0)
 
+    fused = model.kernel.residual  # = model.residual, in fewer array operations
+
     def residual(zz):
-        ic = zz[-1] if voltage_mode else i_cell
-        r = model.residual(zz[:nz] if voltage_mode else zz, ctx, ic)
-        if voltage_mode:
-            r = np.append(r, model.terminal_voltage(zz, ic) - target_v)
+        if not voltage_mode:
+            return fused(zz, ctx, i_cell)
+        ic = zz[-1]
+        r = fused(zz, ctx, ic, np.empty(nz + 1))
+        r[-1] = model.terminal_voltage(zz, ic) - target_v
         return r
 
     def refactor(zz):
@@ -186,16 +208,18 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
             if lu is None:
                 return None, "the Newton Jacobian is singular"
         r = residual(z)
-        if not np.all(np.isfinite(r)) and z_fallback is not None:
-            z = z_fallback
+        for guess in () if z_fallback is None else z_fallback:
+            if np.isfinite(r).all():
+                break
+            z = guess
             r = residual(z)
-        if not np.all(np.isfinite(r)):
+        if not np.isfinite(r).all():
             return None, "the initial guess is outside the physical range"
         err_prev, refreshed = np.inf, False
         for iteration in range(40):
             dz = dgetrs(lu[0], lu[1], -r)[0]  # = lu_solve, without its checks
             lam = 1.0
-            err = float(np.max(np.abs(dz) / scale))
+            err = float((np.abs(dz) / scale).max())
             if err < 1e-6 and _error_left(err, err_prev) < tol:
                 # converged: a correction this small keeps z physical, so the
                 # residual at the new point (the line search's test) is not needed
@@ -203,9 +227,9 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
                 z_new, r_new = z + dz, None
             else:
                 while True:
-                    z_new = z + lam * dz
+                    z_new = z + dz if lam == 1.0 else z + lam * dz
                     r_new = residual(z_new)
-                    if np.all(np.isfinite(r_new)) or lam < 1e-6:
+                    if np.isfinite(r_new).all() or lam < 1e-6:
                         break
                     lam *= 0.5
                 if lam < 1e-6:
@@ -216,7 +240,8 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
                         return None, "the Newton Jacobian is singular"
                     err_prev, refreshed = np.inf, True
                     continue
-            err = float(np.max(np.abs(lam * dz) / scale))
+            if lam != 1.0:
+                err = float((np.abs(lam * dz) / scale).max())
             z, r = z_new, r_new
             if _error_left(err, err_prev) < tol:  # converged
                 if iteration >= 3 and not refreshed:
@@ -262,24 +287,35 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
     PlantError
         A particle, surface or electrolyte concentration left its range.
     """
-    neg, pos = model.cell.negative, model.cell.positive
-    u = model.unknowns(z)
-    rx = model.reactions(u, ctx)
-    c_n, c_p = model.update_particles(state, ctx.dt, rx.i1, u.i_p)
-    for label, ok in (
-        ("negative particle concentration", np.all((c_n > 0) & (c_n < neg.c_max_mol_m3))),
-        ("negative surface stoichiometry", np.all((rx.css_n > 0) & (rx.css_n < neg.c_max_mol_m3))),
-        ("positive particle concentration", np.all((c_p > 0) & (c_p < pos.c_max_mol_m3))),
-        ("positive surface stoichiometry", np.all((rx.css_p > 0) & (rx.css_p < pos.c_max_mol_m3))),
-        ("electrolyte concentration", np.all(u.ce > 0)),
-    ):
-        if not ok:
-            raise PlantError(
-                f"the {label} left its physical range during a step of {current:+.4g} A",
-                state.time_s,
-                label,
-            )
-    q_loss = state.q_loss_Ah + model.capacity_loss_Ah(rx.i2, ctx.dt)  # eq. (7)
+    kernel = model.kernel  # the reactions of model.reactions, both electrodes in one array
+    nn, c_max = kernel.n_negative, kernel.c_max
+    _, i2, i1, css = kernel.reactions(z, ctx)
+    c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
+    ce = z[: kernel.n_electrolyte]
+    # one test of every range (NaN fails it too); the failing quantity only on failure
+    inside = (
+        min(c_n.min(), c_p.min(), css.min(), ce.min()) > 0
+        and c_n.max() < c_max[0]
+        and c_p.max() < c_max[-1]
+        and (css - c_max).max() < 0
+    )
+    if not inside:
+        neg, pos = model.cell.negative, model.cell.positive
+        css_n, css_p = css[:nn], css[nn:]
+        for label, ok in (
+            ("negative particle concentration", np.all((c_n > 0) & (c_n < neg.c_max_mol_m3))),
+            ("negative surface stoichiometry", np.all((css_n > 0) & (css_n < neg.c_max_mol_m3))),
+            ("positive particle concentration", np.all((c_p > 0) & (c_p < pos.c_max_mol_m3))),
+            ("positive surface stoichiometry", np.all((css_p > 0) & (css_p < pos.c_max_mol_m3))),
+            ("electrolyte concentration", np.all(ce > 0)),
+        ):
+            if not ok:
+                raise PlantError(
+                    f"the {label} left its physical range during a step of {current:+.4g} A",
+                    state.time_s,
+                    label,
+                )
+    q_loss = state.q_loss_Ah + model.capacity_loss_Ah(i2, ctx.dt)  # eq. (7)
     new = PlantState(
         state.time_s + ctx.dt,
         float(current),
@@ -290,7 +326,7 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
         model.soc_of(c_n),
         warm,
     )
-    return new, model.outputs(new, z, rx.css_n, rx.css_p)
+    return new, model.outputs(new, z, css[:nn], css[nn:])
 
 
 def limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
@@ -367,11 +403,24 @@ def advance(
     z0, i0 = state.z, state.current_A
     fallback = None
     if warm is not None and warm.hold == hold and warm.rates is not None:
-        fallback = z0 if voltage is None else np.append(z0, -i0 / area)
-        # Same input as the last step: extrapolate linearly (a predictor that
-        # usually leaves one or two chord iterations to do).
-        z0 = z0 + dt * warm.rates[0]
-        i0 = i0 + dt * warm.rates[1]
+        # Same input as the last step: extrapolate, through the last three states
+        # when they held it too (a predictor that usually leaves one chord
+        # iteration to do), else the last two. Where the extrapolation leaves the
+        # physical range (a surface concentration at saturation), the line, then
+        # the last state itself, are the guesses.
+        def guess(z, current):
+            return z if voltage is None else np.append(z, -current / area)
+
+        rate_z, rate_i = warm.rates
+        linear = (z0 + dt * rate_z, i0 + dt * rate_i)
+        fallback = (guess(z0, i0),)
+        if warm.curvature is not None:
+            ahead = dt + warm.dt
+            rate_z = rate_z + ahead * warm.curvature[0]
+            rate_i = rate_i + ahead * warm.curvature[1]
+            fallback = (guess(*linear), *fallback)
+        z0 = z0 + dt * rate_z
+        i0 = i0 + dt * rate_i
     kind = (dt, voltage is not None)
     lu = None
     if warm is not None and warm.factors is not None and warm.factors[0] == kind:
@@ -392,10 +441,14 @@ def advance(
         current = -float(z[-1]) * area
     # rates across a change of input are jumps, not trends: keep them only when
     # this step continued the previous one's input
-    rates = None
+    rates = curvature = None
     if warm is not None and warm.hold == hold:
         rates = ((z[: model.newton_size] - state.z) / dt, (current - state.current_A) / dt)
-    return finish_step(model, state, z, ctx, current, WarmStart((kind, info), hold, rates))
+        if warm.rates is not None:  # second divided differences of the last three states
+            span = dt + warm.dt
+            curvature = ((rates[0] - warm.rates[0]) / span, (rates[1] - warm.rates[1]) / span)
+    warm_next = WarmStart((kind, info), hold, rates, curvature, dt)
+    return finish_step(model, state, z, ctx, current, warm_next)
 
 
 def check_dt(dt) -> float:

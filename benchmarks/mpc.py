@@ -1,10 +1,11 @@
 """Speed of the shrinking-horizon MPC (goals: median plan <= 100 ms, 67-min closed loop <= 20 s).
 
-    python benchmarks/mpc.py [--repeats 3] [--gamma 0.999] [--every 10]
+    python benchmarks/mpc.py [--repeats 3] [--gamma 0.999] [--every 10] [--real-time]
 
 1. ``--repeats`` closed-loop 67-min charges of the DFN (EKF + MPC, 100 plans each):
    the median wall time of a charge and the median time of one plan (full SCP,
-   warm-started from the previous plan, as in the loop).
+   warm-started from the previous plan, as in the loop; with ``--real-time`` the
+   planner's real-time iteration, ``benchmarks/rti.py`` compares the two).
 2. Side by side on the same OCPs: every ``--every``-th plan of the last charge is
    solved again by the SCP and by CasADi + IPOPT (exact Hessian), both from the
    same warm start (the previous plan, shifted: primal only for IPOPT). IPOPT's
@@ -45,6 +46,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--gamma", type=float, default=0.999)
     parser.add_argument("--every", type=int, default=10)
+    parser.add_argument("--real-time", action="store_true", help="the RTI planner")
     args = parser.parse_args()
     plant = DFN()
     surrogate = identify(plant)
@@ -52,7 +54,7 @@ def main():
 
     walls, plan_medians = [], []
     for _ in range(args.repeats):
-        mpc = RecordingMPC(surrogate, problem)
+        mpc = RecordingMPC(surrogate, problem, real_time=args.real_time)
         start = time.perf_counter()
         result = closed_loop(plant, mpc, gamma=args.gamma)
         walls.append(time.perf_counter() - start)

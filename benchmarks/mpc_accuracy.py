@@ -4,9 +4,11 @@
 
 1. The two settings of ``tests/test_mpc.py`` (67 min, no cap; 90 min, 1C cap), plus
    60 and 140 min: SCP cost against CasADi + IPOPT on the same sampled OCP, and
-   the largest constraint violation of each (``ocp_reference.evaluate``).
-2. Clarabel's default tolerances (1e-8) against the MPC's looser ones, on the
-   67-min plan from rest: cost change and median warm re-plan time.
+   the largest constraint violation of each (``ocp_reference.evaluate``), with the
+   exact exponential loss (``loss_model="exp"``) and its quadratic model (``"quadratic"``).
+2. Clarabel's default tolerances (1e-8) against the MPC's looser ones (and those
+   with the static regularisation 1e-7 the MPC used before), on the 67-min plan
+   from rest: cost change and median warm re-plan time.
 3. The largest curvature of ``h(s)`` per output on SOC [0.15, 0.95] (the MPC's
    linearisation error bound), and the blocked ``lsim`` against a step loop for
    the surrogate's 4020-step prediction.
@@ -38,21 +40,24 @@ def main():
     print("SCP against IPOPT on the same sampled OCP (cost gap relative, max violation):")
     for minutes, cap in ((67, None), (90, one_c), (60, None), (140, None)):
         problem = ChargingProblem(minutes * 60.0, i_max_A=cap)
-        plan = ShrinkingHorizonMPC(surrogate, problem).plan(x0)
         ref = IpoptOCP(surrogate, problem).solve()
-        ours, theirs = (evaluate(surrogate, problem, c) for c in (plan.currents, ref.currents))
+        theirs = evaluate(surrogate, problem, ref.currents)
         label = f"{minutes} min" + ("" if cap is None else ", 1C cap")
-        print(
-            f"  {label:16s} gap {ours['cost_Ah'] / theirs['cost_Ah'] - 1:+.1e}   "
-            f"violation SCP {max(ours['violation'].values()):.1e}, "
-            f"IPOPT {max(theirs['violation'].values()):.1e} ({ref.status})"
-        )
+        for model in ("exp", "quadratic"):
+            plan = ShrinkingHorizonMPC(surrogate, problem, loss_model=model).plan(x0)
+            ours = evaluate(surrogate, problem, plan.currents)
+            print(
+                f"  {label:16s} {model:9s} gap {ours['cost_Ah'] / theirs['cost_Ah'] - 1:+.1e}   "
+                f"violation SCP {max(ours['violation'].values()):.1e}, "
+                f"IPOPT {max(theirs['violation'].values()):.1e} ({ref.status})"
+            )
 
     problem = ChargingProblem(67 * 60.0)
     print(f"Clarabel tolerances on the 67-min plan (median of {args.repeats} warm re-plans):")
     costs = {}
     for name, opts in (
-        ("defaults (1e-8)", {"static_regularization_constant": 1e-7}),
+        ("defaults (1e-8)", {}),
+        ("MPC's, reg 1e-7", dict(CLARABEL_OPTIONS, static_regularization_constant=1e-7)),
         ("MPC's", dict(CLARABEL_OPTIONS)),
     ):
         mpc = ShrinkingHorizonMPC(surrogate, problem, solver_options=opts)
@@ -63,8 +68,9 @@ def main():
         print(
             f"  {name:16s} cost {costs[name]:.9e} Ah, re-plan {1e3 * statistics.median(times):6.1f} ms"
         )
-    a, b = costs.values()
-    print(f"  cost change {b / a - 1:+.1e} (relative)")
+    a, b, c = costs.values()
+    print(f"  cost change of the MPC's against the defaults {c / a - 1:+.1e} (relative)")
+    print(f"  ... against the MPC's former static regularisation 1e-7 {c / b - 1:+.1e}")
 
     soc = np.linspace(0.15, 0.95, 4001)
     curvature = np.max(np.abs(surrogate.dh(soc, order=2)), axis=0)

@@ -7,17 +7,22 @@ error after the first minute and the voltage RMSE. Part 2 closes the loop with e
 design at 67 and 100 min and prints what the DFN received: its final SOC, its loss
 and its worst violation of the bounds.
 
-    python benchmarks/observers.py [--no-loops]
+    python benchmarks/observers.py [--no-loops] [--step-time]
+
+``--step-time`` prints only the median wall time of one ``SurrogateEKF.update`` per
+design (gamma 0.999, the 67-min CC-CV's current and voltage, 5 passes).
 """
 
 import argparse
+import statistics
+import time
 
 import numpy as np
 import pandas as pd
 
 from agecharge_edu.charging import charge, closed_loop
 from agecharge_edu.dfn import DFN
-from agecharge_edu.estimation import OBSERVER_DESIGNS, estimate
+from agecharge_edu.estimation import OBSERVER_DESIGNS, SurrogateEKF, estimate
 from agecharge_edu.problem import ChargingProblem
 from agecharge_edu.protocols import cccv_for_time
 from agecharge_edu.surrogate import identify, validation_profile
@@ -51,6 +56,22 @@ def estimation(plant, surrogate):
     table = pd.DataFrame(rows).set_index(["charge", "start", "design", "gamma"])
     print("1. SOC estimation on the DFN (error = estimate - truth)")
     print(table.round(4).to_string())
+
+
+def step_time(plant, surrogate, passes=5):
+    """The median wall time of one ``SurrogateEKF.update`` per design [ms]."""
+    traj = cccv_for_time(plant, 67 * 60.0).trajectory
+    print(f"SurrogateEKF.update, {len(traj.time) - 1} steps, median of {passes} passes:")
+    for design in OBSERVER_DESIGNS:
+        per_step = []
+        for _ in range(passes):
+            ekf = SurrogateEKF(surrogate, design, gamma=0.999, soc0=0.25)
+            ekf.start(traj.voltage[0])
+            start = time.perf_counter()
+            for current, voltage in zip(traj.current[1:], traj.voltage[1:], strict=True):
+                ekf.update(current, voltage)
+            per_step.append((time.perf_counter() - start) / (len(traj.time) - 1))
+        print(f"  {design:16s} {1e3 * statistics.median(per_step):.4f} ms")
 
 
 def loops(plant, surrogate):
@@ -130,9 +151,13 @@ def mpc_use(plant, surrogate):
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-loops", action="store_true", help="part 1 only")
+    ap.add_argument("--step-time", action="store_true", help="the update's wall time only")
     args = ap.parse_args()
     plant = DFN()
     surrogate = identify(plant)
+    if args.step_time:
+        step_time(plant, surrogate)
+        raise SystemExit
     estimation(plant, surrogate)
     if not args.no_loops:
         loops(plant, surrogate)

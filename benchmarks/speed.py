@@ -9,11 +9,13 @@ Chen2020 cell with the same side reaction, measured in the same run:
   reduced default mesh and at PyBaMM's mesh (goals 0.06x and 0.05x);
 * **closed loop**: a 67-min closed loop (gamma 0.999, 100 intervals: 4,020 plant and
   EKF steps, 100 plans) against PyBaMM taking 1,800 one-second steps of a 1C charge
-  (goal 0.7x);
+  (goal 0.7x), with the exact planner (the default) and with its faster option, the
+  QP model of the loss (``planner_options={"loss_model": "quadratic"}``);
 * **explorer**: one ``Explorer.update`` per strategy at its default setting, computed
   (no cache hit; goal 1 s each, CC-CV's search included);
-* with ``--profile``: where one closed loop's time goes (``cProfile``): the plans,
-  the plant steps and the observer updates, as shares of the charge;
+* with ``--profile``: where one closed loop's time goes (``cProfile``): the plans
+  (and, of them, Clarabel's own solves), the plant steps and the observer updates,
+  as shares of the charge;
 * with ``--reproduce``: ``agecharge-edu reproduce --quick`` from an empty cache, in a
   subprocess (goal 15x the closed-loop reference, one run);
 * with ``--full``: the full ``agecharge-edu reproduce`` from an empty cache (goal
@@ -81,13 +83,27 @@ def closed_loop(repeats: int, reference: float) -> None:
     cached_error_range(surrogate)  # the planner's back-off: validated (or read) outside it
     problem = ChargingProblem.from_minutes(67)
 
-    def one():
+    def one(planner_options=None):
         start = time.perf_counter()
-        charge("closed-loop", plant, problem, surrogate=surrogate, gamma=0.999)
+        charge(
+            "closed-loop",
+            plant,
+            problem,
+            surrogate=surrogate,
+            gamma=0.999,
+            planner_options=planner_options,
+        )
         return time.perf_counter() - start
 
     print("closed loop: 67 min, gamma 0.999, 100 intervals")
     _row("one charge (4,020 steps, 100 plans)", _median(one, repeats), reference, 0.7)
+    quadratic = {"loss_model": "quadratic"}  # the faster, approximate planner option
+    _row(
+        "  the same, planner_options=QP loss model",
+        _median(lambda: one(quadratic), repeats),
+        reference,
+        0.7,
+    )
 
 
 def profile() -> None:
@@ -122,6 +138,7 @@ def profile() -> None:
         ("plans (ShrinkingHorizonMPC.plan)", "agecharge_edu/mpc.py", "plan"),
         ("plant steps (DFN.step)", "agecharge_edu/stepping.py", "step"),
         ("observer updates (SurrogateEKF.update)", "agecharge_edu/estimation.py", "update"),
+        ("  of the plans: Clarabel's solves", "conic_solvers/clarabel_conif.py", "solve_via_data"),
     ):
         print(f"  {label:46s} {100 * cumulative(module, function) / total:5.1f} %")
     plans = result.plan_times_s

@@ -215,3 +215,32 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     monkeypatch.setattr(validation, "_ERROR_RANGES", {})
     monkeypatch.setattr(validation, "validate", lambda s, p: fresh)
     assert validation.cached_error_range(surrogate) == first  # damaged: recomputed
+
+
+def test_planner_options_reach_the_planner_and_are_checked(plant, surrogate):
+    problem = ChargingProblem(30 * 60.0, n_intervals=10)
+    one = charge(
+        "offline-surrogate",
+        plant,
+        problem,
+        surrogate=surrogate,
+        planner_options={"max_iterations": 1},
+    )
+    assert one.first_plan.iterations == 1  # the setting reached the planner
+    default = charge("offline-surrogate", plant, problem, surrogate=surrogate)
+    assert default.first_plan.iterations > 1
+    quadratic = charge(
+        "offline-surrogate",
+        plant,
+        problem,
+        surrogate=surrogate,
+        planner_options={"loss_model": "quadratic"},
+    )
+    # the QP model of the loss converges to the exact model's plan
+    assert quadratic.q_loss_Ah == pytest.approx(default.q_loss_Ah, rel=1e-3)
+    with pytest.raises(ValueError, match=r"planner_options: \['backoff'\] is not a planner"):
+        charge("closed-loop", plant, problem, surrogate=surrogate, planner_options={"backoff": {}})
+    with pytest.raises(ValueError, match="planner_options must be a dict"):
+        charge("offline-surrogate", plant, problem, surrogate=surrogate, planner_options="fast")
+    with pytest.raises(ValueError, match=r"'cccv' does not take \['planner_options'\]"):
+        charge("cccv", plant, problem, planner_options={})

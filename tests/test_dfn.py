@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from agecharge_edu.cells import SideReaction, chen2020
 from agecharge_edu.dfn import DFN
-from agecharge_edu.mesh import Mesh
+from agecharge_edu.mesh import PYBAMM_MESH, Mesh
 from agecharge_edu.plant import OUTPUT_NAMES, PlantError
 from agecharge_edu.studies import dynamic_profile
 
@@ -324,17 +324,154 @@ def test_cell_and_mesh_types_are_checked():
         dataclasses.replace(chen2020(), v_max_V=1.0)
 
 
-def test_a_converged_step_needs_under_three_residual_evaluations(monkeypatch):
-    """The chord iteration with its predictor: a 1C charge converges in about two
-    corrections per step, and the last (tiny) one needs no residual evaluation."""
+def test_a_converged_step_needs_about_two_residual_evaluations(monkeypatch):
+    """The chord iteration with its quadratic predictor: a 1C charge converges in about
+    two corrections per step, and the last (tiny) one needs no residual evaluation."""
     plant = DFN()
     calls = [0]
-    residual = plant.residual
+    residual = plant.kernel.residual  # the stepping's (fused) residual
 
     def counted(*args, **kwargs):
         calls[0] += 1
         return residual(*args, **kwargs)
 
-    monkeypatch.setattr(plant, "residual", counted)
+    monkeypatch.setattr(plant.kernel, "residual", counted)
     plant.simulate(np.full(600, 5.0))
-    assert calls[0] / 600 < 3.0
+    assert 2.0 <= calls[0] / 600 < 2.6  # 2.8 with the linear predictor
+
+
+# --- the fused residual (agecharge_edu.kernel) against the readable reference -------
+
+
+def _states(plant, currents=(7.0, -3.0, 12.0)):
+    """Physical states along a charge, a discharge and a fast charge."""
+    state = plant.initial_state(0.3)
+    for current in currents:
+        for _ in range(40):
+            state, _ = plant.step(state, current)
+            yield state, current
+
+
+#: A cell with other side-reaction and film constants, on an uneven mesh.
+_OTHER_CELL = chen2020(SideReaction(alpha_c2=0.6, i02_A_m2=1e-8, U2_V=0.3, R_f_Ohm_m2=0.02))
+_OTHER_MESH = Mesh(6, 3, 8, 5, 7)
+
+
+@pytest.mark.parametrize(
+    ("cell", "mesh"),
+    [(None, None), (None, PYBAMM_MESH), (_OTHER_CELL, _OTHER_MESH)],
+    ids=["default", "pybamm", "other"],
+)
+def test_fused_residual_equals_the_reference(cell, mesh):
+    """StepKernel.residual is DFNEquations.residual's arithmetic, fused: same numbers
+    at perturbed physical states (the Newton iterates), to rounding."""
+    plant = DFN(cell, mesh)
+    rng = np.random.default_rng(1)
+    for k, (state, current) in enumerate(_states(plant)):
+        if k % 10:
+            continue
+        for dt in (1.0, 0.25):
+            ctx = plant.step_context(state, dt)
+            z = state.z * (1.0 + 1e-3 * rng.standard_normal(state.z.size))
+            i_cell = -current / plant.cell.electrode_area_m2
+            ref = plant.residual(z, ctx, i_cell)
+            fast = plant.kernel.residual(z, ctx, i_cell)
+            # per row, relative to the size of its terms (the residual cancels them)
+            size = np.abs(plant.jacobian(z, ctx)) @ np.abs(z) + abs(i_cell)
+            assert np.max(np.abs(fast - ref) / size) < 1e-13
+            # voltage control: the first newton_size rows of a longer buffer
+            out = plant.kernel.residual(np.append(z, i_cell), ctx, i_cell, np.full(z.size + 1, 7.0))
+            np.testing.assert_array_equal(out[:-1], fast)
+            assert out[-1] == 7.0
+
+
+def test_fused_reactions_equal_the_reference(plant):
+    for state, _ in _states(plant):
+        ctx = plant.step_context(state, 1.0)
+        rx = plant.reactions(plant.unknowns(state.z), ctx)
+        dphi, i2, i1, css = plant.kernel.reactions(state.z, ctx)
+        nn = plant.kernel.n_negative
+        for fast, ref in (
+            (dphi, np.r_[rx.dphi_n, rx.dphi_p]),
+            (i2, rx.i2),
+            (i1, np.r_[rx.i1, plant.unknowns(state.z).i_p]),
+            (css, np.r_[rx.css_n, rx.css_p]),
+        ):
+            np.testing.assert_allclose(fast, ref, rtol=1e-14, atol=1e-14 * np.abs(ref).max())
+        np.testing.assert_array_equal(
+            plant.kernel.c_max[[0, nn]],
+            [plant.cell.negative.c_max_mol_m3, plant.cell.positive.c_max_mol_m3],
+        )
+
+
+def _reference_step(plant, state, current, dt=1.0):
+    """One step written with the readable methods only: full Newton on
+    DFNEquations.residual to 1e-13, then eqs. (1) and (7) and the outputs."""
+    ctx = plant.step_context(state, dt)
+    i_cell = -current / plant.cell.electrode_area_m2
+    z = state.z.copy()
+    for _ in range(30):
+        dz = np.linalg.solve(plant.jacobian(z, ctx), -plant.residual(z, ctx, i_cell))
+        z = z + dz
+        if np.max(np.abs(dz) / plant.newton_scale) < 1e-13:
+            break
+    u = plant.unknowns(z)
+    rx = plant.reactions(u, ctx)
+    c_n, c_p = plant.update_particles(state, dt, rx.i1, u.i_p)
+    q_loss = state.q_loss_Ah + plant.capacity_loss_Ah(rx.i2, dt)
+    new = dataclasses.replace(
+        state,
+        time_s=state.time_s + dt,
+        current_A=current,
+        c_s_n=c_n,
+        c_s_p=c_p,
+        z=z,
+        q_loss_Ah=q_loss,
+        soc=plant.soc_of(c_n),
+        warm_start=None,
+    )
+    return new, plant.outputs(new, z, rx.css_n, rx.css_p)
+
+
+@pytest.mark.parametrize("mesh", [None, PYBAMM_MESH], ids=["default", "pybamm"])
+def test_steps_equal_a_reference_step_to_the_newton_tolerance(mesh):
+    """The fast step (fused residual, chord iteration, quadratic predictor) lands where
+    a plain full-Newton step on the reference residual does, step after step."""
+    plant = DFN(mesh=mesh)
+    state = plant.initial_state(0.3)
+    for k in range(150):
+        current = 5.0 if k < 100 else (-2.0 if k < 130 else 9.0)
+        ref, ref_out = _reference_step(plant, state, current)
+        state, out = plant.step(state, current)
+        np.testing.assert_allclose(
+            state.z / plant.newton_scale, ref.z / plant.newton_scale, atol=1e-8
+        )
+        for name in ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL", "soc"):
+            assert getattr(out, name) == pytest.approx(getattr(ref_out, name), rel=1e-9, abs=1e-12)
+        assert out.q_loss_Ah == pytest.approx(ref_out.q_loss_Ah, rel=1e-9)
+        np.testing.assert_allclose(state.c_s_n, ref.c_s_n, rtol=1e-10)
+        np.testing.assert_allclose(state.c_s_p, ref.c_s_p, rtol=1e-10)
+        # from the reference's own state next time: the error does not accumulate unseen
+        state = dataclasses.replace(ref, warm_start=state.warm_start)
+
+
+def test_voltage_steps_are_reproducible_bit_for_bit(plant):
+    def run():
+        state = plant.initial_state(0.4)
+        outs = []
+        for k in range(80):
+            state, out = plant.step(state, 8.0) if k < 40 else plant.step_voltage(state, 4.0)
+            outs.append(out)
+        return outs
+
+    assert run() == run()
+
+
+def test_a_charge_into_surface_saturation_keeps_stepping(plant):
+    """At 1C past SOC 1 the negative surface saturates: the quadratic predictor
+    overshoots c_max there, and the step falls back to the line, then the last state."""
+    traj = plant.simulate(np.full(3600, 5.0), soc0=0.2)
+    assert traj.time[-1] == 3600.0 and traj.soc[-1] > 1.09
+    assert np.all(np.isfinite(traj.voltage)) and np.all(np.diff(traj.soc) > 0)
+    c_max = plant.cell.negative.c_max_mol_m3
+    assert 0.999 * c_max < traj.final_state.c_s_n.max() < c_max  # saturated, inside

@@ -5,6 +5,7 @@ import pytest
 
 from agecharge_edu.estimation import (
     SurrogateEKF,
+    VoltageMap,
     estimate,
     estimation_table,
     noise_model,
@@ -107,3 +108,56 @@ def test_paper_claim_lower_gamma_tracks_voltage_better(surrogate, charge):
     assert res[0.995].soc_rmse > res[1.0].soc_rmse
     table = estimation_table([*res.values(), open_loop(surrogate, charge)])
     assert table.loc["open-loop surrogate", "voltage_rmse_mV"] > 5 * max(v) * 1e3
+
+
+def test_the_voltage_map_is_the_surrogates_spline_to_the_bit(surrogate):
+    """The EKF's float evaluation of ``h_V`` and ``dh_V/ds`` (one call for both) gives
+    the numbers of ``surrogate.h`` and ``surrogate.dh``, in the grid and beyond it."""
+    voltage = VoltageMap(surrogate)
+    assert voltage.exact
+    lo, hi = surrogate.soc_grid[0], surrogate.soc_grid[-1]
+    socs = np.r_[np.random.default_rng(0).uniform(lo - 0.1, hi + 0.1, 500), surrogate.soc_grid]
+    for s in socs:
+        assert voltage(s) == (surrogate.h(s)[0], surrogate.dh(s)[0])
+    assert all(np.isnan(voltage(np.nan)))
+
+
+def test_the_ekf_step_is_the_documented_filter_on_the_surrogate(surrogate, charge):
+    """Each design's step equals the filter written out with scipy's spline, Cholesky
+    and the module's ``update`` / ``predict``, to the last bit."""
+    from scipy.linalg import cho_factor
+
+    from agecharge_edu.observer import predict, update
+
+    for design in ("paper", "arx-forgetting", "disturbance", "coulomb"):
+        ekf = SurrogateEKF(surrogate, design, gamma=0.995, soc0=0.3)
+        kf = ekf.kf
+        x, P, count = kf.x_prior.copy(), kf.P_prior.copy(), 0.3
+        to_soc = surrogate.dt / (3600.0 * surrogate.capacity_Ah)
+        R_chol = cho_factor(kf.R)
+
+        def g(x, kf=kf):
+            out = np.zeros(kf.p)
+            out[0] = surrogate.h(x[0])[0]
+            return out
+
+        def C_at(x, kf=kf):
+            C = kf.C.copy()
+            C[0, 0] += surrogate.dh(x[0])[0]
+            return C
+
+        for k in range(1, 300):
+            current, volt = charge.current[k], charge.voltage[k]
+            ekf.update(current, volt)
+            y = np.array([volt, count]) if design == "coulomb" else np.array([volt])
+            count += to_soc * current
+            u = np.array([current])
+            innovation = y - (kf.C @ x + kf.D @ u + g(x))
+            x_post, P_post, _, _ = update(x, P, C_at(x), kf.R, innovation, kf.gamma)
+            residual = y - (kf.C @ x_post + kf.D @ u + g(x_post))
+            x, P = predict(
+                x_post, P_post, kf.A, kf.B, u, kf.Q, kf.S, R_chol, C_at(x_post), residual
+            )
+            np.testing.assert_array_equal(kf.x_post, x_post)
+            np.testing.assert_array_equal(kf.x_prior, x)
+            np.testing.assert_array_equal(kf.P_prior, P)

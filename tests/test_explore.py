@@ -29,6 +29,7 @@ def explorer(plant, surrogate, tmp_path):
         (dict(eta2_min_V="-0.4"), r"eta2_min_V must be a number in \[-0.5, -0.3\]"),
         (dict(orders="tenth"), "orders must be one of"),
         (dict(n_intervals=5), r"n_intervals must be an integer in \[10, 100\]"),
+        (dict(loss_model="cubic"), r"loss_model must be one of \('exp', 'quadratic'\)"),
     ],
 )
 def test_bad_settings_name_the_argument_and_its_range(kwargs, match):
@@ -52,6 +53,7 @@ def test_only_a_default_bounds_setting_is_a_sweep_case(explorer):
     assert case == Case("closed-loop", "i_min=0", 60.0, 0.999)  # the sweep's own key
     assert explorer._sweep_case(Setting(**closed, eta2_min_V=-0.39)) is None
     assert explorer._sweep_case(Setting(**closed, v_max_V=4.1)) is None
+    assert explorer._sweep_case(Setting(**closed, loss_model="quadratic")) is None
     # a protocol ignores the bounds: still its sweep case
     assert explorer._sweep_case(Setting("cccv", 60.0, eta2_min_V=-0.39)) == Case(
         "cccv", "i_min=0", 60.0
@@ -81,10 +83,24 @@ def test_an_update_computes_once_and_reuses_what_did_not_change(explorer):
         max(0.0, -0.39 - float(np.min(tight.eta2_V[1:])))
     )
     assert explorer.setting.eta2_min_V == -0.39
+    # the planner's QP model of the loss: a new computation, the same charge to 1e-3
+    quadratic = explorer.update(eta2_min_V=-0.4, loss_model="quadratic")
+    assert quadratic.source == "computed"
+    assert quadratic.q_loss_Ah == pytest.approx(first.q_loss_Ah, rel=1e-3)
 
 
 def test_the_closed_loop_shows_true_and_estimated_states(explorer):
-    snap = explorer.update(strategy="closed-loop", t_final_min=60.0, n_intervals=10, gamma=1.0)
+    fractions = []
+    snap = explorer.update(
+        fractions.append, strategy="closed-loop", t_final_min=60.0, n_intervals=10, gamma=1.0
+    )
+    # the progress bar moves once per interval, from 0 to 1, and never back
+    assert fractions[0] == 0.0 and fractions[-1] == 1.0
+    assert np.all(np.diff(fractions) >= 0) and len(set(fractions)) == 11
+    again = []
+    assert explorer.update(again.append).source == "memory" and again == []  # a cache hit
+    with pytest.raises(ValueError, match="progress must be a callable"):
+        explorer.update(progress=0.5)
     assert snap.status == "ok"
     assert snap.soc_est.shape == snap.soc.shape
     assert np.sqrt(np.mean((snap.soc_est - snap.soc) ** 2)) < 0.05  # the EKF tracks

@@ -269,3 +269,104 @@ def test_only_the_voltage_rows_of_h_are_curved(surrogate):
     curvature = np.max(np.abs(surrogate.dh(soc, order=2)), axis=0)
     assert curvature[0] < 45.0 and curvature[1] < 45.0
     assert np.all(curvature[2:4] < 1e-6)
+
+
+# --- the real-time iteration ------------------------------------------------------------
+@pytest.mark.parametrize("value", [1, 0, "yes", None, 1.0])
+def test_real_time_must_be_a_bool(surrogate, value):
+    with pytest.raises(ValueError, match="real_time"):
+        ShrinkingHorizonMPC(surrogate, ChargingProblem(67 * 60.0), real_time=value)
+
+
+def _counting_solves(mpc, monkeypatch):
+    """Count the convex solves of ``mpc`` from here on."""
+    solves = []
+    solve = mpc.subproblem.solve
+
+    def counting(*args, **kwargs):
+        solves.append(1)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(mpc.subproblem, "solve", counting)
+    return solves
+
+
+def test_real_time_iteration_solves_once_per_replan_and_stays_feasible(
+    surrogate, planners, monkeypatch
+):
+    """RTI: the full SCP at k = 0, then one solve per plan from the previous plan; its
+    plan keeps the bounds and lands within 1e-3 of the converged re-plan's cost."""
+    problem, exact, first = planners["67min"]
+    rti = ShrinkingHorizonMPC(surrogate, problem, real_time=True)
+    assert rti.real_time and not exact.real_time
+    start = rti.plan(surrogate.rest_state(problem.soc0))
+    assert start.iterations == first.iterations > 1  # k = 0: the full SCP ...
+    assert start.cost == pytest.approx(first.cost, rel=1e-9)  # ... the default's plan
+    solves = _counting_solves(rti, monkeypatch)
+    for k in (10, 40, 80):
+        x_k = _state_at(surrogate, first, int(first.steps[:k].sum()))
+        # a disturbed previous plan, so that one iteration has something to correct
+        warm = first.currents * (1 + 0.05 * np.sin(np.arange(first.currents.size)))
+        before = len(solves)
+        plan = rti.plan(x_k, k, warm=warm)
+        assert len(solves) - before == 1 and plan.iterations == 1 and len(plan.history) == 2
+        assert plan.ok and np.all(plan.currents[:k] == 0.0)
+        assert np.all(plan.currents[k:] >= problem.i_min_A - 1e-9)
+        out = evaluate(surrogate, problem, plan.currents, x0=x_k, k=k)
+        assert max(out["violation"].values()) <= 1e-6, out["violation"]
+        converged = exact.plan(x_k, k, warm=warm)
+        assert converged.iterations >= 1
+        ref = evaluate(surrogate, problem, converged.currents, x0=x_k, k=k)
+        assert out["cost_Ah"] == pytest.approx(ref["cost_Ah"], rel=1e-3)
+        assert out["cost_Ah"] >= ref["cost_Ah"] * (1 - 1e-5)  # never better than converged
+
+
+# --- the quadratic (SQP-style) model of the loss ----------------------------------------
+@pytest.mark.parametrize("value", ["Exp", "qp", None, 1])
+def test_loss_model_must_be_named(surrogate, value):
+    with pytest.raises(ValueError, match=r"loss_model must be one of \('exp', 'quadratic'\)"):
+        ShrinkingHorizonMPC(surrogate, ChargingProblem(67 * 60.0), loss_model=value)
+
+
+@pytest.fixture(scope="module")
+def quadratic_planners(surrogate, planners):
+    """The optimality settings of ``planners``, planned with the quadratic loss model."""
+    out = {}
+    for key, (problem, _, _) in planners.items():
+        mpc = ShrinkingHorizonMPC(surrogate, problem, loss_model="quadratic")
+        out[key] = (mpc, mpc.plan(surrogate.rest_state(problem.soc0)))
+    return out
+
+
+def test_quadratic_subproblem_is_a_dpp_qp(planners, quadratic_planners):
+    """No exponential cone in the quadratic model's subproblem (the exact model has one
+    per sample), and it stays DPP."""
+    problem, exact, _ = planners["67min"]
+    mpc, plan = quadratic_planners["67min"]
+    assert mpc.loss_model == "quadratic" and exact.loss_model == "exp"
+    assert mpc.subproblem.is_dpp() and mpc.subproblem.is_qp() and not exact.subproblem.is_qp()
+    cones = {
+        name: sub.get_problem_data(cp.CLARABEL)[0]["dims"].exp
+        for name, sub in (("exp", exact.subproblem), ("quadratic", mpc.subproblem))
+    }
+    assert cones == {"exp": problem.n_intervals * problem.samples_per_interval, "quadratic": 0}
+    assert plan.ok and plan.iterations > 1
+
+
+@pytest.mark.parametrize("key", ["67min", "90min-1C"])
+def test_quadratic_model_reaches_the_same_optimum(surrogate, planners, quadratic_planners, key):
+    """The SCP's acceptance test prices the true merit, so the quadratic model converges
+    to the same plan: measured 2e-6 (67 min) and 3e-5 (90 min, 1C) from the exact
+    model's cost, 4e-6 and 6e-5 above IPOPT's (``python benchmarks/mpc_accuracy.py``)."""
+    problem, _, exact = planners[key]
+    _, plan = quadratic_planners[key]
+    reference = IpoptOCP(surrogate, problem).solve()
+    assert reference.ok, reference.status
+    ours, theirs, exp_model = (
+        evaluate(surrogate, problem, c) for c in (plan.currents, reference.currents, exact.currents)
+    )
+    assert ours["cost_Ah"] == pytest.approx(exp_model["cost_Ah"], rel=5e-4)
+    assert ours["cost_Ah"] == pytest.approx(theirs["cost_Ah"], rel=5e-4)
+    assert ours["cost_Ah"] >= theirs["cost_Ah"] * (1 - 1e-6)  # IPOPT is tight
+    for name, value in ours["violation"].items():
+        assert value <= 1e-6, (name, value)

@@ -159,3 +159,73 @@ def test_bad_covariances_and_shapes():
         kf.update([0.0], [1.0])
     with pytest.raises(ValueError, match="x0"):
         kf.reset(np.zeros(3), np.eye(4))
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.97, "vector"])
+@pytest.mark.parametrize("correlated", [True, False])
+def test_the_fast_step_is_update_then_predict_to_the_bit(gamma, correlated):
+    """``KalmanFilter.update`` precomputes ``S R^-1`` and friends and calls LAPACK
+    directly; its numbers are those of the module's ``update`` and ``predict``
+    functions (scipy's Cholesky), written out here, to the last bit."""
+    from scipy.linalg import cho_factor
+
+    from agecharge_edu.observer import predict, update
+
+    sys, Q, R, S = _system(seed=8)
+    S = S if correlated else None
+    A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
+    gamma = np.array([1.0, 0.99, 0.95, 0.9]) if gamma == "vector" else gamma
+
+    def g(x):
+        return np.array([0.1 * np.sin(x[0]), 0.05 * x[1] ** 2])
+
+    def dg(x):
+        J = np.zeros((2, 4))
+        J[0, 0], J[1, 1] = 0.1 * np.cos(x[0]), 0.1 * x[1]
+        return J
+
+    calls = []
+
+    def both(x):
+        calls.append(1)
+        return g(x), dg(x)
+
+    kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=OutputMap(g, dg, both))
+    rng = np.random.default_rng(9)
+    x, P = rng.normal(size=4), 0.5 * np.eye(4)
+    kf.reset(x, P)
+    R_chol = cho_factor(R)
+    for _ in range(40):
+        u, y = rng.normal(size=1), rng.normal(size=2)
+        kf.update(u, y)
+        innovation = y - (C @ x + D @ u + g(x))
+        x_post, P_post, L, Sigma = update(x, P, C + dg(x), R, innovation, gamma)
+        residual = y - (C @ x_post + D @ u + g(x_post)) if correlated else None
+        x, P = predict(x_post, P_post, A, B, u, Q, S, R_chol, C + dg(x_post), residual)
+        for got, want in (
+            (kf.innovation, innovation),
+            (kf.Sigma, Sigma),
+            (kf.K, L),
+            (kf.x_post, x_post),
+            (kf.P_post, P_post),
+            (kf.x_prior, x),
+            (kf.P_prior, P),
+        ):
+            np.testing.assert_array_equal(got, want)
+    assert len(calls) == 40 * (2 if correlated else 1)  # g and dg/dx in one call per state
+
+
+def test_a_plain_number_is_taken_as_a_one_entry_vector():
+    sys, Q, R, S = _system(seed=10, p=1)
+    a, b = KalmanFilter(sys, Q, R, S, gamma=0.99), KalmanFilter(sys, Q, R, S, gamma=0.99)
+    for u, y in ((0.5, 1.0), (np.float64(-0.2), 3), (1, np.float64(0.1))):
+        a.update(u, y)
+        b.update([float(u)], np.array([float(y)]))
+        np.testing.assert_array_equal(a.P_prior, b.P_prior)
+        np.testing.assert_array_equal(a.x_prior, b.x_prior)
+    with pytest.raises(ValueError, match="u_k must be 1 finite"):
+        a.update(np.inf, 1.0)
+    with pytest.raises(ValueError, match="u_k must be 1 finite"):
+        a.update([1.0, 2.0], 1.0)
+    with pytest.raises(ValueError, match="y_k must have 1"):
+        a.update(1.0, [1.0, 2.0])

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from agecharge_edu.problem import InfeasibleProblemError
-from agecharge_edu.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
+from agecharge_edu.protocols import (
+    CCCV,
+    MSCC,
+    TIME_TOLERANCE_S,
+    cccv_for_time,
+    mscc_for_time,
+)
 
 
 def test_cccv_respects_voltage_and_ends_on_target(plant):
@@ -27,8 +33,10 @@ def cccv_charges(plant):
 @pytest.mark.parametrize("minutes", [60, 100, 140])
 def test_cccv_for_time_hits_the_time(cccv_charges, minutes):
     charge = cccv_charges[minutes]
-    assert abs(charge.charge_time_s - minutes * 60.0) <= 1.0
+    assert abs(charge.charge_time_s - minutes * 60.0) <= TIME_TOLERANCE_S == 1.0
     assert charge.trajectory.soc[-1] == pytest.approx(0.9, abs=1e-6)
+    # the coarse search and its extrapolation land the one fine run within 1 s
+    assert charge.fine_runs == 1 and 0 < charge.coarse_runs <= 8
 
 
 def test_faster_cccv_loses_more(cccv_charges):
@@ -41,11 +49,18 @@ def test_faster_cccv_loses_more(cccv_charges):
 def test_cccv_too_fast_states_minimum_time(plant):
     with pytest.raises(InfeasibleProblemError, match=r"minimum is 4\d\.\d min"):
         cccv_for_time(plant, 30 * 60.0)
+    # a cap: the minimum is that of the CC-CV charge at the cap, ~53 min at 1C
+    with pytest.raises(InfeasibleProblemError, match=r"minimum is 5\d\.\d min.*i_max = 5 A"):
+        cccv_for_time(plant, 50 * 60.0, i_max_A=5.0)
 
 
 def test_mscc_stages_and_time(plant):
     charge = mscc_for_time(plant, 80 * 60.0)
     assert abs(charge.charge_time_s - 80 * 60.0) <= 1.0
+    assert charge.fine_runs == 1
+    # the charge found is the one its protocol gives on its own
+    again = charge.protocol.run(plant)
+    assert again.charge_time_s == charge.charge_time_s and again.fine_runs == 1
     cur = charge.trajectory.current[1:]
     levels = charge.protocol.currents_A
     assert np.all(np.diff(levels) < 0)
