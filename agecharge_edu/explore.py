@@ -14,10 +14,15 @@ Everything that does not change between two settings is reused:
 * the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
   sweep cases.
 
-On this 2-core machine (``python benchmarks/explore.py``) a closed loop at the
-explorer's default 50 intervals takes 5-7 s, the offline surrogate 3 s, a CC-CV
-search 9 s, a repeated setting nothing. Lecture 07 wires
-:meth:`Explorer.update` to ipywidgets; the tests call it directly (headless).
+On this 2-core machine (``python benchmarks/speed.py``, 2026-12-15) a computed
+update takes 2.2 s for a closed loop at the explorer's default 50 intervals (the
+DFN's 4,020 steps about 0.8 s of it, the 50 plans most of the rest), 1.0 s for the
+offline surrogate, 1.3 s for a CC-CV or MSCC search (one 1-s charge of the DFN and
+a few on coarse steps), a repeated setting nothing. A ``progress`` callback of
+:meth:`Explorer.update` reports how far a computed charge has got, and
+:attr:`Setting.loss_model` chooses the planner's faster QP model of the loss.
+Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it directly
+(headless).
 """
 
 from __future__ import annotations

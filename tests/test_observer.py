@@ -58,20 +58,24 @@ def test_without_cross_correlation_it_is_the_textbook_filter():
         np.testing.assert_allclose(kf.x_prior, x, rtol=1e-10, atol=1e-12)
 
 
+def g(x):
+    """A smooth output nonlinearity of the 4-state test system."""
+    return np.array([0.1 * np.sin(x[0]), 0.05 * x[1] ** 2])
+
+
+def dg(x):
+    """Its Jacobian."""
+    J = np.zeros((2, 4))
+    J[0, 0], J[1, 1] = 0.1 * np.cos(x[0]), 0.1 * x[1]
+    return J
+
+
 def test_one_step_is_the_documented_equations():
     """The module docstring's filter, written out with inverses: forgetting, an output
     nonlinearity (linearised at the prior for the update, at the posterior for the
     prediction) and the same-step correlation ``S`` at once."""
     sys, Q, R, S = _system(seed=6)
     A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
-
-    def g(x):
-        return np.array([0.1 * np.sin(x[0]), 0.05 * x[1] ** 2])
-
-    def dg(x):
-        J = np.zeros((2, 4))
-        J[0, 0], J[1, 1] = 0.1 * np.cos(x[0]), 0.1 * x[1]
-        return J
 
     gamma = 0.97
     kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=OutputMap(g, dg))
@@ -175,14 +179,6 @@ def test_the_fast_step_is_update_then_predict_to_the_bit(gamma, correlated):
     S = S if correlated else None
     A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
     gamma = np.array([1.0, 0.99, 0.95, 0.9]) if gamma == "vector" else gamma
-
-    def g(x):
-        return np.array([0.1 * np.sin(x[0]), 0.05 * x[1] ** 2])
-
-    def dg(x):
-        J = np.zeros((2, 4))
-        J[0, 0], J[1, 1] = 0.1 * np.cos(x[0]), 0.1 * x[1]
-        return J
 
     calls = []
 
