@@ -336,12 +336,14 @@ class Explorer:
         ----------
         progress : callable, optional
             Called with the fraction of the charge done, from 0 to 1, while a charge
-            is computed (a progress bar's setter; e.g. an ipywidgets
-            ``FloatProgress``): once per planned interval for the closed loop, at the
-            start and the end for the other strategies. Not called for a cache hit.
+            is computed: a progress bar's setter, e.g. ``lambda f: setattr(bar,
+            "value", f)`` for an ipywidgets ``FloatProgress`` ``bar``. Once per planned
+            interval for the closed loop, at the start and the end for the other
+            strategies; not called for a cache hit.
         **changes
             Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
-            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``orders``, ``n_intervals``).
+            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``orders``, ``n_intervals``,
+            ``loss_model``).
 
         Returns
         -------

@@ -113,7 +113,19 @@ class StepKernel:
     def step_arrays(self, dt: float, qn: float, qp: float):
         """``StepContext.capacity`` and ``surface_gain`` of a step of ``dt`` [s] (cached).
 
-        ``qn``, ``qp`` are the particles' ``ParticleStep.q`` for that ``dt``.
+        Parameters
+        ----------
+        dt : float
+            Step length [s].
+        qn, qp : float
+            The particles' ``ParticleStep.q`` for that ``dt``.
+
+        Returns
+        -------
+        capacity : ndarray, (n_electrolyte,)
+            ``F eps dx / dt`` per electrolyte cell [A m/mol] (read-only, shared).
+        surface_gain : ndarray, (ne,)
+            ``qn`` at each negative node, ``qp`` at each positive node (read-only).
         """
         hit = self._per_dt.get(dt)
         if hit is None:
@@ -125,6 +137,13 @@ class StepKernel:
 
     def reactions(self, z, ctx: StepContext):
         """The interfacial reactions at Newton unknowns ``z``, both electrodes at once.
+
+        Parameters
+        ----------
+        z : ndarray
+            Newton unknowns (entries past :attr:`size` are ignored).
+        ctx : StepContext
+            The step's context (old surface values and their gains).
 
         Returns
         -------

@@ -189,7 +189,8 @@ class ShrinkingHorizonMPC:
         real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the
         start of a charge) runs the full SCP, every later plan exactly one SCP
         iteration, linearised around ``warm`` (the closed loop's previous plan, whose
-        indices are absolute, so it is already shifted). The step is kept unless it
+        indices are absolute, so it is already shifted; without ``warm``, around the
+        constant-current guess). The step is kept unless it
         raises the true merit (then ``warm`` is); the plan then is not converged, but
         the loop converges it over the following plans
         (``python benchmarks/rti.py`` measures the loss this costs).
@@ -217,6 +218,8 @@ class ShrinkingHorizonMPC:
         Its ``size_metrics`` give the size of the problem.
     steps : ndarray of int
         Steps of ``dt`` per interval (``problem.interval_steps()``).
+    real_time, loss_model : bool, str
+        The constructor's settings.
     """
 
     def __init__(
@@ -395,7 +398,7 @@ class ShrinkingHorizonMPC:
         self.subproblem = cp.Problem(cp.Minimize(loss + penalty), cons)
         if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
             raise RuntimeError("the MPC subproblem is not DPP")
-        self._I, self._X, self._loss = Icur, X, loss
+        self._I, self._X = Icur, X
         self._used = used
 
     # ------------------------------------------------------------------

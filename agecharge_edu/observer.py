@@ -119,7 +119,19 @@ class OutputMap:
     value_and_jacobian: Callable[[np.ndarray], tuple] | None = None
 
     def both(self, x):
-        """``(g(x), dg/dx (x))``, from ``value_and_jacobian`` when it is given."""
+        """The output nonlinearity and its Jacobian at ``x``, in one call.
+
+        Parameters
+        ----------
+        x : ndarray, (n,)
+            State.
+
+        Returns
+        -------
+        tuple
+            ``(g(x), dg/dx (x))``, from ``value_and_jacobian`` when it is given, else
+            from ``value`` and ``jacobian``.
+        """
         if self.value_and_jacobian is not None:
             return self.value_and_jacobian(x)
         return self.value(x), self.jacobian(x)
@@ -246,6 +258,12 @@ class KalmanFilter:
         The last ``y_k - y_hat(x_prior)``.
     Sigma : ndarray
         Its predicted covariance ``C P C^T + gamma R``.
+
+    Notes
+    -----
+    ``Q``, ``R``, ``S``, ``gamma`` and the model are fixed at construction: the
+    products every update needs (``S R^-1``, ``S R^-1 S^T``, ``gamma R``, the
+    forgetting weights) are computed once there. Build a new filter to change them.
     """
 
     def __init__(self, sys, Q, R, S=None, gamma: float = 1.0, output_map: OutputMap | None = None):
@@ -326,7 +344,7 @@ class KalmanFilter:
             return self.C
         return self.C + self.output_map.jacobian(x)
 
-    def _vector(self, value, size, name):
+    def _vector(self, value, size):
         """``value`` as ``size`` floats, or None if it has another shape."""
         if size == 1 and isinstance(value, (float, int, np.number)) and not isinstance(value, bool):
             return np.array([float(value)])  # a plain number: without numpy's conversions
@@ -353,10 +371,10 @@ class KalmanFilter:
         u_k : array_like, (m,)
         y_k : array_like, (p,)
         """
-        u = self._vector(u_k, self.m, "u_k")
+        u = self._vector(u_k, self.m)
         if u is None or not all(map(math.isfinite, u.tolist())):
             raise ValueError(f"u_k must be {self.m} finite number(s), got {u_k!r}")
-        y = self._vector(y_k, self.p, "y_k")
+        y = self._vector(y_k, self.p)
         if y is None:
             shape = np.shape(np.atleast_1d(np.asarray(y_k, dtype=float)))
             raise ValueError(f"y_k must have {self.p} entries, got shape {shape}")

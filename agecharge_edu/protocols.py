@@ -351,21 +351,28 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
         fine.append((current, gap(current)))
         if abs(fine[-1][1]) <= tol:
             return search.result(current)
+
     # the fallback: a bracketed search on fine runs
-    above = [c for c, g in fine if g > 0] or [i_low]
+    def closest():  # a switching step can jump: the fine run nearest t_final_s
+        fines = [c for c, step in search.runs if step == dt]
+        return search.result(min(fines, key=lambda c: abs(search.gap(c))))
+
+    above = [c for c, g in fine if g > 0]
+    if not above:  # i_low is slow enough unless its 1-s run is already the answer
+        g_low = gap(i_low)
+        if abs(g_low) <= tol:
+            return search.result(i_low)
+        if g_low < 0:  # faster than a pure CC charge: only a switching step does this
+            return closest()
+        above = [i_low]
     below = [c for c, g in fine if g < 0]
     if not below:
         if gap(i_max) > 0:
             raise infeasible()
         below = [i_max]
-    lo, hi = max(above), min(below)
-    if gap(lo) <= 0:
-        lo = i_low
-    current = brentq(gap, lo, hi, xtol=1e-4, rtol=1e-9, maxiter=60)
-    best = search.run(current)
-    if abs(best.charge_time_s - t_final_s) > tol:  # a switching step can jump
-        fines = [c for c, step in search.runs if step == dt]
-        current = min(fines, key=lambda c: abs(search.run(c).charge_time_s - t_final_s))
+    current = brentq(gap, max(above), min(below), xtol=1e-4, rtol=1e-9, maxiter=60)
+    if abs(search.gap(current)) > tol:
+        return closest()
     return search.result(current)
 
 

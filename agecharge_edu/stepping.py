@@ -203,10 +203,6 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     # A chord iteration on the previous step's factors, refreshed (full Newton)
     # whenever the contraction is slower than 0.3 per iteration.
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        if lu is None:
-            lu = refactor(z)
-            if lu is None:
-                return None, "the Newton Jacobian is singular"
         r = residual(z)
         for guess in () if z_fallback is None else z_fallback:
             if np.isfinite(r).all():
@@ -215,6 +211,10 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
             r = residual(z)
         if not np.isfinite(r).all():
             return None, "the initial guess is outside the physical range"
+        if lu is None:  # factored at the guess chosen (a physical one)
+            lu = refactor(z)
+            if lu is None:
+                return None, "the Newton Jacobian is singular"
         err_prev, refreshed = np.inf, False
         for iteration in range(40):
             dz = dgetrs(lu[0], lu[1], -r)[0]  # = lu_solve, without its checks
@@ -292,9 +292,13 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
     _, i2, i1, css = kernel.reactions(z, ctx)
     c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
     ce = z[: kernel.n_electrolyte]
-    # one test of every range (NaN fails it too); the failing quantity only on failure
+    # one test of every range (NaN fails each comparison); the failing quantity only
+    # on failure
     inside = (
-        min(c_n.min(), c_p.min(), css.min(), ce.min()) > 0
+        c_n.min() > 0
+        and c_p.min() > 0
+        and css.min() > 0
+        and ce.min() > 0
         and c_n.max() < c_max[0]
         and c_p.max() < c_max[-1]
         and (css - c_max).max() < 0

@@ -19,7 +19,7 @@ Chen2020 cell with the same side reaction, measured in the same run:
 * with ``--reproduce``: ``agecharge-edu reproduce --quick`` from an empty cache, in a
   subprocess (goal 15x the closed-loop reference, one run);
 * with ``--full``: the full ``agecharge-edu reproduce`` from an empty cache (goal
-  5 min on 2 cores, one run; about 8 min today).
+  5 min on 2 cores, one run; 6 min 37 s on 2026-12-15).
 
 Each figure but the reproduce runs is the median of ``--repeats`` runs. Nothing here is
 a timed test: the goals are printed beside the figures.

@@ -464,13 +464,35 @@ def test_voltage_steps_are_reproducible_bit_for_bit(plant):
             outs.append(out)
         return outs
 
-    assert run() == run()
+    first = run()
+    assert first == run()
+    # voltage control holds the voltage to the Newton tolerance, and the current falls
+    assert all(abs(out.voltage - 4.0) < 1e-9 for out in first[40:])
+    assert np.all(np.diff([out.current_A for out in first[40:]]) < 0)
 
 
-def test_a_charge_into_surface_saturation_keeps_stepping(plant):
+def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
     """At 1C past SOC 1 the negative surface saturates: the quadratic predictor
-    overshoots c_max there, and the step falls back to the line, then the last state."""
+    overshoots c_max there, and the step falls back to the line, then the last state,
+    without halving a step."""
+    import agecharge_edu.stepping as stepping
+
+    outside, depths = [], []
+    residual, advance = plant.kernel.residual, stepping.advance
+
+    def counting_residual(z, ctx, i_cell, out=None):
+        r = residual(z, ctx, i_cell, out)
+        outside.append(not np.all(np.isfinite(r)))
+        return r
+
+    def counting_advance(model, state, dt, current=None, voltage=None, depth=0):
+        depths.append(depth)
+        return advance(model, state, dt, current, voltage, depth)
+
+    monkeypatch.setattr(plant.kernel, "residual", counting_residual)
+    monkeypatch.setattr(stepping, "advance", counting_advance)
     traj = plant.simulate(np.full(3600, 5.0), soc0=0.2)
+    assert sum(outside) > 10 and max(depths) == 0  # guesses outside, caught, no halving
     assert traj.time[-1] == 3600.0 and traj.soc[-1] > 1.09
     assert np.all(np.isfinite(traj.voltage)) and np.all(np.diff(traj.soc) > 0)
     c_max = plant.cell.negative.c_max_mol_m3

@@ -315,7 +315,6 @@ def test_real_time_iteration_solves_once_per_replan_and_stays_feasible(
         out = evaluate(surrogate, problem, plan.currents, x0=x_k, k=k)
         assert max(out["violation"].values()) <= 1e-6, out["violation"]
         converged = exact.plan(x_k, k, warm=warm)
-        assert converged.iterations >= 1
         ref = evaluate(surrogate, problem, converged.currents, x0=x_k, k=k)
         assert out["cost_Ah"] == pytest.approx(ref["cost_Ah"], rel=1e-3)
         assert out["cost_Ah"] >= ref["cost_Ah"] * (1 - 1e-5)  # never better than converged

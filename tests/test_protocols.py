@@ -60,7 +60,8 @@ def test_mscc_stages_and_time(plant):
     assert charge.fine_runs == 1
     # the charge found is the one its protocol gives on its own
     again = charge.protocol.run(plant)
-    assert again.charge_time_s == charge.charge_time_s and again.fine_runs == 1
+    assert again.charge_time_s == charge.charge_time_s
+    assert again.q_loss_Ah == charge.q_loss_Ah
     cur = charge.trajectory.current[1:]
     levels = charge.protocol.currents_A
     assert np.all(np.diff(levels) < 0)
