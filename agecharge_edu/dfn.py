@@ -49,7 +49,7 @@ import numpy as np
 
 from . import sensitivity
 from .cells import Cell, chen2020
-from .constants import F, R
+from .constants import F
 from .kernel import StepKernel
 from .mesh import DEFAULT_MESH, Mesh, at_delta_n, at_delta_p
 from .plant import PlantOutputs, PlantState
@@ -178,36 +178,19 @@ class DFNEquations:
     # ------------------------------------------------------------------
     def _setup(self):
         cell, mesh = self.cell, self.mesh
-        neg, sep, pos, el = cell.negative, cell.separator, cell.positive, cell.electrolyte
-        nn, ns, np_ = mesh.negative, mesh.separator, mesh.positive
-        n = nn + ns + np_
+        neg, pos, el = cell.negative, cell.positive, cell.electrolyte
+        self.kernel = StepKernel(cell, mesh)  #: :meth:`residual`, fused (the stepping's)
+        g = self.kernel.geometry  # the geometry, derived once (agecharge_edu.kernel.sandwich)
+        nn, np_, n = g.nn, g.np_, g.n
         self._nn, self._np, self._nx = nn, np_, n
-        self._dxn, self._dxs, self._dxp = (
-            neg.thickness_m / nn,
-            sep.thickness_m / ns,
-            pos.thickness_m / np_,
-        )
-
-        def regions(negative, separator, positive):
-            return np.concatenate(
-                [np.full(nn, negative), np.full(ns, separator), np.full(np_, positive)]
-            )
-
-        dx = regions(self._dxn, self._dxs, self._dxp)
-        eps = regions(neg.porosity, sep.porosity, pos.porosity)
-        brug = regions(
-            neg.bruggeman_electrolyte, sep.bruggeman_electrolyte, pos.bruggeman_electrolyte
-        )
-        self._dx, self._eps, self._tor = dx, eps, eps**brug
-        self._a = regions(neg.surface_area_m2_m3, 0.0, pos.surface_area_m2_m3)
+        self._dxn, self._dxs, self._dxp = g.dxn, g.dxs, g.dxp
+        dx, eps = g.dx, g.eps
+        self._dx, self._eps, self._tor, self._a = dx, eps, g.tor, g.a
         self._srcw_n, self._srcw_p = float((dx * self._a)[0]), float((dx * self._a)[-1])
         self._one_tp = 1.0 - el.transference_number
-        self._d = 0.5 * (dx[:-1] + dx[1:])  # distances between cell centres
-        self._f = F / (R * cell.temperature_K)
-        self._chi = 2.0 * (1.0 - el.transference_number) / self._f  # 2RT/F (1 - t+)
+        self._d, self._f, self._chi = g.d, g.f, g.chi
         self._tp = el.transference_number
-        self._sig_n = neg.conductivity_S_m * neg.active_fraction**neg.bruggeman_electrode
-        self._sig_p = pos.conductivity_S_m * pos.active_fraction**pos.bruggeman_electrode
+        self._sig_n, self._sig_p = g.sig_n, g.sig_p
         self._r_half = 0.5 * self._dxp / self._sig_p  # last node to the collector [Ohm m^2]
         side = cell.side_reaction
         self._beta2 = 2.0 * side.alpha_c2 * self._f  # so alpha2 = -beta2 (paper)
@@ -232,7 +215,6 @@ class DFNEquations:
         self._ce_weights, self._ce_volume = eps * dx, np.sum(eps * dx)  # electrolyte volumes
         self._loss_weights = self._a[:nn] * dx[:nn]  # eq. (7)'s quadrature
         self._delta_n_entries = np.add.outer(o[[2, 1, 4]], [nn - 2, nn - 1]).ravel()
-        self.kernel = StepKernel(cell, mesh)  #: :meth:`residual`, fused (the stepping's)
 
     def unknowns(self, z) -> Unknowns:
         """The blocks of ``z`` (unknowns, a residual, or perturbations: rows), as views."""

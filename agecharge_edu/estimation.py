@@ -51,7 +51,6 @@ from dataclasses import dataclass
 import control
 import numpy as np
 import pandas as pd
-from scipy.interpolate import CubicSpline
 
 from .metrics import EstimateErrors
 from .observer import KalmanFilter, OutputMap, update
@@ -141,7 +140,7 @@ class VoltageMap:
 
     def __init__(self, surrogate: Surrogate):
         self.surrogate = surrogate
-        spline = CubicSpline(surrogate.soc_grid, surrogate.h_grid, axis=0)
+        spline = surrogate.spline  # the one h and dh evaluate
         self._breaks = [float(b) for b in spline.x]
         self._coef = [tuple(float(c) for c in spline.c[:, i, 0]) for i in range(spline.c.shape[1])]
         self._last = len(self._breaks) - 2

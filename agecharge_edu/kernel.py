@@ -20,6 +20,7 @@ of equation N, as in :mod:`agecharge_edu.dfn`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,7 +32,97 @@ from .mesh import Mesh
 if TYPE_CHECKING:  # pragma: no cover
     from .stepping import StepContext
 
-__all__ = ["StepKernel"]
+__all__ = ["Sandwich", "StepKernel", "sandwich"]
+
+
+@dataclass(frozen=True, eq=False)
+class Sandwich:
+    """The finite-volume geometry of one cell on one mesh, and its constant coefficients.
+
+    Derived once (:func:`sandwich`) and read by both the per-equation reference
+    (:class:`agecharge_edu.dfn.DFNEquations`) and the fused :class:`StepKernel`.
+
+    Attributes
+    ----------
+    nn, ns, np_, n : int
+        Cells across the negative electrode, the separator, the positive electrode,
+        and all of them.
+    dxn, dxs, dxp : float
+        Cell widths of each region [m].
+    dx, eps, tor, a : ndarray, (n,)
+        Width [m], porosity, ``eps ** bruggeman`` and specific surface area
+        [m^2/m^3] (0 in the separator) of every cell.
+    d : ndarray, (n - 1,)
+        Distances between neighbouring cell centres [m].
+    f : float
+        ``F / RT`` [1/V].
+    chi : float
+        ``2 RT/F (1 - t+)`` [V], eq. (4)'s diffusion-potential coefficient.
+    sig_n, sig_p : float
+        Effective solid conductivities [S/m] (Bruggeman), eq. (3).
+    """
+
+    nn: int
+    ns: int
+    np_: int
+    n: int
+    dxn: float
+    dxs: float
+    dxp: float
+    dx: np.ndarray
+    eps: np.ndarray
+    tor: np.ndarray
+    a: np.ndarray
+    d: np.ndarray
+    f: float
+    chi: float
+    sig_n: float
+    sig_p: float
+
+
+def sandwich(cell: Cell, mesh: Mesh) -> Sandwich:
+    """The :class:`Sandwich` of ``cell`` on ``mesh``.
+
+    Parameters
+    ----------
+    cell : Cell
+    mesh : Mesh
+
+    Returns
+    -------
+    Sandwich
+    """
+    neg, sep, pos, el = cell.negative, cell.separator, cell.positive, cell.electrolyte
+    nn, ns, np_ = mesh.negative, mesh.separator, mesh.positive
+    dxn, dxs, dxp = neg.thickness_m / nn, sep.thickness_m / ns, pos.thickness_m / np_
+
+    def regions(negative, separator, positive):
+        return np.concatenate(
+            [np.full(nn, negative), np.full(ns, separator), np.full(np_, positive)]
+        )
+
+    dx = regions(dxn, dxs, dxp)
+    eps = regions(neg.porosity, sep.porosity, pos.porosity)
+    brug = regions(neg.bruggeman_electrolyte, sep.bruggeman_electrolyte, pos.bruggeman_electrolyte)
+    f = F / (R * cell.temperature_K)
+    return Sandwich(
+        nn=nn,
+        ns=ns,
+        np_=np_,
+        n=nn + ns + np_,
+        dxn=dxn,
+        dxs=dxs,
+        dxp=dxp,
+        dx=dx,
+        eps=eps,
+        tor=eps**brug,
+        a=regions(neg.surface_area_m2_m3, 0.0, pos.surface_area_m2_m3),
+        d=0.5 * (dx[:-1] + dx[1:]),  # distances between cell centres
+        f=f,
+        chi=2.0 * (1.0 - el.transference_number) / f,  # 2RT/F (1 - t+)
+        sig_n=neg.conductivity_S_m * neg.active_fraction**neg.bruggeman_electrode,
+        sig_p=pos.conductivity_S_m * pos.active_fraction**pos.bruggeman_electrode,
+    )
 
 
 class StepKernel:
@@ -44,6 +135,9 @@ class StepKernel:
 
     Attributes
     ----------
+    geometry : Sandwich
+        The mesh's geometry and constant coefficients (:class:`agecharge_edu.dfn.DFN`
+        reads them from here too).
     size : int
         Newton unknowns of a current-controlled step (``DFNEquations.newton_size``).
     n_electrolyte : int
@@ -56,38 +150,27 @@ class StepKernel:
     """
 
     def __init__(self, cell: Cell, mesh: Mesh):
-        neg, sep, pos, el = cell.negative, cell.separator, cell.positive, cell.electrolyte
-        nn, ns, np_ = mesh.negative, mesh.separator, mesh.positive
-        n, ne = nn + ns + np_, nn + np_
+        neg, pos, el = cell.negative, cell.positive, cell.electrolyte
+        self.geometry = g = sandwich(cell, mesh)
+        nn, np_, n, ne = g.nn, g.np_, g.n, g.nn + g.np_
         self._nn, self._n, self._ne = nn, n, ne
         self.n_negative = nn
         self.n_electrolyte = n
         # layout of the Newton vector: ce, phi_e (n each), phi_s (ne), i (ne)
         self._o2, self._o4 = 2 * n, 2 * n + ne
         self.size = 2 * n + 2 * ne
-        dxn, dxs, dxp = neg.thickness_m / nn, sep.thickness_m / ns, pos.thickness_m / np_
-
-        def regions(negative, separator, positive):
-            return np.concatenate(
-                [np.full(nn, negative), np.full(ns, separator), np.full(np_, positive)]
-            )
+        dxn, dxp, dx, f = g.dxn, g.dxp, g.dx, g.f
 
         def electrodes(negative, positive):
             return np.concatenate([np.full(nn, negative), np.full(np_, positive)])
 
-        dx = regions(dxn, dxs, dxp)
-        eps = regions(neg.porosity, sep.porosity, pos.porosity)
-        brug = regions(
-            neg.bruggeman_electrolyte, sep.bruggeman_electrolyte, pos.bruggeman_electrolyte
-        )
-        a = regions(neg.surface_area_m2_m3, 0.0, pos.surface_area_m2_m3)
-        self._tor = eps**brug
-        self._faraday_volume = F * eps * dx  # eq. (2)'s accumulation coefficient times dt
+        a = g.a
+        self._tor = g.tor
+        self._faraday_volume = F * g.eps * dx  # eq. (2)'s accumulation coefficient times dt
         self._per_dt: dict[float, tuple] = {}
-        self._d = 0.5 * (dx[:-1] + dx[1:])  # distances between cell centres
-        f = F / (R * cell.temperature_K)
+        self._d = g.d
         self._half_f = 0.5 * f
-        self._chi = 2.0 * (1.0 - el.transference_number) / f  # 2RT/F (1 - t+)
+        self._chi = g.chi
         self._one_tp = 1.0 - el.transference_number
         self._diffusivity, self._conductivity = el.diffusivity, el.conductivity
         # the electrode nodes in the electrolyte's numbering, and c_e, phi_e there
@@ -102,8 +185,7 @@ class StepKernel:
         self.c_max = electrodes(neg.c_max_mol_m3, pos.c_max_mol_m3)
         self._k2 = electrodes(2.0 * neg.rate_constant, 2.0 * pos.rate_constant)
         self._ocp_n, self._ocp_p = neg.ocp, pos.ocp
-        sig_n = neg.conductivity_S_m * neg.active_fraction**neg.bruggeman_electrode
-        sig_p = pos.conductivity_S_m * pos.active_fraction**pos.bruggeman_electrode
+        sig_n, sig_p = g.sig_n, g.sig_p
         # eq. (3)'s faces in both electrodes, no current through the separator's faces
         kface = np.concatenate(
             [np.full(nn - 1, -sig_n / dxn), [0.0], np.full(np_ - 1, -sig_p / dxp)]

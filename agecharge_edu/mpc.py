@@ -443,10 +443,9 @@ class ShrinkingHorizonMPC:
             self.G[name].value = dh[:, o]
             self.c[name].value = h[:, o] - dh[:, o] * s_samp + self._offset.get(name, 0.0)
 
-    def _set_quadratic(self, x0, k, currents, live_s):
-        """The quadratic model's parameters around ``currents``' eta2 samples."""
-        self._evaluate(x0, k, currents)
-        a, ebar = self.surrogate.alpha2, self._eta2_last
+    def _set_quadratic(self, ebar, live_s):
+        """The quadratic model's parameters around the iterate's eta2 samples ``ebar``."""
+        a = self.surrogate.alpha2
         E = live_s * np.exp(a * ebar + self._log_w)  # elapsed samples: weight 0
         root = np.sqrt(0.5 * a * a * E)
         self._quad["grad"].value = a * E
@@ -527,6 +526,7 @@ class ShrinkingHorizonMPC:
         status, iterations = "not solved", 0
         best = guess
         loss, merit = self._evaluate(x0, k, best)
+        best_eta2 = self._eta2_last  # the iterate's eta2 samples (the quadratic model's)
         solved_once = False
         history = [
             dict(
@@ -544,7 +544,7 @@ class ShrinkingHorizonMPC:
             s_int, s_samp = self._soc_samples(x0[0], best)
             self._linearise(s_samp)
             if self.loss_model == "quadratic":
-                self._set_quadratic(x0, k, best, live[self._s_int])
+                self._set_quadratic(best_eta2, live[self._s_int])
             self.sbar.value = live * s_int[:n]
             self.trust.value = trust
             try:
@@ -595,6 +595,7 @@ class ShrinkingHorizonMPC:
             if accepted:  # the true merit did not rise
                 gain = merit - new_merit
                 best, loss, merit = new, new_loss, new_merit
+                best_eta2 = self._eta2_last
                 if move < self.tol_soc or gain < self.tol_merit * merit:
                     break
                 trust = min(2.0 * trust, 0.25) if move > 0.5 * trust else trust

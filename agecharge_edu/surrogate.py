@@ -194,6 +194,12 @@ class Surrogate:
         object.__setattr__(self, "_spline", CubicSpline(self.soc_grid, self.h_grid, axis=0))
 
     # -- the static map -------------------------------------------------------
+    @property
+    def spline(self) -> CubicSpline:
+        """The cubic spline through ``(soc_grid, h_grid)`` that :meth:`h` and :meth:`dh`
+        evaluate (read it, do not change it)."""
+        return self._spline
+
     def h(self, soc):
         """Equilibrium outputs at ``soc``: shape (6,) for a scalar, (N, 6) for an array."""
         return self._spline(np.asarray(soc, dtype=float))

@@ -8,8 +8,9 @@ observer): the full SCP at every plan (the default) and the real-time iteration
 (``real_time=True``: the full SCP at ``k = 0``, one SCP iteration from the previous
 plan afterwards), each with the exact exponential loss (``loss_model="exp"``, the
 default) and with its quadratic model (``loss_model="quadratic"``, QP subproblems). Printed per run: the DFN's own loss ``q_loss_Ah`` of the charge, its
-final SOC, the DFN's worst bound violation, the median plan time, the mean number of
-solves per plan, and the wall time of the charge. RTI's suboptimality is the
+final SOC (a charge that missed its target SOC is followed by its status), the DFN's
+worst bound violation, the median plan time, the mean number of solves per plan, and
+the wall time of the charge. RTI's suboptimality is the
 relative change of the loss against the full SCP's.
 """
 
@@ -78,6 +79,8 @@ def main():
                 f"{max(result.max_violation.values(), default=0.0):10.1e} {1e3 * np.median(result.plan_times_s):10.1f} "
                 f"{iterations.mean():12.2f} {wall:11.2f}"
             )
+            if result.status != "ok":  # a charge that missed its target says so
+                print(f"  {result.status}")
             if result.fallbacks:
                 print(f"  ({result.fallbacks} fallbacks)")
 
