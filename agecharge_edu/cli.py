@@ -185,7 +185,35 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="seconds allowed per cell (default 900)",
     )
+    ex = sub.add_parser(
+        "explore",
+        help="serve lecture 07's explorer as a local web app",
+        description="Serve lecture 07's dashboard (Explorer.update behind controls) as a web "
+        "page on http://127.0.0.1:PORT/ with Voila, until Ctrl-C or SIGTERM.",
+    )
+    ex.add_argument(
+        "--port", type=int, default=8866, metavar="P", help="TCP port on 127.0.0.1 (default 8866)"
+    )
+    ex.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    ex.add_argument(
+        "--intervals",
+        type=int,
+        default=50,
+        metavar="N",
+        help="the dashboard's initial plan intervals, 10-100 (default 50)",
+    )
     return parser
+
+
+def _command_explore(args) -> int:
+    from .webapp import serve
+
+    serve(
+        port=args.port,
+        open_browser=not args.no_browser,
+        settings={"n_intervals": args.intervals, "t_final_min": 90.0},
+    )
+    return 0
 
 
 def _command_lectures(args) -> int:
@@ -403,7 +431,9 @@ def main(argv=None) -> int:
             return _command_reproduce(args)
         if args.command == "lectures":
             return _command_lectures(args)
-    except (ValueError, PlantError, FileNotFoundError, LectureError) as exc:
+        if args.command == "explore":
+            return _command_explore(args)
+    except (ValueError, PlantError, FileNotFoundError, LectureError, ImportError) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2
     return 1  # pragma: no cover

@@ -22,11 +22,22 @@ import contextlib
 import os
 import pathlib
 
-__all__ = ["QUICK", "cache_root", "figures_dir", "is_quick", "quick_mode"]
+__all__ = [
+    "INLINE_BACKEND",
+    "QUICK",
+    "cache_root",
+    "figures_dir",
+    "is_quick",
+    "kernel_environment",
+    "quick_mode",
+]
 
 QUICK_VARIABLE = "AGECHARGE_QUICK"
 CACHE_VARIABLE = "AGECHARGE_CACHE"
 FIGURES_VARIABLE = "AGECHARGE_FIGURES"
+
+#: matplotlib's backend for notebook kernels that draw into their outputs.
+INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
 
 
 def is_quick() -> bool:
@@ -67,3 +78,24 @@ def quick_mode(on: bool = True):
             os.environ.pop(QUICK_VARIABLE, None)
         else:
             os.environ[QUICK_VARIABLE] = previous
+
+
+def kernel_environment(quick: bool) -> dict:
+    """The environment for a notebook kernel that builds a page: this process's, with
+    ``AGECHARGE_QUICK`` set by ``quick`` and ``MPLBACKEND`` set to the inline backend.
+
+    A kernel inherits ``MPLBACKEND``; ``MPLBACKEND=Agg`` (common on headless machines
+    and CI) would make its figures draw nowhere, and a page would have none.
+
+    Parameters
+    ----------
+    quick : bool
+
+    Returns
+    -------
+    dict
+    """
+    env = dict(os.environ)
+    env[QUICK_VARIABLE] = "1" if quick else "0"
+    env["MPLBACKEND"] = INLINE_BACKEND
+    return env

@@ -6,6 +6,7 @@ times are shown in minutes and currents in A, at this edge only.
 
 from __future__ import annotations
 
+import io
 import textwrap
 
 import numpy as np
@@ -17,6 +18,7 @@ __all__ = [
     "plot_current_profiles",
     "plot_estimates",
     "plot_excitation",
+    "explorer_figure",
     "plot_explorer",
     "plot_lifetime",
     "plot_mesh_study",
@@ -29,6 +31,7 @@ __all__ = [
     "plot_tradeoff",
     "plot_trajectory",
     "plot_validation",
+    "png_bytes",
     "pyplot",
     "save",
 ]
@@ -71,6 +74,24 @@ def save(fig, path, dpi: int = 120) -> str:
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
     pyplot().close(fig)
     return path
+
+
+def explorer_figure():
+    """(fig, axes): :func:`plot_explorer`'s six panels on a bare ``Figure`` (no pyplot, no
+    backend, nothing to close), which draws the same in a notebook, Voila or a test."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(13, 6.5), layout="constrained")
+    return fig, fig.subplots(2, 3).ravel()
+
+
+def png_bytes(fig, dpi: int = 90) -> bytes:
+    """The figure as PNG bytes (for an ipywidgets ``Image`` or a page); ``dpi`` in 20-600."""
+    if not (isinstance(dpi, int) and 20 <= dpi <= 600):
+        raise ValueError(f"dpi must be an integer in [20, 600], got {dpi!r}")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
 
 
 _PANELS = (
@@ -634,7 +655,8 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     ax.set_xlabel("charge time t_f [min]")
     ax.set_ylabel("capacity loss [mAh]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=6, ncol=2)
+    if ax.get_legend_handles_labels()[0]:  # nothing to label: no sweep and no charge
+        ax.legend(fontsize=6, ncol=2)
     ax = axes[5]
     ax.axis("off")
     lines = []

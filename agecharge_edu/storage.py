@@ -14,7 +14,7 @@ import tempfile
 
 from .config import cache_root
 
-__all__ = ["atomic_write", "cache_dir", "write_text"]
+__all__ = ["atomic_write", "cache_dir", "copy_tree", "write_text"]
 
 
 def atomic_write(path, write, suffix: str = ".tmp") -> None:
@@ -60,6 +60,41 @@ def write_text(path, text: str) -> None:
             fh.write(text)
 
     atomic_write(path, write)
+
+
+def copy_tree(source, target, stamp: str) -> bool:
+    """Copy the folder ``source`` to ``target``, unless ``target`` holds a copy made with
+    the same ``stamp`` (a version, say): into a temporary sibling folder first, then
+    renamed, so ``target`` is never half-copied.
+
+    Parameters
+    ----------
+    source, target : str or os.PathLike
+        Folders; ``target``'s parent must exist.
+    stamp : str
+        Written to ``target/.stamp``.
+
+    Returns
+    -------
+    bool
+        Whether it copied (False: ``target`` was up to date).
+    """
+    import shutil
+
+    target = os.fspath(target)
+    mark = os.path.join(target, ".stamp")
+    if os.path.isfile(mark):
+        with open(mark, encoding="utf-8") as fh:
+            if fh.read() == stamp:
+                return False
+    staging = target + ".tmp"
+    shutil.rmtree(staging, ignore_errors=True)
+    shutil.copytree(source, staging)
+    with open(os.path.join(staging, ".stamp"), "w", encoding="utf-8") as fh:
+        fh.write(stamp)
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(staging, target)
+    return True
 
 
 def cache_dir(*parts: str, folder=None, create: bool = True) -> str:

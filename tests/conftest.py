@@ -31,3 +31,46 @@ def surrogate(plant, surrogate_cache):
 @pytest.fixture(scope="session")
 def plant_pybamm_mesh():
     return DFN(mesh=PYBAMM_MESH)
+
+
+#: What the cell the course fixture appends to every lecture prints (the mode the kernel
+#: itself ran in, not this process's variable).
+QUICK_MARKER = "kernel quick mode:"
+
+
+@pytest.fixture(scope="session")
+def course_site(tmp_path_factory, surrogate_cache):
+    """The course site of the repository's lectures, built once per session as CI builds
+    it: quick mode, with ``MPLBACKEND=Agg`` in the environment. Every lecture gets one
+    more cell that prints the kernel's own quick mode (:data:`QUICK_MARKER`).
+
+    Returns the site's folder; ``course.json`` beside the pages holds each lecture's
+    execution time.
+    """
+    import pathlib
+
+    import nbformat
+
+    from agecharge_edu.course import build_course, find_lectures
+
+    repo = pathlib.Path(__file__).parents[1]
+    source = tmp_path_factory.mktemp("lectures")
+    for path in find_lectures(repo / "lectures"):
+        nb = nbformat.read(path, as_version=4)
+        nb.cells.append(
+            nbformat.v4.new_code_cell(
+                f"from agecharge_edu import config\nprint({QUICK_MARKER!r}, config.QUICK, "
+                "config.is_quick())"
+            )
+        )
+        nbformat.write(nb, source / path.name)
+    site = tmp_path_factory.mktemp("site")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("MPLBACKEND", "Agg")  # as .ci/run sets it: the pages must have figures anyway
+    # lecture 06 reads the committed full sweep (cached results are allowed there)
+    mp.setenv("AGECHARGE_FIGURES", str(repo / "figures"))
+    try:
+        build_course(site, source=source, quick=True, timeout=300, log=print)
+    finally:
+        mp.undo()
+    return site

@@ -2,12 +2,15 @@
 real ones are executed by test_lectures)."""
 
 import json
+import re
+import sys
+from html.parser import HTMLParser
 
 import nbformat
 import pytest
 
 from agecharge_edu.cli import main
-from agecharge_edu.course import LectureError, build_course, find_lectures
+from agecharge_edu.course import LectureError, build_course, find_lectures, paper_sections
 
 
 def lecture(folder, name, title, code):
@@ -46,7 +49,7 @@ def test_the_course_has_every_lecture_executed_and_an_index(lectures, tmp_path):
     assert "42" in pages[1].read_text()  # outputs are on the page
     index = (out / "index.html").read_text()
     assert index.index("01-first.html") < index.index("02-second.html")
-    assert "Lecture 02 — second" in index
+    assert ">second</a>" in index  # the title without its "Lecture NN —"
     meta = json.loads((out / "course.json").read_text())
     assert [m["page"] for m in meta] == ["01-first.html", "02-second.html"]
     assert not list(out.glob("*.tmp"))
@@ -72,3 +75,116 @@ def test_the_command_reports_a_missing_folder(tmp_path, capsys):
 def test_the_repository_lectures_are_found():
     names = [p.name for p in find_lectures()]
     assert names == sorted(names) and names[0].startswith("01-")
+
+
+class _Nav(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.depth, self.links = 0, []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "nav" and "course-nav" in attrs.get("class", ""):
+            self.depth += 1
+        elif tag == "a" and self.depth:
+            self.links.append((attrs.get("rel"), attrs.get("href")))
+
+    def handle_endtag(self, tag):
+        if tag == "nav" and self.depth:
+            self.depth -= 1
+
+
+def nav_links(page: str) -> dict:
+    """The course-nav links of a page, rel -> href; the top and bottom bars must agree."""
+    parser = _Nav()
+    parser.feed(page)
+    half = len(parser.links) // 2
+    assert parser.links[:half] == parser.links[half:], "top and bottom navigation differ"
+    return dict(parser.links[:half])
+
+
+def test_pages_have_their_figures_local_math_and_navigation_under_mplbackend_agg(
+    tmp_path, monkeypatch
+):
+    """The failure modes of a static site: MPLBACKEND=Agg inherited by the kernels (no
+    figures), MathJax and scripts from a CDN, pages without links between them."""
+    src = tmp_path / "lectures"
+    src.mkdir()
+    lecture(
+        src,
+        "01-plot.ipynb",
+        "Lecture 01 — A plot (paper §2.1, Fig. 3)",
+        ["import matplotlib.pyplot as plt\nplt.plot([0, 1], [1, 0]);"],
+    )
+    lecture(src, "02-more.ipynb", "Lecture 02 — More: beyond the paper", ["print(1)"])
+    lecture(src, "03-last.ipynb", "Lecture 03 — Last (beyond the paper)", ["print(2)"])
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    out = tmp_path / "site"
+    pages = build_course(out, source=src, quick=True, log=lambda *_: None)
+    first, middle, last = (p.read_text() for p in pages)
+    assert len(re.findall(r'<img [^>]*src="data:image/png;base64,', first)) == 1  # inline anyway
+    assert (out / "mathjax" / "MathJax.js").is_file()
+    assert (out / "mathjax" / "jax" / "output" / "HTML-CSS" / "fonts" / "STIX-Web").is_dir()
+    for page in (first, middle, last):
+        assert '<script src="mathjax/MathJax.js?config=' in page
+        assert '<script src="http' not in page and "cdn." not in page.split("</style>")[-1]
+        assert 'href="course.css"' in page
+    assert nav_links(first) == {"contents": "index.html", "next": "02-more.html"}
+    assert nav_links(middle) == {
+        "prev": "01-plot.html",
+        "contents": "index.html",
+        "next": "03-last.html",
+    }
+    assert nav_links(last) == {"prev": "02-more.html", "contents": "index.html"}
+    meta = json.loads((out / "course.json").read_text())
+    assert [m["sections"] for m in meta] == ["§2.1, Fig. 3", "beyond the paper", "beyond the paper"]
+    index = (out / "index.html").read_text()
+    assert "<td>§2.1, Fig. 3</td>" in index and "A plot</a>" in index
+    assert not list(out.glob("*.tmp")) and not (out / "mathjax.tmp").exists()
+
+
+def test_a_widget_shows_its_static_copy_or_nothing(tmp_path):
+    src = tmp_path / "lectures"
+    src.mkdir()
+    lecture(
+        src,
+        "01-widgets.ipynb",
+        "Lecture 01 — Widgets",
+        [
+            "import ipywidgets as W\nW.IntSlider(value=3)",  # no static copy: left out
+            "class Board:\n"
+            "    def __init__(self):\n"
+            "        self.w = W.Button()\n"
+            "    def _repr_mimebundle_(self, **kw):\n"
+            "        b = self.w._repr_mimebundle_(**kw)\n"
+            "        b['text/html'] = '<p class=\"copy\">STATIC %d</p>' % self.n\n"
+            "        return b\n"
+            "board = Board(); board.n = 1\n"
+            "handle = display(board, display_id=True)",
+            "board.n = 2\nhandle.update(board)",  # the page shows the last update
+        ],
+    )
+    (page,) = build_course(tmp_path / "site", source=src, log=lambda *_: None)
+    text = page.read_text()
+    assert "IntSlider(value=3)" not in text  # its text/plain repr is not shown either
+    assert '<p class="copy">STATIC 2</p>' in text and "STATIC 1" not in text
+    assert "application/vnd.jupyter.widget-view+json" not in text
+
+
+def test_paper_sections_are_read_from_the_title():
+    assert paper_sections("Lecture 02 — X (paper §2.2, §4.1, Fig. 3)") == "§2.2, §4.1, Fig. 3"
+    assert paper_sections("Lecture 07 — Explore (beyond the paper)") == "beyond the paper"
+    assert paper_sections("Lecture 08 — Robustness: beyond the paper") == "beyond the paper"
+    assert paper_sections("Lecture 09 — Notes") == ""
+
+
+def test_a_bad_timeout_is_refused(tmp_path, lectures):
+    with pytest.raises(ValueError, match="timeout must be a number of seconds > 0"):
+        build_course(tmp_path / "o", source=lectures, timeout=0)
+
+
+def test_a_missing_package_says_which_and_how_to_install_it(lectures, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "jupyter_server_mathjax", None)  # import fails
+    with pytest.raises(ImportError, match=r"needs jupyter_server_mathjax: pip install "):
+        build_course(tmp_path / "o", source=lectures, log=lambda *_: None)
+    assert not (tmp_path / "o").exists()  # refused before anything ran or was written

@@ -2,11 +2,10 @@
 
 import json
 import pathlib
-import time
 
-import nbformat
 import pytest
-from nbclient import NotebookClient
+
+from tests.conftest import QUICK_MARKER
 
 LECTURES = sorted((pathlib.Path(__file__).parents[1] / "lectures").glob("[0-9][0-9]-*.ipynb"))
 
@@ -35,26 +34,12 @@ def test_lecture_is_committed_without_outputs(path):
 
 
 @pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
-def test_lecture_executes_in_quick_mode(path, monkeypatch, tmp_path):
-    monkeypatch.setenv("AGECHARGE_QUICK", "1")
-    # lecture 06 reads the committed full sweep (cached results are allowed there)
-    monkeypatch.setenv("AGECHARGE_FIGURES", str(path.parents[1] / "figures"))
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    nb = nbformat.read(path, as_version=4)
-    # a last cell reports the mode the kernel itself ran in (not this process's variable)
-    nb.cells.append(
-        nbformat.v4.new_code_cell(
-            "from agecharge_edu import config\nprint(config.QUICK, config.is_quick())"
-        )
-    )
-    client = NotebookClient(
-        nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
-    )
-    start = time.perf_counter()
-    client.execute()
-    elapsed = time.perf_counter() - start
-    print(f"{path.name}: {elapsed:.1f} s")
-    assert elapsed < 120, f"{path.name} took {elapsed:.0f} s in quick mode"
-    assert nb.cells[-1].outputs[0]["text"].strip() == "True True", (
-        "the kernel was not in quick mode"
-    )
+def test_lecture_executes_in_quick_mode(path, course_site):
+    """Every lecture runs top to bottom in a fresh kernel, in quick mode, in under two
+    minutes: the course site's build (tests/conftest.py) executes them."""
+    record = {x["page"]: x for x in json.loads((course_site / "course.json").read_text())}
+    lecture = record[path.stem + ".html"]
+    print(f"{path.name}: {lecture['seconds']:.1f} s")
+    assert lecture["seconds"] < 120, f"{path.name} took {lecture['seconds']:.0f} s in quick mode"
+    page = (course_site / lecture["page"]).read_text()
+    assert f"{QUICK_MARKER} True True" in page, "the kernel was not in quick mode"

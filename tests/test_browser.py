@@ -1,0 +1,326 @@
+"""The course site and the explorer app in a real browser: headless Chromium driven by
+Playwright. The site is opened from disk with the network off (an offline context that
+also refuses every request that is not a local file); the app is the
+``agecharge-edu explore`` command, started here on a free port.
+
+Without Chromium they skip, unless ``AGECHARGE_REQUIRE_BROWSER=1`` (``.ci/run`` sets it
+once it has installed Chromium), which makes a missing browser an error.
+Set ``AGECHARGE_SCREENSHOTS=DIR`` to keep the screenshots these tests take (the README's
+``figures/screenshots/`` are made that way).
+"""
+
+import json
+import os
+import pathlib
+import queue
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+REPO = pathlib.Path(__file__).parents[1]
+CHROMIUM = next(
+    (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None
+)
+try:
+    from playwright.sync_api import sync_playwright
+except ImportError:  # pragma: no cover - the test extra installs it
+    sync_playwright = None
+
+if (CHROMIUM is None or sync_playwright is None) and os.environ.get(
+    "AGECHARGE_REQUIRE_BROWSER"
+) == "1":  # .ci/run sets it: in CI these tests run, they do not skip
+    raise RuntimeError("AGECHARGE_REQUIRE_BROWSER=1, but Chromium or Playwright is missing")
+
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None or sync_playwright is None,
+    reason="browser tests need Chromium (apt-get install chromium) and Playwright "
+    "(pip install playwright); .ci/run installs both",
+)
+
+#: Chromium's flags for a closed network (no background connections) as root.
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+    "--no-first-run",
+]
+LECTURE_PAGES = sorted(p.stem + ".html" for p in (REPO / "lectures").glob("[0-9][0-9]-*.ipynb"))
+
+
+def keep_screenshot(path: pathlib.Path):
+    folder = os.environ.get("AGECHARGE_SCREENSHOTS")
+    if folder:
+        pathlib.Path(folder).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, pathlib.Path(folder) / path.name)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture()
+def offline(browser):
+    """A page with the network off; ``requested`` lists what it tried to fetch."""
+    context = browser.new_context(offline=True, viewport={"width": 1280, "height": 900})
+    requested = []
+
+    def route(r):
+        if r.request.url.startswith("file://"):
+            r.continue_()
+        else:
+            requested.append(r.request.url)
+            r.abort()
+
+    context.route("**/*", route)
+    yield context.new_page(), requested
+    context.close()
+
+
+def open_page(page, site, name):
+    page.goto((site / name).as_uri())
+    if name != "index.html":
+        page.wait_for_selector("body[data-math=typeset]", timeout=60_000)
+
+
+# ----------------------------------------------------------------------------
+# the course site
+
+
+@pytest.mark.parametrize("name", LECTURE_PAGES)
+def test_every_page_typesets_its_math_and_shows_its_figures_offline(name, course_site, offline):
+    page, requested = offline
+    open_page(page, course_site, name)
+    formulas = page.locator('script[type^="math/tex"]').count()
+    assert formulas > 0, f"{name} has no math"
+    # every formula has its typeset frame, none is an error or left as source
+    assert page.locator("span.MathJax").count() == formulas
+    assert page.locator(".MathJax .merror, .MathJax .noError, .MathJax_Error").count() == 0
+    text = page.inner_text("body")
+    for raw in ("$$", "\\frac", "\\begin{", "\\partial"):
+        assert raw not in text, f"{name} shows raw TeX {raw!r}"
+    images = page.locator(".jp-OutputArea-output img")
+    widths = [images.nth(i).evaluate("img => img.naturalWidth") for i in range(images.count())]
+    assert widths and min(widths) > 100, f"{name}: figures {widths}"
+    if name.startswith("01-"):  # its four figures, drawn with MPLBACKEND=Agg set
+        assert len(widths) >= 4
+    assert requested == [], f"{name} asked the network for {requested}"
+
+
+def test_the_index_lists_every_lecture_with_its_sections_and_time(course_site, offline):
+    page, requested = offline
+    open_page(page, course_site, "index.html")
+    record = json.loads((course_site / "course.json").read_text())
+    assert [r["page"] for r in record] == LECTURE_PAGES
+    rows = page.locator("table.course-lectures tr")
+    assert rows.count() == len(LECTURE_PAGES) + 1  # and the header
+    for i, r in enumerate(record, start=1):
+        cells = rows.nth(i).locator("td")
+        assert cells.nth(1).locator("a").get_attribute("href") == r["page"]
+        assert cells.nth(2).inner_text() == r["sections"]
+        assert cells.nth(3).inner_text() == f"{r['seconds']:.0f} s"
+    sections = [r["sections"] for r in record]
+    assert sections[0] == "§2.1" and sections[-1] == "beyond the paper"
+    assert "Ageing-aware fast charging" in page.locator("h1").inner_text()
+    assert requested == []
+
+
+def test_the_navigation_links_resolve_and_lead_through_the_course(course_site, offline):
+    page, _ = offline
+    for i, name in enumerate(LECTURE_PAGES):
+        open_page(page, course_site, name)
+        for nav in (page.locator("nav.course-nav").first, page.locator("nav.course-nav").last):
+            links = {
+                a.get_attribute("rel"): a.get_attribute("href") for a in nav.locator("a").all()
+            }
+            expected = {"contents": "index.html"}
+            if i > 0:
+                expected["prev"] = LECTURE_PAGES[i - 1]
+            if i + 1 < len(LECTURE_PAGES):
+                expected["next"] = LECTURE_PAGES[i + 1]
+            assert links == expected, name
+            assert all((course_site / href).is_file() for href in links.values())
+    # and a reader can click through: index, the first lecture, next to the last, contents
+    open_page(page, course_site, "index.html")
+    page.locator("table.course-lectures a").first.click()
+    page.wait_for_url(f"**/{LECTURE_PAGES[0]}")
+    for name in LECTURE_PAGES[1:]:
+        page.locator("nav.course-nav a[rel=next]").first.click()
+        page.wait_for_url(f"**/{name}")
+    page.locator("nav.course-nav a[rel=contents]").last.click()
+    page.wait_for_url("**/index.html")
+
+
+def test_lecture_07_shows_the_dashboard_as_the_build_left_it(course_site, offline, tmp_path):
+    page, _ = offline
+    open_page(page, course_site, "07-explore.html")
+    dashboard = page.locator(".agecharge-dashboard")
+    assert dashboard.count() == 1
+    figure = dashboard.locator("img.agecharge-figure")
+    assert figure.evaluate("img => img.naturalWidth") >= 1000
+    # the lecture's last change puts the charge time back to 90 min, from memory
+    summary = dashboard.locator(".agecharge-summary").inner_text()
+    assert summary.startswith("closed-loop at 90 min: Q_l = ") and "memory" in summary
+    assert dashboard.locator("[data-state=ready]").count() == 1
+    shot = tmp_path / "course-page.png"
+    open_page(page, course_site, "04-state-observer.html")
+    page.screenshot(path=str(shot))
+    keep_screenshot(shot)
+
+
+# ----------------------------------------------------------------------------
+# the explorer app
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """``agecharge-edu explore`` in a child process, its output read line by line."""
+
+    def __init__(self, *args):
+        self.port = free_port()
+        env = dict(os.environ, AGECHARGE_FIGURES=str(REPO / "figures"))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "agecharge_edu.cli", "explore", "--port", str(self.port)]
+            + ["--no-browser", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+        )
+        self.lines = queue.Queue()
+        self.output = []
+        threading.Thread(target=self._read, daemon=True).start()
+        self.url = f"http://127.0.0.1:{self.port}/"
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.output.append(line)
+            self.lines.put(line)
+
+    def wait_listening(self, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            assert self.proc.poll() is None, "".join(self.output)
+            try:
+                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+                return
+            except OSError:
+                time.sleep(0.2)
+        raise AssertionError(f"no server on port {self.port}: {''.join(self.output)}")
+
+    def stop(self, sig=signal.SIGTERM, timeout=30.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        code = self.proc.wait(timeout)
+        time.sleep(0.2)  # let the reader thread drain the pipe
+        return code
+
+
+@pytest.fixture(scope="module")
+def app(surrogate_cache):
+    server = Server("--intervals", "10")
+    server.wait_listening()
+    yield server
+    server.stop()
+
+
+@pytest.fixture()
+def app_page(browser, app):
+    context = browser.new_context(viewport={"width": 1300, "height": 1000})
+    page = context.new_page()
+    page.goto(app.url)
+    page.wait_for_selector(".agecharge-status [data-state=ready]", timeout=180_000)
+    yield page
+    context.close()
+
+
+def figure_src(page):
+    return page.locator("img.agecharge-figure, .agecharge-figure img").first.get_attribute("src")
+
+
+def set_charge_time(page, minutes):
+    box = page.locator(".agecharge-control-t_final_min input")
+    box.fill(str(minutes))
+    box.press("Enter")
+
+
+def test_the_app_prints_its_url_and_listens_on_loopback_only(app):
+    assert any(f"serving at {app.url}" in line for line in app.output), app.output
+    tcp = pathlib.Path("/proc/net/tcp")
+    if not tcp.exists():
+        pytest.skip("no /proc/net/tcp to read the listening address from")
+    listening = [
+        row.split()[1]
+        for row in tcp.read_text().splitlines()[1:]
+        if row.split()[3] == "0A" and int(row.split()[1].split(":")[1], 16) == app.port
+    ]
+    assert listening == [f"0100007F:{app.port:04X}"]  # 127.0.0.1 and nothing else
+
+
+def test_a_control_change_redraws_the_figure_and_the_summary(app_page, tmp_path):
+    page = app_page
+    before, src = page.inner_text(".agecharge-summary"), figure_src(page)
+    assert before.startswith("closed-loop at 90 min: Q_l = ")
+    page.evaluate(
+        """() => {
+        window.statesSeen = [];
+        const status = document.querySelector('.agecharge-status');
+        new MutationObserver(() => {
+          const s = status.querySelector('[data-state]');
+          if (s) window.statesSeen.push(s.dataset.state);
+        }).observe(status, {subtree: true, childList: true, characterData: true});
+    }"""
+    )
+    set_charge_time(page, 120)
+    page.wait_for_function(
+        "() => document.querySelector('.agecharge-summary').innerText.includes('at 120 min')",
+        timeout=120_000,
+    )
+    page.wait_for_selector(".agecharge-status [data-state=ready]")
+    assert "computing" in page.evaluate("window.statesSeen")  # shown while it ran
+    after = page.inner_text(".agecharge-summary")
+    assert after != before and after.startswith("closed-loop at 120 min: Q_l = ")
+    assert figure_src(page) != src
+    shot = tmp_path / "explorer-app.png"
+    page.screenshot(path=str(shot))
+    keep_screenshot(shot)
+
+
+def test_a_bad_setting_shows_its_error_and_the_server_keeps_going(app_page):
+    page = app_page
+    set_charge_time(page, 10)
+    error = page.wait_for_selector(".agecharge-status [data-state=error]", timeout=60_000)
+    assert "t_final_min must be a number in [30.0, 240.0], got 10.0" in error.inner_text()
+    set_charge_time(page, 100)
+    page.wait_for_function(
+        "() => document.querySelector('.agecharge-summary').innerText.includes('at 100 min')",
+        timeout=120_000,
+    )
+    assert page.locator(".agecharge-status [data-state=ready]").count() == 1
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "Ctrl-C"])
+def test_the_app_stops_cleanly_on_a_signal(sig):
+    server = Server()
+    server.wait_listening()
+    assert server.stop(sig) == 0, "".join(server.output)
+    assert "agecharge-edu explore: stopped" in "".join(server.output)
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", server.port), timeout=1).close()

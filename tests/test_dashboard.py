@@ -1,0 +1,93 @@
+"""Lecture 07's dashboard, headless: its controls run Explorer.update, its status says
+what is happening, a bad setting is shown and not raised, and its display carries a
+static copy of its state for pages without a kernel."""
+
+import base64
+
+import pytest
+
+from agecharge_edu.dashboard import CONTROL_NAMES, Dashboard
+from agecharge_edu.explore import Explorer, Setting
+
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+@pytest.fixture()
+def dashboard(plant, surrogate, tmp_path):
+    explorer = Explorer(plant, sweep_cache=str(tmp_path / "sweep"))
+    return Dashboard(explorer, strategy="offline-surrogate", t_final_min=90.0, n_intervals=10)
+
+
+def test_the_controls_are_the_settings_fields_with_their_initial_values(dashboard):
+    assert tuple(dashboard.controls) == CONTROL_NAMES
+    assert set(CONTROL_NAMES) == set(Setting.__dataclass_fields__)
+    settings = dashboard.settings()
+    assert settings["strategy"] == "offline-surrogate" and settings["t_final_min"] == 90.0
+    assert settings["n_intervals"] == 10
+    assert settings["i_max_c"] is None  # "no cap", shown as a selected choice
+    assert dashboard.controls["i_max_c"].label == "no cap"
+    for name, control in dashboard.controls.items():
+        assert f"agecharge-control-{name}" in control._dom_classes
+
+
+def test_a_control_change_redraws_the_figure_and_the_summary(dashboard):
+    first = dashboard.redraw()
+    assert first is not None and first.delivered and dashboard.error is None
+    assert 'data-state="ready"' in dashboard.status.value
+    image, summary = dashboard.image.value, dashboard.summary.value
+    assert image[:8] == b"\x89PNG\r\n\x1a\n" and "offline-surrogate at 90 min" in summary
+    states = []
+    dashboard.status.observe(lambda change: states.append(change["new"]), "value")
+    dashboard.controls["t_final_min"].value = 120.0  # observed: redraws by itself
+    assert any('data-state="computing"' in s for s in states)  # shown while it ran
+    assert dashboard.snapshot.setting.t_final_min == 120.0
+    assert dashboard.summary.value != summary and "120 min" in dashboard.summary.value
+    assert dashboard.image.value != image
+    assert dashboard.bar.value == 1.0
+    # the loss on the figure's summary line is the explorer's own
+    assert f"{1e3 * dashboard.snapshot.q_loss_Ah:.4f} mAh" in dashboard.summary.value
+
+
+def test_a_bad_setting_is_shown_not_raised_and_the_dashboard_keeps_working(dashboard):
+    good = dashboard.redraw()
+    image = dashboard.image.value
+    dashboard.controls["t_final_min"].value = 10.0
+    assert dashboard.error.startswith("ValueError: t_final_min must be a number in [30.0, 240.0]")
+    assert 'data-state="error"' in dashboard.status.value
+    assert "t_final_min must be a number" in dashboard.status.value
+    assert dashboard.snapshot is good and dashboard.image.value == image  # the last figure stays
+    dashboard.controls["t_final_min"].value = 100.0  # and the next good setting is drawn
+    assert dashboard.error is None and dashboard.snapshot.setting.t_final_min == 100.0
+
+
+def test_an_infeasible_request_is_flagged_in_the_status(dashboard):
+    dashboard.controls["i_max_c"].value = 1.0  # 1C cannot charge 0.2 -> 0.9 in 30 min
+    dashboard.controls["t_final_min"].value = 30.0
+    snap = dashboard.snapshot
+    assert snap.status.startswith("infeasible") and not snap.charged
+    assert (
+        'data-state="missed"' in dashboard.status.value and "infeasible" in dashboard.status.value
+    )
+    assert "infeasible" in Dashboard.describe(snap)
+
+
+def test_the_display_carries_the_widget_and_a_static_copy_with_the_figure(dashboard):
+    dashboard.redraw()
+    bundle = dashboard._repr_mimebundle_()
+    assert bundle[WIDGET_VIEW]["model_id"] == dashboard.widget.model_id
+    page = bundle["text/html"]
+    png = base64.b64encode(dashboard.image.value).decode()
+    assert f"data:image/png;base64,{png}" in page  # the figure as it is now
+    assert "offline-surrogate at 90 min" in page and "t_f [min]" in page
+
+
+def test_bad_arguments_name_themselves(plant, surrogate):
+    with pytest.raises(ValueError, match="explorer must be an agecharge_edu.explore.Explorer"):
+        Dashboard(plant)
+    explorer = Explorer(plant)
+    with pytest.raises(ValueError, match=r"unknown setting\(s\) \['t_final'\]"):
+        Dashboard(explorer, t_final=90.0)
+    with pytest.raises(ValueError, match=r"t_final_min must be a number in \[30.0, 240.0\]"):
+        Dashboard(explorer, t_final_min=5.0)
+    with pytest.raises(ValueError, match=r"dpi must be an integer in \[20, 600\]"):
+        Dashboard(explorer, dpi=0)

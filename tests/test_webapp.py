@@ -1,0 +1,51 @@
+"""``agecharge-edu explore`` refuses what it cannot serve before it starts a server (the
+server itself is tested in a real browser: tests/test_browser.py)."""
+
+import socket
+import sys
+
+import pytest
+
+from agecharge_edu.cli import main
+from agecharge_edu.webapp import HOST, app_notebook
+
+
+@pytest.mark.parametrize("port", ["0", "70000"])
+def test_a_port_out_of_range_is_refused(port, capsys):
+    assert main(["explore", "--port", port, "--no-browser"]) == 2
+    assert f"port must be an integer in [1, 65535], got {port}" in capsys.readouterr().err
+
+
+def test_a_port_in_use_is_refused_with_a_hint(capsys):
+    with socket.socket() as busy:
+        busy.bind((HOST, 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["explore", "--port", str(port), "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert f"port {port} on 127.0.0.1 is in use: choose another with --port" in err
+
+
+def test_bad_initial_settings_are_refused_before_serving(capsys):
+    assert main(["explore", "--intervals", "5", "--no-browser"]) == 2
+    assert "n_intervals must be an integer in [10, 100], got 5" in capsys.readouterr().err
+
+
+def test_the_app_notebook_shows_the_dashboard_with_its_settings():
+    nb = app_notebook({"n_intervals": 20, "t_final_min": 90.0})
+    code = [c.source for c in nb.cells if c.cell_type == "code"]
+    assert code == [
+        "from agecharge_edu.dashboard import Dashboard\n\n"
+        "dashboard = Dashboard.standalone(**{'n_intervals': 20, 't_final_min': 90.0}).show()"
+    ]
+    with pytest.raises(ValueError, match="unknown"):
+        app_notebook({"t_final": 90.0})
+
+
+def test_without_voila_the_command_says_what_to_install(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "voila.app", None)
+    with socket.socket() as probe:
+        probe.bind((HOST, 0))
+        port = probe.getsockname()[1]  # free once closed
+    assert main(["explore", "--port", str(port), "--no-browser"]) == 2
+    assert "agecharge-edu explore needs Voila: pip install" in capsys.readouterr().err
