@@ -57,12 +57,25 @@ def cache_root() -> str:
 
 
 def figures_dir() -> pathlib.Path:
-    """The committed figures: ``$AGECHARGE_FIGURES``, else the repository's ``figures/``
-    (beside the package folder, wherever the process runs)."""
+    """The committed figures: ``$AGECHARGE_FIGURES``, else the repository's ``figures/``.
+
+    The repository's is found beside the package folder (an editable install or a
+    clone on ``sys.path``), else as ``./figures`` or ``../figures`` of the working
+    directory (a regular install run from the clone, or a lecture's kernel, which runs
+    in ``lectures/``); if none exists, the folder beside the package is returned.
+    """
     folder = os.environ.get(FIGURES_VARIABLE)
     if folder:
         return pathlib.Path(folder)
-    return pathlib.Path(__file__).resolve().parents[1] / "figures"
+    beside = pathlib.Path(__file__).resolve().parents[1] / "figures"
+    for candidate in (
+        beside,
+        pathlib.Path.cwd() / "figures",
+        pathlib.Path.cwd().parent / "figures",
+    ):
+        if candidate.is_dir():
+            return candidate
+    return beside
 
 
 @contextlib.contextmanager
@@ -80,7 +93,7 @@ def quick_mode(on: bool = True):
             os.environ[QUICK_VARIABLE] = previous
 
 
-def kernel_environment(quick: bool) -> dict:
+def kernel_environment(quick: bool, figures=None) -> dict:
     """The environment for a notebook kernel that builds a page: this process's, with
     ``AGECHARGE_QUICK`` set by ``quick`` and ``MPLBACKEND`` set to the inline backend.
 
@@ -90,6 +103,8 @@ def kernel_environment(quick: bool) -> dict:
     Parameters
     ----------
     quick : bool
+    figures : path, optional
+        ``AGECHARGE_FIGURES`` for the kernel, unless this process has it set.
 
     Returns
     -------
@@ -98,4 +113,6 @@ def kernel_environment(quick: bool) -> dict:
     env = dict(os.environ)
     env[QUICK_VARIABLE] = "1" if quick else "0"
     env["MPLBACKEND"] = INLINE_BACKEND
+    if figures is not None and not env.get(FIGURES_VARIABLE):
+        env[FIGURES_VARIABLE] = os.fspath(figures)
     return env

@@ -6,7 +6,8 @@ template, extended here), an ``index.html``, a stylesheet and a local copy of Ma
 
 * **figures**: the kernels draw with the inline backend whatever ``MPLBACKEND`` the
   calling process has (:func:`agecharge_edu.config.kernel_environment`);
-* **math**: typeset in the browser by MathJax 2.7 (SVG output), copied into
+* **math**: typeset in the browser by MathJax 2.7 (HTML-CSS output with the STIX web
+  fonts), copied into
   ``DIR/mathjax`` from the ``jupyter-server-mathjax`` package (the Jupyter project's
   offline MathJax, the version nbconvert's templates are written for); no page loads
   anything from the network (nbconvert's CDN scripts, require.js, mermaid and the
@@ -129,8 +130,16 @@ def _title(nb, fallback: str) -> str:
 def paper_sections(title: str) -> str:
     """The paper sections a lecture's title names.
 
-    ``"... (paper §2.2, §4.1, Fig. 3)"`` gives ``"§2.2, §4.1, Fig. 3"``; a title that
-    says it goes beyond the paper gives ``"beyond the paper"``; any other ``""``.
+    Parameters
+    ----------
+    title : str
+        A lecture's title, e.g. ``"Lecture 02 — The surrogate (paper §2.2, §4.1, Fig. 3)"``.
+
+    Returns
+    -------
+    str
+        ``"§2.2, §4.1, Fig. 3"`` for that title; ``"beyond the paper"`` for a title that
+        says so; ``""`` for any other.
     """
     found = re.search(r"\(paper ([^)]*)\)\s*$", title)
     if found:
@@ -213,10 +222,16 @@ _WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
 def static_widgets(nb) -> None:
-    """Replace, in place, each widget output of an executed notebook by what a page
-    without a kernel can show: the HTML or PNG its display carries beside the widget
-    (:class:`agecharge_edu.dashboard.Dashboard` carries its state and figure); a
-    widget with neither (a progress bar, a bare slider) is left out."""
+    """Replace each widget output of an executed notebook by what a page without a
+    kernel can show.
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        Changed in place: a widget's output keeps the HTML or PNG its display carries
+        beside the widget (:class:`agecharge_edu.dashboard.Dashboard` carries its state
+        and figure); a widget with neither (a progress bar, a bare slider) is removed.
+    """
     for cell in nb.cells:
         if cell.cell_type != "code":
             continue
@@ -306,7 +321,14 @@ def _copy_mathjax(out: pathlib.Path) -> None:
 
 def _require_course_packages() -> None:
     missing = []
-    for module in ("nbclient", "nbconvert", "nbformat", "ipykernel", "jupyter_server_mathjax"):
+    for module in (
+        "nbclient",
+        "nbconvert",
+        "nbformat",
+        "ipykernel",
+        "ipywidgets",
+        "jupyter_server_mathjax",
+    ):
         try:
             __import__(module)
         except ImportError:
@@ -319,10 +341,14 @@ def _require_course_packages() -> None:
 
 
 def _execute(path, timeout, kernel_name, quick):
-    """Execute one lecture in a fresh kernel; returns (notebook, seconds)."""
+    """Execute one lecture in a fresh kernel; returns (notebook, seconds). The kernel
+    reads the committed figures (``AGECHARGE_FIGURES``, unless set) from ``figures/``
+    beside the lectures' folder, as in a clone, when there is one."""
+    beside = path.parent.resolve().parent / "figures"
+    figures = beside if beside.is_dir() else None
     import nbformat
     from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
 
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
@@ -334,7 +360,7 @@ def _execute(path, timeout, kernel_name, quick):
     )
     start = time.perf_counter()
     try:
-        client.execute(env=kernel_environment(quick))
+        client.execute(env=kernel_environment(quick, figures))
     except CellExecutionError as exc:
         failing = next(
             (
@@ -347,6 +373,14 @@ def _execute(path, timeout, kernel_name, quick):
         )
         reason = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
         raise LectureError(path.name, failing, reason) from exc
+    except (CellTimeoutError, DeadKernelError) as exc:
+        started = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and c.execution_count]
+        reason = (
+            f"no answer within the timeout of {timeout:g} s (--timeout)"
+            if isinstance(exc, CellTimeoutError)
+            else "the kernel died"
+        )
+        raise LectureError(path.name, started[-1] if started else -1, reason) from exc
     return nb, time.perf_counter() - start
 
 
@@ -387,8 +421,12 @@ def build_course(
     ImportError
         A package the build needs is not installed (the ``course`` extra).
     """
-    if not (isinstance(timeout, (int, float)) and timeout > 0):
+    if not (isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and timeout > 0):
         raise ValueError(f"timeout must be a number of seconds > 0, got {timeout!r}")
+    if not (isinstance(kernel_name, str) and kernel_name):
+        raise ValueError(
+            f"kernel_name must be a kernel's name, e.g. 'python3', got {kernel_name!r}"
+        )
     _require_course_packages()
     import nbformat
     from jinja2 import DictLoader

@@ -196,28 +196,44 @@ class Dashboard:
         )
 
     @classmethod
-    def standalone(cls, **settings) -> Dashboard:
+    def standalone(cls, figures=None, **settings) -> Dashboard:
         """A dashboard on a fresh :class:`Explorer` of the default DFN, with the sweep's
-        table (``pareto.csv`` of :func:`agecharge_edu.config.figures_dir`) when there is
-        one: what ``agecharge-edu explore`` serves.
+        table for the Pareto panel when there is one: what ``agecharge-edu explore``
+        serves.
 
         Parameters
         ----------
+        figures : path, optional
+            The folder holding the sweep's ``pareto.csv`` (default
+            :func:`agecharge_edu.config.figures_dir`); without the file the Pareto
+            panel shows this charge alone.
         **settings
             Initial values of the controls (:class:`Dashboard`).
+
+        Returns
+        -------
+        Dashboard
         """
+        import pathlib
+
         import pandas as pd
 
         from .config import figures_dir
         from .dfn import DFN
 
-        table = figures_dir() / "pareto.csv"
+        table = pathlib.Path(figures_dir() if figures is None else figures) / "pareto.csv"
         pareto = pd.read_csv(table) if table.exists() else None
         return cls(Explorer(DFN(), pareto=pareto), **settings)
 
     # ------------------------------------------------------------------
     def settings(self) -> dict:
-        """The controls' values, by :class:`Setting` field (``i_max_c`` None: no cap)."""
+        """The controls' values.
+
+        Returns
+        -------
+        dict
+            By :class:`Setting` field (``i_max_c`` None: no cap).
+        """
         values = {name: control.value for name, control in self.controls.items()}
         values["i_max_c"] = values["i_max_c"] or None
         return values
@@ -231,19 +247,22 @@ class Dashboard:
             The charge shown, or None when the setting was refused or the charge failed
             (:attr:`error` says why, and the last figure stays).
         """
+        from . import plotting
+
         self.status.value = self._status_html("computing", "computing...")
         self.bar.value = 0.0
         try:
             snap = self.explorer.update(progress=self._progress, **self.settings())
+            plotting.plot_explorer(
+                snap, self.nominal_capacity_Ah, pareto=self.pareto, axes=self.axes
+            )
+            image = plotting.png_bytes(self.fig, self.dpi)
         except Exception as exc:  # noqa: BLE001 - a front end shows it, it must not crash
             self.error = f"{type(exc).__name__}: {exc}"
             self.status.value = self._status_html("error", self.error)
             self._refresh_display()
             return None
-        from . import plotting
-
-        plotting.plot_explorer(snap, self.nominal_capacity_Ah, pareto=self.pareto, axes=self.axes)
-        self.image.value = plotting.png_bytes(self.fig, self.dpi)
+        self.image.value = image
         self.bar.value = 1.0
         self.snapshot, self.error = snap, None
         self.summary.value = html.escape(self.describe(snap))
@@ -256,7 +275,19 @@ class Dashboard:
 
     @staticmethod
     def describe(snap: Snapshot) -> str:
-        """One line on a charge: strategy, charge time, loss, final SOC, status, source."""
+        """One line on a charge: strategy, charge time, loss, final SOC, status, source.
+
+        Parameters
+        ----------
+        snap : Snapshot
+
+        Returns
+        -------
+        str
+            E.g. ``"closed-loop at 90 min: Q_l = 0.4380 mAh, final SOC 0.900
+            (computed, 3.2 s)"``; a charge that missed its target carries its status in
+            brackets, an infeasible request only its status.
+        """
         s = snap.setting
         head = f"{s.strategy} at {s.t_final_min:g} min"
         if not snap.charged:
@@ -303,8 +334,13 @@ class Dashboard:
             self._handle.update(self)
 
     def static_html(self) -> str:
-        """The dashboard's state as plain HTML: its settings, status, summary and figure
-        (what a page without a kernel shows)."""
+        """The dashboard's state as plain HTML (what a page without a kernel shows).
+
+        Returns
+        -------
+        str
+            Its settings, status, summary and figure (an inline PNG), every text escaped.
+        """
         rows = "".join(
             f"<tr><th>{html.escape(control.description)}</th>"
             f"<td>{html.escape(str(getattr(control, 'label', None) or control.value))}</td></tr>"

@@ -64,8 +64,9 @@ def write_text(path, text: str) -> None:
 
 def copy_tree(source, target, stamp: str) -> bool:
     """Copy the folder ``source`` to ``target``, unless ``target`` holds a copy made with
-    the same ``stamp`` (a version, say): into a temporary sibling folder first, then
-    renamed, so ``target`` is never half-copied.
+    the same ``stamp`` (a version, say). The copy is made in a fresh temporary folder
+    beside ``target`` and renamed into place, so ``target`` is never half-copied, and
+    two builds at once do not share a staging folder.
 
     Parameters
     ----------
@@ -81,19 +82,32 @@ def copy_tree(source, target, stamp: str) -> bool:
     """
     import shutil
 
-    target = os.fspath(target)
+    target = os.path.abspath(os.fspath(target))
     mark = os.path.join(target, ".stamp")
     if os.path.isfile(mark):
         with open(mark, encoding="utf-8") as fh:
             if fh.read() == stamp:
                 return False
-    staging = target + ".tmp"
-    shutil.rmtree(staging, ignore_errors=True)
-    shutil.copytree(source, staging)
-    with open(os.path.join(staging, ".stamp"), "w", encoding="utf-8") as fh:
-        fh.write(stamp)
-    shutil.rmtree(target, ignore_errors=True)
-    os.replace(staging, target)
+    parent, name = os.path.split(target)
+    staging = tempfile.mkdtemp(prefix=f".{name}.", dir=parent)
+    old = None
+    try:
+        shutil.copytree(source, staging, dirs_exist_ok=True)
+        with open(os.path.join(staging, ".stamp"), "w", encoding="utf-8") as fh:
+            fh.write(stamp)  # inside the staging folder: renamed with it, whole
+        if os.path.exists(target):  # moved aside, then removed once the new one is in
+            old = tempfile.mkdtemp(prefix=f".{name}.old.", dir=parent)
+            os.replace(target, os.path.join(old, name))
+        os.replace(staging, target)
+    except BaseException:
+        if old is not None and not os.path.exists(target):  # put the old copy back
+            os.replace(os.path.join(old, name), target)
+        shutil.rmtree(staging, ignore_errors=True)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
     return True
 
 

@@ -12,7 +12,6 @@ Set ``AGECHARGE_SCREENSHOTS=DIR`` to keep the screenshots these tests take (the 
 import json
 import os
 import pathlib
-import queue
 import shutil
 import signal
 import socket
@@ -190,51 +189,75 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def children(pid: int) -> set:
+    """The processes whose parent is ``pid`` (Linux's /proc)."""
+    found = set()
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 class Server:
     """``agecharge-edu explore`` in a child process, its output read line by line."""
 
     def __init__(self, *args):
         self.port = free_port()
-        env = dict(os.environ, AGECHARGE_FIGURES=str(REPO / "figures"))
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "agecharge_edu.cli", "explore", "--port", str(self.port)]
             + ["--no-browser", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
-            env=env,
         )
-        self.lines = queue.Queue()
         self.output = []
-        threading.Thread(target=self._read, daemon=True).start()
-        self.url = f"http://127.0.0.1:{self.port}/"
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+        self.url = None
 
     def _read(self):
         for line in self.proc.stdout:
             self.output.append(line)
-            self.lines.put(line)
 
     def wait_listening(self, timeout=60.0):
+        """Wait for the URL line and for the port to accept connections."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             assert self.proc.poll() is None, "".join(self.output)
-            try:
-                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
-                return
-            except OSError:
-                time.sleep(0.2)
+            lines = [x for x in self.output if "serving at " in x]
+            if lines:
+                self.url = lines[0].split("serving at ", 1)[1].split()[0]
+                try:
+                    socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+                    return
+                except OSError:
+                    pass
+            time.sleep(0.2)
         raise AssertionError(f"no server on port {self.port}: {''.join(self.output)}")
 
     def stop(self, sig=signal.SIGTERM, timeout=30.0) -> int:
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
         code = self.proc.wait(timeout)
-        time.sleep(0.2)  # let the reader thread drain the pipe
+        self.reader.join(timeout)  # all of its output read
         return code
 
 
 @pytest.fixture(scope="module")
 def app(surrogate_cache):
+    # no AGECHARGE_FIGURES: the command finds the sweep's table from where it runs
     server = Server("--intervals", "10")
     server.wait_listening()
     yield server
@@ -262,16 +285,36 @@ def set_charge_time(page, minutes):
 
 
 def test_the_app_prints_its_url_and_listens_on_loopback_only(app):
-    assert any(f"serving at {app.url}" in line for line in app.output), app.output
-    tcp = pathlib.Path("/proc/net/tcp")
-    if not tcp.exists():
-        pytest.skip("no /proc/net/tcp to read the listening address from")
-    listening = [
-        row.split()[1]
-        for row in tcp.read_text().splitlines()[1:]
-        if row.split()[3] == "0A" and int(row.split()[1].split(":")[1], 16) == app.port
-    ]
-    assert listening == [f"0100007F:{app.port:04X}"]  # 127.0.0.1 and nothing else
+    assert app.url.startswith(f"http://127.0.0.1:{app.port}/?token="), app.output
+    listening = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not pathlib.Path(table).exists():
+            continue
+        for row in pathlib.Path(table).read_text().splitlines()[1:]:
+            local, state = row.split()[1], row.split()[3]
+            if state == "0A" and int(local.rsplit(":", 1)[1], 16) == app.port:
+                listening.append(local)
+    if not listening:
+        pytest.skip("no /proc/net/tcp to read the listening addresses from")
+    assert listening == [f"0100007F:{app.port:04X}"]  # 127.0.0.1, no other address, no IPv6
+
+
+def test_the_app_refuses_requests_without_its_token_or_from_another_host(app):
+    import http.client
+
+    def get(path, host=None):
+        connection = http.client.HTTPConnection("127.0.0.1", app.port, timeout=60)
+        connection.request("GET", path, headers={"Host": host} if host else {})
+        answer = connection.getresponse()
+        connection.close()
+        return answer.status, answer.getheader("Location") or ""
+
+    token = app.url.split("token=", 1)[1]
+    for path in ("/", "/?token=wrong", f"/api/kernels/{'0' * 32}"):
+        code, location = get(path)  # sent to the login page, nothing served or run
+        assert code == 302 and "/login" in location, (path, code, location)
+    # DNS rebinding: a page of another site whose name now resolves to 127.0.0.1
+    assert get(f"/?token={token}", host=f"evil.example:{app.port}")[0] == 403
 
 
 def test_a_control_change_redraws_the_figure_and_the_summary(app_page, tmp_path):
@@ -313,14 +356,27 @@ def test_a_bad_setting_shows_its_error_and_the_server_keeps_going(app_page):
         "() => document.querySelector('.agecharge-summary').innerText.includes('at 100 min')",
         timeout=120_000,
     )
-    assert page.locator(".agecharge-status [data-state=ready]").count() == 1
+    page.wait_for_selector(".agecharge-status [data-state=ready]", timeout=60_000)
+    assert "t_final_min must be" not in page.inner_text(".agecharge-status")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "Ctrl-C"])
-def test_the_app_stops_cleanly_on_a_signal(sig):
-    server = Server()
+def test_the_app_stops_cleanly_with_its_kernels_on_a_signal(sig, browser, surrogate_cache):
+    server = Server("--intervals", "10")
     server.wait_listening()
-    assert server.stop(sig) == 0, "".join(server.output)
+    context = browser.new_context()
+    page = context.new_page()
+    page.goto(server.url)  # a page: a kernel
+    page.wait_for_selector(".agecharge-status [data-state=ready]", timeout=180_000)
+    kernels = children(server.proc.pid)
+    assert kernels, "the page started no kernel"
+    code = server.stop(sig)
+    context.close()
+    assert code == 0, "".join(server.output)
     assert "agecharge-edu explore: stopped" in "".join(server.output)
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", server.port), timeout=1).close()
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in kernels) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(alive(pid) for pid in kernels), "a kernel outlived the server"

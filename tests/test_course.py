@@ -140,7 +140,9 @@ def test_pages_have_their_figures_local_math_and_navigation_under_mplbackend_agg
     assert [m["sections"] for m in meta] == ["§2.1, Fig. 3", "beyond the paper", "beyond the paper"]
     index = (out / "index.html").read_text()
     assert "<td>§2.1, Fig. 3</td>" in index and "A plot</a>" in index
-    assert not list(out.glob("*.tmp")) and not (out / "mathjax.tmp").exists()
+    assert not list(out.glob("*.tmp")) and not [
+        p for p in out.iterdir() if p.name.startswith(".mathjax")
+    ]
 
 
 def test_a_widget_shows_its_static_copy_or_nothing(tmp_path):
@@ -188,3 +190,14 @@ def test_a_missing_package_says_which_and_how_to_install_it(lectures, tmp_path, 
     with pytest.raises(ImportError, match=r"needs jupyter_server_mathjax: pip install "):
         build_course(tmp_path / "o", source=lectures, log=lambda *_: None)
     assert not (tmp_path / "o").exists()  # refused before anything ran or was written
+
+
+def test_a_cell_that_runs_out_of_time_names_its_lecture_and_cell(lectures, tmp_path):
+    lecture(lectures, "03-slow.ipynb", "Lecture 03", ["x = 1", "import time\ntime.sleep(30)"])
+    with pytest.raises(LectureError, match=r"03-slow.ipynb, cell 2: no answer within the timeout"):
+        build_course(tmp_path / "o", source=lectures, timeout=2, log=lambda *_: None)
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(ValueError, match="kernel_name must be a kernel's name"):
+        build_course(tmp_path / "o", source=lectures, kernel_name="")
+    with pytest.raises(ValueError, match="timeout must be a number of seconds > 0, got True"):
+        build_course(tmp_path / "o", source=lectures, timeout=True)

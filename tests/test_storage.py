@@ -58,3 +58,58 @@ def test_the_figures_folder_defaults_to_the_repository(monkeypatch, tmp_path):
     assert (config.figures_dir() / "pareto.csv").exists()
     monkeypatch.setenv("AGECHARGE_FIGURES", str(tmp_path))
     assert config.figures_dir() == tmp_path
+
+
+def test_without_a_folder_beside_the_package_the_clone_is_found_from_the_working_directory(
+    monkeypatch, tmp_path
+):
+    """A regular install (the package in site-packages) run from a clone, or a lecture's
+    kernel in the clone's lectures/, still finds the committed figures."""
+    monkeypatch.delenv("AGECHARGE_FIGURES", raising=False)
+    site = tmp_path / "site-packages" / "agecharge_edu"
+    site.mkdir(parents=True)
+    monkeypatch.setattr(config, "__file__", str(site / "config.py"))
+    clone = tmp_path / "clone"
+    (clone / "figures").mkdir(parents=True)
+    (clone / "lectures").mkdir()
+    monkeypatch.chdir(clone)
+    assert config.figures_dir() == clone / "figures"
+    monkeypatch.chdir(clone / "lectures")
+    assert config.figures_dir() == clone / "figures"
+    monkeypatch.chdir(tmp_path)
+    assert config.figures_dir() == tmp_path / "site-packages" / "figures"  # none: as before
+
+
+def test_a_kernel_draws_inline_in_the_mode_asked_and_reads_the_figures_given(monkeypatch, tmp_path):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.delenv("AGECHARGE_FIGURES", raising=False)
+    env = config.kernel_environment(True, tmp_path)
+    assert env["MPLBACKEND"] == config.INLINE_BACKEND and env["AGECHARGE_QUICK"] == "1"
+    assert env["AGECHARGE_FIGURES"] == str(tmp_path)
+    assert os.environ["MPLBACKEND"] == "Agg"  # this process is left alone
+    monkeypatch.setenv("AGECHARGE_FIGURES", "/elsewhere")  # the user's own setting wins
+    env = config.kernel_environment(False, tmp_path)
+    assert env["AGECHARGE_FIGURES"] == "/elsewhere" and env["AGECHARGE_QUICK"] == "0"
+
+
+def test_a_folder_is_copied_whole_once_per_stamp(tmp_path):
+    from agecharge_edu.storage import copy_tree
+
+    source = tmp_path / "source"
+    (source / "sub").mkdir(parents=True)
+    (source / "sub" / "a.js").write_text("one")
+    target = tmp_path / "site" / "assets"
+    target.parent.mkdir()
+    assert copy_tree(source, target, "v1") is True
+    assert (target / "sub" / "a.js").read_text() == "one"
+    (target / "stale.js").write_text("left by an older copy")
+    assert copy_tree(source, target, "v1") is False  # up to date: untouched
+    assert (target / "stale.js").exists()
+    (source / "sub" / "a.js").write_text("two")
+    assert copy_tree(source, target, "v2") is True  # a new stamp: a fresh, whole copy
+    assert (target / "sub" / "a.js").read_text() == "two" and not (target / "stale.js").exists()
+    assert sorted(p.name for p in target.parent.iterdir()) == ["assets"]  # nothing left over
+    with pytest.raises(FileNotFoundError):
+        copy_tree(tmp_path / "missing", target, "v3")
+    assert (target / "sub" / "a.js").read_text() == "two"  # a failed copy keeps the old one
+    assert sorted(p.name for p in target.parent.iterdir()) == ["assets"]

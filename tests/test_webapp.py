@@ -27,7 +27,7 @@ def test_a_port_in_use_is_refused_with_a_hint(capsys):
 
 
 def test_bad_initial_settings_are_refused_before_serving(capsys):
-    assert main(["explore", "--intervals", "5", "--no-browser"]) == 2
+    assert main(["explore", "--intervals", "5", "--no-browser", "--port", "1"]) == 2
     assert "n_intervals must be an integer in [10, 100], got 5" in capsys.readouterr().err
 
 
@@ -40,12 +40,23 @@ def test_the_app_notebook_shows_the_dashboard_with_its_settings():
     ]
     with pytest.raises(ValueError, match="unknown"):
         app_notebook({"t_final": 90.0})
+    (cell,) = [c.source for c in app_notebook({}, figures="/clone/figures").cells[1:]]
+    assert "Dashboard.standalone(figures='/clone/figures', **{}).show()" in cell
+
+
+def test_a_port_the_user_may_not_open_is_a_clear_error(capsys, monkeypatch):
+    def refuse(self, address):  # what a port below 1024 gives a user who is not root
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(socket.socket, "bind", refuse)
+    assert main(["explore", "--port", "80", "--no-browser"]) == 2
+    assert "cannot listen on 127.0.0.1:80: Permission denied" in capsys.readouterr().err
 
 
 def test_without_voila_the_command_says_what_to_install(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "voila.app", None)
+    monkeypatch.setitem(sys.modules, "voila.app", None)  # the import fails
     with socket.socket() as probe:
         probe.bind((HOST, 0))
         port = probe.getsockname()[1]  # free once closed
     assert main(["explore", "--port", str(port), "--no-browser"]) == 2
-    assert "agecharge-edu explore needs Voila: pip install" in capsys.readouterr().err
+    assert "agecharge-edu explore needs voila: pip install" in capsys.readouterr().err
