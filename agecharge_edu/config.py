@@ -93,7 +93,7 @@ def quick_mode(on: bool = True):
             os.environ[QUICK_VARIABLE] = previous
 
 
-def kernel_environment(quick: bool, figures=None) -> dict:
+def kernel_environment(quick: bool) -> dict:
     """The environment for a notebook kernel that builds a page: this process's, with
     ``AGECHARGE_QUICK`` set by ``quick`` and ``MPLBACKEND`` set to the inline backend.
 
@@ -103,8 +103,6 @@ def kernel_environment(quick: bool, figures=None) -> dict:
     Parameters
     ----------
     quick : bool
-    figures : path, optional
-        ``AGECHARGE_FIGURES`` for the kernel, unless this process has it set.
 
     Returns
     -------
@@ -113,6 +111,4 @@ def kernel_environment(quick: bool, figures=None) -> dict:
     env = dict(os.environ)
     env[QUICK_VARIABLE] = "1" if quick else "0"
     env["MPLBACKEND"] = INLINE_BACKEND
-    if figures is not None and not env.get(FIGURES_VARIABLE):
-        env[FIGURES_VARIABLE] = os.fspath(figures)
     return env

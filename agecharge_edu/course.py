@@ -54,6 +54,12 @@ __all__ = [
 ]
 
 _LECTURE = re.compile(r"^\d\d-[\w-]+\.ipynb$")
+#: A title's closing words on the paper: "(paper §2.2, Fig. 3)", "(beyond the paper)"
+#: or ": beyond the paper".
+_SECTIONS = re.compile(
+    r"\s*(?:\(paper (?P<paper>[^)]*)\)|\(beyond the paper\)|:\s*beyond the paper)\s*$",
+    re.IGNORECASE,
+)
 #: MathJax's entry point in ``DIR``, relative to a page.
 MATHJAX_ENTRY = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"
 
@@ -141,17 +147,15 @@ def paper_sections(title: str) -> str:
         ``"§2.2, §4.1, Fig. 3"`` for that title; ``"beyond the paper"`` for a title that
         says so; ``""`` for any other.
     """
-    found = re.search(r"\(paper ([^)]*)\)\s*$", title)
-    if found:
-        return found.group(1).strip()
-    return "beyond the paper" if "beyond the paper" in title.lower() else ""
+    found = _SECTIONS.search(title)
+    if found and found.group("paper"):
+        return found.group("paper").strip()
+    return "beyond the paper" if found else ""
 
 
 def _short(title: str) -> str:
     """``"Lecture 01 — The DFN plant ... (paper §2.1)"`` -> ``"The DFN plant ..."``."""
-    text = re.sub(r"\s*\((paper [^)]*|beyond the paper)\)\s*$", "", title)
-    text = re.sub(r":\s*beyond the paper\s*$", "", text, flags=re.IGNORECASE)
-    return text.split(" — ", 1)[-1].strip()
+    return _SECTIONS.sub("", title).split(" — ", 1)[-1].strip()
 
 
 # The page template: nbconvert's lab template without its CDN scripts, with the local
@@ -341,11 +345,9 @@ def _require_course_packages() -> None:
 
 
 def _execute(path, timeout, kernel_name, quick):
-    """Execute one lecture in a fresh kernel; returns (notebook, seconds). The kernel
-    reads the committed figures (``AGECHARGE_FIGURES``, unless set) from ``figures/``
-    beside the lectures' folder, as in a clone, when there is one."""
-    beside = path.parent.resolve().parent / "figures"
-    figures = beside if beside.is_dir() else None
+    """Execute one lecture in a fresh kernel (in the lectures' folder, where
+    :func:`agecharge_edu.config.figures_dir` finds a clone's ``../figures``); returns
+    (notebook, seconds)."""
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
@@ -360,7 +362,7 @@ def _execute(path, timeout, kernel_name, quick):
     )
     start = time.perf_counter()
     try:
-        client.execute(env=kernel_environment(quick, figures))
+        client.execute(env=kernel_environment(quick))
     except CellExecutionError as exc:
         failing = next(
             (

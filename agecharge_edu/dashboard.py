@@ -24,23 +24,15 @@ from __future__ import annotations
 
 import base64
 import html
+from dataclasses import fields
 
 from .explore import ORDER_CHOICES, STRATEGIES, Explorer, Setting, Snapshot
+from .mpc import LOSS_MODELS
 
 __all__ = ["CONTROL_NAMES", "Dashboard"]
 
-#: The controls, in the order of :class:`agecharge_edu.explore.Setting`'s fields.
-CONTROL_NAMES = (
-    "strategy",
-    "t_final_min",
-    "gamma",
-    "i_max_c",
-    "v_max_V",
-    "eta2_min_V",
-    "orders",
-    "n_intervals",
-    "loss_model",
-)
+#: The controls: one per field of :class:`agecharge_edu.explore.Setting`, in its order.
+CONTROL_NAMES = tuple(field.name for field in fields(Setting))
 
 _GAMMAS = (0.98, 0.99, 0.995, 0.999, 1.0)
 #: The cap control's choices; ``0.0`` stands for no cap (an ipywidgets ``Dropdown``
@@ -168,7 +160,7 @@ class Dashboard:
                 **slider,
             ),
             loss_model=W.Dropdown(
-                options=["exp", "quadratic"],
+                options=LOSS_MODELS,
                 value=initial.loss_model,
                 description="loss model",
                 style=wide,

@@ -80,16 +80,12 @@ def test_without_a_folder_beside_the_package_the_clone_is_found_from_the_working
     assert config.figures_dir() == tmp_path / "site-packages" / "figures"  # none: as before
 
 
-def test_a_kernel_draws_inline_in_the_mode_asked_and_reads_the_figures_given(monkeypatch, tmp_path):
+def test_a_kernel_draws_inline_in_the_mode_asked(monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.delenv("AGECHARGE_FIGURES", raising=False)
-    env = config.kernel_environment(True, tmp_path)
+    env = config.kernel_environment(True)
     assert env["MPLBACKEND"] == config.INLINE_BACKEND and env["AGECHARGE_QUICK"] == "1"
-    assert env["AGECHARGE_FIGURES"] == str(tmp_path)
     assert os.environ["MPLBACKEND"] == "Agg"  # this process is left alone
-    monkeypatch.setenv("AGECHARGE_FIGURES", "/elsewhere")  # the user's own setting wins
-    env = config.kernel_environment(False, tmp_path)
-    assert env["AGECHARGE_FIGURES"] == "/elsewhere" and env["AGECHARGE_QUICK"] == "0"
+    assert config.kernel_environment(False)["AGECHARGE_QUICK"] == "0"
 
 
 def test_a_folder_is_copied_whole_once_per_stamp(tmp_path):
