@@ -81,16 +81,26 @@ class Strategy:
         return "surrogate" in self.options
 
 
-def _fresh_surrogate(surrogate):
-    """The given surrogate, or the fresh cell's (identified once, then cached on disk):
-    the strategies plan on the fresh cell's model whatever the plant, since the
-    mismatch is the point of the robustness studies."""
-    if surrogate is not None:
-        return surrogate
-    from .dfn import DFN
-    from .surrogate import identify
+def _fresh_surrogate(surrogate, observer=None):
+    """The surrogate a strategy plans on: the one given, or the fresh cell's of the kind
+    named (identified once, then cached on disk), by default the SOC-scheduled one, and
+    the paper's for the paper's own filter (``observer="paper"``). The strategies plan
+    on the fresh cell's model whatever the plant, since the mismatch is the point of the
+    robustness studies."""
+    from .surrogate import SURROGATE_KINDS, Surrogate
 
-    return identify(DFN())
+    if isinstance(surrogate, Surrogate):
+        return surrogate
+    if surrogate is None:
+        surrogate = "paper" if observer == "paper" else "scheduled"
+    if surrogate not in SURROGATE_KINDS:
+        raise ValueError(
+            f"surrogate must be a Surrogate or one of {SURROGATE_KINDS}, got {surrogate!r}"
+        )
+    from .dfn import DFN
+    from .identification import identify
+
+    return identify(DFN(), kind=surrogate)
 
 
 def _run_protocol(name):
@@ -136,7 +146,7 @@ def _run_closed_loop(
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     settings = _planner_options(planner_options)
-    mpc = planner(_fresh_surrogate(surrogate), problem, observer, **settings)
+    mpc = planner(_fresh_surrogate(surrogate, observer), problem, observer, **settings)
     return closed_loop(plant, mpc, gamma=gamma, observer=observer, **options)
 
 
@@ -225,7 +235,10 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
         What to deliver; checked first (:meth:`ChargingProblem.check`).
     **options
         The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``
-        (default: the fresh cell's, identified once and cached), ``gamma`` and
+        (a :class:`~agecharge_edu.surrogate.Surrogate`, or a kind of
+        :data:`~agecharge_edu.surrogate.SURROGATE_KINDS`; default the fresh cell's
+        SOC-scheduled one, the paper's for ``observer="paper"``, identified once and
+        cached), ``gamma`` and
         ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
         of :func:`closed_loop`, ``initial_currents`` for DFN*, and for the two
         surrogate planners ``planner_options``: settings of

@@ -16,6 +16,7 @@ from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from .mesh import DEFAULT_MESH, PYBAMM_MESH
 from .plant import PlantError
 from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
+from .surrogate import SURROGATE_KINDS
 
 #: The strategies ``agecharge-edu charge`` offers: those that take seconds, not minutes.
 INTERACTIVE = tuple(name for name, s in STRATEGIES.items() if s.interactive)
@@ -100,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=DEFAULT_OBSERVER,
         help=f"the closed loop's observer design (default {DEFAULT_OBSERVER}; 'paper' is the "
         "paper's filter and planner)",
+    )
+    ch.add_argument(
+        "--surrogate",
+        choices=SURROGATE_KINDS,
+        default=None,
+        help="the surrogate the MPC plans on (default scheduled, the SOC-scheduled model; "
+        "paper with --observer paper: the paper's ARX)",
     )
     ch.add_argument(
         "--i-max",
@@ -298,10 +306,11 @@ def _command_charge(args) -> int:
     bar = None
     entry = STRATEGIES[args.strategy]
     if entry.needs_surrogate:
-        from .surrogate import identify
+        from .identification import identify
 
-        print("surrogate       identifying (cached after the first run) ...", flush=True)
-        options["surrogate"] = identify(plant)
+        kind = args.surrogate or ("paper" if args.observer == "paper" else "scheduled")
+        print(f"surrogate       {kind}, identifying (cached after the first run) ...", flush=True)
+        options["surrogate"] = identify(plant, kind=kind)
     if args.strategy == "closed-loop":
         options.update(gamma=args.gamma, observer=args.observer)
         if not args.no_progress:

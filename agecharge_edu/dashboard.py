@@ -26,7 +26,7 @@ import base64
 import html
 from dataclasses import fields
 
-from .explore import ORDER_CHOICES, STRATEGIES, Explorer, Setting, Snapshot
+from .explore import STRATEGIES, SURROGATE_CHOICES, Explorer, Setting, Snapshot
 from .mpc import LOSS_MODELS
 
 __all__ = ["CONTROL_NAMES", "Dashboard"]
@@ -148,8 +148,11 @@ class Dashboard:
                 description="eta2 min [V]",
                 **slider,
             ),
-            orders=W.Dropdown(
-                options=list(ORDER_CHOICES), value=initial.orders, description="orders", style=wide
+            surrogate=W.Dropdown(
+                options=list(SURROGATE_CHOICES),
+                value=initial.surrogate,
+                description="surrogate",
+                style=wide,
             ),
             n_intervals=W.IntSlider(
                 value=initial.n_intervals,

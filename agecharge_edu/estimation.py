@@ -53,7 +53,7 @@ import numpy as np
 import pandas as pd
 
 from .metrics import EstimateErrors
-from .observer import KalmanFilter, OutputMap, update
+from .observer import KalmanFilter, OutputMap, TransitionMap, update
 from .plant import PlantTrajectory
 from .surrogate import Surrogate
 
@@ -262,6 +262,78 @@ def paper_filter(
     return kf
 
 
+def _scheduled_filter(
+    surrogate, states, gamma, soc0, soc_std, current_std_A, voltage_std_V, disturbance_std_V
+) -> KalmanFilter:
+    """The ``"disturbance"`` design's EKF for an SOC-scheduled surrogate.
+
+    State ``[s; x_V; d]``: the SOC (Coulomb counting of the measured current, eq. 9),
+    the surrogate's states that move the voltage (``states``, indices into ``[s;
+    x]``, the SOC first) and the voltage disturbance. The states are an output-error
+    model's, functions of the current history alone, so their process noise is zero,
+    and the model's error is the disturbance's to take (a random walk of
+    ``disturbance_std_V`` per step, forgotten at ``gamma``). The blend of the local
+    models makes the transition ``x_{k+1} = A x_k + B(s_k) phi(I_k)`` and the voltage
+    ``h_V(s) + C_V(s) x + D_V(s) phi(I) + d`` nonlinear in the SOC: a
+    :class:`~agecharge_edu.observer.TransitionMap` and an input-reading
+    :class:`~agecharge_edu.observer.OutputMap`, linearised every step. The voltage is
+    measured with the sensor's noise ``voltage_std_V``. As the module docstring says,
+    the SOC and ``d`` are not jointly detectable from the voltage during the charge, so
+    the voltage informs the SOC only at rest (:meth:`SurrogateEKF.start`); after it the
+    SOC is a consider state (``kf.consider``: counted, its covariance kept, never
+    corrected), so that the surrogate's transients at the start of a charge go to
+    ``d``, not to the SOC.
+    """
+    dyn = states[1:] - 1
+    n = dyn.size
+    N = n + 2  # s, x_V, d
+    kappa = surrogate.dt / (3600.0 * surrogate.capacity_Ah)
+    A = np.zeros((N, N))
+    A[0, 0], A[1 : n + 1, 1 : n + 1], A[-1, -1] = 1.0, surrogate.A[np.ix_(dyn, dyn)], 1.0
+    B = np.zeros((N, 1))
+    B[0, 0] = kappa  # eq. (9)
+    C = np.zeros((1, N))
+    C[0, -1] = 1.0  # + d
+    Bg = surrogate.B[:, dyn, :]
+    Cg, Dg = surrogate.C[:, 0, dyn], surrogate.D[:, 0, :]  # the voltage row
+    hv = VoltageMap(surrogate)
+
+    def transition(x, u):
+        phi = surrogate.inputs(u)[0]
+        W, dW = surrogate.weights(x[0])[0], surrogate.weight_slopes(x[0])[0]
+        Bphi = Bg @ phi  # (G, n)
+        f, F = np.zeros(N), np.zeros((N, N))
+        f[1 : n + 1] = W @ Bphi
+        F[1 : n + 1, 0] = dW @ Bphi
+        return f, F
+
+    def voltage(x, u):
+        s, phi = x[0], surrogate.inputs(u)[0]
+        W, dW = surrogate.weights(s)[0], surrogate.weight_slopes(s)[0]
+        Cx = Cg @ x[1 : n + 1] + Dg @ phi  # each local model's (G,)
+        h, dh = hv(s)
+        J = np.zeros((1, N))
+        J[0, 0] = dh + dW @ Cx
+        J[0, 1 : n + 1] = W @ Cg
+        return np.array([h + W @ Cx]), J
+
+    Q = np.zeros((N, N))
+    Q[0, 0] = (kappa * current_std_A) ** 2
+    Q[-1, -1] = disturbance_std_V**2
+    kf = KalmanFilter(
+        control.ss(A, B, C, np.zeros((1, 1)), surrogate.dt),
+        Q,
+        np.array([[voltage_std_V**2]]),
+        gamma=np.r_[np.ones(n + 1), gamma],  # forget d only
+        output_map=OutputMap(None, None, voltage, uses_input=True),
+        transition_map=TransitionMap(transition),
+    )
+    P0 = np.zeros((N, N))
+    P0[0, 0], P0[-1, -1] = soc_std**2, voltage_std_V**2  # at rest the surrogate is exact
+    kf.reset(np.r_[soc0, np.zeros(n + 1)], P0)
+    return kf
+
+
 class SurrogateEKF:
     """The surrogate's EKF on the measured voltage, in one of :data:`OBSERVER_DESIGNS`.
 
@@ -288,7 +360,10 @@ class SurrogateEKF:
     ----------
     kf : agecharge_edu.observer.KalmanFilter
         The filter; its state is ``[s; x_bar]``, plus ``d`` last for the
-        ``"disturbance"`` design.
+        ``"disturbance"`` design. For an SOC-scheduled surrogate (``"disturbance"``
+        only: the other designs are tuned by the paper ARX's innovation model) it is
+        ``[s; x_V; d]``, the states that move the voltage; the others follow the
+        current (:attr:`state` is the whole surrogate state).
     """
 
     def __init__(
@@ -317,6 +392,31 @@ class SurrogateEKF:
             _check_std(name, value)
         self.surrogate, self.design, self.gamma = surrogate, design, float(gamma)
         self.voltage_std_V = float(voltage_std_V)
+        if surrogate.scheduled or surrogate.arx is None:
+            if design != "disturbance":
+                raise ValueError(
+                    f"design {design!r} is tuned by the paper ARX's innovation model "
+                    "(noise_model); an SOC-scheduled surrogate has none: use design="
+                    "'disturbance', or identify(kind='paper') for the paper's designs"
+                )
+            # the filter carries the SOC, the voltage's states and d; the other outputs'
+            # states follow the measured current and the estimated SOC (no noise: none)
+            self._filtered = surrogate.relevant_states(("voltage",))
+            self.nx = self._filtered.size
+            self._full = surrogate.rest_state(soc0)
+            self.kf = _scheduled_filter(
+                surrogate,
+                self._filtered,
+                gamma,
+                soc0,
+                soc_std,
+                current_std_A,
+                voltage_std_V,
+                disturbance_std_V,
+            )
+            self._soc_count = float(soc0)
+            return
+        self._filtered = None
         paper = paper_filter(surrogate, gamma, soc0, soc_std, current_std_A)
         nx = self.nx = paper.n
         if design == "paper":
@@ -375,13 +475,16 @@ class SurrogateEKF:
         kf = self.kf
         x_lin, R = kf.x_prior.copy(), np.array([[self.voltage_std_V**2]])
         for _ in range(iterations):
-            C = kf.C + kf.output_map.jacobian(x_lin)
+            C = kf.output_jacobian(x_lin, 0.0)
             innovation = voltage_at_rest - kf.output(x_lin, 0.0) - C @ (kf.x_prior - x_lin)
             x_post, P_post, _, _ = update(kf.x_prior, kf.P_prior, C, R, innovation)
             x_lin = x_post
         x_post[0] = min(max(x_post[0], 0.0), 1.0)
         kf.x_prior, kf.P_prior = x_post, P_post
         self._soc_count = float(x_post[0])
+        kf.consider = (0,)  # from now on the SOC is counted, not corrected (class docstring)
+        if self._filtered is not None:
+            self._full[0] = x_post[0]
 
     def update(self, current: float, voltage: float) -> None:
         """Process one step: the current held over it and the voltage at its end."""
@@ -390,10 +493,17 @@ class SurrogateEKF:
             self._soc_count += self.surrogate.dt * current / (self.surrogate.capacity_Ah * 3600.0)
         else:
             self.kf.update(current, voltage)
+        if self._filtered is not None:  # the states the filter does not carry
+            sur, full = self.surrogate, self._full
+            B = np.tensordot(sur.weights(self.kf.x_post[0])[0], sur.B, axes=1)
+            full[1:] = sur.A @ full[1:] + B @ sur.inputs(current)[0]
+            full[self._filtered] = self.kf.x_prior[: self.nx]
 
     @property
     def state(self) -> np.ndarray:
         """The surrogate state ``[s; x_bar]`` predicted for the next step (the MPC's)."""
+        if self._filtered is not None:
+            return self._full.copy()
         return self.kf.x_prior[: self.nx].copy()
 
     @property

@@ -57,9 +57,10 @@ def _plant():
 
 @functools.lru_cache(maxsize=1)
 def _surrogate():
-    from .surrogate import identify
+    """The paper's surrogate (the one lectures 02-05 build and the exercises ask about)."""
+    from .identification import identify
 
-    return identify(_plant())
+    return identify(_plant(), kind="paper")
 
 
 @functools.lru_cache(maxsize=1)
@@ -190,18 +191,18 @@ def _explorer():
 #: the plating bound binds (at 90 min the DFN's eta2 stays above -0.38 V whatever the
 #: bound), and tightens the bound to this [V].
 _SETTING_07 = dict(strategy="offline-surrogate", n_intervals=20)
-_TIGHT_ETA2_MIN_V = -0.39
+_TIGHT_V_MAX_V = 4.18
 
 
-def _charge_07(t_final_min, eta2_min_V=None):
-    """The explorer's charge of exercise 07 in ``t_final_min`` with the plating bound
-    ``eta2_min_V`` (default the default bound; every other field at its default: the
+def _charge_07(t_final_min, v_max_V=None):
+    """The explorer's charge of exercise 07 in ``t_final_min`` with the voltage bound
+    ``v_max_V`` (default the default bound; every other field at its default: the
     shared explorer keeps its last setting). It must be a delivered charge."""
     from dataclasses import asdict
 
     from .explore import Setting
 
-    bound = {} if eta2_min_V is None else {"eta2_min_V": eta2_min_V}
+    bound = {} if v_max_V is None else {"v_max_V": v_max_V}
     setting = Setting(**_SETTING_07, t_final_min=t_final_min, **bound)
     snap = _explorer().update(**asdict(setting))
     if not snap.delivered:
@@ -215,7 +216,7 @@ def _ref_07_1():
 
 def _ref_07_2():
     default = _charge_07(60.0).q_loss_Ah
-    tight = _charge_07(60.0, _TIGHT_ETA2_MIN_V).q_loss_Ah
+    tight = _charge_07(60.0, _TIGHT_V_MAX_V).q_loss_Ah
     return 100.0 * (tight - default) / default
 
 
@@ -353,14 +354,14 @@ _LIST = [
     ),
     Exercise(
         "07.2",
-        "The same strategy and intervals at t_f = 60 min, where the plating bound binds: "
-        "tighten it to eta2 >= -0.39 V (eta2_min_V = -0.39). By how many per cent does "
-        "the loss change against 60 min with the default bound (both charges deliver "
-        "SOC 0.9)?",
+        "The same strategy and intervals at t_f = 60 min, where the voltage bound binds at "
+        "the end of the charge: tighten it to 4.18 V (v_max_V = 4.18). By how many per "
+        "cent does the loss change against 60 min with the default bound (both charges "
+        "deliver SOC 0.9)?",
         "%",
         _ref_07_2,
         abs=0.2,
-        hint="explorer.update(t_final_min=60, eta2_min_V=-0.4), then eta2_min_V=-0.39; "
+        hint="explorer.update(t_final_min=60, v_max_V=4.2), then v_max_V=4.18; "
         "100 (Q_tight - Q_default) / Q_default; it can be either sign",
     ),
     Exercise(

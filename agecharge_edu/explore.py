@@ -2,14 +2,14 @@
 
 An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the
 DFN charge of one strategy at one setting (charge time, forgetting factor, current
-cap, output bounds, surrogate orders), plus where it lands on the Pareto front. The
+cap, output bounds, surrogate), plus where it lands on the Pareto front. The
 output bounds are those of :func:`agecharge_edu.problem.default_output_bounds`, the
 upper voltage and the lithium-plating condition ``eta2 >= -U2``, each with its own
 control (:attr:`Setting.v_max_V`, :attr:`Setting.eta2_min_V`).
 Everything that does not change between two settings is reused:
 
-* the surrogates, one per choice of orders (:data:`ORDER_CHOICES`), identified once
-  and cached on disk by :func:`agecharge_edu.surrogate.identify`;
+* the surrogates, one per choice of :data:`SURROGATE_CHOICES`, identified once and
+  cached on disk by :func:`agecharge_edu.identification.identify`;
 * every charge already computed, in memory, keyed by its :class:`Setting`;
 * the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
   sweep cases.
@@ -40,22 +40,30 @@ from .problem import ChargingProblem, InfeasibleProblemError, default_output_bou
 from .result import ChargeResult
 from .surrogate import PAPER_ORDERS, ARXOrders
 
-__all__ = ["ORDER_CHOICES", "STRATEGIES", "Explorer", "Setting", "Snapshot"]
+__all__ = ["STRATEGIES", "SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
 
 #: The explorer's strategies: the interactive ones of
 #: :data:`agecharge_edu.charging.STRATEGIES` (the offline DFN takes minutes: it is read
 #: from the sweep's results only, on the Pareto panel).
 STRATEGIES = tuple(name for name, s in _CHARGING_STRATEGIES.items() if s.interactive)
 
-#: Surrogate orders to choose from: the paper's eq. (24), a first-order model
-#: (one pole per output, one input lag) and one with a longer input memory.
-ORDER_CHOICES = {
-    "paper (eq. 24)": PAPER_ORDERS,
-    "first order": ARXOrders(
-        na=tuple(tuple(1 if i == j else 0 for j in range(6)) for i in range(6)),
-        nb=(1, 1, 1, 1, 1, 1),
+#: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
+#: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a
+#: first-order model (one pole per output, one input lag) or a longer input memory.
+SURROGATE_CHOICES = {
+    "SOC-scheduled": ("scheduled", None),
+    "paper (eq. 24)": ("paper", PAPER_ORDERS),
+    "paper, first order": (
+        "paper",
+        ARXOrders(
+            na=tuple(tuple(1 if i == j else 0 for j in range(6)) for i in range(6)),
+            nb=(1, 1, 1, 1, 1, 1),
+        ),
     ),
-    "paper, nb + 1": ARXOrders(na=PAPER_ORDERS.na, nb=tuple(b + 1 for b in PAPER_ORDERS.nb)),
+    "paper, nb + 1": (
+        "paper",
+        ARXOrders(na=PAPER_ORDERS.na, nb=tuple(b + 1 for b in PAPER_ORDERS.nb)),
+    ),
 }
 
 #: The default bounds, whose values are the defaults of the two bound controls (so a
@@ -85,8 +93,8 @@ class Setting:
         The default ``-0.4`` is ``-U2`` of the cell's side reaction: no lithium
         plating (:func:`agecharge_edu.problem.default_output_bounds`); a value above it
         (e.g. ``-0.39``) is tighter, one below it looser.
-    orders : str
-        A key of :data:`ORDER_CHOICES`.
+    surrogate : str
+        A key of :data:`SURROGATE_CHOICES`.
     n_intervals : int
         Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
     loss_model : str
@@ -103,7 +111,7 @@ class Setting:
     i_max_c: float | None = None
     v_max_V: float = _DEFAULT_BOUNDS["voltage"][1]
     eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
-    orders: str = "paper (eq. 24)"
+    surrogate: str = "SOC-scheduled"
     n_intervals: int = 50
     loss_model: str = "exp"
 
@@ -122,8 +130,10 @@ class Setting:
         number("eta2_min_V", -0.5, -0.3)
         if self.i_max_c is not None:
             number("i_max_c", 0.5, 4.0)
-        if self.orders not in ORDER_CHOICES:
-            raise ValueError(f"orders must be one of {tuple(ORDER_CHOICES)}, got {self.orders!r}")
+        if self.surrogate not in SURROGATE_CHOICES:
+            raise ValueError(
+                f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {self.surrogate!r}"
+            )
         if self.loss_model not in LOSS_MODELS:
             raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
         if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
@@ -319,15 +329,16 @@ class Explorer:
         self._surrogates = {}
         self._memory = {}
 
-    def surrogate(self, orders: str):
-        """The surrogate identified with ``ORDER_CHOICES[orders]`` (cached)."""
-        if orders not in ORDER_CHOICES:
-            raise ValueError(f"orders must be one of {tuple(ORDER_CHOICES)}, got {orders!r}")
-        if orders not in self._surrogates:
-            from .surrogate import identify
+    def surrogate(self, choice: str):
+        """The surrogate of ``SURROGATE_CHOICES[choice]``, identified once (cached)."""
+        if choice not in SURROGATE_CHOICES:
+            raise ValueError(f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {choice!r}")
+        if choice not in self._surrogates:
+            from .identification import identify
 
-            self._surrogates[orders] = identify(self.plant, orders=ORDER_CHOICES[orders])
-        return self._surrogates[orders]
+            kind, orders = SURROGATE_CHOICES[choice]
+            self._surrogates[choice] = identify(self.plant, orders, kind=kind)
+        return self._surrogates[choice]
 
     def update(self, progress=None, **changes) -> Snapshot:
         """Change some fields of the current :class:`Setting` and return its charge.
@@ -342,7 +353,7 @@ class Explorer:
             strategies; not called for a cache hit.
         **changes
             Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
-            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``orders``, ``n_intervals``,
+            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``surrogate``, ``n_intervals``,
             ``loss_model``).
 
         Returns
@@ -369,11 +380,11 @@ class Explorer:
     def _sweep_case(self, s: Setting):
         """The sweep case this setting is, if any (the sweep plans 100 intervals with
         the default bounds, :func:`agecharge_edu.problem.default_output_bounds`, and the
-        paper's orders; protocols depend on neither)."""
+        default surrogate; protocols depend on neither)."""
         from .sweep import GAMMAS, SCENARIOS, Case
 
         if s.strategy not in ("cccv", "mscc"):
-            if s.n_intervals != 100 or s.orders != Setting().orders or s.loss_model != "exp":
+            if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
                 return None
             if s.output_bounds() != default_output_bounds():
                 return None
@@ -419,7 +430,7 @@ class Explorer:
             options["progress"] = interval_done
         report(0.0)
         if entry.needs_surrogate:
-            options["surrogate"] = self.surrogate(s.orders)
+            options["surrogate"] = self.surrogate(s.surrogate)
         if "gamma" in entry.options:  # the sweep's closed loop: its default observer
             options["gamma"] = s.gamma
         if "planner_options" in entry.options and s.loss_model != "exp":

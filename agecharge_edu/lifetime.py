@@ -172,7 +172,7 @@ def project_lifetime(
         raise ValueError(f"eol_retention must lie in (0, 1), got {eol_retention!r}")
     fresh = cell if cell is not None else chen2020()
     if surrogate is None and STRATEGIES[strategy].needs_surrogate:
-        from .surrogate import identify
+        from .identification import identify
 
         surrogate = identify(DFN(fresh))
     lost, cycles, caps = 0.0, [0], [fresh.window.capacity_Ah]

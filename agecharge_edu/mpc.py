@@ -5,32 +5,40 @@ piecewise-constant currents over ``t_f`` to minimise the side-reaction loss
 
     sum_k alpha1 exp(alpha2 eta2_k)                                       (13)
 
-subject to the surrogate's dynamics (12), current bounds (14), output bounds (15)
-and the final SOC (16). The 1-s surrogate is lifted exactly over each interval
-(``A^L``, ``sum_l A^l B``); the loss and the output bounds are evaluated at
-``samples_per_interval`` midpoints of every interval, each standing for its share
-of the interval's seconds (a midpoint quadrature of the 1-s sum).
+(or one of the other loss models of :data:`agecharge_edu.surrogate.LOSSES`: the
+``"corrected"`` one multiplies each term by ``exp(c_0 + c_I I_k + c_s s_k)``) subject
+to the surrogate's dynamics (12), current bounds (14), output bounds (15) and the
+final SOC (16). The surrogate is lifted to the intervals
+(:class:`agecharge_edu.prediction.IntervalModel`: exactly, ``A^L`` and
+``sum_l A^l B``, for the paper's LTI surrogate; with the blend of the local models
+frozen over each interval for the SOC-scheduled one); the loss and the output bounds
+are evaluated at ``samples_per_interval`` midpoints of every interval, each standing
+for its share of the interval's seconds (a midpoint quadrature of the 1-s sum).
 
-Everything is affine in the decision variables except ``h(s)``. Each SCP iteration
-linearises ``h`` around the previous SOC trajectory, keeps the exponential exact
+The prediction is affine in the decision variables except through the SOC: ``h(s)``,
+and for the scheduled surrogate the blend of its local models and its ``asinh``
+input. Each SCP iteration linearises the interval model around the previous current
+profile (:meth:`~agecharge_edu.prediction.IntervalModel.linearise`: a time-varying
+prediction along the iterate, exact to first order), keeps the exponential exact
 (exponential cone; or, with ``loss_model="quadratic"``, takes its second-order model
-around the previous ``eta2`` samples, a QP), limits the SOC change by a trust region, and solves the convex
-subproblem with Clarabel. The problem is built once with ``cp.Parameter``s (DPP):
-re-linearising, re-planning from a new state, and shrinking the horizon (the
-elapsed intervals are masked out) only change parameter values.
+around the previous samples, a QP), limits the SOC change by a trust region, and
+solves the convex subproblem with Clarabel. The problem is built once with
+``cp.Parameter``s (DPP): re-linearising, re-planning from a new state, and shrinking
+the horizon (the elapsed intervals are masked out) only change parameter values.
 
 Output bounds and the final SOC are soft, with an exact (l1) penalty, so that a
 mismatch between plant and model never makes a plan infeasible; violations are
 reported. A step is accepted only if it does not raise the true merit (the loss plus
-the penalised violations, evaluated with the nonlinear ``h``), otherwise the trust
-region shrinks. Stopping rule: an accepted step moves the SOC trajectory by less than
-``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit`` (1e-4)
-relative, or ``max_iterations`` is reached. Only the voltage and ``eta2`` rows of
-``h`` are curved (``|h''| <= 41 V`` for this cell; the stoichiometries are affine in
-``s``, ``tests/test_mpc.py``), so a final move of 1e-3 leaves at most 2e-5 V of
-linearisation error, and the merit test has already priced it. Against IPOPT on the
-same OCP the cost agrees to 1e-6-2e-4 relative with no constraint violated
-(``python benchmarks/mpc_accuracy.py``; ``tests/test_mpc.py`` asserts 0.5 % and 1e-6).
+the penalised violations, evaluated with the nonlinear interval model), otherwise the
+trust region shrinks. Stopping rule: an accepted step moves the SOC trajectory by
+less than ``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit``
+(1e-4) relative, or ``max_iterations`` is reached. Of the paper's surrogate only the
+voltage and ``eta2`` rows of ``h`` are curved (``|h''| <= 41 V`` for this cell; the
+stoichiometries are affine in ``s``, ``tests/test_mpc.py``), so a final move of 1e-3
+leaves at most 2e-5 V of linearisation error, and the merit test has already priced
+it. Against IPOPT on the same OCP the cost agrees to 1e-6-2e-4 relative with no
+constraint violated (``python benchmarks/mpc_accuracy.py``; ``tests/test_mpc.py``
+asserts 0.5 % and 1e-6).
 """
 
 from __future__ import annotations
@@ -41,16 +49,12 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse as sp
 
 from .metrics import bound_violations
 from .plant import OUTPUT_NAMES
-from .problem import (
-    ChargingProblem,
-    quadrature,
-    sample_offsets,
-)
-from .surrogate import Surrogate
+from .prediction import IntervalModel
+from .problem import ChargingProblem
+from .surrogate import LOSSES, Surrogate
 
 __all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
 
@@ -76,19 +80,21 @@ CLARABEL_OPTIONS = {
 }
 
 
-def _quadratic_loss(eta2, ns: int) -> dict:
-    """The second-order model of eq. (13) in the eta2 samples, and its parameters.
+def _quadratic_loss(z, ns: int) -> dict:
+    """The second-order model of eq. (13) in the loss exponents, and its parameters.
 
-    Around the iterate's samples ``ebar``, with ``E = exp(alpha2 ebar + log w)`` (0 for
-    elapsed samples): ``exp(alpha2 e + log w) ~ E (1 + alpha2 (e - ebar)
-    + alpha2^2 / 2 (e - ebar)^2)``, constants dropped: ``grad e + (root e - shift)^2``
-    per sample with ``grad = alpha2 E``, ``root = sqrt(alpha2^2 E / 2)`` and
-    ``shift = root ebar``, each a parameter times the variable (DPP).
+    Each sample's loss is ``exp(z + log w)`` with the exponent ``z = alpha2 eta2`` (plus
+    ``c_I I + c_s s`` for the corrected loss), affine in the decision variables. Around
+    the iterate's exponents ``zbar``, with ``E = exp(zbar + log w)`` (0 for elapsed
+    samples): ``exp(z + log w) ~ E (1 + (z - zbar) + (z - zbar)^2 / 2)``, constants
+    dropped: ``grad z + (root z - shift)^2`` per sample with ``grad = E``,
+    ``root = sqrt(E / 2)`` and ``shift = root zbar``, each a parameter times the
+    variable (DPP).
 
     Parameters
     ----------
-    eta2 : cvxpy.Variable, (ns,)
-        The eta2 samples (tied to the outputs by equality rows).
+    z : cvxpy.Variable, (ns,)
+        The loss exponents (tied to the outputs by equality rows).
     ns : int
         Number of samples.
 
@@ -100,8 +106,35 @@ def _quadratic_loss(eta2, ns: int) -> dict:
     grad = cp.Parameter(ns, name="loss_grad")
     root = cp.Parameter(ns, nonneg=True, name="loss_sqrt_curvature")
     shift = cp.Parameter(ns, name="loss_shift")
-    loss = grad @ eta2 + cp.sum_squares(cp.multiply(root, eta2) - shift)
+    loss = grad @ z + cp.sum_squares(cp.multiply(root, z) - shift)
     return dict(loss=loss, grad=grad, root=root, shift=shift)
+
+
+def _offsets_at(output_offset: dict, k: int, steps, sample_interval, sample_offset):
+    """An output offset at the quadrature samples (for the OCP) and at every remaining
+    second from interval ``k`` (for the reported violations)."""
+    remaining = int(steps[k:].sum())
+    start = np.concatenate([[0], np.cumsum(steps)])
+    # seconds from the start of interval k to each sample (elapsed samples: 0)
+    second = np.maximum(start[sample_interval] + sample_offset - start[k], 0)
+    at_samples, at_seconds = {}, {}
+    for name, value in output_offset.items():
+        arr = np.asarray(value, dtype=float)
+        if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
+            raise ValueError(
+                f"output_offset: {name!r}: {value!r} must be a finite offset (a number, or "
+                f"one per remaining second) of one of {OUTPUT_NAMES}"
+            )
+        if arr.ndim == 0:
+            at_samples[name], at_seconds[name] = float(arr), float(arr)
+            continue
+        if arr.size < remaining:
+            raise ValueError(
+                f"output_offset[{name!r}] needs an offset for each of the {remaining} "
+                f"remaining seconds, got {arr.size}"
+            )
+        at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
+    return at_samples, at_seconds
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,9 +152,11 @@ class Plan:
     predicted : PlantTrajectory
         The surrogate's 1-s prediction from the plan's initial state.
     q_loss_Ah : float
-        Predicted loss over the remaining intervals (eq. 13 at every second).
+        Predicted loss over the remaining intervals (the planner's loss model at every
+        second of the surrogate's 1-s prediction).
     cost : float
-        The sampled objective (eq. 13 at the quadrature points, nonlinear ``h``) of
+        The sampled objective (the loss model at the quadrature points, on the
+        nonlinear interval model) of
         the accepted currents [A h].
     violation : dict
         Largest predicted bound violation per bounded output (and ``soc_final``).
@@ -201,8 +236,14 @@ class ShrinkingHorizonMPC:
         The acceptance test prices the true merit either way, so both converge to the
         same plan (from rest 2e-6-6e-5 relative above IPOPT's cost at 60-140 min,
         ``python benchmarks/mpc_accuracy.py``); the QP takes 10-15 interior-point
-        iterations instead of 16-26, a warm re-plan about 0.6 of the time, still
-        about 20 ms (``python benchmarks/rti.py``).
+        iterations instead of 16-26, a warm re-plan about 0.6 of the time
+        (``python benchmarks/rti.py``).
+    loss : str
+        Which loss model the plan minimises (:data:`agecharge_edu.surrogate.LOSSES`):
+        the paper's eq. (13) by default. The ``"corrected"`` model predicts the DFN's
+        own loss within a few per cent where eq. (13) is 1.5-3 times too high, but
+        planned on, it ranks near-optimal charges worse than eq. (13) does (lecture 06
+        measures both).
 
     Attributes
     ----------
@@ -218,7 +259,9 @@ class ShrinkingHorizonMPC:
         Its ``size_metrics`` give the size of the problem.
     steps : ndarray of int
         Steps of ``dt`` per interval (``problem.interval_steps()``).
-    real_time, loss_model : bool, str
+    model : agecharge_edu.prediction.IntervalModel
+        The surrogate lifted to the intervals, which the subproblem linearises.
+    real_time, loss_model, loss : bool, str, str
         The constructor's settings.
     """
 
@@ -236,6 +279,7 @@ class ShrinkingHorizonMPC:
         backoff: dict | None = None,
         real_time: bool = False,
         loss_model: str = "exp",
+        loss: str = "paper",
     ):
         if not isinstance(surrogate, Surrogate):
             raise ValueError("surrogate must be an agecharge_edu.surrogate.Surrogate")
@@ -251,6 +295,9 @@ class ShrinkingHorizonMPC:
         if loss_model not in LOSS_MODELS:
             raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {loss_model!r}")
         self.loss_model = loss_model
+        if loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        self.loss = loss
         problem.check(surrogate.capacity_Ah)
         self.surrogate, self.problem = surrogate, problem
         self.backoff = dict(backoff or {})
@@ -285,55 +332,24 @@ class ShrinkingHorizonMPC:
     # ------------------------------------------------------------------
     def _build(self):
         sur, pb = self.surrogate, self.problem
-        m = sur.model
-        A, B, C, D = (np.asarray(M, float) for M in (m.A, m.B, m.C, m.D))
-        nx, n, q = A.shape[0], pb.n_intervals, pb.samples_per_interval
-        steps = pb.interval_steps()
-        self.steps = steps
-        cb = sur.capacity_Ah * 3600.0
-        self._cb = cb
-        # exact lifting over each distinct interval length, and the sample offsets
-        lift = {}
-        for L in np.unique(steps):
-            powers = [np.eye(nx)]
-            for _ in range(L):
-                powers.append(A @ powers[-1])
-            sums = [np.zeros((nx, 1))]
-            for j in range(L):
-                sums.append(sums[-1] + powers[j] @ B)
-            offs = sample_offsets(L, q)
-            lift[L] = dict(
-                A=powers[L],
-                B=sums[L],
-                offs=offs,
-                M=[C @ powers[j] for j in offs],
-                N=[C @ sums[j] + D for j in offs],
-            )
-        self._lift = lift
-        ns = n * q
-        # sample bookkeeping: interval, offset, weight (seconds it stands for)
-        self._s_int, self._s_off, self._s_w = quadrature(pb)
-        # sample outputs are linear in (X[:, :n], I): constant sparse maps per output
-        Mx = {name: sp.lil_matrix((ns, nx * n)) for name in OUTPUT_NAMES}
-        Ni = {name: sp.lil_matrix((ns, n)) for name in OUTPUT_NAMES}
-        Ps = sp.lil_matrix((ns, nx * n))
-        Pi = sp.lil_matrix((ns, n))
-        for s_idx in range(ns):
-            i, r = self._s_int[s_idx], s_idx % q
-            lf = lift[steps[i]]
-            for o, name in enumerate(OUTPUT_NAMES):
-                Mx[name][s_idx, i * nx : (i + 1) * nx] = lf["M"][r][o]
-                Ni[name][s_idx, i] = lf["N"][r][o, 0]
-            Ps[s_idx, i * nx] = 1.0  # SOC at the sample: interval start + charge so far
-            Pi[s_idx, i] = lf["offs"][r] * pb.dt / cb
-        self._Ps, self._Pi = Ps.tocsr(), Pi.tocsr()
+        n, q = pb.n_intervals, pb.samples_per_interval
+        used = ["eta2"] + [k for k in self.bounds if k != "eta2"]
+        model = self.model = IntervalModel(sur, pb, used)
+        self.steps = model.steps
+        self._cb = sur.capacity_Ah * 3600.0
+        nr, ns = model.n_states, n * q
+        self._s_int, self._s_off, self._s_w = (
+            model.sample_interval,
+            model.sample_offset,
+            model.sample_weight_s,
+        )
 
         # --- variables and parameters -----------------------------------------
         Icur = cp.Variable(n, name="current")
-        X = cp.Variable((nx, n + 1), name="state")
+        X = cp.Variable((nr, n + 1), name="state")  # the carried states, the SOC in row 0
         # x0 placed in the column of interval k (zeros elsewhere): X[:, k] = x0
-        self.x0_at = cp.Parameter((nx, n + 1), name="x0_at_k")
-        self.live_x = cp.Parameter((nx, n), nonneg=True, name="live_states")
+        self.x0_at = cp.Parameter((nr, n + 1), name="x0_at_k")
+        self.live_x = cp.Parameter((nr, n), nonneg=True, name="live_states")
         self.live_s = cp.Parameter(ns, nonneg=True, name="live_samples")
         # masks the loss of elapsed samples inside the exponent: 0 live, -200 elapsed
         self.log_live_s = cp.Parameter(ns, name="log_live_samples")
@@ -341,46 +357,56 @@ class ShrinkingHorizonMPC:
         self.i_hi = cp.Parameter(n, name="i_hi")
         self.sbar = cp.Parameter(n, name="soc_ref")
         self.trust = cp.Parameter(nonneg=True, name="trust")
-        used = ["eta2"] + [k for k in self.bounds if k != "eta2"]
-        self.G = {k: cp.Parameter(ns, name=f"dh_{k}") for k in used}  # dh/ds at s_bar
-        self.c = {k: cp.Parameter(ns, name=f"h0_{k}") for k in used}  # h(s_bar) - dh s_bar
-        self._Mx = {k: v.tocsr() for k, v in Mx.items()}
-        self._Ni = {k: v.tocsr() for k, v in Ni.items()}
-        xs = cp.vec(X[:, :n], order="F")
-        s_samp = self._Ps @ xs + self._Pi @ Icur
+        # the interval map linearised along the iterate: X_{i+1} = A^L X_i + b I + g s + c
+        self.b = cp.Parameter((nr, n), name="b_current")
+        self.g = cp.Parameter((nr, n), name="g_soc")
+        self.c = cp.Parameter((nr, n), name="c_const")
+        # each sample output: a . X_i + q I_i + c0, over the states that move the output
+        self._rows = {k: model.output_states(k) for k in used}
+        self.a = {k: cp.Parameter((self._rows[k].size, ns), name=f"a_{k}") for k in used}
+        self.q = {k: cp.Parameter(ns, name=f"q_{k}") for k in used}
+        self.c0 = {k: cp.Parameter(ns, name=f"c0_{k}") for k in used}
+        I_s = Icur[self._s_int]  # each sample's interval
 
         def output(name):
+            X_s = X[self._rows[name]][:, self._s_int]
             return (
-                self._Mx[name] @ xs
-                + self._Ni[name] @ Icur
-                + self.c[name]
-                + cp.multiply(self.G[name], s_samp)
+                cp.sum(cp.multiply(self.a[name], X_s), axis=0)
+                + cp.multiply(self.q[name], I_s)
+                + self.c0[name]
             )
 
-        # Eq. (12) lifted: X[:, i+1] = live_i (A_L X[:, i] + B_L I_i) + x0 [i+1 = k]. Before
-        # interval k the states are pinned to zero, X[:, k] is the estimate, after it the
-        # dynamics hold; no row is ever empty, so no recompiling and no degenerate rows.
+        # Eq. (12) lifted: X[:, i+1] = live_i A^L X[:, i] + b_i I_i + g_i s_i + c_i + x0 [i+1 = k]
+        # (b, g, c are zero before interval k). Before interval k the states are pinned to
+        # zero, X[:, k] is the estimate, after it the dynamics hold; no row is ever empty, so
+        # no recompiling and no degenerate rows.
         cons = [X[:, 0] == self.x0_at[:, 0], Icur >= self.i_lo, Icur <= self.i_hi]  # eq. (14)
-        for L, lf in lift.items():
-            idx = np.flatnonzero(steps == L)
-            step = lf["A"] @ X[:, idx] + lf["B"] @ cp.reshape(Icur[idx], (1, idx.size), order="F")
-            cons.append(
-                X[:, idx + 1] == cp.multiply(self.live_x[:, idx], step) + self.x0_at[:, idx + 1]
+        ones = np.ones((nr, 1))
+        for L, AL in model.lifted.items():
+            idx = np.flatnonzero(self.steps == L)
+            step = cp.multiply(self.live_x[:, idx], AL @ X[:, idx])
+            step += cp.multiply(
+                self.b[:, idx], ones @ cp.reshape(Icur[idx], (1, idx.size), order="F")
             )
+            step += cp.multiply(self.g[:, idx], ones @ X[0:1, idx])
+            cons.append(X[:, idx + 1] == step + self.c[:, idx] + self.x0_at[:, idx + 1])
         cons.append(cp.abs(X[0, :n] - self.sbar) <= self.trust)  # trust region on the SOC
         # loss, eq. (13), scaled to order one: each sample stands for w seconds
-        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * steps.sum()  # a typical total [C]
-        log_w = np.log(sur.alpha1 * self._s_w / pb.dt / self._scale)
-        self._log_w = log_w
-        if self.loss_model == "exp":  # eq. (13), exact: one exponential cone per sample
-            loss = cp.sum(cp.exp(sur.alpha2 * output("eta2") + log_w + self.log_live_s))
-        else:  # eq. (13), its second-order model around the iterate's eta2 samples
-            eta2 = cp.Variable(ns, name="eta2")
-            cons.append(eta2 == output("eta2"))
-            self._quad = _quadratic_loss(eta2, ns)
+        lm = self._loss = sur.loss_model(self.loss)
+        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
+        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
+        if lm.c_current or lm.c_soc:
+            soc_s = X[0, self._s_int] + cp.multiply(self._s_off * model.kappa, I_s)
+            exponent = exponent + lm.c_current * I_s + lm.c_soc * soc_s
+        if self.loss_model == "exp":  # exact: one exponential cone per sample
+            loss = cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
+        else:  # its second-order model around the iterate's samples
+            z = cp.Variable(ns, name="loss_exponent")
+            cons.append(z == exponent)
+            self._quad = _quadratic_loss(z, ns)
             loss = self._quad["loss"]
         slack_terms = []
-        self._slacks = {}
         for name, (lo, hi) in self.bounds.items():
             y = output(name)
             # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
@@ -400,6 +426,12 @@ class ShrinkingHorizonMPC:
             raise RuntimeError("the MPC subproblem is not DPP")
         self._I, self._X = Icur, X
         self._used = used
+
+    def _exponent(self, prediction, currents):
+        """The loss exponent ``alpha2 eta2 (+ c_I I + c_s s)`` at the samples (without c0
+        and log w, which are in ``_log_w``)."""
+        eta2 = prediction.outputs["eta2"] + self._offset.get("eta2", 0.0)
+        return self._loss.exponent(eta2, currents[self._s_int], prediction.soc) - self._loss.c0
 
     # ------------------------------------------------------------------
     def _soc_samples(self, s_start, currents):
@@ -422,64 +454,61 @@ class ShrinkingHorizonMPC:
         return out
 
     def _set_masks(self, x0, k):
-        pb, n = self.problem, self.problem.n_intervals
+        n = self.problem.n_intervals
         live = (np.arange(n) >= k).astype(float)
         x0_at = np.zeros((self._X.shape[0], n + 1))
-        x0_at[:, k] = np.asarray(x0, dtype=float)
+        x0_at[:, k] = np.asarray(x0, dtype=float)[self.model.states]
         self.x0_at.value = x0_at
         self.live_x.value = np.tile(live, (self._X.shape[0], 1))
         self.live_s.value = live[self._s_int]
         self.log_live_s.value = np.where(live[self._s_int] > 0, 0.0, -200.0)
-        # without i_max the solver still needs a finite box: 4C, far above any optimum
-        hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
-        self.i_lo.value = np.where(live > 0, pb.i_min_A, 0.0)
-        self.i_hi.value = np.where(live > 0, hi, 0.0)
         return live
 
-    def _linearise(self, s_samp):
-        h, dh = self.surrogate.h(s_samp), self.surrogate.dh(s_samp)
-        for name in self._used:
-            o = OUTPUT_NAMES.index(name)
-            self.G[name].value = dh[:, o]
-            self.c[name].value = h[:, o] - dh[:, o] * s_samp + self._offset.get(name, 0.0)
+    def _set_current_box(self, currents, live, trust):
+        """Eq. (14) and a trust region on the current: each interval's current moves by
+        at most ``trust / trust_soc`` C from the iterate's (1C at the initial radius).
+        The SOC trust region alone would let the current of a short interval jump by
+        several C, where the linearised ``eta2`` (and the exponential of it) is far off."""
+        pb = self.problem
+        # without i_max the solver still needs a finite box: 4C, far above any optimum
+        hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
+        step = trust / self.trust_soc * self.surrogate.capacity_Ah
+        self.i_lo.value = np.where(live > 0, np.maximum(pb.i_min_A, currents - step), 0.0)
+        self.i_hi.value = np.where(live > 0, np.minimum(hi, currents + step), 0.0)
 
-    def _set_quadratic(self, ebar, live_s):
-        """The quadratic model's parameters around the iterate's eta2 samples ``ebar``."""
-        a = self.surrogate.alpha2
-        E = live_s * np.exp(a * ebar + self._log_w)  # elapsed samples: weight 0
-        root = np.sqrt(0.5 * a * a * E)
-        self._quad["grad"].value = a * E
+    def _linearise(self, x0, k, currents):
+        """Set the subproblem's model parameters from the interval model around ``currents``."""
+        lin = self.model.linearise(x0, k, currents)
+        self.b.value, self.g.value, self.c.value = lin.b, lin.g, lin.c
+        for name in self._used:
+            self.a[name].value = lin.a[name][self._rows[name]]
+            self.q[name].value = lin.q[name]
+            self.c0[name].value = lin.const[name] + self._offset.get(name, 0.0)
+        return lin
+
+    def _set_quadratic(self, zbar, live_s):
+        """The quadratic model's parameters around the iterate's loss exponents ``zbar``."""
+        E = live_s * np.exp(zbar + self._log_w)  # elapsed samples: weight 0
+        root = np.sqrt(0.5 * E)
+        self._quad["grad"].value = E
         self._quad["root"].value = root
-        self._quad["shift"].value = root * ebar
+        self._quad["shift"].value = root * zbar
 
     def _evaluate(self, x0, k, currents):
-        """The true (nonlinear-``h``) sampled objective and merit of ``currents``."""
-        n, nx = self.problem.n_intervals, self._X.shape[0]
-        X = np.zeros((nx, n + 1))
-        X[:, k] = x0
-        for i in range(k, n):
-            lf = self._lift[self.steps[i]]
-            X[:, i + 1] = lf["A"] @ X[:, i] + lf["B"][:, 0] * currents[i]
-        xs = X[:, :n].reshape(-1, order="F")
+        """The true (nonlinear interval model) sampled objective and merit of ``currents``."""
+        prediction = self.model.predict(x0, k, currents)
         live = (self._s_int >= k).astype(float)
-        s_samp = self._Ps @ xs + self._Pi @ currents
-        h = self.surrogate.h(s_samp)
-
-        def out(name):
-            o = OUTPUT_NAMES.index(name)
-            offset = self._offset.get(name, 0.0)
-            return self._Mx[name] @ xs + self._Ni[name] @ currents + h[:, o] + offset
-
-        loss = float(np.sum(live * np.exp(self.surrogate.alpha2 * out("eta2") + self._log_w)))
+        zbar = self._exponent(prediction, currents)
+        loss = float(np.sum(live * np.exp(zbar + self._log_w)))
         viol = 0.0
         for name, (lo, hi) in self.bounds.items():
-            y = out(name)
+            y = prediction.outputs[name] + self._offset.get(name, 0.0)
             if hi is not None:
                 viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
             if lo is not None:
                 viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
-        viol += max(0.0, self.problem.soc_final - X[0, n]) / 0.001
-        self._eta2_last = out("eta2")  # the iterate's samples, for the quadratic model
+        viol += max(0.0, self.problem.soc_final - prediction.states[0, -1]) / 0.001
+        self._z_last = zbar  # the iterate's loss exponents, for the quadratic model
         return loss, loss + self.penalty * viol
 
     def plan(
@@ -516,9 +545,12 @@ class ShrinkingHorizonMPC:
         if not (isinstance(k, (int, np.integer)) and 0 <= k < n):
             raise ValueError(f"k must be an interval index in [0, {n - 1}], got {k!r}")
         x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (self._X.shape[0],) or not np.all(np.isfinite(x0)):
-            raise ValueError(f"x0 must be {self._X.shape[0]} finite numbers, got shape {x0.shape}")
-        self._offset, self._offset_1s = self._offsets_at_samples(output_offset or {}, k)
+        nx = self.surrogate.nstates
+        if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be {nx} finite numbers, got shape {x0.shape}")
+        self._offset, self._offset_1s = _offsets_at(
+            output_offset or {}, k, self.steps, self._s_int, self._s_off
+        )
         live = self._set_masks(x0, k)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
@@ -526,7 +558,7 @@ class ShrinkingHorizonMPC:
         status, iterations = "not solved", 0
         best = guess
         loss, merit = self._evaluate(x0, k, best)
-        best_eta2 = self._eta2_last  # the iterate's eta2 samples (the quadratic model's)
+        best_z = self._z_last  # the iterate's loss exponents (the quadratic model's)
         solved_once = False
         history = [
             dict(
@@ -541,12 +573,13 @@ class ShrinkingHorizonMPC:
         ]
         one_step = self.real_time and k > 0  # the real-time iteration
         for iterations in range(1, 2 if one_step else self.max_iterations + 1):
-            s_int, s_samp = self._soc_samples(x0[0], best)
-            self._linearise(s_samp)
+            s_int, _ = self._soc_samples(x0[0], best)
+            self._linearise(x0, k, best)
             if self.loss_model == "quadratic":
-                self._set_quadratic(best_eta2, live[self._s_int])
+                self._set_quadratic(best_z, live[self._s_int])
             self.sbar.value = live * s_int[:n]
             self.trust.value = trust
+            self._set_current_box(best, live, trust)
             try:
                 with warnings.catch_warnings():  # an inaccurate solve shows in `status`
                     warnings.simplefilter("ignore", UserWarning)
@@ -595,7 +628,7 @@ class ShrinkingHorizonMPC:
             if accepted:  # the true merit did not rise
                 gain = merit - new_merit
                 best, loss, merit = new, new_loss, new_merit
-                best_eta2 = self._eta2_last
+                best_z = self._z_last
                 if move < self.tol_soc or gain < self.tol_merit * merit:
                     break
                 trust = min(2.0 * trust, 0.25) if move > 0.5 * trust else trust
@@ -621,35 +654,11 @@ class ShrinkingHorizonMPC:
             history=tuple(history),
         )
 
-    def _offsets_at_samples(self, output_offset: dict, k: int):
-        """The offsets at the quadrature samples (for the OCP) and at every remaining
-        second (for the reported violations)."""
-        remaining = int(self.steps[k:].sum())
-        start = np.concatenate([[0], np.cumsum(self.steps)])
-        # seconds from the start of interval k to each sample (elapsed samples: 0)
-        second = np.maximum(start[self._s_int] + self._s_off - start[k], 0)
-        at_samples, at_seconds = {}, {}
-        for name, value in output_offset.items():
-            arr = np.asarray(value, dtype=float)
-            if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
-                raise ValueError(
-                    f"output_offset: {name!r}: {value!r} must be a finite offset (a number, or "
-                    f"one per remaining second) of one of {OUTPUT_NAMES}"
-                )
-            if arr.ndim == 0:
-                at_samples[name], at_seconds[name] = float(arr), float(arr)
-                continue
-            if arr.size < remaining:
-                raise ValueError(
-                    f"output_offset[{name!r}] needs an offset for each of the {remaining} "
-                    f"remaining seconds, got {arr.size}"
-                )
-            at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
-        return at_samples, at_seconds
-
     def _predict(self, x0, k, currents):
         """The surrogate's exact 1-s prediction of the remaining intervals."""
-        return self.surrogate.simulate(np.repeat(currents[k:], self.steps[k:]), x0=x0)
+        return self.surrogate.simulate(
+            np.repeat(currents[k:], self.steps[k:]), x0=x0, loss=self.loss
+        )
 
     def _violations(self, traj) -> dict:
         bounds, off = self.bounds, self._offset_1s

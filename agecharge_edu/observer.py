@@ -74,6 +74,11 @@ it is the textbook ``x_prior_next = A x_post + B u_k``, ``P_prior_next = A P_pos
 + Q``. A missing measurement (NaN or inf) skips the measurement update and the
 correction: ``x_post = x_prior``, then the textbook prediction.
 
+A :class:`TransitionMap` ``f(x, u)`` adds a transition nonlinearity, ``x_{k+1} = A
+x_k + B u_k + f(x_k, u_k) + w_k``: the time update then predicts with ``f`` at
+``x_post`` and propagates ``P`` with ``A + df/dx`` (without ``S``), and an output map
+may read the input too (``g(x, u)``): the EKF of the SOC-scheduled surrogate.
+
 For the surrogate, :func:`agecharge_edu.estimation.paper_filter` builds the paper's
 filter and :func:`agecharge_edu.estimation.noise_model` its ``Q, R, S``; lecture 04
 derives and tests all of it.
@@ -91,7 +96,14 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from scipy.linalg.lapack import dpotrf, dpotrs
 
-__all__ = ["KalmanFilter", "MissingMeasurementWarning", "OutputMap", "predict", "update"]
+__all__ = [
+    "KalmanFilter",
+    "MissingMeasurementWarning",
+    "OutputMap",
+    "TransitionMap",
+    "predict",
+    "update",
+]
 
 
 class MissingMeasurementWarning(UserWarning):
@@ -117,14 +129,17 @@ class OutputMap:
     value: Callable[[np.ndarray], np.ndarray]
     jacobian: Callable[[np.ndarray], np.ndarray]
     value_and_jacobian: Callable[[np.ndarray], tuple] | None = None
+    uses_input: bool = False
 
-    def both(self, x):
+    def both(self, x, u=None):
         """The output nonlinearity and its Jacobian at ``x``, in one call.
 
         Parameters
         ----------
         x : ndarray, (n,)
             State.
+        u : ndarray, optional
+            The input, passed on when the map ``uses_input`` (``g(x, u)``).
 
         Returns
         -------
@@ -132,9 +147,28 @@ class OutputMap:
             ``(g(x), dg/dx (x))``, from ``value_and_jacobian`` when it is given, else
             from ``value`` and ``jacobian``.
         """
+        args = (x, u) if self.uses_input else (x,)
         if self.value_and_jacobian is not None:
-            return self.value_and_jacobian(x)
-        return self.value(x), self.jacobian(x)
+            return self.value_and_jacobian(*args)
+        return self.value(*args), self.jacobian(*args)
+
+
+@dataclass(frozen=True)
+class TransitionMap:
+    """An additive state-transition nonlinearity ``f(x, u)`` and its Jacobian ``df/dx``.
+
+    With it the model is ``x_{k+1} = A x_k + B u_k + f(x_k, u_k) + w_k``, and the
+    time update predicts with ``f`` at ``x_post`` and propagates the covariance with
+    ``A + df/dx``: an EKF's time update. (The SOC-scheduled surrogate's
+    ``B(s) phi(I)`` is such a term.)
+
+    Parameters
+    ----------
+    value_and_jacobian : callable
+        ``(x, u) -> (f(x, u), df/dx (x, u))``.
+    """
+
+    value_and_jacobian: Callable[[np.ndarray, np.ndarray], tuple]
 
 
 def _sym(P):
@@ -244,7 +278,10 @@ class KalmanFilter:
         Forgetting factor in (0, 1]; 1 is the ordinary Kalman filter. An array of
         ``n`` factors forgets each state at its own rate (see :func:`update`).
     output_map : OutputMap, optional
-        Additive output nonlinearity ``g(x)``; makes the filter an EKF.
+        Additive output nonlinearity ``g(x)`` (or ``g(x, u)``); makes the filter an EKF.
+    transition_map : TransitionMap, optional
+        Additive transition nonlinearity ``f(x, u)``; not with ``S`` (the same-step
+        correlation's correction is derived for a linear transition).
 
     Attributes
     ----------
@@ -258,6 +295,12 @@ class KalmanFilter:
         The last ``y_k - y_hat(x_prior)``.
     Sigma : ndarray
         Its predicted covariance ``C P C^T + gamma R``.
+    consider : tuple of int
+        States the measurement update must not correct (a Schmidt-Kalman filter's
+        consider states): their rows of the gain are set to zero, and the Joseph form
+        keeps ``P_post`` the covariance of that gain. Empty by default; set it between
+        updates (the offset-free observer makes the SOC one once its rest measurement
+        is taken, :meth:`agecharge_edu.estimation.SurrogateEKF.start`).
 
     Notes
     -----
@@ -266,7 +309,16 @@ class KalmanFilter:
     forgetting weights) are computed once there. Build a new filter to change them.
     """
 
-    def __init__(self, sys, Q, R, S=None, gamma: float = 1.0, output_map: OutputMap | None = None):
+    def __init__(
+        self,
+        sys,
+        Q,
+        R,
+        S=None,
+        gamma: float = 1.0,
+        output_map: OutputMap | None = None,
+        transition_map: TransitionMap | None = None,
+    ):
         if not isinstance(sys, control.StateSpace) or not sys.isdtime(strict=True):
             raise ValueError("sys must be a discrete-time control.StateSpace")
         n, m, p = sys.nstates, sys.ninputs, sys.noutputs
@@ -294,9 +346,13 @@ class KalmanFilter:
                 raise ValueError(f"S must be {n} x {p} (states x outputs), got {np.shape(S)}")
             joint = np.block([[self.Q, S], [S.T, self.R]])
             _check_psd(joint, "[[Q, S], [S^T, R]]", definite=False)
+        if transition_map is not None and S is not None:
+            raise ValueError("transition_map cannot be combined with S (same-step correlation)")
         self.S = S
         self.gamma = gamma if np.ndim(gamma) else float(gamma)
         self.output_map = output_map
+        self.transition_map = transition_map
+        self.consider = ()
         self.n, self.m, self.p = n, m, p
         self._R_chol = cho_factor(self.R)
         # constant for the life of the filter: computed once, as predict() would
@@ -337,12 +393,15 @@ class KalmanFilter:
         """The model's output ``C x + D u + g(x)`` at state ``x`` and input ``u``."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
         y = self.C @ x + self.D @ u
-        return y + self.output_map.value(x) if self.output_map is not None else y
+        if self.output_map is None:
+            return y
+        return y + self.output_map.both(x, u)[0]
 
-    def _C_at(self, x):
+    def output_jacobian(self, x, u) -> np.ndarray:
+        """The output matrix linearised at ``x`` and ``u``: ``C + dg/dx``."""
         if self.output_map is None:
             return self.C
-        return self.C + self.output_map.jacobian(x)
+        return self.C + self.output_map.both(x, np.atleast_1d(np.asarray(u, dtype=float)))[1]
 
     def _vector(self, value, size):
         """``value`` as ``size`` floats, or None if it has another shape."""
@@ -387,9 +446,15 @@ class KalmanFilter:
             self.x_post, self.P_post = self.x_prior.copy(), self.P_prior.copy()
             self.K = np.zeros((self.n, self.p))
             self.innovation = np.full(self.p, np.nan)
-            self.x_prior, self.P_prior = predict(
-                self.x_post, self.P_post, self.A, self.B, u, self.Q
-            )
+            if self.transition_map is None:
+                self.x_prior, self.P_prior = predict(
+                    self.x_post, self.P_post, self.A, self.B, u, self.Q
+                )
+            else:
+                f, F = self.transition_map.value_and_jacobian(self.x_post, u)
+                AF = self.A + F
+                self.x_prior = self.A @ self.x_post + self.B @ u + f
+                self.P_prior = _sym(AF @ self.P_post @ AF.T + self.Q)
             return
         A, C, D, R = self.A, self.C, self.D, self.R
         om = self.output_map
@@ -399,7 +464,7 @@ class KalmanFilter:
         if om is None:
             C_k, y_hat = C, C @ x + Du
         else:
-            g, J = om.both(x)
+            g, J = om.both(x, u)
             C_k, y_hat = C + J, C @ x + Du + g
         self.innovation = innovation = y - y_hat
         gamma, gamma_R = self.gamma, self._gamma_R
@@ -418,6 +483,8 @@ class KalmanFilter:
             raise np.linalg.LinAlgError(f"Sigma_k is not positive definite (potrf info {info})")
         LT, info = dpotrs(chol, CP, lower=0)
         L = LT.T
+        if self.consider:  # states counted, never corrected (Schmidt-Kalman)
+            L[list(self.consider)] = 0.0
         x_post = x + L @ innovation
         I_LC = self._eye - L @ C_k
         P_post = I_LC @ P @ I_LC.T
@@ -429,7 +496,13 @@ class KalmanFilter:
         self.x_post, self.P_post, self.K, self.Sigma = x_post, P_post, L, Sigma
         # time update: predict(x_post, P_post, A, B, u, Q, S, R_chol, C_post, residual)
         SRinv = self._SRinv
-        if SRinv is None:
+        if self.transition_map is not None:  # the EKF's time update
+            f, F = self.transition_map.value_and_jacobian(x_post, u)
+            AF = A + F
+            x_prior = A @ x_post + self.B @ u + f
+            P_prior = AF @ P_post @ AF.T
+            P_prior += self.Q
+        elif SRinv is None:
             x_prior = A @ x_post + self.B @ u
             P_prior = A @ P_post @ A.T
             P_prior += self.Q
@@ -437,7 +510,7 @@ class KalmanFilter:
             if om is None:
                 C_post, y_post = C, C @ x_post + Du
             else:
-                g, J = om.both(x_post)
+                g, J = om.both(x_post, u)
                 C_post, y_post = C + J, C @ x_post + Du + g
             Abar = A - SRinv @ C_post
             x_prior = A @ x_post + self.B @ u + SRinv @ (y - y_post)

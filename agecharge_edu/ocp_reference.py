@@ -5,8 +5,12 @@ optimal control problem (the same currents, quadrature points, bounds and final
 SOC, see :func:`agecharge_edu.problem.quadrature`), but built independently of the
 MPC's lifting, linearisation and slacks:
 
-* the outputs at the sample points come from simulating the 1-s surrogate with a
-  unit pulse in each interval (single shooting), not from the lifted matrices;
+* the outputs at the sample points come from simulating the 1-s surrogate, not from
+  the MPC's lifted interval model: for the paper's LTI surrogate with a unit pulse in
+  each interval (single shooting, :func:`sample_maps`); for the SOC-scheduled one
+  step by step in CasADi (:func:`casadi_samples`: its blend and its ``asinh`` inputs
+  are nonlinear in the currents), so that IPOPT solves the 1-s surrogate's OCP
+  exactly, where the MPC expands the blend over each interval;
 * ``h(s)`` is the surrogate's own cubic spline, rewritten exactly as a CasADi
   B-spline (:func:`casadi_h`), so IPOPT sees the same nonlinearity with exact
   first and second derivatives;
@@ -30,7 +34,14 @@ from .plant import OUTPUT_NAMES
 from .problem import ChargingProblem, quadrature
 from .surrogate import Surrogate
 
-__all__ = ["IpoptOCP", "ReferenceSolution", "casadi_h", "evaluate", "sample_maps"]
+__all__ = [
+    "IpoptOCP",
+    "ReferenceSolution",
+    "casadi_h",
+    "casadi_samples",
+    "evaluate",
+    "sample_maps",
+]
 
 
 def _casadi():
@@ -62,6 +73,100 @@ def casadi_h(surrogate: Surrogate):
     return ca.Function(
         "h", [s], [ca.bspline(s, ca.DM(coeffs.reshape(-1)), [list(knots)], [3], m, {})]
     )
+
+
+def _casadi_blend(surrogate: Surrogate, s, kind):
+    """The blend weights of the local models at the symbolic SOC ``s`` (of the CasADi
+    type ``kind``, SX or MX), exactly :func:`agecharge_edu.scheduled.blend_weights` (a
+    piecewise cubic, clamped)."""
+    from .scheduled import blend_weights
+
+    ca = _casadi()
+    grid = np.asarray(surrogate.schedule, dtype=float)
+    G = grid.size
+    # the cubic of each segment, recovered from the weights at four points of it
+    t = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+    vander = np.vander(t, 4, increasing=True)
+    s_c = ca.fmin(ca.fmax(s, grid[0]), grid[-1])
+    weights = kind.zeros(G)
+    for j in range(G - 1):
+        width = grid[j + 1] - grid[j]
+        inside = grid[j] + t * width
+        inside[-1] = np.nextafter(grid[j + 1], grid[j])  # the segment's own end
+        coef = np.linalg.solve(vander, blend_weights(inside, grid))  # (4, G)
+        tau = (s_c - grid[j]) / width
+        poly = ca.mtimes(ca.DM(coef.T), ca.vertcat(1, tau, tau**2, tau**3))  # (G, 1)
+        last = j == G - 2
+        on = ca.logic_and(s_c >= grid[j], s_c <= grid[j + 1] if last else s_c < grid[j + 1])
+        weights += ca.if_else(on, 1.0, 0.0) * poly
+    return weights
+
+
+def casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, currents, names):
+    """The sampled outputs of the 1-s surrogate as CasADi expressions of the currents.
+
+    Step by step from ``x0`` at the start of interval ``k``: ``x_{t+1} = A x_t + B(s_t)
+    phi(I_t)``, ``y_t = h(s_t) + C(s_t) x_t + D(s_t) phi(I_t)`` with the blend of
+    :func:`agecharge_edu.scheduled.blend_weights`, only the states that move ``names``
+    (:meth:`~agecharge_edu.surrogate.Surrogate.relevant_states`).
+
+    Parameters
+    ----------
+    currents : casadi.MX, (n - k,)
+        The decision variables: the currents of intervals ``k..n-1``.
+    names : sequence of str
+        The outputs wanted.
+
+    Returns
+    -------
+    dict
+        ``{name: MX (ns_live,)}``, ``"soc"`` (the SOC at each live sample) and
+        ``"soc_final"``.
+    """
+    ca = _casadi()
+    steps = problem.interval_steps()
+    interval, offset, _ = quadrature(problem)
+    starts = np.concatenate([[0], np.cumsum(steps)])
+    states = surrogate.relevant_states(names)
+    dyn = states[1:] - 1
+    x = np.asarray(x0, dtype=float)
+    rows = [OUTPUT_NAMES.index(o) for o in names]
+    A = ca.DM(surrogate.A[np.ix_(dyn, dyn)])
+    Bg = [ca.DM(surrogate.B[g][dyn]) for g in range(surrogate.schedule.size)]
+    Cg = [ca.DM(surrogate.C[g][np.ix_(rows, dyn)]) for g in range(surrogate.schedule.size)]
+    Dg = [ca.DM(surrogate.D[g][rows]) for g in range(surrogate.schedule.size)]
+    h = casadi_h(surrogate)
+
+    def blended(kind, mats):
+        xs, cur, soc = kind.sym("x", dyn.size), kind.sym("I"), kind.sym("s")
+        phi = ca.vertcat(cur, *[ca.asinh(cur / a) for a in surrogate.input_scales_A])
+        w = _casadi_blend(surrogate, soc, kind)
+        return xs, cur, soc, phi, [sum(w[g] * M[g] for g in range(len(M))) for M in mats]
+
+    # one step as a small SX function, folded over the charge; the outputs (MX: h is a
+    # B-spline node) only at the samples
+    xs, cur, soc, phi, (B,) = blended(ca.SX, (Bg,))
+    step = ca.Function("step", [xs, cur, soc], [ca.mtimes(A, xs) + ca.mtimes(B, phi)])
+    xs, cur, soc, phi, (C, D) = blended(ca.MX, (Cg, Dg))
+    out = ca.Function("out", [xs, cur, soc], [h(soc)[rows] + ca.mtimes(C, xs) + ca.mtimes(D, phi)])
+    N = int(starts[-1] - starts[k])
+    owner = np.repeat(np.arange(steps.size - k), steps[k:])  # each step's live interval
+    repeat = np.zeros((N, steps.size - k))
+    repeat[np.arange(N), owner] = 1.0
+    kappa = problem.dt / (3600.0 * surrogate.capacity_Ah)
+    before = np.vstack([np.zeros(steps.size - k), np.cumsum(repeat, axis=0)[:-1]])
+    I_t = ca.mtimes(ca.DM(repeat), currents)  # (N,)
+    s_t = x[0] + ca.mtimes(ca.DM(kappa * before), currents)  # eq. (9), at each step start
+    traj = step.mapaccum(N)(ca.DM(x[1:][dyn]), I_t.T, s_t.T)  # states after each step
+    X = ca.horzcat(ca.DM(x[1:][dyn]), traj[:, :-1])  # states at each step start
+    live = interval >= k
+    t_live = (starts[interval[live]] + offset[live] - starts[k]).tolist()
+    Y = out.map(len(t_live))(X[:, t_live], I_t[t_live].T, s_t[t_live].T)  # (len(rows), ns)
+    result = {name: Y[r, :].T for r, name in enumerate(names)}
+    result["soc"] = s_t[t_live]
+    result["current"] = I_t[t_live]
+    result["soc_final"] = x[0] + kappa * ca.sum1(I_t)
+    return result
 
 
 def sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
@@ -117,7 +222,9 @@ def sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
     )
 
 
-def evaluate(surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, k: int = 0) -> dict:
+def evaluate(
+    surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, k: int = 0, loss="paper"
+) -> dict:
     """Cost and constraint values of ``currents`` on the sampled OCP (numpy only).
 
     Parameters
@@ -126,6 +233,8 @@ def evaluate(surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, 
         Current per interval [A]; entries before ``k`` are ignored.
     x0 : array_like, optional
         Surrogate state at the start of interval ``k`` (default: rest at ``soc0``).
+    loss : str
+        The loss model priced (:data:`agecharge_edu.surrogate.LOSSES`).
 
     Returns
     -------
@@ -148,7 +257,10 @@ def evaluate(surrogate: Surrogate, problem: ChargingProblem, currents, x0=None, 
     live = interval >= k
     rows = starts[interval[live]] - starts[k] + offset[live] + 1
     eta2 = traj.eta2[rows]
-    cost = float(np.sum(weight[live] / problem.dt * surrogate.loss_per_step_C(eta2))) / 3600.0
+    current = np.repeat(currents, steps)[starts[interval[live]] + offset[live]]
+    soc = traj.soc[rows - 1]  # at the sample step's start
+    per_step = surrogate.loss_per_step_C(eta2, loss, current, soc)
+    cost = float(np.sum(weight[live] / problem.dt * per_step)) / 3600.0
     outputs = {name: getattr(traj, name)[rows] for name in OUTPUT_NAMES}
     violation = bound_violations(outputs, problem.output_bounds)
     hi = np.inf if problem.i_max_A is None else problem.i_max_A
@@ -201,6 +313,9 @@ class IpoptOCP:
         First interval to decide.
     tol : float
         IPOPT's ``tol`` and ``constr_viol_tol``.
+    loss : str
+        The loss model minimised (:data:`agecharge_edu.surrogate.LOSSES`), the MPC's
+        default eq. (13).
     """
 
     def __init__(
@@ -210,6 +325,7 @@ class IpoptOCP:
         x0=None,
         k: int = 0,
         tol: float = 1e-10,
+        loss: str = "paper",
     ):
         ca = _casadi()
         if x0 is None:
@@ -219,30 +335,42 @@ class IpoptOCP:
                 f"k must be an interval index in [0, {problem.n_intervals - 1}], got {k!r}"
             )
         self.problem, self.k, self._cap = problem, int(k), surrogate.capacity_Ah
-        maps = sample_maps(surrogate, problem, x0, k)
-        live = maps["live"]
         n = problem.n_intervals
         nl = n - self.k
         cur = ca.MX.sym("I", nl)
-        lin = maps["lin"][live][:, :, self.k :]
-        off = maps["off"][live]
-        soc = ca.mtimes(ca.DM(maps["soc_lin"][live][:, self.k :]), cur) + ca.DM(
-            maps["soc_off"][live]
-        )
-        h = casadi_h(surrogate).map(int(live.sum()))(soc.T).T  # (ns_live, 6)
-        y = {}
-        for o, name in enumerate(OUTPUT_NAMES):
-            y[name] = ca.mtimes(ca.DM(lin[:, o, :]), cur) + ca.DM(off[:, o]) + h[:, o]
-        w = maps["weight_s"][live] / problem.dt * surrogate.alpha1 / 3600.0  # A h per unit exp
+        interval, _, weight = quadrature(problem)
+        live = interval >= self.k
+        names = ["eta2"] + [name for name in problem.output_bounds if name != "eta2"]
+        nonlinear = bool(surrogate.scheduled or surrogate.input_scales_A)
+        if nonlinear:  # the scheduled surrogate: nonlinear in the currents
+            y = casadi_samples(surrogate, problem, x0, self.k, cur, names)
+            soc, current, final = y["soc"], y["current"], y["soc_final"]
+        else:  # the LTI paper surrogate: affine maps from a unit pulse per interval
+            maps = sample_maps(surrogate, problem, x0, k)
+            lin = maps["lin"][live][:, :, self.k :]
+            off = maps["off"][live]
+            soc = ca.mtimes(ca.DM(maps["soc_lin"][live][:, self.k :]), cur) + ca.DM(
+                maps["soc_off"][live]
+            )
+            h = casadi_h(surrogate).map(int(live.sum()))(soc.T).T  # (ns_live, 6)
+            y = {}
+            for name in names:
+                o = OUTPUT_NAMES.index(name)
+                y[name] = ca.mtimes(ca.DM(lin[:, o, :]), cur) + ca.DM(off[:, o]) + h[:, o]
+            current = ca.vertcat(*[cur[i - self.k] for i in interval[live]])
+            final = ca.dot(ca.DM(maps["final_lin"][self.k :]), cur) + maps["final_off"]
+        lm = surrogate.loss_model(loss)
+        w = weight[live] / problem.dt * lm.alpha1 / 3600.0  # A h per unit exp
         self._scale = float(np.sum(w) * np.exp(surrogate.alpha2 * -0.35))
-        cost = ca.dot(ca.DM(w / self._scale), ca.exp(surrogate.alpha2 * y["eta2"]))
+        exponent = lm.alpha2 * y["eta2"] + lm.c0 + lm.c_current * current + lm.c_soc * soc
+        cost = ca.dot(ca.DM(w / self._scale), ca.exp(exponent))
         g, lbg, ubg = [], [], []
         for name, (lo, hi) in problem.output_bounds.items():
             g.append(y[name])
             size = y[name].shape[0]
             lbg.append(np.full(size, -np.inf if lo is None else lo))
             ubg.append(np.full(size, np.inf if hi is None else hi))
-        g.append(ca.dot(ca.DM(maps["final_lin"][self.k :]), cur) + maps["final_off"])
+        g.append(final)
         lbg.append([problem.soc_final])
         ubg.append([np.inf])
         opts = {
@@ -253,6 +381,8 @@ class IpoptOCP:
             "print_time": False,
             "ipopt.max_iter": 500,
         }
+        if nonlinear:  # second derivatives through 4,000 steps cost more than they save
+            opts["ipopt.hessian_approximation"] = "limited-memory"
         self._solver = ca.nlpsol("ocp", "ipopt", {"x": cur, "f": cost, "g": ca.vertcat(*g)}, opts)
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         hi = np.inf if problem.i_max_A is None else problem.i_max_A

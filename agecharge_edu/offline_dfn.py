@@ -27,7 +27,14 @@ from .problem import ChargingProblem
 from .result import ChargeResult
 from .sensitivity import step_tangent
 
-__all__ = ["ConvexSubproblem", "Sensitivities", "offline_dfn", "offline_dfn_star", "sensitivities"]
+__all__ = [
+    "ConvexSubproblem",
+    "Sensitivities",
+    "offline_dfn",
+    "offline_dfn_star",
+    "priced",
+    "sensitivities",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +155,38 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
         q_steps=np.array(qs),
         d_q_steps=np.array(dqs),
     )
+
+
+def priced(r: Sensitivities, loss, currents, durations_s, substeps, soc0, capacity_Ah):
+    """``r`` with its loss replaced by a :class:`~agecharge_edu.surrogate.LossModel`'s.
+
+    Each step's loss is ``loss.per_step_C`` at the step's ``eta2`` (at its end), current
+    and SOC (at its start, Coulomb-counted as eq. 9), scaled from ``loss.dt`` to the
+    step's length; its gradient follows from ``d eta2 / dI`` (the sensitivities) and
+    the exponent's slopes in the current and the SOC.
+
+    Returns
+    -------
+    Sensitivities
+    """
+    from dataclasses import replace
+
+    lengths = np.concatenate(_step_lengths(np.asarray(durations_s, float), substeps))
+    n, N = len(currents), lengths.size
+    owner = np.repeat(np.arange(n), substeps)  # each step's interval
+    step_current = np.asarray(currents, float)[owner]
+    charge = np.concatenate([[0.0], np.cumsum(step_current * lengths)])[:-1]
+    soc = soc0 + charge / (3600.0 * capacity_Ah)
+    d_soc = np.zeros((N, n))  # d s_k / d I_j: the seconds of interval j before step k
+    for k in range(1, N):
+        d_soc[k] = d_soc[k - 1]
+        d_soc[k, owner[k - 1]] += lengths[k - 1] / (3600.0 * capacity_Ah)
+    eta2 = r.outputs[:, OUTPUT_NAMES.index("eta2")]
+    q = loss.per_step_C(eta2, step_current, soc) * lengths / loss.dt / 3600.0  # [A h]
+    d_exp = loss.alpha2 * r.d_outputs[:, OUTPUT_NAMES.index("eta2"), :] + loss.c_soc * d_soc
+    d_exp[np.arange(N), owner] += loss.c_current
+    dq = q[:, None] * d_exp
+    return replace(r, q_steps=q, d_q_steps=dq, q_loss_Ah=float(q.sum()), d_q_loss=dq.sum(axis=0))
 
 
 def _single_step(plant, new, ctx, current):
@@ -273,6 +312,7 @@ def offline_dfn(
     tol: float = 1e-3,
     penalty: float = 100.0,
     strategy: str = "offline-dfn",
+    loss=None,
 ) -> ChargeResult:
     """Optimise the ``n`` interval currents on the DFN, open loop (the paper's DFN).
 
@@ -304,12 +344,19 @@ def offline_dfn(
         times: the result then reports the smallest violations it found).
     strategy : str
         Name in the result.
+    loss : LossModel, optional
+        Optimise this model of the loss (:class:`agecharge_edu.surrogate.LossModel`,
+        e.g. the paper's eq. (13)) on the DFN's own ``eta2``, current and SOC, instead of
+        the DFN's true loss (eq. 7): the experiment that separates what a loss model
+        costs from what a surrogate's dynamics cost (:mod:`agecharge_edu.gap`). The
+        result is still judged on the 1-s DFN's true loss.
 
     Returns
     -------
     ChargeResult
         The optimum applied to the 1-s DFN; ``info`` holds the iterations, the
-        merit history, the optimisation's own ``Q_l`` and the currents.
+        merit history, the optimisation's own ``Q_l`` (of ``loss`` when given) and the
+        currents.
     """
     import cvxpy as cp
 
@@ -342,6 +389,8 @@ def offline_dfn(
 
     def evaluate(xc):
         r = sensitivities(plant, xc * one_c, durations, problem.soc0, substeps)
+        if loss is not None:
+            r = priced(r, loss, xc * one_c, durations, substeps, problem.soc0, plant.capacity_Ah)
         margins = [(sign * r.outputs[:, o] + off) / 0.01 for o, sign, off in rows]
         soc_gap = (r.final_soc - problem.soc_final) / 0.001
         viol = sum(float(np.sum(np.maximum(-m, 0.0))) for m in margins)

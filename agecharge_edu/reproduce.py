@@ -1,7 +1,9 @@
 """``agecharge-edu reproduce``: every figure of the paper (3-8) and the results CSV.
 
-* Fig. 3: the surrogate against the DFN on the validation profile.
-* Fig. 4: the Pareto fronts, DFN capacity loss against charge time (the sweep).
+* Fig. 3: both surrogates (the SOC-scheduled one and the paper's ARX) against the DFN on
+  the validation profile.
+* Fig. 4: the Pareto fronts, DFN capacity loss against charge time (the sweep), and
+  each strategy's loss relative to the offline DFN's.
 * Figs. 5-6: SOC and voltage estimates in closed loop, 67 min.
 * Figs. 7-8: current profiles at 67 min, without and with the 1C cap.
 
@@ -46,7 +48,7 @@ def figure_cases(n_intervals: int = 100) -> dict:
     out[PAPER] = [  # Figs. 5-6 as the paper draws them: its own filter and planner
         Case("closed-loop", FREE, 67.0, g, n_intervals, observer="paper")
         for g in (0.995, 0.999, 1.0)
-    ] + [Case("offline-surrogate", FREE, 67.0, None, n_intervals)]
+    ] + [Case("offline-surrogate", FREE, 67.0, None, n_intervals, surrogate="paper")]
     return out
 
 
@@ -84,8 +86,9 @@ def reproduce(
 
     from . import plotting
     from .dfn import DFN
+    from .identification import identify
     from .storage import atomic_write
-    from .surrogate import identify
+    from .surrogate import validation_profile
     from .validation import validate
 
     start = time.perf_counter()
@@ -100,22 +103,29 @@ def reproduce(
     plant = DFN()
     log(
         f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} "
-        "workers (the surrogate is identified first, and cached)"
+        "workers (the surrogates are identified first, and cached)"
     )
     rows = run_cases(
         sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir, progress=progress
     )
-    surrogate = identify(plant)  # from the cache the sweep filled
+    # both surrogates, from the cache the sweep filled (the paper's from its own runs)
+    surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", "paper")}
     table = pd.DataFrame(rows[: len(sweep)])
     atomic_write(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
 
     def save(fig, name):
         log(f"wrote {plotting.save(fig, os.path.join(out_dir, name))}")
 
-    axes = plotting.plot_validation(validate(surrogate, plant))
+    dfn = plant.simulate(validation_profile(plant), soc0=0.2)
+    fig3 = {
+        "SOC-scheduled": validate(surrogates["scheduled"], plant, dfn=dfn),
+        "paper's ARX": validate(surrogates["paper"], plant, dfn=dfn),
+    }
+    axes = plotting.plot_validation(fig3)
+    axes[0].figure.suptitle("Fig. 3: both surrogates on the validation profile", fontsize=11)
     save(axes[0].figure, "fig3-validation.png")
     paper = table["observer"].eq("paper").to_numpy()
-    axes = plotting.plot_pareto(table[~paper])
+    axes = plotting.plot_pareto(table[~paper], relative=True)
     axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
     save(axes[0].figure, "fig4-pareto.png")
     # the paper's own closed loop beside the fair one and the benchmark (lecture 06)

@@ -8,9 +8,10 @@ import numpy as np
 import pandas as pd
 
 from .dfn import DFN
+from .identification import IdentificationData, identify
 from .metrics import rmse
 from .plant import OUTPUT_NAMES, PlantTrajectory
-from .surrogate import ARXOrders, IdentificationData, Surrogate, identify, validation_profile
+from .surrogate import ARXOrders, Surrogate, validation_profile
 
 __all__ = [
     "Validation",
@@ -35,20 +36,24 @@ class Validation:
         DFN's range) of the surrogate and of ``h(s)`` alone.
     dfn, surrogate : PlantTrajectory
         The two trajectories (the surrogate's ``q_loss`` from the paper's constants).
+    corrected : PlantTrajectory
+        The surrogate's trajectory with the corrected loss model.
     h_only : ndarray, (N+1) x 6
         ``h(s)`` along the Coulomb-counted SOC: the static map without dynamics.
-    q_loss_dfn_Ah, q_loss_calibrated_Ah, q_loss_paper_Ah : float
-        Capacity loss of the DFN and as predicted with the calibrated and with the
-        paper's ``alpha1, alpha2``.
+    q_loss_dfn_Ah, q_loss_calibrated_Ah, q_loss_paper_Ah, q_loss_corrected_Ah : float
+        Capacity loss of the DFN and as predicted with the calibrated, the paper's and
+        the corrected loss model (:data:`agecharge_edu.surrogate.LOSSES`).
     """
 
     table: pd.DataFrame
     dfn: PlantTrajectory
     surrogate: PlantTrajectory
+    corrected: PlantTrajectory
     h_only: np.ndarray
     q_loss_dfn_Ah: float
     q_loss_calibrated_Ah: float
     q_loss_paper_Ah: float
+    q_loss_corrected_Ah: float
 
     def error_range(self) -> dict:
         """The surrogate's worst errors on this profile, both ways, per output.
@@ -96,6 +101,11 @@ class Validation:
         """Relative error of the loss predicted with the calibrated constants."""
         return self.q_loss_calibrated_Ah / self.q_loss_dfn_Ah - 1.0
 
+    @property
+    def q_loss_error_corrected(self) -> float:
+        """Relative error of the loss predicted with the corrected loss model."""
+        return self.q_loss_corrected_Ah / self.q_loss_dfn_Ah - 1.0
+
 
 def validate(
     surrogate: Surrogate,
@@ -140,14 +150,17 @@ def validate(
                 nrmse_h_only=rmse(static, truth) / span,
             )
         )
+    corrected = surrogate.simulate(current, soc0, "corrected")
     return Validation(
         table=pd.DataFrame(rows).set_index("output"),
         dfn=dfn,
         surrogate=sur,
+        corrected=corrected,
         h_only=h_only,
         q_loss_dfn_Ah=float(dfn.q_loss[-1]),
         q_loss_calibrated_Ah=float(surrogate.simulate(current, soc0, "calibrated").q_loss[-1]),
         q_loss_paper_Ah=float(sur.q_loss[-1]),
+        q_loss_corrected_Ah=float(corrected.q_loss[-1]),
     )
 
 
@@ -176,7 +189,7 @@ def order_study(
         One row per candidate: states, parameters, stability, NRMSE per output and
         the relative ``Q_l`` errors (paper's and calibrated constants).
     """
-    from .surrogate import collect_data
+    from .identification import collect_data
 
     data = collect_data(plant) if data is None else data
     current = validation_profile(plant) if current is None else np.asarray(current)
@@ -185,7 +198,7 @@ def order_study(
     for name, orders in candidates.items():
         if not isinstance(orders, ARXOrders):
             raise ValueError(f"candidates[{name!r}] must be an ARXOrders")
-        sur = identify(plant, orders, data=data)
+        sur = identify(plant, orders, data=data, kind="paper")
         val = validate(sur, plant, current, soc0, dfn=dfn)
         row = dict(
             orders=name,
@@ -287,14 +300,7 @@ def cached_error_range(surrogate: Surrogate) -> dict:
     from ._version import __version__
     from .storage import atomic_write, cache_dir
 
-    key = hashlib.sha256(
-        b"".join(
-            np.ascontiguousarray(v, dtype=float).tobytes()
-            for v in (surrogate.arx.a, surrogate.arx.b, surrogate.h_grid, surrogate.capacity_Ah)
-        )
-        + surrogate.description.encode()
-        + __version__.encode()
-    ).hexdigest()[:20]
+    key = hashlib.sha256((surrogate.fingerprint + __version__).encode()).hexdigest()[:20]
     if key in _ERROR_RANGES:
         return _ERROR_RANGES[key]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")

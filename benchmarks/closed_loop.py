@@ -59,7 +59,7 @@ def show(title, table, by):
 
 
 def mismatch(jobs, runs):
-    show("\n2a. Plant mismatch, 90 min", mismatch_study(jobs=jobs), ["plant", "strategy"])
+    show("\n2a. Plant mismatch, 90 min", mismatch_study(jobs=jobs), ["plant_cell", "strategy"])
     show(
         "\n2b. Wrong initial SOC (the truth is 0.2), 90 min",
         initial_soc_study(guesses=(0.1, 0.3, 0.35), jobs=jobs),

@@ -2,7 +2,10 @@
 
     python benchmarks/mpc_accuracy.py [--repeats 3]
 
-1. The two settings of ``tests/test_mpc.py`` (67 min, no cap; 90 min, 1C cap), plus
+0. The SOC-scheduled surrogate's SCP against IPOPT on its 1-s model (30 min to SOC 0.55,
+   as ``tests/test_mpc.py``; 67 min; 90 min with the 1C cap).
+1. On the paper's ARX surrogate, the two settings of ``tests/test_mpc.py`` (67 min, no
+   cap; 90 min, 1C cap), plus
    60 and 140 min: SCP cost against CasADi + IPOPT on the same sampled OCP, and
    the largest constraint violation of each (``ocp_reference.evaluate``), with the
    exact exponential loss (``loss_model="exp"``) and its quadratic model (``"quadratic"``).
@@ -21,11 +24,33 @@ import time
 import numpy as np
 
 from agecharge_edu.dfn import DFN
+from agecharge_edu.identification import identify
 from agecharge_edu.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
 from agecharge_edu.ocp_reference import IpoptOCP, evaluate
 from agecharge_edu.plant import OUTPUT_NAMES
 from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.surrogate import identify
+
+
+def scheduled_check(plant):
+    """The SCP on the SOC-scheduled surrogate against IPOPT on its 1-s model (step by step,
+    limited-memory Hessian: tens of seconds a solve)."""
+    scheduled = identify(plant)
+    print("SOC-scheduled surrogate: SCP against IPOPT on the 1-s model (cost gap, violations):")
+    for minutes, cap, soc_final, n in (
+        (30, None, 0.55, 30),
+        (67, None, 0.9, 100),
+        (90, 5.0, 0.9, 100),
+    ):
+        problem = ChargingProblem(60.0 * minutes, soc_final=soc_final, n_intervals=n, i_max_A=cap)
+        ref = IpoptOCP(scheduled, problem).solve()
+        plan = ShrinkingHorizonMPC(scheduled, problem).plan(scheduled.rest_state(0.2))
+        ours, theirs = (evaluate(scheduled, problem, c) for c in (plan.currents, ref.currents))
+        label = f"{minutes} min to SOC {soc_final}, {n} intervals" + ("" if cap is None else ", 1C")
+        print(
+            f"  {label:34s} gap {ours['cost_Ah'] / theirs['cost_Ah'] - 1:+.1e}   violation SCP "
+            f"{max(ours['violation'].values()):.1e}, IPOPT {max(theirs['violation'].values()):.1e} "
+            f"({ref.status}, {ref.solve_time_s:.0f} s)"
+        )
 
 
 def main():
@@ -33,9 +58,10 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     plant = DFN()
-    surrogate = identify(plant)
+    surrogate = identify(plant, kind="paper")  # parts 1-3 on the paper's ARX
     one_c = plant.cell.nominal_capacity_Ah
     x0 = surrogate.rest_state(0.2)
+    scheduled_check(plant)
 
     print("SCP against IPOPT on the same sampled OCP (cost gap relative, max violation):")
     for minutes, cap in ((67, None), (90, one_c), (60, None), (140, None)):

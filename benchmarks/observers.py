@@ -1,6 +1,8 @@
 """The observer designs side by side (lecture 04): which one keeps the SOC honest?
 
-Part 1 runs every design of ``agecharge_edu.estimation.OBSERVER_DESIGNS`` on two DFN
+Every design on the paper's ARX surrogate, and the default ``"disturbance"`` design on the
+SOC-scheduled surrogate of the fair strategies (the others need the ARX's innovation
+model). Part 1 runs every design of ``agecharge_edu.estimation.OBSERVER_DESIGNS`` on two DFN
 charges (the 100-min validation profile and a 67-min CC-CV), from the true initial
 SOC and from a wrong one (0.35 for 0.2), and prints the final and the largest SOC
 error after the first minute and the voltage RMSE. Part 2 closes the loop with each
@@ -23,14 +25,15 @@ import pandas as pd
 from agecharge_edu.charging import charge, closed_loop
 from agecharge_edu.dfn import DFN
 from agecharge_edu.estimation import OBSERVER_DESIGNS, SurrogateEKF, estimate
+from agecharge_edu.identification import identify
 from agecharge_edu.problem import ChargingProblem
 from agecharge_edu.protocols import cccv_for_time
-from agecharge_edu.surrogate import identify, validation_profile
+from agecharge_edu.surrogate import validation_profile
 
 GAMMAS = (1.0, 0.999, 0.995)
 
 
-def estimation(plant, surrogate):
+def estimation(plant, surrogate, designs=OBSERVER_DESIGNS):
     charges = {
         "validation 100 min": plant.simulate(validation_profile(plant), soc0=0.2),
         "CC-CV 67 min": cccv_for_time(plant, 67 * 60.0).trajectory,
@@ -38,7 +41,7 @@ def estimation(plant, surrogate):
     rows = []
     for name, traj in charges.items():
         for guess in (None, 0.35):
-            for design in OBSERVER_DESIGNS:
+            for design in designs:
                 for g in GAMMAS:
                     r = estimate(surrogate, traj, gamma=g, soc0_guess=guess, design=design)
                     err = r.soc_est - r.soc_true
@@ -54,15 +57,18 @@ def estimation(plant, surrogate):
                         )
                     )
     table = pd.DataFrame(rows).set_index(["charge", "start", "design", "gamma"])
-    print("1. SOC estimation on the DFN (error = estimate - truth)")
+    print(f"1. SOC estimation on the DFN, {surrogate.kind} surrogate (error = estimate - truth)")
     print(table.round(4).to_string())
 
 
-def step_time(plant, surrogate, passes=5):
+def step_time(plant, surrogate, passes=5, designs=OBSERVER_DESIGNS):
     """The median wall time of one ``SurrogateEKF.update`` per design [ms]."""
     traj = cccv_for_time(plant, 67 * 60.0).trajectory
-    print(f"SurrogateEKF.update, {len(traj.time) - 1} steps, median of {passes} passes:")
-    for design in OBSERVER_DESIGNS:
+    print(
+        f"SurrogateEKF.update on the {surrogate.kind} surrogate, {len(traj.time) - 1} steps, "
+        f"median of {passes} passes:"
+    )
+    for design in designs:
         per_step = []
         for _ in range(passes):
             ekf = SurrogateEKF(surrogate, design, gamma=0.999, soc0=0.25)
@@ -74,11 +80,11 @@ def step_time(plant, surrogate, passes=5):
         print(f"  {design:16s} {1e3 * statistics.median(per_step):.4f} ms")
 
 
-def loops(plant, surrogate):
+def loops(plant, surrogate, designs=OBSERVER_DESIGNS):
     rows = []
     for minutes in (67.0, 100.0):
         problem = ChargingProblem(60.0 * minutes)
-        for design in OBSERVER_DESIGNS:
+        for design in designs:
             for g in (1.0, 0.995):
                 r = charge(
                     "closed-loop", plant, problem, surrogate=surrogate, gamma=g, observer=design
@@ -97,7 +103,7 @@ def loops(plant, surrogate):
                     )
                 )
     table = pd.DataFrame(rows).set_index(["t_final_min", "design", "gamma"])
-    print("\n2. Closed loops on the DFN, target SOC 0.9")
+    print(f"\n2. Closed loops on the DFN, {surrogate.kind} surrogate, target SOC 0.9")
     print(table.round(4).to_string())
 
 
@@ -154,11 +160,15 @@ if __name__ == "__main__":
     ap.add_argument("--step-time", action="store_true", help="the update's wall time only")
     args = ap.parse_args()
     plant = DFN()
-    surrogate = identify(plant)
+    paper = identify(plant, kind="paper")  # the designs are the paper ARX's filters
+    scheduled = identify(plant)  # the fair strategies' surrogate: its "disturbance" EKF
     if args.step_time:
-        step_time(plant, surrogate)
+        step_time(plant, paper)
+        step_time(plant, scheduled, designs=("disturbance",))
         raise SystemExit
-    estimation(plant, surrogate)
+    estimation(plant, paper)
+    estimation(plant, scheduled, designs=("disturbance",))
     if not args.no_loops:
-        loops(plant, surrogate)
-        mpc_use(plant, surrogate)
+        loops(plant, paper)
+        loops(plant, scheduled, designs=("disturbance",))
+        mpc_use(plant, scheduled)

@@ -22,8 +22,8 @@ import numpy as np
 from agecharge_edu.charging import closed_loop, planner
 from agecharge_edu.dfn import DFN
 from agecharge_edu.estimation import DEFAULT_OBSERVER
+from agecharge_edu.identification import identify
 from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.surrogate import identify
 
 #: The planners compared: name, ``real_time``, ``loss_model``.
 PLANNERS = (

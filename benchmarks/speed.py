@@ -74,8 +74,8 @@ def plant_steps(repeats: int) -> float:
 
 def closed_loop(repeats: int, reference: float) -> None:
     from agecharge_edu.charging import charge
+    from agecharge_edu.identification import identify
     from agecharge_edu.problem import ChargingProblem
-    from agecharge_edu.surrogate import identify
     from agecharge_edu.validation import cached_error_range
 
     plant = DFN()
@@ -112,8 +112,8 @@ def profile() -> None:
     import pstats
 
     from agecharge_edu.charging import charge
+    from agecharge_edu.identification import identify
     from agecharge_edu.problem import ChargingProblem
-    from agecharge_edu.surrogate import identify
 
     plant = DFN()
     surrogate = identify(plant)
@@ -149,7 +149,7 @@ def explorer(repeats: int) -> None:
     from agecharge_edu.explore import STRATEGIES, Explorer, Setting
 
     plant = DFN()
-    Explorer(plant).surrogate(Setting().orders)  # identified (or loaded) outside the clock
+    Explorer(plant).surrogate(Setting().surrogate)  # identified (or loaded) outside the clock
     empty = tempfile.mkdtemp()
     print("explorer: one computed update per strategy at its default setting (goal 1 s)")
     for strategy in STRATEGIES:

@@ -22,10 +22,20 @@ def plant():
 
 @pytest.fixture(scope="session")
 def surrogate(plant, surrogate_cache):
-    """The paper-order surrogate of the default plant (identified once per session)."""
-    from agecharge_edu.surrogate import identify
+    """The paper's surrogate (the ARX of eq. 24) of the default plant (identified once per
+    session)."""
+    from agecharge_edu.identification import identify
 
-    return identify(plant)
+    return identify(plant, kind="paper")
+
+
+@pytest.fixture(scope="session")
+def scheduled(plant, surrogate_cache):
+    """The SOC-scheduled surrogate of the default plant, the fair strategies' (identified
+    once per session)."""
+    from agecharge_edu.identification import identify
+
+    return identify(plant, kind="scheduled")
 
 
 @pytest.fixture(scope="session")
@@ -39,13 +49,14 @@ QUICK_MARKER = "kernel quick mode:"
 
 
 @pytest.fixture(scope="session")
-def course_site(tmp_path_factory, surrogate_cache):
+def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled):
     """The course site of the repository's lectures, built once per session as CI builds
     it: quick mode, with ``MPLBACKEND=Agg`` in the environment. Every lecture gets one
     more cell that prints the kernel's own quick mode (:data:`QUICK_MARKER`).
 
     Returns the site's folder; ``course.json`` beside the pages holds each lecture's
-    execution time.
+    execution time. Both surrogates are identified (into the session's cache) before the
+    kernels start, so that no lecture's time includes an identification.
     """
     import pathlib
 

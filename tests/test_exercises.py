@@ -95,18 +95,18 @@ def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypa
     assert "status 'ok'" in EXERCISES["06.2"].question
 
 
-def test_lecture_07_exercises_move_the_plating_bound(plant, surrogate):
+def test_lecture_07_exercises_move_the_binding_bound(plant, surrogate):
     from agecharge_edu.explore import Explorer
 
     for key in ("07.1", "07.2"):
         assert "sn_max" not in EXERCISES[key].question + EXERCISES[key].hint
-    assert "eta2_min_V = -0.39" in EXERCISES["07.2"].question
+    assert "v_max_V = 4.18" in EXERCISES["07.2"].question
     explorer = Explorer(plant)  # the reference is what a student's explorer gives
     setting = dict(strategy="offline-surrogate", n_intervals=20)
     at_90 = explorer.update(**setting, t_final_min=90.0)
     assert solution("07.1") == pytest.approx(1e3 * at_90.q_loss_Ah, rel=1e-6)
     default = explorer.update(**setting, t_final_min=60.0)
-    tight = explorer.update(**setting, t_final_min=60.0, eta2_min_V=-0.39)
+    tight = explorer.update(**setting, t_final_min=60.0, v_max_V=4.18)
     assert default.delivered and tight.delivered
     change = 100.0 * (tight.q_loss_Ah - default.q_loss_Ah) / default.q_loss_Ah
     assert solution("07.2") == pytest.approx(change, rel=1e-6)

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from agecharge_edu.explore import ORDER_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.explore import SURROGATE_CHOICES, Explorer, Setting, Snapshot
 from agecharge_edu.problem import default_output_bounds
 from agecharge_edu.sweep import Case
 
@@ -27,7 +27,7 @@ def explorer(plant, surrogate, tmp_path):
         (dict(eta2_min_V=-0.2), r"eta2_min_V must be a number in \[-0.5, -0.3\], got -0.2"),
         (dict(eta2_min_V=-0.6), r"eta2_min_V must be a number in \[-0.5, -0.3\], got -0.6"),
         (dict(eta2_min_V="-0.4"), r"eta2_min_V must be a number in \[-0.5, -0.3\]"),
-        (dict(orders="tenth"), "orders must be one of"),
+        (dict(surrogate="tenth"), "surrogate must be one of"),
         (dict(n_intervals=5), r"n_intervals must be an integer in \[10, 100\]"),
         (dict(loss_model="cubic"), r"loss_model must be one of \('exp', 'quadratic'\)"),
     ],
@@ -194,9 +194,11 @@ def test_unknown_fields_are_refused(explorer):
         explorer.update(charge_time=60)
 
 
-def test_every_order_choice_is_a_valid_model_structure():
-    for orders in ORDER_CHOICES.values():
-        assert len(orders.na) == 6 and len(orders.nb) == 6
+def test_every_surrogate_choice_is_a_valid_model_structure():
+    assert SURROGATE_CHOICES[Setting().surrogate] == ("scheduled", None)
+    for kind, orders in SURROGATE_CHOICES.values():
+        assert kind in ("scheduled", "paper")
+        assert orders is None if kind == "scheduled" else len(orders.na) == 6 == len(orders.nb)
 
 
 def test_the_dashboard_draws_a_snapshot_and_the_front(explorer):

@@ -203,6 +203,22 @@ def test_scp_reaches_the_ipopt_optimum(surrogate, planners, key):
         assert plan.currents.max() == pytest.approx(problem.i_max_A, abs=1e-4)
 
 
+def test_scp_reaches_the_ipopt_optimum_on_the_scheduled_surrogate(scheduled):
+    """IPOPT simulates the scheduled surrogate step by step (its blend and its asinh inputs
+    are nonlinear in the currents); the SCP linearises the interval model. A short charge
+    keeps IPOPT quick."""
+    problem = ChargingProblem(1800.0, soc_final=0.55, n_intervals=30)
+    plan = ShrinkingHorizonMPC(scheduled, problem).plan(scheduled.rest_state(0.2))
+    reference = IpoptOCP(scheduled, problem).solve()
+    assert reference.ok, reference.status
+    ours, theirs = (evaluate(scheduled, problem, c) for c in (plan.currents, reference.currents))
+    assert ours["cost_Ah"] == pytest.approx(theirs["cost_Ah"], rel=1e-4)
+    assert ours["cost_Ah"] >= theirs["cost_Ah"] * (1 - 1e-6)  # IPOPT is tight
+    assert max(ours["violation"].values()) <= 1e-6
+    assert max(theirs["violation"].values()) <= 1e-6
+    assert plan.cost == pytest.approx(ours["cost_Ah"], rel=1e-4)  # the interval model
+
+
 def test_a_bound_is_active_at_60_min(surrogate):
     problem = ChargingProblem(60 * 60.0)
     plan = ShrinkingHorizonMPC(surrogate, problem).plan(surrogate.rest_state(0.2))

@@ -82,5 +82,9 @@ def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, su
     (png,) = out.glob("fig8-*.png")
     assert png.stat().st_size > 10_000
     assert set(table["scenario"]) == {"i_min=0", "i_min=0, i_max=1C"}
-    # six charges per scenario, and the paper's three closed loops (its offline plan is shared)
-    assert len(pd.read_csv(out / "charges-67min.csv")) == 12 + 3
+    # six charges per scenario, and the paper's three closed loops and offline plan (on
+    # the paper's surrogate)
+    table67 = pd.read_csv(out / "charges-67min.csv")
+    assert len(table67) == 12 + 4
+    paper_rows = table67[table67["surrogate"] == "paper"]
+    assert sorted(paper_rows["strategy"]) == ["closed-loop"] * 3 + ["offline-surrogate"]

@@ -4,12 +4,11 @@ import control
 import numpy as np
 import pytest
 
+from agecharge_edu.identification import excitation, identify
 from agecharge_edu.plant import OUTPUT_NAMES
 from agecharge_edu.surrogate import (
     PAPER_ORDERS,
     ARXOrders,
-    excitation,
-    identify,
     validation_profile,
 )
 from agecharge_edu.validation import validate
@@ -162,8 +161,8 @@ def test_excitation_is_seeded(plant):
 
 
 def test_cache_returns_the_same_model(surrogate, plant, cache):
-    assert len(list(cache.glob("surrogate-*.npz"))) >= 1
-    again = identify(plant)
+    assert len(list(cache.glob("surrogate-paper-*.npz"))) >= 1
+    again = identify(plant, kind="paper")
     np.testing.assert_array_equal(again.arx.a, surrogate.arx.a)
     np.testing.assert_array_equal(again.h_grid, surrogate.h_grid)
     assert again.alpha2_fit == surrogate.alpha2_fit
@@ -191,7 +190,11 @@ def test_bad_orders_are_rejected():
     with pytest.raises(ValueError, match="integers >= 0"):
         ARXOrders(na=PAPER_ORDERS.na, nb=(1, 1, 1, 1, 1, -1))
     with pytest.raises(ValueError, match="orders"):
-        identify(orders=((1,),))
+        identify(orders=((1,),), kind="paper")
+    with pytest.raises(ValueError, match="apply to kind='paper' only"):
+        identify(orders=PAPER_ORDERS)  # the default kind is the scheduled one
+    with pytest.raises(ValueError, match="kind must be one of"):
+        identify(kind="lpv")
 
 
 def test_surrogate_bad_input(surrogate):
@@ -199,5 +202,5 @@ def test_surrogate_bad_input(surrogate):
         surrogate.simulate(np.array([1.0, np.nan]))
     with pytest.raises(ValueError, match="soc0"):
         surrogate.simulate(np.ones(3), soc0=1.5)
-    with pytest.raises(ValueError, match="loss_model"):
-        surrogate.simulate(np.ones(3), loss_model="other")
+    with pytest.raises(ValueError, match="loss must be one of"):
+        surrogate.simulate(np.ones(3), loss="other")

@@ -134,14 +134,20 @@ def test_the_schedule_runs_prerequisites_first_and_longest_cases_first(folder, m
     assert [r["case"] for r in rows] == todo
     assert peak[0] == 2
     starts = [t for what, t in log if what == "start"]
-    assert starts[0] == runner.IDENTIFY
+    # the fair strategies plan on the scheduled surrogate: only it is identified
+    assert starts[0] == runner.IDENTIFY["scheduled"]
+    assert runner.IDENTIFY["paper"] not in starts
     assert len(starts) == len(set(starts)) == len(set(todo)) + 1
     for case in set(todo):
         for need in runner._prerequisites(case):
             assert log.index(("end", need)) < log.index(("start", case)), case
     # tasks without prerequisites are always ready: they start in priority order
-    prio = runner._priorities([runner.IDENTIFY, *set(todo)])
-    free = [prio[t] for t in starts if t != runner.IDENTIFY and not runner._prerequisites(t)]
+    prio = runner._priorities([runner.IDENTIFY["scheduled"], *set(todo)])
+    free = [
+        prio[t]
+        for t in starts
+        if t not in runner.IDENTIFY.values() and not runner._prerequisites(t)
+    ]
     assert free == sorted(free, reverse=True) and free[0] > free[-1]
     # the closed loops that DFN* waits for outrank the other closed loops
     loops = [t for t in starts if getattr(t, "strategy", "") == "closed-loop"]

@@ -22,6 +22,7 @@ __all__ = [
     "Case",
     "cases",
     "observer_of",
+    "surrogate_kind_of",
 ]
 
 #: Strategies of Fig. 4, in legend order (those of :data:`agecharge_edu.charging.STRATEGIES`).
@@ -60,6 +61,10 @@ class Case:
         :data:`agecharge_edu.estimation.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
         filter and planner, for its own Fig. 4. (Resolved when the case runs, so that
         the sweep module imports no solver.)
+    surrogate : str or None
+        The surrogate the strategy plans on (:data:`agecharge_edu.surrogate.SURROGATE_KINDS`);
+        None is :func:`surrogate_kind_of`'s default: the paper's for the paper's filter,
+        the SOC-scheduled one otherwise.
     """
 
     strategy: str
@@ -73,6 +78,7 @@ class Case:
     current_bias_A: float = 0.0
     seed: int = 0
     observer: str | None = None
+    surrogate: str | None = None
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -98,6 +104,17 @@ class Case:
                 object.__setattr__(self, "observer", None)
             elif self.strategy != "closed-loop":
                 raise ValueError("observer applies to closed-loop cases only")
+        if self.surrogate is not None:
+            from ..surrogate import SURROGATE_KINDS
+
+            if self.surrogate not in SURROGATE_KINDS:
+                raise ValueError(
+                    f"surrogate must be one of {SURROGATE_KINDS} (or None), got {self.surrogate!r}"
+                )
+            if self.strategy not in ("closed-loop", "offline-surrogate"):
+                raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
+            if self.surrogate == _default_kind(self.observer):  # one key per charge
+                object.__setattr__(self, "surrogate", None)
         # one key per case: 60 and 60.0 min are the same charge
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
         if self.gamma is not None:
@@ -179,6 +196,7 @@ _PERTURBATION_DEFAULTS = {
     "current_bias_A": 0.0,
     "seed": 0,
     "observer": None,
+    "surrogate": None,
 }
 
 
@@ -208,3 +226,14 @@ def observer_of(case: Case) -> str:
     from ..estimation import DEFAULT_OBSERVER
 
     return DEFAULT_OBSERVER if case.observer is None else case.observer
+
+
+def _default_kind(observer) -> str:
+    return "paper" if observer == "paper" else "scheduled"
+
+
+def surrogate_kind_of(case: Case) -> str:
+    """The surrogate a case's strategy plans on: its own, else the paper's for the
+    paper's own closed loop (``observer="paper"``) and the SOC-scheduled one for every
+    fair strategy."""
+    return case.surrogate or _default_kind(case.observer)

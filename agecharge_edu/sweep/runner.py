@@ -24,7 +24,7 @@ import numpy as np
 from .. import storage
 from ..problem import InfeasibleProblemError, default_output_bounds
 from ..storage import atomic_write
-from .cases import SCENARIOS, Case, observer_of
+from .cases import SCENARIOS, Case, observer_of, surrogate_kind_of
 
 __all__ = ["IDENTIFY", "cache_dir_of", "cached_row", "load_series", "run_case", "run_cases"]
 
@@ -47,9 +47,10 @@ def _compute(case: Case, cache_dir):
         run_case(start, cache_dir)
         options["initial_currents"] = load_series(start, cache_dir)["current"][1:]
     elif case.strategy == "offline-surrogate":
-        options["soc0_guess"] = case.soc0_guess
+        options.update(soc0_guess=case.soc0_guess, surrogate=surrogate_kind_of(case))
     elif case.strategy == "closed-loop":
         options.update(
+            surrogate=surrogate_kind_of(case),
             gamma=case.gamma,
             soc0_guess=case.soc0_guess,
             voltage_noise_V=case.voltage_noise_V,
@@ -84,6 +85,8 @@ def run_case(case: Case, cache_dir=None) -> dict:
     start = time.perf_counter()
     row = case.fields()
     row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
+    planned = case.strategy in ("closed-loop", "offline-surrogate")
+    row["surrogate"] = surrogate_kind_of(case) if planned else None
     twin = _uncapped_twin(case, folder)
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
@@ -264,9 +267,13 @@ _COST = {
     "offline-surrogate": 0.5,
 }
 
-#: A task of the schedule besides the cases: the surrogate's identification, which
-#: the surrogate strategies wait for instead of identifying it on every worker.
-IDENTIFY = "identify the surrogate"
+#: Tasks of the schedule besides the cases: each surrogate's identification
+#: (:data:`agecharge_edu.surrogate.SURROGATE_KINDS`), which the surrogate strategies wait
+#: for instead of identifying it on every worker.
+IDENTIFY = {
+    "scheduled": "identify the scheduled surrogate",
+    "paper": "identify the paper surrogate",
+}
 
 
 def _prerequisites(case: Case) -> tuple:
@@ -278,16 +285,17 @@ def _prerequisites(case: Case) -> tuple:
     if SCENARIOS[case.scenario] is not None and case.strategy in ("cccv", "mscc"):
         return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
     if case.strategy in ("offline-surrogate", "closed-loop"):
-        return (IDENTIFY,)
+        return (IDENTIFY[surrogate_kind_of(case)],)
     return ()
 
 
 def _run_task(task, folder):
-    if task == IDENTIFY:
-        from ..surrogate import identify
+    for kind, name in IDENTIFY.items():
+        if task == name:
+            from ..identification import identify
 
-        identify()  # into the surrogate cache, where the cases find it
-        return None
+            identify(kind=kind)  # into the surrogate cache, where the cases find it
+            return None
     return run_case(task, folder)
 
 
@@ -299,9 +307,10 @@ def _priorities(tasks) -> dict:
         if isinstance(t, Case):
             for need in _prerequisites(t):
                 if need in prio:
-                    prio[need] += prio[t] if need != IDENTIFY else 0.0
-    if IDENTIFY in prio:
-        prio[IDENTIFY] = float("inf")
+                    prio[need] += prio[t] if need not in IDENTIFY.values() else 0.0
+    for name in IDENTIFY.values():
+        if name in prio:
+            prio[name] = float("inf")
     return prio
 
 
@@ -320,8 +329,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
     for i in todo:
         slots_of.setdefault(case_list[i], []).append(i)
     tasks = list(slots_of)
-    if any(IDENTIFY in _prerequisites(c) for c in tasks):
-        tasks.insert(0, IDENTIFY)
+    needed = {name for c in tasks for name in _prerequisites(c) if name in IDENTIFY.values()}
+    tasks = [name for name in IDENTIFY.values() if name in needed] + tasks
     prio = _priorities(tasks)
     pending = sorted(range(len(tasks)), key=lambda j: -prio[tasks[j]])
     unfinished = set(tasks)

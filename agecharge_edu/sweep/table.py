@@ -37,8 +37,9 @@ def pareto(
         One row per case: ``strategy``, ``scenario``, ``t_final_min``, ``gamma``,
         ``q_loss_Ah``, ``q_loss_pct`` (of capacity), ``final_soc``,
         ``charge_time_min``, ``max_violation_voltage``, ``max_violation_eta2``,
-        ``max_sn_surf``, ``shortfall``, ``observer`` (closed loops),
-        ``fallbacks``, ``wall_time_s``, ``status`` and ``n_intervals``.
+        ``max_sn_surf``, ``shortfall``, ``observer`` (closed loops), ``surrogate``
+        (the kind the surrogate strategies planned on), ``fallbacks``,
+        ``wall_time_s``, ``status`` and ``n_intervals``.
     """
     import pandas as pd
 

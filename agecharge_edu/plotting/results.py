@@ -1,355 +1,24 @@
-"""All of the package's plotting (the only module that imports matplotlib).
-
-Every function takes ``ax=None`` (or ``axes=None``) and returns what it drew on;
-times are shown in minutes and currents in A, at this edge only.
-"""
+"""Plots of charges and their comparisons: Figs. 5-8, Fig. 4, the explorer, the studies."""
 
 from __future__ import annotations
 
-import io
 import textwrap
 
 import numpy as np
 
+from .base import pyplot
+from .models import PANELS, plot_trajectory
+
 __all__ = [
-    "plot_bode",
     "plot_charges",
-    "plot_comparison",
     "plot_current_profiles",
     "plot_estimates",
-    "plot_excitation",
-    "explorer_figure",
     "plot_explorer",
     "plot_lifetime",
-    "plot_mesh_study",
     "plot_monte_carlo",
-    "plot_nyquist_impedance",
     "plot_pareto",
-    "plot_static_map",
-    "plot_step",
     "plot_study",
-    "plot_tradeoff",
-    "plot_trajectory",
-    "plot_validation",
-    "png_bytes",
-    "pyplot",
-    "save",
 ]
-
-
-def pyplot():
-    """``matplotlib.pyplot``, with a non-interactive backend where a Qt one would need a
-    display (the CLI, the tests and ``reproduce`` draw without one)."""
-    import matplotlib
-
-    if matplotlib.get_backend().lower().startswith("qt"):  # pragma: no cover
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save(fig, path, dpi: int = 120) -> str:
-    """Write a figure as PNG, atomically (:func:`agecharge_edu.storage.atomic_write`),
-    creating its folder, and close it.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    path : str or os.PathLike
-        The file to write.
-    dpi : int
-
-    Returns
-    -------
-    str
-        The path written.
-    """
-    import os
-
-    from .storage import atomic_write
-
-    path = os.fspath(path)
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
-    pyplot().close(fig)
-    return path
-
-
-def explorer_figure():
-    """(fig, axes): :func:`plot_explorer`'s six panels on a bare ``Figure`` (no pyplot, no
-    backend, nothing to close), which draws the same in a notebook, Voila or a test."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(13, 6.5), layout="constrained")
-    return fig, fig.subplots(2, 3).ravel()
-
-
-def png_bytes(fig, dpi: int = 90) -> bytes:
-    """The figure as PNG bytes (for an ipywidgets ``Image`` or a page); ``dpi`` in 20-600."""
-    if not (isinstance(dpi, int) and 20 <= dpi <= 600):
-        raise ValueError(f"dpi must be an integer in [20, 600], got {dpi!r}")
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
-
-
-_PANELS = (
-    ("current", "current [A]", 1.0),
-    ("voltage", "voltage [V]", 1.0),
-    ("soc", "SOC [-]", 1.0),
-    ("eta2", r"$\bar\eta_2$ [mV]", 1e3),
-    ("sn_surf", r"$\bar s_n$ [-]", 1.0),
-    ("sp_surf", r"$\bar s_p$ [-]", 1.0),
-    ("ce0", r"$\bar c_{e,0}$, $\bar c_{e,L}$ [-]", 1.0),
-    ("q_loss", r"$Q_l$ [mAh]", 1e3),
-)
-
-
-def plot_trajectory(trajectory, axes=None, label=None, **style):
-    """Current, voltage, SOC and the virtual outputs of a trajectory, vs minutes.
-
-    Parameters
-    ----------
-    trajectory : PlantTrajectory
-    axes : array of 8 matplotlib Axes, optional
-        Created (a 4 x 2 figure) when omitted; pass the result back in to overlay.
-    label : str, optional
-    **style
-        Passed to ``Axes.plot``.
-
-    Returns
-    -------
-    ndarray of Axes
-    """
-    plt = pyplot()
-    if axes is None:
-        _, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True, constrained_layout=True)
-    axes = np.asarray(axes).ravel()
-    t = trajectory.time / 60.0
-    for ax, (name, ylabel, scale) in zip(axes, _PANELS, strict=True):
-        ax.plot(t, getattr(trajectory, name) * scale, label=label, **style)
-        if name == "ce0":
-            ax.plot(
-                t, trajectory.ceL * scale, ls="--", **{k: v for k, v in style.items() if k != "ls"}
-            )
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    for ax in axes[-2:]:
-        ax.set_xlabel("time [min]")
-    if label is not None:
-        axes[0].legend()
-    return axes
-
-
-def plot_comparison(ours, reference, labels=("agecharge-edu", "PyBaMM"), axes=None):
-    """Overlay two trajectories (e.g. the plant against PyBaMM's DFN)."""
-    axes = plot_trajectory(
-        reference, axes=axes, label=labels[1], color="tab:red", lw=2.5, alpha=0.6
-    )
-    return plot_trajectory(ours, axes=axes, label=labels[0], color="tab:blue", lw=1.2)
-
-
-def plot_tradeoff(charge_time_s, q_loss_Ah, capacity_Ah, ax=None, label=None, **style):
-    """Capacity loss (% of capacity) against charge time (min)."""
-    plt = pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)
-    ax.plot(
-        np.asarray(charge_time_s) / 60.0,
-        100.0 * np.asarray(q_loss_Ah) / capacity_Ah,
-        marker="o",
-        label=label,
-        **style,
-    )
-    ax.set_xlabel("charge time [min]")
-    ax.set_ylabel(r"$Q_l$ [% of capacity]")
-    ax.grid(True, alpha=0.3)
-    if label is not None:
-        ax.legend()
-    return ax
-
-
-def plot_mesh_study(n_points, errors, ax=None, labels=None):
-    """Error of each quantity against the number of unknowns, log-log."""
-    plt = pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 3.5), constrained_layout=True)
-    errors = np.atleast_2d(np.asarray(errors, dtype=float))
-    for k, row in enumerate(errors):
-        ax.loglog(n_points, row, marker="o", label=None if labels is None else labels[k])
-    ax.set_xlabel("unknowns per time step")
-    ax.set_ylabel("error against the finest mesh")
-    ax.grid(True, which="both", alpha=0.3)
-    if labels is not None:
-        ax.legend()
-    return ax
-
-
-_LABELS = {
-    "voltage": ("voltage [V]", 1.0),
-    "eta2": (r"$\bar\eta_2$ [mV]", 1e3),
-    "sn_surf": (r"$\bar s_n$ [-]", 1.0),
-    "sp_surf": (r"$\bar s_p$ [-]", 1.0),
-    "ce0": (r"$\bar c_{e,0}$ [-]", 1.0),
-    "ceL": (r"$\bar c_{e,L}$ [-]", 1.0),
-    "j2": (r"$j_2(\delta_n)$ [nmol m$^{-2}$ s$^{-1}$]", 1e9),
-}
-
-
-def plot_validation(validation, axes=None):
-    """Fig. 3: the surrogate (blue) against the DFN (red), six outputs and ``j2``.
-
-    The dotted grey line is ``h(s)`` alone, the static map without dynamics.
-    """
-    plt = pyplot()
-    if axes is None:
-        _, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True, constrained_layout=True)
-    axes = np.asarray(axes).ravel()
-    dfn, sur = validation.dfn, validation.surrogate
-    t = dfn.time / 60.0
-    for k, (ax, name) in enumerate(zip(axes, _LABELS, strict=False)):
-        ylabel, scale = _LABELS[name]
-        ax.plot(t, getattr(dfn, name) * scale, color="tab:red", lw=2.2, alpha=0.7, label="DFN")
-        ax.plot(t, getattr(sur, name) * scale, color="tab:blue", lw=1.2, label="surrogate")
-        if name != "j2":
-            ax.plot(t, validation.h_only[:, k] * scale, color="grey", ls=":", label="h(s) only")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    ax = axes[7]
-    ax.plot(t, dfn.q_loss * 1e3, color="tab:red", lw=2.2, alpha=0.7, label="DFN")
-    ax.plot(t, sur.q_loss * 1e3, color="tab:blue", lw=1.2, label="surrogate, eq. (13)")
-    ax.set_ylabel(r"$Q_l$ [mAh]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    axes[0].legend(fontsize=8)
-    for ax in axes[-2:]:
-        ax.set_xlabel("time [min]")
-    return axes
-
-
-def plot_bode(systems, labels, output, omega=None, axes=None, styles=None):
-    """Bode magnitude and phase of one output channel for several systems.
-
-    Parameters
-    ----------
-    systems : sequence of control.StateSpace
-        Discrete systems with a ``"current"`` input and named outputs.
-    labels : sequence of str
-    output : str
-        Output name, e.g. ``"voltage"``.
-    omega : ndarray, optional
-        Frequencies [rad/s]; default 1e-4 up to the Nyquist frequency.
-    """
-    import control
-
-    plt = pyplot()
-    if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(5, 4.5), sharex=True, constrained_layout=True)
-    dt = systems[0].dt
-    omega = np.logspace(-4, np.log10(np.pi / dt) - 1e-3, 300) if omega is None else omega
-    styles = styles or [{} for _ in systems]
-    for sys, label, style in zip(systems, labels, styles, strict=True):
-        k = list(sys.output_labels).index(output)
-        resp = control.frequency_response(sys[k, 0], omega)
-        axes[0].loglog(omega, np.abs(resp.complex).ravel(), label=label, **style)
-        axes[1].semilogx(omega, np.degrees(np.unwrap(np.angle(resp.complex.ravel()))), **style)
-    axes[0].set_ylabel(f"|{output} / current|")
-    axes[1].set_ylabel("phase [deg]")
-    axes[1].set_xlabel(r"$\omega$ [rad/s]")
-    for ax in axes:
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    return axes
-
-
-def plot_nyquist_impedance(systems, labels, omega=None, ax=None, styles=None):
-    """Impedance-style Nyquist plot of the voltage channel: -Im Z against Re Z.
-
-    ``Z = dV/dI`` with charging current positive, so ``Re Z > 0`` is resistance.
-    """
-    import control
-
-    plt = pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
-    dt = systems[0].dt
-    omega = np.logspace(-3.5, np.log10(np.pi / dt) - 1e-3, 400) if omega is None else omega
-    styles = styles or [{} for _ in systems]
-    for sys, label, style in zip(systems, labels, styles, strict=True):
-        k = list(sys.output_labels).index("voltage")
-        z = control.frequency_response(sys[k, 0], omega).complex.ravel()
-        ax.plot(z.real * 1e3, -z.imag * 1e3, label=label, **style)
-    ax.set_xlabel(r"Re $Z$ [m$\Omega$]")
-    ax.set_ylabel(r"$-$Im $Z$ [m$\Omega$]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return ax
-
-
-def plot_step(system, t_final_s=1800.0, axes=None, amplitude=1.0):
-    """Response of every output to a current step of ``amplitude`` A."""
-    import control
-
-    plt = pyplot()
-    n = system.noutputs
-    if axes is None:
-        _, axes = plt.subplots(
-            (n + 1) // 2,
-            2,
-            figsize=(10, 2.2 * ((n + 1) // 2)),
-            sharex=True,
-            constrained_layout=True,
-        )
-    axes = np.asarray(axes).ravel()
-    t = np.arange(0.0, t_final_s + system.dt / 2, system.dt)
-    resp = control.step_response(system, T=t)
-    for k, ax in enumerate(axes[:n]):
-        name = system.output_labels[k]
-        ylabel, scale = _LABELS.get(name, (name, 1.0))
-        ax.plot(t / 60.0, amplitude * resp.outputs[k, 0] * scale)
-        ax.set_ylabel(ylabel.replace("[", "per A ["))
-        ax.grid(True, alpha=0.3)
-    for ax in axes[-2:]:
-        ax.set_xlabel("time [min]")
-    return axes
-
-
-def plot_static_map(surrogate, axes=None, soc=None):
-    """Phase 1: the equilibrium map ``h(s)`` of the six outputs against SOC."""
-    plt = pyplot()
-    if axes is None:
-        _, axes = plt.subplots(2, 3, figsize=(11, 5), sharex=True, constrained_layout=True)
-    axes = np.asarray(axes).ravel()
-    soc = np.linspace(0.02, 1.0, 300) if soc is None else soc
-    h = surrogate.h(soc)
-    for k, (ax, name) in enumerate(zip(axes, list(_LABELS)[:6], strict=True)):
-        ylabel, scale = _LABELS[name]
-        ax.plot(soc, h[:, k] * scale)
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    for ax in axes[-3:]:
-        ax.set_xlabel("SOC [-]")
-    return axes
-
-
-def plot_excitation(soc0, currents, capacity_Ah, dt=1.0, axes=None):
-    """Phase 2's input: the current of each identification experiment and its SOC."""
-    plt = pyplot()
-    if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(9, 4.5), sharex=True, constrained_layout=True)
-    for k, (s0, cur) in enumerate(zip(soc0, currents, strict=True)):
-        t = np.arange(cur.size + 1) * dt / 60.0
-        axes[0].step(t[1:], cur, where="pre", lw=0.8, label=f"experiment {k + 1}")
-        axes[1].plot(t, s0 + np.r_[0.0, np.cumsum(cur)] * dt / (capacity_Ah * 3600.0), lw=1.0)
-    axes[0].set_ylabel("current [A]")
-    axes[1].set_ylabel("SOC [-]")
-    axes[1].set_xlabel("time [min]")
-    axes[0].legend(fontsize=8, ncol=4)
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    return axes
 
 
 def plot_estimates(results, quantity="soc", axes=None):
@@ -419,7 +88,7 @@ def plot_charges(results, axes=None, bounds=None):
         panel = _PANEL_OF[name]
         for value in pair:
             if value is not None:  # drawn in the panel's units (eta2 in mV)
-                axes[panel].axhline(value * _PANELS[panel][2], color="k", ls=":", lw=1.0)
+                axes[panel].axhline(value * PANELS[panel][2], color="k", ls=":", lw=1.0)
     return axes
 
 
@@ -504,7 +173,24 @@ def _note_missed(ax, size=4):
     ax.plot([], [], ls="none", marker="o", ms=size, mfc="none", mec="0.3", label=_MISSED_NOTE)
 
 
-def plot_pareto(table, axes=None, unit="mAh"):
+def _curves(part):
+    """The curves of one scenario: ``(rows, label, style)`` per strategy (and gamma, observer)."""
+    observer = part["observer"] if "observer" in part else part["strategy"].map(lambda _: "")
+    for (strategy, gamma, obs), grp in part.groupby(
+        ["strategy", part["gamma"].fillna(-1.0), observer.fillna("")], sort=False
+    ):
+        if strategy == "closed-loop":
+            style = dict(color=_GAMMA_COLOR.get(gamma, None), marker="o")
+            label = f"closed loop, gamma = {gamma:g}"
+            if obs == "paper":  # the paper's filter and planner (lecture 06)
+                style.update(ls="--", marker="s")
+                label += ", paper's filter"
+        else:
+            style, label = _STYLE.get(strategy, {}), strategy
+        yield grp.sort_values("t_final_min"), label, style
+
+
+def plot_pareto(table, axes=None, unit="mAh", relative=False):
     """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
 
     Parameters
@@ -514,55 +200,60 @@ def plot_pareto(table, axes=None, unit="mAh"):
         their target SOC (status ``"short: ..."`` or ``"over: ..."``) are drawn
         with hollow markers (and a legend note); infeasible rows are left out.
     axes : sequence of Axes, optional
-        One per scenario.
+        One per scenario (two per scenario, a row each, with ``relative``).
     unit : {"mAh", "%"}
+    relative : bool
+        Add a second row: each strategy's loss relative to the offline DFN's at the
+        same charge time and scenario, in per cent, so that gaps of 1-5 % show.
+
+    Returns
+    -------
+    ndarray of Axes
     """
     plt = pyplot()
     if unit not in ("mAh", "%"):
         raise ValueError(f"unit must be 'mAh' or '%', got {unit!r}")
     drawn = _front_rows(table)
     scenarios = list(dict.fromkeys(table["scenario"]))
+    rows = 2 if relative else 1
     if axes is None:
         _, axes = plt.subplots(
-            1,
+            rows,
             len(scenarios),
-            figsize=(6 * len(scenarios), 4.5),
-            sharey=True,
+            figsize=(6 * len(scenarios), 4.5 * rows),
+            sharex=True,
+            sharey="row",
             constrained_layout=True,
             squeeze=False,
         )
-    axes = np.asarray(axes).ravel()
+    axes = np.asarray(axes).reshape(rows, len(scenarios))
     any_missed = False
-    for ax, scenario in zip(axes, scenarios, strict=False):
+    for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
-        observer = part["observer"] if "observer" in part else part["strategy"].map(lambda _: "")
-        for (strategy, gamma, obs), grp in part.groupby(
-            ["strategy", part["gamma"].fillna(-1.0), observer.fillna("")], sort=False
-        ):
-            grp = grp.sort_values("t_final_min")
+        reference = part[part["strategy"] == "offline-dfn"].set_index("t_final_min")["q_loss_Ah"]
+        for grp, label, style in _curves(part):
             miss = _missed(grp)
-            y = 1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]
-            if strategy == "closed-loop":
-                style = dict(color=_GAMMA_COLOR.get(gamma, None), marker="o")
-                label = f"closed loop, gamma = {gamma:g}"
-                if obs == "paper":  # the paper's filter and planner (lecture 06)
-                    style.update(ls="--", marker="s")
-                    label += ", paper's filter"
-            else:
-                style, label = _STYLE.get(strategy, {}), strategy
-            (line,) = ax.plot(
-                grp["t_final_min"], y, label=label, lw=1.3, ms=4, markevery=list(~miss), **style
-            )
-            marker = style.get("marker", "o")
-            any_missed |= _hollow(ax, grp["t_final_min"], y, miss, line.get_color(), marker, 4)
-        ax.set_title(scenario, fontsize=10)
-        ax.set_xlabel("charge time t_f [min]")
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("DFN capacity loss " + ("[mAh]" if unit == "mAh" else "[% of capacity]"))
+            ys = [1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]]
+            if relative:
+                ref = reference.reindex(grp["t_final_min"]).to_numpy()
+                ys.append(100.0 * (grp["q_loss_Ah"].to_numpy() / ref - 1.0))
+            for ax, y in zip(axes[:, col], ys, strict=False):
+                (line,) = ax.plot(
+                    grp["t_final_min"], y, label=label, lw=1.3, ms=4, markevery=list(~miss), **style
+                )
+                marker = style.get("marker", "o")
+                any_missed |= _hollow(ax, grp["t_final_min"], y, miss, line.get_color(), marker, 4)
+        axes[0, col].set_title(scenario, fontsize=10)
+        axes[-1, col].set_xlabel("charge time t_f [min]")
+        for ax in axes[:, col]:
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].set_ylabel("DFN capacity loss " + ("[mAh]" if unit == "mAh" else "[% of capacity]"))
+    if relative:
+        axes[1, 0].set_ylabel("above the offline DFN's loss [%]")
     if any_missed:
-        _note_missed(axes[0])
-    axes[0].legend(fontsize=8)
-    return axes
+        _note_missed(axes[0, 0])
+    axes[0, 0].legend(fontsize=8)
+    return axes.ravel()
 
 
 def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):

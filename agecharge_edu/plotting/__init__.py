@@ -1,0 +1,59 @@
+"""All of the package's plotting (the only package that imports matplotlib).
+
+Every function takes ``ax=None`` (or ``axes=None``) and returns what it drew on;
+times are shown in minutes and currents in A, at this edge only. The functions live
+in :mod:`~agecharge_edu.plotting.models` (the plant and the surrogate) and
+:mod:`~agecharge_edu.plotting.results` (charges, the Pareto fronts, the explorer and
+the studies); this namespace holds them all.
+"""
+
+from .base import explorer_figure, png_bytes, pyplot, save
+from .models import (
+    PANELS,
+    plot_bode,
+    plot_comparison,
+    plot_excitation,
+    plot_mesh_study,
+    plot_nyquist_impedance,
+    plot_static_map,
+    plot_step,
+    plot_tradeoff,
+    plot_trajectory,
+    plot_validation,
+)
+from .results import (
+    plot_charges,
+    plot_current_profiles,
+    plot_estimates,
+    plot_explorer,
+    plot_lifetime,
+    plot_monte_carlo,
+    plot_pareto,
+    plot_study,
+)
+
+__all__ = [
+    "PANELS",
+    "explorer_figure",
+    "plot_bode",
+    "plot_charges",
+    "plot_comparison",
+    "plot_current_profiles",
+    "plot_estimates",
+    "plot_excitation",
+    "plot_explorer",
+    "plot_lifetime",
+    "plot_mesh_study",
+    "plot_monte_carlo",
+    "plot_nyquist_impedance",
+    "plot_pareto",
+    "plot_static_map",
+    "plot_step",
+    "plot_study",
+    "plot_tradeoff",
+    "plot_trajectory",
+    "plot_validation",
+    "png_bytes",
+    "pyplot",
+    "save",
+]
