@@ -15,3 +15,70 @@ def test_quick_start_has_two_commands_and_ci_runs_the_second():
     assert "agecharge-edu reproduce --quick" in commands[0]
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert commands[1] in ci
+
+
+#: The README's rows of the 67-min table and the rows of ``figures/charges-67min.csv``
+#: they quote: (strategy, scenario, gamma, surrogate or observer).
+ROWS_67 = {
+    "CC-CV": ("cccv", "i_min=0", None, None),
+    "MSCC": ("mscc", "i_min=0", None, None),
+    "offline surrogate": ("offline-surrogate", "i_min=0", None, "scheduled"),
+    "closed loop, gamma = 1": ("closed-loop", "i_min=0", 1.0, "scheduled"),
+    "closed loop, gamma = 0.999": ("closed-loop", "i_min=0", 0.999, "scheduled"),
+    "closed loop, gamma = 0.995": ("closed-loop", "i_min=0", 0.995, "scheduled"),
+    "paper's filter, gamma = 1": ("closed-loop", "i_min=0", 1.0, "paper"),
+    "paper's filter, gamma = 0.999": ("closed-loop", "i_min=0", 0.999, "paper"),
+    "paper's filter, gamma = 0.995": ("closed-loop", "i_min=0", 0.995, "paper"),
+    "offline surrogate, paper's ARX": ("offline-surrogate", "i_min=0", None, "paper"),
+    "offline surrogate, 1C cap": ("offline-surrogate", "i_min=0, i_max=1C", None, "scheduled"),
+    "closed loop, gamma = 0.999, 1C cap": ("closed-loop", "i_min=0, i_max=1C", 0.999, "scheduled"),
+}
+
+
+def test_the_readme_quotes_the_committed_67_min_charges():
+    import csv
+
+    readme = (ROOT / "README.md").read_text()
+    table = readme.split("| strategy | DFN Q_l [mAh] | final SOC |", 1)[1].split("\n\n", 1)[0]
+    quoted = {}
+    for line in table.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        quoted[cells[0]] = (float(cells[1]), float(cells[2].split()[0]), "short" in cells[2])
+    assert set(quoted) == set(ROWS_67)
+    with open(ROOT / "figures" / "charges-67min.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    for label, (strategy, scenario, gamma, surrogate) in ROWS_67.items():
+        (row,) = [
+            r
+            for r in rows
+            if r["strategy"] == strategy
+            and r["scenario"] == scenario
+            and (gamma is None or float(r["gamma"]) == gamma)
+            and (surrogate is None or r["surrogate"] == surrogate)
+        ]
+        q_loss_mAh, final_soc, short = quoted[label]
+        assert abs(1e3 * float(row["q_loss_Ah"]) - q_loss_mAh) <= 5e-4, label
+        assert abs(float(row["final_soc"]) - final_soc) <= 5e-4, label
+        assert short == row["status"].startswith("short"), label
+
+
+def test_the_readme_quotes_the_committed_sweep():
+    import pandas as pd
+
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    low, high = map(
+        float,
+        re.search(
+            r"The surrogate strategies end (\d\.\d+)-(\d\.\d+) % above the offline DFN", readme
+        ).groups(),
+    )
+    table = pd.read_csv(ROOT / "figures" / "pareto.csv")
+    dfn = table[table.strategy == "offline-dfn"].set_index(["scenario", "t_final_min"]).q_loss_Ah
+    fair = table[(table.surrogate == "scheduled") & table.status.eq("ok")]
+    excess = 100 * (
+        fair.q_loss_Ah.to_numpy()
+        / dfn.loc[list(zip(fair.scenario, fair.t_final_min, strict=True))].to_numpy()
+        - 1
+    )
+    assert len(fair) == 18 * 4  # the offline plan and three closed loops, every point delivered
+    assert round(excess.min(), 2) == low and round(excess.max(), 2) == high
