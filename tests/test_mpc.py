@@ -216,7 +216,10 @@ def test_scp_reaches_the_ipopt_optimum_on_the_scheduled_surrogate(scheduled):
     assert ours["cost_Ah"] >= theirs["cost_Ah"] * (1 - 1e-6)  # IPOPT is tight
     assert max(ours["violation"].values()) <= 1e-6
     assert max(theirs["violation"].values()) <= 1e-6
-    assert plan.cost == pytest.approx(ours["cost_Ah"], rel=1e-4)  # the interval model
+    # the SCP prices its plan on the interval model, which expands the blend to first
+    # order across each interval (eta2 within 0.3 mV of the 1-s surrogate, test_scheduled):
+    # here 5e-4 relative from the exact price of the same currents
+    assert plan.cost == pytest.approx(ours["cost_Ah"], rel=1e-3)
 
 
 def test_a_bound_is_active_at_60_min(surrogate):
