@@ -50,7 +50,8 @@ class Mesh:
 #: reference stay well inside the plant issue's limits.
 DEFAULT_MESH = Mesh(10, 5, 10, 10, 10)
 
-#: PyBaMM's default mesh for its DFN (20 points per region and per particle).
+#: PyBaMM's classic mesh for its DFN: 20 finite volumes per region and per particle (its
+#: default before PyBaMM's particles moved to a 6-point polynomial method).
 PYBAMM_MESH = Mesh(20, 20, 20, 20, 20)
 
 

@@ -28,7 +28,7 @@ from .constants import F, R
 from .mesh import PYBAMM_MESH, Mesh
 from .plant import PlantTrajectory
 
-__all__ = ["pybamm_available", "build_pybamm_simulation", "run_pybamm"]
+__all__ = ["PARTICLE_METHODS", "pybamm_available", "build_pybamm_simulation", "run_pybamm"]
 
 _SEI_OPTIONS = {"SEI": "reaction limited (asymmetric)"}
 _CURRENT = "Current function [A]"
@@ -66,7 +66,16 @@ def _check_cell(cell: Cell) -> None:
         )
 
 
-def build_pybamm_simulation(cell: Cell | None = None, mesh: Mesh = PYBAMM_MESH, soc0: float = 0.2):
+#: The particle discretisations the reference offers (``particles=``).
+PARTICLE_METHODS = ("finite-volume", "polynomial")
+
+
+def build_pybamm_simulation(
+    cell: Cell | None = None,
+    mesh: Mesh = PYBAMM_MESH,
+    soc0: float = 0.2,
+    particles: str = "finite-volume",
+):
     """Build (do not run) a ``pybamm.Simulation`` of the reference DFN, the current an
     input; :func:`run_pybamm` runs a profile on it.
 
@@ -75,7 +84,14 @@ def build_pybamm_simulation(cell: Cell | None = None, mesh: Mesh = PYBAMM_MESH, 
     cell : Cell, optional
         Must be :func:`agecharge_edu.cells.chen2020` (its side reaction may vary).
     mesh : Mesh, optional
-        Points per region and per particle (PyBaMM's default by default).
+        Points per region and per particle (:data:`agecharge_edu.mesh.PYBAMM_MESH`, 20
+        everywhere, by default). Every domain is discretised as the plant is: uniform
+        finite volumes, in the particles too (recent PyBaMM defaults to a polynomial
+        Galerkin method there, which would compare two discretisations, not two codes).
+    particles : {"finite-volume", "polynomial"}
+        The particles' discretisation: ``"finite-volume"`` (the plant's, the default) or
+        ``"polynomial"``, PyBaMM's symmetric polynomial Galerkin method (PyBaMM's own
+        default since 26.12, closer to the converged solution at equal points).
     soc0 : float, optional
         Initial SOC, set with ``set_initial_state`` before the voltage cut-offs are
         widened to 2.0-5.0 V so that they never stop a profile.
@@ -85,7 +101,13 @@ def build_pybamm_simulation(cell: Cell | None = None, mesh: Mesh = PYBAMM_MESH, 
     pybamm.Simulation
         With ``"Current function [A]"`` an input parameter (PyBaMM sign: + discharge).
     """
+    if particles not in PARTICLE_METHODS:
+        raise ValueError(f"particles must be one of {PARTICLE_METHODS}, got {particles!r}")
     pybamm = _import_pybamm()
+    if particles == "polynomial" and not hasattr(pybamm, "SymmetricPolynomialGalerkin"):
+        raise ImportError(
+            f"particles='polynomial' needs PyBaMM >= 26.12 (installed: {pybamm.__version__})"
+        )
     cell = cell if cell is not None else chen2020()
     _check_cell(cell)
     side = cell.side_reaction
@@ -110,13 +132,32 @@ def build_pybamm_simulation(cell: Cell | None = None, mesh: Mesh = PYBAMM_MESH, 
         "r_n": mesh.particle_negative,
         "r_p": mesh.particle_positive,
     }
+    submesh_types = dict(model.default_submesh_types)
+    spatial_methods = dict(model.default_spatial_methods)
+    for domain in ("negative particle", "positive particle"):
+        if particles == "finite-volume":  # as the plant's shells
+            submesh_types[domain] = pybamm.Uniform1DSubMesh
+            spatial_methods[domain] = pybamm.FiniteVolume()
+        else:
+            submesh_types[domain] = pybamm.SymmetricPolynomialGalerkin1DSubMesh
+            spatial_methods[domain] = pybamm.SymmetricPolynomialGalerkin()
     return pybamm.Simulation(
-        model, parameter_values=pv, var_pts=var_pts, solver=pybamm.IDAKLUSolver()
+        model,
+        parameter_values=pv,
+        var_pts=var_pts,
+        submesh_types=submesh_types,
+        spatial_methods=spatial_methods,
+        solver=pybamm.IDAKLUSolver(),
     )
 
 
 def run_pybamm(
-    current, dt: float = 1.0, soc0: float = 0.2, cell: Cell | None = None, mesh: Mesh = PYBAMM_MESH
+    current,
+    dt: float = 1.0,
+    soc0: float = 0.2,
+    cell: Cell | None = None,
+    mesh: Mesh = PYBAMM_MESH,
+    particles: str = "finite-volume",
 ) -> PlantTrajectory:
     """Run a zero-order-hold current profile (A, + charging) on PyBaMM's DFN
     (built by :func:`build_pybamm_simulation`), like :meth:`agecharge_edu.dfn.DFN.simulate`.
@@ -136,6 +177,8 @@ def run_pybamm(
         Must be :func:`agecharge_edu.cells.chen2020` (its side reaction may vary).
     mesh : Mesh
         PyBaMM's points per region and per particle.
+    particles : {"finite-volume", "polynomial"}
+        The particles' discretisation (:func:`build_pybamm_simulation`).
 
     Returns
     -------
@@ -144,7 +187,7 @@ def run_pybamm(
     """
     current = np.asarray(current, dtype=float)
     cell = cell if cell is not None else chen2020()
-    sim = build_pybamm_simulation(cell, mesh, soc0)
+    sim = build_pybamm_simulation(cell, mesh, soc0, particles)
     breaks = np.flatnonzero(np.diff(current)) + 1
     starts = np.r_[0, breaks]
     stops = np.r_[breaks, current.size]

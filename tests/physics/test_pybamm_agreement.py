@@ -50,6 +50,31 @@ def test_reduced_default_mesh(plant, references, profile):
     assert rmse(ours.eta2, ref.eta2) <= 5e-3
 
 
+def test_the_reference_discretises_the_particles_as_the_plant_unless_told(plant_pybamm_mesh):
+    """By default PyBaMM's particles are uniform finite volumes, as the plant's shells; with
+    ``particles="polynomial"`` (PyBaMM's own default since 26.12, closer to the converged
+    solution) the plant at PyBaMM's mesh still agrees within the same limits."""
+    import pybamm
+
+    from agecharge_edu.reference import build_pybamm_simulation
+
+    fv = build_pybamm_simulation()
+    for domain in ("negative particle", "positive particle"):
+        assert fv.submesh_types[domain] is pybamm.Uniform1DSubMesh
+        assert isinstance(fv.spatial_methods[domain], pybamm.FiniteVolume)
+    with pytest.raises(ValueError, match="particles must be one of"):
+        build_pybamm_simulation(particles="spectral")
+    if not hasattr(pybamm, "SymmetricPolynomialGalerkin"):
+        pytest.skip("PyBaMM before 26.12 has no polynomial particle method")
+    current = dynamic_profile()
+    ref = run_pybamm(current, particles="polynomial")
+    ours = plant_pybamm_mesh.simulate(current)
+    assert rmse(ours.voltage, ref.voltage) <= 5e-3
+    assert ours.q_loss[-1] == pytest.approx(ref.q_loss[-1], rel=0.03)
+    # and the two PyBaMM discretisations differ, or this test compared nothing new
+    assert rmse(run_pybamm(current).voltage, ref.voltage) > 1e-4
+
+
 def test_cccv_time_matches_pybamm_experiment(plant):
     """A 0.7C CC-CV to SOC 0.9 (stoichiometric SOC) takes as long as in PyBaMM."""
     import pybamm
@@ -63,7 +88,13 @@ def test_cccv_time_matches_pybamm_experiment(plant):
         ["Charge at 3.5 A until 4.2 V", "Hold at 4.2 V for 30 minutes"], period="1 second"
     )
     sol = pybamm.Simulation(
-        base.model, parameter_values=pv, experiment=exp, solver=pybamm.IDAKLUSolver()
+        base.model,
+        parameter_values=pv,
+        experiment=exp,
+        var_pts=base.var_pts,  # the reference's mesh and discretisation
+        submesh_types=base.submesh_types,
+        spatial_methods=base.spatial_methods,
+        solver=pybamm.IDAKLUSolver(),
     ).solve()
     w = plant.cell.window
     soc = (sol["Average negative particle stoichiometry"].entries - w.x0) / (w.x100 - w.x0)
