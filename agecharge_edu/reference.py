@@ -134,13 +134,13 @@ def build_pybamm_simulation(
     }
     submesh_types = dict(model.default_submesh_types)
     spatial_methods = dict(model.default_spatial_methods)
+    if particles == "finite-volume":  # as the plant's shells
+        submesh, method = pybamm.Uniform1DSubMesh, pybamm.FiniteVolume
+    else:
+        submesh = pybamm.SymmetricPolynomialGalerkin1DSubMesh
+        method = pybamm.SymmetricPolynomialGalerkin
     for domain in ("negative particle", "positive particle"):
-        if particles == "finite-volume":  # as the plant's shells
-            submesh_types[domain] = pybamm.Uniform1DSubMesh
-            spatial_methods[domain] = pybamm.FiniteVolume()
-        else:
-            submesh_types[domain] = pybamm.SymmetricPolynomialGalerkin1DSubMesh
-            spatial_methods[domain] = pybamm.SymmetricPolynomialGalerkin()
+        submesh_types[domain], spatial_methods[domain] = submesh, method()
     return pybamm.Simulation(
         model,
         parameter_values=pv,

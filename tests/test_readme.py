@@ -18,7 +18,7 @@ def test_quick_start_has_two_commands_and_ci_runs_the_second():
 
 
 #: The README's rows of the 67-min table and the rows of ``figures/charges-67min.csv``
-#: they quote: (strategy, scenario, gamma, surrogate or observer).
+#: they quote: (strategy, scenario, gamma, surrogate kind).
 ROWS_67 = {
     "CC-CV": ("cccv", "i_min=0", None, None),
     "MSCC": ("mscc", "i_min=0", None, None),

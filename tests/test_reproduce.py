@@ -11,8 +11,8 @@ import pandas as pd
 
 from agecharge_edu import reproduce as rp
 from agecharge_edu.cli import main
-from agecharge_edu.sweep import cache_dir_of, observer_of
-from agecharge_edu.sweep.cases import surrogate_kind_of
+from agecharge_edu.sweep import cache_dir_of
+from agecharge_edu.sweep.runner import row_labels
 
 
 def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progress=True):
@@ -32,20 +32,13 @@ def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progres
             **{k: np.zeros(t.size) for k in ("eta2", "sn_surf", "sp_surf", "ce0", "ceL", "j2")},
             q_loss=np.linspace(0.0, 1e-3, t.size),
         )
-        planned = case.strategy in ("closed-loop", "offline-surrogate")
         rows.append(
-            {  # the runner's columns (sweep.runner.run_case), with synthetic results
-                "strategy": case.strategy,
-                "scenario": case.scenario,
-                "t_final_min": case.t_final_min,
-                "gamma": case.gamma,
-                "observer": observer_of(case) if case.strategy == "closed-loop" else None,
-                "surrogate": surrogate_kind_of(case) if planned else None,
+            {  # the runner's labels (sweep.runner.row_labels), with synthetic results
+                **row_labels(case),
                 "status": "ok",
                 "q_loss_Ah": 1e-3 * 60.0 / case.t_final_min,
                 "q_loss_pct": 0.01,
                 "final_soc": 0.9,
-                "n_intervals": case.n_intervals,
             }
         )
     return rows

@@ -26,7 +26,15 @@ from ..problem import InfeasibleProblemError, default_output_bounds
 from ..storage import atomic_write
 from .cases import SCENARIOS, Case, observer_of, surrogate_kind_of
 
-__all__ = ["IDENTIFY", "cache_dir_of", "cached_row", "load_series", "run_case", "run_cases"]
+__all__ = [
+    "IDENTIFY",
+    "cache_dir_of",
+    "cached_row",
+    "load_series",
+    "row_labels",
+    "run_case",
+    "run_cases",
+]
 
 
 def cache_dir_of(folder=None, create: bool = True) -> str:
@@ -61,6 +69,16 @@ def _compute(case: Case, cache_dir):
     return plant, charge(case.strategy, plant, problem, **options)
 
 
+def row_labels(case: Case) -> dict:
+    """The columns of a case's row that name it: its fields, the observer design a closed
+    loop runs and the surrogate a planned strategy plans on (``None`` for the others)."""
+    row = case.fields()
+    row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
+    planned = case.strategy in ("closed-loop", "offline-surrogate")
+    row["surrogate"] = surrogate_kind_of(case) if planned else None
+    return row
+
+
 def run_case(case: Case, cache_dir=None) -> dict:
     """Compute one case on the DFN, or load it from the cache.
 
@@ -83,10 +101,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     stem = os.path.join(folder, case.key())
 
     start = time.perf_counter()
-    row = case.fields()
-    row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
-    planned = case.strategy in ("closed-loop", "offline-surrogate")
-    row["surrogate"] = surrogate_kind_of(case) if planned else None
+    row = row_labels(case)
     twin = _uncapped_twin(case, folder)
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
