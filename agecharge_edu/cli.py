@@ -9,14 +9,14 @@ import time
 
 import numpy as np
 
-from .charging import STRATEGIES
-from .course import LectureError
-from .dfn import DFN
-from .estimation import DEFAULT_OBSERVER, OBSERVER_DESIGNS
-from .mesh import DEFAULT_MESH, PYBAMM_MESH
-from .plant import PlantError
-from .protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
-from .surrogate import SURROGATE_KINDS
+from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
+from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.course.site import LectureError
+from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
+from agecharge_edu.plant.trajectory import PlantError
+from agecharge_edu.surrogate.model import SURROGATE_KINDS
 
 #: The strategies ``agecharge-edu charge`` offers: those that take seconds, not minutes.
 INTERACTIVE = tuple(name for name, s in STRATEGIES.items() if s.interactive)
@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _command_explore(args) -> int:
-    from .webapp import serve
+    from agecharge_edu.course.webapp import serve
 
     serve(
         port=args.port,
@@ -225,7 +225,7 @@ def _command_explore(args) -> int:
 
 
 def _command_lectures(args) -> int:
-    from .course import build_course
+    from agecharge_edu.course.site import build_course
 
     pages = build_course(args.html, source=args.source, quick=args.quick, timeout=args.timeout)
     print(f"wrote {len(pages)} lectures and {os.path.join(args.html, 'index.html')}")
@@ -233,7 +233,7 @@ def _command_lectures(args) -> int:
 
 
 def _command_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from agecharge_edu.studies.reproduce import reproduce
 
     out = args.out or (os.path.join("figures", "quick") if args.quick else "figures")
     table = reproduce(
@@ -244,8 +244,8 @@ def _command_reproduce(args) -> int:
         cache_dir=args.cache,
         progress=not args.no_progress,
     )
-    from .result import SOC_TOLERANCE
-    from .sweep import label
+    from agecharge_edu.charging.result import SOC_TOLERANCE
+    from agecharge_edu.studies.sweep import label
 
     status = table["status"].astype(str)
     ran = table[~status.str.startswith("infeasible")]
@@ -285,8 +285,8 @@ def _amperes(spec, nominal_Ah: float):
 
 
 def _command_charge(args) -> int:
-    from .charging import charge
-    from .problem import ChargingProblem
+    from agecharge_edu.charging.problem import ChargingProblem
+    from agecharge_edu.charging.strategies import charge
 
     if not 0.0 < args.gamma <= 1.0:
         raise ValueError(f"--gamma must lie in (0, 1], got {args.gamma}")
@@ -306,7 +306,7 @@ def _command_charge(args) -> int:
     bar = None
     entry = STRATEGIES[args.strategy]
     if entry.needs_surrogate:
-        from .identification import identify
+        from agecharge_edu.surrogate.identification import identify
 
         kind = args.surrogate or ("paper" if args.observer == "paper" else "scheduled")
         print(f"surrogate       {kind}, identifying (cached after the first run) ...", flush=True)
@@ -329,7 +329,7 @@ def _command_charge(args) -> int:
         result.to_json(args.json, plant.capacity_Ah)
         print(f"wrote {args.json}")
     if args.plot:
-        from .plotting import plot_charges, save
+        from agecharge_edu.plotting import plot_charges, save
 
         axes = plot_charges([result])
         print(f"wrote {save(axes[0].figure, args.plot)}")
@@ -419,7 +419,7 @@ def _command_simulate(args) -> int:
         traj.to_csv(args.csv)
         print(f"wrote {args.csv}")
     if args.plot:
-        from .plotting import plot_trajectory, save
+        from agecharge_edu.plotting import plot_trajectory, save
 
         axes = plot_trajectory(
             traj, label=f"{args.protocol.upper()}, {charge.charge_time_s / 60:.1f} min"

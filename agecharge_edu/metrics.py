@@ -41,8 +41,8 @@ def bound_violations(series, bounds: dict) -> dict:
 class EstimateErrors:
     """The errors of an SOC and a voltage estimate, for any result that has them.
 
-    A mixin for the result types (:class:`agecharge_edu.charging.ChargeResult`,
-    :class:`agecharge_edu.estimation.EstimationResult`): it reads their
+    A mixin for the result types (:class:`agecharge_edu.charging.strategies.ChargeResult`,
+    :class:`agecharge_edu.estimation.designs.EstimationResult`): it reads their
     ``soc_est``, ``soc_true``, ``voltage_est``, ``voltage_true`` and ``label``.
     """
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import tempfile
 
-from .config import cache_root
+from agecharge_edu.config import cache_root
 
 __all__ = ["atomic_write", "cache_dir", "copy_tree", "write_text"]
 

@@ -19,8 +19,8 @@ import argparse
 
 import pandas as pd
 
-from agecharge_edu.robustness import initial_soc_study, mismatch_study, sensor_study
-from agecharge_edu.sweep import GAMMAS, SCENARIOS, T_FINALS_MIN, cases, run_cases
+from agecharge_edu.studies.robustness import initial_soc_study, mismatch_study, sensor_study
+from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, T_FINALS_MIN, cases, run_cases
 
 COLUMNS = ["final_soc", "q_loss_mAh", "max_violation_voltage", "max_violation_eta2", "status"]
 

@@ -14,8 +14,8 @@ import tempfile
 import time
 from dataclasses import replace
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.explore import Explorer
+from agecharge_edu.course.explorer import Explorer
+from agecharge_edu.plant.dfn import DFN
 
 STEPS = [
     ("closed loop, 67 min", dict(strategy="closed-loop", t_final_min=67.0)),

@@ -20,8 +20,8 @@ import time
 
 from playwright.sync_api import sync_playwright
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.explore import Explorer
+from agecharge_edu.course.explorer import Explorer
+from agecharge_edu.plant.dfn import DFN
 
 ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run"]
 

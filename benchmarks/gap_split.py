@@ -5,7 +5,7 @@
 For each charge time (and each surrogate, with the paper's eq. (13); the scheduled one
 also with the corrected loss model): the offline plan's loss on the DFN above the DFN's
 own optimum, split into what the loss model costs on the DFN's own dynamics and what the
-surrogate's dynamics cost (:mod:`agecharge_edu.gap`), and how much more the surrogate
+surrogate's dynamics cost (:mod:`agecharge_edu.studies.gap`), and how much more the surrogate
 prices the DFN's optimum than its own plan (``misranking``). With ``--cap`` the
 1C-capped scenario.
 """
@@ -14,11 +14,11 @@ import argparse
 
 import pandas as pd
 
-from agecharge_edu.charging import charge
-from agecharge_edu.dfn import DFN
-from agecharge_edu.gap import gap_split, gap_table
-from agecharge_edu.identification import identify
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.strategies import charge
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.studies.gap import gap_split, gap_table
+from agecharge_edu.surrogate.identification import identify
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -11,8 +11,8 @@ import argparse
 import statistics
 import time
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.identification import collect_data, identify
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.identification import collect_data, identify
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -11,9 +11,9 @@ polynomial Galerkin method (its own default since 26.12).
 
 import argparse
 
-from agecharge_edu.mesh import Mesh
-from agecharge_edu.reference import PARTICLE_METHODS, pybamm_available, run_pybamm
-from agecharge_edu.studies import dynamic_profile, mesh_study
+from agecharge_edu.plant.mesh import Mesh
+from agecharge_edu.references.pybamm import PARTICLE_METHODS, pybamm_available, run_pybamm
+from agecharge_edu.studies.discretisation import dynamic_profile, mesh_study
 
 MESHES = [
     Mesh(4, 2, 4, 4, 4),

@@ -24,11 +24,11 @@ import time
 
 import numpy as np
 
-from agecharge_edu.charging import closed_loop, planner
-from agecharge_edu.dfn import DFN
-from agecharge_edu.identification import identify
-from agecharge_edu.ocp_reference import IpoptOCP, evaluate
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.strategies import closed_loop, planner
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.references.ipopt import IpoptOCP, evaluate
+from agecharge_edu.surrogate.identification import identify
 
 
 def record(mpc):

@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.identification import identify
-from agecharge_edu.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
-from agecharge_edu.ocp_reference import IpoptOCP, evaluate
-from agecharge_edu.plant import OUTPUT_NAMES
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
+from agecharge_edu.references.ipopt import IpoptOCP, evaluate
+from agecharge_edu.surrogate.identification import identify
 
 
 def scheduled_check(plant):

@@ -2,7 +2,7 @@
 
 Every design on the paper's ARX surrogate, and the default ``"disturbance"`` design on the
 SOC-scheduled surrogate of the fair strategies (the others need the ARX's innovation
-model). Part 1 runs every design of ``agecharge_edu.estimation.OBSERVER_DESIGNS`` on two DFN
+model). Part 1 runs every design of ``agecharge_edu.estimation.designs.OBSERVER_DESIGNS`` on two DFN
 charges (the 100-min validation profile and a 67-min CC-CV), from the true initial
 SOC and from a wrong one (0.35 for 0.2), and prints the final and the largest SOC
 error after the first minute and the voltage RMSE. Part 2 closes the loop with each
@@ -22,13 +22,13 @@ import time
 import numpy as np
 import pandas as pd
 
-from agecharge_edu.charging import charge, closed_loop
-from agecharge_edu.dfn import DFN
-from agecharge_edu.estimation import OBSERVER_DESIGNS, SurrogateEKF, estimate
-from agecharge_edu.identification import identify
-from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.protocols import cccv_for_time
-from agecharge_edu.surrogate import validation_profile
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.protocols import cccv_for_time
+from agecharge_edu.charging.strategies import charge, closed_loop
+from agecharge_edu.estimation.designs import OBSERVER_DESIGNS, SurrogateEKF, estimate
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.identification import identify
+from agecharge_edu.surrogate.model import validation_profile
 
 GAMMAS = (1.0, 0.999, 0.995)
 
@@ -108,7 +108,7 @@ def loops(plant, surrogate, designs=OBSERVER_DESIGNS):
 
 
 def _validation_backoff(surrogate, problem):
-    from agecharge_edu.validation import validation_backoff
+    from agecharge_edu.surrogate.validation import validation_backoff
 
     return {
         k: round(v, 4)
@@ -119,8 +119,8 @@ def _validation_backoff(surrogate, problem):
 def mpc_use(plant, surrogate):
     """How the MPC uses what the observer knows: the fading disturbance, and the offline
     plan's back-off."""
-    from agecharge_edu.charging import offline_surrogate, planner
-    from agecharge_edu.mpc import ShrinkingHorizonMPC
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+    from agecharge_edu.charging.strategies import offline_surrogate, planner
 
     print("\n3. The voltage disturbance in the MPC, 70 min, gamma = 1")
     problem = ChargingProblem(70 * 60.0)

@@ -2,7 +2,7 @@
 
     python benchmarks/offline_dfn.py [--repeats 3] [--minutes 70 100]
 
-1. One evaluation of :func:`agecharge_edu.offline_dfn.sensitivities` (100 intervals,
+1. One evaluation of :func:`agecharge_edu.charging.offline_dfn.sensitivities` (100 intervals,
    2 DFN steps each, exact derivatives of every output, the loss and the final SOC
    with respect to the 100 currents): the median wall time, and the same DFN run
    without derivatives.
@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.offline_dfn import ConvexSubproblem, offline_dfn, sensitivities
-from agecharge_edu.plant import OUTPUT_NAMES
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.offline_dfn import ConvexSubproblem, offline_dfn, sensitivities
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 
 
 def median_time(fn, repeats):

@@ -14,8 +14,8 @@ import argparse
 import statistics
 import time
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.mesh import DEFAULT_MESH, PYBAMM_MESH
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 
 
 def ours(mesh, steps, current):
@@ -28,7 +28,7 @@ def ours(mesh, steps, current):
 
 
 def theirs(mesh, steps, current):
-    from agecharge_edu.reference import build_pybamm_simulation
+    from agecharge_edu.references.pybamm import build_pybamm_simulation
 
     sim = build_pybamm_simulation(mesh=mesh)
     inputs = {"Current function [A]": -current}

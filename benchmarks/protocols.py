@@ -12,7 +12,7 @@ import statistics
 import time
 
 from agecharge_edu import DFN
-from agecharge_edu.protocols import cccv_for_time, mscc_for_time
+from agecharge_edu.charging.protocols import cccv_for_time, mscc_for_time
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -1,7 +1,7 @@
 """Where the scheduled surrogate's voltage error on the held-out pulsed charge sits.
 
 The surrogate issue's goal is a voltage RMSE of at most 3 mV on a dynamic profile used
-for no fitting; on :func:`agecharge_edu.surrogate.pulse_profile` the scheduled model
+for no fitting; on :func:`agecharge_edu.surrogate.model.pulse_profile` the scheduled model
 misses it. This prints where the error is: how much of it falls within seconds of a
 current change and in the rests, by SOC band, how deep the pulses deplete the
 electrolyte, and whether the negative particle's surface explains it (the negative OCP
@@ -17,12 +17,12 @@ import argparse
 
 import numpy as np
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.identification import identify
 from agecharge_edu.metrics import rmse
-from agecharge_edu.scheduled import collect
-from agecharge_edu.studies import dynamic_profile
-from agecharge_edu.surrogate import pulse_profile, validation_profile
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.studies.discretisation import dynamic_profile
+from agecharge_edu.surrogate.identification import identify
+from agecharge_edu.surrogate.model import pulse_profile, validation_profile
+from agecharge_edu.surrogate.scheduled import collect
 
 
 def step_currents(current, n):

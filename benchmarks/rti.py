@@ -3,7 +3,7 @@
     python benchmarks/rti.py [--minutes 67 100] [--gamma 0.999]
 
 For each charge time, four closed-loop charges of the DFN (EKF + MPC, 100 plans each)
-with the same planner settings (:func:`agecharge_edu.charging.planner` for the default
+with the same planner settings (:func:`agecharge_edu.charging.strategies.planner` for the default
 observer): the full SCP at every plan (the default) and the real-time iteration
 (``real_time=True``: the full SCP at ``k = 0``, one SCP iteration from the previous
 plan afterwards), each with the exact exponential loss (``loss_model="exp"``, the
@@ -19,11 +19,11 @@ import time
 
 import numpy as np
 
-from agecharge_edu.charging import closed_loop, planner
-from agecharge_edu.dfn import DFN
-from agecharge_edu.estimation import DEFAULT_OBSERVER
-from agecharge_edu.identification import identify
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.strategies import closed_loop, planner
+from agecharge_edu.estimation.designs import DEFAULT_OBSERVER
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.identification import identify
 
 #: The planners compared: name, ``real_time``, ``loss_model``.
 PLANNERS = (

@@ -37,8 +37,8 @@ import time
 
 import plant_step  # this folder's plant-step benchmark: the same two timings
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.mesh import DEFAULT_MESH, PYBAMM_MESH
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 
 ONE_C_STEPS = 1800  # the reference: 1,800 one-second steps of PyBaMM at 1C
 
@@ -73,10 +73,10 @@ def plant_steps(repeats: int) -> float:
 
 
 def closed_loop(repeats: int, reference: float) -> None:
-    from agecharge_edu.charging import charge
-    from agecharge_edu.identification import identify
-    from agecharge_edu.problem import ChargingProblem
-    from agecharge_edu.validation import cached_error_range
+    from agecharge_edu.charging.problem import ChargingProblem
+    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.surrogate.identification import identify
+    from agecharge_edu.surrogate.validation import cached_error_range
 
     plant = DFN()
     surrogate = identify(plant)  # from the cache, outside the clock
@@ -111,9 +111,9 @@ def profile() -> None:
     import cProfile
     import pstats
 
-    from agecharge_edu.charging import charge
-    from agecharge_edu.identification import identify
-    from agecharge_edu.problem import ChargingProblem
+    from agecharge_edu.charging.problem import ChargingProblem
+    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.surrogate.identification import identify
 
     plant = DFN()
     surrogate = identify(plant)
@@ -135,9 +135,9 @@ def profile() -> None:
 
     print(f"profile: one 67-min closed loop, {total:.2f} s under cProfile")
     for label, module, function in (
-        ("plans (ShrinkingHorizonMPC.plan)", "agecharge_edu/mpc.py", "plan"),
-        ("plant steps (DFN.step)", "agecharge_edu/stepping.py", "step"),
-        ("observer updates (SurrogateEKF.update)", "agecharge_edu/estimation.py", "update"),
+        ("plans (ShrinkingHorizonMPC.plan)", "agecharge_edu/charging/mpc.py", "plan"),
+        ("plant steps (DFN.step)", "agecharge_edu/plant/stepping.py", "step"),
+        ("observer updates (SurrogateEKF.update)", "agecharge_edu/estimation/designs.py", "update"),
         ("  of the plans: Clarabel's solves", "conic_solvers/clarabel_conif.py", "solve_via_data"),
     ):
         print(f"  {label:46s} {100 * cumulative(module, function) / total:5.1f} %")
@@ -146,7 +146,7 @@ def profile() -> None:
 
 
 def explorer(repeats: int) -> None:
-    from agecharge_edu.explore import STRATEGIES, Explorer, Setting
+    from agecharge_edu.course.explorer import STRATEGIES, Explorer, Setting
 
     plant = DFN()
     Explorer(plant).surrogate(Setting().surrogate)  # identified (or loaded) outside the clock

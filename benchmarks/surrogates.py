@@ -3,17 +3,17 @@
     python benchmarks/surrogates.py
 
 On the validation profile of Fig. 3 (a smooth 100-min charge) and on the pulsed charge
-(:func:`agecharge_edu.surrogate.pulse_profile`, which no identification and no tuning
+(:func:`agecharge_edu.surrogate.model.pulse_profile`, which no identification and no tuning
 used): the RMSE and the largest error of the voltage and of ``eta2``, the ``sn_surf``
 RMSE, and the capacity loss each loss model predicts against the DFN's own.
 """
 
 import numpy as np
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.identification import identify
 from agecharge_edu.metrics import rmse
-from agecharge_edu.surrogate import pulse_profile, validation_profile
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.identification import identify
+from agecharge_edu.surrogate.model import pulse_profile, validation_profile
 
 if __name__ == "__main__":
     plant = DFN()

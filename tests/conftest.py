@@ -1,7 +1,7 @@
 import pytest
 
-from agecharge_edu.dfn import DFN
-from agecharge_edu.mesh import PYBAMM_MESH
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.mesh import PYBAMM_MESH
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -24,7 +24,7 @@ def plant():
 def surrogate(plant, surrogate_cache):
     """The paper's surrogate (the ARX of eq. 24) of the default plant (identified once per
     session)."""
-    from agecharge_edu.identification import identify
+    from agecharge_edu.surrogate.identification import identify
 
     return identify(plant, kind="paper")
 
@@ -33,7 +33,7 @@ def surrogate(plant, surrogate_cache):
 def scheduled(plant, surrogate_cache):
     """The SOC-scheduled surrogate of the default plant, the fair strategies' (identified
     once per session)."""
-    from agecharge_edu.identification import identify
+    from agecharge_edu.surrogate.identification import identify
 
     return identify(plant, kind="scheduled")
 
@@ -62,7 +62,7 @@ def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled):
 
     import nbformat
 
-    from agecharge_edu.course import build_course, find_lectures
+    from agecharge_edu.course.site import build_course, find_lectures
 
     repo = pathlib.Path(__file__).parents[1]
     source = tmp_path_factory.mktemp("lectures")

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.ageing import (
+from agecharge_edu.constants import F, R
+from agecharge_edu.plant.ageing import (
     ACTIVATION_J_MOL,
     PLANT_CELLS,
     SEI,
@@ -11,9 +12,8 @@ from agecharge_edu.ageing import (
     cell_at_temperature,
     film_growth_Ohm_m2,
 )
-from agecharge_edu.cells import chen2020
-from agecharge_edu.constants import F, R
-from agecharge_edu.dfn import DFN
+from agecharge_edu.plant.cells import chen2020
+from agecharge_edu.plant.dfn import DFN
 
 
 def test_lost_lithium_leaves_the_inventory_and_the_window():

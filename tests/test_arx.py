@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agecharge_edu.arx import ARXModel, UnstableModelWarning, fit_arx, minimal_realization
+from agecharge_edu.surrogate.arx import ARXModel, UnstableModelWarning, fit_arx, minimal_realization
 
 
 def _recursion(a, b, na, nb, nk, u):

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from agecharge_edu import cells
-from agecharge_edu.cells import SideReaction, chen2020
+from agecharge_edu.plant import cells
+from agecharge_edu.plant.cells import SideReaction, chen2020
 
 pybamm = pytest.importorskip("pybamm")
 

@@ -5,7 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from agecharge_edu.charging import (
+from agecharge_edu.charging.mpc import Plan, ShrinkingHorizonMPC
+from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
+from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.charging.strategies import (
     STRATEGIES,
     charge,
     closed_loop,
@@ -13,10 +16,7 @@ from agecharge_edu.charging import (
     planner,
     protocol_charge,
 )
-from agecharge_edu.dfn import DFN
-from agecharge_edu.mpc import Plan, ShrinkingHorizonMPC
-from agecharge_edu.problem import ChargingProblem, InfeasibleProblemError
-from agecharge_edu.result import ChargeResult
+from agecharge_edu.plant.dfn import DFN
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +194,7 @@ def test_protocol_charge_rejects_unknown_protocols(plant, problem):
 def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_path, monkeypatch):
     """The planner's back-off comes from a validation run cached on disk: the same
     numbers as validating afresh, without the 100-min DFN run in the next process."""
-    from agecharge_edu import validation
+    from agecharge_edu.surrogate import validation
 
     monkeypatch.setenv("AGECHARGE_CACHE", str(tmp_path))
     monkeypatch.setattr(validation, "_ERROR_RANGES", {})

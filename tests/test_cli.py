@@ -149,7 +149,7 @@ def test_charge_that_delivers_exits_0_with_status_ok(capsys):
 
 
 def test_charge_help_documents_the_exit_codes(capsys):
-    from agecharge_edu.result import SOC_TOLERANCE
+    from agecharge_edu.charging.result import SOC_TOLERANCE
 
     with pytest.raises(SystemExit) as info:
         main(["charge", "--help"])

@@ -10,7 +10,7 @@ import nbformat
 import pytest
 
 from agecharge_edu.cli import main
-from agecharge_edu.course import LectureError, build_course, find_lectures, paper_sections
+from agecharge_edu.course.site import LectureError, build_course, find_lectures, paper_sections
 
 
 def lecture(folder, name, title, code):

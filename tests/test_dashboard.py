@@ -6,8 +6,8 @@ import base64
 
 import pytest
 
-from agecharge_edu.dashboard import CONTROL_NAMES, Dashboard
-from agecharge_edu.explore import Explorer, Setting
+from agecharge_edu.course.dashboard import CONTROL_NAMES, Dashboard
+from agecharge_edu.course.explorer import Explorer, Setting
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
@@ -82,7 +82,9 @@ def test_the_display_carries_the_widget_and_a_static_copy_with_the_figure(dashbo
 
 
 def test_bad_arguments_name_themselves(plant, surrogate):
-    with pytest.raises(ValueError, match="explorer must be an agecharge_edu.explore.Explorer"):
+    with pytest.raises(
+        ValueError, match="explorer must be an agecharge_edu.course.explorer.Explorer"
+    ):
         Dashboard(plant)
     explorer = Explorer(plant)
     with pytest.raises(ValueError, match=r"unknown setting\(s\) \['t_final'\]"):

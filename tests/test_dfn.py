@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agecharge_edu.cells import SideReaction, chen2020
-from agecharge_edu.dfn import DFN
-from agecharge_edu.mesh import PYBAMM_MESH, Mesh
-from agecharge_edu.plant import OUTPUT_NAMES, PlantError
-from agecharge_edu.studies import dynamic_profile
+from agecharge_edu.plant.cells import SideReaction, chen2020
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.mesh import PYBAMM_MESH, Mesh
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
+from agecharge_edu.studies.discretisation import dynamic_profile
 
 
 def test_trajectory_fields(plant):
@@ -340,7 +340,7 @@ def test_a_converged_step_needs_about_two_residual_evaluations(monkeypatch):
     assert 2.0 <= calls[0] / 600 < 2.6  # 2.8 with the linear predictor
 
 
-# --- the fused residual (agecharge_edu.kernel) against the readable reference -------
+# --- the fused residual (agecharge_edu.plant.fused) against the readable reference -------
 
 
 def _states(plant, currents=(7.0, -3.0, 12.0)):
@@ -363,7 +363,7 @@ _OTHER_MESH = Mesh(6, 3, 8, 5, 7)
     ids=["default", "pybamm", "other"],
 )
 def test_fused_residual_equals_the_reference(cell, mesh):
-    """StepKernel.residual is DFNEquations.residual's arithmetic, fused: same numbers
+    """FusedResidual.residual is DFNEquations.residual's arithmetic, fused: same numbers
     at perturbed physical states (the Newton iterates), to rounding."""
     plant = DFN(cell, mesh)
     rng = np.random.default_rng(1)
@@ -475,7 +475,7 @@ def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
     """At 1C past SOC 1 the negative surface saturates: the quadratic predictor
     overshoots c_max there, and the step falls back to the line, then the last state,
     without halving a step."""
-    import agecharge_edu.stepping as stepping
+    import agecharge_edu.plant.stepping as stepping
 
     outside, depths = [], []
     residual, advance = plant.kernel.residual, stepping.advance

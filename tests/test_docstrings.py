@@ -7,17 +7,13 @@ import pkgutil
 import pytest
 
 import agecharge_edu
-from agecharge_edu import (
-    ageing,
-    course,
-    dfn,
-    exercises,
-    explore,
-    lifetime,
-    protocols,
-    robustness,
-    studies,
-)
+from agecharge_edu.charging import protocols
+from agecharge_edu.course import exercises
+from agecharge_edu.course import explorer as explore
+from agecharge_edu.course import site as course
+from agecharge_edu.plant import ageing, dfn
+from agecharge_edu.studies import discretisation as studies
+from agecharge_edu.studies import lifetime, robustness
 
 #: Every module of the package (a new module is checked without being listed here).
 MODULES = [agecharge_edu] + [

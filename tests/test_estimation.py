@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.estimation import (
+from agecharge_edu.charging.protocols import cccv_for_time
+from agecharge_edu.estimation.designs import (
     SurrogateEKF,
     VoltageMap,
     estimate,
@@ -13,7 +14,6 @@ from agecharge_edu.estimation import (
     paper_filter,
 )
 from agecharge_edu.metrics import EstimateErrors, rmse
-from agecharge_edu.protocols import cccv_for_time
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +127,7 @@ def test_the_ekf_step_is_the_documented_filter_on_the_surrogate(surrogate, charg
     and the module's ``update`` / ``predict``, to the last bit."""
     from scipy.linalg import cho_factor
 
-    from agecharge_edu.observer import predict, update
+    from agecharge_edu.estimation.kalman import predict, update
 
     for design in ("paper", "arx-forgetting", "disturbance", "coulomb"):
         ekf = SurrogateEKF(surrogate, design, gamma=0.995, soc0=0.3)

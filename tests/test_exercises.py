@@ -6,7 +6,7 @@ import pathlib
 import nbformat
 import pytest
 
-from agecharge_edu.exercises import EXERCISES, check, solution
+from agecharge_edu.course.exercises import EXERCISES, check, solution
 
 LECTURES = sorted((pathlib.Path(__file__).parents[1] / "lectures").glob("[0-9][0-9]-*.ipynb"))
 
@@ -96,7 +96,7 @@ def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypa
 
 
 def test_lecture_07_exercises_move_the_binding_bound(plant, surrogate):
-    from agecharge_edu.explore import Explorer
+    from agecharge_edu.course.explorer import Explorer
 
     for key in ("07.1", "07.2"):
         assert "sn_max" not in EXERCISES[key].question + EXERCISES[key].hint

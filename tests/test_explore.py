@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from agecharge_edu.explore import SURROGATE_CHOICES, Explorer, Setting, Snapshot
-from agecharge_edu.problem import default_output_bounds
-from agecharge_edu.sweep import Case
+from agecharge_edu.charging.problem import default_output_bounds
+from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.studies.sweep import Case
 
 
 @pytest.fixture()
@@ -160,7 +160,7 @@ def test_a_cached_short_charge_is_shown_flagged_not_emptied(explorer, tmp_path):
 
 
 def test_a_computed_charge_that_misses_its_target_keeps_its_status(explorer, monkeypatch):
-    from agecharge_edu import charging
+    from agecharge_edu.charging import strategies as charging
 
     def short_protocol(plant, problem, protocol):  # 10 min at 1 A: SOC 0.2 -> 0.23
         traj = plant.simulate(np.full(600, 1.0), soc0=problem.soc0)

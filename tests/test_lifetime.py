@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.ageing import aged_cell
-from agecharge_edu.cells import chen2020
-from agecharge_edu.lifetime import project_lifetime
+from agecharge_edu.plant.ageing import aged_cell
+from agecharge_edu.plant.cells import chen2020
+from agecharge_edu.studies.lifetime import project_lifetime
 
 
 def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():

@@ -6,16 +6,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agecharge_edu import mpc as mpc_module
-from agecharge_edu.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
-from agecharge_edu.ocp_reference import IpoptOCP, casadi_h, evaluate, sample_maps
-from agecharge_edu.problem import (
+from agecharge_edu.charging import mpc as mpc_module
+from agecharge_edu.charging.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
+from agecharge_edu.charging.problem import (
     ChargingProblem,
     InfeasibleProblemError,
     default_output_bounds,
     paper_output_bounds,
     quadrature,
 )
+from agecharge_edu.references.ipopt import IpoptOCP, casadi_h, evaluate, sample_maps
 
 NOMINAL_AH = 5.0  # the Chen2020 cell's nominal capacity: 1C = 5 A
 

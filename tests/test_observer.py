@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
-from agecharge_edu.observer import KalmanFilter, MissingMeasurementWarning, OutputMap
+from agecharge_edu.estimation.kalman import KalmanFilter, MissingMeasurementWarning, OutputMap
 
 
 def _system(seed=0, n=4, p=2):
@@ -173,7 +173,7 @@ def test_the_fast_step_is_update_then_predict_to_the_bit(gamma, correlated):
     functions (scipy's Cholesky), written out here, to the last bit."""
     from scipy.linalg import cho_factor
 
-    from agecharge_edu.observer import predict, update
+    from agecharge_edu.estimation.kalman import predict, update
 
     sys, Q, R, S = _system(seed=8)
     S = S if correlated else None

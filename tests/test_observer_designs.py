@@ -6,20 +6,20 @@ import warnings
 import numpy as np
 import pytest
 
-from agecharge_edu.charging import closed_loop, planner
-from agecharge_edu.estimation import (
+from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+from agecharge_edu.charging.offline_dfn import offline_dfn
+from agecharge_edu.charging.problem import ChargingProblem, default_output_bounds
+from agecharge_edu.charging.result import SOC_TOLERANCE
+from agecharge_edu.charging.strategies import closed_loop, planner
+from agecharge_edu.estimation.designs import (
     OBSERVER_DESIGNS,
     SurrogateEKF,
     estimate,
     noise_model,
     paper_filter,
 )
-from agecharge_edu.mpc import ShrinkingHorizonMPC
-from agecharge_edu.observer import KalmanFilter, MissingMeasurementWarning
-from agecharge_edu.offline_dfn import offline_dfn
-from agecharge_edu.problem import ChargingProblem, default_output_bounds
-from agecharge_edu.result import SOC_TOLERANCE
-from agecharge_edu.surrogate import validation_profile
+from agecharge_edu.estimation.kalman import KalmanFilter, MissingMeasurementWarning
+from agecharge_edu.surrogate.model import validation_profile
 
 
 @pytest.fixture(scope="module")
@@ -143,7 +143,7 @@ def test_the_voltage_offset_is_the_same_as_a_tighter_bound(surrogate):
 
 
 def test_the_back_off_is_the_validation_error_in_the_unsafe_direction(plant, surrogate):
-    from agecharge_edu.validation import validate
+    from agecharge_edu.surrogate.validation import validate
 
     val = validate(surrogate, plant)
     b = val.backoff({"voltage": (None, 4.2), "eta2": (-0.4, None)})

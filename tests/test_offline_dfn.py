@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from agecharge_edu.offline_dfn import offline_dfn, offline_dfn_star, sensitivities
-from agecharge_edu.problem import ChargingProblem
+from agecharge_edu.charging.offline_dfn import offline_dfn, offline_dfn_star, sensitivities
+from agecharge_edu.charging.problem import ChargingProblem
 
 RNG = np.random.default_rng(7)
 CURRENTS = RNG.uniform(2.0, 9.0, 6)

@@ -5,11 +5,11 @@ behind them; the gap's parts."""
 import numpy as np
 import pytest
 
-from agecharge_edu.charging import charge
-from agecharge_edu.estimation import SurrogateEKF, estimate
-from agecharge_edu.mpc import ShrinkingHorizonMPC
-from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.protocols import cccv_for_time
+from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.protocols import cccv_for_time
+from agecharge_edu.charging.strategies import charge
+from agecharge_edu.estimation.designs import SurrogateEKF, estimate
 
 
 @pytest.fixture(scope="module", params=[80.0, 120.0])

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from agecharge_edu.problem import InfeasibleProblemError
-from agecharge_edu.protocols import (
+from agecharge_edu.charging.problem import InfeasibleProblemError
+from agecharge_edu.charging.protocols import (
     CCCV,
     MSCC,
     TIME_TOLERANCE_S,

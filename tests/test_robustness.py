@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from agecharge_edu import robustness
-from agecharge_edu.charging import charge
-from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.result import SOC_TOLERANCE
-from agecharge_edu.sweep import Case
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import SOC_TOLERANCE
+from agecharge_edu.charging.strategies import charge
+from agecharge_edu.studies import robustness
+from agecharge_edu.studies.sweep import Case
 
 PB = ChargingProblem(60 * 60.0, n_intervals=10)
 
@@ -95,7 +95,7 @@ def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypa
     assert stats.loc[("offline-surrogate", 0.3), ("q_loss_mAh", "count")] == 1  # not dropped
     # CC-CV's row, which has no guess, is a group too (not dropped by the grouping)
     assert "cccv" in stats.index.get_level_values("strategy")
-    from agecharge_edu.sweep import runner
+    from agecharge_edu.studies.sweep import runner
 
     def boom(*args, **kwargs):
         raise AssertionError("a cached case was recomputed")

@@ -7,19 +7,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import lfilter
 
-from agecharge_edu.identification import identify
+from agecharge_edu.charging.prediction import IntervalModel
+from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.metrics import rmse
-from agecharge_edu.plant import OUTPUT_NAMES
-from agecharge_edu.prediction import IntervalModel
-from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.scheduled import (
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
+from agecharge_edu.surrogate.identification import identify
+from agecharge_edu.surrogate.model import pulse_profile, validation_profile
+from agecharge_edu.surrogate.scheduled import (
     ScheduledDesign,
     blend_slopes,
     blend_weights,
     fit,
     input_features,
 )
-from agecharge_edu.surrogate import pulse_profile, validation_profile
 
 GRID = np.linspace(0.0, 1.0, 11)
 

@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from agecharge_edu.charging import charge_table, protocol_charge
-from agecharge_edu.problem import ChargingProblem
-from agecharge_edu.result import SOC_TOLERANCE, ChargeResult
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import SOC_TOLERANCE, ChargeResult
+from agecharge_edu.charging.strategies import charge_table, protocol_charge
 
 matplotlib.use("Agg")
 
@@ -117,7 +117,7 @@ def test_charge_table_has_a_status_column(gentle, plant):
 
 
 def test_a_short_case_reaches_the_sweep_row(tmp_path, surrogate):
-    from agecharge_edu.sweep import Case, load_series, run_case
+    from agecharge_edu.studies.sweep import Case, load_series, run_case
 
     folder = str(tmp_path / "sweep")
     case = Case("offline-surrogate", "i_min=0", 10.0)  # 0.9 in 10 min: far out of reach
@@ -195,7 +195,7 @@ def test_the_pareto_plot_draws_a_short_charge_hollow():
 
 def test_the_explorer_draws_short_rows_hollow_and_states_a_missed_target(gentle):
     from agecharge_edu import plotting
-    from agecharge_edu.explore import Setting, Snapshot
+    from agecharge_edu.course.explorer import Setting, Snapshot
 
     with pytest.raises(ValueError, match="infeasible"):  # a short charge has a charge
         Snapshot.infeasible(Setting(), SHORT, "sweep cache")

@@ -4,6 +4,7 @@ modules and classes of readable size, one atomic writer, self-contained docs."""
 import ast
 import json
 import pathlib
+import shutil
 import subprocess
 
 import pytest
@@ -81,9 +82,12 @@ def test_no_lecture_uses_a_private_name(path):
 
 
 def test_the_private_name_check_would_catch_a_crossing():
-    code = "from agecharge_edu.sweep import _atomic\nplant._residual(z)\nself._ok = 1\n"
+    code = "from agecharge_edu.studies.sweep import _atomic\nplant._residual(z)\nself._ok = 1\n"
     found = _foreign_privates(code, "x.py")
-    assert found == ["x.py:1: from agecharge_edu.sweep import _atomic", "x.py:2: ._residual"]
+    assert found == [
+        "x.py:1: from agecharge_edu.studies.sweep import _atomic",
+        "x.py:2: ._residual",
+    ]
 
 
 def _classes(tree):
@@ -136,12 +140,13 @@ def test_no_file_cites_what_the_repository_does_not_have():
     assert bad == []
 
 
-def _import_graph() -> dict:
+def _import_graph(root: pathlib.Path = ROOT) -> dict:
     """Module -> the package modules it imports at run time (lazy imports inside
-    functions included, ``if TYPE_CHECKING:`` blocks left out)."""
+    functions included, ``if TYPE_CHECKING:`` blocks left out), read from the package
+    under ``root``."""
     names = {}
-    for path in PACKAGE:
-        parts = path.relative_to(ROOT).with_suffix("").parts
+    for path in sorted((root / "agecharge_edu").rglob("*.py")):
+        parts = path.relative_to(root).with_suffix("").parts
         names[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     graph = {}
     for module, path in names.items():
@@ -161,16 +166,88 @@ def _import_graph() -> dict:
             target = ".".join(base + [node.module or ""]).rstrip(".") if node.level else node.module
             if not node.level and not (target or "").startswith("agecharge_edu"):
                 continue
-            for name in [target] + [f"{target}.{a.name}" for a in node.names]:
+            # ``from package import submodule`` imports the submodule, and the
+            # package only for the names that are not submodules
+            found = [f"{target}.{a.name}" for a in node.names]
+            if not all(name in names for name in found):
+                found.append(target)
+            for name in found:
                 if name in names and name not in (module, "agecharge_edu"):
                     graph[module].add(name)
     return graph
 
 
-def test_no_import_runs_back_up_the_layers():
+#: The layers, bottom up, in the order of the data flow: a module may import from its
+#: own layer and the layers below, never from a layer above. The top-level modules
+#: named in the first layer are shared utilities; ``agecharge_edu/__init__.py``
+#: re-exports the first names a newcomer needs and belongs to no layer.
+LAYERS = (
+    (
+        "agecharge_edu._version",
+        "agecharge_edu.config",
+        "agecharge_edu.constants",
+        "agecharge_edu.storage",
+        "agecharge_edu.metrics",
+    ),
+    ("agecharge_edu.plant",),
+    ("agecharge_edu.surrogate",),
+    ("agecharge_edu.estimation",),
+    ("agecharge_edu.charging",),
+    ("agecharge_edu.references",),
+    ("agecharge_edu.plotting",),
+    ("agecharge_edu.studies",),
+    ("agecharge_edu.course",),
+    ("agecharge_edu.cli",),
+)
+
+
+def _layer(module: str) -> int:
+    for rank, prefixes in enumerate(LAYERS):
+        if any(module == p or module.startswith(p + ".") for p in prefixes):
+            return rank
+    raise AssertionError(f"{module} belongs to no layer: add it to LAYERS in {__name__}")
+
+
+def _upward_imports(graph: dict) -> list:
+    """Every ``module -> imported`` edge that runs from a lower layer to a higher one."""
+    return [
+        f"{module} -> {other}"
+        for module in sorted(graph)
+        if module != "agecharge_edu"
+        for other in sorted(graph[module])
+        if _layer(other) > _layer(module)
+    ]
+
+
+def test_every_import_runs_down_the_layers():
     graph = _import_graph()
-    assert graph["agecharge_edu.robustness"] >= {"agecharge_edu.sweep"}
-    assert "agecharge_edu.sweep.cases" in graph["agecharge_edu.sweep.table"]
+    assert graph["agecharge_edu.studies.robustness"] >= {"agecharge_edu.studies.sweep"}
+    assert "agecharge_edu.studies.sweep.cases" in graph["agecharge_edu.studies.sweep.table"]
+    assert _upward_imports(graph) == []
+
+
+def test_the_layer_check_fails_on_a_planted_upward_import(tmp_path):
+    shutil.copytree(ROOT / "agecharge_edu", tmp_path / "agecharge_edu")
+    stepping = tmp_path / "agecharge_edu" / "plant" / "stepping.py"
+    stepping.write_text(
+        stepping.read_text() + "\n\ndef _planted():\n"
+        "    from agecharge_edu.charging.strategies import charge\n\n    return charge\n"
+    )
+    assert _upward_imports(_import_graph(tmp_path)) == [
+        "agecharge_edu.plant.stepping -> agecharge_edu.charging.strategies"
+    ]
+
+
+def test_the_top_level_holds_few_modules_and_every_module_has_a_layer():
+    top = sorted(p.stem for p in (ROOT / "agecharge_edu").glob("*.py") if p.stem != "__init__")
+    assert len(top) <= 10, top
+    for module in _import_graph():
+        if module != "agecharge_edu":
+            _layer(module)
+
+
+def test_no_import_cycle():
+    graph = _import_graph()
     done, path = set(), []
 
     def visit(module):

@@ -4,14 +4,10 @@ import control
 import numpy as np
 import pytest
 
-from agecharge_edu.identification import excitation, identify
-from agecharge_edu.plant import OUTPUT_NAMES
-from agecharge_edu.surrogate import (
-    PAPER_ORDERS,
-    ARXOrders,
-    validation_profile,
-)
-from agecharge_edu.validation import validate
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
+from agecharge_edu.surrogate.identification import excitation, identify
+from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders, validation_profile
+from agecharge_edu.surrogate.validation import validate
 
 
 @pytest.fixture(scope="session")

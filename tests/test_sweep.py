@@ -7,7 +7,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
-from agecharge_edu.sweep import Case, cases, load_series, run_case, run_cases, runner, view
+from agecharge_edu.studies.sweep import Case, cases, load_series, run_case, run_cases, runner, view
 
 CHEAP = [Case("offline-surrogate", "i_min=0", 60.0), Case("offline-surrogate", "i_min=0", 70.0)]
 
@@ -178,7 +178,7 @@ def _claims_table():
 
 
 def test_the_claims_compare_delivered_charges_pairwise():
-    from agecharge_edu.sweep import claims, label
+    from agecharge_edu.studies.sweep import claims, label
 
     table = _claims_table()
     assert label(table).tolist()[:2] == ["offline-surrogate", "closed-loop 1"]

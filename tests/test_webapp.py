@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from agecharge_edu.cli import main
-from agecharge_edu.webapp import HOST, app_notebook
+from agecharge_edu.course.webapp import HOST, app_notebook
 
 
 @pytest.mark.parametrize("port", ["0", "70000"])
@@ -35,7 +35,7 @@ def test_the_app_notebook_shows_the_dashboard_with_its_settings():
     nb = app_notebook({"n_intervals": 20, "t_final_min": 90.0})
     code = [c.source for c in nb.cells if c.cell_type == "code"]
     assert code == [
-        "from agecharge_edu.dashboard import Dashboard\n\n"
+        "from agecharge_edu.course.dashboard import Dashboard\n\n"
         "dashboard = Dashboard.standalone(**{'n_intervals': 20, 't_final_min': 90.0}).show()"
     ]
     with pytest.raises(ValueError, match="unknown"):

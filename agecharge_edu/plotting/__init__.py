@@ -7,8 +7,8 @@ in :mod:`~agecharge_edu.plotting.models` (the plant and the surrogate) and
 the studies); this namespace holds them all.
 """
 
-from .base import explorer_figure, png_bytes, pyplot, save
-from .models import (
+from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save
+from agecharge_edu.plotting.models import (
     PANELS,
     plot_bode,
     plot_comparison,
@@ -21,7 +21,7 @@ from .models import (
     plot_trajectory,
     plot_validation,
 )
-from .results import (
+from agecharge_edu.plotting.results import (
     plot_charges,
     plot_current_profiles,
     plot_estimates,

@@ -37,7 +37,7 @@ def save(fig, path, dpi: int = 120) -> str:
     """
     import os
 
-    from ..storage import atomic_write
+    from agecharge_edu.storage import atomic_write
 
     path = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import pyplot
+from agecharge_edu.plotting.base import pyplot
 
 __all__ = [
     "PANELS",
@@ -130,7 +130,7 @@ def plot_validation(validation, axes=None):
     Parameters
     ----------
     validation : Validation or dict
-        One :class:`agecharge_edu.validation.Validation`, or ``{label: Validation}`` of
+        One :class:`agecharge_edu.surrogate.validation.Validation`, or ``{label: Validation}`` of
         several surrogates on the same profile (drawn in blue, orange, ...; the DFN and
         ``h(s)`` from the first).
     axes : sequence of 8 Axes, optional

@@ -6,8 +6,8 @@ import textwrap
 
 import numpy as np
 
-from .base import pyplot
-from .models import PANELS, plot_trajectory
+from agecharge_edu.plotting.base import pyplot
+from agecharge_edu.plotting.models import PANELS, plot_trajectory
 
 __all__ = [
     "plot_charges",
@@ -140,7 +140,7 @@ _MISSED_NOTE = "hollow: target SOC missed"
 
 def _missed(rows) -> np.ndarray:
     """Which rows missed their target SOC: status ``"short: ..."`` or ``"over: ..."``
-    (:attr:`agecharge_edu.charging.ChargeResult.status`)."""
+    (:attr:`agecharge_edu.charging.strategies.ChargeResult.status`)."""
     return rows["status"].astype(str).str.startswith(("short:", "over:")).to_numpy()
 
 
@@ -196,7 +196,7 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
     Parameters
     ----------
     table : pandas.DataFrame
-        The sweep's rows (:func:`agecharge_edu.sweep.pareto`). Charges that missed
+        The sweep's rows (:func:`agecharge_edu.studies.sweep.pareto`). Charges that missed
         their target SOC (status ``"short: ..."`` or ``"over: ..."``) are drawn
         with hollow markers (and a legend note); infeasible rows are left out.
     axes : sequence of Axes, optional
@@ -257,11 +257,11 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
 
 
 def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
-    """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.explore.Snapshot`.
+    """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.course.explorer.Snapshot`.
 
     Panels: the current as a C-rate; SOC and voltage, the DFN's against the
     estimate; the DFN's side-reaction overpotential ``eta2`` [mV] against the
-    plating bound ``eta2 >= eta2_min_V`` (:attr:`~agecharge_edu.explore.Setting.eta2_min_V`);
+    plating bound ``eta2 >= eta2_min_V`` (:attr:`~agecharge_edu.course.explorer.Setting.eta2_min_V`);
     the charge on the Pareto front (``pareto``, the sweep's table, drawn faintly;
     charges that missed their target SOC as hollow markers, this one too); a
     summary (the status first when it is not ``"ok"``). A charge that missed its
@@ -370,7 +370,7 @@ def plot_study(table, group="plant_cell", axes=None, title=None):
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of :mod:`agecharge_edu.robustness` (``strategy``,
+        Rows of :mod:`agecharge_edu.studies.robustness` (``strategy``,
         ``q_loss_mAh``, ``final_soc``, ``max_violation_voltage``,
         ``max_violation_eta2``, ``status``). Charges that missed their target SOC
         are drawn hatched; infeasible ones are left out.
@@ -464,7 +464,7 @@ def plot_monte_carlo(table, axes=None):
 
 def plot_lifetime(results, ax=None):
     """Capacity retention against cycle number, one curve per
-    :class:`~agecharge_edu.lifetime.LifetimeResult`, with the end-of-life line."""
+    :class:`~agecharge_edu.studies.lifetime.LifetimeResult`, with the end-of-life line."""
     plt = pyplot()
     results = list(results)
     if not results:

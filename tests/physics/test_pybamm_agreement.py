@@ -9,12 +9,12 @@ voltage RMSE <= 10 mV, Q_l within 10 %, sn_surf RMSE <= 0.01 and ce0/ceL RMSE
 import numpy as np
 import pytest
 
+from agecharge_edu.charging.protocols import CCCV
 from agecharge_edu.metrics import rmse
-from agecharge_edu.protocols import CCCV
-from agecharge_edu.studies import dynamic_profile
+from agecharge_edu.studies.discretisation import dynamic_profile
 
 pytest.importorskip("pybamm")
-from agecharge_edu.reference import run_pybamm  # noqa: E402
+from agecharge_edu.references.pybamm import run_pybamm
 
 pytestmark = pytest.mark.pybamm
 
@@ -56,7 +56,7 @@ def test_the_reference_discretises_the_particles_as_the_plant_unless_told(plant_
     solution) the plant at PyBaMM's mesh still agrees within the same limits."""
     import pybamm
 
-    from agecharge_edu.reference import build_pybamm_simulation
+    from agecharge_edu.references.pybamm import build_pybamm_simulation
 
     fv = build_pybamm_simulation()
     for domain in ("negative particle", "positive particle"):
@@ -79,7 +79,7 @@ def test_cccv_time_matches_pybamm_experiment(plant):
     """A 0.7C CC-CV to SOC 0.9 (stoichiometric SOC) takes as long as in PyBaMM."""
     import pybamm
 
-    from agecharge_edu.reference import build_pybamm_simulation
+    from agecharge_edu.references.pybamm import build_pybamm_simulation
 
     base = build_pybamm_simulation()
     pv = base.parameter_values
@@ -107,7 +107,7 @@ def test_j2_matches_pybamm_sei_current(plant, plant_pybamm_mesh):
     """j2 at delta_n against PyBaMM's own SEI interfacial current density (not through
     our eq. (5)): within 2 % at PyBaMM's mesh and 4 % at the reduced default, 0.7C."""
     from agecharge_edu.constants import F
-    from agecharge_edu.reference import build_pybamm_simulation
+    from agecharge_edu.references.pybamm import build_pybamm_simulation
 
     current = 0.7 * plant.capacity_Ah
     sim = build_pybamm_simulation()

@@ -1,0 +1,668 @@
+"""Shrinking-horizon MPC for ageing-aware charging, as a sequential convex program (§3.1).
+
+The optimal control problem, eqs. (13)-(16), on the surrogate: choose ``n``
+piecewise-constant currents over ``t_f`` to minimise the side-reaction loss
+
+    sum_k alpha1 exp(alpha2 eta2_k)                                       (13)
+
+(or one of the other loss models of :data:`agecharge_edu.surrogate.model.LOSSES`: the
+``"corrected"`` one multiplies each term by ``exp(c_0 + c_I I_k + c_s s_k)``) subject
+to the surrogate's dynamics (12), current bounds (14), output bounds (15) and the
+final SOC (16). The surrogate is lifted to the intervals
+(:class:`agecharge_edu.charging.prediction.IntervalModel`: exactly, ``A^L`` and
+``sum_l A^l B``, for the paper's LTI surrogate; with the blend of the local models
+frozen over each interval for the SOC-scheduled one); the loss and the output bounds
+are evaluated at ``samples_per_interval`` midpoints of every interval, each standing
+for its share of the interval's seconds (a midpoint quadrature of the 1-s sum).
+
+The prediction is affine in the decision variables except through the SOC: ``h(s)``,
+and for the scheduled surrogate the blend of its local models and its ``asinh``
+input. Each SCP iteration linearises the interval model around the previous current
+profile (:meth:`~agecharge_edu.charging.prediction.IntervalModel.linearise`: a time-varying
+prediction along the iterate, exact to first order), keeps the exponential exact
+(exponential cone; or, with ``loss_model="quadratic"``, takes its second-order model
+around the previous samples, a QP), limits the SOC change by a trust region, and
+solves the convex subproblem with Clarabel. The problem is built once with
+``cp.Parameter``s (DPP): re-linearising, re-planning from a new state, and shrinking
+the horizon (the elapsed intervals are masked out) only change parameter values.
+
+Output bounds and the final SOC are soft, with an exact (l1) penalty, so that a
+mismatch between plant and model never makes a plan infeasible; violations are
+reported. A step is accepted only if it does not raise the true merit (the loss plus
+the penalised violations, evaluated with the nonlinear interval model), otherwise the
+trust region shrinks. Stopping rule: an accepted step moves the SOC trajectory by
+less than ``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit``
+(1e-4) relative, or ``max_iterations`` is reached. Of the paper's surrogate only the
+voltage and ``eta2`` rows of ``h`` are curved (``|h''| <= 41 V`` for this cell; the
+stoichiometries are affine in ``s``, ``tests/test_mpc.py``), so a final move of 1e-3
+leaves at most 2e-5 V of linearisation error, and the merit test has already priced
+it. Against IPOPT on the same OCP the cost agrees to 1e-6-2e-4 relative with no
+constraint violated (``python benchmarks/mpc_accuracy.py``; ``tests/test_mpc.py``
+asserts 0.5 % and 1e-6).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from agecharge_edu.charging.prediction import IntervalModel
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.metrics import bound_violations
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
+from agecharge_edu.surrogate.model import LOSSES, Surrogate
+
+__all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
+
+#: The subproblem's models of the loss (eq. 13): ``"exp"`` exact (exponential cones),
+#: ``"quadratic"`` its second-order Taylor model around the iterate (a QP, SQP-style).
+LOSS_MODELS = ("exp", "quadratic")
+
+#: Clarabel's settings for the SCP subproblems (:class:`ShrinkingHorizonMPC`'s default
+#: ``solver_options``): the gap tolerances are looser than its defaults (1e-8), which
+#: Clarabel approaches slowly on exponential cones. The static regularisation is
+#: Clarabel's default (1e-8): at 1e-7, which the MPC used before, every KKT solve needed
+#: many steps of iterative refinement, a third of a plan's time. On the 67-min plan from
+#: rest ``python benchmarks/mpc_accuracy.py`` prints, for 1e-8 against 1e-7, a cost change
+#: of -8e-10 relative and a median warm re-plan of 26.7 ms against 32.2 ms (-17 %; 3
+#: repeats on a shared 2-core machine), and +5e-7 against Clarabel's default tolerances.
+#: The MPC copies it: change a copy.
+CLARABEL_OPTIONS = {
+    "static_regularization_constant": 1e-8,
+    "tol_gap_rel": 1e-5,
+    "tol_gap_abs": 1e-6,
+    "tol_feas": 1e-7,
+    "tol_ktratio": 1e-5,
+}
+
+
+def _quadratic_loss(z, ns: int) -> dict:
+    """The second-order model of eq. (13) in the loss exponents, and its parameters.
+
+    Each sample's loss is ``exp(z + log w)`` with the exponent ``z = alpha2 eta2`` (plus
+    ``c_I I + c_s s`` for the corrected loss), affine in the decision variables. Around
+    the iterate's exponents ``zbar``, with ``E = exp(zbar + log w)`` (0 for elapsed
+    samples): ``exp(z + log w) ~ E (1 + (z - zbar) + (z - zbar)^2 / 2)``, constants
+    dropped: ``grad z + (root z - shift)^2`` per sample with ``grad = E``,
+    ``root = sqrt(E / 2)`` and ``shift = root zbar``, each a parameter times the
+    variable (DPP).
+
+    Parameters
+    ----------
+    z : cvxpy.Variable, (ns,)
+        The loss exponents (tied to the outputs by equality rows).
+    ns : int
+        Number of samples.
+
+    Returns
+    -------
+    dict
+        ``loss`` (the expression) and the parameters ``grad``, ``root``, ``shift``.
+    """
+    grad = cp.Parameter(ns, name="loss_grad")
+    root = cp.Parameter(ns, nonneg=True, name="loss_sqrt_curvature")
+    shift = cp.Parameter(ns, name="loss_shift")
+    loss = grad @ z + cp.sum_squares(cp.multiply(root, z) - shift)
+    return dict(loss=loss, grad=grad, root=root, shift=shift)
+
+
+def _offsets_at(output_offset: dict, k: int, steps, sample_interval, sample_offset):
+    """An output offset at the quadrature samples (for the OCP) and at every remaining
+    second from interval ``k`` (for the reported violations)."""
+    remaining = int(steps[k:].sum())
+    start = np.concatenate([[0], np.cumsum(steps)])
+    # seconds from the start of interval k to each sample (elapsed samples: 0)
+    second = np.maximum(start[sample_interval] + sample_offset - start[k], 0)
+    at_samples, at_seconds = {}, {}
+    for name, value in output_offset.items():
+        arr = np.asarray(value, dtype=float)
+        if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
+            raise ValueError(
+                f"output_offset: {name!r}: {value!r} must be a finite offset (a number, or "
+                f"one per remaining second) of one of {OUTPUT_NAMES}"
+            )
+        if arr.ndim == 0:
+            at_samples[name], at_seconds[name] = float(arr), float(arr)
+            continue
+        if arr.size < remaining:
+            raise ValueError(
+                f"output_offset[{name!r}] needs an offset for each of the {remaining} "
+                f"remaining seconds, got {arr.size}"
+            )
+        at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
+    return at_samples, at_seconds
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One MPC solution, from interval ``k`` to the end.
+
+    Attributes
+    ----------
+    k : int
+        First interval the plan decides (the elapsed ones are masked out).
+    currents : ndarray, (n,)
+        Planned current per interval [A]; entries before ``k`` are zero.
+    steps : ndarray of int, (n,)
+        Steps of ``dt`` per interval.
+    predicted : PlantTrajectory
+        The surrogate's 1-s prediction from the plan's initial state.
+    q_loss_Ah : float
+        Predicted loss over the remaining intervals (the planner's loss model at every
+        second of the surrogate's 1-s prediction).
+    cost : float
+        The sampled objective (the loss model at the quadrature points, on the
+        nonlinear interval model) of
+        the accepted currents [A h].
+    violation : dict
+        Largest predicted bound violation per bounded output (and ``soc_final``).
+    iterations : int
+    status : str
+        cvxpy's status of the last subproblem.
+    solve_time_s : float
+        Wall time of the whole plan.
+    history : tuple of dict
+        One entry per SCP iteration (0 is the initial guess): ``trust`` radius,
+        SOC ``move``, true ``merit`` of the candidate, whether it was ``accepted``,
+        the subproblem's ``status`` and ``compile_s``, cvxpy's compilation time of
+        that solve [s] (0 for the guess): the first solve of a planner compiles
+        :attr:`ShrinkingHorizonMPC.subproblem`, every later one only re-applies
+        its parameters.
+    """
+
+    k: int
+    currents: np.ndarray
+    steps: np.ndarray
+    predicted: object
+    q_loss_Ah: float
+    cost: float
+    violation: dict
+    iterations: int
+    status: str
+    solve_time_s: float
+    history: tuple = ()
+
+    @property
+    def ok(self) -> bool:
+        """True when the last subproblem was solved."""
+        return self.status in ("optimal", "optimal_inaccurate")
+
+
+class ShrinkingHorizonMPC:
+    """The shrinking-horizon planner of eqs. (13)-(16) on a surrogate.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+    max_iterations : int
+        SCP iterations per plan.
+    tol_soc : float
+        Stop when an accepted step moves the SOC trajectory by less than this.
+    tol_merit : float
+        Stop when an accepted step lowers the merit by less than this, relative.
+    trust_soc : float
+        Initial trust-region radius on the SOC trajectory.
+    penalty : float
+        Exact-penalty weight of bound and final-SOC violations, per sample and per
+        0.01 of violation (0.001 for the final SOC), in units of the scaled loss
+        (a typical charge's loss is about 1).
+    solver : str
+        cvxpy solver name (default Clarabel).
+    solver_options : dict, optional
+        Passed to the solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
+    backoff : dict, optional
+        ``{name: margin}``: the planner keeps each bounded output ``margin`` inside
+        the problem's bound (a constraint back-off for the surrogate's error, e.g.
+        :func:`agecharge_edu.surrogate.validation.validation_backoff`); default none.
+    real_time : bool
+        False (default): every plan runs the full SCP to its stopping rule. True: the
+        real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the
+        start of a charge) runs the full SCP, every later plan exactly one SCP
+        iteration, linearised around ``warm`` (the closed loop's previous plan, whose
+        indices are absolute, so it is already shifted; without ``warm``, around the
+        constant-current guess). The step is kept unless it
+        raises the true merit (then ``warm`` is); the plan then is not converged, but
+        the loop converges it over the following plans
+        (``python benchmarks/rti.py`` measures the loss this costs).
+    loss_model : {"exp", "quadratic"}
+        The subproblem's model of the loss (eq. 13): ``"exp"`` (default) exact, one
+        exponential cone per sample; ``"quadratic"`` its second-order Taylor model
+        around the iterate's ``eta2`` samples (SQP-style), so each subproblem is a QP.
+        The acceptance test prices the true merit either way, so both converge to the
+        same plan (from rest 2e-6-6e-5 relative above IPOPT's cost at 60-140 min,
+        ``python benchmarks/mpc_accuracy.py``); the QP takes 10-15 interior-point
+        iterations instead of 16-26, a warm re-plan about 0.6 of the time
+        (``python benchmarks/rti.py``).
+    loss : str
+        Which loss model the plan minimises (:data:`agecharge_edu.surrogate.model.LOSSES`):
+        the paper's eq. (13) by default. The ``"corrected"`` model predicts the DFN's
+        own loss within a few per cent where eq. (13) is 1.5-3 times too high, but
+        planned on, it ranks near-optimal charges worse than eq. (13) does (lecture 06
+        measures both).
+
+    Attributes
+    ----------
+    bounds : dict
+        The output bounds the planner imposes: the problem's, tightened by the
+        back-off.
+    subproblem : cvxpy.Problem
+        The convex SCP subproblem, built once in the constructor with
+        ``cp.Parameter``s (DPP, ``subproblem.is_dpp()``): every plan only sets
+        parameter values and re-solves this object, so cvxpy compiles it on the
+        first solve and afterwards only re-applies its cached parameter map
+        (``subproblem.compilation_time``, and ``compile_s`` in :attr:`Plan.history`).
+        Its ``size_metrics`` give the size of the problem.
+    steps : ndarray of int
+        Steps of ``dt`` per interval (``problem.interval_steps()``).
+    model : agecharge_edu.charging.prediction.IntervalModel
+        The surrogate lifted to the intervals, which the subproblem linearises.
+    real_time, loss_model, loss : bool, str, str
+        The constructor's settings.
+    """
+
+    def __init__(
+        self,
+        surrogate: Surrogate,
+        problem: ChargingProblem,
+        max_iterations: int = 8,
+        tol_soc: float = 1e-3,
+        tol_merit: float = 1e-4,
+        trust_soc: float = 0.05,
+        penalty: float = 100.0,
+        solver: str = "CLARABEL",
+        solver_options: dict | None = None,
+        backoff: dict | None = None,
+        real_time: bool = False,
+        loss_model: str = "exp",
+        loss: str = "paper",
+    ):
+        if not isinstance(surrogate, Surrogate):
+            raise ValueError("surrogate must be an agecharge_edu.surrogate.model.Surrogate")
+        if not isinstance(problem, ChargingProblem):
+            raise ValueError("problem must be a ChargingProblem")
+        if abs(problem.dt - surrogate.dt) > 1e-12:
+            raise ValueError(
+                f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
+            )
+        if not isinstance(real_time, (bool, np.bool_)):
+            raise ValueError(f"real_time must be True or False, got {real_time!r}")
+        self.real_time = bool(real_time)
+        if loss_model not in LOSS_MODELS:
+            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {loss_model!r}")
+        self.loss_model = loss_model
+        if loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        self.loss = loss
+        problem.check(surrogate.capacity_Ah)
+        self.surrogate, self.problem = surrogate, problem
+        self.backoff = dict(backoff or {})
+        for name, margin in self.backoff.items():
+            if name not in problem.output_bounds:
+                raise ValueError(
+                    f"backoff: {name!r} has no bound in the problem; use one of "
+                    f"{tuple(problem.output_bounds)}"
+                )
+            if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
+                raise ValueError(f"backoff[{name!r}] must lie in [0, 1), got {margin!r}")
+        self.bounds = {
+            name: (
+                None if lo is None else lo + self.backoff.get(name, 0.0),
+                None if hi is None else hi - self.backoff.get(name, 0.0),
+            )
+            for name, (lo, hi) in problem.output_bounds.items()
+        }
+        self._offset, self._offset_1s = {}, {}
+        self.max_iterations, self.tol_soc = int(max_iterations), float(tol_soc)
+        self.tol_merit = float(tol_merit)
+        if not (self.max_iterations >= 1 and self.tol_soc > 0 and self.tol_merit > 0):
+            raise ValueError("max_iterations must be >= 1 and tol_soc, tol_merit > 0")
+        self.trust_soc, self.penalty, self.solver = float(trust_soc), float(penalty), solver
+        self.solver_options = (
+            dict(CLARABEL_OPTIONS)
+            if solver_options is None and solver == "CLARABEL"
+            else dict(solver_options or {})
+        )
+        self._build()
+
+    # ------------------------------------------------------------------
+    def _build(self):
+        sur, pb = self.surrogate, self.problem
+        n, q = pb.n_intervals, pb.samples_per_interval
+        used = ["eta2"] + [k for k in self.bounds if k != "eta2"]
+        model = self.model = IntervalModel(sur, pb, used)
+        self.steps = model.steps
+        self._cb = sur.capacity_Ah * 3600.0
+        nr, ns = model.n_states, n * q
+        self._s_int, self._s_off, self._s_w = (
+            model.sample_interval,
+            model.sample_offset,
+            model.sample_weight_s,
+        )
+
+        # --- variables and parameters -----------------------------------------
+        Icur = cp.Variable(n, name="current")
+        X = cp.Variable((nr, n + 1), name="state")  # the carried states, the SOC in row 0
+        # x0 placed in the column of interval k (zeros elsewhere): X[:, k] = x0
+        self.x0_at = cp.Parameter((nr, n + 1), name="x0_at_k")
+        self.live_x = cp.Parameter((nr, n), nonneg=True, name="live_states")
+        self.live_s = cp.Parameter(ns, nonneg=True, name="live_samples")
+        # masks the loss of elapsed samples inside the exponent: 0 live, -200 elapsed
+        self.log_live_s = cp.Parameter(ns, name="log_live_samples")
+        self.i_lo = cp.Parameter(n, name="i_lo")
+        self.i_hi = cp.Parameter(n, name="i_hi")
+        self.sbar = cp.Parameter(n, name="soc_ref")
+        self.trust = cp.Parameter(nonneg=True, name="trust")
+        # the interval map linearised along the iterate: X_{i+1} = A^L X_i + b I + g s + c
+        self.b = cp.Parameter((nr, n), name="b_current")
+        self.g = cp.Parameter((nr, n), name="g_soc")
+        self.c = cp.Parameter((nr, n), name="c_const")
+        # each sample output: a . X_i + q I_i + c0, over the states that move the output
+        self._rows = {k: model.output_states(k) for k in used}
+        self.a = {k: cp.Parameter((self._rows[k].size, ns), name=f"a_{k}") for k in used}
+        self.q = {k: cp.Parameter(ns, name=f"q_{k}") for k in used}
+        self.c0 = {k: cp.Parameter(ns, name=f"c0_{k}") for k in used}
+        I_s = Icur[self._s_int]  # each sample's interval
+
+        def output(name):
+            X_s = X[self._rows[name]][:, self._s_int]
+            return (
+                cp.sum(cp.multiply(self.a[name], X_s), axis=0)
+                + cp.multiply(self.q[name], I_s)
+                + self.c0[name]
+            )
+
+        # Eq. (12) lifted: X[:, i+1] = live_i A^L X[:, i] + b_i I_i + g_i s_i + c_i + x0 [i+1 = k]
+        # (b, g, c are zero before interval k). Before interval k the states are pinned to
+        # zero, X[:, k] is the estimate, after it the dynamics hold; no row is ever empty, so
+        # no recompiling and no degenerate rows.
+        cons = [X[:, 0] == self.x0_at[:, 0], Icur >= self.i_lo, Icur <= self.i_hi]  # eq. (14)
+        ones = np.ones((nr, 1))
+        for L, AL in model.lifted.items():
+            idx = np.flatnonzero(self.steps == L)
+            step = cp.multiply(self.live_x[:, idx], AL @ X[:, idx])
+            step += cp.multiply(
+                self.b[:, idx], ones @ cp.reshape(Icur[idx], (1, idx.size), order="F")
+            )
+            step += cp.multiply(self.g[:, idx], ones @ X[0:1, idx])
+            cons.append(X[:, idx + 1] == step + self.c[:, idx] + self.x0_at[:, idx + 1])
+        cons.append(cp.abs(X[0, :n] - self.sbar) <= self.trust)  # trust region on the SOC
+        # loss, eq. (13), scaled to order one: each sample stands for w seconds
+        lm = self._loss = sur.loss_model(self.loss)
+        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
+        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
+        if lm.c_current or lm.c_soc:
+            soc_s = X[0, self._s_int] + cp.multiply(self._s_off * model.kappa, I_s)
+            exponent = exponent + lm.c_current * I_s + lm.c_soc * soc_s
+        if self.loss_model == "exp":  # exact: one exponential cone per sample
+            loss = cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
+        else:  # its second-order model around the iterate's samples
+            z = cp.Variable(ns, name="loss_exponent")
+            cons.append(z == exponent)
+            self._quad = _quadratic_loss(z, ns)
+            loss = self._quad["loss"]
+        slack_terms = []
+        for name, (lo, hi) in self.bounds.items():
+            y = output(name)
+            # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
+            if hi is not None:
+                sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_hi")
+                cons.append(y <= hi + 0.01 * sl)  # eq. (15), softened
+                slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
+            if lo is not None:
+                sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_lo")
+                cons.append(y >= lo - 0.01 * sl)
+                slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
+        soc_slack = cp.Variable(nonneg=True, name="slack_soc_final")
+        cons.append(X[0, n] >= pb.soc_final - 0.001 * soc_slack)  # eq. (16), softened
+        penalty = self.penalty * (sum(slack_terms) + soc_slack)
+        self.subproblem = cp.Problem(cp.Minimize(loss + penalty), cons)
+        if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
+            raise RuntimeError("the MPC subproblem is not DPP")
+        self._I, self._X = Icur, X
+        self._used = used
+
+    def _exponent(self, prediction, currents):
+        """The loss exponent ``alpha2 eta2 (+ c_I I + c_s s)`` at the samples (without c0
+        and log w, which are in ``_log_w``)."""
+        eta2 = prediction.outputs["eta2"] + self._offset.get("eta2", 0.0)
+        return self._loss.exponent(eta2, currents[self._s_int], prediction.soc) - self._loss.c0
+
+    # ------------------------------------------------------------------
+    def _soc_samples(self, s_start, currents):
+        """SOC at interval starts (n+1) and at samples, from Coulomb counting."""
+        charge = np.concatenate([[0.0], np.cumsum(currents * self.steps * self.problem.dt)])
+        s_int = s_start + charge / self._cb
+        s_samp = (
+            s_int[self._s_int] + self._s_off * self.problem.dt * currents[self._s_int] / self._cb
+        )
+        return s_int, s_samp
+
+    def initial_guess(self, soc: float, k: int = 0) -> np.ndarray:
+        """A constant current from interval ``k`` that just reaches ``soc_final``."""
+        remaining = self.steps[k:].sum() * self.problem.dt
+        current = max(0.0, (self.problem.soc_final - soc) * self._cb / remaining)
+        if self.problem.i_max_A is not None:
+            current = min(current, self.problem.i_max_A)
+        out = np.zeros(self.problem.n_intervals)
+        out[k:] = max(current, self.problem.i_min_A)
+        return out
+
+    def _set_masks(self, x0, k):
+        n = self.problem.n_intervals
+        live = (np.arange(n) >= k).astype(float)
+        x0_at = np.zeros((self._X.shape[0], n + 1))
+        x0_at[:, k] = np.asarray(x0, dtype=float)[self.model.states]
+        self.x0_at.value = x0_at
+        self.live_x.value = np.tile(live, (self._X.shape[0], 1))
+        self.live_s.value = live[self._s_int]
+        self.log_live_s.value = np.where(live[self._s_int] > 0, 0.0, -200.0)
+        return live
+
+    def _set_current_box(self, currents, live, trust):
+        """Eq. (14) and a trust region on the current: each interval's current moves by
+        at most ``trust / trust_soc`` C from the iterate's (1C at the initial radius).
+        The SOC trust region alone would let the current of a short interval jump by
+        several C, where the linearised ``eta2`` (and the exponential of it) is far off."""
+        pb = self.problem
+        # without i_max the solver still needs a finite box: 4C, far above any optimum
+        hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
+        step = trust / self.trust_soc * self.surrogate.capacity_Ah
+        self.i_lo.value = np.where(live > 0, np.maximum(pb.i_min_A, currents - step), 0.0)
+        self.i_hi.value = np.where(live > 0, np.minimum(hi, currents + step), 0.0)
+
+    def _linearise(self, x0, k, currents):
+        """Set the subproblem's model parameters from the interval model around ``currents``."""
+        lin = self.model.linearise(x0, k, currents)
+        self.b.value, self.g.value, self.c.value = lin.b, lin.g, lin.c
+        for name in self._used:
+            self.a[name].value = lin.a[name][self._rows[name]]
+            self.q[name].value = lin.q[name]
+            self.c0[name].value = lin.const[name] + self._offset.get(name, 0.0)
+        return lin
+
+    def _set_quadratic(self, zbar, live_s):
+        """The quadratic model's parameters around the iterate's loss exponents ``zbar``."""
+        E = live_s * np.exp(zbar + self._log_w)  # elapsed samples: weight 0
+        root = np.sqrt(0.5 * E)
+        self._quad["grad"].value = E
+        self._quad["root"].value = root
+        self._quad["shift"].value = root * zbar
+
+    def _evaluate(self, x0, k, currents):
+        """The true (nonlinear interval model) sampled objective and merit of ``currents``."""
+        prediction = self.model.predict(x0, k, currents)
+        live = (self._s_int >= k).astype(float)
+        zbar = self._exponent(prediction, currents)
+        loss = float(np.sum(live * np.exp(zbar + self._log_w)))
+        viol = 0.0
+        for name, (lo, hi) in self.bounds.items():
+            y = prediction.outputs[name] + self._offset.get(name, 0.0)
+            if hi is not None:
+                viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
+            if lo is not None:
+                viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
+        viol += max(0.0, self.problem.soc_final - prediction.states[0, -1]) / 0.001
+        self._z_last = zbar  # the iterate's loss exponents, for the quadratic model
+        return loss, loss + self.penalty * viol
+
+    def plan(
+        self, x0, k: int = 0, warm: np.ndarray | None = None, output_offset: dict | None = None
+    ) -> Plan:
+        """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
+
+        With ``real_time`` and ``k >= 1`` this is one SCP iteration from ``warm``
+        (a single solve); otherwise the full SCP.
+
+        Parameters
+        ----------
+        x0 : array_like
+            Surrogate state ``[s; x_bar]`` at the start of interval ``k``.
+        k : int
+            First interval to decide (0 at the start of the charge).
+        warm : ndarray, optional
+            Currents to start the SCP from (e.g. the previous plan); default a
+            constant current that just reaches ``soc_final``.
+        output_offset : dict, optional
+            ``{name: offset}`` added to the surrogate's prediction of an output: an
+            observer's estimated output disturbance (offset-free MPC, Pannocchia &
+            Rawlings 2003), e.g. ``{"voltage": d}``. A number holds over the whole
+            horizon; an array gives the offset at each second from the start of
+            interval ``k`` (at least as many entries as seconds remain), e.g. an
+            estimate that fades into a prior. Only parameter values change: no rebuild.
+
+        Returns
+        -------
+        Plan
+        """
+        start = time.perf_counter()
+        n = self.problem.n_intervals
+        if not (isinstance(k, (int, np.integer)) and 0 <= k < n):
+            raise ValueError(f"k must be an interval index in [0, {n - 1}], got {k!r}")
+        x0 = np.asarray(x0, dtype=float)
+        nx = self.surrogate.nstates
+        if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be {nx} finite numbers, got shape {x0.shape}")
+        self._offset, self._offset_1s = _offsets_at(
+            output_offset or {}, k, self.steps, self._s_int, self._s_off
+        )
+        live = self._set_masks(x0, k)
+        guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
+        guess[:k] = 0.0
+        trust = self.trust_soc
+        status, iterations = "not solved", 0
+        best = guess
+        loss, merit = self._evaluate(x0, k, best)
+        best_z = self._z_last  # the iterate's loss exponents (the quadratic model's)
+        solved_once = False
+        history = [
+            dict(
+                iteration=0,
+                trust=trust,
+                move=0.0,
+                merit=merit,
+                accepted=True,
+                status="guess",
+                compile_s=0.0,
+            )
+        ]
+        one_step = self.real_time and k > 0  # the real-time iteration
+        for iterations in range(1, 2 if one_step else self.max_iterations + 1):
+            s_int, _ = self._soc_samples(x0[0], best)
+            self._linearise(x0, k, best)
+            if self.loss_model == "quadratic":
+                self._set_quadratic(best_z, live[self._s_int])
+            self.sbar.value = live * s_int[:n]
+            self.trust.value = trust
+            self._set_current_box(best, live, trust)
+            try:
+                with warnings.catch_warnings():  # an inaccurate solve shows in `status`
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.subproblem.solve(
+                        solver=self.solver, warm_start=True, **self.solver_options
+                    )
+                status = self.subproblem.status
+            except cp.SolverError:
+                status = "solver_error"
+            compile_s = self.subproblem.compilation_time
+            compile_s = float("nan") if compile_s is None else float(compile_s)
+            if status not in ("optimal", "optimal_inaccurate"):
+                history.append(
+                    dict(
+                        iteration=iterations,
+                        trust=trust,
+                        move=0.0,
+                        merit=merit,
+                        accepted=False,
+                        status=status,
+                        compile_s=compile_s,
+                    )
+                )
+                if one_step or trust <= 10 * self.tol_soc:
+                    break
+                trust *= 0.5  # a smaller step is an easier subproblem
+                continue
+            solved_once = True
+            new = np.asarray(self._I.value, dtype=float)
+            new[:k] = 0.0
+            new_loss, new_merit = self._evaluate(x0, k, new)
+            s_new, _ = self._soc_samples(x0[0], new)
+            move = float(np.max(np.abs(s_new - s_int)))
+            accepted = new_merit <= merit * (1 + 1e-9)
+            history.append(
+                dict(
+                    iteration=iterations,
+                    trust=trust,
+                    move=move,
+                    merit=new_merit,
+                    accepted=bool(accepted),
+                    status=status,
+                    compile_s=compile_s,
+                )
+            )
+            if accepted:  # the true merit did not rise
+                gain = merit - new_merit
+                best, loss, merit = new, new_loss, new_merit
+                best_z = self._z_last
+                if move < self.tol_soc or gain < self.tol_merit * merit:
+                    break
+                trust = min(2.0 * trust, 0.25) if move > 0.5 * trust else trust
+            else:  # reject: the linearisation was trusted too far
+                trust = 0.5 * min(trust, move)
+                if trust < self.tol_soc:
+                    break
+        if solved_once and status not in ("optimal", "optimal_inaccurate"):
+            status = "optimal_inaccurate"  # the last accepted iterate came from a solve
+        cost = loss * self._scale / 3600.0
+        predicted = self._predict(x0, k, best)
+        return Plan(
+            k=int(k),
+            currents=best,
+            steps=self.steps.copy(),
+            predicted=predicted,
+            q_loss_Ah=float(predicted.q_loss[-1]),
+            cost=cost,
+            violation=self._violations(predicted),
+            iterations=iterations,
+            status=status,
+            solve_time_s=time.perf_counter() - start,
+            history=tuple(history),
+        )
+
+    def _predict(self, x0, k, currents):
+        """The surrogate's exact 1-s prediction of the remaining intervals."""
+        return self.surrogate.simulate(
+            np.repeat(currents[k:], self.steps[k:]), x0=x0, loss=self.loss
+        )
+
+    def _violations(self, traj) -> dict:
+        bounds, off = self.bounds, self._offset_1s
+        series = {name: getattr(traj, name)[1:] + off.get(name, 0.0) for name in bounds}
+        out = bound_violations(series, bounds)
+        out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))
+        return out

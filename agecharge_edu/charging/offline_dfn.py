@@ -1,0 +1,503 @@
+"""Open-loop optimal charging on the DFN itself: the paper's benchmark (§4.2, Fig. 4).
+
+The same OCP as the MPC's, eqs. (13)-(16), but posed on the DFN: the decision
+variables are the ``n`` piecewise-constant currents, the cost is the DFN's own
+capacity loss ``Q_l`` (eq. 7) and the constraints are the DFN's output bounds and
+final SOC. The gradients are exact: forward sensitivities through the implicit
+time stepper (:func:`sensitivities`), from the implicit function theorem with the
+plant's analytic Newton Jacobian, ``dz = -J^-1 (R_x dx + R_I dI)``, one step at a
+time. A sequential convex program (cvxpy + Clarabel) does the search.
+
+For speed the optimisation steps the DFN with ``substeps`` implicit-Euler steps per
+interval (default 2, about 20 s each) instead of 1 s; the optimum is then applied to
+the 1-s DFN, whose ``Q_l`` is what is reported. The output bounds are imposed at the
+end of every optimisation step.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.sensitivity import step_tangent
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
+
+__all__ = [
+    "ConvexSubproblem",
+    "Sensitivities",
+    "offline_dfn",
+    "offline_dfn_star",
+    "priced",
+    "sensitivities",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivities:
+    """A DFN run of a piecewise-constant profile and its exact derivatives.
+
+    Attributes
+    ----------
+    time : ndarray, (N + 1,)
+        Time [s] at the end of each step (0 first).
+    outputs : ndarray, (N, 6)
+        The six outputs (``OUTPUT_NAMES``) at the end of each step.
+    q_loss_Ah : float
+        The DFN's capacity loss of the run.
+    final_soc : float
+    d_outputs : ndarray, (N, 6, n)
+        Derivatives of the outputs with respect to the ``n`` interval currents [1/A].
+    d_q_loss : ndarray, (n,)
+        Gradient of ``q_loss_Ah`` [A h / A].
+    d_final_soc : ndarray, (n,)
+    q_steps : ndarray, (N,)
+        The loss increment of each step [A h] (they sum to ``q_loss_Ah``).
+    d_q_steps : ndarray, (N, n)
+        Their gradients.
+    """
+
+    time: np.ndarray
+    outputs: np.ndarray
+    q_loss_Ah: float
+    final_soc: float
+    d_outputs: np.ndarray
+    d_q_loss: np.ndarray
+    d_final_soc: np.ndarray
+    q_steps: np.ndarray
+    d_q_steps: np.ndarray
+
+
+def _step_lengths(durations_s, substeps: int):
+    return [np.full(substeps, d / substeps) for d in durations_s]
+
+
+def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps: int = 1):
+    """Simulate ``currents`` held for ``durations_s`` each, with forward sensitivities.
+
+    Parameters
+    ----------
+    plant : DFN
+    currents : array_like, (n,)
+        Current of each interval [A], positive = charging.
+    durations_s : array_like, (n,)
+        Length of each interval [s].
+    soc0 : float
+        Initial SOC (rest).
+    substeps : int
+        Implicit-Euler steps per interval.
+
+    Returns
+    -------
+    Sensitivities
+
+    Raises
+    ------
+    PlantError
+        If a step needs the plant's sub-stepping fallback (its derivative would not
+        be that of one implicit step): use more ``substeps``.
+    """
+    currents = np.asarray(currents, dtype=float)
+    durations = np.asarray(durations_s, dtype=float)
+    if currents.ndim != 1 or currents.shape != durations.shape:
+        raise ValueError("currents and durations_s must be 1-D arrays of the same length")
+    if not (np.all(np.isfinite(currents)) and np.all(durations > 0)):
+        raise ValueError("currents must be finite and durations_s > 0")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    n = currents.size
+    state = plant.initial_state(soc0)
+    nn, rn = plant.mesh.negative, plant.mesh.particle_negative
+    S = np.zeros((plant.n_states, n))  # dx_k / dI
+    unit = np.eye(n)  # d I_i / d I
+    dq = np.zeros(n)
+    times, outs, douts, qs, dqs = [0.0], [], [], [], []
+    for i, (current, steps) in enumerate(
+        zip(currents, _step_lengths(durations, substeps), strict=True)
+    ):
+        for dt in steps:
+            ctx = plant.step_context(state, float(dt))
+            new, out = plant.step(state, float(current), float(dt))
+            if abs(new.time_s - state.time_s - dt) > 1e-9 or not _single_step(
+                plant, new, ctx, current
+            ):
+                raise PlantError(
+                    f"the step of {dt:.3g} s at {current:+.4g} A needed sub-steps; "
+                    "sensitivities need more substeps",
+                    state.time_s,
+                    "Newton iteration",
+                )
+            live = slice(0, i + 1)  # only intervals up to i have influenced the state
+            S[:, live], dy, dqk = step_tangent(plant, new.z, ctx, S[:, live], unit[i, live])
+            full = np.zeros((dy.shape[0], n))
+            full[:, live] = dy
+            douts.append(full)
+            row = np.zeros(n)
+            row[live] = dqk
+            dq += row
+            dqs.append(row)
+            qs.append(new.q_loss_Ah - state.q_loss_Ah)
+            outs.append(out.vector)
+            times.append(new.time_s)
+            state = new
+    return Sensitivities(
+        time=np.array(times),
+        outputs=np.array(outs),
+        q_loss_Ah=float(state.q_loss_Ah),
+        final_soc=float(state.soc),
+        d_outputs=np.array(douts),
+        d_q_loss=dq,
+        d_final_soc=plant.soc_gradient() @ S[: nn * rn],  # SOC is linear in the shells
+        q_steps=np.array(qs),
+        d_q_steps=np.array(dqs),
+    )
+
+
+def priced(r: Sensitivities, loss, currents, durations_s, substeps, soc0, capacity_Ah):
+    """``r`` with its loss replaced by a :class:`~agecharge_edu.surrogate.model.LossModel`'s.
+
+    Each step's loss is ``loss.per_step_C`` at the step's ``eta2`` (at its end), current
+    and SOC (at its start, Coulomb-counted as eq. 9), scaled from ``loss.dt`` to the
+    step's length; its gradient follows from ``d eta2 / dI`` (the sensitivities) and
+    the exponent's slopes in the current and the SOC.
+
+    Returns
+    -------
+    Sensitivities
+    """
+    from dataclasses import replace
+
+    lengths = np.concatenate(_step_lengths(np.asarray(durations_s, float), substeps))
+    n, N = len(currents), lengths.size
+    owner = np.repeat(np.arange(n), substeps)  # each step's interval
+    step_current = np.asarray(currents, float)[owner]
+    charge = np.concatenate([[0.0], np.cumsum(step_current * lengths)])[:-1]
+    soc = soc0 + charge / (3600.0 * capacity_Ah)
+    d_soc = np.zeros((N, n))  # d s_k / d I_j: the seconds of interval j before step k
+    for k in range(1, N):
+        d_soc[k] = d_soc[k - 1]
+        d_soc[k, owner[k - 1]] += lengths[k - 1] / (3600.0 * capacity_Ah)
+    eta2 = r.outputs[:, OUTPUT_NAMES.index("eta2")]
+    q = loss.per_step_C(eta2, step_current, soc) * lengths / loss.dt / 3600.0  # [A h]
+    d_exp = loss.alpha2 * r.d_outputs[:, OUTPUT_NAMES.index("eta2"), :] + loss.c_soc * d_soc
+    d_exp[np.arange(N), owner] += loss.c_current
+    dq = q[:, None] * d_exp
+    return replace(r, q_steps=q, d_q_steps=dq, q_loss_Ah=float(q.sum()), d_q_loss=dq.sum(axis=0))
+
+
+def _single_step(plant, new, ctx, current):
+    """The converged unknowns solve the full step's residual (no sub-stepping)."""
+    r = plant.residual(new.z, ctx, -current / plant.cell.electrode_area_m2)
+    return bool(np.max(np.abs(r) / plant.newton_scale) < 1e-5)
+
+
+# The final SOC is the charge's purpose: when the output bounds cannot all be met (the
+# DFN's plating bound at short charge times), the l1 penalty trades them, not the SOC.
+_SOC_WEIGHT = 100.0
+
+
+class ConvexSubproblem:
+    """The convex model of the DFN OCP around a profile, built once (DPP).
+
+    One SCP iteration of :func:`offline_dfn` sets its parameters from a
+    :func:`sensitivities` run and solves it for the step ``d`` of the interval
+    currents (in C-rates). The loss of step ``k`` is modelled as
+    ``q_k exp(g_k . d / q_k)``: convex, and equal to the DFN's in value and gradient
+    at the linearisation point (the exponential is the shape of the side reaction's
+    Tafel kinetics). Outputs and the final SOC are linearised; bounds are soft (exact
+    penalty); ``|d| <= trust``.
+
+    The Jacobians are causal: step ``k`` (of interval ``k // substeps``) depends on
+    the currents up to its own interval only. Declaring that block lower triangular
+    sparsity to cvxpy (``causal=True``) halves the nonzeros and lets Clarabel's
+    sparse factorisation exploit it: about 5 times faster than dense parameters
+    (``python benchmarks/offline_dfn.py``).
+
+    Parameters
+    ----------
+    n : int
+        Decision variables (intervals).
+    n_steps : int
+        DFN steps of a run (``n`` times the substeps).
+    rows : list of tuple
+        One ``(output index, sign, offset)`` per output bound: the margin
+        ``sign * y + offset >= 0``.
+    penalty : float
+        Weight of the bounds' slacks (the final SOC's weighs 100 times more).
+    causal : bool, optional
+        Declare the Jacobians' causal sparsity (default) or keep them dense.
+
+    Attributes
+    ----------
+    d : cvxpy.Variable
+        The step, the solution after :meth:`solve`.
+    i_bar, lo, hi, log_q, G, trust, y, J, s_gap, g_s : cvxpy.Parameter
+        The current profile and its bounds, the log step losses and their
+        gradients, the trust radius, each bound's margins and Jacobian, the final
+        SOC's margin and gradient (set ``G`` and ``J`` with :meth:`set_causal`).
+    prob : cvxpy.Problem
+    """
+
+    def __init__(self, n, n_steps, rows, penalty, causal=True):
+        import cvxpy as cp
+
+        self._causal = None
+        pattern = {}
+        if causal:
+            k, j = np.tril_indices(n_steps, 0, n)
+            keep = j <= k // (n_steps // n)
+            self._causal = (k[keep], j[keep])
+            pattern = {"sparsity": self._causal}
+
+        self.d = cp.Variable(n, name="step")
+        self.i_bar = cp.Parameter(n, name="current")
+        self.lo = cp.Parameter(n, name="i_lo")
+        self.hi = cp.Parameter(n, name="i_hi")
+        self.log_q = cp.Parameter(n_steps, name="log_q")
+        self.G = cp.Parameter((n_steps, n), name="dlogq", **pattern)
+        self.trust = cp.Parameter(nonneg=True, name="trust")
+        self.y = [cp.Parameter(n_steps, name=f"y{j}") for j in range(len(rows))]
+        self.J = [cp.Parameter((n_steps, n), name=f"J{j}", **pattern) for j in range(len(rows))]
+        self.s_gap = cp.Parameter(name="soc_gap")
+        self.g_s = cp.Parameter(n, name="dsoc")
+        cons = [
+            self.i_bar + self.d >= self.lo,
+            self.i_bar + self.d <= self.hi,
+            cp.abs(self.d) <= self.trust,
+        ]
+        slack_sum = 0
+        for j in range(len(rows)):
+            sl = cp.Variable(n_steps, nonneg=True)
+            cons.append(self.y[j] + self.J[j] @ self.d + sl >= 0)  # margin >= 0, softened
+            slack_sum = slack_sum + cp.sum(sl)
+        s_sl = cp.Variable(nonneg=True)
+        cons.append(self.s_gap + self.g_s @ self.d + s_sl >= 0)
+        loss = cp.sum(cp.exp(self.G @ self.d + self.log_q))
+        self.prob = cp.Problem(cp.Minimize(loss + penalty * (slack_sum + _SOC_WEIGHT * s_sl)), cons)
+        if not self.prob.is_dpp():  # pragma: no cover - a programming error
+            raise RuntimeError("the offline DFN subproblem is not DPP")
+
+    def solve(self, **options):
+        """Solve with Clarabel (cvxpy itself reads the sparse parameters densely)."""
+        import warnings
+
+        import cvxpy as cp
+
+        with warnings.catch_warnings():
+            warnings.filterwarnings(
+                "ignore", "Reading from a sparse CVXPY expression", RuntimeWarning
+            )
+            self.prob.solve(solver=cp.CLARABEL, **options)
+
+    def set_causal(self, param, dense):
+        """Set a causal (block lower triangular) Jacobian parameter from its dense form."""
+        from scipy.sparse import coo_array
+
+        if self._causal is None:
+            param.value = dense
+            return
+        param.value_sparse = coo_array((dense[self._causal], self._causal), shape=dense.shape)
+
+
+def offline_dfn(
+    plant: DFN,
+    problem: ChargingProblem,
+    initial=None,
+    substeps: int = 2,
+    max_iterations: int = 25,
+    tol: float = 1e-3,
+    penalty: float = 100.0,
+    strategy: str = "offline-dfn",
+    loss=None,
+) -> ChargeResult:
+    """Optimise the ``n`` interval currents on the DFN, open loop (the paper's DFN).
+
+    A sequential convex program on the DFN's exact sensitivities: each iteration
+    builds the convex model of :class:`ConvexSubproblem` from one DFN run with forward
+    sensitivities, solves it (Clarabel), and accepts the step only if the DFN's
+    true merit (loss plus penalised violations) falls; otherwise the trust region
+    shrinks. Stops when an accepted step lowers the merit by less than ``tol``
+    (relative) or the trust region falls below 1e-4 C.
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+        Charge time, SOC window, current bounds and output bounds.
+    initial : array_like, optional
+        Starting currents per interval [A]; default a constant current that just
+        reaches ``soc_final``.
+    substeps : int
+        DFN steps per interval during the optimisation (2: about 20 s each; the
+        1-s DFN's loss of the optimum differs by under 1 %).
+    max_iterations : int
+    tol : float
+    penalty : float
+        Weight of bound violations (per 0.01 of an output, per step) against the
+        loss scaled to the initial profile's; a shortfall of the final SOC weighs
+        100 times more per 0.001, so that the bounds give way first when the DFN
+        cannot meet them all (it cannot keep ``sn_surf <= 0.93`` at short charge
+        times: the result then reports the smallest violations it found).
+    strategy : str
+        Name in the result.
+    loss : LossModel, optional
+        Optimise this model of the loss (:class:`agecharge_edu.surrogate.model.LossModel`,
+        e.g. the paper's eq. (13)) on the DFN's own ``eta2``, current and SOC, instead of
+        the DFN's true loss (eq. 7): the experiment that separates what a loss model
+        costs from what a surrogate's dynamics cost (:mod:`agecharge_edu.studies.gap`). The
+        result is still judged on the 1-s DFN's true loss.
+
+    Returns
+    -------
+    ChargeResult
+        The optimum applied to the 1-s DFN; ``info`` holds the iterations, the
+        merit history, the optimisation's own ``Q_l`` (of ``loss`` when given) and the
+        currents.
+    """
+    import cvxpy as cp
+
+    start = time.perf_counter()
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+    if not (tol > 0 and penalty > 0):
+        raise ValueError(f"tol and penalty must be > 0, got tol={tol!r}, penalty={penalty!r}")
+    problem.check(plant.capacity_Ah)
+    n = problem.n_intervals
+    durations = problem.interval_steps() * problem.dt
+    one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
+    if initial is None:
+        c = (problem.soc_final - problem.soc0) * plant.capacity_Ah * 3600.0 / problem.t_final_s
+        initial = np.full(n, c)
+    initial = np.asarray(initial, dtype=float)
+    if initial.shape != (n,) or not np.all(np.isfinite(initial)):
+        raise ValueError(f"initial must hold {n} finite currents, got shape {initial.shape}")
+    hi = 4.0 * one_c if problem.i_max_A is None else problem.i_max_A
+    lo_c, hi_c = problem.i_min_A / one_c, hi / one_c
+    x = np.clip(initial / one_c, lo_c, hi_c)
+
+    rows = []  # (output index, sign, offset): margin = sign * y + offset >= 0
+    for name, (lo, hi_b) in problem.output_bounds.items():
+        o = OUTPUT_NAMES.index(name)
+        if hi_b is not None:
+            rows.append((o, -1.0, hi_b))
+        if lo is not None:
+            rows.append((o, 1.0, -lo))
+
+    def evaluate(xc):
+        r = sensitivities(plant, xc * one_c, durations, problem.soc0, substeps)
+        if loss is not None:
+            r = priced(r, loss, xc * one_c, durations, substeps, problem.soc0, plant.capacity_Ah)
+        margins = [(sign * r.outputs[:, o] + off) / 0.01 for o, sign, off in rows]
+        soc_gap = (r.final_soc - problem.soc_final) / 0.001
+        viol = sum(float(np.sum(np.maximum(-m, 0.0))) for m in margins)
+        viol += _SOC_WEIGHT * max(-soc_gap, 0.0)
+        return r, margins, soc_gap, viol
+
+    r, margins, soc_gap, viol = evaluate(x)
+    q_ref = max(r.q_loss_Ah, 1e-12)
+    merit = r.q_loss_Ah / q_ref + penalty * viol
+    sub = ConvexSubproblem(n, r.q_steps.size, rows, penalty)
+    sub.lo.value, sub.hi.value = np.full(n, lo_c), np.full(n, hi_c)
+    trust, history, iterations = 0.5, [merit], 0
+    opts = {"static_regularization_constant": 1e-7, "tol_gap_rel": 1e-6, "tol_feas": 1e-7}
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 - reported in info
+        q = np.maximum(r.q_steps, 1e-300)
+        sub.i_bar.value = x
+        sub.log_q.value = np.log(q / q_ref)
+        sub.set_causal(sub.G, r.d_q_steps * one_c / q[:, None])
+        for j, (o, sign, _) in enumerate(rows):
+            sub.y[j].value = margins[j]
+            sub.set_causal(sub.J[j], sign * r.d_outputs[:, o, :] * one_c / 0.01)
+        sub.s_gap.value = soc_gap
+        sub.g_s.value = r.d_final_soc * one_c / 0.001
+        accepted = False
+        while trust >= 1e-4:
+            sub.trust.value = trust
+            try:
+                sub.solve(**opts)
+            except cp.SolverError:
+                trust *= 0.5
+                continue
+            if sub.d.value is None:
+                trust *= 0.5
+                continue
+            x_new = np.clip(x + sub.d.value, lo_c, hi_c)
+            try:
+                r_new, m_new, g_new, v_new = evaluate(x_new)
+            except PlantError:
+                trust *= 0.5
+                continue
+            merit_new = r_new.q_loss_Ah / q_ref + penalty * v_new
+            if merit_new < merit:
+                step = float(np.max(np.abs(x_new - x)))
+                gain = merit - merit_new
+                x, r, margins, soc_gap, viol, merit = x_new, r_new, m_new, g_new, v_new, merit_new
+                history.append(merit)
+                accepted = True
+                trust = min(2.0 * trust, 1.0) if step > 0.9 * trust else trust
+                break
+            trust *= 0.5
+        if not accepted or gain < tol * merit:
+            break
+    currents = x * one_c
+    traj = plant.simulate(
+        np.repeat(currents, problem.interval_steps()), dt=problem.dt, soc0=problem.soc0
+    )
+    return ChargeResult(
+        strategy=strategy,
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=None,
+        voltage_est=None,
+        charge_time_s=float(traj.time[-1]),
+        wall_time_s=time.perf_counter() - start,
+        info=dict(
+            iterations=iterations,
+            merit_history=history,
+            q_loss_opt_Ah=r.q_loss_Ah,
+            violation_opt=viol * 0.01,
+            currents=currents,
+            converged=bool(accepted),
+        ),
+    )
+
+
+def offline_dfn_star(
+    plant: DFN, problem: ChargingProblem, initial_currents, **kwargs
+) -> ChargeResult:
+    """The paper's DFN*: :func:`offline_dfn` started from a closed-loop profile.
+
+    Parameters
+    ----------
+    plant, problem
+        As :func:`offline_dfn`.
+    initial_currents : ChargeResult or array_like
+        The closed loop at ``gamma = 0.995`` of the same problem, or its applied
+        1-s current (one value per step); its current averaged over each interval
+        is the start.
+    **kwargs
+        Passed to :func:`offline_dfn`.
+
+    Returns
+    -------
+    ChargeResult
+        As :func:`offline_dfn`'s, with strategy ``"offline-dfn-star"``.
+    """
+    steps = problem.interval_steps()
+    if isinstance(initial_currents, ChargeResult):
+        applied = initial_currents.trajectory.current[1:]
+    else:
+        applied = np.asarray(initial_currents, float)
+    if applied.shape != (steps.sum(),):
+        raise ValueError(
+            f"initial_currents must be a charge of the same problem: {steps.sum()} steps, "
+            f"got {applied.shape}"
+        )
+    edges = np.concatenate([[0], np.cumsum(steps)])
+    initial = np.array([applied[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    return offline_dfn(plant, problem, initial=initial, strategy="offline-dfn-star", **kwargs)

@@ -1,0 +1,285 @@
+"""The surrogate over the OCP's intervals: the planner's prediction and its linearisation.
+
+The MPC (:mod:`agecharge_edu.charging.mpc`) decides ``n`` piecewise-constant currents and
+evaluates the loss and the output bounds at the quadrature samples of
+:func:`agecharge_edu.charging.problem.quadrature`. :class:`IntervalModel` is the surrogate
+lifted to those intervals. Over interval ``i`` (``L`` steps at current ``I_i``,
+from the state ``[s_i; x_i]``), with the blend of the local models frozen at the
+interval's mid-SOC ``s^m_i = s_i + (L / 2) kappa I_i`` (``kappa = dt / (3600
+C_b)``)::
+
+    x_{i+1} = A^L x_i + S_L B(s^m_i) phi(I_i),          S_L = sum_{l < L} A^l
+    s_{i+1} = s_i + L kappa I_i                                                (eq. 9)
+    y(j)    = h(s_j) + C(s_j) (A^j x_i + S_j B(s^m_i) phi(I_i)) + D(s_j) phi(I_i)
+
+at the sample ``j`` steps into the interval, ``s_j = s_i + j kappa I_i``. For the
+paper's surrogate (one LTI model, ``phi(I) = I``) this is eq. (12) lifted exactly;
+for the scheduled one the only approximation is the frozen input blend within an
+interval (at most 0.02 of SOC at 2C over a 36-s interval; the outputs' own blend
+is evaluated at each sample's SOC).
+
+:meth:`IntervalModel.linearise` gives the SCP's convex subproblem its data: around
+an iterate, the interval map and every sample output as affine functions of the
+interval's start state and current, ``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i``
+(the SOC enters the blend: ``g_i``) and ``y(j) = a_j . [s_i; x_i] + q_j I_i + c_j``.
+Only the states that move the requested outputs are carried
+(:meth:`agecharge_edu.surrogate.model.Surrogate.relevant_states`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agecharge_edu.charging.problem import ChargingProblem, quadrature
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
+from agecharge_edu.surrogate.model import Surrogate
+
+__all__ = ["IntervalModel", "Linearisation", "Prediction"]
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """The interval model's prediction of a current profile.
+
+    Attributes
+    ----------
+    states : ndarray, (nr, n + 1)
+        The (relevant) state at every interval start, the SOC in row 0.
+    soc : ndarray, (ns,)
+        The SOC at every sample.
+    outputs : dict
+        ``{name: (ns,)}`` the sampled outputs.
+    """
+
+    states: np.ndarray
+    soc: np.ndarray
+    outputs: dict
+
+
+@dataclass(frozen=True, eq=False)
+class Linearisation:
+    """The interval model linearised around an iterate (the SCP subproblem's data).
+
+    Attributes
+    ----------
+    prediction : Prediction
+        The iterate's own prediction.
+    b, g, c : ndarray, (nr, n)
+        ``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i`` for the relevant states (SOC
+        row included: ``b = L kappa``, ``g = c = 0`` there; ``A^L`` is
+        :attr:`IntervalModel.lifted`).
+    a : dict
+        ``{name: (nr, ns)}``: the sample output's gradient in ``[s_i; x_i]``.
+    q, const : dict
+        ``{name: (ns,)}``: its slope in ``I_i`` and the constant,
+        ``y(j) = a_j . [s_i; x_i] + q_j I_i + const_j``.
+    """
+
+    prediction: Prediction
+    b: np.ndarray
+    g: np.ndarray
+    c: np.ndarray
+    a: dict
+    q: dict
+    const: dict
+
+
+class IntervalModel:
+    """The surrogate lifted to the problem's intervals (module docstring).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+        Its intervals and quadrature samples.
+    outputs : sequence of str
+        The outputs to predict (the planner's priced and bounded ones).
+
+    Attributes
+    ----------
+    states : ndarray of int
+        Indices of the carried states in the surrogate's ``[s; x_bar]``.
+    lifted : dict
+        ``{L: A^L}`` over the carried states (SOC first), for each interval length.
+    steps : ndarray of int
+        Steps per interval.
+    sample_interval, sample_offset : ndarray of int
+        Each sample's interval and its steps from the interval's start.
+    """
+
+    def __init__(self, surrogate: Surrogate, problem: ChargingProblem, outputs):
+        outputs = tuple(outputs)
+        for name in outputs:
+            if name not in OUTPUT_NAMES:
+                raise ValueError(f"outputs: {name!r} is not one of {OUTPUT_NAMES}")
+        self.surrogate, self.problem, self.outputs = surrogate, problem, outputs
+        self.states = surrogate.relevant_states(outputs)
+        dyn = self.states[1:] - 1  # the carried dynamic states
+        A = surrogate.A[np.ix_(dyn, dyn)]
+        self._B = surrogate.B[:, dyn, :]  # (G, nd, m)
+        rows = [OUTPUT_NAMES.index(o) for o in outputs]
+        self._C = surrogate.C[:, rows][:, :, dyn]  # (G, no, nd)
+        self._D = surrogate.D[:, rows, :]  # (G, no, m)
+        self._rows = rows
+        nd = dyn.size
+        self.steps = problem.interval_steps()
+        self.sample_interval, self.sample_offset, self.sample_weight_s = quadrature(problem)
+        self._kappa = problem.dt / (3600.0 * surrogate.capacity_Ah)
+        longest = int(self.steps.max())
+        powers = np.empty((longest + 1, nd, nd))  # A^j
+        sums = np.empty((longest + 1, nd, nd))  # S_j = sum_{l < j} A^l
+        ramps = np.empty((longest + 1, nd, nd))  # T_j = sum_{l < j} l A^(j-1-l)
+        powers[0], sums[0], ramps[0] = np.eye(nd), np.zeros((nd, nd)), np.zeros((nd, nd))
+        for j in range(longest):
+            powers[j + 1] = A @ powers[j]
+            sums[j + 1] = sums[j] + powers[j]
+            ramps[j + 1] = A @ ramps[j] + j * np.eye(nd)
+        half = 0.5 * self.steps  # the blend's expansion point, in steps from the start
+        self._AL = powers[self.steps]  # (n, nd, nd)
+        self._SL = sums[self.steps]
+        self._RL = ramps[self.steps] - half[:, None, None] * self._SL
+        self._Aj = powers[self.sample_offset]  # (ns, nd, nd)
+        self._Sj = sums[self.sample_offset]
+        self._Rj = ramps[self.sample_offset] - half[self.sample_interval][:, None, None] * self._Sj
+        self.lifted = {}
+        for L in np.unique(self.steps):
+            full = np.zeros((nd + 1, nd + 1))
+            full[0, 0] = 1.0
+            full[1:, 1:] = powers[L]
+            self.lifted[int(L)] = full
+
+    def output_states(self, name: str) -> np.ndarray:
+        """Positions (in the carried states) of the states that move output ``name``:
+        the rows of :attr:`Linearisation.a` that can be nonzero."""
+        if name not in self.outputs:
+            raise ValueError(f"{name!r} is not one of this model's outputs {self.outputs}")
+        own = self.surrogate.relevant_states((name,))
+        return np.flatnonzero(np.isin(self.states, own))
+
+    @property
+    def kappa(self) -> float:
+        """SOC per ampere-step, ``dt / (3600 C_b)`` (eq. 9)."""
+        return self._kappa
+
+    @property
+    def n_states(self) -> int:
+        """Carried states, the SOC included."""
+        return self.states.size
+
+    def _inputs(self, s_mid, currents):
+        """The interval's drive: ``u_i = B(s^m_i) phi(I_i)``, the ramp ``v_i = B'(s^m_i)
+        phi(I_i) kappa I_i`` of the blend across the interval (its first-order change
+        from the mid-SOC), and their derivatives in ``I_i`` (through ``s^m_i`` too) and
+        in ``s_i``."""
+        sur = self.surrogate
+        G, nd, m = self._B.shape
+        W, dW, d2W = sur.weights(s_mid), sur.weight_slopes(s_mid), sur.weight_curvatures(s_mid)
+        flat = self._B.reshape(G, nd * m)
+        B, dB, d2B = ((M @ flat).reshape(-1, nd, m) for M in (W, dW, d2W))
+        phi, dphi = sur.inputs(currents), sur.input_slopes(currents)
+        half = (0.5 * self.steps * self._kappa)[:, None]
+        kI = (self._kappa * currents)[:, None]
+        Bphi, dBphi = np.einsum("inm,im->in", B, phi), np.einsum("inm,im->in", dB, phi)
+        d2Bphi = np.einsum("inm,im->in", d2B, phi)
+        u, du_ds = Bphi, dBphi
+        du_dI = np.einsum("inm,im->in", B, dphi) + dBphi * half
+        v = dBphi * kI
+        dv_ds = d2Bphi * kI
+        dv_dI = self._kappa * dBphi + kI * np.einsum("inm,im->in", dB, dphi) + dv_ds * half
+        return u, du_dI, du_ds, v, dv_dI, dv_ds, phi, dphi
+
+    def _forward(self, x0, k, currents):
+        """Interval-start states and the drive, from interval ``k``."""
+        n = self.steps.size
+        x = np.asarray(x0, dtype=float)[self.states]
+        soc_start = (
+            x[0] + np.concatenate([[0.0], np.cumsum(currents[k:] * self.steps[k:])]) * self._kappa
+        )
+        soc = np.zeros(n + 1)
+        soc[k:] = soc_start
+        s_mid = soc[:n] + 0.5 * self.steps * self._kappa * currents
+        drive = self._inputs(s_mid, currents)
+        u, v = drive[0], drive[3]
+        X = np.zeros((self.n_states, n + 1))
+        X[:, k] = x
+        for i in range(k, n):
+            X[0, i + 1] = soc[i + 1]
+            X[1:, i + 1] = self._AL[i] @ X[1:, i] + self._SL[i] @ u[i] + self._RL[i] @ v[i]
+        return X, drive
+
+    def predict(self, x0, k: int, currents) -> Prediction:
+        """The sampled outputs of ``currents`` (n,) from the full state ``x0`` at interval ``k``.
+
+        Samples of elapsed intervals are predicted as if the state there were zero;
+        callers mask them.
+        """
+        return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=False)[0]
+
+    def linearise(self, x0, k: int, currents) -> Linearisation:
+        """The prediction of ``currents`` and its affine model (:class:`Linearisation`)."""
+        currents = np.asarray(currents, dtype=float)
+        prediction, lin = self._samples(x0, k, currents, derivatives=True)
+        return lin
+
+    def _samples(self, x0, k, currents, derivatives):
+        sur = self.surrogate
+        X, (u, du_dI, du_ds, v, dv_dI, dv_ds, phi, dphi) = self._forward(x0, k, currents)
+        si, off = self.sample_interval, self.sample_offset
+        Ii = currents[si]
+        s = X[0, si] + off * self._kappa * Ii  # SOC at each sample
+        xj = (
+            np.einsum("jab,jb->ja", self._Aj, X[1:, si].T)
+            + np.einsum("jab,jb->ja", self._Sj, u[si])
+            + np.einsum("jab,jb->ja", self._Rj, v[si])
+        )  # (ns, nd)
+        G, no, nd = self._C.shape
+        m = self._D.shape[2]
+        W = sur.weights(s)
+        Cs = (W @ self._C.reshape(G, no * nd)).reshape(-1, no, nd)
+        Ds = (W @ self._D.reshape(G, no * m)).reshape(-1, no, m)
+        h = sur.h(s)[:, self._rows]
+        y = h + np.einsum("jon,jn->jo", Cs, xj) + np.einsum("jom,jm->jo", Ds, phi[si])
+        prediction = Prediction(X, s, {name: y[:, r] for r, name in enumerate(self.outputs)})
+        if not derivatives:
+            return prediction, None
+        n = self.steps.size
+        live = (np.arange(n) >= k).astype(float)
+        # the interval map: x_{i+1} = A^L x_i + S_L u_i + R_L v_i, linearised in (I_i, s_i)
+        b = (np.einsum("iab,ib->ia", self._SL, du_dI) + np.einsum("iab,ib->ia", self._RL, dv_dI)).T
+        g = (np.einsum("iab,ib->ia", self._SL, du_ds) + np.einsum("iab,ib->ia", self._RL, dv_ds)).T
+        drive = np.einsum("iab,ib->ia", self._SL, u) + np.einsum("iab,ib->ia", self._RL, v)
+        c = drive.T - b * currents - g * X[0, :n]
+        b_full = np.vstack([self.steps * self._kappa, b]) * live
+        g_full = np.vstack([np.zeros(n), g]) * live
+        c_full = np.vstack([np.zeros(n), c]) * live
+        # sample outputs: y = h(s) + C(s) x(j) + D(s) phi, s = s_i + j kappa I
+        dW = sur.weight_slopes(s)
+        dCs = (dW @ self._C.reshape(G, no * nd)).reshape(-1, no, nd)
+        dDs = (dW @ self._D.reshape(G, no * m)).reshape(-1, no, m)
+        dy_ds = (
+            sur.dh(s)[:, self._rows]
+            + np.einsum("jon,jn->jo", dCs, xj)
+            + np.einsum("jom,jm->jo", dDs, phi[si])
+        )  # at fixed x(j) and phi
+        CS = np.einsum("jon,jnb->job", Cs, self._Sj)  # C(s_j) S_j
+        CR = np.einsum("jon,jnb->job", Cs, self._Rj)  # C(s_j) R_j
+        dy_dx = np.einsum("jon,jnb->job", Cs, self._Aj)  # (ns, no, nd)
+        dy_dsi = (
+            dy_ds + np.einsum("job,jb->jo", CS, du_ds[si]) + np.einsum("job,jb->jo", CR, dv_ds[si])
+        )
+        dy_dI = (
+            dy_ds * (off * self._kappa)[:, None]
+            + np.einsum("job,jb->jo", CS, du_dI[si])
+            + np.einsum("job,jb->jo", CR, dv_dI[si])
+            + np.einsum("jom,jm->jo", Ds, dphi[si])
+        )
+        a, q, const = {}, {}, {}
+        xbar = X[:, si]  # (nr, ns)
+        for r, name in enumerate(self.outputs):
+            grad = np.vstack([dy_dsi[:, r], dy_dx[:, r, :].T])  # (nr, ns)
+            a[name] = grad
+            q[name] = dy_dI[:, r]
+            const[name] = y[:, r] - np.sum(grad * xbar, axis=0) - q[name] * Ii
+        return prediction, Linearisation(prediction, b_full, g_full, c_full, a, q, const)

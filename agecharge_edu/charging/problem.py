@@ -1,0 +1,251 @@
+"""The charging problem every strategy solves, and what makes it infeasible (§3.1).
+
+A :class:`ChargingProblem` says what is asked of a charge: from ``soc0`` to
+``soc_final`` in ``t_final_s`` seconds, with ``n_intervals`` piecewise-constant
+currents between ``i_min_A`` and ``i_max_A`` (eq. 14) and the output bounds of
+eq. (15). The MPC (:mod:`agecharge_edu.charging.mpc`), the offline DFN optimisation
+(:mod:`agecharge_edu.charging.offline_dfn`) and the protocols of the same duration
+(:mod:`agecharge_edu.charging.strategies`) all take one, and :func:`quadrature` is where the
+optimisers evaluate its loss and bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "BOUNDED_OUTPUTS",
+    "ChargingProblem",
+    "InfeasibleProblemError",
+    "default_output_bounds",
+    "paper_output_bounds",
+    "quadrature",
+    "sample_offsets",
+]
+
+
+class InfeasibleProblemError(ValueError):
+    """The charging request cannot be met whatever the controller does."""
+
+
+BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
+
+
+def sample_offsets(steps: int, q: int) -> list:
+    """Step offsets of the ``q`` quadrature samples in an interval of ``steps`` steps:
+    ``floor((r + 1/2) steps / q)``, ``r = 0..q-1`` (see :func:`quadrature`)."""
+    return [min(steps - 1, int((r + 0.5) * steps / q)) for r in range(q)]
+
+
+def quadrature(problem: ChargingProblem):
+    """The sample points at which the OCP evaluates the loss and the output bounds.
+
+    Interval ``i`` (``L`` steps) holds ``q = problem.samples_per_interval`` samples
+    at step offsets ``floor((r + 1/2) L / q)``, ``r = 0..q-1`` (midpoints of ``q``
+    equal sub-intervals), each standing for ``L dt / q`` seconds of eq. (13)'s sum.
+
+    Returns
+    -------
+    interval : ndarray of int, (n q,)
+        Interval of each sample.
+    offset : ndarray of int, (n q,)
+        Steps from the interval's start: the sample is the output during step
+        ``start + offset`` (row ``start + offset + 1`` of a 1-s trajectory).
+    weight_s : ndarray, (n q,)
+        Seconds each sample stands for; they sum to ``t_final_s``.
+    """
+    steps, q = problem.interval_steps(), problem.samples_per_interval
+    n = steps.size
+    interval = np.repeat(np.arange(n), q)
+    offset = np.array([o for L in steps for o in sample_offsets(int(L), q)], dtype=int)
+    weight = np.repeat(steps / q, q) * problem.dt
+    return interval, offset, weight
+
+
+def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
+    """The default output bounds: ``voltage <= 4.2 V`` and no lithium plating.
+
+    * ``voltage <= v_max``: the cell's upper cut-off, the paper's bound.
+    * ``eta2 >= eta2_min``: the lithium-plating condition at the negative electrode /
+      separator boundary, where plating starts (Arora, Doyle & White 1999): the
+      graphite surface must stay above the potential of lithium metal in the
+      electrolyte beside it, ``phi_s - phi_e - R_f i_n >= 0``. The side-reaction
+      overpotential of eq. (6) is ``eta2 = phi_s - phi_e - R_f i_n - U2``, so the
+      condition is ``eta2 >= -U2`` (``U2 = 0.4 V`` for the default cell): a bound on
+      an output the surrogate already has, at the point where ``eta2`` is taken.
+
+    These replace the paper's ``sn_surf <= 0.93`` (:func:`paper_output_bounds`),
+    a stand-in for plating that the paper calls "chosen artificially": on this
+    cell even the DFN's own optimum cannot keep it below 90 min (it needs 0.98 at
+    60 min), so Fig. 4 would compare charges that break it by different amounts,
+    while the plating condition holds on the DFN's optimum at every charge time of
+    60-140 min, with and without the 1C cap. Lecture 05 gives the numbers. No
+    electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
+    constant-current charge of this cell (0.79 / 1.16); pass ``output_bounds`` to
+    study them.
+
+    Parameters
+    ----------
+    v_max : float
+        Upper voltage [V].
+    eta2_min : float
+        Lower bound of ``eta2`` [V]: ``-U2`` of the cell's side reaction.
+    """
+    return {"voltage": (None, v_max), "eta2": (eta2_min, None)}
+
+
+def paper_output_bounds(v_max: float = 4.2) -> dict:
+    """The paper's bounds that this cell can meaningfully take: ``voltage <= 4.2 V``
+    and ``sn_surf <= 0.93`` (§4.1). Its ``sn_surf >= 0.52`` is violated at SOC 0.2
+    (the surface stoichiometry is about 0.20 there) and its electrolyte window even
+    by a 140-min constant-current charge, so they are left out."""
+    return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
+
+
+@dataclass(frozen=True)
+class ChargingProblem:
+    """A charge to plan: from ``soc0`` to ``soc_final`` in ``t_final_s`` seconds.
+
+    Parameters
+    ----------
+    t_final_s : float
+        Charge time [s].
+    soc0, soc_final : float
+        Initial and required final SOC.
+    n_intervals : int
+        Number of piecewise-constant current intervals (the paper's ``n = 100``).
+    i_min_A, i_max_A : float
+        Current bounds [A]; ``i_max_A = None`` is no upper bound.
+    output_bounds : dict
+        ``{name: (lower or None, upper or None)}`` for names among ``voltage``,
+        ``sn_surf``, ``sp_surf``, ``ce0``, ``ceL``; default
+        :func:`default_output_bounds`.
+    samples_per_interval : int
+        Quadrature points per interval for the loss and the output bounds.
+    dt : float
+        Surrogate sampling time [s]; interval lengths are whole multiples of it.
+
+    Raises
+    ------
+    InfeasibleProblemError
+        ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
+        ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
+    """
+
+    t_final_s: float
+    soc0: float = 0.2
+    soc_final: float = 0.9
+    n_intervals: int = 100
+    i_min_A: float = 0.0
+    i_max_A: float | None = None
+    output_bounds: dict = field(default_factory=default_output_bounds)
+    samples_per_interval: int = 2
+    dt: float = 1.0
+
+    def __post_init__(self):
+        if not (isinstance(self.t_final_s, (int, float)) and math.isfinite(self.t_final_s)):
+            raise ValueError(
+                f"t_final_s must be a finite number of seconds, got {self.t_final_s!r}"
+            )
+        for name in ("soc0", "soc_final"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+        if self.soc_final <= self.soc0:
+            raise InfeasibleProblemError(
+                f"soc_final ({self.soc_final}) must exceed soc0 ({self.soc0}): nothing to charge"
+            )
+        if not (isinstance(self.n_intervals, int) and self.n_intervals >= 1):
+            raise ValueError(f"n_intervals must be a positive integer, got {self.n_intervals!r}")
+        if self.t_final_s < self.n_intervals * self.dt:
+            raise ValueError(
+                f"t_final_s must allow at least one dt per interval: >= {self.n_intervals * self.dt} s"
+            )
+        if self.i_max_A is not None and not self.i_max_A > self.i_min_A:
+            raise ValueError(f"i_max_A ({self.i_max_A}) must exceed i_min_A ({self.i_min_A})")
+        if not (isinstance(self.samples_per_interval, int) and self.samples_per_interval >= 1):
+            raise ValueError("samples_per_interval must be a positive integer")
+        for name, pair in self.output_bounds.items():
+            if name not in BOUNDED_OUTPUTS:
+                raise ValueError(
+                    f"output_bounds: unknown output {name!r}; use one of {BOUNDED_OUTPUTS}"
+                )
+            lo, hi = pair
+            if lo is not None and hi is not None and not lo < hi:
+                raise ValueError(f"output_bounds[{name!r}]: lower {lo} must be below upper {hi}")
+
+    @classmethod
+    def from_minutes(
+        cls,
+        t_final_min: float,
+        *,
+        i_max_c: float | None = None,
+        nominal_capacity_Ah: float | None = None,
+        **kwargs,
+    ) -> ChargingProblem:
+        """The problem of a charge in ``t_final_min`` minutes, with an optional current
+        cap as a C-rate: the units of the CLI, the sweep and the explorer.
+
+        Parameters
+        ----------
+        t_final_min : float
+            Charge time [min].
+        i_max_c : float, optional
+            Current cap as a C-rate of ``nominal_capacity_Ah`` (None: no cap, or
+            ``i_max_A`` among ``kwargs``).
+        nominal_capacity_Ah : float, optional
+            The cell's nominal capacity [A h] (``Cell.nominal_capacity_Ah``); needed
+            with ``i_max_c``.
+        **kwargs
+            The other fields of :class:`ChargingProblem` (SI units).
+
+        Returns
+        -------
+        ChargingProblem
+
+        Examples
+        --------
+        >>> ChargingProblem.from_minutes(60, i_max_c=1.0, nominal_capacity_Ah=5.0).i_max_A
+        5.0
+        """
+        if not (isinstance(t_final_min, (int, float)) and math.isfinite(t_final_min)):
+            raise ValueError(f"t_final_min must be a finite number of minutes, got {t_final_min!r}")
+        if i_max_c is not None:
+            if "i_max_A" in kwargs:
+                raise ValueError("give the current cap as i_max_c or as i_max_A, not both")
+            if not (isinstance(i_max_c, (int, float)) and i_max_c > 0):
+                raise ValueError(f"i_max_c must be a positive C-rate, got {i_max_c!r}")
+            if not (isinstance(nominal_capacity_Ah, (int, float)) and nominal_capacity_Ah > 0):
+                raise ValueError(
+                    "nominal_capacity_Ah must be a positive capacity [A h] when i_max_c is "
+                    f"given, got {nominal_capacity_Ah!r}"
+                )
+            kwargs["i_max_A"] = i_max_c * nominal_capacity_Ah
+        return cls(60.0 * t_final_min, **kwargs)
+
+    def interval_steps(self) -> np.ndarray:
+        """Whole steps of ``dt`` in each interval, summing to ``t_final_s / dt``."""
+        total = int(round(self.t_final_s / self.dt))
+        edges = np.round(np.linspace(0, total, self.n_intervals + 1)).astype(int)
+        return np.diff(edges)
+
+    def check(self, capacity_Ah: float) -> None:
+        """Fail before any solve if ``soc_final`` is out of reach at ``i_max_A``.
+
+        Raises
+        ------
+        InfeasibleProblemError
+            With the minimum charge time at ``i_max_A``.
+        """
+        if self.i_max_A is None:
+            return
+        needed_As = (self.soc_final - self.soc0) * capacity_Ah * 3600.0
+        if self.i_max_A * self.t_final_s < needed_As:
+            t_min = needed_As / self.i_max_A
+            raise InfeasibleProblemError(
+                f"soc_final = {self.soc_final} cannot be reached in {self.t_final_s / 60:.1f} min at "
+                f"i_max_A = {self.i_max_A:.3g} A: the minimum time is {t_min / 60:.1f} min"
+            )

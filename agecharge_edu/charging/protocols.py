@@ -1,0 +1,448 @@
+"""Standard charging protocols on the plant: CC-CV and multi-stage CC (MSCC).
+
+Both protocols run on :class:`agecharge_edu.plant.dfn.DFN` with its exact
+voltage-controlled step for the constant-voltage phase, and both stop exactly at
+the SOC target: the step that crosses it is repeated with the fraction of ``dt``
+that lands on the target, so the charge time is a continuous function of the
+current and the ``*_for_time`` helpers can solve for it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from scipy.optimize import brentq
+
+from agecharge_edu.charging.problem import InfeasibleProblemError
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import PlantError, PlantState, PlantTrajectory
+
+__all__ = [
+    "CCCV",
+    "COARSE_STEPS",
+    "MSCC",
+    "ProtocolCharge",
+    "TIME_TOLERANCE_S",
+    "cccv_for_time",
+    "mscc_for_time",
+]
+
+
+def _check_window(soc0, soc_target):
+    for name, value in (("soc0", soc0), ("soc_target", soc_target)):
+        if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+            raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+    if not soc_target > soc0:
+        raise ValueError(f"soc_target ({soc_target}) must exceed soc0 ({soc0})")
+
+
+@dataclass(frozen=True)
+class ProtocolCharge:
+    """A protocol, the trajectory it produced and its charge time.
+
+    Attributes
+    ----------
+    protocol : CCCV or MSCC
+    trajectory : PlantTrajectory
+        Ends exactly at the SOC target (its last step may be shorter than ``dt``).
+    charge_time_s : float
+        Time to reach the SOC target [s].
+    q_loss_Ah : float
+        Capacity lost to the side reaction during the charge [A h].
+    fine_runs, coarse_runs : int
+        The charges simulated to find this one, at ``dt`` and on coarser steps: 1
+        and 0 for a plain :meth:`CCCV.run`; the ``*_for_time`` searches count theirs.
+    """
+
+    protocol: object
+    trajectory: PlantTrajectory
+    charge_time_s: float
+    fine_runs: int = field(default=1, compare=False)
+    coarse_runs: int = field(default=0, compare=False)
+
+    @property
+    def q_loss_Ah(self) -> float:
+        return float(self.trajectory.q_loss[-1])
+
+
+def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s):
+    """Run CC stages then CV at ``v_max``; each CC stage ends at ``v_max``.
+
+    ``stages`` is a sequence of (current, soc_end) pairs; a stage also ends when
+    the voltage reaches ``v_max``. After the last stage the voltage is held at
+    ``v_max`` until ``soc_target``.
+    """
+    state = plant.initial_state(soc0)
+    outputs = [plant.rest_outputs(state)]
+    stage = 0
+    cv = False
+
+    def advance(s: PlantState, h: float):
+        if cv:
+            return plant.step_voltage(s, v_max, h)
+        return plant.step(s, stages[stage][0], h)
+
+    while True:
+        if state.time_s >= t_max_s:
+            raise PlantError(
+                f"SOC {state.soc:.3f} after {t_max_s / 60:.0f} min: the SOC target "
+                f"{soc_target} was not reached",
+                state.time_s,
+                "soc",
+            )
+        new, out = advance(state, dt)
+        if not cv and out.voltage > v_max:
+            # the voltage limit is met during this step: hold it instead, unless
+            # holding it would need more current than the stage allows
+            trial, trial_out = plant.step_voltage(state, v_max, dt)
+            if trial_out.current_A <= stages[stage][0]:
+                if stage + 1 < len(stages):
+                    stage += 1
+                    continue
+                cv = True
+                new, out = trial, trial_out
+        if new.soc >= soc_target:
+            theta = (soc_target - state.soc) / (new.soc - state.soc)
+            if theta > 1e-9:
+                new, out = advance(state, theta * dt)
+                outputs.append(out)
+            state = new
+            break
+        if not cv and stage + 1 < len(stages) and new.soc >= stages[stage][1]:
+            # the stage's SOC break falls inside this step: switch there (a partial
+            # step), so that the charge time depends smoothly on the currents
+            theta = (stages[stage][1] - state.soc) / (new.soc - state.soc)
+            if theta > 1e-9:
+                new, out = advance(state, theta * dt)
+            stage += 1
+        state = new
+        outputs.append(out)
+    return PlantTrajectory.from_outputs(outputs, state), state.time_s
+
+
+@dataclass(frozen=True)
+class CCCV:
+    """Constant current ``current_A`` up to ``v_max_V``, then constant voltage.
+
+    Parameters
+    ----------
+    current_A : float
+        CC-phase current [A], > 0.
+    v_max_V : float
+        CV voltage [V].
+    soc_target : float
+        The charge ends when the plant's SOC reaches it.
+    """
+
+    current_A: float
+    v_max_V: float = 4.2
+    soc_target: float = 0.9
+
+    def __post_init__(self):
+        if not (math.isfinite(self.current_A) and self.current_A > 0):
+            raise ValueError(f"current_A must be > 0 (charging), got {self.current_A!r}")
+        if not 0 < self.v_max_V < 10:
+            raise ValueError(f"v_max_V must lie in (0, 10) V, got {self.v_max_V!r}")
+
+    def run(self, plant: DFN, soc0: float = 0.2, dt: float = 1.0, t_max_s: float = 36000.0):
+        """Charge ``plant`` from rest at ``soc0``; returns a :class:`ProtocolCharge`."""
+        _check_window(soc0, self.soc_target)
+        traj, t = _run_stages(
+            plant, [(self.current_A, 2.0)], self.v_max_V, soc0, self.soc_target, dt, t_max_s
+        )
+        return ProtocolCharge(self, traj, t)
+
+
+@dataclass(frozen=True)
+class MSCC:
+    """Multi-stage constant current: decreasing currents, then CV at ``v_max_V``.
+
+    Parameters
+    ----------
+    currents_A : tuple of float
+        Stage currents [A], positive and non-increasing.
+    soc_breaks : tuple of float
+        SOC at which each stage but the last ends (one fewer than stages); a stage
+        also ends early when the voltage reaches ``v_max_V``.
+    v_max_V : float
+    soc_target : float
+    """
+
+    currents_A: tuple
+    soc_breaks: tuple
+    v_max_V: float = 4.2
+    soc_target: float = 0.9
+
+    def __post_init__(self):
+        cur = tuple(float(c) for c in self.currents_A)
+        if not cur or any(not (math.isfinite(c) and c > 0) for c in cur):
+            raise ValueError(f"currents_A must be positive currents, got {self.currents_A!r}")
+        if any(b > a for a, b in zip(cur, cur[1:], strict=False)):
+            raise ValueError(f"currents_A must be non-increasing, got {self.currents_A!r}")
+        if len(self.soc_breaks) != len(cur) - 1:
+            raise ValueError(
+                f"soc_breaks must have {len(cur) - 1} entries (stages - 1), "
+                f"got {len(self.soc_breaks)}"
+            )
+        object.__setattr__(self, "currents_A", cur)
+        object.__setattr__(self, "soc_breaks", tuple(float(b) for b in self.soc_breaks))
+
+    def run(self, plant: DFN, soc0: float = 0.2, dt: float = 1.0, t_max_s: float = 36000.0):
+        """Charge ``plant`` from rest at ``soc0``; returns a :class:`ProtocolCharge`."""
+        _check_window(soc0, self.soc_target)
+        stages = list(zip(self.currents_A, (*self.soc_breaks, 2.0), strict=True))
+        traj, t = _run_stages(plant, stages, self.v_max_V, soc0, self.soc_target, dt, t_max_s)
+        return ProtocolCharge(self, traj, t)
+
+
+class _Search:
+    """The runs of one ``*_for_time`` search, each kept, and how many of each kind."""
+
+    def __init__(self, make, plant, t_final_s, soc0, t_max, dt):
+        self.make, self.plant, self.t_final_s = make, plant, t_final_s
+        self.soc0, self.t_max, self.dt = soc0, t_max, dt
+        self.runs = {}
+        self.fine_runs = self.coarse_runs = 0
+
+    def run(self, current, step=None):
+        step = self.dt if step is None else step
+        key = (current, step)
+        if key not in self.runs:
+            if step == self.dt:
+                self.fine_runs += 1
+            else:
+                self.coarse_runs += 1
+            self.runs[key] = self.make(current).run(self.plant, self.soc0, step, self.t_max)
+        return self.runs[key]
+
+    def gap(self, current, step=None):
+        return self.run(current, step).charge_time_s - self.t_final_s
+
+    def predicted_gap(self, current):
+        """The fine run's gap, extrapolated from runs on 20 and 10 steps (Richardson).
+
+        The charge time's error is first order in the step, ``t(h) = t(0) + a h``, so
+        ``t(dt) = t(h2) - (t(h1) - t(h2)) (h2 - dt) / (h1 - h2)``.
+        """
+        h1, h2 = COARSE_STEPS[0] * self.dt, COARSE_STEPS[1] * self.dt
+        g1, g2 = self.gap(current, h1), self.gap(current, h2)
+        return g2 - (g1 - g2) * (h2 - self.dt) / (h1 - h2)
+
+    def result(self, current):
+        charge = self.run(current)
+        return replace(charge, fine_runs=self.fine_runs, coarse_runs=self.coarse_runs)
+
+
+#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``: the search
+#: runs on the first, and the pair extrapolates the fine run's charge time.
+COARSE_STEPS = (20.0, 10.0)
+#: A ``*_for_time`` charge lasts ``t_final_s`` within this [s].
+TIME_TOLERANCE_S = 1.0
+
+
+def _coarse_root(search, i_low, i_high, g_low):
+    """Secant in ``x = 1 / I`` on the coarsest runs, safeguarded by bisection.
+
+    ``g_low`` (> 0) is the coarse gap at ``i_low``. Returns the last current and the
+    slope ``d gap / dx`` of the last secant (None if unknown), or None when even
+    ``i_high`` is too slow on coarse runs.
+    """
+    h = COARSE_STEPS[0] * search.dt
+    x_slow, x_min = 1.0 / i_low, 1.0 / i_high  # the gap grows with x
+    x_fast = None  # the largest x known to be fast enough
+    # t ~ 1/I: the first step scales the current by the charge-time ratio
+    x = min(max(x_slow * search.t_final_s / (search.t_final_s + g_low), x_min), x_slow)
+    points = [(x_slow, g_low)]
+    for _ in range(12):
+        g = search.gap(1.0 / x, h)
+        points.append((x, g))
+        if abs(g) <= 2.0 * TIME_TOLERANCE_S:  # the fine run's shift corrects the rest
+            break
+        if g > 0:
+            x_slow = x
+            if x <= x_min:
+                return None  # i_high, and still too slow
+        else:
+            x_fast = x
+        (x1, g1), (x2, g2) = points[-2], points[-1]
+        x_new = x2 - g2 * (x2 - x1) / (g2 - g1) if g2 != g1 else None
+        end = x_min if x_fast is None else x_fast
+        if x_new is None or not end < x_new < x_slow:  # outside the bracket
+            x_new = end if x_fast is None else 0.5 * (end + x_slow)
+        if abs(x_new - x) < 1e-5 * x * x:  # a step of less than 10 uA
+            break
+        x = x_new
+    (x1, g1), (x2, g2) = points[-2], points[-1]
+    slope = (g2 - g1) / (x2 - x1) if x2 != x1 else None
+    return 1.0 / x, slope
+
+
+def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
+    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
+
+    The search runs on coarse steps (:data:`COARSE_STEPS`): a secant in ``1 / I`` on
+    20-dt runs from the capacity's current, then the fine run's gap at that root is
+    extrapolated from a 10-dt run (Richardson) and the current shifted by it along
+    the secant's slope. One fine (dt) run at that current usually lands within
+    :data:`TIME_TOLERANCE_S`; if it does not, Newton and secant steps on fine runs
+    correct it, and a bracketed search on fine runs is the last fallback.
+    """
+    if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
+        raise ValueError(f"t_final_s must be a positive number of seconds, got {t_final_s!r}")
+    _check_window(soc0, soc_target)
+    tol = TIME_TOLERANCE_S
+    search = _Search(make, plant, t_final_s, soc0, 4.0 * t_final_s + 3600.0, dt)
+    gap = search.gap
+
+    def infeasible():
+        return InfeasibleProblemError(
+            f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
+            f"from SOC {soc0} to {soc_target} can reach: the minimum is "
+            f"{search.run(i_max).charge_time_s / 60:.1f} min (at the largest current "
+            f"searched, i_max = {i_max:.3g} A)"
+        )
+
+    # A pure CC charge at this current would take exactly t_final_s; CV only adds:
+    # i_low is the fastest a charge with a CV phase can be, within 1 s the answer.
+    i_low = min(plant.capacity_Ah * (soc_target - soc0) * 3600.0 / t_final_s, i_max)
+    fine = []  # (current, gap) of the fine runs
+    try:
+        g_low = gap(i_low, COARSE_STEPS[0] * dt)
+        if g_low <= 20.0 * dt and search.predicted_gap(i_low) <= 1.5 * tol:
+            fine.append((i_low, gap(i_low)))
+            if fine[-1][1] <= tol:
+                return search.result(i_low)
+        if i_low >= i_max:
+            raise infeasible()
+        root = _coarse_root(search, i_low, i_max, g_low)
+        if root is None:  # too slow at i_max on coarse runs: the fine run decides
+            fine.append((i_max, gap(i_max)))
+            if fine[-1][1] > 0:
+                raise infeasible()
+            if fine[-1][1] >= -tol:
+                return search.result(i_max)
+            slope = None
+            current = i_max
+        else:
+            current, slope = root
+            predicted = search.predicted_gap(current)
+            if slope:  # move along the coarse slope by the fine run's predicted gap
+                x = 1.0 / current - predicted / slope
+                current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
+            fine.append((current, gap(current)))
+            if abs(fine[-1][1]) <= tol:
+                return search.result(current)
+    except PlantError:
+        slope = None  # a coarse step failed: correct on fine runs only
+    # corrections on fine runs: a Newton step on the coarse slope, then secant steps
+    for _ in range(4):
+        if fine and slope and (len(fine) < 2 or fine[-1][1] == fine[-2][1]):
+            x = 1.0 / fine[-1][0] - fine[-1][1] / slope
+        elif len(fine) >= 2 and fine[-1][1] != fine[-2][1]:
+            (i1, g1), (i2, g2) = fine[-2], fine[-1]
+            x1, x2 = 1.0 / i1, 1.0 / i2
+            x = x2 - g2 * (x2 - x1) / (g2 - g1)
+        else:
+            break
+        current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
+        if any(current == c for c, _ in fine):
+            break
+        fine.append((current, gap(current)))
+        if abs(fine[-1][1]) <= tol:
+            return search.result(current)
+
+    # the fallback: a bracketed search on fine runs
+    def closest():  # a switching step can jump: the fine run nearest t_final_s
+        fines = [c for c, step in search.runs if step == dt]
+        return search.result(min(fines, key=lambda c: abs(search.gap(c))))
+
+    above = [c for c, g in fine if g > 0]
+    if not above:  # i_low is slow enough unless its 1-s run is already the answer
+        g_low = gap(i_low)
+        if abs(g_low) <= tol:
+            return search.result(i_low)
+        if g_low < 0:  # faster than a pure CC charge: only a switching step does this
+            return closest()
+        above = [i_low]
+    below = [c for c, g in fine if g < 0]
+    if not below:
+        if gap(i_max) > 0:
+            raise infeasible()
+        below = [i_max]
+    current = brentq(gap, max(above), min(below), xtol=1e-4, rtol=1e-9, maxiter=60)
+    if abs(search.gap(current)) > tol:
+        return closest()
+    return search.result(current)
+
+
+def cccv_for_time(
+    plant: DFN,
+    t_final_s: float,
+    soc0: float = 0.2,
+    soc_target: float = 0.9,
+    v_max_V: float | None = None,
+    i_max_A: float | None = None,
+    dt: float = 1.0,
+) -> ProtocolCharge:
+    """The CC-CV charge from ``soc0`` to ``soc_target`` that lasts ``t_final_s``.
+
+    Parameters
+    ----------
+    plant : DFN
+    t_final_s : float
+        Required charge time [s].
+    soc0, soc_target : float
+    v_max_V : float, optional
+        CV voltage; default the cell's ``v_max_V``.
+    i_max_A : float, optional
+        Largest CC current searched [A]; default 3C of the nominal capacity.
+    dt : float
+
+    Returns
+    -------
+    ProtocolCharge
+        Its charge time is within 1 s of ``t_final_s``.
+
+    Raises
+    ------
+    InfeasibleProblemError
+        (a ``ValueError``) If no CC current up to ``i_max_A`` is fast enough; the
+        message states the minimum feasible time.
+    """
+    v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
+    i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A
+    return _solve_for_time(
+        lambda i: CCCV(i, v_max, soc_target), plant, t_final_s, soc0, soc_target, i_max, dt, "CC-CV"
+    )
+
+
+def mscc_for_time(
+    plant: DFN,
+    t_final_s: float,
+    soc0: float = 0.2,
+    soc_target: float = 0.9,
+    ratios: tuple = (1.0, 0.7, 0.4),
+    soc_breaks: tuple = (0.5, 0.7),
+    v_max_V: float | None = None,
+    i_max_A: float | None = None,
+    dt: float = 1.0,
+) -> ProtocolCharge:
+    """The MSCC charge (stage currents ``ratios`` x I) that lasts ``t_final_s``.
+
+    Stages end at ``soc_breaks`` or at ``v_max_V``, whichever comes first; a CV
+    phase at ``v_max_V`` finishes the charge if the last stage meets it. The
+    parameters and errors are as :func:`cccv_for_time`, with ``i_max_A`` bounding
+    the first stage's current.
+    """
+    v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
+    i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A
+    ratios = tuple(float(r) for r in ratios)
+    if not ratios or ratios[0] != 1.0:
+        raise ValueError(f"ratios must start with 1.0 (the first stage), got {ratios!r}")
+
+    def make(current):
+        return MSCC(tuple(r * current for r in ratios), soc_breaks, v_max, soc_target)
+
+    make(1.0)  # validates ratios and soc_breaks before any simulation
+    return _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, "MSCC")

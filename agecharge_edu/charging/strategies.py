@@ -1,0 +1,623 @@
+"""Charging the DFN plant: the strategies, one entry point, and one result type.
+
+:func:`charge` runs any strategy of :data:`STRATEGIES` on a plant for a
+:class:`~agecharge_edu.charging.problem.ChargingProblem` and returns a :class:`ChargeResult`;
+the CLI, the sweep, the explorer and the lifetime projection all call it. The
+strategies (Fig. 4's legend order):
+
+* ``"cccv"``, ``"mscc"``: CC-CV and multi-stage CC of the same duration
+  (:func:`protocol_charge`);
+* ``"offline-surrogate"``: one plan at ``t = 0`` on the surrogate, applied open loop
+  (Khalik et al. 2021; :func:`offline_surrogate`);
+* ``"closed-loop"``: the paper's Fig. 2 (:func:`closed_loop`): the DFN steps at
+  1 s, the EKF updates every second on the measured voltage, and the MPC re-plans
+  every ``t_f / n`` from the estimate over the remaining intervals;
+* ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
+  (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
+
+Each result's capacity loss, final SOC and bound violations are the DFN's own.
+The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
+importing this module is cheap.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.plant.trajectory import PlantTrajectory
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+    from agecharge_edu.plant.dfn import DFN
+    from agecharge_edu.surrogate.model import Surrogate
+
+__all__ = [
+    "STRATEGIES",
+    "Strategy",
+    "charge",
+    "charge_table",
+    "closed_loop",
+    "current_profiles",
+    "offline_surrogate",
+    "planner",
+    "protocol_charge",
+]
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """A way to charge, as :func:`charge` runs it.
+
+    Attributes
+    ----------
+    name : str
+        The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
+    description : str
+        One line for help texts.
+    options : frozenset of str
+        The keyword options of :func:`charge` it takes besides the plant and the problem.
+    interactive : bool
+        Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
+        projection offer it) rather than minutes (the offline DFN optimisations).
+    """
+
+    name: str
+    description: str
+    options: frozenset
+    interactive: bool
+    run: Callable = field(repr=False)
+
+    @property
+    def needs_surrogate(self) -> bool:
+        """Whether the strategy plans on the surrogate."""
+        return "surrogate" in self.options
+
+
+def _fresh_surrogate(surrogate, observer=None):
+    """The surrogate a strategy plans on: the one given, or the fresh cell's of the kind
+    named (identified once, then cached on disk), by default the SOC-scheduled one, and
+    the paper's for the paper's own filter (``observer="paper"``). The strategies plan
+    on the fresh cell's model whatever the plant, since the mismatch is the point of the
+    robustness studies."""
+    from agecharge_edu.surrogate.model import SURROGATE_KINDS, Surrogate
+
+    if isinstance(surrogate, Surrogate):
+        return surrogate
+    if surrogate is None:
+        surrogate = "paper" if observer == "paper" else "scheduled"
+    if surrogate not in SURROGATE_KINDS:
+        raise ValueError(
+            f"surrogate must be a Surrogate or one of {SURROGATE_KINDS}, got {surrogate!r}"
+        )
+    from agecharge_edu.plant.dfn import DFN
+    from agecharge_edu.surrogate.identification import identify
+
+    return identify(DFN(), kind=surrogate)
+
+
+def _run_protocol(name):
+    def run(plant, problem):
+        return protocol_charge(plant, problem, name)
+
+    return run
+
+
+def _planner_options(options) -> dict:
+    """``planner_options`` checked: settings of :class:`~agecharge_edu.charging.mpc.ShrinkingHorizonMPC`."""
+    if options is None:
+        return {}
+    import inspect
+
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+
+    settable = set(inspect.signature(ShrinkingHorizonMPC).parameters) - {
+        "surrogate",
+        "problem",
+        "backoff",  # the planner's own (planner)
+    }
+    if not isinstance(options, dict):
+        raise ValueError(f"planner_options must be a dict, got {options!r}")
+    unknown = sorted(set(options) - settable)
+    if unknown:
+        raise ValueError(
+            f"planner_options: {unknown} is not a planner setting; use {sorted(settable)}"
+        )
+    return dict(options)
+
+
+def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, planner_options=None):
+    options = _planner_options(planner_options)
+    mpc = planner(_fresh_surrogate(surrogate), problem, **options)  # open loop: no observer
+    return offline_surrogate(plant, mpc, soc0_guess=soc0_guess)
+
+
+def _run_closed_loop(
+    plant, problem, surrogate=None, gamma=1.0, observer=None, planner_options=None, **options
+):
+    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER
+
+    observer = DEFAULT_OBSERVER if observer is None else observer
+    settings = _planner_options(planner_options)
+    mpc = planner(_fresh_surrogate(surrogate, observer), problem, observer, **settings)
+    return closed_loop(plant, mpc, gamma=gamma, observer=observer, **options)
+
+
+def _run_offline_dfn(plant, problem):
+    from agecharge_edu.charging.offline_dfn import offline_dfn
+
+    return offline_dfn(plant, problem)
+
+
+def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None):
+    from agecharge_edu.charging.offline_dfn import offline_dfn_star
+
+    if initial_currents is None:  # DFN* starts from the closed loop at gamma = 0.995
+        start = _run_closed_loop(plant, problem, surrogate=surrogate, gamma=0.995)
+        initial_currents = start.trajectory.current[1:]
+    return offline_dfn_star(plant, problem, initial_currents)
+
+
+_CLOSED_LOOP_OPTIONS = frozenset(
+    {
+        "surrogate",
+        "gamma",
+        "observer",
+        "soc0_guess",
+        "soc_std",
+        "voltage_noise_V",
+        "current_bias_A",
+        "seed",
+        "fade_s",
+        "progress",
+        "planner_options",
+    }
+)
+
+#: Every charging strategy, in Fig. 4's legend order.
+STRATEGIES = {
+    s.name: s
+    for s in (
+        Strategy("cccv", "CC-CV of the same duration", frozenset(), True, _run_protocol("cccv")),
+        Strategy(
+            "mscc", "multi-stage CC of the same duration", frozenset(), True, _run_protocol("mscc")
+        ),
+        Strategy(
+            "offline-surrogate",
+            "one plan on the surrogate at t = 0, applied open loop",
+            frozenset({"surrogate", "soc0_guess", "planner_options"}),
+            True,
+            _run_offline_surrogate,
+        ),
+        Strategy(
+            "closed-loop",
+            "the paper's MPC with the observer in the loop (Fig. 2)",
+            _CLOSED_LOOP_OPTIONS,
+            True,
+            _run_closed_loop,
+        ),
+        Strategy(
+            "offline-dfn",
+            "the optimum on the DFN itself (minutes)",
+            frozenset(),
+            False,
+            _run_offline_dfn,
+        ),
+        Strategy(
+            "offline-dfn-star",
+            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
+            frozenset({"initial_currents", "surrogate"}),
+            False,
+            _run_offline_dfn_star,
+        ),
+    )
+}
+
+
+def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> ChargeResult:
+    """Charge ``plant`` with one strategy: the entry point of the CLI, the sweep, the
+    explorer and the lifetime projection.
+
+    Parameters
+    ----------
+    strategy : str
+        A key of :data:`STRATEGIES`.
+    plant : DFN
+        The plant to charge (the "real" battery).
+    problem : ChargingProblem
+        What to deliver; checked first (:meth:`ChargingProblem.check`).
+    **options
+        The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``
+        (a :class:`~agecharge_edu.surrogate.model.Surrogate`, or a kind of
+        :data:`~agecharge_edu.surrogate.model.SURROGATE_KINDS`; default the fresh cell's
+        SOC-scheduled one, the paper's for ``observer="paper"``, identified once and
+        cached), ``gamma`` and
+        ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
+        of :func:`closed_loop`, ``initial_currents`` for DFN*, and for the two
+        surrogate planners ``planner_options``: settings of
+        :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC` (e.g. ``{"loss_model":
+        "quadratic"}``, a faster subproblem, or ``{"real_time": True}``; default its
+        exact SCP). An option the strategy does not take is an error, not ignored.
+
+    Returns
+    -------
+    ChargeResult
+
+    Raises
+    ------
+    ValueError
+        An unknown strategy or an option it does not take.
+    InfeasibleProblemError
+        ``problem.soc_final`` cannot be reached at its current cap.
+
+    Examples
+    --------
+    >>> from agecharge_edu.plant.dfn import DFN
+    >>> plant = DFN()
+    >>> problem = ChargingProblem.from_minutes(60)
+    >>> charge("cccv", plant, problem).status
+    'ok'
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {tuple(STRATEGIES)}, got {strategy!r}")
+    entry = STRATEGIES[strategy]
+    unknown = sorted(set(options) - entry.options)
+    if unknown:
+        takes = ", ".join(sorted(entry.options)) or "no options"
+        raise ValueError(f"strategy {strategy!r} does not take {unknown}; it takes {takes}")
+    if not isinstance(problem, ChargingProblem):
+        raise ValueError(f"problem must be a ChargingProblem, got {type(problem).__name__}")
+    problem.check(plant.capacity_Ah)
+    return entry.run(plant, problem, **options)
+
+
+def planner(
+    surrogate: Surrogate, problem: ChargingProblem, observer: str | None = None, **kwargs
+) -> ShrinkingHorizonMPC:
+    """The shrinking-horizon MPC of a surrogate strategy, with its constraint back-off.
+
+    The surrogate errs, so a plan that only just keeps the surrogate's outputs inside
+    the bounds takes the DFN's outside them: the offline plan at 60 min takes the
+    DFN 12 mV over 4.2 V. A bounded output is therefore kept inside its bound by the
+    surrogate's worst error on the validation profile
+    (:meth:`agecharge_edu.surrogate.validation.Validation.backoff`, Fig. 3, on the nominal
+    ``DFN()``: 20 mV for the voltage), with two exceptions:
+
+    * where the observer measures the error instead: with the ``"disturbance"``
+      observer the voltage prediction is corrected by the estimated disturbance
+      (offset-free MPC), so the voltage gets no back-off;
+    * the plating bound on ``eta2``: its worst validation error (31 mV, the
+      surrogate's ``eta2`` too high) arises at low SOC and high current, far from
+      where the bound binds, and a back-off of that size leaves the closed loop at
+      SOC 0.853 at 60 min (``python benchmarks/observers.py``), while without it the
+      DFN's ``eta2`` comes within 1.3 mV of the bound at worst over the whole sweep
+      (``pareto.csv`` reports it for every charge).
+
+    The paper's planner has no back-off (``observer="paper"``), so its charges
+    reproduce the paper's. The DFN's own worst violation is reported for every
+    charge (:attr:`ChargeResult.max_violation`).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+    observer : str, optional
+        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.OBSERVER_DESIGNS`);
+        None for the open-loop (offline) plan.
+    **kwargs
+        Passed to :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC`.
+
+    Returns
+    -------
+    ShrinkingHorizonMPC
+    """
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+    from agecharge_edu.estimation.designs import OBSERVER_DESIGNS
+    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
+
+    if observer is not None and observer not in OBSERVER_DESIGNS:
+        raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
+    if observer == "paper":
+        backoff = {}
+    else:
+        exclude = ("eta2", "voltage") if observer == "disturbance" else ("eta2",)
+        backoff = backoff_from(cached_error_range(surrogate), problem.output_bounds, exclude)
+    return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
+
+
+def closed_loop(
+    plant: DFN,
+    mpc: ShrinkingHorizonMPC,
+    gamma: float = 1.0,
+    soc0_guess: float | None = None,
+    soc_std: float = 0.02,
+    progress=None,
+    voltage_noise_V: float = 0.0,
+    current_bias_A: float = 0.0,
+    seed: int = 0,
+    observer: str | None = None,
+    fade_s: float = 600.0,
+) -> ChargeResult:
+    """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
+
+    Parameters
+    ----------
+    plant : DFN
+    mpc : ShrinkingHorizonMPC
+        The planner: its surrogate and problem are the charge's (build it with
+        :func:`planner` for ``observer``, or use :func:`charge`, which does).
+    gamma : float
+        Forgetting factor of the EKF.
+    soc0_guess : float, optional
+        The observer's initial SOC (default the true ``problem.soc0``).
+    soc_std : float
+        The observer's prior SOC standard deviation.
+    progress : callable, optional
+        Called with the number of intervals done (e.g. a tqdm ``update``).
+    voltage_noise_V : float
+        Standard deviation of white Gaussian noise on the voltage the EKF measures
+        (the robustness study; 0 = a perfect sensor).
+    current_bias_A : float
+        Offset of the current sensor: the EKF is told ``I + current_bias_A`` while the
+        plant receives ``I``.
+    seed : int
+        Seed of the voltage noise.
+    observer : str, optional
+        The observer design (:class:`agecharge_edu.estimation.designs.SurrogateEKF`):
+        default the offset-free ``"disturbance"`` filter, which starts from the
+        rest voltage and corrects the MPC's voltage prediction with its estimated
+        disturbance (:data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`, also for
+        None); ``"paper"`` is the paper's filter, as in its Figs. 5-6.
+    fade_s : float
+        With the ``"disturbance"`` observer: how long the estimated voltage
+        disturbance is trusted ahead [s]. The MPC's voltage prediction ``tau``
+        seconds ahead is corrected by ``b + (d - b) exp(-tau / fade_s)``: the
+        measured ``d`` now, fading into the offline plan's back-off ``b`` (the
+        surrogate's worst validation error) for the far future, since the
+        surrogate's error changes along a charge (validation: -20 to +6 mV).
+
+    Returns
+    -------
+    ChargeResult
+
+    Notes
+    -----
+    If a plan fails, the previous plan (or the constant-current guess) is applied
+    and counted in ``fallbacks``; only a failure of the plant itself
+    (:class:`agecharge_edu.plant.dfn.PlantError`) leaves the loop. The default planner is
+    :func:`planner` for ``observer``.
+    """
+    start = time.perf_counter()
+    if not (isinstance(voltage_noise_V, (int, float)) and 0.0 <= voltage_noise_V < 0.1):
+        raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {voltage_noise_V!r}")
+    if not (isinstance(current_bias_A, (int, float)) and math.isfinite(current_bias_A)):
+        raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
+    if not (isinstance(fade_s, (int, float)) and fade_s > 0):
+        raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
+    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS, SurrogateEKF
+
+    observer = DEFAULT_OBSERVER if observer is None else observer
+    if observer not in OBSERVER_DESIGNS:
+        raise ValueError(f"observer must be one of {OBSERVER_DESIGNS}, got {observer!r}")
+    surrogate, problem = mpc.surrogate, mpc.problem
+    rng = np.random.default_rng(seed)
+    guess = problem.soc0 if soc0_guess is None else float(soc0_guess)
+    ekf = SurrogateEKF(surrogate, observer, gamma=gamma, soc0=guess, soc_std=soc_std)
+    state = plant.initial_state(problem.soc0)
+    outputs = [plant.rest_outputs(state)]
+    # the rest voltage, read once a second for a minute before the charge starts
+    rest = np.full(60, outputs[0].voltage)
+    ekf.start(rest + rng.normal(0.0, voltage_noise_V, rest.size) if voltage_noise_V > 0 else rest)
+    soc_est = [ekf.soc]
+    volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
+    currents = mpc.initial_guess(ekf.soc)
+    plan_times, fallbacks, first = [], 0, None
+    fade = observer == "disturbance" and "voltage" in problem.output_bounds
+    if fade:
+        from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
+
+        bound = {"voltage": problem.output_bounds["voltage"]}
+        prior = backoff_from(cached_error_range(surrogate), bound)
+        tau = np.arange(int(mpc.steps.sum())) * problem.dt
+        decay = np.exp(-tau / fade_s)
+    for i, steps in enumerate(mpc.steps):
+        offset = None
+        if fade:  # eq. (12) + d: the disturbance now, fading into the validation prior
+            b = prior["voltage"]
+            offset = {"voltage": b + (ekf.voltage_offset - b) * decay[: int(mpc.steps[i:].sum())]}
+        try:
+            plan = mpc.plan(ekf.state, i, warm=currents, output_offset=offset)
+        except Exception:  # noqa: BLE001 - any planner failure falls back (and is counted)
+            plan = None
+        if plan is not None:
+            plan_times.append(plan.solve_time_s)
+            first = plan if first is None else first
+        if plan is None or not plan.ok:
+            fallbacks += 1  # keep the previous plan (already shifted: indices are absolute)
+        else:
+            currents = plan.currents
+        current = float(currents[i])
+        for _ in range(int(steps)):
+            state, out = plant.step(state, current, problem.dt)
+            measured = current + current_bias_A  # what the sensors report
+            noise = rng.normal(0.0, voltage_noise_V) if voltage_noise_V > 0 else 0.0
+            ekf.update(measured, out.voltage + noise)
+            outputs.append(out)
+            soc_est.append(ekf.soc)
+            volt_est.append(ekf.voltage(measured))
+        if progress is not None:
+            progress(1)
+    traj = PlantTrajectory.from_outputs(outputs, state)
+    return ChargeResult(
+        strategy="closed-loop",
+        gamma=float(gamma),
+        problem=problem,
+        trajectory=traj,
+        soc_est=np.array(soc_est),
+        voltage_est=np.array(volt_est),
+        charge_time_s=float(traj.time[-1]),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array(plan_times),
+        fallbacks=fallbacks,
+        first_plan=first,
+        info=dict(observer=observer, backoff=dict(mpc.backoff)),
+    )
+
+
+def offline_surrogate(
+    plant: DFN, mpc: ShrinkingHorizonMPC, soc0_guess: float | None = None
+) -> ChargeResult:
+    """One plan at ``t = 0`` on the surrogate, applied open loop to the DFN.
+
+    Parameters
+    ----------
+    plant, mpc
+        As :func:`closed_loop` (build ``mpc`` with :func:`planner` and no observer).
+    soc0_guess : float, optional
+        The SOC the plan starts from (default the true ``problem.soc0``): a wrong
+        one is never corrected.
+
+    Returns
+    -------
+    ChargeResult
+        With the surrogate's open-loop SOC and voltage as the "estimates".
+    """
+    start = time.perf_counter()
+    surrogate, problem = mpc.surrogate, mpc.problem
+    x0 = surrogate.rest_state(problem.soc0 if soc0_guess is None else float(soc0_guess))
+    plan = mpc.plan(x0, 0)
+    profile = np.repeat(plan.currents, mpc.steps)
+    traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
+    return ChargeResult(
+        strategy="offline-surrogate",
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=plan.predicted.soc,
+        voltage_est=plan.predicted.voltage,
+        charge_time_s=float(traj.time[-1]),
+        wall_time_s=time.perf_counter() - start,
+        plan_times_s=np.array([plan.solve_time_s]),
+        fallbacks=0 if plan.ok else 1,
+        first_plan=plan,
+    )
+
+
+def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv") -> ChargeResult:
+    """A CC-CV or MSCC charge lasting ``problem.t_final_s`` (to ``soc_final``).
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+        Its ``t_final_s``, ``soc0``, ``soc_final`` and ``i_max_A`` (the largest CC
+        current searched) are used.
+    protocol : {"cccv", "mscc"}
+
+    Returns
+    -------
+    ChargeResult
+        Its :attr:`~ChargeResult.status` says whether the DFN reached ``soc_final``.
+    """
+    from agecharge_edu.charging.protocols import cccv_for_time, mscc_for_time
+
+    if protocol not in ("cccv", "mscc"):
+        raise ValueError(f"protocol must be 'cccv' or 'mscc', got {protocol!r}")
+    start = time.perf_counter()
+    helper = cccv_for_time if protocol == "cccv" else mscc_for_time
+    kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
+    run = helper(
+        plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs
+    )
+    traj = run.trajectory
+    return ChargeResult(
+        strategy=protocol,
+        gamma=None,
+        problem=problem,
+        trajectory=traj,
+        soc_est=None,
+        voltage_est=None,
+        charge_time_s=float(run.charge_time_s),
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+def charge_table(results, capacity_Ah: float):
+    """One row per charge: DFN ``Q_l``, final SOC, its status and the largest bound
+    violations.
+
+    Parameters
+    ----------
+    results : sequence of ChargeResult
+    capacity_Ah : float
+        For ``Q_l`` in % of capacity.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``strategy``, ``t_final_min``, ``i_max_A``, ``Q_l [mAh]``,
+        ``Q_l [%]``, ``final SOC``, ``status`` (:attr:`ChargeResult.status`: ``ok``
+        or why the target SOC was missed), one ``max <output> violation`` per
+        bounded output, and ``wall [s]``.
+    """
+    import pandas as pd
+
+    rows = []
+    for res in results:
+        row = {
+            "strategy": res.label,
+            "t_final_min": res.charge_time_s / 60.0,
+            "i_max_A": None if res.problem is None else res.problem.i_max_A,
+            "Q_l [mAh]": 1e3 * res.q_loss_Ah,
+            "Q_l [%]": 100.0 * res.q_loss_Ah / capacity_Ah,
+            "final SOC": res.final_soc,
+            "status": res.status,
+        }
+        for name, value in res.max_violation.items():
+            row[f"max {name} violation"] = value
+        row["wall [s]"] = res.wall_time_s
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def current_profiles(
+    plant: DFN,
+    surrogate: Surrogate,
+    t_final_s: float = 67 * 60.0,
+    i_max_A: float | None = None,
+    gammas=(0.995, 0.999, 1.0),
+    n_intervals: int = 100,
+) -> list:
+    """The charges of Figs. 7 and 8: the offline surrogate plan and the closed loops.
+
+    Parameters
+    ----------
+    plant, surrogate
+    t_final_s : float
+        Charge time [s] (the paper's 67 min).
+    i_max_A : float, optional
+        Current cap (Fig. 8 uses 1C); default none (Fig. 7).
+    gammas : sequence of float
+        Forgetting factors of the closed loops.
+    n_intervals : int
+
+    Returns
+    -------
+    list of ChargeResult
+        The offline surrogate charge first, then one closed loop per ``gamma``, each
+        with its own planner (as in the sweep, so the numbers agree).
+    """
+    problem = ChargingProblem(t_final_s, n_intervals=n_intervals, i_max_A=i_max_A)
+    # a fresh planner per charge (charge builds one): the solver's cached state must not
+    # couple the charges (with gamma = 0.995 the loop is sensitive to the last bits of a
+    # solve)
+    results = [charge("offline-surrogate", plant, problem, surrogate=surrogate)]
+    results += [charge("closed-loop", plant, problem, surrogate=surrogate, gamma=g) for g in gammas]
+    return results

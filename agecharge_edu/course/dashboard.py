@@ -1,0 +1,364 @@
+"""Lecture 07's dashboard: :meth:`Explorer.update` behind ipywidgets controls.
+
+One :class:`Dashboard` serves three places:
+
+* **the notebook** (lecture 07): ``Dashboard(explorer, ...).show()`` displays the
+  controls, a status line, a progress bar, a one-line summary and the six panels of
+  :func:`agecharge_edu.plotting.plot_explorer`;
+* **the web app** (``agecharge-edu explore``): Voila runs a one-cell notebook that
+  shows :meth:`Dashboard.standalone` (:mod:`agecharge_edu.course.webapp`);
+* **the static course page** (``agecharge-edu lectures --html``): a page has no
+  kernel, so the dashboard's display also carries an HTML rendering of its state,
+  figure included, which the course's template shows instead of the live widgets.
+  The display is updated (its ``display_id``) after every redraw, so the page shows
+  the dashboard as it was at the end of the build.
+
+A control change runs :meth:`Dashboard.redraw`: the status line says
+``computing...`` and the bar follows the charge while it runs; then the figure and
+the summary show the new charge. A setting the explorer refuses (a charge time
+outside 30-240 min, say) or a charge that fails shows its message in the status line
+and keeps the last figure; nothing is raised into the front end, so a server stays up.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from dataclasses import fields
+
+from agecharge_edu.charging.mpc import LOSS_MODELS
+from agecharge_edu.course.explorer import STRATEGIES, SURROGATE_CHOICES, Explorer, Setting, Snapshot
+
+__all__ = ["CONTROL_NAMES", "Dashboard"]
+
+#: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in its order.
+CONTROL_NAMES = tuple(field.name for field in fields(Setting))
+
+_GAMMAS = (0.98, 0.99, 0.995, 0.999, 1.0)
+#: The cap control's choices; ``0.0`` stands for no cap (an ipywidgets ``Dropdown``
+#: reads a value of None as "nothing selected").
+_CAPS = (("no cap", 0.0), ("1C", 1.0), ("2C", 2.0))
+_STYLES = {
+    "ready": "color: #26a269",
+    "computing": "color: #c64600; font-weight: bold",
+    "missed": "color: #c64600",
+    "error": "color: #c01c28; font-weight: bold",
+}
+
+
+def _with(options, value):
+    """``options`` with ``value`` added (sorted) if it is not among them."""
+    return options if value in options else tuple(sorted((*options, value)))
+
+
+class Dashboard:
+    """The explorer's controls, status, summary and figure as one ipywidget.
+
+    Parameters
+    ----------
+    explorer : Explorer
+        Computes and caches the charges.
+    pareto : pandas.DataFrame, optional
+        The sweep's table for the Pareto panel (default ``explorer.pareto``).
+    dpi : int
+        Resolution of the figure, 20-600 (default 90: a 13 x 6.5 in figure is
+        1170 x 585 pixels).
+    **settings
+        Initial values of the controls: fields of :class:`Setting` (default the
+        setting's defaults), validated as a :class:`Setting`.
+
+    Attributes
+    ----------
+    controls : dict of str to ipywidgets.Widget
+        One control per name of :data:`CONTROL_NAMES`; each carries the CSS class
+        ``agecharge-control-<name>`` (the browser tests find them by it).
+    status, summary : ipywidgets.HTML
+        ``computing...``, ``ready`` or the error message; the charge in one line.
+    bar : ipywidgets.FloatProgress
+        The charge's progress.
+    image : ipywidgets.Image
+        The six panels as PNG.
+    widget : ipywidgets.VBox
+        All of the above.
+    snapshot : Snapshot or None
+        The charge shown (None before the first redraw).
+    error : str or None
+        The message of the last refused setting or failed charge (None after a good one).
+    """
+
+    def __init__(self, explorer: Explorer, pareto=None, dpi: int = 90, **settings):
+        import ipywidgets as W
+
+        from agecharge_edu import plotting
+
+        if not isinstance(explorer, Explorer):
+            raise ValueError(
+                f"explorer must be an agecharge_edu.course.explorer.Explorer, got {explorer!r}"
+            )
+        unknown = set(settings) - set(CONTROL_NAMES)
+        if unknown:
+            raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
+        initial = Setting(**settings)  # validates
+        self.explorer = explorer
+        self.pareto = explorer.pareto if pareto is None else pareto
+        self.nominal_capacity_Ah = explorer.plant.cell.nominal_capacity_Ah
+        self.fig, self.axes = plotting.explorer_figure()
+        plotting.png_bytes(self.fig, dpi)  # validates dpi
+        self.dpi = dpi
+        self.snapshot: Snapshot | None = None
+        self.error: str | None = None
+        self._handle = None
+        wide = {"description_width": "initial"}
+        slider = {"continuous_update": False, "style": wide}
+        self.controls = dict(
+            strategy=W.Dropdown(
+                options=STRATEGIES, value=initial.strategy, description="strategy", style=wide
+            ),
+            t_final_min=W.FloatText(
+                value=initial.t_final_min, step=5.0, description="t_f [min]", style=wide
+            ),
+            gamma=W.SelectionSlider(
+                options=_with(_GAMMAS, initial.gamma),
+                value=initial.gamma,
+                description="gamma",
+                **slider,
+            ),
+            i_max_c=W.Dropdown(
+                options=_CAPS
+                if initial.i_max_c in (None, 1.0, 2.0)
+                else (*_CAPS, (f"{initial.i_max_c:g}C", initial.i_max_c)),
+                value=initial.i_max_c or 0.0,
+                description="cap",
+                style=wide,
+            ),
+            v_max_V=W.FloatSlider(
+                value=initial.v_max_V,
+                min=4.0,
+                max=4.3,
+                step=0.01,
+                description="V max [V]",
+                **slider,
+            ),
+            eta2_min_V=W.FloatSlider(
+                value=initial.eta2_min_V,
+                min=-0.5,
+                max=-0.3,
+                step=0.005,
+                readout_format=".3f",
+                description="eta2 min [V]",
+                **slider,
+            ),
+            surrogate=W.Dropdown(
+                options=list(SURROGATE_CHOICES),
+                value=initial.surrogate,
+                description="surrogate",
+                style=wide,
+            ),
+            n_intervals=W.IntSlider(
+                value=initial.n_intervals,
+                min=10,
+                max=100,
+                step=10,
+                description="intervals",
+                **slider,
+            ),
+            loss_model=W.Dropdown(
+                options=LOSS_MODELS,
+                value=initial.loss_model,
+                description="loss model",
+                style=wide,
+            ),
+        )
+        for name, control in self.controls.items():
+            control.add_class(f"agecharge-control-{name}")
+            control.observe(self._changed, "value")
+        self.status = W.HTML(value=self._status_html("ready", "ready"))
+        self.status.add_class("agecharge-status")
+        self.bar = W.FloatProgress(value=0.0, min=0.0, max=1.0, description="charge")
+        self.summary = W.HTML(value="")
+        self.summary.add_class("agecharge-summary")
+        self.image = W.Image(format="png")
+        self.image.add_class("agecharge-figure")
+        names = list(self.controls.values())
+        self.widget = W.VBox(
+            [
+                W.HBox(names[:4]),
+                W.HBox(names[4:]),
+                W.HBox([self.status, self.bar]),
+                self.summary,
+                self.image,
+            ]
+        )
+
+    @classmethod
+    def standalone(cls, figures=None, **settings) -> Dashboard:
+        """A dashboard on a fresh :class:`Explorer` of the default DFN, with the sweep's
+        table for the Pareto panel when there is one: what ``agecharge-edu explore``
+        serves.
+
+        Parameters
+        ----------
+        figures : path, optional
+            The folder holding the sweep's ``pareto.csv`` (default
+            :func:`agecharge_edu.config.figures_dir`); without the file the Pareto
+            panel shows this charge alone.
+        **settings
+            Initial values of the controls (:class:`Dashboard`).
+
+        Returns
+        -------
+        Dashboard
+        """
+        import pathlib
+
+        import pandas as pd
+
+        from agecharge_edu.config import figures_dir
+        from agecharge_edu.plant.dfn import DFN
+
+        table = pathlib.Path(figures_dir() if figures is None else figures) / "pareto.csv"
+        pareto = pd.read_csv(table) if table.exists() else None
+        return cls(Explorer(DFN(), pareto=pareto), **settings)
+
+    # ------------------------------------------------------------------
+    def settings(self) -> dict:
+        """The controls' values.
+
+        Returns
+        -------
+        dict
+            By :class:`Setting` field (``i_max_c`` None: no cap).
+        """
+        values = {name: control.value for name, control in self.controls.items()}
+        values["i_max_c"] = values["i_max_c"] or None
+        return values
+
+    def redraw(self) -> Snapshot | None:
+        """Run :meth:`Explorer.update` on the controls' values and show its charge.
+
+        Returns
+        -------
+        Snapshot or None
+            The charge shown, or None when the setting was refused or the charge failed
+            (:attr:`error` says why, and the last figure stays).
+        """
+        from agecharge_edu import plotting
+
+        self.status.value = self._status_html("computing", "computing...")
+        self.bar.value = 0.0
+        try:
+            snap = self.explorer.update(progress=self._progress, **self.settings())
+            plotting.plot_explorer(
+                snap, self.nominal_capacity_Ah, pareto=self.pareto, axes=self.axes
+            )
+            image = plotting.png_bytes(self.fig, self.dpi)
+        except Exception as exc:  # noqa: BLE001 - a front end shows it, it must not crash
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.status.value = self._status_html("error", self.error)
+            self._refresh_display()
+            return None
+        self.image.value = image
+        self.bar.value = 1.0
+        self.snapshot, self.error = snap, None
+        self.summary.value = html.escape(self.describe(snap))
+        if snap.delivered:
+            self.status.value = self._status_html("ready", "ready")
+        else:  # infeasible, or a charge that missed its target SOC: flagged
+            self.status.value = self._status_html("missed", snap.status)
+        self._refresh_display()
+        return snap
+
+    @staticmethod
+    def describe(snap: Snapshot) -> str:
+        """One line on a charge: strategy, charge time, loss, final SOC, status, source.
+
+        Parameters
+        ----------
+        snap : Snapshot
+
+        Returns
+        -------
+        str
+            E.g. ``"closed-loop at 90 min: Q_l = 0.4380 mAh, final SOC 0.900
+            (computed, 3.2 s)"``; a charge that missed its target carries its status in
+            brackets, an infeasible request only its status.
+        """
+        s = snap.setting
+        head = f"{s.strategy} at {s.t_final_min:g} min"
+        if not snap.charged:
+            return f"{head}: {snap.status}"
+        flag = "" if snap.delivered else f" [{snap.status}]"
+        return (
+            f"{head}: Q_l = {1e3 * snap.q_loss_Ah:.4f} mAh, final SOC {snap.final_soc:.3f}"
+            f"{flag} ({snap.source}, {snap.compute_s:.1f} s)"
+        )
+
+    def show(self) -> Dashboard:
+        """Display the dashboard (drawing it first if it has not been) and keep its
+        display handle, so that every later redraw also updates the static rendering a
+        notebook stores (the course page's copy).
+
+        Returns
+        -------
+        Dashboard
+            ``self``.
+        """
+        from IPython.display import display
+
+        if self.snapshot is None and self.error is None:
+            self.redraw()
+        self._handle = display(self, display_id=True)
+        return self
+
+    # ------------------------------------------------------------------
+    def _changed(self, change):
+        self.redraw()
+
+    def _progress(self, fraction):
+        self.bar.value = float(fraction)
+
+    @staticmethod
+    def _status_html(kind, text):
+        return (
+            f'<span class="agecharge-{kind}" data-state="{kind}" style="{_STYLES[kind]}">'
+            f"{html.escape(text)}</span>"
+        )
+
+    def _refresh_display(self):
+        if self._handle is not None:
+            self._handle.update(self)
+
+    def static_html(self) -> str:
+        """The dashboard's state as plain HTML (what a page without a kernel shows).
+
+        Returns
+        -------
+        str
+            Its settings, status, summary and figure (an inline PNG), every text escaped.
+        """
+        rows = "".join(
+            f"<tr><th>{html.escape(control.description)}</th>"
+            f"<td>{html.escape(str(getattr(control, 'label', None) or control.value))}</td></tr>"
+            for control in self.controls.values()
+        )
+        figure = ""
+        if self.image.value:
+            data = base64.b64encode(self.image.value).decode("ascii")
+            figure = (
+                f'<img class="agecharge-figure" alt="the explorer\'s figure" '
+                f'src="data:image/png;base64,{data}">'
+            )
+        return (
+            '<div class="agecharge-dashboard">'
+            "<p><em>The explorer as it was at the end of this page's build. Run the notebook "
+            "in Jupyter, or <code>agecharge-edu explore</code>, to move the controls.</em></p>"
+            f'<table class="agecharge-settings">{rows}</table>'
+            f"<p>{self.status.value}</p>"
+            f'<p class="agecharge-summary">{self.summary.value}</p>{figure}</div>'
+        )
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        bundle = self.widget._repr_mimebundle_(include=include, exclude=exclude)
+        bundle = dict(bundle or {})
+        bundle["text/html"] = self.static_html()
+        return bundle

@@ -1,0 +1,448 @@
+"""The interactive explorer behind lecture 07: one charge per setting, fast.
+
+An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the
+DFN charge of one strategy at one setting (charge time, forgetting factor, current
+cap, output bounds, surrogate), plus where it lands on the Pareto front. The
+output bounds are those of :func:`agecharge_edu.charging.problem.default_output_bounds`, the
+upper voltage and the lithium-plating condition ``eta2 >= -U2``, each with its own
+control (:attr:`Setting.v_max_V`, :attr:`Setting.eta2_min_V`).
+Everything that does not change between two settings is reused:
+
+* the surrogates, one per choice of :data:`SURROGATE_CHOICES`, identified once and
+  cached on disk by :func:`agecharge_edu.surrogate.identification.identify`;
+* every charge already computed, in memory, keyed by its :class:`Setting`;
+* the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
+  sweep cases.
+
+On this 2-core machine (``python benchmarks/speed.py``, 2026-12-15) a computed
+update takes 2.2 s for a closed loop at the explorer's default 50 intervals (the
+DFN's 4,020 steps about 0.8 s of it, the 50 plans most of the rest), 1.0 s for the
+offline surrogate, 1.3 s for a CC-CV or MSCC search (one 1-s charge of the DFN and
+a few on coarse steps), a repeated setting nothing. A ``progress`` callback of
+:meth:`Explorer.update` reports how far a computed charge has got, and
+:attr:`Setting.loss_model` chooses the planner's faster QP model of the loss.
+Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it directly
+(headless).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from agecharge_edu.charging.mpc import LOSS_MODELS
+from agecharge_edu.charging.problem import (
+    ChargingProblem,
+    InfeasibleProblemError,
+    default_output_bounds,
+)
+from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.charging.strategies import STRATEGIES as _CHARGING_STRATEGIES
+from agecharge_edu.metrics import bound_violations
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
+
+__all__ = ["STRATEGIES", "SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
+
+#: The explorer's strategies: the interactive ones of
+#: :data:`agecharge_edu.charging.strategies.STRATEGIES` (the offline DFN takes minutes: it is read
+#: from the sweep's results only, on the Pareto panel).
+STRATEGIES = tuple(name for name, s in _CHARGING_STRATEGIES.items() if s.interactive)
+
+#: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
+#: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a
+#: first-order model (one pole per output, one input lag) or a longer input memory.
+SURROGATE_CHOICES = {
+    "SOC-scheduled": ("scheduled", None),
+    "paper (eq. 24)": ("paper", PAPER_ORDERS),
+    "paper, first order": (
+        "paper",
+        ARXOrders(
+            na=tuple(tuple(1 if i == j else 0 for j in range(6)) for i in range(6)),
+            nb=(1, 1, 1, 1, 1, 1),
+        ),
+    ),
+    "paper, nb + 1": (
+        "paper",
+        ARXOrders(na=PAPER_ORDERS.na, nb=tuple(b + 1 for b in PAPER_ORDERS.nb)),
+    ),
+}
+
+#: The default bounds, whose values are the defaults of the two bound controls (so a
+#: default setting plans with exactly the sweep's bounds and can be a sweep case).
+_DEFAULT_BOUNDS = default_output_bounds()
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the explorer's parameter space.
+
+    Attributes
+    ----------
+    strategy : str
+        One of :data:`STRATEGIES`.
+    t_final_min : float
+        Charge time [min], 30-240.
+    gamma : float
+        Forgetting factor of the closed loop's EKF, in [0.98, 1].
+    i_max_c : float or None
+        Current cap as a C-rate (None: no cap), in [0.5, 4].
+    v_max_V : float
+        Voltage bound [V], in [4.0, 4.3].
+    eta2_min_V : float
+        The plating bound [V]: the lower bound of the side-reaction overpotential
+        ``eta2`` at the negative electrode / separator boundary, in [-0.5, -0.3].
+        The default ``-0.4`` is ``-U2`` of the cell's side reaction: no lithium
+        plating (:func:`agecharge_edu.charging.problem.default_output_bounds`); a value above it
+        (e.g. ``-0.39``) is tighter, one below it looser.
+    surrogate : str
+        A key of :data:`SURROGATE_CHOICES`.
+    n_intervals : int
+        Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
+    loss_model : str
+        The planner's model of the loss in its subproblems
+        (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`): ``"exp"`` (default, the exact
+        exponential, as the sweep plans) or ``"quadratic"`` (its second-order model,
+        QP subproblems: a re-plan in about 0.6 of the time, the DFN's loss within
+        about 2e-4 relative, ``python benchmarks/rti.py``).
+    """
+
+    strategy: str = "closed-loop"
+    t_final_min: float = 67.0
+    gamma: float = 0.999
+    i_max_c: float | None = None
+    v_max_V: float = _DEFAULT_BOUNDS["voltage"][1]
+    eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
+    surrogate: str = "SOC-scheduled"
+    n_intervals: int = 50
+    loss_model: str = "exp"
+
+    def __post_init__(self):
+        def number(name, lo, hi):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and lo <= value <= hi):
+                raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        number("t_final_min", 30.0, 240.0)
+        number("gamma", 0.98, 1.0)
+        number("v_max_V", 4.0, 4.3)
+        number("eta2_min_V", -0.5, -0.3)
+        if self.i_max_c is not None:
+            number("i_max_c", 0.5, 4.0)
+        if self.surrogate not in SURROGATE_CHOICES:
+            raise ValueError(
+                f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {self.surrogate!r}"
+            )
+        if self.loss_model not in LOSS_MODELS:
+            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
+        if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
+            raise ValueError(
+                f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
+            )
+
+    def output_bounds(self) -> dict:
+        """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``.
+
+        Returns
+        -------
+        dict
+            ``{"voltage": (None, v_max_V), "eta2": (eta2_min_V, None)}``; at the
+            default setting this equals :func:`agecharge_edu.charging.problem.default_output_bounds`.
+        """
+        return {"voltage": (None, self.v_max_V), "eta2": (self.eta2_min_V, None)}
+
+    def problem(self, plant: DFN) -> ChargingProblem:
+        """The charging problem of this setting."""
+        return ChargingProblem.from_minutes(
+            self.t_final_min,
+            n_intervals=self.n_intervals,
+            i_max_c=self.i_max_c,
+            nominal_capacity_Ah=plant.cell.nominal_capacity_Ah,
+            output_bounds=self.output_bounds(),
+        )
+
+    def relevant(self) -> Setting:
+        """The setting with the fields its strategy ignores reset (the cache key):
+        a protocol (CV at the cell's 4.2 V) does not use the surrogate, gamma, the
+        bounds or n; the offline surrogate does not use gamma. (The bounds still
+        judge every charge: :attr:`Snapshot.max_violation`.)"""
+        default = Setting()
+        if self.strategy in ("cccv", "mscc"):
+            keep = ("strategy", "t_final_min", "i_max_c")
+            return Setting(**{k: getattr(self, k) for k in keep})
+        if self.strategy == "offline-surrogate":
+            return replace(self, gamma=default.gamma)
+        return self
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """What the explorer shows for one setting: its charge, and where it came from.
+
+    Attributes
+    ----------
+    setting : Setting
+    status : str
+        The charge's :attr:`agecharge_edu.charging.result.ChargeResult.status` (as the sweep
+        recorded it, for a charge read from its cache): ``"ok"`` (the target SOC
+        delivered), ``"short: ..."`` or ``"over: ..."`` (a real charge that missed it:
+        its series and results are kept), or ``"infeasible: <reason>"`` (no charge).
+    charge : ChargeResult or None
+        The DFN charge (None for an infeasible request).
+    compute_s : float
+        Wall time this update took (0 when it came from a cache).
+    source : str
+        ``"computed"``, ``"memory"`` or ``"sweep cache"``.
+
+    The DFN's series are properties (``time_s``, ``current_A``, ``soc``,
+    ``voltage_V``, ``eta2_V`` (the side-reaction overpotential that the plating bound
+    holds), ``sn_surf``, ``q_loss`` [A h]), empty for an infeasible request, beside
+    the estimates ``soc_est`` and ``voltage_est`` (closed loop: the EKF; offline
+    surrogate: its prediction; else None).
+    """
+
+    setting: Setting
+    status: str
+    charge: ChargeResult | None
+    compute_s: float = 0.0
+    source: str = "computed"
+
+    def __post_init__(self):
+        infeasible = str(self.status).startswith("infeasible")
+        if infeasible != (self.charge is None):
+            raise ValueError(
+                "a snapshot has a charge unless its status is 'infeasible: ...' "
+                "(use Snapshot.infeasible for a request that cannot be met)"
+            )
+
+    @classmethod
+    def infeasible(cls, setting, status, source="computed"):
+        """A request that cannot be met: no charge, ``status`` says why."""
+        return cls(setting, status, None, 0.0, source)
+
+    def _series(self, name):
+        if self.charge is None:
+            return np.zeros(0)
+        return np.asarray(getattr(self.charge.trajectory, name))
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Time [s]."""
+        return self._series("time")
+
+    @property
+    def current_A(self) -> np.ndarray:
+        """Current [A, + charging]."""
+        return self._series("current")
+
+    @property
+    def soc(self) -> np.ndarray:
+        """The DFN's SOC."""
+        return self._series("soc")
+
+    @property
+    def voltage_V(self) -> np.ndarray:
+        """The DFN's terminal voltage [V]."""
+        return self._series("voltage")
+
+    @property
+    def eta2_V(self) -> np.ndarray:
+        """The DFN's side-reaction overpotential at the separator [V]."""
+        return self._series("eta2")
+
+    @property
+    def sn_surf(self) -> np.ndarray:
+        """The DFN's negative surface stoichiometry at the separator."""
+        return self._series("sn_surf")
+
+    @property
+    def q_loss(self) -> np.ndarray:
+        """The DFN's cumulative capacity loss [A h]."""
+        return self._series("q_loss")
+
+    @property
+    def soc_est(self) -> np.ndarray | None:
+        """The SOC estimate (None if the strategy has none)."""
+        return None if self.charge is None else self.charge.soc_est
+
+    @property
+    def voltage_est(self) -> np.ndarray | None:
+        """The voltage estimate [V] (None if the strategy has none)."""
+        return None if self.charge is None else self.charge.voltage_est
+
+    @property
+    def charged(self) -> bool:
+        """Whether there is a charge to show (every status but ``"infeasible: ..."``)."""
+        return self.charge is not None
+
+    @property
+    def delivered(self) -> bool:
+        """Whether the charge delivered its target SOC (status ``"ok"``)."""
+        return self.status == "ok" and self.charged
+
+    @property
+    def q_loss_Ah(self) -> float | None:
+        """The DFN's capacity loss [A h], also of a charge that missed its target
+        (None if infeasible)."""
+        return None if self.charge is None else self.charge.q_loss_Ah
+
+    @property
+    def final_soc(self) -> float | None:
+        """The DFN's final SOC (None if infeasible)."""
+        return None if self.charge is None else self.charge.final_soc
+
+    @property
+    def bounds(self) -> dict:
+        """The setting's output bounds (:meth:`Setting.output_bounds`)."""
+        return self.setting.output_bounds()
+
+    @property
+    def max_violation(self) -> dict:
+        """Largest violation of each of the setting's bounds by the DFN, in V (empty if
+        infeasible)."""
+        if not self.charged:
+            return {}
+        series = {"voltage": self.voltage_V[1:], "eta2": self.eta2_V[1:]}
+        return bound_violations(series, self.bounds)
+
+
+class Explorer:
+    """Charges on demand, with everything reusable cached.
+
+    Parameters
+    ----------
+    plant : DFN, optional
+        Default ``DFN()``.
+    pareto : pandas.DataFrame, optional
+        A sweep table (``figures/pareto.csv``) for the Pareto panel.
+    sweep_cache : str, optional
+        The sweep's cache folder (default the sweep's own): settings that are sweep
+        cases are read from it when they have been run.
+    """
+
+    def __init__(self, plant: DFN | None = None, pareto=None, sweep_cache=None):
+        self.plant = plant if plant is not None else DFN()
+        self.pareto = pareto
+        self.sweep_cache = sweep_cache
+        self.setting = Setting()
+        self._surrogates = {}
+        self._memory = {}
+
+    def surrogate(self, choice: str):
+        """The surrogate of ``SURROGATE_CHOICES[choice]``, identified once (cached)."""
+        if choice not in SURROGATE_CHOICES:
+            raise ValueError(f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {choice!r}")
+        if choice not in self._surrogates:
+            from agecharge_edu.surrogate.identification import identify
+
+            kind, orders = SURROGATE_CHOICES[choice]
+            self._surrogates[choice] = identify(self.plant, orders, kind=kind)
+        return self._surrogates[choice]
+
+    def update(self, progress=None, **changes) -> Snapshot:
+        """Change some fields of the current :class:`Setting` and return its charge.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called with the fraction of the charge done, from 0 to 1, while a charge
+            is computed: a progress bar's setter, e.g. ``lambda f: setattr(bar,
+            "value", f)`` for an ipywidgets ``FloatProgress`` ``bar``. Once per planned
+            interval for the closed loop, at the start and the end for the other
+            strategies; not called for a cache hit.
+        **changes
+            Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
+            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``surrogate``, ``n_intervals``,
+            ``loss_model``).
+
+        Returns
+        -------
+        Snapshot
+        """
+        if progress is not None and not callable(progress):
+            raise ValueError(f"progress must be a callable taking a fraction, got {progress!r}")
+        unknown = set(changes) - set(asdict(self.setting))
+        if unknown:
+            raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
+        setting = replace(self.setting, **changes)  # validates
+        self.setting = setting
+        key = setting.relevant()
+        if key in self._memory:
+            return replace(self._memory[key], setting=setting, compute_s=0.0, source="memory")
+        start = time.perf_counter()
+        snap = self._from_sweep(key) or self._compute(key, progress)
+        snap = replace(snap, setting=setting, compute_s=time.perf_counter() - start)
+        self._memory[key] = snap
+        return snap
+
+    # ------------------------------------------------------------------
+    def _sweep_case(self, s: Setting):
+        """The sweep case this setting is, if any (the sweep plans 100 intervals with
+        the default bounds, :func:`agecharge_edu.charging.problem.default_output_bounds`, and the
+        default surrogate; protocols depend on neither)."""
+        from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, Case
+
+        if s.strategy not in ("cccv", "mscc"):
+            if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
+                return None
+            if s.output_bounds() != default_output_bounds():
+                return None
+            if s.strategy == "closed-loop" and s.gamma not in GAMMAS:
+                return None
+        scenario = {cap: name for name, cap in SCENARIOS.items()}.get(s.i_max_c)
+        if scenario is None:
+            return None
+        gamma = s.gamma if s.strategy == "closed-loop" else None
+        return Case(s.strategy, scenario, s.t_final_min, gamma)
+
+    def _from_sweep(self, s: Setting):
+        from agecharge_edu.studies.sweep import cached_row, view
+
+        case = self._sweep_case(s)
+        if case is None:
+            return None
+        row = cached_row(case, self.sweep_cache)
+        if row is None:
+            return None
+        status = row["status"]
+        if status.startswith("infeasible"):
+            return Snapshot.infeasible(s, status, "sweep cache")
+        try:  # "ok", or a charge that missed its target ("short: ...", "over: ...")
+            result = view(case, self.sweep_cache)
+        except FileNotFoundError:  # a row without its series: compute it instead
+            return None
+        return Snapshot(s, status, result, source="sweep cache")
+
+    def _compute(self, s: Setting, progress=None) -> Snapshot:
+        from agecharge_edu.charging.strategies import charge
+
+        entry = _CHARGING_STRATEGIES[s.strategy]
+        options = {}
+        report = progress if progress is not None else (lambda fraction: None)
+        if "progress" in entry.options:  # the closed loop reports each interval
+            done = [0]
+
+            def interval_done(count):
+                done[0] += count
+                report(min(1.0, done[0] / s.n_intervals))
+
+            options["progress"] = interval_done
+        report(0.0)
+        if entry.needs_surrogate:
+            options["surrogate"] = self.surrogate(s.surrogate)
+        if "gamma" in entry.options:  # the sweep's closed loop: its default observer
+            options["gamma"] = s.gamma
+        if "planner_options" in entry.options and s.loss_model != "exp":
+            options["planner_options"] = {"loss_model": s.loss_model}
+        try:
+            result = charge(s.strategy, self.plant, s.problem(self.plant), **options)
+        except InfeasibleProblemError as exc:
+            report(1.0)
+            return Snapshot.infeasible(s, f"infeasible: {exc}")
+        report(1.0)
+        return Snapshot(s, result.status, result)

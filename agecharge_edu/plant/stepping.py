@@ -1,0 +1,560 @@
+"""Implicit-Euler time stepping of the DFN plant: Newton's method and its warm start.
+
+One step of :class:`agecharge_edu.plant.dfn.DFN` (:func:`advance`) solves the Newton
+system of its equations, :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` ``= 0``
+(eqs. (2)-(6) of the paper *Closed-loop Optimal Ageing-Aware Charging of Li-ion
+Batteries Using a Surrogate Model*), for the unknowns at the end of the step, then
+updates the particles (eq. 1) and the capacity loss (eq. 7) from them
+(:func:`finish_step`). Under current control the cell current density
+``i_cell = -I / A`` is given; under voltage control (the CV phase) it is one more
+unknown and one more row fixes the terminal voltage. What the step keeps from its
+start state is a :class:`StepContext`.
+
+The solver (:func:`newton`) is a chord iteration: it reuses the LU factors of the
+last step's Jacobian, refreshing them (full Newton) when the contraction is slower
+than 0.3 per iteration, with a backtracking line search that keeps the unknowns
+in the physical range. A step that continues the previous step's input starts
+from an extrapolation of the last states: the quadratic through the last three
+when they all held that input, else the line through the last two. Its residual
+is the model's :class:`~agecharge_edu.plant.fused.FusedResidual` (``model.kernel``), the
+same numbers as :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` in fewer array
+operations, and so are the step's reactions (:func:`finish_step`). Factors and
+extrapolation rates travel with the state as its :class:`WarmStart`, so the same sequence of
+states gives bit-identical results, and results depend on them only to the Newton
+tolerance. A step that fails is retried as two half steps (four levels deep)
+before it raises :class:`~agecharge_edu.plant.trajectory.PlantError`.
+
+:class:`SteppedPlant` gives the plant its public ``step``, ``step_voltage`` and
+``simulate`` (``DFN.linearize`` is the plant's own, through
+:mod:`agecharge_edu.plant.sensitivity`, which sits above this module). The model is used through its public interface
+only: ``cell``, ``kernel``, ``newton_size``, ``newton_scale``, ``newton_tol``,
+``step_context``, ``jacobian``, ``terminal_voltage``, ``unknowns``,
+``update_particles``, ``capacity_loss_Ah``, ``soc_of``, ``outputs``,
+``initial_state`` and ``rest_outputs``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.linalg import LinAlgWarning, lu_factor
+from scipy.linalg.lapack import dgetrs
+
+from agecharge_edu.plant.trajectory import PlantError, PlantOutputs, PlantState, PlantTrajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from agecharge_edu.plant.dfn import DFN
+
+__all__ = [
+    "StepContext",
+    "SteppedPlant",
+    "WarmStart",
+    "advance",
+    "check_dt",
+    "factor",
+    "finish_step",
+    "limiting_quantity",
+    "newton",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class StepContext:
+    """What one implicit-Euler step keeps fixed from the state it starts at.
+
+    Built by the model (:meth:`agecharge_edu.plant.dfn.DFNEquations.step_context`); its
+    residual, its Jacobian and the step's tangent read it.
+
+    Attributes
+    ----------
+    dt : float
+        Step length [s].
+    capacity : ndarray
+        ``F eps dx / dt``, eq. (2)'s accumulation coefficient per cell [A m/mol].
+    ce_old : ndarray
+        Electrolyte concentration at the start of the step [mol/m^3].
+    sn_old, sp_old : ndarray
+        The start shells' share ``c @ p`` of each node's surface concentration.
+    qn, qp : float
+        The intercalation current's share ``q`` (:class:`agecharge_edu.plant.dfn.ParticleStep`).
+    surface_old : ndarray
+        ``sn_old`` and ``sp_old`` in one array (negative nodes first; those two
+        are views of it), for the fused residual (:mod:`agecharge_edu.plant.fused`).
+    surface_gain : ndarray
+        ``qn`` at each negative node and ``qp`` at each positive node.
+    """
+
+    dt: float
+    capacity: np.ndarray
+    ce_old: np.ndarray
+    sn_old: np.ndarray
+    sp_old: np.ndarray
+    qn: float
+    qp: float
+    surface_old: np.ndarray
+    surface_gain: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class WarmStart:
+    """Where the solver left off at a state: the next step's warm start (opaque).
+
+    Stored in :attr:`agecharge_edu.plant.trajectory.PlantState.warm_start` by :func:`advance`.
+
+    Attributes
+    ----------
+    factors : tuple
+        ``((dt, voltage_control), lu)``: the LU factors of the last Newton
+        Jacobian and the kind of step they belong to (``lu`` is None when the
+        last refresh found the Jacobian singular).
+    hold : tuple
+        What the step held fixed: ``("I", amperes)`` or ``("V", volts)``.
+    rates : tuple or None
+        ``(dz/dt, dI/dt)`` over the step, the predictor of a next step that holds
+        the same input (None after a change of input).
+    curvature : tuple or None
+        ``(d2z/dt2, d2I/dt2) / 2`` from this step's and the last step's rates
+        (second divided differences), when both held this input: with it the
+        predictor is the quadratic through the last three states.
+    dt : float
+        The step's length [s].
+    """
+
+    factors: tuple
+    hold: tuple
+    rates: tuple | None = None
+    curvature: tuple | None = None
+    dt: float = 0.0
+
+
+def factor(J):
+    """LU factors of a Jacobian, or None when it is singular (a Newton failure).
+
+    Parameters
+    ----------
+    J : ndarray
+        Square matrix.
+
+    Returns
+    -------
+    tuple or None
+        ``scipy.linalg.lu_factor``'s ``(lu, piv)``.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LinAlgWarning)
+        try:
+            return lu_factor(J, check_finite=False)
+        except LinAlgWarning:
+            return None
+
+
+def _error_left(err, err_prev):
+    """The error left after an update of size ``err``, from the observed contraction."""
+    rho = err / err_prev
+    return err if not 0.0 < rho < 0.5 else err * rho / (1.0 - rho)
+
+
+def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=None):
+    """Solve one implicit step for its Newton unknowns.
+
+    Parameters
+    ----------
+    model : DFN
+    z : ndarray
+        Initial guess (in voltage control with the cell current density appended).
+    ctx : StepContext
+        The step's :meth:`~agecharge_edu.plant.dfn.DFNEquations.step_context`.
+    i_cell : float or None
+        Cell current density [A/m^2] (``-I / A``); None in voltage control.
+    target_v : float or None
+        Terminal voltage to hold [V]; None in current control.
+    lu : tuple or None
+        LU factors to start the chord iteration with (None: factor at ``z``).
+    z_fallback : sequence of ndarray, optional
+        Guesses to try in turn when ``z`` is outside the physical range.
+
+    Returns
+    -------
+    tuple
+        ``(z, lu)``, the solution and the factors to hand the next step, or
+        ``(None, reason)``.
+    """
+    voltage_mode = target_v is not None
+    nz, tol = model.newton_size, model.newton_tol
+    scale = model.newton_scale if not voltage_mode else np.append(model.newton_scale, 1.0)
+
+    fused = model.kernel.residual  # = model.residual, in fewer array operations
+
+    def residual(zz):
+        if not voltage_mode:
+            return fused(zz, ctx, i_cell)
+        ic = zz[-1]
+        r = fused(zz, ctx, ic, np.empty(nz + 1))
+        r[-1] = model.terminal_voltage(zz, ic) - target_v
+        return r
+
+    def refactor(zz):
+        return factor(model.jacobian(zz, ctx))
+
+    # A chord iteration on the previous step's factors, refreshed (full Newton)
+    # whenever the contraction is slower than 0.3 per iteration.
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        r = residual(z)
+        for guess in () if z_fallback is None else z_fallback:
+            if np.isfinite(r).all():
+                break
+            z = guess
+            r = residual(z)
+        if not np.isfinite(r).all():
+            return None, "the initial guess is outside the physical range"
+        if lu is None:  # factored at the guess chosen (a physical one)
+            lu = refactor(z)
+            if lu is None:
+                return None, "the Newton Jacobian is singular"
+        err_prev, refreshed = np.inf, False
+        for iteration in range(40):
+            dz = dgetrs(lu[0], lu[1], -r)[0]  # = lu_solve, without its checks
+            lam = 1.0
+            err = float((np.abs(dz) / scale).max())
+            if err < 1e-6 and _error_left(err, err_prev) < tol:
+                # converged: a correction this small keeps z physical, so the
+                # residual at the new point (the line search's test) is not needed
+                # (lam = 1: the same err, and the same test, below)
+                z_new, r_new = z + dz, None
+            else:
+                while True:
+                    z_new = z + dz if lam == 1.0 else z + lam * dz
+                    r_new = residual(z_new)
+                    if np.isfinite(r_new).all() or lam < 1e-6:
+                        break
+                    lam *= 0.5
+                if lam < 1e-6:
+                    if refreshed:
+                        return None, "no Newton step stays in the physical range"
+                    lu = refactor(z)
+                    if lu is None:
+                        return None, "the Newton Jacobian is singular"
+                    err_prev, refreshed = np.inf, True
+                    continue
+            if lam != 1.0:
+                err = float((np.abs(lam * dz) / scale).max())
+            z, r = z_new, r_new
+            if _error_left(err, err_prev) < tol:  # converged
+                if iteration >= 3 and not refreshed:
+                    # slow chord convergence: hand the next step fresh factors
+                    lu = refactor(z)
+                return z, lu
+            refreshed = False
+            if err > 1e-3 or err > 0.3 * err_prev or lam < 1.0:
+                lu = refactor(z)
+                if lu is None:
+                    return None, "the Newton Jacobian is singular"
+                err, refreshed = np.inf, True
+            err_prev = err
+    return None, "Newton did not converge"
+
+
+def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: WarmStart):
+    """The state and outputs at the end of a converged step.
+
+    Updates the particles (eq. 1) and the capacity loss (eq. 7) from the step's
+    unknowns ``z`` and checks that every concentration stays in its physical range.
+
+    Parameters
+    ----------
+    model : DFN
+    state : PlantState
+        The state the step started at.
+    z : ndarray
+        The converged Newton unknowns (current control).
+    ctx : StepContext
+    current : float
+        The step's applied current [A].
+    warm : WarmStart
+        Stored in the new state.
+
+    Returns
+    -------
+    state : PlantState
+    outputs : PlantOutputs
+
+    Raises
+    ------
+    PlantError
+        A particle, surface or electrolyte concentration left its range.
+    """
+    kernel = model.kernel  # the reactions of model.reactions, both electrodes in one array
+    nn, c_max = kernel.n_negative, kernel.c_max
+    _, i2, i1, css = kernel.reactions(z, ctx)
+    c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
+    ce = z[: kernel.n_electrolyte]
+    # one test of every range (NaN fails each comparison); the failing quantity only
+    # on failure
+    inside = (
+        c_n.min() > 0
+        and c_p.min() > 0
+        and css.min() > 0
+        and ce.min() > 0
+        and c_n.max() < c_max[0]
+        and c_p.max() < c_max[-1]
+        and (css - c_max).max() < 0
+    )
+    if not inside:
+        neg, pos = model.cell.negative, model.cell.positive
+        css_n, css_p = css[:nn], css[nn:]
+        for label, ok in (
+            ("negative particle concentration", np.all((c_n > 0) & (c_n < neg.c_max_mol_m3))),
+            ("negative surface stoichiometry", np.all((css_n > 0) & (css_n < neg.c_max_mol_m3))),
+            ("positive particle concentration", np.all((c_p > 0) & (c_p < pos.c_max_mol_m3))),
+            ("positive surface stoichiometry", np.all((css_p > 0) & (css_p < pos.c_max_mol_m3))),
+            ("electrolyte concentration", np.all(ce > 0)),
+        ):
+            if not ok:
+                raise PlantError(
+                    f"the {label} left its physical range during a step of {current:+.4g} A",
+                    state.time_s,
+                    label,
+                )
+    q_loss = state.q_loss_Ah + model.capacity_loss_Ah(i2, ctx.dt)  # eq. (7)
+    new = PlantState(
+        state.time_s + ctx.dt,
+        float(current),
+        c_n,
+        c_p,
+        z[: model.newton_size].copy(),
+        q_loss,
+        model.soc_of(c_n),
+        warm,
+    )
+    return new, model.outputs(new, z, css[:nn], css[nn:])
+
+
+def limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
+    """Which physical limit a failed step from ``state`` ran into, for the error message.
+
+    Parameters
+    ----------
+    model : DFN
+    state : PlantState
+    ctx : StepContext
+
+    Returns
+    -------
+    quantity : str
+        A surface stoichiometry, the electrolyte concentration, or
+        ``"Newton iteration"`` when no limit is near.
+    why : str
+        The start of the message ("" for a plain Newton failure).
+    """
+    neg, pos = model.cell.negative, model.cell.positive
+    sn = ctx.sn_old / neg.c_max_mol_m3
+    sp = ctx.sp_old / pos.c_max_mol_m3
+    ce = model.unknowns(state.z).ce / model.cell.electrolyte.c0_mol_m3
+    for quantity, value, bad in (
+        ("negative surface stoichiometry", sn.max(), sn.max() > 0.999),
+        ("negative surface stoichiometry", sn.min(), sn.min() < 0.001),
+        ("positive surface stoichiometry", sp.max(), sp.max() > 0.999),
+        ("positive surface stoichiometry", sp.min(), sp.min() < 0.001),
+        ("electrolyte concentration", ce.min(), ce.min() < 0.01),
+    ):
+        if bad:
+            return quantity, f"the {quantity} reached {value:.4f} (of its range 0-1); "
+    return "Newton iteration", ""
+
+
+def advance(
+    model: DFN, state: PlantState, dt: float, current=None, voltage=None, depth: int = 0
+) -> tuple[PlantState, PlantOutputs]:
+    """One implicit-Euler step of ``dt`` seconds at a given current or voltage.
+
+    The arguments are not validated (:meth:`agecharge_edu.plant.dfn.DFN.step` and
+    :meth:`~agecharge_edu.plant.dfn.DFN.step_voltage` do that).
+
+    Parameters
+    ----------
+    model : DFN
+    state : PlantState
+    dt : float
+        Step length [s].
+    current : float, optional
+        Applied current [A], positive = charging (current control).
+    voltage : float, optional
+        Terminal voltage to hold [V] (voltage control; then ``current`` is None).
+    depth : int, optional
+        Halvings so far; a step that fails is retried as two half steps while
+        ``depth < 4``.
+
+    Returns
+    -------
+    state : PlantState
+        With its :class:`WarmStart`.
+    outputs : PlantOutputs
+
+    Raises
+    ------
+    PlantError
+        Newton fails even on the smallest sub-steps, or a concentration leaves its
+        physical range.
+    """
+    ctx = model.step_context(state, dt)
+    area = model.cell.electrode_area_m2
+    hold = ("I", current) if voltage is None else ("V", voltage)
+    warm = state.warm_start
+    z0, i0 = state.z, state.current_A
+    fallback = None
+    if warm is not None and warm.hold == hold and warm.rates is not None:
+        # Same input as the last step: extrapolate, through the last three states
+        # when they held it too (a predictor that usually leaves one chord
+        # iteration to do), else the last two. Where the extrapolation leaves the
+        # physical range (a surface concentration at saturation), the line, then
+        # the last state itself, are the guesses.
+        def guess(z, current):
+            return z if voltage is None else np.append(z, -current / area)
+
+        rate_z, rate_i = warm.rates
+        linear = (z0 + dt * rate_z, i0 + dt * rate_i)
+        fallback = (guess(z0, i0),)
+        if warm.curvature is not None:
+            ahead = dt + warm.dt
+            rate_z = rate_z + ahead * warm.curvature[0]
+            rate_i = rate_i + ahead * warm.curvature[1]
+            fallback = (guess(*linear), *fallback)
+        z0 = z0 + dt * rate_z
+        i0 = i0 + dt * rate_i
+    kind = (dt, voltage is not None)
+    lu = None
+    if warm is not None and warm.factors is not None and warm.factors[0] == kind:
+        lu = warm.factors[1]
+    if voltage is None:
+        z, info = newton(model, z0, ctx, -current / area, None, lu, fallback)
+    else:
+        z, info = newton(model, np.append(z0, -i0 / area), ctx, None, voltage, lu, fallback)
+    if z is None:
+        if depth < 4:  # retry as two half steps before giving up
+            half = 0.5 * dt
+            mid, _ = advance(model, state, half, current, voltage, depth + 1)
+            return advance(model, mid, half, current, voltage, depth + 1)
+        what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
+        quantity, why = limiting_quantity(model, state, ctx)
+        raise PlantError(f"{why}{info} (step of {what})", state.time_s, quantity)
+    if voltage is not None:
+        current = -float(z[-1]) * area
+    # rates across a change of input are jumps, not trends: keep them only when
+    # this step continued the previous one's input
+    rates = curvature = None
+    if warm is not None and warm.hold == hold:
+        rates = ((z[: model.newton_size] - state.z) / dt, (current - state.current_A) / dt)
+        if warm.rates is not None:  # second divided differences of the last three states
+            span = dt + warm.dt
+            curvature = ((rates[0] - warm.rates[0]) / span, (rates[1] - warm.rates[1]) / span)
+    warm_next = WarmStart((kind, info), hold, rates, curvature, dt)
+    return finish_step(model, state, z, ctx, current, warm_next)
+
+
+def check_dt(dt) -> float:
+    """``dt`` as a float, or a ValueError naming it: a finite number of seconds > 0."""
+    if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+    return float(dt)
+
+
+class SteppedPlant:
+    """The plant's public time stepping: a base of :class:`agecharge_edu.plant.dfn.DFN`.
+
+    ``step``, ``step_voltage`` and ``simulate`` check their arguments and call
+    :func:`advance`.
+    The subclass supplies the equations and states (the model interface listed
+    in this module's docstring, plus ``initial_state`` and ``rest_outputs``).
+    """
+
+    def step(self, state: PlantState, current: float, dt: float = 1.0):
+        """Advance ``dt`` seconds at constant ``current`` (implicit Euler).
+
+        Parameters
+        ----------
+        state : PlantState
+        current : float
+            Applied current [A], positive = charging.
+        dt : float, optional
+            Step length [s], default 1.
+
+        Returns
+        -------
+        state : PlantState
+            The state at ``state.time_s + dt``.
+        outputs : PlantOutputs
+            Voltage and virtual outputs at the new time.
+
+        Raises
+        ------
+        ValueError
+            ``current`` not finite, or ``dt <= 0``.
+        PlantError
+            A stoichiometry would leave (0, 1), the electrolyte would be depleted,
+            or Newton fails even on sub-steps.
+        """
+        if not (isinstance(current, (int, float, np.floating)) and math.isfinite(current)):
+            raise ValueError(f"current must be a finite number of amperes, got {current!r}")
+        return advance(self, state, check_dt(dt), current=float(current))
+
+    def step_voltage(self, state: PlantState, voltage: float, dt: float = 1.0):
+        """Advance ``dt`` seconds holding the terminal voltage at ``voltage``.
+
+        The current is an unknown of the same Newton system as everything else, so
+        the voltage is met exactly (to the Newton tolerance) at the end of the step.
+
+        Parameters
+        ----------
+        state : PlantState
+        voltage : float
+            Terminal voltage to hold [V].
+        dt : float, optional
+            Step length [s], default 1.
+
+        Returns
+        -------
+        state, outputs
+            As :meth:`step`; ``outputs.current_A`` is the current that was needed.
+        """
+        if not (isinstance(voltage, (int, float, np.floating)) and 0 < voltage < 10):
+            raise ValueError(f"voltage must be a number of volts in (0, 10), got {voltage!r}")
+        return advance(self, state, check_dt(dt), voltage=float(voltage))
+
+    def simulate(
+        self, current, dt: float = 1.0, soc0: float = 0.2, state: PlantState | None = None
+    ):
+        """Run a current profile with zero-order hold.
+
+        Parameters
+        ----------
+        current : array_like
+            One current per step [A], positive = charging.
+        dt : float, optional
+            Step length [s].
+        soc0 : float, optional
+            Initial SOC of the rest state (ignored when ``state`` is given).
+        state : PlantState, optional
+            Start from this state instead of rest at ``soc0``.
+
+        Returns
+        -------
+        PlantTrajectory
+        """
+        current = np.asarray(current, dtype=float)
+        if current.ndim != 1 or current.size == 0:
+            raise ValueError(f"current must be a non-empty 1-D array, got shape {current.shape}")
+        bad = np.flatnonzero(~np.isfinite(current))
+        if bad.size:
+            raise ValueError(f"current must be finite; entry {bad[0]} is {current[bad[0]]!r}")
+        dt = check_dt(dt)
+        if state is None:
+            state = self.initial_state(soc0)
+        outputs = [self.rest_outputs(state)]
+        for value in current:
+            state, out = advance(self, state, dt, current=float(value))
+            outputs.append(out)
+        return PlantTrajectory.from_outputs(outputs, state)

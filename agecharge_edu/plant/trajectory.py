@@ -1,0 +1,180 @@
+"""What the plant hands out: its state, its outputs, a trajectory, and its error.
+
+These types are shared by the DFN (:mod:`agecharge_edu.plant.dfn`), the protocols, the
+surrogate's identification, the observer, the MPC's predictions and the charging
+strategies. Units are SI; the applied current is positive when charging.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agecharge_edu.storage import atomic_write
+
+__all__ = [
+    "OUTPUT_NAMES",
+    "PlantError",
+    "PlantOutputs",
+    "PlantState",
+    "PlantTrajectory",
+]
+
+#: The surrogate's output vector. The order follows the paper: §3.1 makes ``eta2`` the
+#: second row of ``C``, ``D`` and ``h``, and the all-zero first column of ``N_A`` in eq. (24)
+#: says output 1 feeds no other output, a read-out of the states, as the voltage is.
+OUTPUT_NAMES = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
+
+
+class PlantError(RuntimeError):
+    """The plant cannot take the requested step.
+
+    Attributes
+    ----------
+    time_s : float
+        Time at the start of the failed step [s].
+    quantity : str
+        The quantity that went wrong (e.g. ``"negative surface stoichiometry"``).
+    """
+
+    def __init__(self, message: str, time_s: float, quantity: str):
+        super().__init__(f"t = {time_s:.1f} s: {message}")
+        self.time_s = time_s
+        self.quantity = quantity
+
+
+@dataclass(frozen=True, eq=False)
+class PlantState:
+    """Everything the plant needs to take the next step.
+
+    Attributes
+    ----------
+    time_s : float
+        Time [s].
+    current_A : float
+        Current of the step that ended here [A] (0 at an initial rest state).
+    c_s_n, c_s_p : ndarray
+        Particle concentrations, one row per electrode cell, one column per
+        radial shell from the centre outwards [mol/m^3].
+    z : ndarray
+        Newton unknowns of the last step: electrolyte concentration, electrolyte
+        potential, solid potentials, interfacial current densities.
+    q_loss_Ah : float
+        Cumulative capacity lost to the side reaction [A h], eq. (7).
+    soc : float
+        State of charge from the negative electrode's lithium content.
+    warm_start : object or None
+        Where the solver left off (an :class:`agecharge_edu.plant.stepping.WarmStart`:
+        the last Newton Jacobian's LU factors and a predictor for the next step),
+        None at a state the plant did not step to. Opaque: results depend on it
+        only to the Newton tolerance, and it travels with the state so that the
+        same sequence of states gives bit-identical results.
+    """
+
+    time_s: float
+    current_A: float
+    c_s_n: np.ndarray
+    c_s_p: np.ndarray
+    z: np.ndarray
+    q_loss_Ah: float
+    soc: float
+    warm_start: object | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """Measured and virtual outputs after one step (SI units).
+
+    ``eta2``, ``sn_surf`` and ``j2`` are taken at the negative electrode /
+    separator boundary ``x = delta_n``, ``sp_surf`` at ``x = L - delta_p`` (linear
+    extrapolation of the two nearest cell values); ``ce0`` and ``ceL`` are the
+    electrolyte concentrations next to the current collectors divided by the
+    average electrolyte concentration.
+    """
+
+    time_s: float
+    current_A: float
+    voltage: float
+    eta2: float
+    sn_surf: float
+    sp_surf: float
+    ce0: float
+    ceL: float
+    j2: float
+    soc: float
+    q_loss_Ah: float
+
+    @property
+    def vector(self) -> np.ndarray:
+        """The six outputs ``[voltage, eta2, sn_surf, sp_surf, ce0, ceL]``."""
+        return np.array([getattr(self, name) for name in OUTPUT_NAMES])
+
+
+@dataclass(frozen=True, eq=False)
+class PlantTrajectory:
+    """A simulated charge: arrays of length N+1 starting at the initial state.
+
+    ``current[k]`` is the current applied over ``(time[k-1], time[k]]`` (zero-order
+    hold), so the outputs at ``time[k]`` are those produced by ``current[k]``;
+    ``current[0]`` is the current of the initial state (0 at rest).
+
+    Attributes
+    ----------
+    time, current, voltage, soc, eta2, sn_surf, sp_surf, ce0, ceL, j2, q_loss : ndarray
+        Time [s], current [A, + charging], terminal voltage [V], SOC [-],
+        side-reaction overpotential at ``delta_n`` [V], surface stoichiometries [-],
+        normalised electrolyte concentrations [-], side-reaction flux at
+        ``delta_n`` [mol/(m^2 s)] and cumulative capacity loss [A h].
+    final_state : PlantState or None
+        The state at ``time[-1]``, to continue from (None for a trajectory read back
+        from a file or a cache, which keeps the series only).
+    """
+
+    time: np.ndarray
+    current: np.ndarray
+    voltage: np.ndarray
+    soc: np.ndarray
+    eta2: np.ndarray
+    sn_surf: np.ndarray
+    sp_surf: np.ndarray
+    ce0: np.ndarray
+    ceL: np.ndarray
+    j2: np.ndarray
+    q_loss: np.ndarray
+    final_state: PlantState | None = field(default=None, repr=False)
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """(N+1) x 6 array ``[voltage, eta2, sn_surf, sp_surf, ce0, ceL]``."""
+        return np.column_stack([getattr(self, name) for name in OUTPUT_NAMES])
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    @classmethod
+    def from_outputs(cls, outputs: list[PlantOutputs], final_state: PlantState):
+        """Stack a list of :class:`PlantOutputs` into a trajectory."""
+        names = ("time_s", "current_A", *OUTPUT_NAMES, "j2", "soc", "q_loss_Ah")
+        cols = {name: np.array([getattr(o, name) for o in outputs]) for name in names}
+        return cls(
+            time=cols.pop("time_s"),
+            current=cols.pop("current_A"),
+            q_loss=cols.pop("q_loss_Ah"),
+            final_state=final_state,
+            **cols,
+        )
+
+    def to_csv(self, path) -> None:
+        """Write the trajectory as CSV (atomically: :func:`agecharge_edu.storage.atomic_write`)."""
+        names = ("time", "current", "soc", *OUTPUT_NAMES, "j2", "q_loss")
+        header = ",".join(
+            ["time_s", "current_A", "soc", "voltage_V", "eta2_V", "sn_surf", "sp_surf"]
+            + ["ce0", "ceL", "j2_mol_m2_s", "q_loss_Ah"]
+        )
+        data = np.column_stack([getattr(self, n) for n in names])
+
+        def write(tmp):
+            np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.10g")
+
+        atomic_write(path, write)

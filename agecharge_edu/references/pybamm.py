@@ -1,0 +1,236 @@
+"""PyBaMM's DFN as an independent reference for the plant (optional dependency).
+
+The reference is PyBaMM's full DFN with ``{"SEI": "reaction limited
+(asymmetric)"}`` on the ``Chen2020`` parameter set, with the side reaction of
+this toolkit's side reaction (:func:`agecharge_edu.plant.cells.chen2020`) mapped onto PyBaMM's
+SEI parameters:
+
+===============================  ===============================================
+paper                            PyBaMM
+===============================  ===============================================
+``2 alpha_c2``                   "SEI growth transfer coefficient"
+``i02``                          "SEI reaction exchange current density [A.m-2]"
+``U2``                           "SEI open-circuit potential [V]"
+``R_f``                          "SEI resistivity [Ohm.m]" x "Initial SEI thickness [m]"
+===============================  ===============================================
+
+Outputs are extracted exactly as :class:`agecharge_edu.plant.dfn.DFN` defines them, so
+the two can be compared channel by channel. PyBaMM's sign convention (positive =
+discharge) is converted here and only here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agecharge_edu.constants import F, R
+from agecharge_edu.plant.cells import Cell, chen2020
+from agecharge_edu.plant.mesh import PYBAMM_MESH, Mesh
+from agecharge_edu.plant.trajectory import PlantTrajectory
+
+__all__ = ["PARTICLE_METHODS", "pybamm_available", "build_pybamm_simulation", "run_pybamm"]
+
+_SEI_OPTIONS = {"SEI": "reaction limited (asymmetric)"}
+_CURRENT = "Current function [A]"
+
+
+def pybamm_available() -> bool:
+    """Whether PyBaMM can be imported."""
+    try:
+        import pybamm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _import_pybamm():
+    try:
+        import pybamm
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "the PyBaMM reference needs pybamm: pip install 'agecharge-edu[test]'"
+        ) from exc
+    return pybamm
+
+
+def _check_cell(cell: Cell) -> None:
+    ref = chen2020(cell.side_reaction)
+    if (cell.negative, cell.separator, cell.positive, cell.electrolyte) != (
+        ref.negative,
+        ref.separator,
+        ref.positive,
+        ref.electrolyte,
+    ) or cell.electrode_area_m2 != ref.electrode_area_m2:
+        raise ValueError(
+            "cell: the PyBaMM reference maps only the Chen2020 cell (any side reaction)"
+        )
+
+
+#: The particle discretisations the reference offers (``particles=``).
+PARTICLE_METHODS = ("finite-volume", "polynomial")
+
+
+def build_pybamm_simulation(
+    cell: Cell | None = None,
+    mesh: Mesh = PYBAMM_MESH,
+    soc0: float = 0.2,
+    particles: str = "finite-volume",
+):
+    """Build (do not run) a ``pybamm.Simulation`` of the reference DFN, the current an
+    input; :func:`run_pybamm` runs a profile on it.
+
+    Parameters
+    ----------
+    cell : Cell, optional
+        Must be :func:`agecharge_edu.plant.cells.chen2020` (its side reaction may vary).
+    mesh : Mesh, optional
+        Points per region and per particle (:data:`agecharge_edu.plant.mesh.PYBAMM_MESH`, 20
+        everywhere, by default). Every domain is discretised as the plant is: uniform
+        finite volumes, in the particles too (recent PyBaMM defaults to a polynomial
+        Galerkin method there, which would compare two discretisations, not two codes).
+    particles : {"finite-volume", "polynomial"}
+        The particles' discretisation: ``"finite-volume"`` (the plant's, the default) or
+        ``"polynomial"``, PyBaMM's symmetric polynomial Galerkin method (PyBaMM's own
+        default since 26.12, closer to the converged solution at equal points).
+    soc0 : float, optional
+        Initial SOC, set with ``set_initial_state`` before the voltage cut-offs are
+        widened to 2.0-5.0 V so that they never stop a profile.
+
+    Returns
+    -------
+    pybamm.Simulation
+        With ``"Current function [A]"`` an input parameter (PyBaMM sign: + discharge).
+    """
+    if particles not in PARTICLE_METHODS:
+        raise ValueError(f"particles must be one of {PARTICLE_METHODS}, got {particles!r}")
+    pybamm = _import_pybamm()
+    if particles == "polynomial" and not hasattr(pybamm, "SymmetricPolynomialGalerkin"):
+        raise ImportError(
+            f"particles='polynomial' needs PyBaMM >= 26.12 (installed: {pybamm.__version__})"
+        )
+    cell = cell if cell is not None else chen2020()
+    _check_cell(cell)
+    side = cell.side_reaction
+    pv = pybamm.ParameterValues("Chen2020")
+    thickness = pv["Initial SEI thickness [m]"]
+    pv.update(
+        {
+            "SEI growth transfer coefficient": 2.0 * side.alpha_c2,
+            "SEI reaction exchange current density [A.m-2]": side.i02_A_m2,
+            "SEI open-circuit potential [V]": side.U2_V,
+            "SEI resistivity [Ohm.m]": side.R_f_Ohm_m2 / thickness,
+        }
+    )
+    pv.set_initial_state(float(soc0))
+    pv.update({"Upper voltage cut-off [V]": 5.0, "Lower voltage cut-off [V]": 2.0})
+    pv.update({_CURRENT: "[input]"})
+    model = pybamm.lithium_ion.DFN(_SEI_OPTIONS)
+    var_pts = {
+        "x_n": mesh.negative,
+        "x_s": mesh.separator,
+        "x_p": mesh.positive,
+        "r_n": mesh.particle_negative,
+        "r_p": mesh.particle_positive,
+    }
+    submesh_types = dict(model.default_submesh_types)
+    spatial_methods = dict(model.default_spatial_methods)
+    if particles == "finite-volume":  # as the plant's shells
+        submesh, method = pybamm.Uniform1DSubMesh, pybamm.FiniteVolume
+    else:
+        submesh = pybamm.SymmetricPolynomialGalerkin1DSubMesh
+        method = pybamm.SymmetricPolynomialGalerkin
+    for domain in ("negative particle", "positive particle"):
+        submesh_types[domain], spatial_methods[domain] = submesh, method()
+    return pybamm.Simulation(
+        model,
+        parameter_values=pv,
+        var_pts=var_pts,
+        submesh_types=submesh_types,
+        spatial_methods=spatial_methods,
+        solver=pybamm.IDAKLUSolver(),
+    )
+
+
+def run_pybamm(
+    current,
+    dt: float = 1.0,
+    soc0: float = 0.2,
+    cell: Cell | None = None,
+    mesh: Mesh = PYBAMM_MESH,
+    particles: str = "finite-volume",
+) -> PlantTrajectory:
+    """Run a zero-order-hold current profile (A, + charging) on PyBaMM's DFN
+    (built by :func:`build_pybamm_simulation`), like :meth:`agecharge_edu.plant.dfn.DFN.simulate`.
+
+    The profile is split into constant segments, each solved by IDAKLU and
+    sampled every ``dt``.
+
+    Parameters
+    ----------
+    current : array_like
+        One current per step [A], positive = charging.
+    dt : float
+        Step [s].
+    soc0 : float
+        Initial SOC.
+    cell : Cell, optional
+        Must be :func:`agecharge_edu.plant.cells.chen2020` (its side reaction may vary).
+    mesh : Mesh
+        PyBaMM's points per region and per particle.
+    particles : {"finite-volume", "polynomial"}
+        The particles' discretisation (:func:`build_pybamm_simulation`).
+
+    Returns
+    -------
+    PlantTrajectory
+        With the fields of the plant's trajectory (``final_state`` is None).
+    """
+    current = np.asarray(current, dtype=float)
+    cell = cell if cell is not None else chen2020()
+    sim = build_pybamm_simulation(cell, mesh, soc0, particles)
+    breaks = np.flatnonzero(np.diff(current)) + 1
+    starts = np.r_[0, breaks]
+    stops = np.r_[breaks, current.size]
+    for a, b in zip(starts, stops, strict=True):
+        n = int(b - a)
+        sim.step(
+            dt=n * dt,
+            t_interp=np.linspace(0.0, n * dt, n + 1),
+            inputs={_CURRENT: -float(current[a])},
+        )
+    sol = sim.solution
+    # each segment after the first repeats its start point: keep the first copy
+    keep = np.r_[0, np.flatnonzero(np.diff(sol["Time [s]"].entries) > 1e-6 * dt) + 1]
+
+    def var(name):
+        return np.asarray(sol[name].entries)[..., keep]
+
+    w = cell.window
+    sn = var("Negative particle surface stoichiometry")
+    sp = var("Positive particle surface stoichiometry")
+    ce = var("Electrolyte concentration [mol.m-3]")
+    dphi = var("Negative electrode surface potential difference [V]")
+    j_tot = var("Negative electrode interfacial current density [A.m-2]") + var(
+        "Negative electrode SEI interfacial current density [A.m-2]"
+    )
+    eta2 = dphi - cell.side_reaction.U2_V - cell.side_reaction.R_f_Ohm_m2 * j_tot
+    eta2_b = 1.5 * eta2[-1] - 0.5 * eta2[-2]
+    beta2 = 2.0 * cell.side_reaction.alpha_c2 * F / (R * cell.temperature_K)
+    x_avg = var("Average negative particle stoichiometry")
+    q = var("Loss of capacity to negative SEI [A.h]")
+    cur = -var("Current [A]")
+    cur[0] = 0.0
+    return PlantTrajectory(
+        time=var("Time [s]"),
+        current=cur,
+        voltage=var("Voltage [V]"),
+        soc=(x_avg - w.x0) / (w.x100 - w.x0),
+        eta2=eta2_b,
+        sn_surf=1.5 * sn[mesh.negative - 1] - 0.5 * sn[mesh.negative - 2],
+        sp_surf=1.5 * sp[0] - 0.5 * sp[1],
+        ce0=ce[0] / cell.electrolyte.c0_mol_m3,
+        ceL=ce[-1] / cell.electrolyte.c0_mol_m3,
+        j2=-cell.side_reaction.i02_A_m2 / F * np.exp(-beta2 * eta2_b),
+        q_loss=q - q[0],
+        final_state=None,
+    )

@@ -1,0 +1,164 @@
+"""Where a surrogate strategy's loss above the DFN's optimum comes from (lecture 06).
+
+A plan made on a surrogate loses more on the DFN than the DFN's own optimum for two
+reasons: the **loss model** (the paper's eq. (13) prices the side reaction at the
+separator, where it peaks, over the whole electrode) and the **dynamics** (the
+surrogate's ``eta2`` and voltage are not the DFN's). Two experiments separate them,
+each judged on the DFN's own trajectory:
+
+1. the loss model alone: optimise the loss model on the DFN's *own* dynamics
+   (:func:`agecharge_edu.charging.offline_dfn.offline_dfn` with ``loss=``). Its excess over the
+   DFN's optimum is what the loss model costs with perfect dynamics;
+2. the rest of the surrogate plan's excess is what the dynamics cost.
+
+A third number says how far the surrogate *ranks* charges otherwise than the DFN: its own
+price of the DFN's optimum above its price of its own plan (:attr:`GapSplit.misranking`).
+The plan is the surrogate's optimum, so it prices the DFN's optimum higher (or equal);
+an exact surrogate would price the two alike, and the more it prefers its own plan,
+which the DFN prices higher, the more it is misled by its model, not by the optimiser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.surrogate.model import Surrogate
+
+__all__ = ["GapSplit", "gap_split", "gap_table"]
+
+
+@dataclass(frozen=True, eq=False)
+class GapSplit:
+    """The parts of a surrogate plan's excess loss, at one charge.
+
+    Attributes
+    ----------
+    surrogate : str
+        The surrogate's kind.
+    loss : str
+        The loss model the plan and experiment 1 minimise.
+    optimum, loss_model_optimum, plan : ChargeResult
+        On the DFN: its own optimum, the loss model's optimum on the DFN's dynamics, and
+        the surrogate's plan (open loop).
+    price_of_optimum_Ah, price_of_plan_Ah : float
+        The surrogate's own prediction of the loss (with ``loss``) of the DFN's optimum
+        and of its plan.
+    """
+
+    surrogate: str
+    loss: str
+    optimum: ChargeResult
+    loss_model_optimum: ChargeResult
+    plan: ChargeResult
+    price_of_optimum_Ah: float
+    price_of_plan_Ah: float
+
+    @property
+    def total(self) -> float:
+        """The plan's loss above the DFN's optimum, relative."""
+        return self.plan.q_loss_Ah / self.optimum.q_loss_Ah - 1.0
+
+    @property
+    def loss_model_share(self) -> float:
+        """What the loss model costs with the DFN's own dynamics, relative to the optimum."""
+        return self.loss_model_optimum.q_loss_Ah / self.optimum.q_loss_Ah - 1.0
+
+    @property
+    def dynamics_share(self) -> float:
+        """The rest: what the surrogate's dynamics cost, relative to the optimum."""
+        return self.total - self.loss_model_share
+
+    @property
+    def misranking(self) -> float:
+        """How much more the surrogate prices the DFN's optimum than its own plan, relative
+        (the DFN says the opposite, by :attr:`total`)."""
+        return self.price_of_optimum_Ah / self.price_of_plan_Ah - 1.0
+
+    @property
+    def delivered(self) -> bool:
+        """Whether all three charges delivered their target SOC: a split of undelivered
+        charge is no split."""
+        return all(r.status == "ok" for r in (self.optimum, self.loss_model_optimum, self.plan))
+
+
+def gap_split(
+    plant: DFN,
+    surrogate: Surrogate,
+    problem: ChargingProblem,
+    loss: str = "paper",
+    optimum: ChargeResult | None = None,
+    loss_model_optimum: ChargeResult | None = None,
+) -> GapSplit:
+    """Split a surrogate's offline plan's excess over the DFN's optimum (module docstring).
+
+    Parameters
+    ----------
+    plant : DFN
+    surrogate : Surrogate
+    problem : ChargingProblem
+    loss : str
+        The loss model (:data:`agecharge_edu.surrogate.model.LOSSES`) the plan minimises and
+        experiment 1 optimises on the DFN.
+    optimum : ChargeResult, optional
+        The DFN's own optimum of ``problem``, if already computed (``offline-dfn``).
+    loss_model_optimum : ChargeResult, optional
+        Experiment 1's optimum, if already computed for the same loss model (the paper's
+        eq. 13 has the cell's constants, the same for both surrogates).
+
+    Returns
+    -------
+    GapSplit
+    """
+    from agecharge_edu.charging.offline_dfn import offline_dfn
+    from agecharge_edu.charging.strategies import charge
+
+    if not isinstance(surrogate, Surrogate):
+        raise ValueError(f"surrogate must be a Surrogate, got {type(surrogate).__name__}")
+    model = surrogate.loss_model(loss)  # checks loss
+    optimum = charge("offline-dfn", plant, problem) if optimum is None else optimum
+    priced = loss_model_optimum
+    if priced is None:
+        priced = offline_dfn(plant, problem, loss=model, strategy="offline-dfn (loss model)")
+    plan = charge(
+        "offline-surrogate", plant, problem, surrogate=surrogate, planner_options={"loss": loss}
+    )
+
+    def price(result):
+        current = result.trajectory.current[1:]
+        return float(surrogate.simulate(current, soc0=problem.soc0, loss=loss).q_loss[-1])
+
+    return GapSplit(surrogate.kind, loss, optimum, priced, plan, price(optimum), price(plan))
+
+
+def gap_table(splits) -> pd.DataFrame:
+    """One row per :class:`GapSplit`: the parts in per cent and the ranking check.
+
+    Columns ``surrogate``, ``loss``, ``t_final_min``, ``i_max_A``, ``total [%]``,
+    ``loss model [%]``, ``dynamics [%]``, ``misranking [%]`` and ``delivered``.
+    """
+    rows = []
+    for s in splits:
+        rows.append(
+            {
+                "surrogate": s.surrogate,
+                "loss": s.loss,
+                "t_final_min": s.optimum.problem.t_final_s / 60.0,
+                "i_max_A": s.optimum.problem.i_max_A,
+                "total [%]": 100.0 * s.total,
+                "loss model [%]": 100.0 * s.loss_model_share,
+                "dynamics [%]": 100.0 * s.dynamics_share,
+                "misranking [%]": 100.0 * s.misranking,
+                "delivered": s.delivered,
+            }
+        )
+    table = pd.DataFrame(rows)
+    for col in ("total [%]", "loss model [%]", "dynamics [%]", "misranking [%]"):
+        if not np.all(np.isfinite(table[col])):  # pragma: no cover - a programming error
+            raise RuntimeError(f"gap_table: {col} is not finite")
+    return table

@@ -1,0 +1,189 @@
+"""``agecharge-edu reproduce``: every figure of the paper (3-8) and the results CSV.
+
+* Fig. 3: both surrogates (the SOC-scheduled one and the paper's ARX) against the DFN on
+  the validation profile.
+* Fig. 4: the Pareto fronts, DFN capacity loss against charge time (the sweep), and
+  each strategy's loss relative to the offline DFN's.
+* Figs. 5-6: SOC and voltage estimates in closed loop, 67 min.
+* Figs. 7-8: current profiles at 67 min, without and with the 1C cap.
+
+The charges go through the sweep runner (:mod:`agecharge_edu.studies.sweep`): parallel,
+cached, resumable. ``quick`` sweeps three charge times (67, 100, 140 min) and the
+``i_min = 0`` scenario only: the 67-min charges of Figs. 5-7 are then part of the
+sweep, and Fig. 8 (the capped scenario) is left to the full run.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+from agecharge_edu.studies.sweep import (
+    GAMMAS,
+    SCENARIOS,
+    STRATEGIES,
+    T_FINALS_MIN,
+    Case,
+    cases,
+    run_cases,
+    view,
+)
+
+__all__ = ["QUICK_T_FINALS_MIN", "figure_cases", "reproduce"]
+
+#: Charge times of ``--quick`` [min].
+QUICK_T_FINALS_MIN = (67, 100, 140)
+
+FREE, CAPPED = tuple(SCENARIOS)
+#: The key of :func:`figure_cases` for the paper's own closed loops (Figs. 5-6 as published).
+PAPER = "paper's filter"
+
+
+def _has_series(row) -> bool:
+    """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such)."""
+    return not str(row["status"]).startswith("infeasible")
+
+
+def figure_cases(n_intervals: int = 100) -> dict:
+    """The 67-min charges of Figs. 5-8, per scenario: CC-CV, MSCC, offline surrogate, then
+    the closed loops at gamma 0.995, 0.999, 1."""
+    out = {}
+    for scenario in SCENARIOS:
+        out[scenario] = [
+            Case("cccv", scenario, 67.0, None, n_intervals),
+            Case("mscc", scenario, 67.0, None, n_intervals),
+            Case("offline-surrogate", scenario, 67.0, None, n_intervals),
+        ] + [Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)]
+    out[PAPER] = [  # Figs. 5-6 as the paper draws them: its own filter and planner
+        Case("closed-loop", FREE, 67.0, g, n_intervals, observer="paper")
+        for g in (0.995, 0.999, 1.0)
+    ] + [Case("offline-surrogate", FREE, 67.0, None, n_intervals, surrogate="paper")]
+    return out
+
+
+def reproduce(
+    out_dir="figures",
+    quick: bool = False,
+    jobs: int | None = None,
+    scheduler=None,
+    cache_dir=None,
+    progress: bool = True,
+    log=print,
+):
+    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv`` and
+    ``charges-67min.csv`` (the charges of Figs. 5-8).
+
+    Parameters
+    ----------
+    out_dir : str
+        Folder for ``fig3-validation.png`` ... ``fig8-current-profiles-1C.png`` and
+        ``pareto.csv``.
+    quick : bool
+        Three charge times and ``i_min = 0`` only (Figs. 3-7; Fig. 8 is the capped
+        scenario's).
+    jobs, scheduler, cache_dir, progress
+        As :func:`agecharge_edu.studies.sweep.run_cases`.
+    log : callable
+        Where progress messages go.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The sweep's table (also in ``pareto.csv``).
+    """
+    import pandas as pd
+
+    from agecharge_edu import plotting
+    from agecharge_edu.plant.dfn import DFN
+    from agecharge_edu.storage import atomic_write
+    from agecharge_edu.surrogate.identification import identify
+    from agecharge_edu.surrogate.model import validation_profile
+    from agecharge_edu.surrogate.validation import validate
+
+    start = time.perf_counter()
+    os.makedirs(out_dir, exist_ok=True)
+    t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
+    scenarios = (FREE,) if quick else tuple(SCENARIOS)
+    sweep = cases(t_finals, scenarios, STRATEGIES, GAMMAS)
+    # the paper's own closed loop (its filter and planner) beside the fair one: lecture 06
+    sweep += cases(t_finals, (FREE,), ("closed-loop",), GAMMAS, observers=("paper",))
+    figs = {k: v for k, v in figure_cases().items() if k in scenarios or k == PAPER}
+    extra = [c for group in figs.values() for c in group if c not in sweep]
+    plant = DFN()
+    log(
+        f"{len(sweep)} sweep cases + {len(extra)} figure cases on {jobs or os.cpu_count()} "
+        "workers (the surrogates are identified first, and cached)"
+    )
+    rows = run_cases(
+        sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir, progress=progress
+    )
+    # both surrogates, from the cache the sweep filled (the paper's from its own runs)
+    surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", "paper")}
+    table = pd.DataFrame(rows[: len(sweep)])
+    atomic_write(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
+
+    def save(fig, name):
+        log(f"wrote {plotting.save(fig, os.path.join(out_dir, name))}")
+
+    dfn = plant.simulate(validation_profile(plant), soc0=0.2)
+    fig3 = {
+        "SOC-scheduled": validate(surrogates["scheduled"], plant, dfn=dfn),
+        "paper's ARX": validate(surrogates["paper"], plant, dfn=dfn),
+    }
+    axes = plotting.plot_validation(fig3)
+    axes[0].figure.suptitle("Fig. 3: both surrogates on the validation profile", fontsize=11)
+    save(axes[0].figure, "fig3-validation.png")
+    paper = table["observer"].eq("paper").to_numpy()
+    axes = plotting.plot_pareto(table[~paper], relative=True)
+    axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
+    save(axes[0].figure, "fig4-pareto.png")
+    # the paper's own closed loop beside the fair one and the benchmark (lecture 06)
+    own = table["strategy"].isin(["closed-loop", "offline-dfn"]).to_numpy()
+    axes = plotting.plot_pareto(table[own & (table["scenario"] == FREE).to_numpy()])
+    axes[0].figure.suptitle(
+        "Fig. 4 with the paper's filter: hollow = target SOC missed", fontsize=11
+    )
+    save(axes[0].figure, "fig4-paper-filter.png")
+    figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
+    shown = dict.fromkeys(c for group in figs.values() for c in group)
+    table67 = pd.DataFrame([figure_rows[c] for c in shown])
+    atomic_write(
+        os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False)
+    )
+
+    def views(group):  # infeasible requests (e.g. MSCC under the cap) have no series
+        for c in group:
+            if figure_rows[c]["status"] != "ok":
+                log(
+                    f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}"
+                )
+        return [view(c, cache_dir) for c in group if _has_series(figure_rows[c])]
+
+    free = views(figs[FREE])
+    estimates = [v for v in free if v.strategy == "closed-loop"] + [
+        v for v in free if v.strategy == "offline-surrogate"
+    ]
+    own = views(figs[PAPER])
+    own = [v for v in own if v.strategy == "closed-loop"] + [
+        v for v in own if v.strategy == "offline-surrogate"
+    ]
+    for quantity, name in (
+        ("soc", "fig5-closed-loop-soc"),
+        ("voltage", "fig6-closed-loop-voltage"),
+    ):
+        axes = plotting.plot_estimates(estimates, quantity)
+        save(axes[0].figure, name + ".png")
+        axes = plotting.plot_estimates(own, quantity)  # the paper's filter, as published
+        axes[0].figure.suptitle("with the paper's filter", fontsize=10)
+        save(axes[0].figure, name + "-paper-filter.png")
+    one_c = plant.cell.nominal_capacity_Ah
+    ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
+    save(ax.figure, "fig7-current-profiles.png")
+    if CAPPED in figs:
+        capped = views(figs[CAPPED])
+        ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
+        save(ax.figure, "fig8-current-profiles-1C.png")
+    else:
+        log("Fig. 8 (the 1C cap) needs the capped scenario: run without --quick")
+    log(f"reproduce: {time.perf_counter() - start:.0f} s")
+    return table

@@ -1,0 +1,46 @@
+"""The Pareto sweep of §4.2 (Fig. 4): every strategy at every charge time, on the DFN.
+
+* :mod:`~agecharge_edu.studies.sweep.cases`: what to charge (:class:`Case`, :func:`cases`);
+* :mod:`~agecharge_edu.studies.sweep.runner`: running cases in parallel with a disk cache
+  (:func:`run_case`, :func:`run_cases`, :func:`load_series`);
+* :mod:`~agecharge_edu.studies.sweep.table`: the sweep as a table (:func:`pareto`), a finished
+  charge read back (:func:`view`), and the paper's claims checked (:func:`claims`).
+"""
+
+from agecharge_edu.studies.sweep.cases import (
+    GAMMAS,
+    SCENARIOS,
+    STRATEGIES,
+    T_FINALS_MIN,
+    Case,
+    cases,
+    observer_of,
+)
+from agecharge_edu.studies.sweep.runner import (
+    cache_dir_of,
+    cached_row,
+    load_series,
+    run_case,
+    run_cases,
+)
+from agecharge_edu.studies.sweep.table import OPTIMAL, claims, label, pareto, view
+
+__all__ = [
+    "GAMMAS",
+    "OPTIMAL",
+    "SCENARIOS",
+    "STRATEGIES",
+    "T_FINALS_MIN",
+    "Case",
+    "cache_dir_of",
+    "cached_row",
+    "cases",
+    "claims",
+    "label",
+    "load_series",
+    "observer_of",
+    "pareto",
+    "run_case",
+    "run_cases",
+    "view",
+]

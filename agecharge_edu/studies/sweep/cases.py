@@ -1,0 +1,239 @@
+"""The sweep's cases: which charge, of which strategy, at which charge time (§4.2).
+
+A :class:`Case` is a hashable description of one charge; its :meth:`Case.key` names
+its entry in the cache. Building cases imports no solver.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+
+from agecharge_edu._version import __version__
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.strategies import STRATEGIES as _CHARGING_STRATEGIES
+
+__all__ = [
+    "GAMMAS",
+    "SCENARIOS",
+    "STRATEGIES",
+    "T_FINALS_MIN",
+    "Case",
+    "cases",
+    "observer_of",
+    "surrogate_kind_of",
+]
+
+#: Strategies of Fig. 4, in legend order (those of :data:`agecharge_edu.charging.strategies.STRATEGIES`).
+STRATEGIES = tuple(_CHARGING_STRATEGIES)
+#: Scenarios: the current cap as a C-rate (None: only ``i_min = 0``).
+SCENARIOS = {"i_min=0": None, "i_min=0, i_max=1C": 1.0}
+#: Charge times of the sweep [min].
+T_FINALS_MIN = tuple(range(60, 141, 10))
+#: Forgetting factors of the closed loops.
+GAMMAS = (1.0, 0.999, 0.995)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One charge of the sweep.
+
+    Attributes
+    ----------
+    strategy : str
+        One of :data:`STRATEGIES`.
+    scenario : str
+        A key of :data:`SCENARIOS`.
+    t_final_min : float
+        Charge time [min] (the sweep's edge unit).
+    gamma : float or None
+        Forgetting factor (closed loop only).
+    n_intervals : int
+    plant_cell : str
+        The plant's cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`
+        (the robustness study's mismatch; the surrogate is always the fresh cell's).
+    soc0_guess, voltage_noise_V, current_bias_A, seed
+        The robustness study's other perturbations (:mod:`agecharge_edu.studies.robustness`).
+    observer : str or None
+        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.OBSERVER_DESIGNS`);
+        None (or the name of the default) is the default,
+        :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
+        filter and planner, for its own Fig. 4. (Resolved when the case runs, so that
+        the sweep module imports no solver.)
+    surrogate : str or None
+        The surrogate the strategy plans on (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`);
+        None is :func:`surrogate_kind_of`'s default: the paper's for the paper's filter,
+        the SOC-scheduled one otherwise.
+    """
+
+    strategy: str
+    scenario: str
+    t_final_min: float
+    gamma: float | None = None
+    n_intervals: int = 100
+    plant_cell: str = "fresh"
+    soc0_guess: float | None = None
+    voltage_noise_V: float = 0.0
+    current_bias_A: float = 0.0
+    seed: int = 0
+    observer: str | None = None
+    surrogate: str | None = None
+
+    def __post_init__(self):
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
+        if not (isinstance(self.t_final_min, (int, float)) and self.t_final_min > 0):
+            raise ValueError(
+                f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}"
+            )
+        if (self.strategy == "closed-loop") != (self.gamma is not None):
+            raise ValueError("gamma is given for closed-loop cases, and only for them")
+        if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        if self.observer is not None:
+            from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+
+            if self.observer not in OBSERVER_DESIGNS:
+                raise ValueError(
+                    f"observer must be one of {OBSERVER_DESIGNS} (or None), got {self.observer!r}"
+                )
+            if self.observer == DEFAULT_OBSERVER:  # one key per charge
+                object.__setattr__(self, "observer", None)
+            elif self.strategy != "closed-loop":
+                raise ValueError("observer applies to closed-loop cases only")
+        if self.surrogate is not None:
+            from agecharge_edu.surrogate.model import SURROGATE_KINDS
+
+            if self.surrogate not in SURROGATE_KINDS:
+                raise ValueError(
+                    f"surrogate must be one of {SURROGATE_KINDS} (or None), got {self.surrogate!r}"
+                )
+            if self.strategy not in ("closed-loop", "offline-surrogate"):
+                raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
+            if self.surrogate == _default_kind(self.observer):  # one key per charge
+                object.__setattr__(self, "surrogate", None)
+        # one key per case: 60 and 60.0 min are the same charge
+        object.__setattr__(self, "t_final_min", float(self.t_final_min))
+        if self.gamma is not None:
+            object.__setattr__(self, "gamma", float(self.gamma))
+        self._check_perturbations()
+
+    def _check_perturbations(self):
+        from agecharge_edu.plant.ageing import PLANT_CELLS
+
+        if self.plant_cell not in PLANT_CELLS:
+            raise ValueError(
+                f"plant_cell must be one of {tuple(PLANT_CELLS)}, got {self.plant_cell!r}"
+            )
+        if self.plant_cell != "fresh" and self.strategy in ("offline-dfn", "offline-dfn-star"):
+            raise ValueError("plant_cell: the offline DFN optimises the fresh plant only")
+        if self.soc0_guess is not None:
+            if self.strategy not in ("closed-loop", "offline-surrogate"):
+                raise ValueError("soc0_guess applies to closed-loop and offline-surrogate cases")
+            if not 0.0 <= self.soc0_guess < 1.0:
+                raise ValueError(f"soc0_guess must lie in [0, 1), got {self.soc0_guess!r}")
+            object.__setattr__(self, "soc0_guess", float(self.soc0_guess))
+        sensors = (self.voltage_noise_V, self.current_bias_A, self.seed) != (0.0, 0.0, 0)
+        if sensors and self.strategy != "closed-loop":
+            raise ValueError(
+                "voltage_noise_V, current_bias_A and seed apply to closed-loop cases only"
+            )
+        if not (
+            isinstance(self.voltage_noise_V, (int, float)) and 0.0 <= self.voltage_noise_V < 0.1
+        ):
+            raise ValueError(
+                f"voltage_noise_V must lie in [0, 0.1) V, got {self.voltage_noise_V!r}"
+            )
+        if not (isinstance(self.current_bias_A, (int, float)) and abs(self.current_bias_A) < 5.0):
+            raise ValueError(f"current_bias_A must lie in (-5, 5) A, got {self.current_bias_A!r}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "voltage_noise_V", float(self.voltage_noise_V))
+        object.__setattr__(self, "current_bias_A", float(self.current_bias_A))
+
+    def fields(self) -> dict:
+        """The case as a dict, without the perturbations left at their defaults (so
+        that the sweep's keys and rows do not depend on the robustness studies)."""
+        out = asdict(self)
+        for name, default in _PERTURBATION_DEFAULTS.items():
+            if out[name] == default:
+                del out[name]
+        return out
+
+    def plant(self):
+        """The plant this case charges: a :class:`~agecharge_edu.plant.dfn.DFN` of its cell."""
+        from agecharge_edu.plant.ageing import PLANT_CELLS
+        from agecharge_edu.plant.dfn import DFN
+
+        return DFN(PLANT_CELLS[self.plant_cell]())
+
+    def problem(self) -> ChargingProblem:
+        """The case's charging problem: ``t_final_min``, ``n_intervals``, and the
+        scenario's current cap as a C-rate of its plant cell's nominal capacity."""
+        from agecharge_edu.plant.ageing import PLANT_CELLS
+
+        return ChargingProblem.from_minutes(
+            self.t_final_min,
+            n_intervals=self.n_intervals,
+            i_max_c=SCENARIOS[self.scenario],
+            nominal_capacity_Ah=PLANT_CELLS[self.plant_cell]().nominal_capacity_Ah,
+        )
+
+    def key(self) -> str:
+        """Hash of the case and the package version (the cache file name)."""
+        text = json.dumps({**self.fields(), "version": __version__}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+#: The robustness fields of a Case and their defaults (the nominal charge).
+_PERTURBATION_DEFAULTS = {
+    "plant_cell": "fresh",
+    "soc0_guess": None,
+    "voltage_noise_V": 0.0,
+    "current_bias_A": 0.0,
+    "seed": 0,
+    "observer": None,
+    "surrogate": None,
+}
+
+
+def cases(
+    t_finals_min=T_FINALS_MIN,
+    scenarios=tuple(SCENARIOS),
+    strategies=STRATEGIES,
+    gammas=GAMMAS,
+    n_intervals: int = 100,
+    observers=(None,),
+) -> list:
+    """The sweep's cases: every strategy (and gamma, and observer for the closed loop)
+    at every charge time and scenario."""
+    out = []
+    for scenario in scenarios:
+        for t in t_finals_min:
+            for strategy in strategies:
+                loop = strategy == "closed-loop"
+                for obs in observers if loop else (None,):
+                    for g in gammas if loop else (None,):
+                        out.append(Case(strategy, scenario, float(t), g, n_intervals, observer=obs))
+    return out
+
+
+def observer_of(case: Case) -> str:
+    """The observer design a closed-loop case runs (its own, or the default)."""
+    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER
+
+    return DEFAULT_OBSERVER if case.observer is None else case.observer
+
+
+def _default_kind(observer) -> str:
+    return "paper" if observer == "paper" else "scheduled"
+
+
+def surrogate_kind_of(case: Case) -> str:
+    """The surrogate a case's strategy plans on: its own, else the paper's for the
+    paper's own closed loop (``observer="paper"``) and the SOC-scheduled one for every
+    fair strategy."""
+    return case.surrogate or _default_kind(case.observer)

@@ -1,0 +1,385 @@
+"""Running the sweep's cases: one at a time, or many in parallel, with a disk cache.
+
+:func:`run_case` computes one case (or loads it from the on-disk cache);
+:func:`run_cases` runs many in parallel, through ``concurrent.futures`` or a
+``dask.distributed`` scheduler, with a progress bar.
+
+The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time series,
+:meth:`agecharge_edu.charging.result.ChargeResult.series`) per case, keyed by a hash of the
+case and the package version. Both are written atomically
+(:func:`agecharge_edu.storage.atomic_write`), the row last, so an interrupted run
+leaves no corrupt entry and a rerun skips every finished case.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
+
+import numpy as np
+
+from agecharge_edu import storage
+from agecharge_edu.charging.problem import InfeasibleProblemError, default_output_bounds
+from agecharge_edu.storage import atomic_write
+from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surrogate_kind_of
+
+__all__ = [
+    "IDENTIFY",
+    "cache_dir_of",
+    "cached_row",
+    "load_series",
+    "row_labels",
+    "run_case",
+    "run_cases",
+]
+
+
+def cache_dir_of(folder=None, create: bool = True) -> str:
+    """The sweep's cache folder: ``folder``, else ``<cache root>/sweep``
+    (:func:`agecharge_edu.config.cache_root`)."""
+    return storage.cache_dir("sweep", folder=folder, create=create)
+
+
+def _compute(case: Case, cache_dir):
+    """The case's charge, through :func:`agecharge_edu.charging.strategies.charge`."""
+    from agecharge_edu.charging.strategies import charge
+
+    plant = case.plant()
+    problem = case.problem()
+    options = {}
+    if case.strategy == "offline-dfn-star":  # started from the closed loop at gamma = 0.995
+        start = Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals)
+        run_case(start, cache_dir)
+        options["initial_currents"] = load_series(start, cache_dir)["current"][1:]
+    elif case.strategy == "offline-surrogate":
+        options.update(soc0_guess=case.soc0_guess, surrogate=surrogate_kind_of(case))
+    elif case.strategy == "closed-loop":
+        options.update(
+            surrogate=surrogate_kind_of(case),
+            gamma=case.gamma,
+            soc0_guess=case.soc0_guess,
+            voltage_noise_V=case.voltage_noise_V,
+            current_bias_A=case.current_bias_A,
+            seed=case.seed,
+            observer=observer_of(case),
+        )
+    return plant, charge(case.strategy, plant, problem, **options)
+
+
+def row_labels(case: Case) -> dict:
+    """The columns of a case's row that name it: its fields, the observer design a closed
+    loop runs and the surrogate a planned strategy plans on (``None`` for the others)."""
+    row = case.fields()
+    row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
+    planned = case.strategy in ("closed-loop", "offline-surrogate")
+    row["surrogate"] = surrogate_kind_of(case) if planned else None
+    return row
+
+
+def run_case(case: Case, cache_dir=None) -> dict:
+    """Compute one case on the DFN, or load it from the cache.
+
+    Returns
+    -------
+    dict
+        The case's row of the sweep table (see :func:`pareto`). Its ``status`` is
+        the charge's :attr:`~agecharge_edu.charging.strategies.ChargeResult.status`:
+        ``"ok"`` when the DFN delivered the target SOC, ``"short: ..."`` or
+        ``"over: ..."`` when it missed it (the results are kept, and ``shortfall``
+        says by how much SOC it stayed below). A request that cannot be met (e.g.
+        a protocol too slow for ``t_f`` under the cap) gives a row whose
+        ``status`` is ``"infeasible: <reason>"`` and whose results are empty
+        (``None``, ``shortfall`` included), never a silent NaN.
+    """
+    folder = cache_dir_of(cache_dir)
+    row = cached_row(case, folder)
+    if row is not None:
+        return row
+    stem = os.path.join(folder, case.key())
+
+    start = time.perf_counter()
+    row = row_labels(case)
+    twin = _uncapped_twin(case, folder)
+    if twin is not None:  # the cap does not bind: the same charge as without it
+        row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
+        src = os.path.join(folder, Case(**{**asdict(case), "scenario": "i_min=0"}).key() + ".npz")
+        atomic_write(stem + ".npz", lambda tmp: _copy(src, tmp))
+        atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
+        return row
+    try:
+        plant, result = _compute(case, folder)
+    except InfeasibleProblemError as exc:
+        row.update(
+            status=f"infeasible: {exc}",
+            q_loss_Ah=None,
+            q_loss_pct=None,
+            final_soc=None,
+            charge_time_min=None,
+            **{f"max_violation_{k}": None for k in default_output_bounds()},
+            max_sn_surf=None,
+            fallbacks=None,
+            peak_current_A=None,
+            wall_time_s=time.perf_counter() - start,
+            shortfall=None,
+        )
+    else:
+        traj = result.trajectory
+        row.update(
+            status=result.status,
+            q_loss_Ah=result.q_loss_Ah,
+            q_loss_pct=100.0 * result.q_loss_Ah / plant.capacity_Ah,
+            final_soc=result.final_soc,
+            charge_time_min=result.charge_time_s / 60.0,
+            **{f"max_violation_{k}": v for k, v in result.max_violation.items()},
+            max_sn_surf=float(np.max(traj.sn_surf)),
+            fallbacks=result.fallbacks,
+            peak_current_A=float(np.max(traj.current)),
+            wall_time_s=time.perf_counter() - start,
+            shortfall=result.shortfall,
+        )
+        arrays = result.series()
+
+        def write_npz(tmp):
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+
+        atomic_write(stem + ".npz", write_npz)
+
+    atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))  # last: marks a finished case
+    return row
+
+
+def cached_row(case: Case, cache_dir=None):
+    """The cached row of a finished case, or None if it has not been run.
+
+    Parameters
+    ----------
+    case : Case
+    cache_dir : str, optional
+        The sweep's cache folder (default :func:`cache_dir_of`); not created.
+
+    Returns
+    -------
+    dict or None
+    """
+    path = os.path.join(cache_dir_of(cache_dir, create=False), case.key() + ".json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def _dump(row, path):
+    with open(path, "w") as fh:
+        json.dump(row, fh)
+
+
+def _copy(src, dst):
+    with open(src, "rb") as fi, open(dst, "wb") as fo:
+        fo.write(fi.read())
+
+
+def _uncapped_twin(case: Case, folder):
+    """For a capped CC-CV / MSCC case: the uncapped row, if its peak current obeys the cap."""
+    cap = SCENARIOS[case.scenario]
+    if cap is None or case.strategy not in ("cccv", "mscc"):
+        return None
+    from agecharge_edu.plant.cells import chen2020
+
+    twin = run_case(Case(**{**asdict(case), "scenario": "i_min=0"}), folder)
+    limit = cap * chen2020().nominal_capacity_Ah
+    if twin["status"] != "ok" or twin["peak_current_A"] > limit * (1 + 1e-9):
+        return None
+    return twin
+
+
+def load_series(case: Case, cache_dir=None) -> dict:
+    """The time series of a finished case: ``time``, ``current``, ``voltage``, ``soc``,
+    ``sn_surf``, ``eta2``, ``ce0``, ``ceL``, ``q_loss`` (and ``soc_est``,
+    ``voltage_est`` for the closed loop and the offline surrogate).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the case has not been run (or was infeasible).
+    """
+    path = os.path.join(cache_dir_of(cache_dir, create=False), case.key() + ".npz")
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def run_cases(
+    case_list, jobs: int | None = None, scheduler=None, cache_dir=None, progress: bool = True
+) -> list:
+    """Run cases in parallel (finished ones come from the cache).
+
+    Parameters
+    ----------
+    case_list : sequence of Case
+    jobs : int, optional
+        Worker processes (default: all cores). ``1`` runs in this process.
+    scheduler : str or dask.distributed.Client, optional
+        A ``dask.distributed`` scheduler address (``"tcp://host:port"``) or client;
+        the cases then run on its workers instead of local processes.
+    cache_dir : str, optional
+        Default ``<surrogate cache>/sweep``.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    list of dict
+        One row per case, in the order of ``case_list``.
+    """
+    case_list = list(case_list)
+    folder = cache_dir_of(cache_dir)
+    jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    rows = [None] * len(case_list)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(case_list), unit="case", desc="sweep")
+    try:
+        for i, case in enumerate(case_list):  # finished cases: no worker needed
+            rows[i] = cached_row(case, folder)
+            if rows[i] is not None and bar is not None:
+                bar.update(1)
+        todo = [i for i, row in enumerate(rows) if row is None]
+        if not todo:
+            return rows
+        if scheduler is not None:
+            client = _dask_client(scheduler)
+            executor = client.get_executor(pure=False)
+            slots = max(1, sum(client.nthreads().values()))
+            _schedule(case_list, todo, rows, executor, slots, folder, bar)
+        elif jobs == 1:
+            for i in todo:
+                rows[i] = run_case(case_list[i], folder)
+                if bar is not None:
+                    bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                _schedule(case_list, todo, rows, pool, jobs, folder, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return rows
+
+
+#: Rough relative run times of the strategies, for the schedule (longest first).
+_COST = {
+    "offline-dfn-star": 4.0,
+    "offline-dfn": 3.0,
+    "closed-loop": 1.5,
+    "mscc": 1.2,
+    "cccv": 0.7,
+    "offline-surrogate": 0.5,
+}
+
+#: Tasks of the schedule besides the cases: each surrogate's identification
+#: (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`), which the surrogate strategies wait
+#: for instead of identifying it on every worker.
+IDENTIFY = {
+    "scheduled": "identify the scheduled surrogate",
+    "paper": "identify the paper surrogate",
+}
+
+
+def _prerequisites(case: Case) -> tuple:
+    """What a case waits for: DFN* its closed loop at gamma = 0.995, a capped
+    protocol its uncapped twin (whose result it may reuse), the surrogate strategies
+    the identification."""
+    if case.strategy == "offline-dfn-star":
+        return (Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals),)
+    if SCENARIOS[case.scenario] is not None and case.strategy in ("cccv", "mscc"):
+        return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
+    if case.strategy in ("offline-surrogate", "closed-loop"):
+        return (IDENTIFY[surrogate_kind_of(case)],)
+    return ()
+
+
+def _run_task(task, folder):
+    for kind, name in IDENTIFY.items():
+        if task == name:
+            from agecharge_edu.surrogate.identification import identify
+
+            identify(kind=kind)  # into the surrogate cache, where the cases find it
+            return None
+    return run_case(task, folder)
+
+
+def _priorities(tasks) -> dict:
+    """Each task's cost plus that of the tasks waiting for it (a critical-path rank:
+    a closed loop that DFN* waits for goes before the other closed loops)."""
+    prio = {t: (_COST[t.strategy] if isinstance(t, Case) else 0.0) for t in tasks}
+    for t in tasks:
+        if isinstance(t, Case):
+            for need in _prerequisites(t):
+                if need in prio:
+                    prio[need] += prio[t] if need not in IDENTIFY.values() else 0.0
+    for name in IDENTIFY.values():
+        if name in prio:
+            prio[name] = float("inf")
+    return prio
+
+
+def _schedule(case_list, todo, rows, executor, slots, folder, bar):
+    """Priority list scheduling on ``slots`` workers.
+
+    At most ``slots`` tasks are in flight, so a free worker takes the ready task of
+    the highest priority (:func:`_priorities`, longest first). A task whose
+    prerequisite (:func:`_prerequisites`) is still to run waits for it instead of
+    computing it a second time on another worker; prerequisites outside the list
+    are computed (or loaded) by the case itself.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    slots_of = {}  # a case listed twice runs once
+    for i in todo:
+        slots_of.setdefault(case_list[i], []).append(i)
+    tasks = list(slots_of)
+    needed = {name for c in tasks for name in _prerequisites(c) if name in IDENTIFY.values()}
+    tasks = [name for name in IDENTIFY.values() if name in needed] + tasks
+    prio = _priorities(tasks)
+    pending = sorted(range(len(tasks)), key=lambda j: -prio[tasks[j]])
+    unfinished = set(tasks)
+    running = {}
+    while pending or running:
+        ready = [
+            j
+            for j in pending
+            if not isinstance(tasks[j], Case)
+            or not any(p in unfinished for p in _prerequisites(tasks[j]))
+        ]
+        for j in ready[: slots - len(running)]:
+            pending.remove(j)
+            running[executor.submit(_run_task, tasks[j], folder)] = j
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for fut in done:
+            task = tasks[running.pop(fut)]
+            result = fut.result()
+            unfinished.discard(task)
+            for i in slots_of.get(task, ()):
+                rows[i] = result
+                if bar is not None:
+                    bar.update(1)
+
+
+def _dask_client(scheduler):
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "--scheduler needs dask.distributed: pip install 'dask[distributed]'"
+        ) from exc
+    if isinstance(scheduler, Client):
+        return scheduler
+    if isinstance(scheduler, str):
+        return Client(scheduler)
+    return Client(scheduler)  # a cluster object, e.g. LocalCluster

@@ -1,0 +1,397 @@
+"""Identifying the surrogates on the DFN: the static map, the dynamics, the loss models (§2.2).
+
+Two phases (Khalik et al. 2021), for either kind of :data:`~agecharge_edu.surrogate.model.SURROGATE_KINDS`:
+
+1. ``h(s)``: the equilibrium (zero-current) value of each of the six outputs
+   ``[voltage, eta2, sn_surf, sp_surf, ce0, ceL]`` over the SOC range, as a cubic
+   spline, so that both ``h`` and ``dh/ds`` are smooth;
+2. the dynamics, fitted to ``y - h(s)`` from a seeded, designed excitation of
+   charging currents over the SOC range:
+
+   * ``kind="paper"``: the MIMO ARX model of eqs. (10)-(11) with the orders of eq. (24),
+     by equation-error least squares on four staircase experiments (:func:`excitation`);
+   * ``kind="scheduled"``: the SOC-scheduled model of :mod:`agecharge_edu.surrogate.scheduled`, by
+     output-error least squares on 32 staircases and smooth charges.
+
+Then the loss models' constants (:data:`agecharge_edu.surrogate.model.LOSSES`): the
+``"calibrated"`` pair against the DFN's own ``eta2``, and the ``"corrected"``
+factor against the surrogate's ``eta2`` along the same runs
+(:func:`fit_loss_correction`). :func:`identify` caches the result on disk, keyed by
+the kind and everything else it depends on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from agecharge_edu._version import __version__
+from agecharge_edu.constants import F, R
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
+from agecharge_edu.storage import atomic_write, cache_dir
+from agecharge_edu.surrogate.arx import ARXModel, fit_arx
+from agecharge_edu.surrogate.model import PAPER_ORDERS, SURROGATE_KINDS, ARXOrders, Surrogate
+from agecharge_edu.surrogate.scheduled import ScheduledDesign, collect, fit
+
+__all__ = [
+    "IdentificationData",
+    "collect_data",
+    "coulomb",
+    "excitation",
+    "fit_loss_correction",
+    "identify",
+]
+
+_CACHE_FORMAT = 2
+
+
+def excitation(plant: DFN, seed: int = 0, dt: float = 1.0, n_experiments: int = 4):
+    """The paper surrogate's identification input: seeded random charging staircases.
+
+    Each experiment starts at rest at a random SOC in [0.1, 0.3] and holds random
+    current levels for 20-240 s until the SOC reaches 0.95. Levels are uniform up
+    to 2C below SOC 0.6, with the ceiling falling to 0.3C at SOC 0.95 (as fast
+    charges do near full), and one level in six is a rest. :func:`collect_data` cuts
+    an experiment short if it drives the plant to a physical limit.
+
+    Returns
+    -------
+    soc0 : list of float
+    currents : list of ndarray
+        One current per step [A], per experiment.
+    """
+    rng = np.random.default_rng(seed)
+    c_nom = plant.cell.nominal_capacity_Ah
+    cap_As = plant.capacity_Ah * 3600.0
+    socs, currents = [], []
+    for _ in range(n_experiments):
+        s0 = float(rng.uniform(0.1, 0.3))
+        s, segs = s0, []
+        while s < 0.95:
+            hold = int(rng.integers(20, 241))
+            ceiling = 2.0 - 1.7 * min(1.0, max(0.0, (s - 0.6) / 0.35))
+            level = 0.0 if rng.random() < 1 / 6 else float(rng.uniform(0.05, ceiling)) * c_nom
+            segs.append(np.full(max(1, int(round(hold / dt))), level))
+            s += level * hold / cap_As
+        socs.append(s0)
+        currents.append(np.concatenate(segs))
+    return socs, currents
+
+
+def coulomb(soc0, current, dt, capacity_Ah) -> np.ndarray:
+    """SOC at the start of each sample, eq. (9)."""
+    return soc0 + np.concatenate([[0.0], np.cumsum(current)[:-1]]) * dt / (capacity_Ah * 3600.0)
+
+
+def _equilibrium_map(plant: DFN, n: int = 201):
+    """Phase 1: the six outputs at rest over SOC 0..1."""
+    soc = np.linspace(0.0, 1.0, n)
+    rows = [plant.rest_outputs(plant.initial_state(float(s))).vector for s in soc]
+    return soc, np.array(rows)
+
+
+@dataclass(frozen=True, eq=False)
+class IdentificationData:
+    """Plant data for identification: phase 1's equilibrium map, phase 2's runs.
+
+    Attributes
+    ----------
+    soc_grid, h_grid : ndarray
+        SOC grid and the six equilibrium outputs at each point.
+    soc0 : list of float
+    currents : list of ndarray
+        ``I_k`` of each experiment [A].
+    residual_outputs : list of ndarray
+        ``y_k - h(s_k)``, (N, 6) per experiment.
+    eta2, loss_C : list of ndarray
+        The DFN's ``eta2(delta_n)`` and its loss per step [C] (true integral).
+    """
+
+    soc_grid: np.ndarray
+    h_grid: np.ndarray
+    soc0: list
+    currents: list
+    residual_outputs: list
+    eta2: list
+    loss_C: list
+
+
+def _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajectories, dt):
+    spline = CubicSpline(soc_grid, h_grid, axis=0)
+    ys, eta, rate = [], [], []
+    for s0, cur, traj in zip(socs, currents, trajectories, strict=True):
+        ys.append(traj.outputs[1:] - spline(coulomb(s0, cur, dt, plant.capacity_Ah)))
+        eta.append(traj.eta2[1:])
+        rate.append(np.diff(traj.q_loss) * 3600.0)
+    return IdentificationData(soc_grid, h_grid, list(socs), list(currents), ys, eta, rate)
+
+
+def collect_data(
+    plant: DFN, seed: int = 0, dt: float = 1.0, kind: str = "paper", design=None
+) -> IdentificationData:
+    """Run the two identification phases' experiments on ``plant``.
+
+    Parameters
+    ----------
+    plant : DFN
+    seed : int
+        Seed of the excitation.
+    dt : float
+        Sampling time [s].
+    kind : {"paper", "scheduled"}
+        Whose excitation: :func:`excitation` (the paper's surrogate) or
+        :func:`agecharge_edu.surrogate.scheduled.excitation`.
+    design : ScheduledDesign, optional
+        The scheduled excitation's design (default ``ScheduledDesign()``).
+
+    Returns
+    -------
+    IdentificationData
+    """
+    soc_grid, h_grid = _equilibrium_map(plant)
+    if kind == "scheduled":
+        socs, currents, trajs = collect(plant, design or ScheduledDesign(), seed, dt)
+        return _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajs, dt)
+    if kind != "paper":
+        raise ValueError(f"kind must be one of {SURROGATE_KINDS}, got {kind!r}")
+    socs, currents = excitation(plant, seed, dt)
+    kept, trajs = [], []
+    for s0, cur in zip(socs, currents, strict=True):
+        try:
+            traj = plant.simulate(cur, dt=dt, soc0=s0)
+        except PlantError as err:  # a limit (e.g. a full graphite surface): stop a minute early
+            cur = cur[: max(60, int(err.time_s / dt) - 60)]
+            traj = plant.simulate(cur, dt=dt, soc0=s0)
+        kept.append(cur)
+        trajs.append(traj)
+    return _data_from_runs(plant, soc_grid, h_grid, socs, kept, trajs, dt)
+
+
+def fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple:
+    """The ``"corrected"`` loss's ``(c_0, c_I, c_s)`` from the identification runs.
+
+    Along every run the surrogate predicts ``eta2``; the DFN's loss per step (the true
+    integral of eq. 7) is regressed, in logarithms, on the paper's eq. (13) at that
+    ``eta2`` and on the step's current and SOC::
+
+        log(loss_DFN) - log(alpha1) - alpha2 eta2_sur = c_0 + c_I I + c_s s
+
+    (charging steps only). ``alpha2`` keeps its physical value: the Tafel slope of the
+    side reaction. The correction takes up the electrode's non-uniform side reaction
+    (eq. 13 prices ``j2`` at the separator, where it peaks, over the whole thickness),
+    which grows with the current, and what the surrogate's ``eta2`` gets wrong.
+
+    Returns
+    -------
+    tuple of float
+        ``(c_0, c_I [1/A], c_s)``.
+    """
+    rows, target = [], []
+    for s0, cur, rate in zip(data.soc0, data.currents, data.loss_C, strict=True):
+        pred = surrogate.simulate(cur, soc0=s0)
+        soc = pred.soc[:-1]
+        keep = (cur > 0) & (rate > 0)
+        log_paper = np.log(surrogate.alpha1) + surrogate.alpha2 * pred.eta2[1:]
+        rows.append(np.column_stack([np.ones(keep.sum()), cur[keep], soc[keep]]))
+        target.append(np.log(rate[keep]) - log_paper[keep])
+    coef = np.linalg.lstsq(np.vstack(rows), np.concatenate(target), rcond=None)[0]
+    return tuple(float(c) for c in coef)
+
+
+def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
+    cell = plant.cell
+    fns = [
+        f"{f.__module__}.{f.__qualname__}"
+        for f in (
+            cell.negative.ocp,
+            cell.positive.ocp,
+            cell.electrolyte.diffusivity,
+            cell.electrolyte.conductivity,
+        )
+    ]
+    text = repr(
+        (kind, cell, fns, plant.mesh, structure, float(dt), int(seed), _CACHE_FORMAT, __version__)
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def identify(
+    plant: DFN | None = None,
+    orders: ARXOrders | None = None,
+    dt: float = 1.0,
+    seed: int = 0,
+    cache: bool = True,
+    data: IdentificationData | None = None,
+    *,
+    kind: str = "scheduled",
+    design: ScheduledDesign | None = None,
+) -> Surrogate:
+    """Identify a surrogate of ``plant`` in two phases (``h(s)``, then the dynamics).
+
+    Parameters
+    ----------
+    plant : DFN, optional
+        Default: ``DFN()`` (Chen2020 on the reduced default mesh).
+    orders : ARXOrders, optional
+        The ARX orders of ``kind="paper"``; default the paper's eq. (24).
+    dt : float
+        Sampling time [s].
+    seed : int
+        Seed of the excitation.
+    cache : bool
+        Reuse (or store) the result in the cache folder
+        (:func:`agecharge_edu.storage.cache_dir`: ``$AGECHARGE_CACHE``), keyed by kind,
+        cell, mesh, orders or design, dt, seed and package version.
+    data : IdentificationData, optional
+        Plant data from :func:`collect_data` of the same kind (e.g. to fit several ARX
+        orders on one set); never cached.
+    kind : {"scheduled", "paper"}
+        The SOC-scheduled surrogate (default: the fair strategies') or the paper's ARX.
+    design : ScheduledDesign, optional
+        The scheduled surrogate's structure; default ``ScheduledDesign()``.
+
+    Returns
+    -------
+    Surrogate
+    """
+    plant = plant if plant is not None else DFN()
+    if kind not in SURROGATE_KINDS:
+        raise ValueError(f"kind must be one of {SURROGATE_KINDS}, got {kind!r}")
+    if kind == "scheduled" and orders is not None:
+        raise ValueError("orders are the paper's ARX orders: they apply to kind='paper' only")
+    if kind == "paper" and design is not None:
+        raise ValueError("design is the scheduled surrogate's: it applies to kind='scheduled'")
+    orders = PAPER_ORDERS if kind == "paper" and orders is None else orders
+    design = ScheduledDesign() if kind == "scheduled" and design is None else design
+    if orders is not None and not isinstance(orders, ARXOrders):
+        raise ValueError(f"orders must be an ARXOrders, got {type(orders).__name__}")
+    if design is not None and not isinstance(design, ScheduledDesign):
+        raise ValueError(f"design must be a ScheduledDesign, got {type(design).__name__}")
+    structure = orders if kind == "paper" else design
+    key = _cache_key(plant, kind, structure, dt, seed)
+    path = os.path.join(cache_dir(), f"surrogate-{kind}-{key}.npz")
+    cache = cache and data is None  # data from elsewhere is not what the key describes
+    if cache and os.path.exists(path):
+        try:
+            return _load(path, plant, kind, orders, design, dt, seed)
+        except (OSError, KeyError, ValueError):
+            pass  # a stale or damaged file: identify again and overwrite it
+    data = data if data is not None else collect_data(plant, seed, dt, kind, design)
+    eta, rate = np.concatenate(data.eta2), np.concatenate(data.loss_C)
+    keep = np.concatenate(data.currents) > 0
+    # log(loss per step) = log(alpha1_fit) + alpha2_fit * eta2(delta_n): linear least squares
+    slope, intercept = np.polyfit(eta[keep], np.log(rate[keep]), 1)
+    arrays = dict(
+        soc_grid=data.soc_grid, h_grid=data.h_grid, fit=np.array([np.exp(intercept), slope])
+    )
+    if kind == "paper":
+        arx = fit_arx(
+            data.currents,
+            data.residual_outputs,
+            np.array(orders.na),
+            np.array(orders.nb),
+            0,
+            output_names=OUTPUT_NAMES,
+            input_names=("current",),
+        )
+        arrays.update(
+            a=arx.a,
+            b=arx.b,
+            na=arx.na,
+            nb=arx.nb,
+            nk=arx.nk,
+            residual_std=arx.residual_std,
+            residuals=np.array(arx.residuals),
+            n_samples=arx.n_samples,
+        )
+    else:
+        socs = [
+            coulomb(s0, c, dt, plant.capacity_Ah)
+            for s0, c in zip(data.soc0, data.currents, strict=True)
+        ]
+        res = fit(
+            data.currents, socs, data.residual_outputs, design, plant.cell.nominal_capacity_Ah, dt
+        )
+        arrays.update(
+            A=np.diag(res.A),
+            B=res.B,
+            C=res.C,
+            D=res.D,
+            scales=np.array(res.scales_A),
+            residual_std=res.residual_std,
+        )
+    surrogate = _build(plant, kind, orders, design, dt, seed, arrays)
+    arrays["correction"] = np.array(fit_loss_correction(surrogate, data))
+    surrogate = replace(surrogate, loss_correction=tuple(float(c) for c in arrays["correction"]))
+    if cache:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        atomic_write(path, lambda tmp: np.savez(tmp, **arrays), suffix=".tmp.npz")
+    return surrogate
+
+
+def _load(path, plant, kind, orders, design, dt, seed):
+    with np.load(path) as d:
+        arrays = {name: d[name] for name in d.files}
+    return _build(plant, kind, orders, design, dt, seed, arrays)
+
+
+def _build(plant, kind, orders, design, dt, seed, arrays):
+    """The Surrogate from its arrays (freshly fitted or read from the cache)."""
+    cell = plant.cell
+    side, neg = cell.side_reaction, cell.negative
+    alpha1 = side.i02_A_m2 * neg.surface_area_m2_m3 * cell.electrode_area_m2 * dt * neg.thickness_m
+    alpha2 = -2.0 * side.alpha_c2 * F / (R * cell.temperature_K)
+    a1_fit, a2_fit = (float(v) for v in arrays["fit"])
+    correction = tuple(float(c) for c in arrays.get("correction", (0.0, 0.0, 0.0)))
+    arx = None
+    if kind == "paper":
+        arx = ARXModel(
+            arrays["na"],
+            arrays["nb"],
+            arrays["nk"],
+            arrays["a"],
+            arrays["b"],
+            arrays["residual_std"],
+            int(arrays["n_samples"]),
+            OUTPUT_NAMES,
+            ("current",),
+            list(arrays["residuals"]),
+        )
+        lti = arx.to_statespace(dt)
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (lti.A, lti.B, lti.C, lti.D))
+        B, C, D, schedule, scales = B[None], C[None], D[None], np.array([0.5]), ()
+        residual_std = arx.residual_std
+    else:
+        A, B, C, D = arrays["A"], arrays["B"], arrays["C"], arrays["D"]
+        schedule, scales = np.asarray(design.soc_grid), tuple(float(a) for a in arrays["scales"])
+        residual_std = arrays["residual_std"]
+    return Surrogate(
+        kind=kind,
+        soc_grid=np.asarray(arrays["soc_grid"]),
+        h_grid=np.asarray(arrays["h_grid"]),
+        A=np.asarray(A, dtype=float),
+        schedule=schedule,
+        B=np.asarray(B, dtype=float),
+        C=np.asarray(C, dtype=float),
+        D=np.asarray(D, dtype=float),
+        input_scales_A=scales,
+        capacity_Ah=plant.capacity_Ah,
+        dt=float(dt),
+        alpha1=float(alpha1),
+        alpha2=float(alpha2),
+        alpha1_fit=a1_fit,
+        alpha2_fit=a2_fit,
+        loss_correction=correction,
+        j2_scale=side.i02_A_m2 / F,
+        residual_std=np.asarray(residual_std, dtype=float),
+        arx=arx,
+        orders=orders,
+        design=design,
+        description=f"{cell.name}, mesh {plant.mesh.negative}/{plant.mesh.separator}/"
+        f"{plant.mesh.positive} r {plant.mesh.particle_negative}, seed {seed}",
+    )

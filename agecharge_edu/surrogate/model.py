@@ -1,0 +1,672 @@
+"""The surrogate: a static SOC map ``h(s)`` plus linear dynamics, eq. (12) (paper §2.2).
+
+A :class:`Surrogate` predicts the DFN's six outputs ``[voltage, eta2, sn_surf,
+sp_surf, ce0, ceL]`` from the current::
+
+    x_{k+1} = A x_k + B(s_k) phi(I_k)                 s_{k+1} = s_k + dt I_k / C_b  (eq. 9)
+    y_k     = h(s_k) + C(s_k) x_k + D(s_k) phi(I_k)
+
+with ``h`` the equilibrium (zero-current) outputs over the SOC, a cubic spline, and
+``(A, B, C, D)`` local models at the SOC points :attr:`Surrogate.schedule`, linearly
+interpolated between them. Two kinds (:data:`SURROGATE_KINDS`), both identified on
+the DFN by :func:`agecharge_edu.surrogate.identification.identify`:
+
+``"paper"``
+    The paper's: one MIMO ARX model (eqs. 10-11, orders of eq. 24) fitted by equation
+    error, realised as a state space (one local model, ``phi(I) = I``): exactly the
+    paper's eq. (12), :attr:`Surrogate.model`.
+``"scheduled"`` (the default of the fair strategies)
+    SOC-scheduled local models with prescribed poles and a static ``asinh`` input
+    nonlinearity, fitted by output error (:mod:`agecharge_edu.surrogate.scheduled` explains the
+    structure and why).
+
+Time indexing follows eqs. (9) and (12): at sample ``k`` the current ``I_k`` is held
+over ``(t_k, t_k + dt]``, ``s_k`` is the SOC at ``t_k``, and ``y_k`` is the plant's
+output at the end of that interval (implicit Euler puts the ohmic response to
+``I_k`` there).
+
+The loss model. The paper's eq. (13), ``alpha1 exp(alpha2 eta2_k)`` per step,
+replaces the integral of ``j2`` over the negative electrode by ``j2(delta_n)
+delta_n``. On this cell that over-predicts the DFN's loss by a factor of 1.7 (0.5C)
+to 3 (1.6C), because ``j2`` peaks at the separator, and the factor grows with the
+current. :data:`LOSSES` are three models of the loss per step:
+
+* ``"paper"``: eq. (13) with the paper's ``alpha1, alpha2`` (what the paper's OCP
+  minimises);
+* ``"calibrated"``: the same form with both constants fitted to the DFN's loss rate
+  against its own ``eta2(delta_n)`` on the identification data;
+* ``"corrected"``: eq. (13) times ``exp(c_0 + c_I I + c_s s)``, the three constants
+  fitted to the DFN's loss rate against the *surrogate's* ``eta2`` along the same
+  identification runs, with ``I`` and ``s`` the step's current and SOC. Its logarithm
+  is affine in ``eta2``, ``I`` and ``s``, so in the MPC it is still an exponential
+  cone of an affine function.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import control
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.signal import lfilter
+
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantTrajectory
+from agecharge_edu.surrogate.arx import ARXModel, lsim
+from agecharge_edu.surrogate.scheduled import (
+    ScheduledDesign,
+    blend_curvatures,
+    blend_slopes,
+    blend_weights,
+    input_features,
+    input_slopes,
+)
+
+__all__ = [
+    "LOSSES",
+    "PAPER_ORDERS",
+    "SURROGATE_KINDS",
+    "ARXOrders",
+    "LossModel",
+    "Surrogate",
+    "pulse_profile",
+    "validation_profile",
+]
+
+#: The two surrogates: the paper's ARX and the SOC-scheduled model.
+SURROGATE_KINDS = ("scheduled", "paper")
+#: The loss models of :meth:`Surrogate.loss_per_step_C` (module docstring).
+LOSSES = ("paper", "calibrated", "corrected")
+
+
+@dataclass(frozen=True)
+class ARXOrders:
+    """Order matrices of the paper surrogate's ARX part (``nk = 0``: direct feed-through).
+
+    Parameters
+    ----------
+    na : tuple of tuples of int, 6 x 6
+    nb : tuple of int, length 6
+    """
+
+    na: tuple
+    nb: tuple
+
+    def __post_init__(self):
+        na = np.asarray(self.na)
+        nb = np.asarray(self.nb)
+        ny = len(OUTPUT_NAMES)
+        if na.shape != (ny, ny):
+            raise ValueError(f"na must be {ny} x {ny}, got shape {na.shape}")
+        if nb.shape != (ny,):
+            raise ValueError(f"nb must have {ny} entries, got shape {nb.shape}")
+        for name, arr in (("na", na), ("nb", nb)):
+            if np.any(arr < 0) or not np.all(np.mod(arr, 1) == 0):
+                raise ValueError(f"{name} must hold integers >= 0, got {arr.tolist()}")
+        object.__setattr__(self, "na", tuple(tuple(int(v) for v in row) for row in na))
+        object.__setattr__(self, "nb", tuple(int(v) for v in nb))
+
+
+#: The paper's eq. (24), rows and columns ordered as ``OUTPUT_NAMES``.
+PAPER_ORDERS = ARXOrders(
+    na=(
+        (0, 1, 1, 1, 1, 1),
+        (0, 1, 1, 1, 0, 1),
+        (0, 1, 1, 0, 1, 0),
+        (0, 1, 0, 2, 1, 0),
+        (0, 1, 1, 0, 1, 1),
+        (0, 1, 0, 1, 1, 1),
+    ),
+    nb=(2, 2, 2, 2, 1, 1),
+)
+
+
+@dataclass(frozen=True)
+class LossModel:
+    """A model of the charge the side reaction takes per step: eq. (13), corrected.
+
+    ``loss_k = alpha1 exp(alpha2 eta2_k + c0 + c_current I_k + c_soc s_k)`` [C per step
+    of ``dt``], with ``eta2_k`` at the end of step ``k``, ``I_k`` its current and ``s_k``
+    the SOC at its start. The paper's eq. (13) is ``c0 = c_current = c_soc = 0``. The
+    exponent is affine in ``eta2``, ``I`` and ``s``: in the MPC it is an exponential
+    cone of an affine function. The one home of this formula: the surrogate's
+    predictions, the MPC's objective and :func:`agecharge_edu.charging.offline_dfn.offline_dfn`
+    with a model of the loss all use it.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`LOSSES`.
+    alpha1 : float
+        [C per step].
+    alpha2 : float
+        [1/V].
+    c0, c_current, c_soc : float
+        The correction: [-], [1/A], [-].
+    dt : float
+        The step the constants are per [s].
+    """
+
+    name: str
+    alpha1: float
+    alpha2: float
+    c0: float = 0.0
+    c_current: float = 0.0
+    c_soc: float = 0.0
+    dt: float = 1.0
+
+    def exponent(self, eta2, current=0.0, soc=0.0):
+        """``alpha2 eta2 + c0 + c_current I + c_soc s``."""
+        exponent = self.alpha2 * np.asarray(eta2, dtype=float) + self.c0
+        if self.c_current or self.c_soc:
+            exponent = (
+                exponent
+                + self.c_current * np.asarray(current, float)
+                + self.c_soc * np.asarray(soc, float)
+            )
+        return exponent
+
+    def per_step_C(self, eta2, current=0.0, soc=0.0):
+        """The charge lost per step of ``dt`` [C]."""
+        return self.alpha1 * np.exp(self.exponent(eta2, current, soc))
+
+
+def validation_profile(plant, dt: float = 1.0) -> np.ndarray:
+    """A 100-min charging current from SOC 0.2 to 0.9, unlike the excitation (Fig. 3).
+
+    A smooth, decaying current ``I(t) = I0 (0.35 + 0.65 exp(-t / 40 min))`` scaled to
+    deliver the charge exactly: the shape of an ageing-aware optimal profile, not
+    a staircase.
+    """
+    n = int(round(6000.0 / dt))
+    t = np.arange(n) * dt
+    shape = 0.35 + 0.65 * np.exp(-t / 2400.0)
+    charge = 0.7 * plant.capacity_Ah * 3600.0
+    return shape * charge / (shape.sum() * dt)
+
+
+def pulse_profile(plant, dt: float = 1.0) -> np.ndarray:
+    """A pulsed three-stage charge from SOC 0.2 to 0.9: the second validation profile.
+
+    Pulses of 50 s with 10-s rests, at 1.5C up to SOC 0.45, 1C up to 0.7 and 0.5C up
+    to 0.9 (a pulse-charging protocol, with transients at every minute). It is used
+    by no identification and no tuning: it checks the surrogates on a dynamic input
+    unlike both their excitations and the smooth validation profile.
+    """
+    c_nom, cap_As = plant.cell.nominal_capacity_Ah, plant.capacity_Ah * 3600.0
+    on, off = int(round(50.0 / dt)), int(round(10.0 / dt))
+    out, soc = [], 0.2
+    for rate, stop in ((1.5, 0.45), (1.0, 0.7), (0.5, 0.9)):
+        while soc < stop - 1e-12:
+            pulse = min(on, int(np.ceil((stop - soc) * cap_As / (rate * c_nom * dt))))
+            out += [rate * c_nom] * pulse + [0.0] * off
+            soc += rate * c_nom * pulse * dt / cap_As
+    return np.array(out[:-off])
+
+
+def _blend_apply(W, M, v) -> np.ndarray:
+    """``M(s_k) v_k`` for every ``k``: ``W`` (N, G) blending weights, ``M`` (G, p, q) the
+    local models' matrices, ``v`` (N, q); one matrix product instead of N."""
+    G, p, q = M.shape
+    blended = (W @ M.reshape(G, p * q)).reshape(-1, p, q)
+    return np.einsum("kpq,kq->kp", blended, v)
+
+
+@dataclass(frozen=True, eq=False)
+class Surrogate:
+    """An identified surrogate: ``h(s)`` plus SOC-blended local models (module docstring).
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`SURROGATE_KINDS`.
+    soc_grid, h_grid : ndarray
+        Equilibrium outputs (rows) at each SOC of the grid: ``h``'s cubic spline.
+    A : ndarray, (n, n)
+        The dynamic part's state matrix (the same for every local model).
+    schedule : ndarray, (G,)
+        SOC of each local model; one point (``G = 1``) is a single LTI model.
+    B, C, D : ndarray
+        The local models: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m), for the
+        ``m`` inputs ``phi(I)`` (:attr:`input_names`).
+    input_scales_A : tuple of float
+        The scales ``a`` of the ``asinh(I / a)`` inputs [A]; empty: ``phi(I) = I``.
+    capacity_Ah : float
+        ``C_b`` of eq. (9) [A h].
+    dt : float
+        Sampling time [s].
+    alpha1, alpha2 : float
+        The paper's loss constants: ``alpha1 = i02 a_s A_surf dt delta_n`` [C per
+        step] and ``alpha2 = -2 alpha_c2 F / (R T)`` [1/V].
+    alpha1_fit, alpha2_fit : float
+        The ``"calibrated"`` constants.
+    loss_correction : tuple of float
+        ``(c_0, c_I [1/A], c_s)`` of the ``"corrected"`` loss.
+    j2_scale : float
+        ``i02 / F`` [mol/(m^2 s)], so ``j2 = -j2_scale exp(alpha2 eta2)``.
+    residual_std : ndarray, (6,)
+        Standard deviation of the fit's residuals per output (one-step for the
+        paper's ARX, simulation for the scheduled model).
+    arx : ARXModel or None
+        The paper's ARX model (``kind="paper"``).
+    orders : ARXOrders or None
+        Its orders.
+    design : ScheduledDesign or None
+        The scheduled model's structure (``kind="scheduled"``).
+    description : str
+        Cell, mesh and seed the surrogate was identified on.
+    """
+
+    kind: str
+    soc_grid: np.ndarray
+    h_grid: np.ndarray
+    A: np.ndarray
+    schedule: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    input_scales_A: tuple
+    capacity_Ah: float
+    dt: float
+    alpha1: float
+    alpha2: float
+    alpha1_fit: float
+    alpha2_fit: float
+    loss_correction: tuple
+    j2_scale: float
+    residual_std: np.ndarray
+    arx: ARXModel | None = None
+    orders: ARXOrders | None = None
+    design: ScheduledDesign | None = None
+    description: str = ""
+    _spline: CubicSpline = field(init=False, repr=False)
+    _schedule_key: tuple = field(init=False, repr=False)
+
+    def __post_init__(self):
+        if self.kind not in SURROGATE_KINDS:
+            raise ValueError(f"kind must be one of {SURROGATE_KINDS}, got {self.kind!r}")
+        G, n, m = np.shape(self.B)
+        if np.shape(self.A) != (n, n) or np.shape(self.C) != (G, len(OUTPUT_NAMES), n):
+            raise ValueError("A, B, C must be (n, n), (G, n, m) and (G, 6, n)")
+        if np.shape(self.D) != (G, len(OUTPUT_NAMES), m) or np.shape(self.schedule) != (G,):
+            raise ValueError("D must be (G, 6, m) and schedule (G,)")
+        if m != 1 + len(self.input_scales_A):
+            raise ValueError("the local models need one input per phi(I): 1 + len(input_scales_A)")
+        object.__setattr__(self, "_spline", CubicSpline(self.soc_grid, self.h_grid, axis=0))
+        object.__setattr__(self, "_schedule_key", tuple(float(s) for s in self.schedule))
+
+    # -- the static map -------------------------------------------------------
+    @property
+    def spline(self) -> CubicSpline:
+        """The cubic spline through ``(soc_grid, h_grid)`` that :meth:`h` and :meth:`dh`
+        evaluate (read it, do not change it)."""
+        return self._spline
+
+    def h(self, soc):
+        """Equilibrium outputs at ``soc``: shape (6,) for a scalar, (N, 6) for an array."""
+        return self._spline(np.asarray(soc, dtype=float))
+
+    def dh(self, soc, order: int = 1):
+        """The derivative ``d^order h / ds^order`` at ``soc`` (same shapes as :meth:`h`).
+
+        Parameters
+        ----------
+        soc : float or array_like
+        order : int
+            1 (default) for ``dh/ds``, the EKF's and the MPC's linearisation; 2 for
+            the curvature ``h''(s)`` that bounds the MPC's linearisation error; 3 is
+            piecewise constant (``h`` is a cubic spline) and higher orders are zero.
+
+        Returns
+        -------
+        ndarray
+            Shape (6,) for a scalar ``soc``, (N, 6) for an array.
+        """
+        if not (isinstance(order, (int, np.integer)) and order >= 1):
+            raise ValueError(f"order must be a positive integer, got {order!r}")
+        return self._spline(np.asarray(soc, dtype=float), int(order))
+
+    # -- the local models and their blend ----------------------------------------
+    @property
+    def scheduled(self) -> bool:
+        """Whether the dynamics change with the SOC (more than one local model)."""
+        return self.schedule.size > 1
+
+    @property
+    def nstates(self) -> int:
+        """States of eq. (12): the SOC and the ``n`` states of the dynamics."""
+        return 1 + self.A.shape[0]
+
+    @property
+    def input_names(self) -> tuple:
+        """Names of the local models' inputs ``phi(I)``."""
+        return ("current",) + tuple(f"asinh(I/{1e3 * a:.0f}mA)" for a in self.input_scales_A)
+
+    def inputs(self, current) -> np.ndarray:
+        """``phi(I)`` for each current (N, m)."""
+        return input_features(current, self.input_scales_A)
+
+    def input_slopes(self, current) -> np.ndarray:
+        """``d phi / dI`` for each current (N, m)."""
+        return input_slopes(current, self.input_scales_A)
+
+    def weights(self, soc) -> np.ndarray:
+        """The local models' blending weights at each SOC (N, G): a smooth interpolation
+        between neighbouring grid points (:func:`agecharge_edu.surrogate.scheduled.blend_weights`)."""
+        if not self.scheduled:
+            return np.ones((np.size(soc), 1))
+        return blend_weights(soc, self._schedule_key)
+
+    def weight_slopes(self, soc) -> np.ndarray:
+        """The derivative of :meth:`weights` with respect to the SOC (N, G)."""
+        if not self.scheduled:
+            return np.zeros((np.size(soc), 1))
+        return blend_slopes(soc, self._schedule_key)
+
+    def weight_curvatures(self, soc) -> np.ndarray:
+        """The second derivative of :meth:`weights` with respect to the SOC (N, G)."""
+        if not self.scheduled:
+            return np.zeros((np.size(soc), 1))
+        return blend_curvatures(soc, self._schedule_key)
+
+    def blend(self, soc) -> tuple:
+        """``B(s), C(s), D(s)`` at one SOC: the blend of the local models there."""
+        w = self.weights(float(soc))[0]
+        return tuple(np.tensordot(w, M, axes=1) for M in (self.B, self.C, self.D))
+
+    @cached_property
+    def local_models(self) -> tuple:
+        """The dynamics of each local model as a discrete ``control.StateSpace``:
+        ``x_{k+1} = A x_k + B_g phi(I_k)``, ``y_k - h(s) = C_g x_k + D_g phi(I_k)``, one
+        per :attr:`schedule` point (the SOC state and ``h`` left out)."""
+        return tuple(
+            control.ss(
+                self.A,
+                self.B[g],
+                self.C[g],
+                self.D[g],
+                self.dt,
+                inputs=list(self.input_names),
+                outputs=list(OUTPUT_NAMES),
+            )
+            for g in range(self.schedule.size)
+        )
+
+    @cached_property
+    def lti(self) -> control.StateSpace:
+        """The paper's FD-LTI part (its ARX realisation): the one local model of an
+        unscheduled surrogate."""
+        if self.scheduled:
+            raise ValueError("a scheduled surrogate has one LTI model per SOC: use local_models")
+        return self.local_models[0]
+
+    @cached_property
+    def model(self) -> control.StateSpace:
+        """Eq. (12): state ``[s; x_bar]``, ``A = diag(1, A_bar)``, ``B = [dt/C_b; B_bar]``.
+
+        Its output is ``y - h(s)``: add :meth:`h` of the first state to get ``y``. Only
+        the paper's surrogate (one local model, input ``I``) is eq. (12); a scheduled
+        one is :meth:`linearize`-d at an SOC.
+        """
+        if self.scheduled or len(self.input_scales_A):
+            raise ValueError(
+                "eq. (12) is the paper's LTI surrogate; this one is scheduled on the SOC: "
+                "use linearize(soc) or local_models"
+            )
+        n = self.A.shape[0]
+        A = np.zeros((n + 1, n + 1))
+        A[0, 0] = 1.0
+        A[1:, 1:] = self.A
+        B = np.vstack([[[self.dt / (self.capacity_Ah * 3600.0)]], self.B[0]])
+        C = np.hstack([np.zeros((len(OUTPUT_NAMES), 1)), self.C[0]])
+        return control.ss(
+            A,
+            B,
+            C,
+            self.D[0],
+            self.dt,
+            inputs=["current"],
+            outputs=list(OUTPUT_NAMES),
+            states=["soc"] + [f"x{k + 1}" for k in range(n)],
+        )
+
+    def linearize(self, soc: float) -> control.StateSpace:
+        """The whole surrogate linearised at rest at ``soc``, input the current.
+
+        State ``[s; x_bar]``; output matrix ``[dh/ds(soc), C(soc)]``, input gains
+        ``B(soc) phi'(0)`` and ``D(soc) phi'(0)`` (at rest ``x_bar = 0`` and ``I = 0``,
+        so the blend's own SOC slope drops out). For the paper's surrogate this is
+        eq. (12) with ``C[:, 0] = dh/ds``, the matrix its EKF uses; compare either
+        with :meth:`agecharge_edu.plant.dfn.DFN.linearize`.
+        """
+        if not (np.isfinite(soc) and 0.0 <= soc <= 1.0):
+            raise ValueError(f"soc must lie in [0, 1], got {soc!r}")
+        Bs, Cs, Ds = self.blend(soc)
+        slope = self.input_slopes(0.0)[0]
+        n = self.A.shape[0]
+        A = np.zeros((n + 1, n + 1))
+        A[0, 0] = 1.0
+        A[1:, 1:] = self.A
+        B = np.vstack([[[self.dt / (self.capacity_Ah * 3600.0)]], (Bs @ slope)[:, None]])
+        C = np.hstack([self.dh(float(soc))[:, None], Cs])
+        return control.ss(
+            A,
+            B,
+            C,
+            (Ds @ slope)[:, None],
+            self.dt,
+            inputs=["current"],
+            outputs=list(OUTPUT_NAMES),
+            states=["soc"] + [f"x{k + 1}" for k in range(n)],
+        )
+
+    def relevant_states(self, outputs) -> np.ndarray:
+        """The states (indices into ``[s; x_bar]``) that move any of ``outputs``.
+
+        The SOC, every state a named output reads in some local model, and every state
+        those depend on through ``A``: what a planner that only bounds and prices
+        ``outputs`` must carry (the scheduled model is block diagonal by output).
+        """
+        rows = [OUTPUT_NAMES.index(o) for o in outputs]
+        need = np.any(np.abs(self.C[:, rows, :]) > 0, axis=(0, 1))
+        coupled = np.abs(self.A) > 0
+        while True:
+            more = need | np.any(coupled[need], axis=0)
+            if np.array_equal(more, need):
+                break
+            need = more
+        return np.r_[0, 1 + np.flatnonzero(need)]
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A hash of the surrogate's numbers (cache keys of what is computed from it)."""
+        digest = hashlib.sha256(self.kind.encode() + self.description.encode())
+        for arr in (self.A, self.B, self.C, self.D, self.h_grid, self.soc_grid, self.schedule):
+            digest.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+        digest.update(np.array([self.capacity_Ah, *self.input_scales_A], dtype=float).tobytes())
+        return digest.hexdigest()[:20]
+
+    # -- states and simulation ----------------------------------------------------
+    def rest_state(self, soc: float) -> np.ndarray:
+        """The state ``[s; x_bar]`` of a cell at rest at ``soc``.
+
+        At rest the dynamics are empty (``x_bar = 0``) and the outputs are ``h(soc)``
+        exactly: the state a charge from rest starts from, for :meth:`simulate`,
+        :meth:`propagate` and the MPC.
+
+        Parameters
+        ----------
+        soc : float
+            State of charge in [0, 1].
+
+        Returns
+        -------
+        ndarray, (n,)
+            ``[soc, 0, ..., 0]`` with ``n = nstates``.
+        """
+        if not (np.isfinite(soc) and 0.0 <= soc <= 1.0):
+            raise ValueError(f"soc must lie in [0, 1], got {soc!r}")
+        x = np.zeros(self.nstates)
+        x[0] = soc
+        return x
+
+    def _checked(self, current, x0, allow_empty):
+        current = np.asarray(current, dtype=float)
+        if (
+            current.ndim != 1
+            or not np.all(np.isfinite(current))
+            or (current.size == 0 and not allow_empty)
+        ):
+            kind = "1-D array" if allow_empty else "non-empty 1-D array"
+            raise ValueError(f"current must be a {kind} of finite amperes")
+        x = np.asarray(x0, dtype=float)
+        if x.shape != (self.nstates,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"x0 must be {self.nstates} finite numbers, got shape {x.shape}")
+        return current, x
+
+    def _run(self, current, x0):
+        """States at every step start (N+1, nstates) and ``phi``, the blend weights."""
+        soc = x0[0] + np.concatenate([[0.0], np.cumsum(current)]) * self.dt / (
+            self.capacity_Ah * 3600.0
+        )  # eq. (9)
+        phi = self.inputs(current)
+        W = self.weights(soc[:-1])
+        drive = _blend_apply(W, self.B, phi)  # B(s_k) phi(I_k)
+        states = np.empty((current.size + 1, self.nstates))
+        states[:, 0] = soc
+        states[0, 1:] = x0[1:]
+        poles = np.diag(self.A)
+        if np.array_equal(self.A, np.diag(poles)):  # one first-order recursion per state
+            decay = np.cumprod(np.tile(poles, (current.size, 1)), axis=0)
+            for j, p in enumerate(poles):
+                states[1:, 1 + j] = lfilter([1.0], [1.0, -p], drive[:, j]) + decay[:, j] * x0[1 + j]
+        else:  # the recursion itself, step by step (the paper's ARX: a handful of states)
+            x = states[0, 1:]
+            for k in range(current.size):
+                x = self.A @ x + drive[k]
+                states[k + 1, 1:] = x
+        return states, phi, W
+
+    def propagate(self, current, x0) -> np.ndarray:
+        """The states ``[s; x_bar]`` from ``x0`` under a current profile, step by step.
+
+        The exact 1-s recursion (the SOC row is eq. (9), Coulomb counting), e.g. to take
+        a plan's own prediction to the state at a later interval. :meth:`simulate`
+        gives the outputs of the same run.
+
+        Parameters
+        ----------
+        current : array_like
+            One current per step [A], positive = charging; may be empty.
+        x0 : array_like, (n,)
+            The state ``[s; x_bar]`` at the start, e.g. :meth:`rest_state`.
+
+        Returns
+        -------
+        ndarray, (N+1, n)
+            Row ``k`` is the state at ``t_k`` (row 0 is ``x0``, the last row the
+            state after the last step).
+        """
+        current, x = self._checked(current, x0, allow_empty=True)
+        if current.size == 0:
+            return x[None, :].copy()
+        return self._run(current, x)[0]
+
+    def loss_model(self, loss: str = "paper") -> LossModel:
+        """The loss model ``loss`` of :data:`LOSSES` with this surrogate's constants."""
+        if loss == "paper":
+            return LossModel("paper", self.alpha1, self.alpha2, dt=self.dt)
+        if loss == "calibrated":
+            return LossModel("calibrated", self.alpha1_fit, self.alpha2_fit, dt=self.dt)
+        if loss == "corrected":
+            c0, c_i, c_s = self.loss_correction
+            return LossModel("corrected", self.alpha1, self.alpha2, c0, c_i, c_s, dt=self.dt)
+        raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+
+    def loss_per_step_C(self, eta2, loss: str = "paper", current=0.0, soc=0.0):
+        """Charge lost per step [C] at overpotentials ``eta2`` (eq. 13's summand).
+
+        Parameters
+        ----------
+        eta2 : array_like
+            ``eta2`` at the end of each step [V].
+        loss : {"paper", "calibrated", "corrected"}
+            The loss model (:meth:`loss_model`).
+        current, soc : array_like
+            The step's current [A] and SOC at its start (the corrected model reads them).
+        """
+        return self.loss_model(loss).per_step_C(eta2, current, soc)
+
+    def simulate(self, current, soc0: float = 0.2, loss: str = "paper", x0=None):
+        """Open-loop prediction of a current profile, aligned like the plant's.
+
+        Parameters
+        ----------
+        current : array_like
+            One current per step [A], positive = charging.
+        soc0 : float
+            Initial SOC of a start from rest (``x_bar = 0``).
+        loss : str
+            Which of :data:`LOSSES` gives ``q_loss`` (default the paper's eq. 13).
+        x0 : array_like, optional
+            Start from this state ``[s; x_bar]`` instead (``soc0`` is then ignored),
+            e.g. an observer's estimate.
+
+        Returns
+        -------
+        PlantTrajectory
+            Row 0 is the initial state (``h(soc0)`` at rest); row ``k`` is the
+            prediction at the end of step ``k``; ``j2`` and ``q_loss`` are
+            predicted from ``eta2``.
+        """
+        if x0 is None:
+            if not 0.0 <= soc0 <= 1.0:
+                raise ValueError(f"soc0 must lie in [0, 1], got {soc0!r}")
+            x0 = self.rest_state(soc0)
+        current, x = self._checked(current, x0, allow_empty=False)
+        if loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        y = np.empty((current.size + 1, len(OUTPUT_NAMES)))
+        if not self.scheduled and not self.input_scales_A:  # eq. (12) as one LTI model
+            m = self.model
+            A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
+            y[0] = C @ x
+            y[1:] = lsim(A, B, C, D, current[:, None], x0=x)[0]  # y_k = C x_k + D I_k
+            soc = x[0] + np.concatenate([[0.0], np.cumsum(B[0, 0] * current)])
+        else:
+            states, phi, W = self._run(current, x)
+            soc = states[:, 0]
+            y[0] = _blend_apply(self.weights(soc[:1]), self.C, x[None, 1:])[0]
+            y[1:] = _blend_apply(W, self.C, states[:-1, 1:]) + _blend_apply(W, self.D, phi)
+        y[0] += self.h(soc[0])  # ... + h(s_k)
+        y[1:] += self.h(soc[:-1])
+        per_step = self.loss_per_step_C(y[1:, 1], loss, current, soc[:-1])
+        cols = {name: y[:, k] for k, name in enumerate(OUTPUT_NAMES)}
+        return PlantTrajectory(
+            time=np.arange(current.size + 1) * self.dt,
+            current=np.concatenate([[0.0], current]),
+            soc=soc,
+            j2=-self.j2_scale * np.exp(self.alpha2 * y[:, 1]),
+            q_loss=np.concatenate([[0.0], np.cumsum(per_step / 3600.0)]),
+            final_state=None,
+            **cols,
+        )
+
+    def __str__(self) -> str:
+        head = (
+            f"Surrogate, {self.kind} ({self.description}): C_b = {self.capacity_Ah:.4f} Ah, "
+            f"dt = {self.dt} s, {self.A.shape[0]} states + SOC"
+        )
+        if self.arx is not None:
+            return f"{head}\n{self.arx}"
+        taus = ", ".join(f"{t:g}" for t in self.design.time_constants_s)
+        return (
+            f"{head}\n{self.schedule.size} local models at SOC {self.schedule.min():g}..."
+            f"{self.schedule.max():g}, poles at time constants {taus} s, inputs "
+            f"{', '.join(self.input_names)}\nsimulation residual std: "
+            + ", ".join(
+                f"{n} {s:.3g}" for n, s in zip(OUTPUT_NAMES, self.residual_std, strict=True)
+            )
+        )

@@ -1,0 +1,463 @@
+"""The SOC-scheduled surrogate's identification: local models on an SOC grid (beyond the paper).
+
+The paper's surrogate (:func:`agecharge_edu.surrogate.model.identify` with ``kind="paper"``)
+is one MIMO ARX model, fitted by equation error (eq. 11) on ``y - h(s)``. On the
+DFN it misses by 10-20 mV, and neither other orders nor SOC-scheduled ARX
+coefficients fitted the same way fix it (lecture 03), for two reasons this module
+addresses:
+
+* **the DFN is nonlinear in the current**: the Butler-Volmer kinetics make the
+  instantaneous voltage and ``eta2`` response an ``asinh`` of the current (at 1C a
+  linear model is 36 % too steep, at 2C 70 %: :func:`agecharge_edu.plant.dfn.DFN.linearize`
+  against the DFN). The model therefore has a static input nonlinearity, a
+  Hammerstein structure: the direct feed-through acts on
+  ``phi(I) = [I, asinh(I / a_1), asinh(I / a_2), asinh(I / a_3)]``;
+* **its dynamics change across the SOC window** (the electrodes' open-circuit slopes,
+  and with them the reaction distribution and the diffusion overpotentials), and
+  an equation-error fit of a low-order ARX at 1 s chases one-step errors rather than
+  the slow responses. The model's poles are therefore prescribed, spread over the
+  DFN's time scales (``time_constants_s``: 5, 60 and 1000 s), which makes it linear in
+  its remaining parameters *and* makes its one-step prediction its simulation:
+  least squares minimises the simulation (output) error directly. This is the
+  orthonormal-basis-function (OBF) form of a linear model, an ARX model's
+  output-error counterpart with a fixed denominator (Heuberger, Van den Hof &
+  Wahlberg, *Modelling and Identification with Rational Orthogonal Basis
+  Functions*, Springer 2005), and in its scheduled, LPV form Toth, Heuberger & Van
+  den Hof, *Automatica* 45 (2009) 1359.
+
+The model, per output ``o`` (``OUTPUT_NAMES``) and pole ``p = exp(-dt / tau)``::
+
+    z^a_{k+1} = p z^a_k + (1 - p) beta^a(s_k) I_k         (SOC-scheduled input gains)
+    z^b_{k+1} = p z^b_k + (1 - p) beta^b(s_k) I_k
+    y_o,k = h_o(s_k) + sum_tau [(1 - s_k) z^a_k + s_k z^b_k] + D_o(s_k) phi(I_k)
+
+``beta`` and ``D`` blend their values at the grid ``soc_grid`` between neighbouring
+grid points (:func:`blend_weights`, a smooth interpolation; "blending" local models: Torchio, Magni,
+Braatz & Raimondo, *J. Electrochem. Soc.* 164 (2017) A949 switch local ARX models of
+the P2D model; Plett and Trimboli blend reduced-order models on SOC and
+temperature), and the output map is affine in ``s``. In state-space form
+``x_{k+1} = A x_k + B(s_k) phi(I_k)``, ``y_k = h(s_k) + C(s_k) x_k + D(s_k)
+phi(I_k)`` with a constant diagonal ``A``; ``B(s)``, ``C(s)``, ``D(s)`` interpolate
+the local models ``(A, B_g, C_g, D_g)`` of the grid points, so the blend equals each
+local model at its grid point and is continuous between them. The scheduling
+enters the input gains (the current charged at an SOC relaxes with that SOC's
+amplitude), which is what a single LTI model cannot represent.
+
+:func:`fit` is the least-squares problem: for every output it is linear in the
+``beta`` and ``D`` values at the grid points, so all six outputs share one design
+matrix (solved with a small ridge, for the grid points the data barely visit).
+:func:`excitation` is its identification input; it differs from the paper's
+(:func:`agecharge_edu.surrogate.identification.excitation`) in holding levels up to 10 min (the slow
+modes settle) and in adding smooth decaying charges with ripples, the shape an
+ageing-aware optimum has. Nothing here imports the surrogate: the results are
+arrays that :func:`agecharge_edu.surrogate.model.identify` assembles.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.signal import lfilter
+
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
+
+__all__ = [
+    "ScheduledDesign",
+    "ScheduledFit",
+    "collect",
+    "excitation",
+    "fit",
+    "blend_curvatures",
+    "blend_slopes",
+    "blend_weights",
+    "input_features",
+    "input_slopes",
+]
+
+
+@dataclass(frozen=True)
+class ScheduledDesign:
+    """The structure of the SOC-scheduled surrogate and of its identification.
+
+    Parameters
+    ----------
+    time_constants_s : tuple of float
+        The prescribed poles' time constants [s], ``p = exp(-dt / tau)``.
+    soc_grid : tuple of float
+        SOC points of the local models, increasing, spanning [0, 1].
+    asinh_scales_c : tuple of float
+        Scales ``a_m`` of the static nonlinearity ``asinh(I / a_m)``, as C-rates of the
+        cell's nominal capacity.
+    n_experiments : int
+        Identification experiments (:func:`excitation`), half staircases and half
+        smooth charges.
+    ridge : float
+        Ridge weight of the least squares, relative to the scaled columns' mean square.
+    affine_output : bool
+        The output map ``(1 - s) z^a + s z^b`` (two states per pole and output), or a
+        constant one, ``z`` (one).
+    """
+
+    time_constants_s: tuple = (5.0, 60.0, 1000.0)
+    soc_grid: tuple = tuple(round(0.1 * k, 10) for k in range(11))
+    asinh_scales_c: tuple = (0.1, 0.4, 1.6)
+    n_experiments: int = 32
+    ridge: float = 1e-7
+    affine_output: bool = True
+
+    def __post_init__(self):
+        taus = tuple(float(t) for t in self.time_constants_s)
+        if not taus or any(not (np.isfinite(t) and t > 0) for t in taus):
+            raise ValueError(
+                f"time_constants_s must be positive seconds, got {self.time_constants_s!r}"
+            )
+        grid = tuple(float(s) for s in self.soc_grid)
+        if len(grid) < 2 or np.any(np.diff(grid) <= 0) or grid[0] != 0.0 or grid[-1] != 1.0:
+            raise ValueError(
+                f"soc_grid must increase from 0 to 1 with at least 2 points, got {self.soc_grid!r}"
+            )
+        scales = tuple(float(a) for a in self.asinh_scales_c)
+        if any(not (np.isfinite(a) and a > 0) for a in scales):
+            raise ValueError(
+                f"asinh_scales_c must be positive C-rates, got {self.asinh_scales_c!r}"
+            )
+        if not (isinstance(self.n_experiments, int) and self.n_experiments >= 2):
+            raise ValueError(f"n_experiments must be an integer >= 2, got {self.n_experiments!r}")
+        if not (isinstance(self.ridge, (int, float)) and 0.0 <= self.ridge < 1.0):
+            raise ValueError(f"ridge must lie in [0, 1), got {self.ridge!r}")
+        object.__setattr__(self, "time_constants_s", taus)
+        object.__setattr__(self, "soc_grid", grid)
+        object.__setattr__(self, "asinh_scales_c", scales)
+        object.__setattr__(self, "ridge", float(self.ridge))
+
+
+def blend_weights(soc, grid) -> np.ndarray:
+    """The local models' blending weights at ``soc`` on ``grid`` (N, G).
+
+    The blend is the cubic Hermite interpolant of the local models with
+    finite-difference (Catmull-Rom) slopes, ``m_j = (P_{j+1} - P_{j-1}) / (s_{j+1} -
+    s_{j-1})`` (one-sided at the ends): on ``[s_j, s_{j+1}]``, with ``t = (s - s_j) /
+    Delta``,
+
+        P(s) = h00(t) P_j + h01(t) P_{j+1} + Delta (h10(t) m_j + h11(t) m_{j+1}),
+
+    ``h00 = 2t^3 - 3t^2 + 1``, ``h01 = -2t^3 + 3t^2``, ``h10 = t^3 - 2t^2 + t``,
+    ``h11 = t^3 - t^2``. Linear in the local models, so a row of weights (nonzero on
+    the four nearest grid points, summing to 1) gives the blend. It equals the local
+    model at each grid point (``e_g`` there), reproduces any linear trend between
+    them, and is continuously differentiable in the SOC: a linear interpolation's
+    kinks would stall the MPC's sequential convex program, whose first-order model of
+    the blend would be wrong on one side of every grid point. Outside the grid the
+    weights are clamped to its ends.
+
+    Parameters
+    ----------
+    soc : float or array_like, (N,)
+    grid : array_like, (G,)
+        Increasing grid points.
+
+    Returns
+    -------
+    ndarray, (N, G)
+    """
+    return _hermite(soc, grid, 0)
+
+
+def blend_slopes(soc, grid) -> np.ndarray:
+    """The derivative of :func:`blend_weights` with respect to the SOC (N, G); zero
+    beyond the grid's ends."""
+    return _hermite(soc, grid, 1)
+
+
+def blend_curvatures(soc, grid) -> np.ndarray:
+    """The second derivative of :func:`blend_weights` with respect to the SOC (N, G)."""
+    return _hermite(soc, grid, 2)
+
+
+@lru_cache(maxsize=16)
+def _segment_polynomials(grid: tuple) -> np.ndarray:
+    """The blend weights on each grid segment as cubic polynomials in ``t``.
+
+    Returns ``P`` (G - 1, 4, G): on segment ``j``, ``W(t) = sum_k P[j, k] t^k`` (the
+    Hermite basis of :func:`blend_weights` applied to the finite-difference slopes).
+    """
+    g = np.asarray(grid, dtype=float)
+    G = g.size
+    T = np.zeros((G, G))  # slopes m = T P of grid values P
+    T[0, :2] = np.array([-1.0, 1.0]) / (g[1] - g[0])
+    T[-1, -2:] = np.array([-1.0, 1.0]) / (g[-1] - g[-2])
+    for j in range(1, G - 1):
+        T[j, j - 1], T[j, j + 1] = -1.0, 1.0
+        T[j] /= g[j + 1] - g[j - 1]
+    # h00 = 1 - 3t^2 + 2t^3, h01 = 3t^2 - 2t^3, h10 = t - 2t^2 + t^3, h11 = -t^2 + t^3
+    h00, h01 = np.array([1.0, 0.0, -3.0, 2.0]), np.array([0.0, 0.0, 3.0, -2.0])
+    h10, h11 = np.array([0.0, 1.0, -2.0, 1.0]), np.array([0.0, 0.0, -1.0, 1.0])
+    P = np.zeros((G - 1, 4, G))
+    for j in range(G - 1):
+        width = g[j + 1] - g[j]
+        P[j] = width * (np.outer(h10, T[j]) + np.outer(h11, T[j + 1]))
+        P[j, :, j] += h00
+        P[j, :, j + 1] += h01
+    return P
+
+
+def _hermite(soc, grid, order):
+    key = grid if isinstance(grid, tuple) else tuple(float(v) for v in np.asarray(grid).ravel())
+    P = _segment_polynomials(key)
+    lo, hi = key[0], key[-1]
+    if np.ndim(soc) == 0:  # one SOC (the EKF, every step): plain floats
+        raw = float(soc)
+        s = min(max(raw, lo), hi)
+        j = min(max(bisect_right(key, s) - 1, 0), len(key) - 2)
+        width = key[j + 1] - key[j]
+        t = (s - key[j]) / width
+        if order and not lo <= raw <= hi:
+            return np.zeros((1, len(key)))
+        if order == 0:
+            powers = np.array([1.0, t, t * t, t * t * t])
+        elif order == 1:
+            powers = np.array([0.0, 1.0, 2.0 * t, 3.0 * t * t]) / width
+        else:
+            powers = np.array([0.0, 0.0, 2.0, 6.0 * t]) / (width * width)
+        return (powers @ P[j])[None, :]
+    g = np.asarray(key)
+    raw = np.atleast_1d(np.asarray(soc, dtype=float))
+    s = np.clip(raw, lo, hi)
+    j = np.clip(np.searchsorted(g, s, side="right") - 1, 0, g.size - 2)
+    width = g[j + 1] - g[j]
+    t = (s - g[j]) / width
+    one, zero = np.ones_like(t), np.zeros_like(t)
+    if order == 0:
+        powers = np.column_stack([one, t, t * t, t**3])
+    elif order == 1:
+        powers = np.column_stack([zero, one, 2.0 * t, 3.0 * t * t]) / width[:, None]
+    else:
+        powers = np.column_stack([zero, zero, 2.0 * one, 6.0 * t]) / (width * width)[:, None]
+    W = np.einsum("nk,nkg->ng", powers, P[j])
+    if order:
+        W[(raw < lo) | (raw > hi)] = 0.0  # clamped: flat outside
+    return W
+
+
+def input_features(current, scales_A) -> np.ndarray:
+    """The Hammerstein inputs ``phi(I) = [I, asinh(I / a_1), ...]`` (N, 1 + len(scales_A))."""
+    if np.size(current) == 1:  # one current (the EKF, every step): plain floats
+        value = float(np.asarray(current).ravel()[0])
+        return np.array([[value] + [math.asinh(value / a) for a in scales_A]])
+    current = np.atleast_1d(np.asarray(current, dtype=float))
+    cols = [current] + [np.arcsinh(current / a) for a in scales_A]
+    return np.column_stack(cols)
+
+
+def input_slopes(current, scales_A) -> np.ndarray:
+    """``d phi / dI`` at ``current`` (N, 1 + len(scales_A))."""
+    current = np.atleast_1d(np.asarray(current, dtype=float))
+    cols = [np.ones_like(current)] + [1.0 / np.sqrt(a * a + current * current) for a in scales_A]
+    return np.column_stack(cols)
+
+
+def _ceiling_c(soc: float) -> float:
+    """The excitation's largest current at ``soc`` [C]: 2C up to SOC 0.6, 0.3C at 0.95."""
+    return 2.0 - 1.7 * min(1.0, max(0.0, (soc - 0.6) / 0.35))
+
+
+def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
+    """The scheduled surrogate's identification input: staircases and smooth charges.
+
+    Each experiment starts at rest at an SOC in [0.05, 0.35] (stratified: the staircases
+    and the smooth runs each cover the range evenly) and charges to SOC 0.95. Even experiments are staircases: levels held for 10 s to 10 min
+    (log-uniform), uniform up to the ceiling of :func:`_ceiling_c` (2C, falling to
+    0.3C near full), one in eight a rest. Odd ones are smooth: a current decaying
+    from 0.4-2C to 0.1-0.5C with a random time constant (10-67 min), rippled by up to
+    25 % with four random sinusoids of 20 s to 10 min period, capped by the same
+    ceiling and held for 5 s at a time. Seeded: the same ``seed`` gives the same
+    currents.
+
+    Returns
+    -------
+    soc0 : list of float
+    currents : list of ndarray
+        One current per step [A], per experiment.
+    """
+    rng = np.random.default_rng(seed)
+    c_nom = plant.cell.nominal_capacity_Ah
+    cap_As = plant.capacity_Ah * 3600.0
+    socs, currents = [], []
+    for e in range(design.n_experiments):
+        # start SOCs stratified over [0.05, 0.35] (staircases and smooth runs each)
+        s0 = float(0.05 + 0.3 * ((e // 2) + rng.uniform()) / ((design.n_experiments + 1) // 2))
+        s, out = s0, []
+        if e % 2 == 0:  # a staircase
+            while s < 0.95:
+                hold = int(np.exp(rng.uniform(np.log(10.0), np.log(600.0))) / dt)
+                level = 0.0 if rng.random() < 1 / 8 else float(rng.uniform(0.05, _ceiling_c(s)))
+                out.append(np.full(max(1, hold), level * c_nom))
+                s += level * c_nom * max(1, hold) * dt / cap_As
+            cur = np.concatenate(out)
+        else:  # a smooth charge with ripples
+            i0, floor = rng.uniform(0.4, 2.0), rng.uniform(0.1, 0.5)
+            tau = rng.uniform(600.0, 4000.0)
+            freq, phase = rng.uniform(1 / 600, 1 / 20, 4), rng.uniform(0, 2 * np.pi, 4)
+            amp = rng.uniform(0.0, 0.25)
+            hold = max(
+                1, int(round(5.0 / dt))
+            )  # held 5 s: a new current every step costs the DFN twice
+            k = 0
+            while s < 0.95:
+                t = k * dt
+                base = floor + (i0 - floor) * np.exp(-t / tau)
+                ripple = 1.0 + 2.0 * amp * float(np.mean(np.sin(2 * np.pi * freq * t + phase)))
+                level = max(0.0, min(base * ripple, _ceiling_c(s))) * c_nom
+                out += [level] * hold
+                s += level * hold * dt / cap_As
+                k += hold
+            cur = np.array(out)
+        socs.append(s0)
+        currents.append(cur)
+    return socs, currents
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledFit:
+    """The fitted local models and the data they came from.
+
+    Attributes
+    ----------
+    A : ndarray, (n,)
+        The diagonal of the constant state matrix (the prescribed poles, one per state).
+    B, C, D : ndarray
+        Local models on the SOC grid: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m),
+        ``m = 1 + len(asinh scales)`` inputs ``phi(I)``.
+    scales_A : tuple of float
+        The asinh scales [A].
+    state_outputs : ndarray of int, (n,)
+        The output each state belongs to (the realisation is block diagonal by output).
+    residual_std : ndarray, (6,)
+        Standard deviation of the simulation error on the identification data.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    scales_A: tuple
+    state_outputs: np.ndarray
+    residual_std: np.ndarray
+
+
+def _design_matrix(current, soc, poles, grid, scales_A, affine=True):
+    """Regressors of one experiment: ``(1 - s) x_gp``, ``s x_gp`` and ``w_g(s) phi(I)``
+    (``x_gp`` alone for a constant output map, ``affine=False``).
+
+    ``x_gp`` is the state of pole ``p`` driven by ``w_g(s) I`` (zero initial state:
+    every experiment starts from rest).
+    """
+    W = blend_weights(soc, grid)
+    states = []
+    for g in range(grid.size):
+        u = W[:, g] * current
+        for p in poles:
+            states.append(lfilter([0.0, 1.0 - p], [1.0, -p], u))  # x_{k+1} = p x_k + (1-p) u_k
+    X = np.column_stack(states)  # (N, G * P)
+    static = (W[:, :, None] * input_features(current, scales_A)[:, None, :]).reshape(len(soc), -1)
+    if not affine:
+        return np.hstack([X, static])
+    return np.hstack([(1.0 - soc)[:, None] * X, soc[:, None] * X, static])
+
+
+def fit(
+    currents, socs, residual_outputs, design: ScheduledDesign, nominal_capacity_Ah: float, dt=1.0
+):
+    """Least-squares fit of the scheduled model on ``y - h(s)`` (all outputs at once).
+
+    Parameters
+    ----------
+    currents : list of ndarray
+        ``I_k`` of each experiment [A].
+    socs : list of ndarray
+        ``s_k`` (Coulomb-counted, eq. 9) of each experiment.
+    residual_outputs : list of ndarray
+        ``y_k - h(s_k)``, (N, 6) per experiment.
+    design : ScheduledDesign
+    nominal_capacity_Ah : float
+        Sets the asinh scales in amperes.
+    dt : float
+        Sampling time [s].
+
+    Returns
+    -------
+    ScheduledFit
+    """
+    grid = np.asarray(design.soc_grid)
+    poles = np.exp(-dt / np.asarray(design.time_constants_s))
+    scales = tuple(a * nominal_capacity_Ah for a in design.asinh_scales_c)
+    G, P, m, ny = grid.size, poles.size, 1 + len(scales), len(OUTPUT_NAMES)
+    parts = 2 if design.affine_output else 1
+    n_cols = parts * G * P + G * m
+    flags = (design.affine_output,)
+    gram, rhs, sq, count = np.zeros((n_cols, n_cols)), np.zeros((n_cols, ny)), np.zeros(n_cols), 0
+    for cur, s, y in zip(currents, socs, residual_outputs, strict=True):
+        Phi = _design_matrix(
+            np.asarray(cur, float), np.asarray(s, float), poles, grid, scales, *flags
+        )
+        gram += Phi.T @ Phi
+        rhs += Phi.T @ np.asarray(y, float)
+        sq += np.sum(Phi * Phi, axis=0)
+        count += Phi.shape[0]
+    # column scaling, so that one ridge fits all columns (a grid point no run visits has
+    # all-zero columns: the ridge sets them to zero)
+    scale = np.where(sq > 0, np.sqrt(sq / count), 1.0)
+    scaled = gram / np.outer(scale, scale) + design.ridge * count * np.eye(n_cols)
+    theta = np.linalg.solve(scaled, rhs / scale[:, None]) / scale[:, None]  # (n_cols, 6)
+    # realisation, block diagonal by output: states (o, part a/b, pole)
+    n = ny * parts * P
+    A = np.tile(poles, parts * ny)
+    state_outputs = np.repeat(np.arange(ny), parts * P)
+    B = np.zeros((G, n, m))
+    C = np.zeros((G, ny, n))
+    D = np.transpose(theta[parts * G * P :].reshape(G, m, ny), (0, 2, 1)).copy()  # (G, 6, m)
+    gains = theta[: parts * G * P].reshape(parts, G, P, ny)  # beta at the grid points
+    for o in range(ny):
+        for part in range(parts):
+            idx = (o * parts + part) * P + np.arange(P)
+            B[:, idx, 0] = (1.0 - poles) * gains[part, :, :, o]
+            if parts == 1:
+                C[:, o, idx] = 1.0
+            else:  # the output map is affine in s: (1 - s) z^a + s z^b
+                C[:, o, idx] = ((1.0 - grid) if part == 0 else grid)[:, None]
+    res = [
+        np.asarray(y, float)
+        - _design_matrix(np.asarray(c, float), np.asarray(s, float), poles, grid, scales, *flags)
+        @ theta
+        for c, s, y in zip(currents, socs, residual_outputs, strict=True)
+    ]
+    return ScheduledFit(A, B, C, D, scales, state_outputs, np.std(np.vstack(res), axis=0))
+
+
+def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
+    """Run :func:`excitation` on ``plant``: each experiment's SOC0, currents and outputs.
+
+    An experiment that drives the plant to a physical limit is cut a minute before it.
+
+    Returns
+    -------
+    soc0 : list of float
+    currents : list of ndarray
+    trajectories : list of PlantTrajectory
+    """
+    socs, currents = excitation(plant, design, seed, dt)
+    kept, trajs = [], []
+    for s0, cur in zip(socs, currents, strict=True):
+        try:
+            traj = plant.simulate(cur, dt=dt, soc0=s0)
+        except PlantError as err:
+            cur = cur[: max(60, int(err.time_s / dt) - 60)]
+            traj = plant.simulate(cur, dt=dt, soc0=s0)
+        kept.append(cur)
+        trajs.append(traj)
+    return socs, kept, trajs

@@ -1,0 +1,323 @@
+"""Surrogate validation against the DFN (Fig. 3) and the order-selection study."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from agecharge_edu.metrics import rmse
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantTrajectory
+from agecharge_edu.surrogate.identification import IdentificationData, identify
+from agecharge_edu.surrogate.model import ARXOrders, Surrogate, validation_profile
+
+__all__ = [
+    "Validation",
+    "backoff_from",
+    "cached_error_range",
+    "order_study",
+    "validate",
+    "validation_backoff",
+]
+
+_CHANNELS = (*OUTPUT_NAMES, "j2")
+
+
+@dataclass(frozen=True, eq=False)
+class Validation:
+    """The surrogate against the DFN on one current profile.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Per channel (the six outputs and ``j2``): RMSE and NRMSE (RMSE over the
+        DFN's range) of the surrogate and of ``h(s)`` alone.
+    dfn, surrogate : PlantTrajectory
+        The two trajectories (the surrogate's ``q_loss`` from the paper's constants).
+    corrected : PlantTrajectory
+        The surrogate's trajectory with the corrected loss model.
+    h_only : ndarray, (N+1) x 6
+        ``h(s)`` along the Coulomb-counted SOC: the static map without dynamics.
+    q_loss_dfn_Ah, q_loss_calibrated_Ah, q_loss_paper_Ah, q_loss_corrected_Ah : float
+        Capacity loss of the DFN and as predicted with the calibrated, the paper's and
+        the corrected loss model (:data:`agecharge_edu.surrogate.model.LOSSES`).
+    """
+
+    table: pd.DataFrame
+    dfn: PlantTrajectory
+    surrogate: PlantTrajectory
+    corrected: PlantTrajectory
+    h_only: np.ndarray
+    q_loss_dfn_Ah: float
+    q_loss_calibrated_Ah: float
+    q_loss_paper_Ah: float
+    q_loss_corrected_Ah: float
+
+    def error_range(self) -> dict:
+        """The surrogate's worst errors on this profile, both ways, per output.
+
+        Returns
+        -------
+        dict
+            ``{name: (over, under)}`` for each of the six outputs: ``over`` the most
+            the DFN's output exceeds the surrogate's prediction, ``max(y_DFN - y_sur)``,
+            and ``under`` the most it falls short, ``max(y_sur - y_DFN)`` (after the
+            initial row).
+        """
+        out = {}
+        for name in OUTPUT_NAMES:
+            err = getattr(self.dfn, name)[1:] - getattr(self.surrogate, name)[1:]
+            out[name] = (float(np.max(err)), float(np.max(-err)))
+        return out
+
+    def backoff(self, bounds: dict, exclude=()) -> dict:
+        """The constraint back-off for ``bounds``: the surrogate's worst error on this
+        profile in each bound's unsafe direction (:func:`backoff_from`).
+
+        Parameters
+        ----------
+        bounds : dict
+            ``{name: (lower or None, upper or None)}``, as ``ChargingProblem``'s.
+        exclude : sequence of str
+            Outputs to leave without a back-off (e.g. the voltage, which a closed
+            loop corrects with its estimated disturbance instead).
+
+        Returns
+        -------
+        dict
+            ``{name: margin}`` for every bounded output not excluded.
+        """
+        return backoff_from(self.error_range(), bounds, exclude)
+
+    @property
+    def q_loss_error(self) -> float:
+        """Relative error of the loss predicted with the paper's constants (eq. 13)."""
+        return self.q_loss_paper_Ah / self.q_loss_dfn_Ah - 1.0
+
+    @property
+    def q_loss_error_calibrated(self) -> float:
+        """Relative error of the loss predicted with the calibrated constants."""
+        return self.q_loss_calibrated_Ah / self.q_loss_dfn_Ah - 1.0
+
+    @property
+    def q_loss_error_corrected(self) -> float:
+        """Relative error of the loss predicted with the corrected loss model."""
+        return self.q_loss_corrected_Ah / self.q_loss_dfn_Ah - 1.0
+
+
+def validate(
+    surrogate: Surrogate,
+    plant: DFN,
+    current=None,
+    soc0: float = 0.2,
+    dfn: PlantTrajectory | None = None,
+) -> Validation:
+    """Compare ``surrogate`` with ``plant`` on ``current`` (default: the 100-min profile).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    plant : DFN
+    current : array_like, optional
+        Default :func:`agecharge_edu.surrogate.model.validation_profile`.
+    soc0 : float
+    dfn : PlantTrajectory, optional
+        The plant's trajectory for ``current``, if already computed.
+
+    Returns
+    -------
+    Validation
+    """
+    current = validation_profile(plant, surrogate.dt) if current is None else np.asarray(current)
+    dfn = plant.simulate(current, dt=surrogate.dt, soc0=soc0) if dfn is None else dfn
+    sur = surrogate.simulate(current, soc0)
+    h_only = surrogate.h(sur.soc)
+    j2_h = -surrogate.j2_scale * np.exp(surrogate.alpha2 * h_only[:, 1])
+    rows = []
+    for k, name in enumerate(_CHANNELS):
+        truth = getattr(dfn, name)
+        guess = getattr(sur, name)
+        static = j2_h if name == "j2" else h_only[:, k]
+        span = float(np.ptp(truth)) or 1.0
+        rows.append(
+            dict(
+                output=name,
+                rmse=rmse(guess, truth),
+                nrmse=rmse(guess, truth) / span,
+                rmse_h_only=rmse(static, truth),
+                nrmse_h_only=rmse(static, truth) / span,
+            )
+        )
+    corrected = surrogate.simulate(current, soc0, "corrected")
+    return Validation(
+        table=pd.DataFrame(rows).set_index("output"),
+        dfn=dfn,
+        surrogate=sur,
+        corrected=corrected,
+        h_only=h_only,
+        q_loss_dfn_Ah=float(dfn.q_loss[-1]),
+        q_loss_calibrated_Ah=float(surrogate.simulate(current, soc0, "calibrated").q_loss[-1]),
+        q_loss_paper_Ah=float(sur.q_loss[-1]),
+        q_loss_corrected_Ah=float(corrected.q_loss[-1]),
+    )
+
+
+def order_study(
+    plant: DFN,
+    candidates: dict,
+    data: IdentificationData | None = None,
+    current=None,
+    soc0: float = 0.2,
+) -> pd.DataFrame:
+    """Validation error and state count for several ARX order choices.
+
+    Parameters
+    ----------
+    plant : DFN
+    candidates : dict of str -> ARXOrders
+    data : IdentificationData, optional
+        Shared identification data (collected once when omitted).
+    current : array_like, optional
+        Validation profile (default the 100-min profile).
+    soc0 : float
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per candidate: states, parameters, stability, NRMSE per output and
+        the relative ``Q_l`` errors (paper's and calibrated constants).
+    """
+    from agecharge_edu.surrogate.identification import collect_data
+
+    data = collect_data(plant) if data is None else data
+    current = validation_profile(plant) if current is None else np.asarray(current)
+    dfn = plant.simulate(current, soc0=soc0)
+    rows = []
+    for name, orders in candidates.items():
+        if not isinstance(orders, ARXOrders):
+            raise ValueError(f"candidates[{name!r}] must be an ARXOrders")
+        sur = identify(plant, orders, data=data, kind="paper")
+        val = validate(sur, plant, current, soc0, dfn=dfn)
+        row = dict(
+            orders=name,
+            states=sur.lti.nstates,
+            parameters=sur.arx.n_parameters,
+            stable=not sur.arx.unstable,
+        )
+        row.update({f"nrmse_{k}": v for k, v in val.table["nrmse"].items()})
+        row["q_loss_error"] = val.q_loss_error
+        row["q_loss_error_calibrated"] = val.q_loss_error_calibrated
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("orders")
+
+
+def validation_backoff(surrogate: Surrogate, plant: DFN, bounds: dict, exclude=()) -> dict:
+    """:meth:`Validation.backoff` on the default validation profile (Fig. 3).
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    plant : DFN
+    bounds : dict
+        ``{name: (lower or None, upper or None)}``.
+    exclude : sequence of str
+        Outputs to leave without a back-off.
+
+    Returns
+    -------
+    dict
+        ``{name: margin}``, e.g. ``{"voltage": 0.020, "eta2": 0.031}`` for the default
+        surrogate and bounds.
+    """
+    return validate(surrogate, plant).backoff(bounds, exclude)
+
+
+def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
+    """The constraint back-off for ``bounds`` from a surrogate's validation errors.
+
+    For an upper bound it is the most the DFN's output exceeded the surrogate's
+    prediction (``over``, floored at 0); for a lower bound the most it fell short
+    (``under``). A planner that keeps the surrogate's output that far inside the bound
+    keeps the DFN's inside it wherever the surrogate errs no worse than on the
+    validation profile.
+
+    Parameters
+    ----------
+    error_range : dict
+        ``{name: (over, under)}`` (:meth:`Validation.error_range`).
+    bounds : dict
+        ``{name: (lower or None, upper or None)}``, as ``ChargingProblem``'s.
+    exclude : sequence of str
+        Outputs to leave without a back-off.
+
+    Returns
+    -------
+    dict
+        ``{name: margin}`` for every bounded output not excluded.
+    """
+    out = {}
+    for name, (lo, hi) in bounds.items():
+        if name in exclude:
+            continue
+        over, under = error_range[name]
+        margin = 0.0
+        if hi is not None:
+            margin = max(margin, over)
+        if lo is not None:
+            margin = max(margin, under)
+        out[name] = margin
+    return out
+
+
+#: Error ranges by surrogate content, in this process (the disk cache is behind it).
+_ERROR_RANGES: dict = {}
+
+
+def cached_error_range(surrogate: Surrogate) -> dict:
+    """:meth:`Validation.error_range` of ``surrogate`` against the default ``DFN()`` on
+    the default validation profile (Fig. 3), computed once and cached.
+
+    Validating costs a 100-min DFN run (about 5 s); every surrogate strategy's planner
+    needs its result (the constraint back-off), so it is kept in this process and on
+    disk beside the surrogates (``<cache>/validation``), keyed by the surrogate's
+    content and the package version. A damaged cache file is recomputed.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+
+    Returns
+    -------
+    dict
+        ``{name: (over, under)}`` for the six outputs.
+    """
+    import hashlib
+    import json
+    import os
+
+    from agecharge_edu._version import __version__
+    from agecharge_edu.storage import atomic_write, cache_dir
+
+    key = hashlib.sha256((surrogate.fingerprint + __version__).encode()).hexdigest()[:20]
+    if key in _ERROR_RANGES:
+        return _ERROR_RANGES[key]
+    path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
+    try:
+        with open(path) as fh:
+            found = {name: tuple(pair) for name, pair in json.load(fh).items()}
+        if set(found) != set(OUTPUT_NAMES) or not all(len(p) == 2 for p in found.values()):
+            raise ValueError("incomplete")
+    except (OSError, ValueError, TypeError):
+        found = validate(surrogate, DFN()).error_range()
+        atomic_write(path, lambda tmp: _dump_json(found, tmp))
+    _ERROR_RANGES[key] = found
+    return found
+
+
+def _dump_json(data, path) -> None:
+    import json
+
+    with open(path, "w") as fh:
+        json.dump(data, fh)
