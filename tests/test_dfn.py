@@ -329,13 +329,13 @@ def test_a_converged_step_needs_about_two_residual_evaluations(monkeypatch):
     two corrections per step, and the last (tiny) one needs no residual evaluation."""
     plant = DFN()
     calls = [0]
-    residual = plant.kernel.residual  # the stepping's (fused) residual
+    residual = plant.fused.residual  # the stepping's (fused) residual
 
     def counted(*args, **kwargs):
         calls[0] += 1
         return residual(*args, **kwargs)
 
-    monkeypatch.setattr(plant.kernel, "residual", counted)
+    monkeypatch.setattr(plant.fused, "residual", counted)
     plant.simulate(np.full(600, 5.0))
     assert 2.0 <= calls[0] / 600 < 2.6  # 2.8 with the linear predictor
 
@@ -375,12 +375,12 @@ def test_fused_residual_equals_the_reference(cell, mesh):
             z = state.z * (1.0 + 1e-3 * rng.standard_normal(state.z.size))
             i_cell = -current / plant.cell.electrode_area_m2
             ref = plant.residual(z, ctx, i_cell)
-            fast = plant.kernel.residual(z, ctx, i_cell)
+            fast = plant.fused.residual(z, ctx, i_cell)
             # per row, relative to the size of its terms (the residual cancels them)
             size = np.abs(plant.jacobian(z, ctx)) @ np.abs(z) + abs(i_cell)
             assert np.max(np.abs(fast - ref) / size) < 1e-13
             # voltage control: the first newton_size rows of a longer buffer
-            out = plant.kernel.residual(np.append(z, i_cell), ctx, i_cell, np.full(z.size + 1, 7.0))
+            out = plant.fused.residual(np.append(z, i_cell), ctx, i_cell, np.full(z.size + 1, 7.0))
             np.testing.assert_array_equal(out[:-1], fast)
             assert out[-1] == 7.0
 
@@ -389,8 +389,8 @@ def test_fused_reactions_equal_the_reference(plant):
     for state, _ in _states(plant):
         ctx = plant.step_context(state, 1.0)
         rx = plant.reactions(plant.unknowns(state.z), ctx)
-        dphi, i2, i1, css = plant.kernel.reactions(state.z, ctx)
-        nn = plant.kernel.n_negative
+        dphi, i2, i1, css = plant.fused.reactions(state.z, ctx)
+        nn = plant.fused.n_negative
         for fast, ref in (
             (dphi, np.r_[rx.dphi_n, rx.dphi_p]),
             (i2, rx.i2),
@@ -399,7 +399,7 @@ def test_fused_reactions_equal_the_reference(plant):
         ):
             np.testing.assert_allclose(fast, ref, rtol=1e-14, atol=1e-14 * np.abs(ref).max())
         np.testing.assert_array_equal(
-            plant.kernel.c_max[[0, nn]],
+            plant.fused.c_max[[0, nn]],
             [plant.cell.negative.c_max_mol_m3, plant.cell.positive.c_max_mol_m3],
         )
 
@@ -478,7 +478,7 @@ def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
     import agecharge_edu.plant.stepping as stepping
 
     outside, depths = [], []
-    residual, advance = plant.kernel.residual, stepping.advance
+    residual, advance = plant.fused.residual, stepping.advance
 
     def counting_residual(z, ctx, i_cell, out=None):
         r = residual(z, ctx, i_cell, out)
@@ -489,7 +489,7 @@ def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
         depths.append(depth)
         return advance(model, state, dt, current, voltage, depth)
 
-    monkeypatch.setattr(plant.kernel, "residual", counting_residual)
+    monkeypatch.setattr(plant.fused, "residual", counting_residual)
     monkeypatch.setattr(stepping, "advance", counting_advance)
     traj = plant.simulate(np.full(3600, 5.0), soc0=0.2)
     assert sum(outside) > 10 and max(depths) == 0  # guesses outside, caught, no halving

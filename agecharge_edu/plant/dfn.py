@@ -18,7 +18,7 @@ outputs and capacity loss. Newton's method and the time stepping (``DFN.step``,
 ``step_voltage``, ``simulate``) are in :mod:`agecharge_edu.plant.stepping`, the
 derivatives of a step and ``DFN.linearize`` in :mod:`agecharge_edu.plant.sensitivity`;
 both use only the public methods of these classes. The stepping's residual is
-``DFNEquations.kernel`` (:mod:`agecharge_edu.plant.fused`): these methods' numbers, fused.
+``DFNEquations.fused`` (:mod:`agecharge_edu.plant.fused`): these methods' numbers, fused.
 
 Conventions (the paper's eq. (9)): the applied current ``I`` is positive when
 charging. Inside this module the literature's cell current density
@@ -179,8 +179,8 @@ class DFNEquations:
     def _setup(self):
         cell, mesh = self.cell, self.mesh
         neg, pos, el = cell.negative, cell.positive, cell.electrolyte
-        self.kernel = FusedResidual(cell, mesh)  #: :meth:`residual`, fused (the stepping's)
-        g = self.kernel.geometry  # the geometry, derived once (agecharge_edu.plant.fused.sandwich)
+        self.fused = FusedResidual(cell, mesh)  #: :meth:`residual`, fused (the stepping's)
+        g = self.fused.geometry  # the geometry, derived once (agecharge_edu.plant.fused.sandwich)
         nn, np_, n = g.nn, g.np_, g.n
         self._nn, self._np, self._nx = nn, np_, n
         self._dxn, self._dxs, self._dxp = g.dxn, g.dxs, g.dxp
@@ -245,7 +245,7 @@ class DFNEquations:
         """What a step of ``dt`` seconds [s] from ``state`` keeps fixed (its old values)."""
         neg, pos = self.particle_step(dt)
         surface = np.concatenate([state.c_s_n @ neg.p, state.c_s_p @ pos.p])
-        capacity, gain = self.kernel.step_arrays(dt, neg.q, pos.q)  # F eps dx / dt; q per node
+        capacity, gain = self.fused.step_arrays(dt, neg.q, pos.q)  # F eps dx / dt; q per node
         return StepContext(
             dt=dt,
             capacity=capacity,

@@ -279,7 +279,7 @@ class FusedResidual:
         # Butler-Volmer, with the side reaction, eqs. (5)-(6), inside i_n
         ce_el, dphi, _, i1, css = self._reactions(z, ctx)
         sto = css / self.c_max
-        ocp = np.empty(ne)  # (scratch arrays are the call's own: the kernel is reentrant)
+        ocp = np.empty(ne)  # (scratch arrays are the call's own: the residual is reentrant)
         ocp[:nn] = self._ocp_n(sto[:nn])
         ocp[nn:] = self._ocp_p(sto[nn:])
         j0 = self._k2 * np.sqrt(ce_el * css * (self.c_max - css))  # 2 j_0

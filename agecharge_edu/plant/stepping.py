@@ -16,7 +16,7 @@ than 0.3 per iteration, with a backtracking line search that keeps the unknowns
 in the physical range. A step that continues the previous step's input starts
 from an extrapolation of the last states: the quadratic through the last three
 when they all held that input, else the line through the last two. Its residual
-is the model's :class:`~agecharge_edu.plant.fused.FusedResidual` (``model.kernel``), the
+is the model's :class:`~agecharge_edu.plant.fused.FusedResidual` (``model.fused``), the
 same numbers as :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` in fewer array
 operations, and so are the step's reactions (:func:`finish_step`). Factors and
 extrapolation rates travel with the state as its :class:`WarmStart`, so the same sequence of
@@ -27,7 +27,7 @@ before it raises :class:`~agecharge_edu.plant.trajectory.PlantError`.
 :class:`SteppedPlant` gives the plant its public ``step``, ``step_voltage`` and
 ``simulate`` (``DFN.linearize`` is the plant's own, through
 :mod:`agecharge_edu.plant.sensitivity`, which sits above this module). The model is used through its public interface
-only: ``cell``, ``kernel``, ``newton_size``, ``newton_scale``, ``newton_tol``,
+only: ``cell``, ``fused``, ``newton_size``, ``newton_scale``, ``newton_tol``,
 ``step_context``, ``jacobian``, ``terminal_voltage``, ``unknowns``,
 ``update_particles``, ``capacity_loss_Ah``, ``soc_of``, ``outputs``,
 ``initial_state`` and ``rest_outputs``.
@@ -187,7 +187,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     nz, tol = model.newton_size, model.newton_tol
     scale = model.newton_scale if not voltage_mode else np.append(model.newton_scale, 1.0)
 
-    fused = model.kernel.residual  # = model.residual, in fewer array operations
+    fused = model.fused.residual  # = model.residual, in fewer array operations
 
     def residual(zz):
         if not voltage_mode:
@@ -287,11 +287,11 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
     PlantError
         A particle, surface or electrolyte concentration left its range.
     """
-    kernel = model.kernel  # the reactions of model.reactions, both electrodes in one array
-    nn, c_max = kernel.n_negative, kernel.c_max
-    _, i2, i1, css = kernel.reactions(z, ctx)
+    fused = model.fused  # the reactions of model.reactions, both electrodes in one array
+    nn, c_max = fused.n_negative, fused.c_max
+    _, i2, i1, css = fused.reactions(z, ctx)
     c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
-    ce = z[: kernel.n_electrolyte]
+    ce = z[: fused.n_electrolyte]
     # one test of every range (NaN fails each comparison); the failing quantity only
     # on failure
     inside = (
