@@ -1,4 +1,5 @@
-"""The README's quick start is what CI runs."""
+"""The README's quick start is what CI runs, and the numbers it and ``docs/results.md``
+quote are the committed figures'."""
 
 import pathlib
 import re
@@ -17,7 +18,11 @@ def test_quick_start_has_two_commands_and_ci_runs_the_second():
     assert commands[1] in ci
 
 
-#: The README's rows of the 67-min table and the rows of ``figures/charges-67min.csv``
+def test_the_readme_is_a_front_door_of_at_most_about_200_lines():
+    assert len((ROOT / "README.md").read_text().splitlines()) <= 200
+
+
+#: The rows of the 67-min table in ``docs/results.md`` and the rows of ``figures/charges-67min.csv``
 #: they quote: (strategy, scenario, gamma, surrogate kind).
 ROWS_67 = {
     "CC-CV": ("cccv", "i_min=0", None, None),
@@ -35,31 +40,54 @@ ROWS_67 = {
 }
 
 
-def test_the_readme_quotes_the_committed_67_min_charges():
+def _charges_67(strategy, scenario="i_min=0", gamma=None, surrogate=None) -> dict:
     import csv
 
-    readme = (ROOT / "README.md").read_text()
+    with open(ROOT / "figures" / "charges-67min.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    (row,) = [
+        r
+        for r in rows
+        if r["strategy"] == strategy
+        and r["scenario"] == scenario
+        and (gamma is None or float(r["gamma"]) == gamma)
+        and (surrogate is None or r["surrogate"] == surrogate)
+    ]
+    return row
+
+
+def test_the_results_page_quotes_the_committed_67_min_charges():
+    readme = (ROOT / "docs" / "results.md").read_text()
     table = readme.split("| strategy | DFN Q_l [mAh] | final SOC |", 1)[1].split("\n\n", 1)[0]
     quoted = {}
     for line in table.splitlines()[2:]:
         cells = [c.strip() for c in line.strip("|").split("|")]
         quoted[cells[0]] = (float(cells[1]), float(cells[2].split()[0]), "short" in cells[2])
     assert set(quoted) == set(ROWS_67)
-    with open(ROOT / "figures" / "charges-67min.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
     for label, (strategy, scenario, gamma, surrogate) in ROWS_67.items():
-        (row,) = [
-            r
-            for r in rows
-            if r["strategy"] == strategy
-            and r["scenario"] == scenario
-            and (gamma is None or float(r["gamma"]) == gamma)
-            and (surrogate is None or r["surrogate"] == surrogate)
-        ]
+        row = _charges_67(strategy, scenario, gamma, surrogate)
         q_loss_mAh, final_soc, short = quoted[label]
         assert abs(1e3 * float(row["q_loss_Ah"]) - q_loss_mAh) <= 5e-4, label
         assert abs(float(row["final_soc"]) - final_soc) <= 5e-4, label
         assert short == row["status"].startswith("short"), label
+
+
+def test_the_readme_quotes_the_committed_67_min_charges():
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    closed, _, mscc, cccv = map(
+        float,
+        re.search(
+            r"At 67 min \(Figs. 7-8\) the closed loop loses (\d\.\d+) mAh, the offline DFN "
+            r"(\d\.\d+), MSCC (\d\.\d+) and CC-CV (\d\.\d+)",
+            readme,
+        ).groups(),
+    )
+    for quoted, row in (
+        (closed, _charges_67("closed-loop", gamma=0.999, surrogate="scheduled")),
+        (mscc, _charges_67("mscc")),
+        (cccv, _charges_67("cccv")),
+    ):
+        assert abs(1e3 * float(row["q_loss_Ah"]) - quoted) <= 5e-4, row["strategy"]
 
 
 def test_the_readme_quotes_the_committed_sweep():

@@ -263,3 +263,18 @@ def test_no_import_cycle():
 
     for module in sorted(graph):
         visit(module)
+
+
+def test_the_module_table_lists_every_module():
+    """``docs/package.md`` names every module of the package (a new one must be added)."""
+    table = (ROOT / "docs" / "package.md").read_text()
+    missing = [
+        module
+        for module, path in (
+            (".".join(p.relative_to(ROOT).with_suffix("").parts), p) for p in PACKAGE
+        )
+        if path.name not in ("__init__.py", "_version.py")
+        and f"`{module}`" not in table
+        and f"`{module.rpartition('.')[0]}`" not in table  # a package described whole
+    ]
+    assert missing == []
