@@ -1,7 +1,33 @@
+"""Shared fixtures, and the rule that makes the fast tier (``pytest -m "not slow"``).
+
+A test is ``slow`` when it is marked so, when it is marked ``lectures``, ``browser`` or
+``pybamm`` (each of those takes seconds to minutes), or when it uses a session fixture
+that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the first
+test to ask for one pays for it, and which test is first depends on the selection.
+"""
+
 import pytest
 
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import PYBAMM_MESH
+
+#: Markers that imply ``slow``.
+SLOW_MARKERS = ("lectures", "browser", "pybamm")
+
+#: Session fixtures whose set-up takes seconds or more: an identification of a
+#: surrogate, or the course site's build (every lecture executed). ``course_site`` also
+#: marks its users ``lectures``.
+SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "course_site"})
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "course_site" in item.fixturenames:
+            item.add_marker(pytest.mark.lectures)
+        if SLOW_FIXTURES & set(item.fixturenames) or any(
+            item.get_closest_marker(name) for name in SLOW_MARKERS
+        ):
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -6,7 +6,6 @@ import re
 import sys
 from html.parser import HTMLParser
 
-import nbformat
 import pytest
 
 from agecharge_edu.cli import main
@@ -14,6 +13,7 @@ from agecharge_edu.course.site import LectureError, build_course, find_lectures,
 
 
 def lecture(folder, name, title, code):
+    nbformat = pytest.importorskip("nbformat")  # the course extra
     nb = nbformat.v4.new_notebook()
     nb.cells = [
         nbformat.v4.new_markdown_cell(f"# {title}\n\nSome text."),
@@ -65,6 +65,7 @@ def test_a_failing_lecture_names_itself_and_its_cell(lectures, tmp_path):
 
 
 def test_the_command_reports_a_missing_folder(tmp_path, capsys):
+    pytest.importorskip("nbconvert")  # without the course extra, that is the error
     code = main(["lectures", "--html", str(tmp_path / "o"), "--source", str(tmp_path / "none")])
     assert code == 2
     assert "lectures folder" in capsys.readouterr().err

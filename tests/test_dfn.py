@@ -218,6 +218,7 @@ def test_q_loss_is_the_side_reaction_flux_integrated_over_the_negative_electrode
         state = new
 
 
+@pytest.mark.slow
 def test_mesh_refinement_reduces_error():
     """(d) Errors against a fine mesh fall as the mesh refines."""
     current = dynamic_profile()[:1800]
@@ -236,6 +237,7 @@ def test_mesh_refinement_reduces_error():
     assert np.all(np.diff(errors, axis=0) < 0), errors
 
 
+@pytest.mark.slow
 def test_capacity_loss_falls_with_charge_time(plant):
     """(e) The trade-off: CC charges 0.2 -> 0.9 lose less the slower they are."""
     losses = []
@@ -433,6 +435,7 @@ def _reference_step(plant, state, current, dt=1.0):
     return new, plant.outputs(new, z, rx.css_n, rx.css_p)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mesh", [None, PYBAMM_MESH], ids=["default", "pybamm"])
 def test_steps_equal_a_reference_step_to_the_newton_tolerance(mesh):
     """The fast step (fused residual, chord iteration, quadratic predictor) lands where
@@ -471,6 +474,7 @@ def test_voltage_steps_are_reproducible_bit_for_bit(plant):
     assert np.all(np.diff([out.current_A for out in first[40:]]) < 0)
 
 
+@pytest.mark.slow
 def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
     """At 1C past SOC 1 the negative surface saturates: the quadratic predictor
     overshoots c_max there, and the step falls back to the line, then the last state,

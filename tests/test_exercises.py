@@ -1,9 +1,9 @@
 """The lectures' exercises: every reference is computable, and the self-check accepts
 the reference, refuses a wrong answer with a hint, and waits for an attempt."""
 
+import json
 import pathlib
 
-import nbformat
 import pytest
 
 from agecharge_edu.course.exercises import EXERCISES, check, solution
@@ -17,6 +17,7 @@ def figures(monkeypatch):
     monkeypatch.setenv("AGECHARGE_FIGURES", str(pathlib.Path(__file__).parents[1] / "figures"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(EXERCISES))
 def test_the_self_check_accepts_the_reference_and_refuses_a_wrong_answer(key, capsys):
     ref = solution(key)
@@ -52,8 +53,8 @@ def test_references_are_physical():
 
 @pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
 def test_every_lecture_ends_with_two_or_three_self_checked_exercises(path):
-    nb = nbformat.read(path, as_version=4)
-    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    cells = json.loads(path.read_text())["cells"]
+    code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
     lecture = path.name[:2]
     keys = [k for k in EXERCISES if k.startswith(lecture + ".")]
     assert 2 <= len(keys) <= 3, f"{path.name}: {len(keys)} exercises"

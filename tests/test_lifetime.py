@@ -8,6 +8,7 @@ from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.studies.lifetime import project_lifetime
 
 
+@pytest.mark.slow
 def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():
     res = project_lifetime("cccv", t_final_min=90.0, block_cycles=1000, n_blocks=2)
     assert res.cycles.tolist() == [0.0, 1000.0, 2000.0]
@@ -26,6 +27,7 @@ def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():
     assert res.cycles_to_eol == pytest.approx(2000.0 + (0.8 - res.retention[-1]) / slope)
 
 
+@pytest.mark.slow
 def test_end_of_life_is_interpolated_when_it_is_reached():
     res = project_lifetime(
         "cccv", t_final_min=90.0, block_cycles=600, n_blocks=3, eol_retention=0.96
@@ -54,6 +56,7 @@ def test_bad_input_is_named(kwargs, match):
         project_lifetime(**kwargs)
 
 
+@pytest.mark.slow
 def test_a_charge_that_misses_its_target_on_the_aged_cell_is_counted():
     """The offline plan, made for the fresh cell, overcharges the aged one: each such
     simulated charge carries its ``over: ...`` status, and ``missed`` counts it."""

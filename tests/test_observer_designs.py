@@ -157,6 +157,7 @@ def test_the_back_off_is_the_validation_error_in_the_unsafe_direction(plant, sur
     assert planner(surrogate, pb, "paper").backoff == {}
 
 
+@pytest.mark.slow
 def test_the_default_bounds_keep_the_offline_dfn_feasible_at_60_min(plant):
     """The DFN's own optimum keeps 4.2 V and the plating condition at 60 min (it could
     not keep the paper's sn_surf <= 0.93: it needs about 0.98)."""

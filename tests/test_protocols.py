@@ -30,6 +30,7 @@ def cccv_charges(plant):
     return {minutes: cccv_for_time(plant, minutes * 60.0) for minutes in (60, 100, 140)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("minutes", [60, 100, 140])
 def test_cccv_for_time_hits_the_time(cccv_charges, minutes):
     charge = cccv_charges[minutes]
@@ -39,6 +40,7 @@ def test_cccv_for_time_hits_the_time(cccv_charges, minutes):
     assert charge.fine_runs == 1 and 0 < charge.coarse_runs <= 8
 
 
+@pytest.mark.slow
 def test_faster_cccv_loses_more(cccv_charges):
     losses = [cccv_charges[m].q_loss_Ah for m in (60, 100, 140)]
     currents = [cccv_charges[m].protocol.current_A for m in (60, 100, 140)]
@@ -46,6 +48,7 @@ def test_faster_cccv_loses_more(cccv_charges):
     assert currents[0] > currents[1] > currents[2]
 
 
+@pytest.mark.slow
 def test_cccv_too_fast_states_minimum_time(plant):
     with pytest.raises(InfeasibleProblemError, match=r"minimum is 4\d\.\d min"):
         cccv_for_time(plant, 30 * 60.0)
@@ -54,6 +57,7 @@ def test_cccv_too_fast_states_minimum_time(plant):
         cccv_for_time(plant, 50 * 60.0, i_max_A=5.0)
 
 
+@pytest.mark.slow
 def test_mscc_stages_and_time(plant):
     charge = mscc_for_time(plant, 80 * 60.0)
     assert abs(charge.charge_time_s - 80 * 60.0) <= 1.0

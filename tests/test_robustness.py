@@ -74,6 +74,7 @@ def test_a_wrong_start_misleads_the_open_loop_plan_by_its_whole_error(plant, sur
     assert abs(loop.final_soc - 0.9) < abs(wrong.final_soc - 0.9)  # feedback corrects
 
 
+@pytest.mark.slow
 def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypatch):
     table = robustness.initial_soc_study(
         (0.2, 0.3), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
@@ -107,6 +108,7 @@ def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypa
     assert again["q_loss_mAh"].tolist() == table["q_loss_mAh"].tolist()
 
 
+@pytest.mark.slow
 def test_the_sensor_monte_carlo_has_one_row_per_seed(folder):
     table = robustness.sensor_study(
         n_runs=2, t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
@@ -165,6 +167,7 @@ def test_the_summary_keeps_short_charges_and_counts_them():
     assert "max_violation_sn_surf" not in stats.columns.get_level_values(0)
 
 
+@pytest.mark.slow
 def test_the_mismatch_study_charges_each_plant(folder):
     table = robustness.mismatch_study(
         ("fresh", "aged"), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2

@@ -47,6 +47,7 @@ def test_an_infeasible_case_is_a_row_not_a_nan(folder):
     assert row["q_loss_Ah"] is None
 
 
+@pytest.mark.slow
 def test_cases_run_in_parallel_and_are_cached(folder, monkeypatch):
     rows = run_cases(CHEAP, jobs=2, cache_dir=folder, progress=False)
     assert [r["t_final_min"] for r in rows] == [60.0, 70.0]
@@ -65,6 +66,7 @@ def test_cases_run_in_parallel_and_are_cached(folder, monkeypatch):
     assert again == rows
 
 
+@pytest.mark.slow
 def test_an_interrupted_case_leaves_no_entry(folder, monkeypatch):
     def interrupted(row, path):
         with open(path, "w") as fh:
@@ -90,6 +92,7 @@ def test_a_cap_that_does_not_bind_reuses_the_uncapped_charge(folder, monkeypatch
     assert load_series(Case("cccv", "i_min=0, i_max=1C", 60.0), folder)["time"].size == 3
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_runs_the_same_cases(folder):
     from dask import distributed  # in the test extra
 

@@ -32,6 +32,7 @@ def test_bad_initial_settings_are_refused_before_serving(capsys):
 
 
 def test_the_app_notebook_shows_the_dashboard_with_its_settings():
+    pytest.importorskip("nbformat")  # the course extra
     nb = app_notebook({"n_intervals": 20, "t_final_min": 90.0})
     code = [c.source for c in nb.cells if c.cell_type == "code"]
     assert code == [
@@ -59,4 +60,6 @@ def test_without_voila_the_command_says_what_to_install(monkeypatch, capsys):
         probe.bind((HOST, 0))
         port = probe.getsockname()[1]  # free once closed
     assert main(["explore", "--port", str(port), "--no-browser"]) == 2
-    assert "agecharge-edu explore needs voila: pip install" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "agecharge-edu explore needs voila" in err  # and whatever else is missing
+    assert "pip install 'agecharge-edu[course]'" in err

@@ -50,16 +50,9 @@ def app_notebook(settings: dict | None = None, figures=None):
     -------
     nbformat.NotebookNode
     """
+    settings = _checked_settings(settings)
     import nbformat
 
-    from agecharge_edu.course.dashboard import CONTROL_NAMES
-    from agecharge_edu.course.explorer import Setting
-
-    settings = dict(settings or {})
-    unknown = set(settings) - set(CONTROL_NAMES)
-    if unknown:
-        raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
-    Setting(**settings)  # a bad value fails here, before a server starts
     where = "" if figures is None else f"figures={str(figures)!r}, "
     nb = nbformat.v4.new_notebook()
     nb.metadata["title"] = "agecharge-edu explorer"
@@ -77,6 +70,20 @@ def app_notebook(settings: dict | None = None, figures=None):
         ),
     ]
     return nb
+
+
+def _checked_settings(settings: dict | None) -> dict:
+    """The dashboard's initial settings, checked (a bad value fails here, before a
+    server starts and before any optional package is needed)."""
+    from agecharge_edu.course.dashboard import CONTROL_NAMES
+    from agecharge_edu.course.explorer import Setting
+
+    settings = dict(settings or {})
+    unknown = set(settings) - set(CONTROL_NAMES)
+    if unknown:
+        raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
+    Setting(**settings)
+    return settings
 
 
 def _check_port(port) -> None:
@@ -128,14 +135,15 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     ImportError
         Voila, ipywidgets or ipykernel is not installed (the ``course`` extra).
     """
-    import nbformat
-
     from agecharge_edu.config import figures_dir
 
-    nb = app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
+    settings = _checked_settings(settings)
     _check_port(port)
-    _require_app_packages()
+    _require_app_packages()  # before anything imports them: one message names them all
+    import nbformat
     from voila.app import Voila
+
+    nb = app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
 
     token = secrets.token_urlsafe(24)
     url = f"http://{HOST}:{port}/?token={token}"
