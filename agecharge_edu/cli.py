@@ -10,16 +10,13 @@ import time
 import numpy as np
 
 from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
-from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies, strategies_of
 from agecharge_edu.course.site import LectureError
 from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 from agecharge_edu.plant.trajectory import PlantError
 from agecharge_edu.surrogate.model import SURROGATE_KINDS
-
-#: The strategies ``agecharge-edu charge`` offers: those that take seconds, not minutes.
-INTERACTIVE = tuple(name for name, s in STRATEGIES.items() if s.interactive)
 
 
 def _positive(kind):
@@ -44,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Charge the DFN plant (Chen2020 cell) with CC-CV or multi-stage CC "
         "and print a summary.",
     )
-    sim.add_argument("--protocol", choices=("cccv", "mscc"), default="cccv")
+    sim.add_argument("--protocol", choices=strategies_of("protocol"), default="cccv")
     group = sim.add_mutually_exclusive_group()
     group.add_argument(
         "--t-final",
@@ -79,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ch.add_argument(
         "--strategy",
-        choices=INTERACTIVE,
+        choices=interactive_strategies(),  # those that take seconds, not minutes
         default="closed-loop",
     )
     ch.add_argument(

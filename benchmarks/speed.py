@@ -146,13 +146,14 @@ def profile() -> None:
 
 
 def explorer(repeats: int) -> None:
-    from agecharge_edu.course.explorer import STRATEGIES, Explorer, Setting
+    from agecharge_edu.charging.strategies import interactive_strategies
+    from agecharge_edu.course.explorer import Explorer, Setting
 
     plant = DFN()
     Explorer(plant).surrogate(Setting().surrogate)  # identified (or loaded) outside the clock
     empty = tempfile.mkdtemp()
     print("explorer: one computed update per strategy at its default setting (goal 1 s)")
-    for strategy in STRATEGIES:
+    for strategy in interactive_strategies():
 
         def one(s=strategy):
             explorer = Explorer(plant, sweep_cache=empty)  # nothing cached in memory

@@ -1,5 +1,6 @@
 """Charging the DFN: the strategies' registry, closed loop (Fig. 2) and open loop (§4.4)."""
 
+import inspect
 import json
 
 import numpy as np
@@ -10,11 +11,15 @@ from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemErr
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.charging.strategies import (
     STRATEGIES,
+    STRATEGY_KINDS,
+    Strategy,
     charge,
     closed_loop,
+    interactive_strategies,
     offline_surrogate,
     planner,
     protocol_charge,
+    strategies_of,
 )
 from agecharge_edu.plant.dfn import DFN
 
@@ -152,6 +157,79 @@ def test_the_registry_is_fig4s_legend_and_names_what_each_strategy_takes():
         "offline-dfn-star",
     ]
     assert all(e.name == s and e.description for s, e in STRATEGIES.items())
+
+
+def test_each_strategy_has_a_kind_and_the_groups_are_read_off_the_registry():
+    assert {e.kind for e in STRATEGIES.values()} == set(STRATEGY_KINDS)
+    assert strategies_of("protocol") == ("cccv", "mscc")
+    assert strategies_of("surrogate") == ("offline-surrogate", "closed-loop")
+    assert strategies_of("dfn") == ("offline-dfn", "offline-dfn-star")
+    assert strategies_of(*STRATEGY_KINDS) == tuple(STRATEGIES)
+    assert interactive_strategies() == strategies_of("protocol", "surrogate")
+    with pytest.raises(ValueError, match="kinds must be of"):
+        strategies_of("pulse")
+    with pytest.raises(ValueError, match=r"kind must be one of \('protocol', 'surrogate', 'dfn'\)"):
+        Strategy("pulse", "pulsed charging", "fast", lambda plant, problem: None)
+
+
+def test_a_new_strategy_joins_every_group_it_belongs_to(monkeypatch):
+    """The groups are views of the registry: a protocol added to it is a protocol
+    everywhere (protocol_charge, the CLI's choices, the sweep's cases)."""
+    from agecharge_edu.cli import build_parser
+    from agecharge_edu.studies.sweep import Case
+
+    pulse = Strategy("pulse", "pulsed charging", "protocol", lambda plant, problem: None)
+    monkeypatch.setitem(STRATEGIES, "pulse", pulse)
+    assert strategies_of("protocol") == ("cccv", "mscc", "pulse")
+    assert "pulse" in interactive_strategies()
+    args = build_parser().parse_args(["simulate", "--protocol", "pulse"])
+    assert args.protocol == "pulse"
+    assert build_parser().parse_args(["charge", "--strategy", "pulse"]).strategy == "pulse"
+    assert Case("pulse", "i_min=0", 60.0).strategy == "pulse"
+    monkeypatch.delitem(STRATEGIES, "pulse")
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["simulate", "--protocol", "pulse"])
+    with pytest.raises(ValueError, match="strategy must be one of"):
+        Case("pulse", "i_min=0", 60.0)
+
+
+def _keywords(function, drop=2):
+    """The parameters of ``function`` after its first ``drop`` (plant and problem/mpc)."""
+    params = inspect.signature(function).parameters.values()
+    return {p.name for p in list(params)[drop:] if p.kind is not p.VAR_KEYWORD}
+
+
+def test_a_strategys_options_are_the_signatures_of_what_runs_it():
+    for entry in STRATEGIES.values():
+        if entry.forwards is None:
+            assert entry.options == _keywords(entry.run), entry.name
+    loop = STRATEGIES["closed-loop"]
+    assert loop.options == _keywords(loop.run) | _keywords(closed_loop)
+    assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
+    assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}
+    assert STRATEGIES["cccv"].options == frozenset()
+
+    def run(plant, problem, surrogate=None, **options):
+        return None
+
+    def loop_with_a_new_keyword(plant, mpc, gamma=1.0, brand_new=0):
+        return None
+
+    added = Strategy("x", "a closed loop", "surrogate", run, forwards=loop_with_a_new_keyword)
+    assert added.options == {"surrogate", "gamma", "brand_new"} and added.needs_surrogate
+    with pytest.raises(ValueError, match="forwards"):
+        _ = Strategy("x", "a closed loop", "surrogate", run).options
+
+
+def test_an_option_a_strategy_does_not_take_names_what_it_takes(plant):
+    with pytest.raises(
+        ValueError,
+        match=r"'offline-surrogate' does not take \['gamma'\]; it takes planner_options, "
+        r"soc0_guess, surrogate",
+    ):
+        charge("offline-surrogate", plant, SMALL, gamma=0.99)
+    with pytest.raises(ValueError, match=r"'offline-dfn' does not take \['seed'\]; it takes no"):
+        charge("offline-dfn", plant, SMALL, seed=1)
 
 
 def test_charge_rejects_what_it_cannot_do(plant):

@@ -15,6 +15,12 @@ strategies (Fig. 4's legend order):
 * ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
   (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
 
+The list is :data:`STRATEGIES` and nowhere else: each entry's :attr:`Strategy.kind`
+(``"protocol"``, ``"surrogate"`` or ``"dfn"``) says which of the three groups above it
+is in, :func:`strategies_of` names the strategies of a kind and
+:func:`interactive_strategies` those that take seconds, and :attr:`Strategy.options`
+are read off the signatures of the functions that run it.
+
 Each result's capacity loss, final SOC and bound violations are the DFN's own.
 The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
 importing this module is cheap.
@@ -41,15 +47,23 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 
 __all__ = [
     "STRATEGIES",
+    "STRATEGY_KINDS",
     "Strategy",
     "charge",
     "charge_table",
     "closed_loop",
     "current_profiles",
+    "interactive_strategies",
     "offline_surrogate",
     "planner",
     "protocol_charge",
+    "strategies_of",
 ]
+
+
+#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
+#: optimisation on the DFN itself (minutes, not seconds).
+STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
 
 
 @dataclass(frozen=True)
@@ -62,23 +76,63 @@ class Strategy:
         The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
     description : str
         One line for help texts.
-    options : frozenset of str
-        The keyword options of :func:`charge` it takes besides the plant and the problem.
-    interactive : bool
-        Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
-        projection offer it) rather than minutes (the offline DFN optimisations).
+    kind : str
+        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
+        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
+        optimisations on the DFN itself).
+    run : callable
+        ``run(plant, problem, **options)``: the charge.
+    forwards : callable, optional
+        Where ``run`` passes the keyword options it does not name itself
+        (``run``'s ``**options``), e.g. :func:`closed_loop`.
     """
 
     name: str
     description: str
-    options: frozenset
-    interactive: bool
+    kind: str
     run: Callable = field(repr=False)
+    forwards: Callable | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.kind not in STRATEGY_KINDS:
+            raise ValueError(f"kind must be one of {STRATEGY_KINDS}, got {self.kind!r}")
+
+    @property
+    def options(self) -> frozenset:
+        """The keyword options of :func:`charge` it takes besides the plant and the problem:
+        the keywords of :attr:`run`'s signature, and of :attr:`forwards`'s where ``run``
+        passes its ``**options`` on (so an option added to either cannot be missed)."""
+        return _keywords(self.run, self.forwards)
+
+    @property
+    def interactive(self) -> bool:
+        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
+        projection offer it) rather than minutes (the offline DFN optimisations)."""
+        return self.kind != "dfn"
 
     @property
     def needs_surrogate(self) -> bool:
-        """Whether the strategy plans on the surrogate."""
+        """Whether the strategy plans on the surrogate (the surrogate strategies, and
+        DFN*, which starts from a closed loop's profile)."""
         return "surrogate" in self.options
+
+
+def _keywords(run, forwards=None) -> frozenset:
+    """The keyword parameters (those with a default) of ``run``, and of ``forwards`` if
+    ``run`` takes ``**options``."""
+    import inspect
+
+    named, rest = set(), False
+    for p in inspect.signature(run).parameters.values():
+        if p.kind is p.VAR_KEYWORD:
+            rest = True
+        elif p.default is not p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
+            named.add(p.name)
+    if rest:
+        if forwards is None:
+            raise ValueError(f"{run.__name__} takes **options: name where they go (forwards)")
+        named |= _keywords(forwards)
+    return frozenset(named)
 
 
 def _fresh_surrogate(surrogate, observer=None):
@@ -163,62 +217,6 @@ def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None)
         start = _run_closed_loop(plant, problem, surrogate=surrogate, gamma=0.995)
         initial_currents = start.trajectory.current[1:]
     return offline_dfn_star(plant, problem, initial_currents)
-
-
-_CLOSED_LOOP_OPTIONS = frozenset(
-    {
-        "surrogate",
-        "gamma",
-        "observer",
-        "soc0_guess",
-        "soc_std",
-        "voltage_noise_V",
-        "current_bias_A",
-        "seed",
-        "fade_s",
-        "progress",
-        "planner_options",
-    }
-)
-
-#: Every charging strategy, in Fig. 4's legend order.
-STRATEGIES = {
-    s.name: s
-    for s in (
-        Strategy("cccv", "CC-CV of the same duration", frozenset(), True, _run_protocol("cccv")),
-        Strategy(
-            "mscc", "multi-stage CC of the same duration", frozenset(), True, _run_protocol("mscc")
-        ),
-        Strategy(
-            "offline-surrogate",
-            "one plan on the surrogate at t = 0, applied open loop",
-            frozenset({"surrogate", "soc0_guess", "planner_options"}),
-            True,
-            _run_offline_surrogate,
-        ),
-        Strategy(
-            "closed-loop",
-            "the paper's MPC with the observer in the loop (Fig. 2)",
-            _CLOSED_LOOP_OPTIONS,
-            True,
-            _run_closed_loop,
-        ),
-        Strategy(
-            "offline-dfn",
-            "the optimum on the DFN itself (minutes)",
-            frozenset(),
-            False,
-            _run_offline_dfn,
-        ),
-        Strategy(
-            "offline-dfn-star",
-            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
-            frozenset({"initial_currents", "surrogate"}),
-            False,
-            _run_offline_dfn_star,
-        ),
-    )
-}
 
 
 def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> ChargeResult:
@@ -519,7 +517,8 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     problem : ChargingProblem
         Its ``t_final_s``, ``soc0``, ``soc_final`` and ``i_max_A`` (the largest CC
         current searched) are used.
-    protocol : {"cccv", "mscc"}
+    protocol : str
+        A strategy of kind ``"protocol"`` (:func:`strategies_of`): ``"cccv"`` or ``"mscc"``.
 
     Returns
     -------
@@ -528,8 +527,9 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     """
     from agecharge_edu.charging.protocols import cccv_for_time, mscc_for_time
 
-    if protocol not in ("cccv", "mscc"):
-        raise ValueError(f"protocol must be 'cccv' or 'mscc', got {protocol!r}")
+    protocols = strategies_of("protocol")
+    if protocol not in protocols:
+        raise ValueError(f"protocol must be one of {protocols}, got {protocol!r}")
     start = time.perf_counter()
     helper = cccv_for_time if protocol == "cccv" else mscc_for_time
     kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
@@ -547,6 +547,67 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
         charge_time_s=float(run.charge_time_s),
         wall_time_s=time.perf_counter() - start,
     )
+
+
+#: Every charging strategy, in Fig. 4's legend order.
+STRATEGIES = {
+    s.name: s
+    for s in (
+        Strategy("cccv", "CC-CV of the same duration", "protocol", _run_protocol("cccv")),
+        Strategy("mscc", "multi-stage CC of the same duration", "protocol", _run_protocol("mscc")),
+        Strategy(
+            "offline-surrogate",
+            "one plan on the surrogate at t = 0, applied open loop",
+            "surrogate",
+            _run_offline_surrogate,
+        ),
+        Strategy(
+            "closed-loop",
+            "the paper's MPC with the observer in the loop (Fig. 2)",
+            "surrogate",
+            _run_closed_loop,
+            forwards=closed_loop,
+        ),
+        Strategy("offline-dfn", "the optimum on the DFN itself (minutes)", "dfn", _run_offline_dfn),
+        Strategy(
+            "offline-dfn-star",
+            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
+            "dfn",
+            _run_offline_dfn_star,
+        ),
+    )
+}
+
+
+def strategies_of(*kinds: str) -> tuple:
+    """The names of the strategies of some kinds, in :data:`STRATEGIES`' order.
+
+    Parameters
+    ----------
+    *kinds : str
+        Of :data:`STRATEGY_KINDS`, e.g. ``"protocol"``.
+
+    Returns
+    -------
+    tuple of str
+        E.g. ``("cccv", "mscc")`` for ``"protocol"``.
+    """
+    unknown = [k for k in kinds if k not in STRATEGY_KINDS]
+    if unknown:
+        raise ValueError(f"kinds must be of {STRATEGY_KINDS}, got {unknown}")
+    return tuple(name for name, s in STRATEGIES.items() if s.kind in kinds)
+
+
+def interactive_strategies() -> tuple:
+    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
+    the CLI's ``charge``, the explorer and the lifetime projection offer.
+
+    Returns
+    -------
+    tuple of str
+        In :data:`STRATEGIES`' order.
+    """
+    return tuple(name for name, s in STRATEGIES.items() if s.interactive)
 
 
 def charge_table(results, capacity_Ah: float):

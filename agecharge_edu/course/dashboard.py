@@ -27,7 +27,8 @@ import html
 from dataclasses import fields
 
 from agecharge_edu.charging.mpc import LOSS_MODELS
-from agecharge_edu.course.explorer import STRATEGIES, SURROGATE_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.charging.strategies import interactive_strategies
+from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
 
 __all__ = ["CONTROL_NAMES", "Dashboard"]
 
@@ -112,7 +113,10 @@ class Dashboard:
         slider = {"continuous_update": False, "style": wide}
         self.controls = dict(
             strategy=W.Dropdown(
-                options=STRATEGIES, value=initial.strategy, description="strategy", style=wide
+                options=interactive_strategies(),
+                value=initial.strategy,
+                description="strategy",
+                style=wide,
             ),
             t_final_min=W.FloatText(
                 value=initial.t_final_min, step=5.0, description="t_f [min]", style=wide

@@ -39,17 +39,12 @@ from agecharge_edu.charging.problem import (
     default_output_bounds,
 )
 from agecharge_edu.charging.result import ChargeResult
-from agecharge_edu.charging.strategies import STRATEGIES as _CHARGING_STRATEGIES
+from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
 from agecharge_edu.metrics import bound_violations
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
 
-__all__ = ["STRATEGIES", "SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
-
-#: The explorer's strategies: the interactive ones of
-#: :data:`agecharge_edu.charging.strategies.STRATEGIES` (the offline DFN takes minutes: it is read
-#: from the sweep's results only, on the Pareto panel).
-STRATEGIES = tuple(name for name, s in _CHARGING_STRATEGIES.items() if s.interactive)
+__all__ = ["SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
 
 #: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
 #: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a
@@ -82,7 +77,9 @@ class Setting:
     Attributes
     ----------
     strategy : str
-        One of :data:`STRATEGIES`.
+        One of :func:`agecharge_edu.charging.strategies.interactive_strategies` (the
+        offline DFN takes minutes: it is read from the sweep's results only, on the
+        Pareto panel).
     t_final_min : float
         Charge time [min], 30-240.
     gamma : float
@@ -126,8 +123,9 @@ class Setting:
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
             object.__setattr__(self, name, float(value))
 
-        if self.strategy not in STRATEGIES:
-            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        strategies = interactive_strategies()
+        if self.strategy not in strategies:
+            raise ValueError(f"strategy must be one of {strategies}, got {self.strategy!r}")
         number("t_final_min", 30.0, 240.0)
         number("gamma", 0.98, 1.0)
         number("v_max_V", 4.0, 4.3)
@@ -172,7 +170,7 @@ class Setting:
         bounds or n; the offline surrogate does not use gamma. (The bounds still
         judge every charge: :attr:`Snapshot.max_violation`.)"""
         default = Setting()
-        if self.strategy in ("cccv", "mscc"):
+        if STRATEGIES[self.strategy].kind == "protocol":
             keep = ("strategy", "t_final_min", "i_max_c")
             return Setting(**{k: getattr(self, k) for k in keep})
         if self.strategy == "offline-surrogate":
@@ -387,7 +385,7 @@ class Explorer:
         default surrogate; protocols depend on neither)."""
         from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, Case
 
-        if s.strategy not in ("cccv", "mscc"):
+        if STRATEGIES[s.strategy].kind != "protocol":
             if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
                 return None
             if s.output_bounds() != default_output_bounds():
@@ -421,7 +419,7 @@ class Explorer:
     def _compute(self, s: Setting, progress=None) -> Snapshot:
         from agecharge_edu.charging.strategies import charge
 
-        entry = _CHARGING_STRATEGIES[s.strategy]
+        entry = STRATEGIES[s.strategy]
         options = {}
         report = progress if progress is not None else (lambda fraction: None)
         if "progress" in entry.options:  # the closed loop reports each interval

@@ -33,8 +33,8 @@ from agecharge_edu.plant.trajectory import PlantError
 
 __all__ = ["LIFETIME_STRATEGIES", "LifetimeResult", "project_lifetime"]
 
-#: The strategies lecture 08 compares (any interactive strategy of
-#: :data:`agecharge_edu.charging.strategies.STRATEGIES` can be projected).
+#: The strategies lecture 08 compares (any of
+#: :func:`agecharge_edu.charging.strategies.interactive_strategies` can be projected).
 LIFETIME_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
 
 
@@ -130,9 +130,8 @@ def project_lifetime(
     Parameters
     ----------
     strategy : str
-        An interactive strategy of :data:`agecharge_edu.charging.strategies.STRATEGIES`
-        (``"cccv"``, ``"mscc"``, ``"offline-surrogate"``, ``"closed-loop"``;
-        lecture 08 compares :data:`LIFETIME_STRATEGIES`).
+        One of :func:`agecharge_edu.charging.strategies.interactive_strategies`
+        (lecture 08 compares :data:`LIFETIME_STRATEGIES`).
     t_final_min : float
         Charge time [min] of every charge.
     block_cycles : int
@@ -158,9 +157,9 @@ def project_lifetime(
     -------
     LifetimeResult
     """
-    from agecharge_edu.charging.strategies import STRATEGIES
+    from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
 
-    interactive = tuple(name for name, s in STRATEGIES.items() if s.interactive)
+    interactive = interactive_strategies()
     if strategy not in interactive:
         raise ValueError(f"strategy must be one of {interactive}, got {strategy!r}")
     for name, value in (("block_cycles", block_cycles), ("n_blocks", n_blocks)):

@@ -18,10 +18,10 @@ from __future__ import annotations
 import os
 import time
 
+from agecharge_edu.charging.strategies import STRATEGIES
 from agecharge_edu.studies.sweep import (
     GAMMAS,
     SCENARIOS,
-    STRATEGIES,
     T_FINALS_MIN,
     Case,
     cases,
@@ -104,7 +104,7 @@ def reproduce(
     os.makedirs(out_dir, exist_ok=True)
     t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
     scenarios = (FREE,) if quick else tuple(SCENARIOS)
-    sweep = cases(t_finals, scenarios, STRATEGIES, GAMMAS)
+    sweep = cases(t_finals, scenarios, tuple(STRATEGIES), GAMMAS)
     # the paper's own closed loop (its filter and planner) beside the fair one: lecture 06
     sweep += cases(t_finals, (FREE,), ("closed-loop",), GAMMAS, observers=("paper",))
     figs = {k: v for k, v in figure_cases().items() if k in scenarios or k == PAPER}

@@ -21,6 +21,7 @@ resumable, and able to run on a ``dask.distributed`` cluster.
 
 from __future__ import annotations
 
+from agecharge_edu.charging.strategies import strategies_of
 from agecharge_edu.plant.ageing import PLANT_CELLS
 from agecharge_edu.studies.sweep import Case, run_cases
 
@@ -94,7 +95,7 @@ def _cases(t_final_min, gamma, n_intervals, **fields):
 # which strategies each perturbation reaches
 _APPLIES = {
     "plant_cell": STUDY_STRATEGIES,
-    "soc0_guess": ("closed-loop", "offline-surrogate"),
+    "soc0_guess": strategies_of("surrogate"),
     "voltage_noise_V": ("closed-loop",),
     "current_bias_A": ("closed-loop",),
     "seed": ("closed-loop",),

@@ -10,7 +10,6 @@
 from agecharge_edu.studies.sweep.cases import (
     GAMMAS,
     SCENARIOS,
-    STRATEGIES,
     T_FINALS_MIN,
     Case,
     cases,
@@ -29,7 +28,6 @@ __all__ = [
     "GAMMAS",
     "OPTIMAL",
     "SCENARIOS",
-    "STRATEGIES",
     "T_FINALS_MIN",
     "Case",
     "cache_dir_of",

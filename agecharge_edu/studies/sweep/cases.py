@@ -12,12 +12,11 @@ from dataclasses import asdict, dataclass
 
 from agecharge_edu._version import __version__
 from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.strategies import STRATEGIES as _CHARGING_STRATEGIES
+from agecharge_edu.charging.strategies import STRATEGIES
 
 __all__ = [
     "GAMMAS",
     "SCENARIOS",
-    "STRATEGIES",
     "T_FINALS_MIN",
     "Case",
     "cases",
@@ -25,8 +24,6 @@ __all__ = [
     "surrogate_kind_of",
 ]
 
-#: Strategies of Fig. 4, in legend order (those of :data:`agecharge_edu.charging.strategies.STRATEGIES`).
-STRATEGIES = tuple(_CHARGING_STRATEGIES)
 #: Scenarios: the current cap as a C-rate (None: only ``i_min = 0``).
 SCENARIOS = {"i_min=0": None, "i_min=0, i_max=1C": 1.0}
 #: Charge times of the sweep [min].
@@ -42,7 +39,7 @@ class Case:
     Attributes
     ----------
     strategy : str
-        One of :data:`STRATEGIES`.
+        A key of :data:`agecharge_edu.charging.strategies.STRATEGIES` (Fig. 4's legend).
     scenario : str
         A key of :data:`SCENARIOS`.
     t_final_min : float
@@ -82,7 +79,7 @@ class Case:
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
-            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+            raise ValueError(f"strategy must be one of {tuple(STRATEGIES)}, got {self.strategy!r}")
         if self.scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
         if not (isinstance(self.t_final_min, (int, float)) and self.t_final_min > 0):
@@ -111,7 +108,7 @@ class Case:
                 raise ValueError(
                     f"surrogate must be one of {SURROGATE_KINDS} (or None), got {self.surrogate!r}"
                 )
-            if self.strategy not in ("closed-loop", "offline-surrogate"):
+            if STRATEGIES[self.strategy].kind != "surrogate":
                 raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
             if self.surrogate == _default_kind(self.observer):  # one key per charge
                 object.__setattr__(self, "surrogate", None)
@@ -128,10 +125,10 @@ class Case:
             raise ValueError(
                 f"plant_cell must be one of {tuple(PLANT_CELLS)}, got {self.plant_cell!r}"
             )
-        if self.plant_cell != "fresh" and self.strategy in ("offline-dfn", "offline-dfn-star"):
+        if self.plant_cell != "fresh" and STRATEGIES[self.strategy].kind == "dfn":
             raise ValueError("plant_cell: the offline DFN optimises the fresh plant only")
         if self.soc0_guess is not None:
-            if self.strategy not in ("closed-loop", "offline-surrogate"):
+            if STRATEGIES[self.strategy].kind != "surrogate":
                 raise ValueError("soc0_guess applies to closed-loop and offline-surrogate cases")
             if not 0.0 <= self.soc0_guess < 1.0:
                 raise ValueError(f"soc0_guess must lie in [0, 1), got {self.soc0_guess!r}")
@@ -203,7 +200,7 @@ _PERTURBATION_DEFAULTS = {
 def cases(
     t_finals_min=T_FINALS_MIN,
     scenarios=tuple(SCENARIOS),
-    strategies=STRATEGIES,
+    strategies=tuple(STRATEGIES),
     gammas=GAMMAS,
     n_intervals: int = 100,
     observers=(None,),

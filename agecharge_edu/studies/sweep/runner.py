@@ -23,6 +23,7 @@ import numpy as np
 
 from agecharge_edu import storage
 from agecharge_edu.charging.problem import InfeasibleProblemError, default_output_bounds
+from agecharge_edu.charging.strategies import STRATEGIES
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surrogate_kind_of
 
@@ -74,7 +75,7 @@ def row_labels(case: Case) -> dict:
     loop runs and the surrogate a planned strategy plans on (``None`` for the others)."""
     row = case.fields()
     row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
-    planned = case.strategy in ("closed-loop", "offline-surrogate")
+    planned = STRATEGIES[case.strategy].kind == "surrogate"
     row["surrogate"] = surrogate_kind_of(case) if planned else None
     return row
 
@@ -185,7 +186,7 @@ def _copy(src, dst):
 def _uncapped_twin(case: Case, folder):
     """For a capped CC-CV / MSCC case: the uncapped row, if its peak current obeys the cap."""
     cap = SCENARIOS[case.scenario]
-    if cap is None or case.strategy not in ("cccv", "mscc"):
+    if cap is None or STRATEGIES[case.strategy].kind != "protocol":
         return None
     from agecharge_edu.plant.cells import chen2020
 
@@ -297,9 +298,9 @@ def _prerequisites(case: Case) -> tuple:
     the identification."""
     if case.strategy == "offline-dfn-star":
         return (Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals),)
-    if SCENARIOS[case.scenario] is not None and case.strategy in ("cccv", "mscc"):
+    if SCENARIOS[case.scenario] is not None and STRATEGIES[case.strategy].kind == "protocol":
         return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
-    if case.strategy in ("offline-surrogate", "closed-loop"):
+    if STRATEGIES[case.strategy].kind == "surrogate":
         return (IDENTIFY[surrogate_kind_of(case)],)
     return ()
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from agecharge_edu.charging.strategies import STRATEGIES, strategies_of
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import (
     GAMMAS,
     SCENARIOS,
-    STRATEGIES,
     T_FINALS_MIN,
     Case,
     cases,
@@ -28,7 +28,7 @@ __all__ = ["CLAIM_MARGIN", "OPTIMAL", "claims", "label", "pareto", "view"]
 def pareto(
     t_finals_min=T_FINALS_MIN,
     scenarios=tuple(SCENARIOS),
-    strategies=STRATEGIES,
+    strategies=tuple(STRATEGIES),
     gammas=GAMMAS,
     jobs: int | None = None,
     scheduler=None,
@@ -212,7 +212,9 @@ def claims(table, margin: float = CLAIM_MARGIN):
             [
                 (
                     q("offline-dfn", s, t),
-                    np.nanmin([q(name, s, t) for name in ("cccv", "mscc", *surrogate_based)]),
+                    np.nanmin(
+                        [q(name, s, t) for name in (*strategies_of("protocol"), *surrogate_based)]
+                    ),
                 )
                 for s, t in grid
             ],
