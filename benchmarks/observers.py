@@ -108,12 +108,10 @@ def loops(plant, surrogate, designs=OBSERVER_DESIGNS):
 
 
 def _validation_backoff(surrogate, problem):
-    from agecharge_edu.surrogate.validation import validation_backoff
+    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
 
-    return {
-        k: round(v, 4)
-        for k, v in validation_backoff(surrogate, DFN(), problem.output_bounds).items()
-    }
+    backoff = backoff_from(cached_error_range(surrogate), problem.output_bounds)
+    return {k: round(v, 4) for k, v in backoff.items()}
 
 
 def mpc_use(plant, surrogate):

@@ -295,6 +295,32 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     assert validation.cached_error_range(surrogate) == first  # damaged: recomputed
 
 
+def test_every_back_off_is_computed_by_backoff_from(plant, surrogate, monkeypatch):
+    """One function computes the back-off: the validation's method, the planner and the
+    closed loop's prior for the fading disturbance all call it."""
+    from agecharge_edu.surrogate import validation
+
+    assert not hasattr(validation, "validation_backoff")
+    calls = []
+    original = validation.backoff_from
+
+    def recorded(error_range, bounds, exclude=()):
+        calls.append((dict(bounds), tuple(exclude)))
+        return original(error_range, bounds, exclude)
+
+    monkeypatch.setattr(validation, "backoff_from", recorded)
+    mpc = planner(surrogate, SMALL)
+    assert calls == [(SMALL.output_bounds, ("eta2",))]
+    expected = original(validation.cached_error_range(surrogate), SMALL.output_bounds, ("eta2",))
+    assert mpc.backoff == expected
+    calls.clear()
+    closed_loop(plant, planner(surrogate, SMALL, "disturbance"))  # the prior of d's fade
+    assert calls == [
+        (SMALL.output_bounds, ("eta2", "voltage")),
+        ({"voltage": SMALL.output_bounds["voltage"]}, ()),
+    ]
+
+
 def test_planner_options_reach_the_planner_and_are_checked(plant, surrogate):
     problem = ChargingProblem(30 * 60.0, n_intervals=10)
     one = charge(

@@ -218,7 +218,8 @@ class ShrinkingHorizonMPC:
     backoff : dict, optional
         ``{name: margin}``: the planner keeps each bounded output ``margin`` inside
         the problem's bound (a constraint back-off for the surrogate's error, e.g.
-        :func:`agecharge_edu.surrogate.validation.validation_backoff`); default none.
+        :func:`agecharge_edu.surrogate.validation.backoff_from`, which
+        :func:`agecharge_edu.charging.strategies.planner` applies); default none.
     real_time : bool
         False (default): every plan runs the full SCP to its stopping rule. True: the
         real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the

@@ -276,6 +276,15 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
     return entry.run(plant, problem, **options)
 
 
+def _validation_backoff(surrogate, bounds, exclude=()) -> dict:
+    """The back-off of ``bounds`` for ``surrogate``: its worst validation error in each
+    bound's unsafe direction (:func:`agecharge_edu.surrogate.validation.backoff_from`), on
+    the validation run cached on disk; :func:`planner`'s and the closed loop's prior."""
+    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
+
+    return backoff_from(cached_error_range(surrogate), bounds, exclude)
+
+
 def planner(
     surrogate: Surrogate, problem: ChargingProblem, observer: str | None = None, **kwargs
 ) -> ShrinkingHorizonMPC:
@@ -285,7 +294,8 @@ def planner(
     the bounds takes the DFN's outside them: the offline plan at 60 min takes the
     DFN 12 mV over 4.2 V. A bounded output is therefore kept inside its bound by the
     surrogate's worst error on the validation profile
-    (:meth:`agecharge_edu.surrogate.validation.Validation.backoff`, Fig. 3, on the nominal
+    (:func:`agecharge_edu.surrogate.validation.backoff_from` of
+    :func:`~agecharge_edu.surrogate.validation.cached_error_range`, Fig. 3, on the nominal
     ``DFN()``: 20 mV for the voltage), with two exceptions:
 
     * where the observer measures the error instead: with the ``"disturbance"``
@@ -318,7 +328,6 @@ def planner(
     """
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
     from agecharge_edu.estimation.designs import OBSERVER_DESIGNS
-    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
 
     if observer is not None and observer not in OBSERVER_DESIGNS:
         raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
@@ -326,7 +335,7 @@ def planner(
         backoff = {}
     else:
         exclude = ("eta2", "voltage") if observer == "disturbance" else ("eta2",)
-        backoff = backoff_from(cached_error_range(surrogate), problem.output_bounds, exclude)
+        backoff = _validation_backoff(surrogate, problem.output_bounds, exclude)
     return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
 
 
@@ -419,10 +428,8 @@ def closed_loop(
     plan_times, fallbacks, first = [], 0, None
     fade = observer == "disturbance" and "voltage" in problem.output_bounds
     if fade:
-        from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
-
         bound = {"voltage": problem.output_bounds["voltage"]}
-        prior = backoff_from(cached_error_range(surrogate), bound)
+        prior = _validation_backoff(surrogate, bound)
         tau = np.arange(int(mpc.steps.sum())) * problem.dt
         decay = np.exp(-tau / fade_s)
     for i, steps in enumerate(mpc.steps):

@@ -19,7 +19,6 @@ __all__ = [
     "cached_error_range",
     "order_study",
     "validate",
-    "validation_backoff",
 ]
 
 _CHANNELS = (*OUTPUT_NAMES, "j2")
@@ -213,29 +212,10 @@ def order_study(
     return pd.DataFrame(rows).set_index("orders")
 
 
-def validation_backoff(surrogate: Surrogate, plant: DFN, bounds: dict, exclude=()) -> dict:
-    """:meth:`Validation.backoff` on the default validation profile (Fig. 3).
-
-    Parameters
-    ----------
-    surrogate : Surrogate
-    plant : DFN
-    bounds : dict
-        ``{name: (lower or None, upper or None)}``.
-    exclude : sequence of str
-        Outputs to leave without a back-off.
-
-    Returns
-    -------
-    dict
-        ``{name: margin}``, e.g. ``{"voltage": 0.020, "eta2": 0.031}`` for the default
-        surrogate and bounds.
-    """
-    return validate(surrogate, plant).backoff(bounds, exclude)
-
-
 def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
-    """The constraint back-off for ``bounds`` from a surrogate's validation errors.
+    """The constraint back-off for ``bounds`` from a surrogate's validation errors: the
+    one function that computes it (:meth:`Validation.backoff` calls it; the surrogate
+    strategies' planner gives it :func:`cached_error_range`).
 
     For an upper bound it is the most the DFN's output exceeded the surrogate's
     prediction (``over``, floored at 0); for a lower bound the most it fell short
