@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -11,6 +12,7 @@ import numpy as np
 
 from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
 from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies, strategies_of
+from agecharge_edu.course.explorer import Setting
 from agecharge_edu.course.site import LectureError
 from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from agecharge_edu.plant.dfn import DFN
@@ -27,6 +29,12 @@ def _positive(kind):
         return value
 
     return parse
+
+
+def _declared_range(name: str) -> tuple:
+    """The range a field of the explorer's :class:`Setting` declares (its metadata)."""
+    (spec,) = (f for f in dataclasses.fields(Setting) if f.name == name)
+    return spec.metadata["range"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -205,7 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=50,
         metavar="N",
-        help="the dashboard's initial plan intervals, 10-100 (default 50)",
+        help="the dashboard's initial plan intervals, {}-{} (default 50)".format(
+            *_declared_range("n_intervals")
+        ),
     )
     return parser
 

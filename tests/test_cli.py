@@ -158,3 +158,29 @@ def test_charge_help_documents_the_exit_codes(capsys):
     assert "exit codes: 0 the target SOC was delivered" in text
     assert f"SOC_TOLERANCE = {SOC_TOLERANCE:g}" in text
     assert "2 bad input" in text and "3 the charge ran but missed the target SOC" in text
+
+
+def test_the_choices_and_ranges_are_the_packages_own(capsys):
+    """The CLI lists no strategy, protocol or range of its own: each is read from where
+    it is declared (the strategies' registry, the explorer's Setting)."""
+    from dataclasses import fields
+
+    from agecharge_edu.charging.strategies import interactive_strategies, strategies_of
+    from agecharge_edu.cli import build_parser
+    from agecharge_edu.course.explorer import Setting
+
+    for protocol in strategies_of("protocol"):
+        assert build_parser().parse_args(["simulate", "--protocol", protocol]).protocol == protocol
+    for name in interactive_strategies():
+        assert build_parser().parse_args(["charge", "--strategy", name]).strategy == name
+    for name in (*strategies_of("surrogate", "dfn"), "pulse"):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["simulate", "--protocol", name])
+    for name in strategies_of("dfn"):  # minutes, not seconds
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["charge", "--strategy", name])
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["explore", "--help"])
+    lo, hi = next(f for f in fields(Setting) if f.name == "n_intervals").metadata["range"]
+    assert f"intervals, {lo}-{hi}" in " ".join(capsys.readouterr().out.split())

@@ -3,6 +3,7 @@ what is happening, a bad setting is shown and not raised, and its display carrie
 static copy of its state for pages without a kernel."""
 
 import base64
+from dataclasses import fields
 
 import pytest
 
@@ -28,6 +29,38 @@ def test_the_controls_are_the_settings_fields_with_their_initial_values(dashboar
     assert dashboard.controls["i_max_c"].label == "no cap"
     for name, control in dashboard.controls.items():
         assert f"agecharge-control-{name}" in control._dom_classes
+
+
+def test_each_control_is_built_from_its_fields_declared_range(dashboard):
+    """The dashboard declares no range of its own: captions, choices, bounds, steps and
+    presets are the metadata of Setting's fields."""
+    for spec in fields(Setting):
+        meta, control = spec.metadata, dashboard.controls[spec.name]
+        assert control.description == meta["label"]
+        if "choices" in meta:
+            assert tuple(control.options) == meta["choices"]
+            continue
+        lo, hi = meta["range"]
+        if "none" in meta:  # presets, and 0.0 for None
+            assert control.options[0] == (meta["none"], 0.0)
+            assert [v for _, v in control.options[1:]] == list(meta["presets"])
+        elif "presets" in meta:
+            assert tuple(control.options) == meta["presets"]
+        elif meta.get("typed"):  # unbounded: the explorer's message names the range
+            assert not hasattr(control, "min") and control.step == meta["step"]
+        else:
+            assert (control.min, control.max, control.step) == (lo, hi, meta["step"])
+            assert control.readout_format == meta.get("format", control.readout_format)
+    slider = dashboard.controls["v_max_V"]
+    assert (slider.min, slider.max) == (4.0, 4.3)
+    assert dashboard.controls["n_intervals"].max == 100
+
+
+def test_a_value_off_the_presets_is_offered_beside_them(plant):
+    dashboard = Dashboard(Explorer(plant), gamma=0.997, i_max_c=1.5)
+    assert 0.997 in dashboard.controls["gamma"].options
+    assert ("1.5C", 1.5) in dashboard.controls["i_max_c"].options
+    assert dashboard.settings()["i_max_c"] == 1.5 and dashboard.settings()["gamma"] == 0.997
 
 
 def test_a_control_change_redraws_the_figure_and_the_summary(dashboard):

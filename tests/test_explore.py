@@ -2,12 +2,16 @@
 
 import json
 import os
+import re
+from dataclasses import fields
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from agecharge_edu.charging.mpc import LOSS_MODELS
 from agecharge_edu.charging.problem import default_output_bounds
+from agecharge_edu.charging.strategies import interactive_strategies
 from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
 from agecharge_edu.studies.sweep import Case
 
@@ -35,6 +39,38 @@ def explorer(plant, surrogate, tmp_path):
 def test_bad_settings_name_the_argument_and_its_range(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Setting(**kwargs)
+
+
+def test_every_declared_range_is_the_one_checked_and_named():
+    """A field's metadata is where its range lives: the constructor accepts its ends,
+    refuses just beyond them with the range in the message, and the docstring states it."""
+    for spec in fields(Setting):
+        name, meta = spec.name, spec.metadata
+        assert meta["label"], name
+        if "choices" in meta:
+            for choice in meta["choices"]:
+                assert getattr(Setting(**{name: choice}), name) == choice
+            with pytest.raises(
+                ValueError, match=re.escape(f"{name} must be one of {meta['choices']}")
+            ):
+                Setting(**{name: "nothing of the kind"})
+            continue
+        lo, hi = meta["range"]
+        assert Setting(**{name: lo}) != Setting(**{name: hi})  # both ends are in
+        kind = "an integer" if meta.get("integer") else "a number"
+        nudge = 1 if meta.get("integer") else 1e-6
+        for outside in (lo - nudge, hi + nudge):
+            with pytest.raises(
+                ValueError, match=re.escape(f"{name} must be {kind} in [{lo}, {hi}]")
+            ):
+                Setting(**{name: outside})
+        assert f"in [{lo:g}, {hi:g}]" in Setting.__doc__, name  # the docs say the same
+        assert all(lo <= p <= hi for p in meta.get("presets", ())), name
+    choices = {f.name: f.metadata.get("choices") for f in fields(Setting)}
+    assert choices["strategy"] == interactive_strategies()
+    assert choices["surrogate"] == tuple(SURROGATE_CHOICES)
+    assert choices["loss_model"] == LOSS_MODELS
+    assert Setting(i_max_c=None).i_max_c is None  # "none": no cap
 
 
 def test_the_default_setting_plans_with_the_default_bounds(plant):

@@ -16,7 +16,7 @@ One :class:`Dashboard` serves three places:
 A control change runs :meth:`Dashboard.redraw`: the status line says
 ``computing...`` and the bar follows the charge while it runs; then the figure and
 the summary show the new charge. A setting the explorer refuses (a charge time
-outside 30-240 min, say) or a charge that fails shows its message in the status line
+outside its range, say) or a charge that fails shows its message in the status line
 and keeps the last figure; nothing is raised into the front end, so a server stays up.
 """
 
@@ -26,19 +26,14 @@ import base64
 import html
 from dataclasses import fields
 
-from agecharge_edu.charging.mpc import LOSS_MODELS
-from agecharge_edu.charging.strategies import interactive_strategies
-from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.course.explorer import Explorer, Setting, Snapshot
 
 __all__ = ["CONTROL_NAMES", "Dashboard"]
 
-#: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in its order.
-CONTROL_NAMES = tuple(field.name for field in fields(Setting))
+#: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in its order,
+#: each built from what the field's metadata declares (its range, step, choices, caption).
+CONTROL_NAMES = tuple(spec.name for spec in fields(Setting))
 
-_GAMMAS = (0.98, 0.99, 0.995, 0.999, 1.0)
-#: The cap control's choices; ``0.0`` stands for no cap (an ipywidgets ``Dropdown``
-#: reads a value of None as "nothing selected").
-_CAPS = (("no cap", 0.0), ("1C", 1.0), ("2C", 2.0))
 _STYLES = {
     "ready": "color: #26a269",
     "computing": "color: #c64600; font-weight: bold",
@@ -50,6 +45,31 @@ _STYLES = {
 def _with(options, value):
     """``options`` with ``value`` added (sorted) if it is not among them."""
     return options if value in options else tuple(sorted((*options, value)))
+
+
+def _control(W, spec, value):
+    """The control of one :class:`Setting` field, built from what its metadata declares
+    (:class:`Setting`'s notes): its caption, choices, range, step and presets."""
+    meta = spec.metadata
+    common = {"description": meta["label"], "style": {"description_width": "initial"}}
+    slider = {"continuous_update": False, **common}
+    if "choices" in meta:
+        return W.Dropdown(options=meta["choices"], value=value, **common)
+    if "none" in meta:  # presets and None, which 0.0 stands for (a Dropdown reads a value
+        # of None as "nothing selected")
+        unit = meta.get("unit", "")
+        shown = meta["presets"] if value in (None, *meta["presets"]) else (*meta["presets"], value)
+        options = ((meta["none"], 0.0), *((f"{p:g}{unit}", p) for p in shown))
+        return W.Dropdown(options=options, value=value or 0.0, **common)
+    if "presets" in meta:
+        return W.SelectionSlider(options=_with(meta["presets"], value), value=value, **slider)
+    if meta.get("typed"):  # not bounded: a value out of range reaches the explorer's message
+        return W.FloatText(value=value, step=meta["step"], **common)
+    lo, hi = meta["range"]
+    if meta.get("integer"):
+        return W.IntSlider(value=value, min=lo, max=hi, step=meta["step"], **slider)
+    readout = {"readout_format": meta["format"]} if "format" in meta else {}
+    return W.FloatSlider(value=value, min=lo, max=hi, step=meta["step"], **readout, **slider)
 
 
 class Dashboard:
@@ -109,70 +129,9 @@ class Dashboard:
         self.snapshot: Snapshot | None = None
         self.error: str | None = None
         self._handle = None
-        wide = {"description_width": "initial"}
-        slider = {"continuous_update": False, "style": wide}
-        self.controls = dict(
-            strategy=W.Dropdown(
-                options=interactive_strategies(),
-                value=initial.strategy,
-                description="strategy",
-                style=wide,
-            ),
-            t_final_min=W.FloatText(
-                value=initial.t_final_min, step=5.0, description="t_f [min]", style=wide
-            ),
-            gamma=W.SelectionSlider(
-                options=_with(_GAMMAS, initial.gamma),
-                value=initial.gamma,
-                description="gamma",
-                **slider,
-            ),
-            i_max_c=W.Dropdown(
-                options=_CAPS
-                if initial.i_max_c in (None, 1.0, 2.0)
-                else (*_CAPS, (f"{initial.i_max_c:g}C", initial.i_max_c)),
-                value=initial.i_max_c or 0.0,
-                description="cap",
-                style=wide,
-            ),
-            v_max_V=W.FloatSlider(
-                value=initial.v_max_V,
-                min=4.0,
-                max=4.3,
-                step=0.01,
-                description="V max [V]",
-                **slider,
-            ),
-            eta2_min_V=W.FloatSlider(
-                value=initial.eta2_min_V,
-                min=-0.5,
-                max=-0.3,
-                step=0.005,
-                readout_format=".3f",
-                description="eta2 min [V]",
-                **slider,
-            ),
-            surrogate=W.Dropdown(
-                options=list(SURROGATE_CHOICES),
-                value=initial.surrogate,
-                description="surrogate",
-                style=wide,
-            ),
-            n_intervals=W.IntSlider(
-                value=initial.n_intervals,
-                min=10,
-                max=100,
-                step=10,
-                description="intervals",
-                **slider,
-            ),
-            loss_model=W.Dropdown(
-                options=LOSS_MODELS,
-                value=initial.loss_model,
-                description="loss model",
-                style=wide,
-            ),
-        )
+        self.controls = {
+            spec.name: _control(W, spec, getattr(initial, spec.name)) for spec in fields(Setting)
+        }
         for name, control in self.controls.items():
             control.add_class(f"agecharge-control-{name}")
             control.observe(self._changed, "value")
@@ -234,7 +193,9 @@ class Dashboard:
             By :class:`Setting` field (``i_max_c`` None: no cap).
         """
         values = {name: control.value for name, control in self.controls.items()}
-        values["i_max_c"] = values["i_max_c"] or None
+        for spec in fields(Setting):
+            if "none" in spec.metadata:  # 0.0 stands for None
+                values[spec.name] = values[spec.name] or None
         return values
 
     def redraw(self) -> Snapshot | None:

@@ -28,7 +28,7 @@ Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it direct
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -70,6 +70,17 @@ SURROGATE_CHOICES = {
 _DEFAULT_BOUNDS = default_output_bounds()
 
 
+def _choice(default, choices, label):
+    """A :class:`Setting` field that takes one of ``choices``."""
+    return field(default=default, metadata={"label": label, "choices": tuple(choices)})
+
+
+def _number(default, lo, hi, label, **control):
+    """A :class:`Setting` field that takes a number in ``[lo, hi]``; ``control`` as the
+    keys of :class:`Setting`'s metadata."""
+    return field(default=default, metadata={"label": label, "range": (lo, hi), **control})
+
+
 @dataclass(frozen=True)
 class Setting:
     """One point of the explorer's parameter space.
@@ -81,13 +92,13 @@ class Setting:
         offline DFN takes minutes: it is read from the sweep's results only, on the
         Pareto panel).
     t_final_min : float
-        Charge time [min], 30-240.
+        Charge time [min], in [30, 240].
     gamma : float
         Forgetting factor of the closed loop's EKF, in [0.98, 1].
     i_max_c : float or None
         Current cap as a C-rate (None: no cap), in [0.5, 4].
     v_max_V : float
-        Voltage bound [V], in [4.0, 4.3].
+        Voltage bound [V], in [4, 4.3].
     eta2_min_V : float
         The plating bound [V]: the lower bound of the side-reaction overpotential
         ``eta2`` at the negative electrode / separator boundary, in [-0.5, -0.3].
@@ -97,51 +108,62 @@ class Setting:
     surrogate : str
         A key of :data:`SURROGATE_CHOICES`.
     n_intervals : int
-        Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
+        Current intervals of the plan, in [10, 100] (the paper's 100; fewer is faster).
     loss_model : str
         The planner's model of the loss in its subproblems
         (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`): ``"exp"`` (default, the exact
         exponential, as the sweep plans) or ``"quadratic"`` (its second-order model,
         QP subproblems: a re-plan in about 0.6 of the time, the DFN's loss within
         about 2e-4 relative, ``python benchmarks/rti.py``).
+
+    Notes
+    -----
+    What each field accepts is declared once, in its metadata
+    (``dataclasses.fields(Setting)[i].metadata``): the constructor checks it, and the
+    dashboard (:class:`agecharge_edu.course.dashboard.Dashboard`) builds its controls
+    from it. The keys:
+
+    * ``"label"``: the control's caption;
+    * ``"choices"``: the values a choice field takes (a drop-down);
+    * ``"range"``: ``(lo, hi)``, the inclusive range of a number; ``"integer"``: True
+      for a whole number; ``"none"``: the caption of None where None is allowed too;
+    * for the control only: ``"step"``, ``"format"`` (its readout), ``"presets"`` (the
+      values it offers, a selection slider, or a drop-down with ``"none"`` and
+      ``"unit"``), ``"typed"`` (a number typed in rather than a slider, so that a value
+      outside the range reaches the explorer and its message).
     """
 
-    strategy: str = "closed-loop"
-    t_final_min: float = 67.0
-    gamma: float = 0.999
-    i_max_c: float | None = None
-    v_max_V: float = _DEFAULT_BOUNDS["voltage"][1]
-    eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
-    surrogate: str = "SOC-scheduled"
-    n_intervals: int = 50
-    loss_model: str = "exp"
+    strategy: str = _choice("closed-loop", interactive_strategies(), "strategy")
+    t_final_min: float = _number(67.0, 30.0, 240.0, "t_f [min]", step=5.0, typed=True)
+    gamma: float = _number(0.999, 0.98, 1.0, "gamma", presets=(0.98, 0.99, 0.995, 0.999, 1.0))
+    i_max_c: float | None = _number(
+        None, 0.5, 4.0, "cap", none="no cap", presets=(1.0, 2.0), unit="C"
+    )
+    v_max_V: float = _number(_DEFAULT_BOUNDS["voltage"][1], 4.0, 4.3, "V max [V]", step=0.01)
+    eta2_min_V: float = _number(
+        _DEFAULT_BOUNDS["eta2"][0], -0.5, -0.3, "eta2 min [V]", step=0.005, format=".3f"
+    )
+    surrogate: str = _choice("SOC-scheduled", SURROGATE_CHOICES, "surrogate")
+    n_intervals: int = _number(50, 10, 100, "intervals", step=10, integer=True)
+    loss_model: str = _choice("exp", LOSS_MODELS, "loss model")
 
     def __post_init__(self):
-        def number(name, lo, hi):
-            value = getattr(self, name)
+        for spec in fields(self):
+            name, meta, value = spec.name, spec.metadata, getattr(self, spec.name)
+            if "choices" in meta:
+                if value not in meta["choices"]:
+                    raise ValueError(f"{name} must be one of {meta['choices']}, got {value!r}")
+                continue
+            if value is None and "none" in meta:
+                continue
+            lo, hi = meta["range"]
+            if meta.get("integer"):
+                if not (isinstance(value, int) and lo <= value <= hi):
+                    raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+                continue
             if not (isinstance(value, (int, float)) and lo <= value <= hi):
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
             object.__setattr__(self, name, float(value))
-
-        strategies = interactive_strategies()
-        if self.strategy not in strategies:
-            raise ValueError(f"strategy must be one of {strategies}, got {self.strategy!r}")
-        number("t_final_min", 30.0, 240.0)
-        number("gamma", 0.98, 1.0)
-        number("v_max_V", 4.0, 4.3)
-        number("eta2_min_V", -0.5, -0.3)
-        if self.i_max_c is not None:
-            number("i_max_c", 0.5, 4.0)
-        if self.surrogate not in SURROGATE_CHOICES:
-            raise ValueError(
-                f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {self.surrogate!r}"
-            )
-        if self.loss_model not in LOSS_MODELS:
-            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
-        if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
-            raise ValueError(
-                f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
-            )
 
     def output_bounds(self) -> dict:
         """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``.
