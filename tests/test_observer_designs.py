@@ -12,7 +12,10 @@ from agecharge_edu.charging.problem import ChargingProblem, default_output_bound
 from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.charging.strategies import closed_loop, planner
 from agecharge_edu.estimation.designs import (
+    DEFAULT_OBSERVER,
+    DESIGNS,
     OBSERVER_DESIGNS,
+    ObserverDesign,
     SurrogateEKF,
     estimate,
     noise_model,
@@ -180,6 +183,34 @@ def test_the_closed_loop_delivers_its_charge(plant, surrogate, minutes, gamma):
     assert abs(res.soc_est[-1] - res.final_soc) < SOC_TOLERANCE
     assert res.max_violation["voltage"] < 0.01 and res.max_violation["eta2"] < 0.01
     assert res.info["observer"] == "disturbance"
+
+
+def test_every_design_in_the_registry_builds_as_its_record_says(surrogate, scheduled):
+    assert (
+        tuple(DESIGNS) == OBSERVER_DESIGNS == ("paper", "arx-forgetting", "coulomb", "disturbance")
+    )
+    assert DEFAULT_OBSERVER in DESIGNS
+    rest = surrogate.h(0.5)[0]
+    for name, spec in DESIGNS.items():
+        assert spec.name == name and spec.label.startswith("EKF")
+        ekf = SurrogateEKF(surrogate, name, soc0=0.5)
+        assert ekf.design == name
+        outputs = 2 if spec.coulomb else 1
+        extra = 1 if spec.disturbance else 0
+        assert ekf.kf.C.shape == (outputs, surrogate.model.nstates + extra)
+        ekf.start(rest + 0.01)  # only a disturbance design takes the rest voltage
+        assert (ekf.soc != 0.5) == spec.disturbance
+        if spec.scheduled:
+            assert SurrogateEKF(scheduled, name).design == name
+        else:
+            with pytest.raises(ValueError, match=f"design {name!r} is tuned by the paper ARX"):
+                SurrogateEKF(scheduled, name)
+    with pytest.raises(ValueError, match="use design='disturbance', or identify"):
+        SurrogateEKF(scheduled, "coulomb")
+    with pytest.raises(ValueError, match="exclude each other"):
+        ObserverDesign("both", "EKF (both)", disturbance=True, coulomb=True)
+    with pytest.raises(ValueError, match="is a disturbance design"):
+        ObserverDesign("counted", "EKF (counted)", coulomb=True, scheduled=True)
 
 
 def test_every_design_runs_and_is_named(surrogate, charge):

@@ -299,8 +299,10 @@ def planner(
     ``DFN()``: 20 mV for the voltage), with two exceptions:
 
     * where the observer measures the error instead: with the ``"disturbance"``
-      observer the voltage prediction is corrected by the estimated disturbance
-      (offset-free MPC), so the voltage gets no back-off;
+      observer (a design whose
+      :attr:`~agecharge_edu.estimation.designs.ObserverDesign.disturbance` is set) the
+      voltage prediction is corrected by the estimated disturbance (offset-free MPC),
+      so the voltage gets no back-off;
     * the plating bound on ``eta2``: its worst validation error (31 mV, the
       surrogate's ``eta2`` too high) arises at low SOC and high current, far from
       where the bound binds, and a back-off of that size leaves the closed loop at
@@ -327,14 +329,15 @@ def planner(
     ShrinkingHorizonMPC
     """
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-    from agecharge_edu.estimation.designs import OBSERVER_DESIGNS
+    from agecharge_edu.estimation.designs import DESIGNS, OBSERVER_DESIGNS
 
     if observer is not None and observer not in OBSERVER_DESIGNS:
         raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
     if observer == "paper":
         backoff = {}
     else:
-        exclude = ("eta2", "voltage") if observer == "disturbance" else ("eta2",)
+        offset_free = observer is not None and DESIGNS[observer].disturbance
+        exclude = ("eta2", "voltage") if offset_free else ("eta2",)
         backoff = _validation_backoff(surrogate, problem.output_bounds, exclude)
     return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
 
@@ -408,7 +411,12 @@ def closed_loop(
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
     if not (isinstance(fade_s, (int, float)) and fade_s > 0):
         raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
-    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS, SurrogateEKF
+    from agecharge_edu.estimation.designs import (
+        DEFAULT_OBSERVER,
+        DESIGNS,
+        OBSERVER_DESIGNS,
+        SurrogateEKF,
+    )
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     if observer not in OBSERVER_DESIGNS:
@@ -426,7 +434,7 @@ def closed_loop(
     volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
     currents = mpc.initial_guess(ekf.soc)
     plan_times, fallbacks, first = [], 0, None
-    fade = observer == "disturbance" and "voltage" in problem.output_bounds
+    fade = DESIGNS[observer].disturbance and "voltage" in problem.output_bounds
     if fade:
         bound = {"voltage": problem.output_bounds["voltage"]}
         prior = _validation_backoff(surrogate, bound)

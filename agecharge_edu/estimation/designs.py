@@ -13,7 +13,8 @@ On the DFN the closed loop then stops 0.01-0.06 short of its target while its
 estimate says it arrived.
 
 :class:`SurrogateEKF` builds four designs, compared side by side in lecture 04 and
-in ``python benchmarks/observers.py``:
+in ``python benchmarks/observers.py``; :data:`DESIGNS` holds them, each an
+:class:`ObserverDesign` record of what it changes in the paper's filter:
 
 ``"paper"``
     The paper's filter, exactly (scalar forgetting on every state, no start-up).
@@ -59,8 +60,10 @@ from agecharge_edu.surrogate.model import Surrogate
 
 __all__ = [
     "DEFAULT_OBSERVER",
+    "DESIGNS",
     "OBSERVER_DESIGNS",
     "EstimationResult",
+    "ObserverDesign",
     "SurrogateEKF",
     "VoltageMap",
     "estimate",
@@ -70,8 +73,63 @@ __all__ = [
     "paper_filter",
 ]
 
-#: The observer designs of :class:`SurrogateEKF`.
-OBSERVER_DESIGNS = ("paper", "arx-forgetting", "coulomb", "disturbance")
+
+@dataclass(frozen=True)
+class ObserverDesign:
+    """One design of :class:`SurrogateEKF`: what it changes in the paper's filter.
+
+    Attributes
+    ----------
+    name : str
+        The key in :data:`DESIGNS`.
+    label : str
+        How :func:`estimate` labels its estimate.
+    forgets_soc : bool
+        The paper's filter exactly: scalar forgetting on every state, the SOC's
+        information included (:func:`paper_filter`). Otherwise the SOC is never forgotten.
+    disturbance : bool
+        An integrating disturbance on the measured voltage, forgotten alone, set at rest
+        by :meth:`SurrogateEKF.start`; the closed loop corrects the MPC's voltage
+        prediction with it (offset-free MPC).
+    coulomb : bool
+        Coulomb counting from the initial guess as a second, pseudo-measured output.
+    scheduled : bool
+        Whether it is built for an SOC-scheduled surrogate too, as the disturbance
+        filter on the states that move the voltage (the other designs are tuned by the
+        paper ARX's innovation model, :func:`noise_model`, which that surrogate lacks).
+    """
+
+    name: str
+    label: str
+    forgets_soc: bool = False
+    disturbance: bool = False
+    coulomb: bool = False
+    scheduled: bool = False
+
+    def __post_init__(self):
+        if sum((self.forgets_soc, self.disturbance, self.coulomb)) > 1:
+            raise ValueError(
+                f"design {self.name!r}: forgets_soc, disturbance and coulomb exclude each other"
+            )
+        if self.scheduled and not self.disturbance:
+            raise ValueError(
+                f"design {self.name!r}: the scheduled surrogate's filter is a disturbance design"
+            )
+
+
+#: The observer designs of :class:`SurrogateEKF`, by name (the module docstring says
+#: what each does).
+DESIGNS = {
+    d.name: d
+    for d in (
+        ObserverDesign("paper", "EKF", forgets_soc=True),
+        ObserverDesign("arx-forgetting", "EKF (arx-forgetting)"),
+        ObserverDesign("coulomb", "EKF (coulomb)", coulomb=True),
+        ObserverDesign("disturbance", "EKF (disturbance)", disturbance=True, scheduled=True),
+    )
+}
+#: Their names, in order.
+OBSERVER_DESIGNS = tuple(DESIGNS)
 #: The closed loop's default (lecture 04 and ``benchmarks/observers.py`` give the numbers).
 DEFAULT_OBSERVER = "disturbance"
 
@@ -391,13 +449,15 @@ class SurrogateEKF:
         ):
             _check_std(name, value)
         self.surrogate, self.design, self.gamma = surrogate, design, float(gamma)
+        self._spec = spec = DESIGNS[design]
         self.voltage_std_V = float(voltage_std_V)
         if surrogate.scheduled or surrogate.arx is None:
-            if design != "disturbance":
+            if not spec.scheduled:
+                usable = " or ".join(f"design={n!r}" for n, d in DESIGNS.items() if d.scheduled)
                 raise ValueError(
                     f"design {design!r} is tuned by the paper ARX's innovation model "
-                    "(noise_model); an SOC-scheduled surrogate has none: use design="
-                    "'disturbance', or identify(kind='paper') for the paper's designs"
+                    f"(noise_model); an SOC-scheduled surrogate has none: use {usable}, "
+                    "or identify(kind='paper') for the paper's designs"
                 )
             # the filter carries the SOC, the voltage's states and d; the other outputs'
             # states follow the measured current and the estimated SOC (no noise: none)
@@ -419,7 +479,7 @@ class SurrogateEKF:
         self._filtered = None
         paper = paper_filter(surrogate, gamma, soc0, soc_std, current_std_A)
         nx = self.nx = paper.n
-        if design == "paper":
+        if spec.forgets_soc:  # the paper's filter itself
             self.kf = paper
             return
         # the other designs: the paper's model, tuning and prior, changed as listed
@@ -427,7 +487,7 @@ class SurrogateEKF:
         Q, R, S = paper.Q, paper.R, paper.S
         x0, P0 = paper.x_prior, paper.P_prior
         forget = np.r_[1.0, np.full(nx - 1, gamma)]  # never forget the SOC's information
-        if design == "disturbance":
+        if spec.disturbance:
             A = np.pad(A, ((0, 1), (0, 1)))
             A[nx, nx] = 1.0  # d is integrating
             B, C = np.vstack([B, [[0.0]]]), np.hstack([C, [[1.0]]])
@@ -436,13 +496,13 @@ class SurrogateEKF:
             P0 = np.pad(P0, ((0, 1), (0, 1)))
             P0[nx, nx] = voltage_std_V**2  # at rest the surrogate is exact
             forget, x0 = np.r_[np.ones(nx), gamma], np.r_[x0, 0.0]  # forget d only
-        elif design == "coulomb":  # a second output: the SOC itself, Coulomb-counted
+        if spec.coulomb:  # a second output: the SOC itself, Coulomb-counted
             C, D = np.vstack([C, np.eye(1, nx)]), np.vstack([D, [[0.0]]])
             S = np.hstack([S, np.zeros((nx, 1))])
             R = np.diag([R[0, 0], soc_std**2])
         n = A.shape[0]
         sys = control.ss(A, B, C, D, surrogate.dt)
-        output_map = _output_map(surrogate, n, 2 if design == "coulomb" else 1)
+        output_map = _output_map(surrogate, n, 2 if spec.coulomb else 1)
         kf = KalmanFilter(sys, Q, R, S, gamma=forget, output_map=output_map)
         kf.reset(x0, P0)
         self.kf = kf
@@ -466,7 +526,7 @@ class SurrogateEKF:
         iterations : int
             Gauss-Newton iterations of the update.
         """
-        if self.design != "disturbance":
+        if not self._spec.disturbance:
             return
         samples = np.atleast_1d(np.asarray(voltage_at_rest, dtype=float))
         if samples.size == 0 or not np.all(np.isfinite(samples)):
@@ -488,7 +548,7 @@ class SurrogateEKF:
 
     def update(self, current: float, voltage: float) -> None:
         """Process one step: the current held over it and the voltage at its end."""
-        if self.design == "coulomb":
+        if self._spec.coulomb:
             self.kf.update(current, np.array([voltage, self._soc_count]))
             self._soc_count += self.surrogate.dt * current / (self.surrogate.capacity_Ah * 3600.0)
         else:
@@ -519,7 +579,7 @@ class SurrogateEKF:
     @property
     def voltage_offset(self) -> float:
         """The estimated voltage disturbance ``d`` [V] (0 without one)."""
-        return float(self.kf.x_prior[self.nx]) if self.design == "disturbance" else 0.0
+        return float(self.kf.x_prior[self.nx]) if self._spec.disturbance else 0.0
 
     def voltage(self, current: float) -> float:
         """The model's voltage after the last measurement update [V]."""
@@ -603,9 +663,8 @@ def estimate(
         ekf.update(current, trajectory.voltage[k + 1])
         volt[k + 1] = ekf.voltage(current)
         soc[k + 1], std[k + 1] = ekf.soc, ekf.soc_std
-    prefix = "EKF" if design == "paper" else f"EKF ({design})"
     return EstimationResult(
-        label=f"{prefix}, gamma = {gamma:g}",
+        label=f"{DESIGNS[design].label}, gamma = {gamma:g}",
         gamma=float(gamma),
         time=trajectory.time,
         current=trajectory.current,
