@@ -4,6 +4,7 @@ modules and classes of readable size, one atomic writer, self-contained docs."""
 import ast
 import json
 import pathlib
+import re
 import shutil
 import subprocess
 
@@ -118,6 +119,19 @@ def test_there_is_one_atomic_writer():
 
 def test_every_environment_setting_is_read_in_config():
     assert _modules_containing("os.environ", "getenv") == ["agecharge_edu/config.py"]
+
+
+def test_no_module_states_a_dated_timing():
+    """Timings go stale: the package names the benchmark that measures them, and
+    benchmarks/README.md keeps the dated figures."""
+    dated = re.compile(r"\b20\d\d-[01]\d-[0-3]\d\b|\d-core machine|\bon this machine\b")
+    found = [
+        f"{p.relative_to(ROOT)}:{number}"
+        for p in PACKAGE
+        for number, line in enumerate(p.read_text().splitlines(), 1)
+        if dated.search(line)
+    ]
+    assert found == []
 
 
 def test_no_file_cites_what_the_repository_does_not_have():

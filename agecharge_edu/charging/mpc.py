@@ -68,8 +68,8 @@ LOSS_MODELS = ("exp", "quadratic")
 #: Clarabel's default (1e-8): at 1e-7, which the MPC used before, every KKT solve needed
 #: many steps of iterative refinement, a third of a plan's time. On the 67-min plan from
 #: rest ``python benchmarks/mpc_accuracy.py`` prints, for 1e-8 against 1e-7, a cost change
-#: of -8e-10 relative and a median warm re-plan of 26.7 ms against 32.2 ms (-17 %; 3
-#: repeats on a shared 2-core machine), and +5e-7 against Clarabel's default tolerances.
+#: of -8e-10 relative and a faster warm re-plan, and +5e-7 against Clarabel's default
+#: tolerances; ``benchmarks/README.md`` has the latest timings.
 #: The MPC copies it: change a copy.
 CLARABEL_OPTIONS = {
     "static_regularization_constant": 1e-8,

@@ -14,11 +14,11 @@ Everything that does not change between two settings is reused:
 * the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
   sweep cases.
 
-On this 2-core machine (``python benchmarks/speed.py``, 2026-12-15) a computed
-update takes 2.2 s for a closed loop at the explorer's default 50 intervals (the
-DFN's 4,020 steps about 0.8 s of it, the 50 plans most of the rest), 1.0 s for the
-offline surrogate, 1.3 s for a CC-CV or MSCC search (one 1-s charge of the DFN and
-a few on coarse steps), a repeated setting nothing. A ``progress`` callback of
+A computed update takes seconds: a closed loop at the explorer's default 50
+intervals steps the DFN and plans 50 times, the offline surrogate plans once, a
+CC-CV or MSCC search runs one 1-s charge of the DFN and a few on coarse steps; a
+repeated setting costs nothing. ``python benchmarks/speed.py`` measures each, and
+``benchmarks/README.md`` has the latest figures. A ``progress`` callback of
 :meth:`Explorer.update` reports how far a computed charge has got, and
 :attr:`Setting.loss_model` chooses the planner's faster QP model of the loss.
 Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it directly
