@@ -121,6 +121,12 @@ def test_every_environment_setting_is_read_in_config():
     assert _modules_containing("os.environ", "getenv") == ["agecharge_edu/config.py"]
 
 
+def test_the_strategy_groups_are_read_off_the_registry():
+    """Which strategies are protocols (or interactive) is said once, by each Strategy's
+    kind in charging.strategies.STRATEGIES; no module lists them again."""
+    assert _modules_containing('("cccv", "mscc")', "('cccv', 'mscc')", "INTERACTIVE =") == []
+
+
 def test_no_module_states_a_dated_timing():
     """Timings go stale: the package names the benchmark that measures them, and
     benchmarks/README.md keeps the dated figures."""

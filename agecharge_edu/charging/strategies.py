@@ -605,7 +605,7 @@ def strategies_of(*kinds: str) -> tuple:
     Returns
     -------
     tuple of str
-        E.g. ``("cccv", "mscc")`` for ``"protocol"``.
+        E.g. CC-CV and MSCC for ``"protocol"``.
     """
     unknown = [k for k in kinds if k not in STRATEGY_KINDS]
     if unknown:
