@@ -546,7 +546,7 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     if protocol not in protocols:
         raise ValueError(f"protocol must be one of {protocols}, got {protocol!r}")
     start = time.perf_counter()
-    helper = cccv_for_time if protocol == "cccv" else mscc_for_time
+    helper = {"cccv": cccv_for_time, "mscc": mscc_for_time}[protocol]  # its time solver
     kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
     run = helper(
         plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs
