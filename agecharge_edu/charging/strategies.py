@@ -15,6 +15,12 @@ strategies (Fig. 4's legend order):
 * ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
   (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
 
+The list is :data:`STRATEGIES` and nowhere else: each entry's :attr:`Strategy.kind`
+(``"protocol"``, ``"surrogate"`` or ``"dfn"``) says which of the three groups above it
+is in, :func:`strategies_of` names the strategies of a kind and
+:func:`interactive_strategies` those that take seconds, and :attr:`Strategy.options`
+are read off the signatures of the functions that run it.
+
 Each result's capacity loss, final SOC and bound violations are the DFN's own.
 The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
 importing this module is cheap.
@@ -41,15 +47,23 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 
 __all__ = [
     "STRATEGIES",
+    "STRATEGY_KINDS",
     "Strategy",
     "charge",
     "charge_table",
     "closed_loop",
     "current_profiles",
+    "interactive_strategies",
     "offline_surrogate",
     "planner",
     "protocol_charge",
+    "strategies_of",
 ]
+
+
+#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
+#: optimisation on the DFN itself (minutes, not seconds).
+STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
 
 
 @dataclass(frozen=True)
@@ -62,23 +76,63 @@ class Strategy:
         The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
     description : str
         One line for help texts.
-    options : frozenset of str
-        The keyword options of :func:`charge` it takes besides the plant and the problem.
-    interactive : bool
-        Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
-        projection offer it) rather than minutes (the offline DFN optimisations).
+    kind : str
+        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
+        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
+        optimisations on the DFN itself).
+    run : callable
+        ``run(plant, problem, **options)``: the charge.
+    forwards : callable, optional
+        Where ``run`` passes the keyword options it does not name itself
+        (``run``'s ``**options``), e.g. :func:`closed_loop`.
     """
 
     name: str
     description: str
-    options: frozenset
-    interactive: bool
+    kind: str
     run: Callable = field(repr=False)
+    forwards: Callable | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.kind not in STRATEGY_KINDS:
+            raise ValueError(f"kind must be one of {STRATEGY_KINDS}, got {self.kind!r}")
+
+    @property
+    def options(self) -> frozenset:
+        """The keyword options of :func:`charge` it takes besides the plant and the problem:
+        the keywords of :attr:`run`'s signature, and of :attr:`forwards`'s where ``run``
+        passes its ``**options`` on (so an option added to either cannot be missed)."""
+        return _keywords(self.run, self.forwards)
+
+    @property
+    def interactive(self) -> bool:
+        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
+        projection offer it) rather than minutes (the offline DFN optimisations)."""
+        return self.kind != "dfn"
 
     @property
     def needs_surrogate(self) -> bool:
-        """Whether the strategy plans on the surrogate."""
+        """Whether the strategy plans on the surrogate (the surrogate strategies, and
+        DFN*, which starts from a closed loop's profile)."""
         return "surrogate" in self.options
+
+
+def _keywords(run, forwards=None) -> frozenset:
+    """The keyword parameters (those with a default) of ``run``, and of ``forwards`` if
+    ``run`` takes ``**options``."""
+    import inspect
+
+    named, rest = set(), False
+    for p in inspect.signature(run).parameters.values():
+        if p.kind is p.VAR_KEYWORD:
+            rest = True
+        elif p.default is not p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
+            named.add(p.name)
+    if rest:
+        if forwards is None:
+            raise ValueError(f"{run.__name__} takes **options: name where they go (forwards)")
+        named |= _keywords(forwards)
+    return frozenset(named)
 
 
 def _fresh_surrogate(surrogate, observer=None):
@@ -165,62 +219,6 @@ def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None)
     return offline_dfn_star(plant, problem, initial_currents)
 
 
-_CLOSED_LOOP_OPTIONS = frozenset(
-    {
-        "surrogate",
-        "gamma",
-        "observer",
-        "soc0_guess",
-        "soc_std",
-        "voltage_noise_V",
-        "current_bias_A",
-        "seed",
-        "fade_s",
-        "progress",
-        "planner_options",
-    }
-)
-
-#: Every charging strategy, in Fig. 4's legend order.
-STRATEGIES = {
-    s.name: s
-    for s in (
-        Strategy("cccv", "CC-CV of the same duration", frozenset(), True, _run_protocol("cccv")),
-        Strategy(
-            "mscc", "multi-stage CC of the same duration", frozenset(), True, _run_protocol("mscc")
-        ),
-        Strategy(
-            "offline-surrogate",
-            "one plan on the surrogate at t = 0, applied open loop",
-            frozenset({"surrogate", "soc0_guess", "planner_options"}),
-            True,
-            _run_offline_surrogate,
-        ),
-        Strategy(
-            "closed-loop",
-            "the paper's MPC with the observer in the loop (Fig. 2)",
-            _CLOSED_LOOP_OPTIONS,
-            True,
-            _run_closed_loop,
-        ),
-        Strategy(
-            "offline-dfn",
-            "the optimum on the DFN itself (minutes)",
-            frozenset(),
-            False,
-            _run_offline_dfn,
-        ),
-        Strategy(
-            "offline-dfn-star",
-            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
-            frozenset({"initial_currents", "surrogate"}),
-            False,
-            _run_offline_dfn_star,
-        ),
-    )
-}
-
-
 def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> ChargeResult:
     """Charge ``plant`` with one strategy: the entry point of the CLI, the sweep, the
     explorer and the lifetime projection.
@@ -278,6 +276,15 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
     return entry.run(plant, problem, **options)
 
 
+def _validation_backoff(surrogate, bounds, exclude=()) -> dict:
+    """The back-off of ``bounds`` for ``surrogate``: its worst validation error in each
+    bound's unsafe direction (:func:`agecharge_edu.surrogate.validation.backoff_from`), on
+    the validation run cached on disk; :func:`planner`'s and the closed loop's prior."""
+    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
+
+    return backoff_from(cached_error_range(surrogate), bounds, exclude)
+
+
 def planner(
     surrogate: Surrogate, problem: ChargingProblem, observer: str | None = None, **kwargs
 ) -> ShrinkingHorizonMPC:
@@ -287,12 +294,15 @@ def planner(
     the bounds takes the DFN's outside them: the offline plan at 60 min takes the
     DFN 12 mV over 4.2 V. A bounded output is therefore kept inside its bound by the
     surrogate's worst error on the validation profile
-    (:meth:`agecharge_edu.surrogate.validation.Validation.backoff`, Fig. 3, on the nominal
+    (:func:`agecharge_edu.surrogate.validation.backoff_from` of
+    :func:`~agecharge_edu.surrogate.validation.cached_error_range`, Fig. 3, on the nominal
     ``DFN()``: 20 mV for the voltage), with two exceptions:
 
     * where the observer measures the error instead: with the ``"disturbance"``
-      observer the voltage prediction is corrected by the estimated disturbance
-      (offset-free MPC), so the voltage gets no back-off;
+      observer (a design whose
+      :attr:`~agecharge_edu.estimation.designs.ObserverDesign.disturbance` is set) the
+      voltage prediction is corrected by the estimated disturbance (offset-free MPC),
+      so the voltage gets no back-off;
     * the plating bound on ``eta2``: its worst validation error (31 mV, the
       surrogate's ``eta2`` too high) arises at low SOC and high current, far from
       where the bound binds, and a back-off of that size leaves the closed loop at
@@ -319,16 +329,16 @@ def planner(
     ShrinkingHorizonMPC
     """
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-    from agecharge_edu.estimation.designs import OBSERVER_DESIGNS
-    from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
+    from agecharge_edu.estimation.designs import DESIGNS, OBSERVER_DESIGNS
 
     if observer is not None and observer not in OBSERVER_DESIGNS:
         raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
     if observer == "paper":
         backoff = {}
     else:
-        exclude = ("eta2", "voltage") if observer == "disturbance" else ("eta2",)
-        backoff = backoff_from(cached_error_range(surrogate), problem.output_bounds, exclude)
+        offset_free = observer is not None and DESIGNS[observer].disturbance
+        exclude = ("eta2", "voltage") if offset_free else ("eta2",)
+        backoff = _validation_backoff(surrogate, problem.output_bounds, exclude)
     return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
 
 
@@ -401,7 +411,12 @@ def closed_loop(
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
     if not (isinstance(fade_s, (int, float)) and fade_s > 0):
         raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
-    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS, SurrogateEKF
+    from agecharge_edu.estimation.designs import (
+        DEFAULT_OBSERVER,
+        DESIGNS,
+        OBSERVER_DESIGNS,
+        SurrogateEKF,
+    )
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     if observer not in OBSERVER_DESIGNS:
@@ -419,12 +434,10 @@ def closed_loop(
     volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
     currents = mpc.initial_guess(ekf.soc)
     plan_times, fallbacks, first = [], 0, None
-    fade = observer == "disturbance" and "voltage" in problem.output_bounds
+    fade = DESIGNS[observer].disturbance and "voltage" in problem.output_bounds
     if fade:
-        from agecharge_edu.surrogate.validation import backoff_from, cached_error_range
-
         bound = {"voltage": problem.output_bounds["voltage"]}
-        prior = backoff_from(cached_error_range(surrogate), bound)
+        prior = _validation_backoff(surrogate, bound)
         tau = np.arange(int(mpc.steps.sum())) * problem.dt
         decay = np.exp(-tau / fade_s)
     for i, steps in enumerate(mpc.steps):
@@ -519,7 +532,8 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     problem : ChargingProblem
         Its ``t_final_s``, ``soc0``, ``soc_final`` and ``i_max_A`` (the largest CC
         current searched) are used.
-    protocol : {"cccv", "mscc"}
+    protocol : str
+        A strategy of kind ``"protocol"`` (:func:`strategies_of`): ``"cccv"`` or ``"mscc"``.
 
     Returns
     -------
@@ -528,10 +542,11 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     """
     from agecharge_edu.charging.protocols import cccv_for_time, mscc_for_time
 
-    if protocol not in ("cccv", "mscc"):
-        raise ValueError(f"protocol must be 'cccv' or 'mscc', got {protocol!r}")
+    protocols = strategies_of("protocol")
+    if protocol not in protocols:
+        raise ValueError(f"protocol must be one of {protocols}, got {protocol!r}")
     start = time.perf_counter()
-    helper = cccv_for_time if protocol == "cccv" else mscc_for_time
+    helper = {"cccv": cccv_for_time, "mscc": mscc_for_time}[protocol]  # its time solver
     kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
     run = helper(
         plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs
@@ -547,6 +562,67 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
         charge_time_s=float(run.charge_time_s),
         wall_time_s=time.perf_counter() - start,
     )
+
+
+#: Every charging strategy, in Fig. 4's legend order.
+STRATEGIES = {
+    s.name: s
+    for s in (
+        Strategy("cccv", "CC-CV of the same duration", "protocol", _run_protocol("cccv")),
+        Strategy("mscc", "multi-stage CC of the same duration", "protocol", _run_protocol("mscc")),
+        Strategy(
+            "offline-surrogate",
+            "one plan on the surrogate at t = 0, applied open loop",
+            "surrogate",
+            _run_offline_surrogate,
+        ),
+        Strategy(
+            "closed-loop",
+            "the paper's MPC with the observer in the loop (Fig. 2)",
+            "surrogate",
+            _run_closed_loop,
+            forwards=closed_loop,
+        ),
+        Strategy("offline-dfn", "the optimum on the DFN itself (minutes)", "dfn", _run_offline_dfn),
+        Strategy(
+            "offline-dfn-star",
+            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
+            "dfn",
+            _run_offline_dfn_star,
+        ),
+    )
+}
+
+
+def strategies_of(*kinds: str) -> tuple:
+    """The names of the strategies of some kinds, in :data:`STRATEGIES`' order.
+
+    Parameters
+    ----------
+    *kinds : str
+        Of :data:`STRATEGY_KINDS`, e.g. ``"protocol"``.
+
+    Returns
+    -------
+    tuple of str
+        E.g. CC-CV and MSCC for ``"protocol"``.
+    """
+    unknown = [k for k in kinds if k not in STRATEGY_KINDS]
+    if unknown:
+        raise ValueError(f"kinds must be of {STRATEGY_KINDS}, got {unknown}")
+    return tuple(name for name, s in STRATEGIES.items() if s.kind in kinds)
+
+
+def interactive_strategies() -> tuple:
+    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
+    the CLI's ``charge``, the explorer and the lifetime projection offer.
+
+    Returns
+    -------
+    tuple of str
+        In :data:`STRATEGIES`' order.
+    """
+    return tuple(name for name, s in STRATEGIES.items() if s.interactive)
 
 
 def charge_table(results, capacity_Ah: float):

@@ -14,11 +14,11 @@ Everything that does not change between two settings is reused:
 * the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
   sweep cases.
 
-On this 2-core machine (``python benchmarks/speed.py``, 2026-12-15) a computed
-update takes 2.2 s for a closed loop at the explorer's default 50 intervals (the
-DFN's 4,020 steps about 0.8 s of it, the 50 plans most of the rest), 1.0 s for the
-offline surrogate, 1.3 s for a CC-CV or MSCC search (one 1-s charge of the DFN and
-a few on coarse steps), a repeated setting nothing. A ``progress`` callback of
+A computed update takes seconds: a closed loop at the explorer's default 50
+intervals steps the DFN and plans 50 times, the offline surrogate plans once, a
+CC-CV or MSCC search runs one 1-s charge of the DFN and a few on coarse steps; a
+repeated setting costs nothing. ``python benchmarks/speed.py`` measures each, and
+``benchmarks/README.md`` has the latest figures. A ``progress`` callback of
 :meth:`Explorer.update` reports how far a computed charge has got, and
 :attr:`Setting.loss_model` chooses the planner's faster QP model of the loss.
 Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it directly
@@ -28,7 +28,7 @@ Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it direct
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -39,17 +39,12 @@ from agecharge_edu.charging.problem import (
     default_output_bounds,
 )
 from agecharge_edu.charging.result import ChargeResult
-from agecharge_edu.charging.strategies import STRATEGIES as _CHARGING_STRATEGIES
+from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
 from agecharge_edu.metrics import bound_violations
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
 
-__all__ = ["STRATEGIES", "SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
-
-#: The explorer's strategies: the interactive ones of
-#: :data:`agecharge_edu.charging.strategies.STRATEGIES` (the offline DFN takes minutes: it is read
-#: from the sweep's results only, on the Pareto panel).
-STRATEGIES = tuple(name for name, s in _CHARGING_STRATEGIES.items() if s.interactive)
+__all__ = ["SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
 
 #: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
 #: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a
@@ -75,6 +70,17 @@ SURROGATE_CHOICES = {
 _DEFAULT_BOUNDS = default_output_bounds()
 
 
+def _choice(default, choices, label):
+    """A :class:`Setting` field that takes one of ``choices``."""
+    return field(default=default, metadata={"label": label, "choices": tuple(choices)})
+
+
+def _number(default, lo, hi, label, **control):
+    """A :class:`Setting` field that takes a number in ``[lo, hi]``; ``control`` as the
+    keys of :class:`Setting`'s metadata."""
+    return field(default=default, metadata={"label": label, "range": (lo, hi), **control})
+
+
 @dataclass(frozen=True)
 class Setting:
     """One point of the explorer's parameter space.
@@ -82,15 +88,17 @@ class Setting:
     Attributes
     ----------
     strategy : str
-        One of :data:`STRATEGIES`.
+        One of :func:`agecharge_edu.charging.strategies.interactive_strategies` (the
+        offline DFN takes minutes: it is read from the sweep's results only, on the
+        Pareto panel).
     t_final_min : float
-        Charge time [min], 30-240.
+        Charge time [min], in [30, 240].
     gamma : float
         Forgetting factor of the closed loop's EKF, in [0.98, 1].
     i_max_c : float or None
         Current cap as a C-rate (None: no cap), in [0.5, 4].
     v_max_V : float
-        Voltage bound [V], in [4.0, 4.3].
+        Voltage bound [V], in [4, 4.3].
     eta2_min_V : float
         The plating bound [V]: the lower bound of the side-reaction overpotential
         ``eta2`` at the negative electrode / separator boundary, in [-0.5, -0.3].
@@ -100,50 +108,62 @@ class Setting:
     surrogate : str
         A key of :data:`SURROGATE_CHOICES`.
     n_intervals : int
-        Current intervals of the plan, 10-100 (the paper's 100; fewer is faster).
+        Current intervals of the plan, in [10, 100] (the paper's 100; fewer is faster).
     loss_model : str
         The planner's model of the loss in its subproblems
         (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`): ``"exp"`` (default, the exact
         exponential, as the sweep plans) or ``"quadratic"`` (its second-order model,
         QP subproblems: a re-plan in about 0.6 of the time, the DFN's loss within
         about 2e-4 relative, ``python benchmarks/rti.py``).
+
+    Notes
+    -----
+    What each field accepts is declared once, in its metadata
+    (``dataclasses.fields(Setting)[i].metadata``): the constructor checks it, and the
+    dashboard (:class:`agecharge_edu.course.dashboard.Dashboard`) builds its controls
+    from it. The keys:
+
+    * ``"label"``: the control's caption;
+    * ``"choices"``: the values a choice field takes (a drop-down);
+    * ``"range"``: ``(lo, hi)``, the inclusive range of a number; ``"integer"``: True
+      for a whole number; ``"none"``: the caption of None where None is allowed too;
+    * for the control only: ``"step"``, ``"format"`` (its readout), ``"presets"`` (the
+      values it offers, a selection slider, or a drop-down with ``"none"`` and
+      ``"unit"``), ``"typed"`` (a number typed in rather than a slider, so that a value
+      outside the range reaches the explorer and its message).
     """
 
-    strategy: str = "closed-loop"
-    t_final_min: float = 67.0
-    gamma: float = 0.999
-    i_max_c: float | None = None
-    v_max_V: float = _DEFAULT_BOUNDS["voltage"][1]
-    eta2_min_V: float = _DEFAULT_BOUNDS["eta2"][0]
-    surrogate: str = "SOC-scheduled"
-    n_intervals: int = 50
-    loss_model: str = "exp"
+    strategy: str = _choice("closed-loop", interactive_strategies(), "strategy")
+    t_final_min: float = _number(67.0, 30.0, 240.0, "t_f [min]", step=5.0, typed=True)
+    gamma: float = _number(0.999, 0.98, 1.0, "gamma", presets=(0.98, 0.99, 0.995, 0.999, 1.0))
+    i_max_c: float | None = _number(
+        None, 0.5, 4.0, "cap", none="no cap", presets=(1.0, 2.0), unit="C"
+    )
+    v_max_V: float = _number(_DEFAULT_BOUNDS["voltage"][1], 4.0, 4.3, "V max [V]", step=0.01)
+    eta2_min_V: float = _number(
+        _DEFAULT_BOUNDS["eta2"][0], -0.5, -0.3, "eta2 min [V]", step=0.005, format=".3f"
+    )
+    surrogate: str = _choice("SOC-scheduled", SURROGATE_CHOICES, "surrogate")
+    n_intervals: int = _number(50, 10, 100, "intervals", step=10, integer=True)
+    loss_model: str = _choice("exp", LOSS_MODELS, "loss model")
 
     def __post_init__(self):
-        def number(name, lo, hi):
-            value = getattr(self, name)
+        for spec in fields(self):
+            name, meta, value = spec.name, spec.metadata, getattr(self, spec.name)
+            if "choices" in meta:
+                if value not in meta["choices"]:
+                    raise ValueError(f"{name} must be one of {meta['choices']}, got {value!r}")
+                continue
+            if value is None and "none" in meta:
+                continue
+            lo, hi = meta["range"]
+            if meta.get("integer"):
+                if not (isinstance(value, int) and lo <= value <= hi):
+                    raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+                continue
             if not (isinstance(value, (int, float)) and lo <= value <= hi):
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
             object.__setattr__(self, name, float(value))
-
-        if self.strategy not in STRATEGIES:
-            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
-        number("t_final_min", 30.0, 240.0)
-        number("gamma", 0.98, 1.0)
-        number("v_max_V", 4.0, 4.3)
-        number("eta2_min_V", -0.5, -0.3)
-        if self.i_max_c is not None:
-            number("i_max_c", 0.5, 4.0)
-        if self.surrogate not in SURROGATE_CHOICES:
-            raise ValueError(
-                f"surrogate must be one of {tuple(SURROGATE_CHOICES)}, got {self.surrogate!r}"
-            )
-        if self.loss_model not in LOSS_MODELS:
-            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
-        if not (isinstance(self.n_intervals, int) and 10 <= self.n_intervals <= 100):
-            raise ValueError(
-                f"n_intervals must be an integer in [10, 100], got {self.n_intervals!r}"
-            )
 
     def output_bounds(self) -> dict:
         """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``.
@@ -172,7 +192,7 @@ class Setting:
         bounds or n; the offline surrogate does not use gamma. (The bounds still
         judge every charge: :attr:`Snapshot.max_violation`.)"""
         default = Setting()
-        if self.strategy in ("cccv", "mscc"):
+        if STRATEGIES[self.strategy].kind == "protocol":
             keep = ("strategy", "t_final_min", "i_max_c")
             return Setting(**{k: getattr(self, k) for k in keep})
         if self.strategy == "offline-surrogate":
@@ -387,7 +407,7 @@ class Explorer:
         default surrogate; protocols depend on neither)."""
         from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, Case
 
-        if s.strategy not in ("cccv", "mscc"):
+        if STRATEGIES[s.strategy].kind != "protocol":
             if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
                 return None
             if s.output_bounds() != default_output_bounds():
@@ -421,7 +441,7 @@ class Explorer:
     def _compute(self, s: Setting, progress=None) -> Snapshot:
         from agecharge_edu.charging.strategies import charge
 
-        entry = _CHARGING_STRATEGIES[s.strategy]
+        entry = STRATEGIES[s.strategy]
         options = {}
         report = progress if progress is not None else (lambda fraction: None)
         if "progress" in entry.options:  # the closed loop reports each interval
