@@ -1,9 +1,21 @@
 """agecharge-edu: ageing-aware fast charging of Li-ion batteries, for teaching.
 
 Reproduces *Closed-loop Optimal Ageing-Aware Charging of Li-ion Batteries Using a
-Surrogate Model* stage by stage: cell parameters (:mod:`~agecharge_edu.plant.cells`),
-the DFN plant (:mod:`~agecharge_edu.plant.dfn`), standard protocols
-(:mod:`~agecharge_edu.charging.protocols`), and plots (:mod:`~agecharge_edu.plotting`).
+Surrogate Model* stage by stage, one subpackage per stage of the data flow:
+
+* :mod:`agecharge_edu.plant`: the DFN plant with its capacity-loss side reaction;
+* :mod:`agecharge_edu.surrogate`: the static map ``h(s)`` and the identified dynamics;
+* :mod:`agecharge_edu.estimation`: the Kalman filter and the observer designs;
+* :mod:`agecharge_edu.charging`: the problem, the protocols, the MPC and
+  :func:`~agecharge_edu.charging.strategies.charge`;
+* :mod:`agecharge_edu.references`: PyBaMM and CasADi + IPOPT cross-checks;
+* :mod:`agecharge_edu.plotting`: every figure;
+* :mod:`agecharge_edu.studies`: the Pareto sweep, ``reproduce``, robustness, lifetime;
+* :mod:`agecharge_edu.course`: the course site, exercises, the explorer and its app.
+
+A module imports only from its own layer and the layers above it in this list. The
+names a first session needs are re-exported here: :class:`Cell`, :func:`chen2020`,
+:class:`DFN`, the meshes, the plant's trajectory types, and the protocols.
 """
 
 from agecharge_edu._version import __version__
