@@ -23,7 +23,7 @@ prediction along the iterate, exact to first order), keeps the exponential exact
 (exponential cone; or, with ``loss_model="quadratic"``, takes its second-order model
 around the previous samples, a QP), limits the SOC change by a trust region, and
 solves the convex subproblem with Clarabel. The problem is built once with
-``cp.Parameter``s (DPP): re-linearising, re-planning from a new state, and shrinking
+``cp.Parameter`` objects (DPP): re-linearising, re-planning from a new state, and shrinking
 the horizon (the elapsed intervals are masked out) only change parameter values.
 
 Output bounds and the final SOC are soft, with an exact (l1) penalty, so that a

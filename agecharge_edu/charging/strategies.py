@@ -391,7 +391,7 @@ def closed_loop(
     -----
     If a plan fails, the previous plan (or the constant-current guess) is applied
     and counted in ``fallbacks``; only a failure of the plant itself
-    (:class:`agecharge_edu.plant.dfn.PlantError`) leaves the loop. The default planner is
+    (:class:`agecharge_edu.plant.trajectory.PlantError`) leaves the loop. The default planner is
     :func:`planner` for ``observer``.
     """
     start = time.perf_counter()

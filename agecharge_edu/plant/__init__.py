@@ -9,7 +9,8 @@ charge result, Pareto table, figure):
 * :mod:`~agecharge_edu.plant.dfn`: the equations (:class:`DFNEquations`, the readable
   reference) and :class:`DFN` (step, simulate, linearize);
 * :mod:`~agecharge_edu.plant.fused`: the same Newton residual fused for speed
-  (:class:`FusedResidual`); change it together with ``DFNEquations.residual``;
+  (:class:`~agecharge_edu.plant.fused.FusedResidual`); change it together with
+  ``DFNEquations.residual``;
 * :mod:`~agecharge_edu.plant.stepping`: implicit-Euler time stepping;
 * :mod:`~agecharge_edu.plant.sensitivity`: derivatives of one step;
 * :mod:`~agecharge_edu.plant.trajectory`: what the plant hands out

@@ -47,8 +47,9 @@ def save(fig, path, dpi: int = 120) -> str:
 
 
 def explorer_figure():
-    """(fig, axes): :func:`plot_explorer`'s six panels on a bare ``Figure`` (no pyplot, no
-    backend, nothing to close), which draws the same in a notebook, Voila or a test."""
+    """(fig, axes): :func:`~agecharge_edu.plotting.results.plot_explorer`'s six panels on
+    a bare ``Figure`` (no pyplot, no backend, nothing to close), which draws the same in
+    a notebook, Voila or a test."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(13, 6.5), layout="constrained")

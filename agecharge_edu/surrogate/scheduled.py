@@ -1,8 +1,8 @@
 """The SOC-scheduled surrogate's identification: local models on an SOC grid (beyond the paper).
 
-The paper's surrogate (:func:`agecharge_edu.surrogate.model.identify` with ``kind="paper"``)
-is one MIMO ARX model, fitted by equation error (eq. 11) on ``y - h(s)``. On the
-DFN it misses by 10-20 mV, and neither other orders nor SOC-scheduled ARX
+The paper's surrogate (:func:`agecharge_edu.surrogate.identification.identify` with
+``kind="paper"``) is one MIMO ARX model, fitted by equation error (eq. 11) on
+``y - h(s)``. On the DFN it misses by 10-20 mV, and neither other orders nor SOC-scheduled ARX
 coefficients fitted the same way fix it (lecture 03), for two reasons this module
 addresses:
 
@@ -50,7 +50,7 @@ matrix (solved with a small ridge, for the grid points the data barely visit).
 (:func:`agecharge_edu.surrogate.identification.excitation`) in holding levels up to 10 min (the slow
 modes settle) and in adding smooth decaying charges with ripples, the shape an
 ageing-aware optimum has. Nothing here imports the surrogate: the results are
-arrays that :func:`agecharge_edu.surrogate.model.identify` assembles.
+arrays that :func:`agecharge_edu.surrogate.identification.identify` assembles.
 """
 
 from __future__ import annotations
@@ -271,8 +271,7 @@ def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1
 
     Each experiment starts at rest at an SOC in [0.05, 0.35] (stratified: the staircases
     and the smooth runs each cover the range evenly) and charges to SOC 0.95. Even experiments are staircases: levels held for 10 s to 10 min
-    (log-uniform), uniform up to the ceiling of :func:`_ceiling_c` (2C, falling to
-    0.3C near full), one in eight a rest. Odd ones are smooth: a current decaying
+    (log-uniform), uniform up to a ceiling (2C, falling to 0.3C near full), one in eight a rest. Odd ones are smooth: a current decaying
     from 0.4-2C to 0.1-0.5C with a random time constant (10-67 min), rippled by up to
     25 % with four random sinusoids of 20 s to 10 min period, capped by the same
     ceiling and held for 5 s at a time. Seeded: the same ``seed`` gives the same
