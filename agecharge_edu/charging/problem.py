@@ -31,6 +31,7 @@ class InfeasibleProblemError(ValueError):
     """The charging request cannot be met whatever the controller does."""
 
 
+#: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``.
 BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
 
@@ -107,7 +108,7 @@ def paper_output_bounds(v_max: float = 4.2) -> dict:
 
 @dataclass(frozen=True)
 class ChargingProblem:
-    """A charge to plan: from ``soc0`` to ``soc_final`` in ``t_final_s`` seconds.
+    r"""A charge to plan: from ``soc0`` to ``soc_final`` in ``t_final_s`` seconds.
 
     Parameters
     ----------
@@ -133,6 +134,24 @@ class ChargingProblem:
     InfeasibleProblemError
         ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
         ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
+
+    Notes
+    -----
+    The paper's problem (§3.1): choose the piecewise-constant currents
+    :math:`I_0, \dots, I_{n-1}` (``n = n_intervals``) over :math:`t_f` (``t_final_s``) to
+
+    .. math::
+
+       \min \; Q_l = \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k}) \qquad (13)
+
+    subject to the surrogate (12), the current bounds (14), the output bounds (15) and
+    the final SOC (16):
+
+    .. math::
+
+       i_{\min} \le I_j \le i_{\max}, \qquad
+       \underline y \le y_k \le \overline y, \qquad
+       s_N \ge s_f .
     """
 
     t_final_s: float

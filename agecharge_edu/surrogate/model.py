@@ -125,11 +125,15 @@ PAPER_ORDERS = ARXOrders(
 
 @dataclass(frozen=True)
 class LossModel:
-    """A model of the charge the side reaction takes per step: eq. (13), corrected.
+    r"""A model of the charge the side reaction takes per step: eq. (13), corrected.
 
-    ``loss_k = alpha1 exp(alpha2 eta2_k + c0 + c_current I_k + c_soc s_k)`` [C per step
-    of ``dt``], with ``eta2_k`` at the end of step ``k``, ``I_k`` its current and ``s_k``
-    the SOC at its start. The paper's eq. (13) is ``c0 = c_current = c_soc = 0``. The
+    .. math::
+
+       \mathrm{loss}_k = \alpha_1 \exp(\alpha_2 \eta_{2,k} + c_0 + c_I I_k + c_s s_k)
+
+    [C per step of ``dt``], with :math:`\eta_{2,k}` at the end of step :math:`k`,
+    :math:`I_k` its current and :math:`s_k` the SOC at its start (``c_current`` is
+    :math:`c_I`, ``c_soc`` :math:`c_s`). The paper's eq. (13) is ``c0 = c_current = c_soc = 0``. The
     exponent is affine in ``eta2``, ``I`` and ``s``: in the MPC it is an exponential
     cone of an affine function. The one home of this formula: the surrogate's
     predictions, the MPC's objective and :func:`agecharge_edu.charging.offline_dfn.offline_dfn`
