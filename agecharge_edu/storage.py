@@ -14,7 +14,7 @@ import tempfile
 
 from agecharge_edu.config import cache_root
 
-__all__ = ["atomic_write", "cache_dir", "copy_tree", "write_text"]
+__all__ = ["atomic_write", "cache_dir", "copy_tree", "replace_tree", "stage_dir", "write_text"]
 
 
 def atomic_write(path, write, suffix: str = ".tmp") -> None:
@@ -88,13 +88,56 @@ def copy_tree(source, target, stamp: str) -> bool:
         with open(mark, encoding="utf-8") as fh:
             if fh.read() == stamp:
                 return False
-    parent, name = os.path.split(target)
-    staging = tempfile.mkdtemp(prefix=f".{name}.", dir=parent)
-    old = None
+    staging = stage_dir(target)
     try:
         shutil.copytree(source, staging, dirs_exist_ok=True)
         with open(os.path.join(staging, ".stamp"), "w", encoding="utf-8") as fh:
             fh.write(stamp)  # inside the staging folder: renamed with it, whole
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    replace_tree(staging, target)
+    return True
+
+
+def stage_dir(target) -> str:
+    """A fresh, empty staging folder beside the folder ``target`` (same file system),
+    for :func:`replace_tree` to rename into place once it is complete.
+
+    Parameters
+    ----------
+    target : str or os.PathLike
+        The folder to be written; its parent must exist.
+
+    Returns
+    -------
+    str
+        The staging folder's path (``.NAME.XXXXXX`` beside ``target``): two builds at
+        once get two.
+    """
+    parent, name = os.path.split(os.path.abspath(os.fspath(target)))
+    return tempfile.mkdtemp(prefix=f".{name}.", dir=parent)
+
+
+def replace_tree(staging, target) -> None:
+    """Put the complete folder ``staging`` in the place of ``target``: the old ``target``
+    (if any) is moved aside, ``staging`` renamed to ``target``, then the old one removed,
+    so ``target`` is at every moment either the old folder or the new one, whole.
+
+    Parameters
+    ----------
+    staging : str or os.PathLike
+        A folder beside ``target`` (:func:`stage_dir`); removed if the rename fails.
+    target : str or os.PathLike
+        The folder to replace (need not exist).
+    """
+    import shutil
+
+    staging = os.fspath(staging)
+    target = os.path.abspath(os.fspath(target))
+    parent, name = os.path.split(target)
+    old = None
+    try:
         if os.path.exists(target):  # moved aside, then removed once the new one is in
             old = tempfile.mkdtemp(prefix=f".{name}.old.", dir=parent)
             os.replace(target, os.path.join(old, name))
@@ -108,7 +151,6 @@ def copy_tree(source, target, stamp: str) -> bool:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
-    return True
 
 
 def cache_dir(*parts: str, folder=None, create: bool = True) -> str:
