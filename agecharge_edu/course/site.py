@@ -16,6 +16,9 @@ template, extended here), an ``index.html``, a stylesheet and a local copy of Ma
   every page;
 * **an index**: the course's title, each lecture with the paper sections it covers
   and the time it took to execute;
+* **the API reference**: built with Sphinx into ``DIR/api``
+  (:mod:`agecharge_edu.course.reference`), on the same local MathJax; the index links
+  to it and it links back;
 * **widgets**: a static page has no kernel, so a widget's output shows the HTML or
   PNG that its display carries beside the widget (lecture 07's dashboard carries its
   state and figure at the end of the build, :mod:`agecharge_edu.course.dashboard`); a
@@ -28,8 +31,10 @@ generator, and Jupyter Book 2 is a Node.js program while Jupyter Book 1's widget
 and math support load from a CDN.
 
 A lecture that fails stops the build with an error naming the lecture and the failing
-cell before any page is written; every file is written to a temporary file and
-renamed, so a failed build leaves no half-written page.
+cell before any page is written, and so does a failed build of the reference (it is
+built, into a staging folder, once every lecture has run); every file is written to a
+temporary file and renamed, and the reference's folder is renamed into place whole, so
+a failed build leaves no half-written page.
 """
 
 from __future__ import annotations
@@ -38,11 +43,13 @@ import html
 import json
 import pathlib
 import re
+import shutil
 import time
 from dataclasses import dataclass
 
 from agecharge_edu.config import kernel_environment
-from agecharge_edu.storage import copy_tree, write_text
+from agecharge_edu.course import reference as api
+from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
 __all__ = [
     "Lecture",
@@ -274,7 +281,11 @@ def _nav(lectures, index: int) -> str:
     )
 
 
-def _index_html(lectures, quick: bool) -> str:
+#: The reference's index in ``DIR``, relative to the course's index.
+API_INDEX = "api/index.html"
+
+
+def _index_html(lectures, quick: bool, reference: bool = False) -> str:
     from agecharge_edu._version import __version__
 
     rows = "\n".join(
@@ -304,7 +315,13 @@ def _index_html(lectures, quick: bool) -> str:
         f"in {total:.0f} s in all, by <code>agecharge-edu lectures --html</code> "
         f"(agecharge-edu {__version__}). Open a notebook in Jupyter to run it yourself, "
         "and <code>agecharge-edu explore</code> for lecture 07's explorer.</p>\n"
-        "</body></html>\n"
+        + (
+            f"<p class='course-api'><a href='{API_INDEX}'>API reference</a>: every module "
+            "of the package, generated from its docstrings.</p>\n"
+            if reference
+            else ""
+        )
+        + "</body></html>\n"
     )
 
 
@@ -323,7 +340,7 @@ def _copy_mathjax(out: pathlib.Path) -> None:
     )
 
 
-def _require_course_packages() -> None:
+def _require_course_packages(reference: bool = False) -> None:
     missing = []
     for module in (
         "nbclient",
@@ -332,6 +349,7 @@ def _require_course_packages() -> None:
         "ipykernel",
         "ipywidgets",
         "jupyter_server_mathjax",
+        *(api.REFERENCE_PACKAGES if reference else ()),
     ):
         try:
             __import__(module)
@@ -393,6 +411,7 @@ def build_course(
     timeout: float = 900.0,
     kernel_name: str = "python3",
     log=print,
+    reference: bool = True,
 ) -> list:
     """Execute every lecture and write the course as a static site that works offline.
 
@@ -400,7 +419,8 @@ def build_course(
     ----------
     out_dir : path
         Folder for ``index.html``, one ``NN-title.html`` per lecture, ``course.css``,
-        ``course.json`` (the lectures' titles, sections and times) and ``mathjax/``.
+        ``course.json`` (the lectures' titles, sections and times), ``mathjax/`` and
+        ``api/`` (the API reference).
     source : path, optional
         The lectures' folder (:func:`find_lectures`). Lectures run with it as their
         working directory, so their relative paths (``../figures``) hold.
@@ -410,6 +430,11 @@ def build_course(
         Seconds allowed per cell, > 0.
     kernel_name : str
     log : callable
+    reference : bool
+        Build the API reference into ``out_dir/api`` too
+        (:func:`agecharge_edu.course.reference.build_reference`, on ``docs/api`` of the
+        clone, or beside ``source``), after the lectures ran and before any page is
+        written, and link the index to it.
 
     Returns
     -------
@@ -420,8 +445,11 @@ def build_course(
     ------
     LectureError
         A lecture's cell raised; no page is written.
+    agecharge_edu.course.reference.ReferenceBuildError
+        Sphinx failed on the reference; no page is written.
     ImportError
-        A package the build needs is not installed (the ``course`` extra).
+        A package the build needs is not installed (the ``course`` extra: Sphinx,
+        numpydoc and furo for the reference).
     """
     if not (isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and timeout > 0):
         raise ValueError(f"timeout must be a number of seconds > 0, got {timeout!r}")
@@ -429,12 +457,11 @@ def build_course(
         raise ValueError(
             f"kernel_name must be a kernel's name, e.g. 'python3', got {kernel_name!r}"
         )
-    _require_course_packages()
+    _require_course_packages(reference)
     import nbformat
-    from jinja2 import DictLoader
-    from nbconvert import HTMLExporter
 
     paths = find_lectures(source)
+    api_source = api.find_sources(lectures=paths[0].parent) if reference else None
     titles = [_title(nbformat.read(p, as_version=4), p.stem) for p in paths]
     executed, lectures = [], []
     for path, title in zip(paths, titles, strict=True):
@@ -444,6 +471,25 @@ def build_course(
         log(f"{path.name}: executed in {seconds:.0f} s")
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    staged = None
+    if reference:  # staged beside out/api, put in place once the pages are written
+        staged, _ = api.stage_reference(out / "api", source=api_source, log=log)
+    try:
+        pages = _write_site(out, executed, lectures, quick, reference, log)
+        if staged is not None:
+            replace_tree(staged, out / "api")
+            log(f"-> {out / API_INDEX}")
+    finally:
+        if staged is not None and staged.exists():  # the pages failed: not put in place
+            shutil.rmtree(staged, ignore_errors=True)
+    return pages
+
+
+def _write_site(out, executed, lectures, quick, reference, log) -> list:
+    """Write the pages of the executed lectures, the index and the assets into ``out``."""
+    from jinja2 import DictLoader
+    from nbconvert import HTMLExporter
+
     _copy_mathjax(out)
     write_text(out / "course.css", _CSS)
     exporter = HTMLExporter(
@@ -463,7 +509,7 @@ def build_course(
         write_text(page, body)
         pages.append(page)
         log(f"-> {page}")
-    write_text(out / "index.html", _index_html(lectures, quick))
+    write_text(out / "index.html", _index_html(lectures, quick, reference))
     write_text(
         out / "course.json",
         json.dumps(
