@@ -53,6 +53,12 @@ ARGS = [
     "--no-first-run",
 ]
 LECTURE_PAGES = sorted(p.stem + ".html" for p in (REPO / "lectures").glob("[0-9][0-9]-*.ipynb"))
+#: The API reference's pages checked here: its index and two modules with math.
+API_PAGES = [
+    "api/index.html",
+    "api/generated/agecharge_edu.charging.problem.html",
+    "api/generated/agecharge_edu.surrogate.model.html",
+]
 
 
 def keep_screenshot(path: pathlib.Path):
@@ -177,6 +183,52 @@ def test_lecture_07_shows_the_dashboard_as_the_build_left_it(course_site, offlin
     open_page(page, course_site, "04-state-observer.html")
     page.screenshot(path=str(shot))
     keep_screenshot(shot)
+
+
+# ----------------------------------------------------------------------------
+# the API reference, part of the course site
+
+
+@pytest.mark.parametrize("name", API_PAGES)
+def test_the_api_pages_typeset_their_math_offline(name, course_site, offline, tmp_path):
+    page, requested = offline
+    open_page(page, course_site, name)  # MathJax ran: every page loads it
+    formulas = page.locator('script[type^="math/tex"]').count()
+    if name != "api/index.html":
+        assert formulas >= 2, f"{name} has no math"
+    assert page.locator("span.MathJax").count() == formulas
+    assert page.locator(".MathJax .merror, .MathJax .noError, .MathJax_Error").count() == 0
+    text = page.inner_text("article")
+    for raw in ("\\(", "\\[", "\\sum", "\\exp", "\\alpha"):
+        assert raw not in text, f"{name} shows raw TeX {raw!r}"
+    assert page.locator("h1").first.inner_text().startswith("agecharge")
+    assert requested == [], f"{name} asked the network for {requested}"
+    if name.endswith("problem.html"):
+        assert page.locator("#agecharge_edu\\.charging\\.problem\\.ChargingProblem").count() == 1
+        shot = tmp_path / "api-page.png"
+        page.screenshot(path=str(shot))
+        keep_screenshot(shot)
+
+
+def test_the_course_and_the_api_reference_link_to_each_other(course_site, offline):
+    page, requested = offline
+    open_page(page, course_site, "index.html")
+    page.get_by_role("link", name="API reference").click()
+    page.wait_for_url("**/api/index.html")
+    page.wait_for_selector("body[data-math=typeset]", timeout=60_000)
+    # from the reference's index into a module, and back to the course from its sidebar
+    page.locator("article a[href^='generated/agecharge_edu.html']").first.click()
+    page.wait_for_url("**/api/generated/agecharge_edu.html*")
+    page.locator("article a[href^='agecharge_edu.charging.html']").first.click()
+    page.wait_for_url("**/api/generated/agecharge_edu.charging.html*")
+    assert "agecharge_edu.charging" in page.locator("h1").first.inner_text()
+    page.locator(".sidebar-course a[rel=contents]").click()
+    page.wait_for_url(f"{(course_site / 'index.html').as_uri()}")
+    # and from the reference's index, its "back to the course" link
+    open_page(page, course_site, "api/index.html")
+    page.get_by_role("link", name="back to the course").click()
+    page.wait_for_url(f"{(course_site / 'index.html').as_uri()}")
+    assert requested == []
 
 
 # ----------------------------------------------------------------------------

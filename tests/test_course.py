@@ -1,5 +1,7 @@
 """`agecharge-edu lectures --html`: the course as static pages (on tiny lectures; the
-real ones are executed by test_lectures)."""
+real ones are executed by test_lectures). The API reference beside them is built here
+from a tiny Sphinx source (the package's own is built by test_reference and, in the
+course site, checked by test_browser)."""
 
 import json
 import re
@@ -10,7 +12,21 @@ import nbformat
 import pytest
 
 from agecharge_edu.cli import main
+from agecharge_edu.course import reference as api
 from agecharge_edu.course.site import LectureError, build_course, find_lectures, paper_sections
+
+TINY_REFERENCE = "Tiny reference\n==============\n\n`The course <../index.html>`_.\n"
+
+
+@pytest.fixture(autouse=True)
+def tiny_reference(tmp_path_factory, monkeypatch):
+    """The reference's sources: a page and a conf.py, a second of Sphinx."""
+    pytest.importorskip("sphinx", reason="the course build needs the course extra (Sphinx)")
+    folder = tmp_path_factory.mktemp("api-sources")
+    (folder / "conf.py").write_text("html_theme = 'basic'\n")
+    (folder / "index.rst").write_text(TINY_REFERENCE)
+    monkeypatch.setattr(api, "find_sources", lambda source=None, lectures=None: folder)
+    return folder
 
 
 def lecture(folder, name, title, code):
@@ -53,6 +69,35 @@ def test_the_course_has_every_lecture_executed_and_an_index(lectures, tmp_path):
     meta = json.loads((out / "course.json").read_text())
     assert [m["page"] for m in meta] == ["01-first.html", "02-second.html"]
     assert not list(out.glob("*.tmp"))
+    # the reference beside it, linked both ways
+    assert "<a href='api/index.html'>API reference</a>" in index
+    assert 'href="../index.html"' in (out / "api" / "index.html").read_text()
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
+
+
+def test_without_the_reference_the_index_does_not_link_it(lectures, tmp_path):
+    out = tmp_path / "site"
+    build_course(out, source=lectures, log=lambda *_: None, reference=False)
+    assert "API reference" not in (out / "index.html").read_text()
+    assert not (out / "api").exists()
+
+
+def test_a_failing_reference_build_writes_no_page(lectures, tmp_path, tiny_reference):
+    (tiny_reference / "conf.py").write_text("raise RuntimeError('broken conf')\n")
+    out = tmp_path / "site"
+    with pytest.raises(api.ReferenceBuildError, match="broken conf"):
+        build_course(out, source=lectures, log=lambda *_: None)
+    assert list(out.iterdir()) == []  # no page, no MathJax, no staging folder
+
+
+def test_a_rebuild_replaces_the_reference_whole(lectures, tmp_path, tiny_reference):
+    out = tmp_path / "site"
+    build_course(out, source=lectures, log=lambda *_: None)
+    (out / "api" / "stale.html").write_text("from an older build")
+    (tiny_reference / "index.rst").write_text(TINY_REFERENCE.replace("Tiny", "Second"))
+    build_course(out, source=lectures, log=lambda *_: None)
+    assert not (out / "api" / "stale.html").exists()
+    assert "Second reference" in (out / "api" / "index.html").read_text()
 
 
 def test_a_failing_lecture_names_itself_and_its_cell(lectures, tmp_path):
@@ -190,6 +235,11 @@ def test_a_missing_package_says_which_and_how_to_install_it(lectures, tmp_path, 
     with pytest.raises(ImportError, match=r"needs jupyter_server_mathjax: pip install "):
         build_course(tmp_path / "o", source=lectures, log=lambda *_: None)
     assert not (tmp_path / "o").exists()  # refused before anything ran or was written
+    monkeypatch.delitem(sys.modules, "jupyter_server_mathjax")
+    monkeypatch.setitem(sys.modules, "sphinx", None)  # the reference's
+    with pytest.raises(ImportError, match=r"needs sphinx: pip install 'agecharge-edu\[course\]'"):
+        build_course(tmp_path / "o", source=lectures, log=lambda *_: None)
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_cell_that_runs_out_of_time_names_its_lecture_and_cell(lectures, tmp_path):
