@@ -261,9 +261,10 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
     --------
     >>> from agecharge_edu.plant.dfn import DFN
     >>> plant = DFN()
-    >>> problem = ChargingProblem.from_minutes(60)
-    >>> charge("cccv", plant, problem).status
-    'ok'
+    >>> problem = ChargingProblem.from_minutes(30, soc0=0.6)  # a short charge: quick
+    >>> result = charge("cccv", plant, problem)
+    >>> result.status, round(result.final_soc, 2)
+    ('ok', 0.9)
     """
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {tuple(STRATEGIES)}, got {strategy!r}")
