@@ -27,7 +27,13 @@ import time
 
 from agecharge_edu.storage import replace_tree, stage_dir
 
-__all__ = ["REFERENCE_PACKAGES", "ReferenceBuildError", "build_reference", "find_sources"]
+__all__ = [
+    "REFERENCE_PACKAGES",
+    "ReferenceBuildError",
+    "build_reference",
+    "find_sources",
+    "stage_reference",
+]
 
 #: The packages (import names) the reference's build needs: the ``course`` extra's.
 REFERENCE_PACKAGES = ("sphinx", "numpydoc", "furo")
@@ -141,8 +147,7 @@ def stage_reference(target, source=None, strict: bool = False, log=print):
                     status=status,
                     warning=warning,
                     freshenv=True,
-                    warningiserror=strict,
-                    keep_going=True,
+                    warningiserror=strict,  # and keeps going: every warning is reported
                 )
                 app.build()
         warnings = [w for w in warning.getvalue().splitlines() if "WARNING" in w or "ERROR" in w]
