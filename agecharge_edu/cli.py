@@ -179,7 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
         "lectures",
         help="execute every lecture and write the course as static HTML",
         description="Execute every lecture (lectures/NN-title.ipynb) top to bottom in a fresh "
-        "kernel and write one HTML page per lecture, with its outputs, and an index.html.",
+        "kernel and write one HTML page per lecture, with its outputs, an index.html and "
+        "the API reference in DIR/api.",
     )
     lc.add_argument("--html", required=True, metavar="DIR", help="output folder")
     lc.add_argument(
@@ -197,6 +198,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=900.0,
         metavar="S",
         help="seconds allowed per cell (default 900)",
+    )
+    lc.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="leave out the API reference (DIR/api; built from docs/api of this clone)",
     )
     ex = sub.add_parser(
         "explore",
@@ -234,7 +240,13 @@ def _command_explore(args) -> int:
 def _command_lectures(args) -> int:
     from agecharge_edu.course.site import build_course
 
-    pages = build_course(args.html, source=args.source, quick=args.quick, timeout=args.timeout)
+    pages = build_course(
+        args.html,
+        source=args.source,
+        quick=args.quick,
+        timeout=args.timeout,
+        reference=not args.no_reference,
+    )
     print(f"wrote {len(pages)} lectures and {os.path.join(args.html, 'index.html')}")
     return 0
 

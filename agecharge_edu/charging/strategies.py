@@ -259,9 +259,10 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
     --------
     >>> from agecharge_edu.plant.dfn import DFN
     >>> plant = DFN()
-    >>> problem = ChargingProblem.from_minutes(60)
-    >>> charge("cccv", plant, problem).status
-    'ok'
+    >>> problem = ChargingProblem.from_minutes(30, soc0=0.6)  # a short charge: quick
+    >>> result = charge("cccv", plant, problem)
+    >>> result.status, round(result.final_soc, 2)
+    ('ok', 0.9)
     """
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {tuple(STRATEGIES)}, got {strategy!r}")
@@ -401,7 +402,7 @@ def closed_loop(
     -----
     If a plan fails, the previous plan (or the constant-current guess) is applied
     and counted in ``fallbacks``; only a failure of the plant itself
-    (:class:`agecharge_edu.plant.dfn.PlantError`) leaves the loop. The default planner is
+    (:class:`agecharge_edu.plant.trajectory.PlantError`) leaves the loop. The default planner is
     :func:`planner` for ``observer``.
     """
     start = time.perf_counter()
