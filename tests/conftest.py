@@ -14,10 +14,10 @@ from agecharge_edu.plant.mesh import PYBAMM_MESH
 #: Markers that imply ``slow``.
 SLOW_MARKERS = ("lectures", "browser", "pybamm")
 
-#: Session fixtures whose set-up takes seconds or more: an identification of a
-#: surrogate, or the course site's build (every lecture executed). ``course_site`` also
-#: marks its users ``lectures``.
-SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "course_site"})
+#: Fixtures whose set-up takes seconds or more: an identification of a surrogate, the
+#: course site's build (every lecture executed; it also marks its users ``lectures``),
+#: and the API reference's build (``tests/test_reference.py``).
+SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "course_site", "reference"})
 
 
 def pytest_collection_modifyitems(config, items):

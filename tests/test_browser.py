@@ -36,11 +36,14 @@ if (CHROMIUM is None or sync_playwright is None) and os.environ.get(
 ) == "1":  # .ci/run sets it: in CI these tests run, they do not skip
     raise RuntimeError("AGECHARGE_REQUIRE_BROWSER=1, but Chromium or Playwright is missing")
 
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None or sync_playwright is None,
-    reason="browser tests need Chromium (apt-get install chromium) and Playwright "
-    "(pip install playwright); .ci/run installs both",
-)
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        CHROMIUM is None or sync_playwright is None,
+        reason="browser tests need Chromium (apt-get install chromium) and Playwright "
+        "(pip install playwright); .ci/run installs both",
+    ),
+]
 
 #: Chromium's flags for a closed network (no background connections) as root.
 ARGS = [
@@ -308,7 +311,7 @@ class Server:
 
 
 @pytest.fixture(scope="module")
-def app(surrogate_cache):
+def app(surrogate_cache, scheduled):  # the kernel finds the surrogate identified
     # no AGECHARGE_FIGURES: the command finds the sweep's table from where it runs
     server = Server("--intervals", "10")
     server.wait_listening()
@@ -413,7 +416,9 @@ def test_a_bad_setting_shows_its_error_and_the_server_keeps_going(app_page):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "Ctrl-C"])
-def test_the_app_stops_cleanly_with_its_kernels_on_a_signal(sig, browser, surrogate_cache):
+def test_the_app_stops_cleanly_with_its_kernels_on_a_signal(
+    sig, browser, surrogate_cache, scheduled
+):
     server = Server("--intervals", "10")
     server.wait_listening()
     context = browser.new_context()

@@ -16,6 +16,9 @@ from agecharge_edu.course.site import LectureError, build_course, find_lectures,
 
 TINY_REFERENCE = "Tiny reference\n==============\n\n`The course <../index.html>`_.\n"
 
+#: Every test here builds a (tiny) course site: the fast tier leaves them out.
+pytestmark = pytest.mark.lectures
+
 
 @pytest.fixture(autouse=True)
 def tiny_reference(tmp_path_factory, monkeypatch):

@@ -110,3 +110,23 @@ def test_the_readme_quotes_the_committed_sweep():
     )
     assert len(fair) == 18 * 4  # the offline plan and three closed loops, every point delivered
     assert round(excess.min(), 2) == low and round(excess.max(), 2) == high
+
+
+def test_the_usual_files_are_there_and_agree_with_the_package():
+    import yaml
+
+    from agecharge_edu import __version__
+
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert citation["cff-version"] == "1.2.0"
+    assert citation["version"] == citation["preferred-citation"]["version"] == __version__
+    titles = [ref["title"] for ref in citation["references"]]
+    assert any("Surrogate Model" in t for t in titles)  # the paper it reproduces
+    assert citation["license"] == "BSD-3-Clause"
+    assert 'license = { text = "BSD-3-Clause" }' in (ROOT / "pyproject.toml").read_text()
+    assert (ROOT / "LICENSE").read_text().startswith("BSD 3-Clause License")
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    assert f"## [{__version__}] - " in changelog
+    contributing = (ROOT / "CONTRIBUTING.md").read_text()
+    for topic in ('pytest -m "not slow"', "ruff format", "DFNEquations.residual", "FusedResidual"):
+        assert topic in contributing, topic
