@@ -8,12 +8,9 @@ import pytest
 
 import agecharge_edu
 from agecharge_edu.charging import protocols
-from agecharge_edu.course import exercises
-from agecharge_edu.course import explorer as explore
-from agecharge_edu.course import site as course
+from agecharge_edu.course import exercises, explorer, site
 from agecharge_edu.plant import ageing, dfn
-from agecharge_edu.studies import discretisation as studies
-from agecharge_edu.studies import lifetime, robustness
+from agecharge_edu.studies import discretisation, lifetime, robustness
 
 #: Every module of the package (a new module is checked without being listed here).
 MODULES = [agecharge_edu] + [
@@ -53,9 +50,9 @@ def test_public_methods_documented(name):
         dfn.DFN.simulate,
         dfn.DFN.initial_state,
         protocols.cccv_for_time,
-        studies.mesh_study,
-        explore.Explorer.update,
-        course.build_course,
+        discretisation.mesh_study,
+        explorer.Explorer.update,
+        site.build_course,
         lifetime.project_lifetime,
         robustness.mismatch_study,
         robustness.sensor_study,

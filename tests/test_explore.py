@@ -196,13 +196,13 @@ def test_a_cached_short_charge_is_shown_flagged_not_emptied(explorer, tmp_path):
 
 
 def test_a_computed_charge_that_misses_its_target_keeps_its_status(explorer, monkeypatch):
-    from agecharge_edu.charging import strategies as charging
+    from agecharge_edu.charging import strategies
 
     def short_protocol(plant, problem, protocol):  # 10 min at 1 A: SOC 0.2 -> 0.23
         traj = plant.simulate(np.full(600, 1.0), soc0=problem.soc0)
-        return charging.ChargeResult(protocol, None, problem, traj, None, None, 600.0, 0.0)
+        return strategies.ChargeResult(protocol, None, problem, traj, None, None, 600.0, 0.0)
 
-    monkeypatch.setattr(charging, "protocol_charge", short_protocol)
+    monkeypatch.setattr(strategies, "protocol_charge", short_protocol)
     snap = explorer.update(strategy="cccv", t_final_min=60.0)
     assert snap.source == "computed"
     assert snap.status.startswith("short: final SOC 0.2")
