@@ -57,6 +57,7 @@ def test_each_control_is_built_from_its_fields_declared_range(dashboard):
 
 
 def test_a_value_off_the_presets_is_offered_beside_them(plant):
+    pytest.importorskip("ipywidgets")  # the lectures and course extras
     dashboard = Dashboard(Explorer(plant), gamma=0.997, i_max_c=1.5)
     assert 0.997 in dashboard.controls["gamma"].options
     assert ("1.5C", 1.5) in dashboard.controls["i_max_c"].options
