@@ -128,7 +128,8 @@ def test_the_command_reports_a_missing_folder(tmp_path, capsys):
         find_lectures(tmp_path)
 
 
-def test_the_repository_lectures_are_found():
+def test_the_repository_lectures_are_found_from_any_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # not the clone: the lectures beside the package are found
     names = [p.name for p in find_lectures()]
     assert names == sorted(names) and names[0].startswith("01-")
 

@@ -7,6 +7,7 @@ import pathlib
 import re
 import shutil
 import subprocess
+import sys
 
 import pytest
 
@@ -206,6 +207,7 @@ LAYERS = (
         "agecharge_edu._version",
         "agecharge_edu.config",
         "agecharge_edu.constants",
+        "agecharge_edu.lazy",
         "agecharge_edu.storage",
         "agecharge_edu.metrics",
     ),
@@ -298,3 +300,30 @@ def test_the_module_table_lists_every_module():
         and f"`{module.rpartition('.')[0]}`" not in table  # a package described whole
     ]
     assert missing == []
+
+
+def test_a_package_re_exports_only_its_own_modules_names_lazily():
+    """A subpackage's ``_EXPORTS`` (see :mod:`agecharge_edu.lazy`) name modules of that
+    package only, so that a re-export cannot run up the layers."""
+    import importlib
+
+    for init in sorted((ROOT / "agecharge_edu").glob("*/__init__.py")):
+        package = importlib.import_module(f"agecharge_edu.{init.parent.name}")
+        for name, module in getattr(package, "_EXPORTS", {}).items():
+            assert module.startswith(package.__name__ + "."), (package.__name__, name, module)
+            assert getattr(package, name) is getattr(importlib.import_module(module), name)
+
+
+def test_importing_the_package_or_the_plant_loads_no_solver():
+    """``import agecharge_edu`` and the plant load neither cvxpy, python-control nor
+    pandas (the charging and surrogate layers load them when they run), and importing
+    the strategies loads no solver until a surrogate strategy runs."""
+    code = (
+        "import sys\n"
+        "import agecharge_edu, agecharge_edu.plant.dfn, agecharge_edu.charging\n"
+        "assert not {'cvxpy', 'control', 'pandas'} & set(sys.modules), sorted(sys.modules)\n"
+        "import agecharge_edu.charging.strategies\n"
+        "assert not {'cvxpy', 'control'} & set(sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]

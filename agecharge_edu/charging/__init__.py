@@ -12,20 +12,19 @@
   registry (protocols, surrogate plans and the closed loop, DFN optimisations).
 """
 
-from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
-from agecharge_edu.charging.result import ChargeResult
-from agecharge_edu.charging.strategies import STRATEGIES, charge
+from agecharge_edu.lazy import exports
 
-__all__ = [
-    "CCCV",
-    "MSCC",
-    "STRATEGIES",
-    "ChargeResult",
-    "ChargingProblem",
-    "ShrinkingHorizonMPC",
-    "cccv_for_time",
-    "charge",
-    "mscc_for_time",
-]
+#: The names re-exported here and the modules that define them, imported on first use.
+_EXPORTS = {
+    "CCCV": "agecharge_edu.charging.protocols",
+    "ChargeResult": "agecharge_edu.charging.result",
+    "ChargingProblem": "agecharge_edu.charging.problem",
+    "MSCC": "agecharge_edu.charging.protocols",
+    "STRATEGIES": "agecharge_edu.charging.strategies",
+    "ShrinkingHorizonMPC": "agecharge_edu.charging.mpc",
+    "cccv_for_time": "agecharge_edu.charging.protocols",
+    "charge": "agecharge_edu.charging.strategies",
+    "mscc_for_time": "agecharge_edu.charging.protocols",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

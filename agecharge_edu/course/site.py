@@ -117,7 +117,9 @@ def find_lectures(source=None) -> list:
         If the folder does not exist or holds no lecture.
     """
     if source is None:
-        beside = pathlib.Path(__file__).resolve().parents[1] / "lectures"
+        beside = (
+            pathlib.Path(__file__).resolve().parents[2] / "lectures"
+        )  # the clone: agecharge_edu/course/ -> root
         source = beside if beside.is_dir() else pathlib.Path("lectures")
     folder = pathlib.Path(source)
     if not folder.is_dir():

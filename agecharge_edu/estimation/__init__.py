@@ -7,7 +7,15 @@
   and :func:`estimate` on a plant trajectory.
 """
 
-from agecharge_edu.estimation.designs import OBSERVER_DESIGNS, SurrogateEKF, estimate, paper_filter
-from agecharge_edu.estimation.kalman import KalmanFilter
+from agecharge_edu.lazy import exports
 
-__all__ = ["OBSERVER_DESIGNS", "KalmanFilter", "SurrogateEKF", "estimate", "paper_filter"]
+#: The names re-exported here and the modules that define them, imported on first use.
+_EXPORTS = {
+    "KalmanFilter": "agecharge_edu.estimation.kalman",
+    "OBSERVER_DESIGNS": "agecharge_edu.estimation.designs",
+    "SurrogateEKF": "agecharge_edu.estimation.designs",
+    "estimate": "agecharge_edu.estimation.designs",
+    "paper_filter": "agecharge_edu.estimation.designs",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

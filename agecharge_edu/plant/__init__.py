@@ -19,24 +19,23 @@ charge result, Pareto table, figure):
 * :mod:`~agecharge_edu.plant.ageing`: aged cells and cells at other temperatures.
 """
 
-from agecharge_edu.plant.ageing import aged_cell, cell_at_temperature
-from agecharge_edu.plant.cells import Cell, chen2020
-from agecharge_edu.plant.dfn import DFN, DFNEquations
-from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH, Mesh
-from agecharge_edu.plant.trajectory import PlantError, PlantOutputs, PlantState, PlantTrajectory
+from agecharge_edu.lazy import exports
 
-__all__ = [
-    "DEFAULT_MESH",
-    "DFN",
-    "PYBAMM_MESH",
-    "Cell",
-    "DFNEquations",
-    "Mesh",
-    "PlantError",
-    "PlantOutputs",
-    "PlantState",
-    "PlantTrajectory",
-    "aged_cell",
-    "cell_at_temperature",
-    "chen2020",
-]
+#: The names re-exported here and the modules that define them, imported on first use.
+_EXPORTS = {
+    "Cell": "agecharge_edu.plant.cells",
+    "DEFAULT_MESH": "agecharge_edu.plant.mesh",
+    "DFN": "agecharge_edu.plant.dfn",
+    "DFNEquations": "agecharge_edu.plant.dfn",
+    "Mesh": "agecharge_edu.plant.mesh",
+    "PYBAMM_MESH": "agecharge_edu.plant.mesh",
+    "PlantError": "agecharge_edu.plant.trajectory",
+    "PlantOutputs": "agecharge_edu.plant.trajectory",
+    "PlantState": "agecharge_edu.plant.trajectory",
+    "PlantTrajectory": "agecharge_edu.plant.trajectory",
+    "aged_cell": "agecharge_edu.plant.ageing",
+    "cell_at_temperature": "agecharge_edu.plant.ageing",
+    "chen2020": "agecharge_edu.plant.cells",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -12,8 +12,14 @@
 * :mod:`~agecharge_edu.surrogate.analysis`: pole and channel tables.
 """
 
-from agecharge_edu.surrogate.identification import identify
-from agecharge_edu.surrogate.model import LossModel, Surrogate
-from agecharge_edu.surrogate.validation import validate
+from agecharge_edu.lazy import exports
 
-__all__ = ["LossModel", "Surrogate", "identify", "validate"]
+#: The names re-exported here and the modules that define them, imported on first use.
+_EXPORTS = {
+    "LossModel": "agecharge_edu.surrogate.model",
+    "Surrogate": "agecharge_edu.surrogate.model",
+    "identify": "agecharge_edu.surrogate.identification",
+    "validate": "agecharge_edu.surrogate.validation",
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = exports(__name__, _EXPORTS)

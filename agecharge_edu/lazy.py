@@ -1,0 +1,58 @@
+"""Lazy re-exports for the subpackages' ``__init__`` (PEP 562).
+
+A subpackage re-exports its first names (``from agecharge_edu.charging import charge``)
+without importing their modules until a name is used: importing
+:mod:`agecharge_edu.plant` must not load cvxpy, python-control or pandas, which the
+charging and surrogate layers need, and a lower layer must not run a higher one's code.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+__all__ = ["exports"]
+
+
+def exports(package: str, names: dict):
+    """``__getattr__`` and ``__dir__`` for a package that re-exports ``names`` lazily.
+
+    Parameters
+    ----------
+    package : str
+        The package's ``__name__``.
+    names : dict
+        ``{name: module}``: each re-exported name and the module (absolute) that
+        defines it.
+
+    Returns
+    -------
+    tuple of callable
+        ``(__getattr__, __dir__)``, to assign at the package's top level; a name is
+        imported on first use and then kept in the package's namespace.
+
+    Examples
+    --------
+    >>> getattr_, dir_ = exports("pkg", {"sqrt": "math"})
+    >>> getattr_("sqrt")(4.0)
+    2.0
+    >>> "sqrt" in dir_()
+    True
+    """
+    module_ = sys.modules.get(package)  # the package being initialised
+    namespace = None if module_ is None else module_.__dict__
+
+    def __getattr__(name: str):
+        try:
+            module = names[name]
+        except KeyError:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
+        value = getattr(importlib.import_module(module), name)
+        if namespace is not None:
+            namespace[name] = value
+        return value
+
+    def __dir__():
+        return sorted(set(names) | set(namespace or ()))
+
+    return __getattr__, __dir__
