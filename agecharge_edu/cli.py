@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
+from agecharge_edu.charging.protocols import CCCV, MSCC, TIME_SOLVERS
 from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies, strategies_of
 from agecharge_edu.course.explorer import Setting
 from agecharge_edu.course.site import LectureError
@@ -325,12 +325,13 @@ def _command_charge(args) -> int:
     bar = None
     entry = STRATEGIES[args.strategy]
     if entry.needs_surrogate:
+        from agecharge_edu.estimation.designs import default_surrogate_kind
         from agecharge_edu.surrogate.identification import identify
 
-        kind = args.surrogate or ("paper" if args.observer == "paper" else "scheduled")
+        kind = args.surrogate or default_surrogate_kind(args.observer)
         print(f"surrogate       {kind}, identifying (cached after the first run) ...", flush=True)
         options["surrogate"] = identify(plant, kind=kind)
-    if args.strategy == "closed-loop":
+    if {"gamma", "observer"} <= entry.options:  # the closed loop
         options.update(gamma=args.gamma, observer=args.observer)
         if not args.no_progress:
             from tqdm import tqdm
@@ -412,8 +413,9 @@ def _command_simulate(args) -> int:
         charge = proto.run(plant, args.soc0)
     else:
         t_final = 60.0 * (67.0 if args.t_final is None else args.t_final)
-        helper = cccv_for_time if args.protocol == "cccv" else mscc_for_time
-        charge = helper(plant, t_final, soc0=args.soc0, soc_target=args.soc_target, v_max_V=v_max)
+        charge = TIME_SOLVERS[args.protocol](
+            plant, t_final, soc0=args.soc0, soc_target=args.soc_target, v_max_V=v_max
+        )
     wall = time.perf_counter() - start
     traj = charge.trajectory
     cap = plant.capacity_Ah

@@ -7,7 +7,7 @@
 1. On the paper's ARX surrogate, the two settings of ``tests/test_mpc.py`` (67 min, no
    cap; 90 min, 1C cap), plus
    60 and 140 min: SCP cost against CasADi + IPOPT on the same sampled OCP, and
-   the largest constraint violation of each (``ocp_reference.evaluate``), with the
+   the largest constraint violation of each (``agecharge_edu.references.ipopt.evaluate``), with the
    exact exponential loss (``loss_model="exp"``) and its quadratic model (``"quadratic"``).
 2. Clarabel's default tolerances (1e-8) against the MPC's looser ones (and those
    with the static regularisation 1e-7 the MPC used before), on the 67-min plan

@@ -348,3 +348,10 @@ def test_planner_options_reach_the_planner_and_are_checked(plant, surrogate):
         charge("offline-surrogate", plant, problem, surrogate=surrogate, planner_options="fast")
     with pytest.raises(ValueError, match=r"'cccv' does not take \['planner_options'\]"):
         charge("cccv", plant, problem, planner_options={})
+
+
+def test_every_protocol_strategy_has_its_time_solver():
+    from agecharge_edu.charging.protocols import TIME_SOLVERS
+    from agecharge_edu.charging.strategies import strategies_of
+
+    assert set(TIME_SOLVERS) == set(strategies_of("protocol"))

@@ -240,3 +240,17 @@ def test_a_closed_loop_names_its_bad_arguments(plant, surrogate):
         closed_loop(plant, mpc, observer="kalman")
     with pytest.raises(ValueError, match="fade_s must be a positive number"):
         closed_loop(plant, mpc, fade_s=0.0)
+
+
+def test_a_design_names_the_surrogate_a_closed_loop_plans_on_by_default():
+    from agecharge_edu.estimation.designs import OBSERVER_DESIGNS, default_surrogate_kind
+
+    assert default_surrogate_kind() == "scheduled"  # the default design's
+    assert {name: default_surrogate_kind(name) for name in OBSERVER_DESIGNS} == {
+        "paper": "paper",
+        "arx-forgetting": "paper",
+        "coulomb": "paper",
+        "disturbance": "scheduled",
+    }
+    with pytest.raises(ValueError, match="observer must be one of"):
+        default_surrogate_kind("kalman")

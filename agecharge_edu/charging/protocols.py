@@ -22,6 +22,7 @@ __all__ = [
     "CCCV",
     "COARSE_STEPS",
     "MSCC",
+    "TIME_SOLVERS",
     "ProtocolCharge",
     "TIME_TOLERANCE_S",
     "cccv_for_time",
@@ -446,3 +447,9 @@ def mscc_for_time(
 
     make(1.0)  # validates ratios and soc_breaks before any simulation
     return _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, "MSCC")
+
+
+#: Each protocol strategy's time solver, by its name in
+#: :data:`agecharge_edu.charging.strategies.STRATEGIES`: the protocol of that shape
+#: whose charge takes a given time.
+TIME_SOLVERS = {"cccv": cccv_for_time, "mscc": mscc_for_time}

@@ -146,7 +146,9 @@ def _fresh_surrogate(surrogate, observer=None):
     if isinstance(surrogate, Surrogate):
         return surrogate
     if surrogate is None:
-        surrogate = "paper" if observer == "paper" else "scheduled"
+        from agecharge_edu.estimation.designs import default_surrogate_kind
+
+        surrogate = default_surrogate_kind(observer)
     if surrogate not in SURROGATE_KINDS:
         raise ValueError(
             f"surrogate must be a Surrogate or one of {SURROGATE_KINDS}, got {surrogate!r}"
@@ -541,13 +543,13 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     ChargeResult
         Its :attr:`~ChargeResult.status` says whether the DFN reached ``soc_final``.
     """
-    from agecharge_edu.charging.protocols import cccv_for_time, mscc_for_time
+    from agecharge_edu.charging.protocols import TIME_SOLVERS
 
     protocols = strategies_of("protocol")
     if protocol not in protocols:
         raise ValueError(f"protocol must be one of {protocols}, got {protocol!r}")
     start = time.perf_counter()
-    helper = {"cccv": cccv_for_time, "mscc": mscc_for_time}[protocol]  # its time solver
+    helper = TIME_SOLVERS[protocol]
     kwargs = {} if problem.i_max_A is None else {"i_max_A": problem.i_max_A}
     run = helper(
         plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs

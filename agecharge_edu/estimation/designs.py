@@ -66,6 +66,7 @@ __all__ = [
     "ObserverDesign",
     "SurrogateEKF",
     "VoltageMap",
+    "default_surrogate_kind",
     "estimate",
     "estimation_table",
     "noise_model",
@@ -97,6 +98,8 @@ class ObserverDesign:
         Whether it is built for an SOC-scheduled surrogate too, as the disturbance
         filter on the states that move the voltage (the other designs are tuned by the
         paper ARX's innovation model, :func:`noise_model`, which that surrogate lacks).
+        It also chooses the surrogate a closed loop with this design plans on when none
+        is given (:func:`default_surrogate_kind`).
     """
 
     name: str
@@ -132,6 +135,34 @@ DESIGNS = {
 OBSERVER_DESIGNS = tuple(DESIGNS)
 #: The closed loop's default (lecture 04 and ``benchmarks/observers.py`` give the numbers).
 DEFAULT_OBSERVER = "disturbance"
+
+
+def default_surrogate_kind(observer: str | None = None) -> str:
+    """The surrogate kind a closed loop with ``observer`` plans on when it is given none.
+
+    The SOC-scheduled surrogate for a design built for it (the default design's),
+    else the paper's ARX, whose innovation model tunes the other designs (the paper's
+    own filter among them).
+
+    Parameters
+    ----------
+    observer : str, optional
+        A name in :data:`OBSERVER_DESIGNS`; default :data:`DEFAULT_OBSERVER`.
+
+    Returns
+    -------
+    str
+        A kind of :data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`.
+
+    Examples
+    --------
+    >>> default_surrogate_kind(), default_surrogate_kind("paper")
+    ('scheduled', 'paper')
+    """
+    name = DEFAULT_OBSERVER if observer is None else observer
+    if name not in DESIGNS:
+        raise ValueError(f"observer must be one of {OBSERVER_DESIGNS} or None, got {observer!r}")
+    return "scheduled" if DESIGNS[name].scheduled else "paper"
 
 
 def _check_std(name: str, value) -> None:

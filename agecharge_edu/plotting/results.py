@@ -140,7 +140,7 @@ _MISSED_NOTE = "hollow: target SOC missed"
 
 def _missed(rows) -> np.ndarray:
     """Which rows missed their target SOC: status ``"short: ..."`` or ``"over: ..."``
-    (:attr:`agecharge_edu.charging.strategies.ChargeResult.status`)."""
+    (:attr:`agecharge_edu.charging.result.ChargeResult.status`)."""
     return rows["status"].astype(str).str.startswith(("short:", "over:")).to_numpy()
 
 

@@ -66,7 +66,7 @@ class LifetimeResult:
     extrapolated : bool
         True if ``cycles_to_eol`` lies beyond the simulated blocks.
     status : tuple of str
-        :attr:`agecharge_edu.charging.strategies.ChargeResult.status` of each simulated
+        :attr:`agecharge_edu.charging.result.ChargeResult.status` of each simulated
         charge: ``"ok"``, or how the charge missed its target SOC on the aged cell.
     """
 

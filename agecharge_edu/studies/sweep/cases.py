@@ -110,7 +110,9 @@ class Case:
                 )
             if STRATEGIES[self.strategy].kind != "surrogate":
                 raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
-            if self.surrogate == _default_kind(self.observer):  # one key per charge
+            from agecharge_edu.estimation.designs import default_surrogate_kind
+
+            if self.surrogate == default_surrogate_kind(self.observer):  # one key per charge
                 object.__setattr__(self, "surrogate", None)
         # one key per case: 60 and 60.0 min are the same charge
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
@@ -225,12 +227,10 @@ def observer_of(case: Case) -> str:
     return DEFAULT_OBSERVER if case.observer is None else case.observer
 
 
-def _default_kind(observer) -> str:
-    return "paper" if observer == "paper" else "scheduled"
-
-
 def surrogate_kind_of(case: Case) -> str:
     """The surrogate a case's strategy plans on: its own, else the paper's for the
     paper's own closed loop (``observer="paper"``) and the SOC-scheduled one for every
     fair strategy."""
-    return case.surrogate or _default_kind(case.observer)
+    from agecharge_edu.estimation.designs import default_surrogate_kind
+
+    return case.surrogate or default_surrogate_kind(case.observer)

@@ -87,7 +87,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     -------
     dict
         The case's row of the sweep table (see :func:`agecharge_edu.studies.sweep.table.pareto`). Its ``status`` is
-        the charge's :attr:`~agecharge_edu.charging.strategies.ChargeResult.status`:
+        the charge's :attr:`~agecharge_edu.charging.result.ChargeResult.status`:
         ``"ok"`` when the DFN delivered the target SOC, ``"short: ..."`` or
         ``"over: ..."`` when it missed it (the results are kept, and ``shortfall``
         says by how much SOC it stayed below). A request that cannot be met (e.g.
