@@ -13,7 +13,8 @@ Surrogate Model* stage by stage, one subpackage per stage of the data flow:
 * :mod:`agecharge_edu.studies`: the Pareto sweep, ``reproduce``, robustness, lifetime;
 * :mod:`agecharge_edu.course`: the course site, exercises, the explorer and its app.
 
-A module imports only from its own layer and the layers above it in this list. The
+A module imports only from its own layer, the layers listed before it, and the
+top-level utilities (``config``, ``storage``, ``constants``, ``metrics``). The
 names a first session needs are re-exported here: :class:`Cell`, :func:`chen2020`,
 :class:`DFN`, the meshes, the plant's trajectory types, and the protocols.
 """

@@ -122,7 +122,8 @@ def stage_dir(target) -> str:
 def replace_tree(staging, target) -> None:
     """Put the complete folder ``staging`` in the place of ``target``: the old ``target``
     (if any) is moved aside, ``staging`` renamed to ``target``, then the old one removed,
-    so ``target`` is at every moment either the old folder or the new one, whole.
+    so ``target`` is never half-written: between the two renames it is briefly absent,
+    otherwise it is the old folder or the new one, whole.
 
     Parameters
     ----------

@@ -9,6 +9,7 @@ from agecharge_edu.plant import cells
 from agecharge_edu.plant.cells import SideReaction, chen2020
 
 pybamm = pytest.importorskip("pybamm")
+pytestmark = pytest.mark.pybamm
 
 
 @pytest.fixture(scope="module")

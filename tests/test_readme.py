@@ -113,6 +113,8 @@ def test_the_readme_quotes_the_committed_sweep():
 
 
 def test_the_usual_files_are_there_and_agree_with_the_package():
+    import tomllib
+
     import yaml
 
     from agecharge_edu import __version__
@@ -123,7 +125,8 @@ def test_the_usual_files_are_there_and_agree_with_the_package():
     titles = [ref["title"] for ref in citation["references"]]
     assert any("Surrogate Model" in t for t in titles)  # the paper it reproduces
     assert citation["license"] == "BSD-3-Clause"
-    assert 'license = { text = "BSD-3-Clause" }' in (ROOT / "pyproject.toml").read_text()
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "BSD-3-Clause" and project["license-files"] == ["LICENSE"]
     assert (ROOT / "LICENSE").read_text().startswith("BSD 3-Clause License")
     changelog = (ROOT / "CHANGELOG.md").read_text()
     assert f"## [{__version__}] - " in changelog
