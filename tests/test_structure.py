@@ -181,6 +181,14 @@ def _import_graph(root: pathlib.Path = ROOT) -> dict:
         }
         graph[module] = set()
         for node in ast.walk(tree):
+            if isinstance(node, ast.Import) and id(node) not in typing_only:
+                for alias in node.names:  # import agecharge_edu.x.y: x.y and its packages
+                    parts = alias.name.split(".")
+                    for n in range(2, len(parts) + 1):
+                        name = ".".join(parts[:n])
+                        if name in names and name != module:
+                            graph[module].add(name)
+                continue
             if not isinstance(node, ast.ImportFrom) or id(node) in typing_only:
                 continue
             base = package.split(".")[: len(package.split(".")) - node.level + 1]
@@ -258,6 +266,10 @@ def test_the_layer_check_fails_on_a_planted_upward_import(tmp_path):
     assert _upward_imports(_import_graph(tmp_path)) == [
         "agecharge_edu.plant.stepping -> agecharge_edu.charging.strategies"
     ]
+    stepping.write_text(stepping.read_text() + "\n\nimport agecharge_edu.studies.gap\n")
+    assert "agecharge_edu.plant.stepping -> agecharge_edu.studies.gap" in _upward_imports(
+        _import_graph(tmp_path)
+    )
 
 
 def test_the_top_level_holds_few_modules_and_every_module_has_a_layer():
