@@ -1,9 +1,11 @@
-"""Lazy re-exports for the subpackages' ``__init__`` (PEP 562).
+"""What is imported when: lazy re-exports and optional packages.
 
 A subpackage re-exports its first names (``from agecharge_edu.charging import charge``)
-without importing their modules until a name is used: importing
-:mod:`agecharge_edu.plant` must not load cvxpy, python-control or pandas, which the
-charging and surrogate layers need, and a lower layer must not run a higher one's code.
+without importing their modules until a name is used (:func:`exports`, PEP 562):
+importing :mod:`agecharge_edu.plant` must not load cvxpy, python-control or pandas,
+which the charging and surrogate layers need, and a lower layer must not run a higher
+one's code. The course tools need packages of an extra; :func:`require` names all that
+are missing, and how to install them, before any of them is used.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-__all__ = ["exports"]
+__all__ = ["exports", "require"]
 
 
 def exports(package: str, names: dict):
@@ -56,3 +58,41 @@ def exports(package: str, names: dict):
         return sorted(set(names) | set(namespace or ()))
 
     return __getattr__, __dir__
+
+
+def require(modules, needed_by: str, extra: str = "course") -> None:
+    """Fail with one message naming every module of ``modules`` that cannot be imported.
+
+    Parameters
+    ----------
+    modules : iterable of str
+        Importable names (``"voila.app"`` is reported as ``voila``).
+    needed_by : str
+        What needs them, the start of the message (e.g. ``"the course build"``).
+    extra : str
+        The optional-dependency group that installs them.
+
+    Raises
+    ------
+    ImportError
+        ``"<needed_by> needs a, b: pip install 'agecharge-edu[<extra>]' ..."``.
+
+    Examples
+    --------
+    >>> require(["math"], "this example")
+    >>> require(["math", "no_such_module"], "this example")
+    Traceback (most recent call last):
+    ...
+    ImportError: this example needs no_such_module: pip install 'agecharge-edu[course]' (or ".[course]" in a clone)
+    """
+    missing = []
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            missing.append(module.split(".")[0])
+    if missing:
+        raise ImportError(
+            f"{needed_by} needs {', '.join(missing)}: "
+            f"pip install 'agecharge-edu[{extra}]' (or \".[{extra}]\" in a clone)"
+        )

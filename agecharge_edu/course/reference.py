@@ -25,6 +25,7 @@ import shutil
 import tempfile
 import time
 
+from agecharge_edu.lazy import require
 from agecharge_edu.storage import replace_tree, stage_dir
 
 __all__ = [
@@ -84,17 +85,7 @@ def find_sources(source=None, lectures=None) -> pathlib.Path:
 
 
 def _require_packages() -> None:
-    missing = []
-    for module in REFERENCE_PACKAGES:
-        try:
-            __import__(module)
-        except ImportError:
-            missing.append(module)
-    if missing:
-        raise ImportError(
-            f"the API reference needs {', '.join(missing)}: "
-            "pip install 'agecharge-edu[course]' (or \".[course]\" in a clone)"
-        )
+    require(REFERENCE_PACKAGES, "the API reference")
 
 
 def stage_reference(target, source=None, strict: bool = False, log=print):

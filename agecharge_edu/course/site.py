@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 from agecharge_edu.config import kernel_environment
 from agecharge_edu.course import reference as api
+from agecharge_edu.lazy import require
 from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
 __all__ = [
@@ -343,25 +344,9 @@ def _copy_mathjax(out: pathlib.Path) -> None:
 
 
 def _require_course_packages(reference: bool = False) -> None:
-    missing = []
-    for module in (
-        "nbclient",
-        "nbconvert",
-        "nbformat",
-        "ipykernel",
-        "ipywidgets",
-        "jupyter_server_mathjax",
-        *(api.REFERENCE_PACKAGES if reference else ()),
-    ):
-        try:
-            __import__(module)
-        except ImportError:
-            missing.append(module)
-    if missing:
-        raise ImportError(
-            f"the course build needs {', '.join(missing)}: "
-            "pip install 'agecharge-edu[course]' (or \".[course]\" in a clone)"
-        )
+    packages = ("nbclient", "nbconvert", "nbformat", "ipykernel", "ipywidgets")
+    reference_packages = api.REFERENCE_PACKAGES if reference else ()
+    require((*packages, "jupyter_server_mathjax", *reference_packages), "the course build")
 
 
 def _execute(path, timeout, kernel_name, quick):

@@ -28,6 +28,8 @@ import sys
 import tempfile
 import threading
 
+from agecharge_edu.lazy import require
+
 __all__ = ["HOST", "app_notebook", "serve"]
 
 #: The only address the app listens on.
@@ -101,17 +103,7 @@ def _check_port(port) -> None:
 
 
 def _require_app_packages() -> None:
-    missing = []
-    for module in ("voila.app", "ipywidgets", "ipykernel", "nbformat"):
-        try:
-            __import__(module)
-        except ImportError:
-            missing.append(module.split(".")[0])
-    if missing:
-        raise ImportError(
-            f"agecharge-edu explore needs {', '.join(missing)}: "
-            "pip install 'agecharge-edu[course]' (or \".[course]\" in a clone)"
-        )
+    require(("voila.app", "ipywidgets", "ipykernel", "nbformat"), "agecharge-edu explore")
 
 
 def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = None, log=print):
