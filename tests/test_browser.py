@@ -311,7 +311,7 @@ class Server:
 
 
 @pytest.fixture(scope="module")
-def app(surrogate_cache, scheduled):  # the kernel finds the surrogate identified
+def app(surrogate_cache, scheduled):  # identified here first: the server finds it cached
     # no AGECHARGE_FIGURES: the command finds the sweep's table from where it runs
     server = Server("--intervals", "10")
     server.wait_listening()

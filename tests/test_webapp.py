@@ -63,3 +63,31 @@ def test_without_voila_the_command_says_what_to_install(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert "agecharge-edu explore needs voila" in err  # and whatever else is missing
     assert "pip install 'agecharge-edu[course]'" in err
+
+
+def test_the_surrogate_is_identified_before_the_server_starts(monkeypatch):
+    """On an empty cache the first page load would wait for the identification: the
+    command identifies the initial setting's surrogate (into the disk cache the
+    kernel reads) before it serves."""
+    pytest.importorskip("voila")  # the course extra
+    from agecharge_edu.course import webapp
+    from agecharge_edu.course.explorer import Explorer, Setting
+
+    class Identified(Exception):
+        pass
+
+    asked = []
+
+    def surrogate(self, choice):
+        asked.append(choice)
+        raise Identified  # stop before a server starts
+
+    monkeypatch.setattr(Explorer, "surrogate", surrogate)
+    with socket.socket() as probe:
+        probe.bind((HOST, 0))
+        port = probe.getsockname()[1]
+    lines = []
+    with pytest.raises(Identified):
+        webapp.serve(port=port, open_browser=False, log=lines.append)
+    assert asked == [Setting().surrogate]
+    assert "identifying once (then cached on disk)" in lines[0]

@@ -118,7 +118,9 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     settings : dict, optional
         Initial values of the dashboard's controls (:func:`app_notebook`).
     log : callable
-        Receives the line with the URL, and one when the server has stopped.
+        Receives a line before the surrogate of the initial setting is identified
+        (once, then read from the disk cache), the line with the URL, and one when the
+        server has stopped.
 
     Raises
     ------
@@ -136,6 +138,14 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     from voila.app import Voila
 
     nb = app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
+    # identified here, into the disk cache the kernel reads: a first page load on an
+    # empty cache would otherwise wait for the identification (a minute or more)
+    from agecharge_edu.course.explorer import Explorer, Setting
+    from agecharge_edu.plant.dfn import DFN
+
+    choice = Setting(**settings).surrogate
+    log(f"surrogate {choice!r}: identifying once (then cached on disk) ...")
+    Explorer(DFN()).surrogate(choice)
 
     token = secrets.token_urlsafe(24)
     url = f"http://{HOST}:{port}/?token={token}"
