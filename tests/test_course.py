@@ -237,6 +237,11 @@ def test_paper_sections_are_read_from_the_title():
     assert paper_sections("Lecture 09 — Notes") == ""
 
 
+def test_a_reference_flag_that_is_not_a_bool_is_refused(tmp_path, lectures):
+    with pytest.raises(ValueError, match="reference must be True or False, got 'yes'"):
+        build_course(tmp_path / "o", source=lectures, reference="yes")
+
+
 def test_a_bad_timeout_is_refused(tmp_path, lectures):
     with pytest.raises(ValueError, match="timeout must be a number of seconds > 0"):
         build_course(tmp_path / "o", source=lectures, timeout=0)

@@ -444,6 +444,8 @@ def build_course(
         raise ValueError(
             f"kernel_name must be a kernel's name, e.g. 'python3', got {kernel_name!r}"
         )
+    if not isinstance(reference, bool):
+        raise ValueError(f"reference must be True or False, got {reference!r}")
     _require_course_packages(reference)
     import nbformat
 
