@@ -48,6 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 __all__ = [
     "STRATEGIES",
     "STRATEGY_KINDS",
+    "RestReading",
     "Strategy",
     "charge",
     "charge_table",
@@ -202,8 +203,64 @@ def _run_closed_loop(
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     settings = _planner_options(planner_options)
+    if surrogate is None:  # the charger's own models, chosen on what it measures at rest
+        make = _AdaptedPlanner(_fresh_models(observer), problem, observer, settings)
+        return closed_loop(plant, make, gamma=gamma, observer=observer, problem=problem, **options)
     mpc = planner(_fresh_surrogate(surrogate, observer), problem, observer, **settings)
     return closed_loop(plant, mpc, gamma=gamma, observer=observer, **options)
+
+
+def _fresh_models(observer):
+    """The models a default closed loop chooses from: the fresh cell's surrogates at
+    several temperatures (:class:`agecharge_edu.surrogate.thermal.ThermalSurrogate`),
+    blended on the measured temperature, for the scheduled surrogate; the paper's ARX
+    (one temperature: its states differ between identifications, so it does not
+    blend) for the paper's designs."""
+    from agecharge_edu.estimation.designs import default_surrogate_kind
+
+    if default_surrogate_kind(observer) != "scheduled":
+        return _fresh_surrogate(None, observer)
+    from agecharge_edu.surrogate.thermal import thermal_surrogate
+
+    return thermal_surrogate()
+
+
+class _AdaptedPlanner:
+    """The planner of a default closed loop, built on what the charger measured at rest
+    (:class:`RestReading`): the temperature blend of ``models`` at the measured
+    temperature, counting with the learned capacity."""
+
+    def __init__(self, models, problem, observer, settings):
+        self.models, self.problem, self.observer, self.settings = (
+            models,
+            problem,
+            observer,
+            settings,
+        )
+
+    @property
+    def capacity_Ah(self) -> float:
+        """The models' (fresh) capacity: the prior of the learned one."""
+        return float(self.models.capacity_Ah)
+
+    @property
+    def cell(self):
+        """The fresh cell the models were identified on (its rest map ages)."""
+        from agecharge_edu.plant.cells import chen2020
+
+        return getattr(self.models, "cell", None) or chen2020()
+
+    def __call__(self, rest: RestReading) -> ShrinkingHorizonMPC:
+        from agecharge_edu.surrogate.adapt import with_ageing, with_capacity
+        from agecharge_edu.surrogate.model import Surrogate
+
+        models, learned = self.models, rest.learned
+        surrogate = models if isinstance(models, Surrogate) else models.at(rest.temperature_K)
+        if learned.lithium_loss_Ah > 0:  # the aged cell's rest map and capacity
+            surrogate = with_ageing(surrogate, self.cell, learned.lithium_loss_Ah)
+        else:
+            surrogate = with_capacity(surrogate, learned.capacity_Ah)
+        return planner(surrogate, self.problem, self.observer, **self.settings)
 
 
 def _run_offline_dfn(plant, problem):
@@ -345,9 +402,33 @@ def planner(
     return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
 
 
+@dataclass(frozen=True, eq=False)
+class RestReading:
+    """What the charger measures while the cell rests before a charge.
+
+    Attributes
+    ----------
+    temperature_K : float
+        The cell temperature (:attr:`agecharge_edu.plant.trajectory.PlantOutputs.temperature_K`).
+    voltage : ndarray
+        The voltage readings of the rest, one a second [V].
+    current : ndarray
+        The current sensor's readings of the rest [A]: the true current is zero, so
+        they are its bias and noise.
+    learned : agecharge_edu.estimation.drift.DriftEstimate
+        The current-sensor bias and the capacity after learning from this rest
+        (:meth:`agecharge_edu.estimation.drift.DriftFilter.at_rest`).
+    """
+
+    temperature_K: float
+    voltage: np.ndarray
+    current: np.ndarray
+    learned: object
+
+
 def closed_loop(
     plant: DFN,
-    mpc: ShrinkingHorizonMPC,
+    mpc,
     gamma: float = 1.0,
     soc0_guess: float | None = None,
     soc_std: float = 0.02,
@@ -357,15 +438,32 @@ def closed_loop(
     seed: int = 0,
     observer: str | None = None,
     fade_s: float = 600.0,
+    learned=None,
+    learn: bool = True,
+    rest_s: int = 60,
+    problem: ChargingProblem | None = None,
 ) -> ChargeResult:
     """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
+
+    The charge starts with a rest of ``rest_s`` seconds, which the charger measures:
+    the cell temperature, the rest voltage (the observer's SOC at the start,
+    :meth:`agecharge_edu.estimation.designs.SurrogateEKF.start`) and the current
+    sensor's readings at zero current, which measure its bias
+    (:class:`agecharge_edu.estimation.drift.DriftFilter`): from then on the bias
+    is subtracted from every reading. The rest is the one excitation that tells a
+    sensor bias from a capacity error (:mod:`agecharge_edu.estimation.drift`); it is
+    the existing pause before a charge, not part of ``t_f``.
 
     Parameters
     ----------
     plant : DFN
-    mpc : ShrinkingHorizonMPC
+    mpc : ShrinkingHorizonMPC or callable
         The planner: its surrogate and problem are the charge's (build it with
-        :func:`planner` for ``observer``, or use :func:`charge`, which does).
+        :func:`planner` for ``observer``, or use :func:`charge`, which does). A
+        callable is called with the :class:`RestReading` and returns the planner:
+        :func:`charge` passes one that blends the surrogates of several temperatures
+        on the measured temperature and counts with the learned capacity; then
+        ``problem`` is required.
     gamma : float
         Forgetting factor of the EKF.
     soc0_guess : float, optional
@@ -378,8 +476,8 @@ def closed_loop(
         Standard deviation of white Gaussian noise on the voltage the EKF measures
         (the robustness study; 0 = a perfect sensor).
     current_bias_A : float
-        Offset of the current sensor: the EKF is told ``I + current_bias_A`` while the
-        plant receives ``I``.
+        Offset of the current sensor: it reads ``I + current_bias_A`` while the
+        plant receives ``I`` (at rest too).
     seed : int
         Seed of the voltage noise.
     observer : str, optional
@@ -395,10 +493,25 @@ def closed_loop(
         measured ``d`` now, fading into the offline plan's back-off ``b`` (the
         surrogate's worst validation error) for the far future, since the
         surrogate's error changes along a charge (validation: -20 to +6 mV).
+    learned : agecharge_edu.estimation.drift.DriftEstimate, optional
+        What earlier charges learned (a previous result's ``info["learned"]``): the
+        prior of the bias and the capacity. Default: no bias (100 mA standard
+        deviation) and the surrogate's capacity.
+    learn : bool
+        Learn the bias at the rest (default). False: take the readings as they are
+        (the loop of version 0.8).
+    rest_s : int
+        Seconds of rest measured before the charge (>= 1).
+    problem : ChargingProblem, optional
+        The charge's problem, when ``mpc`` is a callable.
 
     Returns
     -------
     ChargeResult
+        Its ``info`` holds the ``observer``, the planner's ``backoff``, the
+        ``temperature_K`` measured, the surrogate planned on (``surrogate``) and
+        ``learned``, the :class:`~agecharge_edu.estimation.drift.DriftEstimate` to
+        pass to the next charge.
 
     Notes
     -----
@@ -414,25 +527,59 @@ def closed_loop(
         raise ValueError(f"current_bias_A must be a finite current [A], got {current_bias_A!r}")
     if not (isinstance(fade_s, (int, float)) and fade_s > 0):
         raise ValueError(f"fade_s must be a positive number of seconds, got {fade_s!r}")
+    if not (isinstance(rest_s, (int, np.integer)) and rest_s >= 1):
+        raise ValueError(f"rest_s must be a positive whole number of seconds, got {rest_s!r}")
+    if not isinstance(learn, (bool, np.bool_)):
+        raise ValueError(f"learn must be True or False, got {learn!r}")
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
     from agecharge_edu.estimation.designs import (
         DEFAULT_OBSERVER,
         DESIGNS,
         OBSERVER_DESIGNS,
         SurrogateEKF,
     )
+    from agecharge_edu.estimation.drift import DriftEstimate, DriftFilter
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     if observer not in OBSERVER_DESIGNS:
         raise ValueError(f"observer must be one of {OBSERVER_DESIGNS}, got {observer!r}")
-    surrogate, problem = mpc.surrogate, mpc.problem
+    if isinstance(mpc, ShrinkingHorizonMPC):
+        problem, capacity = mpc.problem, mpc.surrogate.capacity_Ah
+    elif callable(mpc):
+        if not isinstance(problem, ChargingProblem):
+            raise ValueError("problem must be given (a ChargingProblem) when mpc is a callable")
+        capacity = getattr(mpc, "capacity_Ah", None)
+    else:
+        raise ValueError(f"mpc must be a ShrinkingHorizonMPC or a callable, got {mpc!r}")
+    if learned is not None and not isinstance(learned, DriftEstimate):
+        raise ValueError(f"learned must be a DriftEstimate or None, got {learned!r}")
     rng = np.random.default_rng(seed)
     guess = problem.soc0 if soc0_guess is None else float(soc0_guess)
-    ekf = SurrogateEKF(surrogate, observer, gamma=gamma, soc0=guess, soc_std=soc_std)
     state = plant.initial_state(problem.soc0)
     outputs = [plant.rest_outputs(state)]
-    # the rest voltage, read once a second for a minute before the charge starts
-    rest = np.full(60, outputs[0].voltage)
-    ekf.start(rest + rng.normal(0.0, voltage_noise_V, rest.size) if voltage_noise_V > 0 else rest)
+    # the rest, read once a second before the charge starts: voltage, temperature and
+    # the current sensor at zero current
+    rest_v = np.full(rest_s, outputs[0].voltage)
+    if voltage_noise_V > 0:
+        rest_v = rest_v + rng.normal(0.0, voltage_noise_V, rest_v.size)
+    rest_i = np.full(rest_s, 0.0 + current_bias_A)
+    if learned is None:
+        if capacity is None:
+            raise ValueError("a callable mpc must have capacity_Ah (the prior), or give learned")
+        learned = DriftEstimate.prior(capacity)
+    if learn:
+        learned = DriftFilter(learned).at_rest(rest_i)
+    bias = learned.current_bias_A if learn else 0.0
+    rest = RestReading(
+        getattr(outputs[0], "temperature_K", 298.15), rest_v, rest_i, learned
+    )  # TEMP
+    if not isinstance(mpc, ShrinkingHorizonMPC):
+        mpc = mpc(rest)
+        if not isinstance(mpc, ShrinkingHorizonMPC) or mpc.problem is not problem:
+            raise ValueError("the callable mpc must return a ShrinkingHorizonMPC for problem")
+    surrogate = mpc.surrogate
+    ekf = SurrogateEKF(surrogate, observer, gamma=gamma, soc0=guess, soc_std=soc_std)
+    ekf.start(rest_v)
     soc_est = [ekf.soc]
     volt_est = [float(surrogate.h(ekf.soc)[0]) + ekf.voltage_offset]
     currents = mpc.initial_guess(ekf.soc)
@@ -462,7 +609,7 @@ def closed_loop(
         current = float(currents[i])
         for _ in range(int(steps)):
             state, out = plant.step(state, current, problem.dt)
-            measured = current + current_bias_A  # what the sensors report
+            measured = out.current_A + current_bias_A - bias  # the sensor, bias removed
             noise = rng.normal(0.0, voltage_noise_V) if voltage_noise_V > 0 else 0.0
             ekf.update(measured, out.voltage + noise)
             outputs.append(out)
@@ -483,7 +630,13 @@ def closed_loop(
         plan_times_s=np.array(plan_times),
         fallbacks=fallbacks,
         first_plan=first,
-        info=dict(observer=observer, backoff=dict(mpc.backoff)),
+        info=dict(
+            observer=observer,
+            backoff=dict(mpc.backoff),
+            temperature_K=float(rest.temperature_K),
+            surrogate=surrogate.description,
+            learned=learned,
+        ),
     )
 
 

@@ -18,6 +18,7 @@ __all__ = [
     "backoff_from",
     "cached_error_range",
     "order_study",
+    "remember_error_range",
     "validate",
 ]
 
@@ -301,3 +302,33 @@ def _dump_json(data, path) -> None:
 
     with open(path, "w") as fh:
         json.dump(data, fh)
+
+
+def _range_key(surrogate: Surrogate) -> str:
+    import hashlib
+
+    from agecharge_edu._version import __version__
+
+    return hashlib.sha256((surrogate.fingerprint + __version__).encode()).hexdigest()[:20]
+
+
+def remember_error_range(surrogate: Surrogate, error_range: dict) -> None:
+    """Make :func:`cached_error_range` of ``surrogate`` return ``error_range`` in this process.
+
+    For a surrogate derived from validated ones rather than identified on a plant of
+    its own (a temperature blend, or one counting with a learned capacity): its
+    validation error is taken to be theirs, not measured against the default ``DFN()``.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    error_range : dict
+        ``{name: (over, under)}`` for the six outputs, as :meth:`Validation.error_range`.
+    """
+    if set(error_range) != set(OUTPUT_NAMES) or not all(
+        len(pair) == 2 and all(np.isfinite(pair)) for pair in error_range.values()
+    ):
+        raise ValueError(
+            f"error_range must map each of {OUTPUT_NAMES} to a finite (over, under) pair"
+        )
+    _ERROR_RANGES[_range_key(surrogate)] = {k: tuple(map(float, v)) for k, v in error_range.items()}
