@@ -38,6 +38,7 @@ __all__ = [
     "aged_cell",
     "cell_at_temperature",
     "film_growth_Ohm_m2",
+    "function_name",
 ]
 
 #: SEI film properties (PyBaMM ``Chen2020``).
@@ -130,14 +131,45 @@ def aged_cell(
     )
 
 
+def function_name(fn) -> str:
+    """A stable name of a property function: ``module.qualname``, or its ``repr``.
+
+    The same in every process (no memory address), so that it can key a cache:
+    :func:`agecharge_edu.surrogate.identification.identify` names a cell's property
+    functions by it.
+
+    Parameters
+    ----------
+    fn : callable
+        A function (named by ``__module__.__qualname__``) or a callable object with a
+        stable ``repr`` (e.g. the Arrhenius-scaled functions of
+        :func:`cell_at_temperature`).
+
+    Returns
+    -------
+    str
+    """
+    qualname = getattr(fn, "__qualname__", None)
+    if isinstance(qualname, str):
+        return f"{fn.__module__}.{qualname}"
+    return repr(fn)
+
+
 class _Scaled:
-    """``factor * fn(c)``: a picklable scaled property function."""
+    """``factor * fn(c)``: a picklable scaled property function.
+
+    Its ``repr`` names the wrapped function and the factor (``repr`` of the float:
+    exact), the same in every process.
+    """
 
     def __init__(self, fn, factor: float):
         self.fn, self.factor = fn, float(factor)
 
     def __call__(self, c):
         return self.factor * self.fn(c)
+
+    def __repr__(self) -> str:
+        return f"_Scaled({function_name(self.fn)}, {self.factor!r})"
 
 
 def _arrhenius(energy: float, temperature_K: float) -> float:

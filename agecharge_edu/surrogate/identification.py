@@ -31,6 +31,7 @@ from scipy.interpolate import CubicSpline
 
 from agecharge_edu._version import __version__
 from agecharge_edu.constants import F, R
+from agecharge_edu.plant.ageing import function_name
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 from agecharge_edu.storage import atomic_write, cache_dir
@@ -206,7 +207,7 @@ def fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple
 def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
     cell = plant.cell
     fns = [
-        f"{f.__module__}.{f.__qualname__}"
+        function_name(f)  # module.qualname (unchanged for plain functions), or a stable repr
         for f in (
             cell.negative.ocp,
             cell.positive.ocp,
