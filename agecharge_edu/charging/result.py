@@ -35,6 +35,10 @@ _BOUND_REACHED = 5e-3
 #: A cap counts as held by the currents within this fraction of ``i_max_A``.
 _CAP_REL = 1e-3
 
+#: Trajectory arrays a stored series may lack: a series stored before the plant reported
+#: its temperature reads back with ``temperature_K=None`` (not recorded).
+_OPTIONAL_SERIES = frozenset({"temperature_K"})
+
 
 @dataclass(frozen=True, eq=False)
 class ChargeResult(EstimateErrors):
@@ -202,8 +206,9 @@ class ChargeResult(EstimateErrors):
         problem : ChargingProblem or None
         series : mapping
             The :class:`~agecharge_edu.plant.trajectory.PlantTrajectory` arrays by name
-            (``time``, ``current``, ``voltage``, ...), optionally ``soc_est``,
-            ``voltage_est`` and the scalar ``charge_time_s``.
+            (``time``, ``current``, ``voltage``, ...; ``temperature_K`` optional: None
+            when the series lacks it), optionally ``soc_est``, ``voltage_est`` and the
+            scalar ``charge_time_s``.
         gamma : float, optional
         observer : str, optional
             The closed loop's observer design.
@@ -216,10 +221,10 @@ class ChargeResult(EstimateErrors):
             Without a final state (the series only), plans or fallbacks.
         """
         names = [f.name for f in fields(PlantTrajectory) if f.name != "final_state"]
-        missing = [n for n in names if n not in series]
+        missing = [n for n in names if n not in series and n not in _OPTIONAL_SERIES]
         if missing:
             raise ValueError(f"series lacks {missing} (stored by an older version?)")
-        traj = PlantTrajectory(**{n: np.asarray(series[n]) for n in names})
+        traj = PlantTrajectory(**{n: np.asarray(series[n]) for n in names if n in series})
         charge_time = series.get("charge_time_s")
         soc_est, voltage_est = series.get("soc_est"), series.get("voltage_est")
         return cls(
@@ -241,7 +246,7 @@ class ChargeResult(EstimateErrors):
         out = {
             f.name: np.asarray(getattr(traj, f.name))
             for f in fields(PlantTrajectory)
-            if f.name != "final_state"
+            if f.name != "final_state" and getattr(traj, f.name) is not None
         }
         if self.soc_est is not None:
             out["soc_est"] = np.asarray(self.soc_est)

@@ -677,6 +677,7 @@ class DFN(DFNEquations, SteppedPlant):
             j2=float(self.side_reaction_current(eta2_b)) / F,  # eq. (5) at delta_n
             soc=state.soc,
             q_loss_Ah=state.q_loss_Ah,
+            temperature_K=float(self.cell.temperature_K),  # isothermal: the cell's own
         )
 
     def rest_outputs(self, state: PlantState) -> PlantOutputs:

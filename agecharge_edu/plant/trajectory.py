@@ -90,7 +90,9 @@ class PlantOutputs:
     separator boundary ``x = delta_n``, ``sp_surf`` at ``x = L - delta_p`` (linear
     extrapolation of the two nearest cell values); ``ce0`` and ``ceL`` are the
     electrolyte concentrations next to the current collectors divided by the
-    average electrolyte concentration.
+    average electrolyte concentration. ``temperature_K`` is the cell temperature a
+    BMS measures [K] (the DFN here is isothermal: its cell's constant
+    ``temperature_K``).
     """
 
     time_s: float
@@ -104,6 +106,7 @@ class PlantOutputs:
     j2: float
     soc: float
     q_loss_Ah: float
+    temperature_K: float
 
     @property
     def vector(self) -> np.ndarray:
@@ -126,6 +129,10 @@ class PlantTrajectory:
         side-reaction overpotential at ``delta_n`` [V], surface stoichiometries [-],
         normalised electrolyte concentrations [-], side-reaction flux at
         ``delta_n`` [mol/(m^2 s)] and cumulative capacity loss [A h].
+    temperature_K : ndarray or None
+        The measured cell temperature [K]: the DFN's (isothermal) cell temperature,
+        or the temperature a surrogate was identified (or blended) at. None where it
+        was not recorded (a series stored before the plant reported it).
     final_state : PlantState or None
         The state at ``time[-1]``, to continue from (None for a trajectory read back
         from a file or a cache, which keeps the series only).
@@ -142,6 +149,7 @@ class PlantTrajectory:
     ceL: np.ndarray
     j2: np.ndarray
     q_loss: np.ndarray
+    temperature_K: np.ndarray | None = None
     final_state: PlantState | None = field(default=None, repr=False)
 
     @property
@@ -155,7 +163,7 @@ class PlantTrajectory:
     @classmethod
     def from_outputs(cls, outputs: list[PlantOutputs], final_state: PlantState):
         """Stack a list of :class:`PlantOutputs` into a trajectory."""
-        names = ("time_s", "current_A", *OUTPUT_NAMES, "j2", "soc", "q_loss_Ah")
+        names = ("time_s", "current_A", *OUTPUT_NAMES, "j2", "soc", "q_loss_Ah", "temperature_K")
         cols = {name: np.array([getattr(o, name) for o in outputs]) for name in names}
         return cls(
             time=cols.pop("time_s"),
@@ -166,12 +174,17 @@ class PlantTrajectory:
         )
 
     def to_csv(self, path) -> None:
-        """Write the trajectory as CSV (atomically: :func:`agecharge_edu.storage.atomic_write`)."""
+        """Write the trajectory as CSV (atomically: :func:`agecharge_edu.storage.atomic_write`).
+
+        The last column is ``temperature_K`` if the trajectory has it.
+        """
         names = ("time", "current", "soc", *OUTPUT_NAMES, "j2", "q_loss")
-        header = ",".join(
-            ["time_s", "current_A", "soc", "voltage_V", "eta2_V", "sn_surf", "sp_surf"]
-            + ["ce0", "ceL", "j2_mol_m2_s", "q_loss_Ah"]
-        )
+        columns = ["time_s", "current_A", "soc", "voltage_V", "eta2_V", "sn_surf", "sp_surf"]
+        columns += ["ce0", "ceL", "j2_mol_m2_s", "q_loss_Ah"]
+        if self.temperature_K is not None:
+            names += ("temperature_K",)
+            columns.append("temperature_K")
+        header = ",".join(columns)
         data = np.column_stack([getattr(self, n) for n in names])
 
         def write(tmp):

@@ -232,5 +232,6 @@ def run_pybamm(
         ceL=ce[-1] / cell.electrolyte.c0_mol_m3,
         j2=-cell.side_reaction.i02_A_m2 / F * np.exp(-beta2 * eta2_b),
         q_loss=q - q[0],
+        temperature_K=np.full(cur.shape, float(cell.temperature_K)),  # isothermal, as the DFN
         final_state=None,
     )

@@ -395,4 +395,5 @@ def _build(plant, kind, orders, design, dt, seed, arrays):
         design=design,
         description=f"{cell.name}, mesh {plant.mesh.negative}/{plant.mesh.separator}/"
         f"{plant.mesh.positive} r {plant.mesh.particle_negative}, seed {seed}",
+        temperature_K=float(cell.temperature_K),
     )

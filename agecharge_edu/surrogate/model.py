@@ -261,6 +261,10 @@ class Surrogate:
         The scheduled model's structure (``kind="scheduled"``).
     description : str
         Cell, mesh and seed the surrogate was identified on.
+    temperature_K : float or None
+        The cell temperature the surrogate was identified (or blended) at [K]; its
+        predictions (:meth:`simulate`) report it as their ``temperature_K``. None:
+        unknown (the predictions then carry None).
     """
 
     kind: str
@@ -285,6 +289,7 @@ class Surrogate:
     orders: ARXOrders | None = None
     design: ScheduledDesign | None = None
     description: str = ""
+    temperature_K: float | None = None
     _spline: CubicSpline = field(init=False, repr=False)
     _schedule_key: tuple = field(init=False, repr=False)
 
@@ -298,6 +303,9 @@ class Surrogate:
             raise ValueError("D must be (G, 6, m) and schedule (G,)")
         if m != 1 + len(self.input_scales_A):
             raise ValueError("the local models need one input per phi(I): 1 + len(input_scales_A)")
+        T = self.temperature_K
+        if T is not None and not (isinstance(T, (int, float)) and np.isfinite(T) and T > 0):
+            raise ValueError(f"temperature_K must be a positive finite kelvin or None, got {T!r}")
         object.__setattr__(self, "_spline", CubicSpline(self.soc_grid, self.h_grid, axis=0))
         object.__setattr__(self, "_schedule_key", tuple(float(s) for s in self.schedule))
 
@@ -623,7 +631,8 @@ class Surrogate:
         PlantTrajectory
             Row 0 is the initial state (``h(soc0)`` at rest); row ``k`` is the
             prediction at the end of step ``k``; ``j2`` and ``q_loss`` are
-            predicted from ``eta2``.
+            predicted from ``eta2``; ``temperature_K`` is :attr:`temperature_K`
+            throughout (None if unknown).
         """
         if x0 is None:
             if not 0.0 <= soc0 <= 1.0:
@@ -654,6 +663,9 @@ class Surrogate:
             soc=soc,
             j2=-self.j2_scale * np.exp(self.alpha2 * y[:, 1]),
             q_loss=np.concatenate([[0.0], np.cumsum(per_step / 3600.0)]),
+            temperature_K=None
+            if self.temperature_K is None
+            else np.full(current.size + 1, float(self.temperature_K)),
             final_state=None,
             **cols,
         )
