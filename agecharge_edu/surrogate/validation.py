@@ -255,18 +255,25 @@ def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
 _ERROR_RANGES: dict = {}
 
 
-def cached_error_range(surrogate: Surrogate) -> dict:
-    """:meth:`Validation.error_range` of ``surrogate`` against the default ``DFN()`` on
-    the default validation profile (Fig. 3), computed once and cached.
+def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
+    """:meth:`Validation.error_range` of ``surrogate`` against ``plant`` (default: the
+    default ``DFN()``) on the default validation profile (Fig. 3), computed once and
+    cached.
 
     Validating costs a 100-min DFN run (about 5 s); every surrogate strategy's planner
     needs its result (the constraint back-off), so it is kept in this process and on
     disk beside the surrogates (``<cache>/validation``), keyed by the surrogate's
-    content and the package version. A damaged cache file is recomputed.
+    content and the package version, and, for a given ``plant``, by the plant's cell
+    (its parameters and property functions) and mesh. A damaged cache file is
+    recomputed.
 
     Parameters
     ----------
     surrogate : Surrogate
+    plant : DFN, optional
+        The plant to validate against, e.g. ``DFN(cell_at_temperature(T))`` for a
+        surrogate identified at ``T``. Default ``DFN()``, under the key this function
+        has always used.
 
     Returns
     -------
@@ -278,9 +285,25 @@ def cached_error_range(surrogate: Surrogate) -> dict:
     import os
 
     from agecharge_edu._version import __version__
+    from agecharge_edu.plant.ageing import function_name
     from agecharge_edu.storage import atomic_write, cache_dir
 
-    key = hashlib.sha256((surrogate.fingerprint + __version__).encode()).hexdigest()[:20]
+    if plant is not None and not isinstance(plant, DFN):
+        raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
+    text = surrogate.fingerprint + __version__
+    if plant is not None:
+        cell = plant.cell
+        fns = [
+            function_name(f)
+            for f in (
+                cell.negative.ocp,
+                cell.positive.ocp,
+                cell.electrolyte.diffusivity,
+                cell.electrolyte.conductivity,
+            )
+        ]
+        text += repr((cell, fns, plant.mesh))
+    key = hashlib.sha256(text.encode()).hexdigest()[:20]
     if key in _ERROR_RANGES:
         return _ERROR_RANGES[key]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
@@ -290,7 +313,7 @@ def cached_error_range(surrogate: Surrogate) -> dict:
         if set(found) != set(OUTPUT_NAMES) or not all(len(p) == 2 for p in found.values()):
             raise ValueError("incomplete")
     except (OSError, ValueError, TypeError):
-        found = validate(surrogate, DFN()).error_range()
+        found = validate(surrogate, DFN() if plant is None else plant).error_range()
         atomic_write(path, lambda tmp: _dump_json(found, tmp))
     _ERROR_RANGES[key] = found
     return found
