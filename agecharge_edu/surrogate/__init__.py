@@ -9,6 +9,8 @@
 * :mod:`~agecharge_edu.surrogate.identification`: :func:`identify` (cached on disk);
 * :mod:`~agecharge_edu.surrogate.validation`: :func:`validate` (Fig. 3) and the
   constraint back-off drawn from it;
+* :mod:`~agecharge_edu.surrogate.thermal`: :class:`ThermalSurrogate`, surrogates
+  identified at a few temperatures and blended on the measured one;
 * :mod:`~agecharge_edu.surrogate.analysis`: pole and channel tables.
 """
 
@@ -18,7 +20,9 @@ from agecharge_edu.lazy import exports
 _EXPORTS = {
     "LossModel": "agecharge_edu.surrogate.model",
     "Surrogate": "agecharge_edu.surrogate.model",
+    "ThermalSurrogate": "agecharge_edu.surrogate.thermal",
     "identify": "agecharge_edu.surrogate.identification",
+    "thermal_surrogate": "agecharge_edu.surrogate.thermal",
     "validate": "agecharge_edu.surrogate.validation",
 }
 __all__ = sorted(_EXPORTS)
