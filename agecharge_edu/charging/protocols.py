@@ -5,6 +5,13 @@ voltage-controlled step for the constant-voltage phase, and both stop exactly at
 the SOC target: the step that crosses it is repeated with the fraction of ``dt``
 that lands on the target, so the charge time is a continuous function of the
 current and the ``*_for_time`` helpers can solve for it.
+
+The SOC target is the plant's true SOC, which a charger cannot read. A charger ends
+the CV phase when its current falls to a cut-off instead (``i_cut_A``, e.g. C/20);
+give a protocol ``soc_target=None`` and an ``i_cut_A`` to charge that way (the
+lifetime projection does, :mod:`agecharge_edu.studies.lifetime`). The step that
+crosses the cut-off is repeated with the fraction of ``dt`` that lands on it
+(interpolated linearly in the current), as for the SOC target.
 """
 
 from __future__ import annotations
@@ -31,10 +38,15 @@ __all__ = [
 
 
 def _check_window(soc0, soc_target):
-    for name, value in (("soc0", soc0), ("soc_target", soc_target)):
+    """``soc0`` and ``soc_target`` in [0, 1], the target above the start; a target of
+    None (a charge that ends at its current cut-off) checks ``soc0`` only."""
+    pairs = (
+        (("soc0", soc0),) if soc_target is None else (("soc0", soc0), ("soc_target", soc_target))
+    )
+    for name, value in pairs:
         if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
             raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
-    if not soc_target > soc0:
+    if soc_target is not None and not soc_target > soc0:
         raise ValueError(f"soc_target ({soc_target}) must exceed soc0 ({soc0})")
 
 
@@ -46,9 +58,10 @@ class ProtocolCharge:
     ----------
     protocol : CCCV or MSCC
     trajectory : PlantTrajectory
-        Ends exactly at the SOC target (its last step may be shorter than ``dt``).
+        Ends exactly at the SOC target, or at the current cut-off (its last step may
+        be shorter than ``dt``).
     charge_time_s : float
-        Time to reach the SOC target [s].
+        Time to reach the SOC target (or the current cut-off) [s].
     q_loss_Ah : float
         Capacity lost to the side reaction during the charge [A h].
     fine_runs, coarse_runs : int
@@ -67,12 +80,23 @@ class ProtocolCharge:
         return float(self.trajectory.q_loss[-1])
 
 
-def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s):
+def _check_cutoff(i_cut_A, soc_target):
+    """``i_cut_A`` None or a positive current [A]; at least one way for a charge to end."""
+    if i_cut_A is not None and not (
+        isinstance(i_cut_A, (int, float)) and math.isfinite(i_cut_A) and i_cut_A > 0
+    ):
+        raise ValueError(f"i_cut_A must be None or a current > 0 [A], got {i_cut_A!r}")
+    if soc_target is None and i_cut_A is None:
+        raise ValueError("soc_target is None: give i_cut_A (the CV phase's end) instead")
+
+
+def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=None):
     """Run CC stages then CV at ``v_max``; each CC stage ends at ``v_max``.
 
     ``stages`` is a sequence of (current, soc_end) pairs; a stage also ends when
     the voltage reaches ``v_max``. After the last stage the voltage is held at
-    ``v_max`` until ``soc_target``.
+    ``v_max`` until ``soc_target`` or until the current falls to ``i_cut``,
+    whichever comes first (either may be None, not both).
     """
     state = plant.initial_state(soc0)
     outputs = [plant.rest_outputs(state)]
@@ -86,9 +110,11 @@ def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s):
 
     while True:
         if state.time_s >= t_max_s:
+            end = f"the SOC target {soc_target}" if soc_target is not None else ""
+            if i_cut is not None:
+                end += (" or " if end else "") + f"the current cut-off {i_cut:.3g} A"
             raise PlantError(
-                f"SOC {state.soc:.3f} after {t_max_s / 60:.0f} min: the SOC target "
-                f"{soc_target} was not reached",
+                f"SOC {state.soc:.3f} after {t_max_s / 60:.0f} min: {end} was not reached",
                 state.time_s,
                 "soc",
             )
@@ -103,11 +129,23 @@ def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s):
                     continue
                 cv = True
                 new, out = trial, trial_out
-        if new.soc >= soc_target:
+        if soc_target is not None and new.soc >= soc_target:
             theta = (soc_target - state.soc) / (new.soc - state.soc)
             if theta > 1e-9:
                 new, out = advance(state, theta * dt)
                 outputs.append(out)
+            state = new
+            break
+        if cv and i_cut is not None and out.current_A <= i_cut:
+            # the current cut-off falls inside this step: end there (a partial step,
+            # interpolated in the current), or at the full step if the current was
+            # already below the cut-off when the CV phase began
+            before = state.current_A
+            if before > i_cut and before > out.current_A:
+                theta = (before - i_cut) / (before - out.current_A)
+                if theta < 1.0 - 1e-9:
+                    new, out = advance(state, theta * dt)
+            outputs.append(out)
             state = new
             break
         if not cv and stage + 1 < len(stages) and new.soc >= stages[stage][1]:
@@ -132,25 +170,38 @@ class CCCV:
         CC-phase current [A], > 0.
     v_max_V : float
         CV voltage [V].
-    soc_target : float
-        The charge ends when the plant's SOC reaches it.
+    soc_target : float or None
+        The charge ends when the plant's (true) SOC reaches it; None for a charger,
+        which cannot read it (then ``i_cut_A`` ends the charge).
+    i_cut_A : float, optional
+        The CV phase ends when its current falls to this [A] (a charger's current
+        cut-off, e.g. C/20), or at ``soc_target`` if that comes first.
     """
 
     current_A: float
     v_max_V: float = 4.2
-    soc_target: float = 0.9
+    soc_target: float | None = 0.9
+    i_cut_A: float | None = None
 
     def __post_init__(self):
         if not (math.isfinite(self.current_A) and self.current_A > 0):
             raise ValueError(f"current_A must be > 0 (charging), got {self.current_A!r}")
         if not 0 < self.v_max_V < 10:
             raise ValueError(f"v_max_V must lie in (0, 10) V, got {self.v_max_V!r}")
+        _check_cutoff(self.i_cut_A, self.soc_target)
 
     def run(self, plant: DFN, soc0: float = 0.2, dt: float = 1.0, t_max_s: float = 36000.0):
         """Charge ``plant`` from rest at ``soc0``; returns a :class:`ProtocolCharge`."""
         _check_window(soc0, self.soc_target)
         traj, t = _run_stages(
-            plant, [(self.current_A, 2.0)], self.v_max_V, soc0, self.soc_target, dt, t_max_s
+            plant,
+            [(self.current_A, 2.0)],
+            self.v_max_V,
+            soc0,
+            self.soc_target,
+            dt,
+            t_max_s,
+            self.i_cut_A,
         )
         return ProtocolCharge(self, traj, t)
 
@@ -167,13 +218,17 @@ class MSCC:
         SOC at which each stage but the last ends (one fewer than stages); a stage
         also ends early when the voltage reaches ``v_max_V``.
     v_max_V : float
-    soc_target : float
+    soc_target : float or None
+        As :class:`CCCV`.
+    i_cut_A : float, optional
+        As :class:`CCCV`: the end of the CV phase, if the last stage meets ``v_max_V``.
     """
 
     currents_A: tuple
     soc_breaks: tuple
     v_max_V: float = 4.2
-    soc_target: float = 0.9
+    soc_target: float | None = 0.9
+    i_cut_A: float | None = None
 
     def __post_init__(self):
         cur = tuple(float(c) for c in self.currents_A)
@@ -188,12 +243,15 @@ class MSCC:
             )
         object.__setattr__(self, "currents_A", cur)
         object.__setattr__(self, "soc_breaks", tuple(float(b) for b in self.soc_breaks))
+        _check_cutoff(self.i_cut_A, self.soc_target)
 
     def run(self, plant: DFN, soc0: float = 0.2, dt: float = 1.0, t_max_s: float = 36000.0):
         """Charge ``plant`` from rest at ``soc0``; returns a :class:`ProtocolCharge`."""
         _check_window(soc0, self.soc_target)
         stages = list(zip(self.currents_A, (*self.soc_breaks, 2.0), strict=True))
-        traj, t = _run_stages(plant, stages, self.v_max_V, soc0, self.soc_target, dt, t_max_s)
+        traj, t = _run_stages(
+            plant, stages, self.v_max_V, soc0, self.soc_target, dt, t_max_s, self.i_cut_A
+        )
         return ProtocolCharge(self, traj, t)
 
 
