@@ -9,7 +9,7 @@ import pytest
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.charging.strategies import charge, closed_loop, planner
-from agecharge_edu.estimation.drift import DriftEstimate, learn_ageing
+from agecharge_edu.estimation.drift import learn_ageing
 from agecharge_edu.plant.ageing import aged_cell
 from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.plant.dfn import DFN
