@@ -89,7 +89,9 @@ def run_one(case: str, who: str, t_final_min: float) -> dict:
         res = charge("closed-loop", plant, problem, surrogate="scheduled", learn=False, **sensors)
     elif who == "oracle":
         told = {k: v for k, v in sensors.items() if k != "current_bias_A"}
-        res = charge("closed-loop", plant, problem, surrogate=_oracle_surrogate(spec["cell"]), **told)
+        res = charge(
+            "closed-loop", plant, problem, surrogate=_oracle_surrogate(spec["cell"]), **told
+        )
     else:
         told = {k: v for k, v in sensors.items() if k == "soc0_guess"}
         res = charge("offline-surrogate", plant, problem, **told)

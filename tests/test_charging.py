@@ -204,7 +204,8 @@ def test_a_strategys_options_are_the_signatures_of_what_runs_it():
         if entry.forwards is None:
             assert entry.options == _keywords(entry.run), entry.name
     loop = STRATEGIES["closed-loop"]
-    assert loop.options == _keywords(loop.run) | _keywords(closed_loop)
+    assert loop.options == _keywords(loop.run) | (_keywords(closed_loop) - {"problem"})
+    assert "problem" not in loop.options  # charge's own argument
     assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
     assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}
     assert STRATEGIES["cccv"].options == frozenset()

@@ -200,7 +200,10 @@ def test_learned_estimates_carry_over_and_loss_per_ah_is_the_trajectorys(monkeyp
     charged = float(np.sum(traj.current[1:] * np.diff(traj.time))) / 3600.0
     assert charged == pytest.approx(5.0 / 60.0)
     charge_loss = float(traj.q_loss[-1] - traj.q_loss[0])
-    state, t0 = traj.final_state, traj.time[-1]
+    state = traj.final_state
+    for _ in range(30 * 60):  # the rest after the charge (rest_after_min = 30)
+        state, _ = plant.step(state, 0.0, 1.0)
+    t0 = state.time_s
     while state.soc > 0.2:
         state, _ = plant.step(state, -5.0, 1.0)
     discharged = 5.0 * (state.time_s - t0) / 3600.0

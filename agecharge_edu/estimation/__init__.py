@@ -4,17 +4,23 @@
   eqs. (17)-(23) (forgetting factor, cross-correlated noise), for any model;
 * :mod:`~agecharge_edu.estimation.designs`: the observers on a surrogate (the paper's
   filter, :class:`SurrogateEKF` and its designs, registered in ``OBSERVER_DESIGNS``),
-  and :func:`estimate` on a plant trajectory.
+  and :func:`estimate` on a plant trajectory;
+* :mod:`~agecharge_edu.estimation.drift`: what drifts (a current-sensor bias, the
+  capacity, the lithium lost), learned from rests: :class:`DriftFilter`,
+  :func:`learn_ageing`.
 """
 
 from agecharge_edu.lazy import exports
 
 #: The names re-exported here and the modules that define them, imported on first use.
 _EXPORTS = {
+    "DriftEstimate": "agecharge_edu.estimation.drift",
+    "DriftFilter": "agecharge_edu.estimation.drift",
     "KalmanFilter": "agecharge_edu.estimation.kalman",
     "OBSERVER_DESIGNS": "agecharge_edu.estimation.designs",
     "SurrogateEKF": "agecharge_edu.estimation.designs",
     "estimate": "agecharge_edu.estimation.designs",
+    "learn_ageing": "agecharge_edu.estimation.drift",
     "paper_filter": "agecharge_edu.estimation.designs",
 }
 __all__ = sorted(_EXPORTS)

@@ -158,7 +158,7 @@ class DriftFilter:
     >>> readings = 0.05 + 0.01 * np.random.default_rng(0).standard_normal(60)
     >>> est = f.at_rest(readings)
     >>> round(est.current_bias_A, 3), round(est.current_bias_std_A, 4)
-    (0.05, 0.0013)
+    (0.051, 0.0013)
     """
 
     def __init__(

@@ -1,7 +1,8 @@
 """Lifetime projection: repeated charges of a cell that ages by its own side reaction.
 
-Each cycle charges the DFN from SOC 0.2 towards 0.9 with one strategy, then discharges
-it at a constant current back to SOC 0.2. The lithium the side reaction consumed (both
+Each cycle charges the DFN from SOC 0.2 towards 0.9 with one strategy, lets it rest
+(``rest_after_min``, 30 min by default: a parked car), then discharges it at a constant
+current back to SOC 0.2. The lithium the side reaction consumed (both
 half cycles) leaves the cyclable inventory and thickens the SEI film
 (:func:`agecharge_edu.plant.ageing.aged_cell`), so the next cycle runs on an older cell.
 The surrogate (for the MPC strategies) stays the one identified on the fresh cell.
@@ -41,8 +42,8 @@ Assumptions, stated once: this extrapolates **one** side reaction (the paper's
 eq. 5, with its constant kinetics), with the lost lithium spread uniformly over the
 negative particles. It has no other ageing mechanism (no lithium plating, particle
 cracking, loss of active material or electrolyte decomposition), a constant
-temperature and no rest periods beyond the charger's open circuit inside the charge
-window. The discharge is the test bench's, not a charger's: it ends at the DFN's SOC
+temperature and no rest periods beyond the one after each charge and the charger's
+open circuit inside the charge window. The discharge is the test bench's, not a charger's: it ends at the DFN's SOC
 0.2. It ranks strategies; it does not predict a cell's life.
 """
 
@@ -365,6 +366,36 @@ def _discharge(plant: DFN, state, current_A: float, soc_end: float, max_s: float
     return state.q_loss_Ah - q0, current_A * (state.time_s - t0) / 3600.0
 
 
+def _rest(plant: DFN, state, seconds: int):
+    """The rest after a charge: the state after it, the lithium lost and the last voltage."""
+    q0, voltage = state.q_loss_Ah, None
+    for _ in range(seconds):
+        state, out = plant.step(state, 0.0, 1.0)
+        voltage = out.voltage
+    return state, state.q_loss_Ah - q0, voltage
+
+
+def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
+    """What a learning charger knows after a charge and its rest: the result's estimate
+    (the bias of the rest before it) with the lithium loss learnt from the two rests,
+    extrapolated to the next block (:func:`project_lifetime`'s Notes)."""
+    from agecharge_edu.estimation.drift import DriftEstimate, learn_ageing
+
+    learned = result.info.get("learned")
+    if not isinstance(learned, DriftEstimate) or v_rest is None:
+        return learned, history  # nothing a rest can add to
+    traj = result.trajectory
+    counted = float(np.sum(traj.current[1:] * np.diff(traj.time)))
+    learned = learn_ageing(
+        learned, fresh, float(traj.voltage[0]), v_rest, counted, float(traj.time[-1]) + rest_s
+    )
+    history = [*history, learned.lithium_loss_Ah]
+    if len(history) >= 2:  # the loss of the block to come, at the last block's rate
+        ahead = learned.lithium_loss_Ah + (history[-1] - history[-2])
+        learned = replace(learned, lithium_loss_Ah=max(ahead, 0.0))
+    return learned, history
+
+
 def _check_cutoffs(fresh, problem, cutoff_V, cv_cutoff_c):
     """The charger's voltage cut-off [V] (default the problem's voltage bound, else the
     cell's ``v_max_V``), checked, and ``cv_cutoff_c`` checked."""
@@ -403,6 +434,7 @@ def project_lifetime(
     progress=None,
     cutoff_V: float | None = None,
     cv_cutoff_c: float | None = None,
+    rest_after_min: float = 30.0,
 ) -> LifetimeResult:
     """Cycle a cell with ``strategy`` behind one charger cut-off and project its capacity.
 
@@ -443,6 +475,10 @@ def project_lifetime(
         The protocols' current cut-off, a C-rate of the nominal capacity in (0, 1]
         (e.g. 0.05 for C/20); default the current at which the fresh cell's
         time-matched charge reached SOC 0.9. The other strategies have no CV phase.
+    rest_after_min : float
+        The rest after every charge, before its discharge [min], >= 0 (a parked
+        car): the same for every strategy, its loss counted in the cycle's. Its last
+        voltage is what a learning closed loop reads the lithium loss from (Notes).
 
     Returns
     -------
@@ -458,9 +494,18 @@ def project_lifetime(
     Notes
     -----
     A strategy that takes a ``learned`` option (:attr:`Strategy.options
-    <agecharge_edu.charging.strategies.Strategy.options>`) is handed the previous
-    charge's ``info["learned"]`` (None before the first charge), so that what its
-    observer learnt carries over from one simulated cycle to the next.
+    <agecharge_edu.charging.strategies.Strategy.options>`) is handed what its charger
+    learnt (None before the first charge), so that it carries over from one
+    simulated cycle to the next: the current-sensor bias of the rest before each
+    charge (its ``info["learned"]``) and the lithium lost, from the voltages at the
+    end of the rest before the charge and of the rest after it, with the charge
+    counted between them (:func:`agecharge_edu.estimation.drift.learn_ageing`). Each
+    simulated cycle stands for ``block_cycles`` cycles, over which a real charger
+    would have learnt every time, so the projection extrapolates the learnt loss to
+    the next block linearly, by the change between the last two estimates (none
+    before the second block: the first aged block is charged with what the fresh
+    cell taught, an estimate one block old). Without a surrogate given, the closed
+    loop plans on its default models (the temperature blend, aged by what it learnt).
     """
     from agecharge_edu.charging.problem import ChargingProblem
     from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
@@ -480,9 +525,13 @@ def project_lifetime(
         t_final_min, soc0=SOC_START, soc_final=SOC_TARGET, n_intervals=n_intervals
     )
     cutoff_V = _check_cutoffs(fresh, problem, cutoff_V, cv_cutoff_c)
+    if not (isinstance(rest_after_min, (int, float)) and 0.0 <= rest_after_min <= 600.0):
+        raise ValueError(f"rest_after_min must lie in [0, 600] min, got {rest_after_min!r}")
+    rest_after_s = int(round(60.0 * rest_after_min))
     entry = STRATEGIES[strategy]
     options = {}
-    if entry.needs_surrogate:
+    carries = "learned" in entry.options  # the closed loop's carry-over
+    if entry.needs_surrogate and (surrogate is not None or not carries):
         if surrogate is None:
             from agecharge_edu.surrogate.identification import identify
 
@@ -490,28 +539,28 @@ def project_lifetime(
         options["surrogate"] = surrogate
     if "gamma" in entry.options:
         options["gamma"] = gamma
-    carries = "learned" in entry.options  # the closed loop's carry-over, once it has one
     protocol = None
     if entry.kind == "protocol":
         protocol = _protocol_charger(strategy, fresh, problem.t_final_s, cutoff_V, cv_cutoff_c)
 
     lost, cycles, caps = 0.0, [0], [fresh.window.capacity_Ah]
-    rows, statuses, learned = [], [], None
+    rows, statuses, learned, history = [], [], None, []
     for _ in range(n_blocks):
         plant = DFN(aged_cell(fresh, lithium_loss_Ah=lost))
         if carries:
             options["learned"] = learned
         result = _charge_once(strategy, VoltageCutoff(plant, cutoff_V), problem, protocol, options)
-        learned = result.info.get("learned")
         q_charge, q_in = result.q_loss_Ah, delivered_Ah(result.trajectory)
         if not q_in > 0.0:
             raise ValueError(
                 f"the charge after {cycles[-1]} cycles delivered {q_in:.3g} A h: nothing "
                 f"to judge it by (cutoff_V = {cutoff_V} V stops it at once?)"
             )
-        q_dis, q_out = _discharge(
-            plant, result.trajectory.final_state, discharge_c * fresh.nominal_capacity_Ah, 0.2
-        )
+        state, q_rest, v_rest = _rest(plant, result.trajectory.final_state, rest_after_s)
+        if carries:
+            learned, history = _learn(fresh, result, v_rest, rest_after_s, history)
+        q_dis, q_out = _discharge(plant, state, discharge_c * fresh.nominal_capacity_Ah, 0.2)
+        q_dis += q_rest
         v_max = float(np.max(result.trajectory.voltage))
         rows.append(
             (q_charge + q_dis, q_charge, result.final_soc, q_in, q_out, result.charge_time_s, v_max)

@@ -11,6 +11,8 @@
   constraint back-off drawn from it;
 * :mod:`~agecharge_edu.surrogate.thermal`: :class:`ThermalSurrogate`, surrogates
   identified at a few temperatures and blended on the measured one;
+* :mod:`~agecharge_edu.surrogate.adapt`: a surrogate adapted to what a filter learnt
+  (a capacity, an aged cell's rest map);
 * :mod:`~agecharge_edu.surrogate.analysis`: pole and channel tables.
 """
 

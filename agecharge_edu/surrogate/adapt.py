@@ -77,10 +77,10 @@ def with_capacity(surrogate: Surrogate, capacity_Ah: float) -> Surrogate:
 
 @lru_cache(maxsize=64)
 def _rest_map(cell: Cell, lithium_loss_Ah: float, n: int):
-    from agecharge_edu.surrogate.identification import _equilibrium_map
+    from agecharge_edu.surrogate.identification import equilibrium_map
 
     aged = aged_cell(cell, lithium_loss_Ah=lithium_loss_Ah)
-    soc, rows = _equilibrium_map(DFN(aged), n)
+    soc, rows = equilibrium_map(DFN(aged), n)
     soc.setflags(write=False)
     rows.setflags(write=False)
     return soc, rows, aged.window.capacity_Ah

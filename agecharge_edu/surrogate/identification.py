@@ -43,6 +43,7 @@ __all__ = [
     "IdentificationData",
     "collect_data",
     "coulomb",
+    "equilibrium_map",
     "excitation",
     "fit_loss_correction",
     "identify",
@@ -89,8 +90,21 @@ def coulomb(soc0, current, dt, capacity_Ah) -> np.ndarray:
     return soc0 + np.concatenate([[0.0], np.cumsum(current)[:-1]]) * dt / (capacity_Ah * 3600.0)
 
 
-def _equilibrium_map(plant: DFN, n: int = 201):
-    """Phase 1: the six outputs at rest over SOC 0..1."""
+def equilibrium_map(plant: DFN, n: int = 201):
+    """Phase 1 of the identification: the six outputs at rest over SOC 0..1.
+
+    Parameters
+    ----------
+    plant : DFN
+    n : int
+        SOC points, evenly from 0 to 1.
+
+    Returns
+    -------
+    soc : ndarray, (n,)
+    rows : ndarray, (n, 6)
+        ``plant.rest_outputs`` at each SOC (the surrogate's ``h_grid``).
+    """
     soc = np.linspace(0.0, 1.0, n)
     rows = [plant.rest_outputs(plant.initial_state(float(s))).vector for s in soc]
     return soc, np.array(rows)
@@ -154,7 +168,7 @@ def collect_data(
     -------
     IdentificationData
     """
-    soc_grid, h_grid = _equilibrium_map(plant)
+    soc_grid, h_grid = equilibrium_map(plant)
     if kind == "scheduled":
         socs, currents, trajs = collect(plant, design or ScheduledDesign(), seed, dt)
         return _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajs, dt)

@@ -204,6 +204,12 @@ class ThermalSurrogate:
             models=models,
         )
 
+    @property
+    def capacity_Ah(self) -> float:
+        """The reference cell's capacity (its OCV window) [A h]: every local model's, the
+        open-circuit potentials having no temperature dependence here."""
+        return self.cell.window.capacity_Ah
+
     # -- the grid -----------------------------------------------------------------
     def _grid_point(self, temperature_K, name: str = "temperature_K") -> float:
         """The grid temperature ``temperature_K`` is (to 1e-9 K), or a ValueError."""
