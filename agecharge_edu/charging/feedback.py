@@ -34,11 +34,13 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.surrogate.model import Surrogate
 
 __all__ = [
+    "PLATING_MARGIN",
     "AdaptivePlanner",
     "RestReading",
     "closed_loop",
     "fresh_models",
     "fresh_surrogate",
+    "intersample_dip",
     "planner",
 ]
 
@@ -191,6 +193,57 @@ def planner(
     return ShrinkingHorizonMPC(surrogate, problem, backoff=backoff, **kwargs)
 
 
+#: The closed loop's plating margin per volt of measured voltage disturbance
+#: (:func:`closed_loop`'s ``plating_margin``): tuned on the cell at 20 °C only
+#: (:data:`agecharge_edu.studies.robustness.TUNING_CASES`), as the 90th percentile of
+#: ``-e_eta2 / e_V`` over the seconds of its 60-min closed loop within 10 mV of the
+#: plating bound with ``e_V > 1 mV`` (the surrogate's errors in ``eta2`` and in the
+#: voltage); lecture 08 reports the cases held out.
+PLATING_MARGIN = 0.4
+
+
+def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.ndarray:
+    """How far a plan's 1-s prediction of a lower-bounded output falls between its samples.
+
+    The planner bounds its outputs at the quadrature samples of each interval
+    (:func:`agecharge_edu.charging.problem.quadrature`); its 1-s prediction
+    (:attr:`agecharge_edu.charging.mpc.Plan.predicted`) shows where the output goes in
+    between. Per interval, the dip is the 1-s minimum less the samples' minimum (0 if
+    the samples see the minimum).
+
+    Parameters
+    ----------
+    plan : agecharge_edu.charging.mpc.Plan
+    problem : ChargingProblem
+        The plan's problem.
+    name : str
+        The output (default ``"eta2"``, the plating bound).
+
+    Returns
+    -------
+    ndarray
+        One value per second from the start of interval ``plan.k`` (<= 0): the
+        interval's dip, the same for each of its seconds.
+    """
+    from agecharge_edu.charging.problem import quadrature
+
+    interval, offset, _ = quadrature(problem)
+    steps = problem.interval_steps()
+    start = np.concatenate([[0], np.cumsum(steps)]) - np.sum(steps[: plan.k])
+    y = np.asarray(getattr(plan.predicted, name), dtype=float)
+    out = np.zeros(int(steps[plan.k :].sum()))
+    for i in range(plan.k, steps.size):
+        a, b = int(start[i]), int(start[i + 1])
+        sampled = y[a + offset[interval == i] + 1]
+        out[a:b] = min(float(np.min(y[a + 1 : b + 1]) - np.min(sampled)), 0.0)
+    return out
+
+
+def _with_dip(offset: dict, dip: np.ndarray) -> dict:
+    """``offset`` with the plating bound tightened by ``dip`` (per remaining second)."""
+    return {**offset, "eta2": offset.get("eta2", 0.0) + dip}
+
+
 @dataclass(frozen=True, eq=False)
 class RestReading:
     """What the charger measures while the cell rests before a charge.
@@ -227,7 +280,8 @@ def closed_loop(
     seed: int = 0,
     observer: str | None = None,
     fade_s: float = 600.0,
-    plating_margin: float = 0.0,
+    plating_margin: float = PLATING_MARGIN,
+    intersample: bool | None = None,
     learned=None,
     learn: bool = True,
     rest_s: int = 60,
@@ -289,7 +343,16 @@ def closed_loop(
         ahead as the voltage correction does. A cell whose voltage runs above the
         surrogate's (``d > 0``: more overpotential than the model has) runs its
         negative electrode's ``eta2`` below the model's too, so the plan keeps ``eta2``
-        ``m`` above its bound. 0 (default) leaves the bound as it is.
+        ``m`` above its bound. Default :data:`PLATING_MARGIN`; 0 leaves the bound as
+        it is.
+    intersample : bool, optional
+        Keep the plating bound between the planner's samples too (default for every
+        observer but the paper's, whose loop stays the paper's): each
+        plan's ``eta2`` bound is tightened at its samples by how far the previous
+        plan's own 1-s prediction dipped below them within each interval
+        (:func:`intersample_dip`; the first plan measures its own and plans again).
+        Under a constant current ``eta2`` falls through an interval, so its minimum
+        is at the interval's end, between the samples.
     learned : agecharge_edu.estimation.drift.DriftEstimate, optional
         What earlier charges learned (a previous result's ``info["learned"]``): the
         prior of the bias and the capacity. Default: no bias (100 mA standard
@@ -328,8 +391,9 @@ def closed_loop(
         raise ValueError(f"plating_margin must lie in [0, 10] V/V, got {plating_margin!r}")
     if not (isinstance(rest_s, (int, np.integer)) and rest_s >= 1):
         raise ValueError(f"rest_s must be a positive whole number of seconds, got {rest_s!r}")
-    if not isinstance(learn, (bool, np.bool_)):
-        raise ValueError(f"learn must be True or False, got {learn!r}")
+    for name, flag in (("learn", learn), ("intersample", intersample)):
+        if not (isinstance(flag, (bool, np.bool_)) or (name == "intersample" and flag is None)):
+            raise ValueError(f"{name} must be True or False, got {flag!r}")
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
     from agecharge_edu.estimation.designs import (
         DEFAULT_OBSERVER,
@@ -383,21 +447,33 @@ def closed_loop(
     plan_times, fallbacks, first = [], 0, None
     fade = DESIGNS[observer].disturbance and "voltage" in problem.output_bounds
     plating = plating_margin > 0 and "eta2" in problem.output_bounds
+    if intersample is None:
+        intersample = observer != "paper"
+    dips = intersample and "eta2" in problem.output_bounds
     if fade:
         bound = {"voltage": problem.output_bounds["voltage"]}
         prior = _validation_backoff(surrogate, bound)
         tau = np.arange(int(mpc.steps.sum())) * problem.dt
         decay = np.exp(-tau / fade_s)
+    dip = None  # the last plan's own inter-sample dip of eta2, per second from its start
     for i, steps in enumerate(mpc.steps):
-        offset = None
+        remaining = int(mpc.steps[i:].sum())
+        offset = {}
         if fade:  # eq. (12) + d: the disturbance now, fading into the validation prior
             b, d = prior["voltage"], ekf.voltage_offset
-            ahead = decay[: int(mpc.steps[i:].sum())]
-            offset = {"voltage": b + (d - b) * ahead}
+            ahead = decay[:remaining]
+            offset["voltage"] = b + (d - b) * ahead
             if plating and d > 0:  # the plating margin follows the measured error
                 offset["eta2"] = -plating_margin * d * ahead
         try:
-            plan = mpc.plan(ekf.state, i, warm=currents, output_offset=offset)
+            if dips and dip is not None:  # the last plan's dip, where this plan starts
+                offset = _with_dip(offset, dip[-remaining:])
+            plan = mpc.plan(ekf.state, i, warm=currents, output_offset=offset or None)
+            if dips and plan.ok:
+                if dip is None:  # the first plan: measure its dip, then plan again
+                    again = _with_dip(offset, intersample_dip(plan, problem))
+                    plan = mpc.plan(ekf.state, i, warm=plan.currents, output_offset=again)
+                dip = intersample_dip(plan, problem) if plan.ok else dip
         except Exception:  # noqa: BLE001 - any planner failure falls back (and is counted)
             plan = None
         if plan is not None:

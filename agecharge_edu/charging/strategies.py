@@ -180,11 +180,13 @@ def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, plan
 def _run_closed_loop(
     plant, problem, surrogate=None, gamma=1.0, observer=None, planner_options=None, **options
 ):
-    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER
+    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, default_surrogate_kind
 
     observer = DEFAULT_OBSERVER if observer is None else observer
     settings = _planner_options(planner_options)
-    if surrogate is None:  # the charger's own models, chosen on what it measures at rest
+    if surrogate is None or (
+        isinstance(surrogate, str) and surrogate == default_surrogate_kind(observer)
+    ):  # the charger's own models, chosen on what it measures at rest
         make = AdaptivePlanner(fresh_models(observer), problem, observer, settings)
         return closed_loop(plant, make, gamma=gamma, observer=observer, problem=problem, **options)
     mpc = planner(fresh_surrogate(surrogate, observer), problem, observer, **settings)
@@ -223,9 +225,14 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
         (a :class:`~agecharge_edu.surrogate.model.Surrogate`, or a kind of
         :data:`~agecharge_edu.surrogate.model.SURROGATE_KINDS`; default the fresh cell's
         SOC-scheduled one, the paper's for ``observer="paper"``, identified once and
-        cached), ``gamma`` and
+        cached; the closed loop with its default kind plans on what its charger
+        measured at rest: the scheduled surrogates of several temperatures blended on
+        the measured temperature, counting with what it learnt of the cell, see
+        :func:`~agecharge_edu.charging.feedback.closed_loop`; a Surrogate object is
+        planned on as it is), ``gamma`` and
         ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
-        of :func:`closed_loop`, ``initial_currents`` for DFN*, and for the two
+        and ``learned`` (what an earlier charge learnt) of :func:`closed_loop`,
+        ``initial_currents`` for DFN*, and for the two
         surrogate planners ``planner_options``: settings of
         :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC` (e.g. ``{"loss_model":
         "quadratic"}``, a faster subproblem, or ``{"real_time": True}``; default its

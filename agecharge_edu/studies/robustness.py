@@ -17,6 +17,15 @@ resumable, and able to run on a ``dask.distributed`` cluster.
   single charge is the reference.
 * :func:`initial_soc_study`: the controller starts from a wrong SOC. The offline
   surrogate plans from it; the closed loop's EKF corrects it; CC-CV does not use it.
+* :func:`oracle_study`: every mismatched case (:data:`ORACLE_CASES`) charged by the
+  closed loop, by the loop of version 0.8, by an oracle (the closed loop on the test
+  cell's own surrogate) and by the offline plan; :func:`oracle_table` scores the goals
+  and the share of the gap to the oracle the new loop closes. The defaults were
+  tuned on :data:`TUNING_CASES` only.
+
+The closed loops of the studies plan as ``charge("closed-loop", ...)`` does by default:
+on the surrogates of several temperatures blended on the measured temperature, with
+the current-sensor bias learnt at the rest before the charge.
 """
 
 from __future__ import annotations
@@ -26,10 +35,18 @@ from agecharge_edu.plant.ageing import PLANT_CELLS
 from agecharge_edu.studies.sweep import Case, run_cases
 
 __all__ = [
+    "ORACLE_CASES",
+    "ORACLE_CHARGERS",
     "STUDY_STRATEGIES",
+    "TUNING_CASES",
+    "case_cell",
     "feedback_value",
     "initial_soc_study",
+    "learning_charge",
     "mismatch_study",
+    "oracle_charge",
+    "oracle_study",
+    "oracle_table",
     "sensor_study",
     "summary",
 ]
@@ -326,3 +343,262 @@ def feedback_value(table, group: str):
                 }
             )
     return pd.DataFrame(rows)
+
+
+#: The cases of :func:`oracle_study`, by name: the test cell (``("fresh",)``,
+#: ``("temperature", T_K)`` or ``("aged", lithium_loss_Ah)``) and the sensors.
+#: ``"learnt"``: the charger has seen one charge of this cell before (a charge, a
+#: 30-min rest; :func:`learning_charge`).
+ORACLE_CASES = {
+    "fresh": dict(cell=("fresh",)),
+    "cold 10 °C": dict(cell=("temperature", 283.15)),
+    "hot 35 °C": dict(cell=("temperature", 308.15)),
+    "aged 0.25 Ah": dict(cell=("aged", 0.25)),
+    "aged 0.25 Ah, learnt": dict(cell=("aged", 0.25), learnt=True),
+    "sensor +50 mA": dict(cell=("fresh",), current_bias_A=0.05),
+    "sensor -50 mA": dict(cell=("fresh",), current_bias_A=-0.05),
+    "noise 5 mV": dict(cell=("fresh",), voltage_noise_V=0.005, seed=1),
+    "SOC guess 0.3": dict(cell=("fresh",), soc0_guess=0.3),
+    "SOC guess 0.1": dict(cell=("fresh",), soc0_guess=0.1),
+}
+#: The cases the closed loop's defaults were tuned on (held out of every goal).
+TUNING_CASES = {
+    "tuned: 20 °C": dict(cell=("temperature", 293.15)),
+    "tuned: sensor +30 mA": dict(cell=("fresh",), current_bias_A=0.03),
+}
+#: Who :func:`oracle_study` charges each case with (module docstring of
+#: :func:`oracle_study`).
+ORACLE_CHARGERS = ("closed loop", "loop 0.8", "oracle", "offline")
+_SENSORS = ("current_bias_A", "voltage_noise_V", "seed", "soc0_guess")
+
+
+def case_cell(spec):
+    """The test cell of a case of :data:`ORACLE_CASES` (its ``cell`` entry)."""
+    from agecharge_edu.plant.ageing import aged_cell, cell_at_temperature
+    from agecharge_edu.plant.cells import chen2020
+
+    kind, *arg = spec
+    if kind == "fresh":
+        return chen2020()
+    if kind == "temperature":
+        return cell_at_temperature(arg[0])
+    if kind == "aged":
+        return aged_cell(lithium_loss_Ah=arg[0])
+    raise ValueError(f"a case's cell must be fresh, temperature or aged, got {spec!r}")
+
+
+def learning_charge(plant, problem, rest_min: float = 30.0, **options):
+    """A charge the charger learns the cell from: the closed loop, then a rest.
+
+    The lithium lost is learnt from the rest voltage before the charge, the relaxed
+    voltage at the end of the rest after it and the charge counted between them
+    (:func:`agecharge_edu.estimation.drift.learn_ageing`), on top of the current-sensor
+    bias the loop learnt at its own rest.
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+    rest_min : float
+        The rest after the charge [min] (> 0).
+    **options
+        The closed loop's options (its sensors).
+
+    Returns
+    -------
+    agecharge_edu.estimation.drift.DriftEstimate
+        What the next charge starts from (``charge(..., learned=...)``).
+    """
+    import numpy as np
+
+    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.estimation.drift import learn_ageing
+    from agecharge_edu.plant.cells import chen2020
+
+    if not (isinstance(rest_min, (int, float)) and rest_min > 0):
+        raise ValueError(f"rest_min must be a positive number of minutes, got {rest_min!r}")
+    first = charge("closed-loop", plant, problem, **options)
+    state, rest_s = first.trajectory.final_state, int(round(60 * rest_min))
+    for _ in range(rest_s):
+        state, out = plant.step(state, 0.0, problem.dt)
+    traj, bias = first.trajectory, options.get("current_bias_A", 0.0)
+    counted = float(np.sum((traj.current[1:] + bias) * np.diff(traj.time)))
+    return learn_ageing(
+        first.info["learned"],
+        chen2020(),
+        float(traj.voltage[0]),
+        out.voltage,
+        counted,
+        float(traj.time[-1]) + rest_s,
+    )
+
+
+def oracle_charge(case: str, who: str, t_final_min: float, n_intervals: int = 100) -> dict:
+    """One charge of :func:`oracle_study`, judged on the DFN.
+
+    Parameters
+    ----------
+    case : str
+        A key of :data:`ORACLE_CASES` or :data:`TUNING_CASES`.
+    who : str
+        One of :data:`ORACLE_CHARGERS`.
+    t_final_min : float
+    n_intervals : int
+
+    Returns
+    -------
+    dict
+        ``case``, ``who``, ``t_final_min``, ``final_soc``, ``status``, ``q_loss_mAh``,
+        ``over_4V2_mV`` (the worst voltage above its bound), ``plating_mV`` (the worst
+        ``eta2`` below its bound) and ``wall_s``.
+    """
+    from agecharge_edu.charging.problem import ChargingProblem
+    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.plant.dfn import DFN
+    from agecharge_edu.surrogate.identification import identify
+
+    spec = {**ORACLE_CASES, **TUNING_CASES}.get(case)
+    if spec is None:
+        raise ValueError(f"case must be one of {(*ORACLE_CASES, *TUNING_CASES)}, got {case!r}")
+    if who not in ORACLE_CHARGERS:
+        raise ValueError(f"who must be one of {ORACLE_CHARGERS}, got {who!r}")
+    plant = DFN(case_cell(spec["cell"]))
+    problem = ChargingProblem.from_minutes(t_final_min, n_intervals=n_intervals)
+    sensors = {k: spec[k] for k in _SENSORS if k in spec}
+    if who == "closed loop":
+        if spec.get("learnt"):
+            sensors["learned"] = learning_charge(plant, problem, **sensors)
+        res = charge("closed-loop", plant, problem, **sensors)
+    elif who == "loop 0.8":  # the fresh 25 °C surrogate itself (its kind would blend)
+        res = charge(
+            "closed-loop", plant, problem, surrogate=identify(DFN()), learn=False, **sensors
+        )
+    elif who == "oracle":  # the test cell's own surrogate, told the true current
+        told = {k: v for k, v in sensors.items() if k != "current_bias_A"}
+        res = charge("closed-loop", plant, problem, surrogate=identify(plant), **told)
+    else:
+        told = {k: v for k, v in sensors.items() if k == "soc0_guess"}
+        res = charge("offline-surrogate", plant, problem, **told)
+    viol = res.max_violation
+    return dict(
+        case=case,
+        who=who,
+        t_final_min=float(t_final_min),
+        final_soc=res.final_soc,
+        status=res.status,
+        q_loss_mAh=1e3 * res.q_loss_Ah,
+        over_4V2_mV=1e3 * viol.get("voltage", 0.0),
+        plating_mV=1e3 * viol.get("eta2", 0.0),
+        wall_s=res.wall_time_s,
+    )
+
+
+def oracle_table(rows):
+    """The closed loop against the oracle and the offline plan, per case and charge time.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :func:`oracle_charge`'s.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (case, ``t_f``): each charger's final SOC, worst voltage over 4.2 V
+        and plating [mV] and loss [mAh]; ``loss vs oracle [%]``; ``SOC gap closed
+        [%]``, the share of the 0.8 loop's distance to the oracle's final SOC that the
+        new loop closes (``1 - |new - oracle| / |old - oracle|``; empty where the 0.8
+        loop was within 2e-4 of the oracle already); and the goals, each ``True`` or
+        ``False``: ``SOC ok`` (within 2e-3 of 0.9), ``over ok`` (<= 5 mV), ``plating
+        ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle) and ``beats offline``
+        (no worse than the offline plan on any of the first three).
+    """
+    import numpy as np
+    import pandas as pd
+
+    from agecharge_edu.charging.problem import ChargingProblem
+
+    target = ChargingProblem.__dataclass_fields__["soc_final"].default
+    df = pd.DataFrame(list(rows))
+    out = []
+    for (case, t), part in df.groupby(["case", "t_final_min"], sort=False):
+        by = part.set_index("who")
+        rec = {"case": case, "t_f [min]": t}
+        for who in ORACLE_CHARGERS:
+            if who in by.index:
+                r = by.loc[who]
+                rec[f"SOC, {who}"] = round(r.final_soc, 4)
+                rec[f"over [mV], {who}"] = round(r.over_4V2_mV, 1)
+                rec[f"plating [mV], {who}"] = round(r.plating_mV, 1)
+                rec[f"Q_l [mAh], {who}"] = round(r.q_loss_mAh, 4)
+        new = by.loc["closed loop"] if "closed loop" in by.index else None
+        if new is not None and {"oracle", "loop 0.8"} <= set(by.index):
+            orc, old = by.loc["oracle"], by.loc["loop 0.8"]
+            rec["loss vs oracle [%]"] = round(100 * (new.q_loss_mAh / orc.q_loss_mAh - 1), 2)
+            gap_old = abs(old.final_soc - orc.final_soc)
+            gap_new = abs(new.final_soc - orc.final_soc)
+            rec["SOC gap closed [%]"] = (
+                round(100 * (1 - gap_new / gap_old)) if gap_old > 2e-4 else np.nan
+            )
+            rec["loss ok"] = bool(new.q_loss_mAh <= 1.03 * orc.q_loss_mAh)
+        if new is not None:
+            miss = abs(new.final_soc - target)
+            rec["SOC ok"] = bool(miss <= 2e-3)
+            rec["over ok"] = bool(new.over_4V2_mV <= 5.0)
+            rec["plating ok"] = bool(new.plating_mV <= 2.0)
+            if "offline" in by.index:
+                off = by.loc["offline"]
+                rec["beats offline"] = bool(
+                    miss <= max(abs(off.final_soc - target), 2e-3)
+                    and new.over_4V2_mV <= max(off.over_4V2_mV, 5.0)
+                    and new.plating_mV <= max(off.plating_mV, 2.0)
+                )
+        out.append(rec)
+    return pd.DataFrame(out)
+
+
+def oracle_study(
+    cases=tuple(ORACLE_CASES),
+    t_finals_min=(60.0, 90.0),
+    chargers=ORACLE_CHARGERS,
+    n_intervals: int = 100,
+    progress=None,
+):
+    """Feedback under mismatch, against an oracle: every case by every charger.
+
+    The chargers (:data:`ORACLE_CHARGERS`):
+
+    * ``"closed loop"``: ``charge("closed-loop", plant, problem)`` with every option
+      default (it blends the surrogates of several temperatures on the temperature
+      it measures and learns the sensor's bias at its rest; ``"learnt"`` cases start
+      from a :func:`learning_charge`);
+    * ``"loop 0.8"``: the loop of version 0.8: the fresh 25 °C surrogate, no learning;
+    * ``"oracle"``: the closed loop on the surrogate identified on the test cell
+      itself, told the true current (its sensor's bias removed), with the same noise;
+    * ``"offline"``: the offline plan on the fresh 25 °C surrogate (it measures nothing).
+
+    Parameters
+    ----------
+    cases : sequence of str
+        Keys of :data:`ORACLE_CASES` or :data:`TUNING_CASES`.
+    t_finals_min : sequence of float
+        Charge times [min].
+    chargers : sequence of str
+        Of :data:`ORACLE_CHARGERS`.
+    n_intervals : int
+    progress : callable, optional
+        Called with 1 after each charge.
+
+    Returns
+    -------
+    rows : list of dict
+        :func:`oracle_charge`'s, for :func:`oracle_table`.
+    """
+    rows = []
+    for t in t_finals_min:
+        for case in cases:
+            for who in chargers:
+                rows.append(oracle_charge(case, who, t, n_intervals))
+                if progress is not None:
+                    progress(1)
+    return rows

@@ -1,0 +1,82 @@
+"""Feedback under mismatch: a plant at another temperature, charged with no option.
+
+The 10 °C model is identified once per session (shared with ``tests/test_thermal.py``
+through the session's surrogate cache)."""
+
+import pytest
+
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.result import SOC_TOLERANCE
+from agecharge_edu.charging.strategies import charge
+from agecharge_edu.plant.ageing import cell_at_temperature
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.studies.robustness import oracle_table
+
+COLD = 283.15
+
+
+@pytest.fixture(scope="module")
+def cold_charge(scheduled):
+    """The default closed loop on the cell at 10 °C: nothing but the plant and the problem."""
+    plant = DFN(cell_at_temperature(COLD))
+    return charge("closed-loop", plant, ChargingProblem.from_minutes(60, n_intervals=30))
+
+
+@pytest.mark.slow
+def test_a_plant_at_another_temperature_needs_no_option_to_be_charged_well(cold_charge):
+    assert cold_charge.info["temperature_K"] == COLD  # it read the temperature
+    assert "10 °C" in cold_charge.info["surrogate"]  # and planned on that temperature's model
+    assert abs(cold_charge.final_soc - 0.9) <= SOC_TOLERANCE
+    assert cold_charge.max_violation["voltage"] <= 5e-3
+
+
+@pytest.mark.slow
+def test_a_cold_cell_is_charged_with_no_plating_beyond_2_mV(cold_charge):
+    assert cold_charge.trajectory.eta2.min() >= -0.4 - 2e-3
+
+
+def test_the_oracle_table_scores_each_goal():
+    row = dict(t_final_min=60.0, status="ok", wall_s=1.0)
+    rows = [
+        {
+            **row,
+            "case": "c",
+            "who": "closed loop",
+            "final_soc": 0.9005,
+            "q_loss_mAh": 1.02,
+            "over_4V2_mV": 1.0,
+            "plating_mV": 2.5,
+        },
+        {
+            **row,
+            "case": "c",
+            "who": "loop 0.8",
+            "final_soc": 0.8900,
+            "q_loss_mAh": 0.95,
+            "over_4V2_mV": 0.0,
+            "plating_mV": 0.0,
+        },
+        {
+            **row,
+            "case": "c",
+            "who": "oracle",
+            "final_soc": 0.9000,
+            "q_loss_mAh": 1.00,
+            "over_4V2_mV": 0.0,
+            "plating_mV": 0.0,
+        },
+        {
+            **row,
+            "case": "c",
+            "who": "offline",
+            "final_soc": 0.9200,
+            "q_loss_mAh": 1.10,
+            "over_4V2_mV": 30.0,
+            "plating_mV": 1.0,
+        },
+    ]
+    t = oracle_table(rows).iloc[0]
+    assert t["SOC gap closed [%]"] == 95  # 1 - 0.0005 / 0.01
+    assert t["loss vs oracle [%]"] == 2.0 and t["loss ok"]
+    assert t["SOC ok"] and t["over ok"] and not t["plating ok"]
+    assert not t["beats offline"]  # it plates more than the offline plan, beyond 2 mV
