@@ -40,8 +40,21 @@ OUT = os.path.join(os.path.dirname(__file__), "out", "mismatch")
 ALL_CASES = {**ORACLE_CASES, **TUNING_CASES}
 
 
+def _charge_of(case, who):
+    """What the charge depends on: the oracle is told the true current and the offline
+    plan measures nothing, so cases that differ only in what they do not use are one
+    charge (run once, reported under each case)."""
+    spec = dict(ALL_CASES[case])
+    if who == "oracle":
+        spec.pop("current_bias_A", None)
+        spec.pop("learnt", None)
+    if who == "offline":
+        spec = {k: v for k, v in spec.items() if k in ("cell", "soc0_guess")}
+    return json.dumps(spec, sort_keys=True)
+
+
 def _path(case, who, t):
-    safe = "".join(c if c.isalnum() else "_" for c in f"{case}-{who}-{t:g}")
+    safe = "".join(c if c.isalnum() else "_" for c in f"{who}-{_charge_of(case, who)}-{t:g}")
     return os.path.join(OUT, f"{safe}.json")
 
 
@@ -50,7 +63,7 @@ def _task(args):
     path = _path(case, who, t)
     if os.path.exists(path):
         with open(path) as fh:
-            return json.load(fh)
+            return {**json.load(fh), "case": case}
     row = oracle_charge(case, who, t)
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
@@ -83,8 +96,12 @@ def main():
     os.makedirs(OUT, exist_ok=True)
     _identify_first(args.cases, args.who)
     tasks = [(c, w, t) for t in args.times for c in args.cases for w in args.who]
+    unique = {}
+    for task in tasks:  # one charge per distinct charge, then every case reads it
+        unique.setdefault(_path(*task), task)
     with ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(_task, tasks))
+        list(pool.map(_task, unique.values()))
+    rows = [_task(task) for task in tasks]
     pd.set_option("display.width", 250)
     pd.set_option("display.max_columns", 60)
     table = oracle_table(rows)

@@ -470,9 +470,8 @@ def oracle_charge(case: str, who: str, t_final_min: float, n_intervals: int = 10
             sensors["learned"] = learning_charge(plant, problem, **sensors)
         res = charge("closed-loop", plant, problem, **sensors)
     elif who == "loop 0.8":  # the fresh 25 °C surrogate itself (its kind would blend)
-        res = charge(
-            "closed-loop", plant, problem, surrogate=identify(DFN()), learn=False, **sensors
-        )
+        old = dict(learn=False, intersample=False, plating_margin=0.0)
+        res = charge("closed-loop", plant, problem, surrogate=identify(DFN()), **old, **sensors)
     elif who == "oracle":  # the test cell's own surrogate, told the true current
         told = {k: v for k, v in sensors.items() if k != "current_bias_A"}
         res = charge("closed-loop", plant, problem, surrogate=identify(plant), **told)
@@ -572,7 +571,8 @@ def oracle_study(
       default (it blends the surrogates of several temperatures on the temperature
       it measures and learns the sensor's bias at its rest; ``"learnt"`` cases start
       from a :func:`learning_charge`);
-    * ``"loop 0.8"``: the loop of version 0.8: the fresh 25 °C surrogate, no learning;
+    * ``"loop 0.8"``: the loop of version 0.8: the fresh 25 °C surrogate, nothing learnt,
+      the plating bound at the samples only and with no margin;
     * ``"oracle"``: the closed loop on the surrogate identified on the test cell
       itself, told the true current (its sensor's bias removed), with the same noise;
     * ``"offline"``: the offline plan on the fresh 25 °C surrogate (it measures nothing).
