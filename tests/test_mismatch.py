@@ -1,7 +1,8 @@
 """Feedback under mismatch: a plant at another temperature, charged with no option.
 
-The 10 °C model is identified once per session (shared with ``tests/test_thermal.py``
-through the session's surrogate cache)."""
+The cell at 14 °C is charged on the blend of the 10 and 25 °C models; the 10 °C model
+is identified once per session (shared with ``tests/test_thermal.py`` through the
+session's surrogate cache)."""
 
 import pytest
 
@@ -12,20 +13,22 @@ from agecharge_edu.plant.ageing import cell_at_temperature
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.studies.robustness import oracle_table
 
-COLD = 283.15
+COLD = 287.15  # 14 °C, between the grid points 10 and 25 °C
 
 
 @pytest.fixture(scope="module")
 def cold_charge(scheduled):
-    """The default closed loop on the cell at 10 °C: nothing but the plant and the problem."""
+    """The default closed loop on the cell at 14 °C: nothing but the plant and the problem
+    (90 min: 60 min at 10-14 °C is beyond what the bounds allow, lecture 08)."""
     plant = DFN(cell_at_temperature(COLD))
-    return charge("closed-loop", plant, ChargingProblem.from_minutes(60, n_intervals=30))
+    return charge("closed-loop", plant, ChargingProblem.from_minutes(90, n_intervals=50))
 
 
 @pytest.mark.slow
 def test_a_plant_at_another_temperature_needs_no_option_to_be_charged_well(cold_charge):
     assert cold_charge.info["temperature_K"] == COLD  # it read the temperature
-    assert "10 °C" in cold_charge.info["surrogate"]  # and planned on that temperature's model
+    # and planned on the blend of the models of the grid temperatures around it
+    assert "blended at 14.00 °C from 10 °C and 25 °C" in cold_charge.info["surrogate"]
     assert abs(cold_charge.final_soc - 0.9) <= SOC_TOLERANCE
     assert cold_charge.max_violation["voltage"] <= 5e-3
 
