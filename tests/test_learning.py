@@ -74,7 +74,7 @@ def test_an_aged_cell_is_charged_to_target_once_its_lithium_loss_is_learned(sche
     aged capacity."""
     fresh = chen2020()
     aged = DFN(aged_cell(fresh, lithium_loss_Ah=0.25))
-    problem = ChargingProblem.from_minutes(60, n_intervals=30)
+    problem = ChargingProblem.from_minutes(90, n_intervals=50)
     first = charge("closed-loop", aged, problem)
     assert first.final_soc > problem.soc_final + SOC_TOLERANCE  # the fresh map overcharges
     # the rest after the charge: the DFN relaxes; the charger reads the voltage at its end
