@@ -28,7 +28,8 @@ def cold_charge(scheduled):
 def test_a_plant_at_another_temperature_needs_no_option_to_be_charged_well(cold_charge):
     assert cold_charge.info["temperature_K"] == COLD  # it read the temperature
     # and planned on the blend of the models of the grid temperatures around it
-    assert "blended at 14.00 °C from 10 °C and 25 °C" in cold_charge.info["surrogate"]
+    planned_on = cold_charge.info["surrogate"]
+    assert "blended at 14.00 °C" in planned_on and "from 10 °C and 25 °C" in planned_on
     assert abs(cold_charge.final_soc - 0.9) <= SOC_TOLERANCE
     assert cold_charge.max_violation["voltage"] <= 5e-3
 

@@ -303,9 +303,9 @@ def closed_loop(
     plant : DFN
     mpc : ShrinkingHorizonMPC or callable
         The planner: its surrogate and problem are the charge's (build it with
-        :func:`planner` for ``observer``, or use :func:`charge`, which does). A
+        :func:`planner` for ``observer``, or use :func:`~agecharge_edu.charging.strategies.charge`, which does). A
         callable is called with the :class:`RestReading` and returns the planner:
-        :func:`charge` passes one that blends the surrogates of several temperatures
+        :func:`~agecharge_edu.charging.strategies.charge` passes one that blends the surrogates of several temperatures
         on the measured temperature and counts with the learned capacity; then
         ``problem`` is required.
     gamma : float
