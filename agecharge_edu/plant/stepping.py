@@ -55,6 +55,7 @@ __all__ = [
     "WarmStart",
     "advance",
     "check_dt",
+    "check_profile",
     "factor",
     "finish_step",
     "limiting_quantity",
@@ -455,6 +456,18 @@ def advance(
     return finish_step(model, state, z, ctx, current, warm_next)
 
 
+def check_profile(current) -> np.ndarray:
+    """A current profile as a float array, or a ValueError naming it: a non-empty 1-D
+    array of finite currents [A] (the argument of every ``simulate``)."""
+    current = np.asarray(current, dtype=float)
+    if current.ndim != 1 or current.size == 0:
+        raise ValueError(f"current must be a non-empty 1-D array, got shape {current.shape}")
+    bad = np.flatnonzero(~np.isfinite(current))
+    if bad.size:
+        raise ValueError(f"current must be finite; entry {bad[0]} is {current[bad[0]]!r}")
+    return current
+
+
 def check_dt(dt) -> float:
     """``dt`` as a float, or a ValueError naming it: a finite number of seconds > 0."""
     if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
@@ -544,12 +557,7 @@ class SteppedPlant:
         -------
         PlantTrajectory
         """
-        current = np.asarray(current, dtype=float)
-        if current.ndim != 1 or current.size == 0:
-            raise ValueError(f"current must be a non-empty 1-D array, got shape {current.shape}")
-        bad = np.flatnonzero(~np.isfinite(current))
-        if bad.size:
-            raise ValueError(f"current must be finite; entry {bad[0]} is {current[bad[0]]!r}")
+        current = check_profile(current)
         dt = check_dt(dt)
         if state is None:
             state = self.initial_state(soc0)

@@ -59,6 +59,7 @@ import numpy as np
 from agecharge_edu.plant.ageing import aged_cell
 from agecharge_edu.plant.cells import Cell, chen2020
 from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.plant.stepping import check_profile
 from agecharge_edu.plant.trajectory import PlantError, PlantState, PlantTrajectory
 
 __all__ = [
@@ -66,7 +67,9 @@ __all__ = [
     "LifetimeResult",
     "VoltageCutoff",
     "delivered_Ah",
+    "learn_from_rests",
     "project_lifetime",
+    "rest_after",
 ]
 
 #: The strategies lecture 08 compares (any of
@@ -197,12 +200,7 @@ class VoltageCutoff:
         PlantTrajectory
             Its ``current`` is the applied current (0 after the cut-off).
         """
-        current = np.asarray(current, dtype=float)
-        if current.ndim != 1 or current.size == 0:
-            raise ValueError(f"current must be a non-empty 1-D array, got shape {current.shape}")
-        bad = np.flatnonzero(~np.isfinite(current))
-        if bad.size:
-            raise ValueError(f"current must be finite; entry {bad[0]} is {current[bad[0]]!r}")
+        current = check_profile(current)
         if state is None:
             state = self.plant.initial_state(soc0)
         outputs = [self.plant.rest_outputs(state)]
@@ -366,29 +364,78 @@ def _discharge(plant: DFN, state, current_A: float, soc_end: float, max_s: float
     return state.q_loss_Ah - q0, current_A * (state.time_s - t0) / 3600.0
 
 
-def _rest(plant: DFN, state, seconds: int):
-    """The rest after a charge: the state after it, the lithium lost and the last voltage."""
+def rest_after(plant: DFN, state, seconds: int):
+    """Let the cell rest (zero current) after a charge.
+
+    Parameters
+    ----------
+    plant : DFN
+    state : PlantState
+        Where the charge ended.
+    seconds : int
+        The rest's length [s] (1-s steps; 0: no rest).
+
+    Returns
+    -------
+    state : PlantState
+        After the rest.
+    q_loss_Ah : float
+        The lithium the side reaction took during it.
+    voltage : float or None
+        The last voltage of the rest (None without one).
+    """
     q0, voltage = state.q_loss_Ah, None
-    for _ in range(seconds):
+    for _ in range(int(seconds)):
         state, out = plant.step(state, 0.0, 1.0)
         voltage = out.voltage
     return state, state.q_loss_Ah - q0, voltage
+
+
+def learn_from_rests(learned, fresh: Cell, trajectory, v_rest: float, rest_s: int, bias_A=0.0):
+    """What a charge and the rest after it teach a charger of the lithium lost.
+
+    The rest voltage before the charge (the trajectory's first), the last voltage of
+    the rest after it and the charge the sensor counted between them
+    (:func:`agecharge_edu.estimation.drift.learn_ageing`).
+
+    Parameters
+    ----------
+    learned : agecharge_edu.estimation.drift.DriftEstimate
+        The charge's own estimate (its ``info["learned"]``): the prior.
+    fresh : Cell
+        The fresh cell.
+    trajectory : PlantTrajectory
+        The charge, from rest.
+    v_rest : float
+        The voltage at the end of the rest after it [V].
+    rest_s : int
+        The rest's length [s].
+    bias_A : float
+        The current sensor's bias: what it counted on top of the true current [A].
+
+    Returns
+    -------
+    agecharge_edu.estimation.drift.DriftEstimate
+    """
+    from agecharge_edu.estimation.drift import learn_ageing
+
+    traj = trajectory
+    counted = float(np.sum((traj.current[1:] + bias_A) * np.diff(traj.time)))
+    return learn_ageing(
+        learned, fresh, float(traj.voltage[0]), v_rest, counted, float(traj.time[-1]) + rest_s
+    )
 
 
 def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
     """What a learning charger knows after a charge and its rest: the result's estimate
     (the bias of the rest before it) with the lithium loss learnt from the two rests,
     extrapolated to the next block (:func:`project_lifetime`'s Notes)."""
-    from agecharge_edu.estimation.drift import DriftEstimate, learn_ageing
+    from agecharge_edu.estimation.drift import DriftEstimate
 
     learned = result.info.get("learned")
     if not isinstance(learned, DriftEstimate) or v_rest is None:
         return learned, history  # nothing a rest can add to
-    traj = result.trajectory
-    counted = float(np.sum(traj.current[1:] * np.diff(traj.time)))
-    learned = learn_ageing(
-        learned, fresh, float(traj.voltage[0]), v_rest, counted, float(traj.time[-1]) + rest_s
-    )
+    learned = learn_from_rests(learned, fresh, result.trajectory, v_rest, rest_s)
     history = [*history, learned.lithium_loss_Ah]
     if len(history) >= 2:  # the loss of the block to come, at the last block's rate
         ahead = learned.lithium_loss_Ah + (history[-1] - history[-2])
@@ -556,7 +603,7 @@ def project_lifetime(
                 f"the charge after {cycles[-1]} cycles delivered {q_in:.3g} A h: nothing "
                 f"to judge it by (cutoff_V = {cutoff_V} V stops it at once?)"
             )
-        state, q_rest, v_rest = _rest(plant, result.trajectory.final_state, rest_after_s)
+        state, q_rest, v_rest = rest_after(plant, result.trajectory.final_state, rest_after_s)
         if carries:
             learned, history = _learn(fresh, result, v_rest, rest_after_s, history)
         q_dis, q_out = _discharge(plant, state, discharge_c * fresh.nominal_capacity_Ah, 0.2)

@@ -409,27 +409,18 @@ def learning_charge(plant, problem, rest_min: float = 30.0, **options):
     agecharge_edu.estimation.drift.DriftEstimate
         What the next charge starts from (``charge(..., learned=...)``).
     """
-    import numpy as np
-
     from agecharge_edu.charging.strategies import charge
-    from agecharge_edu.estimation.drift import learn_ageing
     from agecharge_edu.plant.cells import chen2020
+    from agecharge_edu.studies.lifetime import learn_from_rests, rest_after
 
     if not (isinstance(rest_min, (int, float)) and rest_min > 0):
         raise ValueError(f"rest_min must be a positive number of minutes, got {rest_min!r}")
     first = charge("closed-loop", plant, problem, **options)
-    state, rest_s = first.trajectory.final_state, int(round(60 * rest_min))
-    for _ in range(rest_s):
-        state, out = plant.step(state, 0.0, problem.dt)
-    traj, bias = first.trajectory, options.get("current_bias_A", 0.0)
-    counted = float(np.sum((traj.current[1:] + bias) * np.diff(traj.time)))
-    return learn_ageing(
-        first.info["learned"],
-        chen2020(),
-        float(traj.voltage[0]),
-        out.voltage,
-        counted,
-        float(traj.time[-1]) + rest_s,
+    rest_s = int(round(60 * rest_min))
+    _, _, v_rest = rest_after(plant, first.trajectory.final_state, rest_s)
+    bias = options.get("current_bias_A", 0.0)
+    return learn_from_rests(
+        first.info["learned"], chen2020(), first.trajectory, v_rest, rest_s, bias
     )
 
 

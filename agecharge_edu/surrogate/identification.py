@@ -42,6 +42,7 @@ from agecharge_edu.surrogate.scheduled import ScheduledDesign, collect, fit
 __all__ = [
     "IdentificationData",
     "collect_data",
+    "cell_functions",
     "coulomb",
     "equilibrium_map",
     "excitation",
@@ -219,9 +220,29 @@ def fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple
 
 
 def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
-    cell = plant.cell
-    fns = [
-        function_name(f)  # module.qualname (unchanged for plain functions), or a stable repr
+    cell, fns = plant.cell, cell_functions(plant.cell)
+    text = repr(
+        (kind, cell, fns, plant.mesh, structure, float(dt), int(seed), _CACHE_FORMAT, __version__)
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def cell_functions(cell) -> list:
+    """Stable names of a cell's property functions, for cache keys (a cell's repr leaves
+    them out): ``module.qualname`` of a plain function, else its repr (e.g. the
+    Arrhenius-scaled ones of :func:`agecharge_edu.plant.ageing.cell_at_temperature`).
+
+    Parameters
+    ----------
+    cell : Cell
+
+    Returns
+    -------
+    list of str
+        The open-circuit potentials' and the electrolyte diffusivity's and conductivity's.
+    """
+    return [
+        function_name(f)
         for f in (
             cell.negative.ocp,
             cell.positive.ocp,
@@ -229,10 +250,6 @@ def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
             cell.electrolyte.conductivity,
         )
     ]
-    text = repr(
-        (kind, cell, fns, plant.mesh, structure, float(dt), int(seed), _CACHE_FORMAT, __version__)
-    )
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 def identify(

@@ -281,30 +281,14 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     dict
         ``{name: (over, under)}`` for the six outputs.
     """
-    import hashlib
     import json
     import os
 
-    from agecharge_edu._version import __version__
-    from agecharge_edu.plant.ageing import function_name
     from agecharge_edu.storage import atomic_write, cache_dir
 
     if plant is not None and not isinstance(plant, DFN):
         raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
-    text = surrogate.fingerprint + __version__
-    if plant is not None:
-        cell = plant.cell
-        fns = [
-            function_name(f)
-            for f in (
-                cell.negative.ocp,
-                cell.positive.ocp,
-                cell.electrolyte.diffusivity,
-                cell.electrolyte.conductivity,
-            )
-        ]
-        text += repr((cell, fns, plant.mesh))
-    key = hashlib.sha256(text.encode()).hexdigest()[:20]
+    key = _range_key(surrogate, plant)
     if key in _ERROR_RANGES:
         return _ERROR_RANGES[key]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
@@ -327,12 +311,18 @@ def _dump_json(data, path) -> None:
         json.dump(data, fh)
 
 
-def _range_key(surrogate: Surrogate) -> str:
+def _range_key(surrogate: Surrogate, plant: DFN | None = None) -> str:
+    """The key of a surrogate's validation error range: its content and the package
+    version, and the plant's cell and mesh when it is not the default ``DFN()``."""
     import hashlib
 
     from agecharge_edu._version import __version__
+    from agecharge_edu.surrogate.identification import cell_functions
 
-    return hashlib.sha256((surrogate.fingerprint + __version__).encode()).hexdigest()[:20]
+    text = surrogate.fingerprint + __version__
+    if plant is not None:
+        text += repr((plant.cell, cell_functions(plant.cell), plant.mesh))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 def remember_error_range(surrogate: Surrogate, error_range: dict) -> None:
