@@ -69,6 +69,7 @@ def test_the_course_has_every_lecture_executed_and_an_index(lectures, tmp_path):
     index = (out / "index.html").read_text()
     assert index.index("01-first.html") < index.index("02-second.html")
     assert ">second</a>" in index  # the title without its "Lecture NN —"
+    assert "class='course-notation'" in index and "positive when charging" in index
     meta = json.loads((out / "course.json").read_text())
     assert [m["page"] for m in meta] == ["01-first.html", "02-second.html"]
     assert not list(out.glob("*.tmp"))

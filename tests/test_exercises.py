@@ -6,7 +6,15 @@ import pathlib
 
 import pytest
 
-from agecharge_edu.course.exercises import EXERCISES, check, solution
+from agecharge_edu.course.exercises import (
+    EXERCISES,
+    Discussion,
+    Exercise,
+    check,
+    solution,
+    teacher_notes,
+    worked_solution,
+)
 
 LECTURES = sorted((pathlib.Path(__file__).parents[1] / "lectures").glob("[0-9][0-9]-*.ipynb"))
 
@@ -17,8 +25,12 @@ def figures(monkeypatch):
     monkeypatch.setenv("AGECHARGE_FIGURES", str(pathlib.Path(__file__).parents[1] / "figures"))
 
 
+NUMERIC = sorted(k for k, e in EXERCISES.items() if isinstance(e, Exercise))
+DISCUSSIONS = sorted(k for k, e in EXERCISES.items() if isinstance(e, Discussion))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("key", sorted(EXERCISES))
+@pytest.mark.parametrize("key", NUMERIC)
 def test_the_self_check_accepts_the_reference_and_refuses_a_wrong_answer(key, capsys):
     ref = solution(key)
     ex = EXERCISES[key]
@@ -56,10 +68,40 @@ def test_every_lecture_ends_with_two_or_three_self_checked_exercises(path):
     cells = json.loads(path.read_text())["cells"]
     code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
     lecture = path.name[:2]
-    keys = [k for k in EXERCISES if k.startswith(lecture + ".")]
+    keys = [k for k in NUMERIC if k.startswith(lecture + ".")]
     assert 2 <= len(keys) <= 3, f"{path.name}: {len(keys)} exercises"
     for key in keys:
         assert f'check("{key}"' in code, f"{path.name} does not self-check {key}"
+
+
+@pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
+def test_every_lecture_asks_a_discussion_question_with_a_model_answer(path):
+    """Understanding, not look-up: at least one derivation or explanation per lecture,
+    printed in the lecture by ``check(key)``, with a teacher's model answer."""
+    cells = json.loads(path.read_text())["cells"]
+    code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
+    keys = [k for k in DISCUSSIONS if k.startswith(path.name[:2] + ".")]
+    assert keys, f"{path.name} has no discussion exercise"
+    for key in keys:
+        assert f'check("{key}")' in code, f"{path.name} does not ask {key}"
+        assert len(solution(key)) > 80, f"{key}: the model answer is too thin"
+
+
+def test_a_discussion_prints_its_question_and_refuses_an_answer(capsys):
+    key = DISCUSSIONS[0]
+    assert check(key) is False
+    assert "(discussion)" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="discussion"):
+        check(key, 1.0)
+    assert worked_solution(key) == solution(key)
+
+
+def test_the_teacher_notes_hold_every_answer():
+    notes = teacher_notes()
+    for key in EXERCISES:
+        assert f"**Exercise {key}.**" in notes
+    with pytest.raises(ValueError, match="lecture must be"):
+        teacher_notes("99")
 
 
 def _sweep_csv(folder, rows):

@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import re
 
 import pytest
 
@@ -43,3 +44,42 @@ def test_lecture_executes_in_quick_mode(path, course_site):
     assert lecture["seconds"] < 120, f"{path.name} took {lecture['seconds']:.0f} s in quick mode"
     page = (course_site / lecture["page"]).read_text()
     assert f"{QUICK_MARKER} True True" in page, "the kernel was not in quick mode"
+
+
+def _cells(path):
+    return json.loads(path.read_text())["cells"]
+
+
+def _markdown(path):
+    return ["".join(c["source"]) for c in _cells(path) if c["cell_type"] == "markdown"]
+
+
+@pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
+def test_every_lecture_states_its_objectives_and_prerequisites_and_ends_with_a_summary(path):
+    """The scaffolding of a lecture: what a student will be able to do, what it builds on
+    (an earlier lecture, or "none" for the first), and what it taught."""
+    text = _markdown(path)
+    opening = "\n".join(text[:2])  # the title cell, or the cell right after it
+    assert re.search(r"\*\*Objectives\.?\*\*", opening), f"{path.name}: no objectives"
+    prerequisites = re.search(r"\*\*Prerequisites\.?\*\*(.*)", opening, re.S)
+    assert prerequisites, f"{path.name}: no prerequisites"
+    if path.name[:2] != "01":
+        assert re.search(r"[Ll]ectures? 0\d", prerequisites.group(1)), path.name
+    closing = "\n".join(text[-6:])  # the summary comes before the exercises
+    assert re.search(r"(\*\*Summary\.?\*\*|^#+ Summary)", closing, re.M), f"{path.name}: no summary"
+
+
+@pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
+def test_no_prose_sends_the_student_to_the_test_suite(path):
+    """A lecture proves its claims with its own cells: its prose does not point at the
+    tests."""
+    for text in _markdown(path):
+        for phrase in ("test suite", "tests/", "a test asserts", "a test checks", "a test pins"):
+            assert phrase not in text.lower(), f"{path.name}: {phrase!r} in {text[:80]!r}"
+
+
+def test_lecture_01_shows_the_course_notation():
+    code = "\n".join(
+        "".join(c["source"]) for c in _cells(LECTURES[0]) if c["cell_type"] == "code"
+    )
+    assert "notation_markdown" in code

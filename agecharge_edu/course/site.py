@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 from agecharge_edu.config import kernel_environment
 from agecharge_edu.course import reference as api
+from agecharge_edu.course.notation import notation_html
 from agecharge_edu.lazy import require
 from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
@@ -219,11 +220,12 @@ body.course-index {
 }
 body.course-index h1 { margin-bottom: 0.2em; }
 body.course-index .subtitle { color: #555; margin-top: 0; }
-table.course-lectures { border-collapse: collapse; width: 100%; margin: 1.5em 0; }
-table.course-lectures th, table.course-lectures td {
+table.course-lectures, table.course-notation { border-collapse: collapse; width: 100%; margin: 1.5em 0; }
+table.course-lectures th, table.course-lectures td,
+table.course-notation th, table.course-notation td {
   text-align: left; padding: 0.5em 0.7em; border-bottom: 1px solid #ddd; vertical-align: top;
 }
-table.course-lectures th { background: #f3f5f8; }
+table.course-lectures th, table.course-notation th { background: #f3f5f8; }
 table.course-lectures td.time { text-align: right; white-space: nowrap; color: #555; }
 .agecharge-dashboard table.agecharge-settings { border-collapse: collapse; margin: 0.5em 0; }
 .agecharge-dashboard table.agecharge-settings th,
@@ -314,6 +316,9 @@ def _index_html(lectures, quick: bool, reference: bool = False) -> str:
         "<table class='course-lectures'>\n"
         "<tr><th>#</th><th>lecture</th><th>paper</th><th>executed in</th></tr>\n"
         f"{rows}\n</table>\n"
+        "<h2>Notation</h2>\n<p>Positive current charges the cell; SI units inside the code, "
+        "minutes and C-rates only in text and plots.</p>\n"
+        f"{notation_html()}"
         f"<p>Every lecture was executed top to bottom in a fresh kernel, in {mode}, "
         f"in {total:.0f} s in all, by <code>agecharge-edu lectures --html</code> "
         f"(agecharge-edu {__version__}). Open a notebook in Jupyter to run it yourself, "

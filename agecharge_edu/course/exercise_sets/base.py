@@ -1,0 +1,61 @@
+"""The two kinds of exercise: a number the toolkit checks, and a discussion."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+__all__ = ["Discussion", "Exercise"]
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """An exercise whose answer is a number, self-checked against the toolkit.
+
+    Attributes
+    ----------
+    key : str
+        ``"NN.k"``: lecture ``NN``, exercise ``k``.
+    question : str
+    unit : str
+        The unit the answer is expected in.
+    reference : callable
+        Computes the answer with the toolkit (no argument).
+    rel, abs : float
+        Tolerance: ``|answer - reference| <= max(rel |reference|, abs)``.
+    hint : str
+        Shown when an answer is wrong (never the answer).
+    worked : str
+        The worked solution for teachers: how the reference is reached and what it
+        means (:func:`agecharge_edu.course.exercises.worked_solution`).
+    """
+
+    key: str
+    question: str
+    unit: str
+    reference: Callable[[], float]
+    rel: float = 0.0
+    abs: float = 0.0
+    hint: str = ""
+    worked: str = ""
+
+
+@dataclass(frozen=True)
+class Discussion:
+    """An exercise whose answer is an argument (a derivation, an explanation).
+
+    It has no self-check; :func:`agecharge_edu.course.exercises.solution` gives the
+    teacher's model answer.
+
+    Attributes
+    ----------
+    key : str
+        ``"NN.k"``.
+    question : str
+    answer : str
+        The model answer.
+    """
+
+    key: str
+    question: str
+    answer: str
