@@ -173,57 +173,87 @@ def plot_validation(validation, axes=None):
     return axes
 
 
+def _default_omega(dt, low, n):
+    """``n`` log-spaced frequencies [rad/s] from ``10**low`` to just below Nyquist."""
+    return np.logspace(low, np.log10(np.pi / dt) - 1e-3, n)
+
+
 def plot_bode(systems, labels, output, omega=None, axes=None, styles=None):
-    """Bode magnitude and phase of one output channel for several systems.
+    """Bode magnitude and phase of one or several output channels for several systems.
+
+    Each system's response is computed once for all its outputs
+    (:func:`agecharge_edu.surrogate.analysis.frequency_response`: one
+    eigendecomposition, then a modal sum per frequency), so a 225-state DFN
+    linearisation costs well under a second.
 
     Parameters
     ----------
     systems : sequence of control.StateSpace
-        Discrete systems with a ``"current"`` input and named outputs.
+        Discrete systems with a ``"current"`` input (the first) and named outputs.
     labels : sequence of str
-    output : str
-        Output name, e.g. ``"voltage"``.
+    output : str or sequence of str
+        Output name(s), e.g. ``"voltage"`` or ``("voltage", "eta2")``: one column of
+        plots each.
     omega : ndarray, optional
-        Frequencies [rad/s]; default 1e-4 up to the Nyquist frequency.
+        Frequencies [rad/s]; default 200 from 1e-4 up to the Nyquist frequency.
+    axes : ndarray of Axes, optional
+        ``(2, len(output))`` (magnitude row, phase row), or 2 for one output.
+    styles : sequence of dict, optional
+        Passed to ``Axes.plot`` for each system.
+
+    Returns
+    -------
+    ndarray of Axes
+        ``(2,)`` for one output, ``(2, len(output))`` for several.
     """
-    import control
+    from agecharge_edu.surrogate.analysis import frequency_response
 
     plt = pyplot()
+    names = (output,) if isinstance(output, str) else tuple(output)
     if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(5, 4.5), sharex=True, constrained_layout=True)
-    dt = systems[0].dt
-    omega = np.logspace(-4, np.log10(np.pi / dt) - 1e-3, 300) if omega is None else omega
+        _, axes = plt.subplots(
+            2,
+            len(names),
+            figsize=(5 * len(names), 4.5),
+            sharex=True,
+            constrained_layout=True,
+            squeeze=False,
+        )
+    axes = np.asarray(axes).reshape(2, len(names))
+    omega = _default_omega(systems[0].dt, -4, 200) if omega is None else omega
     styles = styles or [{} for _ in systems]
     for sys, label, style in zip(systems, labels, styles, strict=True):
-        k = list(sys.output_labels).index(output)
-        resp = control.frequency_response(sys[k, 0], omega)
-        axes[0].loglog(omega, np.abs(resp.complex).ravel(), label=label, **style)
-        axes[1].semilogx(omega, np.degrees(np.unwrap(np.angle(resp.complex.ravel()))), **style)
-    axes[0].set_ylabel(f"|{output} / current|")
-    axes[1].set_ylabel("phase [deg]")
-    axes[1].set_xlabel(r"$\omega$ [rad/s]")
-    for ax in axes:
+        resp = frequency_response(sys, omega)
+        for col, name in enumerate(names):
+            h = resp[list(sys.output_labels).index(name)]
+            axes[0, col].loglog(omega, np.abs(h), label=label, **style)
+            axes[1, col].semilogx(omega, np.degrees(np.unwrap(np.angle(h))), **style)
+    for col, name in enumerate(names):
+        axes[0, col].set_ylabel(f"|{name} / current|")
+        axes[1, col].set_ylabel("phase [deg]")
+        axes[1, col].set_xlabel(r"$\omega$ [rad/s]")
+    for ax in axes.ravel():
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    return axes
+    axes[0, 0].legend(fontsize=8)
+    return axes[:, 0] if isinstance(output, str) else axes
 
 
 def plot_nyquist_impedance(systems, labels, omega=None, ax=None, styles=None):
     """Impedance-style Nyquist plot of the voltage channel: -Im Z against Re Z.
 
     ``Z = dV/dI`` with charging current positive, so ``Re Z > 0`` is resistance.
+    Default frequencies: 300 from 10**-3.5 rad/s up to the Nyquist frequency.
     """
-    import control
+    from agecharge_edu.surrogate.analysis import frequency_response
 
     plt = pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
-    dt = systems[0].dt
-    omega = np.logspace(-3.5, np.log10(np.pi / dt) - 1e-3, 400) if omega is None else omega
+    omega = _default_omega(systems[0].dt, -3.5, 300) if omega is None else omega
     styles = styles or [{} for _ in systems]
     for sys, label, style in zip(systems, labels, styles, strict=True):
         k = list(sys.output_labels).index("voltage")
-        z = control.frequency_response(sys[k, 0], omega).complex.ravel()
+        z = frequency_response(sys, omega)[k]
         ax.plot(z.real * 1e3, -z.imag * 1e3, label=label, **style)
     ax.set_xlabel(r"Re $Z$ [m$\Omega$]")
     ax.set_ylabel(r"$-$Im $Z$ [m$\Omega$]")

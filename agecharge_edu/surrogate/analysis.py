@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pandas as pd
 
-__all__ = ["channel_table", "pole_table"]
+__all__ = ["channel_table", "frequency_response", "pole_table"]
 
 
 def pole_table(sys: control.StateSpace) -> pd.DataFrame:
@@ -50,3 +50,61 @@ def channel_table(sys: control.StateSpace) -> pd.DataFrame:
         zeros = np.asarray(channel.zeros())
         rows.append(dict(output=name, dc_gain=float(np.real(gain)), zeros=np.round(zeros, 5)))
     return pd.DataFrame(rows).set_index("output")
+
+
+def frequency_response(sys: control.StateSpace, omega, input: int = 0) -> np.ndarray:
+    """Frequency response of every output to one input of a discrete system, cheaply.
+
+    ``H(z) = C (z I - A)^{-1} b + d`` at ``z = exp(j omega dt)``. When ``A`` is
+    diagonalisable with a well-conditioned eigenvector matrix ``V`` (the linearised
+    DFN is: its poles are real), one eigendecomposition gives every frequency at
+    ``O(n)`` cost, the modal sum
+
+    ``H(z) = d + sum_i (C v_i) (w_i^T b) / (z - lambda_i)``,
+
+    with ``w_i^T`` the rows of ``V^{-1}``. Otherwise it solves ``(z I - A) x = b`` at
+    each frequency (what ``control.frequency_response`` does for every output
+    separately).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete-time.
+    omega : array_like
+        Frequencies [rad/s], ``0 <= omega <= pi / dt``.
+    input : int
+        The input's index.
+
+    Returns
+    -------
+    ndarray, complex, (noutputs, len(omega))
+
+    Raises
+    ------
+    ValueError
+        A continuous system, an input that does not exist, or frequencies outside
+        ``[0, pi / dt]``.
+    """
+    if not sys.isdtime(strict=True):
+        raise ValueError("sys must be a discrete-time control.StateSpace")
+    if not 0 <= input < sys.ninputs:
+        raise ValueError(f"input must be in 0..{sys.ninputs - 1}, got {input}")
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if (
+        np.any(~np.isfinite(omega))
+        or np.any(omega < 0)
+        or np.any(omega > np.pi / sys.dt * (1 + 1e-12))
+    ):
+        raise ValueError(f"omega must lie in [0, pi/dt] = [0, {np.pi / sys.dt:.4g}] rad/s")
+    A, C = np.asarray(sys.A, dtype=float), np.asarray(sys.C, dtype=float)
+    b, d = np.asarray(sys.B, dtype=float)[:, input], np.asarray(sys.D, dtype=float)[:, input]
+    z = np.exp(1j * omega * sys.dt)
+    if A.shape[0] == 0:
+        return np.repeat(d[:, None], z.size, axis=1).astype(complex)
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e8:
+        residues = (C @ V) * np.linalg.solve(V, b)  # (noutputs, n): (C v_i)(w_i^T b)
+        return residues @ (1.0 / (z[None, :] - lam[:, None])) + d[:, None]
+    eye = np.eye(A.shape[0])
+    x = np.stack([np.linalg.solve(zk * eye - A, b) for zk in z], axis=1)
+    return C @ x + d[:, None]
