@@ -58,3 +58,26 @@ def test_bad_input_is_refused():
         frequency_response(sys, [1.0], input=1)
     with pytest.raises(ValueError, match="discrete"):
         pole_table(control.ss([[-1.0]], [[1.0]], [[1.0]], 0))
+
+
+def _settled_gain(sys, output):
+    """The modal sum at z = 1 without the poles at 1 (the SOC integrator, the conserved
+    amounts)."""
+    lam, V = np.linalg.eig(np.asarray(sys.A))
+    k = list(sys.output_labels).index(output)
+    r = (np.asarray(sys.C)[k] @ V) * np.linalg.solve(V, np.asarray(sys.B)[:, 0])
+    keep = lam.real < 1 - 1e-6
+    return float(np.real(np.sum(r[keep] / (1 - lam[keep]))) + np.asarray(sys.D)[k, 0])
+
+
+def test_the_electrolytes_steady_gain_is_finite_and_the_same_at_every_soc(plant):
+    """What lecture 03's exercises 03.1 and 03.3 rest on: a long step settles in ce0 at the
+    modal sum without the poles at 1, and that value does not depend on the SOC."""
+    low, high = plant.linearize(0.2), plant.linearize(0.8)
+    gain = _settled_gain(low, "ce0")
+    assert gain < 0  # a charge depletes the electrolyte at the negative current collector
+    assert _settled_gain(high, "ce0") == pytest.approx(gain, rel=1e-3)
+    t = np.arange(8000.0)
+    y = control.forced_response(low, T=t, U=np.ones(t.size)).outputs
+    assert y[4, -1] == pytest.approx(gain, rel=2e-3)
+    assert y[0, -1] > 3 * y[0, 1200]  # the voltage keeps rising: the integrator
