@@ -100,6 +100,12 @@ def kernel_environment(quick: bool) -> dict:
     A kernel inherits ``MPLBACKEND``; ``MPLBACKEND=Agg`` (common on headless machines
     and CI) would make its figures draw nowhere, and a page would have none.
 
+    The kernel's BLAS runs on one thread (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``
+    and ``MKL_NUM_THREADS``, unless set already): the lectures' matrices are small
+    (a 225-state linearised DFN at most), and on a small machine that runs anything
+    else, threads fighting over its cores made a 225 x 225 eigendecomposition fifty
+    times slower than on one thread.
+
     Parameters
     ----------
     quick : bool
@@ -111,4 +117,6 @@ def kernel_environment(quick: bool) -> dict:
     env = dict(os.environ)
     env[QUICK_VARIABLE] = "1" if quick else "0"
     env["MPLBACKEND"] = INLINE_BACKEND
+    for threads in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(threads, "1")
     return env

@@ -88,6 +88,17 @@ def test_a_kernel_draws_inline_in_the_mode_asked(monkeypatch):
     assert config.kernel_environment(False)["AGECHARGE_QUICK"] == "0"
 
 
+def test_a_kernel_runs_its_blas_on_one_thread_unless_told_otherwise(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    env = config.kernel_environment(True)
+    assert env["OPENBLAS_NUM_THREADS"] == "1" and env["MKL_NUM_THREADS"] in (
+        "1",
+        os.environ.get("MKL_NUM_THREADS"),
+    )
+    assert env["OMP_NUM_THREADS"] == "3"  # what the user set is kept
+
+
 def test_a_folder_is_copied_whole_once_per_stamp(tmp_path):
     from agecharge_edu.storage import copy_tree
 
