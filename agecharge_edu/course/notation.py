@@ -122,7 +122,7 @@ NOTATION = (
         r"\alpha_1,\ \alpha_2",
         "α₁, α₂",
         "constants of the surrogate's loss model, Q_l = Σ α₁ exp(α₂ η̄₂) (eq. 13)",
-        "A h, V⁻¹",
+        "C per step, V⁻¹",
         "alpha1, alpha2",
     ),
     Symbol(

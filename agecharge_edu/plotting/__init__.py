@@ -31,6 +31,7 @@ from agecharge_edu.plotting.results import (
     plot_pareto,
     plot_study,
 )
+from agecharge_edu.plotting.surrogate_diagram import surrogate_diagram
 
 __all__ = [
     "PANELS",
@@ -56,4 +57,5 @@ __all__ = [
     "png_bytes",
     "pyplot",
     "save",
+    "surrogate_diagram",
 ]

@@ -1,4 +1,4 @@
-"""Lecture 01's exercises: the DFN plant."""
+"""Lecture 01's exercises: the DFN plant and the standard protocols."""
 
 from __future__ import annotations
 
@@ -7,45 +7,127 @@ import functools
 import numpy as np
 
 from agecharge_edu.course.exercise_sets._shared import crossing, plant
-from agecharge_edu.course.exercise_sets.base import Exercise
+from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 
 @functools.lru_cache(maxsize=1)
-def _cc_1c():
-    """A 1C (5 A) constant-current charge of the DFN from SOC 0.2, one hour long."""
+def _cccv_2c():
+    """A 2C (10 A) CC-CV charge of the DFN to 4.2 V, from SOC 0.2 to 0.9."""
+    from agecharge_edu.charging.protocols import CCCV
+
+    return CCCV(current_A=2.0 * plant().cell.nominal_capacity_Ah, v_max_V=4.2).run(plant())
+
+
+def cv_share(charge, v_max_V: float = 4.2) -> float:
+    """The share [%] of a CC-CV charge's time spent in its constant-voltage phase.
+
+    The CV phase starts at the first sample that sits at ``v_max_V`` (the plant's
+    voltage-controlled step meets it exactly).
+    """
+    traj = charge.trajectory
+    k = int(np.argmax(traj.voltage >= v_max_V - 1e-9))
+    if traj.voltage[k] < v_max_V - 1e-9:
+        return 0.0
+    return 100.0 * (1.0 - traj.time[k] / charge.charge_time_s)
+
+
+@functools.lru_cache(maxsize=2)
+def _cc_loss_mAh(c_rate: float) -> float:
+    """Q_l [mAh] of a constant-current charge at ``c_rate`` from SOC 0.2 to 0.9."""
     dfn = plant()
-    return dfn.simulate(np.full(3600, dfn.cell.nominal_capacity_Ah), soc0=0.2)
+    current = c_rate * dfn.cell.nominal_capacity_Ah
+    steps = int(np.ceil(0.7 * dfn.capacity_Ah * 3600.0 / current)) + 5
+    traj = dfn.simulate(np.full(steps, current), soc0=0.2)
+    t = crossing(traj.time, traj.soc, 0.9)
+    return 1e3 * float(np.interp(t, traj.time, traj.q_loss))
 
 
 def _ref_01_1():
-    traj = _cc_1c()
-    return crossing(traj.time, traj.soc, 0.9) / 60.0
+    return cv_share(_cccv_2c())
 
 
 def _ref_01_2():
-    traj = _cc_1c()
-    t = crossing(traj.time, traj.soc, 0.9)
-    return 1e3 * float(np.interp(t, traj.time, traj.q_loss))
+    return _cc_loss_mAh(1.0) / _cc_loss_mAh(0.5)
 
 
 #: The lecture's exercises, in order.
 EXERCISES = [
     Exercise(
         "01.1",
-        "Charge the DFN at a constant 1C (5 A) from rest at SOC 0.2. After how many "
-        "minutes does its SOC reach 0.9?",
-        "min",
+        "Predict, then verify. Section 3's 1C CC-CV charge spends the share printed there "
+        "in its CV phase. Charge the DFN with CC-CV at 2C (10 A) to 4.2 V, from rest at "
+        "SOC 0.2 to SOC 0.9: what share of its charge time [%] is spent in the CV phase? "
+        "Write down first whether you expect more or less than at 1C, and why.",
+        "%",
         _ref_01_1,
-        abs=0.2,
-        hint="simulate np.full(3600, 5.0) from soc0=0.2 and find where traj.soc crosses 0.9",
+        abs=1.0,
+        hint="CCCV(current_A=10.0).run(plant); the CV phase begins at the first sample "
+        "where trajectory.voltage reaches 4.2 V; compare that time with charge_time_s",
+        worked="CCCV(10.0).run(plant) charges at 10 A until the terminal voltage meets "
+        "4.2 V, then holds it. At 2C the overpotentials (ohmic, kinetic, concentration) "
+        "are twice as large as at 1C, so 4.2 V is met at a much lower SOC, and the CV "
+        "phase, where the current decays as the overpotentials relax, has to deliver "
+        "most of the charge: far more than at 1C. The CV phase starts at the first "
+        "sample at 4.2 V; its share is 1 - t_CV / t_charge.",
     ),
     Exercise(
         "01.2",
-        "How much capacity [mAh] has that 1C charge lost to the side reaction when the "
-        "SOC reaches 0.9?",
-        "mAh",
+        "Predict, then verify. Charge the DFN at a constant 1C (5 A) and, separately, at "
+        "0.5C (2.5 A), each from rest at SOC 0.2 until the SOC reaches 0.9. What is the "
+        "ratio Q_l(1C) / Q_l(0.5C) of their capacity losses? (The 1C charge takes half "
+        "as long: would a loss rate independent of the current give 0.5, 1 or 2?)",
+        "-",
         _ref_01_2,
         rel=0.02,
-        hint="traj.q_loss is in A h; read it where the SOC crosses 0.9",
+        hint="simulate np.full(n, current) from soc0=0.2 for long enough, and read "
+        "traj.q_loss where traj.soc crosses 0.9 (interpolate)",
+        worked="Q_l is the time integral of the loss rate, eq. (7). At twice the current "
+        "the charge takes half as long, so an unchanged rate would give a ratio of 0.5. "
+        "The rate is exp(-2 alpha_c2 F eta2 / RT) times the side reaction's exchange "
+        "current, and eta2 at the separator falls (more negative) with the current, "
+        "so the rate grows faster than the time shrinks: the ratio is well above 1, "
+        "which is the trade-off of section 6 (Discussion 01.3 gives the criterion).",
+    ),
+    Discussion(
+        "01.3",
+        "Derive the criterion of section 6: the capacity loss of a constant-current charge "
+        "between two fixed SOCs grows with the current if, and only if, the overpotential "
+        "eta2 at the separator falls by more than RT / (2 alpha_c2 F) per e-fold of the "
+        "current. Start from eqs. (5)-(7).",
+        "Eq. (7) gives Q_l as the time integral of -a_s A_surf F int j2 dx, and eqs. (5)-(6) "
+        "make j2 = -(i02 / F) exp(-2 alpha_c2 F eta2 / RT). The side reaction is fastest "
+        "at the separator, so take eta2 there as representative (a constant factor for "
+        "the spatial integral does not change the argument): Q_l ~ t_f * K * "
+        "exp(-2 alpha_c2 F eta2 / RT), with K constant and eta2 a typical (e.g. "
+        "time-averaged) value over the charge. A CC charge from s_0 to s_f takes "
+        "t_f = C_b (s_f - s_0) / I, so t_f ~ 1/I. Take logarithms: ln Q_l = const - ln I "
+        "- (2 alpha_c2 F / RT) eta2(I). Differentiate with respect to u = ln I (an "
+        "e-fold of current is du = 1): d ln Q_l / du = -1 - (2 alpha_c2 F / RT) "
+        "d eta2 / du. The loss grows with the current when this is positive, i.e. when "
+        "-d eta2 / d ln I > RT / (2 alpha_c2 F): eta2 must fall by more than "
+        "RT / (2 alpha_c2 F) (25.7 mV at 298 K with alpha_c2 = 0.5) per e-fold of the "
+        "current. Then the faster charge loses more lithium even though it lasts "
+        "shorter, and there is a trade-off to optimise; if eta2 moves less (e.g. a cell "
+        "whose separator overpotential is dominated by the equilibrium potential, or a "
+        "symmetric side reaction), the loss falls with the current and the fastest "
+        "charge is also the gentlest. Exercise 01.2's ratio measures it: ln(ratio) / ln 2 "
+        "= d ln Q_l / d ln I > 0.",
+    ),
+    Discussion(
+        "01.4",
+        "Run the mesh study of section 4 with 6 radial shells per particle instead of 10 "
+        "(the rest of the default mesh unchanged). Which output would you expect to "
+        "suffer most, and why?",
+        "The surface stoichiometry sn_surf (and sp_surf). Solid diffusion, eq. (1), is "
+        "linear, and under a current the concentration in a particle bends sharply in a "
+        "thin layer below its surface, the thinner the larger the current and the "
+        "shorter the time since it changed (its depth scales as sqrt(D_s t)). Finite "
+        "volumes with few shells smear that layer: the outermost shell's average lags "
+        "the true surface value, so the surface excursion is under-estimated. The "
+        "voltage follows through U_n(sn_surf) and U_p(sp_surf), and eta2 through the "
+        "negative's surface potential, which the loss then amplifies exponentially "
+        "(exp(-2 alpha_c2 F eta2 / RT): a millivolt is several per cent of Q_l). The "
+        "electrolyte outputs ce0, ceL hardly change, since they are resolved by the "
+        "through-thickness mesh, not the radial one.",
     ),
 ]
