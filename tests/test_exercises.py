@@ -2,6 +2,7 @@
 the reference, refuses a wrong answer with a hint, and waits for an attempt."""
 
 import json
+import math
 import pathlib
 
 import pytest
@@ -57,9 +58,14 @@ def test_answers_that_are_not_numbers_are_named():
 
 
 def test_references_are_physical():
-    assert 35 < solution("01.1") < 60  # 1C from SOC 0.2 to 0.9: 42 min at most plus rest
-    assert 3.5 < solution("02.1") < 3.9  # the OCV of this cell at SOC 0.5
-    assert solution("02.2") == int(solution("02.2")) >= 6
+    assert 0 < solution("01.1") < 100  # a 2C CC-CV meets 4.2 V before SOC 0.9: a CV share
+    assert 1 < solution("01.2") < 4  # the loss grows with the current, less than squared
+    # a 5-mV eta2 bias in eq. (13): exp(2 alpha_c2 F 0.005 / (R T)) - 1, alpha_c2 = 0.5, 298.15 K
+    assert solution("02.1") == pytest.approx(
+        100 * (math.exp(96485.33 * 0.005 / (8.314 * 298.15)) - 1), rel=1e-3
+    )
+    # the eta2 row's free run errs far more than its one-step-ahead prediction
+    assert solution("02.2") > 3
     assert solution("04.1") == pytest.approx(0.2 + 5.0 * 1800 / 3600 / 5.153, abs=0.03)
 
 
