@@ -54,8 +54,8 @@ def _ref_01_2():
 EXERCISES = [
     Exercise(
         "01.1",
-        "Predict, then verify. Section 3's 1C CC-CV charge spends the share printed there "
-        "in its CV phase. Charge the DFN with CC-CV at 2C (10 A) to 4.2 V, from rest at "
+        "Predict, then verify. Section 7 printed the share of its charge time that "
+        "section 3's 1C CC-CV charge spends in its CV phase. Charge the DFN with CC-CV at 2C (10 A) to 4.2 V, from rest at "
         "SOC 0.2 to SOC 0.9: what share of its charge time [%] is spent in the CV phase? "
         "Write down first whether you expect more or less than at 1C, and why.",
         "%",
