@@ -8,6 +8,7 @@ the studies); this namespace holds them all.
 """
 
 from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save
+from agecharge_edu.plotting.loop_diagram import loop_diagram
 from agecharge_edu.plotting.models import (
     PANELS,
     plot_bode,
@@ -35,6 +36,7 @@ from agecharge_edu.plotting.results import (
 __all__ = [
     "PANELS",
     "explorer_figure",
+    "loop_diagram",
     "plot_bode",
     "plot_charges",
     "plot_comparison",
