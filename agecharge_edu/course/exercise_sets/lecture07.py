@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 
 from agecharge_edu.course.exercise_sets._shared import plant
-from agecharge_edu.course.exercise_sets.base import Exercise
+from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 
 @functools.lru_cache(maxsize=1)
@@ -16,8 +16,8 @@ def _explorer():
 
 
 #: Exercise 07's strategy and intervals; 07.1 charges in 90 min, 07.2 in 60 min, where
-#: the plating bound binds (at 90 min the DFN's eta2 stays above -0.38 V whatever the
-#: bound), and tightens the bound to this [V].
+#: the voltage bound binds at the end of the charge (lecture 07 prints the bound
+#: activity; at 90 min neither bound is active), and tightens it to this [V].
 _SETTING_07 = dict(strategy="offline-surrogate", n_intervals=20)
 _TIGHT_V_MAX_V = 4.18
 
@@ -71,5 +71,33 @@ EXERCISES = [
         abs=0.2,
         hint="explorer.update(t_final_min=60, v_max_V=4.2), then v_max_V=4.18; "
         "100 (Q_tight - Q_default) / Q_default; it can be either sign",
+        worked="Two explorer updates of the offline surrogate at 60 min and 20 intervals, "
+        "the default voltage bound and then v_max_V = 4.18, both delivering SOC 0.9, and "
+        "the relative change of the DFN's loss. Exercise 07.3 asks for its sign.",
+    ),
+    Discussion(
+        "07.3",
+        "Explain the sign of 07.2's change: tightening the voltage bound from 4.2 to "
+        "4.18 V at 60 min changes the DFN's loss in the direction you computed. Why that "
+        "direction, and does the same tightening change anything at 90 min?",
+        "The change is positive: the tighter bound costs loss (the reference of 07.2, "
+        "about +3 % when this was written; the plan's own predicted loss rose too, by "
+        "more, about +9 %). The planner minimises eq. (13) on the surrogate subject to "
+        "the bounds. Tightening a bound shrinks the feasible set, so the optimum of the "
+        "planner's problem cannot fall; where the bound is active (it is at 60 min: "
+        "lecture 07 prints the voltage bound's activity on the plan) its Lagrange "
+        "multiplier is positive and the optimum rises, to first order by the multiplier "
+        "times 20 mV. Physically: the voltage limit shapes the CV-like tail at the end of "
+        "the charge. Held 20 mV lower, the tail's current must fall sooner and further, "
+        "and since the charge must still reach SOC 0.9 in 60 min, the missing charge "
+        "moves into the earlier, higher-current part of the charge, where eta2 is more "
+        "negative and the loss rate, exponential in eta2, is higher. On the DFN the "
+        "argument is not a theorem (the DFN's loss is not what the plan minimises, and "
+        "the plan is applied open loop), so the sign had to be computed: it is the "
+        "plan's sign. At 90 min the voltage bound is not active: the plan's voltage "
+        "peaks about 21 mV inside the default bound less its back-off, below even the "
+        "tightened one, so the tightening cuts nothing off the optimum and the plan and "
+        "the DFN's loss are unchanged, to the solver's tolerance (computed: a change of "
+        "about 0.001 %). A bound that is not active has a zero multiplier.",
     ),
 ]
