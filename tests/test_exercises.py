@@ -154,3 +154,18 @@ def test_lecture_07_exercises_move_the_binding_bound(plant, surrogate):
     change = 100.0 * (tight.q_loss_Ah - default.q_loss_Ah) / default.q_loss_Ah
     assert solution("07.2") == pytest.approx(change, rel=1e-6)
     assert abs(change) > 3 * EXERCISES["07.2"].abs  # the bound binds: not a guess of 0
+    assert change > 0  # the sign discussion 07.3 explains
+    assert "positive" in solution("07.3")
+
+
+def test_lecture_08_capacity_falls_by_less_than_the_lithium_lost():
+    ratio = solution("08.1")  # capacity lost per A h of lithium lost
+    assert 0.9 < ratio < 1.0 - 3 * EXERCISES["08.1"].abs  # less than 1: not a guess of 1
+    assert "SOC" in solution("08.3") and "learn_ageing" in solution("08.3")
+
+
+@pytest.mark.slow
+def test_lecture_05_a_binding_cap_raises_the_planned_loss():
+    change = solution("05.2")  # the 90-min plan's peak exceeds 1C, so the cap binds
+    assert change > 3 * EXERCISES["05.2"].abs
+    assert change < 5.0  # only the first minutes exceed 1C
