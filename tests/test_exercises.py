@@ -57,6 +57,7 @@ def test_answers_that_are_not_numbers_are_named():
         check("99.9", 1.0)
 
 
+@pytest.mark.slow  # DFN charges and the paper's surrogate, identified in the session's cache
 def test_references_are_physical():
     assert 0 < solution("01.1") < 100  # a 2C CC-CV meets 4.2 V before SOC 0.9: a CV share
     assert 1 < solution("01.2") < 4  # the loss grows with the current, less than squared
@@ -109,6 +110,7 @@ def test_a_discussion_prints_its_question_and_refuses_an_answer(capsys):
     assert worked_solution(key) == solution(key)
 
 
+@pytest.mark.slow  # it computes every reference
 def test_the_teacher_notes_hold_every_answer():
     notes = teacher_notes()
     for key in EXERCISES:
