@@ -79,7 +79,5 @@ def test_no_prose_sends_the_student_to_the_test_suite(path):
 
 
 def test_lecture_01_shows_the_course_notation():
-    code = "\n".join(
-        "".join(c["source"]) for c in _cells(LECTURES[0]) if c["cell_type"] == "code"
-    )
+    code = "\n".join("".join(c["source"]) for c in _cells(LECTURES[0]) if c["cell_type"] == "code")
     assert "notation_markdown" in code

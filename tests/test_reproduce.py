@@ -62,10 +62,12 @@ def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, 
     }
     assert not list(out.glob("fig8-*.png"))  # the capped scenario is the full run's
     table = pd.read_csv(out / "pareto.csv")
-    # three charge times, i_min = 0 only: five strategies, three closed loops, and the
-    # three closed loops with the paper's filter
-    assert len(table) == 3 * (5 + 3 + 3)
-    assert (table["observer"] == "paper").sum() == 9
+    # three charge times, i_min = 0 only: five strategies, three closed loops, the
+    # three closed loops with the paper's filter and DFN* started from its gamma = 0.995
+    assert len(table) == 3 * (5 + 3 + 3 + 1)
+    assert (table["observer"] == "paper").sum() == 12
+    star = table[table["strategy"].eq("offline-dfn-star") & table["observer"].eq("paper")]
+    assert len(star) == 3
     assert set(table["t_final_min"]) == set(rp.QUICK_T_FINALS_MIN)
     assert not list(out.glob("*.tmp"))
     assert "capacity loss [mAh]" in capsys.readouterr().out

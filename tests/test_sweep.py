@@ -33,6 +33,28 @@ def test_bad_cases_are_named(kwargs, match):
         Case(**kwargs)
 
 
+def test_dfn_star_as_the_paper_ran_it_starts_from_the_papers_closed_loop():
+    from agecharge_edu.studies.sweep import label
+
+    star = Case("offline-dfn-star", "i_min=0", 60.0, observer="paper")
+    start = runner.dfn_star_start(star)
+    assert (start.strategy, start.gamma, start.observer) == ("closed-loop", 0.995, "paper")
+    fair = runner.dfn_star_start(Case("offline-dfn-star", "i_min=0", 60.0))
+    assert fair.observer is None and fair.gamma == 0.995
+    assert runner._prerequisites(star) == (start,)
+    assert runner.row_labels(star)["observer"] == "paper"
+    import pandas as pd
+
+    rows = pd.DataFrame([runner.row_labels(star), runner.row_labels(start)])
+    assert label(rows).tolist() == ["offline-dfn-star-paper", "closed-loop 0.995"]
+    with pytest.raises(ValueError, match="observer"):
+        Case("offline-dfn", "i_min=0", 60.0, observer="paper")
+    with pytest.raises(ValueError, match="'paper' only"):
+        Case("offline-dfn-star", "i_min=0", 60.0, observer="coulomb")
+    extra = cases((60.0,), ("i_min=0",), ("closed-loop", "offline-dfn-star"), observers=("paper",))
+    assert [c.strategy for c in extra] == ["closed-loop"] * 3 + ["offline-dfn-star"]
+
+
 def test_the_sweep_has_every_strategy_time_and_scenario():
     all_cases = cases()
     assert len(all_cases) == 2 * 9 * (5 + 3)

@@ -23,7 +23,7 @@ from agecharge_edu.storage import atomic_write
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.charging.mpc import Plan
 
-__all__ = ["SOC_TOLERANCE", "ChargeResult"]
+__all__ = ["MAX_EXTENSION_S", "SOC_TOLERANCE", "ChargeResult", "LossAtTarget", "loss_at_target"]
 
 #: A charge counts as delivered (:attr:`ChargeResult.status` ``"ok"``) when the DFN's
 #: final SOC is within this of ``problem.soc_final`` (either side).
@@ -35,9 +35,220 @@ _BOUND_REACHED = 5e-3
 #: A cap counts as held by the currents within this fraction of ``i_max_A``.
 _CAP_REL = 1e-3
 
+#: The longest extension :func:`loss_at_target` runs to carry a short charge on to its
+#: target SOC [s] (15 min: a charge 2e-3 short at C/20 needs under 3 min).
+MAX_EXTENSION_S = 900.0
+#: Below this last current [A] a short charge is not extended (it would never arrive).
+_MIN_EXTENSION_CURRENT_A = 1e-3
+
 #: Trajectory arrays a stored series may lack: a series stored before the plant reported
 #: its temperature reads back with ``temperature_K=None`` (not recorded).
 _OPTIONAL_SERIES = frozenset({"temperature_K"})
+
+
+@dataclass(frozen=True)
+class LossAtTarget:
+    """The DFN's capacity loss at exactly the target SOC (:func:`loss_at_target`).
+
+    Attributes
+    ----------
+    q_loss_Ah : float or None
+        ``Q_l`` where the DFN's SOC reaches the target [A h]; None when it was not
+        reached (``how == "unreached"``, ``reason`` says why).
+    marginal_Ah : float or None
+        The marginal cost of charge at the end of the charge,
+        ``dQ_l/dSOC = (Q_l(target) - Q_l(target - band)) / band`` [A h per unit SOC];
+        None when unreached.
+    how : str
+        ``"interpolated"`` (the charge reached the target: ``Q_l`` read back where
+        its SOC crossed it), ``"extended"`` (it stopped short and was carried on at
+        its last current) or ``"unreached"``.
+    reason : str
+        One line: where the value comes from, or why there is none.
+    extension_s : float
+        How long the extension ran [s] (0 unless extended).
+    """
+
+    q_loss_Ah: float | None
+    marginal_Ah: float | None
+    how: str
+    reason: str
+    extension_s: float = 0.0
+
+    def as_row(self) -> dict:
+        """The sweep row's columns: ``q_loss_at_target_Ah``, ``dq_loss_dsoc_Ah`` and
+        ``at_target`` (the reason)."""
+        return dict(
+            q_loss_at_target_Ah=self.q_loss_Ah,
+            dq_loss_dsoc_Ah=self.marginal_Ah,
+            at_target=self.reason,
+        )
+
+
+def _crossing(soc, values, level):
+    """``values`` interpolated linearly where ``soc`` first reaches ``level`` (None if never)."""
+    above = np.flatnonzero(soc >= level)
+    if above.size == 0:
+        return None
+    k = int(above[0])
+    if k == 0:
+        return float(values[0])
+    s0, s1 = float(soc[k - 1]), float(soc[k])
+    w = (level - s0) / (s1 - s0)
+    return float(values[k - 1] + w * (values[k] - values[k - 1]))
+
+
+def _final_state(plant, traj: PlantTrajectory, dt: float):
+    """The trajectory's final state: its own, or rebuilt by running its currents again
+    from rest at its first SOC (a trajectory read back from a cache keeps no state)."""
+    if traj.final_state is not None:
+        return traj.final_state, "its final state"
+    if abs(float(traj.current[0])) > 0.0:
+        raise ValueError("a trajectory without a final state must start at rest to be rebuilt")
+    steps = np.diff(traj.time)
+    if not np.allclose(steps, dt, rtol=1e-9, atol=1e-9):
+        raise ValueError(
+            "a trajectory without a final state must have a uniform step to be rebuilt"
+        )
+    again = plant.simulate(traj.current[1:], dt=dt, soc0=float(traj.soc[0]))
+    if abs(float(again.soc[-1]) - float(traj.soc[-1])) > 1e-6:
+        raise ValueError(
+            f"re-running the currents ends at SOC {float(again.soc[-1]):.6f}, not the "
+            f"trajectory's {float(traj.soc[-1]):.6f}: another plant?"
+        )
+    return again.final_state, "its final state rebuilt by re-running its currents"
+
+
+def loss_at_target(
+    trajectory: PlantTrajectory,
+    target_soc: float,
+    plant=None,
+    band: float = SOC_TOLERANCE,
+    max_extension_s: float = MAX_EXTENSION_S,
+) -> LossAtTarget:
+    """The DFN's capacity loss at exactly the target SOC, and the marginal cost of charge there.
+
+    A charge is delivered when it ends within :data:`SOC_TOLERANCE` of its target,
+    so two delivered charges may end up to ``2 * SOC_TOLERANCE`` apart, and their
+    losses as made differ by that charge's cost as well as by the strategies. This
+    puts every charge at the same SOC:
+
+    * if the DFN's SOC reached ``target_soc``, ``Q_l`` is interpolated linearly
+      between the two samples where the SOC first crossed it;
+    * if it stopped short, the DFN is run on from the final state at the last
+      current, one step of the trajectory's length at a time, until the SOC reaches
+      the target (then interpolated the same way), for at most ``max_extension_s``.
+      A last current below 1 mA, the cap, or a plant error give ``how ==
+      "unreached"``, ``q_loss_Ah = None`` and the reason; never a NaN.
+
+    The marginal cost ``dQ_l/dSOC`` is the secant over ``[target - band, target]``
+    on the same (possibly extended) series: what the last ``band`` of SOC cost.
+
+    Parameters
+    ----------
+    trajectory : PlantTrajectory
+        The DFN's charge (at least two samples, SOC starting below the target).
+    target_soc : float
+        The target SOC, in (0, 1).
+    plant : DFN, optional
+        The plant that made the trajectory; needed only when the charge stopped short.
+        A trajectory without a final state (read back from a cache) is then run
+        again from rest at its first SOC to rebuild it (checked against its final SOC).
+    band : float
+        Width of the SOC window of the marginal cost, in (0, target - soc[0]).
+    max_extension_s : float
+        Longest extension [s], > 0.
+
+    Returns
+    -------
+    LossAtTarget
+
+    Raises
+    ------
+    ValueError
+        A trajectory that is not a :class:`PlantTrajectory` or has fewer than two
+        samples, a target outside (0, 1) or not above the initial SOC, a band or cap
+        out of range, a short charge without a plant, or a final state that cannot
+        be rebuilt.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from agecharge_edu.plant.dfn import DFN
+    >>> plant = DFN()
+    >>> traj = plant.simulate(np.full(300, 10.0), soc0=0.2)   # 5 min at 2C: SOC 0.37
+    >>> at = loss_at_target(traj, 0.3)
+    >>> at.how, at.q_loss_Ah < float(traj.q_loss[-1])
+    ('interpolated', True)
+    """
+    if not isinstance(trajectory, PlantTrajectory):
+        raise ValueError(f"trajectory must be a PlantTrajectory, got {type(trajectory).__name__}")
+    if len(trajectory) < 2:
+        raise ValueError("trajectory must hold at least two samples")
+    soc, q = np.asarray(trajectory.soc, float), np.asarray(trajectory.q_loss, float)
+    if not (isinstance(target_soc, (int, float, np.floating)) and 0.0 < target_soc < 1.0):
+        raise ValueError(f"target_soc must be a number in (0, 1), got {target_soc!r}")
+    target = float(target_soc)
+    if not soc[0] < target:
+        raise ValueError(
+            f"the trajectory starts at SOC {soc[0]:.4f}, not below the target {target:g}"
+        )
+    if not (isinstance(band, (int, float)) and 0.0 < band < target - soc[0]):
+        raise ValueError(f"band must lie in (0, {target - soc[0]:.4g}), got {band!r}")
+    if not (isinstance(max_extension_s, (int, float)) and max_extension_s > 0):
+        raise ValueError(
+            f"max_extension_s must be a positive number of seconds, got {max_extension_s!r}"
+        )
+
+    def found(s, qq, how, reason, ext=0.0):
+        at, before = _crossing(s, qq, target), _crossing(s, qq, target - band)
+        return LossAtTarget(at, (at - before) / band, how, reason, ext)
+
+    if soc.max() >= target:
+        return found(soc, q, "interpolated", f"interpolated where the SOC crossed {target:g}")
+    if plant is None:
+        raise ValueError(
+            f"the charge stopped short (SOC {soc[-1]:.4f} < {target:g}): "
+            "pass the plant to extend it"
+        )
+    current = float(trajectory.current[-1])
+    if current < _MIN_EXTENSION_CURRENT_A:
+        return LossAtTarget(
+            None,
+            None,
+            "unreached",
+            f"unreached: stopped at SOC {soc[-1]:.4f} with the last current {current:.3g} A ~ 0",
+        )
+    dt = float(trajectory.time[-1] - trajectory.time[-2])
+    state, origin = _final_state(plant, trajectory, dt)
+    s_ext, q_ext = [float(soc[-1])], [float(q[-1])]
+    from agecharge_edu.plant.trajectory import PlantError
+
+    steps = int(np.ceil(max_extension_s / dt))
+    try:
+        for k in range(1, steps + 1):
+            state, out = plant.step(state, current, dt)
+            s_ext.append(out.soc)
+            q_ext.append(out.q_loss_Ah)
+            if out.soc >= target:
+                return found(
+                    np.concatenate([soc, s_ext[1:]]),
+                    np.concatenate([q, q_ext[1:]]),
+                    "extended",
+                    f"extended from {origin} by {k * dt:g} s at {current:.3g} A "
+                    f"(from SOC {soc[-1]:.4f})",
+                    k * dt,
+                )
+    except PlantError as exc:
+        return LossAtTarget(None, None, "unreached", f"unreached: the extension failed ({exc})")
+    return LossAtTarget(
+        None,
+        None,
+        "unreached",
+        f"unreached: {max_extension_s:g} s at the last current {current:.3g} A carry "
+        f"SOC {soc[-1]:.4f} only to {s_ext[-1]:.4f}",
+        steps * dt,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +298,22 @@ class ChargeResult(EstimateErrors):
     def q_loss_Ah(self) -> float:
         """The DFN's capacity loss: the true loss [A h]."""
         return float(self.trajectory.q_loss[-1])
+
+    def loss_at_target(self, plant=None) -> LossAtTarget:
+        """The DFN's loss at exactly ``problem.soc_final`` (:func:`loss_at_target`).
+
+        Parameters
+        ----------
+        plant : DFN, optional
+            The plant that was charged; needed if the charge stopped short.
+
+        Returns
+        -------
+        LossAtTarget
+        """
+        if self.problem is None:
+            raise ValueError("a charge without a problem has no target SOC")
+        return loss_at_target(self.trajectory, float(self.problem.soc_final), plant)
 
     @property
     def final_soc(self) -> float:

@@ -185,13 +185,40 @@ def _curves(part):
             if obs == "paper":  # the paper's filter and planner (lecture 06)
                 style.update(ls="--", marker="s")
                 label += ", paper's filter"
+        elif strategy == "offline-dfn-star" and obs == "paper":  # DFN* as the paper ran it
+            style = dict(color="tab:brown", ls="-.", marker="P")
+            label = "offline-dfn-star-paper"
         else:
             style, label = _STYLE.get(strategy, {}), strategy
         yield grp.sort_values("t_final_min"), label, style
 
 
-def plot_pareto(table, axes=None, unit="mAh", relative=False):
+def _loss_of(rows, at_target: bool = True):
+    """The loss a front draws [A h]: the DFN's loss at exactly the target SOC
+    (``q_loss_at_target_Ah``) where the table has it, else the loss as made
+    (``q_loss_Ah``: a table from before that column, or a charge the target was not
+    reached from)."""
+    made = rows["q_loss_Ah"].astype(float)
+    if not at_target or "q_loss_at_target_Ah" not in rows:
+        return made
+    at = _numeric(rows["q_loss_at_target_Ah"])
+    return at.where(np.isfinite(at), made)
+
+
+def _numeric(column):
+    """A column as floats (None and text as NaN)."""
+    import pandas as pd
+
+    return pd.to_numeric(column, errors="coerce").astype(float)
+
+
+def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
+
+    The loss drawn is the DFN's at exactly the target SOC (``q_loss_at_target_Ah``,
+    :func:`agecharge_edu.charging.result.loss_at_target`) where the table has it, so
+    that every point is the cost of the same charge; else the loss as made
+    (:func:`_loss_of`).
 
     Parameters
     ----------
@@ -205,6 +232,8 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
     relative : bool
         Add a second row: each strategy's loss relative to the offline DFN's at the
         same charge time and scenario, in per cent, so that gaps of 1-5 % show.
+    at_target : bool
+        Draw the loss at the target SOC (default) rather than as made.
 
     Returns
     -------
@@ -230,13 +259,16 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
     any_missed = False
     for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
-        reference = part[part["strategy"] == "offline-dfn"].set_index("t_final_min")["q_loss_Ah"]
+        bench = part[part["strategy"] == "offline-dfn"]
+        reference = _loss_of(bench, at_target).set_axis(bench["t_final_min"])
         for grp, label, style in _curves(part):
             miss = _missed(grp)
-            ys = [1e3 * grp["q_loss_Ah"] if unit == "mAh" else grp["q_loss_pct"]]
+            loss = _loss_of(grp, at_target).to_numpy()
+            per_ah = grp["q_loss_pct"].astype(float).to_numpy() / grp["q_loss_Ah"].to_numpy()
+            ys = [1e3 * loss if unit == "mAh" else loss * per_ah]
             if relative:
                 ref = reference.reindex(grp["t_final_min"]).to_numpy()
-                ys.append(100.0 * (grp["q_loss_Ah"].to_numpy() / ref - 1.0))
+                ys.append(100.0 * (loss / ref - 1.0))
             for ax, y in zip(axes[:, col], ys, strict=False):
                 (line,) = ax.plot(
                     grp["t_final_min"], y, label=label, lw=1.3, ms=4, markevery=list(~miss), **style

@@ -105,8 +105,11 @@ def reproduce(
     t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
     scenarios = (FREE,) if quick else tuple(SCENARIOS)
     sweep = cases(t_finals, scenarios, tuple(STRATEGIES), GAMMAS)
-    # the paper's own closed loop (its filter and planner) beside the fair one: lecture 06
-    sweep += cases(t_finals, (FREE,), ("closed-loop",), GAMMAS, observers=("paper",))
+    # the paper's own closed loop (its filter and planner) beside the fair one, and DFN*
+    # started from it at gamma = 0.995 as the paper ran DFN*: lecture 06
+    sweep += cases(
+        t_finals, (FREE,), ("closed-loop", "offline-dfn-star"), GAMMAS, observers=("paper",)
+    )
     figs = {k: v for k, v in figure_cases().items() if k in scenarios or k == PAPER}
     extra = [c for group in figs.values() for c in group if c not in sweep]
     plant = DFN()
@@ -138,7 +141,8 @@ def reproduce(
     axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
     save(axes[0].figure, "fig4-pareto.png")
     # the paper's own closed loop beside the fair one and the benchmark (lecture 06)
-    own = table["strategy"].isin(["closed-loop", "offline-dfn"]).to_numpy()
+    paper_star = table["strategy"].eq("offline-dfn-star") & table["observer"].eq("paper")
+    own = (table["strategy"].isin(["closed-loop", "offline-dfn"]) | paper_star).to_numpy()
     axes = plotting.plot_pareto(table[own & (table["scenario"] == FREE).to_numpy()])
     axes[0].figure.suptitle(
         "Fig. 4 with the paper's filter: hollow = target SOC missed", fontsize=11

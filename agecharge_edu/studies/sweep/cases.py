@@ -56,8 +56,11 @@ class Case:
         The closed loop's observer design (:data:`agecharge_edu.estimation.designs.OBSERVER_DESIGNS`);
         None (or the name of the default) is the default,
         :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
-        filter and planner, for its own Fig. 4. (Resolved when the case runs, so that
-        the sweep module imports no solver.)
+        filter and planner, for its own Fig. 4. For ``"offline-dfn-star"``,
+        ``"paper"`` starts DFN* from the paper's own closed loop at gamma = 0.995 (as
+        the paper ran it) instead of the fair one; its label is
+        ``"offline-dfn-star-paper"`` (:func:`~agecharge_edu.studies.sweep.table.label`).
+        (Resolved when the case runs, so that the sweep module imports no solver.)
     surrogate : str or None
         The surrogate the strategy plans on (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`);
         None is :func:`surrogate_kind_of`'s default: the paper's for the paper's filter,
@@ -99,8 +102,13 @@ class Case:
                 )
             if self.observer == DEFAULT_OBSERVER:  # one key per charge
                 object.__setattr__(self, "observer", None)
+            elif self.strategy == "offline-dfn-star":
+                if self.observer != "paper":
+                    raise ValueError(
+                        "observer for DFN*: 'paper' only (started from the paper's own closed loop)"
+                    )
             elif self.strategy != "closed-loop":
-                raise ValueError("observer applies to closed-loop cases only")
+                raise ValueError("observer applies to closed-loop cases (and 'paper' to DFN*) only")
         if self.surrogate is not None:
             from agecharge_edu.surrogate.model import SURROGATE_KINDS
 
@@ -208,13 +216,22 @@ def cases(
     observers=(None,),
 ) -> list:
     """The sweep's cases: every strategy (and gamma, and observer for the closed loop)
-    at every charge time and scenario."""
+    at every charge time and scenario.
+
+    ``observers`` applies to the closed loop, and ``"paper"`` among them to DFN* too
+    (DFN* started from the paper's own closed loop: ``"offline-dfn-star-paper"``)."""
     out = []
     for scenario in scenarios:
         for t in t_finals_min:
             for strategy in strategies:
                 loop = strategy == "closed-loop"
-                for obs in observers if loop else (None,):
+                if loop:
+                    designs = observers
+                elif strategy == "offline-dfn-star":
+                    designs = tuple(o for o in observers if o in (None, "paper"))
+                else:
+                    designs = (None,)
+                for obs in designs:
                     for g in gammas if loop else (None,):
                         out.append(Case(strategy, scenario, float(t), g, n_intervals, observer=obs))
     return out

@@ -51,8 +51,8 @@ def _compute(case: Case, cache_dir):
     plant = case.plant()
     problem = case.problem()
     options = {}
-    if case.strategy == "offline-dfn-star":  # started from the closed loop at gamma = 0.995
-        start = Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals)
+    if case.strategy == "offline-dfn-star":  # started from a closed loop at gamma = 0.995
+        start = dfn_star_start(case)
         run_case(start, cache_dir)
         options["initial_currents"] = load_series(start, cache_dir)["current"][1:]
     elif case.strategy == "offline-surrogate":
@@ -70,11 +70,61 @@ def _compute(case: Case, cache_dir):
     return plant, charge(case.strategy, plant, problem, **options)
 
 
+def dfn_star_start(case: Case) -> Case:
+    """The closed loop a DFN* case starts from: at gamma = 0.995, the fair one (the default
+    observer on the SOC-scheduled surrogate), or for ``observer="paper"`` the paper's own
+    (its filter and planner on its ARX), as the paper ran DFN*."""
+    return Case(
+        "closed-loop",
+        case.scenario,
+        case.t_final_min,
+        0.995,
+        case.n_intervals,
+        observer=case.observer,
+    )
+
+
+def at_target(result, plant) -> dict:
+    """A finished charge's loss at exactly its target SOC, as the row's columns
+    (:meth:`~agecharge_edu.charging.result.LossAtTarget.as_row`)."""
+    return result.loss_at_target(plant).as_row()
+
+
+def _complete(row: dict, case: Case, folder) -> dict:
+    """A cached row from before the loss at the target SOC was reported, completed from
+    its stored series (the plant re-run where the charge must be extended) and
+    written back; rows that have it, or have no series, are returned as they are."""
+    if "q_loss_at_target_Ah" in row:
+        return row
+    if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
+        row.update(q_loss_at_target_Ah=None, dq_loss_dsoc_Ah=None, at_target="no charge")
+    else:
+        from agecharge_edu.charging.result import ChargeResult
+
+        try:
+            series = load_series(case, folder)
+            result = ChargeResult.from_series(case.strategy, case.problem(), series, case.gamma)
+        except (OSError, ValueError) as exc:  # a series that cannot be read: say so, keep the row
+            return {
+                **row,
+                "q_loss_at_target_Ah": None,
+                "dq_loss_dsoc_Ah": None,
+                "at_target": f"not computed: its series cannot be read ({exc})",
+            }
+        row.update(at_target(result, case.plant()))
+    stem = os.path.join(folder, case.key())
+    atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
+    return row
+
+
 def row_labels(case: Case) -> dict:
     """The columns of a case's row that name it: its fields, the observer design a closed
     loop runs and the surrogate a planned strategy plans on (``None`` for the others)."""
     row = case.fields()
-    row["observer"] = observer_of(case) if case.strategy == "closed-loop" else None
+    loop = case.strategy == "closed-loop" or (
+        case.strategy == "offline-dfn-star" and case.observer is not None
+    )  # DFN* names the observer of the closed loop it starts from
+    row["observer"] = observer_of(case) if loop else None
     planned = STRATEGIES[case.strategy].kind == "surrogate"
     row["surrogate"] = surrogate_kind_of(case) if planned else None
     return row
@@ -98,7 +148,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     folder = cache_dir_of(cache_dir)
     row = cached_row(case, folder)
     if row is not None:
-        return row
+        return _complete(row, case, folder)
     stem = os.path.join(folder, case.key())
 
     start = time.perf_counter()
@@ -125,6 +175,9 @@ def run_case(case: Case, cache_dir=None) -> dict:
             peak_current_A=None,
             wall_time_s=time.perf_counter() - start,
             shortfall=None,
+            q_loss_at_target_Ah=None,
+            dq_loss_dsoc_Ah=None,
+            at_target="no charge",
         )
     else:
         traj = result.trajectory
@@ -140,6 +193,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
             peak_current_A=float(np.max(traj.current)),
             wall_time_s=time.perf_counter() - start,
             shortfall=result.shortfall,
+            **at_target(result, plant),
         )
         arrays = result.series()
 
@@ -248,7 +302,8 @@ def run_cases(
         bar = tqdm(total=len(case_list), unit="case", desc="sweep")
     try:
         for i, case in enumerate(case_list):  # finished cases: no worker needed
-            rows[i] = cached_row(case, folder)
+            row = cached_row(case, folder)
+            rows[i] = None if row is None else _complete(row, case, folder)
             if rows[i] is not None and bar is not None:
                 bar.update(1)
         todo = [i for i, row in enumerate(rows) if row is None]
@@ -297,7 +352,7 @@ def _prerequisites(case: Case) -> tuple:
     protocol its uncapped twin (whose result it may reuse), the surrogate strategies
     the identification."""
     if case.strategy == "offline-dfn-star":
-        return (Case("closed-loop", case.scenario, case.t_final_min, 0.995, case.n_intervals),)
+        return (dfn_star_start(case),)
     if SCENARIOS[case.scenario] is not None and STRATEGIES[case.strategy].kind == "protocol":
         return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
     if STRATEGIES[case.strategy].kind == "surrogate":

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.charging.strategies import STRATEGIES, strategies_of
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import (
@@ -22,7 +23,16 @@ from agecharge_edu.studies.sweep.cases import (
 )
 from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_cases
 
-__all__ = ["CLAIM_MARGIN", "OPTIMAL", "claims", "label", "pareto", "view"]
+__all__ = [
+    "CLAIM_MARGIN",
+    "OPTIMAL",
+    "claims",
+    "label",
+    "loss",
+    "pareto",
+    "verdict_threshold",
+    "view",
+]
 
 
 def pareto(
@@ -108,62 +118,160 @@ def label(table):
     import pandas as pd
 
     gamma = table["gamma"].map(lambda g: "" if pd.isna(g) else f" {g:g}")
-    return table["strategy"] + gamma
+    out = table["strategy"] + gamma
+    if "observer" in table:  # DFN* as the paper ran it: from its own closed loop
+        paper = (table["strategy"] == "offline-dfn-star") & table["observer"].eq("paper")
+        out = out.where(~paper, "offline-dfn-star-paper")
+    return out
+
+
+def loss(table, at_target: bool = True):
+    """Each row's capacity loss [A h] to compare: at exactly the target SOC
+    (``q_loss_at_target_Ah``, :func:`agecharge_edu.charging.result.loss_at_target`)
+    where the table has it, else as made (``q_loss_Ah``).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :func:`pareto`.
+    at_target : bool
+        False: the loss as made.
+
+    Returns
+    -------
+    pandas.Series
+    """
+    import pandas as pd
+
+    made = pd.to_numeric(table["q_loss_Ah"], errors="coerce").astype(float)
+    if not at_target or "q_loss_at_target_Ah" not in table:
+        return made
+    at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce").astype(float)
+    return at.where(np.isfinite(at), made)
+
+
+def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
+    """The smallest loss difference [A h] a claim may call a verdict.
+
+    A charge is delivered when its DFN ends within ``tolerance`` of the target SOC,
+    so "the same charge" means any end point in ``[target - tolerance, target +
+    tolerance]``. Near the target, ``Q_l`` grows with the SOC at the marginal cost of
+    charge ``m = dQ_l/dSOC`` (:attr:`agecharge_edu.charging.result.LossAtTarget.marginal_Ah`),
+    so charge ``a``'s loss over that window spans ``Q_a +- tolerance * m_a``, and
+    likewise ``b``'s. Two losses whose windows overlap,
+
+    ``|Q_a - Q_b| <= tolerance * (m_a + m_b)``,
+
+    could swap order by moving either end point within the tolerance: that is a
+    tie, not a verdict. (Comparing losses as made, the charges' own end points are
+    up to ``2 * tolerance`` apart and the same bound is the first-order size of the
+    stopping noise.)
+
+    Parameters
+    ----------
+    marginal_a, marginal_b : float or ndarray
+        The marginal costs of charge at the target [A h per unit SOC], >= 0.
+    tolerance : float
+        The SOC tolerance of a delivered charge.
+
+    Returns
+    -------
+    float or ndarray
+    """
+    a, b = np.asarray(marginal_a, float), np.asarray(marginal_b, float)
+    if np.any(a < 0) or np.any(b < 0):
+        raise ValueError("the marginal costs of charge must be >= 0")
+    if not 0.0 < tolerance < 0.1:
+        raise ValueError(f"tolerance must lie in (0, 0.1), got {tolerance!r}")
+    out = tolerance * (a + b)
+    return float(out) if out.ndim == 0 else out
 
 
 #: The labels (:func:`label`) of the optimising strategies: the offline surrogate, the
-#: closed loops at every forgetting factor of :data:`GAMMAS`, the offline DFN and DFN*.
+#: closed loops at every forgetting factor of :data:`GAMMAS`, the offline DFN, DFN* from
+#: the fair closed loop and DFN* as the paper ran it (from its own closed loop).
 OPTIMAL = (
     "offline-surrogate",
     *(f"closed-loop {g:g}" for g in GAMMAS),
     "offline-dfn",
     "offline-dfn-star",
+    "offline-dfn-star-paper",
 )
 
 #: Better by more than this fraction counts as better; within it, a tie.
 CLAIM_MARGIN = 1e-3
 
 
-def claims(table, margin: float = CLAIM_MARGIN):
+def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
     """The paper's comparisons of §4.2, checked on a sweep table.
 
     Each claim pairs two capacity losses at the same scenario and charge time (for
-    the cap, the same strategy and charge time in both scenarios); it holds in a
-    pair when the first loses less by more than ``margin`` (relative). Only
-    delivered charges (``status == "ok"``) of the default observer are compared: a
-    charge that missed its target SOC is not comparable, and pairs with a missing
-    side are left out (``holds_in`` counts the pairs compared).
+    the cap, the same strategy and charge time in both scenarios). The losses are
+    the DFN's at exactly the target SOC (:func:`loss`) where the table has them, so
+    both sides are the cost of the same charge. A claim holds in a pair when the
+    first loses less by more than the pair's threshold: the larger of ``margin``
+    (relative) and :func:`verdict_threshold` of the two marginal costs of charge
+    (``dq_loss_dsoc_Ah``, where the table has it), the difference that moving
+    either end point within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE`
+    could undo; within the threshold the pair is a tie. Only delivered charges
+    (``status == "ok"``) are compared, and of the paper's own filter only DFN*
+    started from it (``"offline-dfn-star-paper"``): a charge that missed its target
+    SOC is not comparable, and pairs with a missing side are left out (``holds_in``
+    counts the pairs compared).
 
     Parameters
     ----------
     table : pandas.DataFrame
         Rows of :func:`pareto` (e.g. ``pd.read_csv("figures/pareto.csv")``).
     margin : float
-        Relative margin for "better" and for a tie.
+        Relative margin for "better" and for a tie, beside the noise threshold.
+    at_target : bool
+        False: compare the losses as made (``q_loss_Ah``).
 
     Returns
     -------
     pandas.DataFrame
         One row per claim: ``claim``, ``holds_in`` (``"n/m"``), ``ties``,
-        ``median_gain_pct`` (of the second loss) and ``verdict``
-        (``"reproduced"``, ``"partly"`` or ``"not reproduced"``).
+        ``median_gain_pct`` (of the second loss), ``threshold_pct`` (the median
+        pair's threshold, in % of the second loss), ``verdict`` (``"reproduced"``,
+        ``"partly"`` or ``"not reproduced"``) and ``basis`` (which loss and which
+        threshold were compared).
     """
     import pandas as pd
 
     if not 0.0 <= margin < 0.1:
         raise ValueError(f"margin must lie in [0, 0.1), got {margin!r}")
+    labels = label(table)
     own = table["observer"].eq("paper") if "observer" in table else False
-    ok = table[~own & (table["status"] == "ok")].assign(label=lambda t: label(t))
-    loss = ok.set_index(["label", "scenario", "t_final_min"])["q_loss_Ah"].to_dict()
+    kept = ~own | labels.eq("offline-dfn-star-paper")
+    ok = table.assign(label=labels, loss=loss(table, at_target))[kept & (table["status"] == "ok")]
+    has_marginal = at_target and "dq_loss_dsoc_Ah" in table
+    if has_marginal:
+        ok = ok.assign(marginal=pd.to_numeric(ok["dq_loss_dsoc_Ah"], errors="coerce"))
+    else:
+        ok = ok.assign(marginal=0.0)
+    keyed = ok.set_index(["label", "scenario", "t_final_min"])
+    loss_of, marginal_of = keyed["loss"].to_dict(), keyed["marginal"].to_dict()
 
     def q(name, scenario, t):
-        return loss.get((name, scenario, t), np.nan)
+        key = (name, scenario, t)
+        return (loss_of.get(key, np.nan), marginal_of.get(key, np.nan))
+
+    def best(sides):
+        """The lowest-loss side of several (loss, marginal) pairs."""
+        sides = [x for x in sides if np.isfinite(x[0])]
+        return min(sides, key=lambda x: x[0]) if sides else (np.nan, np.nan)
 
     def check(name, pairs):
-        pairs = [(a, b) for a, b in pairs if np.isfinite(a) and np.isfinite(b)]
-        n = sum(a < b * (1 - margin) for a, b in pairs)
-        ties = sum(abs(a - b) <= margin * b for a, b in pairs)
-        gain = float(np.median([100 * (b - a) / b for a, b in pairs])) if pairs else np.nan
+        pairs = [
+            (a, b, max(margin * b, verdict_threshold(ma, mb) if has_marginal else 0.0))
+            for (a, ma), (b, mb) in pairs
+            if np.isfinite(a) and np.isfinite(b) and np.isfinite(ma) and np.isfinite(mb)
+        ]
+        n = sum(a < b - tol for a, b, tol in pairs)
+        ties = sum(abs(a - b) <= tol for a, b, tol in pairs)
+        gain = float(np.median([100 * (b - a) / b for a, b, _ in pairs])) if pairs else np.nan
+        thr = float(np.median([100 * tol / b for _, b, tol in pairs])) if pairs else np.nan
         verdict = (
             "reproduced" if pairs and n == len(pairs) else ("partly" if n else "not reproduced")
         )
@@ -172,9 +280,19 @@ def claims(table, margin: float = CLAIM_MARGIN):
             holds_in=f"{n}/{len(pairs)}",
             ties=ties,
             median_gain_pct=round(gain, 2),
+            threshold_pct=round(thr, 2),
             verdict=verdict,
+            basis=basis,
         )
 
+    basis = (
+        "loss at the target SOC" if at_target and "q_loss_at_target_Ah" in table else "loss as made"
+    )
+    basis += (
+        f"; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
+        if has_marginal
+        else f"; threshold {margin:g} relative (no marginal costs in the table)"
+    )
     times = sorted(set(ok["t_final_min"]))
     grid = [(s, t) for s in SCENARIOS if s in set(ok["scenario"]) for t in times]
     loops = tuple(f"closed-loop {g:g}" for g in GAMMAS)  # gamma = 1, 0.999, 0.995
@@ -203,7 +321,7 @@ def claims(table, margin: float = CLAIM_MARGIN):
         check(
             "offline DFN beats every surrogate-based strategy",
             [
-                (q("offline-dfn", s, t), min(q(name, s, t) for name in surrogate_based))
+                (q("offline-dfn", s, t), best(q(name, s, t) for name in surrogate_based))
                 for s, t in grid
             ],
         ),
@@ -212,9 +330,7 @@ def claims(table, margin: float = CLAIM_MARGIN):
             [
                 (
                     q("offline-dfn", s, t),
-                    np.nanmin(
-                        [q(name, s, t) for name in (*strategies_of("protocol"), *surrogate_based)]
-                    ),
+                    best(q(name, s, t) for name in (*strategies_of("protocol"), *surrogate_based)),
                 )
                 for s, t in grid
             ],
@@ -222,6 +338,10 @@ def claims(table, margin: float = CLAIM_MARGIN):
         check(
             "DFN* improves on the offline DFN",
             [(q("offline-dfn-star", s, t), q("offline-dfn", s, t)) for s, t in grid],
+        ),
+        check(
+            "DFN* as the paper ran it improves on the offline DFN",
+            [(q("offline-dfn-star-paper", s, t), q("offline-dfn", s, t)) for s, t in grid],
         ),
         check(
             "every optimal profile beats CC-CV",
