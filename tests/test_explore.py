@@ -156,6 +156,9 @@ def test_sweep_cases_come_from_the_sweep_cache(explorer, tmp_path):
     _fake_case(folder, case, row, final_soc=0.9)
     snap = explorer.update(strategy="cccv", t_final_min=60.0)  # protocols ignore n
     assert snap.source == "sweep cache" and snap.q_loss_Ah == 1.25e-3 and snap.delivered
+    # a row without the loss at the target: read off its series where it crossed 0.9
+    assert snap.at_target.how == "interpolated"
+    assert snap.q_loss_at_target_Ah == pytest.approx(1.25e-3, rel=1e-9)
     assert snap.max_violation["eta2"] == pytest.approx(0.02)  # eta2 = -0.42 < -0.4
     assert snap.max_violation["voltage"] == 0.0
     assert snap.eta2_V[-1] == -0.42 and snap.sn_surf[-1] == 0.95
@@ -188,6 +191,7 @@ def test_a_cached_short_charge_is_shown_flagged_not_emptied(explorer, tmp_path):
     assert snap.charged and not snap.delivered
     assert snap.q_loss_Ah == 1.25e-3 and snap.final_soc == pytest.approx(0.85)
     assert snap.time_s.size == 3601 and snap.max_violation["eta2"] == pytest.approx(0.02)
+    assert snap.q_loss_at_target_Ah is None and "not computed" in snap.at_target.reason
     # an infeasible cached row is an empty snapshot
     other = Case("cccv", "i_min=0", 60.0)
     (folder / (other.key() + ".json")).write_text(json.dumps({"status": "infeasible: slow"}))
@@ -222,6 +226,9 @@ def test_a_computed_charge_that_misses_its_target_keeps_its_status(explorer, mon
     assert star.get_markerfacecolor() == "none" and "missed" in star.get_label()
     text = axes[5].texts[0].get_text()
     assert text.startswith("short: final SOC") and "Q_l = " in text
+    # carrying SOC 0.23 to 0.9 at 1 A takes hours, past the extension's cap: there is no
+    # loss at the target, and the summary says why
+    assert snap.at_target.how == "unreached" and "Q_l at the target SOC: unreached" in text
     matplotlib.pyplot.close(axes[0].figure)
 
 

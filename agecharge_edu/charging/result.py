@@ -62,7 +62,7 @@ class LossAtTarget:
     how : str
         ``"interpolated"`` (the charge reached the target: ``Q_l`` read back where
         its SOC crossed it), ``"extended"`` (it stopped short and was carried on at
-        its last current) or ``"unreached"``.
+        its last current), ``"unreached"`` or (a caller's) ``"not computed"``.
     reason : str
         One line: where the value comes from, or why there is none.
     extension_s : float

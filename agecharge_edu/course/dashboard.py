@@ -244,8 +244,8 @@ class Dashboard:
         Returns
         -------
         str
-            E.g. ``"closed-loop at 90 min: Q_l = 0.4380 mAh, final SOC 0.900
-            (computed, 3.2 s)"``; a charge that missed its target carries its status in
+            E.g. ``"closed-loop at 90 min: Q_l = 0.4380 mAh (0.4379 mAh at the target
+            SOC), final SOC 0.900 (computed, 3.2 s)"``; a charge that missed its target carries its status in
             brackets, an infeasible request only its status.
         """
         s = snap.setting
@@ -253,9 +253,11 @@ class Dashboard:
         if not snap.charged:
             return f"{head}: {snap.status}"
         flag = "" if snap.delivered else f" [{snap.status}]"
+        at = snap.q_loss_at_target_Ah
+        target = "" if at is None else f" ({1e3 * at:.4f} mAh at the target SOC)"
         return (
-            f"{head}: Q_l = {1e3 * snap.q_loss_Ah:.4f} mAh, final SOC {snap.final_soc:.3f}"
-            f"{flag} ({snap.source}, {snap.compute_s:.1f} s)"
+            f"{head}: Q_l = {1e3 * snap.q_loss_Ah:.4f} mAh{target}, final SOC "
+            f"{snap.final_soc:.3f}{flag} ({snap.source}, {snap.compute_s:.1f} s)"
         )
 
     def show(self) -> Dashboard:

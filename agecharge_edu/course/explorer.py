@@ -38,7 +38,7 @@ from agecharge_edu.charging.problem import (
     InfeasibleProblemError,
     default_output_bounds,
 )
-from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.charging.result import ChargeResult, LossAtTarget
 from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
 from agecharge_edu.metrics import bound_violations
 from agecharge_edu.plant.dfn import DFN
@@ -218,6 +218,11 @@ class Snapshot:
         Wall time this update took (0 when it came from a cache).
     source : str
         ``"computed"``, ``"memory"`` or ``"sweep cache"``.
+    at_target : LossAtTarget or None
+        The DFN's loss at exactly the target SOC
+        (:func:`agecharge_edu.charging.result.loss_at_target`: interpolated, or the
+        charge extended at its last current; ``how == "unreached"`` with the reason
+        when it cannot be), None for an infeasible request.
 
     The DFN's series are properties (``time_s``, ``current_A``, ``soc``,
     ``voltage_V``, ``eta2_V`` (the side-reaction overpotential that the plating bound
@@ -231,6 +236,7 @@ class Snapshot:
     charge: ChargeResult | None
     compute_s: float = 0.0
     source: str = "computed"
+    at_target: LossAtTarget | None = None
 
     def __post_init__(self):
         infeasible = str(self.status).startswith("infeasible")
@@ -310,6 +316,13 @@ class Snapshot:
         """The DFN's capacity loss [A h], also of a charge that missed its target
         (None if infeasible)."""
         return None if self.charge is None else self.charge.q_loss_Ah
+
+    @property
+    def q_loss_at_target_Ah(self) -> float | None:
+        """The DFN's capacity loss at exactly the target SOC [A h] (:attr:`at_target`),
+        the loss a fair comparison uses; None if infeasible or the target is unreached
+        (:attr:`at_target` says why)."""
+        return None if self.at_target is None else self.at_target.q_loss_Ah
 
     @property
     def final_soc(self) -> float | None:
@@ -396,6 +409,8 @@ class Explorer:
             return replace(self._memory[key], setting=setting, compute_s=0.0, source="memory")
         start = time.perf_counter()
         snap = self._from_sweep(key) or self._compute(key, progress)
+        if snap.charge is not None and snap.at_target is None:
+            snap = replace(snap, at_target=self._at_target(snap.charge))
         snap = replace(snap, setting=setting, compute_s=time.perf_counter() - start)
         self._memory[key] = snap
         return snap
@@ -420,6 +435,18 @@ class Explorer:
         gamma = s.gamma if s.strategy == "closed-loop" else None
         return Case(s.strategy, scenario, s.t_final_min, gamma)
 
+    def _at_target(self, result: ChargeResult) -> LossAtTarget:
+        """The charge's loss at exactly its target SOC; a cached series that stopped
+        short is not re-run here (seconds: too slow for a slider), and says so."""
+        if result.trajectory.final_state is None and result.final_soc < result.problem.soc_final:
+            return LossAtTarget(
+                None, None, "not computed", "not computed: a cached short charge (no final state)"
+            )
+        try:
+            return result.loss_at_target(self.plant)
+        except ValueError as exc:  # e.g. a series that does not start below the target
+            return LossAtTarget(None, None, "not computed", f"not computed: {exc}")
+
     def _from_sweep(self, s: Setting):
         from agecharge_edu.studies.sweep import cached_row, view
 
@@ -436,7 +463,12 @@ class Explorer:
             result = view(case, self.sweep_cache)
         except FileNotFoundError:  # a row without its series: compute it instead
             return None
-        return Snapshot(s, status, result, source="sweep cache")
+        at = None
+        if "q_loss_at_target_Ah" in row:  # the sweep's own, with its reason
+            value = row["q_loss_at_target_Ah"]
+            how = "unreached" if value is None else str(row["at_target"]).split(" ")[0]
+            at = LossAtTarget(value, row.get("dq_loss_dsoc_Ah"), how, row["at_target"])
+        return Snapshot(s, status, result, source="sweep cache", at_target=at)
 
     def _compute(self, s: Setting, progress=None) -> Snapshot:
         from agecharge_edu.charging.strategies import charge

@@ -358,16 +358,18 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         ):
             grp = grp.sort_values("t_final_min")
             label = f"closed loop {gamma:g}" if strategy == "closed-loop" else strategy
-            x, y = grp["t_final_min"], 1e3 * grp["q_loss_Ah"]
+            x, y = grp["t_final_min"], 1e3 * _loss_of(grp)
             (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
             any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
         if any_missed:
             _note_missed(ax, 3)
     if charged:
         missed = snapshot.status != "ok"  # hollow, like the sweep's charges that missed
+        at = getattr(snapshot, "at_target", None)
+        shown = snapshot.q_loss_Ah if at is None or at.q_loss_Ah is None else at.q_loss_Ah
         ax.plot(
             s.t_final_min,
-            1e3 * snapshot.q_loss_Ah,
+            1e3 * shown,
             "*",
             color="k",
             mfc="none" if missed else "k",
@@ -386,14 +388,25 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     if snapshot.status != "ok":  # infeasible, or a charge that missed its target SOC: why
         lines = textwrap.wrap(snapshot.status, 60)[:3]
     if charged:
+        at = getattr(snapshot, "at_target", None)
         lines += [
             f"Q_l = {1e3 * snapshot.q_loss_Ah:.4f} mAh",
+            *_at_target_lines(at),
             f"final SOC = {snapshot.final_soc:.3f}",
             *(f"max {k} violation = {1e3 * v:.3g} mV" for k, v in snapshot.max_violation.items()),
         ]
     lines += ["", f"{snapshot.source}, {snapshot.compute_s:.1f} s"]
     ax.text(0.02, 0.95, "\n".join(lines), va="top", family="monospace", fontsize=10)
     return axes
+
+
+def _at_target_lines(at):
+    """The summary's line for the loss at the target SOC (none if not computed)."""
+    if at is None:
+        return []
+    if at.q_loss_Ah is None:
+        return textwrap.wrap(f"Q_l at the target SOC: {at.reason}", 60)[:2]
+    return [f"Q_l at the target SOC = {1e3 * at.q_loss_Ah:.4f} mAh ({at.how})"]
 
 
 def plot_study(table, group="plant_cell", axes=None, title=None):
