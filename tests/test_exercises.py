@@ -122,7 +122,7 @@ def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypa
         tmp_path,
         [
             ("cccv", 100.0, 1.0e-3, "ok"),
-            ("offline-dfn", 100.0, 0.9e-3, short),  # a real charge: 06.1 reads its loss
+            ("offline-dfn", 100.0, 0.9e-3, short),  # a real charge, but not delivered
             ("cccv", 110.0, 1.0e-3, "ok"),
             ("offline-dfn", 110.0, 0.8e-3, "ok"),  # 20 %
             ("cccv", 120.0, 1.0e-3, "ok"),
@@ -132,10 +132,35 @@ def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypa
         ],
     )
     monkeypatch.setenv("AGECHARGE_FIGURES", str(tmp_path))
-    assert solution("06.1") == pytest.approx(0.9)
     # the short 100-min charge (10 %) and the lone 130-min one are left out
     assert solution("06.2") == pytest.approx(30.0)
     assert "status 'ok'" in EXERCISES["06.2"].question
+    # with the loss at the target SOC, that is what is compared
+    import numpy as np
+    import pandas as pd
+
+    table = pd.read_csv(tmp_path / "pareto.csv")
+    table["q_loss_at_target_Ah"] = table["q_loss_Ah"] * np.where(
+        table["strategy"] == "cccv", 1.0, 0.5
+    )
+    table.to_csv(tmp_path / "pareto.csv", index=False)
+    assert solution("06.2") == pytest.approx(65.0)  # median of 60 % and 70 %
+
+
+@pytest.mark.slow
+def test_lecture_06_1_is_the_first_order_cost_of_the_tolerance():
+    import numpy as np
+
+    from agecharge_edu.charging.result import SOC_TOLERANCE
+    from agecharge_edu.course.exercise_sets.lecture06 import cccv_at_target
+
+    result, at = cccv_at_target()
+    assert at.how in ("interpolated", "extended") and at.marginal_Ah > 0
+    # the secant over the last 0.002 of SOC, read off the trajectory directly
+    traj = result.trajectory
+    below = np.interp(0.9 - SOC_TOLERANCE, traj.soc, traj.q_loss)
+    assert at.q_loss_Ah - below == pytest.approx(SOC_TOLERANCE * at.marginal_Ah, rel=1e-9)
+    assert 0 < solution("06.1") < 10
 
 
 def test_lecture_07_exercises_move_the_binding_bound(plant, surrogate):
