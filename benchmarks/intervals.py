@@ -68,15 +68,21 @@ def main(argv=None):
         rising = (curve["step to next t_f [mAh]"] > 0).sum()
         print(f"steps that rise: {rising} of {curve['step to next t_f [mAh]'].notna().sum()}\n")
     plant = DFN()
-    grid = [(140.0, 25), (140.0, 50)] if args.quick else [
-        (140.0, 50),
-        (140.0, 100),
-        (140.0, 200),
-        (60.0, 100),
-        (60.0, 200),
-    ]
+    grid = (
+        [(140.0, 25), (140.0, 50)]
+        if args.quick
+        else [
+            (140.0, 50),
+            (140.0, 100),
+            (140.0, 200),
+            (60.0, 100),
+            (60.0, 200),
+        ]
+    )
     rows = [run(t, n, plant) for t, n in grid]
-    print(f"{'t_f':>5} {'n':>4} {'interval':>9} {'Q_l at 0.9':>11} {'as made':>9} {'wall':>6}  status")
+    print(
+        f"{'t_f':>5} {'n':>4} {'interval':>9} {'Q_l at 0.9':>11} {'as made':>9} {'wall':>6}  status"
+    )
     for r in rows:
         print(
             f"{r['t_final_min']:5.0f} {r['n']:4d} {r['interval_s']:8.0f}s "

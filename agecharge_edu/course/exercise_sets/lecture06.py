@@ -65,7 +65,7 @@ EXERCISES = [
         "Predict, before computing it: had CC-CV at t_f = 60 min stopped at SOC 0.902, "
         "the top of the tolerance, instead of at 0.9, by how many per cent of its loss at "
         "SOC 0.9 would its loss as made be larger? Use the marginal cost of charge "
-        "dQ_l/dSOC and the loss at SOC 0.9 that the lecture prints for that charge. [%]",
+        "dQ_l/dSOC and the loss at SOC 0.9 that the lecture prints for that charge.",
         "%",
         _ref_06_1,
         rel=0.03,

@@ -234,8 +234,8 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
         One row per claim: ``claim``, ``holds_in`` (``"n/m"``), ``ties``,
         ``median_gain_pct`` (of the second loss), ``threshold_pct`` (the median
         pair's threshold, in % of the second loss), ``verdict`` (``"reproduced"``,
-        ``"partly"`` or ``"not reproduced"``) and ``basis`` (which loss and which
-        threshold were compared).
+        ``"partly"``, ``"not reproduced"``, or ``"not compared (no pairs)"``) and
+        ``basis`` (which loss and which threshold were compared).
     """
     import pandas as pd
 
@@ -272,9 +272,10 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
         ties = sum(abs(a - b) <= tol for a, b, tol in pairs)
         gain = float(np.median([100 * (b - a) / b for a, b, _ in pairs])) if pairs else np.nan
         thr = float(np.median([100 * tol / b for _, b, tol in pairs])) if pairs else np.nan
-        verdict = (
-            "reproduced" if pairs and n == len(pairs) else ("partly" if n else "not reproduced")
-        )
+        if not pairs:
+            verdict = "not compared (no pairs)"
+        else:
+            verdict = "reproduced" if n == len(pairs) else ("partly" if n else "not reproduced")
         return dict(
             claim=name,
             holds_in=f"{n}/{len(pairs)}",
