@@ -111,7 +111,7 @@ def test_every_sweep_row_reports_the_loss_at_target_and_old_rows_are_completed(
         assert "q_loss_at_target_Ah" in json.load(fh)  # written back
 
 
-def test_a_difference_within_the_soc_tolerance_is_a_tie_not_a_verdict():
+def test_a_difference_within_the_soc_tolerance_is_a_tie_as_made_but_not_at_the_target():
     import pandas as pd
 
     from agecharge_edu.charging.result import SOC_TOLERANCE
@@ -123,29 +123,36 @@ def test_a_difference_within_the_soc_tolerance_is_a_tie_not_a_verdict():
     assert noise == pytest.approx(2 * SOC_TOLERANCE * marginal)
     base = 5e-4
     rows = []
-    for t, gap in ((60.0, 0.5 * noise), (70.0, 2.0 * noise)):  # a tie, then a verdict
+    for t, gap in ((60.0, 0.5 * noise), (70.0, 2.0 * noise)):  # as made: a tie, a verdict
         for strategy, gamma, q in (
             ("offline-surrogate", None, base),
             ("closed-loop", 1.0, base - gap),
         ):
+            late = strategy == "closed-loop" and t == 60.0
             rows.append(
                 dict(
                     strategy=strategy,
                     gamma=gamma,
                     t_final_min=t,
-                    q_loss_Ah=q + 1e-4,  # as made: far off, not what is compared
-                    q_loss_at_target_Ah=q,
+                    q_loss_Ah=q,
+                    # at the target the 60-min loop is the worse one: what is compared differs
+                    q_loss_at_target_Ah=base + 2e-5 if late else q,
                     dq_loss_dsoc_Ah=marginal,
                 )
             )
     table = pd.DataFrame(rows).assign(scenario="i_min=0", status="ok", observer=None)
-    out = claims(table, margin=0.0).set_index("claim")
-    first = out.loc["closed loop (gamma = 1) beats the offline surrogate"]
-    assert first["holds_in"] == "1/2" and first["ties"] == 1
-    assert first["threshold_pct"] == pytest.approx(100 * noise / base, abs=0.01)
-    assert "target" in first["basis"]
-    # without the marginal costs only the fixed margin applies: both pairs hold
-    bare = claims(table.drop(columns="dq_loss_dsoc_Ah"), margin=0.0).set_index("claim")
-    assert bare.loc["closed loop (gamma = 1) beats the offline surrogate", "holds_in"] == "2/2"
+    claim = "closed loop (gamma = 1) beats the offline surrogate"
+    made = claims(table, margin=0.0, at_target=False).set_index("claim").loc[claim]
+    assert made["holds_in"] == "1/2" and made["ties"] == 1  # the small gap is stopping noise
+    assert made["threshold_pct"] == pytest.approx(100 * noise / base, abs=0.01)
+    assert "as made" in made["basis"] and "SOC_TOLERANCE" in made["basis"]
+    # at the same charge the tolerance does not enter: the 60-min loop, worse by 2e-5 A h,
+    # loses its pair, the 70-min one holds, and nothing is a tie
+    same = claims(table, margin=0.0).set_index("claim").loc[claim]
+    assert same["holds_in"] == "1/2" and same["ties"] == 0
+    assert same["threshold_pct"] == 0.0 and "target" in same["basis"]
+    # as made without the marginal costs only the fixed margin applies: both pairs hold
+    bare = claims(table.drop(columns="dq_loss_dsoc_Ah"), margin=0.0, at_target=False)
+    assert bare.set_index("claim").loc[claim, "holds_in"] == "2/2"
     with pytest.raises(ValueError, match="marginal"):
         verdict_threshold(-1.0, 1.0)

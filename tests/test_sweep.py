@@ -213,6 +213,9 @@ def test_the_claims_compare_delivered_charges_pairwise():
     assert first["median_gain_pct"] == pytest.approx(5.0)  # median of 10 % and 0 %
     # gamma = 0.995: its short charge and the paper's filter's row are not compared
     assert out.loc["closed loop (gamma = 0.995) beats the offline surrogate", "holds_in"] == "0/0"
-    assert out.loc["DFN* improves on the offline DFN", "verdict"] == "not reproduced"
+    assert out.loc["closed loop (gamma = 0.995) beats the offline surrogate", "verdict"] == (
+        "not compared (no pairs)"
+    )
+    assert out.loc["DFN* improves on the offline DFN", "verdict"] == "not compared (no pairs)"
     with pytest.raises(ValueError, match="margin"):
         claims(table, margin=0.5)

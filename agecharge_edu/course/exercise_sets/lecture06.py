@@ -76,8 +76,8 @@ EXERCISES = [
         "(marginal_Ah). Stopping 0.002 later adds about 0.002 m, so the answer is "
         "100 x 0.002 x m / Q_l(0.9). Two charges can each be anywhere in the band, so "
         "their losses as made can differ by SOC_TOLERANCE x (m_a + m_b) for no reason of "
-        "strategy: about twice this number, the threshold the claims use "
-        "(sweep.table.verdict_threshold).",
+        "strategy: about twice this number, the threshold a comparison as made needs "
+        "(sweep.table.verdict_threshold), and the reason to compare at exactly SOC 0.9.",
     ),
     Exercise(
         "06.2",

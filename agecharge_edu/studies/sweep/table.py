@@ -206,27 +206,36 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
     """The paper's comparisons of §4.2, checked on a sweep table.
 
     Each claim pairs two capacity losses at the same scenario and charge time (for
-    the cap, the same strategy and charge time in both scenarios). The losses are
-    the DFN's at exactly the target SOC (:func:`loss`) where the table has them, so
-    both sides are the cost of the same charge. A claim holds in a pair when the
-    first loses less by more than the pair's threshold: the larger of ``margin``
-    (relative) and :func:`verdict_threshold` of the two marginal costs of charge
-    (``dq_loss_dsoc_Ah``, where the table has it), the difference that moving
-    either end point within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE`
-    could undo; within the threshold the pair is a tie. Only delivered charges
-    (``status == "ok"``) are compared, and of the paper's own filter only DFN*
+    the cap, the same strategy and charge time in both scenarios). Only delivered
+    charges (``status == "ok"``) are compared, and of the paper's own filter only DFN*
     started from it (``"offline-dfn-star-paper"``): a charge that missed its target
     SOC is not comparable, and pairs with a missing side are left out (``holds_in``
-    counts the pairs compared).
+    counts the pairs compared). A claim holds in a pair when the first loses less by
+    more than the pair's threshold; within it the pair is a tie. What the threshold
+    is depends on which losses are compared:
+
+    * ``at_target=True`` (the default): the DFN's losses at exactly the target SOC
+      (:func:`loss`), where the table has them. Both sides are the cost of the same
+      charge, so where the charges stopped no longer enters; what is left is the
+      comparison's numerical noise, far below the relative ``margin``, which is the
+      threshold.
+    * ``at_target=False``: the losses as made (``q_loss_Ah``). Two delivered charges
+      may end anywhere within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE` of
+      the target, so the threshold is the larger of ``margin`` and
+      :func:`verdict_threshold` of the two marginal costs of charge
+      (``dq_loss_dsoc_Ah``, where the table has it): the difference that moving either
+      end point within the tolerance could undo.
 
     Parameters
     ----------
     table : pandas.DataFrame
         Rows of :func:`pareto` (e.g. ``pd.read_csv("figures/pareto.csv")``).
     margin : float
-        Relative margin for "better" and for a tie, beside the noise threshold.
+        Relative margin for "better" and for a tie (beside the tolerance's threshold
+        when the losses are compared as made).
     at_target : bool
-        False: compare the losses as made (``q_loss_Ah``).
+        False: compare the losses as made (``q_loss_Ah``), with the tolerance's
+        threshold.
 
     Returns
     -------
@@ -245,7 +254,8 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
     own = table["observer"].eq("paper") if "observer" in table else False
     kept = ~own | labels.eq("offline-dfn-star-paper")
     ok = table.assign(label=labels, loss=loss(table, at_target))[kept & (table["status"] == "ok")]
-    has_marginal = at_target and "dq_loss_dsoc_Ah" in table
+    same_charge = at_target and "q_loss_at_target_Ah" in table
+    has_marginal = not same_charge and "dq_loss_dsoc_Ah" in table
     if has_marginal:
         ok = ok.assign(marginal=pd.to_numeric(ok["dq_loss_dsoc_Ah"], errors="coerce"))
     else:
@@ -286,14 +296,12 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
             basis=basis,
         )
 
-    basis = (
-        "loss at the target SOC" if at_target and "q_loss_at_target_Ah" in table else "loss as made"
-    )
-    basis += (
-        f"; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
-        if has_marginal
-        else f"; threshold {margin:g} relative (no marginal costs in the table)"
-    )
+    if same_charge:
+        basis = f"loss at the target SOC; threshold {margin:g} relative"
+    elif has_marginal:
+        basis = f"loss as made; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
+    else:
+        basis = f"loss as made; threshold {margin:g} relative (no marginal costs in the table)"
     times = sorted(set(ok["t_final_min"]))
     grid = [(s, t) for s in SCENARIOS if s in set(ok["scenario"]) for t in times]
     loops = tuple(f"closed-loop {g:g}" for g in GAMMAS)  # gamma = 1, 0.999, 0.995
