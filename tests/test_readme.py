@@ -97,14 +97,17 @@ def test_the_readme_quotes_the_committed_sweep():
     low, high = map(
         float,
         re.search(
-            r"The surrogate strategies end (\d\.\d+)-(\d\.\d+) % above the offline DFN", readme
+            r"At exactly SOC 0\.9 the surrogate strategies end (\d\.\d+)-(\d\.\d+) % above the "
+            r"offline DFN",
+            readme,
         ).groups(),
     )
     table = pd.read_csv(ROOT / "figures" / "pareto.csv")
-    dfn = table[table.strategy == "offline-dfn"].set_index(["scenario", "t_final_min"]).q_loss_Ah
+    at_target = table.set_index(["strategy", "scenario", "t_final_min"]).q_loss_at_target_Ah
+    dfn = at_target.loc["offline-dfn"]
     fair = table[(table.surrogate == "scheduled") & table.status.eq("ok")]
     excess = 100 * (
-        fair.q_loss_Ah.to_numpy()
+        fair.q_loss_at_target_Ah.to_numpy()
         / dfn.loc[list(zip(fair.scenario, fair.t_final_min, strict=True))].to_numpy()
         - 1
     )
