@@ -178,9 +178,9 @@ def test_lecture_07_shows_the_dashboard_as_the_build_left_it(course_site, offlin
     assert dashboard.count() == 1
     figure = dashboard.locator("img.agecharge-figure")
     assert figure.evaluate("img => img.naturalWidth") >= 1000
-    # the lecture's last change puts the charge time back to 90 min, from memory
+    # the lecture's last change puts the offline plan's charge time back to 90 min, from memory
     summary = dashboard.locator(".agecharge-summary").inner_text()
-    assert summary.startswith("closed-loop at 90 min: Q_l = ") and "memory" in summary
+    assert summary.startswith("offline-surrogate at 90 min: Q_l = ") and "memory" in summary
     assert dashboard.locator("[data-state=ready]").count() == 1
     shot = tmp_path / "course-page.png"
     open_page(page, course_site, "04-state-observer.html")
