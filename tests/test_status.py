@@ -126,13 +126,14 @@ def test_a_short_case_reaches_the_sweep_row(tmp_path, surrogate):
     assert row["final_soc"] < 0.7
     assert row["shortfall"] == pytest.approx(0.9 - row["final_soc"], abs=1e-12)
     assert row["q_loss_Ah"] > 0  # the results are kept
-    assert list(row)[-1] == "shortfall"  # new column last: pareto.csv keeps its order
+    # new columns last, in the order they came: pareto.csv keeps its order
+    assert list(row)[-4:] == ["shortfall", "q_loss_at_target_Ah", "dq_loss_dsoc_Ah", "at_target"]
     assert load_series(case, folder)["soc"][-1] == pytest.approx(row["final_soc"])
     assert run_case(case, folder) == row  # and cached as such
 
     infeasible = run_case(Case("cccv", "i_min=0, i_max=1C", 30.0), folder)
     assert infeasible["status"].startswith("infeasible")
-    assert infeasible["shortfall"] is None and list(infeasible)[-1] == "shortfall"
+    assert infeasible["shortfall"] is None and list(infeasible)[-4] == "shortfall"
 
 
 # --- the plots -------------------------------------------------------------------
