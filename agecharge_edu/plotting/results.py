@@ -193,11 +193,23 @@ def _curves(part):
         yield grp.sort_values("t_final_min"), label, style
 
 
-def _front_loss(rows, at_target: bool = True):
-    """The loss a front draws [A h] (:func:`agecharge_edu.studies.sweep.table.loss`)."""
-    from agecharge_edu.studies.sweep.table import loss
+def _loss_of(rows, at_target: bool = True):
+    """The loss a front draws [A h]: the DFN's loss at exactly the target SOC
+    (``q_loss_at_target_Ah``) where the table has it, else the loss as made
+    (``q_loss_Ah``: a table from before that column, or a charge the target was not
+    reached from)."""
+    made = rows["q_loss_Ah"].astype(float)
+    if not at_target or "q_loss_at_target_Ah" not in rows:
+        return made
+    at = _numeric(rows["q_loss_at_target_Ah"])
+    return at.where(np.isfinite(at), made)
 
-    return loss(rows, at_target)
+
+def _numeric(column):
+    """A column as floats (None and text as NaN)."""
+    import pandas as pd
+
+    return pd.to_numeric(column, errors="coerce").astype(float)
 
 
 def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
@@ -206,7 +218,7 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     The loss drawn is the DFN's at exactly the target SOC (``q_loss_at_target_Ah``,
     :func:`agecharge_edu.charging.result.loss_at_target`) where the table has it, so
     that every point is the cost of the same charge; else the loss as made
-    (:func:`agecharge_edu.studies.sweep.table.loss`).
+    (``q_loss_Ah``), as :func:`agecharge_edu.studies.sweep.table.loss` chooses.
 
     Parameters
     ----------
@@ -248,10 +260,10 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
         bench = part[part["strategy"] == "offline-dfn"]
-        reference = _front_loss(bench, at_target).set_axis(bench["t_final_min"])
+        reference = _loss_of(bench, at_target).set_axis(bench["t_final_min"])
         for grp, label, style in _curves(part):
             miss = _missed(grp)
-            loss = _front_loss(grp, at_target).to_numpy()
+            loss = _loss_of(grp, at_target).to_numpy()
             per_ah = grp["q_loss_pct"].astype(float).to_numpy() / grp["q_loss_Ah"].to_numpy()
             ys = [1e3 * loss if unit == "mAh" else loss * per_ah]
             if relative:
@@ -346,7 +358,7 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         ):
             grp = grp.sort_values("t_final_min")
             label = f"closed loop {gamma:g}" if strategy == "closed-loop" else strategy
-            x, y = grp["t_final_min"], 1e3 * _front_loss(grp)
+            x, y = grp["t_final_min"], 1e3 * _loss_of(grp)
             (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
             any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
         if any_missed:
