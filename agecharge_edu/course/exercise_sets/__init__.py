@@ -16,18 +16,8 @@ from agecharge_edu.course.exercise_sets import (
     lecture08,
 )
 
+#: The lectures' modules, in order.
+MODULES = (lecture01, lecture02, lecture03, lecture04, lecture05, lecture06, lecture07, lecture08)
+
 #: Every exercise, in lecture order.
-ALL = tuple(
-    e
-    for m in (
-        lecture01,
-        lecture02,
-        lecture03,
-        lecture04,
-        lecture05,
-        lecture06,
-        lecture07,
-        lecture08,
-    )
-    for e in m.EXERCISES
-)
+ALL = tuple(e for m in MODULES for e in m.EXERCISES)
