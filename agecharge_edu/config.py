@@ -10,6 +10,10 @@
 ``AGECHARGE_FIGURES``         the folder of the committed figures and
                               ``pareto.csv`` that lectures and exercises read
                               (default the repository's ``figures/``)
+``AGECHARGE_BLAS_THREADS``    BLAS threads of a charge, an identification
+                              and a sweep case (default ``1``: results that
+                              do not depend on the core count, the load or
+                              ``--jobs``; ``0`` leaves BLAS as it is)
 ============================  ==============================================
 
 The functions read the environment when called, so a change made in this process
@@ -19,13 +23,17 @@ The functions read the environment when called, so a change made in this process
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import pathlib
 
 __all__ = [
     "INLINE_BACKEND",
     "QUICK",
+    "blas_threads",
     "cache_root",
+    "deterministic",
+    "one_blas_thread",
     "figures_dir",
     "is_quick",
     "kernel_environment",
@@ -35,6 +43,7 @@ __all__ = [
 QUICK_VARIABLE = "AGECHARGE_QUICK"
 CACHE_VARIABLE = "AGECHARGE_CACHE"
 FIGURES_VARIABLE = "AGECHARGE_FIGURES"
+BLAS_THREADS_VARIABLE = "AGECHARGE_BLAS_THREADS"
 
 #: matplotlib's backend for notebook kernels that draw into their outputs.
 INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
@@ -120,3 +129,68 @@ def kernel_environment(quick: bool) -> dict:
     for threads in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         env.setdefault(threads, "1")
     return env
+
+
+def blas_threads() -> int:
+    """The BLAS threads of the package's computations: ``$AGECHARGE_BLAS_THREADS``, else 1.
+
+    ``0`` means leave the BLAS libraries as they are (their own default, usually one
+    thread per core).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        If the variable is not a whole number >= 0.
+    """
+    text = os.environ.get(BLAS_THREADS_VARIABLE, "1").strip()
+    try:
+        threads = int(text)
+    except ValueError:
+        threads = -1
+    if threads < 0:
+        raise ValueError(
+            f"{BLAS_THREADS_VARIABLE} must be a whole number >= 0 (0: leave BLAS as it is), "
+            f"got {text!r}"
+        )
+    return threads
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """Run a block with the BLAS libraries on :func:`blas_threads` threads (default one),
+    then restore them.
+
+    A sum split over two threads is added in another order than on one, so a result
+    computed with threaded BLAS differs in its last digits from one computed without,
+    and by how much depends on the thread count and on which thread finishes first.
+    On one thread a charge, an identification or a sweep case gives the same numbers
+    to the last bit whatever the machine's core count, its load or ``--jobs``.
+
+    NumPy's and SciPy's BLAS (each wheel ships its own OpenBLAS) are imported first:
+    :mod:`threadpoolctl` limits only the libraries loaded when the block starts.
+    """
+    threads = blas_threads()
+    if threads == 0:
+        yield
+        return
+    import numpy  # noqa: F401  (loads NumPy's BLAS)
+    import scipy.linalg  # noqa: F401  (loads SciPy's)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=threads):
+        yield
+
+
+def deterministic(func):
+    """Decorate ``func`` to run inside :func:`one_blas_thread` (its calls nest)."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with one_blas_thread():
+            return func(*args, **kwargs)
+
+    return wrapper

@@ -218,6 +218,7 @@ LAYERS = (
         "agecharge_edu.lazy",
         "agecharge_edu.storage",
         "agecharge_edu.metrics",
+        "agecharge_edu.provenance",
     ),
     ("agecharge_edu.plant",),
     ("agecharge_edu.surrogate",),

@@ -26,6 +26,7 @@ import numpy as np
 
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.config import deterministic
 from agecharge_edu.plant.trajectory import PlantTrajectory
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
@@ -268,6 +269,7 @@ class RestReading:
     learned: object
 
 
+@deterministic
 def closed_loop(
     plant: DFN,
     mpc,

@@ -23,6 +23,7 @@ import numpy as np
 
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.sensitivity import step_tangent
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
@@ -303,6 +304,7 @@ class ConvexSubproblem:
         param.value_sparse = coo_array((dense[self._causal], self._causal), shape=dense.shape)
 
 
+@deterministic
 def offline_dfn(
     plant: DFN,
     problem: ChargingProblem,

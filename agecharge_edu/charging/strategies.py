@@ -44,6 +44,7 @@ from agecharge_edu.charging.feedback import (
 )
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
+from agecharge_edu.config import deterministic
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
@@ -208,6 +209,7 @@ def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None)
     return offline_dfn_star(plant, problem, initial_currents)
 
 
+@deterministic
 def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> ChargeResult:
     """Charge ``plant`` with one strategy: the entry point of the CLI, the sweep, the
     explorer and the lifetime projection.

@@ -19,6 +19,7 @@ import os
 import time
 
 from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.config import deterministic
 from agecharge_edu.studies.sweep import (
     GAMMAS,
     SCENARIOS,
@@ -61,6 +62,7 @@ def figure_cases(n_intervals: int = 100) -> dict:
     return out
 
 
+@deterministic
 def reproduce(
     out_dir="figures",
     quick: bool = False,
@@ -70,8 +72,12 @@ def reproduce(
     progress: bool = True,
     log=print,
 ):
-    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv`` and
-    ``charges-67min.csv`` (the charges of Figs. 5-8).
+    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv``,
+    ``charges-67min.csv`` (the charges of Figs. 5-8) and what made them
+    (``environment.json`` and ``constraints.txt``, :mod:`agecharge_edu.provenance`).
+
+    Every computation runs its BLAS on one thread (:func:`agecharge_edu.config.deterministic`),
+    so the tables do not depend on ``jobs``, the core count or the load.
 
     Parameters
     ----------
@@ -95,6 +101,7 @@ def reproduce(
 
     from agecharge_edu import plotting
     from agecharge_edu.plant.dfn import DFN
+    from agecharge_edu.provenance import write_provenance
     from agecharge_edu.storage import atomic_write
     from agecharge_edu.surrogate.identification import identify
     from agecharge_edu.surrogate.model import validation_profile
@@ -124,6 +131,8 @@ def reproduce(
     surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", "paper")}
     table = pd.DataFrame(rows[: len(sweep)])
     atomic_write(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
+    for path in write_provenance(out_dir):  # what made it: versions, platform, BLAS
+        log(f"wrote {path}")
 
     def save(fig, name):
         log(f"wrote {plotting.save(fig, os.path.join(out_dir, name))}")

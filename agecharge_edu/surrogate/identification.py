@@ -30,6 +30,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from agecharge_edu._version import __version__
+from agecharge_edu.config import deterministic
 from agecharge_edu.constants import F, R
 from agecharge_edu.plant.ageing import function_name
 from agecharge_edu.plant.dfn import DFN
@@ -147,6 +148,7 @@ def _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajectories, dt):
     return IdentificationData(soc_grid, h_grid, list(socs), list(currents), ys, eta, rate)
 
 
+@deterministic
 def collect_data(
     plant: DFN, seed: int = 0, dt: float = 1.0, kind: str = "paper", design=None
 ) -> IdentificationData:
@@ -252,6 +254,7 @@ def cell_functions(cell) -> list:
     ]
 
 
+@deterministic
 def identify(
     plant: DFN | None = None,
     orders: ARXOrders | None = None,

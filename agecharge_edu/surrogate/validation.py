@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from agecharge_edu.config import deterministic
 from agecharge_edu.metrics import rmse
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantTrajectory
@@ -107,6 +108,7 @@ class Validation:
         return self.q_loss_corrected_Ah / self.q_loss_dfn_Ah - 1.0
 
 
+@deterministic
 def validate(
     surrogate: Surrogate,
     plant: DFN,

@@ -24,6 +24,7 @@ import numpy as np
 from agecharge_edu import storage
 from agecharge_edu.charging.problem import InfeasibleProblemError, default_output_bounds
 from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.config import deterministic
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surrogate_kind_of
 
@@ -130,6 +131,7 @@ def row_labels(case: Case) -> dict:
     return row
 
 
+@deterministic
 def run_case(case: Case, cache_dir=None) -> dict:
     """Compute one case on the DFN, or load it from the cache.
 

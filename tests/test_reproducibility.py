@@ -1,0 +1,148 @@
+"""Reproducible to the last digit: one BLAS thread, whatever ``--jobs`` or the core count,
+and the environment that made a result written beside it."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from agecharge_edu import config, provenance
+from agecharge_edu.charging.feedback import closed_loop
+from agecharge_edu.charging.offline_dfn import offline_dfn
+from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.strategies import charge
+from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.studies.reproduce import reproduce
+from agecharge_edu.studies.sweep.runner import run_case
+from agecharge_edu.surrogate.identification import collect_data, identify
+from agecharge_edu.surrogate.validation import validate
+
+
+def _blas_threads_now() -> set:
+    return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
+
+
+def test_the_blas_setting_defaults_to_one_thread_and_refuses_nonsense(monkeypatch):
+    monkeypatch.delenv("AGECHARGE_BLAS_THREADS", raising=False)
+    assert config.blas_threads() == 1
+    monkeypatch.setenv("AGECHARGE_BLAS_THREADS", "0")
+    assert config.blas_threads() == 0
+    for bad in ("-1", "two", "1.5"):
+        monkeypatch.setenv("AGECHARGE_BLAS_THREADS", bad)
+        with pytest.raises(ValueError, match="AGECHARGE_BLAS_THREADS must be a whole number >= 0"):
+            config.blas_threads()
+
+
+def test_a_deterministic_function_runs_on_one_blas_thread_and_restores_it(monkeypatch):
+    monkeypatch.delenv("AGECHARGE_BLAS_THREADS", raising=False)
+    seen = []
+    probe = config.deterministic(lambda: seen.append(_blas_threads_now()))
+    with threadpool_limits(limits=2):
+        probe()
+        after = _blas_threads_now()
+    assert seen == [{1}]
+    assert after == {2}  # restored
+    monkeypatch.setenv("AGECHARGE_BLAS_THREADS", "0")  # leave BLAS as it is
+    with threadpool_limits(limits=2):
+        probe()
+    assert seen[-1] == {2}
+
+
+@pytest.mark.parametrize(
+    "entry",
+    [charge, closed_loop, offline_dfn, identify, collect_data, validate, run_case, reproduce],
+    ids=lambda f: f.__name__,
+)
+def test_every_entry_point_of_a_computation_is_deterministic(entry):
+    wrapper = config.deterministic(lambda: None)
+    assert entry.__code__ is wrapper.__code__, f"{entry.__name__} is not @deterministic"
+    assert entry.__wrapped__.__name__ == entry.__name__
+
+
+def test_a_charge_steps_its_plant_on_one_blas_thread(monkeypatch):
+    monkeypatch.delenv("AGECHARGE_BLAS_THREADS", raising=False)
+    plant = DFN()
+    seen = set()
+    step = type(plant).step
+
+    def watched(self, *args, **kwargs):
+        if not seen:
+            seen.update(_blas_threads_now())
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(type(plant), "step", watched)
+    with threadpool_limits(limits=2):
+        result = charge("cccv", plant, ChargingProblem.from_minutes(30, soc0=0.7))
+    assert result.status == "ok"
+    assert seen == {1}
+
+
+def test_the_environment_record_names_every_package_and_recreates_it():
+    record = provenance.environment_record()
+    import clarabel
+    import cvxpy
+
+    assert record["distributions"]["numpy"] == np.__version__
+    assert record["distributions"]["cvxpy"] == cvxpy.__version__
+    assert record["distributions"]["clarabel"] == clarabel.__version__
+    assert record["blas"] and all(lib["library"] and lib["version"] for lib in record["blas"])
+    text = provenance.constraints_text(record)
+    pins = [line for line in text.splitlines() if not line.startswith("#")]
+    assert f"numpy=={np.__version__}" in pins
+    assert all("==" in line for line in pins)
+    assert not any(line.startswith("agecharge-edu==") for line in pins)
+    assert len(pins) == len(record["distributions"]) - ("agecharge-edu" in record["distributions"])
+    assert "/" not in json.dumps(record["blas"])  # no user's path
+
+
+def test_provenance_is_written_whole_and_the_same_twice(tmp_path):
+    first = [open(p, "rb").read() for p in provenance.write_provenance(tmp_path)]
+    second = [open(p, "rb").read() for p in provenance.write_provenance(tmp_path)]
+    assert first == second
+    assert json.loads(first[0])["python"]["version"]
+    assert sorted(os.listdir(tmp_path)) == ["constraints.txt", "environment.json"]
+
+
+#: A small sweep, in a fresh process: the runner's rows as a CSV, without wall times.
+SWEEP = """
+import sys
+import pandas as pd
+from agecharge_edu.studies.sweep import Case, run_cases
+cases = [
+    Case("cccv", "i_min=0", 67.0, None, 100),
+    Case("mscc", "i_min=0", 67.0, None, 100),
+    Case("offline-surrogate", "i_min=0", 67.0, None, 100),
+    Case("closed-loop", "i_min=0", 67.0, 0.999, 100),
+]
+rows = run_cases(cases, jobs=int(sys.argv[1]), cache_dir=sys.argv[2], progress=False)
+pd.DataFrame(rows).drop(columns="wall_time_s").to_csv(sys.argv[3], index=False)
+"""
+
+
+@pytest.mark.slow
+def test_a_sweep_is_bit_identical_whatever_jobs_and_blas_threads(tmp_path, scheduled):
+    """--jobs 1 with the BLAS left to its default against --jobs 2 with two BLAS threads
+    asked for (``OPENBLAS_NUM_THREADS=2``): the same table to the last digit. The
+    surrogate comes from the session's cache (``scheduled``), so both plan on it."""
+    outputs = []
+    for jobs, threads in ((1, None), (2, "2")):
+        env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+        env.pop("AGECHARGE_BLAS_THREADS", None)
+        if threads is not None:
+            env["OPENBLAS_NUM_THREADS"] = threads
+        out = tmp_path / f"jobs{jobs}.csv"
+        subprocess.run(
+            [sys.executable, "-c", SWEEP, str(jobs), str(tmp_path / f"sweep{jobs}"), str(out)],
+            check=True,
+            env=env,
+            timeout=600,
+        )
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1]
+    table = pd.read_csv(tmp_path / "jobs1.csv")
+    assert list(table["status"]) == ["ok"] * 4
