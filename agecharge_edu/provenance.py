@@ -35,14 +35,15 @@ def _canonical(name: str) -> str:
 
 
 def _distributions() -> dict:
-    """``{canonical name: version}`` of every installed distribution, sorted by name (the
-    first found on ``sys.path`` where one is installed twice, as Python imports it)."""
+    """``{canonical name: version}`` of every installed distribution but this package
+    (whose version :func:`environment_record` gives from the source), sorted by name
+    (the first found on ``sys.path`` where one is installed twice, as Python imports it)."""
     from importlib.metadata import distributions
 
     found = {}
     for dist in distributions():
         name = dist.metadata["Name"]
-        if name:
+        if name and _canonical(name) != PROJECT:
             found.setdefault(_canonical(name), dist.version)
     return dict(sorted(found.items()))
 
@@ -116,11 +117,7 @@ def constraints_text(record: dict | None = None) -> str:
         f"# The environment that made these results (Python {python}); recreate it with",
         "#     pip install -c constraints.txt .",
     ]
-    lines += [
-        f"{name}=={version}"
-        for name, version in record["distributions"].items()
-        if name != PROJECT
-    ]
+    lines += [f"{name}=={version}" for name, version in record["distributions"].items()]
     return "\n".join(lines) + "\n"
 
 

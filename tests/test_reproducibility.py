@@ -96,7 +96,11 @@ def test_the_environment_record_names_every_package_and_recreates_it():
     assert f"numpy=={np.__version__}" in pins
     assert all("==" in line for line in pins)
     assert not any(line.startswith("agecharge-edu==") for line in pins)
-    assert len(pins) == len(record["distributions"]) - ("agecharge-edu" in record["distributions"])
+    assert len(pins) == len(record["distributions"])
+    assert "agecharge-edu" not in record["distributions"]
+    from agecharge_edu import __version__
+
+    assert record["package"]["version"] == __version__
     assert "/" not in json.dumps(record["blas"])  # no user's path
 
 
