@@ -49,8 +49,14 @@ def _distributions() -> dict:
 
 
 def _blas() -> list:
-    """The BLAS libraries NumPy and SciPy loaded, with the threads they run on now."""
-    import numpy  # noqa: F401  (their BLAS libraries are loaded on import)
+    """The BLAS libraries NumPy, SciPy and cvxpy load (SCS's, which cvxpy imports, though
+    the charges' Clarabel solves do not call it), with the threads they run on now.
+
+    All three are imported first, so that the record does not depend on what the
+    process happened to have loaded (a sweep's main process or its workers).
+    """
+    import cvxpy  # noqa: F401  (their BLAS libraries are loaded on import)
+    import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_info
 
