@@ -1,20 +1,52 @@
-"""Files: the one atomic writer, and the cache folders.
+"""Files: the one atomic writer, the one cache reader, and the cache folders.
 
 Every file the package writes (trajectories, charge results, surrogates, sweep rows,
 figures, ``pareto.csv``, the course's pages) goes through :func:`atomic_write`: it
 is written to a temporary file in the destination folder and renamed over the
 destination, so an interrupted run leaves either the old file or the new one, never
 half of one.
+
+Every cache entry is read back through :func:`read_cached`: an entry that cannot be
+read, or that fails its own check, is a miss like an absent one, but it is first moved
+aside to ``<name>.corrupt`` (:func:`set_aside`, never deleted) and named in one
+:class:`CacheEntryWarning`, so the caller recomputes it and a damaged file never stops
+a run. :func:`record_version` notes beside an entry the package version that wrote it
+(``<stem>.version``), for ``agecharge-edu cache`` (:mod:`agecharge_edu.cache`).
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
+import warnings
+import zipfile
 
+from agecharge_edu._version import __version__
 from agecharge_edu.config import cache_root
 
-__all__ = ["atomic_write", "cache_dir", "copy_tree", "replace_tree", "stage_dir", "write_text"]
+__all__ = [
+    "CORRUPT_SUFFIX",
+    "VERSION_SUFFIX",
+    "CacheEntryWarning",
+    "atomic_write",
+    "cache_dir",
+    "copy_tree",
+    "load_npz",
+    "read_cached",
+    "record_version",
+    "replace_tree",
+    "set_aside",
+    "stage_dir",
+    "version_path",
+    "write_text",
+]
+
+#: The suffix a damaged cache entry is moved aside with (``surrogate-....npz.corrupt``).
+CORRUPT_SUFFIX = ".corrupt"
+
+#: The suffix of the file beside a cache entry that names the package version that
+#: wrote it (``<key>.json`` and ``<key>.npz``: ``<key>.version``).
+VERSION_SUFFIX = ".version"
 
 
 def atomic_write(path, write, suffix: str = ".tmp") -> None:
@@ -83,11 +115,8 @@ def copy_tree(source, target, stamp: str) -> bool:
     import shutil
 
     target = os.path.abspath(os.fspath(target))
-    mark = os.path.join(target, ".stamp")
-    if os.path.isfile(mark):
-        with open(mark, encoding="utf-8") as fh:
-            if fh.read() == stamp:
-                return False
+    if read_cached(os.path.join(target, ".stamp"), _read_utf8) == stamp:
+        return False  # an unreadable stamp is a miss: set aside, then copied again
     staging = stage_dir(target)
     try:
         shutil.copytree(source, staging, dirs_exist_ok=True)
@@ -171,3 +200,183 @@ def cache_dir(*parts: str, folder=None, create: bool = True) -> str:
     if create:
         os.makedirs(path, exist_ok=True)
     return path
+
+
+class CacheEntryWarning(UserWarning):
+    """A cache entry could not be read or failed its check: it was moved aside to
+    ``<name>.corrupt`` and will be recomputed (:func:`read_cached`)."""
+
+
+def read_cached(path, load, check=None, also=()):
+    """A cache entry read back, or None on a miss (absent, unreadable or failing ``check``).
+
+    An entry that does not exist is a plain miss. One that ``load`` cannot read (any
+    exception: a truncated zip, an incomplete JSON document, bytes that are no UTF-8, a
+    missing array, a pickle...) or whose value ``check`` rejects is a miss too, but it is
+    first moved aside to ``<name>.corrupt`` (:func:`set_aside`; never deleted) and
+    named in one :class:`CacheEntryWarning`, so that the caller recomputes and rewrites
+    it. ``KeyboardInterrupt`` and ``SystemExit`` are not caught.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The entry's file.
+    load : callable
+        ``load(path)`` returns the entry's value (``path`` a ``str``).
+    check : callable, optional
+        ``check(value)`` returns None for a good entry, else a short reason (``str``)
+        why it is not one (wrong shape, missing fields, non-finite values, another
+        case's labels); an exception it raises counts as a failed check too.
+    also : sequence of str or os.PathLike
+        Other files of the same entry, moved aside with it when it is damaged (a sweep
+        row with its series: the case is then recomputed whole).
+
+    Returns
+    -------
+    object or None
+        ``load(path)``, or None on a miss.
+
+    Examples
+    --------
+    >>> import json, os, tempfile, warnings
+    >>> def load(path):
+    ...     with open(path, encoding="utf-8") as fh:
+    ...         return json.load(fh)
+    >>> path = os.path.join(tempfile.mkdtemp(), "row.json")
+    >>> read_cached(path, load) is None  # absent: a plain miss
+    True
+    >>> with open(path, "w") as fh:
+    ...     _ = fh.write('{"status": "o')  # a truncated entry
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     read_cached(path, load) is None
+    True
+    >>> [w.category.__name__ for w in caught], os.path.exists(path + ".corrupt")
+    (['CacheEntryWarning'], True)
+    """
+    path = os.fspath(path)
+    if not os.path.lexists(path):
+        return None
+    try:
+        value = load(path)
+        reason = None if check is None else check(value)
+    except FileNotFoundError:
+        return None  # removed between the look and the read (a concurrent clear)
+    except Exception as exc:  # any failure to read is a damaged entry
+        reason = f"{type(exc).__name__}: {exc}"
+    if reason is None:
+        return value
+    set_aside(path, str(reason), also)
+    return None
+
+
+def set_aside(path, reason: str, also=()) -> str:
+    """Move a damaged cache entry aside to ``<name>.corrupt`` and warn once.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The damaged entry (it need not exist any more).
+    reason : str
+        What is wrong with it, for the warning.
+    also : sequence of str or os.PathLike
+        Files of the same entry to move aside with it, without a warning of their own
+        (a sweep row whose series is damaged: the case is recomputed whole).
+
+    Returns
+    -------
+    str
+        The ``.corrupt`` path of ``path``.
+
+    Notes
+    -----
+    The move is an ``os.replace`` (atomic); an older ``.corrupt`` of the same name is
+    overwritten. The :class:`CacheEntryWarning` names the file, the reason and the
+    copy kept, and says the entry will be recomputed.
+    """
+    path = os.fspath(path)
+    kept = path + CORRUPT_SUFFIX
+    moved = []
+    for name in (path, *map(os.fspath, also)):
+        try:
+            os.replace(name, name + CORRUPT_SUFFIX)
+            moved.append(name)
+        except FileNotFoundError:
+            pass  # already moved by a concurrent reader, or never there
+    others = [os.path.basename(name) for name in moved if name != path]
+    warnings.warn(
+        f"cache entry {path} cannot be used ({reason}); it was moved aside to "
+        f"{os.path.basename(kept)}"
+        + (f" (with {', '.join(others)})" if others else "")
+        + " and will be recomputed",
+        CacheEntryWarning,
+        stacklevel=3,
+    )
+    return kept
+
+
+def load_npz(path) -> dict:
+    """The arrays of an ``.npz`` file, every member's CRC checked first.
+
+    ``numpy.load`` alone passes some damaged archives: a changed byte near the end of a
+    compressed member decompresses to other numbers without an error. No pickles are
+    loaded.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    dict
+        ``{name: ndarray}``.
+
+    Raises
+    ------
+    zipfile.BadZipFile
+        If a member's CRC does not match (or the archive is not a zip); ``numpy.load``'s
+        own errors (``ValueError``, ``EOFError``, ...) for a damaged array.
+    """
+    import numpy as np
+
+    with zipfile.ZipFile(path) as archive:
+        bad = archive.testzip()
+    if bad is not None:
+        raise zipfile.BadZipFile(f"member {bad!r} fails its CRC check")
+    with np.load(path, allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
+def version_path(path) -> str:
+    """The file naming the version of the cache entry ``path``: ``<stem>.version``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A cache entry (``<key>.json``, ``surrogate-<kind>-<key>.npz``, ...).
+
+    Returns
+    -------
+    str
+    """
+    return os.path.splitext(os.fspath(path))[0] + VERSION_SUFFIX
+
+
+def record_version(path) -> None:
+    """Write the package version beside the cache entry ``path`` (:func:`version_path`),
+    atomically, before the entry itself is written.
+
+    The version is part of every entry's key (hashed, so the file name does not show
+    it); this file lets ``agecharge-edu cache`` group and clear entries by version.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The cache entry about to be written.
+    """
+    write_text(version_path(path), __version__)
+
+
+def _read_utf8(path) -> str:
+    with open(path, encoding="utf-8") as fh:
+        return fh.read()
