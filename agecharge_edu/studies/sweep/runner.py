@@ -6,9 +6,14 @@
 
 The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time series,
 :meth:`agecharge_edu.charging.result.ChargeResult.series`) per case, keyed by a hash of the
-case and the package version. Both are written atomically
+case and the package version, and ``<key>.version`` naming that version
+(:func:`agecharge_edu.storage.record_version`). All are written atomically
 (:func:`agecharge_edu.storage.atomic_write`), the row last, so an interrupted run
-leaves no corrupt entry and a rerun skips every finished case.
+leaves no corrupt entry and a rerun skips every finished case. They are read back
+through :func:`agecharge_edu.storage.read_cached`: a row that cannot be read or is not
+its case's (:func:`row_problem`), or whose series cannot be read or is incomplete
+(:func:`series_problem`), is moved aside to ``<name>.corrupt``, with a warning, and
+the case is computed again.
 """
 
 from __future__ import annotations
@@ -33,9 +38,17 @@ __all__ = [
     "cached_row",
     "load_series",
     "row_labels",
+    "row_problem",
     "run_case",
     "run_cases",
+    "series_problem",
 ]
+
+#: The arrays every stored series has (:func:`series_problem`), of one length.
+SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
+
+#: The labels a stored row must share with its case (:func:`row_problem`).
+ROW_LABELS = ("strategy", "scenario", "t_final_min")
 
 
 def cache_dir_of(folder=None, create: bool = True) -> str:
@@ -157,12 +170,14 @@ def run_case(case: Case, cache_dir=None) -> dict:
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
         src = os.path.join(folder, Case(**{**asdict(case), "scenario": "i_min=0"}).key() + ".npz")
+        storage.record_version(stem + ".json")
         atomic_write(stem + ".npz", lambda tmp: _copy(src, tmp))
         atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
         return row
     try:
         plant, result = _compute(case, folder)
     except InfeasibleProblemError as exc:
+        storage.record_version(stem + ".json")
         row.update(
             status=f"infeasible: {exc}",
             q_loss_Ah=None,
@@ -201,6 +216,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
 
+        storage.record_version(stem + ".json")
         atomic_write(stem + ".npz", write_npz)
 
     atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))  # last: marks a finished case
@@ -209,6 +225,12 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
 def cached_row(case: Case, cache_dir=None):
     """The cached row of a finished case, or None if it has not been run.
+
+    A row that cannot be read or fails :func:`row_problem`, or whose series (a charged
+    case has one) is missing, cannot be read or fails :func:`series_problem`, is a
+    miss: the row and its series are moved aside to ``<name>.corrupt``, with one
+    :class:`~agecharge_edu.storage.CacheEntryWarning`, and the case is computed again
+    by the next :func:`run_case`.
 
     Parameters
     ----------
@@ -220,10 +242,81 @@ def cached_row(case: Case, cache_dir=None):
     -------
     dict or None
     """
-    path = os.path.join(cache_dir_of(cache_dir, create=False), case.key() + ".json")
-    if not os.path.exists(path):
+    stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
+    row = storage.read_cached(stem + ".json", _load_json, check=row_problem(case))
+    if row is None or row.get("q_loss_Ah") is None:  # a miss, or no charge (no series)
+        return row
+    if not os.path.lexists(stem + ".npz"):
+        storage.set_aside(stem + ".json", f"its series {case.key()}.npz is missing")
         return None
-    with open(path) as fh:
+    series = storage.read_cached(
+        stem + ".npz", storage.load_npz, check=series_problem, also=(stem + ".json",)
+    )
+    return None if series is None else row
+
+
+def row_problem(case: Case):
+    """The check of a stored row of ``case`` (:func:`agecharge_edu.storage.read_cached`).
+
+    Parameters
+    ----------
+    case : Case
+
+    Returns
+    -------
+    callable
+        ``check(row)``: None for a row of ``case`` (a dict with a ``status`` and the
+        case's :data:`ROW_LABELS`, and its other fields where it has them), else why not.
+    """
+    labels = {k: v for k, v in case.fields().items() if k not in ("observer", "surrogate")}
+
+    def check(row):
+        if not isinstance(row, dict):
+            return f"a row is a JSON object, not {type(row).__name__}"
+        if not isinstance(row.get("status"), str):
+            return "it has no status"
+        missing = [k for k in ROW_LABELS if k not in row]
+        if missing:
+            return f"it lacks the labels {missing}"
+        other = {k: row[k] for k in labels if k in row and row[k] != labels[k]}
+        if other:
+            return f"it is another case's row ({other}, not {({k: labels[k] for k in other})})"
+        return None
+
+    return check
+
+
+def series_problem(series: dict):
+    """What is wrong with a stored series, or None (the check of :func:`load_series`).
+
+    Parameters
+    ----------
+    series : dict
+        ``{name: ndarray}`` as read from ``<key>.npz``.
+
+    Returns
+    -------
+    str or None
+        None when it has the :data:`SERIES_REQUIRED` arrays, every array but the
+        scalars is of the length of ``time`` (at least one sample), and ``time`` is
+        finite.
+    """
+    missing = [name for name in SERIES_REQUIRED if name not in series]
+    if missing:
+        return f"it lacks the arrays {missing}"
+    time_ = np.asarray(series["time"])
+    if time_.ndim != 1 or time_.size == 0:
+        return f"its time has shape {time_.shape}"
+    uneven = sorted(k for k, v in series.items() if np.ndim(v) and np.shape(v) != time_.shape)
+    if uneven:
+        return f"{uneven} are not of the length of its time ({time_.size})"
+    if not np.all(np.isfinite(time_)):
+        return "its time is not finite"
+    return None
+
+
+def _load_json(path):
+    with open(path, encoding="utf-8") as fh:
         return json.load(fh)
 
 
@@ -259,11 +352,16 @@ def load_series(case: Case, cache_dir=None) -> dict:
     Raises
     ------
     FileNotFoundError
-        If the case has not been run (or was infeasible).
+        If the case has not been run (or was infeasible), or its series could not be
+        read or failed :func:`series_problem` (it is then moved aside to
+        ``<key>.npz.corrupt``, with a warning, and the next :func:`run_case` of the
+        case computes it again).
     """
     path = os.path.join(cache_dir_of(cache_dir, create=False), case.key() + ".npz")
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+    series = storage.read_cached(path, storage.load_npz, check=series_problem)
+    if series is None:
+        raise FileNotFoundError(f"no series of {case} in the sweep's cache: {path}")
+    return series
 
 
 def run_cases(
