@@ -22,6 +22,7 @@ from agecharge_edu.charging.strategies import (
     strategies_of,
 )
 from agecharge_edu.plant.dfn import DFN
+from agecharge_edu.storage import CacheEntryWarning
 
 
 @pytest.fixture(scope="module")
@@ -282,7 +283,7 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     assert first == fresh.error_range()
     bounds = {"voltage": (None, 4.2), "eta2": (-0.4, None)}
     assert validation.backoff_from(first, bounds) == fresh.backoff(bounds)
-    (path,) = (tmp_path / "validation").iterdir()
+    (path,) = (tmp_path / "validation").glob("errors-*.json")  # beside its .version
 
     def no_run(*args, **kwargs):
         raise AssertionError("validated again")
@@ -293,7 +294,8 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     path.write_text("{not json")
     monkeypatch.setattr(validation, "_ERROR_RANGES", {})
     monkeypatch.setattr(validation, "validate", lambda s, p: fresh)
-    assert validation.cached_error_range(surrogate) == first  # damaged: recomputed
+    with pytest.warns(CacheEntryWarning, match="errors-"):
+        assert validation.cached_error_range(surrogate) == first  # damaged: recomputed
 
 
 def test_every_back_off_is_computed_by_backoff_from(plant, surrogate, monkeypatch):

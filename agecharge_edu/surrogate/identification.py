@@ -17,7 +17,10 @@ Then the loss models' constants (:data:`agecharge_edu.surrogate.model.LOSSES`): 
 ``"calibrated"`` pair against the DFN's own ``eta2``, and the ``"corrected"``
 factor against the surrogate's ``eta2`` along the same runs
 (:func:`fit_loss_correction`). :func:`identify` caches the result on disk, keyed by
-the kind and everything else it depends on.
+the kind and everything else it depends on, and reads it back through
+:func:`agecharge_edu.storage.read_cached`: a file that cannot be read or fails
+:func:`stored_problem` is moved aside (``.corrupt``), with a warning, and identified
+again.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from agecharge_edu.constants import F, R
 from agecharge_edu.plant.ageing import function_name
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
-from agecharge_edu.storage import atomic_write, cache_dir
+from agecharge_edu.storage import atomic_write, cache_dir, load_npz, read_cached, record_version
 from agecharge_edu.surrogate.arx import ARXModel, fit_arx
 from agecharge_edu.surrogate.model import PAPER_ORDERS, SURROGATE_KINDS, ARXOrders, Surrogate
 from agecharge_edu.surrogate.scheduled import ScheduledDesign, collect, fit
@@ -48,6 +51,7 @@ __all__ = [
     "excitation",
     "fit_loss_correction",
     "identify",
+    "stored_problem",
 ]
 
 _CACHE_FORMAT = 2
@@ -308,11 +312,10 @@ def identify(
     key = _cache_key(plant, kind, structure, dt, seed)
     path = os.path.join(cache_dir(), f"surrogate-{kind}-{key}.npz")
     cache = cache and data is None  # data from elsewhere is not what the key describes
-    if cache and os.path.exists(path):
-        try:
-            return _load(path, plant, kind, orders, design, dt, seed)
-        except (OSError, KeyError, ValueError):
-            pass  # a stale or damaged file: identify again and overwrite it
+    if cache:  # a damaged file is set aside (read_cached), identified again, overwritten
+        stored = read_cached(path, load_npz, lambda a: stored_problem(a, kind, orders, design))
+        if stored is not None:
+            return _build(plant, kind, orders, design, dt, seed, stored)
     data = data if data is not None else collect_data(plant, seed, dt, kind, design)
     eta, rate = np.concatenate(data.eta2), np.concatenate(data.loss_C)
     keep = np.concatenate(data.currents) > 0
@@ -363,13 +366,67 @@ def identify(
     if cache:
         os.makedirs(os.path.dirname(path), exist_ok=True)
         atomic_write(path, lambda tmp: np.savez(tmp, **arrays), suffix=".tmp.npz")
+        record_version(path)
     return surrogate
 
 
-def _load(path, plant, kind, orders, design, dt, seed):
-    with np.load(path) as d:
-        arrays = {name: d[name] for name in d.files}
-    return _build(plant, kind, orders, design, dt, seed, arrays)
+def stored_problem(arrays: dict, kind: str, orders=None, design=None):
+    """What is wrong with a surrogate's stored arrays, or None (the cache's check).
+
+    Parameters
+    ----------
+    arrays : dict
+        ``{name: ndarray}`` as :func:`identify` stores them.
+    kind : {"scheduled", "paper"}
+    orders : ARXOrders, optional
+        The paper ARX's orders (``kind="paper"``): the stored ones must be these.
+    design : ScheduledDesign, optional
+        The scheduled surrogate's structure (``kind="scheduled"``): the stored
+        matrices must be of its shapes.
+
+    Returns
+    -------
+    str or None
+        None when every array the kind needs is there, of the right shape, and finite.
+    """
+    ny = len(OUTPUT_NAMES)
+    if kind == "paper":
+        names = ("a", "b", "na", "nb", "nk", "residual_std", "residuals", "n_samples")
+    else:
+        names = ("A", "B", "C", "D", "scales", "residual_std")
+    missing = [n for n in ("soc_grid", "h_grid", "fit", *names) if n not in arrays]
+    if missing:
+        return f"it lacks the arrays {missing}"
+    n = np.shape(arrays["soc_grid"])
+    shapes = {"soc_grid": n, "h_grid": (*n, ny), "fit": (2,), "residual_std": (ny,)}
+    if "correction" in arrays:
+        shapes["correction"] = (3,)
+    if kind == "paper":
+        orders = orders if orders is not None else PAPER_ORDERS
+        if not np.array_equal(arrays["na"], np.asarray(orders.na)) or not np.array_equal(
+            np.ravel(arrays["nb"]), np.asarray(orders.nb)
+        ):
+            return "its ARX orders are not the ones asked for"
+        shapes.update(nk=(ny, 1), n_samples=())
+        shapes.update(a=(ny, ny, np.shape(arrays["a"])[-1]), b=(ny, 1, np.shape(arrays["b"])[-1]))
+        shapes.update(residuals=(ny, np.shape(arrays["residuals"])[-1]))
+    else:
+        design = design if design is not None else ScheduledDesign()
+        grid, m = len(design.soc_grid), 1 + len(design.asinh_scales_c)
+        nx = np.shape(arrays["A"])[0] if np.ndim(arrays["A"]) else 0
+        shapes.update(A=(nx, nx), B=(grid, nx, m), C=(grid, ny, nx), D=(grid, ny, m))
+        shapes.update(scales=(m - 1,))
+    wrong = sorted(k for k, shape in shapes.items() if np.shape(arrays[k]) != shape)
+    if len(n) != 1 or n[0] < 2 or wrong:
+        return f"the arrays {wrong or ['soc_grid']} are not of the shapes {kind!r} needs"
+    bad = sorted(
+        k
+        for k in shapes
+        if np.asarray(arrays[k]).dtype.kind not in "fiu" or not np.all(np.isfinite(arrays[k]))
+    )
+    if bad:
+        return f"the arrays {bad} are not all finite numbers"
+    return None
 
 
 def _build(plant, kind, orders, design, dt, seed, arrays):

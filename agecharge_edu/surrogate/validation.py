@@ -265,8 +265,10 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     needs its result (the constraint back-off), so it is kept in this process and on
     disk beside the surrogates (``<cache>/validation``), keyed by the surrogate's
     content and the package version, and, for a given ``plant``, by the plant's cell
-    (its parameters and property functions) and mesh. A damaged cache file is
-    recomputed.
+    (its parameters and property functions) and mesh. A cache file that cannot be read
+    or is incomplete is moved aside (``.corrupt``, with a
+    :class:`~agecharge_edu.storage.CacheEntryWarning`) and recomputed
+    (:func:`agecharge_edu.storage.read_cached`).
 
     Parameters
     ----------
@@ -281,10 +283,9 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     dict
         ``{name: (over, under)}`` for the six outputs.
     """
-    import json
     import os
 
-    from agecharge_edu.storage import atomic_write, cache_dir
+    from agecharge_edu.storage import atomic_write, cache_dir, read_cached, record_version
 
     if plant is not None and not isinstance(plant, DFN):
         raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
@@ -292,16 +293,32 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     if key in _ERROR_RANGES:
         return _ERROR_RANGES[key]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
-    try:
-        with open(path) as fh:
-            found = {name: tuple(pair) for name, pair in json.load(fh).items()}
-        if set(found) != set(OUTPUT_NAMES) or not all(len(p) == 2 for p in found.values()):
-            raise ValueError("incomplete")
-    except (OSError, ValueError, TypeError):
+    found = read_cached(path, _load_range, check=_range_problem)
+    if found is None:
         found = validate(surrogate, DFN() if plant is None else plant).error_range()
         atomic_write(path, lambda tmp: _dump_json(found, tmp))
+        record_version(path)
     _ERROR_RANGES[key] = found
     return found
+
+
+def _load_range(path) -> dict:
+    import json
+
+    with open(path, encoding="utf-8") as fh:
+        return {name: tuple(pair) for name, pair in json.load(fh).items()}
+
+
+def _range_problem(found: dict):
+    """Why a stored error range is not one (six outputs, a finite pair each), or None."""
+    if set(found) != set(OUTPUT_NAMES):
+        return f"it names {sorted(found)}, not the outputs {list(OUTPUT_NAMES)}"
+    if not all(
+        len(p) == 2 and all(isinstance(v, (int, float)) and np.isfinite(v) for v in p)
+        for p in found.values()
+    ):
+        return "its entries are not finite (over, under) pairs"
+    return None
 
 
 def _dump_json(data, path) -> None:
