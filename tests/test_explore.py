@@ -14,6 +14,7 @@ from agecharge_edu.charging.problem import default_output_bounds
 from agecharge_edu.charging.strategies import interactive_strategies
 from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
 from agecharge_edu.studies.sweep import Case
+from agecharge_edu.studies.sweep.runner import row_labels
 
 
 @pytest.fixture()
@@ -165,7 +166,8 @@ def test_sweep_cases_come_from_the_sweep_cache(explorer, tmp_path):
 
 
 def _fake_case(folder, case, row, final_soc):
-    (folder / (case.key() + ".json")).write_text(json.dumps(row))
+    """A finished case in the sweep's cache: the runner's labels with ``row``, and a series."""
+    (folder / (case.key() + ".json")).write_text(json.dumps({**row_labels(case), **row}))
     t = np.arange(3601.0)
     np.savez(
         os.path.join(folder, case.key() + ".npz"),
@@ -194,7 +196,8 @@ def test_a_cached_short_charge_is_shown_flagged_not_emptied(explorer, tmp_path):
     assert snap.q_loss_at_target_Ah is None and "not computed" in snap.at_target.reason
     # an infeasible cached row is an empty snapshot
     other = Case("cccv", "i_min=0", 60.0)
-    (folder / (other.key() + ".json")).write_text(json.dumps({"status": "infeasible: slow"}))
+    infeasible = {**row_labels(other), "status": "infeasible: slow"}
+    (folder / (other.key() + ".json")).write_text(json.dumps(infeasible))
     empty = explorer.update(strategy="cccv")
     assert empty.status == "infeasible: slow" and not empty.charged and empty.q_loss_Ah is None
 

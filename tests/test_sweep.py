@@ -108,7 +108,10 @@ def test_a_cap_that_does_not_bind_reuses_the_uncapped_charge(folder, monkeypatch
     fake = {**asdict(key), "status": "ok", "q_loss_Ah": 1e-3, "peak_current_A": 4.0}
     with open(stem + ".json", "w") as fh:
         json.dump(fake, fh)
-    np.savez(stem + ".npz", time=np.arange(3.0))
+    np.savez(
+        stem + ".npz",
+        **{k: np.arange(3.0) for k in ("time", "current", "voltage", "soc", "q_loss")},
+    )
     row = run_case(Case("cccv", "i_min=0, i_max=1C", 60.0), folder)  # 4 A < 1C = 5 A
     assert row["scenario"] == "i_min=0, i_max=1C" and row["q_loss_Ah"] == 1e-3
     assert load_series(Case("cccv", "i_min=0, i_max=1C", 60.0), folder)["time"].size == 3

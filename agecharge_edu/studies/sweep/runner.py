@@ -8,8 +8,9 @@ The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time ser
 :meth:`agecharge_edu.charging.result.ChargeResult.series`) per case, keyed by a hash of the
 case and the package version, and ``<key>.version`` naming that version
 (:func:`agecharge_edu.storage.record_version`). All are written atomically
-(:func:`agecharge_edu.storage.atomic_write`), the row last, so an interrupted run
-leaves no corrupt entry and a rerun skips every finished case. They are read back
+(:func:`agecharge_edu.storage.atomic_write`), the row after the series (and the version
+after the row), so an interrupted run leaves no corrupt entry and a rerun skips every
+finished case. They are read back
 through :func:`agecharge_edu.storage.read_cached`: a row that cannot be read or is not
 its case's (:func:`row_problem`), or whose series cannot be read or is incomplete
 (:func:`series_problem`), is moved aside to ``<name>.corrupt``, with a warning, and
@@ -170,14 +171,13 @@ def run_case(case: Case, cache_dir=None) -> dict:
     if twin is not None:  # the cap does not bind: the same charge as without it
         row.update({k: v for k, v in twin.items() if k not in row}, wall_time_s=0.0)
         src = os.path.join(folder, Case(**{**asdict(case), "scenario": "i_min=0"}).key() + ".npz")
-        storage.record_version(stem + ".json")
         atomic_write(stem + ".npz", lambda tmp: _copy(src, tmp))
         atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
+        storage.record_version(stem + ".json")
         return row
     try:
         plant, result = _compute(case, folder)
     except InfeasibleProblemError as exc:
-        storage.record_version(stem + ".json")
         row.update(
             status=f"infeasible: {exc}",
             q_loss_Ah=None,
@@ -216,10 +216,10 @@ def run_case(case: Case, cache_dir=None) -> dict:
             with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
 
-        storage.record_version(stem + ".json")
         atomic_write(stem + ".npz", write_npz)
 
     atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))  # last: marks a finished case
+    storage.record_version(stem + ".json")  # which version wrote it, for `agecharge-edu cache`
     return row
 
 
@@ -280,7 +280,8 @@ def row_problem(case: Case):
             return f"it lacks the labels {missing}"
         other = {k: row[k] for k in labels if k in row and row[k] != labels[k]}
         if other:
-            return f"it is another case's row ({other}, not {({k: labels[k] for k in other})})"
+            wanted = {k: labels[k] for k in other}
+            return f"it is another case's row ({other}, not {wanted})"
         return None
 
     return check
