@@ -364,7 +364,8 @@ def version_path(path) -> str:
 
 def record_version(path) -> None:
     """Write the package version beside the cache entry ``path`` (:func:`version_path`),
-    atomically, before the entry itself is written.
+    atomically, once the entry is written (an entry without one, e.g. interrupted in
+    between or written by an older version, is of an unknown version).
 
     The version is part of every entry's key (hashed, so the file name does not show
     it); this file lets ``agecharge-edu cache`` group and clear entries by version.

@@ -217,7 +217,9 @@ def test_an_unreadable_stamp_is_a_miss_and_the_folder_is_copied_again(tmp_path):
 # -- the surrogate and its validation --------------------------------------------------
 
 
-def test_a_truncated_surrogate_is_identified_again(surrogate, surrogate_cache, tmp_path, monkeypatch):
+def test_a_truncated_surrogate_is_identified_again(
+    surrogate, surrogate_cache, tmp_path, monkeypatch
+):
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.surrogate.identification import identify
 
