@@ -31,6 +31,12 @@ def _positive(kind):
     return parse
 
 
+def _folder(text: str) -> str:
+    if os.path.isfile(text):
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return text
+
+
 def _declared_range(name: str) -> tuple:
     """The range a field of the explorer's :class:`Setting` declares (its metadata)."""
     (spec,) = (f for f in dataclasses.fields(Setting) if f.name == name)
@@ -204,6 +210,33 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="leave out the API reference (DIR/api; built from docs/api of this clone)",
     )
+    ca = sub.add_parser(
+        "cache",
+        help="show what the disk cache holds, or clear it",
+        description="Print where the cache is (AGECHARGE_CACHE, else ~/.cache/agecharge-edu), "
+        "its size and what it holds: the surrogates, the sweep's cases and the validation "
+        "runs by package version, and the corrupt entries set aside. With --clear, remove "
+        "them (after listing what); files that are not the package's are left alone.",
+    )
+    ca.add_argument(
+        "--cache",
+        type=_folder,
+        default=None,
+        metavar="DIR",
+        help="the cache folder (default <AGECHARGE_CACHE or ~/.cache/agecharge-edu>)",
+    )
+    clear = ca.add_mutually_exclusive_group()
+    clear.add_argument("--clear", action="store_true", help="remove every entry of the cache")
+    clear.add_argument(
+        "--clear-corrupt", action="store_true", help="remove the corrupt entries (*.corrupt) only"
+    )
+    ca.add_argument(
+        "--older-than-version",
+        action="store_true",
+        help="with --clear: only the entries of older package versions (an unknown version "
+        "counts as older)",
+    )
+    ca.set_defaults(usage_error=ca.error)
     ex = sub.add_parser(
         "explore",
         help="serve lecture 07's explorer as a local web app",
@@ -224,6 +257,33 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     return parser
+
+
+def _command_cache(args) -> int:
+    from agecharge_edu import cache, config
+    from agecharge_edu._version import __version__
+
+    if args.older_than_version and not args.clear:
+        args.usage_error("argument --older-than-version: only with --clear")
+    root = args.cache if args.cache is not None else config.cache_root()
+    try:
+        entries = cache.cache_entries(root)
+    except NotADirectoryError:
+        args.usage_error(f"the cache folder {root} ({config.CACHE_VARIABLE}) is a file")
+    print(cache.describe(entries, root))
+    if args.clear or args.clear_corrupt:
+        chosen = cache.select(entries, args.older_than_version, args.clear_corrupt)
+        if args.clear_corrupt:
+            what = "the corrupt entries"
+        elif args.older_than_version:
+            what = f"the entries older than version {__version__} (an unknown version counts)"
+        else:
+            what = "every entry of the package"
+        print(f"\nRemoving {what}:")
+        print(cache.describe(chosen, root, header=False))
+        files, size = cache.remove(chosen, root)
+        print(f"Removed {files} files ({cache.human_size(size)}).")
+    return 0
 
 
 def _command_explore(args) -> int:
@@ -463,6 +523,8 @@ def main(argv=None) -> int:
             return _command_lectures(args)
         if args.command == "explore":
             return _command_explore(args)
+        if args.command == "cache":
+            return _command_cache(args)
     except (ValueError, PlantError, FileNotFoundError, LectureError, ImportError) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2

@@ -217,6 +217,7 @@ LAYERS = (
         "agecharge_edu.constants",
         "agecharge_edu.lazy",
         "agecharge_edu.storage",
+        "agecharge_edu.cache",
         "agecharge_edu.metrics",
     ),
     ("agecharge_edu.plant",),
