@@ -278,3 +278,240 @@ def test_zipfile_errors_are_what_a_truncated_npz_raises(tmp_path):
     json_path.write_text(json.dumps({"status": "ok"})[:5])
     with pytest.raises(json.JSONDecodeError), open(json_path) as fh:
         json.load(fh)
+
+
+# -- the reader itself -----------------------------------------------------------------
+
+
+def _load_json(path):
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _raises(exc):
+    def load(path):
+        raise exc
+
+    return load
+
+
+def test_an_absent_entry_is_a_plain_miss(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert storage.read_cached(tmp_path / "none.json", _load_json) is None
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_good_entry_is_read_and_left_alone(tmp_path):
+    path = tmp_path / "row.json"
+    path.write_text('{"status": "ok"}')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert storage.read_cached(path, _load_json, lambda row: None) == {"status": "ok"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["row.json"]
+
+
+@pytest.mark.parametrize(
+    "error",
+    [
+        zipfile.BadZipFile("File is not a zip file"),
+        EOFError("No data left in file"),
+        json.JSONDecodeError("Expecting value", "", 0),
+        UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"),
+        PermissionError("denied"),
+        KeyError("soc_grid"),
+        ValueError("Object arrays cannot be loaded when allow_pickle=False"),
+        __import__("pickle").UnpicklingError("invalid load key"),
+        SyntaxError("source code string cannot contain null bytes"),
+    ],
+    ids=lambda e: type(e).__name__,
+)
+def test_an_entry_that_cannot_be_read_is_moved_aside_with_one_warning(tmp_path, error):
+    path = tmp_path / "entry.npz"
+    path.write_bytes(b"damaged")
+    with pytest.warns(storage.CacheEntryWarning) as caught:
+        assert storage.read_cached(path, _raises(error)) is None
+    assert len(caught) == 1
+    message = str(caught[0].message)
+    assert str(path) in message and type(error).__name__ in message and "recomputed" in message
+    assert not path.exists() and (tmp_path / "entry.npz.corrupt").read_bytes() == b"damaged"
+
+
+def test_an_entry_that_fails_its_check_is_moved_aside_and_an_old_corrupt_overwritten(tmp_path):
+    path = tmp_path / "row.json"
+    (tmp_path / "row.json.corrupt").write_text("an older damaged copy")
+    path.write_text('{"status": 3}')
+    with pytest.warns(storage.CacheEntryWarning, match="no status") as caught:
+        got = storage.read_cached(
+            path, _load_json, lambda row: None if isinstance(row["status"], str) else "no status"
+        )
+    assert got is None and len(caught) == 1
+    assert (tmp_path / "row.json.corrupt").read_text() == '{"status": 3}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["row.json.corrupt"]
+
+
+def test_a_check_that_raises_is_a_failed_check(tmp_path):
+    path = tmp_path / "row.json"
+    path.write_text("[]")
+    with pytest.warns(storage.CacheEntryWarning, match="TypeError"):
+        assert storage.read_cached(path, _load_json, lambda row: row["status"]) is None
+
+
+@pytest.mark.parametrize("interrupt", [KeyboardInterrupt, SystemExit])
+def test_an_interrupt_while_reading_is_not_caught_and_moves_nothing(tmp_path, interrupt):
+    path = tmp_path / "row.json"
+    path.write_text('{"status": "ok"}')
+    with pytest.raises(interrupt):
+        storage.read_cached(path, _raises(interrupt()))
+    assert path.read_text() == '{"status": "ok"}' and not (tmp_path / "row.json.corrupt").exists()
+
+
+def test_load_npz_refuses_a_changed_byte_that_numpy_alone_reads_as_other_numbers(tmp_path):
+    """A changed bit in a compressed member can decompress to other numbers without an
+    error from ``numpy.load`` (the member's CRC is not checked when the read stops at
+    the array's end); :func:`storage.load_npz` checks every CRC first."""
+    import io
+
+    path = tmp_path / "a.npz"
+    clean = np.linspace(0.0, 1.0, 1000)
+    np.savez_compressed(path, x=clean)
+    data = path.read_bytes()
+    silent = []
+    for at in range(len(data)):
+        for bit in (0x04, 0x10):
+            changed = bytearray(data)
+            changed[at] ^= bit
+            try:
+                with np.load(io.BytesIO(bytes(changed))) as loose:
+                    if not np.array_equal(loose["x"], clean):
+                        silent.append(bytes(changed))
+            except Exception:  # numpy saw it: not the case looked for
+                pass
+    assert silent  # numpy alone reads some damaged archives as other numbers
+    for changed in silent:
+        path.write_bytes(changed)
+        with pytest.raises(zipfile.BadZipFile):
+            storage.load_npz(path)
+
+
+# -- the cache command -------------------------------------------------------------------
+
+
+@pytest.fixture()
+def filled(clean, tmp_path):
+    """A cache folder: the clean sweep, a surrogate-like file, a validation entry, a
+    corrupt entry, an entry of an older version, one of an unknown version, and a file
+    that is not the package's."""
+    root = tmp_path / "cache"
+    sweep = shutil.copytree(clean[0], root / "sweep")
+    (root / "surrogate-paper-0123456789abcdef0123.npz").write_bytes(b"x" * 2000)
+    (root / "surrogate-paper-0123456789abcdef0123.version").write_text("0.10.0")
+    (root / "surrogate-scheduled-aaaaaaaaaaaaaaaaaaaa.npz").write_bytes(b"x" * 10)
+    (root / "validation").mkdir()
+    (root / "validation" / "errors-bbbbbbbbbbbbbbbbbbbb.json").write_text("{}")
+    (root / "validation" / "errors-bbbbbbbbbbbbbbbbbbbb.version").write_text("0.9.0")
+    (sweep / "cccccccccccccccccccc.json.corrupt").write_text('{"sta')
+    (sweep / "dddddddddddddddddddd.json").write_text("{}")
+    (sweep / "dddddddddddddddddddd.version").write_text("0.9.0")
+    (root / "notes.txt").write_text("mine")
+    return root
+
+
+def test_the_cache_lists_what_it_holds_by_version(filled):
+    from agecharge_edu import cache
+    from agecharge_edu._version import __version__
+
+    entries = cache.cache_entries(filled)
+    groups = [e.group for e in entries]
+    assert groups.count("surrogate") == 2 and groups.count("sweep") == 3
+    assert groups.count("validation") == 1 and groups.count("corrupt") == 1
+    assert [e.label for e in entries if e.group == "other"] == ["notes.txt"]
+    versions = {e.label: e.version for e in entries if e.group == "sweep"}
+    assert versions[CASE.key()] == versions[OTHER.key()] == __version__  # written by run_case
+    assert versions["dddddddddddddddddddd"] == "0.9.0"
+    text = cache.describe(entries, filled)
+    assert f"Cache folder: {filled}" in text and "Total size: " in text
+    assert "paper      surrogate-paper-0123456789abcdef0123.npz  2.0 kB" in text
+    assert f"version {__version__} (this one): 2" in text and "version 0.9.0: 1" in text
+    assert "version unknown (counts as older)" in text
+    assert "sweep/cccccccccccccccccccc.json.corrupt" in text and "notes.txt" in text
+
+
+def test_is_older_compares_versions_as_numbers():
+    from agecharge_edu.cache import is_older
+
+    assert is_older("0.9.0", "0.10.0") and not is_older("0.10.0", "0.10.0")
+    assert not is_older("0.11.0", "0.10.0") and is_older(None, "0.10.0")
+
+
+def _cli(argv, capsys):
+    from agecharge_edu.cli import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_the_cache_command_prints_the_folder_and_its_entries(filled, capsys, monkeypatch):
+    monkeypatch.setenv("AGECHARGE_CACHE", str(filled))
+    code, out, _ = _cli(["cache"], capsys)
+    assert code == 0 and f"Cache folder: {filled}" in out and "Sweep cases: 3" in out
+    assert _cli(["cache", "--cache", str(filled)], capsys)[1] == out
+    assert (filled / "notes.txt").exists()  # listing changes nothing
+
+
+def test_clear_older_than_version_keeps_this_versions_entries(filled, capsys):
+    code, out, _ = _cli(
+        ["cache", "--cache", str(filled), "--clear", "--older-than-version"], capsys
+    )
+    assert code == 0 and "Removing the entries older than version" in out and "Removed " in out
+    left = sorted(str(p.relative_to(filled)) for p in filled.rglob("*") if p.is_file())
+    kept = [f"sweep/{case.key()}.{ext}" for case in (CASE, OTHER) for ext in ("json", "npz")]
+    kept += [f"sweep/{case.key()}.version" for case in (CASE, OTHER)]
+    kept += ["surrogate-paper-0123456789abcdef0123.npz"]
+    kept += ["surrogate-paper-0123456789abcdef0123.version", "notes.txt"]
+    assert left == sorted(kept)
+
+
+def test_clear_corrupt_removes_only_the_corrupt_entries(filled, capsys):
+    code, out, _ = _cli(["cache", "--cache", str(filled), "--clear-corrupt"], capsys)
+    assert code == 0 and "Removed 1 files" in out
+    assert (
+        not list(filled.rglob("*.corrupt"))
+        and (filled / "sweep" / "dddddddddddddddddddd.json").exists()
+    )
+
+
+def test_clear_removes_every_entry_of_the_package_and_nothing_else(filled, capsys):
+    code, out, _ = _cli(["cache", "--cache", str(filled), "--clear"], capsys)
+    assert code == 0 and "Removing every entry of the package:" in out
+    assert sorted(p.name for p in filled.rglob("*")) == ["notes.txt"]
+    code, out, _ = _cli(["cache", "--cache", str(filled)], capsys)
+    assert code == 0 and "Other files" in out and "Sweep cases" not in out
+    assert _cli(["cache", "--cache", str(filled / "new")], capsys)[1].count("does not exist yet")
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--older-than-version"], "argument --older-than-version: only with --clear"),
+        (["--clear", "--clear-corrupt"], "argument --clear-corrupt: not allowed with"),
+        (["--cache", "FILE"], "argument --cache: "),
+    ],
+)
+def test_bad_cache_arguments_exit_2_naming_the_argument(argv, message, tmp_path, capsys):
+    (tmp_path / "FILE").write_text("x")
+    argv = [str(tmp_path / "FILE") if a == "FILE" else a for a in argv]
+    code, out, err = _cli(["cache", *argv], capsys)
+    assert code == 2 and message in err and "Traceback" not in err and out == ""
+
+
+def test_a_cache_variable_naming_a_file_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    (tmp_path / "FILE").write_text("x")
+    monkeypatch.setenv("AGECHARGE_CACHE", str(tmp_path / "FILE"))
+    code, _, err = _cli(["cache", "--clear"], capsys)
+    assert code == 2 and "AGECHARGE_CACHE" in err and "is a file" in err
+    assert (tmp_path / "FILE").read_text() == "x"
