@@ -167,6 +167,22 @@ def test_a_sweep_series_with_a_flipped_byte_heals_or_reads_the_same(clean, at, b
             assert path in str(found[0].message) and os.path.exists(path + ".corrupt")
 
 
+def test_run_cases_goes_on_past_a_truncated_row(clean, tmp_path):
+    """The path ``agecharge-edu reproduce`` takes: the sweep runs on, and its rows are
+    the clean run's (it stopped with a JSONDecodeError before)."""
+    from agecharge_edu.studies.sweep import run_cases
+
+    source, rows, _ = clean
+    folder = shutil.copytree(source, tmp_path / "sweep")
+    _truncate(folder / (OTHER.key() + ".json"), 10)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = run_cases([CASE, OTHER], jobs=1, cache_dir=str(folder), progress=False)
+    assert all(_same_row(a, rows[c]) for a, c in zip(got, (CASE, OTHER), strict=True))
+    assert len(_cache_warnings(caught)) == 1
+    assert (folder / (OTHER.key() + ".json.corrupt")).exists()
+
+
 def test_a_sweep_row_of_another_case_is_not_taken_for_this_one(clean):
     """A readable row whose labels are not its case's (a file copied over another):
     it fails its check, is set aside and the case is recomputed."""
