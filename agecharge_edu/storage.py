@@ -110,7 +110,9 @@ def copy_tree(source, target, stamp: str) -> bool:
     Returns
     -------
     bool
-        Whether it copied (False: ``target`` was up to date).
+        Whether it copied (False: ``target`` was up to date). A stamp that cannot be
+        read is a miss (:func:`read_cached`: set aside, with a warning), so the folder
+        is copied again.
     """
     import shutil
 
@@ -296,17 +298,19 @@ def set_aside(path, reason: str, also=()) -> str:
     """
     path = os.fspath(path)
     kept = path + CORRUPT_SUFFIX
-    moved = []
+    moved, stuck = [], None
     for name in (path, *map(os.fspath, also)):
         try:
             os.replace(name, name + CORRUPT_SUFFIX)
             moved.append(name)
         except FileNotFoundError:
             pass  # already moved by a concurrent reader, or never there
+        except OSError as exc:  # e.g. a read-only folder: the rewrite will tell
+            stuck = stuck or f"{os.path.basename(name)} could not be moved aside ({exc})"
     others = [os.path.basename(name) for name in moved if name != path]
+    where = f"it was moved aside to {os.path.basename(kept)}" if path in moved else stuck
     warnings.warn(
-        f"cache entry {path} cannot be used ({reason}); it was moved aside to "
-        f"{os.path.basename(kept)}"
+        f"cache entry {path} cannot be used ({reason}); {where or 'it is gone'}"
         + (f" (with {', '.join(others)})" if others else "")
         + " and will be recomputed",
         CacheEntryWarning,
