@@ -366,7 +366,7 @@ def version_path(path) -> str:
     return os.path.splitext(os.fspath(path))[0] + VERSION_SUFFIX
 
 
-def record_version(path) -> None:
+def record_version(path) -> bool:
     """Write the package version beside the cache entry ``path`` (:func:`version_path`),
     atomically, once the entry is written (an entry without one, e.g. interrupted in
     between or written by an older version, is of an unknown version).
@@ -377,9 +377,19 @@ def record_version(path) -> None:
     Parameters
     ----------
     path : str or os.PathLike
-        The cache entry about to be written.
+        The cache entry just written.
+
+    Returns
+    -------
+    bool
+        Whether it was written: a failure (a full disk, say) leaves the complete entry
+        of an unknown version rather than failing the run that made it.
     """
-    write_text(version_path(path), __version__)
+    try:
+        write_text(version_path(path), __version__)
+    except OSError:
+        return False
+    return True
 
 
 def _read_utf8(path) -> str:

@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from agecharge_edu import storage
+from agecharge_edu._version import __version__
 from agecharge_edu.studies.sweep import Case, cached_row, load_series, run_case
 
 #: Two cheap cases (a CC-CV charge takes about a second): the one damaged, and a
@@ -257,6 +258,7 @@ def test_a_truncated_surrogate_is_identified_again(
         assert set(fresh.files) >= set(clean_arrays.files)
         for name in clean_arrays.files:
             assert np.array_equal(fresh[name], clean_arrays[name]), name
+    assert (tmp_path / source.name.replace(".npz", ".version")).read_text() == __version__
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # read back now: no warning, no identification
         assert identify(DFN(), kind="paper").fingerprint == surrogate.fingerprint
@@ -410,6 +412,12 @@ def test_load_npz_refuses_a_changed_byte_that_numpy_alone_reads_as_other_numbers
             storage.load_npz(path)
 
 
+def test_a_version_file_that_cannot_be_written_fails_nothing(tmp_path):
+    assert storage.record_version(tmp_path / "row.json")
+    assert (tmp_path / "row.version").read_text() == __version__
+    assert not storage.record_version(tmp_path / "no-such-folder" / "row.json")
+
+
 # -- the cache command -------------------------------------------------------------------
 
 
@@ -421,7 +429,7 @@ def filled(clean, tmp_path):
     root = tmp_path / "cache"
     sweep = shutil.copytree(clean[0], root / "sweep")
     (root / "surrogate-paper-0123456789abcdef0123.npz").write_bytes(b"x" * 2000)
-    (root / "surrogate-paper-0123456789abcdef0123.version").write_text("0.10.0")
+    (root / "surrogate-paper-0123456789abcdef0123.version").write_text(__version__)
     (root / "surrogate-scheduled-aaaaaaaaaaaaaaaaaaaa.npz").write_bytes(b"x" * 10)
     (root / "validation").mkdir()
     (root / "validation" / "errors-bbbbbbbbbbbbbbbbbbbb.json").write_text("{}")
@@ -435,7 +443,6 @@ def filled(clean, tmp_path):
 
 def test_the_cache_lists_what_it_holds_by_version(filled):
     from agecharge_edu import cache
-    from agecharge_edu._version import __version__
 
     entries = cache.cache_entries(filled)
     groups = [e.group for e in entries]
