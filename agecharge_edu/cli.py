@@ -226,7 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="the cache folder (default <AGECHARGE_CACHE or ~/.cache/agecharge-edu>)",
     )
     clear = ca.add_mutually_exclusive_group()
-    clear.add_argument("--clear", action="store_true", help="remove every entry of the cache")
+    clear.add_argument(
+        "--clear",
+        action="store_true",
+        help="remove every entry of the package (other files are left alone)",
+    )
     clear.add_argument(
         "--clear-corrupt", action="store_true", help="remove the corrupt entries (*.corrupt) only"
     )

@@ -10,11 +10,10 @@ case and the package version, and ``<key>.version`` naming that version
 (:func:`agecharge_edu.storage.record_version`). All are written atomically
 (:func:`agecharge_edu.storage.atomic_write`), the row after the series (and the version
 after the row), so an interrupted run leaves no corrupt entry and a rerun skips every
-finished case. They are read back
-through :func:`agecharge_edu.storage.read_cached`: a row that cannot be read or is not
-its case's (:func:`row_problem`), or whose series cannot be read or is incomplete
-(:func:`series_problem`), is moved aside to ``<name>.corrupt``, with a warning, and
-the case is computed again.
+finished case. They are read back through :func:`agecharge_edu.storage.read_cached`: a
+row that cannot be read or is not its case's (:func:`row_problem`), or whose series
+cannot be read or is incomplete (:func:`series_problem`), is moved aside to
+``<name>.corrupt``, with a warning, and the case is computed again.
 """
 
 from __future__ import annotations
@@ -35,6 +34,8 @@ from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surr
 
 __all__ = [
     "IDENTIFY",
+    "ROW_LABELS",
+    "SERIES_REQUIRED",
     "cache_dir_of",
     "cached_row",
     "load_series",
