@@ -207,6 +207,24 @@ def test_a_row_without_its_series_is_run_again(clean):
     assert (folder / (CASE.key() + ".json.corrupt")).exists()
 
 
+def test_a_series_found_damaged_when_viewed_is_recomputed_with_its_row(clean, tmp_path):
+    """``view`` (the figures, the explorer) reads the series after the run: damaged
+    then, it is set aside with its row (FileNotFoundError, as for a case never run),
+    and the next run computes the case again, to the same numbers."""
+    from agecharge_edu.studies.sweep import view
+
+    source, rows, series = clean
+    folder = shutil.copytree(source, tmp_path / "sweep")
+    _truncate(folder / (CASE.key() + ".npz"), 1000)
+    with pytest.warns(storage.CacheEntryWarning) as caught, pytest.raises(FileNotFoundError):
+        view(CASE, str(folder))
+    assert len(caught) == 1 and (folder / (CASE.key() + ".json.corrupt")).exists()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing left to warn about: a plain miss
+        assert _same_row(run_case(CASE, str(folder)), rows[CASE])
+    assert _same_series(load_series(CASE, str(folder)), series[CASE])
+
+
 def test_the_series_of_a_case_never_run_is_still_not_found(tmp_path):
     with pytest.raises(FileNotFoundError):
         load_series(CASE, str(tmp_path))

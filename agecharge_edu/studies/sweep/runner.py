@@ -356,11 +356,12 @@ def load_series(case: Case, cache_dir=None) -> dict:
     FileNotFoundError
         If the case has not been run (or was infeasible), or its series could not be
         read or failed :func:`series_problem` (it is then moved aside to
-        ``<key>.npz.corrupt``, with a warning, and the next :func:`run_case` of the
-        case computes it again).
+        ``<key>.npz.corrupt`` with its row, with a warning, and the next
+        :func:`run_case` of the case computes it again).
     """
-    path = os.path.join(cache_dir_of(cache_dir, create=False), case.key() + ".npz")
-    series = storage.read_cached(path, storage.load_npz, check=series_problem)
+    stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
+    path = stem + ".npz"
+    series = storage.read_cached(path, storage.load_npz, series_problem, (stem + ".json",))
     if series is None:
         raise FileNotFoundError(f"no series of {case} in the sweep's cache: {path}")
     return series
