@@ -56,11 +56,33 @@ def test_unreachable_soc_final_names_the_minimum_time(surrogate):
         (dict(t_final_s=3600.0, output_bounds={"temperature": (None, 1.0)}), "temperature"),
         (dict(t_final_s=3600.0, output_bounds={"ce0": (1.2, 0.8)}), "ce0"),
         (dict(t_final_s=3600.0, samples_per_interval=0), "samples_per_interval"),
+        (dict(t_final_s=3600.0, dt=0.0), "dt"),
+        (dict(t_final_s=-60.0), "t_final_s"),
     ],
 )
 def test_bad_problem_arguments_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ChargingProblem(**kwargs)
+
+
+def test_a_problem_refuses_more_than_a_day_or_absurdly_many_intervals():
+    from agecharge_edu.charging.problem import MAX_N_INTERVALS, MAX_T_FINAL_S
+
+    assert MAX_T_FINAL_S == 24 * 3600.0
+    ChargingProblem(MAX_T_FINAL_S)  # the bound itself is accepted
+    with pytest.raises(
+        ValueError,
+        match=r"t_final_s = 86401.0 s is outside the accepted range \(0, 86400\] s.*24 h",
+    ):
+        ChargingProblem(MAX_T_FINAL_S + 1.0)
+    with pytest.raises(ValueError, match=r"t_final_s = 6000000.0 s .*\(0, 86400\]"):
+        ChargingProblem.from_minutes(1e5)  # minutes given where seconds were meant
+    ChargingProblem(MAX_T_FINAL_S, n_intervals=MAX_N_INTERVALS)
+    with pytest.raises(
+        ValueError,
+        match=rf"n_intervals = {MAX_N_INTERVALS + 1} is outside .*1\.\.{MAX_N_INTERVALS}",
+    ):
+        ChargingProblem(MAX_T_FINAL_S, n_intervals=MAX_N_INTERVALS + 1)
 
 
 @settings(max_examples=60, deadline=None)

@@ -18,6 +18,8 @@ import numpy as np
 
 __all__ = [
     "BOUNDED_OUTPUTS",
+    "MAX_N_INTERVALS",
+    "MAX_T_FINAL_S",
     "ChargingProblem",
     "InfeasibleProblemError",
     "default_output_bounds",
@@ -33,6 +35,16 @@ class InfeasibleProblemError(ValueError):
 
 #: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``.
 BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
+
+#: The longest charge a problem may ask for [s]: 24 h. The plant is simulated in steps
+#: of ``dt`` (1 s), so a longer request is no fast charge but hours of computation and
+#: memory for its trajectory (a typo such as minutes given as seconds).
+MAX_T_FINAL_S = 86400.0
+
+#: The most current intervals a problem may ask for: each is a decision variable of
+#: the optimiser (and, in closed loop, one plan), so more would take days, not minutes
+#: (the paper's ``n = 100``).
+MAX_N_INTERVALS = 10_000
 
 
 def sample_offsets(steps: int, q: int) -> list:
@@ -134,6 +146,10 @@ class ChargingProblem:
     InfeasibleProblemError
         ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
         ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
+    ValueError
+        A field out of its range: ``t_final_s`` outside ``(0, MAX_T_FINAL_S]``
+        (:data:`MAX_T_FINAL_S`, 24 h), ``n_intervals`` outside ``1..MAX_N_INTERVALS``,
+        ``dt`` not positive, an SOC outside ``[0, 1]``, and the like.
 
     Notes
     -----
@@ -169,6 +185,14 @@ class ChargingProblem:
             raise ValueError(
                 f"t_final_s must be a finite number of seconds, got {self.t_final_s!r}"
             )
+        if not 0.0 < self.t_final_s <= MAX_T_FINAL_S:
+            raise ValueError(
+                f"t_final_s = {self.t_final_s!r} s is outside the accepted range "
+                f"(0, {MAX_T_FINAL_S:g}] s (at most 24 h, MAX_T_FINAL_S): a longer charge is "
+                "hours of simulation at 1-s steps, not a fast charge"
+            )
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {self.dt!r}")
         for name in ("soc0", "soc_final"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
@@ -179,6 +203,12 @@ class ChargingProblem:
             )
         if not (isinstance(self.n_intervals, int) and self.n_intervals >= 1):
             raise ValueError(f"n_intervals must be a positive integer, got {self.n_intervals!r}")
+        if self.n_intervals > MAX_N_INTERVALS:
+            raise ValueError(
+                f"n_intervals = {self.n_intervals} is outside the accepted range "
+                f"1..{MAX_N_INTERVALS} (MAX_N_INTERVALS): each interval is a decision of the "
+                "optimiser and a plan of the closed loop"
+            )
         if self.t_final_s < self.n_intervals * self.dt:
             raise ValueError(
                 f"t_final_s must allow at least one dt per interval: >= {self.n_intervals * self.dt} s"
