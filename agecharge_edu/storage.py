@@ -9,12 +9,47 @@ half of one.
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 
 from agecharge_edu.config import cache_root
 
-__all__ = ["atomic_write", "cache_dir", "copy_tree", "replace_tree", "stage_dir", "write_text"]
+__all__ = [
+    "DiskFullError",
+    "atomic_write",
+    "cache_dir",
+    "copy_tree",
+    "replace_tree",
+    "stage_dir",
+    "write_text",
+]
+
+#: The errors of a write that found no room: no space, a file-size limit, a quota.
+_FULL = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+
+
+class DiskFullError(OSError):
+    """A write found no room in its folder (no space left, a file-size limit or a disk
+    quota: ``ENOSPC``, ``EFBIG``, ``EDQUOT``). Its message names the folder and says to
+    free space; :func:`atomic_write` raises it with the original error as
+    ``__cause__``, having removed its temporary file."""
+
+    def __str__(self):
+        return str(self.strerror)
+
+
+def _no_room(exc: OSError, path: str, folder: str) -> DiskFullError:
+    why = {
+        errno.ENOSPC: "its disk is full",
+        errno.EFBIG: "the file-size limit (ulimit -f) is reached",
+        errno.EDQUOT: "the disk quota is exceeded",
+    }[exc.errno]
+    return DiskFullError(
+        exc.errno,
+        f"cannot write {os.path.basename(path)} in {folder}: {why}; free space there "
+        "(or choose another folder) and rerun: the files already written are kept",
+    )
 
 
 def atomic_write(path, write, suffix: str = ".tmp") -> None:
@@ -34,11 +69,17 @@ def atomic_write(path, write, suffix: str = ".tmp") -> None:
     -----
     The file gets the permissions a newly created file would (``0666`` less the
     umask), not ``mkstemp``'s ``0600``. On any exception the temporary file is
-    removed and the destination is left as it was.
+    removed and the destination is left as it was; a write that finds no room (a full
+    disk, a file-size limit, a quota) raises :class:`DiskFullError`, naming the folder.
     """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=suffix)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=suffix)
+    except OSError as exc:
+        if exc.errno in _FULL:
+            raise _no_room(exc, path, folder) from exc
+        raise
     os.close(fd)
     try:
         umask = os.umask(0)
@@ -46,9 +87,11 @@ def atomic_write(path, write, suffix: str = ".tmp") -> None:
         os.chmod(tmp, 0o666 & ~umask)
         write(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, DiskFullError) and exc.errno in _FULL:
+            raise _no_room(exc, path, folder) from exc
         raise
 
 

@@ -6,7 +6,7 @@ import stat
 import pytest
 
 from agecharge_edu import config
-from agecharge_edu.storage import atomic_write, cache_dir, write_text
+from agecharge_edu.storage import DiskFullError, atomic_write, cache_dir, write_text
 
 
 def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path):
@@ -22,6 +22,35 @@ def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path):
         atomic_write(path, half)
     assert path.read_text() == "old\n"
     assert os.listdir(tmp_path) == ["table.csv"]
+
+
+def test_a_write_that_finds_no_room_names_the_folder_and_leaves_nothing(tmp_path):
+    """A real EFBIG: this process's file-size limit (RLIMIT_FSIZE; CPython ignores
+    SIGXFSZ, so the write fails with OSError) lowered below the file's size."""
+    resource = pytest.importorskip("resource")
+    path = tmp_path / "table.csv"
+    write_text(path, "old\n")
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, hard))
+    try:
+        with pytest.raises(DiskFullError, match=f"cannot write table.csv in {tmp_path}: .*free"):
+            write_text(path, "x" * 100_000)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    assert path.read_text() == "old\n" and os.listdir(tmp_path) == ["table.csv"]
+
+
+def test_the_error_of_a_full_disk_keeps_its_cause(tmp_path):
+    import errno
+
+    def full(tmp):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(DiskFullError, match="its disk is full") as info:
+        atomic_write(tmp_path / "a.npz", full)
+    assert info.value.errno == errno.ENOSPC and isinstance(info.value, OSError)
+    assert isinstance(info.value.__cause__, OSError) and info.value.__cause__.errno == errno.ENOSPC
+    assert os.listdir(tmp_path) == []
 
 
 def test_a_written_file_has_the_usual_permissions(tmp_path):
