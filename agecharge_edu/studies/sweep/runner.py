@@ -9,14 +9,26 @@ The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time ser
 case and the package version. Both are written atomically
 (:func:`agecharge_edu.storage.atomic_write`), the row last, so an interrupted run
 leaves no corrupt entry and a rerun skips every finished case.
+
+Faults: a case is computed under a lock of its own (``<key>.lock``, ``flock``), so two
+runs on one cache compute it once (the second waits, then loads it). A worker that
+dies (killed, out of memory) costs the cases it ran one retry, each alone in a fresh
+worker; a case whose worker dies again is reported failed (``status="failed: ..."``,
+no results, not cached, a warning names it) and the rest of the sweep completes. On
+Ctrl-C the workers are stopped (SIGTERM ends their case cleanly: no temporary file is
+left) and the finished cases stay cached.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing
 import os
+import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
+import warnings
+from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
 from dataclasses import asdict
 
 import numpy as np
@@ -150,7 +162,90 @@ def run_case(case: Case, cache_dir=None) -> dict:
     if row is not None:
         return _complete(row, case, folder)
     stem = os.path.join(folder, case.key())
+    with _claim(stem):
+        row = cached_row(case, folder)  # another run on this cache may have finished it
+        if row is not None:
+            return _complete(row, case, folder)
+        return _computed_row(case, folder, stem)
 
+
+@contextlib.contextmanager
+def _claim(stem):
+    """Hold ``<stem>.lock`` (an exclusive ``flock``) while a case is computed, so that
+    two runs on one cache compute it once: the second waits, then loads the entry. A
+    lock the system cannot give (no ``fcntl``, no room for the file) is done without:
+    the writes are atomic anyway, the case is then merely computed twice."""
+    try:
+        import fcntl
+
+        fd = _locked(stem + ".lock", fcntl)
+    except (ImportError, OSError):
+        fd = None
+    try:
+        yield
+    finally:
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(stem + ".lock")  # before the release: a waiter then retries
+            os.close(fd)
+
+
+def _locked(path, fcntl) -> int:
+    """A descriptor of ``path`` holding its ``flock``; retried if the file was removed
+    (by the holder before it let go) while this process waited."""
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            if os.fstat(fd).st_ino == os.stat(path).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        except BaseException:
+            os.close(fd)
+            raise
+        os.close(fd)
+
+
+def _drop_stale_lock(stem) -> None:
+    """Remove ``<stem>.lock`` if no process holds it: the lock a killed worker left."""
+    try:
+        import fcntl
+
+        fd = os.open(stem + ".lock", os.O_RDWR)
+    except (ImportError, OSError):
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.unlink(stem + ".lock")
+    except OSError:
+        pass  # held: a live run computes the case
+    finally:
+        os.close(fd)
+
+
+def _no_results(status: str, wall_time_s) -> dict:
+    """The result columns of a row without a charge (infeasible, or failed)."""
+    return dict(
+        status=status,
+        q_loss_Ah=None,
+        q_loss_pct=None,
+        final_soc=None,
+        charge_time_min=None,
+        **{f"max_violation_{k}": None for k in default_output_bounds()},
+        max_sn_surf=None,
+        fallbacks=None,
+        peak_current_A=None,
+        wall_time_s=wall_time_s,
+        shortfall=None,
+        q_loss_at_target_Ah=None,
+        dq_loss_dsoc_Ah=None,
+        at_target="no charge",
+    )
+
+
+def _computed_row(case: Case, folder, stem) -> dict:
+    """:func:`run_case`'s computation, for a case not in the cache."""
     start = time.perf_counter()
     row = row_labels(case)
     twin = _uncapped_twin(case, folder)
@@ -163,22 +258,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
     try:
         plant, result = _compute(case, folder)
     except InfeasibleProblemError as exc:
-        row.update(
-            status=f"infeasible: {exc}",
-            q_loss_Ah=None,
-            q_loss_pct=None,
-            final_soc=None,
-            charge_time_min=None,
-            **{f"max_violation_{k}": None for k in default_output_bounds()},
-            max_sn_surf=None,
-            fallbacks=None,
-            peak_current_A=None,
-            wall_time_s=time.perf_counter() - start,
-            shortfall=None,
-            q_loss_at_target_Ah=None,
-            dq_loss_dsoc_Ah=None,
-            at_target="no charge",
-        )
+        row.update(_no_results(f"infeasible: {exc}", time.perf_counter() - start))
     else:
         traj = result.trajectory
         row.update(
@@ -287,7 +367,18 @@ def run_cases(
     Returns
     -------
     list of dict
-        One row per case, in the order of ``case_list``.
+        One row per case, in the order of ``case_list``. On local worker processes, a
+        case whose worker died twice (killed, out of memory) has the row of
+        :func:`row_labels` with ``status="failed: <reason>"`` and empty results; it is
+        not cached (a rerun retries it) and a ``RuntimeWarning`` names it.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C (SIGINT), once the workers are stopped: the finished cases are
+        cached, no temporary file is left, and a rerun resumes.
+    agecharge_edu.storage.DiskFullError
+        When the cache's disk is full; the entries written so far are whole.
     """
     case_list = list(case_list)
     folder = cache_dir_of(cache_dir)
@@ -320,8 +411,14 @@ def run_cases(
                 if bar is not None:
                     bar.update(1)
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                _schedule(case_list, todo, rows, pool, jobs, folder, bar)
+            workers = _Workers(jobs)
+            try:
+                _schedule(case_list, todo, rows, workers, jobs, folder, bar)
+            except (KeyboardInterrupt, SystemExit):
+                workers.close(stop=True)
+                raise
+            finally:
+                workers.close()
     finally:
         if bar is not None:
             bar.close()
@@ -360,7 +457,110 @@ def _prerequisites(case: Case) -> tuple:
     return ()
 
 
+class _Stop(SystemExit):
+    """Raised in a worker by SIGTERM: its case unwinds (removing its temporary files),
+    then the worker ends (:func:`_run_task`); an idle worker just ends, quietly."""
+
+
+def _on_sigterm(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the cleanup
+    raise _Stop(128 + signum)
+
+
+def _worker_init():
+    """A sweep worker: Ctrl-C is its parent's to handle (:meth:`_Workers.close` stops the
+    workers), and SIGTERM ends the case in hand cleanly rather than mid-write."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+
+
+class _Workers:
+    """The sweep's local worker processes: one pool, renewed when a worker dies, and a
+    fresh one-worker pool for each task retried alone (so that a second death is its
+    own). :meth:`close` with ``stop`` ends the workers' cases (SIGTERM) and joins them."""
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+        self.others = set(multiprocessing.active_children())  # not ours to stop
+        self.pool = self._new(jobs)
+        self.alone = {}  # future of a task run alone -> (its pool, its processes)
+
+    @staticmethod
+    def _new(workers: int):
+        return ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+
+    def submit(self, fn, *args, alone: bool = False):
+        if not alone:
+            return self.pool.submit(fn, *args)
+        before = set(multiprocessing.active_children())
+        pool = self._new(1)
+        future = pool.submit(fn, *args)
+        self.alone[future] = (pool, set(multiprocessing.active_children()) - before)
+        return future
+
+    @staticmethod
+    def died(future) -> bool:
+        """Whether the future's worker died (the pool broke) before it returned."""
+        return not future.cancelled() and isinstance(future.exception(), BrokenExecutor)
+
+    def renew(self):
+        """A fresh pool in place of a broken one."""
+        self.pool.shutdown(wait=False)
+        self.pool = self._new(self.jobs)
+
+    def why(self, future) -> str:
+        """How the worker of a task run alone ended: its exit code (signal)."""
+        pool, processes = self.alone.get(future, (None, ()))
+        codes = [p.exitcode for p in processes if p.exitcode]
+        if not codes:
+            return "its worker died"
+        code = codes[0]
+        if code < 0:
+            return f"its worker was killed by {signal.Signals(-code).name} (exit code {code})"
+        return f"its worker exited with code {code}"
+
+    def release(self, future):
+        """Done with a future: the one-worker pool of a task run alone is shut down."""
+        pool, _ = self.alone.pop(future, (None, ()))
+        if pool is not None:
+            pool.shutdown(wait=False)
+
+    def close(self, stop: bool = False):
+        """Shut the pools down (pending tasks cancelled); ``stop``: end the running
+        cases first (SIGTERM: each removes its temporary files), as on Ctrl-C."""
+        pools = [self.pool] + [pool for pool, _ in self.alone.values()]
+        if stop:
+            for process in multiprocessing.active_children():
+                if process not in self.others:
+                    process.terminate()
+        for pool in pools:
+            pool.shutdown(wait=True, cancel_futures=True)
+        self.alone.clear()
+
+
+def _name(task) -> str:
+    """A task as the warnings name it: ``"cccv at 67 min (i_min=0)"``."""
+    if not isinstance(task, Case):
+        return task
+    what = task.strategy + ("" if task.gamma is None else f" {task.gamma:g}")
+    what += "" if task.observer is None else f", observer {task.observer}"
+    return f"{what} at {task.t_final_min:g} min ({task.scenario})"
+
+
+def _failed_row(case: Case, reason: str) -> dict:
+    """The row of a case that could not be computed: its labels, ``status="failed:
+    <reason>"`` and no results (never cached)."""
+    return {**row_labels(case), **_no_results(f"failed: {reason}", None)}
+
+
 def _run_task(task, folder):
+    try:
+        return _task(task, folder)
+    except _Stop:  # SIGTERM: the case has unwound (no temporary file left); now end
+        os._exit(143)
+
+
+def _task(task, folder):
     for kind, name in IDENTIFY.items():
         if task == name:
             from agecharge_edu.surrogate.identification import identify
@@ -406,6 +606,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
     pending = sorted(range(len(tasks)), key=lambda j: -prio[tasks[j]])
     unfinished = set(tasks)
     running = {}
+    robust = isinstance(executor, _Workers)  # local processes: a dead worker is survived
+    retried = set()
     while pending or running:
         ready = [
             j
@@ -415,11 +617,46 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
         ]
         for j in ready[: slots - len(running)]:
             pending.remove(j)
-            running[executor.submit(_run_task, tasks[j], folder)] = j
+            if j in retried:
+                running[executor.submit(_run_task, tasks[j], folder, alone=True)] = j
+            else:
+                running[executor.submit(_run_task, tasks[j], folder)] = j
         done, _ = wait(running, return_when=FIRST_COMPLETED)
+        if robust and any(executor.died(f) and f not in executor.alone for f in done):
+            # the pool broke: every task in it is lost (or has just finished)
+            done = set(done) | wait([f for f in running if f not in executor.alone])[0]
+            executor.renew()
         for fut in done:
-            task = tasks[running.pop(fut)]
-            result = fut.result()
+            j = running.pop(fut)
+            task = tasks[j]
+            if robust and executor.died(fut):
+                if j not in retried:
+                    retried.add(j)
+                    pending.append(j)
+                    pending.sort(key=lambda k: -prio[tasks[k]])
+                    warnings.warn(
+                        f"sweep: a worker died while {_name(task)} ran; it runs again, "
+                        "alone in a fresh worker",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
+                    continue
+                why = executor.why(fut)
+                executor.release(fut)
+                warnings.warn(
+                    f"sweep: {_name(task)} failed: {why}, twice; it is not cached "
+                    "(a rerun retries it), the other cases go on",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+                result = None
+                if isinstance(task, Case):
+                    result = _failed_row(task, f"{why}, twice")
+                    _drop_stale_lock(os.path.join(folder, task.key()))
+            else:
+                if robust:
+                    executor.release(fut)
+                result = fut.result()
             unfinished.discard(task)
             for i in slots_of.get(task, ()):
                 rows[i] = result
