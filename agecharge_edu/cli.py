@@ -18,6 +18,7 @@ from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 from agecharge_edu.plant.trajectory import PlantError
+from agecharge_edu.storage import DiskFullError
 from agecharge_edu.surrogate.model import SURROGATE_KINDS
 
 
@@ -145,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the Pareto sweep (every strategy at every charge time, on the DFN) "
         "and the 67-min charges, and write Figs. 3-8 and pareto.csv. Finished charges are "
         "cached: a rerun skips them.",
+        epilog="exit codes: 0 done; 2 bad input or a full disk (the message names the "
+        "folder); 4 the figures are written but some charges failed (their worker died "
+        "twice; a rerun retries them); 130 interrupted (Ctrl-C; a rerun resumes).",
     )
     rp.add_argument(
         "--quick", action="store_true", help="three charge times (67, 100, 140 min), i_min = 0 only"
@@ -267,17 +271,28 @@ def _command_reproduce(args) -> int:
     from agecharge_edu.studies.sweep import label
 
     status = table["status"].astype(str)
-    ran = table[~status.str.startswith("infeasible")]
+    failed = status.str.startswith("failed")
+    ran = table[~status.str.startswith("infeasible") & ~failed]
     missed = ran["status"] != "ok"
     print(
         f"{int((status == 'ok').sum())} of {len(table)} charges delivered the target SOC "
         f"(within {SOC_TOLERANCE:g}), {int(missed.sum())} missed it (marked *), "
-        f"{len(table) - len(ran)} infeasible; capacity loss [mAh] on the DFN:"
+        f"{len(table) - len(ran) - int(failed.sum())} infeasible"
+        + (f", {int(failed.sum())} failed" if failed.any() else "")
+        + "; capacity loss [mAh] on the DFN:"
     )
     own = ran["observer"].eq("paper").map({True: ", paper's filter", False: ""})
     text = (1e3 * ran["q_loss_Ah"]).map("{:.3f}".format) + missed.map({True: "*", False: ""})
     wide = text.groupby([ran["scenario"], label(ran) + own, ran["t_final_min"]]).first()
     print(wide.unstack("t_final_min").fillna("").to_string())
+    lost = table.attrs.get("failed", [])
+    if lost:
+        print(
+            f"agecharge-edu: {len(lost)} charges failed (their worker died twice; the "
+            f"figures are written without them; rerun to retry them): {'; '.join(lost)}",
+            file=sys.stderr,
+        )
+        return 4
     return 0
 
 
@@ -463,9 +478,21 @@ def main(argv=None) -> int:
             return _command_lectures(args)
         if args.command == "explore":
             return _command_explore(args)
-    except (ValueError, PlantError, FileNotFoundError, LectureError, ImportError) as exc:
+    except (
+        ValueError,
+        PlantError,
+        FileNotFoundError,
+        LectureError,
+        ImportError,
+        DiskFullError,  # a full disk: the message names the folder and says to free space
+    ) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(
+            "agecharge-edu: interrupted (what finished is kept: a rerun resumes)", file=sys.stderr
+        )
+        return 130
     return 1  # pragma: no cover
 
 

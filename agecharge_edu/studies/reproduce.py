@@ -40,8 +40,9 @@ PAPER = "paper's filter"
 
 
 def _has_series(row) -> bool:
-    """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such)."""
-    return not str(row["status"]).startswith("infeasible")
+    """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such);
+    not an infeasible request nor a case that failed (its worker died twice)."""
+    return not str(row["status"]).startswith(("infeasible", "failed"))
 
 
 def figure_cases(n_intervals: int = 100) -> dict:
@@ -89,7 +90,9 @@ def reproduce(
     Returns
     -------
     pandas.DataFrame
-        The sweep's table (also in ``pareto.csv``).
+        The sweep's table (also in ``pareto.csv``). ``table.attrs["failed"]`` names
+        the cases (sweep and figures) that failed (``status="failed: ..."``: their
+        worker died twice); the figures are written without them.
     """
     import pandas as pd
 
@@ -189,5 +192,12 @@ def reproduce(
         save(ax.figure, "fig8-current-profiles-1C.png")
     else:
         log("Fig. 8 (the 1C cap) needs the capped scenario: run without --quick")
+    failed = [
+        f"{c.strategy}{'' if c.gamma is None else f' {c.gamma:g}'} at {c.t_final_min:g} min "
+        f"({c.scenario}{'' if c.observer is None else ', ' + c.observer})"
+        for c, r in zip(sweep + extra, rows, strict=True)
+        if str(r["status"]).startswith("failed")
+    ]
+    table.attrs["failed"] = list(dict.fromkeys(failed))
     log(f"reproduce: {time.perf_counter() - start:.0f} s")
     return table
