@@ -86,3 +86,36 @@ def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, su
     assert len(table67) == 12 + 4
     paper_rows = table67[table67["surrogate"] == "paper"]
     assert sorted(paper_rows["strategy"]) == ["closed-loop"] * 3 + ["offline-surrogate"]
+
+
+def test_a_failed_case_leaves_the_figures_and_ends_the_command_with_4(
+    tmp_path, monkeypatch, capsys, surrogate
+):
+    """A case whose worker died twice (``status="failed: ..."``, no series): the figures
+    are written without it, and the command names it and exits 4."""
+
+    def with_a_failure(case_list, **kwargs):
+        rows = fake_run_cases(case_list, **kwargs)
+        for i, case in enumerate(case_list):
+            if case.strategy == "mscc" and case.t_final_min == 67.0:
+                os.remove(os.path.join(cache_dir_of(kwargs["cache_dir"]), case.key() + ".npz"))
+                rows[i] = {
+                    **dict.fromkeys(rows[i]),
+                    **row_labels(case),
+                    "status": "failed: its worker was killed by SIGKILL (exit code -9), twice",
+                }
+        return rows
+
+    monkeypatch.setattr(rp, "run_cases", with_a_failure)
+    out = tmp_path / "figs"
+    code = main(
+        ["reproduce", "--quick", "--out", str(out), "--cache", str(tmp_path / "c"), "--no-progress"]
+    )
+    captured = capsys.readouterr()
+    assert code == 4
+    assert len(list(out.glob("fig*.png"))) == 8  # Figs. 3-7, three also with the paper's filter
+    assert "1 failed; capacity loss" in captured.out
+    assert captured.err.strip().splitlines()[-1] == (
+        "agecharge-edu: 1 charges failed (their worker died twice; the figures are written "
+        "without them; rerun to retry them): mscc at 67 min (i_min=0)"
+    )
