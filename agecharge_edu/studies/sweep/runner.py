@@ -556,8 +556,10 @@ def _failed_row(case: Case, reason: str) -> dict:
 def _run_task(task, folder):
     try:
         return _task(task, folder)
-    except _Stop:  # SIGTERM: the case has unwound (no temporary file left); now end
-        os._exit(143)
+    except _Stop:  # SIGTERM: the case has unwound (no temporary file left); now end by it
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise
 
 
 def _task(task, folder):
