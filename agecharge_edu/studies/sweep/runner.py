@@ -511,6 +511,8 @@ class _Workers:
     def why(self, future) -> str:
         """How the worker of a task run alone ended: its exit code (signal)."""
         pool, processes = self.alone.get(future, (None, ()))
+        for process in processes:
+            process.join(timeout=5)  # its exit code, once the pool has reaped it
         codes = [p.exitcode for p in processes if p.exitcode]
         if not codes:
             return "its worker died"
