@@ -488,9 +488,11 @@ def main(argv=None) -> int:
     ) as exc:
         print(f"agecharge-edu: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C: one line, no traceback
+        kept = " (the finished charges are cached: a rerun resumes)"
         print(
-            "agecharge-edu: interrupted (what finished is kept: a rerun resumes)", file=sys.stderr
+            f"agecharge-edu: interrupted{kept if args.command == 'reproduce' else ''}",
+            file=sys.stderr,
         )
         return 130
     return 1  # pragma: no cover

@@ -308,7 +308,7 @@ def test_ctrl_c_ends_reproduce_with_130_and_one_line(tmp_path):
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, (out, err)
     assert err.strip().splitlines() == [
-        "agecharge-edu: interrupted (what finished is kept: a rerun resumes)"
+        "agecharge-edu: interrupted (the finished charges are cached: a rerun resumes)"
     ]
     left = [p for p in cache.rglob("*") if ".tmp" in p.name or p.name.endswith(".lock")]
     assert left == []
