@@ -569,7 +569,8 @@ def _task(task, folder):
         if task == name:
             from agecharge_edu.surrogate.identification import identify
 
-            identify(kind=kind)  # into the surrogate cache, where the cases find it
+            with _claim(os.path.join(folder, f"identify-{kind}")):  # two runs: once
+                identify(kind=kind)  # into the surrogate cache, where the cases find it
             return None
     return run_case(task, folder)
 
