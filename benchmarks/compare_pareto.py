@@ -31,10 +31,12 @@ import pandas as pd
 
 KEYS = ["strategy", "scenario", "t_final_min", "gamma", "observer"]
 
-#: The default tolerance: the largest relative change of a loss or a final SOC measured
-#: between the committed environment (``figures/constraints.txt``) and one with the lower
-#: bounds of ``pyproject.toml`` on the quick sweep, rounded up (``benchmarks/README.md``).
-DRIFT = 1e-3
+#: The default tolerance: the largest relative change of a loss measured between the
+#: committed environment (``figures/constraints.txt``) and another on the quick sweep,
+#: rounded up. The lower bounds of ``pyproject.toml`` gave identical tables; another
+#: OpenBLAS kernel (``OPENBLAS_CORETYPE=Sandybridge``, as a machine without AVX2 would
+#: run) moved the paper filter's loops by 3.3e-4 at most (``benchmarks/README.md``).
+DRIFT = 5e-4
 
 #: Columns that may differ between two runs of one environment.
 TIMES = ("wall_time_s",)

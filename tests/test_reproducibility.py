@@ -27,6 +27,10 @@ def _blas_threads_now() -> set:
     return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
 
 
+def _blas_threads_by_library() -> dict:
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+
 def test_the_blas_setting_defaults_to_one_thread_and_refuses_nonsense(monkeypatch):
     monkeypatch.delenv("AGECHARGE_BLAS_THREADS", raising=False)
     assert config.blas_threads() == 1
@@ -41,12 +45,16 @@ def test_the_blas_setting_defaults_to_one_thread_and_refuses_nonsense(monkeypatc
 def test_a_deterministic_function_runs_on_one_blas_thread_and_restores_it(monkeypatch):
     monkeypatch.delenv("AGECHARGE_BLAS_THREADS", raising=False)
     seen = []
+    import scipy.linalg  # noqa: F401  (its BLAS loaded before the outer limit)
+
     probe = config.deterministic(lambda: seen.append(_blas_threads_now()))
     with threadpool_limits(limits=2):
+        before = _blas_threads_by_library()
         probe()
-        after = _blas_threads_now()
+        after = _blas_threads_by_library()
     assert seen == [{1}]
-    assert after == {2}  # restored
+    assert 2 in before.values()  # a threaded BLAS to limit (SCS's is a one-thread build)
+    assert after == before  # restored, library by library
     monkeypatch.setenv("AGECHARGE_BLAS_THREADS", "0")  # leave BLAS as it is
     with threadpool_limits(limits=2):
         probe()
