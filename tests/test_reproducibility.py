@@ -24,7 +24,13 @@ from agecharge_edu.surrogate.validation import validate
 
 
 def _blas_threads_now() -> set:
-    return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
+    """The threads of every threaded BLAS loaded (SCS's, which cvxpy loads, is built
+    without threads: always one)."""
+    return {
+        info["num_threads"]
+        for info in threadpool_info()
+        if info["user_api"] == "blas" and info.get("threading_layer") != "disabled"
+    }
 
 
 def _blas_threads_by_library() -> dict:
