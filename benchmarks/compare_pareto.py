@@ -87,9 +87,21 @@ def text_differences(old_path, new_path, shared: bool = False) -> list:
     for column in old.columns:
         if column in keys or column in TIMES:
             continue
-        differ = both[f"{column}_old"] != both[f"{column}_new"]
+        pairs = zip(both[f"{column}_old"], both[f"{column}_new"], strict=True)
+        differ = [not _same(a, b) for a, b in pairs]
         out += [(tuple(both.loc[i, keys]), column) for i in both.index[differ]]
     return out
+
+
+def _same(a: str, b: str) -> bool:
+    """Two cells as written: the same text, or the same number written two ways (``0`` and
+    ``0.0``: an integer column that holds an empty cell is written as floats)."""
+    if a == b:
+        return True
+    try:
+        return float(a) == float(b)
+    except ValueError:
+        return False
 
 
 def verdict(both: pd.DataFrame, tolerance: float) -> list:

@@ -164,3 +164,50 @@ def test_a_sweep_is_bit_identical_whatever_jobs_and_blas_threads(tmp_path, sched
     assert outputs[0] == outputs[1]
     table = pd.read_csv(tmp_path / "jobs1.csv")
     assert list(table["status"]) == ["ok"] * 4
+
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+KEYS = ["strategy", "scenario", "t_final_min", "gamma", "observer", "surrogate"]
+
+
+@pytest.mark.parametrize("name", ["pareto.csv", "charges-67min.csv"])
+def test_the_committed_quick_reference_is_the_full_run_on_their_shared_cases(name):
+    """figures/quick/ and figures/ come from one environment (their constraints are the
+    same file), so every case both hold has the same numbers to the last bit."""
+    assert (ROOT / "figures/quick/constraints.txt").read_text() == (
+        ROOT / "figures/constraints.txt"
+    ).read_text()
+    full, quick = pd.read_csv(ROOT / "figures" / name), pd.read_csv(ROOT / "figures/quick" / name)
+    both = full.merge(quick, on=KEYS, suffixes=("_full", "_quick"), validate="one_to_one")
+    assert len(both) >= 10
+    for column in ("q_loss_Ah", "q_loss_at_target_Ah", "final_soc", "charge_time_min"):
+        full_values, quick_values = both[f"{column}_full"], both[f"{column}_quick"]
+        assert np.array_equal(full_values, quick_values, equal_nan=True), column
+    assert (both["status_full"] == both["status_quick"]).all()
+
+
+def _compare(old, new, *options) -> subprocess.CompletedProcess:
+    script = ROOT / "benchmarks" / "compare_pareto.py"
+    args = [sys.executable, str(script), *options, str(old), str(new)]
+    return subprocess.run(args, capture_output=True, text=True, timeout=120)
+
+
+def test_the_comparison_tells_identity_from_drift_and_drift_from_a_change(tmp_path):
+    reference = ROOT / "figures/quick/pareto.csv"
+    table = pd.read_csv(reference)
+    assert _compare(reference, reference, "--tolerance", "0").returncode == 0
+    for factor, default_agrees in ((1 + 1e-4, True), (1 + 2e-3, False)):
+        moved = table.copy()
+        moved.loc[3, "q_loss_at_target_Ah"] *= factor
+        moved["wall_time_s"] = 0.0  # wall times never count
+        path = tmp_path / f"moved-{factor}.csv"
+        moved.to_csv(path, index=False)
+        exact = _compare(reference, path, "--tolerance", "0")
+        assert exact.returncode == 1 and "NOT identical: 1 cells" in exact.stdout
+        default = _compare(reference, path)
+        assert (default.returncode == 0) is default_agrees, default.stdout
+    subset = tmp_path / "subset.csv"
+    table.iloc[:5].to_csv(subset, index=False)
+    assert _compare(reference, subset, "--shared", "--tolerance", "0").returncode == 0
+    refused = _compare(reference, reference, "--tolerance", "-1")
+    assert refused.returncode == 2 and "--tolerance must be >= 0" in refused.stderr
