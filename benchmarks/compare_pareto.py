@@ -38,7 +38,8 @@ KEYS = ["strategy", "scenario", "t_final_min", "gamma", "observer"]
 #: run) moved the paper filter's loops by 3.3e-4 at most (``benchmarks/README.md``).
 DRIFT = 5e-4
 
-#: Columns that may differ between two runs of one environment.
+#: Columns that may differ between two runs of one environment (the tables since 0.11.0
+#: hold none: ``reproduce`` writes them to ``timings.csv``).
 TIMES = ("wall_time_s",)
 
 RELATIVE = ("q_loss_Ah", "q_loss_at_target_Ah", "final_soc", "charge_time_min")
@@ -77,6 +78,7 @@ def text_differences(old_path, new_path, shared: bool = False) -> list:
     """Every (case, column) whose text differs between two CSVs, wall times aside."""
     read = dict(dtype=str, keep_default_na=False)
     old, new = pd.read_csv(old_path, **read), pd.read_csv(new_path, **read)
+    old, new = (t.drop(columns=list(TIMES), errors="ignore") for t in (old, new))
     if set(old.columns) != set(new.columns):
         return [("columns", sorted(set(old.columns) ^ set(new.columns)))]
     keys = _keys(old, new)

@@ -39,6 +39,7 @@ def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progres
                 "q_loss_Ah": 1e-3 * 60.0 / case.t_final_min,
                 "q_loss_pct": 0.01,
                 "final_soc": 0.9,
+                "wall_time_s": 1.0,
             }
         )
     return rows
@@ -69,6 +70,13 @@ def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, 
     star = table[table["strategy"].eq("offline-dfn-star") & table["observer"].eq("paper")]
     assert len(star) == 3
     assert set(table["t_final_min"]) == set(rp.QUICK_T_FINALS_MIN)
+    # the wall times, the one number two runs differ in, are beside the tables, not in them
+    assert "wall_time_s" not in table and "wall_time_s" not in pd.read_csv(
+        out / "charges-67min.csv"
+    )
+    timings = pd.read_csv(out / "timings.csv")
+    assert len(timings) == len(table) + 1 and "wall_time_s" in timings  # + one figure case
+    assert {"environment.json", "constraints.txt"} <= {p.name for p in out.iterdir()}
     assert not list(out.glob("*.tmp"))
     assert "capacity loss [mAh]" in capsys.readouterr().out
 

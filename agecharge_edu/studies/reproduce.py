@@ -29,6 +29,7 @@ from agecharge_edu.studies.sweep import (
     run_cases,
     view,
 )
+from agecharge_edu.studies.sweep.runner import row_labels
 
 __all__ = ["QUICK_T_FINALS_MIN", "figure_cases", "reproduce"]
 
@@ -44,6 +45,19 @@ def _has_series(row) -> bool:
     """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such);
     not an infeasible request nor a case that failed (its worker died twice)."""
     return not str(row["status"]).startswith(("infeasible", "failed"))
+
+
+#: The file beside ``pareto.csv`` that holds each case's wall time: the one number that
+#: differs between two runs, kept out of the tables so that they are bit-identical.
+TIMINGS = "timings.csv"
+
+
+def _write_table(out_dir, name: str, table) -> None:
+    """Write a results table without its wall times (they go to :data:`TIMINGS`)."""
+    from agecharge_edu.storage import atomic_write
+
+    table = table.drop(columns=["wall_time_s"], errors="ignore")
+    atomic_write(os.path.join(out_dir, name), lambda tmp: table.to_csv(tmp, index=False))
 
 
 def figure_cases(n_intervals: int = 100) -> dict:
@@ -74,8 +88,9 @@ def reproduce(
     log=print,
 ):
     """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv``,
-    ``charges-67min.csv`` (the charges of Figs. 5-8) and what made them
-    (``environment.json`` and ``constraints.txt``, :mod:`agecharge_edu.provenance`).
+    ``charges-67min.csv`` (the charges of Figs. 5-8), what made them (``environment.json``
+    and ``constraints.txt``, :mod:`agecharge_edu.provenance`) and each case's wall time
+    (``timings.csv``: the tables hold none, so that two runs write the same bytes).
 
     Every computation runs its BLAS on one thread (:func:`agecharge_edu.config.deterministic`),
     so the tables do not depend on ``jobs``, the core count or the load.
@@ -133,7 +148,7 @@ def reproduce(
     # both surrogates, from the cache the sweep filled (the paper's from its own runs)
     surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", "paper")}
     table = pd.DataFrame(rows[: len(sweep)])
-    atomic_write(os.path.join(out_dir, "pareto.csv"), lambda tmp: table.to_csv(tmp, index=False))
+    _write_table(out_dir, "pareto.csv", table)
     for path in write_provenance(out_dir):  # what made it: versions, platform, BLAS
         log(f"wrote {path}")
 
@@ -163,9 +178,14 @@ def reproduce(
     figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
     shown = dict.fromkeys(c for group in figs.values() for c in group)
     table67 = pd.DataFrame([figure_rows[c] for c in shown])
-    atomic_write(
-        os.path.join(out_dir, "charges-67min.csv"), lambda tmp: table67.to_csv(tmp, index=False)
+    _write_table(out_dir, "charges-67min.csv", table67)
+    timings = pd.DataFrame(
+        [
+            {**row_labels(c), "wall_time_s": figure_rows[c].get("wall_time_s")}
+            for c in dict.fromkeys(sweep + extra)
+        ]
     )
+    atomic_write(os.path.join(out_dir, TIMINGS), lambda tmp: timings.to_csv(tmp, index=False))
 
     def views(group):  # infeasible requests (e.g. MSCC under the cap) have no series
         for c in group:
