@@ -104,7 +104,8 @@ def test_the_environment_record_names_every_package_and_recreates_it():
     assert record["distributions"]["numpy"] == np.__version__
     assert record["distributions"]["cvxpy"] == cvxpy.__version__
     assert record["distributions"]["clarabel"] == clarabel.__version__
-    assert record["blas"] and all(lib["library"] and lib["version"] for lib in record["blas"])
+    blas = [lib for lib in record["blas"] if lib["user_api"] == "blas"]  # (and OpenMP's)
+    assert len(blas) >= 2 and all(lib["library"] and lib["version"] for lib in blas)
     text = provenance.constraints_text(record)
     pins = [line for line in text.splitlines() if not line.startswith("#")]
     assert f"numpy=={np.__version__}" in pins
