@@ -209,3 +209,20 @@ def test_feedback_value_sets_the_closed_loop_beside_the_offline_plan():
     ]  # "cold" has no closed-loop charge to compare
     with pytest.raises(ValueError, match="group"):
         robustness.feedback_value(table, "plant")
+
+
+def test_a_case_the_sweep_could_not_compute_stops_the_study_naming_it(monkeypatch):
+    """A failed row (its worker died twice; not cached) has no results: the study says so
+    rather than averaging a missing number."""
+    from agecharge_edu.studies.sweep.runner import row_labels
+
+    def run_cases(case_list, *args, **kwargs):
+        killed = "failed: its worker was killed by SIGKILL (exit code -9), twice"
+        return [
+            {**row_labels(c), "status": killed if i == 0 else "ok", "q_loss_Ah": None}
+            for i, c in enumerate(case_list)
+        ]
+
+    monkeypatch.setattr(robustness, "run_cases", run_cases)
+    with pytest.raises(RuntimeError, match=r"1 case\(s\) could not be computed: .*SIGKILL"):
+        robustness.initial_soc_study((0.2, 0.3), t_final_min=60.0, n_intervals=10)

@@ -82,10 +82,23 @@ def _infeasible(status):
 
 
 def _table(case_list, rows):
+    """The study's table; a case the sweep could not compute (its worker died twice, a
+    row ``"failed: ..."``, not cached) stops the study, naming it, rather than entering
+    its statistics as a missing number."""
     import dataclasses
 
     import pandas as pd
 
+    failed = [
+        f"{case.strategy} at {case.t_final_min:g} min ({row['status']})"
+        for case, row in zip(case_list, rows, strict=True)
+        if str(row.get("status", "")).startswith("failed")
+    ]
+    if failed:
+        raise RuntimeError(
+            f"{len(failed)} case(s) could not be computed: {'; '.join(failed)}; the rest "
+            "is cached: run the study again to retry them"
+        )
     records = []
     for case, row in zip(case_list, rows, strict=True):
         rec = dataclasses.asdict(case)  # every perturbation, defaults included
