@@ -212,3 +212,19 @@ def test_the_comparison_tells_identity_from_drift_and_drift_from_a_change(tmp_pa
     assert _compare(reference, subset, "--shared", "--tolerance", "0").returncode == 0
     refused = _compare(reference, reference, "--tolerance", "-1")
     assert refused.returncode == 2 and "--tolerance must be >= 0" in refused.stderr
+
+
+def test_a_saved_figure_names_no_software_and_is_the_same_file_twice(tmp_path):
+    """matplotlib writes its version into a PNG by default: the same pixels from another
+    matplotlib would then be another file."""
+    from PIL import Image
+
+    from agecharge_edu import plotting
+
+    paths = []
+    for name in ("a.png", "b.png"):
+        fig = plotting.pyplot().figure(figsize=(2, 2))
+        fig.gca().plot([0, 1], [0, 1])
+        paths.append(plotting.save(fig, tmp_path / name))
+    assert open(paths[0], "rb").read() == open(paths[1], "rb").read()
+    assert "Software" not in Image.open(paths[0]).info

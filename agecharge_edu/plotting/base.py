@@ -23,6 +23,10 @@ def save(fig, path, dpi: int = 120) -> str:
     """Write a figure as PNG, atomically (:func:`agecharge_edu.storage.atomic_write`),
     creating its folder, and close it.
 
+    The PNG carries no ``Software`` entry (matplotlib writes its version there by
+    default), so a figure drawn with the same pixels is the same file whatever the
+    matplotlib version.
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -41,7 +45,8 @@ def save(fig, path, dpi: int = 120) -> str:
 
     path = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    png = {"dpi": dpi, "format": "png", "metadata": {"Software": None}}
+    atomic_write(path, lambda tmp: fig.savefig(tmp, **png))
     pyplot().close(fig)
     return path
 
