@@ -34,7 +34,6 @@ from agecharge_edu.config import cache_root
 from agecharge_edu.storage import CORRUPT_SUFFIX, VERSION_SUFFIX
 
 __all__ = [
-    "GROUPS",
     "CacheEntry",
     "cache_entries",
     "describe",
@@ -45,7 +44,7 @@ __all__ = [
 ]
 
 #: The kinds of entry, in the order of the listing, with their headings.
-GROUPS = {
+_GROUPS = {
     "surrogate": "Surrogates",
     "sweep": "Sweep cases",
     "validation": "Validation entries",
@@ -71,7 +70,7 @@ class CacheEntry:
     Attributes
     ----------
     group : str
-        A key of :data:`GROUPS`.
+        A key of ``_GROUPS``.
     label : str
         The surrogate's kind, the case's or validation's key, or the file's path
         relative to the cache folder (corrupt, temporary and other files).
@@ -101,7 +100,7 @@ class CacheEntry:
 
 
 def cache_entries(root=None) -> list:
-    """Every entry of the cache folder ``root``, in the order of :data:`GROUPS`.
+    """Every entry of the cache folder ``root``, in the order of ``_GROUPS``.
 
     Parameters
     ----------
@@ -144,7 +143,7 @@ def cache_entries(root=None) -> list:
                 label = f"{rel}/{name}" if rel else name
                 singles.append(CacheEntry(group, label, (path,), _size(path), None))
     entries = [_entry(group, label, stem, files) for (group, label, stem), files in stems.items()]
-    order = list(GROUPS)
+    order = list(_GROUPS)
     return sorted(entries + singles, key=lambda e: (order.index(e.group), e.label, e.files))
 
 
@@ -334,7 +333,7 @@ def describe(entries, root=None, details: bool = True, header: bool = True) -> s
     lines = lines if header else []
     if not entries:
         lines.append("The cache is empty." if header else "nothing")
-    for group, heading in GROUPS.items():
+    for group, heading in _GROUPS.items():
         members = [e for e in entries if e.group == group]
         if not members:
             continue

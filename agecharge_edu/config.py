@@ -171,7 +171,7 @@ def one_blas_thread():
     to the last bit whatever the machine's core count, its load or ``--jobs``.
 
     NumPy's and SciPy's BLAS (each wheel ships its own OpenBLAS) are imported first:
-    :mod:`threadpoolctl` limits only the libraries loaded when the block starts. (cvxpy
+    ``threadpoolctl`` limits only the libraries loaded when the block starts. (cvxpy
     loads SCS's OpenBLAS too, which the charges' Clarabel solves do not call.)
     """
     threads = blas_threads()

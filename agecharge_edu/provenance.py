@@ -4,7 +4,7 @@
 
 * ``environment.json`` (:func:`environment_record`): the exact version of every
   installed distribution, Python, the platform, the BLAS libraries as
-  :mod:`threadpoolctl` sees them (library, version, CPU kernel) and the BLAS threads
+  ``threadpoolctl`` sees them (library, version, CPU kernel) and the BLAS threads
   the computations ran on (:func:`agecharge_edu.config.blas_threads`);
 * ``constraints.txt`` (:func:`constraints_text`): one ``name==version`` line per
   distribution, so that ``pip install -c figures/constraints.txt .`` installs the

@@ -39,7 +39,6 @@ __all__ = [
     "replace_tree",
     "set_aside",
     "stage_dir",
-    "version_path",
     "write_text",
 ]
 
@@ -387,7 +386,7 @@ def load_npz(path) -> dict:
         return {name: data[name] for name in data.files}
 
 
-def version_path(path) -> str:
+def _version_path(path) -> str:
     """The file naming the version of the cache entry ``path``: ``<stem>.version``.
 
     Parameters
@@ -403,7 +402,7 @@ def version_path(path) -> str:
 
 
 def record_version(path) -> bool:
-    """Write the package version beside the cache entry ``path`` (:func:`version_path`),
+    """Write the package version beside the cache entry ``path`` (``_version_path``),
     atomically, once the entry is written (an entry without one, e.g. interrupted in
     between or written by an older version, is of an unknown version).
 
@@ -422,7 +421,7 @@ def record_version(path) -> bool:
         of an unknown version rather than failing the run that made it.
     """
     try:
-        write_text(version_path(path), __version__)
+        write_text(_version_path(path), __version__)
     except OSError:
         return False
     return True

@@ -56,6 +56,8 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, shared: bool = False) -> pd.Da
     Raises ValueError if the tables hold different cases (unless ``shared``).
     """
     both = old.merge(new, on=_keys(old, new), suffixes=("_old", "_new"), validate="one_to_one")
+    if both.empty:
+        raise ValueError(f"the tables share no case ({len(old)} and {len(new)} rows)")
     if not shared and (len(both) != len(old) or len(both) != len(new)):
         raise ValueError(
             f"the tables hold different cases: {len(old)} and {len(new)} rows, {len(both)} "
@@ -135,7 +137,10 @@ def main(argv=None) -> int:
     if not args.tolerance >= 0.0:
         parser.error(f"--tolerance must be >= 0, got {args.tolerance}")
     old, new = pd.read_csv(args.old), pd.read_csv(args.new)
-    both = compare(old, new, shared=args.shared)
+    try:
+        both = compare(old, new, shared=args.shared)
+    except ValueError as exc:  # different or no shared cases: say so, no traceback
+        parser.error(str(exc))
     changes = [f"{n}_rel" for n in RELATIVE if f"{n}_rel" in both]
     changes += [f"{n}_abs" for n in ABSOLUTE]
     print(

@@ -117,19 +117,12 @@ def test_a_truncated_sweep_series_is_set_aside_and_its_case_recomputed(clean):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("suffix", [".json", ".npz"], ids=["row", "series"])
 @FAST
 @given(fraction=st.floats(0.0, 1.0, exclude_max=True))
-def test_a_sweep_row_truncated_at_any_byte_heals(clean, fraction):
-    size = (clean[0] / (CASE.key() + ".json")).stat().st_size
-    _rerun_damaged(clean, ".json", lambda p: _truncate(p, int(fraction * size)))
-
-
-@pytest.mark.slow
-@FAST
-@given(fraction=st.floats(0.0, 1.0, exclude_max=True))
-def test_a_sweep_series_truncated_at_any_byte_heals(clean, fraction):
-    size = (clean[0] / (CASE.key() + ".npz")).stat().st_size
-    _rerun_damaged(clean, ".npz", lambda p: _truncate(p, int(fraction * size)))
+def test_a_sweep_entry_truncated_at_any_byte_heals(clean, suffix, fraction):
+    size = (clean[0] / (CASE.key() + suffix)).stat().st_size
+    _rerun_damaged(clean, suffix, lambda p: _truncate(p, int(fraction * size)))
 
 
 @pytest.mark.slow

@@ -212,6 +212,12 @@ def test_the_comparison_tells_identity_from_drift_and_drift_from_a_change(tmp_pa
     assert _compare(reference, subset, "--shared", "--tolerance", "0").returncode == 0
     refused = _compare(reference, reference, "--tolerance", "-1")
     assert refused.returncode == 2 and "--tolerance must be >= 0" in refused.stderr
+    other = table.assign(t_final_min=table["t_final_min"] + 1000.0)  # no case in common
+    other.to_csv(tmp_path / "other.csv", index=False)
+    refused = _compare(reference, tmp_path / "other.csv", "--shared")
+    assert refused.returncode == 2 and "share no case" in refused.stderr
+    refused = _compare(reference, subset)  # a subset without --shared
+    assert refused.returncode == 2 and "--shared compares those" in refused.stderr
 
 
 def test_a_saved_figure_names_no_software_and_is_the_same_file_twice(tmp_path):

@@ -19,7 +19,7 @@ factor against the surrogate's ``eta2`` along the same runs
 (:func:`fit_loss_correction`). :func:`identify` caches the result on disk, keyed by
 the kind and everything else it depends on, and reads it back through
 :func:`agecharge_edu.storage.read_cached`: a file that cannot be read or fails
-:func:`stored_problem` is moved aside (``.corrupt``), with a warning, and identified
+``_stored_problem`` is moved aside (``.corrupt``), with a warning, and identified
 again.
 """
 
@@ -52,7 +52,6 @@ __all__ = [
     "excitation",
     "fit_loss_correction",
     "identify",
-    "stored_problem",
 ]
 
 _CACHE_FORMAT = 2
@@ -316,7 +315,7 @@ def identify(
     path = os.path.join(cache_dir(), f"surrogate-{kind}-{key}.npz")
     cache = cache and data is None  # data from elsewhere is not what the key describes
     if cache:  # a damaged file is set aside (read_cached), identified again, overwritten
-        stored = read_cached(path, load_npz, lambda a: stored_problem(a, kind, orders, design))
+        stored = read_cached(path, load_npz, lambda a: _stored_problem(a, kind, orders, design))
         if stored is not None:
             return _build(plant, kind, orders, design, dt, seed, stored)
     data = data if data is not None else collect_data(plant, seed, dt, kind, design)
@@ -373,7 +372,7 @@ def identify(
     return surrogate
 
 
-def stored_problem(arrays: dict, kind: str, orders=None, design=None):
+def _stored_problem(arrays: dict, kind: str, orders=None, design=None):
     """What is wrong with a surrogate's stored arrays, or None (the cache's check).
 
     Parameters

@@ -11,8 +11,8 @@ case and the package version, and ``<key>.version`` naming that version
 (:func:`agecharge_edu.storage.atomic_write`), the row after the series (and the version
 after the row), so an interrupted run leaves no corrupt entry and a rerun skips every
 finished case. They are read back through :func:`agecharge_edu.storage.read_cached`: a
-row that cannot be read or is not its case's (:func:`row_problem`), or whose series
-cannot be read or is incomplete (:func:`series_problem`), is moved aside to
+row that cannot be read or is not its case's (``_row_problem``), or whose series
+cannot be read or is incomplete (``_series_problem``), is moved aside to
 ``<name>.corrupt``, with a warning, and the case is computed again.
 
 Faults: a case is computed under a lock of its own (``<key>.lock``, ``flock``), so two
@@ -47,23 +47,19 @@ from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surr
 
 __all__ = [
     "IDENTIFY",
-    "ROW_LABELS",
-    "SERIES_REQUIRED",
     "cache_dir_of",
     "cached_row",
     "load_series",
     "row_labels",
-    "row_problem",
     "run_case",
     "run_cases",
-    "series_problem",
 ]
 
-#: The arrays every stored series has (:func:`series_problem`), of one length.
-SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
+#: The arrays every stored series has (``_series_problem``), of one length.
+_SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
 
-#: The labels a stored row must share with its case (:func:`row_problem`).
-ROW_LABELS = ("strategy", "scenario", "t_final_min")
+#: The labels a stored row must share with its case (``_row_problem``).
+_ROW_LABELS = ("strategy", "scenario", "t_final_min")
 
 
 def cache_dir_of(folder=None, create: bool = True) -> str:
@@ -309,8 +305,8 @@ def _computed_row(case: Case, folder, stem) -> dict:
 def cached_row(case: Case, cache_dir=None):
     """The cached row of a finished case, or None if it has not been run.
 
-    A row that cannot be read or fails :func:`row_problem`, or whose series (a charged
-    case has one) is missing, cannot be read or fails :func:`series_problem`, is a
+    A row that cannot be read or fails ``_row_problem``, or whose series (a charged
+    case has one) is missing, cannot be read or fails ``_series_problem``, is a
     miss: the row and its series are moved aside to ``<name>.corrupt``, with one
     :class:`~agecharge_edu.storage.CacheEntryWarning`, and the case is computed again
     by the next :func:`run_case`.
@@ -326,19 +322,19 @@ def cached_row(case: Case, cache_dir=None):
     dict or None
     """
     stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
-    row = storage.read_cached(stem + ".json", _load_json, check=row_problem(case))
+    row = storage.read_cached(stem + ".json", _load_json, check=_row_problem(case))
     if row is None or row.get("q_loss_Ah") is None:  # a miss, or no charge (no series)
         return row
     if not os.path.lexists(stem + ".npz"):
         storage.set_aside(stem + ".json", f"its series {case.key()}.npz is missing")
         return None
     series = storage.read_cached(
-        stem + ".npz", storage.load_npz, check=series_problem, also=(stem + ".json",)
+        stem + ".npz", storage.load_npz, check=_series_problem, also=(stem + ".json",)
     )
     return None if series is None else row
 
 
-def row_problem(case: Case):
+def _row_problem(case: Case):
     """The check of a stored row of ``case`` (:func:`agecharge_edu.storage.read_cached`).
 
     Parameters
@@ -349,7 +345,7 @@ def row_problem(case: Case):
     -------
     callable
         ``check(row)``: None for a row of ``case`` (a dict with a ``status`` and the
-        case's :data:`ROW_LABELS`, and its other fields where it has them), else why not.
+        case's ``_ROW_LABELS``, and its other fields where it has them), else why not.
     """
     labels = {k: v for k, v in case.fields().items() if k not in ("observer", "surrogate")}
 
@@ -358,7 +354,7 @@ def row_problem(case: Case):
             return f"a row is a JSON object, not {type(row).__name__}"
         if not isinstance(row.get("status"), str):
             return "it has no status"
-        missing = [k for k in ROW_LABELS if k not in row]
+        missing = [k for k in _ROW_LABELS if k not in row]
         if missing:
             return f"it lacks the labels {missing}"
         other = {k: row[k] for k in labels if k in row and row[k] != labels[k]}
@@ -370,7 +366,7 @@ def row_problem(case: Case):
     return check
 
 
-def series_problem(series: dict):
+def _series_problem(series: dict):
     """What is wrong with a stored series, or None (the check of :func:`load_series`).
 
     Parameters
@@ -381,11 +377,11 @@ def series_problem(series: dict):
     Returns
     -------
     str or None
-        None when it has the :data:`SERIES_REQUIRED` arrays, every array but the
+        None when it has the ``_SERIES_REQUIRED`` arrays, every array but the
         scalars is of the length of ``time`` (at least one sample), and ``time`` is
         finite.
     """
-    missing = [name for name in SERIES_REQUIRED if name not in series]
+    missing = [name for name in _SERIES_REQUIRED if name not in series]
     if missing:
         return f"it lacks the arrays {missing}"
     time_ = np.asarray(series["time"])
@@ -437,13 +433,13 @@ def load_series(case: Case, cache_dir=None) -> dict:
     ------
     FileNotFoundError
         If the case has not been run (or was infeasible), or its series could not be
-        read or failed :func:`series_problem` (it is then moved aside to
+        read or failed ``_series_problem`` (it is then moved aside to
         ``<key>.npz.corrupt`` with its row, with a warning, and the next
         :func:`run_case` of the case computes it again).
     """
     stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
     path = stem + ".npz"
-    series = storage.read_cached(path, storage.load_npz, series_problem, (stem + ".json",))
+    series = storage.read_cached(path, storage.load_npz, _series_problem, (stem + ".json",))
     if series is None:
         raise FileNotFoundError(f"no series of {case} in the sweep's cache: {path}")
     return series
