@@ -45,11 +45,12 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 
 import cvxpy as cp
 import numpy as np
 
+from agecharge_edu.charging.margins import Margins
 from agecharge_edu.charging.prediction import IntervalModel
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.metrics import bound_violations
@@ -62,15 +63,11 @@ __all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
 #: ``"quadratic"`` its second-order Taylor model around the iterate (a QP, SQP-style).
 LOSS_MODELS = ("exp", "quadratic")
 
-#: Clarabel's settings for the SCP subproblems (:class:`ShrinkingHorizonMPC`'s default
-#: ``solver_options``): the gap tolerances are looser than its defaults (1e-8), which
-#: Clarabel approaches slowly on exponential cones. The static regularisation is
-#: Clarabel's default (1e-8): at 1e-7, which the MPC used before, every KKT solve needed
-#: many steps of iterative refinement, a third of a plan's time. On the 67-min plan from
-#: rest ``python benchmarks/mpc_accuracy.py`` prints, for 1e-8 against 1e-7, a cost change
-#: of -8e-10 relative and a faster warm re-plan, and +5e-7 against Clarabel's default
-#: tolerances; ``benchmarks/README.md`` has the latest timings.
-#: The MPC copies it: change a copy.
+#: Clarabel's settings for the SCP subproblems (:attr:`MPCSettings.solver_kwargs`): the
+#: gap tolerances are looser than its defaults (1e-8), which Clarabel approaches slowly
+#: on exponential cones; the static regularisation is Clarabel's default (1e-8).
+#: ``docs/methods.md`` gives the reasons, ``python benchmarks/mpc_accuracy.py`` what they
+#: cost in accuracy. The MPC copies it: change a copy.
 CLARABEL_OPTIONS = {
     "static_regularization_constant": 1e-8,
     "tol_gap_rel": 1e-5,
@@ -172,6 +169,9 @@ class Plan:
         that solve [s] (0 for the guess): the first solve of a planner compiles
         :attr:`ShrinkingHorizonMPC.subproblem`, every later one only re-applies
         its parameters.
+    bounds : dict
+        The output bounds the plan imposed: the problem's, tightened by its margins'
+        back-off.
     """
 
     k: int
@@ -185,6 +185,7 @@ class Plan:
     status: str
     solve_time_s: float
     history: tuple = ()
+    bounds: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -192,15 +193,38 @@ class Plan:
         return self.status in ("optimal", "optimal_inaccurate")
 
 
-class ShrinkingHorizonMPC:
-    """The shrinking-horizon planner of eqs. (13)-(16) on a surrogate.
+class _Iterate:
+    """The SCP's state within one plan: the best currents so far and the record."""
 
-    Parameters
+    def __init__(self, best, loss, merit, best_z, trust):
+        self.best, self.loss, self.merit, self.best_z = best, loss, merit, best_z
+        self.trust = trust
+        self.status, self.iterations, self.solved_once = "not solved", 0, False
+        self.history = []
+
+    def log(self, iteration, trust, move, merit, accepted, status, compile_s):
+        """Record one iteration in :attr:`Plan.history`."""
+        self.history.append(
+            dict(
+                iteration=iteration,
+                trust=trust,
+                move=move,
+                merit=merit,
+                accepted=accepted,
+                status=status,
+                compile_s=compile_s,
+            )
+        )
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """The settings of :class:`ShrinkingHorizonMPC` (its SCP and its solver).
+
+    Attributes
     ----------
-    surrogate : Surrogate
-    problem : ChargingProblem
     max_iterations : int
-        SCP iterations per plan.
+        SCP iterations per plan (>= 1).
     tol_soc : float
         Stop when an accepted step moves the SOC trajectory by less than this.
     tol_merit : float
@@ -215,120 +239,166 @@ class ShrinkingHorizonMPC:
         cvxpy solver name (default Clarabel).
     solver_options : dict, optional
         Passed to the solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
-    backoff : dict, optional
-        ``{name: margin}``: the planner keeps each bounded output ``margin`` inside
-        the problem's bound (a constraint back-off for the surrogate's error, e.g.
-        :func:`agecharge_edu.surrogate.validation.backoff_from`, which
-        :func:`agecharge_edu.charging.strategies.planner` applies); default none.
     real_time : bool
         False (default): every plan runs the full SCP to its stopping rule. True: the
         real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the
         start of a charge) runs the full SCP, every later plan exactly one SCP
         iteration, linearised around ``warm`` (the closed loop's previous plan, whose
         indices are absolute, so it is already shifted; without ``warm``, around the
-        constant-current guess). The step is kept unless it
-        raises the true merit (then ``warm`` is); the plan then is not converged, but
-        the loop converges it over the following plans
-        (``python benchmarks/rti.py`` measures the loss this costs).
+        constant-current guess). The step is kept unless it raises the true merit
+        (then ``warm`` is); the plan then is not converged, but the loop converges it
+        over the following plans (``python benchmarks/rti.py`` measures the loss this
+        costs).
     loss_model : {"exp", "quadratic"}
         The subproblem's model of the loss (eq. 13): ``"exp"`` (default) exact, one
         exponential cone per sample; ``"quadratic"`` its second-order Taylor model
         around the iterate's ``eta2`` samples (SQP-style), so each subproblem is a QP.
         The acceptance test prices the true merit either way, so both converge to the
-        same plan (from rest 2e-6-6e-5 relative above IPOPT's cost at 60-140 min,
-        ``python benchmarks/mpc_accuracy.py``); the QP takes 10-15 interior-point
-        iterations instead of 16-26, a warm re-plan about 0.6 of the time
-        (``python benchmarks/rti.py``).
+        same plan (``python benchmarks/mpc_accuracy.py``).
     loss : str
         Which loss model the plan minimises (:data:`agecharge_edu.surrogate.model.LOSSES`):
         the paper's eq. (13) by default. The ``"corrected"`` model predicts the DFN's
-        own loss within a few per cent where eq. (13) is 1.5-3 times too high, but
-        planned on, it ranks near-optimal charges worse than eq. (13) does (lecture 06
-        measures both).
+        own loss more closely, but planned on, it ranks near-optimal charges worse than
+        eq. (13) does (lecture 06 measures both).
+    """
+
+    max_iterations: int = 8
+    tol_soc: float = 1e-3
+    tol_merit: float = 1e-4
+    trust_soc: float = 0.05
+    penalty: float = 100.0
+    solver: str = "CLARABEL"
+    solver_options: dict | None = None
+    real_time: bool = False
+    loss_model: str = "exp"
+    loss: str = "paper"
+
+    def __post_init__(self):
+        if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
+            raise ValueError(f"max_iterations must be an integer >= 1, got {self.max_iterations!r}")
+        for name in ("tol_soc", "tol_merit", "trust_soc", "penalty"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not isinstance(self.real_time, (bool, np.bool_)):
+            raise ValueError(f"real_time must be True or False, got {self.real_time!r}")
+        if self.loss_model not in LOSS_MODELS:
+            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
+        if not (self.solver_options is None or isinstance(self.solver_options, dict)):
+            raise ValueError(f"solver_options must be a dict or None, got {self.solver_options!r}")
+
+    @classmethod
+    def of(cls, options=None, base=None) -> MPCSettings:
+        """``base`` (default the defaults) with ``options`` (a dict of field names) changed.
+
+        Raises
+        ------
+        ValueError
+            ``options`` is not a dict, or names something that is not a setting.
+        """
+        base = cls() if base is None else base
+        if not options:
+            return base
+        if not isinstance(options, dict):
+            raise ValueError(f"planner options must be a dict, got {options!r}")
+        settable = [f.name for f in fields(cls)]
+        unknown = sorted(set(options) - set(settable))
+        if unknown:
+            raise ValueError(f"{unknown} is not a planner setting; use {sorted(settable)}")
+        return replace(base, **options)
+
+    @property
+    def solver_kwargs(self) -> dict:
+        """What the solve passes to the solver: :attr:`solver_options`, or for Clarabel
+        without them :data:`CLARABEL_OPTIONS`."""
+        if self.solver_options is None and self.solver == "CLARABEL":
+            return dict(CLARABEL_OPTIONS)
+        return dict(self.solver_options or {})
+
+
+class ShrinkingHorizonMPC:
+    """The shrinking-horizon planner of eqs. (13)-(16) on a surrogate.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    problem : ChargingProblem
+    settings : MPCSettings, optional
+        Default ``MPCSettings()``.
+    **options
+        Fields of :class:`MPCSettings` to change, e.g. ``real_time=True``.
 
     Attributes
     ----------
-    bounds : dict
-        The output bounds the planner imposes: the problem's, tightened by the
-        back-off.
+    settings : MPCSettings
     subproblem : cvxpy.Problem
         The convex SCP subproblem, built once in the constructor with
         ``cp.Parameter``s (DPP, ``subproblem.is_dpp()``): every plan only sets
-        parameter values and re-solves this object, so cvxpy compiles it on the
-        first solve and afterwards only re-applies its cached parameter map
+        parameter values (the state, the linearisation, the margins and the elapsed
+        intervals) and re-solves this object, so cvxpy compiles it on the first solve
+        and afterwards only re-applies its cached parameter map
         (``subproblem.compilation_time``, and ``compile_s`` in :attr:`Plan.history`).
         Its ``size_metrics`` give the size of the problem.
     steps : ndarray of int
         Steps of ``dt`` per interval (``problem.interval_steps()``).
     model : agecharge_edu.charging.prediction.IntervalModel
         The surrogate lifted to the intervals, which the subproblem linearises.
-    real_time, loss_model, loss : bool, str, str
-        The constructor's settings.
     """
 
     def __init__(
         self,
         surrogate: Surrogate,
         problem: ChargingProblem,
-        max_iterations: int = 8,
-        tol_soc: float = 1e-3,
-        tol_merit: float = 1e-4,
-        trust_soc: float = 0.05,
-        penalty: float = 100.0,
-        solver: str = "CLARABEL",
-        solver_options: dict | None = None,
-        backoff: dict | None = None,
-        real_time: bool = False,
-        loss_model: str = "exp",
-        loss: str = "paper",
+        settings: MPCSettings | None = None,
+        **options,
     ):
         if not isinstance(surrogate, Surrogate):
             raise ValueError("surrogate must be an agecharge_edu.surrogate.model.Surrogate")
         if not isinstance(problem, ChargingProblem):
             raise ValueError("problem must be a ChargingProblem")
+        if settings is not None and not isinstance(settings, MPCSettings):
+            raise ValueError(f"settings must be an MPCSettings, got {settings!r}")
         if abs(problem.dt - surrogate.dt) > 1e-12:
             raise ValueError(
                 f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
             )
-        if not isinstance(real_time, (bool, np.bool_)):
-            raise ValueError(f"real_time must be True or False, got {real_time!r}")
-        self.real_time = bool(real_time)
-        if loss_model not in LOSS_MODELS:
-            raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {loss_model!r}")
-        self.loss_model = loss_model
-        if loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
-        self.loss = loss
         problem.check(surrogate.capacity_Ah)
+        self.settings = settings = MPCSettings.of(options, settings)
         self.surrogate, self.problem = surrogate, problem
-        self.backoff = dict(backoff or {})
-        for name, margin in self.backoff.items():
-            if name not in problem.output_bounds:
+        self.solver_options = settings.solver_kwargs
+        self._margins(None, 0)  # no margins until a plan sets them
+        self._build()
+
+    def _margins(self, margins, k: int):
+        """Take a plan's :class:`~agecharge_edu.charging.margins.Margins`: the bounds it
+        imposes (the problem's, tightened by the back-off) and its prediction offsets at
+        the samples and at every remaining second."""
+        backoff = {} if margins is None else dict(margins.backoff)
+        for name, margin in backoff.items():
+            if name not in self.problem.output_bounds:
                 raise ValueError(
                     f"backoff: {name!r} has no bound in the problem; use one of "
-                    f"{tuple(problem.output_bounds)}"
+                    f"{tuple(self.problem.output_bounds)}"
                 )
             if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
                 raise ValueError(f"backoff[{name!r}] must lie in [0, 1), got {margin!r}")
         self.bounds = {
             name: (
-                None if lo is None else lo + self.backoff.get(name, 0.0),
-                None if hi is None else hi - self.backoff.get(name, 0.0),
+                None if lo is None else lo + backoff.get(name, 0.0),
+                None if hi is None else hi - backoff.get(name, 0.0),
             )
-            for name, (lo, hi) in problem.output_bounds.items()
+            for name, (lo, hi) in self.problem.output_bounds.items()
         }
-        self._offset, self._offset_1s = {}, {}
-        self.max_iterations, self.tol_soc = int(max_iterations), float(tol_soc)
-        self.tol_merit = float(tol_merit)
-        if not (self.max_iterations >= 1 and self.tol_soc > 0 and self.tol_merit > 0):
-            raise ValueError("max_iterations must be >= 1 and tol_soc, tol_merit > 0")
-        self.trust_soc, self.penalty, self.solver = float(trust_soc), float(penalty), solver
-        self.solver_options = (
-            dict(CLARABEL_OPTIONS)
-            if solver_options is None and solver == "CLARABEL"
-            else dict(solver_options or {})
-        )
-        self._build()
+        if margins is None or not margins.offset:
+            self._offset, self._offset_1s = {}, {}
+        else:
+            self._offset, self._offset_1s = _offsets_at(
+                margins.offset, k, self.steps, self._s_int, self._s_off
+            )
+        for (name, side), par in getattr(self, "_bound_par", {}).items():
+            par.value = self.bounds[name][side]
 
     # ------------------------------------------------------------------
     def _build(self):
@@ -393,14 +463,14 @@ class ShrinkingHorizonMPC:
             cons.append(X[:, idx + 1] == step + self.c[:, idx] + self.x0_at[:, idx + 1])
         cons.append(cp.abs(X[0, :n] - self.sbar) <= self.trust)  # trust region on the SOC
         # loss, eq. (13), scaled to order one: each sample stands for w seconds
-        lm = self._loss = sur.loss_model(self.loss)
+        lm = self._loss = sur.loss_model(self.settings.loss)
         self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
         self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
         exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
         if lm.c_current or lm.c_soc:
             soc_s = X[0, self._s_int] + cp.multiply(self._s_off * model.kappa, I_s)
             exponent = exponent + lm.c_current * I_s + lm.c_soc * soc_s
-        if self.loss_model == "exp":  # exact: one exponential cone per sample
+        if self.settings.loss_model == "exp":  # exact: one exponential cone per sample
             loss = cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
         else:  # its second-order model around the iterate's samples
             z = cp.Variable(ns, name="loss_exponent")
@@ -408,20 +478,24 @@ class ShrinkingHorizonMPC:
             self._quad = _quadratic_loss(z, ns)
             loss = self._quad["loss"]
         slack_terms = []
+        # the bounds are parameters: each plan's margins tighten them (no rebuild)
+        bound = self._bound_par = {}
         for name, (lo, hi) in self.bounds.items():
             y = output(name)
             # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
             if hi is not None:
                 sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_hi")
-                cons.append(y <= hi + 0.01 * sl)  # eq. (15), softened
+                bound[name, 1] = cp.Parameter(name=f"upper_{name}", value=hi)
+                cons.append(y <= bound[name, 1] + 0.01 * sl)  # eq. (15), softened
                 slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
             if lo is not None:
                 sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_lo")
-                cons.append(y >= lo - 0.01 * sl)
+                bound[name, 0] = cp.Parameter(name=f"lower_{name}", value=lo)
+                cons.append(y >= bound[name, 0] - 0.01 * sl)
                 slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
         soc_slack = cp.Variable(nonneg=True, name="slack_soc_final")
         cons.append(X[0, n] >= pb.soc_final - 0.001 * soc_slack)  # eq. (16), softened
-        penalty = self.penalty * (sum(slack_terms) + soc_slack)
+        penalty = self.settings.penalty * (sum(slack_terms) + soc_slack)
         self.subproblem = cp.Problem(cp.Minimize(loss + penalty), cons)
         if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
             raise RuntimeError("the MPC subproblem is not DPP")
@@ -473,7 +547,7 @@ class ShrinkingHorizonMPC:
         pb = self.problem
         # without i_max the solver still needs a finite box: 4C, far above any optimum
         hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
-        step = trust / self.trust_soc * self.surrogate.capacity_Ah
+        step = trust / self.settings.trust_soc * self.surrogate.capacity_Ah
         self.i_lo.value = np.where(live > 0, np.maximum(pb.i_min_A, currents - step), 0.0)
         self.i_hi.value = np.where(live > 0, np.minimum(hi, currents + step), 0.0)
 
@@ -510,10 +584,10 @@ class ShrinkingHorizonMPC:
                 viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
         viol += max(0.0, self.problem.soc_final - prediction.states[0, -1]) / 0.001
         self._z_last = zbar  # the iterate's loss exponents, for the quadratic model
-        return loss, loss + self.penalty * viol
+        return loss, loss + self.settings.penalty * viol
 
     def plan(
-        self, x0, k: int = 0, warm: np.ndarray | None = None, output_offset: dict | None = None
+        self, x0, k: int = 0, warm: np.ndarray | None = None, margins: Margins | None = None
     ) -> Plan:
         """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
 
@@ -529,13 +603,13 @@ class ShrinkingHorizonMPC:
         warm : ndarray, optional
             Currents to start the SCP from (e.g. the previous plan); default a
             constant current that just reaches ``soc_final``.
-        output_offset : dict, optional
-            ``{name: offset}`` added to the surrogate's prediction of an output: an
-            observer's estimated output disturbance (offset-free MPC, Pannocchia &
-            Rawlings 2003), e.g. ``{"voltage": d}``. A number holds over the whole
-            horizon; an array gives the offset at each second from the start of
-            interval ``k`` (at least as many entries as seconds remain), e.g. an
-            estimate that fades into a prior. Only parameter values change: no rebuild.
+        margins : Margins, optional
+            The plan's output margins (:class:`agecharge_edu.charging.margins.MarginPolicy`
+            makes them): the back-off of the bounds and the offsets added to the
+            surrogate's prediction (a number for the whole horizon, or one value per
+            second from the start of interval ``k``). Default none: the problem's
+            bounds on the surrogate's own prediction. Only parameter values change:
+            no rebuild.
 
         Returns
         -------
@@ -549,116 +623,89 @@ class ShrinkingHorizonMPC:
         nx = self.surrogate.nstates
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {nx} finite numbers, got shape {x0.shape}")
-        self._offset, self._offset_1s = _offsets_at(
-            output_offset or {}, k, self.steps, self._s_int, self._s_off
-        )
+        self._margins(margins, k)
         live = self._set_masks(x0, k)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
-        trust = self.trust_soc
-        status, iterations = "not solved", 0
-        best = guess
-        loss, merit = self._evaluate(x0, k, best)
-        best_z = self._z_last  # the iterate's loss exponents (the quadratic model's)
-        solved_once = False
-        history = [
-            dict(
-                iteration=0,
-                trust=trust,
-                move=0.0,
-                merit=merit,
-                accepted=True,
-                status="guess",
-                compile_s=0.0,
-            )
-        ]
-        one_step = self.real_time and k > 0  # the real-time iteration
-        for iterations in range(1, 2 if one_step else self.max_iterations + 1):
-            s_int, _ = self._soc_samples(x0[0], best)
-            self._linearise(x0, k, best)
-            if self.loss_model == "quadratic":
-                self._set_quadratic(best_z, live[self._s_int])
-            self.sbar.value = live * s_int[:n]
-            self.trust.value = trust
-            self._set_current_box(best, live, trust)
-            try:
-                with warnings.catch_warnings():  # an inaccurate solve shows in `status`
-                    warnings.simplefilter("ignore", UserWarning)
-                    self.subproblem.solve(
-                        solver=self.solver, warm_start=True, **self.solver_options
-                    )
-                status = self.subproblem.status
-            except cp.SolverError:
-                status = "solver_error"
-            compile_s = self.subproblem.compilation_time
-            compile_s = float("nan") if compile_s is None else float(compile_s)
-            if status not in ("optimal", "optimal_inaccurate"):
-                history.append(
-                    dict(
-                        iteration=iterations,
-                        trust=trust,
-                        move=0.0,
-                        merit=merit,
-                        accepted=False,
-                        status=status,
-                        compile_s=compile_s,
-                    )
-                )
-                if one_step or trust <= 10 * self.tol_soc:
-                    break
-                trust *= 0.5  # a smaller step is an easier subproblem
-                continue
-            solved_once = True
-            new = np.asarray(self._I.value, dtype=float)
-            new[:k] = 0.0
-            new_loss, new_merit = self._evaluate(x0, k, new)
-            s_new, _ = self._soc_samples(x0[0], new)
-            move = float(np.max(np.abs(s_new - s_int)))
-            accepted = new_merit <= merit * (1 + 1e-9)
-            history.append(
-                dict(
-                    iteration=iterations,
-                    trust=trust,
-                    move=move,
-                    merit=new_merit,
-                    accepted=bool(accepted),
-                    status=status,
-                    compile_s=compile_s,
-                )
-            )
-            if accepted:  # the true merit did not rise
-                gain = merit - new_merit
-                best, loss, merit = new, new_loss, new_merit
-                best_z = self._z_last
-                if move < self.tol_soc or gain < self.tol_merit * merit:
-                    break
-                trust = min(2.0 * trust, 0.25) if move > 0.5 * trust else trust
-            else:  # reject: the linearisation was trusted too far
-                trust = 0.5 * min(trust, move)
-                if trust < self.tol_soc:
-                    break
-        if solved_once and status not in ("optimal", "optimal_inaccurate"):
-            status = "optimal_inaccurate"  # the last accepted iterate came from a solve
-        cost = loss * self._scale / 3600.0
-        predicted = self._predict(x0, k, best)
+        loss, merit = self._evaluate(x0, k, guess)
+        it = _Iterate(guess, loss, merit, self._z_last, self.settings.trust_soc)
+        it.log(0, self.settings.trust_soc, 0.0, it.merit, True, "guess", 0.0)
+        one_step = self.settings.real_time and k > 0  # the real-time iteration
+        for iteration in range(1, 2 if one_step else self.settings.max_iterations + 1):
+            it.iterations = iteration
+            if self._step(x0, k, live, it, one_step):
+                break
+        if it.solved_once and it.status not in ("optimal", "optimal_inaccurate"):
+            it.status = "optimal_inaccurate"  # the last accepted iterate came from a solve
+        predicted = self._predict(x0, k, it.best)
         return Plan(
             k=int(k),
-            currents=best,
+            currents=it.best,
             steps=self.steps.copy(),
             predicted=predicted,
             q_loss_Ah=float(predicted.q_loss[-1]),
-            cost=cost,
+            cost=it.loss * self._scale / 3600.0,
             violation=self._violations(predicted),
-            iterations=iterations,
-            status=status,
+            iterations=it.iterations,
+            status=it.status,
             solve_time_s=time.perf_counter() - start,
-            history=tuple(history),
+            history=tuple(it.history),
+            bounds=dict(self.bounds),
         )
+
+    def _solve(self) -> tuple:
+        """Solve the subproblem as its parameters stand: cvxpy's status and compile time."""
+        try:
+            with warnings.catch_warnings():  # an inaccurate solve shows in `status`
+                warnings.simplefilter("ignore", UserWarning)
+                self.subproblem.solve(
+                    solver=self.settings.solver, warm_start=True, **self.solver_options
+                )
+            status = self.subproblem.status
+        except cp.SolverError:
+            status = "solver_error"
+        compile_s = self.subproblem.compilation_time
+        return status, float("nan") if compile_s is None else float(compile_s)
+
+    def _step(self, x0, k, live, it: _Iterate, one_step: bool) -> bool:
+        """One SCP iteration from ``it`` (changed in place); True when the SCP stops."""
+        n, tol = self.problem.n_intervals, self.settings.tol_soc
+        s_int, _ = self._soc_samples(x0[0], it.best)
+        self._linearise(x0, k, it.best)
+        if self.settings.loss_model == "quadratic":
+            self._set_quadratic(it.best_z, live[self._s_int])
+        self.sbar.value = live * s_int[:n]
+        self.trust.value = it.trust
+        self._set_current_box(it.best, live, it.trust)
+        it.status, compile_s = self._solve()
+        if it.status not in ("optimal", "optimal_inaccurate"):
+            it.log(it.iterations, it.trust, 0.0, it.merit, False, it.status, compile_s)
+            if one_step or it.trust <= 10 * tol:
+                return True
+            it.trust *= 0.5  # a smaller step is an easier subproblem
+            return False
+        it.solved_once = True
+        new = np.asarray(self._I.value, dtype=float)
+        new[:k] = 0.0
+        new_loss, new_merit = self._evaluate(x0, k, new)
+        s_new, _ = self._soc_samples(x0[0], new)
+        move = float(np.max(np.abs(s_new - s_int)))
+        accepted = new_merit <= it.merit * (1 + 1e-9)
+        it.log(it.iterations, it.trust, move, new_merit, bool(accepted), it.status, compile_s)
+        if accepted:  # the true merit did not rise
+            gain = it.merit - new_merit
+            it.best, it.loss, it.merit, it.best_z = new, new_loss, new_merit, self._z_last
+            if move < tol or gain < self.settings.tol_merit * it.merit:
+                return True
+            it.trust = min(2.0 * it.trust, 0.25) if move > 0.5 * it.trust else it.trust
+            return False
+        it.trust = 0.5 * min(it.trust, move)  # reject: the linearisation was trusted too far
+        return it.trust < tol
 
     def _predict(self, x0, k, currents):
         """The surrogate's exact 1-s prediction of the remaining intervals."""
         return self.surrogate.simulate(
-            np.repeat(currents[k:], self.steps[k:]), x0=x0, loss=self.loss
+            np.repeat(currents[k:], self.steps[k:]), x0=x0, loss=self.settings.loss
         )
 
     def _violations(self, traj) -> dict:

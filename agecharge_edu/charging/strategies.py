@@ -35,12 +35,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from agecharge_edu.charging.feedback import (
+from agecharge_edu.charging.charger import (
     AdaptivePlanner,
     closed_loop,
     fresh_models,
     fresh_surrogate,
-    planner,
 )
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
@@ -61,7 +60,6 @@ __all__ = [
     "current_profiles",
     "interactive_strategies",
     "offline_surrogate",
-    "planner",
     "protocol_charge",
     "strategies_of",
 ]
@@ -149,49 +147,35 @@ def _run_protocol(name):
     return run
 
 
-def _planner_options(options) -> dict:
-    """``planner_options`` checked: settings of :class:`~agecharge_edu.charging.mpc.ShrinkingHorizonMPC`."""
-    if options is None:
-        return {}
-    import inspect
-
-    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-
-    settable = set(inspect.signature(ShrinkingHorizonMPC).parameters) - {
-        "surrogate",
-        "problem",
-        "backoff",  # the planner's own (planner)
-    }
-    if not isinstance(options, dict):
-        raise ValueError(f"planner_options must be a dict, got {options!r}")
-    unknown = sorted(set(options) - settable)
-    if unknown:
-        raise ValueError(
-            f"planner_options: {unknown} is not a planner setting; use {sorted(settable)}"
-        )
-    return dict(options)
-
-
 def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, planner_options=None):
-    options = _planner_options(planner_options)
-    mpc = planner(fresh_surrogate(surrogate), problem, **options)  # open loop: no observer
+    from agecharge_edu.charging.mpc import MPCSettings, ShrinkingHorizonMPC
+
+    settings = MPCSettings.of(planner_options)
+    mpc = ShrinkingHorizonMPC(fresh_surrogate(surrogate), problem, settings)
     return offline_surrogate(plant, mpc, soc0_guess=soc0_guess)
 
 
-def _run_closed_loop(
-    plant, problem, surrogate=None, gamma=1.0, observer=None, planner_options=None, **options
-):
-    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, default_surrogate_kind
+def _run_closed_loop(plant, problem, surrogate=None, planner_options=None, **options):
+    from agecharge_edu.charging.mpc import MPCSettings, ShrinkingHorizonMPC
+    from agecharge_edu.estimation.designs import design_of
 
-    observer = DEFAULT_OBSERVER if observer is None else observer
-    settings = _planner_options(planner_options)
+    observer = options.get("observer")
+    settings = MPCSettings.of(planner_options)
     if surrogate is None or (
-        isinstance(surrogate, str) and surrogate == default_surrogate_kind(observer)
+        isinstance(surrogate, str) and surrogate == design_of(observer).surrogate_kind
     ):  # the charger's own models, chosen on what it measures at rest
-        make = AdaptivePlanner(fresh_models(observer), problem, observer, settings)
-        return closed_loop(plant, make, gamma=gamma, observer=observer, problem=problem, **options)
-    mpc = planner(fresh_surrogate(surrogate, observer), problem, observer, **settings)
-    return closed_loop(plant, mpc, gamma=gamma, observer=observer, **options)
+        make = AdaptivePlanner(fresh_models(observer), problem, settings)
+        return closed_loop(plant, make, problem=problem, **options)
+    mpc = ShrinkingHorizonMPC(fresh_surrogate(surrogate, observer), problem, settings)
+    return closed_loop(plant, mpc, **options)
+
+
+def _closed_loop_keywords(
+    plant, mpc, learned=None, progress=None, observer=None, gamma=1.0, soc0_guess=None,
+    soc_std=0.02, rest_s=60, fade_s=600.0, plating_margin=0.4, intersample=None,
+    voltage_noise_V=0.0, current_bias_A=0.0, seed=0,
+):  # fmt: skip  # placeholder until the options are declared
+    pass
 
 
 def _run_offline_dfn(plant, problem):
@@ -280,8 +264,10 @@ def offline_surrogate(
 
     Parameters
     ----------
-    plant, mpc
-        As :func:`closed_loop` (build ``mpc`` with :func:`planner` and no observer).
+    plant : DFN
+    mpc : ShrinkingHorizonMPC
+        The planner; the plan backs off the bounds by its surrogate's validation error
+        (:class:`~agecharge_edu.charging.margins.MarginPolicy` without an observer).
     soc0_guess : float, optional
         The SOC the plan starts from (default the true ``problem.soc0``): a wrong
         one is never corrected.
@@ -291,10 +277,12 @@ def offline_surrogate(
     ChargeResult
         With the surrogate's open-loop SOC and voltage as the "estimates".
     """
+    from agecharge_edu.charging.margins import MarginPolicy
+
     start = time.perf_counter()
     surrogate, problem = mpc.surrogate, mpc.problem
     x0 = surrogate.rest_state(problem.soc0 if soc0_guess is None else float(soc0_guess))
-    plan = mpc.plan(x0, 0)
+    plan = mpc.plan(x0, 0, margins=MarginPolicy(surrogate, problem).margins())
     profile = np.repeat(plan.currents, mpc.steps)
     traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
     return ChargeResult(
@@ -370,7 +358,7 @@ STRATEGIES = {
             "the paper's MPC with the observer in the loop (Fig. 2)",
             "surrogate",
             _run_closed_loop,
-            forwards=closed_loop,
+            forwards=_closed_loop_keywords,
         ),
         Strategy("offline-dfn", "the optimum on the DFN itself (minutes)", "dfn", _run_offline_dfn),
         Strategy(

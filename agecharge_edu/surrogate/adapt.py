@@ -18,7 +18,8 @@ learns change what it should count and read (:mod:`agecharge_edu.estimation.drif
   Sources 341 (2017) 373; Dubarry, Truchot & Liaw, J. Power Sources 219 (2012) 204).
 
 The dynamic part (the local models) stays the fresh cell's, and so does its validation
-error range (:func:`agecharge_edu.surrogate.validation.remember_error_range`).
+error range, which the derived surrogate carries
+(:attr:`~agecharge_edu.surrogate.model.Surrogate.error_range`).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from agecharge_edu.plant.ageing import aged_cell
 from agecharge_edu.plant.cells import Cell
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import Surrogate
-from agecharge_edu.surrogate.validation import cached_error_range, remember_error_range
+from agecharge_edu.surrogate.validation import validation_error
 
 __all__ = ["aged_rest_map", "with_ageing", "with_capacity"]
 
@@ -70,8 +71,8 @@ def with_capacity(surrogate: Surrogate, capacity_Ah: float) -> Surrogate:
         surrogate,
         capacity_Ah=capacity_Ah,
         description=f"{surrogate.description}; counting {capacity_Ah:.4f} A h",
+        error_range=validation_error(surrogate),
     )
-    remember_error_range(counted, cached_error_range(surrogate))
     return counted
 
 
@@ -144,6 +145,6 @@ def with_ageing(surrogate: Surrogate, cell: Cell, lithium_loss_Ah: float) -> Sur
         h_grid=np.array(rows),
         capacity_Ah=capacity,
         description=f"{surrogate.description}; aged by {1e3 * lithium_loss_Ah:.1f} mAh of lithium",
+        error_range=validation_error(surrogate),
     )
-    remember_error_range(aged, cached_error_range(surrogate))
     return aged

@@ -265,6 +265,11 @@ class Surrogate:
         The cell temperature the surrogate was identified (or blended) at [K]; its
         predictions (:meth:`simulate`) report it as their ``temperature_K``. None:
         unknown (the predictions then carry None).
+    error_range : dict or None
+        ``{name: (over, under)}``: the validation error a planner on it backs off by,
+        for a surrogate derived from validated ones (a temperature blend, a learned
+        capacity, an aged rest map); None: measured on demand against the default DFN
+        (:func:`agecharge_edu.surrogate.validation.validation_error`).
     """
 
     kind: str
@@ -290,6 +295,7 @@ class Surrogate:
     design: ScheduledDesign | None = None
     description: str = ""
     temperature_K: float | None = None
+    error_range: dict | None = field(default=None, repr=False)
     _spline: CubicSpline = field(init=False, repr=False)
     _schedule_key: tuple = field(init=False, repr=False)
 

@@ -19,8 +19,8 @@ __all__ = [
     "backoff_from",
     "cached_error_range",
     "order_study",
-    "remember_error_range",
     "validate",
+    "validation_error",
 ]
 
 _CHANNELS = (*OUTPUT_NAMES, "j2")
@@ -254,8 +254,26 @@ def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
     return out
 
 
-#: Error ranges by surrogate content, in this process (the disk cache is behind it).
-_ERROR_RANGES: dict = {}
+def validation_error(surrogate: Surrogate) -> dict:
+    """The validation error range a planner on ``surrogate`` backs off by.
+
+    The surrogate's own :attr:`~agecharge_edu.surrogate.model.Surrogate.error_range`
+    where it carries one (a surrogate derived from validated ones: a temperature blend,
+    one counting with a learned capacity, one on an aged rest map), else its
+    :func:`cached_error_range` against the default ``DFN()``.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+
+    Returns
+    -------
+    dict
+        ``{name: (over, under)}`` for the six outputs.
+    """
+    if surrogate.error_range is not None:
+        return surrogate.error_range
+    return cached_error_range(surrogate)
 
 
 def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
@@ -263,9 +281,9 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     default ``DFN()``) on the default validation profile (Fig. 3), computed once and
     cached.
 
-    Validating costs a 100-min DFN run (about 5 s); every surrogate strategy's planner
-    needs its result (the constraint back-off), so it is kept in this process and on
-    disk beside the surrogates (``<cache>/validation``), keyed by the surrogate's
+    Validating costs a 100-min DFN run; every surrogate strategy's planner needs its
+    result (the constraint back-off, :func:`validation_error`), so it is kept on disk
+    beside the surrogates (``<cache>/validation``), keyed by the surrogate's
     content and the package version, and, for a given ``plant``, by the plant's cell
     (its parameters and property functions) and mesh. A cache file that cannot be read
     or is incomplete is moved aside (``.corrupt``, with a
@@ -277,8 +295,7 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     surrogate : Surrogate
     plant : DFN, optional
         The plant to validate against, e.g. ``DFN(cell_at_temperature(T))`` for a
-        surrogate identified at ``T``. Default ``DFN()``, under the key this function
-        has always used.
+        surrogate identified at ``T``. Default ``DFN()``.
 
     Returns
     -------
@@ -292,15 +309,12 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     if plant is not None and not isinstance(plant, DFN):
         raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
     key = _range_key(surrogate, plant)
-    if key in _ERROR_RANGES:
-        return _ERROR_RANGES[key]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
     found = read_cached(path, _load_range, check=_range_problem)
     if found is None:
         found = validate(surrogate, DFN() if plant is None else plant).error_range()
         atomic_write(path, lambda tmp: _dump_json(found, tmp))
         record_version(path)
-    _ERROR_RANGES[key] = found
     return found
 
 
@@ -342,25 +356,3 @@ def _range_key(surrogate: Surrogate, plant: DFN | None = None) -> str:
     if plant is not None:
         text += repr((plant.cell, cell_functions(plant.cell), plant.mesh))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
-
-
-def remember_error_range(surrogate: Surrogate, error_range: dict) -> None:
-    """Make :func:`cached_error_range` of ``surrogate`` return ``error_range`` in this process.
-
-    For a surrogate derived from validated ones rather than identified on a plant of
-    its own (a temperature blend, or one counting with a learned capacity): its
-    validation error is taken to be theirs, not measured against the default ``DFN()``.
-
-    Parameters
-    ----------
-    surrogate : Surrogate
-    error_range : dict
-        ``{name: (over, under)}`` for the six outputs, as :meth:`Validation.error_range`.
-    """
-    if set(error_range) != set(OUTPUT_NAMES) or not all(
-        len(pair) == 2 and all(np.isfinite(pair)) for pair in error_range.values()
-    ):
-        raise ValueError(
-            f"error_range must map each of {OUTPUT_NAMES} to a finite (over, under) pair"
-        )
-    _ERROR_RANGES[_range_key(surrogate)] = {k: tuple(map(float, v)) for k, v in error_range.items()}

@@ -1,0 +1,280 @@
+"""The surrogate's Kalman filters: the noise model, the voltage map and the filter builders.
+
+:func:`paper_filter` is the paper's observer (§3.2, Figs. 5-6): an EKF on the
+surrogate's state ``[s; x_bar]`` that measures only the terminal voltage, with a
+forgetting factor applied to the whole state, tuned by :func:`noise_model`.
+:func:`scheduled_filter` is the offset-free filter of an SOC-scheduled surrogate. The
+observer designs of :mod:`agecharge_edu.estimation.designs` are built from them; the
+filter's equations are in :mod:`agecharge_edu.estimation.kalman`.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+
+import control
+import numpy as np
+
+from agecharge_edu.estimation.kalman import KalmanFilter, OutputMap, TransitionMap
+from agecharge_edu.surrogate.model import Surrogate
+
+__all__ = ["VoltageMap", "noise_model", "paper_filter", "scheduled_filter"]
+
+
+def _check_std(name: str, value) -> None:
+    if not (isinstance(value, (int, float)) and 0.0 < value < 1.0):
+        raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
+
+
+def noise_model(surrogate: Surrogate, current_std_A: float = 0.01):
+    """The voltage-only EKF's ``Q, R, S``, from the surrogate's identification residuals.
+
+    The ARX model is in innovation form: ``x_bar_{k+1} = A x_bar_k + B I_k + K e_k``,
+    ``y_k = C x_bar_k + D I_k + e_k``, with ``e`` its one-step prediction error of
+    covariance ``R6`` (6 x 6, estimated from the residuals) and ``K`` its innovation
+    gain; so ``w = K e`` and ``v = e``, and ``Q = K R6 K^T``, ``S = K R6``. Only the
+    voltage is measured, and no innovation enters the SOC row, so with
+    ``K_a = [0; K]``
+
+        Q = K_a R6 K_a^T,    R = R6[V, V],    S = K_a R6[:, V].
+
+    The SOC row is eq. (9), ``s_{k+1} = s_k + dt I_k / (3600 C_b)``, driven by the
+    *measured* current: a current sensor of standard deviation ``current_std_A``
+    (white, per sample) adds the process noise
+
+        Q[0, 0] = (dt current_std_A / (3600 C_b))^2
+
+    per step, uncorrelated with everything else: the rest of the SOC's row and column
+    of ``Q``, and its row of ``S``, are zero.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    current_std_A : float
+        Standard deviation of the current sensor's noise [A].
+
+    Returns
+    -------
+    Q, R, S : ndarray
+        (n, n), 1 x 1 and (n, 1), ``n = surrogate.model.nstates``.
+    """
+    if not (isinstance(current_std_A, (int, float)) and 0.0 <= current_std_A < 1.0):
+        raise ValueError(f"current_std_A must lie in [0, 1), got {current_std_A!r}")
+    R6 = surrogate.arx.residual_covariance()
+    K = np.vstack([np.zeros((1, R6.shape[0])), surrogate.arx.innovation_gain()])
+    Q = K @ R6 @ K.T
+    Q[0, 0] += (surrogate.dt * current_std_A / (surrogate.capacity_Ah * 3600.0)) ** 2
+    return Q, R6[:1, :1].copy(), K @ R6[:, :1]
+
+
+class VoltageMap:
+    """The surrogate's rest voltage ``h_V(s)`` and its slope, in one float evaluation.
+
+    The EKF needs ``h_V`` and ``dh_V/ds`` at two states per step; the surrogate's
+    :meth:`~agecharge_edu.surrogate.model.Surrogate.h` and ``dh`` evaluate all six outputs
+    through scipy, ~10 us a call. This evaluates the voltage column of the same cubic
+    spline (``CubicSpline(soc_grid, h_grid, axis=0)``, extrapolated beyond the grid)
+    with scipy's own arithmetic, term by term, so that the numbers are the same to
+    the last bit; the constructor checks that against ``surrogate.h`` and
+    ``surrogate.dh`` and otherwise (e.g. a subclass with another ``h``) calls them.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    """
+
+    def __init__(self, surrogate: Surrogate):
+        self.surrogate = surrogate
+        spline = surrogate.spline  # the one h and dh evaluate
+        self._breaks = [float(b) for b in spline.x]
+        self._coef = [tuple(float(c) for c in spline.c[:, i, 0]) for i in range(spline.c.shape[1])]
+        self._last = len(self._breaks) - 2
+        lo, hi = self._breaks[0], self._breaks[-1]
+        probes = np.r_[lo - 0.05, np.linspace(lo, hi, 23), 0.5 * (lo + hi) + 1e-7, hi + 0.05]
+        self.exact = all(
+            (self._both(s) == (float(surrogate.h(s)[0]), float(surrogate.dh(s)[0]))) for s in probes
+        )
+
+    def _both(self, s):
+        if math.isnan(s):
+            return math.nan, math.nan
+        i = min(max(bisect_right(self._breaks, s) - 1, 0), self._last)
+        c0, c1, c2, c3 = self._coef[i]
+        d = s - self._breaks[i]
+        # scipy's evaluate_poly1: sum of c[k] * z * prefactor, z = d^j built up
+        value = 0.0 + c3 * 1.0 * 1.0
+        z = d
+        value = value + c2 * z * 1.0
+        z = z * d
+        value = value + c1 * z * 1.0
+        value = value + c0 * (z * d) * 1.0
+        slope = 0.0 + c2 * 1.0 * 1.0
+        slope = slope + c1 * d * 2.0
+        slope = slope + c0 * (d * d) * 3.0
+        return value, slope
+
+    def __call__(self, s: float):
+        """``(h_V(s), dh_V/ds(s))`` as floats.
+
+        Parameters
+        ----------
+        s : float
+            State of charge.
+
+        Returns
+        -------
+        tuple of float
+        """
+        s = float(s)
+        if self.exact:
+            return self._both(s)
+        return float(self.surrogate.h(s)[0]), float(self.surrogate.dh(s)[0])
+
+
+def _output_map(surrogate: Surrogate, n: int, p: int) -> OutputMap:
+    """``g(x) = [h_V(s), 0, ...]`` (p outputs) and its Jacobian on ``n`` states."""
+    voltage = VoltageMap(surrogate)
+
+    def value(x):
+        g = np.zeros(p)
+        g[0] = voltage(x[0])[0]
+        return g
+
+    def jacobian(x):
+        J = np.zeros((p, n))
+        J[0, 0] = voltage(x[0])[1]
+        return J
+
+    def both(x):
+        h, dh = voltage(x[0])
+        g, J = np.zeros(p), np.zeros((p, n))
+        g[0], J[0, 0] = h, dh
+        return g, J
+
+    return OutputMap(value, jacobian, both)
+
+
+def paper_filter(
+    surrogate: Surrogate,
+    gamma: float = 1.0,
+    soc0: float = 0.2,
+    soc_std: float = 0.1,
+    current_std_A: float = 0.01,
+) -> KalmanFilter:
+    """The paper's observer (§3.2, Figs. 5-6): an EKF on ``[s; x_bar]`` that measures the voltage.
+
+    The model is the surrogate's eq. (12) with its voltage row as the only
+    measurement, ``V_k = h_V(s_k) + C_V x_bar_k + D_V I_k``: the
+    :class:`~agecharge_edu.estimation.kalman.KalmanFilter` linearises ``h_V`` at each step
+    (``C_k = [dh_V/ds, C_V]``) and forgets every state at the rate ``gamma`` (the
+    paper's scalar forgetting factor). It is tuned by :func:`noise_model`, and its
+    prior is ``[soc0; 0]`` (a start from rest) with covariance ``Q`` except for the
+    SOC's variance, ``soc_std^2``: one step of innovation noise on the ARX states.
+    :class:`SurrogateEKF` builds this filter for ``design="paper"``, and its other
+    designs from the same tuning and prior.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    gamma : float
+        Forgetting factor in (0, 1] (1: the ordinary EKF).
+    soc0 : float
+        Prior SOC.
+    soc_std : float
+        Prior standard deviation of the SOC.
+    current_std_A : float
+        Current-sensor noise [A] (:func:`noise_model`).
+
+    Returns
+    -------
+    agecharge_edu.estimation.kalman.KalmanFilter
+        Its ``update(current, voltage)`` processes one step; ``x_prior[0]`` is the
+        SOC predicted for the next one.
+    """
+    if not (isinstance(gamma, (int, float)) and 0.0 < gamma <= 1.0):
+        raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
+    _check_std("soc_std", soc_std)
+    _check_std("current_std_A", current_std_A)
+    x0 = surrogate.rest_state(soc0)
+    m = surrogate.model
+    sys = control.ss(m.A, m.B, m.C[:1], m.D[:1], surrogate.dt)
+    Q, R, S = noise_model(surrogate, current_std_A)
+    output_map = _output_map(surrogate, m.nstates, 1)
+    kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=output_map)
+    P0 = Q.copy()
+    P0[0, 0] = soc_std**2
+    kf.reset(x0, P0)
+    return kf
+
+
+def scheduled_filter(
+    surrogate, states, gamma, soc0, soc_std, current_std_A, voltage_std_V, disturbance_std_V
+) -> KalmanFilter:
+    """The ``"disturbance"`` design's EKF for an SOC-scheduled surrogate.
+
+    State ``[s; x_V; d]``: the SOC (Coulomb counting of the measured current, eq. 9),
+    the surrogate's states that move the voltage (``states``, indices into ``[s;
+    x]``, the SOC first) and the voltage disturbance. The states are an output-error
+    model's, functions of the current history alone, so their process noise is zero,
+    and the model's error is the disturbance's to take (a random walk of
+    ``disturbance_std_V`` per step, forgotten at ``gamma``). The blend of the local
+    models makes the transition ``x_{k+1} = A x_k + B(s_k) phi(I_k)`` and the voltage
+    ``h_V(s) + C_V(s) x + D_V(s) phi(I) + d`` nonlinear in the SOC: a
+    :class:`~agecharge_edu.estimation.kalman.TransitionMap` and an input-reading
+    :class:`~agecharge_edu.estimation.kalman.OutputMap`, linearised every step. The voltage is
+    measured with the sensor's noise ``voltage_std_V``. As the module docstring says,
+    the SOC and ``d`` are not jointly detectable from the voltage during the charge, so
+    the voltage informs the SOC only at rest (:meth:`SurrogateEKF.start`); after it the
+    SOC is a consider state (``kf.consider``: counted, its covariance kept, never
+    corrected), so that the surrogate's transients at the start of a charge go to
+    ``d``, not to the SOC.
+    """
+    dyn = states[1:] - 1
+    n = dyn.size
+    N = n + 2  # s, x_V, d
+    kappa = surrogate.dt / (3600.0 * surrogate.capacity_Ah)
+    A = np.zeros((N, N))
+    A[0, 0], A[1 : n + 1, 1 : n + 1], A[-1, -1] = 1.0, surrogate.A[np.ix_(dyn, dyn)], 1.0
+    B = np.zeros((N, 1))
+    B[0, 0] = kappa  # eq. (9)
+    C = np.zeros((1, N))
+    C[0, -1] = 1.0  # + d
+    Bg = surrogate.B[:, dyn, :]
+    Cg, Dg = surrogate.C[:, 0, dyn], surrogate.D[:, 0, :]  # the voltage row
+    hv = VoltageMap(surrogate)
+
+    def transition(x, u):
+        phi = surrogate.inputs(u)[0]
+        W, dW = surrogate.weights(x[0])[0], surrogate.weight_slopes(x[0])[0]
+        Bphi = Bg @ phi  # (G, n)
+        f, F = np.zeros(N), np.zeros((N, N))
+        f[1 : n + 1] = W @ Bphi
+        F[1 : n + 1, 0] = dW @ Bphi
+        return f, F
+
+    def voltage(x, u):
+        s, phi = x[0], surrogate.inputs(u)[0]
+        W, dW = surrogate.weights(s)[0], surrogate.weight_slopes(s)[0]
+        Cx = Cg @ x[1 : n + 1] + Dg @ phi  # each local model's (G,)
+        h, dh = hv(s)
+        J = np.zeros((1, N))
+        J[0, 0] = dh + dW @ Cx
+        J[0, 1 : n + 1] = W @ Cg
+        return np.array([h + W @ Cx]), J
+
+    Q = np.zeros((N, N))
+    Q[0, 0] = (kappa * current_std_A) ** 2
+    Q[-1, -1] = disturbance_std_V**2
+    kf = KalmanFilter(
+        control.ss(A, B, C, np.zeros((1, 1)), surrogate.dt),
+        Q,
+        np.array([[voltage_std_V**2]]),
+        gamma=np.r_[np.ones(n + 1), gamma],  # forget d only
+        output_map=OutputMap(None, None, voltage, uses_input=True),
+        transition_map=TransitionMap(transition),
+    )
+    P0 = np.zeros((N, N))
+    P0[0, 0], P0[-1, -1] = soc_std**2, voltage_std_V**2  # at rest the surrogate is exact
+    kf.reset(np.r_[soc0, np.zeros(n + 1)], P0)
+    return kf
