@@ -447,13 +447,25 @@ class ShrinkingHorizonMPC:
                 + self.c0[name]
             )
 
+        cons = self._dynamics(X, Icur)
+        loss = self._objective(output, X, I_s, cons)
+        penalty = self._soft_bounds(output, X, cons)
+        self.subproblem = cp.Problem(cp.Minimize(loss + penalty), cons)
+        if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
+            raise RuntimeError("the MPC subproblem is not DPP")
+        self._I, self._X = Icur, X
+        self._used = used
+
+    def _dynamics(self, X, Icur) -> list:
+        """Eqs. (12) lifted and (14), and the SOC's trust region: the constraint list."""
+        n, nr = self.problem.n_intervals, X.shape[0]
         # Eq. (12) lifted: X[:, i+1] = live_i A^L X[:, i] + b_i I_i + g_i s_i + c_i + x0 [i+1 = k]
         # (b, g, c are zero before interval k). Before interval k the states are pinned to
         # zero, X[:, k] is the estimate, after it the dynamics hold; no row is ever empty, so
         # no recompiling and no degenerate rows.
         cons = [X[:, 0] == self.x0_at[:, 0], Icur >= self.i_lo, Icur <= self.i_hi]  # eq. (14)
         ones = np.ones((nr, 1))
-        for L, AL in model.lifted.items():
+        for L, AL in self.model.lifted.items():
             idx = np.flatnonzero(self.steps == L)
             step = cp.multiply(self.live_x[:, idx], AL @ X[:, idx])
             step += cp.multiply(
@@ -462,23 +474,32 @@ class ShrinkingHorizonMPC:
             step += cp.multiply(self.g[:, idx], ones @ X[0:1, idx])
             cons.append(X[:, idx + 1] == step + self.c[:, idx] + self.x0_at[:, idx + 1])
         cons.append(cp.abs(X[0, :n] - self.sbar) <= self.trust)  # trust region on the SOC
-        # loss, eq. (13), scaled to order one: each sample stands for w seconds
+        return cons
+
+    def _objective(self, output, X, I_s, cons):
+        """The loss of eq. (13) at the samples, scaled to order one (each sample stands for
+        its share of the interval's seconds); the quadratic model adds its rows to ``cons``."""
+        sur, pb, ns = self.surrogate, self.problem, self._s_int.size
         lm = self._loss = sur.loss_model(self.settings.loss)
         self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
         self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
         exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
         if lm.c_current or lm.c_soc:
-            soc_s = X[0, self._s_int] + cp.multiply(self._s_off * model.kappa, I_s)
+            soc_s = X[0, self._s_int] + cp.multiply(self._s_off * self.model.kappa, I_s)
             exponent = exponent + lm.c_current * I_s + lm.c_soc * soc_s
         if self.settings.loss_model == "exp":  # exact: one exponential cone per sample
-            loss = cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
-        else:  # its second-order model around the iterate's samples
-            z = cp.Variable(ns, name="loss_exponent")
-            cons.append(z == exponent)
-            self._quad = _quadratic_loss(z, ns)
-            loss = self._quad["loss"]
-        slack_terms = []
-        # the bounds are parameters: each plan's margins tighten them (no rebuild)
+            return cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
+        z = cp.Variable(ns, name="loss_exponent")  # its second-order model around the iterate
+        cons.append(z == exponent)
+        self._quad = _quadratic_loss(z, ns)
+        return self._quad["loss"]
+
+    def _soft_bounds(self, output, X, cons):
+        """Eqs. (15)-(16), softened by slacks with an exact penalty: the penalty term.
+
+        The bounds are parameters, so each plan's margins tighten them without a rebuild.
+        """
+        ns, slack_terms = self._s_int.size, []
         bound = self._bound_par = {}
         for name, (lo, hi) in self.bounds.items():
             y = output(name)
@@ -494,13 +515,10 @@ class ShrinkingHorizonMPC:
                 cons.append(y >= bound[name, 0] - 0.01 * sl)
                 slack_terms.append(cp.sum(cp.multiply(self.live_s, sl)))
         soc_slack = cp.Variable(nonneg=True, name="slack_soc_final")
-        cons.append(X[0, n] >= pb.soc_final - 0.001 * soc_slack)  # eq. (16), softened
-        penalty = self.settings.penalty * (sum(slack_terms) + soc_slack)
-        self.subproblem = cp.Problem(cp.Minimize(loss + penalty), cons)
-        if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
-            raise RuntimeError("the MPC subproblem is not DPP")
-        self._I, self._X = Icur, X
-        self._used = used
+        cons.append(
+            X[0, self.problem.n_intervals] >= self.problem.soc_final - 0.001 * soc_slack
+        )  # eq. (16), softened
+        return self.settings.penalty * (sum(slack_terms) + soc_slack)
 
     def _exponent(self, prediction, currents):
         """The loss exponent ``alpha2 eta2 (+ c_I I + c_s s)`` at the samples (without c0

@@ -214,7 +214,7 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
         cached; the closed loop with its default kind plans on what its charger
         measured at rest: the scheduled surrogates of several temperatures blended on
         the measured temperature, counting with what it learnt of the cell, see
-        :func:`~agecharge_edu.charging.feedback.closed_loop`; a Surrogate object is
+        :func:`~agecharge_edu.charging.charger.closed_loop`; a Surrogate object is
         planned on as it is), ``gamma`` and
         ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
         and ``learned`` (what an earlier charge learnt) of :func:`closed_loop`,

@@ -2,9 +2,11 @@
 
 * :mod:`~agecharge_edu.estimation.kalman`: :class:`KalmanFilter`, the paper's
   eqs. (17)-(23) (forgetting factor, cross-correlated noise), for any model;
-* :mod:`~agecharge_edu.estimation.designs`: the observers on a surrogate (the paper's
-  filter, :class:`SurrogateEKF` and its designs, registered in ``OBSERVER_DESIGNS``),
-  and :func:`estimate` on a plant trajectory;
+* :mod:`~agecharge_edu.estimation.filters`: the surrogate's filters (the paper's
+  :func:`paper_filter` and its noise model);
+* :mod:`~agecharge_edu.estimation.designs`: the observer designs (classes registered in
+  ``DESIGNS``) and :class:`SurrogateEKF`, which runs one;
+* :mod:`~agecharge_edu.estimation.runs`: :func:`estimate` on a plant trajectory;
 * :mod:`~agecharge_edu.estimation.drift`: what drifts (a current-sensor bias, the
   capacity, the lithium lost), learned from rests: :class:`DriftFilter`,
   :func:`learn_ageing`.
@@ -17,11 +19,12 @@ _EXPORTS = {
     "DriftEstimate": "agecharge_edu.estimation.drift",
     "DriftFilter": "agecharge_edu.estimation.drift",
     "KalmanFilter": "agecharge_edu.estimation.kalman",
-    "OBSERVER_DESIGNS": "agecharge_edu.estimation.designs",
+    "DESIGNS": "agecharge_edu.estimation.designs",
     "SurrogateEKF": "agecharge_edu.estimation.designs",
-    "estimate": "agecharge_edu.estimation.designs",
+    "estimate": "agecharge_edu.estimation.runs",
     "learn_ageing": "agecharge_edu.estimation.drift",
-    "paper_filter": "agecharge_edu.estimation.designs",
+    "paper_filter": "agecharge_edu.estimation.filters",
+    "register_observer": "agecharge_edu.estimation.designs",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = exports(__name__, _EXPORTS)

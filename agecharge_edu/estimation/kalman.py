@@ -443,29 +443,39 @@ class KalmanFilter:
                 MissingMeasurementWarning,
                 stacklevel=2,
             )
-            self.x_post, self.P_post = self.x_prior.copy(), self.P_prior.copy()
-            self.K = np.zeros((self.n, self.p))
-            self.innovation = np.full(self.p, np.nan)
-            if self.transition_map is None:
-                self.x_prior, self.P_prior = predict(
-                    self.x_post, self.P_post, self.A, self.B, u, self.Q
-                )
-            else:
-                f, F = self.transition_map.value_and_jacobian(self.x_post, u)
-                AF = self.A + F
-                self.x_prior = self.A @ self.x_post + self.B @ u + f
-                self.P_prior = _sym(AF @ self.P_post @ AF.T + self.Q)
+            self._skip(u)
             return
-        A, C, D, R = self.A, self.C, self.D, self.R
-        om = self.output_map
-        x, P = self.x_prior, self.P_prior
-        Du = D @ u
-        # measurement update: update(x, P, C_k, R, innovation, gamma)
-        if om is None:
-            C_k, y_hat = C, C @ x + Du
+        x_post, P_post = self._measure(u, y)
+        self._time_update(x_post, P_post, u, y)
+
+    def _skip(self, u) -> None:
+        """A missing measurement: the prior stands, then the time update."""
+        self.x_post, self.P_post = self.x_prior.copy(), self.P_prior.copy()
+        self.K = np.zeros((self.n, self.p))
+        self.innovation = np.full(self.p, np.nan)
+        if self.transition_map is None:
+            self.x_prior, self.P_prior = predict(
+                self.x_post, self.P_post, self.A, self.B, u, self.Q
+            )
         else:
-            g, J = om.both(x, u)
-            C_k, y_hat = C + J, C @ x + Du + g
+            f, F = self.transition_map.value_and_jacobian(self.x_post, u)
+            AF = self.A + F
+            self.x_prior = self.A @ self.x_post + self.B @ u + f
+            self.P_prior = _sym(AF @ self.P_post @ AF.T + self.Q)
+
+    def _linearised(self, x, u):
+        """The output matrix at ``x`` and the predicted output: ``C_k`` and ``y_hat``."""
+        Du = self.D @ u
+        if self.output_map is None:
+            return self.C, self.C @ x + Du
+        g, J = self.output_map.both(x, u)
+        return self.C + J, self.C @ x + Du + g
+
+    def _measure(self, u, y):
+        """The measurement update, :func:`update` operation for operation."""
+        R = self.R
+        x, P = self.x_prior, self.P_prior
+        C_k, y_hat = self._linearised(x, u)
         self.innovation = innovation = y - y_hat
         gamma, gamma_R = self.gamma, self._gamma_R
         if self._W2 is not None:  # per-state forgetting: inflate, then gamma = 1
@@ -494,8 +504,11 @@ class KalmanFilter:
         P_post = P_post + P_post.T
         P_post *= 0.5
         self.x_post, self.P_post, self.K, self.Sigma = x_post, P_post, L, Sigma
-        # time update: predict(x_post, P_post, A, B, u, Q, S, R_chol, C_post, residual)
-        SRinv = self._SRinv
+        return x_post, P_post
+
+    def _time_update(self, x_post, P_post, u, y) -> None:
+        """The time update, :func:`predict` operation for operation."""
+        A, SRinv = self.A, self._SRinv
         if self.transition_map is not None:  # the EKF's time update
             f, F = self.transition_map.value_and_jacobian(x_post, u)
             AF = A + F
@@ -507,11 +520,7 @@ class KalmanFilter:
             P_prior = A @ P_post @ A.T
             P_prior += self.Q
         else:
-            if om is None:
-                C_post, y_post = C, C @ x_post + Du
-            else:
-                g, J = om.both(x_post, u)
-                C_post, y_post = C + J, C @ x_post + Du + g
+            C_post, y_post = self._linearised(x_post, u)
             Abar = A - SRinv @ C_post
             x_prior = A @ x_post + self.B @ u + SRinv @ (y - y_post)
             P_prior = Abar @ P_post @ Abar.T

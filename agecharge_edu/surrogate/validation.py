@@ -217,8 +217,9 @@ def order_study(
 
 def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
     """The constraint back-off for ``bounds`` from a surrogate's validation errors: the
-    one function that computes it (:meth:`Validation.backoff` calls it; the surrogate
-    strategies' planner gives it :func:`cached_error_range`).
+    one function that computes it (:meth:`Validation.backoff` calls it; the margin policy of the surrogate
+    strategies, :class:`~agecharge_edu.charging.margins.MarginPolicy`, gives it
+    :func:`validation_error`).
 
     For an upper bound it is the most the DFN's output exceeded the surrogate's
     prediction (``over``, floored at 0); for a lower bound the most it fell short
