@@ -14,7 +14,7 @@ from agecharge_edu.charging.protocols import CCCV, MSCC, TIME_SOLVERS
 from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies, strategies_of
 from agecharge_edu.course.explorer import Setting
 from agecharge_edu.course.site import LectureError
-from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 from agecharge_edu.plant.trajectory import PlantError
@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ch.add_argument(
         "--observer",
-        choices=OBSERVER_DESIGNS,
+        choices=tuple(DESIGNS),
         default=DEFAULT_OBSERVER,
         help=f"the closed loop's observer design (default {DEFAULT_OBSERVER}; 'paper' is the "
         "paper's filter and planner)",
@@ -404,10 +404,10 @@ def _command_charge(args) -> int:
     bar = None
     entry = STRATEGIES[args.strategy]
     if entry.needs_surrogate:
-        from agecharge_edu.estimation.designs import default_surrogate_kind
+        from agecharge_edu.estimation.designs import design_of
         from agecharge_edu.surrogate.identification import identify
 
-        kind = args.surrogate or default_surrogate_kind(args.observer)
+        kind = args.surrogate or design_of(args.observer).surrogate_kind
         print(f"surrogate       {kind}, identifying (cached after the first run) ...", flush=True)
         options["surrogate"] = identify(plant, kind=kind)
     if {"gamma", "observer"} <= entry.options:  # the closed loop

@@ -26,12 +26,7 @@ from dataclasses import dataclass, fields, replace
 import control
 import numpy as np
 
-from agecharge_edu.estimation.filters import (
-    _check_std,
-    _output_map,
-    paper_filter,
-    scheduled_filter,
-)
+from agecharge_edu.estimation.filters import paper_filter, scheduled_filter, voltage_output_map
 from agecharge_edu.estimation.kalman import KalmanFilter, update
 from agecharge_edu.surrogate.model import Surrogate
 
@@ -81,7 +76,9 @@ class ObserverSettings:
         if not (isinstance(self.soc0, (int, float)) and 0.0 <= self.soc0 <= 1.0):
             raise ValueError(f"soc0 must lie in [0, 1], got {self.soc0!r}")
         for name in ("soc_std", "current_std_A", "voltage_std_V", "disturbance_std_V"):
-            _check_std(name, getattr(self, name))
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 < value < 1.0):
+                raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
 
     @classmethod
     def of(cls, options: dict, **changes) -> ObserverSettings:
@@ -187,7 +184,7 @@ class ArxForgettingDesign(ObserverDesign):
         )  # fmt: skip
         self.change(m, nx, settings)
         sys = control.ss(m["A"], m["B"], m["C"], m["D"], surrogate.dt)
-        output_map = _output_map(surrogate, m["A"].shape[0], self.outputs)
+        output_map = voltage_output_map(surrogate, m["A"].shape[0], self.outputs)
         kf = KalmanFilter(sys, m["Q"], m["R"], m["S"], gamma=m["forget"], output_map=output_map)
         kf.reset(m["x0"], m["P0"])
         return kf

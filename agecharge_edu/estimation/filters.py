@@ -19,7 +19,13 @@ import numpy as np
 from agecharge_edu.estimation.kalman import KalmanFilter, OutputMap, TransitionMap
 from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = ["VoltageMap", "noise_model", "paper_filter", "scheduled_filter"]
+__all__ = [
+    "VoltageMap",
+    "noise_model",
+    "paper_filter",
+    "scheduled_filter",
+    "voltage_output_map",
+]
 
 
 def _check_std(name: str, value) -> None:
@@ -132,8 +138,9 @@ class VoltageMap:
         return float(self.surrogate.h(s)[0]), float(self.surrogate.dh(s)[0])
 
 
-def _output_map(surrogate: Surrogate, n: int, p: int) -> OutputMap:
-    """``g(x) = [h_V(s), 0, ...]`` (p outputs) and its Jacobian on ``n`` states."""
+def voltage_output_map(surrogate: Surrogate, n: int, p: int) -> OutputMap:
+    """The output map of a filter that measures the voltage first: ``g(x) = [h_V(s), 0,
+    ...]`` (``p`` outputs) and its Jacobian on ``n`` states (the SOC first)."""
     voltage = VoltageMap(surrogate)
 
     def value(x):
@@ -200,7 +207,7 @@ def paper_filter(
     m = surrogate.model
     sys = control.ss(m.A, m.B, m.C[:1], m.D[:1], surrogate.dt)
     Q, R, S = noise_model(surrogate, current_std_A)
-    output_map = _output_map(surrogate, m.nstates, 1)
+    output_map = voltage_output_map(surrogate, m.nstates, 1)
     kf = KalmanFilter(sys, Q, R, S, gamma=gamma, output_map=output_map)
     P0 = Q.copy()
     P0[0, 0] = soc_std**2

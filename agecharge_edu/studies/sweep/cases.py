@@ -53,7 +53,7 @@ class Case:
     soc0_guess, voltage_noise_V, current_bias_A, seed
         The robustness study's other perturbations (:mod:`agecharge_edu.studies.robustness`).
     observer : str or None
-        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.OBSERVER_DESIGNS`);
+        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`);
         None (or the name of the default) is the default,
         :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
         filter and planner, for its own Fig. 4. For ``"offline-dfn-star"``,
@@ -94,11 +94,11 @@ class Case:
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
         if self.observer is not None:
-            from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+            from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
 
-            if self.observer not in OBSERVER_DESIGNS:
+            if self.observer not in DESIGNS:
                 raise ValueError(
-                    f"observer must be one of {OBSERVER_DESIGNS} (or None), got {self.observer!r}"
+                    f"observer must be one of {tuple(DESIGNS)} (or None), got {self.observer!r}"
                 )
             if self.observer == DEFAULT_OBSERVER:  # one key per charge
                 object.__setattr__(self, "observer", None)
@@ -118,9 +118,9 @@ class Case:
                 )
             if STRATEGIES[self.strategy].kind != "surrogate":
                 raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
-            from agecharge_edu.estimation.designs import default_surrogate_kind
+            from agecharge_edu.estimation.designs import design_of
 
-            if self.surrogate == default_surrogate_kind(self.observer):  # one key per charge
+            if self.surrogate == design_of(self.observer).surrogate_kind:  # one key per charge
                 object.__setattr__(self, "surrogate", None)
         # one key per case: 60 and 60.0 min are the same charge
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
@@ -248,6 +248,6 @@ def surrogate_kind_of(case: Case) -> str:
     """The surrogate a case's strategy plans on: its own, else the paper's for the
     paper's own closed loop (``observer="paper"``) and the SOC-scheduled one for every
     fair strategy."""
-    from agecharge_edu.estimation.designs import default_surrogate_kind
+    from agecharge_edu.estimation.designs import design_of
 
-    return case.surrogate or default_surrogate_kind(case.observer)
+    return case.surrogate or design_of(case.observer).surrogate_kind
