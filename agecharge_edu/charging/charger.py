@@ -33,13 +33,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from agecharge_edu.charging.margins import MarginPolicy, MarginSettings, intersample_dip
-from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.config import deterministic
 from agecharge_edu.plant.trajectory import PlantTrajectory
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
     from agecharge_edu.plant.dfn import DFN
 
 __all__ = [
@@ -151,6 +151,7 @@ class AdaptivePlanner:
         """The planner for the charge that follows ``rest``."""
         from dataclasses import replace
 
+        from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
         from agecharge_edu.surrogate.adapt import with_ageing, with_capacity
         from agecharge_edu.surrogate.model import Surrogate
 
@@ -278,6 +279,7 @@ class Charger:
     """
 
     def __init__(self, planner, problem=None, settings=None, learned=None):
+        from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
         from agecharge_edu.estimation.drift import DriftEstimate
 
         self.settings = ChargerSettings() if settings is None else settings
@@ -323,6 +325,7 @@ class Charger:
     def start(self, rest: RestReading) -> None:
         """Build the planner (a callable's, on ``rest``), the observer started from the
         rest voltage, and the margin policy."""
+        from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
         from agecharge_edu.estimation.designs import SurrogateEKF
 
         mpc = self.planner
