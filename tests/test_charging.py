@@ -2,10 +2,13 @@
 
 import inspect
 import json
+from dataclasses import fields
 
 import numpy as np
 import pytest
 
+from agecharge_edu.charging.charger import ChargerSettings, Sensors
+from agecharge_edu.charging.margins import MarginPolicy, MarginSettings
 from agecharge_edu.charging.mpc import Plan, ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
 from agecharge_edu.charging.result import ChargeResult
@@ -17,7 +20,6 @@ from agecharge_edu.charging.strategies import (
     closed_loop,
     interactive_strategies,
     offline_surrogate,
-    planner,
     protocol_charge,
     strategies_of,
 )
@@ -90,9 +92,9 @@ def test_closed_loop_summary_and_json(closed, plant, tmp_path):
 
 
 class _FlakyMPC(ShrinkingHorizonMPC):
-    """Fails (raises, or returns an unsolved plan) at chosen intervals."""
+    """Fails (returns an unsolved plan, or raises) at chosen intervals."""
 
-    fail_at = {2: "raise", 3: "status"}
+    fail_at = {2: "status", 3: "status"}
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -116,6 +118,7 @@ def test_failed_plans_fall_back_to_the_previous_plan(plant, surrogate):
     mpc = _FlakyMPC(surrogate, problem)
     result = closed_loop(plant, mpc)
     assert result.fallbacks == 2
+    assert result.info["fallback_reasons"] == ("interval 2: infeasible", "interval 3: infeasible")
     assert result.final_soc == pytest.approx(0.4, abs=0.005)  # fallbacks cost some accuracy
     current = result.trajectory.current[1:]
     steps = problem.interval_steps()
@@ -126,17 +129,27 @@ def test_failed_plans_fall_back_to_the_previous_plan(plant, surrogate):
     assert current[starts[4]] == mpc.plans[4].currents[4]
 
 
+def test_an_error_of_the_planner_leaves_the_loop(plant, surrogate):
+    """Only a plan the solver could not solve falls back; an exception is a bug, not a
+    failed plan, and the loop does not hide it."""
+    problem = ChargingProblem(10 * 60.0, soc0=0.3, soc_final=0.4, n_intervals=6)
+    mpc = _FlakyMPC(surrogate, problem)
+    mpc.fail_at = {2: "raise"}
+    with pytest.raises(ArithmeticError, match="solver blew up"):
+        closed_loop(plant, mpc)
+
+
 SMALL = ChargingProblem(10 * 60.0, soc0=0.3, soc_final=0.4, n_intervals=6)
 
 
 def test_charge_is_the_strategy_itself(plant, surrogate):
     """charge() adds nothing to the strategy: the same planner and loop, bit for bit."""
     via_charge = charge("closed-loop", plant, SMALL, surrogate=surrogate, gamma=0.995)
-    direct = closed_loop(plant, planner(surrogate, SMALL, "disturbance"), gamma=0.995)
+    direct = closed_loop(plant, ShrinkingHorizonMPC(surrogate, SMALL), gamma=0.995)
     assert np.array_equal(via_charge.trajectory.current, direct.trajectory.current)
     assert np.array_equal(via_charge.soc_est, direct.soc_est)
     assert via_charge.q_loss_Ah == direct.q_loss_Ah
-    open_loop = offline_surrogate(plant, planner(surrogate, SMALL))
+    open_loop = offline_surrogate(plant, ShrinkingHorizonMPC(surrogate, SMALL))
     assert charge("offline-surrogate", plant, SMALL, surrogate=surrogate).q_loss_Ah == (
         open_loop.q_loss_Ah
     )
@@ -205,7 +218,9 @@ def test_a_strategys_options_are_the_signatures_of_what_runs_it():
         if entry.forwards is None:
             assert entry.options == _keywords(entry.run), entry.name
     loop = STRATEGIES["closed-loop"]
-    assert loop.options == _keywords(loop.run) | (_keywords(closed_loop) - {"problem"})
+    settings = {f.name for s in (ChargerSettings, MarginSettings, Sensors) for f in fields(s)}
+    loop_keywords = (_keywords(closed_loop) - {"problem"}) | (settings - {"margins"})
+    assert loop.options == _keywords(loop.run) | loop_keywords
     assert "problem" not in loop.options  # charge's own argument
     assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
     assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}
@@ -277,7 +292,6 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     from agecharge_edu.surrogate import validation
 
     monkeypatch.setenv("AGECHARGE_CACHE", str(tmp_path))
-    monkeypatch.setattr(validation, "_ERROR_RANGES", {})
     fresh = validation.validate(surrogate, DFN())
     first = validation.cached_error_range(surrogate)
     assert first == fresh.error_range()
@@ -288,19 +302,17 @@ def test_the_validation_errors_are_computed_once_then_read_back(surrogate, tmp_p
     def no_run(*args, **kwargs):
         raise AssertionError("validated again")
 
-    monkeypatch.setattr(validation, "_ERROR_RANGES", {})  # a new process
-    monkeypatch.setattr(validation, "validate", no_run)
+    monkeypatch.setattr(validation, "validate", no_run)  # as in a new process
     assert validation.cached_error_range(surrogate) == first  # bit for bit, from JSON
     path.write_text("{not json")
-    monkeypatch.setattr(validation, "_ERROR_RANGES", {})
     monkeypatch.setattr(validation, "validate", lambda s, p: fresh)
     with pytest.warns(CacheEntryWarning, match="errors-"):
         assert validation.cached_error_range(surrogate) == first  # damaged: recomputed
 
 
 def test_every_back_off_is_computed_by_backoff_from(plant, surrogate, monkeypatch):
-    """One function computes the back-off: the validation's method, the planner and the
-    closed loop's prior for the fading disturbance all call it."""
+    """One function computes the back-off: the validation's method, the margin policy's
+    back-off and its prior for the fading disturbance all call it."""
     from agecharge_edu.surrogate import validation
 
     assert not hasattr(validation, "validation_backoff")
@@ -312,12 +324,15 @@ def test_every_back_off_is_computed_by_backoff_from(plant, surrogate, monkeypatc
         return original(error_range, bounds, exclude)
 
     monkeypatch.setattr(validation, "backoff_from", recorded)
-    mpc = planner(surrogate, SMALL)
+    policy = MarginPolicy(surrogate, SMALL)  # the offline plan's
     assert calls == [(SMALL.output_bounds, ("eta2",))]
-    expected = original(validation.cached_error_range(surrogate), SMALL.output_bounds, ("eta2",))
-    assert mpc.backoff == expected
+    expected = original(validation.validation_error(surrogate), SMALL.output_bounds, ("eta2",))
+    assert policy.backoff == expected
+    assert expected == original(
+        validation.cached_error_range(surrogate), SMALL.output_bounds, ("eta2",)
+    )
     calls.clear()
-    closed_loop(plant, planner(surrogate, SMALL, "disturbance"))  # the prior of d's fade
+    closed_loop(plant, ShrinkingHorizonMPC(surrogate, SMALL))  # and the prior of d's fade
     assert calls == [
         (SMALL.output_bounds, ("eta2", "voltage")),
         ({"voltage": SMALL.output_bounds["voltage"]}, ()),
@@ -345,9 +360,9 @@ def test_planner_options_reach_the_planner_and_are_checked(plant, surrogate):
     )
     # the QP model of the loss converges to the exact model's plan
     assert quadratic.q_loss_Ah == pytest.approx(default.q_loss_Ah, rel=1e-3)
-    with pytest.raises(ValueError, match=r"planner_options: \['backoff'\] is not a planner"):
+    with pytest.raises(ValueError, match=r"\['backoff'\] is not a planner setting"):
         charge("closed-loop", plant, problem, surrogate=surrogate, planner_options={"backoff": {}})
-    with pytest.raises(ValueError, match="planner_options must be a dict"):
+    with pytest.raises(ValueError, match="planner options must be a dict"):
         charge("offline-surrogate", plant, problem, surrogate=surrogate, planner_options="fast")
     with pytest.raises(ValueError, match=r"'cccv' does not take \['planner_options'\]"):
         charge("cccv", plant, problem, planner_options={})
@@ -358,3 +373,41 @@ def test_every_protocol_strategy_has_its_time_solver():
     from agecharge_edu.charging.strategies import strategies_of
 
     assert set(TIME_SOLVERS) == set(strategies_of("protocol"))
+
+
+@pytest.mark.parametrize(
+    "record, settings, match",
+    [
+        (ChargerSettings, {"observer": "kalman"}, "observer must be one of"),
+        (ChargerSettings, {"rest_s": 0}, "rest_s must be a positive whole number of seconds"),
+        (ChargerSettings, {"rest_s": 1.5}, "rest_s must be a positive whole number"),
+        (Sensors, {"voltage_noise_V": -1e-3}, r"voltage_noise_V must lie in \[0, 0.1\) V"),
+        (Sensors, {"voltage_noise_V": 0.1}, r"voltage_noise_V must lie in \[0, 0.1\) V"),
+        (Sensors, {"voltage_noise_V": "1 mV"}, "voltage_noise_V must lie in"),
+        (Sensors, {"current_bias_A": float("nan")}, "current_bias_A must be a finite current"),
+        (Sensors, {"current_bias_A": float("inf")}, "current_bias_A must be a finite current"),
+        (Sensors, {"current_bias_A": None}, "current_bias_A must be a finite current"),
+    ],
+)
+def test_bad_charger_settings_and_sensors_are_named(record, settings, match):
+    with pytest.raises(ValueError, match=match):
+        record(**settings)
+
+
+def test_the_charger_settings_name_the_default_design():
+    from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
+
+    settings = ChargerSettings()
+    assert settings.observer == DEFAULT_OBSERVER and settings.design is DESIGNS[DEFAULT_OBSERVER]
+    assert ChargerSettings(observer="paper").design is DESIGNS["paper"]
+    assert settings.margins == MarginSettings()
+
+
+def test_closed_loop_names_a_keyword_it_does_not_take(plant, surrogate):
+    mpc = ShrinkingHorizonMPC(surrogate, SMALL)
+    with pytest.raises(ValueError, match=r"closed_loop does not take \['backoff', 'gama'\]") as e:
+        closed_loop(plant, mpc, gama=0.99, backoff={"voltage": 0.01})
+    for name in ("gamma", "fade_s", "voltage_noise_V", "observer"):  # what it does take
+        assert repr(name) in str(e.value)
+    with pytest.raises(ValueError, match="voltage_noise_V must lie in"):  # a setting's own check
+        closed_loop(plant, mpc, voltage_noise_V=0.5)

@@ -4,15 +4,9 @@ import numpy as np
 import pytest
 
 from agecharge_edu.charging.protocols import cccv_for_time
-from agecharge_edu.estimation.designs import (
-    SurrogateEKF,
-    VoltageMap,
-    estimate,
-    estimation_table,
-    noise_model,
-    open_loop,
-    paper_filter,
-)
+from agecharge_edu.estimation.designs import SurrogateEKF
+from agecharge_edu.estimation.filters import VoltageMap, noise_model, paper_filter
+from agecharge_edu.estimation.runs import estimate, estimation_table, open_loop
 from agecharge_edu.metrics import EstimateErrors, rmse
 
 
@@ -77,7 +71,7 @@ def test_the_paper_filter_is_tuned_and_started_as_documented(surrogate):
 
 def test_soc_converges_from_a_wrong_start(surrogate, charge):
     """Start at SOC 0.35 when the truth is 0.2: within 0.02 after 10 min (gamma = 1)."""
-    res = estimate(surrogate, charge, gamma=1.0, soc0_guess=0.35)
+    res = estimate(surrogate, charge, design="paper", gamma=1.0, soc0_guess=0.35)
     err = np.abs(res.soc_est - res.soc_true)
     assert err[0] == pytest.approx(0.15)
     assert np.all(err[charge.time >= 600] < 0.02), err[charge.time >= 600].max()
@@ -85,7 +79,7 @@ def test_soc_converges_from_a_wrong_start(surrogate, charge):
 
 @pytest.mark.parametrize("gamma", [0.999, 0.995])
 def test_forgetting_stays_finite_and_bounded(surrogate, charge, gamma):
-    res = estimate(surrogate, charge, gamma=gamma, soc0_guess=0.35)
+    res = estimate(surrogate, charge, design="paper", gamma=gamma, soc0_guess=0.35)
     err = res.soc_est - res.soc_true
     print(
         f"gamma {gamma}: SOC error at 10 min {err[600]:+.4f}, max after {np.abs(err[600:]).max():.4f}"
@@ -100,7 +94,7 @@ def test_paper_claim_lower_gamma_tracks_voltage_better(surrogate, charge):
     Here the voltage half holds at every step of gamma; the SOC half holds between
     gamma = 1 and 0.995 but not between 1 and 0.999 (lecture 04 reports it).
     """
-    res = {g: estimate(surrogate, charge, gamma=g) for g in (1.0, 0.999, 0.995)}
+    res = {g: estimate(surrogate, charge, design="paper", gamma=g) for g in (1.0, 0.999, 0.995)}
     assert isinstance(res[1.0], EstimateErrors)
     assert res[1.0].soc_rmse == rmse(res[1.0].soc_est, charge.soc)
     v = [res[g].voltage_rmse for g in (1.0, 0.999, 0.995)]

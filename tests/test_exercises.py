@@ -71,7 +71,7 @@ def test_references_are_physical():
     assert solution("03.1") < 0  # a charge depletes the electrolyte at the negative end
     assert 0 < solution("03.2") < 0.05  # the slowest mode at SOC 0.8: an integrator over 1 h
     from agecharge_edu.course.exercise_sets._shared import surrogate
-    from agecharge_edu.estimation.designs import noise_model
+    from agecharge_edu.estimation.filters import noise_model
 
     sqrt_r = 1e3 * float(noise_model(surrogate())[1][0, 0]) ** 0.5
     assert sqrt_r < solution("04.2") < 1.1 * sqrt_r  # the innovation: the residual and a bit

@@ -6,10 +6,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import SOC_TOLERANCE
-from agecharge_edu.charging.strategies import charge, closed_loop, planner
-from agecharge_edu.estimation.drift import learn_ageing
+from agecharge_edu.charging.strategies import charge, closed_loop
+from agecharge_edu.estimation.drift import DriftEstimate, learn_ageing
 from agecharge_edu.plant.ageing import aged_cell
 from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.plant.dfn import DFN
@@ -17,9 +18,15 @@ from agecharge_edu.plant.dfn import DFN
 SHORT = ChargingProblem(10 * 60.0, soc0=0.3, soc_final=0.4, n_intervals=6)
 
 
+def _certain(surrogate) -> DriftEstimate:
+    """A prior so sure of a zero bias (1 nA) that a rest cannot move it: a charger that
+    does not learn (a minute of 10-mA readings moves it by 1e-12 of what they read)."""
+    return DriftEstimate.prior(surrogate.capacity_Ah, bias_std_A=1e-9)
+
+
 def test_a_perfect_sensor_charges_bit_for_bit_as_without_learning(plant, scheduled):
     learned = charge("closed-loop", plant, SHORT, surrogate=scheduled)
-    plain = charge("closed-loop", plant, SHORT, surrogate=scheduled, learn=False)
+    plain = charge("closed-loop", plant, SHORT, surrogate=scheduled, learned=_certain(scheduled))
     np.testing.assert_array_equal(learned.trajectory.current, plain.trajectory.current)
     np.testing.assert_array_equal(learned.soc_est, plain.soc_est)
     assert learned.info["learned"].current_bias_A == 0.0
@@ -28,9 +35,15 @@ def test_a_perfect_sensor_charges_bit_for_bit_as_without_learning(plant, schedul
 def test_the_bias_learned_at_rest_keeps_the_charge_on_target(plant, scheduled):
     bias = 0.2  # 200 mA over 10 min is 0.0065 of SOC: outside the tolerance unless learned
     fooled = charge(
-        "closed-loop", plant, SHORT, surrogate=scheduled, current_bias_A=bias, learn=False
+        "closed-loop",
+        plant,
+        SHORT,
+        surrogate=scheduled,
+        current_bias_A=bias,
+        learned=_certain(scheduled),
     )
-    assert fooled.final_soc < SHORT.soc_final - SOC_TOLERANCE  # the test has teeth
+    assert abs(fooled.info["learned"].current_bias_A) < 1e-9  # it learned nothing ...
+    assert fooled.final_soc < SHORT.soc_final - SOC_TOLERANCE  # ... so the test has teeth
     res = charge("closed-loop", plant, SHORT, surrogate=scheduled, current_bias_A=bias)
     assert abs(res.final_soc - SHORT.soc_final) <= SOC_TOLERANCE
     est = res.info["learned"]
@@ -56,11 +69,12 @@ def test_the_learned_estimate_carries_over_and_sharpens(plant, scheduled):
 
 
 def test_closed_loop_refuses_bad_learning_options(plant, scheduled):
-    mpc = planner(scheduled, SHORT, "disturbance")
-    with pytest.raises(ValueError, match="learned"):
+    mpc = ShrinkingHorizonMPC(scheduled, SHORT)
+    with pytest.raises(ValueError, match="learned must be a DriftEstimate"):
         closed_loop(plant, mpc, learned=0.1)
-    with pytest.raises(ValueError, match="learn"):
-        closed_loop(plant, mpc, learn="yes")
+    # a charger always learns the bias at the rest: there is no switch to turn it off
+    with pytest.raises(ValueError, match=r"closed_loop does not take \['learn'\]; it takes \["):
+        closed_loop(plant, mpc, learn=False)
     with pytest.raises(ValueError, match="rest_s"):
         closed_loop(plant, mpc, rest_s=0)
     with pytest.raises(ValueError, match="problem"):

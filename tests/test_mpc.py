@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agecharge_edu.charging import mpc as mpc_module
-from agecharge_edu.charging.mpc import CLARABEL_OPTIONS, ShrinkingHorizonMPC
+from agecharge_edu.charging.margins import Margins
+from agecharge_edu.charging.mpc import CLARABEL_OPTIONS, MPCSettings, ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import (
     ChargingProblem,
     InfeasibleProblemError,
@@ -155,7 +156,7 @@ def test_subproblem_is_dpp_and_never_rebuilt(surrogate, planners, monkeypatch):
 
 def test_the_default_solver_options_are_the_documented_ones(planners):
     _, mpc, _ = planners["67min"]
-    assert mpc.solver == "CLARABEL" and mpc.solver_options == CLARABEL_OPTIONS
+    assert mpc.settings.solver == "CLARABEL" and mpc.solver_options == CLARABEL_OPTIONS
     assert mpc.solver_options is not CLARABEL_OPTIONS  # a copy: the module's stays put
     assert CLARABEL_OPTIONS["tol_gap_rel"] == 1e-5 and CLARABEL_OPTIONS["tol_gap_abs"] == 1e-6
 
@@ -296,6 +297,59 @@ def test_plan_rejects_bad_input(surrogate, planners):
         mpc.plan(x0[:3])
 
 
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"max_iterations": 0}, "max_iterations must be an integer >= 1, got 0"),
+        ({"max_iterations": 2.5}, "max_iterations must be an integer >= 1"),
+        ({"tol_soc": 0.0}, "tol_soc must be a positive number, got 0.0"),
+        ({"tol_merit": -1e-4}, "tol_merit must be a positive number"),
+        ({"trust_soc": "wide"}, "trust_soc must be a positive number"),
+        ({"penalty": 0}, "penalty must be a positive number"),
+        ({"solver_options": "fast"}, "solver_options must be a dict or None"),
+        ({"loss": "mine"}, r"loss must be one of \("),
+        ({"backoff": {"voltage": 0.01}}, r"\['backoff'\] is not a planner setting; use \["),
+    ],
+)
+def test_bad_planner_settings_are_named(surrogate, options, match):
+    problem = ChargingProblem(67 * 60.0)
+    with pytest.raises(ValueError, match=match):
+        ShrinkingHorizonMPC(surrogate, problem, **options)
+    with pytest.raises(ValueError, match=match):
+        MPCSettings.of(options)
+
+
+def test_planner_settings_are_a_record_and_its_changes():
+    assert MPCSettings.of(None) == MPCSettings() == MPCSettings.of({})
+    base = MPCSettings(max_iterations=3)
+    changed = MPCSettings.of({"real_time": True}, base)
+    assert changed.max_iterations == 3 and changed.real_time and not base.real_time
+    with pytest.raises(ValueError, match="planner options must be a dict"):
+        MPCSettings.of("fast")
+    assert MPCSettings().solver_kwargs == CLARABEL_OPTIONS
+    assert MPCSettings(solver="SCS").solver_kwargs == {}
+
+
+def test_a_plan_records_the_bounds_its_margins_imposed(surrogate):
+    """The back-off is a plan's, not the planner's: each plan sets the bounds' parameter
+    values and reports them (:attr:`Plan.bounds`)."""
+    problem = ChargingProblem(60 * 60.0, n_intervals=20)
+    mpc = ShrinkingHorizonMPC(surrogate, problem)
+    x0 = surrogate.rest_state(0.2)
+    hi, lo = problem.output_bounds["voltage"][1], problem.output_bounds["eta2"][0]
+    backed = mpc.plan(x0, margins=Margins(backoff={"voltage": 0.01, "eta2": 0.002}))
+    assert backed.bounds == {"voltage": (None, hi - 0.01), "eta2": (lo + 0.002, None)}
+    plain = mpc.plan(x0)  # the same planner, no margins: the problem's own bounds
+    assert plain.bounds == problem.output_bounds
+    assert backed.bounds["voltage"] == (None, hi - 0.01)  # the earlier plan's, unchanged
+    # the voltage bound binds at 60 min: the backed-off plan keeps 10 mV further from it
+    assert backed.predicted.voltage.max() < plain.predicted.voltage.max() - 0.005
+    # and its violations are measured against the bounds it imposed
+    for plan, bound in ((backed, hi - 0.01), (plain, hi)):
+        over = max(0.0, float(plan.predicted.voltage[1:].max()) - bound)
+        assert plan.violation["voltage"] == pytest.approx(over, abs=1e-12)
+
+
 def test_history_records_accepted_descent(planners):
     _, _, plan = planners["67min"]
     merits = [h["merit"] for h in plan.history if h["accepted"]]
@@ -339,7 +393,7 @@ def test_real_time_iteration_solves_once_per_replan_and_stays_feasible(
     plan keeps the bounds and lands within 1e-3 of the converged re-plan's cost."""
     problem, exact, first = planners["67min"]
     rti = ShrinkingHorizonMPC(surrogate, problem, real_time=True)
-    assert rti.real_time and not exact.real_time
+    assert rti.settings.real_time and not exact.settings.real_time
     start = rti.plan(surrogate.rest_state(problem.soc0))
     assert start.iterations == first.iterations > 1  # k = 0: the full SCP ...
     assert start.cost == pytest.approx(first.cost, rel=1e-9)  # ... the default's plan
@@ -383,7 +437,7 @@ def test_quadratic_subproblem_is_a_dpp_qp(planners, quadratic_planners):
     per sample), and it stays DPP."""
     problem, exact, _ = planners["67min"]
     mpc, plan = quadratic_planners["67min"]
-    assert mpc.loss_model == "quadratic" and exact.loss_model == "exp"
+    assert mpc.settings.loss_model == "quadratic" and exact.settings.loss_model == "exp"
     assert mpc.subproblem.is_dpp() and mpc.subproblem.is_qp() and not exact.subproblem.is_qp()
     cones = {
         name: sub.get_problem_data(cp.CLARABEL)[0]["dims"].exp

@@ -6,22 +6,26 @@ import warnings
 import numpy as np
 import pytest
 
+from agecharge_edu.charging.charger import ChargerSettings
+from agecharge_edu.charging.margins import MarginPolicy, Margins
 from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.offline_dfn import offline_dfn
 from agecharge_edu.charging.problem import ChargingProblem, default_output_bounds
 from agecharge_edu.charging.result import SOC_TOLERANCE
-from agecharge_edu.charging.strategies import closed_loop, planner
+from agecharge_edu.charging.strategies import closed_loop
 from agecharge_edu.estimation.designs import (
     DEFAULT_OBSERVER,
     DESIGNS,
-    OBSERVER_DESIGNS,
+    CoulombDesign,
+    DisturbanceDesign,
     ObserverDesign,
     SurrogateEKF,
-    estimate,
-    noise_model,
-    paper_filter,
+    design_of,
+    register_observer,
 )
+from agecharge_edu.estimation.filters import noise_model, paper_filter
 from agecharge_edu.estimation.kalman import KalmanFilter, MissingMeasurementWarning
+from agecharge_edu.estimation.runs import estimate
 from agecharge_edu.surrogate.model import validation_profile
 
 
@@ -43,7 +47,7 @@ def test_the_paper_filter_is_kept_bit_for_bit(surrogate, charge):
     np.testing.assert_array_equal(res.soc_est, np.array(soc))
 
 
-@pytest.mark.parametrize("design", OBSERVER_DESIGNS)
+@pytest.mark.parametrize("design", tuple(DESIGNS))
 def test_during_a_voltage_dropout_the_soc_is_coulomb_counting(surrogate, design):
     """Without voltages every design only predicts: its SOC is Coulomb counting (eq. 9)
     of the measured current, and its SOC variance grows by exactly the current sensor's
@@ -91,9 +95,10 @@ def test_bad_forgetting_vectors_and_designs_are_named(plant, surrogate):
         SurrogateEKF(surrogate, design="luenberger")
     with pytest.raises(ValueError, match=r"disturbance_std_V must lie in \(0, 1\)"):
         SurrogateEKF(surrogate, disturbance_std_V=0.0)
-    pb = ChargingProblem(60 * 60.0, n_intervals=20)
     with pytest.raises(ValueError, match="observer must be one of"):
-        planner(surrogate, pb, "luenberger")
+        design_of("luenberger")
+    with pytest.raises(ValueError, match="observer must be one of"):
+        ChargerSettings(observer="luenberger")
 
 
 def test_an_output_disturbance_and_the_soc_cannot_be_told_apart(surrogate):
@@ -136,13 +141,16 @@ def test_the_voltage_offset_is_the_same_as_a_tighter_bound(surrogate):
     bound by ``d`` (both are parameter values of one built problem)."""
     pb = ChargingProblem(60 * 60.0, n_intervals=20)
     x0 = surrogate.rest_state(0.2)
-    shifted = ShrinkingHorizonMPC(surrogate, pb).plan(x0, output_offset={"voltage": 0.01})
-    tighter = ShrinkingHorizonMPC(surrogate, pb, backoff={"voltage": 0.01}).plan(x0)
+    mpc = ShrinkingHorizonMPC(surrogate, pb)
+    shifted = mpc.plan(x0, margins=Margins(offset={"voltage": 0.01}))
+    tighter = mpc.plan(x0, margins=Margins(backoff={"voltage": 0.01}))
     np.testing.assert_allclose(shifted.currents, tighter.currents, rtol=1e-4, atol=1e-4)
-    with pytest.raises(ValueError, match="output_offset"):
-        ShrinkingHorizonMPC(surrogate, pb).plan(x0, output_offset={"voltage": np.nan})
+    assert shifted.bounds == pb.output_bounds  # the offset moves the prediction, not the bound
+    assert tighter.bounds["voltage"] == (None, pb.output_bounds["voltage"][1] - 0.01)
+    with pytest.raises(ValueError, match="must be a finite offset"):
+        mpc.plan(x0, margins=Margins(offset={"voltage": np.nan}))
     with pytest.raises(ValueError, match="backoff: 'sn_surf' has no bound"):
-        ShrinkingHorizonMPC(surrogate, pb, backoff={"sn_surf": 0.01})
+        mpc.plan(x0, margins=Margins(backoff={"sn_surf": 0.01}))
 
 
 def test_the_back_off_is_the_validation_error_in_the_unsafe_direction(plant, surrogate):
@@ -155,9 +163,9 @@ def test_the_back_off_is_the_validation_error_in_the_unsafe_direction(plant, sur
     assert 0.005 < b["voltage"] < 0.05
     # the offline plan backs off the voltage; the offset-free closed loop does not
     pb = ChargingProblem(60 * 60.0, n_intervals=20)
-    assert planner(surrogate, pb).backoff == {"voltage": b["voltage"]}
-    assert planner(surrogate, pb, "disturbance").backoff == {}
-    assert planner(surrogate, pb, "paper").backoff == {}
+    assert MarginPolicy(surrogate, pb).backoff == {"voltage": b["voltage"]}
+    assert MarginPolicy(surrogate, pb, design_of("disturbance")).backoff == {}
+    assert MarginPolicy(surrogate, pb, design_of("paper")).backoff == {}
 
 
 @pytest.mark.slow
@@ -177,7 +185,7 @@ def test_the_closed_loop_delivers_its_charge(plant, surrogate, minutes, gamma):
     """On the DFN's own trajectory the closed loop ends within 2e-3 of SOC 0.9 and keeps
     the voltage within 10 mV of 4.2 V and the plating bound."""
     problem = ChargingProblem(60.0 * minutes)
-    res = closed_loop(plant, planner(surrogate, problem, "disturbance"), gamma=gamma)
+    res = closed_loop(plant, ShrinkingHorizonMPC(surrogate, problem), gamma=gamma)
     print(f"{minutes} min, gamma {gamma}: SOC {res.final_soc:.4f}, {res.max_violation}")
     assert res.status == "ok", res.status
     assert abs(res.final_soc - 0.9) <= SOC_TOLERANCE
@@ -186,21 +194,20 @@ def test_the_closed_loop_delivers_its_charge(plant, surrogate, minutes, gamma):
     assert res.info["observer"] == "disturbance"
 
 
-def test_every_design_in_the_registry_builds_as_its_record_says(surrogate, scheduled):
-    assert (
-        tuple(DESIGNS) == OBSERVER_DESIGNS == ("paper", "arx-forgetting", "coulomb", "disturbance")
-    )
+def test_every_design_in_the_registry_builds_as_its_class_says(surrogate, scheduled):
+    assert tuple(DESIGNS) == ("paper", "arx-forgetting", "coulomb", "disturbance")
     assert DEFAULT_OBSERVER in DESIGNS
     rest = surrogate.h(0.5)[0]
     for name, spec in DESIGNS.items():
         assert spec.name == name and spec.label.startswith("EKF")
         ekf = SurrogateEKF(surrogate, name, soc0=0.5)
         assert ekf.design == name
-        outputs = 2 if spec.coulomb else 1
-        extra = 1 if spec.disturbance else 0
+        assert ekf.spec is spec and design_of(name) is spec
+        outputs = 2 if isinstance(spec, CoulombDesign) else 1
+        extra = 1 if spec.offset_free else 0
         assert ekf.kf.C.shape == (outputs, surrogate.model.nstates + extra)
         ekf.start(rest + 0.01)  # only a disturbance design takes the rest voltage
-        assert (ekf.soc != 0.5) == spec.disturbance
+        assert (ekf.soc != 0.5) == spec.offset_free == isinstance(spec, DisturbanceDesign)
         if spec.scheduled:
             assert SurrogateEKF(scheduled, name).design == name
         else:
@@ -208,15 +215,19 @@ def test_every_design_in_the_registry_builds_as_its_record_says(surrogate, sched
                 SurrogateEKF(scheduled, name)
     with pytest.raises(ValueError, match="use design='disturbance', or identify"):
         SurrogateEKF(scheduled, "coulomb")
-    with pytest.raises(ValueError, match="exclude each other"):
-        ObserverDesign("both", "EKF (both)", disturbance=True, coulomb=True)
-    with pytest.raises(ValueError, match="is a disturbance design"):
-        ObserverDesign("counted", "EKF (counted)", coulomb=True, scheduled=True)
+    # a design is registered once, under a name of its own
+    with pytest.raises(ValueError, match="'coulomb' is registered already"):
+        register_observer(CoulombDesign())
+    with pytest.raises(ValueError, match="design must be an ObserverDesign with a name"):
+        register_observer(ObserverDesign())
+    with pytest.raises(ValueError, match="design must be an ObserverDesign with a name"):
+        register_observer("coulomb")
+    assert tuple(DESIGNS) == ("paper", "arx-forgetting", "coulomb", "disturbance")
 
 
 def test_every_design_runs_and_is_named(surrogate, charge):
-    labels = {estimate(surrogate, charge, design=d).label for d in OBSERVER_DESIGNS}
-    assert len(labels) == len(OBSERVER_DESIGNS)
+    labels = {estimate(surrogate, charge, design=d).label for d in DESIGNS}
+    assert len(labels) == len(DESIGNS)
 
 
 def test_an_offset_per_second_equals_a_constant_one(surrogate):
@@ -226,11 +237,11 @@ def test_an_offset_per_second_equals_a_constant_one(surrogate):
     mpc = ShrinkingHorizonMPC(surrogate, pb)
     x0 = surrogate.rest_state(0.3)
     k, remaining = 5, int(mpc.steps[5:].sum())
-    number = mpc.plan(x0, k, output_offset={"voltage": 0.015})
-    array = mpc.plan(x0, k, output_offset={"voltage": np.full(remaining, 0.015)})
+    number = mpc.plan(x0, k, margins=Margins(offset={"voltage": 0.015}))
+    array = mpc.plan(x0, k, margins=Margins(offset={"voltage": np.full(remaining, 0.015)}))
     np.testing.assert_allclose(number.currents, array.currents, rtol=1e-6, atol=1e-6)
     with pytest.raises(ValueError, match=f"each of the {remaining} remaining seconds"):
-        mpc.plan(x0, k, output_offset={"voltage": np.zeros(remaining - 1)})
+        mpc.plan(x0, k, margins=Margins(offset={"voltage": np.zeros(remaining - 1)}))
 
 
 def test_a_closed_loop_names_its_bad_arguments(plant, surrogate):
@@ -243,14 +254,12 @@ def test_a_closed_loop_names_its_bad_arguments(plant, surrogate):
 
 
 def test_a_design_names_the_surrogate_a_closed_loop_plans_on_by_default():
-    from agecharge_edu.estimation.designs import OBSERVER_DESIGNS, default_surrogate_kind
-
-    assert default_surrogate_kind() == "scheduled"  # the default design's
-    assert {name: default_surrogate_kind(name) for name in OBSERVER_DESIGNS} == {
+    assert design_of().surrogate_kind == "scheduled"  # the default design's
+    assert {name: design.surrogate_kind for name, design in DESIGNS.items()} == {
         "paper": "paper",
         "arx-forgetting": "paper",
         "coulomb": "paper",
         "disturbance": "scheduled",
     }
     with pytest.raises(ValueError, match="observer must be one of"):
-        default_surrogate_kind("kalman")
+        design_of("kalman")

@@ -9,7 +9,8 @@ from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.protocols import cccv_for_time
 from agecharge_edu.charging.strategies import charge
-from agecharge_edu.estimation.designs import SurrogateEKF, estimate
+from agecharge_edu.estimation.designs import SurrogateEKF
+from agecharge_edu.estimation.runs import estimate
 
 
 @pytest.fixture(scope="module", params=[80.0, 120.0])

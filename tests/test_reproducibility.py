@@ -12,7 +12,7 @@ import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from agecharge_edu import config, provenance
-from agecharge_edu.charging.feedback import closed_loop
+from agecharge_edu.charging.charger import closed_loop
 from agecharge_edu.charging.offline_dfn import offline_dfn
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.strategies import charge
