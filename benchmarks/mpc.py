@@ -24,8 +24,10 @@ import time
 
 import numpy as np
 
+from agecharge_edu.charging.charger import closed_loop
+from agecharge_edu.charging.margins import MarginPolicy
+from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.strategies import closed_loop, planner
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.references.ipopt import IpoptOCP, evaluate
 from agecharge_edu.surrogate.identification import identify
@@ -35,11 +37,9 @@ def record(mpc):
     """Wrap ``mpc.plan`` to keep the inputs of every plan, to solve the same OCPs again."""
     calls, plan = [], mpc.plan
 
-    def recording(x0, k=0, warm=None, output_offset=None):
-        calls.append(
-            (np.array(x0), int(k), None if warm is None else np.array(warm), output_offset)
-        )
-        return plan(x0, k, warm, output_offset)
+    def recording(x0, k=0, warm=None, margins=None):
+        calls.append((np.array(x0), int(k), None if warm is None else np.array(warm), margins))
+        return plan(x0, k, warm, margins)
 
     mpc.plan = recording
     return calls, plan
@@ -61,10 +61,10 @@ def main():
         surrogate = identify(plant, kind=kind)
         walls, plan_medians = [], []
         for _ in range(args.repeats):
-            mpc = planner(surrogate, problem, "disturbance", real_time=args.real_time)
+            mpc = ShrinkingHorizonMPC(surrogate, problem, real_time=args.real_time)
             calls, plan = record(mpc)
             start = time.perf_counter()
-            result = closed_loop(plant, mpc, gamma=args.gamma)
+            result = closed_loop(plant, mpc, gamma=args.gamma, observer="disturbance")
             walls.append(time.perf_counter() - start)
             plan_medians.append(float(np.median(result.plan_times_s)))
         print(
@@ -89,7 +89,7 @@ def main():
         )
         if kind == "paper" and not args.no_ipopt:
             scp_t, ipopt_t, gaps = [], [], []
-            for x0, k, warm, _ in calls[:: args.every]:  # IpoptOCP has no voltage offset
+            for x0, k, warm, _ in calls[:: args.every]:  # IpoptOCP has no margins
                 ipopt = IpoptOCP(surrogate, problem, x0=x0, k=k)  # built outside the timing
                 p = min((plan(x0, k, warm) for _ in range(3)), key=lambda q: q.solve_time_s)
                 theirs = min((ipopt.solve(warm) for _ in range(3)), key=lambda r: r.solve_time_s)
@@ -99,13 +99,17 @@ def main():
                 c_theirs = evaluate(surrogate, problem, theirs.currents, x0=x0, k=k)["cost_Ah"]
                 gaps.append(c_ours / c_theirs - 1.0)
             s, i = statistics.median(scp_t), statistics.median(ipopt_t)
-            print("  the same OCPs without the observer's offset, SCP against CasADi + IPOPT:")
+            print("  the same OCPs without the observer's margins, SCP against CasADi + IPOPT:")
             print(
                 f"    SCP {1e3 * s:7.1f} ms, IPOPT {1e3 * i:7.1f} ms, ratio {s / i:5.2f}, "
                 f"cost gap max {max(gaps):.1e}"
             )
             x_rest = surrogate.rest_state(problem.soc0)
-            cold = [planner(surrogate, problem).plan(x_rest).solve_time_s for _ in range(3)]
+            offline = MarginPolicy(surrogate, problem).margins()  # the offline plan's back-off
+            cold = [
+                ShrinkingHorizonMPC(surrogate, problem).plan(x_rest, margins=offline).solve_time_s
+                for _ in range(3)
+            ]
             ipopt = IpoptOCP(surrogate, problem)
             cold_ipopt = [ipopt.solve().solve_time_s for _ in range(3)]
             print(

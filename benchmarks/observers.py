@@ -2,7 +2,7 @@
 
 Every design on the paper's ARX surrogate, and the default ``"disturbance"`` design on the
 SOC-scheduled surrogate of the fair strategies (the others need the ARX's innovation
-model). Part 1 runs every design of ``agecharge_edu.estimation.designs.OBSERVER_DESIGNS`` on two DFN
+model). Part 1 runs every design of ``agecharge_edu.estimation.designs.DESIGNS`` on two DFN
 charges (the 100-min validation profile and a 67-min CC-CV), from the true initial
 SOC and from a wrong one (0.35 for 0.2), and prints the final and the largest SOC
 error after the first minute and the voltage RMSE. Part 2 closes the loop with each
@@ -25,15 +25,18 @@ import pandas as pd
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.protocols import cccv_for_time
 from agecharge_edu.charging.strategies import charge, closed_loop
-from agecharge_edu.estimation.designs import OBSERVER_DESIGNS, SurrogateEKF, estimate
+from agecharge_edu.estimation.designs import DESIGNS, SurrogateEKF
+from agecharge_edu.estimation.runs import estimate
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.identification import identify
 from agecharge_edu.surrogate.model import validation_profile
 
 GAMMAS = (1.0, 0.999, 0.995)
+#: Every registered design, in lecture 04's order.
+ALL_DESIGNS = tuple(DESIGNS)
 
 
-def estimation(plant, surrogate, designs=OBSERVER_DESIGNS):
+def estimation(plant, surrogate, designs=ALL_DESIGNS):
     charges = {
         "validation 100 min": plant.simulate(validation_profile(plant), soc0=0.2),
         "CC-CV 67 min": cccv_for_time(plant, 67 * 60.0).trajectory,
@@ -61,7 +64,7 @@ def estimation(plant, surrogate, designs=OBSERVER_DESIGNS):
     print(table.round(4).to_string())
 
 
-def step_time(plant, surrogate, passes=5, designs=OBSERVER_DESIGNS):
+def step_time(plant, surrogate, passes=5, designs=ALL_DESIGNS):
     """The median wall time of one ``SurrogateEKF.update`` per design [ms]."""
     traj = cccv_for_time(plant, 67 * 60.0).trajectory
     print(
@@ -80,7 +83,7 @@ def step_time(plant, surrogate, passes=5, designs=OBSERVER_DESIGNS):
         print(f"  {design:16s} {1e3 * statistics.median(per_step):.4f} ms")
 
 
-def loops(plant, surrogate, designs=OBSERVER_DESIGNS):
+def loops(plant, surrogate, designs=ALL_DESIGNS):
     rows = []
     for minutes in (67.0, 100.0):
         problem = ChargingProblem(60.0 * minutes)
@@ -114,11 +117,26 @@ def _validation_backoff(surrogate, problem):
     return {k: round(v, 4) for k, v in backoff.items()}
 
 
+def _fixed_backoff(surrogate, problem, backoff):
+    """A planner whose every plan backs its bounds off by ``backoff`` in place of the
+    margin policy's back-off (the policy's offsets are kept)."""
+    from agecharge_edu.charging.margins import Margins
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+
+    class FixedBackoff(ShrinkingHorizonMPC):
+        def plan(self, x0, k=0, warm=None, margins=None):
+            offset = {} if margins is None else margins.offset
+            return super().plan(x0, k, warm, Margins(dict(backoff), offset))
+
+    return FixedBackoff(surrogate, problem)
+
+
 def mpc_use(plant, surrogate):
     """How the MPC uses what the observer knows: the fading disturbance, and the offline
     plan's back-off."""
+    from agecharge_edu.charging.margins import MarginPolicy
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-    from agecharge_edu.charging.strategies import offline_surrogate, planner
+    from agecharge_edu.charging.strategies import offline_surrogate
 
     print("\n3. The voltage disturbance in the MPC, 70 min, gamma = 1")
     problem = ChargingProblem(70 * 60.0)
@@ -132,8 +150,8 @@ def mpc_use(plant, surrogate):
     problem = ChargingProblem(60 * 60.0)
     full = _validation_backoff(surrogate, problem)
     print(f"   the validation back-off of every bound: {full}")
-    eta2_only = ShrinkingHorizonMPC(surrogate, problem, backoff={"eta2": full["eta2"]})
-    r = closed_loop(plant, eta2_only)
+    eta2_only = _fixed_backoff(surrogate, problem, {"eta2": full["eta2"]})
+    r = closed_loop(plant, eta2_only)  # the offset-free observer's loop: no back-off of its own
     print(
         f"   closed loop, 60 min, backing eta2 off by it as well: SOC {r.final_soc:.4f} "
         f"({r.status[:5]}), Q_l {1e3 * r.q_loss_Ah:.4f} mAh"
@@ -141,13 +159,17 @@ def mpc_use(plant, surrogate):
     print("   the offline plan, 60 and 67 min, with and without its validation back-off")
     for minutes in (60.0, 67.0):
         problem = ChargingProblem(60.0 * minutes)
-        for name, mpc in (
-            ("back-off", planner(surrogate, problem)),
-            ("none", ShrinkingHorizonMPC(surrogate, problem)),
+        for name, mpc, backoff in (
+            (
+                "back-off",
+                ShrinkingHorizonMPC(surrogate, problem),
+                MarginPolicy(surrogate, problem).backoff,  # what offline_surrogate plans with
+            ),
+            ("none", _fixed_backoff(surrogate, problem, {}), {}),
         ):
             r = offline_surrogate(plant, mpc)
             print(
-                f"   {minutes:g} min, {name:8s} {mpc.backoff}: Q_l {1e3 * r.q_loss_Ah:.4f} mAh, "
+                f"   {minutes:g} min, {name:8s} {backoff}: Q_l {1e3 * r.q_loss_Ah:.4f} mAh, "
                 f"{1e3 * r.max_violation['voltage']:.1f} mV over 4.2 V"
             )
 

@@ -3,8 +3,8 @@
     python benchmarks/rti.py [--minutes 67 100] [--gamma 0.999]
 
 For each charge time, four closed-loop charges of the DFN (EKF + MPC, 100 plans each)
-with the same planner settings (:func:`agecharge_edu.charging.strategies.planner` for the default
-observer): the full SCP at every plan (the default) and the real-time iteration
+with the same planner settings (:class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC`,
+with the default observer's margins): the full SCP at every plan (the default) and the real-time iteration
 (``real_time=True``: the full SCP at ``k = 0``, one SCP iteration from the previous
 plan afterwards), each with the exact exponential loss (``loss_model="exp"``, the
 default) and with its quadratic model (``loss_model="quadratic"``, QP subproblems). Printed per run: the DFN's own loss ``q_loss_Ah`` of the charge, its
@@ -19,8 +19,9 @@ import time
 
 import numpy as np
 
+from agecharge_edu.charging.charger import closed_loop
+from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.strategies import closed_loop, planner
 from agecharge_edu.estimation.designs import DEFAULT_OBSERVER
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.identification import identify
@@ -37,7 +38,7 @@ PLANNERS = (
 def run(plant, surrogate, minutes, gamma, real_time, loss_model="exp"):
     """One closed-loop charge; the result and the SCP iterations of each plan."""
     problem = ChargingProblem.from_minutes(minutes)
-    mpc = planner(surrogate, problem, DEFAULT_OBSERVER, real_time=real_time, loss_model=loss_model)
+    mpc = ShrinkingHorizonMPC(surrogate, problem, real_time=real_time, loss_model=loss_model)
     iterations = []
     plan = mpc.plan
 
@@ -48,7 +49,7 @@ def run(plant, surrogate, minutes, gamma, real_time, loss_model="exp"):
 
     mpc.plan = counting  # count the solves of every plan (an instance attribute only)
     start = time.perf_counter()
-    result = closed_loop(plant, mpc, gamma=gamma)
+    result = closed_loop(plant, mpc, gamma=gamma, observer=DEFAULT_OBSERVER)
     return result, np.array(iterations), time.perf_counter() - start
 
 

@@ -76,11 +76,11 @@ def closed_loop(repeats: int, reference: float) -> None:
     from agecharge_edu.charging.problem import ChargingProblem
     from agecharge_edu.charging.strategies import charge
     from agecharge_edu.surrogate.identification import identify
-    from agecharge_edu.surrogate.validation import cached_error_range
+    from agecharge_edu.surrogate.validation import validation_error
 
     plant = DFN()
     surrogate = identify(plant)  # from the cache, outside the clock
-    cached_error_range(surrogate)  # the planner's back-off: validated (or read) outside it
+    validation_error(surrogate)  # the margins' back-off: validated (or read) outside it
     problem = ChargingProblem.from_minutes(67)
 
     def one(planner_options=None):
