@@ -12,7 +12,7 @@ from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 @functools.lru_cache(maxsize=1)
 def _wrong_start():
-    from agecharge_edu.estimation.designs import estimate
+    from agecharge_edu.estimation.runs import estimate
 
     traj = plant().simulate(np.full(1800, 5.0), soc0=0.2)
     return estimate(surrogate(), traj, gamma=1.0, soc0_guess=0.4)
@@ -25,7 +25,7 @@ def _ref_04_1():
 def _ref_04_2():
     import scipy.linalg
 
-    from agecharge_edu.estimation.designs import noise_model
+    from agecharge_edu.estimation.filters import noise_model
 
     lin = surrogate().linearize(0.5)
     A, C = np.asarray(lin.A), np.asarray(lin.C[:1])
