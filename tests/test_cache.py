@@ -281,12 +281,10 @@ def test_a_garbled_validation_entry_is_set_aside_and_validated_again(
     from agecharge_edu.surrogate import validation
 
     monkeypatch.setenv("AGECHARGE_CACHE", str(tmp_path))
-    monkeypatch.setattr(validation, "_ERROR_RANGES", {})
     first = validation.cached_error_range(surrogate)
     (path,) = (tmp_path / "validation").glob("errors-*.json")
     text = path.read_text()
-    path.write_text(text[: len(text) // 2])
-    monkeypatch.setattr(validation, "_ERROR_RANGES", {})  # a new process
+    path.write_text(text[: len(text) // 2])  # read from disk at every call, as a new process
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         again = validation.cached_error_range(surrogate)
