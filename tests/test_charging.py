@@ -362,7 +362,7 @@ def test_planner_options_reach_the_planner_and_are_checked(plant, surrogate):
     assert quadratic.q_loss_Ah == pytest.approx(default.q_loss_Ah, rel=1e-3)
     with pytest.raises(ValueError, match=r"\['backoff'\] is not a planner setting"):
         charge("closed-loop", plant, problem, surrogate=surrogate, planner_options={"backoff": {}})
-    with pytest.raises(ValueError, match="planner options must be a dict"):
+    with pytest.raises(ValueError, match="planner_options must be a dict"):
         charge("offline-surrogate", plant, problem, surrogate=surrogate, planner_options="fast")
     with pytest.raises(ValueError, match=r"'cccv' does not take \['planner_options'\]"):
         charge("cccv", plant, problem, planner_options={})

@@ -324,7 +324,7 @@ def test_planner_settings_are_a_record_and_its_changes():
     base = MPCSettings(max_iterations=3)
     changed = MPCSettings.of({"real_time": True}, base)
     assert changed.max_iterations == 3 and changed.real_time and not base.real_time
-    with pytest.raises(ValueError, match="planner options must be a dict"):
+    with pytest.raises(ValueError, match="planner_options must be a dict"):
         MPCSettings.of("fast")
     assert MPCSettings().solver_kwargs == CLARABEL_OPTIONS
     assert MPCSettings(solver="SCS").solver_kwargs == {}

@@ -194,6 +194,8 @@ class Sensors:
             raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {noise!r}")
         if not (isinstance(bias, (int, float)) and math.isfinite(bias)):
             raise ValueError(f"current_bias_A must be a finite current [A], got {bias!r}")
+        if not (isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool)):
+            raise ValueError(f"seed must be a whole number, got {self.seed!r}")
 
     def rng(self) -> np.random.Generator:
         """The voltage noise's generator, seeded."""
@@ -236,6 +238,15 @@ class ChargerSettings:
         design_of(self.observer)  # a known design
         if self.observer is None:
             object.__setattr__(self, "observer", DEFAULT_OBSERVER)
+        if not (isinstance(self.gamma, (int, float)) and 0.0 < self.gamma <= 1.0):
+            raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
+        guess = self.soc0_guess
+        if guess is not None and not (isinstance(guess, (int, float)) and 0.0 <= guess <= 1.0):
+            raise ValueError(f"soc0_guess must lie in [0, 1] or be None, got {guess!r}")
+        if not (isinstance(self.soc_std, (int, float)) and 0.0 < self.soc_std < 1.0):
+            raise ValueError(f"soc_std must lie in (0, 1), got {self.soc_std!r}")
+        if not isinstance(self.margins, MarginSettings):
+            raise ValueError(f"margins must be a MarginSettings, got {self.margins!r}")
         if not (isinstance(self.rest_s, (int, np.integer)) and self.rest_s >= 1):
             raise ValueError(
                 f"rest_s must be a positive whole number of seconds, got {self.rest_s!r}"
@@ -287,13 +298,19 @@ class Charger:
             problem, capacity = planner.problem, planner.surrogate.capacity_Ah
         elif callable(planner):
             if not isinstance(problem, ChargingProblem):
-                raise ValueError("problem must be given (a ChargingProblem) when mpc is a callable")
+                raise ValueError(
+                    "problem must be given (a ChargingProblem) when the planner is a callable"
+                )
             capacity = getattr(planner, "capacity_Ah", None)
         else:
-            raise ValueError(f"mpc must be a ShrinkingHorizonMPC or a callable, got {planner!r}")
+            raise ValueError(
+                f"planner must be a ShrinkingHorizonMPC or a callable, got {planner!r}"
+            )
         if learned is None:
             if capacity is None:
-                raise ValueError("a callable mpc must have capacity_Ah (the prior), or give learned")
+                raise ValueError(
+                    "a callable planner must have capacity_Ah (the prior), or give learned"
+                )
             learned = DriftEstimate.prior(capacity)
         if not isinstance(learned, DriftEstimate):
             raise ValueError(f"learned must be a DriftEstimate or None, got {learned!r}")
@@ -332,7 +349,9 @@ class Charger:
         if not isinstance(mpc, ShrinkingHorizonMPC):
             mpc = mpc(rest)
             if not isinstance(mpc, ShrinkingHorizonMPC) or mpc.problem is not self.problem:
-                raise ValueError("the callable mpc must return a ShrinkingHorizonMPC for problem")
+                raise ValueError(
+                    "the callable planner must return a ShrinkingHorizonMPC for problem"
+                )
         s, problem = self.settings, mpc.problem
         guess = problem.soc0 if s.soc0_guess is None else float(s.soc0_guess)
         self.observer = SurrogateEKF(

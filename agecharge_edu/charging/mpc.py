@@ -107,7 +107,7 @@ def _quadratic_loss(z, ns: int) -> dict:
     return dict(loss=loss, grad=grad, root=root, shift=shift)
 
 
-def _offsets_at(output_offset: dict, k: int, steps, sample_interval, sample_offset):
+def _offsets_at(offset: dict, k: int, steps, sample_interval, sample_offset):
     """An output offset at the quadrature samples (for the OCP) and at every remaining
     second from interval ``k`` (for the reported violations)."""
     remaining = int(steps[k:].sum())
@@ -115,11 +115,11 @@ def _offsets_at(output_offset: dict, k: int, steps, sample_interval, sample_offs
     # seconds from the start of interval k to each sample (elapsed samples: 0)
     second = np.maximum(start[sample_interval] + sample_offset - start[k], 0)
     at_samples, at_seconds = {}, {}
-    for name, value in output_offset.items():
+    for name, value in offset.items():
         arr = np.asarray(value, dtype=float)
         if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
             raise ValueError(
-                f"output_offset: {name!r}: {value!r} must be a finite offset (a number, or "
+                f"margins.offset: {name!r}: {value!r} must be a finite offset (a number, or "
                 f"one per remaining second) of one of {OUTPUT_NAMES}"
             )
         if arr.ndim == 0:
@@ -127,7 +127,7 @@ def _offsets_at(output_offset: dict, k: int, steps, sample_interval, sample_offs
             continue
         if arr.size < remaining:
             raise ValueError(
-                f"output_offset[{name!r}] needs an offset for each of the {remaining} "
+                f"margins.offset[{name!r}] needs an offset for each of the {remaining} "
                 f"remaining seconds, got {arr.size}"
             )
         at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
@@ -290,23 +290,26 @@ class MPCSettings:
             raise ValueError(f"solver_options must be a dict or None, got {self.solver_options!r}")
 
     @classmethod
-    def of(cls, options=None, base=None) -> MPCSettings:
+    def of(cls, options=None, base=None, argument: str = "planner_options") -> MPCSettings:
         """``base`` (default the defaults) with ``options`` (a dict of field names) changed.
 
         Raises
         ------
         ValueError
-            ``options`` is not a dict, or names something that is not a setting.
+            ``options`` (named ``argument`` in the message) is not a dict, or names
+            something that is not a setting.
         """
         base = cls() if base is None else base
-        if not options:
+        if options is None or (isinstance(options, dict) and not options):
             return base
         if not isinstance(options, dict):
-            raise ValueError(f"planner options must be a dict, got {options!r}")
+            raise ValueError(f"{argument} must be a dict, got {options!r}")
         settable = [f.name for f in fields(cls)]
         unknown = sorted(set(options) - set(settable))
         if unknown:
-            raise ValueError(f"{unknown} is not a planner setting; use {sorted(settable)}")
+            raise ValueError(
+                f"{argument}: {unknown} is not a planner setting; use {sorted(settable)}"
+            )
         return replace(base, **options)
 
     @property
@@ -365,7 +368,7 @@ class ShrinkingHorizonMPC:
                 f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
             )
         problem.check(surrogate.capacity_Ah)
-        self.settings = settings = MPCSettings.of(options, settings)
+        self.settings = settings = MPCSettings.of(options, settings, "options")
         self.surrogate, self.problem = surrogate, problem
         self.solver_options = settings.solver_kwargs
         self._margins(None, 0)  # no margins until a plan sets them
@@ -384,7 +387,7 @@ class ShrinkingHorizonMPC:
                 )
             if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
                 raise ValueError(f"backoff[{name!r}] must lie in [0, 1), got {margin!r}")
-        self.bounds = {
+        self._bounds = {
             name: (
                 None if lo is None else lo + backoff.get(name, 0.0),
                 None if hi is None else hi - backoff.get(name, 0.0),
@@ -398,13 +401,13 @@ class ShrinkingHorizonMPC:
                 margins.offset, k, self.steps, self._s_int, self._s_off
             )
         for (name, side), par in getattr(self, "_bound_par", {}).items():
-            par.value = self.bounds[name][side]
+            par.value = self._bounds[name][side]
 
     # ------------------------------------------------------------------
     def _build(self):
         sur, pb = self.surrogate, self.problem
         n, q = pb.n_intervals, pb.samples_per_interval
-        used = ["eta2"] + [k for k in self.bounds if k != "eta2"]
+        used = ["eta2"] + [k for k in self._bounds if k != "eta2"]
         model = self.model = IntervalModel(sur, pb, used)
         self.steps = model.steps
         self._cb = sur.capacity_Ah * 3600.0
@@ -501,7 +504,7 @@ class ShrinkingHorizonMPC:
         """
         ns, slack_terms = self._s_int.size, []
         bound = self._bound_par = {}
-        for name, (lo, hi) in self.bounds.items():
+        for name, (lo, hi) in self._bounds.items():
             y = output(name)
             # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
             if hi is not None:
@@ -594,7 +597,7 @@ class ShrinkingHorizonMPC:
         zbar = self._exponent(prediction, currents)
         loss = float(np.sum(live * np.exp(zbar + self._log_w)))
         viol = 0.0
-        for name, (lo, hi) in self.bounds.items():
+        for name, (lo, hi) in self._bounds.items():
             y = prediction.outputs[name] + self._offset.get(name, 0.0)
             if hi is not None:
                 viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
@@ -668,7 +671,7 @@ class ShrinkingHorizonMPC:
             status=it.status,
             solve_time_s=time.perf_counter() - start,
             history=tuple(it.history),
-            bounds=dict(self.bounds),
+            bounds=dict(self._bounds),
         )
 
     def _solve(self) -> tuple:
@@ -727,7 +730,7 @@ class ShrinkingHorizonMPC:
         )
 
     def _violations(self, traj) -> dict:
-        bounds, off = self.bounds, self._offset_1s
+        bounds, off = self._bounds, self._offset_1s
         series = {name: getattr(traj, name)[1:] + off.get(name, 0.0) for name in bounds}
         out = bound_violations(series, bounds)
         out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))

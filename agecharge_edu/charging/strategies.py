@@ -258,7 +258,7 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
 
 
 def offline_surrogate(
-    plant: DFN, mpc: ShrinkingHorizonMPC, soc0_guess: float | None = None
+    plant: DFN, mpc: ShrinkingHorizonMPC, soc0_guess: float | None = None, margins=None
 ) -> ChargeResult:
     """One plan at ``t = 0`` on the surrogate, applied open loop to the DFN.
 
@@ -271,6 +271,9 @@ def offline_surrogate(
     soc0_guess : float, optional
         The SOC the plan starts from (default the true ``problem.soc0``): a wrong
         one is never corrected.
+    margins : Margins, optional
+        The plan's margins (default: :class:`~agecharge_edu.charging.margins.MarginPolicy`'s
+        for an open-loop plan, the validation back-off).
 
     Returns
     -------
@@ -282,7 +285,9 @@ def offline_surrogate(
     start = time.perf_counter()
     surrogate, problem = mpc.surrogate, mpc.problem
     x0 = surrogate.rest_state(problem.soc0 if soc0_guess is None else float(soc0_guess))
-    plan = mpc.plan(x0, 0, margins=MarginPolicy(surrogate, problem).margins())
+    if margins is None:
+        margins = MarginPolicy(surrogate, problem).margins()
+    plan = mpc.plan(x0, 0, margins=margins)
     profile = np.repeat(plan.currents, mpc.steps)
     traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
     return ChargeResult(

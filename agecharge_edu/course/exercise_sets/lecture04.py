@@ -15,7 +15,7 @@ def _wrong_start():
     from agecharge_edu.estimation.runs import estimate
 
     traj = plant().simulate(np.full(1800, 5.0), soc0=0.2)
-    return estimate(surrogate(), traj, gamma=1.0, soc0_guess=0.4)
+    return estimate(surrogate(), traj, design="paper", gamma=1.0, soc0_guess=0.4)
 
 
 def _ref_04_1():
@@ -44,9 +44,9 @@ EXERCISES = [
         "-",
         _ref_04_1,
         abs=0.005,
-        hint="agecharge_edu.estimation.designs.estimate(surrogate, trajectory, gamma, soc0_guess)",
+        hint="agecharge_edu.estimation.runs.estimate(surrogate, trajectory, 'paper', soc0_guess, gamma=1)",
         worked="traj = plant.simulate(np.full(1800, 5.0), soc0=0.2); res = estimate(surrogate, "
-        "traj, gamma=1.0, soc0_guess=0.4); res.soc_est[-1]. The OCV slope makes the SOC "
+        "traj, design='paper', gamma=1.0, soc0_guess=0.4); res.soc_est[-1]. The OCV slope makes the SOC "
         "observable from the voltage, so the wrong start is corrected within the first "
         "minutes, and the estimate ends near the true SOC (0.2 plus 2.5 A h over the "
         "window's capacity), off by what the surrogate's voltage error maps to through "
