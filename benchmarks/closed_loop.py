@@ -4,13 +4,13 @@
    every charge time of the sweep, both scenarios, every gamma; both must deliver SOC
    0.9 within 2e-3 and keep the bounds. With nothing wrong, feedback must not cost
    capacity (goal: at most 1 % above the offline plan).
-2. Mismatch (lecture 08's studies, default observer): the aged cell, 10 °C and
-   35 °C, a wrong initial SOC, and voltage noise with a current offset. The closed
-   loop should deliver its charge where the offline plan cannot, and keep the bounds
-   better.
+2. Mismatch (lecture 08's route, :func:`agecharge_edu.studies.robustness.study`): the
+   aged cell, 10 °C and 35 °C, a wrong initial SOC, and voltage noise with a current
+   offset. The closed loop should deliver its charge where the offline plan cannot,
+   and keep the bounds better.
 
-The charges go through the sweep runner and its cache (``$AGECHARGE_CACHE``), so a
-run after ``agecharge-edu reproduce`` only computes the studies.
+The nominal charges go through the sweep runner and its cache (``$AGECHARGE_CACHE``),
+so a run after ``agecharge-edu reproduce`` only computes the studies.
 
     python benchmarks/closed_loop.py [--runs N] [--jobs N]
 """
@@ -19,7 +19,8 @@ import argparse
 
 import pandas as pd
 
-from agecharge_edu.studies.robustness import initial_soc_study, mismatch_study, sensor_study
+from agecharge_edu.plant.ageing import PLANT_CELLS
+from agecharge_edu.studies import robustness
 from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, T_FINALS_MIN, cases, run_cases
 
 COLUMNS = ["final_soc", "q_loss_mAh", "max_violation_voltage", "max_violation_eta2", "status"]
@@ -53,21 +54,27 @@ def nominal(jobs):
 
 
 def show(title, table, by):
-    table = table.copy()
     print(title)
     print(table[[*by, *COLUMNS]].round(4).to_string(index=False))
 
 
 def mismatch(jobs, runs):
-    show("\n2a. Plant mismatch, 90 min", mismatch_study(jobs=jobs), ["plant_cell", "strategy"])
+    everyone = ("closed loop", "offline", "cccv")
+
+    def study(grid, chargers=everyone):
+        return robustness.study(grid, (90.0,), chargers, jobs=jobs)
+
+    show(
+        "\n2a. Plant mismatch, 90 min", study(robustness.cases(tuple(PLANT_CELLS))), ["cell", "who"]
+    )
     show(
         "\n2b. Wrong initial SOC (the truth is 0.2), 90 min",
-        initial_soc_study(guesses=(0.1, 0.3, 0.35), jobs=jobs),
-        ["soc0_guess", "strategy"],
+        study(robustness.cases(soc0_guesses=(0.1, 0.3, 0.35))),
+        ["soc0_guess", "who"],
     )
-    sens = sensor_study(n_runs=runs, jobs=jobs)
-    loops = sens[(sens["strategy"] == "closed-loop") & (sens["voltage_noise_V"] > 0)]
-    show("\n2c. Sensors: the references", sens.drop(loops.index), ["strategy"])
+    show("\n2c. Sensors: the references", study(robustness.cases()), ["who"])
+    mc = robustness.cases(seeds=range(runs), voltage_noise_V=0.005, current_bias_A=0.05)
+    loops = study(mc, ("closed loop",))
     print(
         f"    {len(loops)} closed loops with 5 mV voltage noise and a 0.05 A current offset: "
         f"final SOC {loops['final_soc'].min():.4f}-{loops['final_soc'].max():.4f}, "

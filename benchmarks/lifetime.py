@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 import pandas as pd
 
-from agecharge_edu.studies.lifetime import LIFETIME_STRATEGIES, project_lifetime
+from agecharge_edu.studies.lifetime import LIFETIME_STRATEGIES, Cycling, project_lifetime
 
 
 def main():
@@ -27,7 +27,7 @@ def main():
     rows = []
     for s in LIFETIME_STRATEGIES:
         r = project_lifetime(
-            s, t_final_min=args.t_final, block_cycles=args.per_block, n_blocks=args.blocks
+            s, t_final_min=args.t_final, cycling=Cycling(args.per_block, args.blocks)
         )
         rows.append(
             {

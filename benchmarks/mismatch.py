@@ -4,16 +4,15 @@ Every case of lecture 08 (``agecharge_edu.studies.robustness.ORACLE_CASES``: the
 at 10 and 35 °C; aged by 0.25 Ah of lithium, on its first charge and after one
 learning charge; a current sensor reading +-50 mA off; 5 mV of voltage noise; a wrong
 initial SOC) and the cases the defaults were tuned on (``TUNING_CASES``: 20 °C and
-+30 mA), at 60 and 90 min, charged by the new closed loop (every option default), the
-loop of version 0.8, an oracle (the closed loop on the test cell's own surrogate, told
-the true current) and the offline plan (``oracle_study``'s docstring).
++30 mA), at 60 and 90 min, charged by the closed loop (every option default), an
+oracle (the closed loop on the test cell's own surrogate, told the true current) and
+the offline plan (``robustness``'s module docstring).
 
 Judged on the DFN: final SOC (goal: within 2e-3 of 0.9), the worst voltage over 4.2 V
 (goal <= 5 mV), the worst plating (``eta2`` below ``-U2``; goal <= 2 mV), the loss
-against the oracle's (goal <= +3 %), no worse than the offline plan, and the share of
-the gap between the 0.8 loop and the oracle (in final SOC) that the new loop closes.
-Each charge is stored in ``benchmarks/out/mismatch/`` as it ends, so an interrupted
-run resumes (delete the folder after changing the code).
+against the oracle's (goal <= +3 %) and no worse than the offline plan. Each charge is
+stored in ``benchmarks/out/mismatch/`` as it ends, so an interrupted run resumes
+(delete the folder after changing the code).
 
     python benchmarks/mismatch.py [--jobs N] [--times 60 90] [--cases ...] [--who ...]
 """
@@ -29,32 +28,20 @@ import pandas as pd
 
 from agecharge_edu.studies.robustness import (
     ORACLE_CASES,
-    ORACLE_CHARGERS,
     TUNING_CASES,
-    case_cell,
-    oracle_charge,
+    charge_case,
     oracle_table,
 )
 
 OUT = os.path.join(os.path.dirname(__file__), "out", "mismatch")
 ALL_CASES = {**ORACLE_CASES, **TUNING_CASES}
-
-
-def _charge_of(case, who):
-    """What the charge depends on: the oracle is told the true current and the offline
-    plan measures nothing, so cases that differ only in what they do not use are one
-    charge (run once, reported under each case)."""
-    spec = dict(ALL_CASES[case])
-    if who == "oracle":
-        spec.pop("current_bias_A", None)
-        spec.pop("learnt", None)
-    if who == "offline":
-        spec = {k: v for k, v in spec.items() if k in ("cell", "soc0_guess")}
-    return json.dumps(spec, sort_keys=True)
+CHARGERS = ("closed loop", "oracle", "offline")
 
 
 def _path(case, who, t):
-    safe = "".join(c if c.isalnum() else "_" for c in f"{who}-{_charge_of(case, who)}-{t:g}")
+    seen = ALL_CASES[case].seen_by(who)  # cases that differ in what it does not read: one
+    key = json.dumps({"who": who, **vars(seen), "t": t}, sort_keys=True)
+    safe = "".join(c if c.isalnum() else "_" for c in key)
     return os.path.join(OUT, f"{safe}.json")
 
 
@@ -64,7 +51,7 @@ def _task(args):
     if os.path.exists(path):
         with open(path) as fh:
             return {**json.load(fh), "case": case}
-    row = oracle_charge(case, who, t)
+    row = charge_case(case, ALL_CASES[case].seen_by(who), who, t)
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         json.dump(row, fh)
@@ -74,16 +61,16 @@ def _task(args):
 
 def _identify_first(cases, who):
     """Every model once, before the parallel charges (no two processes identify one)."""
-    from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.surrogate.identification import identify
     from agecharge_edu.surrogate.thermal import thermal_surrogate
 
     for case in cases:
-        spec = ALL_CASES[case]["cell"]
+        m = ALL_CASES[case]
         if "oracle" in who:
-            identify(DFN(case_cell(spec)))
-        if "closed loop" in who and spec[0] == "temperature":
-            thermal_surrogate().at(spec[1])
+            identify(m.plant())
+        temperature_K = m.plant().cell.temperature_K
+        if "closed loop" in who and temperature_K != 298.15:
+            thermal_surrogate().at(temperature_K)
 
 
 def main():
@@ -91,7 +78,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--times", type=float, nargs="+", default=[60.0, 90.0])
     ap.add_argument("--cases", nargs="+", default=list(ALL_CASES))
-    ap.add_argument("--who", nargs="+", default=list(ORACLE_CHARGERS))
+    ap.add_argument("--who", nargs="+", default=list(CHARGERS))
     args = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
     _identify_first(args.cases, args.who)

@@ -134,36 +134,40 @@ def _aged_rests(loss_Ah, soc_a=0.2, soc_b=0.9):
 
 @pytest.mark.parametrize("loss", [0.1, 0.25, 0.4])
 def test_the_lithium_lost_is_recovered_from_two_relaxed_rests(loss):
-    from agecharge_edu.estimation.drift import learn_ageing
+    from agecharge_edu.estimation.drift import AgeingFit, learn_ageing
 
     aged, v1, v2, q = _aged_rests(loss)
-    est = learn_ageing(DriftEstimate.prior(NOMINAL_AH), CELL, v1, v2, q, 5400.0, voltage_std_V=1e-5)
+    est = learn_ageing(
+        DriftEstimate.prior(NOMINAL_AH), CELL, v1, v2, q, 5400.0, AgeingFit(voltage_std_V=1e-5)
+    )
     assert est.lithium_loss_Ah == pytest.approx(loss, abs=2e-3)
     assert est.capacity_Ah == pytest.approx(aged.window.capacity_Ah, rel=5e-4)
     assert est.lithium_loss_std_Ah < 0.01
 
 
 def test_a_fresh_cell_learns_no_ageing():
-    from agecharge_edu.estimation.drift import learn_ageing
+    from agecharge_edu.estimation.drift import AgeingFit, learn_ageing
 
     _, v1, v2, q = _aged_rests(0.0)
-    est = learn_ageing(DriftEstimate.prior(NOMINAL_AH), CELL, v1, v2, q, 5400.0, voltage_std_V=1e-5)
+    est = learn_ageing(
+        DriftEstimate.prior(NOMINAL_AH), CELL, v1, v2, q, 5400.0, AgeingFit(voltage_std_V=1e-5)
+    )
     assert est.lithium_loss_Ah < 2e-3
 
 
 def test_an_inaccurate_voltage_leaves_the_ageing_uncertain_and_the_prior_weighs():
-    from agecharge_edu.estimation.drift import learn_ageing
+    from agecharge_edu.estimation.drift import AgeingFit, learn_ageing
 
     _, v1, v2, q = _aged_rests(0.25)
     prior = DriftEstimate.prior(NOMINAL_AH)
-    sharp = learn_ageing(prior, CELL, v1, v2, q, 5400.0, voltage_std_V=1e-5)
-    blunt = learn_ageing(prior, CELL, v1, v2, q, 5400.0, voltage_std_V=2e-3)
+    sharp = learn_ageing(prior, CELL, v1, v2, q, 5400.0, AgeingFit(voltage_std_V=1e-5))
+    blunt = learn_ageing(prior, CELL, v1, v2, q, 5400.0, AgeingFit(voltage_std_V=2e-3))
     assert blunt.lithium_loss_std_Ah > 5 * sharp.lithium_loss_std_Ah
     assert blunt.lithium_loss_std_Ah < prior.lithium_loss_std_Ah
 
 
 def test_learn_ageing_refuses_bad_input():
-    from agecharge_edu.estimation.drift import learn_ageing
+    from agecharge_edu.estimation.drift import AgeingFit, learn_ageing
 
     prior = DriftEstimate.prior(NOMINAL_AH)
     with pytest.raises(ValueError, match="voltage_after"):
@@ -172,3 +176,9 @@ def test_learn_ageing_refuses_bad_input():
         learn_ageing(prior, CELL, 3.5, 4.0, 1e4, -1.0)
     with pytest.raises(ValueError, match="estimate"):
         learn_ageing(None, CELL, 3.5, 4.0, 1e4, 3600.0)
+    with pytest.raises(ValueError, match="fit must be an AgeingFit"):
+        learn_ageing(prior, CELL, 3.5, 4.0, 1e4, 3600.0, 1e-3)
+    with pytest.raises(ValueError, match="voltage_std_V"):
+        AgeingFit(voltage_std_V=0.0)
+    with pytest.raises(ValueError, match="iterations"):
+        AgeingFit(iterations=0)

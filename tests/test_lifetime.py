@@ -7,9 +7,10 @@ from agecharge_edu.charging import strategies
 from agecharge_edu.charging.protocols import CCCV
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.plant.ageing import aged_cell
+from agecharge_edu.plant.bench import VoltageCutoff, delivered_Ah
 from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.studies.lifetime import VoltageCutoff, delivered_Ah, project_lifetime
+from agecharge_edu.studies.lifetime import Cutoffs, Cycling, project_lifetime
 
 #: How far the DFN may overshoot the cut-off in the one 1-s step that reaches it [V].
 STEP_TOLERANCE_V = 5e-3
@@ -17,7 +18,7 @@ STEP_TOLERANCE_V = 5e-3
 
 @pytest.mark.slow
 def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():
-    res = project_lifetime("cccv", t_final_min=90.0, block_cycles=1000, n_blocks=2)
+    res = project_lifetime("cccv", t_final_min=90.0, cycling=Cycling(block_cycles=1000, n_blocks=2))
     assert res.cycles.tolist() == [0.0, 1000.0, 2000.0]
     assert np.all(np.diff(res.retention) < 0) and res.retention[0] == 1.0
     # conservation: the window after the blocks is the cell aged by their total loss
@@ -42,36 +43,44 @@ def test_capacity_falls_by_exactly_the_lithium_the_cycles_lost():
 
 @pytest.mark.slow
 def test_end_of_life_is_interpolated_when_it_is_reached():
-    res = project_lifetime(
-        "cccv", t_final_min=90.0, block_cycles=600, n_blocks=3, eol_retention=0.96
-    )
+    cycling = Cycling(block_cycles=600, n_blocks=3, eol_retention=0.96)
+    res = project_lifetime("cccv", t_final_min=90.0, cycling=cycling)
     assert not res.extrapolated
     assert res.retention[-1] <= 0.96 < res.retention[-2]  # stopped at end of life
     assert len(res.cycles) < 4
     k = len(res.cycles) - 1
     assert res.cycles[k - 1] <= res.cycles_to_eol <= res.cycles[k]
     with pytest.raises(ValueError, match="block_cycles = 20000 is too coarse"):
-        project_lifetime("cccv", t_final_min=90.0, block_cycles=20000, n_blocks=1)
+        project_lifetime("cccv", t_final_min=90.0, cycling=Cycling(block_cycles=20000, n_blocks=1))
 
 
 @pytest.mark.parametrize(
-    "kwargs, match",
+    "make, match",
     [
-        (dict(strategy="pulse"), "strategy must be one of"),
-        (dict(strategy="cccv", block_cycles=0), "block_cycles"),
-        (dict(strategy="cccv", n_blocks=1.5), "n_blocks"),
-        (dict(strategy="cccv", discharge_c=5.0), r"discharge_c must lie in \(0, 3\]"),
-        (dict(strategy="cccv", eol_retention=1.2), r"eol_retention must lie in \(0, 1\)"),
-        (dict(strategy="cccv", cutoff_V=4.3), r"cutoff_V must lie in \(3\.\d+, 4\.2\] V"),
-        (dict(strategy="cccv", cutoff_V=3.0), r"cutoff_V must lie in \(3\.\d+, 4\.2\] V"),
-        (dict(strategy="cccv", cutoff_V=float("nan")), "cutoff_V must lie in"),
-        (dict(strategy="cccv", cv_cutoff_c=0.0), r"cv_cutoff_c must be None or lie in \(0, 1\]"),
-        (dict(strategy="cccv", cv_cutoff_c=2.0), r"cv_cutoff_c must be None or lie in \(0, 1\]"),
+        (lambda: project_lifetime("pulse"), "strategy must be one of"),
+        (lambda: Cycling(block_cycles=0), "block_cycles"),
+        (lambda: Cycling(n_blocks=1.5), "n_blocks"),
+        (lambda: Cycling(discharge_c=5.0), r"discharge_c must lie in \(0, 3\]"),
+        (lambda: Cycling(eol_retention=1.2), r"eol_retention must lie in \(0, 1\)"),
+        (lambda: Cycling(rest_after_min=-1.0), r"rest_after_min must lie in \[0, 600\]"),
+        (lambda: project_lifetime("cccv", cycling=None), "cycling must be a Cycling"),
+        (
+            lambda: project_lifetime("cccv", cutoffs=Cutoffs(4.3)),
+            r"cutoff_V must lie in \(3\.\d+, 4\.2\] V",
+        ),
+        (
+            lambda: project_lifetime("cccv", cutoffs=Cutoffs(3.0)),
+            r"cutoff_V must lie in \(3\.\d+, 4\.2\] V",
+        ),
+        (lambda: project_lifetime("cccv", cutoffs=Cutoffs(float("nan"))), "cutoff_V must lie in"),
+        (lambda: Cutoffs(cv_cutoff_c=0.0), r"cv_cutoff_c must be None or lie in \(0, 1\]"),
+        (lambda: Cutoffs(cv_cutoff_c=2.0), r"cv_cutoff_c must be None or lie in \(0, 1\]"),
+        (lambda: project_lifetime("cccv", gamma=0.99), "cccv takes no option"),
     ],
 )
-def test_bad_input_is_named(kwargs, match):
+def test_bad_input_is_named(make, match):
     with pytest.raises(ValueError, match=match):
-        project_lifetime(**kwargs)
+        make()
 
 
 @pytest.mark.slow
@@ -82,8 +91,7 @@ def test_the_cut_off_stops_the_offline_plan_on_the_aged_cell(scheduled):
     res = project_lifetime(
         "offline-surrogate",
         t_final_min=90.0,
-        block_cycles=1000,
-        n_blocks=2,
+        cycling=Cycling(block_cycles=1000, n_blocks=2),
         n_intervals=10,
         surrogate=scheduled,
     )
@@ -102,8 +110,7 @@ def test_every_strategy_is_stopped_at_the_same_voltage(strategy, scheduled):
     res = project_lifetime(
         strategy,
         t_final_min=60.0,
-        block_cycles=1500,
-        n_blocks=2,
+        cycling=Cycling(block_cycles=1500, n_blocks=2),
         n_intervals=5,
         surrogate=scheduled,
     )
@@ -159,7 +166,9 @@ def test_cccv_with_a_current_cut_off_ends_its_cv_phase_there():
 
 @pytest.mark.slow
 def test_a_c20_cut_off_charges_further_and_the_loss_per_ah_shows_it():
-    res = project_lifetime("cccv", t_final_min=60.0, block_cycles=1, n_blocks=1, cv_cutoff_c=0.05)
+    res = project_lifetime(
+        "cccv", t_final_min=60.0, cycling=Cycling(1, 1), cutoffs=Cutoffs(cv_cutoff_c=0.05)
+    )
     assert res.cv_cutoff_A == pytest.approx(0.05 * chen2020().nominal_capacity_Ah)
     assert res.final_soc[0] > 0.95 and res.status[0].startswith("over:")
     assert res.charge_time_s[0] > 60 * 60.0  # the CV phase runs on past the window
@@ -191,7 +200,7 @@ def _fake_strategy(calls):
 def test_learned_estimates_carry_over_and_loss_per_ah_is_the_trajectorys(monkeypatch):
     calls = []
     monkeypatch.setitem(strategies.STRATEGIES, "fake", _fake_strategy(calls))
-    res = project_lifetime("fake", t_final_min=60.0, block_cycles=1, n_blocks=2)
+    res = project_lifetime("fake", t_final_min=60.0, cycling=Cycling(1, 2))
     # the first charge has nothing to carry over; the second gets the first's estimates
     assert calls == [None, ("estimates after charge", 1)]
     # known answer: the same minute at 1C and the 1C discharge, run independently
@@ -226,5 +235,5 @@ def test_a_strategy_without_the_learned_option_is_not_handed_it(monkeypatch):
     monkeypatch.setitem(
         strategies.STRATEGIES, "fake", strategies.Strategy("fake", "no options", "surrogate", run)
     )
-    res = project_lifetime("fake", t_final_min=60.0, block_cycles=1, n_blocks=2)
+    res = project_lifetime("fake", t_final_min=60.0, cycling=Cycling(1, 2))
     assert calls == [None, None] and res.delivered_Ah.shape == (2,)

@@ -40,47 +40,35 @@ def test_a_cold_cell_is_charged_with_no_plating_beyond_2_mV(cold_charge):
 
 
 def test_the_oracle_table_scores_each_goal():
-    row = dict(t_final_min=60.0, status="ok", wall_s=1.0)
+    row = dict(case="c", t_final_min=60.0, status="ok", wall_time_s=1.0)
     rows = [
         {
             **row,
-            "case": "c",
             "who": "closed loop",
             "final_soc": 0.9005,
             "q_loss_mAh": 1.02,
-            "over_4V2_mV": 1.0,
-            "plating_mV": 2.5,
+            "max_violation_voltage": 1e-3,
+            "max_violation_eta2": 2.5e-3,
         },
         {
             **row,
-            "case": "c",
-            "who": "loop 0.8",
-            "final_soc": 0.8900,
-            "q_loss_mAh": 0.95,
-            "over_4V2_mV": 0.0,
-            "plating_mV": 0.0,
-        },
-        {
-            **row,
-            "case": "c",
             "who": "oracle",
             "final_soc": 0.9000,
             "q_loss_mAh": 1.00,
-            "over_4V2_mV": 0.0,
-            "plating_mV": 0.0,
+            "max_violation_voltage": 0.0,
+            "max_violation_eta2": 0.0,
         },
         {
             **row,
-            "case": "c",
             "who": "offline",
             "final_soc": 0.9200,
             "q_loss_mAh": 1.10,
-            "over_4V2_mV": 30.0,
-            "plating_mV": 1.0,
+            "max_violation_voltage": 30e-3,
+            "max_violation_eta2": 1e-3,
         },
     ]
     t = oracle_table(rows).iloc[0]
-    assert t["SOC gap closed [%]"] == 95  # 1 - 0.0005 / 0.01
     assert t["loss vs oracle [%]"] == 2.0 and t["loss ok"]
+    assert t["over [mV], offline"] == 30.0 and t["plating [mV], closed loop"] == 2.5
     assert t["SOC ok"] and t["over ok"] and not t["plating ok"]
     assert not t["beats offline"]  # it plates more than the offline plan, beyond 2 mV

@@ -1,4 +1,4 @@
-"""The robustness studies: mismatch, sensors and a wrong initial SOC, via the sweep."""
+"""The robustness route: mismatched cells, sensors and a wrong initial SOC, by each charger."""
 
 import numpy as np
 import pytest
@@ -6,15 +6,11 @@ import pytest
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.charging.strategies import charge
+from agecharge_edu.plant.ageing import PLANT_CELLS
 from agecharge_edu.studies import robustness
 from agecharge_edu.studies.sweep import Case
 
 PB = ChargingProblem(60 * 60.0, n_intervals=10)
-
-
-@pytest.fixture()
-def folder(tmp_path):
-    return str(tmp_path / "sweep")
 
 
 def test_nominal_cases_keep_their_keys_and_rows():
@@ -74,72 +70,104 @@ def test_a_wrong_start_misleads_the_open_loop_plan_by_its_whole_error(plant, sur
     assert abs(loop.final_soc - 0.9) < abs(wrong.final_soc - 0.9)  # feedback corrects
 
 
-@pytest.mark.slow
-def test_the_studies_run_through_the_sweep_runner_and_its_cache(folder, monkeypatch):
-    table = robustness.initial_soc_study(
-        (0.2, 0.3), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
+def test_a_mismatch_names_its_bad_field():
+    for kwargs, match in (
+        (dict(cell="old"), "cell must be one of"),
+        (dict(current_bias_A=6.0), r"current_bias_A must lie in \(-5, 5\) A"),
+        (dict(voltage_noise_V=0.5), r"voltage_noise_V must lie in \[0, 0.1\) V"),
+        (dict(seed=-1), "seed must be an integer"),
+        (dict(soc0_guess=1.0), r"soc0_guess must be None or lie in \[0, 1\)"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            robustness.Mismatch(**kwargs)
+    with pytest.raises(ValueError, match="who must be one of"):
+        robustness.Mismatch().seen_by("loop 0.8")
+
+
+def test_each_charger_sees_only_the_options_its_strategy_takes():
+    m = robustness.Mismatch("aged", 0.05, 0.005, 3, 0.3, learnt=True)
+    assert m.seen_by("closed loop") == m
+    assert m.seen_by("oracle") == robustness.Mismatch("aged", 0.0, 0.005, 3, 0.3)  # true current
+    assert m.seen_by("offline") == robustness.Mismatch("aged", soc0_guess=0.3)
+    assert m.seen_by("cccv") == robustness.Mismatch("aged")
+    assert m.options() == dict(current_bias_A=0.05, voltage_noise_V=0.005, seed=3, soc0_guess=0.3)
+
+
+def test_cases_are_every_combination_by_name():
+    grid = robustness.cases(("fresh", "aged"), (None, 0.3), seeds=range(2), current_bias_A=0.05)
+    assert len(grid) == 8
+    assert grid["aged, SOC guess 0.3, seed 1"] == robustness.Mismatch(
+        "aged", current_bias_A=0.05, seed=1, soc0_guess=0.3
     )
-    assert set(table["strategy"]) == set(robustness.STUDY_STRATEGIES)
-    assert len(table) == 2 * 2 + 1  # CC-CV uses no estimate: once
+    assert list(robustness.cases(tuple(PLANT_CELLS))) == list(PLANT_CELLS)
+
+
+def test_a_charge_shared_by_cases_is_run_once(monkeypatch):
+    ran = []
+
+    def task(args):
+        case, mismatch, who, t, n = args
+        ran.append((who, mismatch))
+        return {"case": case, "who": who, "t_final_min": t, "final_soc": 0.9, "status": "ok"}
+
+    monkeypatch.setattr(robustness, "_task", task)
+    grid = robustness.cases(seeds=range(3), voltage_noise_V=0.005)
+    rows = robustness.study(grid, (60.0,), ("closed loop", "offline", "cccv"), n_intervals=10)
+    assert len(rows) == 9 and len(ran) == 3 + 1 + 1  # the offline plan and CC-CV: once
+    assert sorted(rows[rows["who"] == "offline"]["seed"]) == [0, 1, 2]  # each case's own row
+    with pytest.raises(ValueError, match="who must be one of"):
+        robustness.study(grid, (60.0,), ("loop 0.8",))
+    with pytest.raises(ValueError, match="jobs"):
+        robustness.study(grid, (60.0,), jobs=0)
+
+
+@pytest.mark.slow
+def test_a_study_charges_every_case_and_its_tables_read_them():
+    grid = robustness.cases(("fresh", "aged"), (None, 0.3))
+    table = robustness.study(grid, (60.0,), ("closed loop", "offline", "cccv"), n_intervals=10)
+    assert len(table) == 12
     for column in ("max_violation_voltage", "max_violation_eta2", "max_sn_surf", "shortfall"):
         assert table[column].notna().all(), column
-    assert "max_violation_sn_surf" not in table
+    by = table.set_index(["case", "who"])
+    assert (table[table["case"] == "fresh"]["status"] == "ok").all()
     # the open-loop plan from a wrong start (0.3) misses SOC 0.9: kept, flagged, with its loss
-    wrong = table[(table["strategy"] == "offline-surrogate") & (table["soc0_guess"] == 0.3)]
-    assert len(wrong) == 1 and wrong["status"].iloc[0].startswith("short: final SOC")
-    assert wrong["q_loss_mAh"].iloc[0] > 0
-    assert wrong["shortfall"].iloc[0] == pytest.approx(0.9 - wrong["final_soc"].iloc[0])
-    others = table.drop(wrong.index)
-    assert (others["status"] == "ok").all()
-    stats = robustness.summary(table, by=("strategy", "soc0_guess"))
-    assert stats.loc[("offline-surrogate", 0.3), ("missed target", "count")] == 1
-    assert stats.loc[("offline-surrogate", 0.3), ("q_loss_mAh", "count")] == 1  # not dropped
-    # CC-CV's row, which has no guess, is a group too (not dropped by the grouping)
-    assert "cccv" in stats.index.get_level_values("strategy")
-    from agecharge_edu.studies.sweep import runner
-
-    def boom(*args, **kwargs):
-        raise AssertionError("a cached case was recomputed")
-
-    monkeypatch.setattr(runner, "_compute", boom)
-    again = robustness.initial_soc_study(
-        (0.2, 0.3), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=1
-    )
-    assert again["q_loss_mAh"].tolist() == table["q_loss_mAh"].tolist()
+    wrong = by.loc[("fresh, SOC guess 0.3", "offline")]
+    assert wrong["status"].startswith("short: final SOC") and wrong["q_loss_mAh"] > 0
+    assert wrong["shortfall"] == pytest.approx(0.9 - wrong["final_soc"])
+    # the fresh cell's plan, open loop, puts its charge into the aged cell's smaller
+    # window: the DFN ends above SOC 0.9, a result the study reports, flagged
+    aged = by.loc[("aged", "offline")]
+    assert aged["final_soc"] > 0.9 + SOC_TOLERANCE and aged["status"].startswith("over:")
+    assert by.loc[("aged", "cccv"), "final_soc"] == pytest.approx(0.9, abs=1e-6)
+    stats = robustness.summary(table, by=("who", "soc0_guess"))
+    assert stats.loc[("offline", 0.3), ("missed target", "count")] == 2
+    assert stats.loc[("offline", 0.3), ("q_loss_mAh", "count")] == 2  # not dropped
+    value = robustness.feedback_value(table, "case").set_index("case")
+    assert value.loc["fresh, SOC guess 0.3", "SOC miss, offline"] > 0.05
 
 
 @pytest.mark.slow
-def test_the_sensor_monte_carlo_has_one_row_per_seed(folder):
-    table = robustness.sensor_study(
-        n_runs=2, t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
-    )
-    noisy = table[table["voltage_noise_V"] > 0]
-    assert len(table) == 5 and sorted(noisy["seed"]) == [0, 1]
-    assert (table.drop(noisy.index)["status"] == "ok").all()  # the references deliver
-    # a noisy charge may end short of SOC 0.9 (the biased EKF believes more went in):
-    # it is a result of the study, kept with its status and its loss
-    assert noisy["status"].str.startswith(("ok", "short: final SOC")).all()
-    assert noisy["q_loss_mAh"].notna().all() and noisy["max_violation_eta2"].notna().all()
-    assert noisy["q_loss_mAh"].nunique() == 2  # different draws, different charges
+def test_the_sensor_monte_carlo_has_one_row_per_seed():
+    grid = robustness.cases(seeds=range(2), voltage_noise_V=0.005, current_bias_A=0.05)
+    table = robustness.study(grid, (60.0,), ("closed loop",), n_intervals=10, jobs=2)
+    assert len(table) == 2 and sorted(table["seed"]) == [0, 1]
+    # a noisy charge may end short of SOC 0.9: a result of the study, kept with its loss
+    assert table["status"].str.startswith(("ok", "short: final SOC")).all()
+    assert table["q_loss_mAh"].nunique() == 2  # different draws, different charges
     stats = robustness.summary(table)
-    assert stats.loc["closed-loop", ("q_loss_mAh", "count")] == 3  # short ones included
-    loops = table[table["strategy"] == "closed-loop"]
-    missed = int((loops["status"] != "ok").sum())
-    assert stats.loc["closed-loop", ("missed target", "count")] == missed
-    assert stats.loc["closed-loop", ("final_soc", "min")] == pytest.approx(
-        loops["final_soc"].min(), abs=1e-4
+    assert stats.loc["closed loop", ("q_loss_mAh", "count")] == 2
+    assert stats.loc["closed loop", ("final_soc", "min")] == pytest.approx(
+        table["final_soc"].min(), abs=1e-4
     )
-    with pytest.raises(ValueError, match="n_runs"):
-        robustness.sensor_study(n_runs=0)
 
 
 def test_the_summary_keeps_short_charges_and_counts_them():
     import pandas as pd
 
-    def row(strategy, status, q, eta2):
+    def row(who, status, q, eta2):
         charged = not status.startswith("infeasible")
         return dict(
-            strategy=strategy,
+            who=who,
             status=status,
             q_loss_mAh=q,
             final_soc=0.9 if status == "ok" else (0.8 if charged else None),
@@ -149,41 +177,22 @@ def test_the_summary_keeps_short_charges_and_counts_them():
 
     table = pd.DataFrame(
         [
-            row("closed-loop", "ok", 0.5, 0.0),
-            row("closed-loop", "short: final SOC 0.8000 < target 0.9 (...)", 0.3, 0.004),
+            row("closed loop", "ok", 0.5, 0.0),
+            row("closed loop", "short: final SOC 0.8000 < target 0.9 (...)", 0.3, 0.004),
             row("cccv", "ok", 0.6, 0.0),
-            row("mscc", "infeasible: too slow", None, None),
+            row("offline", "infeasible: too slow", None, None),
         ]
     )
     stats = robustness.summary(table)
-    loop = stats.loc["closed-loop"]
+    loop = stats.loc["closed loop"]
     assert loop[("q_loss_mAh", "count")] == 2 and loop[("q_loss_mAh", "mean")] == 0.4
     assert loop[("max_violation_eta2", "max")] == 0.004
     assert (
         loop[("missed target", "count")] == 1 and stats.loc["cccv", ("missed target", "count")] == 0
     )
-    assert stats.loc["mscc", ("infeasible", "count")] == 1
-    assert stats.loc["mscc", ("q_loss_mAh", "count")] == 0
+    assert stats.loc["offline", ("infeasible", "count")] == 1
+    assert stats.loc["offline", ("q_loss_mAh", "count")] == 0
     assert "max_violation_sn_surf" not in stats.columns.get_level_values(0)
-
-
-@pytest.mark.slow
-def test_the_mismatch_study_charges_each_plant(folder):
-    table = robustness.mismatch_study(
-        ("fresh", "aged"), t_final_min=60.0, n_intervals=10, cache_dir=folder, jobs=2
-    )
-    assert len(table) == 6 and table["q_loss_mAh"].notna().all()  # every charge kept
-    assert (table[table["plant_cell"] == "fresh"]["status"] == "ok").all()
-    aged = table[table["plant_cell"] == "aged"].set_index("strategy")
-    # the fresh cell's plan, open loop, puts its charge into the aged cell's smaller
-    # window: the DFN ends above SOC 0.9, a result the study reports, flagged
-    assert aged.loc["offline-surrogate", "final_soc"] > 0.9 + SOC_TOLERANCE
-    assert aged.loc["offline-surrogate", "status"].startswith("over: final SOC")
-    assert aged.loc["offline-surrogate", "shortfall"] == 0.0
-    assert aged.loc["closed-loop", "status"].startswith(("ok", "over:", "short:"))
-    cccv = table[table["strategy"] == "cccv"].set_index("plant_cell")
-    # CC-CV charges each plant to its own SOC 0.9
-    assert cccv["final_soc"].tolist() == pytest.approx([0.9, 0.9], abs=1e-6)
 
 
 def test_feedback_value_sets_the_closed_loop_beside_the_offline_plan():
@@ -191,17 +200,17 @@ def test_feedback_value_sets_the_closed_loop_beside_the_offline_plan():
 
     table = pd.DataFrame(
         [
-            dict(plant_cell="aged", strategy="closed-loop", final_soc=0.899, q_loss_mAh=0.40),
-            dict(plant_cell="aged", strategy="offline-surrogate", final_soc=0.93, q_loss_mAh=0.50),
-            dict(plant_cell="aged", strategy="cccv", final_soc=0.9, q_loss_mAh=0.60),
-            dict(plant_cell="cold", strategy="closed-loop", final_soc=None, q_loss_mAh=None),
-            dict(plant_cell="cold", strategy="offline-surrogate", final_soc=0.88, q_loss_mAh=0.5),
+            dict(cell="aged", who="closed loop", final_soc=0.899, q_loss_mAh=0.40),
+            dict(cell="aged", who="offline", final_soc=0.93, q_loss_mAh=0.50),
+            dict(cell="aged", who="cccv", final_soc=0.9, q_loss_mAh=0.60),
+            dict(cell="cold", who="closed loop", final_soc=None, q_loss_mAh=None),
+            dict(cell="cold", who="offline", final_soc=0.88, q_loss_mAh=0.5),
         ]
     ).assign(status=["ok", "over: ...", "ok", "infeasible: no", "short: ..."])
-    out = robustness.feedback_value(table, "plant_cell")
+    out = robustness.feedback_value(table, "cell")
     assert out.to_dict("records") == [
         {
-            "plant_cell": "aged",
+            "cell": "aged",
             "SOC miss, closed loop": 0.001,
             "SOC miss, offline": 0.03,
             "loss, closed loop / offline": 0.8,
@@ -209,20 +218,3 @@ def test_feedback_value_sets_the_closed_loop_beside_the_offline_plan():
     ]  # "cold" has no closed-loop charge to compare
     with pytest.raises(ValueError, match="group"):
         robustness.feedback_value(table, "plant")
-
-
-def test_a_case_the_sweep_could_not_compute_stops_the_study_naming_it(monkeypatch):
-    """A failed row (its worker died twice; not cached) has no results: the study says so
-    rather than averaging a missing number."""
-    from agecharge_edu.studies.sweep.runner import row_labels
-
-    def run_cases(case_list, *args, **kwargs):
-        killed = "failed: its worker was killed by SIGKILL (exit code -9), twice"
-        return [
-            {**row_labels(c), "status": killed if i == 0 else "ok", "q_loss_Ah": None}
-            for i, c in enumerate(case_list)
-        ]
-
-    monkeypatch.setattr(robustness, "run_cases", run_cases)
-    with pytest.raises(RuntimeError, match=r"1 case\(s\) could not be computed: .*SIGKILL"):
-        robustness.initial_soc_study((0.2, 0.3), t_final_min=60.0, n_intervals=10)

@@ -253,7 +253,7 @@ def _upward_imports(graph: dict) -> list:
 
 def test_every_import_runs_down_the_layers():
     graph = _import_graph()
-    assert graph["agecharge_edu.studies.robustness"] >= {"agecharge_edu.studies.sweep"}
+    assert graph["agecharge_edu.studies.robustness"] >= {"agecharge_edu.plant.ageing"}
     assert "agecharge_edu.studies.sweep.cases" in graph["agecharge_edu.studies.sweep.table"]
     assert _upward_imports(graph) == []
 

@@ -43,7 +43,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["DriftEstimate", "DriftFilter", "learn_ageing"]
+__all__ = ["AgeingFit", "DriftEstimate", "DriftFilter", "learn_ageing", "learn_from_rests"]
 
 
 def _finite(name, value, positive=False, nonneg=False):
@@ -279,7 +279,13 @@ class DriftFilter:
 
 
 def _update(x, P, H, r, innovation):
-    """A Kalman measurement update of a scalar measurement (Joseph form)."""
+    """A Kalman measurement update of a scalar measurement (Joseph form).
+
+    :func:`agecharge_edu.estimation.kalman.update` is the same update for a matrix
+    measurement, through a Cholesky solve; for a scalar this divides by ``S``
+    directly, and the two differ in the last bits, which every closed loop's learnt
+    bias (and so its charge) would carry.
+    """
     S = float((H @ P @ H.T)[0, 0]) + r
     K = (P @ H.T) / S
     x = x + K[:, 0] * innovation
@@ -295,6 +301,32 @@ def _aged(cell, lithium_loss_Ah):
     return aged_cell(cell, lithium_loss_Ah=lithium_loss_Ah)
 
 
+@dataclass(frozen=True)
+class AgeingFit:
+    """How :func:`learn_ageing` weighs its two rest voltages and how long it iterates.
+
+    Attributes
+    ----------
+    voltage_std_V : float
+        Accuracy of each rest voltage [V] (sensor and incomplete relaxation), > 0.
+    soc_std : float
+        Prior standard deviation of the SOC at the first rest about its fresh-map
+        reading, > 0.
+    iterations : int
+        Gauss-Newton iterations (>= 1).
+    """
+
+    voltage_std_V: float = 1e-3
+    soc_std: float = 0.1
+    iterations: int = 10
+
+    def __post_init__(self):
+        _finite("voltage_std_V", self.voltage_std_V, positive=True)
+        _finite("soc_std", self.soc_std, positive=True)
+        if not (isinstance(self.iterations, int) and self.iterations >= 1):
+            raise ValueError(f"iterations must be a positive integer, got {self.iterations!r}")
+
+
 def learn_ageing(
     estimate: DriftEstimate,
     cell,
@@ -302,9 +334,7 @@ def learn_ageing(
     voltage_after: float,
     charge_As: float,
     duration_s: float,
-    voltage_std_V: float = 1e-3,
-    soc_std: float = 0.1,
-    iterations: int = 10,
+    fit: AgeingFit = AgeingFit(),
 ) -> DriftEstimate:
     """Learn the lithium lost from the voltages of two rests and the charge between them.
 
@@ -333,12 +363,8 @@ def learn_ageing(
         The charge the sensor counted between the rests [A s].
     duration_s : float
         The time between them [s] (> 0).
-    voltage_std_V : float
-        Accuracy of each rest voltage [V] (sensor and incomplete relaxation).
-    soc_std : float
-        Prior standard deviation of ``s_1`` about its fresh-map reading.
-    iterations : int
-        Gauss-Newton iterations.
+    fit : AgeingFit
+        The voltages' accuracy, the SOC prior and the iterations.
 
     Returns
     -------
@@ -349,14 +375,13 @@ def learn_ageing(
 
     if not isinstance(estimate, DriftEstimate):
         raise ValueError(f"estimate must be a DriftEstimate, got {type(estimate).__name__}")
+    if not isinstance(fit, AgeingFit):
+        raise ValueError(f"fit must be an AgeingFit, got {type(fit).__name__}")
     v1 = _finite("voltage_before", voltage_before)
     v2 = _finite("voltage_after", voltage_after)
     charge_As = _finite("charge_As", charge_As)
     duration_s = _finite("duration_s", duration_s, positive=True)
-    sv = _finite("voltage_std_V", voltage_std_V, positive=True)
-    soc_std = _finite("soc_std", soc_std, positive=True)
-    if not (isinstance(iterations, int) and iterations >= 1):
-        raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
+    sv, soc_std, iterations = float(fit.voltage_std_V), float(fit.soc_std), fit.iterations
     lo_v, hi_v = float(cell.ocv(0.0)), float(cell.ocv(1.0))
     for name, v in (("voltage_before", v1), ("voltage_after", v2)):
         if not lo_v <= v <= hi_v:
@@ -403,4 +428,37 @@ def learn_ageing(
         rests=estimate.rests + 1,
         lithium_loss_Ah=loss,
         lithium_loss_std_Ah=loss_std,
+    )
+
+
+def learn_from_rests(learned, fresh, trajectory, v_rest: float, rest_s: int, bias_A=0.0):
+    """What a charge and the rest after it teach a charger of the lithium lost.
+
+    The rest voltage before the charge (the trajectory's first), the last voltage of
+    the rest after it and the charge the sensor counted between them
+    (:func:`learn_ageing`).
+
+    Parameters
+    ----------
+    learned : DriftEstimate
+        The charge's own estimate (its ``info["learned"]``): the prior.
+    fresh : Cell
+        The fresh cell.
+    trajectory : PlantTrajectory
+        The charge, from rest.
+    v_rest : float
+        The voltage at the end of the rest after it [V].
+    rest_s : int
+        The rest's length [s].
+    bias_A : float
+        The current sensor's bias: what it counted on top of the true current [A].
+
+    Returns
+    -------
+    DriftEstimate
+    """
+    traj = trajectory
+    counted = float(np.sum((traj.current[1:] + bias_A) * np.diff(traj.time)))
+    return learn_ageing(
+        learned, fresh, float(traj.voltage[0]), v_rest, counted, float(traj.time[-1]) + rest_s
     )

@@ -478,8 +478,9 @@ def check_dt(dt) -> float:
 class SteppedPlant:
     """The plant's public time stepping: a base of :class:`agecharge_edu.plant.dfn.DFN`.
 
-    ``step``, ``step_voltage`` and ``simulate`` check their arguments and call
-    :func:`advance`.
+    ``step`` and ``step_voltage`` check their arguments and call :func:`advance`;
+    ``simulate`` runs a profile through ``step`` (so a wrapper that overrides ``step``,
+    :class:`agecharge_edu.plant.bench.VoltageCutoff`, simulates through it).
     The subclass supplies the equations and states (the model interface listed
     in this module's docstring, plus ``initial_state`` and ``rest_outputs``).
     """
@@ -563,6 +564,6 @@ class SteppedPlant:
             state = self.initial_state(soc0)
         outputs = [self.rest_outputs(state)]
         for value in current:
-            state, out = advance(self, state, dt, current=float(value))
+            state, out = self.step(state, float(value), dt)
             outputs.append(out)
         return PlantTrajectory.from_outputs(outputs, state)

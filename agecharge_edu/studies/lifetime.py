@@ -9,7 +9,7 @@ The surrogate (for the MPC strategies) stays the one identified on the fresh cel
 
 **One stopping rule for every strategy, one a charger can apply.** A charger measures
 the voltage and the current, not the SOC. Every charge therefore runs through
-:class:`VoltageCutoff`: once a step ends with the measured voltage at or above the
+:class:`~agecharge_edu.plant.bench.VoltageCutoff`: once a step ends with the measured voltage at or above the
 cut-off (default the problem's voltage bound, 4.2 V), the charger opens the circuit,
 and the cell rests at zero current for what is left of the strategy's charge window.
 The strategies themselves are untouched (CC-CV, MSCC, the offline plan and the closed
@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import math
 import time
-import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -59,17 +58,13 @@ import numpy as np
 from agecharge_edu.plant.ageing import aged_cell
 from agecharge_edu.plant.cells import Cell, chen2020
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.stepping import check_profile
-from agecharge_edu.plant.trajectory import PlantError, PlantState, PlantTrajectory
 
 __all__ = [
     "LIFETIME_STRATEGIES",
+    "Cutoffs",
+    "Cycling",
     "LifetimeResult",
-    "VoltageCutoff",
-    "delivered_Ah",
-    "learn_from_rests",
     "project_lifetime",
-    "rest_after",
 ]
 
 #: The strategies lecture 08 compares (any of
@@ -78,155 +73,6 @@ LIFETIME_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
 
 #: The projection's SOC window: every charge starts at rest at SOC 0.2, aims at 0.9.
 SOC_START, SOC_TARGET = 0.2, 0.9
-
-
-class VoltageCutoff:
-    """A charger's voltage cut-off around a plant: the circuit opens at ``cutoff_V``.
-
-    Once a step ends with the measured voltage at or above ``cutoff_V``, every later
-    step from that state (and from the states it leads to) applies zero current,
-    whatever current the strategy asks for: the charger has opened the circuit, and
-    the cell rests for what is left of the charge. It never closes again. Which states
-    are open is kept per state, so a strategy that tries a step and discards it (the
-    protocols do, at the switch to CV) is not latched by the discarded step.
-
-    A voltage-controlled step (a protocol's CV phase) holds at most ``cutoff_V``, and
-    is not opened by it: the CV phase ends at its current cut-off
-    (:class:`agecharge_edu.charging.protocols.CCCV`'s ``i_cut_A``).
-
-    The outputs of every step report the current the plant actually took
-    (``outputs.current_A``, 0 once open), which is what an observer should be fed.
-    Everything else (``cell``, ``capacity_Ah``, ``initial_state``, ``rest_outputs``,
-    ...) is the wrapped plant's.
-
-    Parameters
-    ----------
-    plant : DFN
-        The plant to charge.
-    cutoff_V : float
-        The cut-off voltage [V], in (0, 10).
-    """
-
-    def __init__(self, plant: DFN, cutoff_V: float):
-        if not (isinstance(cutoff_V, (int, float)) and 0.0 < cutoff_V < 10.0):
-            raise ValueError(f"cutoff_V must be a number of volts in (0, 10), got {cutoff_V!r}")
-        self.plant = plant
-        self.cutoff_V = float(cutoff_V)
-        self._open = weakref.WeakSet()
-
-    def __getattr__(self, name):
-        if name in ("plant", "_open"):  # not yet set (e.g. while unpickling)
-            raise AttributeError(name)
-        return getattr(self.plant, name)
-
-    def is_open(self, state: PlantState) -> bool:
-        """Whether the charger has opened the circuit at ``state``.
-
-        Parameters
-        ----------
-        state : PlantState
-            A state this wrapper stepped to (any other state is closed).
-
-        Returns
-        -------
-        bool
-        """
-        return state in self._open
-
-    def step(self, state: PlantState, current: float, dt: float = 1.0):
-        """Advance ``dt`` seconds at ``current``, or at zero current once open.
-
-        Parameters
-        ----------
-        state : PlantState
-        current : float
-            The current the strategy asks for [A], positive = charging.
-        dt : float, optional
-            Step length [s].
-
-        Returns
-        -------
-        state : PlantState
-        outputs : PlantOutputs
-            Their ``current_A`` is the current applied (0 once open).
-        """
-        if self.is_open(state):
-            new, out = self.plant.step(state, 0.0, dt)
-            self._open.add(new)
-            return new, out
-        new, out = self.plant.step(state, current, dt)
-        if out.voltage >= self.cutoff_V:
-            self._open.add(new)
-        return new, out
-
-    def step_voltage(self, state: PlantState, voltage: float, dt: float = 1.0):
-        """Advance ``dt`` seconds holding ``min(voltage, cutoff_V)``; zero current once open.
-
-        Parameters
-        ----------
-        state : PlantState
-        voltage : float
-            The voltage the strategy asks to hold [V].
-        dt : float, optional
-            Step length [s].
-
-        Returns
-        -------
-        state, outputs
-            As :meth:`step`.
-        """
-        if self.is_open(state):
-            return self.step(state, 0.0, dt)
-        return self.plant.step_voltage(state, min(float(voltage), self.cutoff_V), dt)
-
-    def simulate(
-        self, current, dt: float = 1.0, soc0: float = 0.2, state: PlantState | None = None
-    ):
-        """Run a current profile through the cut-off (as :meth:`DFN.simulate`).
-
-        Parameters
-        ----------
-        current : array_like
-            One current per step [A], positive = charging.
-        dt : float, optional
-            Step length [s].
-        soc0 : float, optional
-            Initial SOC of the rest state (ignored when ``state`` is given).
-        state : PlantState, optional
-            Start from this state instead of rest at ``soc0``.
-
-        Returns
-        -------
-        PlantTrajectory
-            Its ``current`` is the applied current (0 after the cut-off).
-        """
-        current = check_profile(current)
-        if state is None:
-            state = self.plant.initial_state(soc0)
-        outputs = [self.plant.rest_outputs(state)]
-        for value in current:
-            state, out = self.step(state, float(value), dt)
-            outputs.append(out)
-        return PlantTrajectory.from_outputs(outputs, state)
-
-
-def delivered_Ah(trajectory: PlantTrajectory) -> float:
-    """The charge a trajectory's current delivered to the cell [A h].
-
-    ``current[k]`` is held over ``(time[k-1], time[k]]``, so the integral is exact:
-    ``sum(current[1:] * diff(time)) / 3600``.
-
-    Parameters
-    ----------
-    trajectory : PlantTrajectory
-
-    Returns
-    -------
-    float
-        Positive for a charge.
-    """
-    current, t = np.asarray(trajectory.current), np.asarray(trajectory.time)
-    return float(np.sum(current[1:] * np.diff(t)) / 3600.0)
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -267,7 +113,7 @@ class LifetimeResult:
         :attr:`agecharge_edu.charging.result.ChargeResult.status` of each simulated
         charge: ``"ok"``, or how the charge missed its target SOC on the aged cell.
     delivered_Ah : ndarray, (n_blocks,)
-        The charge each simulated charge delivered [A h] (:func:`delivered_Ah` of the
+        The charge each simulated charge delivered [A h] (:func:`~agecharge_edu.plant.bench.delivered_Ah` of the
         DFN's trajectory).
     discharged_Ah : ndarray, (n_blocks,)
         The charge the discharge back to SOC 0.2 took out [A h].
@@ -331,7 +177,7 @@ def _protocol_charger(strategy, fresh, t_final_s, cutoff_V, cv_cutoff_c):
 
 
 def _charge_once(strategy, plant, problem, protocol, options):
-    """One charge of ``plant`` (a :class:`VoltageCutoff`): the protocol as a charger
+    """One charge of ``plant`` (a :class:`~agecharge_edu.plant.bench.VoltageCutoff`): the protocol as a charger
     runs it, or the strategy through :func:`agecharge_edu.charging.strategies.charge`."""
     from agecharge_edu.charging.result import ChargeResult
     from agecharge_edu.charging.strategies import charge
@@ -353,84 +199,11 @@ def _charge_once(strategy, plant, problem, protocol, options):
     )
 
 
-def _discharge(plant: DFN, state, current_A: float, soc_end: float, max_s: float = 36000.0):
-    """Constant-current discharge from ``state`` until the SOC falls to ``soc_end``:
-    the lithium lost and the charge taken out [A h]."""
-    q0, t0 = state.q_loss_Ah, state.time_s
-    while state.soc > soc_end:
-        if state.time_s - t0 > max_s:
-            raise PlantError(f"the discharge did not reach SOC {soc_end}", state.time_s, "soc")
-        state, _ = plant.step(state, -current_A, 1.0)
-    return state.q_loss_Ah - q0, current_A * (state.time_s - t0) / 3600.0
-
-
-def rest_after(plant: DFN, state, seconds: int):
-    """Let the cell rest (zero current) after a charge.
-
-    Parameters
-    ----------
-    plant : DFN
-    state : PlantState
-        Where the charge ended.
-    seconds : int
-        The rest's length [s] (1-s steps; 0: no rest).
-
-    Returns
-    -------
-    state : PlantState
-        After the rest.
-    q_loss_Ah : float
-        The lithium the side reaction took during it.
-    voltage : float or None
-        The last voltage of the rest (None without one).
-    """
-    q0, voltage = state.q_loss_Ah, None
-    for _ in range(int(seconds)):
-        state, out = plant.step(state, 0.0, 1.0)
-        voltage = out.voltage
-    return state, state.q_loss_Ah - q0, voltage
-
-
-def learn_from_rests(learned, fresh: Cell, trajectory, v_rest: float, rest_s: int, bias_A=0.0):
-    """What a charge and the rest after it teach a charger of the lithium lost.
-
-    The rest voltage before the charge (the trajectory's first), the last voltage of
-    the rest after it and the charge the sensor counted between them
-    (:func:`agecharge_edu.estimation.drift.learn_ageing`).
-
-    Parameters
-    ----------
-    learned : agecharge_edu.estimation.drift.DriftEstimate
-        The charge's own estimate (its ``info["learned"]``): the prior.
-    fresh : Cell
-        The fresh cell.
-    trajectory : PlantTrajectory
-        The charge, from rest.
-    v_rest : float
-        The voltage at the end of the rest after it [V].
-    rest_s : int
-        The rest's length [s].
-    bias_A : float
-        The current sensor's bias: what it counted on top of the true current [A].
-
-    Returns
-    -------
-    agecharge_edu.estimation.drift.DriftEstimate
-    """
-    from agecharge_edu.estimation.drift import learn_ageing
-
-    traj = trajectory
-    counted = float(np.sum((traj.current[1:] + bias_A) * np.diff(traj.time)))
-    return learn_ageing(
-        learned, fresh, float(traj.voltage[0]), v_rest, counted, float(traj.time[-1]) + rest_s
-    )
-
-
 def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
     """What a learning charger knows after a charge and its rest: the result's estimate
     (the bias of the rest before it) with the lithium loss learnt from the two rests,
     extrapolated to the next block (:func:`project_lifetime`'s Notes)."""
-    from agecharge_edu.estimation.drift import DriftEstimate
+    from agecharge_edu.estimation.drift import DriftEstimate, learn_from_rests
 
     learned = result.info.get("learned")
     if not isinstance(learned, DriftEstimate) or v_rest is None:
@@ -443,45 +216,172 @@ def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
     return learned, history
 
 
-def _check_cutoffs(fresh, problem, cutoff_V, cv_cutoff_c):
-    """The charger's voltage cut-off [V] (default the problem's voltage bound, else the
-    cell's ``v_max_V``), checked, and ``cv_cutoff_c`` checked."""
-    if cutoff_V is None:
-        bound = problem.output_bounds.get("voltage", (None, None))[1]
-        cutoff_V = fresh.v_max_V if bound is None else bound
-    plant = DFN(fresh)
-    rest_V = plant.rest_outputs(plant.initial_state(SOC_START)).voltage
-    if not (
-        isinstance(cutoff_V, (int, float))
-        and math.isfinite(cutoff_V)
-        and rest_V < cutoff_V <= fresh.v_max_V
-    ):
-        raise ValueError(
-            f"cutoff_V must lie in ({rest_V:.3f}, {fresh.v_max_V:g}] V (above the rest "
-            f"voltage at SOC {SOC_START}, at most the cell's v_max_V), got {cutoff_V!r}"
+@dataclass(frozen=True)
+class Cycling:
+    """How the projection cycles the cell: the test bench between two charges.
+
+    Attributes
+    ----------
+    block_cycles : int
+        Cycles each simulated cycle stands for (>= 1).
+    n_blocks : int
+        Simulated cycles (>= 1); the projection stops early at end of life.
+    discharge_c : float
+        Discharge current as a C-rate of the nominal capacity, in (0, 3].
+    rest_after_min : float
+        The rest after every charge, before its discharge [min], in [0, 600] (a parked
+        car): the same for every strategy, its loss counted in the cycle's. Its last
+        voltage is what a learning closed loop reads the lithium loss from
+        (:func:`project_lifetime`'s Notes).
+    eol_retention : float
+        End of life: this fraction of the fresh capacity, in (0, 1).
+    """
+
+    block_cycles: int = 250
+    n_blocks: int = 8
+    discharge_c: float = 1.0
+    rest_after_min: float = 30.0
+    eol_retention: float = 0.8
+
+    def __post_init__(self):
+        for name in ("block_cycles", "n_blocks"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not 0.0 < self.discharge_c <= 3.0:
+            raise ValueError(f"discharge_c must lie in (0, 3] (C-rate), got {self.discharge_c!r}")
+        if not 0.0 < self.eol_retention < 1.0:
+            raise ValueError(f"eol_retention must lie in (0, 1), got {self.eol_retention!r}")
+        rest = self.rest_after_min
+        if not (isinstance(rest, (int, float)) and 0.0 <= rest <= 600.0):
+            raise ValueError(f"rest_after_min must lie in [0, 600] min, got {rest!r}")
+
+    @property
+    def rest_after_s(self) -> int:
+        """The rest after every charge [s]."""
+        return int(round(60.0 * self.rest_after_min))
+
+
+@dataclass(frozen=True)
+class Cutoffs:
+    """The charger's stopping rule (module docstring).
+
+    Attributes
+    ----------
+    cutoff_V : float, optional
+        The charger's voltage cut-off [V], above the rest voltage at SOC 0.2 and at
+        most the cell's ``v_max_V``; default the problem's voltage bound (4.2 V).
+        The protocols hold their CV phase at it.
+    cv_cutoff_c : float, optional
+        The protocols' current cut-off, a C-rate of the nominal capacity in (0, 1]
+        (e.g. 0.05 for C/20); default the current at which the fresh cell's
+        time-matched charge reached SOC 0.9. The other strategies have no CV phase.
+    """
+
+    cutoff_V: float | None = None
+    cv_cutoff_c: float | None = None
+
+    def __post_init__(self):
+        c = self.cv_cutoff_c
+        if c is not None and not (isinstance(c, (int, float)) and 0.0 < c <= 1.0):
+            raise ValueError(f"cv_cutoff_c must be None or lie in (0, 1] (C-rate), got {c!r}")
+
+    def voltage(self, fresh: Cell, problem) -> float:
+        """The voltage cut-off [V] (default the problem's voltage bound, else the cell's
+        ``v_max_V``), checked against the cell."""
+        cutoff_V = self.cutoff_V
+        if cutoff_V is None:
+            bound = problem.output_bounds.get("voltage", (None, None))[1]
+            cutoff_V = fresh.v_max_V if bound is None else bound
+        plant = DFN(fresh)
+        rest_V = plant.rest_outputs(plant.initial_state(SOC_START)).voltage
+        if not (
+            isinstance(cutoff_V, (int, float))
+            and math.isfinite(cutoff_V)
+            and rest_V < cutoff_V <= fresh.v_max_V
+        ):
+            raise ValueError(
+                f"cutoff_V must lie in ({rest_V:.3f}, {fresh.v_max_V:g}] V (above the rest "
+                f"voltage at SOC {SOC_START}, at most the cell's v_max_V), got {cutoff_V!r}"
+            )
+        return float(cutoff_V)
+
+
+class _Projection:
+    """What stays fixed over the cycles of :func:`project_lifetime`, and one cycle."""
+
+    def __init__(self, strategy, fresh, problem, cycling, cutoffs, options):
+        from agecharge_edu.charging.strategies import STRATEGIES
+
+        self.strategy, self.fresh, self.problem, self.cycling = strategy, fresh, problem, cycling
+        self.cutoff_V = cutoffs.voltage(fresh, problem)
+        entry = STRATEGIES[strategy]
+        self.carries = "learned" in entry.options  # the closed loop's carry-over
+        self.options = {k: v for k, v in options.items() if not (k == "surrogate" and v is None)}
+        unknown = sorted(set(self.options) - entry.options)
+        if unknown:
+            raise ValueError(f"{strategy} takes no option {unknown}")
+        surrogate = self.options.get("surrogate")
+        if entry.needs_surrogate and (surrogate is not None or not self.carries):
+            if surrogate is None:
+                from agecharge_edu.surrogate.identification import identify
+
+                surrogate = identify(DFN(fresh))
+            self.options["surrogate"] = surrogate
+        if "gamma" in entry.options:
+            self.options.setdefault("gamma", 0.999)
+        self.protocol = None
+        if entry.kind == "protocol":
+            self.protocol = _protocol_charger(
+                strategy, fresh, problem.t_final_s, self.cutoff_V, cutoffs.cv_cutoff_c
+            )
+
+    def cycle(self, lost, learned, history):
+        """One simulated cycle of the cell that lost ``lost`` of lithium: its row
+        ``(cycle loss, charge loss, final SOC, delivered, discharged, charge time, top
+        voltage)``, the charge's status and what the charger learnt."""
+        from agecharge_edu.plant.bench import VoltageCutoff, delivered_Ah, discharge, rest_after
+
+        plant = DFN(aged_cell(self.fresh, lithium_loss_Ah=lost))
+        if self.carries:
+            self.options["learned"] = learned
+        charger = VoltageCutoff(plant, self.cutoff_V)
+        result = _charge_once(self.strategy, charger, self.problem, self.protocol, self.options)
+        q_charge, q_in = result.q_loss_Ah, delivered_Ah(result.trajectory)
+        if not q_in > 0.0:
+            raise ValueError(
+                f"the charge delivered {q_in:.3g} A h: nothing to judge it by "
+                f"(cutoff_V = {self.cutoff_V} V stops it at once?)"
+            )
+        rest_s = self.cycling.rest_after_s
+        state, q_rest, v_rest = rest_after(plant, result.trajectory.final_state, rest_s)
+        if self.carries:
+            learned, history = _learn(self.fresh, result, v_rest, rest_s, history)
+        current = self.cycling.discharge_c * self.fresh.nominal_capacity_Ah
+        q_dis, q_out = discharge(plant, state, current, 0.2)
+        q_dis += q_rest
+        v_max = float(np.max(result.trajectory.voltage))
+        row = (
+            q_charge + q_dis,
+            q_charge,
+            result.final_soc,
+            q_in,
+            q_out,
+            result.charge_time_s,
+            v_max,
         )
-    if cv_cutoff_c is not None and not (
-        isinstance(cv_cutoff_c, (int, float)) and 0.0 < cv_cutoff_c <= 1.0
-    ):
-        raise ValueError(f"cv_cutoff_c must be None or lie in (0, 1] (C-rate), got {cv_cutoff_c!r}")
-    return float(cutoff_V)
+        return row, result.status, learned, history
 
 
 def project_lifetime(
     strategy: str,
     t_final_min: float = 90.0,
-    block_cycles: int = 250,
-    n_blocks: int = 8,
-    gamma: float = 0.999,
     n_intervals: int = 50,
-    discharge_c: float = 1.0,
-    eol_retention: float = 0.8,
-    surrogate=None,
+    cycling: Cycling = Cycling(),
+    cutoffs: Cutoffs = Cutoffs(),
     cell: Cell | None = None,
     progress=None,
-    cutoff_V: float | None = None,
-    cv_cutoff_c: float | None = None,
-    rest_after_min: float = 30.0,
+    **options,
 ) -> LifetimeResult:
     """Cycle a cell with ``strategy`` behind one charger cut-off and project its capacity.
 
@@ -496,36 +396,20 @@ def project_lifetime(
     t_final_min : float
         Charge time [min] of every charge: the surrogate strategies' window, and the
         time the protocols are tuned to on the fresh cell.
-    block_cycles : int
-        Cycles each simulated cycle stands for (>= 1).
-    n_blocks : int
-        Simulated cycles (>= 1); the projection stops early at end of life.
-    gamma : float
-        Forgetting factor (closed loop).
     n_intervals : int
         Plan intervals of the MPC strategies.
-    discharge_c : float
-        Discharge current as a C-rate of the nominal capacity, in (0, 3].
-    eol_retention : float
-        End of life: this fraction of the fresh capacity, in (0, 1).
-    surrogate : Surrogate, optional
-        Default the one identified on the fresh cell.
+    cycling : Cycling
+        The blocks, the discharge, the rest after each charge and the end of life.
+    cutoffs : Cutoffs
+        The charger's voltage cut-off and the protocols' current cut-off.
     cell : Cell, optional
         The fresh cell (default ``chen2020()``).
     progress : callable, optional
         Called with 1 after each block.
-    cutoff_V : float, optional
-        The charger's voltage cut-off [V], above the rest voltage at SOC 0.2 and at
-        most the cell's ``v_max_V``; default the problem's voltage bound (4.2 V).
-        The protocols hold their CV phase at it.
-    cv_cutoff_c : float, optional
-        The protocols' current cut-off, a C-rate of the nominal capacity in (0, 1]
-        (e.g. 0.05 for C/20); default the current at which the fresh cell's
-        time-matched charge reached SOC 0.9. The other strategies have no CV phase.
-    rest_after_min : float
-        The rest after every charge, before its discharge [min], >= 0 (a parked
-        car): the same for every strategy, its loss counted in the cycle's. Its last
-        voltage is what a learning closed loop reads the lithium loss from (Notes).
+    **options
+        The strategy's options (:func:`agecharge_edu.charging.strategies.charge`):
+        ``gamma`` (default 0.999 for a strategy that takes it) and ``surrogate``
+        (default the one identified on the fresh cell; Notes).
 
     Returns
     -------
@@ -546,7 +430,7 @@ def project_lifetime(
     simulated cycle to the next: the current-sensor bias of the rest before each
     charge (its ``info["learned"]``) and the lithium lost, from the voltages at the
     end of the rest before the charge and of the rest after it, with the charge
-    counted between them (:func:`agecharge_edu.estimation.drift.learn_ageing`). Each
+    counted between them (:func:`agecharge_edu.estimation.drift.learn_from_rests`). Each
     simulated cycle stands for ``block_cycles`` cycles, over which a real charger
     would have learnt every time, so the projection extrapolates the learnt loss to
     the next block linearly, by the change between the last two estimates (none
@@ -555,84 +439,52 @@ def project_lifetime(
     loop plans on its default models (the temperature blend, aged by what it learnt).
     """
     from agecharge_edu.charging.problem import ChargingProblem
-    from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
+    from agecharge_edu.charging.strategies import interactive_strategies
 
     interactive = interactive_strategies()
     if strategy not in interactive:
         raise ValueError(f"strategy must be one of {interactive}, got {strategy!r}")
-    for name, value in (("block_cycles", block_cycles), ("n_blocks", n_blocks)):
-        if not (isinstance(value, int) and value >= 1):
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    if not 0.0 < discharge_c <= 3.0:
-        raise ValueError(f"discharge_c must lie in (0, 3] (C-rate), got {discharge_c!r}")
-    if not 0.0 < eol_retention < 1.0:
-        raise ValueError(f"eol_retention must lie in (0, 1), got {eol_retention!r}")
+    for name, value, kind in (("cycling", cycling, Cycling), ("cutoffs", cutoffs, Cutoffs)):
+        if not isinstance(value, kind):
+            raise ValueError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
     fresh = cell if cell is not None else chen2020()
     problem = ChargingProblem.from_minutes(
         t_final_min, soc0=SOC_START, soc_final=SOC_TARGET, n_intervals=n_intervals
     )
-    cutoff_V = _check_cutoffs(fresh, problem, cutoff_V, cv_cutoff_c)
-    if not (isinstance(rest_after_min, (int, float)) and 0.0 <= rest_after_min <= 600.0):
-        raise ValueError(f"rest_after_min must lie in [0, 600] min, got {rest_after_min!r}")
-    rest_after_s = int(round(60.0 * rest_after_min))
-    entry = STRATEGIES[strategy]
-    options = {}
-    carries = "learned" in entry.options  # the closed loop's carry-over
-    if entry.needs_surrogate and (surrogate is not None or not carries):
-        if surrogate is None:
-            from agecharge_edu.surrogate.identification import identify
-
-            surrogate = identify(DFN(fresh))
-        options["surrogate"] = surrogate
-    if "gamma" in entry.options:
-        options["gamma"] = gamma
-    protocol = None
-    if entry.kind == "protocol":
-        protocol = _protocol_charger(strategy, fresh, problem.t_final_s, cutoff_V, cv_cutoff_c)
-
+    run = _Projection(strategy, fresh, problem, cycling, cutoffs, options)
     lost, cycles, caps = 0.0, [0], [fresh.window.capacity_Ah]
     rows, statuses, learned, history = [], [], None, []
-    for _ in range(n_blocks):
-        plant = DFN(aged_cell(fresh, lithium_loss_Ah=lost))
-        if carries:
-            options["learned"] = learned
-        result = _charge_once(strategy, VoltageCutoff(plant, cutoff_V), problem, protocol, options)
-        q_charge, q_in = result.q_loss_Ah, delivered_Ah(result.trajectory)
-        if not q_in > 0.0:
-            raise ValueError(
-                f"the charge after {cycles[-1]} cycles delivered {q_in:.3g} A h: nothing "
-                f"to judge it by (cutoff_V = {cutoff_V} V stops it at once?)"
-            )
-        state, q_rest, v_rest = rest_after(plant, result.trajectory.final_state, rest_after_s)
-        if carries:
-            learned, history = _learn(fresh, result, v_rest, rest_after_s, history)
-        q_dis, q_out = _discharge(plant, state, discharge_c * fresh.nominal_capacity_Ah, 0.2)
-        q_dis += q_rest
-        v_max = float(np.max(result.trajectory.voltage))
-        rows.append(
-            (q_charge + q_dis, q_charge, result.final_soc, q_in, q_out, result.charge_time_s, v_max)
-        )
-        statuses.append(result.status)
-        lost += block_cycles * rows[-1][0]
+    for _ in range(cycling.n_blocks):
+        row, status, learned, history = run.cycle(lost, learned, history)
+        rows.append(row)
+        statuses.append(status)
+        lost += cycling.block_cycles * row[0]
         if lost >= 0.5 * caps[0]:
             raise ValueError(
-                f"block_cycles = {block_cycles} is too coarse: after {cycles[-1] + block_cycles} "
-                f"cycles the cell would have lost {lost:.2f} A h, half its capacity, in one jump"
+                f"block_cycles = {cycling.block_cycles} is too coarse: after "
+                f"{cycles[-1] + cycling.block_cycles} cycles the cell would have lost "
+                f"{lost:.2f} A h, half its capacity, in one jump"
             )
-        cycles.append(cycles[-1] + block_cycles)
+        cycles.append(cycles[-1] + cycling.block_cycles)
         caps.append(aged_cell(fresh, lithium_loss_Ah=lost).window.capacity_Ah)
         if progress is not None:
             progress(1)
-        if caps[-1] <= eol_retention * caps[0]:
+        if caps[-1] <= cycling.eol_retention * caps[0]:
             break  # end of life: the projection stops there
+    return _result(run, rows, statuses, cycles, caps, float(t_final_min))
+
+
+def _result(run, rows, statuses, cycles, caps, t_final_min):
+    """The :class:`LifetimeResult` of the simulated cycles."""
     per_cycle, charge_loss, socs, q_ins, q_outs, times, v_top = np.array(rows, dtype=float).T
     caps = np.array(caps)
     retention = caps / caps[0]
     cycles = np.array(cycles, dtype=float)
+    eol_retention = run.cycling.eol_retention
     eol, extrapolated = _end_of_life(retention, cycles, eol_retention)
     return LifetimeResult(
-        strategy=strategy,
-        t_final_min=float(t_final_min),
+        strategy=run.strategy,
+        t_final_min=t_final_min,
         cycles=cycles,
         capacity_Ah=caps,
         retention=retention,
@@ -649,8 +501,8 @@ def project_lifetime(
         loss_per_Ah=per_cycle / q_outs,
         charge_time_s=times,
         max_voltage_V=v_top,
-        cutoff_V=cutoff_V,
-        cv_cutoff_A=None if protocol is None else float(protocol.i_cut_A),
+        cutoff_V=run.cutoff_V,
+        cv_cutoff_A=None if run.protocol is None else float(run.protocol.i_cut_A),
     )
 
 

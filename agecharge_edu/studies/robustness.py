@@ -1,73 +1,383 @@
 """Beyond the paper: how far do its conclusions carry off its idealised setting?
 
-Each study charges the DFN with the closed loop, the offline surrogate and CC-CV, and
-reports the DFN's capacity loss, final SOC, bound violations (the default bounds:
-``voltage <= 4.2 V`` and the plating condition ``eta2 >= -0.4 V``) and each charge's
-``status``: a charge that missed its target SOC (``"short: ..."``, ``"over: ..."``)
-is a result of the study and stays in its tables, flagged. The charges go
-through the sweep runner (:func:`agecharge_edu.studies.sweep.run_cases`): parallel, cached,
-resumable, and able to run on a ``dask.distributed`` cluster.
+One route. A :class:`Mismatch` says what is wrong with a charge: the test cell (a key of
+:data:`agecharge_edu.plant.ageing.PLANT_CELLS`, or the tuning cell at 20 °C), the
+current sensor's bias, the voltage sensor's noise (and its seed), the controller's
+initial SOC guess, and whether the charger has seen one charge of this cell before
+(``learnt``: a charge and a 30-min rest, :func:`learning_charge`). :func:`study`
+charges every case with every charger of :data:`CHARGERS` at every charge time and
+returns one row per charge, built from
+:meth:`~agecharge_edu.charging.result.ChargeResult.summary` (:func:`charge_case`). The
+chargers:
 
-* :func:`mismatch_study`: the surrogate is identified on the fresh 25 °C cell; the
-  plant is an aged cell (less cyclable lithium, a thicker SEI film) or the cell at
-  another temperature (:data:`agecharge_edu.plant.ageing.PLANT_CELLS`).
-* :func:`sensor_study`: voltage-sensor noise and a current-sensor offset seen by the
-  closed loop's EKF, as a seeded Monte Carlo of many charges. The offline surrogate
-  and CC-CV use no measurement here (the protocol's switching is exact), so their
-  single charge is the reference.
-* :func:`initial_soc_study`: the controller starts from a wrong SOC. The offline
-  surrogate plans from it; the closed loop's EKF corrects it; CC-CV does not use it.
-* :func:`oracle_study`: every mismatched case (:data:`ORACLE_CASES`) charged by the
-  closed loop, by the loop of version 0.8, by an oracle (the closed loop on the test
-  cell's own surrogate) and by the offline plan; :func:`oracle_table` scores the goals
-  and the share of the gap to the oracle the new loop closes. The defaults were
-  tuned on :data:`TUNING_CASES` only.
+* ``"closed loop"``: ``charge("closed-loop", plant, problem)`` with every option
+  default (it blends the surrogates of several temperatures on the temperature it
+  measures and learns the sensor's bias at its rest), given the case's sensors;
+* ``"oracle"``: the closed loop on the surrogate identified on the test cell itself,
+  told the true current (its sensor's bias removed), with the same noise;
+* ``"offline"``: the offline plan on the fresh 25 °C surrogate (it measures nothing);
+* ``"cccv"``: CC-CV, which uses no model and no estimate.
 
-The closed loops of the studies plan as ``charge("closed-loop", ...)`` does by default:
-on the surrogates of several temperatures blended on the measured temperature, with
-the current-sensor bias learnt at the rest before the charge.
+Each charger is handed only what its strategy takes
+(:attr:`agecharge_edu.charging.strategies.Strategy.options`), so cases that differ in
+what a charger does not read are one charge for it, computed once. The tables:
+:func:`oracle_table` scores the goals and the loss against the oracle,
+:func:`summary` gives the statistics over groups of charges (a seeded Monte Carlo
+of :func:`cases`), :func:`feedback_value` sets the closed loop beside the offline
+plan. A charge that missed its target SOC (``"short: ..."``, ``"over: ..."``) is a
+result and stays in the tables, flagged; the bounds judged are the default ones
+(``voltage <= 4.2 V`` and the plating condition ``eta2 >= -0.4 V``).
+
+:data:`ORACLE_CASES` are lecture 08's; the closed loop's defaults were tuned on
+:data:`TUNING_CASES` only.
 """
 
 from __future__ import annotations
 
-from agecharge_edu.charging.strategies import strategies_of
+import dataclasses
+from dataclasses import dataclass
+
 from agecharge_edu.plant.ageing import PLANT_CELLS
-from agecharge_edu.studies.sweep import Case, run_cases
 
 __all__ = [
+    "CHARGERS",
     "ORACLE_CASES",
-    "ORACLE_CHARGERS",
-    "STUDY_STRATEGIES",
     "TUNING_CASES",
-    "case_cell",
+    "Mismatch",
+    "cases",
+    "charge_case",
     "feedback_value",
-    "initial_soc_study",
     "learning_charge",
-    "mismatch_study",
-    "oracle_charge",
-    "oracle_study",
     "oracle_table",
-    "sensor_study",
+    "study",
     "summary",
 ]
 
-#: The strategies every study compares (of :data:`agecharge_edu.charging.strategies.STRATEGIES`).
-STUDY_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
 
-_COLUMNS = (
-    "status",
-    "shortfall",
-    "q_loss_Ah",
-    "final_soc",
-    "max_violation_voltage",
-    "max_violation_eta2",
-    "max_sn_surf",
-    "fallbacks",
-    "wall_time_s",
-)
+def _cell_at_20C():
+    from agecharge_edu.plant.ageing import cell_at_temperature
 
-#: The quantities :func:`summary` describes.
-_STATS = ("q_loss_mAh", "final_soc", "max_violation_voltage", "max_violation_eta2")
+    return cell_at_temperature(293.15)
+
+
+#: The test cells a case can name: :data:`~agecharge_edu.plant.ageing.PLANT_CELLS` and
+#: the cell at 20 °C the closed loop's defaults were tuned on.
+_CELLS = {**PLANT_CELLS, "20 °C": _cell_at_20C}
+
+#: The charge each charger of :data:`CHARGERS` runs, and what it is not told.
+_CHARGERS = {
+    "closed loop": ("closed-loop", ()),
+    "oracle": ("closed-loop", ("current_bias_A", "learnt")),
+    "offline": ("offline-surrogate", ()),
+    "cccv": ("cccv", ()),
+}
+#: Who can charge a case (module docstring).
+CHARGERS = tuple(_CHARGERS)
+#: The fields of a :class:`Mismatch` that are options of a charge, in the order passed.
+_SENSORS = ("current_bias_A", "voltage_noise_V", "seed", "soc0_guess")
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """What a robustness case gets wrong, against the nominal charge.
+
+    Attributes
+    ----------
+    cell : str
+        The test cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`
+        (``"fresh"``, ``"aged"``, ``"hot"``, ``"cold"``) or ``"20 °C"``.
+    current_bias_A : float
+        The current sensor reads this much too much [A], in (-5, 5).
+    voltage_noise_V : float
+        Standard deviation of the voltage sensor's white noise [V], in [0, 0.1).
+    seed : int
+        Seed of the noise (>= 0).
+    soc0_guess : float or None
+        The controller's initial SOC, in [0, 1) (None: the truth).
+    learnt : bool
+        The closed loop starts from what one earlier charge of this cell taught it
+        (:func:`learning_charge`).
+    """
+
+    cell: str = "fresh"
+    current_bias_A: float = 0.0
+    voltage_noise_V: float = 0.0
+    seed: int = 0
+    soc0_guess: float | None = None
+    learnt: bool = False
+
+    def __post_init__(self):
+        if self.cell not in _CELLS:
+            raise ValueError(f"cell must be one of {tuple(_CELLS)}, got {self.cell!r}")
+        if not (isinstance(self.current_bias_A, (int, float)) and abs(self.current_bias_A) < 5.0):
+            raise ValueError(f"current_bias_A must lie in (-5, 5) A, got {self.current_bias_A!r}")
+        noise = self.voltage_noise_V
+        if not (isinstance(noise, (int, float)) and 0.0 <= noise < 0.1):
+            raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {noise!r}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        guess = self.soc0_guess
+        if guess is not None and not (isinstance(guess, (int, float)) and 0.0 <= guess < 1.0):
+            raise ValueError(f"soc0_guess must be None or lie in [0, 1), got {guess!r}")
+
+    def plant(self):
+        """The DFN of the test cell."""
+        from agecharge_edu.plant.dfn import DFN
+
+        return DFN(_CELLS[self.cell]())
+
+    def seen_by(self, who: str) -> Mismatch:
+        """The part of the case the charger ``who`` reads: the rest at its default.
+
+        Two cases with the same ``seen_by(who)`` are one charge for ``who``.
+        """
+        from agecharge_edu.charging.strategies import STRATEGIES
+
+        strategy, withheld = _charger(who)
+        takes = STRATEGIES[strategy].options
+        default = Mismatch()
+        kept = {
+            name: getattr(self, name) for name in _SENSORS if name in takes and name not in withheld
+        }
+        learnt = self.learnt and "learned" in takes and "learnt" not in withheld
+        return dataclasses.replace(default, cell=self.cell, learnt=learnt, **kept)
+
+    def options(self) -> dict:
+        """The charge's options for what differs from the nominal charge."""
+        default = Mismatch()
+        return {k: getattr(self, k) for k in _SENSORS if getattr(self, k) != getattr(default, k)}
+
+
+def _charger(who):
+    if who not in _CHARGERS:
+        raise ValueError(f"who must be one of {CHARGERS}, got {who!r}")
+    return _CHARGERS[who]
+
+
+#: The cases of lecture 08 (:func:`study`), by name.
+ORACLE_CASES = {
+    "fresh": Mismatch(),
+    "cold 10 °C": Mismatch("cold"),
+    "hot 35 °C": Mismatch("hot"),
+    "aged 0.25 Ah": Mismatch("aged"),
+    "aged 0.25 Ah, learnt": Mismatch("aged", learnt=True),
+    "sensor +50 mA": Mismatch(current_bias_A=0.05),
+    "sensor -50 mA": Mismatch(current_bias_A=-0.05),
+    "noise 5 mV": Mismatch(voltage_noise_V=0.005, seed=1),
+    "SOC guess 0.3": Mismatch(soc0_guess=0.3),
+    "SOC guess 0.1": Mismatch(soc0_guess=0.1),
+}
+#: The cases the closed loop's defaults were tuned on (held out of every goal).
+TUNING_CASES = {
+    "tuned: 20 °C": Mismatch("20 °C"),
+    "tuned: sensor +30 mA": Mismatch(current_bias_A=0.03),
+}
+
+
+def cases(cells=("fresh",), soc0_guesses=(None,), seeds=(0,), **sensors) -> dict:
+    """Every combination of cells, initial SOC guesses and seeds, by name.
+
+    Parameters
+    ----------
+    cells : sequence of str
+        Test cells (:attr:`Mismatch.cell`), e.g. ``tuple(PLANT_CELLS)`` for the
+        plant-model mismatch.
+    soc0_guesses : sequence of float or None
+        The controller's initial SOCs.
+    seeds : sequence of int
+        Seeds of the voltage noise (a Monte Carlo: ``range(n)``).
+    **sensors
+        ``current_bias_A``, ``voltage_noise_V``: the same for every case.
+
+    Returns
+    -------
+    dict
+        Name -> :class:`Mismatch`; a name lists the case's cell, guess and seed.
+    """
+    out = {}
+    for cell in cells:
+        for guess in soc0_guesses:
+            for seed in seeds:
+                name = cell
+                if guess is not None:
+                    name += f", SOC guess {guess:g}"
+                if len(seeds) > 1:
+                    name += f", seed {seed}"
+                out[name] = Mismatch(cell, soc0_guess=guess, seed=int(seed), **sensors)
+    return out
+
+
+def learning_charge(plant, problem, rest_min: float = 30.0, **options):
+    """A charge the charger learns the cell from: the closed loop, then a rest.
+
+    The lithium lost is learnt from the rest voltage before the charge, the relaxed
+    voltage at the end of the rest after it and the charge counted between them
+    (:func:`agecharge_edu.estimation.drift.learn_from_rests`), on top of the current-sensor
+    bias the loop learnt at its own rest.
+
+    Parameters
+    ----------
+    plant : DFN
+    problem : ChargingProblem
+    rest_min : float
+        The rest after the charge [min] (> 0).
+    **options
+        The closed loop's options (its sensors).
+
+    Returns
+    -------
+    agecharge_edu.estimation.drift.DriftEstimate
+        What the next charge starts from (``charge(..., learned=...)``).
+    """
+    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.estimation.drift import learn_from_rests
+    from agecharge_edu.plant.bench import rest_after
+    from agecharge_edu.plant.cells import chen2020
+
+    if not (isinstance(rest_min, (int, float)) and rest_min > 0):
+        raise ValueError(f"rest_min must be a positive number of minutes, got {rest_min!r}")
+    first = charge("closed-loop", plant, problem, **options)
+    rest_s = int(round(60 * rest_min))
+    _, _, v_rest = rest_after(plant, first.trajectory.final_state, rest_s)
+    bias = options.get("current_bias_A", 0.0)
+    return learn_from_rests(
+        first.info["learned"], chen2020(), first.trajectory, v_rest, rest_s, bias
+    )
+
+
+def _charge(who, mismatch, plant, problem):
+    from agecharge_edu.charging.strategies import charge
+
+    strategy, _ = _charger(who)
+    seen = mismatch.seen_by(who)
+    options = seen.options()
+    if seen.learnt:
+        options["learned"] = learning_charge(plant, problem, **options)
+    if who == "oracle":  # the test cell's own surrogate
+        from agecharge_edu.surrogate.identification import identify
+
+        options["surrogate"] = identify(plant)
+    return charge(strategy, plant, problem, **options)
+
+
+def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_intervals=100):
+    """One charge of :func:`study`, judged on the DFN.
+
+    Parameters
+    ----------
+    case : str
+        The case's name (the row's ``case``).
+    mismatch : Mismatch
+    who : str
+        One of :data:`CHARGERS`.
+    t_final_min : float
+        Charge time [min].
+    n_intervals : int
+
+    Returns
+    -------
+    dict
+        ``case``, ``who``, the fields of ``mismatch``, then
+        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (``strategy``,
+        ``final_soc``, ``status``, ``shortfall``, ``q_loss_Ah``, ``wall_time_s``, ...)
+        with ``max_violation`` as ``max_violation_voltage`` and ``max_violation_eta2``
+        (the worst excess over each bound [V], 0 if met), ``q_loss_mAh`` and
+        ``max_sn_surf``. A request that cannot be met is a row whose ``status`` is
+        ``"infeasible: <reason>"`` and whose results are None.
+    """
+    from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
+
+    plant = mismatch.plant()
+    problem = ChargingProblem.from_minutes(t_final_min, n_intervals=n_intervals)
+    row = {"case": case, "who": who, **dataclasses.asdict(mismatch)}
+    try:
+        res = _charge(who, mismatch, plant, problem)
+    except InfeasibleProblemError as exc:
+        results = ("final_soc", "q_loss_Ah", "q_loss_mAh", "shortfall", "max_sn_surf")
+        bounds = ("max_violation_voltage", "max_violation_eta2")
+        return {
+            **row,
+            "t_final_min": float(t_final_min),
+            "status": f"infeasible: {exc}",
+            **dict.fromkeys(results + bounds),
+        }
+    summary_ = res.summary(plant.capacity_Ah)
+    viol = summary_.pop("max_violation")
+    row.update(summary_, t_final_min=float(t_final_min))
+    row.update(
+        q_loss_mAh=1e3 * res.q_loss_Ah,
+        max_violation_voltage=viol.get("voltage", 0.0),
+        max_violation_eta2=viol.get("eta2", 0.0),
+        max_sn_surf=float(res.trajectory.sn_surf.max()),
+    )
+    return row
+
+
+def _task(args):
+    return charge_case(*args)
+
+
+def study(
+    cases=ORACLE_CASES,
+    t_finals_min=(60.0, 90.0),
+    chargers=("closed loop", "oracle", "offline"),
+    n_intervals: int = 100,
+    jobs: int | None = None,
+    progress=None,
+):
+    """Every case by every charger at every charge time, judged on the DFN.
+
+    Parameters
+    ----------
+    cases : dict
+        Name -> :class:`Mismatch` (e.g. :data:`ORACLE_CASES`, :func:`cases`).
+    t_finals_min : sequence of float
+        Charge times [min].
+    chargers : sequence of str
+        Of :data:`CHARGERS`.
+    n_intervals : int
+    jobs : int, optional
+        Processes to charge in (default 1: in this one).
+    progress : callable, optional
+        Called with 1 after each charge.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (charge time, case, charger), :func:`charge_case`'s. A charge the
+        case shares with another (:meth:`Mismatch.seen_by`) is run once.
+    """
+    import pandas as pd
+
+    for who in chargers:
+        _charger(who)
+    if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs must be None or a positive integer, got {jobs!r}")
+    tasks = [
+        (name, m, who, float(t))
+        for t in t_finals_min
+        for name, m in cases.items()
+        for who in chargers
+    ]
+    unique = {}
+    for name, m, who, t in tasks:
+        unique.setdefault((who, m.seen_by(who), t), (name, m.seen_by(who), who, t, n_intervals))
+    if jobs is None or jobs == 1:
+        done = {}
+        for key, task in unique.items():
+            done[key] = _task(task)
+            if progress is not None:
+                progress(1)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs) as pool:
+            done = dict(zip(unique, pool.map(_task, unique.values()), strict=True))
+    rows = []
+    for name, m, who, t in tasks:
+        row = done[(who, m.seen_by(who), t)]
+        rows.append({**row, "case": name, **dataclasses.asdict(m)})
+    return pd.DataFrame(rows)
 
 
 def _missed(status):
@@ -81,199 +391,11 @@ def _infeasible(status):
     return status.astype(str).str.startswith("infeasible")
 
 
-def _table(case_list, rows):
-    """The study's table; a case the sweep could not compute (its worker died twice, a
-    row ``"failed: ..."``, not cached) stops the study, naming it, rather than entering
-    its statistics as a missing number."""
-    import dataclasses
-
-    import pandas as pd
-
-    failed = [
-        f"{case.strategy} at {case.t_final_min:g} min ({row['status']})"
-        for case, row in zip(case_list, rows, strict=True)
-        if str(row.get("status", "")).startswith("failed")
-    ]
-    if failed:
-        raise RuntimeError(
-            f"{len(failed)} case(s) could not be computed: {'; '.join(failed)}; the rest "
-            "is cached: run the study again to retry them"
-        )
-    records = []
-    for case, row in zip(case_list, rows, strict=True):
-        rec = dataclasses.asdict(case)  # every perturbation, defaults included
-        rec.update({k: row.get(k) for k in _COLUMNS})
-        rec["q_loss_mAh"] = None if rec["q_loss_Ah"] is None else 1e3 * rec["q_loss_Ah"]
-        records.append(rec)
-    return pd.DataFrame(records)
+#: The quantities :func:`summary` describes.
+_STATS = ("q_loss_mAh", "final_soc", "max_violation_voltage", "max_violation_eta2")
 
 
-def _cases(t_final_min, gamma, n_intervals, **fields):
-    return [
-        Case(
-            s,
-            "i_min=0",
-            float(t_final_min),
-            gamma if s == "closed-loop" else None,
-            n_intervals,
-            **{k: v for k, v in fields.items() if s in _APPLIES[k]},
-        )
-        for s in STUDY_STRATEGIES
-    ]
-
-
-# which strategies each perturbation reaches
-_APPLIES = {
-    "plant_cell": STUDY_STRATEGIES,
-    "soc0_guess": strategies_of("surrogate"),
-    "voltage_noise_V": ("closed-loop",),
-    "current_bias_A": ("closed-loop",),
-    "seed": ("closed-loop",),
-}
-
-
-def mismatch_study(
-    plants=tuple(PLANT_CELLS),
-    t_final_min: float = 90.0,
-    gamma: float = 0.999,
-    n_intervals: int = 100,
-    jobs=None,
-    scheduler=None,
-    cache_dir=None,
-    progress: bool = False,
-):
-    """Plant-model mismatch: every strategy on every plant cell.
-
-    Parameters
-    ----------
-    plants : sequence of str
-        Keys of :data:`agecharge_edu.plant.ageing.PLANT_CELLS` (the table's ``plant_cell``).
-    t_final_min : float
-        Charge time [min].
-    gamma : float
-        The closed loop's forgetting factor.
-    n_intervals : int
-    jobs, scheduler, cache_dir, progress
-        As :func:`agecharge_edu.studies.sweep.run_cases`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per (``plant_cell``, strategy), every charge kept: ``q_loss_mAh``,
-        ``final_soc``, the largest violations (``max_violation_voltage``,
-        ``max_violation_eta2``), ``max_sn_surf``, ``status`` (``"ok"``,
-        ``"short: ..."``, ``"over: ..."`` or ``"infeasible: ..."``) and
-        ``shortfall``.
-    """
-    case_list = [c for p in plants for c in _cases(t_final_min, gamma, n_intervals, plant_cell=p)]
-    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
-    return _table(case_list, rows)
-
-
-def sensor_study(
-    n_runs: int = 20,
-    voltage_noise_V: float = 0.005,
-    current_bias_A: float = 0.05,
-    t_final_min: float = 90.0,
-    gamma: float = 0.999,
-    seed: int = 0,
-    n_intervals: int = 100,
-    jobs=None,
-    scheduler=None,
-    cache_dir=None,
-    progress: bool = False,
-):
-    """A seeded Monte Carlo of closed loops with noisy, offset sensors.
-
-    Run ``k`` uses the seed ``seed + k`` for the voltage noise (white, Gaussian,
-    standard deviation ``voltage_noise_V``); the current sensor reads
-    ``current_bias_A`` too much throughout. The offline surrogate and CC-CV are
-    charged once, as references, and so is the noise-free closed loop.
-
-    Parameters
-    ----------
-    n_runs : int
-        Monte Carlo charges (>= 1).
-    voltage_noise_V : float
-        Standard deviation of the voltage noise [V], in [0, 0.1).
-    current_bias_A : float
-        Current-sensor offset [A].
-    t_final_min, gamma, n_intervals
-        As :func:`mismatch_study`.
-    seed : int
-        Seed of the first run.
-    jobs, scheduler, cache_dir, progress
-        As :func:`agecharge_edu.studies.sweep.run_cases`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per charge (``seed`` identifies the run), with the columns of
-        :func:`mismatch_study`.
-    """
-    if not (isinstance(n_runs, int) and n_runs >= 1):
-        raise ValueError(f"n_runs must be a positive integer, got {n_runs!r}")
-    if not voltage_noise_V >= 0:
-        raise ValueError(f"voltage_noise_V must be >= 0, got {voltage_noise_V!r}")
-    loops = [
-        Case(
-            "closed-loop",
-            "i_min=0",
-            float(t_final_min),
-            gamma,
-            n_intervals,
-            voltage_noise_V=float(voltage_noise_V),
-            current_bias_A=float(current_bias_A),
-            seed=int(seed) + k,
-        )
-        for k in range(n_runs)
-    ]
-    refs = [c for c in _cases(t_final_min, gamma, n_intervals) if c.strategy != "closed-loop"]
-    clean = Case("closed-loop", "i_min=0", float(t_final_min), gamma, n_intervals)
-    case_list = [clean, *refs, *loops]
-    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
-    return _table(case_list, rows)
-
-
-def initial_soc_study(
-    guesses=(0.1, 0.15, 0.2, 0.25, 0.3),
-    t_final_min: float = 90.0,
-    gamma: float = 0.999,
-    n_intervals: int = 100,
-    jobs=None,
-    scheduler=None,
-    cache_dir=None,
-    progress: bool = False,
-):
-    """The controller believes the charge starts at ``guess`` (the truth is 0.2).
-
-    Parameters
-    ----------
-    guesses : sequence of float
-        The controller's initial SOC, each in [0, 1).
-    t_final_min, gamma, n_intervals
-        As :func:`mismatch_study`.
-    jobs, scheduler, cache_dir, progress
-        As :func:`agecharge_edu.studies.sweep.run_cases`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per (guess, strategy); CC-CV, which uses no SOC estimate, once. The
-        columns of :func:`mismatch_study`: a wrong start that leaves the charge
-        short of its target is a row with a ``"short: ..."`` status.
-    """
-    case_list, seen = [], set()
-    for g in guesses:
-        for c in _cases(t_final_min, gamma, n_intervals, soc0_guess=float(g)):
-            if c not in seen:
-                seen.add(c)
-                case_list.append(c)
-    rows = run_cases(case_list, jobs, scheduler, cache_dir, progress)
-    return _table(case_list, rows)
-
-
-def summary(table, by=("strategy",)):
+def summary(table, by=("who",)):
     """Mean, standard deviation, minimum and maximum of the loss, the final SOC and
     the voltage and plating violations over the charges of each group (e.g. the
     Monte Carlo runs), with how many of them missed their target SOC.
@@ -315,38 +437,42 @@ def summary(table, by=("strategy",)):
     return out.round(4)
 
 
+def _target():
+    from agecharge_edu.charging.problem import ChargingProblem
+
+    return ChargingProblem.__dataclass_fields__["soc_final"].default  # the studies' target
+
+
 def feedback_value(table, group: str):
     """What the feedback buys in each group of a study: the closed loop against the
-    offline surrogate, side by side.
+    offline plan, side by side.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        A study's table (:func:`mismatch_study`, :func:`initial_soc_study`, ...).
+        A :func:`study`'s rows.
     group : str
-        The column that tells the groups apart (``"plant_cell"``, ``"soc0_guess"``).
+        The column that tells the groups apart (``"cell"``, ``"soc0_guess"``).
 
     Returns
     -------
     pandas.DataFrame
-        One row per group with both strategies charged (short charges included:
+        One row per group with both chargers' charges (short charges included:
         their miss is the point; infeasible requests left out): ``SOC miss, closed
         loop`` and ``SOC miss, offline`` (``|final SOC - target|``, the target from
         the case's problem, SOC 0.9) and ``loss, closed loop / offline``.
     """
     import pandas as pd
 
-    from agecharge_edu.charging.problem import ChargingProblem
-
     if group not in table:
         raise ValueError(f"group must be a column of the table, got {group!r}")
-    target = ChargingProblem.__dataclass_fields__["soc_final"].default  # the studies' target
+    target = _target()
     rows = []
     ran = ~_infeasible(table["status"])
     for key, part in table[ran].groupby(group, sort=False):
-        by = part.set_index("strategy")
-        if {"closed-loop", "offline-surrogate"} <= set(by.index):
-            cl, off = by.loc["closed-loop"], by.loc["offline-surrogate"]
+        by = part.set_index("who")
+        if {"closed loop", "offline"} <= set(by.index):
+            cl, off = by.loc["closed loop"], by.loc["offline"]
             rows.append(
                 {
                     group: key,
@@ -358,142 +484,27 @@ def feedback_value(table, group: str):
     return pd.DataFrame(rows)
 
 
-#: The cases of :func:`oracle_study`, by name: the test cell (``("fresh",)``,
-#: ``("temperature", T_K)`` or ``("aged", lithium_loss_Ah)``) and the sensors.
-#: ``"learnt"``: the charger has seen one charge of this cell before (a charge, a
-#: 30-min rest; :func:`learning_charge`).
-ORACLE_CASES = {
-    "fresh": dict(cell=("fresh",)),
-    "cold 10 °C": dict(cell=("temperature", 283.15)),
-    "hot 35 °C": dict(cell=("temperature", 308.15)),
-    "aged 0.25 Ah": dict(cell=("aged", 0.25)),
-    "aged 0.25 Ah, learnt": dict(cell=("aged", 0.25), learnt=True),
-    "sensor +50 mA": dict(cell=("fresh",), current_bias_A=0.05),
-    "sensor -50 mA": dict(cell=("fresh",), current_bias_A=-0.05),
-    "noise 5 mV": dict(cell=("fresh",), voltage_noise_V=0.005, seed=1),
-    "SOC guess 0.3": dict(cell=("fresh",), soc0_guess=0.3),
-    "SOC guess 0.1": dict(cell=("fresh",), soc0_guess=0.1),
-}
-#: The cases the closed loop's defaults were tuned on (held out of every goal).
-TUNING_CASES = {
-    "tuned: 20 °C": dict(cell=("temperature", 293.15)),
-    "tuned: sensor +30 mA": dict(cell=("fresh",), current_bias_A=0.03),
-}
-#: Who :func:`oracle_study` charges each case with (module docstring of
-#: :func:`oracle_study`).
-ORACLE_CHARGERS = ("closed loop", "loop 0.8", "oracle", "offline")
-_SENSORS = ("current_bias_A", "voltage_noise_V", "seed", "soc0_guess")
-
-
-def case_cell(spec):
-    """The test cell of a case of :data:`ORACLE_CASES` (its ``cell`` entry)."""
-    from agecharge_edu.plant.ageing import aged_cell, cell_at_temperature
-    from agecharge_edu.plant.cells import chen2020
-
-    kind, *arg = spec
-    if kind == "fresh":
-        return chen2020()
-    if kind == "temperature":
-        return cell_at_temperature(arg[0])
-    if kind == "aged":
-        return aged_cell(lithium_loss_Ah=arg[0])
-    raise ValueError(f"a case's cell must be fresh, temperature or aged, got {spec!r}")
-
-
-def learning_charge(plant, problem, rest_min: float = 30.0, **options):
-    """A charge the charger learns the cell from: the closed loop, then a rest.
-
-    The lithium lost is learnt from the rest voltage before the charge, the relaxed
-    voltage at the end of the rest after it and the charge counted between them
-    (:func:`agecharge_edu.estimation.drift.learn_ageing`), on top of the current-sensor
-    bias the loop learnt at its own rest.
-
-    Parameters
-    ----------
-    plant : DFN
-    problem : ChargingProblem
-    rest_min : float
-        The rest after the charge [min] (> 0).
-    **options
-        The closed loop's options (its sensors).
-
-    Returns
-    -------
-    agecharge_edu.estimation.drift.DriftEstimate
-        What the next charge starts from (``charge(..., learned=...)``).
-    """
-    from agecharge_edu.charging.strategies import charge
-    from agecharge_edu.plant.cells import chen2020
-    from agecharge_edu.studies.lifetime import learn_from_rests, rest_after
-
-    if not (isinstance(rest_min, (int, float)) and rest_min > 0):
-        raise ValueError(f"rest_min must be a positive number of minutes, got {rest_min!r}")
-    first = charge("closed-loop", plant, problem, **options)
-    rest_s = int(round(60 * rest_min))
-    _, _, v_rest = rest_after(plant, first.trajectory.final_state, rest_s)
-    bias = options.get("current_bias_A", 0.0)
-    return learn_from_rests(
-        first.info["learned"], chen2020(), first.trajectory, v_rest, rest_s, bias
-    )
-
-
-def oracle_charge(case: str, who: str, t_final_min: float, n_intervals: int = 100) -> dict:
-    """One charge of :func:`oracle_study`, judged on the DFN.
-
-    Parameters
-    ----------
-    case : str
-        A key of :data:`ORACLE_CASES` or :data:`TUNING_CASES`.
-    who : str
-        One of :data:`ORACLE_CHARGERS`.
-    t_final_min : float
-    n_intervals : int
-
-    Returns
-    -------
-    dict
-        ``case``, ``who``, ``t_final_min``, ``final_soc``, ``status``, ``q_loss_mAh``,
-        ``over_4V2_mV`` (the worst voltage above its bound), ``plating_mV`` (the worst
-        ``eta2`` below its bound) and ``wall_s``.
-    """
-    from agecharge_edu.charging.problem import ChargingProblem
-    from agecharge_edu.charging.strategies import charge
-    from agecharge_edu.plant.dfn import DFN
-    from agecharge_edu.surrogate.identification import identify
-
-    spec = {**ORACLE_CASES, **TUNING_CASES}.get(case)
-    if spec is None:
-        raise ValueError(f"case must be one of {(*ORACLE_CASES, *TUNING_CASES)}, got {case!r}")
-    if who not in ORACLE_CHARGERS:
-        raise ValueError(f"who must be one of {ORACLE_CHARGERS}, got {who!r}")
-    plant = DFN(case_cell(spec["cell"]))
-    problem = ChargingProblem.from_minutes(t_final_min, n_intervals=n_intervals)
-    sensors = {k: spec[k] for k in _SENSORS if k in spec}
-    if who == "closed loop":
-        if spec.get("learnt"):
-            sensors["learned"] = learning_charge(plant, problem, **sensors)
-        res = charge("closed-loop", plant, problem, **sensors)
-    elif who == "loop 0.8":  # the fresh 25 °C surrogate itself (its kind would blend)
-        old = dict(learn=False, intersample=False, plating_margin=0.0)
-        res = charge("closed-loop", plant, problem, surrogate=identify(DFN()), **old, **sensors)
-    elif who == "oracle":  # the test cell's own surrogate, told the true current
-        told = {k: v for k, v in sensors.items() if k != "current_bias_A"}
-        res = charge("closed-loop", plant, problem, surrogate=identify(plant), **told)
-    else:
-        told = {k: v for k, v in sensors.items() if k == "soc0_guess"}
-        res = charge("offline-surrogate", plant, problem, **told)
-    viol = res.max_violation
-    return dict(
-        case=case,
-        who=who,
-        t_final_min=float(t_final_min),
-        final_soc=res.final_soc,
-        status=res.status,
-        q_loss_mAh=1e3 * res.q_loss_Ah,
-        over_4V2_mV=1e3 * viol.get("voltage", 0.0),
-        plating_mV=1e3 * viol.get("eta2", 0.0),
-        wall_s=res.wall_time_s,
-    )
+def _scores(by, target):
+    """The goals of :func:`oracle_table` for one (case, charge time)."""
+    rec = {}
+    new = by.loc["closed loop"]
+    over, plating = 1e3 * new.max_violation_voltage, 1e3 * new.max_violation_eta2
+    if "oracle" in by.index:
+        orc = by.loc["oracle"]
+        rec["loss vs oracle [%]"] = round(100 * (new.q_loss_mAh / orc.q_loss_mAh - 1), 2)
+        rec["loss ok"] = bool(new.q_loss_mAh <= 1.03 * orc.q_loss_mAh)
+    miss = abs(new.final_soc - target)
+    rec["SOC ok"] = bool(miss <= 2e-3)
+    rec["over ok"] = bool(over <= 5.0)
+    rec["plating ok"] = bool(plating <= 2.0)
+    if "offline" in by.index:
+        off = by.loc["offline"]
+        rec["beats offline"] = bool(
+            miss <= max(abs(off.final_soc - target), 2e-3)
+            and over <= max(1e3 * off.max_violation_voltage, 5.0)
+            and plating <= max(1e3 * off.max_violation_eta2, 2.0)
+        )
+    return rec
 
 
 def oracle_table(rows):
@@ -501,108 +512,34 @@ def oracle_table(rows):
 
     Parameters
     ----------
-    rows : sequence of dict
-        :func:`oracle_charge`'s.
+    rows : pandas.DataFrame or sequence of dict
+        :func:`study`'s.
 
     Returns
     -------
     pandas.DataFrame
         One row per (case, ``t_f``): each charger's final SOC, worst voltage over 4.2 V
-        and plating [mV] and loss [mAh]; ``loss vs oracle [%]``; ``SOC gap closed
-        [%]``, the share of the 0.8 loop's distance to the oracle's final SOC that the
-        new loop closes (``1 - |new - oracle| / |old - oracle|``; empty where the 0.8
-        loop was within 2e-4 of the oracle already); and the goals, each ``True`` or
-        ``False``: ``SOC ok`` (within 2e-3 of 0.9), ``over ok`` (<= 5 mV), ``plating
-        ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle) and ``beats offline``
-        (no worse than the offline plan on any of the first three).
+        and plating [mV] and loss [mAh]; ``loss vs oracle [%]``; and the goals, each
+        ``True`` or ``False``: ``SOC ok`` (within 2e-3 of 0.9), ``over ok`` (<= 5 mV),
+        ``plating ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle) and ``beats
+        offline`` (no worse than the offline plan on any of the first three).
     """
-    import numpy as np
     import pandas as pd
 
-    from agecharge_edu.charging.problem import ChargingProblem
-
-    target = ChargingProblem.__dataclass_fields__["soc_final"].default
-    df = pd.DataFrame(list(rows))
+    target = _target()
+    df = pd.DataFrame(rows)
     out = []
     for (case, t), part in df.groupby(["case", "t_final_min"], sort=False):
         by = part.set_index("who")
         rec = {"case": case, "t_f [min]": t}
-        for who in ORACLE_CHARGERS:
+        for who in CHARGERS:
             if who in by.index:
                 r = by.loc[who]
                 rec[f"SOC, {who}"] = round(r.final_soc, 4)
-                rec[f"over [mV], {who}"] = round(r.over_4V2_mV, 1)
-                rec[f"plating [mV], {who}"] = round(r.plating_mV, 1)
+                rec[f"over [mV], {who}"] = round(1e3 * r.max_violation_voltage, 1)
+                rec[f"plating [mV], {who}"] = round(1e3 * r.max_violation_eta2, 1)
                 rec[f"Q_l [mAh], {who}"] = round(r.q_loss_mAh, 4)
-        new = by.loc["closed loop"] if "closed loop" in by.index else None
-        if new is not None and {"oracle", "loop 0.8"} <= set(by.index):
-            orc, old = by.loc["oracle"], by.loc["loop 0.8"]
-            rec["loss vs oracle [%]"] = round(100 * (new.q_loss_mAh / orc.q_loss_mAh - 1), 2)
-            gap_old = abs(old.final_soc - orc.final_soc)
-            gap_new = abs(new.final_soc - orc.final_soc)
-            rec["SOC gap closed [%]"] = (
-                round(100 * (1 - gap_new / gap_old)) if gap_old > 2e-4 else np.nan
-            )
-            rec["loss ok"] = bool(new.q_loss_mAh <= 1.03 * orc.q_loss_mAh)
-        if new is not None:
-            miss = abs(new.final_soc - target)
-            rec["SOC ok"] = bool(miss <= 2e-3)
-            rec["over ok"] = bool(new.over_4V2_mV <= 5.0)
-            rec["plating ok"] = bool(new.plating_mV <= 2.0)
-            if "offline" in by.index:
-                off = by.loc["offline"]
-                rec["beats offline"] = bool(
-                    miss <= max(abs(off.final_soc - target), 2e-3)
-                    and new.over_4V2_mV <= max(off.over_4V2_mV, 5.0)
-                    and new.plating_mV <= max(off.plating_mV, 2.0)
-                )
+        if "closed loop" in by.index:
+            rec.update(_scores(by, target))
         out.append(rec)
     return pd.DataFrame(out)
-
-
-def oracle_study(
-    cases=tuple(ORACLE_CASES),
-    t_finals_min=(60.0, 90.0),
-    chargers=ORACLE_CHARGERS,
-    n_intervals: int = 100,
-    progress=None,
-):
-    """Feedback under mismatch, against an oracle: every case by every charger.
-
-    The chargers (:data:`ORACLE_CHARGERS`):
-
-    * ``"closed loop"``: ``charge("closed-loop", plant, problem)`` with every option
-      default (it blends the surrogates of several temperatures on the temperature
-      it measures and learns the sensor's bias at its rest; ``"learnt"`` cases start
-      from a :func:`learning_charge`);
-    * ``"loop 0.8"``: the loop of version 0.8: the fresh 25 °C surrogate, nothing learnt,
-      the plating bound at the samples only and with no margin;
-    * ``"oracle"``: the closed loop on the surrogate identified on the test cell
-      itself, told the true current (its sensor's bias removed), with the same noise;
-    * ``"offline"``: the offline plan on the fresh 25 °C surrogate (it measures nothing).
-
-    Parameters
-    ----------
-    cases : sequence of str
-        Keys of :data:`ORACLE_CASES` or :data:`TUNING_CASES`.
-    t_finals_min : sequence of float
-        Charge times [min].
-    chargers : sequence of str
-        Of :data:`ORACLE_CHARGERS`.
-    n_intervals : int
-    progress : callable, optional
-        Called with 1 after each charge.
-
-    Returns
-    -------
-    rows : list of dict
-        :func:`oracle_charge`'s, for :func:`oracle_table`.
-    """
-    rows = []
-    for t in t_finals_min:
-        for case in cases:
-            for who in chargers:
-                rows.append(oracle_charge(case, who, t, n_intervals))
-                if progress is not None:
-                    progress(1)
-    return rows
