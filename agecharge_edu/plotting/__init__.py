@@ -2,13 +2,14 @@
 
 Every function takes ``ax=None`` (or ``axes=None``) and returns what it drew on;
 times are shown in minutes and currents in A, at this edge only. The functions live
-in :mod:`~agecharge_edu.plotting.models` (the plant and the surrogate) and
+in :mod:`~agecharge_edu.plotting.models` (the plant and the surrogate),
 :mod:`~agecharge_edu.plotting.results` (charges, the Pareto fronts, the explorer and
-the studies); this namespace holds them all.
+the lifetime) and :mod:`~agecharge_edu.plotting.diagrams` (the paper's Figs. 1 and 2);
+this namespace holds them all.
 """
 
 from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save
-from agecharge_edu.plotting.loop_diagram import loop_diagram
+from agecharge_edu.plotting.diagrams import loop_diagram, surrogate_diagram
 from agecharge_edu.plotting.models import (
     PANELS,
     plot_bode,
@@ -28,11 +29,8 @@ from agecharge_edu.plotting.results import (
     plot_estimates,
     plot_explorer,
     plot_lifetime,
-    plot_monte_carlo,
     plot_pareto,
-    plot_study,
 )
-from agecharge_edu.plotting.surrogate_diagram import surrogate_diagram
 
 __all__ = [
     "PANELS",
@@ -47,12 +45,10 @@ __all__ = [
     "plot_explorer",
     "plot_lifetime",
     "plot_mesh_study",
-    "plot_monte_carlo",
     "plot_nyquist_impedance",
     "plot_pareto",
     "plot_static_map",
     "plot_step",
-    "plot_study",
     "plot_tradeoff",
     "plot_trajectory",
     "plot_validation",

@@ -1,4 +1,4 @@
-"""Plots of charges and their comparisons: Figs. 5-8, Fig. 4, the explorer, the studies."""
+"""Plots of charges and their comparisons: Figs. 5-8, Fig. 4, the explorer, the lifetime."""
 
 from __future__ import annotations
 
@@ -15,9 +15,7 @@ __all__ = [
     "plot_estimates",
     "plot_explorer",
     "plot_lifetime",
-    "plot_monte_carlo",
     "plot_pareto",
-    "plot_study",
 ]
 
 
@@ -409,102 +407,12 @@ def _at_target_lines(at):
     return [f"Q_l at the target SOC = {1e3 * at.q_loss_Ah:.4f} mAh ({at.how})"]
 
 
-def plot_study(table, group="plant_cell", axes=None, title=None):
-    """A robustness study: loss, final SOC and bound excess per group and strategy.
-
-    Parameters
-    ----------
-    table : pandas.DataFrame
-        Rows of :mod:`agecharge_edu.studies.robustness` (``strategy``,
-        ``q_loss_mAh``, ``final_soc``, ``max_violation_voltage``,
-        ``max_violation_eta2``, ``status``). Charges that missed their target SOC
-        are drawn hatched; infeasible ones are left out.
-    group : str
-        The column on the x axis (``"plant_cell"``, ``"soc0_guess"``, ...).
-    axes : array of 3 Axes, optional
-    title : str, optional
-    """
-    plt = pyplot()
-    ok = _front_rows(table).copy()
-    ok["excess_mV"] = 1e3 * ok[["max_violation_voltage", "max_violation_eta2"]].max(axis=1)
-    if axes is None:
-        _, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
-    axes = np.asarray(axes).ravel()
-    groups = list(dict.fromkeys(ok[group].map(lambda v: "-" if v is None else v)))
-    strategies = list(dict.fromkeys(ok["strategy"]))
-    width = 0.8 / max(len(strategies), 1)
-    for ax, column, label in zip(
-        axes,
-        ("q_loss_mAh", "final_soc", "excess_mV"),
-        ("DFN capacity loss [mAh]", "final SOC (DFN) [-]", "max excess over 4.2 V / plating [mV]"),
-        strict=True,
-    ):
-        for j, strategy in enumerate(strategies):
-            part = ok[ok["strategy"] == strategy]
-            keys = part[group].map(lambda v: "-" if v is None else v)
-            x = [groups.index(k) + (j - (len(strategies) - 1) / 2) * width for k in keys]
-            bars = ax.bar(
-                x, part[column], width=width, label=strategy, **_STYLE_BAR.get(strategy, {})
-            )
-            for bar, missed in zip(bars, _missed(part), strict=True):
-                if missed:
-                    bar.set_hatch("//")
-                    bar.set_edgecolor("k")
-        ax.set_xticks(range(len(groups)), [str(g) for g in groups])
-        ax.set_xlabel(group)
-        ax.set_title(label, fontsize=10)
-        ax.grid(True, axis="y", alpha=0.3)
-    axes[1].axhline(0.9, color="k", ls=":", lw=1.0)
-    if _missed(ok).any():
-        axes[0].bar(
-            [], [], color="w", edgecolor="k", hatch="//", label="hatched: target SOC missed"
-        )
-    axes[0].legend(fontsize=8)
-    if title:
-        axes[0].figure.suptitle(title, fontsize=11)
-    return axes
-
-
+#: The colours of the lifetime curves, by strategy.
 _STYLE_BAR = {
     "closed-loop": dict(color="tab:blue"),
     "offline-surrogate": dict(color="tab:orange"),
     "cccv": dict(color="0.3"),
 }
-
-
-def plot_monte_carlo(table, axes=None):
-    """The sensor study: each Monte Carlo closed loop (dots), their mean (bar) and the
-    noise-free charges of every strategy (lines), for the loss and the final SOC. Every
-    charge that ran is drawn, those that missed their target SOC too (the final-SOC
-    panel shows by how much)."""
-    plt = pyplot()
-    ok = _front_rows(table)
-    if axes is None:
-        _, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-    axes = np.asarray(axes).ravel()
-    noisy = ok[(ok["strategy"] == "closed-loop") & (ok["voltage_noise_V"] > 0)]
-    clean = ok[~ok.index.isin(noisy.index)]
-    rng = np.random.default_rng(0)  # jitter of the dots only
-    for ax, column, label in zip(
-        axes, ("q_loss_mAh", "final_soc"), ("DFN capacity loss [mAh]", "final SOC [-]"), strict=True
-    ):
-        x = rng.uniform(-0.15, 0.15, len(noisy))
-        ax.plot(x, noisy[column], "o", color="tab:blue", alpha=0.6, label="noisy closed loops")
-        ax.hlines(noisy[column].mean(), -0.3, 0.3, color="tab:blue", lw=2.5, label="their mean")
-        for _, row in clean.iterrows():
-            ax.axhline(
-                row[column],
-                ls="--",
-                lw=1.2,
-                label=f"{row['strategy']} (no noise)",
-                **{k: v for k, v in _STYLE_BAR.get(row["strategy"], {}).items()},
-            )
-        ax.set_xlim(-1, 1)
-        ax.set_xticks([])
-        ax.set_title(label, fontsize=10)
-        ax.grid(True, axis="y", alpha=0.3)
-    axes[0].legend(fontsize=7)
-    return axes
 
 
 def plot_lifetime(results, ax=None):
