@@ -37,11 +37,17 @@ from agecharge_edu.config import deterministic
 from agecharge_edu.constants import F, R
 from agecharge_edu.plant.ageing import function_name
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 from agecharge_edu.storage import atomic_write, cache_dir, load_npz, read_cached, record_version
 from agecharge_edu.surrogate.arx import ARXModel, fit_arx
 from agecharge_edu.surrogate.model import PAPER_ORDERS, SURROGATE_KINDS, ARXOrders, Surrogate
-from agecharge_edu.surrogate.scheduled import ScheduledDesign, collect, fit
+from agecharge_edu.surrogate.scheduled import (
+    ScheduledDesign,
+    collect,
+    fit,
+    run_experiments,
+    staircase,
+)
 
 __all__ = [
     "IdentificationData",
@@ -61,10 +67,11 @@ def excitation(plant: DFN, seed: int = 0, dt: float = 1.0, n_experiments: int = 
     """The paper surrogate's identification input: seeded random charging staircases.
 
     Each experiment starts at rest at a random SOC in [0.1, 0.3] and holds random
-    current levels for 20-240 s until the SOC reaches 0.95. Levels are uniform up
-    to 2C below SOC 0.6, with the ceiling falling to 0.3C at SOC 0.95 (as fast
-    charges do near full), and one level in six is a rest. :func:`collect_data` cuts
-    an experiment short if it drives the plant to a physical limit.
+    current levels for 20-240 s until the SOC reaches 0.95
+    (:func:`~agecharge_edu.surrogate.scheduled.staircase`). Levels are uniform up to
+    the ceiling of :func:`~agecharge_edu.surrogate.scheduled.current_ceiling_c`, and
+    one level in six is a rest. :func:`collect_data` cuts an experiment short if it
+    drives the plant to a physical limit.
 
     Returns
     -------
@@ -72,21 +79,17 @@ def excitation(plant: DFN, seed: int = 0, dt: float = 1.0, n_experiments: int = 
     currents : list of ndarray
         One current per step [A], per experiment.
     """
+
+    def hold(rng):  # 20-240 s, counted in seconds
+        seconds = int(rng.integers(20, 241))
+        return max(1, int(round(seconds / dt))), seconds, 1.0
+
     rng = np.random.default_rng(seed)
-    c_nom = plant.cell.nominal_capacity_Ah
-    cap_As = plant.capacity_Ah * 3600.0
     socs, currents = [], []
     for _ in range(n_experiments):
         s0 = float(rng.uniform(0.1, 0.3))
-        s, segs = s0, []
-        while s < 0.95:
-            hold = int(rng.integers(20, 241))
-            ceiling = 2.0 - 1.7 * min(1.0, max(0.0, (s - 0.6) / 0.35))
-            level = 0.0 if rng.random() < 1 / 6 else float(rng.uniform(0.05, ceiling)) * c_nom
-            segs.append(np.full(max(1, int(round(hold / dt))), level))
-            s += level * hold / cap_As
         socs.append(s0)
-        currents.append(np.concatenate(segs))
+        currents.append(staircase(rng, s0, plant, hold, 1 / 6))
     return socs, currents
 
 
@@ -176,21 +179,12 @@ def collect_data(
     """
     soc_grid, h_grid = equilibrium_map(plant)
     if kind == "scheduled":
-        socs, currents, trajs = collect(plant, design or ScheduledDesign(), seed, dt)
-        return _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajs, dt)
-    if kind != "paper":
+        runs = collect(plant, design or ScheduledDesign(), seed, dt)
+    elif kind == "paper":
+        runs = run_experiments(plant, *excitation(plant, seed, dt), dt)
+    else:
         raise ValueError(f"kind must be one of {SURROGATE_KINDS}, got {kind!r}")
-    socs, currents = excitation(plant, seed, dt)
-    kept, trajs = [], []
-    for s0, cur in zip(socs, currents, strict=True):
-        try:
-            traj = plant.simulate(cur, dt=dt, soc0=s0)
-        except PlantError as err:  # a limit (e.g. a full graphite surface): stop a minute early
-            cur = cur[: max(60, int(err.time_s / dt) - 60)]
-            traj = plant.simulate(cur, dt=dt, soc0=s0)
-        kept.append(cur)
-        trajs.append(traj)
-    return _data_from_runs(plant, soc_grid, h_grid, socs, kept, trajs, dt)
+    return _data_from_runs(plant, soc_grid, h_grid, *runs, dt)
 
 
 def fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple:

@@ -261,21 +261,81 @@ def input_slopes(current, scales_A) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def _ceiling_c(soc: float) -> float:
-    """The excitation's largest current at ``soc`` [C]: 2C up to SOC 0.6, 0.3C at 0.95."""
+def current_ceiling_c(soc: float) -> float:
+    """Every excitation's largest current at ``soc`` [C]: 2C up to SOC 0.6, falling
+    linearly to 0.3C at 0.95 (as fast charges do near full)."""
     return 2.0 - 1.7 * min(1.0, max(0.0, (soc - 0.6) / 0.35))
+
+
+def staircase(rng, s0: float, plant: DFN, hold, rest_share: float) -> np.ndarray:
+    """A charging staircase from rest at ``s0`` to SOC 0.95: the identification input
+    of both surrogates (the paper's, :func:`agecharge_edu.surrogate.identification.excitation`,
+    and the scheduled one's, :func:`excitation`).
+
+    Each level is held for ``hold(rng)``; it is a rest with probability ``rest_share``,
+    else uniform from 0.05C up to :func:`current_ceiling_c` at the SOC reached.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    s0 : float
+        The starting SOC.
+    plant : DFN
+        Its nominal and SOC-window capacities scale the currents and count the SOC.
+    hold : callable
+        ``hold(rng) -> (steps, count, unit_s)``: the level's steps, and its duration
+        as ``count`` units of ``unit_s`` seconds (the SOC counts ``count * unit_s``).
+    rest_share : float
+        The share of levels that are rests.
+
+    Returns
+    -------
+    ndarray
+        One current per step [A].
+    """
+    c_nom = plant.cell.nominal_capacity_Ah
+    cap_As = plant.capacity_Ah * 3600.0
+    s, segs = s0, []
+    while s < 0.95:
+        steps, count, unit_s = hold(rng)
+        level = 0.0 if rng.random() < rest_share else float(rng.uniform(0.05, current_ceiling_c(s)))
+        segs.append(np.full(steps, level * c_nom))
+        s += level * c_nom * count * unit_s / cap_As
+    return np.concatenate(segs)
+
+
+def _smooth_charge(rng, s0, plant, dt):
+    """A smooth charge with ripples from ``s0`` to SOC 0.95 (:func:`excitation`)."""
+    c_nom = plant.cell.nominal_capacity_Ah
+    cap_As = plant.capacity_Ah * 3600.0
+    i0, floor = rng.uniform(0.4, 2.0), rng.uniform(0.1, 0.5)
+    tau = rng.uniform(600.0, 4000.0)
+    freq, phase = rng.uniform(1 / 600, 1 / 20, 4), rng.uniform(0, 2 * np.pi, 4)
+    amp = rng.uniform(0.0, 0.25)
+    hold = max(1, int(round(5.0 / dt)))  # held 5 s: a new current every step costs the DFN twice
+    s, out, k = s0, [], 0
+    while s < 0.95:
+        t = k * dt
+        base = floor + (i0 - floor) * np.exp(-t / tau)
+        ripple = 1.0 + 2.0 * amp * float(np.mean(np.sin(2 * np.pi * freq * t + phase)))
+        level = max(0.0, min(base * ripple, current_ceiling_c(s))) * c_nom
+        out += [level] * hold
+        s += level * hold * dt / cap_As
+        k += hold
+    return np.array(out)
 
 
 def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
     """The scheduled surrogate's identification input: staircases and smooth charges.
 
     Each experiment starts at rest at an SOC in [0.05, 0.35] (stratified: the staircases
-    and the smooth runs each cover the range evenly) and charges to SOC 0.95. Even experiments are staircases: levels held for 10 s to 10 min
-    (log-uniform), uniform up to a ceiling (2C, falling to 0.3C near full), one in eight a rest. Odd ones are smooth: a current decaying
-    from 0.4-2C to 0.1-0.5C with a random time constant (10-67 min), rippled by up to
-    25 % with four random sinusoids of 20 s to 10 min period, capped by the same
-    ceiling and held for 5 s at a time. Seeded: the same ``seed`` gives the same
-    currents.
+    and the smooth runs each cover the range evenly) and charges to SOC 0.95. Even
+    experiments are staircases (:func:`staircase`): levels held for 10 s to 10 min
+    (log-uniform), one in eight a rest. Odd ones are smooth: a current decaying from
+    0.4-2C to 0.1-0.5C with a random time constant (10-67 min), rippled by up to 25 %
+    with four random sinusoids of 20 s to 10 min period, capped by the same ceiling
+    (:func:`current_ceiling_c`) and held for 5 s at a time. Seeded: the same ``seed``
+    gives the same currents.
 
     Returns
     -------
@@ -283,39 +343,20 @@ def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1
     currents : list of ndarray
         One current per step [A], per experiment.
     """
+
+    def hold(rng):  # log-uniform in [10 s, 10 min]
+        steps = max(1, int(np.exp(rng.uniform(np.log(10.0), np.log(600.0))) / dt))
+        return steps, steps, dt
+
     rng = np.random.default_rng(seed)
-    c_nom = plant.cell.nominal_capacity_Ah
-    cap_As = plant.capacity_Ah * 3600.0
     socs, currents = [], []
     for e in range(design.n_experiments):
         # start SOCs stratified over [0.05, 0.35] (staircases and smooth runs each)
         s0 = float(0.05 + 0.3 * ((e // 2) + rng.uniform()) / ((design.n_experiments + 1) // 2))
-        s, out = s0, []
-        if e % 2 == 0:  # a staircase
-            while s < 0.95:
-                hold = int(np.exp(rng.uniform(np.log(10.0), np.log(600.0))) / dt)
-                level = 0.0 if rng.random() < 1 / 8 else float(rng.uniform(0.05, _ceiling_c(s)))
-                out.append(np.full(max(1, hold), level * c_nom))
-                s += level * c_nom * max(1, hold) * dt / cap_As
-            cur = np.concatenate(out)
-        else:  # a smooth charge with ripples
-            i0, floor = rng.uniform(0.4, 2.0), rng.uniform(0.1, 0.5)
-            tau = rng.uniform(600.0, 4000.0)
-            freq, phase = rng.uniform(1 / 600, 1 / 20, 4), rng.uniform(0, 2 * np.pi, 4)
-            amp = rng.uniform(0.0, 0.25)
-            hold = max(
-                1, int(round(5.0 / dt))
-            )  # held 5 s: a new current every step costs the DFN twice
-            k = 0
-            while s < 0.95:
-                t = k * dt
-                base = floor + (i0 - floor) * np.exp(-t / tau)
-                ripple = 1.0 + 2.0 * amp * float(np.mean(np.sin(2 * np.pi * freq * t + phase)))
-                level = max(0.0, min(base * ripple, _ceiling_c(s))) * c_nom
-                out += [level] * hold
-                s += level * hold * dt / cap_As
-                k += hold
-            cur = np.array(out)
+        if e % 2 == 0:
+            cur = staircase(rng, s0, plant, hold, 1 / 8)
+        else:
+            cur = _smooth_charge(rng, s0, plant, dt)
         socs.append(s0)
         currents.append(cur)
     return socs, currents
@@ -438,18 +479,19 @@ def fit(
     return ScheduledFit(A, B, C, D, scales, state_outputs, np.std(np.vstack(res), axis=0))
 
 
-def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
-    """Run :func:`excitation` on ``plant``: each experiment's SOC0, currents and outputs.
+def run_experiments(plant: DFN, socs, currents, dt: float = 1.0):
+    """Run identification experiments on ``plant``, each from rest at its SOC.
 
-    An experiment that drives the plant to a physical limit is cut a minute before it.
+    An experiment that drives the plant to a physical limit (e.g. a full graphite
+    surface) is cut a minute before it.
 
     Returns
     -------
     soc0 : list of float
     currents : list of ndarray
+        The currents run (cut where the plant stopped).
     trajectories : list of PlantTrajectory
     """
-    socs, currents = excitation(plant, design, seed, dt)
     kept, trajs = [], []
     for s0, cur in zip(socs, currents, strict=True):
         try:
@@ -459,4 +501,16 @@ def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0)
             traj = plant.simulate(cur, dt=dt, soc0=s0)
         kept.append(cur)
         trajs.append(traj)
-    return socs, kept, trajs
+    return list(socs), kept, trajs
+
+
+def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
+    """Run :func:`excitation` on ``plant`` (:func:`run_experiments`).
+
+    Returns
+    -------
+    soc0 : list of float
+    currents : list of ndarray
+    trajectories : list of PlantTrajectory
+    """
+    return run_experiments(plant, *excitation(plant, design, seed, dt), dt)
