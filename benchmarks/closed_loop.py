@@ -64,17 +64,16 @@ def mismatch(jobs, runs):
     def study(grid, chargers=everyone):
         return robustness.study(grid, (90.0,), chargers, jobs=jobs)
 
-    show(
-        "\n2a. Plant mismatch, 90 min", study(robustness.cases(tuple(PLANT_CELLS))), ["cell", "who"]
-    )
-    show(
-        "\n2b. Wrong initial SOC (the truth is 0.2), 90 min",
-        study(robustness.cases(soc0_guesses=(0.1, 0.3, 0.35))),
-        ["soc0_guess", "who"],
-    )
+    cells = study(robustness.cases(tuple(PLANT_CELLS)))
+    show("\n2a. Plant mismatch, 90 min", cells, ["cell", "who"])
+    print(robustness.feedback_value(cells, "cell").to_string(index=False))
+    guesses = study(robustness.cases(soc0_guesses=(0.1, 0.3, 0.35)))
+    show("\n2b. Wrong initial SOC (the truth is 0.2), 90 min", guesses, ["soc0_guess", "who"])
+    print(robustness.feedback_value(guesses, "soc0_guess").to_string(index=False))
     show("\n2c. Sensors: the references", study(robustness.cases()), ["who"])
     mc = robustness.cases(seeds=range(runs), voltage_noise_V=0.005, current_bias_A=0.05)
     loops = study(mc, ("closed loop",))
+    print(robustness.summary(loops).to_string())
     print(
         f"    {len(loops)} closed loops with 5 mV voltage noise and a 0.05 A current offset: "
         f"final SOC {loops['final_soc'].min():.4f}-{loops['final_soc'].max():.4f}, "

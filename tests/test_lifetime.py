@@ -107,12 +107,13 @@ def test_the_cut_off_stops_the_offline_plan_on_the_aged_cell(scheduled):
 @pytest.mark.slow
 @pytest.mark.parametrize("strategy", ["cccv", "mscc", "offline-surrogate", "closed-loop"])
 def test_every_strategy_is_stopped_at_the_same_voltage(strategy, scheduled):
+    planned = strategies.STRATEGIES[strategy].needs_surrogate  # a protocol takes no surrogate
     res = project_lifetime(
         strategy,
         t_final_min=60.0,
         cycling=Cycling(block_cycles=1500, n_blocks=2),
         n_intervals=5,
-        surrogate=scheduled,
+        **({"surrogate": scheduled} if planned else {}),
     )
     assert res.cutoff_V == 4.2  # the problem's voltage bound
     assert np.all(res.max_voltage_V <= res.cutoff_V + STEP_TOLERANCE_V)

@@ -16,7 +16,7 @@ Two phases (Khalik et al. 2021), for either kind of :data:`~agecharge_edu.surrog
 Then the loss models' constants (:data:`agecharge_edu.surrogate.model.LOSSES`): the
 ``"calibrated"`` pair against the DFN's own ``eta2``, and the ``"corrected"``
 factor against the surrogate's ``eta2`` along the same runs
-(:func:`fit_loss_correction`). :func:`identify` caches the result on disk, keyed by
+(``_fit_loss_correction``). :func:`identify` caches the result on disk, keyed by
 the kind and everything else it depends on, and reads it back through
 :func:`agecharge_edu.storage.read_cached`: a file that cannot be read or fails
 ``_stored_problem`` is moved aside (``.corrupt``), with a warning, and identified
@@ -56,7 +56,6 @@ __all__ = [
     "coulomb",
     "equilibrium_map",
     "excitation",
-    "fit_loss_correction",
     "identify",
 ]
 
@@ -187,7 +186,7 @@ def collect_data(
     return _data_from_runs(plant, soc_grid, h_grid, *runs, dt)
 
 
-def fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple:
+def _fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple:
     """The ``"corrected"`` loss's ``(c_0, c_I, c_s)`` from the identification runs.
 
     Along every run the surrogate predicts ``eta2``; the DFN's loss per step (the true
@@ -357,7 +356,7 @@ def identify(
             residual_std=res.residual_std,
         )
     surrogate = _build(plant, kind, orders, design, dt, seed, arrays)
-    arrays["correction"] = np.array(fit_loss_correction(surrogate, data))
+    arrays["correction"] = np.array(_fit_loss_correction(surrogate, data))
     surrogate = replace(surrogate, loss_correction=tuple(float(c) for c in arrays["correction"]))
     if cache:
         os.makedirs(os.path.dirname(path), exist_ok=True)

@@ -68,10 +68,11 @@ from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 
 __all__ = [
     "ScheduledDesign",
-    "ScheduledFit",
     "collect",
     "excitation",
     "fit",
+    "run_experiments",
+    "staircase",
     "blend_curvatures",
     "blend_slopes",
     "blend_weights",
