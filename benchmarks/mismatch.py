@@ -28,6 +28,7 @@ import pandas as pd
 
 from agecharge_edu.studies.robustness import (
     ORACLE_CASES,
+    ORACLE_CHARGERS,
     TUNING_CASES,
     charge_case,
     oracle_table,
@@ -35,7 +36,6 @@ from agecharge_edu.studies.robustness import (
 
 OUT = os.path.join(os.path.dirname(__file__), "out", "mismatch")
 ALL_CASES = {**ORACLE_CASES, **TUNING_CASES}
-CHARGERS = ("closed loop", "oracle", "offline")
 
 
 def _path(case, who, t):
@@ -78,7 +78,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--times", type=float, nargs="+", default=[60.0, 90.0])
     ap.add_argument("--cases", nargs="+", default=list(ALL_CASES))
-    ap.add_argument("--who", nargs="+", default=list(CHARGERS))
+    ap.add_argument("--who", nargs="+", default=list(ORACLE_CHARGERS))
     args = ap.parse_args()
     os.makedirs(OUT, exist_ok=True)
     _identify_first(args.cases, args.who)

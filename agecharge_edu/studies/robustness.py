@@ -5,10 +5,10 @@ One route. A :class:`Mismatch` says what is wrong with a charge: the test cell (
 current sensor's bias, the voltage sensor's noise (and its seed), the controller's
 initial SOC guess, and whether the charger has seen one charge of this cell before
 (``learnt``: a charge and a 30-min rest, :func:`learning_charge`). :func:`study`
-charges every case with every charger of :data:`CHARGERS` at every charge time and
-returns one row per charge, built from
-:meth:`~agecharge_edu.charging.result.ChargeResult.summary` (:func:`charge_case`). The
-chargers:
+charges every case with each charger asked for at every charge time and returns one
+row per charge, built from :meth:`~agecharge_edu.charging.result.ChargeResult.summary`
+(:func:`charge_case`). The chargers (:data:`CHARGERS`; lecture 08's are
+:data:`ORACLE_CHARGERS`, the first three):
 
 * ``"closed loop"``: ``charge("closed-loop", plant, problem)`` with every option
   default (it blends the surrogates of several temperatures on the temperature it
@@ -42,6 +42,7 @@ from agecharge_edu.plant.ageing import PLANT_CELLS
 __all__ = [
     "CHARGERS",
     "ORACLE_CASES",
+    "ORACLE_CHARGERS",
     "TUNING_CASES",
     "Mismatch",
     "cases",
@@ -73,6 +74,8 @@ _CHARGERS = {
 }
 #: Who can charge a case (module docstring).
 CHARGERS = tuple(_CHARGERS)
+#: Who charges lecture 08's cases (:func:`study`'s default, :func:`oracle_table`'s columns).
+ORACLE_CHARGERS = ("closed loop", "oracle", "offline")
 #: The fields of a :class:`Mismatch` that are options of a charge, in the order passed.
 _SENSORS = ("current_bias_A", "voltage_noise_V", "seed", "soc0_guess")
 
@@ -320,7 +323,7 @@ def _task(args):
 def study(
     cases=ORACLE_CASES,
     t_finals_min=(60.0, 90.0),
-    chargers=("closed loop", "oracle", "offline"),
+    chargers=ORACLE_CHARGERS,
     n_intervals: int = 100,
     jobs: int | None = None,
     progress=None,
