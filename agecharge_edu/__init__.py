@@ -14,31 +14,51 @@ Surrogate Model* stage by stage, one subpackage per stage of the data flow:
 * :mod:`agecharge_edu.course`: the course site, exercises, the explorer and its app.
 
 A module imports only from its own layer, the layers listed before it, and the
-top-level utilities (``config``, ``storage``, ``constants``, ``metrics``). The
-names a first session needs are re-exported here: :class:`Cell`, :func:`chen2020`,
-:class:`DFN`, the meshes, the plant's trajectory types, and the protocols.
+top-level utilities (``config``, ``storage``, ``constants``, ``metrics``).
+
+The names a first session needs are re-exported here, each imported on first use
+(importing the package loads no solver):
+
+>>> from agecharge_edu import DFN, ChargingProblem, charge, identify
+>>> problem = ChargingProblem(67 * 60.0)  # doctest: +SKIP
+>>> result = charge("closed-loop", DFN(), problem, surrogate=identify())  # doctest: +SKIP
+
+* the plant: :class:`DFN`, :class:`Cell`, :func:`chen2020`, the meshes and what a
+  simulation hands out (:class:`PlantTrajectory`, :class:`PlantState`,
+  :class:`PlantError`);
+* the surrogate: :func:`identify`, :class:`Surrogate`, :func:`validate`;
+* the observer: :func:`estimate`;
+* charging: :class:`ChargingProblem`, :func:`charge` over :data:`STRATEGIES`, its
+  :class:`ChargeResult`, and the protocols (:class:`CCCV`, :class:`MSCC`,
+  :func:`cccv_for_time`, :func:`mscc_for_time`).
 """
 
 from agecharge_edu._version import __version__
-from agecharge_edu.charging.protocols import CCCV, MSCC, cccv_for_time, mscc_for_time
-from agecharge_edu.plant.cells import Cell, chen2020
-from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH, Mesh
-from agecharge_edu.plant.trajectory import PlantError, PlantState, PlantTrajectory
+from agecharge_edu.lazy import exports
 
-__all__ = [
-    "__version__",
-    "CCCV",
-    "DEFAULT_MESH",
-    "DFN",
-    "MSCC",
-    "PYBAMM_MESH",
-    "Cell",
-    "Mesh",
-    "PlantError",
-    "PlantState",
-    "PlantTrajectory",
-    "cccv_for_time",
-    "chen2020",
-    "mscc_for_time",
-]
+#: The names re-exported here and the modules that define them, imported on first use.
+_EXPORTS = {
+    "CCCV": "agecharge_edu.charging.protocols",
+    "ChargeResult": "agecharge_edu.charging.result",
+    "ChargingProblem": "agecharge_edu.charging.problem",
+    "Cell": "agecharge_edu.plant.cells",
+    "DEFAULT_MESH": "agecharge_edu.plant.mesh",
+    "DFN": "agecharge_edu.plant.dfn",
+    "MSCC": "agecharge_edu.charging.protocols",
+    "Mesh": "agecharge_edu.plant.mesh",
+    "PYBAMM_MESH": "agecharge_edu.plant.mesh",
+    "PlantError": "agecharge_edu.plant.trajectory",
+    "PlantState": "agecharge_edu.plant.trajectory",
+    "PlantTrajectory": "agecharge_edu.plant.trajectory",
+    "STRATEGIES": "agecharge_edu.charging.strategies",
+    "Surrogate": "agecharge_edu.surrogate.model",
+    "cccv_for_time": "agecharge_edu.charging.protocols",
+    "charge": "agecharge_edu.charging.strategies",
+    "chen2020": "agecharge_edu.plant.cells",
+    "estimate": "agecharge_edu.estimation.designs",
+    "identify": "agecharge_edu.surrogate.identification",
+    "mscc_for_time": "agecharge_edu.charging.protocols",
+    "validate": "agecharge_edu.surrogate.validation",
+}
+__all__ = ["__version__", *sorted(_EXPORTS)]
+__getattr__, __dir__ = exports(__name__, _EXPORTS)
