@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from agecharge_edu.charging.offline_dfn import offline_dfn, offline_dfn_star, sensitivities
+from agecharge_edu.charging.offline_dfn import (
+    SCPSettings,
+    offline_dfn,
+    offline_dfn_star,
+    sensitivities,
+)
 from agecharge_edu.charging.problem import ChargingProblem
 
 RNG = np.random.default_rng(7)
@@ -122,7 +127,7 @@ def test_offline_dfn_agrees_with_slsqp_on_the_same_model(plant, small, small_opt
 
 def test_offline_dfn_star_starts_from_a_given_profile(plant, small, small_opt):
     applied = np.repeat(small_opt.info["currents"], small.interval_steps())
-    star = offline_dfn_star(plant, small, applied, max_iterations=3)
+    star = offline_dfn_star(plant, small, applied, settings=SCPSettings(max_iterations=3))
     assert star.strategy == "offline-dfn-star"
     assert star.info["q_loss_opt_Ah"] <= small_opt.info["q_loss_opt_Ah"] * (1 + 1e-3)
     with pytest.raises(ValueError, match="initial_currents must be a charge of the same problem"):

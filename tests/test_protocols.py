@@ -7,7 +7,7 @@ from agecharge_edu.charging.problem import InfeasibleProblemError
 from agecharge_edu.charging.protocols import (
     CCCV,
     MSCC,
-    TIME_TOLERANCE_S,
+    MSCCShape,
     cccv_for_time,
     mscc_for_time,
 )
@@ -34,7 +34,7 @@ def cccv_charges(plant):
 @pytest.mark.parametrize("minutes", [60, 100, 140])
 def test_cccv_for_time_hits_the_time(cccv_charges, minutes):
     charge = cccv_charges[minutes]
-    assert abs(charge.charge_time_s - minutes * 60.0) <= TIME_TOLERANCE_S == 1.0
+    assert abs(charge.charge_time_s - minutes * 60.0) <= 1.0  # the documented tolerance
     assert charge.trajectory.soc[-1] == pytest.approx(0.9, abs=1e-6)
     # the coarse search and its extrapolation land the one fine run within 1 s
     assert charge.fine_runs == 1 and 0 < charge.coarse_runs <= 8
@@ -88,4 +88,7 @@ def test_protocol_bad_input(plant):
     with pytest.raises(ValueError, match="t_final_s"):
         cccv_for_time(plant, -5.0)
     with pytest.raises(ValueError, match="ratios"):
-        mscc_for_time(plant, 3600.0, ratios=(0.5, 0.2))
+        mscc_for_time(plant, 3600.0, shape=MSCCShape((0.5, 0.2)))
+    with pytest.raises(ValueError, match="soc_breaks"):
+        MSCCShape((1.0, 0.5), (0.5, 0.7))
+    assert MSCCShape().protocol(10.0, 4.2) == MSCC((10.0, 7.0, 4.0), (0.5, 0.7))

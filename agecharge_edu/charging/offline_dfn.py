@@ -30,6 +30,7 @@ from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 
 __all__ = [
     "ConvexSubproblem",
+    "SCPSettings",
     "Sensitivities",
     "offline_dfn",
     "offline_dfn_star",
@@ -304,15 +305,166 @@ class ConvexSubproblem:
         param.value_sparse = coo_array((dense[self._causal], self._causal), shape=dense.shape)
 
 
+@dataclass(frozen=True)
+class SCPSettings:
+    """The settings of :func:`offline_dfn`'s sequential convex program.
+
+    Parameters
+    ----------
+    substeps : int
+        DFN steps per interval during the optimisation (2: about 20 s each; the
+        optimum is applied to, and judged on, the 1-s DFN).
+    max_iterations : int
+        SCP iterations at most.
+    tol : float
+        Stop when an accepted step lowers the merit by less than this, relative.
+    penalty : float
+        Weight of bound violations (per 0.01 of an output, per step) against the
+        loss scaled to the initial profile's; a shortfall of the final SOC weighs
+        100 times more per 0.001, so that the bounds give way first when the DFN
+        cannot meet them all (it cannot keep ``sn_surf <= 0.93`` at short charge
+        times: the result then reports the smallest violations it found).
+    """
+
+    substeps: int = 2
+    max_iterations: int = 25
+    tol: float = 1e-3
+    penalty: float = 100.0
+
+    def __post_init__(self):
+        if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
+            raise ValueError(
+                f"max_iterations must be a positive integer, got {self.max_iterations!r}"
+            )
+        if not (self.tol > 0 and self.penalty > 0):
+            raise ValueError(
+                f"tol and penalty must be > 0, got tol={self.tol!r}, penalty={self.penalty!r}"
+            )
+
+
+#: Clarabel's options for the subproblem.
+_SOLVER_OPTIONS = {"static_regularization_constant": 1e-7, "tol_gap_rel": 1e-6, "tol_feas": 1e-7}
+#: The first trust radius [C] and the radius below which the search stops.
+_TRUST_START, _TRUST_MIN = 0.5, 1e-4
+
+
+def _bound_rows(problem: ChargingProblem) -> list:
+    """``(output index, sign, offset)`` per output bound: margin ``sign * y + offset >= 0``."""
+    rows = []
+    for name, (lo, hi_b) in problem.output_bounds.items():
+        o = OUTPUT_NAMES.index(name)
+        if hi_b is not None:
+            rows.append((o, -1.0, hi_b))
+        if lo is not None:
+            rows.append((o, 1.0, -lo))
+    return rows
+
+
+@dataclass(frozen=True, eq=False)
+class _Point:
+    """One DFN run of the SCP: the currents [C], their sensitivities, the bounds'
+    scaled margins, the final SOC's scaled gap and the scaled violation."""
+
+    x: np.ndarray
+    r: Sensitivities
+    margins: list
+    soc_gap: float
+    viol: float
+
+
+class _DFNProgram:
+    """The DFN OCP in the SCP's variables: currents in C-rates, margins scaled."""
+
+    def __init__(self, plant, problem, settings, loss):
+        self.plant, self.problem, self.settings, self.loss = plant, problem, settings, loss
+        self.durations = problem.interval_steps() * problem.dt
+        self.one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
+        self.rows = _bound_rows(problem)
+
+    def start(self, initial) -> np.ndarray:
+        """The first currents [C]: ``initial`` [A] (default the constant current that
+        just reaches ``soc_final``) clipped to the current bounds."""
+        problem, plant, n = self.problem, self.plant, self.problem.n_intervals
+        if initial is None:
+            c = (problem.soc_final - problem.soc0) * plant.capacity_Ah * 3600.0 / problem.t_final_s
+            initial = np.full(n, c)
+        initial = np.asarray(initial, dtype=float)
+        if initial.shape != (n,) or not np.all(np.isfinite(initial)):
+            raise ValueError(f"initial must hold {n} finite currents, got shape {initial.shape}")
+        hi = 4.0 * self.one_c if problem.i_max_A is None else problem.i_max_A
+        self.lo_c, self.hi_c = problem.i_min_A / self.one_c, hi / self.one_c
+        return np.clip(initial / self.one_c, self.lo_c, self.hi_c)
+
+    def evaluate(self, xc) -> _Point:
+        """Run the DFN with sensitivities at ``xc`` [C]."""
+        problem, substeps, one_c = self.problem, self.settings.substeps, self.one_c
+        r = sensitivities(self.plant, xc * one_c, self.durations, problem.soc0, substeps)
+        if self.loss is not None:
+            capacity = self.plant.capacity_Ah
+            r = priced(r, self.loss, xc * one_c, self.durations, substeps, problem.soc0, capacity)
+        margins = [(sign * r.outputs[:, o] + off) / 0.01 for o, sign, off in self.rows]
+        soc_gap = (r.final_soc - problem.soc_final) / 0.001
+        viol = sum(float(np.sum(np.maximum(-m, 0.0))) for m in margins)
+        viol += _SOC_WEIGHT * max(-soc_gap, 0.0)
+        return _Point(xc, r, margins, soc_gap, viol)
+
+    def merit(self, point: _Point, q_ref: float) -> float:
+        """The loss scaled by ``q_ref`` plus the penalised violations."""
+        return point.r.q_loss_Ah / q_ref + self.settings.penalty * point.viol
+
+    def linearise(self, sub: ConvexSubproblem, point: _Point, q_ref: float) -> None:
+        """Set ``sub``'s parameters to the convex model around ``point``."""
+        r, one_c = point.r, self.one_c
+        q = np.maximum(r.q_steps, 1e-300)
+        sub.i_bar.value = point.x
+        sub.log_q.value = np.log(q / q_ref)
+        sub.set_causal(sub.G, r.d_q_steps * one_c / q[:, None])
+        for j, (o, sign, _) in enumerate(self.rows):
+            sub.y[j].value = point.margins[j]
+            sub.set_causal(sub.J[j], sign * r.d_outputs[:, o, :] * one_c / 0.01)
+        sub.s_gap.value = point.soc_gap
+        sub.g_s.value = r.d_final_soc * one_c / 0.001
+
+
+def _trust_step(program, sub, point, merit, q_ref, trust):
+    """Solve ``sub`` and shrink the trust radius until a step lowers the DFN's merit.
+
+    Returns the accepted point and its merit (None, None if the radius fell below
+    its minimum) and the trust radius for the next iteration.
+    """
+    import cvxpy as cp
+
+    while trust >= _TRUST_MIN:
+        sub.trust.value = trust
+        try:
+            sub.solve(**_SOLVER_OPTIONS)
+        except cp.SolverError:
+            trust *= 0.5
+            continue
+        if sub.d.value is None:
+            trust *= 0.5
+            continue
+        x_new = np.clip(point.x + sub.d.value, program.lo_c, program.hi_c)
+        try:
+            new = program.evaluate(x_new)
+        except PlantError:
+            trust *= 0.5
+            continue
+        merit_new = program.merit(new, q_ref)
+        if merit_new < merit:
+            step = float(np.max(np.abs(x_new - point.x)))
+            trust = min(2.0 * trust, 1.0) if step > 0.9 * trust else trust
+            return new, merit_new, trust
+        trust *= 0.5
+    return None, None, trust
+
+
 @deterministic
 def offline_dfn(
     plant: DFN,
     problem: ChargingProblem,
     initial=None,
-    substeps: int = 2,
-    max_iterations: int = 25,
-    tol: float = 1e-3,
-    penalty: float = 100.0,
+    settings: SCPSettings | None = None,
     strategy: str = "offline-dfn",
     loss=None,
 ) -> ChargeResult:
@@ -322,8 +474,8 @@ def offline_dfn(
     builds the convex model of :class:`ConvexSubproblem` from one DFN run with forward
     sensitivities, solves it (Clarabel), and accepts the step only if the DFN's
     true merit (loss plus penalised violations) falls; otherwise the trust region
-    shrinks. Stops when an accepted step lowers the merit by less than ``tol``
-    (relative) or the trust region falls below 1e-4 C.
+    shrinks. Stops when an accepted step lowers the merit by less than
+    ``settings.tol`` (relative) or the trust region falls below 1e-4 C.
 
     Parameters
     ----------
@@ -333,17 +485,9 @@ def offline_dfn(
     initial : array_like, optional
         Starting currents per interval [A]; default a constant current that just
         reaches ``soc_final``.
-    substeps : int
-        DFN steps per interval during the optimisation (2: about 20 s each; the
-        1-s DFN's loss of the optimum differs by under 1 %).
-    max_iterations : int
-    tol : float
-    penalty : float
-        Weight of bound violations (per 0.01 of an output, per step) against the
-        loss scaled to the initial profile's; a shortfall of the final SOC weighs
-        100 times more per 0.001, so that the bounds give way first when the DFN
-        cannot meet them all (it cannot keep ``sn_surf <= 0.93`` at short charge
-        times: the result then reports the smallest violations it found).
+    settings : SCPSettings, optional
+        The program's steps per interval, iterations, tolerance and penalty
+        (default ``SCPSettings()``).
     strategy : str
         Name in the result.
     loss : LossModel, optional
@@ -360,92 +504,12 @@ def offline_dfn(
         merit history, the optimisation's own ``Q_l`` (of ``loss`` when given) and the
         currents.
     """
-    import cvxpy as cp
-
     start = time.perf_counter()
-    if not (isinstance(max_iterations, int) and max_iterations >= 1):
-        raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
-    if not (tol > 0 and penalty > 0):
-        raise ValueError(f"tol and penalty must be > 0, got tol={tol!r}, penalty={penalty!r}")
+    settings = SCPSettings() if settings is None else settings
     problem.check(plant.capacity_Ah)
-    n = problem.n_intervals
-    durations = problem.interval_steps() * problem.dt
-    one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
-    if initial is None:
-        c = (problem.soc_final - problem.soc0) * plant.capacity_Ah * 3600.0 / problem.t_final_s
-        initial = np.full(n, c)
-    initial = np.asarray(initial, dtype=float)
-    if initial.shape != (n,) or not np.all(np.isfinite(initial)):
-        raise ValueError(f"initial must hold {n} finite currents, got shape {initial.shape}")
-    hi = 4.0 * one_c if problem.i_max_A is None else problem.i_max_A
-    lo_c, hi_c = problem.i_min_A / one_c, hi / one_c
-    x = np.clip(initial / one_c, lo_c, hi_c)
-
-    rows = []  # (output index, sign, offset): margin = sign * y + offset >= 0
-    for name, (lo, hi_b) in problem.output_bounds.items():
-        o = OUTPUT_NAMES.index(name)
-        if hi_b is not None:
-            rows.append((o, -1.0, hi_b))
-        if lo is not None:
-            rows.append((o, 1.0, -lo))
-
-    def evaluate(xc):
-        r = sensitivities(plant, xc * one_c, durations, problem.soc0, substeps)
-        if loss is not None:
-            r = priced(r, loss, xc * one_c, durations, substeps, problem.soc0, plant.capacity_Ah)
-        margins = [(sign * r.outputs[:, o] + off) / 0.01 for o, sign, off in rows]
-        soc_gap = (r.final_soc - problem.soc_final) / 0.001
-        viol = sum(float(np.sum(np.maximum(-m, 0.0))) for m in margins)
-        viol += _SOC_WEIGHT * max(-soc_gap, 0.0)
-        return r, margins, soc_gap, viol
-
-    r, margins, soc_gap, viol = evaluate(x)
-    q_ref = max(r.q_loss_Ah, 1e-12)
-    merit = r.q_loss_Ah / q_ref + penalty * viol
-    sub = ConvexSubproblem(n, r.q_steps.size, rows, penalty)
-    sub.lo.value, sub.hi.value = np.full(n, lo_c), np.full(n, hi_c)
-    trust, history, iterations = 0.5, [merit], 0
-    opts = {"static_regularization_constant": 1e-7, "tol_gap_rel": 1e-6, "tol_feas": 1e-7}
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 - reported in info
-        q = np.maximum(r.q_steps, 1e-300)
-        sub.i_bar.value = x
-        sub.log_q.value = np.log(q / q_ref)
-        sub.set_causal(sub.G, r.d_q_steps * one_c / q[:, None])
-        for j, (o, sign, _) in enumerate(rows):
-            sub.y[j].value = margins[j]
-            sub.set_causal(sub.J[j], sign * r.d_outputs[:, o, :] * one_c / 0.01)
-        sub.s_gap.value = soc_gap
-        sub.g_s.value = r.d_final_soc * one_c / 0.001
-        accepted = False
-        while trust >= 1e-4:
-            sub.trust.value = trust
-            try:
-                sub.solve(**opts)
-            except cp.SolverError:
-                trust *= 0.5
-                continue
-            if sub.d.value is None:
-                trust *= 0.5
-                continue
-            x_new = np.clip(x + sub.d.value, lo_c, hi_c)
-            try:
-                r_new, m_new, g_new, v_new = evaluate(x_new)
-            except PlantError:
-                trust *= 0.5
-                continue
-            merit_new = r_new.q_loss_Ah / q_ref + penalty * v_new
-            if merit_new < merit:
-                step = float(np.max(np.abs(x_new - x)))
-                gain = merit - merit_new
-                x, r, margins, soc_gap, viol, merit = x_new, r_new, m_new, g_new, v_new, merit_new
-                history.append(merit)
-                accepted = True
-                trust = min(2.0 * trust, 1.0) if step > 0.9 * trust else trust
-                break
-            trust *= 0.5
-        if not accepted or gain < tol * merit:
-            break
-    currents = x * one_c
+    program = _DFNProgram(plant, problem, settings, loss)
+    point, iterations, history, converged = _sequential_convex(program, initial)
+    currents = point.x * program.one_c
     traj = plant.simulate(
         np.repeat(currents, problem.interval_steps()), dt=problem.dt, soc0=problem.soc0
     )
@@ -461,12 +525,36 @@ def offline_dfn(
         info=dict(
             iterations=iterations,
             merit_history=history,
-            q_loss_opt_Ah=r.q_loss_Ah,
-            violation_opt=viol * 0.01,
+            q_loss_opt_Ah=point.r.q_loss_Ah,
+            violation_opt=point.viol * 0.01,
             currents=currents,
-            converged=bool(accepted),
+            converged=converged,
         ),
     )
+
+
+def _sequential_convex(program: _DFNProgram, initial):
+    """The SCP from ``initial``: returns the last accepted point, the iterations, the
+    merit history and whether the last iteration found a step."""
+    settings, n = program.settings, program.problem.n_intervals
+    point = program.evaluate(program.start(initial))
+    q_ref = max(point.r.q_loss_Ah, 1e-12)
+    merit = program.merit(point, q_ref)
+    sub = ConvexSubproblem(n, point.r.q_steps.size, program.rows, settings.penalty)
+    sub.lo.value, sub.hi.value = np.full(n, program.lo_c), np.full(n, program.hi_c)
+    trust, history, iterations, accepted = _TRUST_START, [merit], 0, False
+    for iterations in range(1, settings.max_iterations + 1):  # noqa: B007 - returned
+        program.linearise(sub, point, q_ref)
+        new, merit_new, trust = _trust_step(program, sub, point, merit, q_ref, trust)
+        accepted = new is not None
+        if not accepted:
+            break
+        gain = merit - merit_new
+        point, merit = new, merit_new
+        history.append(merit)
+        if gain < settings.tol * merit:
+            break
+    return point, iterations, history, bool(accepted)
 
 
 def offline_dfn_star(

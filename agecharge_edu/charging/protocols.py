@@ -27,11 +27,10 @@ from agecharge_edu.plant.trajectory import PlantError, PlantState, PlantTrajecto
 
 __all__ = [
     "CCCV",
-    "COARSE_STEPS",
     "MSCC",
     "TIME_SOLVERS",
+    "MSCCShape",
     "ProtocolCharge",
-    "TIME_TOLERANCE_S",
     "cccv_for_time",
     "mscc_for_time",
 ]
@@ -255,12 +254,27 @@ class MSCC:
         return ProtocolCharge(self, traj, t)
 
 
-class _Search:
-    """The runs of one ``*_for_time`` search, each kept, and how many of each kind."""
+#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``: the search
+#: runs on the first, and the pair extrapolates the fine run's charge time.
+_COARSE_STEPS = (20.0, 10.0)
+#: A ``*_for_time`` charge lasts ``t_final_s`` within this [s].
+_TIME_TOLERANCE_S = 1.0
 
-    def __init__(self, make, plant, t_final_s, soc0, t_max, dt):
+
+class _Search:
+    """The runs of one ``*_for_time`` search, each kept, and how many of each kind.
+
+    ``make(current)`` is the protocol at a scale current; ``what`` names its kind in
+    the message of an infeasible charge time.
+    """
+
+    def __init__(self, make, plant, t_final_s, soc0, soc_target, dt, what):
+        if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
+            raise ValueError(f"t_final_s must be a positive number of seconds, got {t_final_s!r}")
+        _check_window(soc0, soc_target)
         self.make, self.plant, self.t_final_s = make, plant, t_final_s
-        self.soc0, self.t_max, self.dt = soc0, t_max, dt
+        self.soc0, self.soc_target, self.dt, self.what = soc0, soc_target, dt, what
+        self.t_max = 4.0 * t_final_s + 3600.0
         self.runs = {}
         self.fine_runs = self.coarse_runs = 0
 
@@ -284,7 +298,7 @@ class _Search:
         The charge time's error is first order in the step, ``t(h) = t(0) + a h``, so
         ``t(dt) = t(h2) - (t(h1) - t(h2)) (h2 - dt) / (h1 - h2)``.
         """
-        h1, h2 = COARSE_STEPS[0] * self.dt, COARSE_STEPS[1] * self.dt
+        h1, h2 = _COARSE_STEPS[0] * self.dt, _COARSE_STEPS[1] * self.dt
         g1, g2 = self.gap(current, h1), self.gap(current, h2)
         return g2 - (g1 - g2) * (h2 - self.dt) / (h1 - h2)
 
@@ -292,12 +306,14 @@ class _Search:
         charge = self.run(current)
         return replace(charge, fine_runs=self.fine_runs, coarse_runs=self.coarse_runs)
 
-
-#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``: the search
-#: runs on the first, and the pair extrapolates the fine run's charge time.
-COARSE_STEPS = (20.0, 10.0)
-#: A ``*_for_time`` charge lasts ``t_final_s`` within this [s].
-TIME_TOLERANCE_S = 1.0
+    def infeasible(self, i_max):
+        """The error of a charge time that no scale current up to ``i_max`` reaches."""
+        return InfeasibleProblemError(
+            f"t_final_s = {self.t_final_s / 60:.1f} min is shorter than any {self.what} "
+            f"charge from SOC {self.soc0} to {self.soc_target} can reach: the minimum is "
+            f"{self.run(i_max).charge_time_s / 60:.1f} min (at the largest current "
+            f"searched, i_max = {i_max:.3g} A)"
+        )
 
 
 def _coarse_root(search, i_low, i_high, g_low):
@@ -307,7 +323,7 @@ def _coarse_root(search, i_low, i_high, g_low):
     slope ``d gap / dx`` of the last secant (None if unknown), or None when even
     ``i_high`` is too slow on coarse runs.
     """
-    h = COARSE_STEPS[0] * search.dt
+    h = _COARSE_STEPS[0] * search.dt
     x_slow, x_min = 1.0 / i_low, 1.0 / i_high  # the gap grows with x
     x_fast = None  # the largest x known to be fast enough
     # t ~ 1/I: the first step scales the current by the charge-time ratio
@@ -316,7 +332,7 @@ def _coarse_root(search, i_low, i_high, g_low):
     for _ in range(12):
         g = search.gap(1.0 / x, h)
         points.append((x, g))
-        if abs(g) <= 2.0 * TIME_TOLERANCE_S:  # the fine run's shift corrects the rest
+        if abs(g) <= 2.0 * _TIME_TOLERANCE_S:  # the fine run's shift corrects the rest
             break
         if g > 0:
             x_slow = x
@@ -337,64 +353,40 @@ def _coarse_root(search, i_low, i_high, g_low):
     return 1.0 / x, slope
 
 
-def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
-    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
+def _coarse_phase(search, i_low, i_max, fine):
+    """The coarse search and the first fine run it predicts.
 
-    The search runs on coarse steps (:data:`COARSE_STEPS`): a secant in ``1 / I`` on
-    20-dt runs from the capacity's current, then the fine run's gap at that root is
-    extrapolated from a 10-dt run (Richardson) and the current shifted by it along
-    the secant's slope. One fine (dt) run at that current usually lands within
-    :data:`TIME_TOLERANCE_S`; if it does not, Newton and secant steps on fine runs
-    correct it, and a bracketed search on fine runs is the last fallback.
+    Appends each fine run's ``(current, gap)`` to ``fine``. Returns the current that
+    lasts ``t_final_s`` (or None) and the coarse secant's slope (None if unknown).
     """
-    if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
-        raise ValueError(f"t_final_s must be a positive number of seconds, got {t_final_s!r}")
-    _check_window(soc0, soc_target)
-    tol = TIME_TOLERANCE_S
-    search = _Search(make, plant, t_final_s, soc0, 4.0 * t_final_s + 3600.0, dt)
-    gap = search.gap
+    tol = _TIME_TOLERANCE_S
+    g_low = search.gap(i_low, _COARSE_STEPS[0] * search.dt)
+    if g_low <= 20.0 * search.dt and search.predicted_gap(i_low) <= 1.5 * tol:
+        fine.append((i_low, search.gap(i_low)))
+        if fine[-1][1] <= tol:
+            return i_low, None
+    if i_low >= i_max:
+        raise search.infeasible(i_max)
+    root = _coarse_root(search, i_low, i_max, g_low)
+    if root is None:  # too slow at i_max on coarse runs: the fine run decides
+        fine.append((i_max, search.gap(i_max)))
+        if fine[-1][1] > 0:
+            raise search.infeasible(i_max)
+        return (i_max if fine[-1][1] >= -tol else None), None
+    current, slope = root
+    predicted = search.predicted_gap(current)
+    if slope:  # move along the coarse slope by the fine run's predicted gap
+        x = 1.0 / current - predicted / slope
+        current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
+    fine.append((current, search.gap(current)))
+    return (current if abs(fine[-1][1]) <= _TIME_TOLERANCE_S else None), slope
 
-    def infeasible():
-        return InfeasibleProblemError(
-            f"t_final_s = {t_final_s / 60:.1f} min is shorter than any {what} charge "
-            f"from SOC {soc0} to {soc_target} can reach: the minimum is "
-            f"{search.run(i_max).charge_time_s / 60:.1f} min (at the largest current "
-            f"searched, i_max = {i_max:.3g} A)"
-        )
 
-    # A pure CC charge at this current would take exactly t_final_s; CV only adds:
-    # i_low is the fastest a charge with a CV phase can be, within 1 s the answer.
-    i_low = min(plant.capacity_Ah * (soc_target - soc0) * 3600.0 / t_final_s, i_max)
-    fine = []  # (current, gap) of the fine runs
-    try:
-        g_low = gap(i_low, COARSE_STEPS[0] * dt)
-        if g_low <= 20.0 * dt and search.predicted_gap(i_low) <= 1.5 * tol:
-            fine.append((i_low, gap(i_low)))
-            if fine[-1][1] <= tol:
-                return search.result(i_low)
-        if i_low >= i_max:
-            raise infeasible()
-        root = _coarse_root(search, i_low, i_max, g_low)
-        if root is None:  # too slow at i_max on coarse runs: the fine run decides
-            fine.append((i_max, gap(i_max)))
-            if fine[-1][1] > 0:
-                raise infeasible()
-            if fine[-1][1] >= -tol:
-                return search.result(i_max)
-            slope = None
-            current = i_max
-        else:
-            current, slope = root
-            predicted = search.predicted_gap(current)
-            if slope:  # move along the coarse slope by the fine run's predicted gap
-                x = 1.0 / current - predicted / slope
-                current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
-            fine.append((current, gap(current)))
-            if abs(fine[-1][1]) <= tol:
-                return search.result(current)
-    except PlantError:
-        slope = None  # a coarse step failed: correct on fine runs only
-    # corrections on fine runs: a Newton step on the coarse slope, then secant steps
+def _fine_corrections(search, fine, slope, i_low, i_max):
+    """A Newton step on the coarse ``slope``, then secant steps, on fine runs.
+
+    Appends each run to ``fine``; returns the current that lasts ``t_final_s``, or None.
+    """
     for _ in range(4):
         if fine and slope and (len(fine) < 2 or fine[-1][1] == fine[-2][1]):
             x = 1.0 / fine[-1][0] - fine[-1][1] / slope
@@ -407,13 +399,19 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
         current = min(max(1.0 / x, i_low), i_max) if x > 0 else i_max
         if any(current == c for c, _ in fine):
             break
-        fine.append((current, gap(current)))
-        if abs(fine[-1][1]) <= tol:
-            return search.result(current)
+        fine.append((current, search.gap(current)))
+        if abs(fine[-1][1]) <= _TIME_TOLERANCE_S:
+            return current
+    return None
 
-    # the fallback: a bracketed search on fine runs
+
+def _bracketed(search, fine, i_low, i_max):
+    """The fallback: a bracketed search (Brent) on fine runs, between the fine runs
+    found too slow and too fast; the fine run nearest ``t_final_s`` if it misses."""
+    tol, gap = _TIME_TOLERANCE_S, search.gap
+
     def closest():  # a switching step can jump: the fine run nearest t_final_s
-        fines = [c for c, step in search.runs if step == dt]
+        fines = [c for c, step in search.runs if step == search.dt]
         return search.result(min(fines, key=lambda c: abs(search.gap(c))))
 
     above = [c for c, g in fine if g > 0]
@@ -427,12 +425,38 @@ def _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, what):
     below = [c for c, g in fine if g < 0]
     if not below:
         if gap(i_max) > 0:
-            raise infeasible()
+            raise search.infeasible(i_max)
         below = [i_max]
     current = brentq(gap, max(above), min(below), xtol=1e-4, rtol=1e-9, maxiter=60)
     if abs(search.gap(current)) > tol:
         return closest()
     return search.result(current)
+
+
+def _solve_for_time(search, i_max):
+    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
+
+    The search runs on coarse steps (:data:`_COARSE_STEPS`): a secant in ``1 / I`` on
+    20-dt runs from the capacity's current, then the fine run's gap at that root is
+    extrapolated from a 10-dt run (Richardson) and the current shifted by it along
+    the secant's slope. One fine (dt) run at that current usually lands within
+    :data:`_TIME_TOLERANCE_S`; if it does not, Newton and secant steps on fine runs
+    correct it, and a bracketed search on fine runs is the last fallback.
+    """
+    # A pure CC charge at this current would take exactly t_final_s; CV only adds:
+    # i_low is the fastest a charge with a CV phase can be, within 1 s the answer.
+    capacity, window = search.plant.capacity_Ah, search.soc_target - search.soc0
+    i_low = min(capacity * window * 3600.0 / search.t_final_s, i_max)
+    fine = []  # (current, gap) of the fine runs
+    try:
+        found, slope = _coarse_phase(search, i_low, i_max, fine)
+    except PlantError:
+        found, slope = None, None  # a coarse step failed: correct on fine runs only
+    if found is None:
+        found = _fine_corrections(search, fine, slope, i_low, i_max)
+    if found is None:
+        return _bracketed(search, fine, i_low, i_max)
+    return search.result(found)
 
 
 def cccv_for_time(
@@ -471,9 +495,38 @@ def cccv_for_time(
     """
     v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
     i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A
-    return _solve_for_time(
-        lambda i: CCCV(i, v_max, soc_target), plant, t_final_s, soc0, soc_target, i_max, dt, "CC-CV"
+    search = _Search(
+        lambda i: CCCV(i, v_max, soc_target), plant, t_final_s, soc0, soc_target, dt, "CC-CV"
     )
+    return _solve_for_time(search, i_max)
+
+
+@dataclass(frozen=True)
+class MSCCShape:
+    """The shape of a multi-stage CC charge, to be scaled by its first stage's current.
+
+    Parameters
+    ----------
+    ratios : tuple of float
+        Each stage's current over the first's: starts with 1.0, non-increasing.
+    soc_breaks : tuple of float
+        SOC at which each stage but the last ends (one fewer than ``ratios``).
+    """
+
+    ratios: tuple = (1.0, 0.7, 0.4)
+    soc_breaks: tuple = (0.5, 0.7)
+
+    def __post_init__(self):
+        ratios = tuple(float(r) for r in self.ratios)
+        if not ratios or ratios[0] != 1.0:
+            raise ValueError(f"ratios must start with 1.0 (the first stage), got {ratios!r}")
+        object.__setattr__(self, "ratios", ratios)
+        self.protocol(1.0)  # validates the ratios and soc_breaks
+
+    def protocol(self, current_A, v_max_V=4.2, soc_target=0.9, i_cut_A=None) -> MSCC:
+        """The :class:`MSCC` of this shape whose first stage charges at ``current_A``."""
+        currents = tuple(r * current_A for r in self.ratios)
+        return MSCC(currents, self.soc_breaks, v_max_V, soc_target, i_cut_A)
 
 
 def mscc_for_time(
@@ -481,30 +534,28 @@ def mscc_for_time(
     t_final_s: float,
     soc0: float = 0.2,
     soc_target: float = 0.9,
-    ratios: tuple = (1.0, 0.7, 0.4),
-    soc_breaks: tuple = (0.5, 0.7),
+    shape: MSCCShape | None = None,
     v_max_V: float | None = None,
     i_max_A: float | None = None,
     dt: float = 1.0,
 ) -> ProtocolCharge:
-    """The MSCC charge (stage currents ``ratios`` x I) that lasts ``t_final_s``.
+    """The MSCC charge of ``shape`` (default :class:`MSCCShape`'s) that lasts ``t_final_s``.
 
-    Stages end at ``soc_breaks`` or at ``v_max_V``, whichever comes first; a CV
-    phase at ``v_max_V`` finishes the charge if the last stage meets it. The
-    parameters and errors are as :func:`cccv_for_time`, with ``i_max_A`` bounding
-    the first stage's current.
+    Stages end at the shape's ``soc_breaks`` or at ``v_max_V``, whichever comes
+    first; a CV phase at ``v_max_V`` finishes the charge if the last stage meets it.
+    The parameters and errors are as :func:`cccv_for_time`, with ``i_max_A``
+    bounding the first stage's current.
     """
     v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
     i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A
-    ratios = tuple(float(r) for r in ratios)
-    if not ratios or ratios[0] != 1.0:
-        raise ValueError(f"ratios must start with 1.0 (the first stage), got {ratios!r}")
+    shape = MSCCShape() if shape is None else shape
 
     def make(current):
-        return MSCC(tuple(r * current for r in ratios), soc_breaks, v_max, soc_target)
+        return shape.protocol(current, v_max, soc_target)
 
-    make(1.0)  # validates ratios and soc_breaks before any simulation
-    return _solve_for_time(make, plant, t_final_s, soc0, soc_target, i_max, dt, "MSCC")
+    make(1.0)  # validates soc_target before any simulation
+    search = _Search(make, plant, t_final_s, soc0, soc_target, dt, "MSCC")
+    return _solve_for_time(search, i_max)
 
 
 #: Each protocol strategy's time solver, by its name in
