@@ -38,7 +38,6 @@ __all__ = [
     "cache_entries",
     "describe",
     "human_size",
-    "is_older",
     "remove",
     "select",
 ]
@@ -181,7 +180,7 @@ def _version_of(path):
     return text if re.fullmatch(r"[0-9A-Za-z.+!-]+", text) else None
 
 
-def is_older(version, than: str = __version__) -> bool:
+def _is_older(version, than: str = __version__) -> bool:
     """Whether an entry of ``version`` is older than the package version ``than``.
 
     Parameters
@@ -223,7 +222,7 @@ def select(entries, older_than_version: bool = False, corrupt: bool = False) -> 
     entries : list of CacheEntry
     older_than_version : bool
         Only the surrogates, sweep cases, validation entries and corrupt entries of an
-        older package version (:func:`is_older`; an unknown version, which corrupt
+        older package version (``_is_older``; an unknown version, which corrupt
         entries have, counts as older).
     corrupt : bool
         Only the corrupt entries.
@@ -237,7 +236,7 @@ def select(entries, older_than_version: bool = False, corrupt: bool = False) -> 
         return [e for e in entries if e.group == "corrupt"]
     if older_than_version:
         kinds = ("surrogate", "sweep", "validation", "corrupt")
-        return [e for e in entries if e.group in kinds and is_older(e.version)]
+        return [e for e in entries if e.group in kinds and _is_older(e.version)]
     return [e for e in entries if e.group != "other"]
 
 

@@ -17,7 +17,7 @@
 ============================  ==============================================
 
 The functions read the environment when called, so a change made in this process
-(:func:`quick_mode`) is seen by what runs afterwards, including child kernels.
+(``_quick_mode``) is seen by what runs afterwards, including child kernels.
 """
 
 from __future__ import annotations
@@ -28,16 +28,12 @@ import os
 import pathlib
 
 __all__ = [
-    "INLINE_BACKEND",
     "QUICK",
     "blas_threads",
     "cache_root",
     "deterministic",
-    "one_blas_thread",
     "figures_dir",
-    "is_quick",
     "kernel_environment",
-    "quick_mode",
 ]
 
 QUICK_VARIABLE = "AGECHARGE_QUICK"
@@ -46,16 +42,16 @@ FIGURES_VARIABLE = "AGECHARGE_FIGURES"
 BLAS_THREADS_VARIABLE = "AGECHARGE_BLAS_THREADS"
 
 #: matplotlib's backend for notebook kernels that draw into their outputs.
-INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
+_INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
 
 
-def is_quick() -> bool:
+def _is_quick() -> bool:
     """True when ``AGECHARGE_QUICK`` is ``1`` in the environment now."""
     return os.environ.get(QUICK_VARIABLE, "0") == "1"
 
 
 #: Quick mode as it was when the package was imported (what a lecture's kernel sees).
-QUICK = is_quick()
+QUICK = _is_quick()
 
 
 def cache_root() -> str:
@@ -88,7 +84,7 @@ def figures_dir() -> pathlib.Path:
 
 
 @contextlib.contextmanager
-def quick_mode(on: bool = True):
+def _quick_mode(on: bool = True):
     """Set ``AGECHARGE_QUICK`` for the duration of a ``with`` block (child processes,
     e.g. notebook kernels, inherit it), then restore what was there."""
     previous = os.environ.get(QUICK_VARIABLE)
@@ -125,7 +121,7 @@ def kernel_environment(quick: bool) -> dict:
     """
     env = dict(os.environ)
     env[QUICK_VARIABLE] = "1" if quick else "0"
-    env["MPLBACKEND"] = INLINE_BACKEND
+    env["MPLBACKEND"] = _INLINE_BACKEND
     for threads in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         env.setdefault(threads, "1")
     return env
@@ -160,7 +156,7 @@ def blas_threads() -> int:
 
 
 @contextlib.contextmanager
-def one_blas_thread():
+def _one_blas_thread():
     """Run a block with the BLAS libraries on :func:`blas_threads` threads (default one),
     then restore them.
 
@@ -187,11 +183,11 @@ def one_blas_thread():
 
 
 def deterministic(func):
-    """Decorate ``func`` to run inside :func:`one_blas_thread` (its calls nest)."""
+    """Decorate ``func`` to run inside ``_one_blas_thread`` (its calls nest)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        with one_blas_thread():
+        with _one_blas_thread():
             return func(*args, **kwargs)
 
     return wrapper

@@ -2,11 +2,11 @@
 
 ``agecharge-edu reproduce`` writes two files beside ``pareto.csv``:
 
-* ``environment.json`` (:func:`environment_record`): the exact version of every
+* ``environment.json`` (``_environment_record``): the exact version of every
   installed distribution, Python, the platform, the BLAS libraries as
   ``threadpoolctl`` sees them (library, version, CPU kernel) and the BLAS threads
   the computations ran on (:func:`agecharge_edu.config.blas_threads`);
-* ``constraints.txt`` (:func:`constraints_text`): one ``name==version`` line per
+* ``constraints.txt`` (``_constraints_text``): one ``name==version`` line per
   distribution, so that ``pip install -c figures/constraints.txt .`` installs the
   package with exactly those versions.
 
@@ -22,7 +22,7 @@ import platform
 import re
 import sys
 
-__all__ = ["constraints_text", "environment_record", "write_provenance"]
+__all__ = ["write_provenance"]
 
 #: The distribution these files describe the environment of (left out of the constraints:
 #: it is what ``pip install -c constraints.txt .`` installs).
@@ -36,7 +36,7 @@ def _canonical(name: str) -> str:
 
 def _distributions() -> dict:
     """``{canonical name: version}`` of every installed distribution but this package
-    (whose version :func:`environment_record` gives from the source), sorted by name
+    (whose version ``_environment_record`` gives from the source), sorted by name
     (the first found on ``sys.path`` where one is installed twice, as Python imports it)."""
     from importlib.metadata import distributions
 
@@ -72,7 +72,7 @@ def _blas() -> list:
     return sorted(found, key=lambda info: info["library"])
 
 
-def environment_record() -> dict:
+def _environment_record() -> dict:
     """What made a result: every distribution's version, Python, the platform, the BLAS.
 
     Returns
@@ -105,19 +105,19 @@ def environment_record() -> dict:
     }
 
 
-def constraints_text(record: dict | None = None) -> str:
+def _constraints_text(record: dict | None = None) -> str:
     """A pip constraints file pinning every distribution of ``record`` but this package.
 
     Parameters
     ----------
     record : dict, optional
-        An :func:`environment_record`; default this environment's.
+        An ``_environment_record``; default this environment's.
 
     Returns
     -------
     str
     """
-    record = environment_record() if record is None else record
+    record = _environment_record() if record is None else record
     python = record["python"]["version"]
     lines = [
         f"# The environment that made these results (Python {python}); recreate it with",
@@ -142,8 +142,8 @@ def write_provenance(folder) -> tuple:
     """
     from agecharge_edu.storage import write_text
 
-    record = environment_record()
+    record = _environment_record()
     paths = (os.path.join(folder, "environment.json"), os.path.join(folder, "constraints.txt"))
     write_text(paths[0], json.dumps(record, indent=1) + "\n")
-    write_text(paths[1], constraints_text(record))
+    write_text(paths[1], _constraints_text(record))
     return paths

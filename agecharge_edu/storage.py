@@ -273,6 +273,11 @@ def read_cached(path, load, check=None, also=()):
     object or None
         ``load(path)``, or None on a miss.
 
+    Warns
+    -----
+    CacheEntryWarning
+        When the entry is damaged, naming it and where it was moved.
+
     Examples
     --------
     >>> import json, os, tempfile, warnings
@@ -324,6 +329,11 @@ def set_aside(path, reason: str, also=()) -> str:
     -------
     str
         The ``.corrupt`` path of ``path``.
+
+    Warns
+    -----
+    CacheEntryWarning
+        Naming ``path``, ``reason`` and the copy kept.
 
     Notes
     -----

@@ -5,9 +5,9 @@ import pytest
 
 from agecharge_edu.constants import F, R
 from agecharge_edu.plant.ageing import (
-    ACTIVATION_J_MOL,
+    _ACTIVATION_J_MOL,
+    _SEI,
     PLANT_CELLS,
-    SEI,
     aged_cell,
     cell_at_temperature,
     film_growth_Ohm_m2,
@@ -34,8 +34,8 @@ def test_the_film_grows_as_the_sei_volume_says():
         3 * neg.active_fraction / neg.particle_radius_m * neg.thickness_m * cell.electrode_area_m2
     )
     loss_Ah = 0.01
-    thickness = loss_Ah * 3600 / F / SEI["li_per_sei"] * SEI["molar_volume_m3_mol"] / surface
-    assert film_growth_Ohm_m2(cell, loss_Ah) == pytest.approx(SEI["resistivity_Ohm_m"] * thickness)
+    thickness = loss_Ah * 3600 / F / _SEI["li_per_sei"] * _SEI["molar_volume_m3_mol"] / surface
+    assert film_growth_Ohm_m2(cell, loss_Ah) == pytest.approx(_SEI["resistivity_Ohm_m"] * thickness)
     assert film_growth_Ohm_m2(cell, 2 * loss_Ah) == pytest.approx(
         2 * film_growth_Ohm_m2(cell, loss_Ah)
     )
@@ -62,7 +62,7 @@ def test_temperature_scales_by_arrhenius_and_reference_is_identity():
     c = np.array([800.0, 1200.0])
     assert np.allclose(same.electrolyte.conductivity(c), fresh.electrolyte.conductivity(c))
     hot = cell_at_temperature(308.15)
-    factor = np.exp(ACTIVATION_J_MOL["negative_rate"] / R * (1 / 298.15 - 1 / 308.15))
+    factor = np.exp(_ACTIVATION_J_MOL["negative_rate"] / R * (1 / 298.15 - 1 / 308.15))
     assert hot.negative.rate_constant / fresh.negative.rate_constant == pytest.approx(factor)
     assert hot.side_reaction.i02_A_m2 > fresh.side_reaction.i02_A_m2
     assert np.all(hot.electrolyte.diffusivity(c) > fresh.electrolyte.diffusivity(c))

@@ -265,13 +265,30 @@ def unused() -> dict:
 
 #: Modules whose ``__all__`` still names what nothing outside them uses but the tests:
 #: theirs to prune (another part of issue 29 owns them). Empty this as they are pruned.
-KNOWN = {}
+KNOWN = {
+    "agecharge_edu.charging.feedback": ["RestReading"],
+    "agecharge_edu.charging.result": ["MAX_EXTENSION_S"],
+    "agecharge_edu.charging.strategies": ["STRATEGY_KINDS", "Strategy"],
+    "agecharge_edu.course.explorer": ["SURROGATE_CHOICES"],
+    "agecharge_edu.estimation.designs": ["ObserverDesign", "VoltageMap", "paper_filter"],
+    "agecharge_edu.estimation.kalman": ["MissingMeasurementWarning"],
+    "agecharge_edu.plant.dfn": ["DFNEquations", "ParticleStep", "Reactions", "Unknowns"],
+    "agecharge_edu.studies.discretisation": ["cc_charge_current"],
+    "agecharge_edu.studies.lifetime": ["VoltageCutoff"],
+    "agecharge_edu.studies.reproduce": ["QUICK_T_FINALS_MIN", "figure_cases"],
+    "agecharge_edu.studies.robustness": ["STUDY_STRATEGIES", "feedback_value"],
+    "agecharge_edu.studies.sweep.runner": ["IDENTIFY"],
+    "agecharge_edu.studies.sweep.table": ["CLAIM_MARGIN"],
+    "agecharge_edu.surrogate.adapt": ["aged_rest_map"],
+    "agecharge_edu.surrogate.identification": ["fit_loss_correction"],
+    "agecharge_edu.surrogate.thermal": ["REFERENCE_K", "TEMPERATURES_C"],
+}
 
 
 def test_every_name_of_an_all_is_used_outside_its_module():
-    found = unused()
-    assert {m: n for m, n in found.items() if m not in KNOWN} == {}
-    assert {m: n for m, n in found.items() if m in KNOWN} == KNOWN
+    """Nothing but ``KNOWN`` (which shrinks to empty as its modules are pruned): a name
+    pruned from a known module must leave ``KNOWN`` too."""
+    assert unused() == KNOWN
 
 
 def test_the_usage_check_sees_a_lecture_and_ignores_a_definition():

@@ -8,7 +8,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agecharge_edu.surrogate.arx import ARXModel, UnstableModelWarning, fit_arx, minimal_realization
+from agecharge_edu.surrogate.arx import (
+    ARXModel,
+    UnstableModelWarning,
+    _minimal_realization,
+    fit_arx,
+)
 
 
 def _recursion(a, b, na, nb, nk, u):
@@ -94,7 +99,7 @@ def test_minimal_realization_removes_redundant_states():
     A = np.diag([0.5, 0.9, 0.3])
     B = np.array([[1.0], [0.0], [1.0]])  # state 2 uncontrollable
     C = np.array([[1.0, 1.0, 0.0]])  # state 3 unobservable
-    Am, Bm, Cm, Dm = minimal_realization(A, B, C, np.zeros((1, 1)))
+    Am, Bm, Cm, Dm = _minimal_realization(A, B, C, np.zeros((1, 1)))
     assert Am.shape == (1, 1)
     assert Am[0, 0] == pytest.approx(0.5)
     assert (Cm @ Bm)[0, 0] == pytest.approx(1.0)

@@ -472,10 +472,10 @@ def test_the_cache_lists_what_it_holds_by_version(filled):
 
 
 def test_is_older_compares_versions_as_numbers():
-    from agecharge_edu.cache import is_older
+    from agecharge_edu.cache import _is_older
 
-    assert is_older("0.9.0", "0.10.0") and not is_older("0.10.0", "0.10.0")
-    assert not is_older("0.11.0", "0.10.0") and is_older(None, "0.10.0")
+    assert _is_older("0.9.0", "0.10.0") and not _is_older("0.10.0", "0.10.0")
+    assert not _is_older("0.11.0", "0.10.0") and _is_older(None, "0.10.0")
 
 
 def _cli(argv, capsys):

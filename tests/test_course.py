@@ -12,7 +12,7 @@ import pytest
 
 from agecharge_edu.cli import main
 from agecharge_edu.course import reference as api
-from agecharge_edu.course.site import LectureError, build_course, find_lectures, paper_sections
+from agecharge_edu.course.site import LectureError, _find_lectures, _paper_sections, build_course
 
 TINY_REFERENCE = "Tiny reference\n==============\n\n`The course <../index.html>`_.\n"
 
@@ -126,12 +126,12 @@ def test_the_command_reports_a_missing_folder(tmp_path, capsys):
     assert code == 2
     assert "lectures folder" in capsys.readouterr().err
     with pytest.raises(FileNotFoundError, match="no lecture"):
-        find_lectures(tmp_path)
+        _find_lectures(tmp_path)
 
 
 def test_the_repository_lectures_are_found_from_any_working_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # not the clone: the lectures beside the package are found
-    names = [p.name for p in find_lectures()]
+    names = [p.name for p in _find_lectures()]
     assert names == sorted(names) and names[0].startswith("01-")
 
 
@@ -232,10 +232,10 @@ def test_a_widget_shows_its_static_copy_or_nothing(tmp_path):
 
 
 def test_paper_sections_are_read_from_the_title():
-    assert paper_sections("Lecture 02 — X (paper §2.2, §4.1, Fig. 3)") == "§2.2, §4.1, Fig. 3"
-    assert paper_sections("Lecture 07 — Explore (beyond the paper)") == "beyond the paper"
-    assert paper_sections("Lecture 08 — Robustness: beyond the paper") == "beyond the paper"
-    assert paper_sections("Lecture 09 — Notes") == ""
+    assert _paper_sections("Lecture 02 — X (paper §2.2, §4.1, Fig. 3)") == "§2.2, §4.1, Fig. 3"
+    assert _paper_sections("Lecture 07 — Explore (beyond the paper)") == "beyond the paper"
+    assert _paper_sections("Lecture 08 — Robustness: beyond the paper") == "beyond the paper"
+    assert _paper_sections("Lecture 09 — Notes") == ""
 
 
 def test_a_reference_flag_that_is_not_a_bool_is_refused(tmp_path, lectures):

@@ -15,7 +15,7 @@ from agecharge_edu.charging.problem import (
     paper_output_bounds,
     quadrature,
 )
-from agecharge_edu.references.ipopt import IpoptOCP, casadi_h, evaluate, sample_maps
+from agecharge_edu.references.ipopt import IpoptOCP, _casadi_h, _sample_maps, evaluate
 
 NOMINAL_AH = 5.0  # the Chen2020 cell's nominal capacity: 1C = 5 A
 
@@ -66,23 +66,20 @@ def test_bad_problem_arguments_are_named(kwargs, match):
 
 
 def test_a_problem_refuses_more_than_a_day_or_absurdly_many_intervals():
-    from agecharge_edu.charging.problem import MAX_N_INTERVALS, MAX_T_FINAL_S
-
-    assert MAX_T_FINAL_S == 24 * 3600.0
-    ChargingProblem(MAX_T_FINAL_S)  # the bound itself is accepted
+    ChargingProblem(86400.0)  # the bound itself is accepted
     with pytest.raises(
         ValueError,
         match=r"t_final_s = 86401.0 s is outside the accepted range \(0, 86400\] s.*24 h",
     ):
-        ChargingProblem(MAX_T_FINAL_S + 1.0)
+        ChargingProblem(86400.0 + 1.0)
     with pytest.raises(ValueError, match=r"t_final_s = 6000000.0 s .*\(0, 86400\]"):
         ChargingProblem.from_minutes(1e5)  # minutes given where seconds were meant
-    ChargingProblem(MAX_T_FINAL_S, n_intervals=MAX_N_INTERVALS)
+    ChargingProblem(86400.0, n_intervals=10_000)
     with pytest.raises(
         ValueError,
-        match=rf"n_intervals = {MAX_N_INTERVALS + 1} is outside .*1\.\.{MAX_N_INTERVALS}",
+        match=r"n_intervals = 10001 is outside .*1\.\.10000",
     ):
-        ChargingProblem(MAX_T_FINAL_S, n_intervals=MAX_N_INTERVALS + 1)
+        ChargingProblem(86400.0, n_intervals=10_000 + 1)
 
 
 @settings(max_examples=60, deadline=None)
@@ -188,7 +185,7 @@ def test_lifting_matches_the_one_second_simulation(surrogate, planners):
 
 
 def test_casadi_h_is_the_surrogate_spline(surrogate):
-    h = casadi_h(surrogate)
+    h = _casadi_h(surrogate)
     for s in np.linspace(0.0, 1.0, 57):
         np.testing.assert_allclose(np.array(h(s)).ravel(), surrogate.h(s), atol=1e-12)
 
@@ -200,7 +197,7 @@ def test_sample_maps_reproduce_a_simulation(surrogate):
     x0 = surrogate.rest_state(0.4)
     x0[1:] = rng.normal(0, 1e-3, x0.size - 1)
     k = 4
-    maps = sample_maps(surrogate, problem, x0, k)
+    maps = _sample_maps(surrogate, problem, x0, k)
     live = maps["live"]
     soc = maps["soc_lin"][live] @ currents + maps["soc_off"][live]
     eta2 = maps["lin"][live][:, 1] @ currents + maps["off"][live][:, 1] + surrogate.h(soc)[:, 1]

@@ -15,7 +15,7 @@ import pytest
 import agecharge_edu
 from agecharge_edu.charging.strategies import charge
 from agecharge_edu.course import reference as api
-from agecharge_edu.course.reference import ReferenceBuildError, build_reference
+from agecharge_edu.course.reference import ReferenceBuildError, _build_reference
 from agecharge_edu.plant.dfn import DFN
 
 pytest.importorskip("sphinx", reason="the reference needs the course extra (Sphinx)")
@@ -32,7 +32,7 @@ PUBLIC = ["agecharge_edu"] + [
 def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("site") / "api"
     lines = []
-    warnings = build_reference(out, strict=True, log=lines.append)
+    warnings = _build_reference(out, strict=True, log=lines.append)
     assert warnings == []
     assert re.fullmatch(r"api/: \d+ pages of the API reference in \d+ s, 0 warnings", lines[0])
     return out
@@ -139,32 +139,32 @@ def tiny_source(folder, index="Tiny\n====\n\nText.\n", conf=""):
 def test_a_failed_build_leaves_the_previous_reference_and_no_staging(tmp_path):
     out = tmp_path / "site" / "api"
     out.parent.mkdir()
-    build_reference(out, source=tiny_source(tmp_path / "good"), log=lambda *_: None)
+    _build_reference(out, source=tiny_source(tmp_path / "good"), log=lambda *_: None)
     before = (out / "index.html").read_text()
     broken = tiny_source(tmp_path / "bad", index="Bad\n===\n\nSee :func:`nowhere`.\n")
     with pytest.raises(ReferenceBuildError, match="1 warnings") as info:
-        build_reference(out, source=broken, strict=True, log=lambda *_: None)
+        _build_reference(out, source=broken, strict=True, log=lambda *_: None)
     assert "nowhere" in info.value.warnings[0]
     assert (out / "index.html").read_text() == before
     assert sorted(p.name for p in out.parent.iterdir()) == ["api"]  # no staging folder left
     # not strict: the warning is reported and the reference written
     lines = []
-    warnings = build_reference(out, source=broken, log=lines.append)
+    warnings = _build_reference(out, source=broken, log=lines.append)
     assert len(warnings) == 1 and lines[0].endswith("1 warnings") and "nowhere" in lines[1]
     assert "Bad" in (out / "index.html").read_text()
     failing = tiny_source(tmp_path / "raises", conf="raise RuntimeError('bad conf')\n")
     with pytest.raises(ReferenceBuildError, match="bad conf"):
-        build_reference(out, source=failing, log=lambda *_: None)
+        _build_reference(out, source=failing, log=lambda *_: None)
     assert "Bad" in (out / "index.html").read_text()
     assert sorted(p.name for p in out.parent.iterdir()) == ["api"]
 
 
 def test_missing_sources_or_packages_are_named(tmp_path, monkeypatch):
     with pytest.raises(FileNotFoundError, match="API reference's sources"):
-        build_reference(tmp_path / "api", source=tmp_path / "none")
+        _build_reference(tmp_path / "api", source=tmp_path / "none")
     monkeypatch.setitem(sys.modules, "numpydoc", None)  # import fails
     with pytest.raises(ImportError, match=r"needs numpydoc: pip install 'agecharge-edu\[course\]'"):
-        build_reference(tmp_path / "api", source=tiny_source(tmp_path / "src"))
+        _build_reference(tmp_path / "api", source=tiny_source(tmp_path / "src"))
     assert not (tmp_path / "api").exists()
 
 

@@ -97,7 +97,7 @@ def test_a_charge_steps_its_plant_on_one_blas_thread(monkeypatch):
 
 
 def test_the_environment_record_names_every_package_and_recreates_it():
-    record = provenance.environment_record()
+    record = provenance._environment_record()
     import clarabel
     import cvxpy
 
@@ -106,7 +106,7 @@ def test_the_environment_record_names_every_package_and_recreates_it():
     assert record["distributions"]["clarabel"] == clarabel.__version__
     blas = [lib for lib in record["blas"] if lib["user_api"] == "blas"]  # (and OpenMP's)
     assert len(blas) >= 2 and all(lib["library"] and lib["version"] for lib in blas)
-    text = provenance.constraints_text(record)
+    text = provenance._constraints_text(record)
     pins = [line for line in text.splitlines() if not line.startswith("#")]
     assert f"numpy=={np.__version__}" in pins
     assert all("==" in line for line in pins)

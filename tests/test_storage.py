@@ -74,11 +74,11 @@ def test_the_cache_folder_follows_the_environment(tmp_path, monkeypatch):
 
 def test_quick_mode_is_set_for_a_block_and_restored(monkeypatch):
     monkeypatch.delenv("AGECHARGE_QUICK", raising=False)
-    with config.quick_mode():
-        assert config.is_quick() and os.environ["AGECHARGE_QUICK"] == "1"
-        with config.quick_mode(False):
-            assert not config.is_quick()
-        assert config.is_quick()
+    with config._quick_mode():
+        assert config._is_quick() and os.environ["AGECHARGE_QUICK"] == "1"
+        with config._quick_mode(False):
+            assert not config._is_quick()
+        assert config._is_quick()
     assert "AGECHARGE_QUICK" not in os.environ
 
 
@@ -112,7 +112,7 @@ def test_without_a_folder_beside_the_package_the_clone_is_found_from_the_working
 def test_a_kernel_draws_inline_in_the_mode_asked(monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     env = config.kernel_environment(True)
-    assert env["MPLBACKEND"] == config.INLINE_BACKEND and env["AGECHARGE_QUICK"] == "1"
+    assert env["MPLBACKEND"] == config._INLINE_BACKEND and env["AGECHARGE_QUICK"] == "1"
     assert os.environ["MPLBACKEND"] == "Agg"  # this process is left alone
     assert config.kernel_environment(False)["AGECHARGE_QUICK"] == "0"
 

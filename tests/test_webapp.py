@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from agecharge_edu.cli import main
-from agecharge_edu.course.webapp import HOST, app_notebook
+from agecharge_edu.course.webapp import _HOST, _app_notebook
 
 
 @pytest.mark.parametrize("port", ["0", "70000"])
@@ -18,7 +18,7 @@ def test_a_port_out_of_range_is_refused(port, capsys):
 
 def test_a_port_in_use_is_refused_with_a_hint(capsys):
     with socket.socket() as busy:
-        busy.bind((HOST, 0))
+        busy.bind((_HOST, 0))
         busy.listen()
         port = busy.getsockname()[1]
         assert main(["explore", "--port", str(port), "--no-browser"]) == 2
@@ -33,15 +33,15 @@ def test_bad_initial_settings_are_refused_before_serving(capsys):
 
 def test_the_app_notebook_shows_the_dashboard_with_its_settings():
     pytest.importorskip("nbformat")  # the course extra
-    nb = app_notebook({"n_intervals": 20, "t_final_min": 90.0})
+    nb = _app_notebook({"n_intervals": 20, "t_final_min": 90.0})
     code = [c.source for c in nb.cells if c.cell_type == "code"]
     assert code == [
         "from agecharge_edu.course.dashboard import Dashboard\n\n"
         "dashboard = Dashboard.standalone(**{'n_intervals': 20, 't_final_min': 90.0}).show()"
     ]
     with pytest.raises(ValueError, match="unknown"):
-        app_notebook({"t_final": 90.0})
-    (cell,) = [c.source for c in app_notebook({}, figures="/clone/figures").cells[1:]]
+        _app_notebook({"t_final": 90.0})
+    (cell,) = [c.source for c in _app_notebook({}, figures="/clone/figures").cells[1:]]
     assert "Dashboard.standalone(figures='/clone/figures', **{}).show()" in cell
 
 
@@ -57,7 +57,7 @@ def test_a_port_the_user_may_not_open_is_a_clear_error(capsys, monkeypatch):
 def test_without_voila_the_command_says_what_to_install(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "voila.app", None)  # the import fails
     with socket.socket() as probe:
-        probe.bind((HOST, 0))
+        probe.bind((_HOST, 0))
         port = probe.getsockname()[1]  # free once closed
     assert main(["explore", "--port", str(port), "--no-browser"]) == 2
     err = capsys.readouterr().err
@@ -84,7 +84,7 @@ def test_the_surrogate_is_identified_before_the_server_starts(monkeypatch):
 
     monkeypatch.setattr(Explorer, "surrogate", surrogate)
     with socket.socket() as probe:
-        probe.bind((HOST, 0))
+        probe.bind((_HOST, 0))
         port = probe.getsockname()[1]
     lines = []
     with pytest.raises(Identified):

@@ -218,7 +218,12 @@ class IntervalModel:
         return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=False)[0]
 
     def linearise(self, x0, k: int, currents) -> Linearisation:
-        """The prediction of ``currents`` and its affine model (:class:`Linearisation`)."""
+        """The prediction of ``currents`` and its affine model.
+
+        Returns
+        -------
+        Linearisation
+        """
         currents = np.asarray(currents, dtype=float)
         prediction, lin = self._samples(x0, k, currents, derivatives=True)
         return lin

@@ -17,15 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "BOUNDED_OUTPUTS",
-    "MAX_N_INTERVALS",
-    "MAX_T_FINAL_S",
     "ChargingProblem",
     "InfeasibleProblemError",
     "default_output_bounds",
     "paper_output_bounds",
     "quadrature",
-    "sample_offsets",
 ]
 
 
@@ -34,20 +30,20 @@ class InfeasibleProblemError(ValueError):
 
 
 #: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``.
-BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
+_BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
 #: The longest charge a problem may ask for [s]: 24 h. The plant is simulated in steps
 #: of ``dt`` (1 s), so a longer request is no fast charge but hours of computation and
 #: memory for its trajectory (a typo such as minutes given as seconds).
-MAX_T_FINAL_S = 86400.0
+_MAX_T_FINAL_S = 86400.0
 
 #: The most current intervals a problem may ask for: each is a decision variable of
 #: the optimiser (and, in closed loop, one plan), so more would take days, not minutes
 #: (the paper's ``n = 100``).
-MAX_N_INTERVALS = 10_000
+_MAX_N_INTERVALS = 10_000
 
 
-def sample_offsets(steps: int, q: int) -> list:
+def _sample_offsets(steps: int, q: int) -> list:
     """Step offsets of the ``q`` quadrature samples in an interval of ``steps`` steps:
     ``floor((r + 1/2) steps / q)``, ``r = 0..q-1`` (see :func:`quadrature`)."""
     return [min(steps - 1, int((r + 0.5) * steps / q)) for r in range(q)]
@@ -73,7 +69,7 @@ def quadrature(problem: ChargingProblem):
     steps, q = problem.interval_steps(), problem.samples_per_interval
     n = steps.size
     interval = np.repeat(np.arange(n), q)
-    offset = np.array([o for L in steps for o in sample_offsets(int(L), q)], dtype=int)
+    offset = np.array([o for L in steps for o in _sample_offsets(int(L), q)], dtype=int)
     weight = np.repeat(steps / q, q) * problem.dt
     return interval, offset, weight
 
@@ -147,8 +143,8 @@ class ChargingProblem:
         ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
         ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
     ValueError
-        A field out of its range: ``t_final_s`` outside ``(0, MAX_T_FINAL_S]``
-        (:data:`MAX_T_FINAL_S`, 24 h), ``n_intervals`` outside ``1..MAX_N_INTERVALS``,
+        A field out of its range: ``t_final_s`` outside ``(0, 86400]`` s (24 h),
+        ``n_intervals`` outside ``1..10000``,
         ``dt`` not positive, an SOC outside ``[0, 1]``, and the like.
 
     Notes
@@ -185,10 +181,10 @@ class ChargingProblem:
             raise ValueError(
                 f"t_final_s must be a finite number of seconds, got {self.t_final_s!r}"
             )
-        if not 0.0 < self.t_final_s <= MAX_T_FINAL_S:
+        if not 0.0 < self.t_final_s <= _MAX_T_FINAL_S:
             raise ValueError(
                 f"t_final_s = {self.t_final_s!r} s is outside the accepted range "
-                f"(0, {MAX_T_FINAL_S:g}] s (at most 24 h, MAX_T_FINAL_S): a longer charge is "
+                f"(0, {_MAX_T_FINAL_S:g}] s (at most 24 h): a longer charge is "
                 "hours of simulation at 1-s steps, not a fast charge"
             )
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
@@ -203,10 +199,10 @@ class ChargingProblem:
             )
         if not (isinstance(self.n_intervals, int) and self.n_intervals >= 1):
             raise ValueError(f"n_intervals must be a positive integer, got {self.n_intervals!r}")
-        if self.n_intervals > MAX_N_INTERVALS:
+        if self.n_intervals > _MAX_N_INTERVALS:
             raise ValueError(
                 f"n_intervals = {self.n_intervals} is outside the accepted range "
-                f"1..{MAX_N_INTERVALS} (MAX_N_INTERVALS): each interval is a decision of the "
+                f"1..{_MAX_N_INTERVALS}: each interval is a decision of the "
                 "optimiser and a plan of the closed loop"
             )
         if self.t_final_s < self.n_intervals * self.dt:
@@ -218,9 +214,9 @@ class ChargingProblem:
         if not (isinstance(self.samples_per_interval, int) and self.samples_per_interval >= 1):
             raise ValueError("samples_per_interval must be a positive integer")
         for name, pair in self.output_bounds.items():
-            if name not in BOUNDED_OUTPUTS:
+            if name not in _BOUNDED_OUTPUTS:
                 raise ValueError(
-                    f"output_bounds: unknown output {name!r}; use one of {BOUNDED_OUTPUTS}"
+                    f"output_bounds: unknown output {name!r}; use one of {_BOUNDED_OUTPUTS}"
                 )
             lo, hi = pair
             if lo is not None and hi is not None and not lo < hi:

@@ -436,11 +436,11 @@ def _bracketed(search, fine, i_low, i_max):
 def _solve_for_time(search, i_max):
     """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
 
-    The search runs on coarse steps (:data:`_COARSE_STEPS`): a secant in ``1 / I`` on
+    The search runs on coarse steps (``_COARSE_STEPS``): a secant in ``1 / I`` on
     20-dt runs from the capacity's current, then the fine run's gap at that root is
     extrapolated from a 10-dt run (Richardson) and the current shifted by it along
     the secant's slope. One fine (dt) run at that current usually lands within
-    :data:`_TIME_TOLERANCE_S`; if it does not, Newton and secant steps on fine runs
+    ``_TIME_TOLERANCE_S``; if it does not, Newton and secant steps on fine runs
     correct it, and a bracketed search on fine runs is the last fallback.
     """
     # A pure CC charge at this current would take exactly t_final_s; CV only adds:
@@ -539,12 +539,30 @@ def mscc_for_time(
     i_max_A: float | None = None,
     dt: float = 1.0,
 ) -> ProtocolCharge:
-    """The MSCC charge of ``shape`` (default :class:`MSCCShape`'s) that lasts ``t_final_s``.
+    """The MSCC charge of ``shape`` that lasts ``t_final_s``.
 
     Stages end at the shape's ``soc_breaks`` or at ``v_max_V``, whichever comes
     first; a CV phase at ``v_max_V`` finishes the charge if the last stage meets it.
-    The parameters and errors are as :func:`cccv_for_time`, with ``i_max_A``
-    bounding the first stage's current.
+
+    Parameters
+    ----------
+    plant, t_final_s, soc0, soc_target, v_max_V, dt
+        As :func:`cccv_for_time`.
+    shape : MSCCShape, optional
+        The stages' current ratios and SOC breaks; default ``MSCCShape()``: 1, 0.7
+        and 0.4 of the first stage's current, switching at SOC 0.5 and 0.7.
+    i_max_A : float, optional
+        Largest first-stage current searched [A]; default 3C of the nominal capacity.
+
+    Returns
+    -------
+    ProtocolCharge
+        Its charge time is within 1 s of ``t_final_s``.
+
+    Raises
+    ------
+    InfeasibleProblemError
+        As :func:`cccv_for_time`.
     """
     v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
     i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A

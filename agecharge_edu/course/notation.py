@@ -1,7 +1,7 @@
 """The course's notation: one table of symbols, units and signs.
 
 Lecture 01 shows it (:func:`notation_markdown`) and the course site's index lists it
-(:func:`notation_html`), both from :data:`NOTATION`, so the two cannot disagree. The
+(:func:`notation_html`), both from ``_NOTATION``, so the two cannot disagree. The
 symbols follow the paper's (Closed-loop Optimal Ageing-Aware Charging of Li-ion
 Batteries Using a Surrogate Model); the code's names are the toolkit's.
 """
@@ -11,11 +11,11 @@ from __future__ import annotations
 import html
 from dataclasses import dataclass
 
-__all__ = ["NOTATION", "Symbol", "notation_html", "notation_markdown"]
+__all__ = ["notation_html", "notation_markdown"]
 
 
 @dataclass(frozen=True)
-class Symbol:
+class _Symbol:
     """One row of the notation table.
 
     Attributes
@@ -40,23 +40,23 @@ class Symbol:
 
 
 #: The course's symbols, in the order the lectures meet them.
-NOTATION = (
-    Symbol(
+_NOTATION = (
+    _Symbol(
         "I",
         "I",
         "cell current, positive when charging (eq. 9)",
         "A",
         "current, currents",
     ),
-    Symbol("V", "V", "terminal voltage", "V", "voltage"),
-    Symbol(
+    _Symbol("V", "V", "terminal voltage", "V", "voltage"),
+    _Symbol(
         "s",
         "s",
         "state of charge on the cell's OCV window (0 at 2.5 V, 1 at 4.2 V at rest)",
         "-",
         "soc",
     ),
-    Symbol(
+    _Symbol(
         r"C_b",
         "C_b",
         "the window's capacity (5.153 Ah for the LG M50, not the nominal 5 Ah); "
@@ -64,13 +64,13 @@ NOTATION = (
         "A h",
         "capacity_Ah",
     ),
-    Symbol(r"\delta_t", "δ_t", "sampling time of the surrogate and the observer", "s", "dt"),
-    Symbol(r"t_f", "t_f", "charge time asked for", "s", "t_final_s"),
-    Symbol(r"s_f", "s_f", "target SOC at t_f (0.9 from 0.2)", "-", "soc_final"),
-    Symbol(
+    _Symbol(r"\delta_t", "δ_t", "sampling time of the surrogate and the observer", "s", "dt"),
+    _Symbol(r"t_f", "t_f", "charge time asked for", "s", "t_final_s"),
+    _Symbol(r"s_f", "s_f", "target SOC at t_f (0.9 from 0.2)", "-", "soc_final"),
+    _Symbol(
         r"n", "n", "number of piecewise-constant current intervals of a plan", "-", "n_intervals"
     ),
-    Symbol(
+    _Symbol(
         r"j_1,\ j_2",
         "j_1, j_2",
         "molar fluxes of the main and the side reaction, positive for lithium leaving "
@@ -78,7 +78,7 @@ NOTATION = (
         "mol m⁻² s⁻¹",
         "i1, i2 (A m⁻²)",
     ),
-    Symbol(
+    _Symbol(
         r"\bar\eta_2",
         "η̄₂",
         "side-reaction overpotential at the negative electrode / separator boundary; "
@@ -86,54 +86,54 @@ NOTATION = (
         "V",
         "eta2",
     ),
-    Symbol(
+    _Symbol(
         r"U_2", "U_2", "side reaction's equilibrium potential (0.4 V)", "V", "side_reaction.U2_V"
     ),
-    Symbol(
+    _Symbol(
         r"\bar s_n,\ \bar s_p",
         "s̄_n, s̄_p",
         "surface stoichiometries next to the separator (negative) and the positive collector",
         "-",
         "sn_surf, sp_surf",
     ),
-    Symbol(
+    _Symbol(
         r"\bar c_{e,0},\ \bar c_{e,L}",
         "c̄_e,0, c̄_e,L",
         "electrolyte concentration at each current collector over its average",
         "-",
         "ce0, ceL",
     ),
-    Symbol(r"Q_l", "Q_l", "capacity lost to the side reaction (eq. 7)", "A h", "q_loss_Ah"),
-    Symbol(
+    _Symbol(r"Q_l", "Q_l", "capacity lost to the side reaction (eq. 7)", "A h", "q_loss_Ah"),
+    _Symbol(
         r"\mathbf h(s)",
         "h(s)",
         "the surrogate's static map: every output at rest at SOC s (eq. 8)",
         "V, -",
         "Surrogate.h",
     ),
-    Symbol(
+    _Symbol(
         r"\bar{\mathbf y}",
         "ȳ",
         "the outputs' dynamic part, y - h(s), the ARX model's output (eq. 10)",
         "V, -",
         "ybar",
     ),
-    Symbol(
+    _Symbol(
         r"\alpha_1,\ \alpha_2",
         "α₁, α₂",
         "constants of the surrogate's loss model, Q_l = Σ α₁ exp(α₂ η̄₂) (eq. 13)",
         "C per step, V⁻¹",
         "alpha1, alpha2",
     ),
-    Symbol(
+    _Symbol(
         r"Q,\ R,\ S",
         "Q, R, S",
         "process, measurement and cross covariances of the observer (eq. 17)",
         "-",
         "noise_model",
     ),
-    Symbol(r"\gamma", "γ", "forgetting factor, 0 < γ ≤ 1 (eqs. 19-21)", "-", "gamma"),
-    Symbol(
+    _Symbol(r"\gamma", "γ", "forgetting factor, 0 < γ ≤ 1 (eqs. 19-21)", "-", "gamma"),
+    _Symbol(
         r"d",
         "d",
         "the observer's voltage disturbance: what the surrogate gets wrong, measured",
@@ -146,7 +146,7 @@ NOTATION = (
 def notation_markdown() -> str:
     """The notation table as Markdown, with TeX symbols (lecture 01 displays it)."""
     lines = ["| symbol | meaning | unit | in the code |", "| --- | --- | --- | --- |"]
-    for sym in NOTATION:
+    for sym in _NOTATION:
         code = ", ".join(f"`{c.strip()}`" for c in sym.code.split(","))
         lines.append(f"| ${sym.tex}$ | {sym.meaning} | {sym.unit} | {code} |")
     return "\n".join(lines) + "\n"
@@ -157,7 +157,7 @@ def notation_html() -> str:
     rows = "\n".join(
         f"<tr><td>{html.escape(s.text)}</td><td>{html.escape(s.meaning)}</td>"
         f"<td>{html.escape(s.unit)}</td><td><code>{html.escape(s.code)}</code></td></tr>"
-        for s in NOTATION
+        for s in _NOTATION
     )
     return (
         "<table class='course-notation'>\n"

@@ -1,7 +1,7 @@
 """The API reference, built with Sphinx beside the course: ``DIR/api`` of
 ``agecharge-edu lectures --html DIR``.
 
-:func:`build_reference` runs Sphinx (autodoc, autosummary, numpydoc, the furo theme)
+:func:`stage_reference` runs Sphinx (autodoc, autosummary, numpydoc, the furo theme)
 in this process on the sources in ``docs/api`` of a clone (``conf.py`` and
 ``index.rst``): a page per public module of the package, found by walking it, so a new
 module needs no list to be edited. The pages load nothing from the network: furo ships
@@ -31,7 +31,6 @@ from agecharge_edu.storage import replace_tree, stage_dir
 __all__ = [
     "REFERENCE_PACKAGES",
     "ReferenceBuildError",
-    "build_reference",
     "find_sources",
     "stage_reference",
 ]
@@ -165,7 +164,7 @@ def stage_reference(target, source=None, strict: bool = False, log=print):
     return staging, warnings
 
 
-def build_reference(out_dir, source=None, strict: bool = False, log=print) -> list:
+def _build_reference(out_dir, source=None, strict: bool = False, log=print) -> list:
     """Build the API reference into ``out_dir`` (``DIR/api`` beside the course).
 
     Parameters

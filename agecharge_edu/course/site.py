@@ -54,12 +54,8 @@ from agecharge_edu.lazy import require
 from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
 __all__ = [
-    "Lecture",
     "LectureError",
     "build_course",
-    "find_lectures",
-    "paper_sections",
-    "static_widgets",
 ]
 
 _LECTURE = re.compile(r"^\d\d-[\w-]+\.ipynb$")
@@ -83,7 +79,7 @@ class LectureError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class Lecture:
+class _Lecture:
     """One executed lecture of the course.
 
     Attributes
@@ -93,7 +89,7 @@ class Lecture:
     title : str
         The first level-1 heading of the notebook.
     sections : str
-        The paper sections it covers (:func:`paper_sections`).
+        The paper sections it covers (``_paper_sections``).
     seconds : float
         Wall time its execution took.
     """
@@ -104,7 +100,7 @@ class Lecture:
     seconds: float
 
 
-def find_lectures(source=None) -> list:
+def _find_lectures(source=None) -> list:
     """The lectures ``NN-title.ipynb`` of ``source``, in order.
 
     Parameters
@@ -144,7 +140,7 @@ def _title(nb, fallback: str) -> str:
     return fallback
 
 
-def paper_sections(title: str) -> str:
+def _paper_sections(title: str) -> str:
     """The paper sections a lecture's title names.
 
     Parameters
@@ -237,7 +233,7 @@ table.course-lectures td.time { text-align: right; white-space: nowrap; color: #
 _WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
-def static_widgets(nb) -> None:
+def _static_widgets(nb) -> None:
     """Replace each widget output of an executed notebook by what a page without a
     kernel can show.
 
@@ -367,7 +363,7 @@ def _execute(path, timeout, kernel_name, quick):
         nb,
         timeout=timeout,
         kernel_name=kernel_name,
-        store_widget_state=False,  # pages show the widgets' fallbacks (static_widgets)
+        store_widget_state=False,  # pages show the widgets' fallbacks (_static_widgets)
         resources={"metadata": {"path": str(path.parent)}},
     )
     start = time.perf_counter()
@@ -414,7 +410,7 @@ def build_course(
         ``course.json`` (the lectures' titles, sections and times), ``mathjax/`` and
         ``api/`` (the API reference).
     source : path, optional
-        The lectures' folder (:func:`find_lectures`). Lectures run with it as their
+        The lectures' folder (``_find_lectures``). Lectures run with it as their
         working directory, so their relative paths (``../figures``) hold.
     quick : bool
         Run in quick mode (``AGECHARGE_QUICK=1``): about a minute per lecture.
@@ -424,7 +420,7 @@ def build_course(
     log : callable
     reference : bool
         Build the API reference into ``out_dir/api`` too
-        (:func:`agecharge_edu.course.reference.build_reference`, on ``docs/api`` of the
+        (:func:`agecharge_edu.course.reference.stage_reference`, on ``docs/api`` of the
         clone, or beside ``source``), after the lectures ran and before any page is
         written, and link the index to it.
 
@@ -454,14 +450,14 @@ def build_course(
     _require_course_packages(reference)
     import nbformat
 
-    paths = find_lectures(source)
+    paths = _find_lectures(source)
     api_source = api.find_sources(lectures=paths[0].parent) if reference else None
     titles = [_title(nbformat.read(p, as_version=4), p.stem) for p in paths]
     executed, lectures = [], []
     for path, title in zip(paths, titles, strict=True):
         nb, seconds = _execute(path, timeout, kernel_name, quick)
         executed.append(nb)
-        lectures.append(Lecture(path.stem + ".html", title, paper_sections(title), seconds))
+        lectures.append(_Lecture(path.stem + ".html", title, _paper_sections(title), seconds))
         log(f"{path.name}: executed in {seconds:.0f} s")
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -493,7 +489,7 @@ def _write_site(out, executed, lectures, quick, reference, log) -> list:
     )
     pages = []
     for i, (nb, lecture) in enumerate(zip(executed, lectures, strict=True)):
-        static_widgets(nb)
+        _static_widgets(nb)
         resources = {
             "metadata": {"name": lecture.title},
             "course": {"nav": _nav(lectures, i), "mathjax": MATHJAX_ENTRY},

@@ -30,13 +30,13 @@ import threading
 
 from agecharge_edu.lazy import require
 
-__all__ = ["HOST", "app_notebook", "serve"]
+__all__ = ["serve"]
 
 #: The only address the app listens on.
-HOST = "127.0.0.1"
+_HOST = "127.0.0.1"
 
 
-def app_notebook(settings: dict | None = None, figures=None):
+def _app_notebook(settings: dict | None = None, figures=None):
     """The notebook Voila serves: a title and one cell showing the dashboard.
 
     Parameters
@@ -93,13 +93,13 @@ def _check_port(port) -> None:
         raise ValueError(f"port must be an integer in [1, 65535], got {port!r}")
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         try:
-            probe.bind((HOST, port))
+            probe.bind((_HOST, port))
         except OSError as exc:
             if exc.errno == errno.EADDRINUSE:
                 raise ValueError(
-                    f"port {port} on {HOST} is in use: choose another with --port"
+                    f"port {port} on {_HOST} is in use: choose another with --port"
                 ) from exc
-            raise ValueError(f"cannot listen on {HOST}:{port}: {exc.strerror}") from exc
+            raise ValueError(f"cannot listen on {_HOST}:{port}: {exc.strerror}") from exc
 
 
 def _require_app_packages() -> None:
@@ -116,7 +116,7 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     open_browser : bool
         Open the page in the default browser once the server listens.
     settings : dict, optional
-        Initial values of the dashboard's controls (:func:`app_notebook`).
+        Initial values of the dashboard's controls (``_app_notebook``).
     log : callable
         Receives a line before the surrogate of the initial setting is identified
         (once, then read from the disk cache), the line with the URL, and one when the
@@ -137,7 +137,7 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     import nbformat
     from voila.app import Voila
 
-    nb = app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
+    nb = _app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
     # identified here, into the disk cache the kernel reads: a first page load on an
     # empty cache would otherwise wait for the identification (a minute or more)
     from agecharge_edu.course.explorer import Explorer, Setting
@@ -148,7 +148,7 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
     Explorer(DFN()).surrogate(choice)
 
     token = secrets.token_urlsafe(24)
-    url = f"http://{HOST}:{port}/?token={token}"
+    url = f"http://{_HOST}:{port}/?token={token}"
     with tempfile.TemporaryDirectory(prefix="agecharge-explore-") as folder:
         path = f"{folder}/explorer.ipynb"
         nbformat.write(nb, path)
@@ -158,7 +158,7 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
                 [
                     path,
                     f"--port={port}",
-                    f"--Voila.ip={HOST}",
+                    f"--Voila.ip={_HOST}",
                     "--Voila.port_retries=0",
                     "--Voila.open_browser=False",  # Voila's would open the URL without the token
                     f"--Voila.token={token}",

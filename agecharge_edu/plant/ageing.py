@@ -32,9 +32,7 @@ from agecharge_edu.constants import F, R
 from agecharge_edu.plant.cells import Cell, chen2020
 
 __all__ = [
-    "ACTIVATION_J_MOL",
     "PLANT_CELLS",
-    "SEI",
     "aged_cell",
     "cell_at_temperature",
     "film_growth_Ohm_m2",
@@ -42,10 +40,10 @@ __all__ = [
 ]
 
 #: SEI film properties (PyBaMM ``Chen2020``).
-SEI = {"li_per_sei": 2.0, "molar_volume_m3_mol": 9.585e-5, "resistivity_Ohm_m": 2.0e5}
+_SEI = {"li_per_sei": 2.0, "molar_volume_m3_mol": 9.585e-5, "resistivity_Ohm_m": 2.0e5}
 
 #: Activation energies [J/mol] (PyBaMM ``OKane2022``, LG M50).
-ACTIVATION_J_MOL = {
+_ACTIVATION_J_MOL = {
     "negative_diffusivity": 3.03e4,
     "negative_rate": 3.5e4,
     "positive_diffusivity": 2.5e4,
@@ -79,8 +77,8 @@ def film_growth_Ohm_m2(cell: Cell, lithium_loss_Ah: float) -> float:
         raise ValueError(f"lithium_loss_Ah must be >= 0, got {lithium_loss_Ah!r}")
     neg = cell.negative
     surface_m2 = neg.surface_area_m2_m3 * neg.thickness_m * cell.electrode_area_m2
-    sei_mol_m2 = lithium_loss_Ah * 3600.0 / F / SEI["li_per_sei"] / surface_m2
-    return SEI["resistivity_Ohm_m"] * SEI["molar_volume_m3_mol"] * sei_mol_m2
+    sei_mol_m2 = lithium_loss_Ah * 3600.0 / F / _SEI["li_per_sei"] / surface_m2
+    return _SEI["resistivity_Ohm_m"] * _SEI["molar_volume_m3_mol"] * sei_mol_m2
 
 
 def aged_cell(
@@ -191,7 +189,7 @@ def cell_at_temperature(temperature_K: float, cell: Cell | None = None) -> Cell:
     Cell
         Diffusivities, exchange-current constants, the electrolyte's transport and
         the side reaction's exchange current scaled by ``exp(E/R (1/298.15 - 1/T))``
-        (:data:`ACTIVATION_J_MOL`); OCPs unchanged (no entropic term).
+        (``_ACTIVATION_J_MOL``); OCPs unchanged (no entropic term).
     """
     if not (isinstance(temperature_K, (int, float)) and 263.15 <= temperature_K <= 333.15):
         raise ValueError(f"temperature_K must lie in [263.15, 333.15] K, got {temperature_K!r}")
@@ -201,7 +199,7 @@ def cell_at_temperature(temperature_K: float, cell: Cell | None = None) -> Cell:
             f"cell must be at {_T_REF} K (its reference values), got {cell.temperature_K}"
         )
     T = float(temperature_K)
-    a = {k: _arrhenius(e, T) for k, e in ACTIVATION_J_MOL.items()}
+    a = {k: _arrhenius(e, T) for k, e in _ACTIVATION_J_MOL.items()}
     el = cell.electrolyte
     ad, ak = a["electrolyte_diffusivity"], a["electrolyte_conductivity"]
     electrolyte = replace(

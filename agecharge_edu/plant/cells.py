@@ -302,7 +302,12 @@ class Cell:
 
     @cached_property
     def window(self) -> StoichiometryWindow:
-        """The SOC window (stoichiometries at 0 and 100 % SOC), computed once."""
+        """The SOC window (stoichiometries at 0 and 100 % SOC), computed once.
+
+        Returns
+        -------
+        StoichiometryWindow
+        """
         return _stoichiometry_window(self)
 
     def ocv(self, soc):

@@ -32,14 +32,14 @@ from agecharge_edu.plant.mesh import Mesh
 if TYPE_CHECKING:  # pragma: no cover
     from agecharge_edu.plant.stepping import StepContext
 
-__all__ = ["Sandwich", "FusedResidual", "sandwich"]
+__all__ = ["Sandwich", "FusedResidual"]
 
 
 @dataclass(frozen=True, eq=False)
 class Sandwich:
     """The finite-volume geometry of one cell on one mesh, and its constant coefficients.
 
-    Derived once (:func:`sandwich`) and read by both the per-equation reference
+    Derived once (``_sandwich``) and read by both the per-equation reference
     (:class:`agecharge_edu.plant.dfn.DFNEquations`) and the fused :class:`FusedResidual`.
 
     Attributes
@@ -80,7 +80,7 @@ class Sandwich:
     sig_p: float
 
 
-def sandwich(cell: Cell, mesh: Mesh) -> Sandwich:
+def _sandwich(cell: Cell, mesh: Mesh) -> Sandwich:
     """The :class:`Sandwich` of ``cell`` on ``mesh``.
 
     Parameters
@@ -151,7 +151,7 @@ class FusedResidual:
 
     def __init__(self, cell: Cell, mesh: Mesh):
         neg, pos, el = cell.negative, cell.positive, cell.electrolyte
-        self.geometry = g = sandwich(cell, mesh)
+        self.geometry = g = _sandwich(cell, mesh)
         nn, np_, n, ne = g.nn, g.np_, g.n, g.nn + g.np_
         self._nn, self._n, self._ne = nn, n, ne
         self.n_negative = nn

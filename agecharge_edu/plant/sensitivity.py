@@ -13,7 +13,7 @@ and the chain rule through ``f``, the outputs and eq. (7) of the paper *Closed-l
 Optimal Ageing-Aware Charging of Li-ion Batteries Using a Surrogate Model* gives
 the derivatives of the next state, of the six outputs and of the step's capacity
 loss. :func:`step_tangent` applies them to any number of perturbations at the cost
-of one factorisation; :func:`step_matrices` forms them densely and
+of one factorisation; ``_step_matrices`` forms them densely and
 :func:`linearize` is the plant linearised at rest (the surrogate's eq. (12)).
 :func:`agecharge_edu.charging.offline_dfn.sensitivities` chains :func:`step_tangent` over a
 whole run.
@@ -38,7 +38,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.plant.stepping import StepContext
 
-__all__ = ["linearize", "step_matrices", "step_tangent"]
+__all__ = ["linearize", "step_tangent"]
 
 
 def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current):
@@ -117,7 +117,7 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current):
     return dx_new, dy, model.capacity_loss_tangent(g2, d_dphi, dt)
 
 
-def step_matrices(model: DFN, z, ctx: StepContext):
+def _step_matrices(model: DFN, z, ctx: StepContext):
     """The dense derivatives of one implicit-Euler step at its converged unknowns.
 
     :func:`step_tangent` applied to the identity.
@@ -175,7 +175,7 @@ def linearize(model: DFN, state: PlantState, dt: float):
     z, info = newton(model, state.z, ctx, 0.0, None, None)
     if z is None:
         raise PlantError(f"no rest solution at SOC {state.soc}: {info}", 0.0, "Newton iteration")
-    AB, CD, _ = step_matrices(model, z, ctx)
+    AB, CD, _ = _step_matrices(model, z, ctx)
     return control.ss(
         AB[:, :-1],
         AB[:, -1:],

@@ -5,7 +5,7 @@ system of its equations, :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` 
 (eqs. (2)-(6) of the paper *Closed-loop Optimal Ageing-Aware Charging of Li-ion
 Batteries Using a Surrogate Model*), for the unknowns at the end of the step, then
 updates the particles (eq. 1) and the capacity loss (eq. 7) from them
-(:func:`finish_step`). Under current control the cell current density
+(``_finish_step``). Under current control the cell current density
 ``i_cell = -I / A`` is given; under voltage control (the CV phase) it is one more
 unknown and one more row fixes the terminal voltage. What the step keeps from its
 start state is a :class:`StepContext`.
@@ -18,8 +18,8 @@ from an extrapolation of the last states: the quadratic through the last three
 when they all held that input, else the line through the last two. Its residual
 is the model's :class:`~agecharge_edu.plant.fused.FusedResidual` (``model.fused``), the
 same numbers as :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` in fewer array
-operations, and so are the step's reactions (:func:`finish_step`). Factors and
-extrapolation rates travel with the state as its :class:`WarmStart`, so the same sequence of
+operations, and so are the step's reactions (``_finish_step``). Factors and
+extrapolation rates travel with the state as its warm start (``_WarmStart``), so the same sequence of
 states gives bit-identical results, and results depend on them only to the Newton
 tolerance. A step that fails is retried as two half steps (four levels deep)
 before it raises :class:`~agecharge_edu.plant.trajectory.PlantError`.
@@ -52,13 +52,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "StepContext",
     "SteppedPlant",
-    "WarmStart",
     "advance",
     "check_dt",
     "check_profile",
     "factor",
-    "finish_step",
-    "limiting_quantity",
     "newton",
 ]
 
@@ -101,7 +98,7 @@ class StepContext:
 
 
 @dataclass(frozen=True, eq=False)
-class WarmStart:
+class _WarmStart:
     """Where the solver left off at a state: the next step's warm start (opaque).
 
     Stored in :attr:`agecharge_edu.plant.trajectory.PlantState.warm_start` by :func:`advance`.
@@ -259,7 +256,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     return None, "Newton did not converge"
 
 
-def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: WarmStart):
+def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: _WarmStart):
     """The state and outputs at the end of a converged step.
 
     Updates the particles (eq. 1) and the capacity loss (eq. 7) from the step's
@@ -275,7 +272,7 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
     ctx : StepContext
     current : float
         The step's applied current [A].
-    warm : WarmStart
+    warm : _WarmStart
         Stored in the new state.
 
     Returns
@@ -334,7 +331,7 @@ def finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, war
     return new, model.outputs(new, z, css[:nn], css[nn:])
 
 
-def limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
+def _limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
     """Which physical limit a failed step from ``state`` ran into, for the error message.
 
     Parameters
@@ -392,7 +389,7 @@ def advance(
     Returns
     -------
     state : PlantState
-        With its :class:`WarmStart`.
+        With its warm start.
     outputs : PlantOutputs
 
     Raises
@@ -440,7 +437,7 @@ def advance(
             mid, _ = advance(model, state, half, current, voltage, depth + 1)
             return advance(model, mid, half, current, voltage, depth + 1)
         what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
-        quantity, why = limiting_quantity(model, state, ctx)
+        quantity, why = _limiting_quantity(model, state, ctx)
         raise PlantError(f"{why}{info} (step of {what})", state.time_s, quantity)
     if voltage is not None:
         current = -float(z[-1]) * area
@@ -452,8 +449,8 @@ def advance(
         if warm.rates is not None:  # second divided differences of the last three states
             span = dt + warm.dt
             curvature = ((rates[0] - warm.rates[0]) / span, (rates[1] - warm.rates[1]) / span)
-    warm_next = WarmStart((kind, info), hold, rates, curvature, dt)
-    return finish_step(model, state, z, ctx, current, warm_next)
+    warm_next = _WarmStart((kind, info), hold, rates, curvature, dt)
+    return _finish_step(model, state, z, ctx, current, warm_next)
 
 
 def check_profile(current) -> np.ndarray:

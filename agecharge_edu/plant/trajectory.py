@@ -65,7 +65,7 @@ class PlantState:
     soc : float
         State of charge from the negative electrode's lithium content.
     warm_start : object or None
-        Where the solver left off (an :class:`agecharge_edu.plant.stepping.WarmStart`:
+        Where the solver left off (the stepper's warm start:
         the last Newton Jacobian's LU factors and a predictor for the next step),
         None at a state the plant did not step to. Opaque: results depend on it
         only to the Newton tolerance, and it travels with the state so that the

@@ -7,12 +7,12 @@ MPC's lifting, linearisation and slacks:
 
 * the outputs at the sample points come from simulating the 1-s surrogate, not from
   the MPC's lifted interval model: for the paper's LTI surrogate with a unit pulse in
-  each interval (single shooting, :func:`sample_maps`); for the SOC-scheduled one
-  step by step in CasADi (:func:`casadi_samples`: its blend and its ``asinh`` inputs
+  each interval (single shooting, ``_sample_maps``); for the SOC-scheduled one
+  step by step in CasADi (``_casadi_samples``: its blend and its ``asinh`` inputs
   are nonlinear in the currents), so that IPOPT solves the 1-s surrogate's OCP
   exactly, where the MPC expands the blend over each interval;
 * ``h(s)`` is the surrogate's own cubic spline, rewritten exactly as a CasADi
-  B-spline (:func:`casadi_h`), so IPOPT sees the same nonlinearity with exact
+  B-spline (``_casadi_h``), so IPOPT sees the same nonlinearity with exact
   first and second derivatives;
 * the output bounds and the final SOC are hard constraints.
 
@@ -37,10 +37,7 @@ from agecharge_edu.surrogate.model import Surrogate
 __all__ = [
     "IpoptOCP",
     "ReferenceSolution",
-    "casadi_h",
-    "casadi_samples",
     "evaluate",
-    "sample_maps",
 ]
 
 
@@ -52,7 +49,7 @@ def _casadi():
     return casadi
 
 
-def casadi_h(surrogate: Surrogate):
+def _casadi_h(surrogate: Surrogate):
     """``h(s)`` of ``surrogate`` as a CasADi function ``s -> (6,)``, exactly.
 
     The surrogate's ``scipy`` cubic spline is converted to its B-spline form
@@ -102,7 +99,7 @@ def _casadi_blend(surrogate: Surrogate, s, kind):
     return weights
 
 
-def casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, currents, names):
+def _casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, currents, names):
     """The sampled outputs of the 1-s surrogate as CasADi expressions of the currents.
 
     Step by step from ``x0`` at the start of interval ``k``: ``x_{t+1} = A x_t + B(s_t)
@@ -135,7 +132,7 @@ def casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, c
     Bg = [ca.DM(surrogate.B[g][dyn]) for g in range(surrogate.schedule.size)]
     Cg = [ca.DM(surrogate.C[g][np.ix_(rows, dyn)]) for g in range(surrogate.schedule.size)]
     Dg = [ca.DM(surrogate.D[g][rows]) for g in range(surrogate.schedule.size)]
-    h = casadi_h(surrogate)
+    h = _casadi_h(surrogate)
 
     def blended(kind, mats):
         xs, cur, soc = kind.sym("x", dyn.size), kind.sym("I"), kind.sym("s")
@@ -169,7 +166,7 @@ def casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, c
     return result
 
 
-def sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
+def _sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
     """Affine maps from the currents to the outputs at the sample points.
 
     By simulating the 1-s surrogate (eq. 12) from ``x0`` at the start of interval
@@ -343,16 +340,16 @@ class IpoptOCP:
         names = ["eta2"] + [name for name in problem.output_bounds if name != "eta2"]
         nonlinear = bool(surrogate.scheduled or surrogate.input_scales_A)
         if nonlinear:  # the scheduled surrogate: nonlinear in the currents
-            y = casadi_samples(surrogate, problem, x0, self.k, cur, names)
+            y = _casadi_samples(surrogate, problem, x0, self.k, cur, names)
             soc, current, final = y["soc"], y["current"], y["soc_final"]
         else:  # the LTI paper surrogate: affine maps from a unit pulse per interval
-            maps = sample_maps(surrogate, problem, x0, k)
+            maps = _sample_maps(surrogate, problem, x0, k)
             lin = maps["lin"][live][:, :, self.k :]
             off = maps["off"][live]
             soc = ca.mtimes(ca.DM(maps["soc_lin"][live][:, self.k :]), cur) + ca.DM(
                 maps["soc_off"][live]
             )
-            h = casadi_h(surrogate).map(int(live.sum()))(soc.T).T  # (ns_live, 6)
+            h = _casadi_h(surrogate).map(int(live.sum()))(soc.T).T  # (ns_live, 6)
             y = {}
             for name in names:
                 o = OUTPUT_NAMES.index(name)
@@ -393,6 +390,10 @@ class IpoptOCP:
         """Solve from ``warm`` currents (n,), default a constant current.
 
         ``warm_duals=True`` also reuses the multipliers of the previous solve.
+
+        Returns
+        -------
+        ReferenceSolution
         """
         pb, k = self.problem, self.k
         if warm is None:

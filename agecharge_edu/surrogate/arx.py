@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-__all__ = ["ARXModel", "UnstableModelWarning", "fit_arx", "lsim", "minimal_realization"]
+__all__ = ["ARXModel", "UnstableModelWarning", "fit_arx", "lsim"]
 
 
 class UnstableModelWarning(UserWarning):
@@ -364,7 +364,7 @@ class ARXModel:
             Sampling time [s].
         minimal : bool
             Remove uncontrollable and unobservable states
-            (:func:`minimal_realization`); the input-output map is unchanged.
+            (``_minimal_realization``); the input-output map is unchanged.
 
         Returns
         -------
@@ -374,12 +374,12 @@ class ARXModel:
             raise ValueError(f"dt must be > 0, got {dt!r}")
         A, B, C, D = self._realization()
         if minimal:
-            A, B, C, D = minimal_realization(A, B, C, D)
+            A, B, C, D = _minimal_realization(A, B, C, D)
         ys, us = self._names()
         return control.ss(A, B, C, D, dt, outputs=list(ys), inputs=list(us))
 
 
-def minimal_realization(A, B, C, D, tol: float = 1e-10):
+def _minimal_realization(A, B, C, D, tol: float = 1e-10):
     """Drop the uncontrollable, then the unobservable, part of ``(A, B, C, D)``.
 
     Orthogonal projections onto the controllable subspace (range of the

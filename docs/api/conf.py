@@ -1,6 +1,6 @@
 """Sphinx configuration of the API reference (``docs/api``).
 
-Built by :func:`agecharge_edu.course.reference.build_reference`, which
+Built by :func:`agecharge_edu.course.reference.stage_reference`, which
 ``agecharge-edu lectures --html DIR`` calls to write the reference into ``DIR/api``,
 beside the course; ``sphinx-build docs/api OUT`` builds it alone (then MathJax and the
 link to the course work once ``OUT`` sits at ``DIR/api``). No page loads anything from
