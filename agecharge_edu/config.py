@@ -108,8 +108,8 @@ def kernel_environment(quick: bool) -> dict:
     The kernel's BLAS runs on one thread (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``
     and ``MKL_NUM_THREADS``, unless set already): the lectures' matrices are small
     (a 225-state linearised DFN at most), and on a small machine that runs anything
-    else, threads fighting over its cores made a 225 x 225 eigendecomposition fifty
-    times slower than on one thread.
+    else, threads fighting over its cores make them slower than one thread does
+    (``python benchmarks/blas_threads.py`` measures what threads cost).
 
     Parameters
     ----------

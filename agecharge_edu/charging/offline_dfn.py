@@ -9,9 +9,9 @@ plant's analytic Newton Jacobian, ``dz = -J^-1 (R_x dx + R_I dI)``, one step at 
 time. A sequential convex program (cvxpy + Clarabel) does the search.
 
 For speed the optimisation steps the DFN with ``substeps`` implicit-Euler steps per
-interval (default 2, about 20 s each) instead of 1 s; the optimum is then applied to
-the 1-s DFN, whose ``Q_l`` is what is reported. The output bounds are imposed at the
-end of every optimisation step.
+interval (:class:`SCPSettings`, default 2) instead of 1 s; the optimum is then applied
+to the 1-s DFN, whose ``Q_l`` is what is reported. The output bounds are imposed at
+the end of every optimisation step.
 """
 
 from __future__ import annotations
@@ -216,8 +216,7 @@ class ConvexSubproblem:
     The Jacobians are causal: step ``k`` (of interval ``k // substeps``) depends on
     the currents up to its own interval only. Declaring that block lower triangular
     sparsity to cvxpy (``causal=True``) halves the nonzeros and lets Clarabel's
-    sparse factorisation exploit it: about 5 times faster than dense parameters
-    (``python benchmarks/offline_dfn.py``).
+    sparse factorisation exploit it (``python benchmarks/offline_dfn.py`` times both).
 
     Parameters
     ----------
@@ -312,8 +311,8 @@ class SCPSettings:
     Parameters
     ----------
     substeps : int
-        DFN steps per interval during the optimisation (2: about 20 s each; the
-        optimum is applied to, and judged on, the 1-s DFN).
+        DFN steps per interval during the optimisation (the optimum is applied to,
+        and judged on, the 1-s DFN).
     max_iterations : int
         SCP iterations at most.
     tol : float

@@ -87,14 +87,10 @@ def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
       an output the surrogate already has, at the point where ``eta2`` is taken.
 
     These replace the paper's ``sn_surf <= 0.93`` (:func:`paper_output_bounds`),
-    a stand-in for plating that the paper calls "chosen artificially": on this
-    cell even the DFN's own optimum cannot keep it below 90 min (it needs 0.98 at
-    60 min), so Fig. 4 would compare charges that break it by different amounts,
-    while the plating condition holds on the DFN's optimum at every charge time of
-    60-140 min, with and without the 1C cap. Lecture 05 gives the numbers. No
-    electrolyte bounds: the paper's [0.85, 1.27] is violated even by a 140-min
-    constant-current charge of this cell (0.79 / 1.16); pass ``output_bounds`` to
-    study them.
+    a stand-in for plating that the paper calls "chosen artificially", which this
+    cell's own DFN optimum cannot keep at short charge times; there are no
+    electrolyte bounds (pass ``output_bounds`` to study them). ``docs/methods.md``
+    (The bounds) gives the reasons, lecture 05 the numbers.
 
     Parameters
     ----------
