@@ -79,7 +79,7 @@ EXERCISES = [
         "interval: the SOC (and the OCV) rise, and the surrogate's dynamic overpotential "
         "builds up towards its steady value after the current steps up. So the voltage "
         "is highest at the interval's end. One sample sits at the interval's midpoint "
-        "(sample_offsets: the midpoints of q equal sub-intervals), so the plan can hold "
+        "(the quadrature takes the midpoints of q equal sub-intervals), so the plan can hold "
         "the midpoint at 4.2 V and let the second half of every interval climb above it; "
         "the optimiser even prefers it, because a higher current in the CV-like tail "
         "delivers the charge sooner. Two samples (at a quarter and three quarters) see "
