@@ -52,18 +52,21 @@ def test_importing_the_front_loads_no_solver_until_a_name_is_used():
     assert done.returncode == 0, done.stderr[-3000:]
 
 
-def test_a_front_name_is_the_object_of_its_home():
+def test_a_front_name_is_the_public_object_of_its_home():
     import agecharge_edu
-    from agecharge_edu.charging.problem import ChargingProblem
-    from agecharge_edu.charging.strategies import STRATEGIES, charge
-    from agecharge_edu.plant.dfn import DFN
-    from agecharge_edu.surrogate.identification import identify
 
-    assert agecharge_edu.charge is charge and agecharge_edu.STRATEGIES is STRATEGIES
-    assert agecharge_edu.ChargingProblem is ChargingProblem and agecharge_edu.DFN is DFN
-    assert agecharge_edu.identify is identify
+    for name, module in agecharge_edu._EXPORTS.items():
+        home = importlib.import_module(module)
+        assert name in home.__all__, (name, module)
+        assert getattr(agecharge_edu, name) is getattr(home, name), (name, module)
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         agecharge_edu.nothing  # noqa: B018
+
+
+def test_the_subpackages_still_import_by_name():
+    from agecharge_edu import plotting, storage
+
+    assert plotting.__name__ == "agecharge_edu.plotting" and storage.atomic_write
 
 
 # ---------------------------------------------------------------------------------------
@@ -298,7 +301,6 @@ def test_the_usage_check_sees_a_lecture_and_ignores_a_definition():
 
 
 if __name__ == "__main__":
-    importlib.invalidate_caches()
     table = usage()
     total = sum(len(n) for n in table.values())
     tests_only = {m: [n for n, k in d.items() if k == {"tests"}] for m, d in table.items()}

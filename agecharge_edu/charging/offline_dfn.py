@@ -379,6 +379,8 @@ class _DFNProgram:
         self.durations = problem.interval_steps() * problem.dt
         self.one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
         self.rows = _bound_rows(problem)
+        hi = 4.0 * self.one_c if problem.i_max_A is None else problem.i_max_A
+        self.lo_c, self.hi_c = problem.i_min_A / self.one_c, hi / self.one_c  # [C]
 
     def start(self, initial) -> np.ndarray:
         """The first currents [C]: ``initial`` [A] (default the constant current that
@@ -390,8 +392,6 @@ class _DFNProgram:
         initial = np.asarray(initial, dtype=float)
         if initial.shape != (n,) or not np.all(np.isfinite(initial)):
             raise ValueError(f"initial must hold {n} finite currents, got shape {initial.shape}")
-        hi = 4.0 * self.one_c if problem.i_max_A is None else problem.i_max_A
-        self.lo_c, self.hi_c = problem.i_min_A / self.one_c, hi / self.one_c
         return np.clip(initial / self.one_c, self.lo_c, self.hi_c)
 
     def evaluate(self, xc) -> _Point:

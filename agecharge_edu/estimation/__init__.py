@@ -21,7 +21,6 @@ _EXPORTS = {
     "SurrogateEKF": "agecharge_edu.estimation.designs",
     "estimate": "agecharge_edu.estimation.designs",
     "learn_ageing": "agecharge_edu.estimation.drift",
-    "paper_filter": "agecharge_edu.estimation.designs",
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = exports(__name__, _EXPORTS)

@@ -6,7 +6,7 @@ charge result, Pareto table, figure):
 * :mod:`~agecharge_edu.plant.cells`: frozen cell parameters; :func:`chen2020` is the
   LG M50 of Chen et al. (2020) with the side reaction of the paper's eqs. (5)-(7);
 * :mod:`~agecharge_edu.plant.mesh`: the finite-volume meshes;
-* :mod:`~agecharge_edu.plant.dfn`: the equations (:class:`DFNEquations`, the readable
+* :mod:`~agecharge_edu.plant.dfn`: the equations (``DFNEquations``, the readable
   reference) and :class:`DFN` (step, simulate, linearize);
 * :mod:`~agecharge_edu.plant.fused`: the same Newton residual fused for speed
   (:class:`~agecharge_edu.plant.fused.FusedResidual`); change it together with
@@ -26,7 +26,6 @@ _EXPORTS = {
     "Cell": "agecharge_edu.plant.cells",
     "DEFAULT_MESH": "agecharge_edu.plant.mesh",
     "DFN": "agecharge_edu.plant.dfn",
-    "DFNEquations": "agecharge_edu.plant.dfn",
     "Mesh": "agecharge_edu.plant.mesh",
     "PYBAMM_MESH": "agecharge_edu.plant.mesh",
     "PlantError": "agecharge_edu.plant.trajectory",
