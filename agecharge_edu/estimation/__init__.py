@@ -23,7 +23,6 @@ _EXPORTS = {
     "SurrogateEKF": "agecharge_edu.estimation.designs",
     "estimate": "agecharge_edu.estimation.runs",
     "learn_ageing": "agecharge_edu.estimation.drift",
-    "paper_filter": "agecharge_edu.estimation.filters",
     "register_observer": "agecharge_edu.estimation.designs",
 }
 __all__ = sorted(_EXPORTS)
