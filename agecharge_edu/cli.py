@@ -11,10 +11,11 @@ import time
 import numpy as np
 
 from agecharge_edu.charging.protocols import CCCV, MSCC, TIME_SOLVERS
-from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies, strategies_of
+from agecharge_edu.charging.result import Status
+from agecharge_edu.charging.strategies import DEFAULT_STRATEGY, STRATEGIES, interactive_strategies
 from agecharge_edu.course.explorer import Setting
 from agecharge_edu.course.site import LectureError
-from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
+from agecharge_edu.estimation import designs
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 from agecharge_edu.plant.trajectory import PlantError
@@ -56,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Charge the DFN plant (Chen2020 cell) with CC-CV or multi-stage CC "
         "and print a summary.",
     )
-    sim.add_argument("--protocol", choices=strategies_of("protocol"), default="cccv")
+    protocols = tuple(TIME_SOLVERS)  # the protocols whose current is solved for a time
+    sim.add_argument("--protocol", choices=protocols, default=protocols[0])
     group = sim.add_mutually_exclusive_group()
     group.add_argument(
         "--t-final",
@@ -92,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     ch.add_argument(
         "--strategy",
         choices=interactive_strategies(),  # those that take seconds, not minutes
-        default="closed-loop",
+        default=DEFAULT_STRATEGY,
     )
     ch.add_argument(
         "--t-final",
@@ -109,9 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ch.add_argument(
         "--observer",
-        choices=OBSERVER_DESIGNS,
-        default=DEFAULT_OBSERVER,
-        help=f"the closed loop's observer design (default {DEFAULT_OBSERVER}; 'paper' is the "
+        choices=tuple(designs.DESIGNS),
+        default=designs.DEFAULT_OBSERVER,
+        help=f"the closed loop's observer design (default {designs.DEFAULT_OBSERVER}; 'paper' is the "
         "paper's filter and planner)",
     )
     ch.add_argument(
@@ -334,12 +336,12 @@ def _command_reproduce(args) -> int:
     from agecharge_edu.charging.result import SOC_TOLERANCE
     from agecharge_edu.studies.sweep import label
 
-    status = table["status"].astype(str)
-    failed = status.str.startswith("failed")
-    ran = table[~status.str.startswith("infeasible") & ~failed]
-    missed = ran["status"] != "ok"
+    status = table["status"].map(Status.parse)
+    failed = status.map(lambda s: s.kind == "failed")
+    ran = table[status.map(lambda s: s.charged)]
+    missed = ~ran["status"].map(lambda s: Status.parse(s).ok)
     print(
-        f"{int((status == 'ok').sum())} of {len(table)} charges delivered the target SOC "
+        f"{int(status.map(lambda s: s.ok).sum())} of {len(table)} charges delivered the target SOC "
         f"(within {SOC_TOLERANCE:g}), {int(missed.sum())} missed it (marked *), "
         f"{len(table) - len(ran) - int(failed.sum())} infeasible"
         + (f", {int(failed.sum())} failed" if failed.any() else "")
@@ -432,7 +434,7 @@ def _command_charge(args) -> int:
 
         axes = plot_charges([result])
         print(f"wrote {save(axes[0].figure, args.plot)}")
-    if status != "ok":
+    if not status.ok:
         print(
             f"agecharge-edu: {_missed(status, problem.soc_final, result.final_soc)}",
             file=sys.stderr,
@@ -441,12 +443,12 @@ def _command_charge(args) -> int:
     return 0
 
 
-def _missed(status: str, target: float, final: float) -> str:
+def _missed(status: Status, target: float, final: float) -> str:
     """The stderr line of a charge whose ``status`` (ChargeResult.status) is not ok."""
-    why = status.partition(" (")[2]  # "<reason>)" of a "short: ... (<reason>)" status
-    if status.startswith("short"):
+    if status.kind == "short":
+        why = status.reason.partition(" (")[2]  # "<what was binding>)"
         return f"target SOC {target:g} not reached: {final:.4f}" + (f" ({why}" if why else "")
-    if status.startswith("over"):
+    if status.kind == "over":
         return f"target SOC {target:g} overshot: {final:.4f}"
     return f"target SOC {target:g} missed: {status}"
 
@@ -465,7 +467,7 @@ def _print_charge(result, plant) -> None:
     print(f"capacity loss   {summary['q_loss_Ah']:.4e} Ah = {summary['q_loss_pct']:.4f} % (DFN)")
     for key, value in result.max_violation.items():
         print(f"violation       {key:8s} {value:.3g}")
-    if result.soc_est is not None and result.strategy == "closed-loop":
+    if result.soc_est is not None and "observer" in STRATEGIES[result.strategy].options:
         print(
             f"estimation      SOC RMSE {result.soc_rmse:.4f}, voltage RMSE {1e3 * result.voltage_rmse:.2f} mV"
         )

@@ -173,54 +173,28 @@ def test_each_strategy_has_a_kind_and_the_groups_are_read_off_the_registry():
         Strategy("pulse", "pulsed charging", "fast", lambda plant, problem: None)
 
 
-def test_a_new_strategy_joins_every_group_it_belongs_to(monkeypatch):
-    """The groups are views of the registry: a protocol added to it is a protocol
-    everywhere (protocol_charge, the CLI's choices, the sweep's cases)."""
-    from agecharge_edu.cli import build_parser
-    from agecharge_edu.studies.sweep import Case
-
-    pulse = Strategy("pulse", "pulsed charging", "protocol", lambda plant, problem: None)
-    monkeypatch.setitem(STRATEGIES, "pulse", pulse)
-    assert strategies_of("protocol") == ("cccv", "mscc", "pulse")
-    assert "pulse" in interactive_strategies()
-    args = build_parser().parse_args(["simulate", "--protocol", "pulse"])
-    assert args.protocol == "pulse"
-    assert build_parser().parse_args(["charge", "--strategy", "pulse"]).strategy == "pulse"
-    assert Case("pulse", "i_min=0", 60.0).strategy == "pulse"
-    monkeypatch.delitem(STRATEGIES, "pulse")
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(["simulate", "--protocol", "pulse"])
-    with pytest.raises(ValueError, match="strategy must be one of"):
-        Case("pulse", "i_min=0", 60.0)
-
-
 def _keywords(function, drop=2):
     """The parameters of ``function`` after its first ``drop`` (plant and problem/mpc)."""
     params = inspect.signature(function).parameters.values()
     return {p.name for p in list(params)[drop:] if p.kind is not p.VAR_KEYWORD}
 
 
-def test_a_strategys_options_are_the_signatures_of_what_runs_it():
+def test_a_strategys_declared_options_are_taken_by_what_runs_it():
     for entry in STRATEGIES.values():
-        if entry.forwards is None:
-            assert entry.options == _keywords(entry.run), entry.name
+        takes = _keywords(entry.run)
+        if entry.name == "closed-loop":  # its run passes the rest on to closed_loop
+            takes |= _keywords(closed_loop) - {"problem"}
+        assert entry.options <= takes, (entry.name, sorted(entry.options - takes))
+        assert entry.case_fields <= entry.options
     loop = STRATEGIES["closed-loop"]
-    assert loop.options == _keywords(loop.run) | (_keywords(closed_loop) - {"problem"})
     assert "problem" not in loop.options  # charge's own argument
     assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
     assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}
     assert STRATEGIES["cccv"].options == frozenset()
-
-    def run(plant, problem, surrogate=None, **options):
-        return None
-
-    def loop_with_a_new_keyword(plant, mpc, gamma=1.0, brand_new=0):
-        return None
-
-    added = Strategy("x", "a closed loop", "surrogate", run, forwards=loop_with_a_new_keyword)
-    assert added.options == {"surrogate", "gamma", "brand_new"} and added.needs_surrogate
-    with pytest.raises(ValueError, match="forwards"):
-        _ = Strategy("x", "a closed loop", "surrogate", run).options
+    with pytest.raises(ValueError, match="case_fields"):
+        Strategy("x", "y", "surrogate", lambda plant, problem: None, case_fields={"gamma"})
+    with pytest.raises(ValueError, match="options must be a set"):
+        Strategy("x", "y", "surrogate", lambda plant, problem: None, options=("gamma",))
 
 
 def test_an_option_a_strategy_does_not_take_names_what_it_takes(plant):

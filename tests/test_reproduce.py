@@ -11,8 +11,7 @@ import pandas as pd
 
 from agecharge_edu.cli import main
 from agecharge_edu.studies import reproduce as rp
-from agecharge_edu.studies.sweep import cache_dir_of
-from agecharge_edu.studies.sweep.runner import row_labels
+from agecharge_edu.studies.sweep.runner import cache_dir_of, row_labels
 
 
 def fake_run_cases(case_list, jobs=None, scheduler=None, cache_dir=None, progress=True):

@@ -7,6 +7,7 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 
+from agecharge_edu.charging.strategies import STRATEGIES
 from agecharge_edu.studies.sweep import Case, cases, load_series, run_case, run_cases, runner, view
 
 CHEAP = [Case("offline-surrogate", "i_min=0", 60.0), Case("offline-surrogate", "i_min=0", 70.0)]
@@ -37,9 +38,9 @@ def test_dfn_star_as_the_paper_ran_it_starts_from_the_papers_closed_loop():
     from agecharge_edu.studies.sweep import label
 
     star = Case("offline-dfn-star", "i_min=0", 60.0, observer="paper")
-    start = runner.dfn_star_start(star)
+    start = STRATEGIES["offline-dfn-star"].starts_from(star)
     assert (start.strategy, start.gamma, start.observer) == ("closed-loop", 0.995, "paper")
-    fair = runner.dfn_star_start(Case("offline-dfn-star", "i_min=0", 60.0))
+    fair = STRATEGIES["offline-dfn-star"].starts_from(Case("offline-dfn-star", "i_min=0", 60.0))
     assert fair.observer is None and fair.gamma == 0.995
     assert runner._prerequisites(star) == (start,)
     assert runner.row_labels(star)["observer"] == "paper"
@@ -163,18 +164,18 @@ def test_the_schedule_runs_prerequisites_first_and_longest_cases_first(folder, m
     assert peak[0] == 2
     starts = [t for what, t in log if what == "start"]
     # the fair strategies plan on the scheduled surrogate: only it is identified
-    assert starts[0] == runner.IDENTIFY["scheduled"]
-    assert runner.IDENTIFY["paper"] not in starts
+    assert starts[0] == runner._IDENTIFY["scheduled"]
+    assert runner._IDENTIFY["paper"] not in starts
     assert len(starts) == len(set(starts)) == len(set(todo)) + 1
     for case in set(todo):
         for need in runner._prerequisites(case):
             assert log.index(("end", need)) < log.index(("start", case)), case
     # tasks without prerequisites are always ready: they start in priority order
-    prio = runner._priorities([runner.IDENTIFY["scheduled"], *set(todo)])
+    prio = runner._priorities([runner._IDENTIFY["scheduled"], *set(todo)])
     free = [
         prio[t]
         for t in starts
-        if t not in runner.IDENTIFY.values() and not runner._prerequisites(t)
+        if t not in runner._IDENTIFY.values() and not runner._prerequisites(t)
     ]
     assert free == sorted(free, reverse=True) and free[0] > free[-1]
     # the closed loops that DFN* waits for outrank the other closed loops

@@ -23,7 +23,14 @@ from agecharge_edu.storage import atomic_write
 if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.charging.mpc import Plan
 
-__all__ = ["MAX_EXTENSION_S", "SOC_TOLERANCE", "ChargeResult", "LossAtTarget", "loss_at_target"]
+__all__ = [
+    "SOC_TOLERANCE",
+    "ChargeResult",
+    "LossAtTarget",
+    "Status",
+    "loss_at_target",
+    "loss_to_compare",
+]
 
 #: A charge counts as delivered (:attr:`ChargeResult.status` ``"ok"``) when the DFN's
 #: final SOC is within this of ``problem.soc_final`` (either side).
@@ -44,6 +51,110 @@ _MIN_EXTENSION_CURRENT_A = 1e-3
 #: Trajectory arrays a stored series may lack: a series stored before the plant reported
 #: its temperature reads back with ``temperature_K=None`` (not recorded).
 _OPTIONAL_SERIES = frozenset({"temperature_K"})
+
+
+class Status(str):
+    """Whether a charge delivered its target SOC, and if not why: a kind and a reason.
+
+    A status is its text (``str(status)``, what the sweep's rows, ``pareto.csv`` and
+    the JSON summary hold): ``"ok"``, or ``"<kind>: <reason>"``. Build one with
+    ``Status(kind, reason)``; read one back from a row with :meth:`parse`.
+
+    Attributes
+    ----------
+    kind : str
+        One of :attr:`KINDS`: ``"ok"`` (delivered, within :data:`SOC_TOLERANCE`),
+        ``"short"`` or ``"over"`` (a charge that missed its target: its results are
+        kept), ``"infeasible"`` (a request that cannot be met: no charge) or
+        ``"failed"`` (a sweep case whose worker died twice: no charge).
+    reason : str
+        Why, in one line (empty for ``"ok"``).
+    """
+
+    #: The kinds of status, in the order above.
+    KINDS = ("ok", "short", "over", "infeasible", "failed")
+
+    kind: str
+    reason: str
+
+    def __new__(cls, kind: str, reason: str = ""):
+        if kind not in cls.KINDS:
+            raise ValueError(f"kind must be one of {cls.KINDS}, got {kind!r}")
+        if kind == "ok" and reason:
+            raise ValueError(f"an 'ok' status has no reason, got {reason!r}")
+        self = super().__new__(cls, kind if kind == "ok" else f"{kind}: {reason}")
+        self.kind, self.reason = kind, reason
+        return self
+
+    def __getnewargs__(self):
+        return (self.kind, self.reason)
+
+    def __setattr__(self, name, value):
+        if hasattr(self, "reason"):
+            raise AttributeError("a Status is frozen")
+        super().__setattr__(name, value)
+
+    @classmethod
+    def parse(cls, text) -> Status:
+        """The status a row holds as text (``"ok"``, ``"short: ..."``, ...).
+
+        Raises
+        ------
+        ValueError
+            Text that is no status (another kind, or not a string).
+        """
+        if isinstance(text, Status):
+            return text
+        if not isinstance(text, str):
+            raise ValueError(f"a status is a text, got {text!r}")
+        kind, _, reason = text.partition(": ")
+        return cls(kind, reason)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the charge delivered its target SOC."""
+        return self.kind == "ok"
+
+    @property
+    def missed(self) -> bool:
+        """Whether it is a charge that missed its target SOC (``"short"``, ``"over"``)."""
+        return self.kind in ("short", "over")
+
+    @property
+    def charged(self) -> bool:
+        """Whether there was a charge (delivered or missed), hence results and a series."""
+        return self.kind in ("ok", "short", "over")
+
+
+def loss_to_compare(table, at_target: bool = True):
+    """Each row's capacity loss [A h] to compare charges by: at exactly the target SOC
+    (``q_loss_at_target_Ah``, :func:`loss_at_target`) where the table has it, else as
+    made (``q_loss_Ah``: a table from before that column, or a charge the target was
+    not reached from).
+
+    The one loss the sweep's claims, Fig. 4, the explorer's Pareto panel and the
+    studies compare.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of the sweep (:func:`agecharge_edu.studies.sweep.pareto`), or any table with
+        the columns ``q_loss_Ah`` and (optionally) ``q_loss_at_target_Ah``.
+    at_target : bool
+        False: the loss as made.
+
+    Returns
+    -------
+    pandas.Series
+        Floats (NaN where a row has no charge).
+    """
+    import pandas as pd
+
+    made = pd.to_numeric(table["q_loss_Ah"], errors="coerce").astype(float)
+    if not at_target or "q_loss_at_target_Ah" not in table:
+        return made
+    at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce").astype(float)
+    return at.where(np.isfinite(at), made)
 
 
 @dataclass(frozen=True)
@@ -258,7 +369,8 @@ class ChargeResult(EstimateErrors):
     Attributes
     ----------
     strategy : str
-        ``"closed-loop"``, ``"offline-surrogate"``, ``"cccv"`` or ``"mscc"``.
+        A key of :data:`agecharge_edu.charging.strategies.STRATEGIES` (or another name,
+        e.g. an offline DFN optimisation of another loss).
     gamma : float or None
         Forgetting factor of the closed loop's observer.
     problem : ChargingProblem or None
@@ -275,6 +387,10 @@ class ChargeResult(EstimateErrors):
     first_plan : Plan or None
     info : dict
         Strategy-specific details (e.g. the offline DFN optimiser's status).
+    learned : object, optional
+        What the charge learnt of the cell, for the next charge to start from (the
+        closed loop's :class:`~agecharge_edu.estimation.drift.DriftEstimate`); None if
+        the strategy learns nothing.
 
     The DFN's capacity loss (:attr:`q_loss_Ah`), :attr:`final_soc`, the bound
     violations (:attr:`max_violation`) and whether the target SOC was delivered
@@ -293,6 +409,7 @@ class ChargeResult(EstimateErrors):
     fallbacks: int = 0
     first_plan: Plan | None = None
     info: dict = field(default_factory=dict)
+    learned: object = None
 
     @property
     def q_loss_Ah(self) -> float:
@@ -329,12 +446,12 @@ class ChargeResult(EstimateErrors):
         return max(0.0, float(self.problem.soc_final) - self.final_soc)
 
     @property
-    def status(self) -> str:
+    def status(self) -> Status:
         """Whether the charge delivered its target SOC, judged on the DFN.
 
         Returns
         -------
-        str
+        Status
             ``"ok"`` when the final SOC is within :data:`SOC_TOLERANCE` of
             ``problem.soc_final`` (or there is no problem, hence no target);
             ``"short: final SOC 0.5668 < target 0.9 (<reason>)"`` below it, the
@@ -343,16 +460,16 @@ class ChargeResult(EstimateErrors):
             ``"over: final SOC 0.9150 > target 0.9"`` above it.
         """
         if self.problem is None:
-            return "ok"
+            return Status("ok")
         target, final = float(self.problem.soc_final), self.final_soc
         if abs(final - target) <= SOC_TOLERANCE:
-            return "ok"
+            return Status("ok")
         if final > target:
-            return f"over: final SOC {final:.4f} > target {target:g}"
+            return Status("over", f"final SOC {final:.4f} > target {target:g}")
         reason = self._binding()
         if self.soc_est is not None:  # what the strategy believed it delivered
             reason += f"; its own SOC estimate ended at {float(self.soc_est[-1]):.4f}"
-        return f"short: final SOC {final:.4f} < target {target:g} ({reason})"
+        return Status("short", f"final SOC {final:.4f} < target {target:g} ({reason})")
 
     def _binding(self) -> str:
         """What the DFN trajectory shows was binding: the current cap held for most of
@@ -407,12 +524,16 @@ class ChargeResult(EstimateErrors):
 
     @property
     def label(self) -> str:
-        """A short name for legends: the strategy, or for the closed loop its forgetting
-        factor (and ``"paper's filter"`` for the paper's observer)."""
-        if self.strategy == "closed-loop":
-            own = ", paper's filter" if self.info.get("observer") == "paper" else ""
-            return f"closed loop, gamma = {self.gamma:g}{own}"
-        return self.strategy
+        """A short name for legends: its strategy's
+        (:meth:`agecharge_edu.charging.strategies.Strategy.legend`, with the forgetting
+        factor and the observer design where they tell charges apart), or the
+        ``strategy`` itself for one not in the registry."""
+        from agecharge_edu.charging.strategies import STRATEGIES
+
+        entry = STRATEGIES.get(self.strategy)
+        if entry is None:
+            return self.strategy
+        return entry.legend(self.gamma, self.info.get("observer"))
 
     @classmethod
     def from_series(
@@ -481,24 +602,51 @@ class ChargeResult(EstimateErrors):
         out["charge_time_s"] = np.float64(self.charge_time_s)
         return out
 
+    def row(self, capacity_Ah: float) -> dict:
+        """The charge's scalar results, one column each (minutes at this edge): the
+        columns of a sweep row (:func:`agecharge_edu.studies.sweep.run_case`) and of
+        every table of charges.
+
+        Parameters
+        ----------
+        capacity_Ah : float
+            The plant's capacity, for ``q_loss_pct``.
+
+        Returns
+        -------
+        dict
+            ``status`` (the text of :attr:`status`), ``q_loss_Ah``, ``q_loss_pct`` (of
+            ``capacity_Ah``), ``final_soc``, ``charge_time_min``, one
+            ``max_violation_<output>`` per bounded output (:attr:`max_violation`),
+            ``max_sn_surf``, ``fallbacks``, ``peak_current_A``, ``wall_time_s`` and
+            ``shortfall``, in this order.
+        """
+        traj = self.trajectory
+        return dict(
+            status=str(self.status),
+            q_loss_Ah=self.q_loss_Ah,
+            q_loss_pct=100.0 * self.q_loss_Ah / capacity_Ah,
+            final_soc=self.final_soc,
+            charge_time_min=self.charge_time_s / 60.0,
+            **{f"max_violation_{k}": v for k, v in self.max_violation.items()},
+            max_sn_surf=float(np.max(traj.sn_surf)),
+            fallbacks=self.fallbacks,
+            peak_current_A=float(np.max(traj.current)),
+            wall_time_s=self.wall_time_s,
+            shortfall=self.shortfall,
+        )
+
     def summary(self, capacity_Ah: float) -> dict:
-        """The scalar results, JSON-ready (minutes at this edge), with :attr:`status`
-        and :attr:`shortfall`."""
+        """:meth:`row` with the charge's labels and its plans, JSON-ready: ``strategy``,
+        ``gamma``, ``t_final_min`` (the problem's), the row's columns, ``plans`` and
+        ``median_plan_s``."""
         return dict(
             strategy=self.strategy,
             gamma=self.gamma,
             t_final_min=None if self.problem is None else self.problem.t_final_s / 60.0,
-            charge_time_min=self.charge_time_s / 60.0,
-            q_loss_Ah=self.q_loss_Ah,
-            q_loss_pct=100.0 * self.q_loss_Ah / capacity_Ah,
-            final_soc=self.final_soc,
-            status=self.status,
-            shortfall=self.shortfall,
-            max_violation=self.max_violation,
-            wall_time_s=self.wall_time_s,
+            **self.row(capacity_Ah),
             plans=int(self.plan_times_s.size),
             median_plan_s=float(np.median(self.plan_times_s)) if self.plan_times_s.size else None,
-            fallbacks=self.fallbacks,
         )
 
     def to_json(self, path, capacity_Ah: float) -> None:

@@ -28,6 +28,7 @@ Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it direct
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
@@ -38,9 +39,12 @@ from agecharge_edu.charging.problem import (
     InfeasibleProblemError,
     default_output_bounds,
 )
-from agecharge_edu.charging.result import ChargeResult, LossAtTarget
-from agecharge_edu.charging.strategies import STRATEGIES, interactive_strategies
-from agecharge_edu.metrics import bound_violations
+from agecharge_edu.charging.result import ChargeResult, LossAtTarget, Status
+from agecharge_edu.charging.strategies import (
+    DEFAULT_STRATEGY,
+    STRATEGIES,
+    interactive_strategies,
+)
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
 
@@ -70,9 +74,34 @@ SURROGATE_CHOICES = {
 _DEFAULT_BOUNDS = default_output_bounds()
 
 
+class _Registered(Sequence):
+    """Choices read from a registry when asked (a strategy registered after import is
+    offered): the sequence of the names ``names()`` returns at each use."""
+
+    def __init__(self, names):
+        self.names = names
+
+    def __getitem__(self, i):
+        return tuple(self.names())[i]
+
+    def __len__(self):
+        return len(self.names())
+
+    def __eq__(self, other):
+        return tuple(self.names()) == (tuple(other) if isinstance(other, Sequence) else other)
+
+    def __hash__(self):
+        return hash(tuple(self.names()))
+
+    def __repr__(self):
+        return repr(tuple(self.names()))
+
+
 def _choice(default, choices, label):
-    """A :class:`Setting` field that takes one of ``choices``."""
-    return field(default=default, metadata={"label": label, "choices": tuple(choices)})
+    """A :class:`Setting` field that takes one of ``choices`` (a sequence, or a callable
+    returning one at each use)."""
+    choices = _Registered(choices) if callable(choices) else tuple(choices)
+    return field(default=default, metadata={"label": label, "choices": choices})
 
 
 def _number(default, lo, hi, label, **control):
@@ -133,7 +162,7 @@ class Setting:
       outside the range reaches the explorer and its message).
     """
 
-    strategy: str = _choice("closed-loop", interactive_strategies(), "strategy")
+    strategy: str = _choice(DEFAULT_STRATEGY, interactive_strategies, "strategy")
     t_final_min: float = _number(67.0, 30.0, 240.0, "t_f [min]", step=5.0, typed=True)
     gamma: float = _number(0.999, 0.98, 1.0, "gamma", presets=(0.98, 0.99, 0.995, 0.999, 1.0))
     i_max_c: float | None = _number(
@@ -187,17 +216,23 @@ class Setting:
         )
 
     def relevant(self) -> Setting:
-        """The setting with the fields its strategy ignores reset (the cache key):
-        a protocol (CV at the cell's 4.2 V) does not use the surrogate, gamma, the
-        bounds or n; the offline surrogate does not use gamma. (The bounds still
-        judge every charge: :attr:`Snapshot.max_violation`.)"""
+        """The setting with the fields its strategy ignores reset (the cache key): a
+        strategy without a forgetting factor (option ``gamma``) ignores gamma, one without
+        a surrogate the surrogate, one without a planner the loss model, and a protocol
+        (CV at the cell's 4.2 V) the bounds and n. (The bounds still judge every charge:
+        :attr:`Snapshot.max_violation`.)"""
+        entry = STRATEGIES[self.strategy]
+        ignored = []
+        if "gamma" not in entry.options:
+            ignored.append("gamma")
+        if not entry.needs_surrogate:
+            ignored.append("surrogate")
+        if "planner_options" not in entry.options:
+            ignored.append("loss_model")
+        if entry.kind == "protocol":
+            ignored += ["v_max_V", "eta2_min_V", "n_intervals"]
         default = Setting()
-        if STRATEGIES[self.strategy].kind == "protocol":
-            keep = ("strategy", "t_final_min", "i_max_c")
-            return Setting(**{k: getattr(self, k) for k in keep})
-        if self.strategy == "offline-surrogate":
-            return replace(self, gamma=default.gamma)
-        return self
+        return replace(self, **{name: getattr(default, name) for name in ignored})
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,7 +242,7 @@ class Snapshot:
     Attributes
     ----------
     setting : Setting
-    status : str
+    status : Status
         The charge's :attr:`agecharge_edu.charging.result.ChargeResult.status` (as the sweep
         recorded it, for a charge read from its cache): ``"ok"`` (the target SOC
         delivered), ``"short: ..."`` or ``"over: ..."`` (a real charge that missed it:
@@ -239,8 +274,8 @@ class Snapshot:
     at_target: LossAtTarget | None = None
 
     def __post_init__(self):
-        infeasible = str(self.status).startswith("infeasible")
-        if infeasible != (self.charge is None):
+        object.__setattr__(self, "status", Status.parse(self.status))
+        if (self.status.kind == "infeasible") != (self.charge is None):
             raise ValueError(
                 "a snapshot has a charge unless its status is 'infeasible: ...' "
                 "(use Snapshot.infeasible for a request that cannot be met)"
@@ -309,7 +344,7 @@ class Snapshot:
     @property
     def delivered(self) -> bool:
         """Whether the charge delivered its target SOC (status ``"ok"``)."""
-        return self.status == "ok" and self.charged
+        return self.status.ok and self.charged
 
     @property
     def q_loss_Ah(self) -> float | None:
@@ -337,11 +372,9 @@ class Snapshot:
     @property
     def max_violation(self) -> dict:
         """Largest violation of each of the setting's bounds by the DFN, in V (empty if
-        infeasible)."""
-        if not self.charged:
-            return {}
-        series = {"voltage": self.voltage_V[1:], "eta2": self.eta2_V[1:]}
-        return bound_violations(series, self.bounds)
+        infeasible): the charge's own (:attr:`ChargeResult.max_violation`), its problem
+        having the setting's bounds."""
+        return {} if self.charge is None else self.charge.max_violation
 
 
 class Explorer:
@@ -422,17 +455,18 @@ class Explorer:
         default surrogate; protocols depend on neither)."""
         from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, Case
 
-        if STRATEGIES[s.strategy].kind != "protocol":
+        entry = STRATEGIES[s.strategy]
+        if entry.kind != "protocol":
             if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
                 return None
             if s.output_bounds() != default_output_bounds():
                 return None
-            if s.strategy == "closed-loop" and s.gamma not in GAMMAS:
-                return None
+        gamma = s.gamma if "gamma" in entry.case_fields else None
+        if gamma is not None and gamma not in GAMMAS:
+            return None
         scenario = {cap: name for name, cap in SCENARIOS.items()}.get(s.i_max_c)
         if scenario is None:
             return None
-        gamma = s.gamma if s.strategy == "closed-loop" else None
         return Case(s.strategy, scenario, s.t_final_min, gamma)
 
     def _at_target(self, result: ChargeResult) -> LossAtTarget:
@@ -456,8 +490,8 @@ class Explorer:
         row = cached_row(case, self.sweep_cache)
         if row is None:
             return None
-        status = row["status"]
-        if status.startswith("infeasible"):
+        status = Status.parse(row["status"])
+        if status.kind == "infeasible":
             return Snapshot.infeasible(s, status, "sweep cache")
         try:  # "ok", or a charge that missed its target ("short: ...", "over: ...")
             result = view(case, self.sweep_cache)

@@ -6,6 +6,8 @@ import textwrap
 
 import numpy as np
 
+from agecharge_edu.charging.result import Status, loss_to_compare
+from agecharge_edu.charging.strategies import STRATEGIES, reference_strategy
 from agecharge_edu.plotting.base import pyplot
 from agecharge_edu.plotting.models import PANELS, plot_trajectory
 
@@ -126,28 +128,24 @@ def plot_current_profiles(results, nominal_capacity_Ah, ax=None, title=None):
     return ax
 
 
-_STYLE = {
-    "cccv": dict(color="k", ls="--", marker="s"),
-    "mscc": dict(color="0.45", ls="--", marker="D"),
-    "offline-surrogate": dict(color="tab:orange", marker="^"),
-    "offline-dfn": dict(color="tab:purple", marker="v"),
-    "offline-dfn-star": dict(color="tab:pink", ls=":", marker="*"),
-}
-_GAMMA_COLOR = {1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"}
 #: Legend text of the hollow markers: charges that missed their target SOC.
 _MISSED_NOTE = "hollow: target SOC missed"
 
 
 def _missed(rows) -> np.ndarray:
-    """Which rows missed their target SOC: status ``"short: ..."`` or ``"over: ..."``
-    (:attr:`agecharge_edu.charging.result.ChargeResult.status`)."""
-    return rows["status"].astype(str).str.startswith(("short:", "over:")).to_numpy()
+    """Which rows missed their target SOC (:attr:`agecharge_edu.charging.result.Status.missed`)."""
+    return np.array([Status.parse(s).missed for s in rows["status"]], dtype=bool)
+
+
+def _delivered(rows) -> np.ndarray:
+    """Which rows delivered their target SOC (:attr:`agecharge_edu.charging.result.Status.ok`)."""
+    return np.array([Status.parse(s).ok for s in rows["status"]], dtype=bool)
 
 
 def _front_rows(table):
     """The rows a Pareto front draws: ``"ok"`` and those that missed the target SOC
     (drawn hollow); infeasible rows (no charge) are left out."""
-    return table[(table["status"] == "ok").to_numpy() | _missed(table)]
+    return table[_delivered(table) | _missed(table)]
 
 
 def _hollow(ax, x, y, missed, color, marker, size):
@@ -174,42 +172,20 @@ def _note_missed(ax, size=4):
 
 
 def _curves(part):
-    """The curves of one scenario: ``(rows, label, style)`` per strategy (and gamma, observer)."""
+    """The curves of one scenario: ``(rows, label, style)`` per strategy (and gamma,
+    observer), as each strategy declares them (:meth:`~agecharge_edu.charging.strategies.Strategy.legend`,
+    :meth:`~agecharge_edu.charging.strategies.Strategy.curve_style`)."""
     observer = part["observer"] if "observer" in part else part["strategy"].map(lambda _: "")
     for (strategy, gamma, obs), grp in part.groupby(
         ["strategy", part["gamma"].fillna(-1.0), observer.fillna("")], sort=False
     ):
-        if strategy == "closed-loop":
-            style = dict(color=_GAMMA_COLOR.get(gamma, None), marker="o")
-            label = f"closed loop, gamma = {gamma:g}"
-            if obs == "paper":  # the paper's filter and planner (lecture 06)
-                style.update(ls="--", marker="s")
-                label += ", paper's filter"
-        elif strategy == "offline-dfn-star" and obs == "paper":  # DFN* as the paper ran it
-            style = dict(color="tab:brown", ls="-.", marker="P")
-            label = "offline-dfn-star-paper"
+        gamma = None if gamma == -1.0 else gamma
+        entry = STRATEGIES.get(strategy)
+        if entry is None:  # a table of a strategy no longer registered
+            style, label = {}, strategy
         else:
-            style, label = _STYLE.get(strategy, {}), strategy
+            style, label = entry.curve_style(gamma, obs), entry.legend(gamma, obs)
         yield grp.sort_values("t_final_min"), label, style
-
-
-def _loss_of(rows, at_target: bool = True):
-    """The loss a front draws [A h]: the DFN's loss at exactly the target SOC
-    (``q_loss_at_target_Ah``) where the table has it, else the loss as made
-    (``q_loss_Ah``: a table from before that column, or a charge the target was not
-    reached from)."""
-    made = rows["q_loss_Ah"].astype(float)
-    if not at_target or "q_loss_at_target_Ah" not in rows:
-        return made
-    at = _numeric(rows["q_loss_at_target_Ah"])
-    return at.where(np.isfinite(at), made)
-
-
-def _numeric(column):
-    """A column as floats (None and text as NaN)."""
-    import pandas as pd
-
-    return pd.to_numeric(column, errors="coerce").astype(float)
 
 
 def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
@@ -218,7 +194,7 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     The loss drawn is the DFN's at exactly the target SOC (``q_loss_at_target_Ah``,
     :func:`agecharge_edu.charging.result.loss_at_target`) where the table has it, so
     that every point is the cost of the same charge; else the loss as made
-    (``q_loss_Ah``), as :func:`agecharge_edu.studies.sweep.table.loss` chooses.
+    (``q_loss_Ah``): :func:`agecharge_edu.charging.result.loss_to_compare`.
 
     Parameters
     ----------
@@ -230,8 +206,9 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
         One per scenario (two per scenario, a row each, with ``relative``).
     unit : {"mAh", "%"}
     relative : bool
-        Add a second row: each strategy's loss relative to the offline DFN's at the
-        same charge time and scenario, in per cent, so that gaps of 1-5 % show.
+        Add a second row: each strategy's loss relative to the reference optimum's
+        (:attr:`~agecharge_edu.charging.strategies.Strategy.reference`, the offline
+        DFN) at the same charge time and scenario, in per cent, so that gaps of 1-5 % show.
     at_target : bool
         Draw the loss at the target SOC (default) rather than as made.
 
@@ -259,11 +236,11 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     any_missed = False
     for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
-        bench = part[part["strategy"] == "offline-dfn"]
-        reference = _loss_of(bench, at_target).set_axis(bench["t_final_min"])
+        bench = part[part["strategy"] == reference_strategy()]
+        reference = loss_to_compare(bench, at_target).set_axis(bench["t_final_min"])
         for grp, label, style in _curves(part):
             miss = _missed(grp)
-            loss = _loss_of(grp, at_target).to_numpy()
+            loss = loss_to_compare(grp, at_target).to_numpy()
             per_ah = grp["q_loss_pct"].astype(float).to_numpy() / grp["q_loss_Ah"].to_numpy()
             ys = [1e3 * loss if unit == "mAh" else loss * per_ah]
             if relative:
@@ -322,7 +299,8 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         ax.clear()
     s = snapshot.setting
     t = snapshot.time_s / 60.0
-    est = "EKF" if s.strategy == "closed-loop" else "surrogate prediction"
+    observed = "observer" in STRATEGIES[s.strategy].options
+    est = "EKF" if observed else "surrogate prediction"
     charged = snapshot.time_s.size > 0  # ok, or a real charge that missed its target
     if charged:
         axes[0].step(t[1:], snapshot.current_A[1:] / nominal_capacity_Ah, where="pre", lw=1.4)
@@ -353,18 +331,14 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         scenario = "i_min=0" if s.i_max_c is None else "i_min=0, i_max=1C"
         part = drawn[drawn["scenario"] == scenario]
         any_missed = False
-        for (strategy, gamma), grp in part.groupby(
-            ["strategy", part["gamma"].fillna(-1.0)], sort=False
-        ):
-            grp = grp.sort_values("t_final_min")
-            label = f"closed loop {gamma:g}" if strategy == "closed-loop" else strategy
-            x, y = grp["t_final_min"], 1e3 * _loss_of(grp)
+        for grp, label, _ in _curves(part):
+            x, y = grp["t_final_min"], 1e3 * loss_to_compare(grp)
             (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
             any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
         if any_missed:
             _note_missed(ax, 3)
     if charged:
-        missed = snapshot.status != "ok"  # hollow, like the sweep's charges that missed
+        missed = not snapshot.status.ok  # hollow, like the sweep's charges that missed
         at = getattr(snapshot, "at_target", None)
         shown = snapshot.q_loss_Ah if at is None or at.q_loss_Ah is None else at.q_loss_Ah
         ax.plot(
@@ -385,7 +359,7 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     ax = axes[5]
     ax.axis("off")
     lines = []
-    if snapshot.status != "ok":  # infeasible, or a charge that missed its target SOC: why
+    if not snapshot.status.ok:  # infeasible, or a charge that missed its target SOC: why
         lines = textwrap.wrap(snapshot.status, 60)[:3]
     if charged:
         at = getattr(snapshot, "at_target", None)

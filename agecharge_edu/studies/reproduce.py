@@ -18,7 +18,8 @@ from __future__ import annotations
 import os
 import time
 
-from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.charging.result import Status
+from agecharge_edu.charging.strategies import STRATEGIES, reference_strategy
 from agecharge_edu.config import deterministic
 from agecharge_edu.studies.sweep import (
     GAMMAS,
@@ -31,21 +32,19 @@ from agecharge_edu.studies.sweep import (
 )
 from agecharge_edu.studies.sweep.runner import row_labels
 
-__all__ = ["QUICK_T_FINALS_MIN", "figure_cases", "reproduce"]
+__all__ = ["reproduce"]
 
 #: Charge times of ``--quick`` [min].
 QUICK_T_FINALS_MIN = (67, 100, 140)
 
 FREE, CAPPED = tuple(SCENARIOS)
-#: The key of :func:`figure_cases` for the paper's own closed loops (Figs. 5-6 as published).
+#: The key of :func:`_figure_cases` for the paper's own closed loops (Figs. 5-6 as published).
 PAPER = "paper's filter"
-
-
-def _has_series(row) -> bool:
-    """A charge that ran (``ok``, or ``short``/``over``, which the figures show as such);
-    not an infeasible request nor a case that failed (its worker died twice)."""
-    return not str(row["status"]).startswith(("infeasible", "failed"))
-
+#: The observer design (and surrogate kind) of the paper's own filter and planner.
+_PAPER_DESIGN = "paper"
+#: The charge time of Figs. 5-8 [min] and the forgetting factors drawn.
+_FIGURE_T_MIN = 67.0
+_FIGURE_GAMMAS = tuple(sorted(GAMMAS))
 
 #: The file beside ``pareto.csv`` that holds each case's wall time: the one number that
 #: differs between two runs, kept out of the tables so that they are bit-identical.
@@ -60,21 +59,144 @@ def _write_table(out_dir, name: str, table) -> None:
     atomic_write(os.path.join(out_dir, name), lambda tmp: table.to_csv(tmp, index=False))
 
 
-def figure_cases(n_intervals: int = 100) -> dict:
-    """The 67-min charges of Figs. 5-8, per scenario: CC-CV, MSCC, offline surrogate, then
-    the closed loops at gamma 0.995, 0.999, 1."""
-    out = {}
-    for scenario in SCENARIOS:
-        out[scenario] = [
-            Case("cccv", scenario, 67.0, None, n_intervals),
-            Case("mscc", scenario, 67.0, None, n_intervals),
-            Case("offline-surrogate", scenario, 67.0, None, n_intervals),
-        ] + [Case("closed-loop", scenario, 67.0, g, n_intervals) for g in (0.995, 0.999, 1.0)]
+def _observer_first(name: str) -> bool:
+    """Sort key: the strategies with an observer (their estimate is the EKF's) before the
+    open-loop ones (their estimate is the plan's prediction), as Figs. 5-6 draw them."""
+    return "observer" not in STRATEGIES[name].options
+
+
+def _figure_cases(n_intervals: int = 100) -> dict:
+    """The 67-min charges of Figs. 5-8, per scenario: every strategy drawn in the figures
+    (:attr:`~agecharge_edu.charging.strategies.Strategy.figures`; the closed loops at gamma
+    0.995, 0.999, 1), and under :data:`PAPER` those that plan on a surrogate, with the
+    paper's filter and ARX."""
+
+    def of(strategy, scenario, **perturbation):
+        gammas = _FIGURE_GAMMAS if "gamma" in STRATEGIES[strategy].case_fields else (None,)
+        return [
+            Case(strategy, scenario, _FIGURE_T_MIN, g, n_intervals, **perturbation) for g in gammas
+        ]
+
+    shown = [name for name, entry in STRATEGIES.items() if entry.figures]
+    out = {scenario: [c for name in shown for c in of(name, scenario)] for scenario in SCENARIOS}
+    planned = sorted((n for n in shown if STRATEGIES[n].needs_surrogate), key=_observer_first)
     out[PAPER] = [  # Figs. 5-6 as the paper draws them: its own filter and planner
-        Case("closed-loop", FREE, 67.0, g, n_intervals, observer="paper")
-        for g in (0.995, 0.999, 1.0)
-    ] + [Case("offline-surrogate", FREE, 67.0, None, n_intervals, surrogate="paper")]
+        c
+        for name in planned
+        for c in of(
+            name,
+            FREE,
+            surrogate=_PAPER_DESIGN,
+            observer=_PAPER_DESIGN if "observer" in STRATEGIES[name].case_fields else None,
+        )
+    ]
     return out
+
+
+def _sweep_cases(t_finals, scenarios) -> list:
+    """The sweep's cases: every strategy, and beside the fair closed loop the paper's own
+    (its filter and planner) with DFN* started from it at gamma = 0.995, as the paper ran
+    DFN* (lecture 06)."""
+    own = [
+        name
+        for name, entry in STRATEGIES.items()
+        if "observer" in entry.case_fields or _PAPER_DESIGN in entry.variants
+    ]
+    sweep = cases(t_finals, scenarios, tuple(STRATEGIES), GAMMAS)
+    return sweep + cases(t_finals, (FREE,), own, GAMMAS, observers=(_PAPER_DESIGN,))
+
+
+def _fig3(plant, save) -> None:
+    """Fig. 3: both surrogates (from the cache the sweep filled) on the validation profile."""
+    from agecharge_edu import plotting
+    from agecharge_edu.surrogate.identification import identify
+    from agecharge_edu.surrogate.model import validation_profile
+    from agecharge_edu.surrogate.validation import validate
+
+    surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", _PAPER_DESIGN)}
+    dfn = plant.simulate(validation_profile(plant), soc0=0.2)
+    fig3 = {
+        "SOC-scheduled": validate(surrogates["scheduled"], plant, dfn=dfn),
+        "paper's ARX": validate(surrogates[_PAPER_DESIGN], plant, dfn=dfn),
+    }
+    axes = plotting.plot_validation(fig3)
+    axes[0].figure.suptitle("Fig. 3: both surrogates on the validation profile", fontsize=11)
+    save(axes[0].figure, "fig3-validation.png")
+
+
+def _fig4(table, save) -> None:
+    """Fig. 4 of the fair strategies, and with the paper's own closed loop beside the fair
+    one and the reference optimum (lecture 06)."""
+    from agecharge_edu import plotting
+
+    paper = table["observer"].eq(_PAPER_DESIGN).to_numpy()
+    axes = plotting.plot_pareto(table[~paper], relative=True)
+    axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
+    save(axes[0].figure, "fig4-pareto.png")
+    observed = [name for name, entry in STRATEGIES.items() if "observer" in entry.case_fields]
+    own = (table["strategy"].isin([*observed, reference_strategy()]).to_numpy()) | paper
+    axes = plotting.plot_pareto(table[own & (table["scenario"] == FREE).to_numpy()])
+    axes[0].figure.suptitle(
+        "Fig. 4 with the paper's filter: hollow = target SOC missed", fontsize=11
+    )
+    save(axes[0].figure, "fig4-paper-filter.png")
+
+
+def _figs5_to_8(figs, views, plant, save, log) -> None:
+    """Figs. 5-6 (the estimates in closed loop, and with the paper's filter) and Figs. 7-8
+    (the current profiles, without and with the cap) of the 67-min charges."""
+    from agecharge_edu import plotting
+
+    def estimating(group):  # the charges with an estimate, the observers' first
+        return sorted(
+            (v for v in group if v.soc_est is not None), key=lambda v: _observer_first(v.strategy)
+        )
+
+    free = views(figs[FREE])
+    estimates, own = estimating(free), estimating(views(figs[PAPER]))
+    for quantity, name in (
+        ("soc", "fig5-closed-loop-soc"),
+        ("voltage", "fig6-closed-loop-voltage"),
+    ):
+        axes = plotting.plot_estimates(estimates, quantity)
+        save(axes[0].figure, name + ".png")
+        axes = plotting.plot_estimates(own, quantity)  # the paper's filter, as published
+        axes[0].figure.suptitle("with the paper's filter", fontsize=10)
+        save(axes[0].figure, name + "-paper-filter.png")
+    one_c = plant.cell.nominal_capacity_Ah
+    ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
+    save(ax.figure, "fig7-current-profiles.png")
+    if CAPPED in figs:
+        capped = views(figs[CAPPED])
+        ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
+        save(ax.figure, "fig8-current-profiles-1C.png")
+    else:
+        log("Fig. 8 (the 1C cap) needs the capped scenario: run without --quick")
+
+
+def _write_figure_tables(out_dir, figs, rows_of) -> None:
+    """``charges-67min.csv`` (the figures' charges) and :data:`TIMINGS` (every case's wall
+    time)."""
+    import pandas as pd
+
+    from agecharge_edu.storage import atomic_write
+
+    shown = dict.fromkeys(c for group in figs.values() for c in group)
+    _write_table(out_dir, "charges-67min.csv", pd.DataFrame([rows_of[c] for c in shown]))
+    timings = pd.DataFrame(
+        [{**row_labels(c), "wall_time_s": row.get("wall_time_s")} for c, row in rows_of.items()]
+    )
+    atomic_write(os.path.join(out_dir, TIMINGS), lambda tmp: timings.to_csv(tmp, index=False))
+
+
+def _failed(rows_of) -> list:
+    """The cases that failed (their worker died twice), named for the log."""
+    return [
+        f"{c.strategy}{'' if c.gamma is None else f' {c.gamma:g}'} at {c.t_final_min:g} min "
+        f"({c.scenario}{'' if c.observer is None else ', ' + c.observer})"
+        for c, r in rows_of.items()
+        if Status.parse(r["status"]).kind == "failed"
+    ]
 
 
 @deterministic
@@ -101,8 +223,8 @@ def reproduce(
         Folder for ``fig3-validation.png`` ... ``fig8-current-profiles-1C.png`` and
         ``pareto.csv``.
     quick : bool
-        Three charge times and ``i_min = 0`` only (Figs. 3-7; Fig. 8 is the capped
-        scenario's).
+        Three charge times (67, 100, 140 min) and ``i_min = 0`` only (Figs. 3-7; Fig. 8
+        is the capped scenario's).
     jobs, scheduler, cache_dir, progress
         As :func:`agecharge_edu.studies.sweep.run_cases`.
     log : callable
@@ -120,22 +242,13 @@ def reproduce(
     from agecharge_edu import plotting
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.provenance import write_provenance
-    from agecharge_edu.storage import atomic_write
-    from agecharge_edu.surrogate.identification import identify
-    from agecharge_edu.surrogate.model import validation_profile
-    from agecharge_edu.surrogate.validation import validate
 
     start = time.perf_counter()
     os.makedirs(out_dir, exist_ok=True)
     t_finals = QUICK_T_FINALS_MIN if quick else T_FINALS_MIN
     scenarios = (FREE,) if quick else tuple(SCENARIOS)
-    sweep = cases(t_finals, scenarios, tuple(STRATEGIES), GAMMAS)
-    # the paper's own closed loop (its filter and planner) beside the fair one, and DFN*
-    # started from it at gamma = 0.995 as the paper ran DFN*: lecture 06
-    sweep += cases(
-        t_finals, (FREE,), ("closed-loop", "offline-dfn-star"), GAMMAS, observers=("paper",)
-    )
-    figs = {k: v for k, v in figure_cases().items() if k in scenarios or k == PAPER}
+    sweep = _sweep_cases(t_finals, scenarios)
+    figs = {k: v for k, v in _figure_cases().items() if k in scenarios or k == PAPER}
     extra = [c for group in figs.values() for c in group if c not in sweep]
     plant = DFN()
     log(
@@ -145,8 +258,6 @@ def reproduce(
     rows = run_cases(
         sweep + extra, jobs=jobs, scheduler=scheduler, cache_dir=cache_dir, progress=progress
     )
-    # both surrogates, from the cache the sweep filled (the paper's from its own runs)
-    surrogates = {kind: identify(plant, kind=kind) for kind in ("scheduled", "paper")}
     table = pd.DataFrame(rows[: len(sweep)])
     _write_table(out_dir, "pareto.csv", table)
     for path in write_provenance(out_dir):  # what made it: versions, platform, BLAS
@@ -155,78 +266,19 @@ def reproduce(
     def save(fig, name):
         log(f"wrote {plotting.save(fig, os.path.join(out_dir, name))}")
 
-    dfn = plant.simulate(validation_profile(plant), soc0=0.2)
-    fig3 = {
-        "SOC-scheduled": validate(surrogates["scheduled"], plant, dfn=dfn),
-        "paper's ARX": validate(surrogates["paper"], plant, dfn=dfn),
-    }
-    axes = plotting.plot_validation(fig3)
-    axes[0].figure.suptitle("Fig. 3: both surrogates on the validation profile", fontsize=11)
-    save(axes[0].figure, "fig3-validation.png")
-    paper = table["observer"].eq("paper").to_numpy()
-    axes = plotting.plot_pareto(table[~paper], relative=True)
-    axes[0].figure.suptitle("Fig. 4: capacity loss on the DFN against charge time", fontsize=11)
-    save(axes[0].figure, "fig4-pareto.png")
-    # the paper's own closed loop beside the fair one and the benchmark (lecture 06)
-    paper_star = table["strategy"].eq("offline-dfn-star") & table["observer"].eq("paper")
-    own = (table["strategy"].isin(["closed-loop", "offline-dfn"]) | paper_star).to_numpy()
-    axes = plotting.plot_pareto(table[own & (table["scenario"] == FREE).to_numpy()])
-    axes[0].figure.suptitle(
-        "Fig. 4 with the paper's filter: hollow = target SOC missed", fontsize=11
-    )
-    save(axes[0].figure, "fig4-paper-filter.png")
-    figure_rows = {c: r for c, r in zip(sweep + extra, rows, strict=True)}
-    shown = dict.fromkeys(c for group in figs.values() for c in group)
-    table67 = pd.DataFrame([figure_rows[c] for c in shown])
-    _write_table(out_dir, "charges-67min.csv", table67)
-    timings = pd.DataFrame(
-        [
-            {**row_labels(c), "wall_time_s": figure_rows[c].get("wall_time_s")}
-            for c in dict.fromkeys(sweep + extra)
-        ]
-    )
-    atomic_write(os.path.join(out_dir, TIMINGS), lambda tmp: timings.to_csv(tmp, index=False))
+    _fig3(plant, save)
+    _fig4(table, save)
+    rows_of = dict(zip(sweep + extra, rows, strict=True))
+    _write_figure_tables(out_dir, figs, rows_of)
 
     def views(group):  # infeasible requests (e.g. MSCC under the cap) have no series
         for c in group:
-            if figure_rows[c]["status"] != "ok":
-                log(
-                    f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {figure_rows[c]['status']}"
-                )
-        return [view(c, cache_dir) for c in group if _has_series(figure_rows[c])]
+            status = Status.parse(rows_of[c]["status"])
+            if not status.ok:
+                log(f"{c.strategy} at {c.t_final_min:g} min ({c.scenario}): {status}")
+        return [view(c, cache_dir) for c in group if Status.parse(rows_of[c]["status"]).charged]
 
-    free = views(figs[FREE])
-    estimates = [v for v in free if v.strategy == "closed-loop"] + [
-        v for v in free if v.strategy == "offline-surrogate"
-    ]
-    own = views(figs[PAPER])
-    own = [v for v in own if v.strategy == "closed-loop"] + [
-        v for v in own if v.strategy == "offline-surrogate"
-    ]
-    for quantity, name in (
-        ("soc", "fig5-closed-loop-soc"),
-        ("voltage", "fig6-closed-loop-voltage"),
-    ):
-        axes = plotting.plot_estimates(estimates, quantity)
-        save(axes[0].figure, name + ".png")
-        axes = plotting.plot_estimates(own, quantity)  # the paper's filter, as published
-        axes[0].figure.suptitle("with the paper's filter", fontsize=10)
-        save(axes[0].figure, name + "-paper-filter.png")
-    one_c = plant.cell.nominal_capacity_Ah
-    ax = plotting.plot_current_profiles(free, one_c, title="Fig. 7: 67 min, I >= 0")
-    save(ax.figure, "fig7-current-profiles.png")
-    if CAPPED in figs:
-        capped = views(figs[CAPPED])
-        ax = plotting.plot_current_profiles(capped, one_c, title="Fig. 8: 67 min, 0 <= I <= 1C")
-        save(ax.figure, "fig8-current-profiles-1C.png")
-    else:
-        log("Fig. 8 (the 1C cap) needs the capped scenario: run without --quick")
-    failed = [
-        f"{c.strategy}{'' if c.gamma is None else f' {c.gamma:g}'} at {c.t_final_min:g} min "
-        f"({c.scenario}{'' if c.observer is None else ', ' + c.observer})"
-        for c, r in zip(sweep + extra, rows, strict=True)
-        if str(r["status"]).startswith("failed")
-    ]
-    table.attrs["failed"] = list(dict.fromkeys(failed))
+    _figs5_to_8(figs, views, plant, save, log)
+    table.attrs["failed"] = list(dict.fromkeys(_failed(rows_of)))
     log(f"reproduce: {time.perf_counter() - start:.0f} s")
     return table

@@ -4,41 +4,37 @@
 * :mod:`~agecharge_edu.studies.sweep.runner`: running cases in parallel with a disk cache
   (:func:`run_case`, :func:`run_cases`, :func:`load_series`);
 * :mod:`~agecharge_edu.studies.sweep.table`: the sweep as a table (:func:`pareto`), a finished
-  charge read back (:func:`view`), and the paper's claims checked (:func:`claims`).
+  charge read back (:func:`view`), and the paper's claims checked (:func:`claims`), by the
+  one loss to compare (:func:`loss_to_compare`).
 """
 
-from agecharge_edu.studies.sweep.cases import (
-    GAMMAS,
-    SCENARIOS,
-    T_FINALS_MIN,
-    Case,
-    cases,
-    observer_of,
+from agecharge_edu.charging.result import loss_to_compare
+from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, Case, cases
+from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_case, run_cases
+from agecharge_edu.studies.sweep.table import (
+    claims,
+    label,
+    optimal_labels,
+    pareto,
+    verdict_threshold,
+    view,
 )
-from agecharge_edu.studies.sweep.runner import (
-    cache_dir_of,
-    cached_row,
-    load_series,
-    run_case,
-    run_cases,
-)
-from agecharge_edu.studies.sweep.table import OPTIMAL, claims, label, pareto, view
 
 __all__ = [
     "GAMMAS",
-    "OPTIMAL",
     "SCENARIOS",
     "T_FINALS_MIN",
     "Case",
-    "cache_dir_of",
     "cached_row",
     "cases",
     "claims",
     "label",
     "load_series",
-    "observer_of",
+    "loss_to_compare",
+    "optimal_labels",
     "pareto",
     "run_case",
     "run_cases",
+    "verdict_threshold",
     "view",
 ]

@@ -14,15 +14,7 @@ from agecharge_edu._version import __version__
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.strategies import STRATEGIES
 
-__all__ = [
-    "GAMMAS",
-    "SCENARIOS",
-    "T_FINALS_MIN",
-    "Case",
-    "cases",
-    "observer_of",
-    "surrogate_kind_of",
-]
+__all__ = ["GAMMAS", "SCENARIOS", "T_FINALS_MIN", "Case", "cases"]
 
 #: Scenarios: the current cap as a C-rate (None: only ``i_min = 0``).
 SCENARIOS = {"i_min=0": None, "i_min=0, i_max=1C": 1.0}
@@ -45,7 +37,7 @@ class Case:
     t_final_min : float
         Charge time [min] (the sweep's edge unit).
     gamma : float or None
-        Forgetting factor (closed loop only).
+        Forgetting factor (given for the strategies that take one, the closed loop).
     n_intervals : int
     plant_cell : str
         The plant's cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`
@@ -53,7 +45,7 @@ class Case:
     soc0_guess, voltage_noise_V, current_bias_A, seed
         The robustness study's other perturbations (:mod:`agecharge_edu.studies.robustness`).
     observer : str or None
-        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.OBSERVER_DESIGNS`);
+        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`);
         None (or the name of the default) is the default,
         :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
         filter and planner, for its own Fig. 4. For ``"offline-dfn-star"``,
@@ -89,26 +81,15 @@ class Case:
             raise ValueError(
                 f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}"
             )
-        if (self.strategy == "closed-loop") != (self.gamma is not None):
-            raise ValueError("gamma is given for closed-loop cases, and only for them")
+        entry = STRATEGIES[self.strategy]
+        if ("gamma" in entry.case_fields) != (self.gamma is not None):
+            raise ValueError(
+                f"gamma is given for the cases of {_taking('gamma')}, and only for them"
+            )
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
         if self.observer is not None:
-            from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, OBSERVER_DESIGNS
-
-            if self.observer not in OBSERVER_DESIGNS:
-                raise ValueError(
-                    f"observer must be one of {OBSERVER_DESIGNS} (or None), got {self.observer!r}"
-                )
-            if self.observer == DEFAULT_OBSERVER:  # one key per charge
-                object.__setattr__(self, "observer", None)
-            elif self.strategy == "offline-dfn-star":
-                if self.observer != "paper":
-                    raise ValueError(
-                        "observer for DFN*: 'paper' only (started from the paper's own closed loop)"
-                    )
-            elif self.strategy != "closed-loop":
-                raise ValueError("observer applies to closed-loop cases (and 'paper' to DFN*) only")
+            self._check_observer(entry)
         if self.surrogate is not None:
             from agecharge_edu.surrogate.model import SURROGATE_KINDS
 
@@ -116,8 +97,8 @@ class Case:
                 raise ValueError(
                     f"surrogate must be one of {SURROGATE_KINDS} (or None), got {self.surrogate!r}"
                 )
-            if STRATEGIES[self.strategy].kind != "surrogate":
-                raise ValueError("surrogate applies to closed-loop and offline-surrogate cases")
+            if "surrogate" not in entry.case_fields:
+                raise ValueError(f"surrogate applies to the cases of {_taking('surrogate')}")
             from agecharge_edu.estimation.designs import default_surrogate_kind
 
             if self.surrogate == default_surrogate_kind(self.observer):  # one key per charge
@@ -126,28 +107,45 @@ class Case:
         object.__setattr__(self, "t_final_min", float(self.t_final_min))
         if self.gamma is not None:
             object.__setattr__(self, "gamma", float(self.gamma))
-        self._check_perturbations()
+        self._check_perturbations(entry)
 
-    def _check_perturbations(self):
+    def _check_observer(self, entry):
+        """An observer design: any for a strategy that takes one, else one of its
+        :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (DFN* started from
+        the paper's own closed loop); the default's name is None (one key per charge)."""
+        from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
+
+        designs = tuple(DESIGNS)
+        if self.observer not in designs:
+            raise ValueError(f"observer must be one of {designs} (or None), got {self.observer!r}")
+        if self.observer == DEFAULT_OBSERVER:
+            object.__setattr__(self, "observer", None)
+        elif "observer" not in entry.case_fields and self.observer not in entry.variants:
+            raise ValueError(
+                f"observer applies to the cases of {_taking('observer')}; for "
+                f"{self.strategy!r}: {', '.join(map(repr, entry.variants)) or 'none'} only"
+            )
+
+    def _check_perturbations(self, entry):
         from agecharge_edu.plant.ageing import PLANT_CELLS
 
         if self.plant_cell not in PLANT_CELLS:
             raise ValueError(
                 f"plant_cell must be one of {tuple(PLANT_CELLS)}, got {self.plant_cell!r}"
             )
-        if self.plant_cell != "fresh" and STRATEGIES[self.strategy].kind == "dfn":
+        if self.plant_cell != "fresh" and entry.kind == "dfn":
             raise ValueError("plant_cell: the offline DFN optimises the fresh plant only")
         if self.soc0_guess is not None:
-            if STRATEGIES[self.strategy].kind != "surrogate":
-                raise ValueError("soc0_guess applies to closed-loop and offline-surrogate cases")
+            if "soc0_guess" not in entry.case_fields:
+                raise ValueError(f"soc0_guess applies to the cases of {_taking('soc0_guess')}")
             if not 0.0 <= self.soc0_guess < 1.0:
                 raise ValueError(f"soc0_guess must lie in [0, 1), got {self.soc0_guess!r}")
             object.__setattr__(self, "soc0_guess", float(self.soc0_guess))
-        sensors = (self.voltage_noise_V, self.current_bias_A, self.seed) != (0.0, 0.0, 0)
-        if sensors and self.strategy != "closed-loop":
-            raise ValueError(
-                "voltage_noise_V, current_bias_A and seed apply to closed-loop cases only"
-            )
+        for name in ("voltage_noise_V", "current_bias_A", "seed"):
+            if getattr(self, name) != _PERTURBATION_DEFAULTS[name] and (
+                name not in entry.case_fields
+            ):
+                raise ValueError(f"{name} applies to the cases of {_taking(name)}")
         if not (
             isinstance(self.voltage_noise_V, (int, float)) and 0.0 <= self.voltage_noise_V < 0.1
         ):
@@ -160,6 +158,19 @@ class Case:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         object.__setattr__(self, "voltage_noise_V", float(self.voltage_noise_V))
         object.__setattr__(self, "current_bias_A", float(self.current_bias_A))
+
+    def options(self) -> dict:
+        """The options of :func:`~agecharge_edu.charging.strategies.charge` this case
+        sets: each of its strategy's
+        :attr:`~agecharge_edu.charging.strategies.Strategy.case_fields`, with the
+        observer and the surrogate resolved (:func:`observer_of`, :func:`surrogate_kind_of`)."""
+        resolved = {"observer": observer_of, "surrogate": surrogate_kind_of}
+        fields = STRATEGIES[self.strategy].case_fields
+        return {
+            name: resolved[name](self) if name in resolved else getattr(self, name)
+            for name in _CASE_OPTIONS
+            if name in fields
+        }
 
     def fields(self) -> dict:
         """The case as a dict, without the perturbations left at their defaults (so
@@ -195,6 +206,22 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
+def _taking(name: str) -> str:
+    """The strategies whose sweep cases take the field ``name``, for a message."""
+    return ", ".join(repr(n) for n, s in STRATEGIES.items() if name in s.case_fields) or "none"
+
+
+#: The fields of a Case a strategy may take as options, in the order they are passed.
+_CASE_OPTIONS = (
+    "surrogate",
+    "gamma",
+    "soc0_guess",
+    "voltage_noise_V",
+    "current_bias_A",
+    "seed",
+    "observer",
+)
+
 #: The robustness fields of a Case and their defaults (the nominal charge).
 _PERTURBATION_DEFAULTS = {
     "plant_cell": "fresh",
@@ -210,29 +237,31 @@ _PERTURBATION_DEFAULTS = {
 def cases(
     t_finals_min=T_FINALS_MIN,
     scenarios=tuple(SCENARIOS),
-    strategies=tuple(STRATEGIES),
+    strategies=None,
     gammas=GAMMAS,
     n_intervals: int = 100,
     observers=(None,),
 ) -> list:
-    """The sweep's cases: every strategy (and gamma, and observer for the closed loop)
+    """The sweep's cases: every strategy (and gamma, and observer where it takes them)
     at every charge time and scenario.
 
-    ``observers`` applies to the closed loop, and ``"paper"`` among them to DFN* too
-    (DFN* started from the paper's own closed loop: ``"offline-dfn-star-paper"``)."""
+    ``strategies`` defaults to every one of :data:`~agecharge_edu.charging.strategies.STRATEGIES`.
+    ``observers`` applies to the strategies that take one, and to a strategy's
+    :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (``"paper"`` for DFN*:
+    started from the paper's own closed loop, ``"offline-dfn-star-paper"``)."""
     out = []
     for scenario in scenarios:
         for t in t_finals_min:
-            for strategy in strategies:
-                loop = strategy == "closed-loop"
-                if loop:
+            for strategy in tuple(STRATEGIES) if strategies is None else strategies:
+                entry = STRATEGIES[strategy]
+                if "observer" in entry.case_fields:
                     designs = observers
-                elif strategy == "offline-dfn-star":
-                    designs = tuple(o for o in observers if o in (None, "paper"))
+                elif entry.variants:
+                    designs = tuple(o for o in observers if o is None or o in entry.variants)
                 else:
                     designs = (None,)
                 for obs in designs:
-                    for g in gammas if loop else (None,):
+                    for g in gammas if "gamma" in entry.case_fields else (None,):
                         out.append(Case(strategy, scenario, float(t), g, n_intervals, observer=obs))
     return out
 

@@ -40,20 +40,13 @@ import numpy as np
 
 from agecharge_edu import storage
 from agecharge_edu.charging.problem import InfeasibleProblemError, default_output_bounds
+from agecharge_edu.charging.result import Status
 from agecharge_edu.charging.strategies import STRATEGIES
 from agecharge_edu.config import deterministic
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surrogate_kind_of
 
-__all__ = [
-    "IDENTIFY",
-    "cache_dir_of",
-    "cached_row",
-    "load_series",
-    "row_labels",
-    "run_case",
-    "run_cases",
-]
+__all__ = ["cached_row", "load_series", "row_labels", "run_case", "run_cases"]
 
 #: The arrays every stored series has (``_series_problem``), of one length.
 _SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
@@ -69,46 +62,24 @@ def cache_dir_of(folder=None, create: bool = True) -> str:
 
 
 def _compute(case: Case, cache_dir):
-    """The case's charge, through :func:`agecharge_edu.charging.strategies.charge`."""
+    """The case's charge, through :func:`agecharge_edu.charging.strategies.charge` with the
+    case's options (:meth:`Case.options`); a strategy started from another charge
+    (:attr:`~agecharge_edu.charging.strategies.Strategy.starts_from`, DFN*) gets that
+    case's currents, run (or loaded) first."""
     from agecharge_edu.charging.strategies import charge
 
     plant = case.plant()
     problem = case.problem()
-    options = {}
-    if case.strategy == "offline-dfn-star":  # started from a closed loop at gamma = 0.995
-        start = dfn_star_start(case)
+    options = case.options()
+    starts_from = STRATEGIES[case.strategy].starts_from
+    if starts_from is not None:
+        start = starts_from(case)
         run_case(start, cache_dir)
         options["initial_currents"] = load_series(start, cache_dir)["current"][1:]
-    elif case.strategy == "offline-surrogate":
-        options.update(soc0_guess=case.soc0_guess, surrogate=surrogate_kind_of(case))
-    elif case.strategy == "closed-loop":
-        options.update(
-            surrogate=surrogate_kind_of(case),
-            gamma=case.gamma,
-            soc0_guess=case.soc0_guess,
-            voltage_noise_V=case.voltage_noise_V,
-            current_bias_A=case.current_bias_A,
-            seed=case.seed,
-            observer=observer_of(case),
-        )
     return plant, charge(case.strategy, plant, problem, **options)
 
 
-def dfn_star_start(case: Case) -> Case:
-    """The closed loop a DFN* case starts from: at gamma = 0.995, the fair one (the default
-    observer on the SOC-scheduled surrogate), or for ``observer="paper"`` the paper's own
-    (its filter and planner on its ARX), as the paper ran DFN*."""
-    return Case(
-        "closed-loop",
-        case.scenario,
-        case.t_final_min,
-        0.995,
-        case.n_intervals,
-        observer=case.observer,
-    )
-
-
-def at_target(result, plant) -> dict:
+def _at_target(result, plant) -> dict:
     """A finished charge's loss at exactly its target SOC, as the row's columns
     (:meth:`~agecharge_edu.charging.result.LossAtTarget.as_row`)."""
     return result.loss_at_target(plant).as_row()
@@ -135,22 +106,20 @@ def _complete(row: dict, case: Case, folder) -> dict:
                 "dq_loss_dsoc_Ah": None,
                 "at_target": f"not computed: its series cannot be read ({exc})",
             }
-        row.update(at_target(result, case.plant()))
+        row.update(_at_target(result, case.plant()))
     stem = os.path.join(folder, case.key())
     atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
     return row
 
 
 def row_labels(case: Case) -> dict:
-    """The columns of a case's row that name it: its fields, the observer design a closed
-    loop runs and the surrogate a planned strategy plans on (``None`` for the others)."""
+    """The columns of a case's row that name it: its fields, the observer design of a
+    strategy that takes one (or of the charge a variant starts from: DFN*) and the
+    surrogate of one that plans on it (``None`` for the others)."""
     row = case.fields()
-    loop = case.strategy == "closed-loop" or (
-        case.strategy == "offline-dfn-star" and case.observer is not None
-    )  # DFN* names the observer of the closed loop it starts from
-    row["observer"] = observer_of(case) if loop else None
-    planned = STRATEGIES[case.strategy].kind == "surrogate"
-    row["surrogate"] = surrogate_kind_of(case) if planned else None
+    fields = STRATEGIES[case.strategy].case_fields
+    row["observer"] = observer_of(case) if "observer" in fields or case.observer else None
+    row["surrogate"] = surrogate_kind_of(case) if "surrogate" in fields else None
     return row
 
 
@@ -237,10 +206,10 @@ def _drop_stale_lock(stem) -> None:
         os.close(fd)
 
 
-def _no_results(status: str, wall_time_s) -> dict:
+def _no_results(status: Status, wall_time_s) -> dict:
     """The result columns of a row without a charge (infeasible, or failed)."""
     return dict(
-        status=status,
+        status=str(status),
         q_loss_Ah=None,
         q_loss_pct=None,
         final_soc=None,
@@ -272,23 +241,10 @@ def _computed_row(case: Case, folder, stem) -> dict:
     try:
         plant, result = _compute(case, folder)
     except InfeasibleProblemError as exc:
-        row.update(_no_results(f"infeasible: {exc}", time.perf_counter() - start))
+        row.update(_no_results(Status("infeasible", str(exc)), time.perf_counter() - start))
     else:
-        traj = result.trajectory
-        row.update(
-            status=result.status,
-            q_loss_Ah=result.q_loss_Ah,
-            q_loss_pct=100.0 * result.q_loss_Ah / plant.capacity_Ah,
-            final_soc=result.final_soc,
-            charge_time_min=result.charge_time_s / 60.0,
-            **{f"max_violation_{k}": v for k, v in result.max_violation.items()},
-            max_sn_surf=float(np.max(traj.sn_surf)),
-            fallbacks=result.fallbacks,
-            peak_current_A=float(np.max(traj.current)),
-            wall_time_s=time.perf_counter() - start,
-            shortfall=result.shortfall,
-            **at_target(result, plant),
-        )
+        row.update(result.row(plant.capacity_Ah))
+        row.update(wall_time_s=time.perf_counter() - start, **_at_target(result, plant))
         arrays = result.series()
 
         def write_npz(tmp):
@@ -419,7 +375,7 @@ def _uncapped_twin(case: Case, folder):
 
     twin = run_case(Case(**{**asdict(case), "scenario": "i_min=0"}), folder)
     limit = cap * chen2020().nominal_capacity_Ah
-    if twin["status"] != "ok" or twin["peak_current_A"] > limit * (1 + 1e-9):
+    if not Status.parse(twin["status"]).ok or twin["peak_current_A"] > limit * (1 + 1e-9):
         return None
     return twin
 
@@ -524,35 +480,26 @@ def run_cases(
     return rows
 
 
-#: Rough relative run times of the strategies, for the schedule (longest first).
-_COST = {
-    "offline-dfn-star": 4.0,
-    "offline-dfn": 3.0,
-    "closed-loop": 1.5,
-    "mscc": 1.2,
-    "cccv": 0.7,
-    "offline-surrogate": 0.5,
-}
-
 #: Tasks of the schedule besides the cases: each surrogate's identification
 #: (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`), which the surrogate strategies wait
 #: for instead of identifying it on every worker.
-IDENTIFY = {
+_IDENTIFY = {
     "scheduled": "identify the scheduled surrogate",
     "paper": "identify the paper surrogate",
 }
 
 
 def _prerequisites(case: Case) -> tuple:
-    """What a case waits for: DFN* its closed loop at gamma = 0.995, a capped
-    protocol its uncapped twin (whose result it may reuse), the surrogate strategies
-    the identification."""
-    if case.strategy == "offline-dfn-star":
-        return (dfn_star_start(case),)
-    if SCENARIOS[case.scenario] is not None and STRATEGIES[case.strategy].kind == "protocol":
+    """What a case waits for: a strategy started from another charge (DFN*) that charge,
+    a capped protocol its uncapped twin (whose result it may reuse), a strategy that
+    plans on a surrogate the identification."""
+    entry = STRATEGIES[case.strategy]
+    if entry.starts_from is not None:
+        return (entry.starts_from(case),)
+    if SCENARIOS[case.scenario] is not None and entry.kind == "protocol":
         return (Case(**{**asdict(case), "scenario": "i_min=0"}),)
-    if STRATEGIES[case.strategy].kind == "surrogate":
-        return (IDENTIFY[surrogate_kind_of(case)],)
+    if entry.needs_surrogate:
+        return (_IDENTIFY[surrogate_kind_of(case)],)
     return ()
 
 
@@ -651,7 +598,7 @@ def _name(task) -> str:
 def _failed_row(case: Case, reason: str) -> dict:
     """The row of a case that could not be computed: its labels, ``status="failed:
     <reason>"`` and no results (never cached)."""
-    return {**row_labels(case), **_no_results(f"failed: {reason}", None)}
+    return {**row_labels(case), **_no_results(Status("failed", reason), None)}
 
 
 def _run_task(task, folder):
@@ -664,7 +611,7 @@ def _run_task(task, folder):
 
 
 def _task(task, folder):
-    for kind, name in IDENTIFY.items():
+    for kind, name in _IDENTIFY.items():
         if task == name:
             from agecharge_edu.surrogate.identification import identify
 
@@ -677,13 +624,13 @@ def _task(task, folder):
 def _priorities(tasks) -> dict:
     """Each task's cost plus that of the tasks waiting for it (a critical-path rank:
     a closed loop that DFN* waits for goes before the other closed loops)."""
-    prio = {t: (_COST[t.strategy] if isinstance(t, Case) else 0.0) for t in tasks}
+    prio = {t: (STRATEGIES[t.strategy].cost if isinstance(t, Case) else 0.0) for t in tasks}
     for t in tasks:
         if isinstance(t, Case):
             for need in _prerequisites(t):
                 if need in prio:
-                    prio[need] += prio[t] if need not in IDENTIFY.values() else 0.0
-    for name in IDENTIFY.values():
+                    prio[need] += prio[t] if need not in _IDENTIFY.values() else 0.0
+    for name in _IDENTIFY.values():
         if name in prio:
             prio[name] = float("inf")
     return prio
@@ -704,8 +651,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
     for i in todo:
         slots_of.setdefault(case_list[i], []).append(i)
     tasks = list(slots_of)
-    needed = {name for c in tasks for name in _prerequisites(c) if name in IDENTIFY.values()}
-    tasks = [name for name in IDENTIFY.values() if name in needed] + tasks
+    needed = {name for c in tasks for name in _prerequisites(c) if name in _IDENTIFY.values()}
+    tasks = [name for name in _IDENTIFY.values() if name in needed] + tasks
     prio = _priorities(tasks)
     pending = sorted(range(len(tasks)), key=lambda j: -prio[tasks[j]])
     unfinished = set(tasks)

@@ -4,49 +4,43 @@ paper's claims checked against the table.
 :func:`pareto` runs (or reads) the paper's sweep as a tidy ``pandas.DataFrame``;
 :func:`view` reads one finished case back as a
 :class:`~agecharge_edu.charging.result.ChargeResult`; :func:`claims` checks the paper's
-comparisons on a table of delivered charges.
+comparisons on a table of delivered charges, by the one loss to compare
+(:func:`agecharge_edu.charging.result.loss_to_compare`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from agecharge_edu.charging.result import SOC_TOLERANCE
-from agecharge_edu.charging.strategies import STRATEGIES, strategies_of
+from agecharge_edu.charging.result import SOC_TOLERANCE, Status, loss_to_compare
+from agecharge_edu.charging.strategies import STRATEGIES, reference_strategy, strategies_of
 from agecharge_edu.storage import atomic_write
-from agecharge_edu.studies.sweep.cases import (
-    GAMMAS,
-    SCENARIOS,
-    T_FINALS_MIN,
-    Case,
-    cases,
-)
+from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, Case, cases
 from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_cases
 
-__all__ = [
-    "CLAIM_MARGIN",
-    "OPTIMAL",
-    "claims",
-    "label",
-    "loss",
-    "pareto",
-    "verdict_threshold",
-    "view",
-]
+__all__ = ["claims", "label", "optimal_labels", "pareto", "verdict_threshold", "view"]
 
 
 def pareto(
     t_finals_min=T_FINALS_MIN,
     scenarios=tuple(SCENARIOS),
-    strategies=tuple(STRATEGIES),
+    strategies=None,
     gammas=GAMMAS,
-    jobs: int | None = None,
-    scheduler=None,
-    cache_dir=None,
     csv=None,
-    progress: bool = True,
+    **run,
 ):
     """The sweep of Fig. 4 as a tidy DataFrame (and optionally a CSV).
+
+    Parameters
+    ----------
+    t_finals_min, scenarios, strategies, gammas
+        The cases (:func:`~agecharge_edu.studies.sweep.cases`; ``strategies`` default every
+        registered one).
+    csv : str, optional
+        Also write the table there.
+    **run
+        ``jobs``, ``scheduler``, ``cache_dir``, ``progress`` of
+        :func:`~agecharge_edu.studies.sweep.run_cases`.
 
     Returns
     -------
@@ -60,9 +54,7 @@ def pareto(
     """
     import pandas as pd
 
-    rows = run_cases(
-        cases(t_finals_min, scenarios, strategies, gammas), jobs, scheduler, cache_dir, progress
-    )
+    rows = run_cases(cases(t_finals_min, scenarios, strategies, gammas), **run)
     table = pd.DataFrame(rows)
     if csv is not None:
         atomic_write(csv, lambda tmp: table.to_csv(tmp, index=False))
@@ -103,13 +95,15 @@ def view(case: Case, cache_dir=None):
 
 
 def label(table):
-    """Each row's strategy label: the strategy, with the closed loop's gamma
-    (``"closed-loop 0.995"``), as the claims and lecture 06's tables name them.
+    """Each row's strategy label (:meth:`~agecharge_edu.charging.strategies.Strategy.key`):
+    the strategy, with the forgetting factor (``"closed-loop 0.995"``) and a compared
+    variant's observer (``"offline-dfn-star-paper"``), as the claims and lecture 06's
+    tables name them.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of :func:`pareto` (columns ``strategy`` and ``gamma``).
+        Rows of :func:`pareto` (columns ``strategy``, ``gamma`` and optionally ``observer``).
 
     Returns
     -------
@@ -117,37 +111,32 @@ def label(table):
     """
     import pandas as pd
 
-    gamma = table["gamma"].map(lambda g: "" if pd.isna(g) else f" {g:g}")
-    out = table["strategy"] + gamma
-    if "observer" in table:  # DFN* as the paper ran it: from its own closed loop
-        paper = (table["strategy"] == "offline-dfn-star") & table["observer"].eq("paper")
-        out = out.where(~paper, "offline-dfn-star-paper")
-    return out
+    observer = table["observer"] if "observer" in table else pd.Series(None, index=table.index)
+
+    def key(strategy, gamma, obs):
+        gamma = None if pd.isna(gamma) else gamma
+        entry = STRATEGIES.get(strategy)
+        if entry is None:  # a table of a strategy no longer registered
+            return strategy if gamma is None else f"{strategy} {gamma:g}"
+        return entry.key(gamma, None if pd.isna(obs) else obs)
+
+    keys = [key(*row) for row in zip(table["strategy"], table["gamma"], observer, strict=True)]
+    return pd.Series(keys, index=table.index, dtype=object)
 
 
-def loss(table, at_target: bool = True):
-    """Each row's capacity loss [A h] to compare: at exactly the target SOC
-    (``q_loss_at_target_Ah``, :func:`agecharge_edu.charging.result.loss_at_target`)
-    where the table has it, else as made (``q_loss_Ah``).
-
-    Parameters
-    ----------
-    table : pandas.DataFrame
-        Rows of :func:`pareto`.
-    at_target : bool
-        False: the loss as made.
-
-    Returns
-    -------
-    pandas.Series
-    """
-    import pandas as pd
-
-    made = pd.to_numeric(table["q_loss_Ah"], errors="coerce").astype(float)
-    if not at_target or "q_loss_at_target_Ah" not in table:
-        return made
-    at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce").astype(float)
-    return at.where(np.isfinite(at), made)
+def optimal_labels() -> tuple:
+    """The labels (:func:`label`) of the optimising strategies, every one but the protocols:
+    the offline surrogate, the closed loops at every forgetting factor of :data:`GAMMAS`,
+    the offline DFN, DFN* from the fair closed loop and DFN* as the paper ran it (each
+    compared :class:`~agecharge_edu.charging.strategies.Variant`)."""
+    out = []
+    for entry in STRATEGIES.values():
+        if entry.kind == "protocol":
+            continue
+        gammas = GAMMAS if "gamma" in entry.case_fields else (None,)
+        out += [entry.key(g) for g in gammas]
+        out += [entry.key(None, o) for o, v in entry.variants.items() if v.compared]
+    return tuple(out)
 
 
 def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
@@ -187,38 +176,28 @@ def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
     return float(out) if out.ndim == 0 else out
 
 
-#: The labels (:func:`label`) of the optimising strategies: the offline surrogate, the
-#: closed loops at every forgetting factor of :data:`GAMMAS`, the offline DFN, DFN* from
-#: the fair closed loop and DFN* as the paper ran it (from its own closed loop).
-OPTIMAL = (
-    "offline-surrogate",
-    *(f"closed-loop {g:g}" for g in GAMMAS),
-    "offline-dfn",
-    "offline-dfn-star",
-    "offline-dfn-star-paper",
-)
-
 #: Better by more than this fraction counts as better; within it, a tie.
-CLAIM_MARGIN = 1e-3
+_CLAIM_MARGIN = 1e-3
 
 
-def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
+def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
     """The paper's comparisons of §4.2, checked on a sweep table.
 
     Each claim pairs two capacity losses at the same scenario and charge time (for
     the cap, the same strategy and charge time in both scenarios). Only delivered
-    charges (``status == "ok"``) are compared, and of the paper's own filter only DFN*
-    started from it (``"offline-dfn-star-paper"``): a charge that missed its target
-    SOC is not comparable, and pairs with a missing side are left out (``holds_in``
-    counts the pairs compared). A claim holds in a pair when the first loses less by
-    more than the pair's threshold; within it the pair is a tie. What the threshold
-    is depends on which losses are compared:
+    charges (``status == "ok"``) are compared, and of the strategies' variants only the
+    compared ones (:class:`~agecharge_edu.charging.strategies.Variant`: DFN* started
+    from the paper's own filter, ``"offline-dfn-star-paper"``): a charge that missed
+    its target SOC is not comparable, and pairs with a missing side are left out
+    (``holds_in`` counts the pairs compared). A claim holds in a pair when the first
+    loses less by more than the pair's threshold; within it the pair is a tie. What
+    the threshold is depends on which losses are compared:
 
     * ``at_target=True`` (the default): the DFN's losses at exactly the target SOC
-      (:func:`loss`), where the table has them. Both sides are the cost of the same
-      charge, so where the charges stopped no longer enters; what is left is the
-      comparison's numerical noise, far below the relative ``margin``, which is the
-      threshold.
+      (:func:`~agecharge_edu.charging.result.loss_to_compare`), where the table has
+      them. Both sides are the cost of the same charge, so where the charges stopped
+      no longer enters; what is left is the comparison's numerical noise, far below
+      the relative ``margin``, which is the threshold.
     * ``at_target=False``: the losses as made (``q_loss_Ah``). Two delivered charges
       may end anywhere within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE` of
       the target, so the threshold is the larger of ``margin`` and
@@ -232,7 +211,7 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
         Rows of :func:`pareto` (e.g. ``pd.read_csv("figures/pareto.csv")``).
     margin : float
         Relative margin for "better" and for a tie (beside the tolerance's threshold
-        when the losses are compared as made).
+        when the losses are compared as made), in [0, 0.1).
     at_target : bool
         False: compare the losses as made (``q_loss_Ah``), with the tolerance's
         threshold.
@@ -250,29 +229,58 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
 
     if not 0.0 <= margin < 0.1:
         raise ValueError(f"margin must lie in [0, 0.1), got {margin!r}")
-    labels = label(table)
-    own = table["observer"].eq("paper") if "observer" in table else False
-    kept = ~own | labels.eq("offline-dfn-star-paper")
-    ok = table.assign(label=labels, loss=loss(table, at_target))[kept & (table["status"] == "ok")]
-    same_charge = at_target and "q_loss_at_target_Ah" in table
-    has_marginal = not same_charge and "dq_loss_dsoc_Ah" in table
-    if has_marginal:
-        ok = ok.assign(marginal=pd.to_numeric(ok["dq_loss_dsoc_Ah"], errors="coerce"))
-    else:
-        ok = ok.assign(marginal=0.0)
-    keyed = ok.set_index(["label", "scenario", "t_final_min"])
-    loss_of, marginal_of = keyed["loss"].to_dict(), keyed["marginal"].to_dict()
+    losses = _Losses(table, margin, at_target)
+    return pd.DataFrame([losses.check(name, pairs) for name, pairs in _paper_claims(losses)])
 
-    def q(name, scenario, t):
+
+class _Losses:
+    """The delivered charges of a sweep table by (label, scenario, charge time): their loss
+    to compare and marginal cost, and the verdict of a claim on pairs of them."""
+
+    def __init__(self, table, margin: float, at_target: bool):
+        import pandas as pd
+
+        labels = label(table)
+        compared = _compared_rows(table)
+        delivered = np.array([Status.parse(s).ok for s in table["status"]], dtype=bool)
+        ok = table.assign(label=labels, loss=loss_to_compare(table, at_target))
+        ok = ok[compared & delivered]
+        same_charge = at_target and "q_loss_at_target_Ah" in table
+        self.has_marginal = not same_charge and "dq_loss_dsoc_Ah" in table
+        if self.has_marginal:
+            ok = ok.assign(marginal=pd.to_numeric(ok["dq_loss_dsoc_Ah"], errors="coerce"))
+        else:
+            ok = ok.assign(marginal=0.0)
+        keyed = ok.set_index(["label", "scenario", "t_final_min"])
+        self.loss_of, self.marginal_of = keyed["loss"].to_dict(), keyed["marginal"].to_dict()
+        self.margin = margin
+        self.times = sorted(set(ok["t_final_min"]))
+        self.grid = [(s, t) for s in SCENARIOS if s in set(ok["scenario"]) for t in self.times]
+        if same_charge:
+            self.basis = f"loss at the target SOC; threshold {margin:g} relative"
+        elif self.has_marginal:
+            self.basis = (
+                f"loss as made; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
+            )
+        else:
+            self.basis = (
+                f"loss as made; threshold {margin:g} relative (no marginal costs in the table)"
+            )
+
+    def q(self, name, scenario, t):
+        """One charge's (loss, marginal cost); NaN where the table has no such charge."""
         key = (name, scenario, t)
-        return (loss_of.get(key, np.nan), marginal_of.get(key, np.nan))
+        return (self.loss_of.get(key, np.nan), self.marginal_of.get(key, np.nan))
 
+    @staticmethod
     def best(sides):
         """The lowest-loss side of several (loss, marginal) pairs."""
         sides = [x for x in sides if np.isfinite(x[0])]
         return min(sides, key=lambda x: x[0]) if sides else (np.nan, np.nan)
 
-    def check(name, pairs):
+    def check(self, name, pairs) -> dict:
+        """A claim's row: in how many of ``pairs`` (first, second) the first loses less."""
+        margin, has_marginal = self.margin, self.has_marginal
         pairs = [
             (a, b, max(margin * b, verdict_threshold(ma, mb) if has_marginal else 0.0))
             for (a, ma), (b, mb) in pairs
@@ -293,79 +301,83 @@ def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
             median_gain_pct=round(gain, 2),
             threshold_pct=round(thr, 2),
             verdict=verdict,
-            basis=basis,
+            basis=self.basis,
         )
 
-    if same_charge:
-        basis = f"loss at the target SOC; threshold {margin:g} relative"
-    elif has_marginal:
-        basis = f"loss as made; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
-    else:
-        basis = f"loss as made; threshold {margin:g} relative (no marginal costs in the table)"
-    times = sorted(set(ok["t_final_min"]))
-    grid = [(s, t) for s in SCENARIOS if s in set(ok["scenario"]) for t in times]
+
+def _compared_rows(table) -> np.ndarray:
+    """Which rows the claims may compare: all but those of a strategy's variants that are
+    not compared on their own (the paper's own closed loop)."""
+    if "observer" not in table:
+        return np.ones(len(table), dtype=bool)
+
+    def compared(strategy, observer):
+        entry = STRATEGIES.get(strategy)
+        variant = None if entry is None else entry.variants.get(observer)
+        return variant is None or variant.compared
+
+    pairs = zip(table["strategy"], table["observer"], strict=True)
+    return np.array([compared(s, o) for s, o in pairs], dtype=bool)
+
+
+def _paper_claims(losses: _Losses) -> list:
+    """The paper's claims of §4.2 (its strategies, by label): ``(claim, pairs)`` each."""
+    q, best, grid, times = losses.q, losses.best, losses.grid, losses.times
     loops = tuple(f"closed-loop {g:g}" for g in GAMMAS)  # gamma = 1, 0.999, 0.995
-    surrogate_based = ("offline-surrogate", *loops)
-    optimal = OPTIMAL
+    plan, star = "offline-surrogate", "offline-dfn-star"
+    surrogate_based = (plan, *loops)
+    dfn = reference_strategy()
+    optimal = optimal_labels()
     capped = next((s for s, cap in SCENARIOS.items() if cap is not None), None)
     uncapped = next(s for s, cap in SCENARIOS.items() if cap is None)
-    rows = [
-        check(
+    out = [
+        (
             f"closed loop (gamma = {GAMMAS[0]:g}) beats the offline surrogate",
-            [(q(loops[0], s, t), q("offline-surrogate", s, t)) for s, t in grid],
+            [(q(loops[0], s, t), q(plan, s, t)) for s, t in grid],
         ),
-        check(
+        (
             f"closed loop (gamma = {GAMMAS[-1]:g}) beats the offline surrogate",
-            [(q(loops[-1], s, t), q("offline-surrogate", s, t)) for s, t in grid],
+            [(q(loops[-1], s, t), q(plan, s, t)) for s, t in grid],
         ),
     ]
-    rows += [
-        check(
+    out += [
+        (
             f"gamma {GAMMAS[i + 1]:g} loses less than gamma {GAMMAS[i]:g}",
             [(q(loops[i + 1], s, t), q(loops[i], s, t)) for s, t in grid],
         )
         for i in range(len(GAMMAS) - 1)
     ]
-    rows += [
-        check(
+    protocols = strategies_of("protocol")
+    out += [
+        (
             "offline DFN beats every surrogate-based strategy",
-            [
-                (q("offline-dfn", s, t), best(q(name, s, t) for name in surrogate_based))
-                for s, t in grid
-            ],
+            [(q(dfn, s, t), best(q(n, s, t) for n in surrogate_based)) for s, t in grid],
         ),
-        check(
+        (
             "offline DFN is the lowest-loss delivered charge",
             [
-                (
-                    q("offline-dfn", s, t),
-                    best(q(name, s, t) for name in (*strategies_of("protocol"), *surrogate_based)),
-                )
+                (q(dfn, s, t), best(q(n, s, t) for n in (*protocols, *surrogate_based)))
                 for s, t in grid
             ],
         ),
-        check(
-            "DFN* improves on the offline DFN",
-            [(q("offline-dfn-star", s, t), q("offline-dfn", s, t)) for s, t in grid],
-        ),
-        check(
+        ("DFN* improves on the offline DFN", [(q(star, s, t), q(dfn, s, t)) for s, t in grid]),
+        (
             "DFN* as the paper ran it improves on the offline DFN",
-            [(q("offline-dfn-star-paper", s, t), q("offline-dfn", s, t)) for s, t in grid],
-        ),
-        check(
-            "every optimal profile beats CC-CV",
-            [(q(name, s, t), q("cccv", s, t)) for s, t in grid for name in optimal],
-        ),
-        check(
-            "every optimal profile beats MSCC",
-            [(q(name, s, t), q("mscc", s, t)) for s, t in grid for name in optimal],
+            [(q(f"{star}-paper", s, t), q(dfn, s, t)) for s, t in grid],
         ),
     ]
+    out += [
+        (
+            f"every optimal profile beats {name}",
+            [(q(n, s, t), q(protocol, s, t)) for s, t in grid for n in optimal],
+        )
+        for protocol, name in (("cccv", "CC-CV"), ("mscc", "MSCC"))
+    ]
     if capped is not None:
-        rows.append(
-            check(
+        out.append(
+            (
                 "the 1C cap raises Q_l",
-                [(q(name, uncapped, t), q(name, capped, t)) for t in times for name in optimal],
+                [(q(n, uncapped, t), q(n, capped, t)) for t in times for n in optimal],
             )
         )
-    return pd.DataFrame(rows)
+    return out
