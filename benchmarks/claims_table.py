@@ -14,8 +14,7 @@ import pandas as pd
 
 from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.config import figures_dir
-from agecharge_edu.studies.sweep import claims, label
-from agecharge_edu.studies.sweep.table import loss
+from agecharge_edu.studies.sweep import claims, label, loss_to_compare
 
 
 def main():
@@ -31,7 +30,7 @@ def main():
             f"{r['threshold_pct']:.2f} | {r['verdict']} |"
         )
     print(f"\nbasis: {out['basis'].iloc[0]}")
-    ok = table[table["status"] == "ok"].assign(label=label(table), q=loss(table))
+    ok = table[table["status"] == "ok"].assign(label=label(table), q=loss_to_compare(table))
     ok["as_made_minus_at_target_pct"] = 100 * (ok["q_loss_Ah"] / ok["q"] - 1)
     if "dq_loss_dsoc_Ah" in ok:
         ok["threshold_one_side_pct"] = 100 * SOC_TOLERANCE * ok["dq_loss_dsoc_Ah"] / ok["q"]

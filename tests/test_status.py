@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.result import SOC_TOLERANCE, ChargeResult
+from agecharge_edu.charging.result import SOC_TOLERANCE, ChargeResult, Status
 from agecharge_edu.charging.strategies import charge_table, protocol_charge
 
 matplotlib.use("Agg")
@@ -42,6 +42,44 @@ def _result(traj, **problem):
 
 def test_soc_tolerance_is_public():
     assert SOC_TOLERANCE == 2e-3
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "ok", "missed", "charged"),
+    [
+        ("ok", "ok", True, False, True),
+        (
+            "short: final SOC 0.5668 < target 0.9 (the plan fell short: x)",
+            "short",
+            False,
+            True,
+            True,
+        ),
+        ("over: final SOC 0.9150 > target 0.9", "over", False, True, True),
+        ("infeasible: soc_final 0.9 cannot be reached", "infeasible", False, False, False),
+        ("failed: its worker died, twice", "failed", False, False, False),
+    ],
+)
+def test_a_status_is_its_text_with_a_kind_and_a_reason(text, kind, ok, missed, charged):
+    import pickle
+
+    status = Status.parse(text)
+    assert str(status) == status == text and json.loads(json.dumps(status)) == text
+    assert (status.kind, status.ok, status.missed, status.charged) == (kind, ok, missed, charged)
+    assert Status(kind, status.reason) == status and status.reason == text.partition(": ")[2]
+    again = pickle.loads(pickle.dumps(status))
+    assert type(again) is Status and (again.kind, again.reason) == (kind, status.reason)
+    with pytest.raises(AttributeError, match="frozen"):
+        status.kind = "ok"
+
+
+def test_a_status_of_another_kind_is_refused():
+    with pytest.raises(ValueError, match="kind must be one of"):
+        Status.parse("missed: it did")
+    with pytest.raises(ValueError, match="no reason"):
+        Status("ok", "fine")
+    with pytest.raises(ValueError, match="a status is a text"):
+        Status.parse(None)
 
 
 def test_a_short_charge_says_so_and_by_how_much(gentle, plant):

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.registry import STRATEGIES
 from agecharge_edu.metrics import EstimateErrors, bound_violations
 from agecharge_edu.plant.trajectory import PlantTrajectory
 from agecharge_edu.storage import atomic_write
@@ -525,11 +526,9 @@ class ChargeResult(EstimateErrors):
     @property
     def label(self) -> str:
         """A short name for legends: its strategy's
-        (:meth:`agecharge_edu.charging.strategies.Strategy.legend`, with the forgetting
+        (:meth:`agecharge_edu.charging.registry.Strategy.legend`, with the forgetting
         factor and the observer design where they tell charges apart), or the
         ``strategy`` itself for one not in the registry."""
-        from agecharge_edu.charging.strategies import STRATEGIES
-
         entry = STRATEGIES.get(self.strategy)
         if entry is None:
             return self.strategy

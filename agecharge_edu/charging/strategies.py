@@ -15,11 +15,11 @@ strategies (Fig. 4's legend order):
 * ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
   (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
 
-The list is :data:`STRATEGIES` and nowhere else: each entry declares what the sweep, the
-figures, the explorer, the CLI and the lifetime projection need of it (its
-:attr:`Strategy.kind`, options, label, plot style, sweep fields, ...), and they read it
-when they run. A new strategy is one :func:`register` call. :func:`strategies_of` names
-the strategies of a kind and :func:`interactive_strategies` those that take seconds.
+The list is :data:`STRATEGIES` (:mod:`agecharge_edu.charging.registry`) and nowhere else:
+each entry declares what the sweep, the figures, the explorer, the CLI and the lifetime
+projection need of it (its :attr:`Strategy.kind`, options, label, plot style, sweep
+fields, ...), and they read it when they run. This module registers the built-in
+strategies; a new one is one :func:`~agecharge_edu.charging.registry.register` call.
 
 Each result's capacity loss, final SOC and bound violations are the DFN's own.
 The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
@@ -29,8 +29,6 @@ importing this module is cheap.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -43,6 +41,17 @@ from agecharge_edu.charging.feedback import (
     planner,
 )
 from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.registry import (
+    DEFAULT_STRATEGY,
+    STRATEGIES,
+    STRATEGY_KINDS,
+    Strategy,
+    Variant,
+    interactive_strategies,
+    reference_strategy,
+    register,
+    strategies_of,
+)
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.config import deterministic
 
@@ -51,11 +60,14 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = [
+__all__ = [  # the registry (agecharge_edu.charging.registry) with the built-ins registered
+    "DEFAULT_STRATEGY",
     "STRATEGIES",
     "STRATEGY_KINDS",
     "Strategy",
     "Variant",
+    "reference_strategy",
+    "register",
     "charge",
     "charge_table",
     "closed_loop",
@@ -64,168 +76,12 @@ __all__ = [
     "offline_surrogate",
     "planner",
     "protocol_charge",
-    "register",
     "strategies_of",
 ]
 
 
-#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
-#: optimisation on the DFN itself (minutes, not seconds).
-STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
-
-#: The strategy the CLI's ``charge`` and the explorer start with.
-DEFAULT_STRATEGY = "closed-loop"
-
 #: The forgetting factor of the closed loop DFN* starts from.
 DFN_STAR_START_GAMMA = 0.995
-
-
-@dataclass(frozen=True)
-class Variant:
-    """A strategy run with another observer design, drawn and named apart.
-
-    Attributes
-    ----------
-    suffix : str
-        Appended to the strategy's legend (:meth:`Strategy.legend`).
-    style : dict
-        Matplotlib keywords that replace the strategy's own in its curve.
-    compared : bool
-        Whether the sweep's claims compare it as a strategy of its own (then its table
-        label, :meth:`Strategy.key`, carries ``-<observer>``); else its rows are left
-        out of the claims.
-    """
-
-    suffix: str
-    style: dict = field(default_factory=dict)
-    compared: bool = False
-
-
-@dataclass(frozen=True)
-class Strategy:
-    """A way to charge: how :func:`charge` runs it, and what the sweep, the figures, the
-    explorer, the CLI and the lifetime projection need to know of it.
-
-    Attributes
-    ----------
-    name : str
-        The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
-    description : str
-        One line for help texts.
-    kind : str
-        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
-        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
-        optimisations on the DFN itself). A ``"dfn"`` strategy takes minutes: the
-        CLI's ``charge``, the explorer and the lifetime projection do not offer it
-        (:attr:`interactive`), and it optimises the fresh plant only.
-    run : callable
-        ``run(plant, problem, **options)``: the charge, a :class:`ChargeResult`.
-    options : frozenset of str
-        The keyword options of :func:`charge` it takes besides the plant and the
-        problem; any other is an error.
-    needs_surrogate : bool
-        Whether it plans on a surrogate (option ``surrogate``): the CLI and the
-        explorer identify one for it, and the sweep identifies it first.
-    case_fields : frozenset of str
-        The fields of a sweep case (:class:`agecharge_edu.studies.sweep.Case`) it takes:
-        each is passed to :func:`charge` as the option of the same name (``observer``
-        and ``surrogate`` resolved to the sweep's defaults). A case of it may set no
-        other perturbation.
-    starts_from : callable, optional
-        ``starts_from(case) -> case``: for a strategy started from another charge
-        (DFN*), the sweep case of that charge; the sweep runs it first and passes its
-        currents as the option ``initial_currents``.
-    label : str
-        Its name in legends (default its name).
-    style : dict
-        Matplotlib keywords of its curve in Fig. 4.
-    gamma_colors : dict
-        For a strategy with a forgetting factor: the colour of each one's curve.
-    variants : dict
-        Observer designs (:data:`agecharge_edu.estimation.designs.DESIGNS`) its curves
-        and labels tell apart, each a :class:`Variant`; a sweep case of a strategy
-        without ``"observer"`` in :attr:`case_fields` may set one of these.
-    reference : bool
-        Whether it is the optimum the others are measured against (Fig. 4's relative
-        row, the claims).
-    figures : bool
-        Whether its 67-min charges are drawn in Figs. 5-8.
-    cost : float
-        Its rough run time relative to the others, for the sweep's schedule.
-
-    Examples
-    --------
-    Registering a strategy is one step (:func:`register`); from then on :func:`charge`,
-    the CLI, the sweep, Fig. 4 and the explorer offer it:
-
-    >>> from agecharge_edu.charging.strategies import Strategy, protocol_charge, register
-    >>> toy = Strategy(
-    ...     "cccv-again", "CC-CV under another name", "protocol",
-    ...     lambda plant, problem: protocol_charge(plant, problem, "cccv"),
-    ... )
-    >>> register(toy)  # doctest: +SKIP
-    """
-
-    name: str
-    description: str
-    kind: str
-    run: Callable = field(repr=False)
-    options: frozenset = frozenset()
-    needs_surrogate: bool = False
-    case_fields: frozenset = frozenset()
-    starts_from: Callable | None = field(default=None, repr=False)
-    label: str = ""
-    style: dict = field(default_factory=dict, repr=False)
-    gamma_colors: dict = field(default_factory=dict, repr=False)
-    variants: dict = field(default_factory=dict, repr=False)
-    reference: bool = False
-    figures: bool = False
-    cost: float = 1.0
-
-    def __post_init__(self):
-        if self.kind not in STRATEGY_KINDS:
-            raise ValueError(f"kind must be one of {STRATEGY_KINDS}, got {self.kind!r}")
-        for name in ("options", "case_fields"):
-            value = getattr(self, name)
-            if not (isinstance(value, (set, frozenset)) and all(isinstance(v, str) for v in value)):
-                raise ValueError(f"{name} must be a set of option names, got {value!r}")
-            object.__setattr__(self, name, frozenset(value))
-        if not self.case_fields <= self.options:
-            unknown = sorted(self.case_fields - self.options)
-            raise ValueError(f"case_fields {unknown} are not options of {self.name!r}")
-
-    @property
-    def interactive(self) -> bool:
-        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
-        projection offer it) rather than minutes (the offline DFN optimisations)."""
-        return self.kind != "dfn"
-
-    def legend(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' name in legends (:attr:`ChargeResult.label`, Figs. 4-8): its
-        :attr:`label`, the forgetting factor if any, and a :class:`Variant`'s suffix."""
-        text = self.label or self.name
-        if gamma is not None:
-            text += f", gamma = {gamma:g}"
-        variant = self.variants.get(observer)
-        return text if variant is None else text + variant.suffix
-
-    def key(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' label in the sweep's tables and claims: the name, ``-<observer>``
-        for a compared :class:`Variant`, and the forgetting factor (``"closed-loop 0.995"``)."""
-        variant = self.variants.get(observer)
-        text = self.name + (f"-{observer}" if variant is not None and variant.compared else "")
-        return text if gamma is None else f"{text} {gamma:g}"
-
-    def curve_style(self, gamma: float | None = None, observer: str | None = None) -> dict:
-        """The matplotlib keywords of its curve: :attr:`style`, the colour of ``gamma``
-        (:attr:`gamma_colors`) and a :class:`Variant`'s style."""
-        style = dict(self.style)
-        if self.gamma_colors:
-            style["color"] = self.gamma_colors.get(gamma)
-        variant = self.variants.get(observer)
-        if variant is not None:
-            style.update(variant.style)
-        return style
 
 
 def _run_protocol(name):
@@ -469,150 +325,87 @@ _CLOSED_LOOP_OPTIONS = frozenset(
 #: The paper's own filter and planner (lecture 06), beside the fair observer.
 _PAPER = "paper"
 
-#: Every charging strategy, in Fig. 4's legend order (add one with :func:`register`).
-STRATEGIES = {
-    s.name: s
-    for s in (
-        Strategy(
-            "cccv",
-            "CC-CV of the same duration",
-            "protocol",
-            _run_protocol("cccv"),
-            style=dict(color="k", ls="--", marker="s"),
-            figures=True,
-            cost=0.7,
+for _entry in (  # the built-in strategies, in Fig. 4's legend order
+    Strategy(
+        "cccv",
+        "CC-CV of the same duration",
+        "protocol",
+        _run_protocol("cccv"),
+        style=dict(color="k", ls="--", marker="s"),
+        figures=True,
+        cost=0.7,
+    ),
+    Strategy(
+        "mscc",
+        "multi-stage CC of the same duration",
+        "protocol",
+        _run_protocol("mscc"),
+        style=dict(color="0.45", ls="--", marker="D"),
+        figures=True,
+        cost=1.2,
+    ),
+    Strategy(
+        "offline-surrogate",
+        "one plan on the surrogate at t = 0, applied open loop",
+        "surrogate",
+        _run_offline_surrogate,
+        options=frozenset({"planner_options", "soc0_guess", "surrogate"}),
+        needs_surrogate=True,
+        case_fields=frozenset({"soc0_guess", "surrogate"}),
+        style=dict(color="tab:orange", marker="^"),
+        figures=True,
+        cost=0.5,
+    ),
+    Strategy(
+        "closed-loop",
+        "the paper's MPC with the observer in the loop (Fig. 2)",
+        "surrogate",
+        _run_closed_loop,
+        options=_CLOSED_LOOP_OPTIONS,
+        needs_surrogate=True,
+        case_fields=frozenset(
+            {
+                "gamma",
+                "soc0_guess",
+                "voltage_noise_V",
+                "current_bias_A",
+                "seed",
+                "observer",
+                "surrogate",
+            }
         ),
-        Strategy(
-            "mscc",
-            "multi-stage CC of the same duration",
-            "protocol",
-            _run_protocol("mscc"),
-            style=dict(color="0.45", ls="--", marker="D"),
-            figures=True,
-            cost=1.2,
-        ),
-        Strategy(
-            "offline-surrogate",
-            "one plan on the surrogate at t = 0, applied open loop",
-            "surrogate",
-            _run_offline_surrogate,
-            options=frozenset({"planner_options", "soc0_guess", "surrogate"}),
-            needs_surrogate=True,
-            case_fields=frozenset({"soc0_guess", "surrogate"}),
-            style=dict(color="tab:orange", marker="^"),
-            figures=True,
-            cost=0.5,
-        ),
-        Strategy(
-            "closed-loop",
-            "the paper's MPC with the observer in the loop (Fig. 2)",
-            "surrogate",
-            _run_closed_loop,
-            options=_CLOSED_LOOP_OPTIONS,
-            needs_surrogate=True,
-            case_fields=frozenset(
-                {
-                    "gamma",
-                    "soc0_guess",
-                    "voltage_noise_V",
-                    "current_bias_A",
-                    "seed",
-                    "observer",
-                    "surrogate",
-                }
-            ),
-            label="closed loop",
-            style=dict(marker="o"),
-            gamma_colors={1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"},
-            variants={_PAPER: Variant(", paper's filter", dict(ls="--", marker="s"))},
-            figures=True,
-            cost=1.5,
-        ),
-        Strategy(
-            "offline-dfn",
-            "the optimum on the DFN itself (minutes)",
-            "dfn",
-            _run_offline_dfn,
-            style=dict(color="tab:purple", marker="v"),
-            reference=True,
-            cost=3.0,
-        ),
-        Strategy(
-            "offline-dfn-star",
-            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
-            "dfn",
-            _run_offline_dfn_star,
-            options=frozenset({"initial_currents", "surrogate"}),
-            needs_surrogate=True,
-            starts_from=_dfn_star_start,
-            style=dict(color="tab:pink", ls=":", marker="*"),
-            variants={  # DFN* as the paper ran it: from the paper's own closed loop
-                _PAPER: Variant("-paper", dict(color="tab:brown", ls="-.", marker="P"), True)
-            },
-            cost=4.0,
-        ),
-    )
-}
-
-
-def register(strategy: Strategy) -> Strategy:
-    """Add a strategy to :data:`STRATEGIES` (after the others): the one step that makes
-    :func:`charge`, the CLI, the sweep, the figures and the explorer offer it.
-
-    Parameters
-    ----------
-    strategy : Strategy
-        Its name must be new.
-
-    Returns
-    -------
-    Strategy
-        ``strategy``.
-    """
-    if not isinstance(strategy, Strategy):
-        raise ValueError(f"strategy must be a Strategy, got {type(strategy).__name__}")
-    if strategy.name in STRATEGIES:
-        raise ValueError(f"a strategy {strategy.name!r} is registered already")
-    STRATEGIES[strategy.name] = strategy
-    return strategy
-
-
-def strategies_of(*kinds: str) -> tuple:
-    """The names of the strategies of some kinds, in :data:`STRATEGIES`' order.
-
-    Parameters
-    ----------
-    *kinds : str
-        Of :data:`STRATEGY_KINDS`, e.g. ``"protocol"``.
-
-    Returns
-    -------
-    tuple of str
-        E.g. CC-CV and MSCC for ``"protocol"``.
-    """
-    unknown = [k for k in kinds if k not in STRATEGY_KINDS]
-    if unknown:
-        raise ValueError(f"kinds must be of {STRATEGY_KINDS}, got {unknown}")
-    return tuple(name for name, s in STRATEGIES.items() if s.kind in kinds)
-
-
-def interactive_strategies() -> tuple:
-    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
-    the CLI's ``charge``, the explorer and the lifetime projection offer.
-
-    Returns
-    -------
-    tuple of str
-        In :data:`STRATEGIES`' order.
-    """
-    return tuple(name for name, s in STRATEGIES.items() if s.interactive)
-
-
-def reference_strategy() -> str:
-    """The name of the strategy the others are measured against (:attr:`Strategy.reference`:
-    the offline DFN)."""
-    (name,) = (name for name, s in STRATEGIES.items() if s.reference)
-    return name
+        label="closed loop",
+        style=dict(marker="o"),
+        gamma_colors={1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"},
+        variants={_PAPER: Variant(", paper's filter", dict(ls="--", marker="s"))},
+        figures=True,
+        cost=1.5,
+    ),
+    Strategy(
+        "offline-dfn",
+        "the optimum on the DFN itself (minutes)",
+        "dfn",
+        _run_offline_dfn,
+        style=dict(color="tab:purple", marker="v"),
+        reference=True,
+        cost=3.0,
+    ),
+    Strategy(
+        "offline-dfn-star",
+        "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
+        "dfn",
+        _run_offline_dfn_star,
+        options=frozenset({"initial_currents", "surrogate"}),
+        needs_surrogate=True,
+        starts_from=_dfn_star_start,
+        style=dict(color="tab:pink", ls=":", marker="*"),
+        variants={  # DFN* as the paper ran it: from the paper's own closed loop
+            _PAPER: Variant("-paper", dict(color="tab:brown", ls="-.", marker="P"), True)
+        },
+        cost=4.0,
+    ),
+):
+    register(_entry)
 
 
 def charge_table(results, capacity_Ah: float):

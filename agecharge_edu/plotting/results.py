@@ -188,13 +188,14 @@ def _curves(part):
         yield grp.sort_values("t_final_min"), label, style
 
 
-def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
+def plot_pareto(table, axes=None, unit="mAh", relative=False):
     """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
 
     The loss drawn is the DFN's at exactly the target SOC (``q_loss_at_target_Ah``,
     :func:`agecharge_edu.charging.result.loss_at_target`) where the table has it, so
     that every point is the cost of the same charge; else the loss as made
-    (``q_loss_Ah``): :func:`agecharge_edu.charging.result.loss_to_compare`.
+    (``q_loss_Ah``): :func:`agecharge_edu.charging.result.loss_to_compare`. (To draw the
+    losses as made, pass the table without its ``q_loss_at_target_Ah`` column.)
 
     Parameters
     ----------
@@ -209,8 +210,6 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
         Add a second row: each strategy's loss relative to the reference optimum's
         (:attr:`~agecharge_edu.charging.strategies.Strategy.reference`, the offline
         DFN) at the same charge time and scenario, in per cent, so that gaps of 1-5 % show.
-    at_target : bool
-        Draw the loss at the target SOC (default) rather than as made.
 
     Returns
     -------
@@ -237,10 +236,10 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False, at_target=True):
     for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
         bench = part[part["strategy"] == reference_strategy()]
-        reference = loss_to_compare(bench, at_target).set_axis(bench["t_final_min"])
+        reference = loss_to_compare(bench).set_axis(bench["t_final_min"])
         for grp, label, style in _curves(part):
             miss = _missed(grp)
-            loss = loss_to_compare(grp, at_target).to_numpy()
+            loss = loss_to_compare(grp).to_numpy()
             per_ah = grp["q_loss_pct"].astype(float).to_numpy() / grp["q_loss_Ah"].to_numpy()
             ys = [1e3 * loss if unit == "mAh" else loss * per_ah]
             if relative:

@@ -106,7 +106,8 @@ def gap_split(
         The loss model (:data:`agecharge_edu.surrogate.model.LOSSES`) the plan minimises and
         experiment 1 optimises on the DFN.
     optimum : ChargeResult, optional
-        The DFN's own optimum of ``problem``, if already computed (``offline-dfn``).
+        The DFN's own optimum of ``problem`` (the reference strategy's charge), if
+        already computed.
     loss_model_optimum : ChargeResult, optional
         Experiment 1's optimum, if already computed for the same loss model (the paper's
         eq. 13 has the cell's constants, the same for both surrogates).
@@ -116,12 +117,12 @@ def gap_split(
     GapSplit
     """
     from agecharge_edu.charging.offline_dfn import offline_dfn
-    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.charging.strategies import charge, reference_strategy
 
     if not isinstance(surrogate, Surrogate):
         raise ValueError(f"surrogate must be a Surrogate, got {type(surrogate).__name__}")
     model = surrogate.loss_model(loss)  # checks loss
-    optimum = charge("offline-dfn", plant, problem) if optimum is None else optimum
+    optimum = charge(reference_strategy(), plant, problem) if optimum is None else optimum
     priced = loss_model_optimum
     if priced is None:
         priced = offline_dfn(plant, problem, loss=model, strategy="offline-dfn (loss model)")

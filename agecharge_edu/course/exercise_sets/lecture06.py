@@ -45,11 +45,11 @@ def _ref_06_2():
     # losses compare only between charges that delivered the same SOC: delivered
     # charges only (status "ok"), at the charge times where both strategies delivered,
     # each at exactly the target SOC where the table has it
-    from agecharge_edu.studies.sweep.table import loss
+    from agecharge_edu.charging.result import loss_to_compare
 
     t = _pareto()
     ok = t[(t["status"] == "ok") & t["gamma"].isna()]
-    ok = ok.assign(q=loss(ok))
+    ok = ok.assign(q=loss_to_compare(ok))
     pivot = ok.pivot_table(index="t_final_min", columns="strategy", values="q")
     long = pivot.loc[pivot.index >= 100, ["cccv", "offline-dfn"]].dropna()
     if long.empty:
@@ -91,7 +91,7 @@ EXERCISES = [
         hint="keep rows with status == 'ok'; 100 (Q_cccv - Q_dfn) / Q_cccv at each t_f where "
         "both are present, then the median",
         worked="Filter the uncapped rows with status 'ok', take the loss at the target "
-        "(sweep.table.loss), pivot by charge time, keep t_f >= 100 min where both CC-CV "
+        "(loss_to_compare), pivot by charge time, keep t_f >= 100 min where both CC-CV "
         "and the offline DFN delivered, and take the median of 100 (Q_cccv - Q_dfn) / "
         "Q_cccv. Compare it with the claims' threshold: a gap of several per cent is "
         "far above it, so this verdict does not depend on where the charges stopped.",

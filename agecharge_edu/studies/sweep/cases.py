@@ -45,14 +45,16 @@ class Case:
     soc0_guess, voltage_noise_V, current_bias_A, seed
         The robustness study's other perturbations (:mod:`agecharge_edu.studies.robustness`).
     observer : str or None
-        The closed loop's observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`);
-        None (or the name of the default) is the default,
-        :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"`` is the paper's
-        filter and planner, for its own Fig. 4. For ``"offline-dfn-star"``,
-        ``"paper"`` starts DFN* from the paper's own closed loop at gamma = 0.995 (as
-        the paper ran it) instead of the fair one; its label is
-        ``"offline-dfn-star-paper"`` (:func:`~agecharge_edu.studies.sweep.table.label`).
-        (Resolved when the case runs, so that the sweep module imports no solver.)
+        The observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`) of a
+        strategy that takes one (the closed loop); None (or the name of the default) is
+        the default, :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"``
+        is the paper's filter and planner, for its own Fig. 4. A strategy that takes
+        none may take one of its variants
+        (:attr:`~agecharge_edu.charging.strategies.Strategy.variants`): ``"paper"`` starts
+        DFN* from the paper's own closed loop at gamma = 0.995 (as the paper ran it)
+        instead of the fair one, labelled ``"<DFN*>-paper"``
+        (:func:`~agecharge_edu.studies.sweep.table.label`). (Resolved when the case runs,
+        so that the sweep module imports no solver.)
     surrogate : str or None
         The surrogate the strategy plans on (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`);
         None is :func:`surrogate_kind_of`'s default: the paper's for the paper's filter,

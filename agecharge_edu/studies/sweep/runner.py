@@ -118,7 +118,8 @@ def row_labels(case: Case) -> dict:
     surrogate of one that plans on it (``None`` for the others)."""
     row = case.fields()
     fields = STRATEGIES[case.strategy].case_fields
-    row["observer"] = observer_of(case) if "observer" in fields or case.observer else None
+    named = "observer" in fields or case.observer is not None  # DFN*: its start's
+    row["observer"] = observer_of(case) if named else None
     row["surrogate"] = surrogate_kind_of(case) if "surrogate" in fields else None
     return row
 

@@ -1,0 +1,248 @@
+"""The registry of charging strategies: what each one is, declared once.
+
+:data:`STRATEGIES` maps a name to a :class:`Strategy`, which says how
+:func:`~agecharge_edu.charging.strategies.charge` runs it and what the sweep, the
+figures, the explorer, the CLI and the lifetime projection need of it: its kind, the
+options it takes, its label and plot style, the sweep case fields it takes, whether it is
+drawn in Figs. 5-8. They read the registry when they run, so a strategy added with
+:func:`register` reaches all of them. The built-in strategies are registered by
+:mod:`agecharge_edu.charging.strategies`, which re-exports these names: import them from
+there (importing it registers the built-ins); this module holds them so that
+:class:`~agecharge_edu.charging.result.ChargeResult` can read its strategy's label.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+__all__ = [
+    "DEFAULT_STRATEGY",
+    "STRATEGIES",
+    "STRATEGY_KINDS",
+    "Strategy",
+    "Variant",
+    "interactive_strategies",
+    "reference_strategy",
+    "register",
+    "strategies_of",
+]
+
+#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
+#: optimisation on the DFN itself (minutes, not seconds).
+STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
+
+#: The strategy the CLI's ``charge`` and the explorer start with.
+DEFAULT_STRATEGY = "closed-loop"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A strategy run with another observer design, drawn and named apart.
+
+    Attributes
+    ----------
+    suffix : str
+        Appended to the strategy's legend (:meth:`Strategy.legend`).
+    style : dict
+        Matplotlib keywords that replace the strategy's own in its curve.
+    compared : bool
+        Whether the sweep's claims compare it as a strategy of its own (then its table
+        label, :meth:`Strategy.key`, carries ``-<observer>``); else its rows are left
+        out of the claims.
+    """
+
+    suffix: str
+    style: dict = field(default_factory=dict)
+    compared: bool = False
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """A way to charge: how :func:`charge` runs it, and what the sweep, the figures, the
+    explorer, the CLI and the lifetime projection need to know of it.
+
+    Attributes
+    ----------
+    name : str
+        The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
+    description : str
+        One line for help texts.
+    kind : str
+        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
+        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
+        optimisations on the DFN itself). A ``"dfn"`` strategy takes minutes: the
+        CLI's ``charge``, the explorer and the lifetime projection do not offer it
+        (:attr:`interactive`), and it optimises the fresh plant only.
+    run : callable
+        ``run(plant, problem, **options)``: the charge, a :class:`ChargeResult`.
+    options : frozenset of str
+        The keyword options of :func:`charge` it takes besides the plant and the
+        problem; any other is an error.
+    needs_surrogate : bool
+        Whether it plans on a surrogate (option ``surrogate``): the CLI and the
+        explorer identify one for it, and the sweep identifies it first.
+    case_fields : frozenset of str
+        The fields of a sweep case (:class:`agecharge_edu.studies.sweep.Case`) it takes:
+        each is passed to :func:`charge` as the option of the same name (``observer``
+        and ``surrogate`` resolved to the sweep's defaults). A case of it may set no
+        other perturbation.
+    starts_from : callable, optional
+        ``starts_from(case) -> case``: for a strategy started from another charge
+        (DFN*), the sweep case of that charge; the sweep runs it first and passes its
+        currents as the option ``initial_currents``.
+    label : str
+        Its name in legends (default its name).
+    style : dict
+        Matplotlib keywords of its curve in Fig. 4.
+    gamma_colors : dict
+        For a strategy with a forgetting factor: the colour of each one's curve.
+    variants : dict
+        Observer designs (:data:`agecharge_edu.estimation.designs.DESIGNS`) its curves
+        and labels tell apart, each a :class:`Variant`; a sweep case of a strategy
+        without ``"observer"`` in :attr:`case_fields` may set one of these.
+    reference : bool
+        Whether it is the optimum the others are measured against (Fig. 4's relative
+        row, the claims).
+    figures : bool
+        Whether its 67-min charges are drawn in Figs. 5-8.
+    cost : float
+        Its rough run time relative to the others, for the sweep's schedule.
+
+    Examples
+    --------
+    Registering a strategy is one step (:func:`register`); from then on :func:`charge`,
+    the CLI, the sweep, Fig. 4 and the explorer offer it:
+
+    >>> from agecharge_edu.charging.strategies import Strategy, protocol_charge, register
+    >>> toy = Strategy(
+    ...     "cccv-again", "CC-CV under another name", "protocol",
+    ...     lambda plant, problem: protocol_charge(plant, problem, "cccv"),
+    ... )
+    >>> register(toy)  # doctest: +SKIP
+    """
+
+    name: str
+    description: str
+    kind: str
+    run: Callable = field(repr=False)
+    options: frozenset = frozenset()
+    needs_surrogate: bool = False
+    case_fields: frozenset = frozenset()
+    starts_from: Callable | None = field(default=None, repr=False)
+    label: str = ""
+    style: dict = field(default_factory=dict, repr=False)
+    gamma_colors: dict = field(default_factory=dict, repr=False)
+    variants: dict = field(default_factory=dict, repr=False)
+    reference: bool = False
+    figures: bool = False
+    cost: float = 1.0
+
+    def __post_init__(self):
+        if self.kind not in STRATEGY_KINDS:
+            raise ValueError(f"kind must be one of {STRATEGY_KINDS}, got {self.kind!r}")
+        for name in ("options", "case_fields"):
+            value = getattr(self, name)
+            if not (isinstance(value, (set, frozenset)) and all(isinstance(v, str) for v in value)):
+                raise ValueError(f"{name} must be a set of option names, got {value!r}")
+            object.__setattr__(self, name, frozenset(value))
+        if not self.case_fields <= self.options:
+            unknown = sorted(self.case_fields - self.options)
+            raise ValueError(f"case_fields {unknown} are not options of {self.name!r}")
+
+    @property
+    def interactive(self) -> bool:
+        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
+        projection offer it) rather than minutes (the offline DFN optimisations)."""
+        return self.kind != "dfn"
+
+    def legend(self, gamma: float | None = None, observer: str | None = None) -> str:
+        """Its charges' name in legends (:attr:`ChargeResult.label`, Figs. 4-8): its
+        :attr:`label`, the forgetting factor if any, and a :class:`Variant`'s suffix."""
+        text = self.label or self.name
+        if gamma is not None:
+            text += f", gamma = {gamma:g}"
+        variant = self.variants.get(observer)
+        return text if variant is None else text + variant.suffix
+
+    def key(self, gamma: float | None = None, observer: str | None = None) -> str:
+        """Its charges' label in the sweep's tables and claims: the name, ``-<observer>``
+        for a compared :class:`Variant`, and the forgetting factor (``"closed-loop 0.995"``)."""
+        variant = self.variants.get(observer)
+        text = self.name + (f"-{observer}" if variant is not None and variant.compared else "")
+        return text if gamma is None else f"{text} {gamma:g}"
+
+    def curve_style(self, gamma: float | None = None, observer: str | None = None) -> dict:
+        """The matplotlib keywords of its curve: :attr:`style`, the colour of ``gamma``
+        (:attr:`gamma_colors`) and a :class:`Variant`'s style."""
+        style = dict(self.style)
+        if self.gamma_colors:
+            style["color"] = self.gamma_colors.get(gamma)
+        variant = self.variants.get(observer)
+        if variant is not None:
+            style.update(variant.style)
+        return style
+
+
+#: Every charging strategy by name, in Fig. 4's legend order (add one with :func:`register`).
+STRATEGIES: dict = {}
+
+
+def register(strategy: Strategy) -> Strategy:
+    """Add a strategy to :data:`STRATEGIES` (after the others): the one step that makes
+    :func:`charge`, the CLI, the sweep, the figures and the explorer offer it.
+
+    Parameters
+    ----------
+    strategy : Strategy
+        Its name must be new.
+
+    Returns
+    -------
+    Strategy
+        ``strategy``.
+    """
+    if not isinstance(strategy, Strategy):
+        raise ValueError(f"strategy must be a Strategy, got {type(strategy).__name__}")
+    if strategy.name in STRATEGIES:
+        raise ValueError(f"a strategy {strategy.name!r} is registered already")
+    STRATEGIES[strategy.name] = strategy
+    return strategy
+
+
+def strategies_of(*kinds: str) -> tuple:
+    """The names of the strategies of some kinds, in :data:`STRATEGIES`' order.
+
+    Parameters
+    ----------
+    *kinds : str
+        Of :data:`STRATEGY_KINDS`, e.g. ``"protocol"``.
+
+    Returns
+    -------
+    tuple of str
+        E.g. CC-CV and MSCC for ``"protocol"``.
+    """
+    unknown = [k for k in kinds if k not in STRATEGY_KINDS]
+    if unknown:
+        raise ValueError(f"kinds must be of {STRATEGY_KINDS}, got {unknown}")
+    return tuple(name for name, s in STRATEGIES.items() if s.kind in kinds)
+
+
+def interactive_strategies() -> tuple:
+    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
+    the CLI's ``charge``, the explorer and the lifetime projection offer.
+
+    Returns
+    -------
+    tuple of str
+        In :data:`STRATEGIES`' order.
+    """
+    return tuple(name for name, s in STRATEGIES.items() if s.interactive)
+
+
+def reference_strategy() -> str:
+    """The name of the strategy the others are measured against (:attr:`Strategy.reference`:
+    the offline DFN)."""
+    (name,) = (name for name, s in STRATEGIES.items() if s.reference)
+    return name
