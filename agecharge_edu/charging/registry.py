@@ -59,7 +59,8 @@ class Variant:
 
 @dataclass(frozen=True)
 class Strategy:
-    """A way to charge: how :func:`charge` runs it, and what the sweep, the figures, the
+    """A way to charge: how :func:`~agecharge_edu.charging.strategies.charge` runs it, and
+    what the sweep, the figures, the
     explorer, the CLI and the lifetime projection need to know of it.
 
     Attributes
@@ -75,16 +76,19 @@ class Strategy:
         CLI's ``charge``, the explorer and the lifetime projection do not offer it
         (:attr:`interactive`), and it optimises the fresh plant only.
     run : callable
-        ``run(plant, problem, **options)``: the charge, a :class:`ChargeResult`.
+        ``run(plant, problem, **options)``: the charge, a
+        :class:`~agecharge_edu.charging.result.ChargeResult`.
     options : frozenset of str
-        The keyword options of :func:`charge` it takes besides the plant and the
+        The keyword options of :func:`~agecharge_edu.charging.strategies.charge` it
+        takes besides the plant and the
         problem; any other is an error.
     needs_surrogate : bool
         Whether it plans on a surrogate (option ``surrogate``): the CLI and the
         explorer identify one for it, and the sweep identifies it first.
     case_fields : frozenset of str
         The fields of a sweep case (:class:`agecharge_edu.studies.sweep.Case`) it takes:
-        each is passed to :func:`charge` as the option of the same name (``observer``
+        each is passed to :func:`~agecharge_edu.charging.strategies.charge` as the option
+        of the same name (``observer``
         and ``surrogate`` resolved to the sweep's defaults). A case of it may set no
         other perturbation.
     starts_from : callable, optional
@@ -111,15 +115,18 @@ class Strategy:
 
     Examples
     --------
-    Registering a strategy is one step (:func:`register`); from then on :func:`charge`,
-    the CLI, the sweep, Fig. 4 and the explorer offer it:
+    Registering a strategy is one step (:func:`register`); from then on
+    :func:`~agecharge_edu.charging.strategies.charge`, the CLI, the sweep, Fig. 4 and the
+    explorer offer it:
 
-    >>> from agecharge_edu.charging.strategies import Strategy, protocol_charge, register
+    >>> from agecharge_edu.charging.strategies import STRATEGIES, protocol_charge
     >>> toy = Strategy(
     ...     "cccv-again", "CC-CV under another name", "protocol",
     ...     lambda plant, problem: protocol_charge(plant, problem, "cccv"),
     ... )
-    >>> register(toy)  # doctest: +SKIP
+    >>> register(toy).name in interactive_strategies()
+    True
+    >>> del STRATEGIES["cccv-again"]  # gone again
     """
 
     name: str
@@ -157,7 +164,7 @@ class Strategy:
         return self.kind != "dfn"
 
     def legend(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' name in legends (:attr:`ChargeResult.label`, Figs. 4-8): its
+        """Its charges' name in legends (``ChargeResult.label``, Figs. 4-8): its
         :attr:`label`, the forgetting factor if any, and a :class:`Variant`'s suffix."""
         text = self.label or self.name
         if gamma is not None:
@@ -190,7 +197,8 @@ STRATEGIES: dict = {}
 
 def register(strategy: Strategy) -> Strategy:
     """Add a strategy to :data:`STRATEGIES` (after the others): the one step that makes
-    :func:`charge`, the CLI, the sweep, the figures and the explorer offer it.
+    :func:`~agecharge_edu.charging.strategies.charge`, the CLI, the sweep, the figures and
+    the explorer offer it.
 
     Parameters
     ----------

@@ -61,6 +61,12 @@ class Status(str):
     the JSON summary hold): ``"ok"``, or ``"<kind>: <reason>"``. Build one with
     ``Status(kind, reason)``; read one back from a row with :meth:`parse`.
 
+    Examples
+    --------
+    >>> status = Status.parse("over: final SOC 0.9150 > target 0.9")
+    >>> status.kind, status.ok, status.missed, status == "over: final SOC 0.9150 > target 0.9"
+    ('over', False, True, True)
+
     Attributes
     ----------
     kind : str

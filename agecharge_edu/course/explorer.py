@@ -75,8 +75,8 @@ _DEFAULT_BOUNDS = default_output_bounds()
 
 
 class _Registered(Sequence):
-    """Choices read from a registry when asked (a strategy registered after import is
-    offered): the sequence of the names ``names()`` returns at each use."""
+    """Choices read from a registry at each use (a strategy registered after import is
+    offered): the names ``names()`` returns."""
 
     def __init__(self, names):
         self.names = names
@@ -88,13 +88,10 @@ class _Registered(Sequence):
         return len(self.names())
 
     def __eq__(self, other):
-        return tuple(self.names()) == (tuple(other) if isinstance(other, Sequence) else other)
-
-    def __hash__(self):
-        return hash(tuple(self.names()))
+        return tuple(self) == (tuple(other) if isinstance(other, Sequence) else other)
 
     def __repr__(self):
-        return repr(tuple(self.names()))
+        return repr(tuple(self))
 
 
 def _choice(default, choices, label):
