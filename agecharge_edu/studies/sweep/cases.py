@@ -85,9 +85,7 @@ class Case:
             )
         entry = STRATEGIES[self.strategy]
         if ("gamma" in entry.case_fields) != (self.gamma is not None):
-            raise ValueError(
-                f"gamma is given for the cases of {_taking('gamma')}, and only for them"
-            )
+            raise ValueError(f"gamma is given for {_taking('gamma')} cases, and only for them")
         if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
             raise ValueError(f"gamma must lie in (0, 1], got {self.gamma!r}")
         if self.observer is not None:
@@ -100,7 +98,7 @@ class Case:
                     f"surrogate must be one of {SURROGATE_KINDS} (or None), got {self.surrogate!r}"
                 )
             if "surrogate" not in entry.case_fields:
-                raise ValueError(f"surrogate applies to the cases of {_taking('surrogate')}")
+                raise ValueError(f"surrogate applies to {_taking('surrogate')} cases only")
             from agecharge_edu.estimation.designs import default_surrogate_kind
 
             if self.surrogate == default_surrogate_kind(self.observer):  # one key per charge
@@ -123,10 +121,9 @@ class Case:
         if self.observer == DEFAULT_OBSERVER:
             object.__setattr__(self, "observer", None)
         elif "observer" not in entry.case_fields and self.observer not in entry.variants:
-            raise ValueError(
-                f"observer applies to the cases of {_taking('observer')}; for "
-                f"{self.strategy!r}: {', '.join(map(repr, entry.variants)) or 'none'} only"
-            )
+            variants = ", ".join(map(repr, entry.variants))
+            also = f" (for {self.strategy!r}: {variants} only)" if variants else ""
+            raise ValueError(f"observer applies to {_taking('observer')} cases only{also}")
 
     def _check_perturbations(self, entry):
         from agecharge_edu.plant.ageing import PLANT_CELLS
@@ -139,7 +136,7 @@ class Case:
             raise ValueError("plant_cell: the offline DFN optimises the fresh plant only")
         if self.soc0_guess is not None:
             if "soc0_guess" not in entry.case_fields:
-                raise ValueError(f"soc0_guess applies to the cases of {_taking('soc0_guess')}")
+                raise ValueError(f"soc0_guess applies to {_taking('soc0_guess')} cases only")
             if not 0.0 <= self.soc0_guess < 1.0:
                 raise ValueError(f"soc0_guess must lie in [0, 1), got {self.soc0_guess!r}")
             object.__setattr__(self, "soc0_guess", float(self.soc0_guess))
@@ -147,7 +144,7 @@ class Case:
             if getattr(self, name) != _PERTURBATION_DEFAULTS[name] and (
                 name not in entry.case_fields
             ):
-                raise ValueError(f"{name} applies to the cases of {_taking(name)}")
+                raise ValueError(f"{name} applies to {_taking(name)} cases only")
         if not (
             isinstance(self.voltage_noise_V, (int, float)) and 0.0 <= self.voltage_noise_V < 0.1
         ):
@@ -210,7 +207,7 @@ class Case:
 
 def _taking(name: str) -> str:
     """The strategies whose sweep cases take the field ``name``, for a message."""
-    return ", ".join(repr(n) for n, s in STRATEGIES.items() if name in s.case_fields) or "none"
+    return " and ".join(n for n, s in STRATEGIES.items() if name in s.case_fields) or "no"
 
 
 #: The fields of a Case a strategy may take as options, in the order they are passed.
