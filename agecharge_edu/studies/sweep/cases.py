@@ -167,7 +167,7 @@ class Case:
         fields = STRATEGIES[self.strategy].case_fields
         return {
             name: resolved[name](self) if name in resolved else getattr(self, name)
-            for name in _CASE_OPTIONS
+            for name in ("gamma", *_PERTURBATION_DEFAULTS)
             if name in fields
         }
 
@@ -209,17 +209,6 @@ def _taking(name: str) -> str:
     """The strategies whose sweep cases take the field ``name``, for a message."""
     return " and ".join(n for n, s in STRATEGIES.items() if name in s.case_fields) or "no"
 
-
-#: The fields of a Case a strategy may take as options, in the order they are passed.
-_CASE_OPTIONS = (
-    "surrogate",
-    "gamma",
-    "soc0_guess",
-    "voltage_noise_V",
-    "current_bias_A",
-    "seed",
-    "observer",
-)
 
 #: The robustness fields of a Case and their defaults (the nominal charge).
 _PERTURBATION_DEFAULTS = {
