@@ -185,7 +185,9 @@ def _fake_strategy(calls):
             info={"learned": ("estimates after charge", len(calls))},
         )
 
-    return strategies.Strategy("fake", "a test strategy", "surrogate", run)
+    return strategies.Strategy(
+        "fake", "a test strategy", "surrogate", run, options=frozenset({"learned"})
+    )
 
 
 def test_learned_estimates_carry_over_and_loss_per_ah_is_the_trajectorys(monkeypatch):
