@@ -15,11 +15,11 @@ strategies (Fig. 4's legend order):
 * ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
   (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
 
-The list is :data:`STRATEGIES` and nowhere else: each entry's :attr:`Strategy.kind`
-(``"protocol"``, ``"surrogate"`` or ``"dfn"``) says which of the three groups above it
-is in, :func:`strategies_of` names the strategies of a kind and
-:func:`interactive_strategies` those that take seconds, and :attr:`Strategy.options`
-are read off the signatures of the functions that run it.
+The list is :data:`STRATEGIES` (:mod:`agecharge_edu.charging.registry`) and nowhere else:
+each entry declares what the sweep, the figures, the explorer, the CLI and the lifetime
+projection need of it (its :attr:`Strategy.kind`, options, label, plot style, sweep
+fields, ...), and they read it when they run. This module registers the built-in
+strategies; a new one is one :func:`~agecharge_edu.charging.registry.register` call.
 
 Each result's capacity loss, final SOC and bound violations are the DFN's own.
 The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
@@ -29,8 +29,6 @@ importing this module is cheap.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,6 +40,17 @@ from agecharge_edu.charging.charger import (
     fresh_surrogate,
 )
 from agecharge_edu.charging.problem import ChargingProblem
+from agecharge_edu.charging.registry import (
+    DEFAULT_STRATEGY,
+    STRATEGIES,
+    STRATEGY_KINDS,
+    Strategy,
+    Variant,
+    interactive_strategies,
+    reference_strategy,
+    register,
+    strategies_of,
+)
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.config import deterministic
 
@@ -50,10 +59,14 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = [
+__all__ = [  # the registry (agecharge_edu.charging.registry) with the built-ins registered
+    "DEFAULT_STRATEGY",
     "STRATEGIES",
     "STRATEGY_KINDS",
     "Strategy",
+    "Variant",
+    "reference_strategy",
+    "register",
     "charge",
     "charge_table",
     "closed_loop",
@@ -65,79 +78,8 @@ __all__ = [
 ]
 
 
-#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
-#: optimisation on the DFN itself (minutes, not seconds).
-STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
-
-
-@dataclass(frozen=True)
-class Strategy:
-    """A way to charge, as :func:`charge` runs it.
-
-    Attributes
-    ----------
-    name : str
-        The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
-    description : str
-        One line for help texts.
-    kind : str
-        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
-        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
-        optimisations on the DFN itself).
-    run : callable
-        ``run(plant, problem, **options)``: the charge.
-    forwards : callable, optional
-        Where ``run`` passes the keyword options it does not name itself
-        (``run``'s ``**options``), e.g. :func:`closed_loop`.
-    """
-
-    name: str
-    description: str
-    kind: str
-    run: Callable = field(repr=False)
-    forwards: Callable | None = field(default=None, repr=False)
-
-    def __post_init__(self):
-        if self.kind not in STRATEGY_KINDS:
-            raise ValueError(f"kind must be one of {STRATEGY_KINDS}, got {self.kind!r}")
-
-    @property
-    def options(self) -> frozenset:
-        """The keyword options of :func:`charge` it takes besides the plant and the problem:
-        the keywords of :attr:`run`'s signature, and of :attr:`forwards`'s where ``run``
-        passes its ``**options`` on (so an option added to either cannot be missed)."""
-        return _keywords(self.run, self.forwards)
-
-    @property
-    def interactive(self) -> bool:
-        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
-        projection offer it) rather than minutes (the offline DFN optimisations)."""
-        return self.kind != "dfn"
-
-    @property
-    def needs_surrogate(self) -> bool:
-        """Whether the strategy plans on the surrogate (the surrogate strategies, and
-        DFN*, which starts from a closed loop's profile)."""
-        return "surrogate" in self.options
-
-
-def _keywords(run, forwards=None) -> frozenset:
-    """The keyword parameters (those with a default) of ``run``, and of ``forwards`` if
-    ``run`` takes ``**options``."""
-    import inspect
-
-    named, rest = set(), False
-    for p in inspect.signature(run).parameters.values():
-        if p.kind is p.VAR_KEYWORD:
-            rest = True
-        elif p.default is not p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
-            named.add(p.name)
-    named -= {"problem"}  # charge's own argument, never an option
-    if rest:
-        if forwards is None:
-            raise ValueError(f"{run.__name__} takes **options: name where they go (forwards)")
-        named |= _keywords(forwards)
-    return frozenset(named)
+#: The forgetting factor of the closed loop DFN* starts from.
+DFN_STAR_START_GAMMA = 0.995
 
 
 def _run_protocol(name):
@@ -168,14 +110,6 @@ def _run_closed_loop(plant, problem, surrogate=None, planner_options=None, **opt
         return closed_loop(plant, make, problem=problem, **options)
     mpc = ShrinkingHorizonMPC(fresh_surrogate(surrogate, observer), problem, settings)
     return closed_loop(plant, mpc, **options)
-
-
-def _closed_loop_keywords(
-    plant, mpc, learned=None, progress=None, observer=None, gamma=1.0, soc0_guess=None,
-    soc_std=0.02, rest_s=60, fade_s=600.0, plating_margin=0.4, intersample=None,
-    voltage_noise_V=0.0, current_bias_A=0.0, seed=0,
-):  # fmt: skip  # placeholder until the options are declared
-    pass
 
 
 def _run_offline_dfn(plant, problem):
@@ -346,70 +280,123 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     )
 
 
-#: Every charging strategy, in Fig. 4's legend order.
-STRATEGIES = {
-    s.name: s
-    for s in (
-        Strategy("cccv", "CC-CV of the same duration", "protocol", _run_protocol("cccv")),
-        Strategy("mscc", "multi-stage CC of the same duration", "protocol", _run_protocol("mscc")),
-        Strategy(
-            "offline-surrogate",
-            "one plan on the surrogate at t = 0, applied open loop",
-            "surrogate",
-            _run_offline_surrogate,
+def _dfn_star_start(case):
+    """The sweep case DFN* starts from: the closed loop of its observer at
+    :data:`DFN_STAR_START_GAMMA`."""
+    from dataclasses import replace
+
+    return replace(case, strategy="closed-loop", gamma=DFN_STAR_START_GAMMA)
+
+
+#: The closed loop's options (:func:`closed_loop`'s, with the planner's settings).
+_CLOSED_LOOP_OPTIONS = frozenset(
+    {
+        "current_bias_A",
+        "fade_s",
+        "gamma",
+        "intersample",
+        "learned",
+        "observer",
+        "planner_options",
+        "plating_margin",
+        "progress",
+        "rest_s",
+        "seed",
+        "soc0_guess",
+        "soc_std",
+        "surrogate",
+        "voltage_noise_V",
+    }
+)
+#: The paper's own filter and planner (lecture 06), beside the fair observer.
+_PAPER = "paper"
+
+for _entry in (  # the built-in strategies, in Fig. 4's legend order
+    Strategy(
+        "cccv",
+        "CC-CV of the same duration",
+        "protocol",
+        _run_protocol("cccv"),
+        style=dict(color="k", ls="--", marker="s"),
+        figures=True,
+        cost=0.7,
+    ),
+    Strategy(
+        "mscc",
+        "multi-stage CC of the same duration",
+        "protocol",
+        _run_protocol("mscc"),
+        style=dict(color="0.45", ls="--", marker="D"),
+        figures=True,
+        cost=1.2,
+    ),
+    Strategy(
+        "offline-surrogate",
+        "one plan on the surrogate at t = 0, applied open loop",
+        "surrogate",
+        _run_offline_surrogate,
+        options=frozenset({"planner_options", "soc0_guess", "surrogate"}),
+        needs_surrogate=True,
+        case_fields=frozenset({"soc0_guess", "surrogate"}),
+        style=dict(color="tab:orange", marker="^"),
+        figures=True,
+        cost=0.5,
+    ),
+    Strategy(
+        "closed-loop",
+        "the paper's MPC with the observer in the loop (Fig. 2)",
+        "surrogate",
+        _run_closed_loop,
+        options=_CLOSED_LOOP_OPTIONS,
+        needs_surrogate=True,
+        case_fields=frozenset(
+            {
+                "gamma",
+                "soc0_guess",
+                "voltage_noise_V",
+                "current_bias_A",
+                "seed",
+                "observer",
+                "surrogate",
+            }
         ),
-        Strategy(
-            "closed-loop",
-            "the paper's MPC with the observer in the loop (Fig. 2)",
-            "surrogate",
-            _run_closed_loop,
-            forwards=_closed_loop_keywords,
-        ),
-        Strategy("offline-dfn", "the optimum on the DFN itself (minutes)", "dfn", _run_offline_dfn),
-        Strategy(
-            "offline-dfn-star",
-            "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
-            "dfn",
-            _run_offline_dfn_star,
-        ),
-    )
-}
-
-
-def strategies_of(*kinds: str) -> tuple:
-    """The names of the strategies of some kinds, in :data:`STRATEGIES`' order.
-
-    Parameters
-    ----------
-    *kinds : str
-        Of :data:`STRATEGY_KINDS`, e.g. ``"protocol"``.
-
-    Returns
-    -------
-    tuple of str
-        E.g. CC-CV and MSCC for ``"protocol"``.
-    """
-    unknown = [k for k in kinds if k not in STRATEGY_KINDS]
-    if unknown:
-        raise ValueError(f"kinds must be of {STRATEGY_KINDS}, got {unknown}")
-    return tuple(name for name, s in STRATEGIES.items() if s.kind in kinds)
-
-
-def interactive_strategies() -> tuple:
-    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
-    the CLI's ``charge``, the explorer and the lifetime projection offer.
-
-    Returns
-    -------
-    tuple of str
-        In :data:`STRATEGIES`' order.
-    """
-    return tuple(name for name, s in STRATEGIES.items() if s.interactive)
+        label="closed loop",
+        style=dict(marker="o"),
+        gamma_colors={1.0: "tab:blue", 0.999: "tab:green", 0.995: "tab:red"},
+        variants={_PAPER: Variant(", paper's filter", dict(ls="--", marker="s"))},
+        figures=True,
+        cost=1.5,
+    ),
+    Strategy(
+        "offline-dfn",
+        "the optimum on the DFN itself (minutes)",
+        "dfn",
+        _run_offline_dfn,
+        style=dict(color="tab:purple", marker="v"),
+        reference=True,
+        cost=3.0,
+    ),
+    Strategy(
+        "offline-dfn-star",
+        "the DFN optimum started from the closed loop at gamma = 0.995 (minutes)",
+        "dfn",
+        _run_offline_dfn_star,
+        options=frozenset({"initial_currents", "surrogate"}),
+        needs_surrogate=True,
+        starts_from=_dfn_star_start,
+        style=dict(color="tab:pink", ls=":", marker="*"),
+        variants={  # DFN* as the paper ran it: from the paper's own closed loop
+            _PAPER: Variant("-paper", dict(color="tab:brown", ls="-.", marker="P"), True)
+        },
+        cost=4.0,
+    ),
+):
+    register(_entry)
 
 
 def charge_table(results, capacity_Ah: float):
     """One row per charge: DFN ``Q_l``, final SOC, its status and the largest bound
-    violations.
+    violations (:meth:`ChargeResult.row`, named for reading).
 
     Parameters
     ----------
@@ -420,27 +407,28 @@ def charge_table(results, capacity_Ah: float):
     Returns
     -------
     pandas.DataFrame
-        Columns ``strategy``, ``t_final_min``, ``i_max_A``, ``Q_l [mAh]``,
-        ``Q_l [%]``, ``final SOC``, ``status`` (:attr:`ChargeResult.status`: ``ok``
-        or why the target SOC was missed), one ``max <output> violation`` per
-        bounded output, and ``wall [s]``.
+        Columns ``strategy`` (:attr:`ChargeResult.label`), ``t_final_min`` (the charge
+        time), ``i_max_A``, ``Q_l [mAh]``, ``Q_l [%]``, ``final SOC``, ``status``
+        (:attr:`ChargeResult.status`: ``ok`` or why the target SOC was missed), one
+        ``max <output> violation`` per bounded output, and ``wall [s]``.
     """
     import pandas as pd
 
     rows = []
     for res in results:
+        summary = res.row(capacity_Ah)
         row = {
             "strategy": res.label,
-            "t_final_min": res.charge_time_s / 60.0,
+            "t_final_min": summary["charge_time_min"],
             "i_max_A": None if res.problem is None else res.problem.i_max_A,
-            "Q_l [mAh]": 1e3 * res.q_loss_Ah,
-            "Q_l [%]": 100.0 * res.q_loss_Ah / capacity_Ah,
-            "final SOC": res.final_soc,
-            "status": res.status,
+            "Q_l [mAh]": 1e3 * summary["q_loss_Ah"],
+            "Q_l [%]": summary["q_loss_pct"],
+            "final SOC": summary["final_soc"],
+            "status": summary["status"],
         }
-        for name, value in res.max_violation.items():
-            row[f"max {name} violation"] = value
-        row["wall [s]"] = res.wall_time_s
+        for name in res.max_violation:
+            row[f"max {name} violation"] = summary[f"max_violation_{name}"]
+        row["wall [s]"] = summary["wall_time_s"]
         rows.append(row)
     return pd.DataFrame(rows)
 
