@@ -177,7 +177,12 @@ def _sources():
     for path in sorted((ROOT / "lectures").glob("*.ipynb")):
         yield "lectures", path.name, _identifiers(_code_cells(path))
     # docs/package.md is the module table: it names every module's names, uses none
-    for path in [ROOT / "README.md", ROOT / "docs" / "methods.md", ROOT / "docs" / "results.md"]:
+    for path in [
+        ROOT / "README.md",
+        ROOT / "CONTRIBUTING.md",
+        ROOT / "docs" / "methods.md",
+        ROOT / "docs" / "results.md",
+    ]:
         yield "docs", path.name, _identifiers(_markdown_code(path))
     for path in sorted((ROOT / "tests").rglob("*.py")):
         if path.name != pathlib.Path(__file__).name:
@@ -266,26 +271,8 @@ def unused() -> dict:
     }
 
 
-#: Modules whose ``__all__`` still names what nothing outside them uses but the tests:
-#: theirs to prune (another part of issue 29 owns them). Empty this as they are pruned.
-KNOWN = {
-    "agecharge_edu.charging.feedback": ["RestReading"],
-    "agecharge_edu.charging.result": ["MAX_EXTENSION_S"],
-    "agecharge_edu.charging.strategies": ["STRATEGY_KINDS", "Strategy"],
-    "agecharge_edu.course.explorer": ["SURROGATE_CHOICES"],
-    "agecharge_edu.estimation.designs": ["ObserverDesign", "VoltageMap", "paper_filter"],
-    "agecharge_edu.estimation.kalman": ["MissingMeasurementWarning"],
-    "agecharge_edu.plant.dfn": ["DFNEquations", "ParticleStep", "Reactions", "Unknowns"],
-    "agecharge_edu.studies.discretisation": ["cc_charge_current"],
-    "agecharge_edu.studies.lifetime": ["VoltageCutoff"],
-    "agecharge_edu.studies.reproduce": ["QUICK_T_FINALS_MIN", "figure_cases"],
-    "agecharge_edu.studies.robustness": ["STUDY_STRATEGIES", "feedback_value"],
-    "agecharge_edu.studies.sweep.runner": ["IDENTIFY"],
-    "agecharge_edu.studies.sweep.table": ["CLAIM_MARGIN"],
-    "agecharge_edu.surrogate.adapt": ["aged_rest_map"],
-    "agecharge_edu.surrogate.identification": ["fit_loss_correction"],
-    "agecharge_edu.surrogate.thermal": ["REFERENCE_K", "TEMPERATURES_C"],
-}
+#: Modules whose ``__all__`` may name what nothing outside them uses: none.
+KNOWN: dict = {}
 
 
 def test_every_name_of_an_all_is_used_outside_its_module():

@@ -197,9 +197,12 @@ def test_a_strategys_declared_options_are_taken_by_what_runs_it():
         takes = _keywords(entry.run)
         if entry.name == "closed-loop":  # its run passes the rest on to closed_loop
             takes |= _keywords(closed_loop) - {"problem"}
+            settings = (ChargerSettings, MarginSettings, Sensors)
+            takes |= {f.name for s in settings for f in fields(s)} - {"margins"}
         assert entry.options <= takes, (entry.name, sorted(entry.options - takes))
         assert entry.case_fields <= entry.options
     loop = STRATEGIES["closed-loop"]
+    assert loop.options == takes  # every setting of the loop is an option of the strategy
     assert "problem" not in loop.options  # charge's own argument
     assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
     assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}

@@ -64,7 +64,6 @@ __all__ = [  # the registry (agecharge_edu.charging.registry) with the built-ins
     "STRATEGIES",
     "STRATEGY_KINDS",
     "Strategy",
-    "Variant",
     "reference_strategy",
     "register",
     "charge",

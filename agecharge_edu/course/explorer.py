@@ -48,7 +48,7 @@ from agecharge_edu.charging.strategies import (
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
 
-__all__ = ["SURROGATE_CHOICES", "Explorer", "Setting", "Snapshot"]
+__all__ = ["Explorer", "Setting", "Snapshot"]
 
 #: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
 #: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a

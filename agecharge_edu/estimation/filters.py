@@ -19,13 +19,7 @@ import numpy as np
 from agecharge_edu.estimation.kalman import KalmanFilter, OutputMap, TransitionMap
 from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = [
-    "VoltageMap",
-    "noise_model",
-    "paper_filter",
-    "scheduled_filter",
-    "voltage_output_map",
-]
+__all__ = ["noise_model", "paper_filter", "scheduled_filter", "voltage_output_map"]
 
 
 def _check_std(name: str, value) -> None:

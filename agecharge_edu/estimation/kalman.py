@@ -429,6 +429,11 @@ class KalmanFilter:
         ----------
         u_k : array_like, (m,)
         y_k : array_like, (p,)
+
+        Warns
+        -----
+        MissingMeasurementWarning
+            ``y_k`` holds a NaN or inf: the step is a prediction only.
         """
         u = self._vector(u_k, self.m)
         if u is None or not all(map(math.isfinite, u.tolist())):

@@ -55,13 +55,7 @@ from agecharge_edu.plant.mesh import DEFAULT_MESH, Mesh, at_delta_n, at_delta_p
 from agecharge_edu.plant.stepping import StepContext, SteppedPlant, check_dt
 from agecharge_edu.plant.trajectory import PlantOutputs, PlantState
 
-__all__ = [
-    "DFN",
-    "DFNEquations",
-    "ParticleStep",
-    "Reactions",
-    "Unknowns",
-]
+__all__ = ["DFN"]
 
 
 class Unknowns(NamedTuple):

@@ -49,15 +49,7 @@ from agecharge_edu.plant.trajectory import PlantError, PlantOutputs, PlantState,
 if TYPE_CHECKING:  # pragma: no cover
     from agecharge_edu.plant.dfn import DFN
 
-__all__ = [
-    "StepContext",
-    "SteppedPlant",
-    "advance",
-    "check_dt",
-    "check_profile",
-    "factor",
-    "newton",
-]
+__all__ = ["StepContext", "SteppedPlant", "advance", "check_dt", "factor", "newton"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,7 +12,7 @@ from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import Mesh
 from agecharge_edu.plant.trajectory import PlantTrajectory
 
-__all__ = ["MeshStudy", "cc_charge_current", "cc_tradeoff", "dynamic_profile", "mesh_study"]
+__all__ = ["MeshStudy", "cc_tradeoff", "dynamic_profile", "mesh_study"]
 
 
 @dataclass(frozen=True)

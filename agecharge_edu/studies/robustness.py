@@ -40,7 +40,6 @@ from dataclasses import dataclass
 from agecharge_edu.plant.ageing import PLANT_CELLS
 
 __all__ = [
-    "CHARGERS",
     "ORACLE_CASES",
     "ORACLE_CHARGERS",
     "TUNING_CASES",

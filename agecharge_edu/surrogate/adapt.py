@@ -36,7 +36,7 @@ from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import Surrogate
 from agecharge_edu.surrogate.validation import validation_error
 
-__all__ = ["aged_rest_map", "with_ageing", "with_capacity"]
+__all__ = ["with_ageing", "with_capacity"]
 
 
 def _check_capacity(capacity_Ah):

@@ -54,7 +54,7 @@ from agecharge_edu.surrogate.identification import identify
 from agecharge_edu.surrogate.model import SURROGATE_KINDS, Surrogate
 from agecharge_edu.surrogate.validation import cached_error_range
 
-__all__ = ["REFERENCE_K", "TEMPERATURES_C", "ThermalSurrogate", "thermal_surrogate"]
+__all__ = ["ThermalSurrogate", "thermal_surrogate"]
 
 #: The grid of :func:`thermal_surrogate` [°C].
 TEMPERATURES_C = (0.0, 10.0, 25.0, 40.0)
