@@ -75,3 +75,27 @@ def test_the_toy_is_not_left_in_the_registry():
     assert "toy-disturbance" not in designs.DESIGNS
     with pytest.raises(ValueError, match="observer must be one of"):
         design_of("toy-disturbance")
+
+
+def test_contributings_two_recipes_register_in_one_step(monkeypatch):
+    """CONTRIBUTING.md's "How to add a strategy / an observer design": each snippet, run
+    as written, is the one step that registers it."""
+    import pathlib
+    import re
+
+    from agecharge_edu.charging.strategies import STRATEGIES
+
+    monkeypatch.setattr(designs, "DESIGNS", dict(designs.DESIGNS))  # restored after
+    text = (pathlib.Path(__file__).parents[1] / "CONTRIBUTING.md").read_text()
+    strategy, observer = re.findall(r"```python\n(.*?)```", text, re.S)
+    before = dict(STRATEGIES)
+    try:
+        exec(strategy, {})
+        (added,) = set(STRATEGIES) - set(before)
+        assert STRATEGIES[added].label and STRATEGIES[added].kind == "protocol"
+    finally:
+        for name in set(STRATEGIES) - set(before):
+            del STRATEGIES[name]
+    exec(observer, {})
+    assert "slow-disturbance" in designs.DESIGNS
+    assert design_of("slow-disturbance").offset_free  # inherited from its parent
