@@ -1,23 +1,9 @@
 """Lecture 07's dashboard: :meth:`Explorer.update` behind ipywidgets controls.
 
-One :class:`Dashboard` serves three places:
-
-* **the notebook** (lecture 07): ``Dashboard(explorer, ...).show()`` displays the
-  controls, a status line, a progress bar, a one-line summary and the six panels of
-  :func:`agecharge_edu.plotting.plot_explorer`;
-* **the web app** (``agecharge-edu explore``): Voila runs a one-cell notebook that
-  shows :meth:`Dashboard.standalone` (:mod:`agecharge_edu.course.webapp`);
-* **the static course page** (``agecharge-edu lectures --html``): a page has no
-  kernel, so the dashboard's display also carries an HTML rendering of its state,
-  figure included, which the course's template shows instead of the live widgets.
-  The display is updated (its ``display_id``) after every redraw, so the page shows
-  the dashboard as it was at the end of the build.
-
-A control change runs :meth:`Dashboard.redraw`: the status line says
-``computing...`` and the bar follows the charge while it runs; then the figure and
-the summary show the new charge. A setting the explorer refuses (a charge time
-outside its range, say) or a charge that fails shows its message in the status line
-and keeps the last figure; nothing is raised into the front end, so a server stays up.
+One :class:`Dashboard` serves the notebook (``.show()``), the web app
+(:mod:`agecharge_edu.course.webapp`) and the static course page, for which its display
+also carries an HTML rendering of its state. A control change redraws; a refused setting
+or a failed charge shows its message in the status line and raises nothing.
 """
 
 from __future__ import annotations
@@ -30,8 +16,7 @@ from agecharge_edu.course.explorer import Explorer, Setting, Snapshot
 
 __all__ = ["CONTROL_NAMES", "Dashboard"]
 
-#: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in its order,
-#: each built from what the field's metadata declares (its range, step, choices, caption).
+#: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in order.
 CONTROL_NAMES = tuple(spec.name for spec in fields(Setting))
 
 _STYLES = {
@@ -48,8 +33,7 @@ def _with(options, value):
 
 
 def _control(W, spec, value):
-    """The control of one :class:`Setting` field, built from what its metadata declares
-    (:class:`Setting`'s notes): its caption, choices, range, step and presets."""
+    """The control of one :class:`Setting` field, built from its metadata."""
     meta = spec.metadata
     common = {"description": meta["label"], "style": {"description_width": "initial"}}
     slider = {"continuous_update": False, **common}
@@ -78,25 +62,20 @@ class Dashboard:
     Parameters
     ----------
     explorer : Explorer
-        Computes and caches the charges.
     pareto : pandas.DataFrame, optional
         The sweep's table for the Pareto panel (default ``explorer.pareto``).
     dpi : int
-        Resolution of the figure, 20-600 (default 90: a 13 x 6.5 in figure is
-        1170 x 585 pixels).
+        Resolution of the figure, 20-600.
     **settings
-        Initial values of the controls: fields of :class:`Setting` (default the
-        setting's defaults), validated as a :class:`Setting`.
+        Initial values of the controls (fields of :class:`Setting`).
 
     Attributes
     ----------
     controls : dict of str to ipywidgets.Widget
-        One control per name of :data:`CONTROL_NAMES`; each carries the CSS class
-        ``agecharge-control-<name>`` (the browser tests find them by it).
+        One per name of :data:`CONTROL_NAMES`, CSS class ``agecharge-control-<name>``.
     status, summary : ipywidgets.HTML
         ``computing...``, ``ready`` or the error message; the charge in one line.
     bar : ipywidgets.FloatProgress
-        The charge's progress.
     image : ipywidgets.Image
         The six panels as PNG.
     widget : ipywidgets.VBox
@@ -104,7 +83,7 @@ class Dashboard:
     snapshot : Snapshot or None
         The charge shown (None before the first redraw).
     error : str or None
-        The message of the last refused setting or failed charge (None after a good one).
+        The message of the last refused setting or failed charge.
     """
 
     def __init__(self, explorer: Explorer, pareto=None, dpi: int = 90, **settings):
@@ -155,22 +134,16 @@ class Dashboard:
 
     @classmethod
     def standalone(cls, figures=None, **settings) -> Dashboard:
-        """A dashboard on a fresh :class:`Explorer` of the default DFN, with the sweep's
-        table for the Pareto panel when there is one: what ``agecharge-edu explore``
-        serves.
+        """A dashboard on a fresh :class:`Explorer` of the default DFN: what
+        ``agecharge-edu explore`` serves.
 
         Parameters
         ----------
         figures : path, optional
-            The folder holding the sweep's ``pareto.csv`` (default
-            :func:`agecharge_edu.config.figures_dir`); without the file the Pareto
-            panel shows this charge alone.
+            The folder of the sweep's ``pareto.csv`` (default
+            :func:`agecharge_edu.config.figures_dir`), if it is there.
         **settings
-            Initial values of the controls (:class:`Dashboard`).
-
-        Returns
-        -------
-        Dashboard
+            Initial values of the controls.
         """
         import pathlib
 
@@ -185,13 +158,7 @@ class Dashboard:
 
     # ------------------------------------------------------------------
     def settings(self) -> dict:
-        """The controls' values.
-
-        Returns
-        -------
-        dict
-            By :class:`Setting` field (``i_max_c`` None: no cap).
-        """
+        """The controls' values, by :class:`Setting` field (``i_max_c`` None: no cap)."""
         values = {name: control.value for name, control in self.controls.items()}
         for spec in fields(Setting):
             if "none" in spec.metadata:  # 0.0 stands for None
@@ -204,8 +171,7 @@ class Dashboard:
         Returns
         -------
         Snapshot or None
-            The charge shown, or None when the setting was refused or the charge failed
-            (:attr:`error` says why, and the last figure stays).
+            The charge shown, or None if refused or failed (:attr:`error` says why).
         """
         from agecharge_edu import plotting
 
@@ -235,19 +201,7 @@ class Dashboard:
 
     @staticmethod
     def describe(snap: Snapshot) -> str:
-        """One line on a charge: strategy, charge time, loss, final SOC, status, source.
-
-        Parameters
-        ----------
-        snap : Snapshot
-
-        Returns
-        -------
-        str
-            E.g. ``"closed-loop at 90 min: Q_l = 0.4380 mAh (0.4379 mAh at the target
-            SOC), final SOC 0.900 (computed, 3.2 s)"``; a charge that missed its target carries its status in
-            brackets, an infeasible request only its status.
-        """
+        """One line on a charge: strategy, charge time, loss, final SOC, status, source."""
         s = snap.setting
         head = f"{s.strategy} at {s.t_final_min:g} min"
         if not snap.charged:
@@ -261,15 +215,8 @@ class Dashboard:
         )
 
     def show(self) -> Dashboard:
-        """Display the dashboard (drawing it first if it has not been) and keep its
-        display handle, so that every later redraw also updates the static rendering a
-        notebook stores (the course page's copy).
-
-        Returns
-        -------
-        Dashboard
-            ``self``.
-        """
+        """Display the dashboard (drawn first if need be); later redraws update the
+        display's static rendering. Returns ``self``."""
         from IPython.display import display
 
         if self.snapshot is None and self.error is None:
@@ -296,13 +243,7 @@ class Dashboard:
             self._handle.update(self)
 
     def static_html(self) -> str:
-        """The dashboard's state as plain HTML (what a page without a kernel shows).
-
-        Returns
-        -------
-        str
-            Its settings, status, summary and figure (an inline PNG), every text escaped.
-        """
+        """The dashboard's settings, status, summary and figure as plain HTML (escaped)."""
         rows = "".join(
             f"<tr><th>{html.escape(control.description)}</th>"
             f"<td>{html.escape(str(getattr(control, 'label', None) or control.value))}</td></tr>"

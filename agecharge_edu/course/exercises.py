@@ -1,22 +1,10 @@
 """The lectures' exercises and their self-checks.
 
-Each lecture ends with exercises of two kinds.
-
-* An :class:`Exercise` has a number for an answer. A student computes it and calls
-  ``check("05.1", answer)``: the reference answer is computed by the toolkit and
-  compared within the exercise's tolerance. The check says "correct", or raises an
-  ``AssertionError`` with a hint (never the answer); ``None`` (not attempted yet) prints
-  the question. Many are predict-then-verify: write the prediction down before the
-  computation that checks it.
-* A :class:`Discussion` has an argument for an answer (a derivation, an explanation);
-  ``check(key)`` prints the question.
-
-Teachers get the answers: :func:`solution` returns an exercise's reference number or a
-discussion's model answer, :func:`worked_solution` the worked solution of either, and
-:func:`teacher_notes` every lecture's answers as one Markdown text.
-
-The exercises themselves live in :mod:`agecharge_edu.course.exercise_sets`, one module
-per lecture.
+An :class:`Exercise` has a number for an answer: ``check("05.1", answer)`` compares it
+with the toolkit's reference within a tolerance and says "correct" or raises an
+``AssertionError`` with a hint (never the answer). A :class:`Discussion` has an argument
+for an answer. Teachers get :func:`solution`, :func:`worked_solution` and
+:func:`teacher_notes`. The exercises live in :mod:`agecharge_edu.course.exercise_sets`.
 """
 
 from __future__ import annotations
@@ -56,8 +44,7 @@ def solution(key: str) -> float | str:
 
 
 def worked_solution(key: str) -> str:
-    """The worked solution of exercise ``key`` for teachers, with the reference number
-    of an :class:`Exercise` computed now."""
+    """The worked solution of exercise ``key`` for teachers, with its reference number."""
     ex = _exercise(key)
     if isinstance(ex, Discussion):
         return ex.answer
@@ -93,8 +80,7 @@ def check(key: str, answer=None) -> bool:
     key : str
         The exercise, e.g. ``"05.1"``.
     answer : float or None
-        ``None``: not attempted yet (prints the question, returns False). A
-        :class:`Discussion` takes no answer: it prints its question.
+        ``None``: not attempted yet (prints the question, returns False).
 
     Returns
     -------
@@ -106,8 +92,7 @@ def check(key: str, answer=None) -> bool:
     AssertionError
         If the answer is wrong (with a hint, not the answer).
     ValueError
-        Unknown ``key``, an answer that is not a finite number, or an answer given to
-        a discussion.
+        Unknown ``key``, a non-finite answer, or an answer to a discussion.
     """
     ex = _exercise(key)
     if isinstance(ex, Discussion):

@@ -1,28 +1,10 @@
 """The interactive explorer behind lecture 07: one charge per setting, fast.
 
-An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the
-DFN charge of one strategy at one setting (charge time, forgetting factor, current
-cap, output bounds, surrogate), plus where it lands on the Pareto front. The
-output bounds are those of :func:`agecharge_edu.charging.problem.default_output_bounds`, the
-upper voltage and the lithium-plating condition ``eta2 >= -U2``, each with its own
-control (:attr:`Setting.v_max_V`, :attr:`Setting.eta2_min_V`).
-Everything that does not change between two settings is reused:
-
-* the surrogates, one per choice of :data:`SURROGATE_CHOICES`, identified once and
-  cached on disk by :func:`agecharge_edu.surrogate.identification.identify`;
-* every charge already computed, in memory, keyed by its :class:`Setting`;
-* the sweep's cached charges (``agecharge-edu reproduce``), for settings that are
-  sweep cases.
-
-A computed update takes seconds: a closed loop at the explorer's default 50
-intervals steps the DFN and plans 50 times, the offline surrogate plans once, a
-CC-CV or MSCC search runs one 1-s charge of the DFN and a few on coarse steps; a
-repeated setting costs nothing. ``python benchmarks/speed.py`` measures each, and
-``benchmarks/README.md`` has the latest figures. A ``progress`` callback of
-:meth:`Explorer.update` reports how far a computed charge has got, and
-:attr:`Setting.loss_model` chooses the planner's faster QP model of the loss.
-Lecture 07 wires :meth:`Explorer.update` to ipywidgets; the tests call it directly
-(headless).
+An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the DFN
+charge of one strategy at one :class:`Setting` (charge time, forgetting factor, current
+cap, the output bounds of :func:`agecharge_edu.charging.problem.default_output_bounds`,
+surrogate). What does not change between settings is reused: the surrogates (identified
+once, cached on disk), every charge computed (in memory) and the sweep's cached charges.
 """
 
 from __future__ import annotations
@@ -40,19 +22,14 @@ from agecharge_edu.charging.problem import (
     default_output_bounds,
 )
 from agecharge_edu.charging.result import ChargeResult, LossAtTarget, Status
-from agecharge_edu.charging.strategies import (
-    DEFAULT_STRATEGY,
-    STRATEGIES,
-    interactive_strategies,
-)
+from agecharge_edu.charging.strategies import DEFAULT_STRATEGY, STRATEGIES, interactive_strategies
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.surrogate.model import PAPER_ORDERS, ARXOrders
 
 __all__ = ["Explorer", "Setting", "Snapshot"]
 
-#: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (the
-#: default, the fair strategies'), and the paper's ARX with the orders of eq. (24), a
-#: first-order model (one pole per output, one input lag) or a longer input memory.
+#: Surrogates to choose from, as ``(kind, ARX orders)``: the SOC-scheduled one (default),
+#: the paper's ARX with the orders of eq. (24), a first-order one, a longer input memory.
 SURROGATE_CHOICES = {
     "SOC-scheduled": ("scheduled", None),
     "paper (eq. 24)": ("paper", PAPER_ORDERS),
@@ -69,14 +46,12 @@ SURROGATE_CHOICES = {
     ),
 }
 
-#: The default bounds, whose values are the defaults of the two bound controls (so a
-#: default setting plans with exactly the sweep's bounds and can be a sweep case).
+#: The default bounds: the defaults of the two bound controls (the sweep's).
 _DEFAULT_BOUNDS = default_output_bounds()
 
 
 class _Registered(Sequence):
-    """Choices read from a registry at each use (a strategy registered after import is
-    offered): the names ``names()`` returns."""
+    """Choices read from a registry at each use: the names ``names()`` returns."""
 
     def __init__(self, names):
         self.names = names
@@ -95,15 +70,13 @@ class _Registered(Sequence):
 
 
 def _choice(default, choices, label):
-    """A :class:`Setting` field that takes one of ``choices`` (a sequence, or a callable
-    returning one at each use)."""
+    """A :class:`Setting` field that takes one of ``choices`` (or of ``choices()``)."""
     choices = _Registered(choices) if callable(choices) else tuple(choices)
     return field(default=default, metadata={"label": label, "choices": choices})
 
 
 def _number(default, lo, hi, label, **control):
-    """A :class:`Setting` field that takes a number in ``[lo, hi]``; ``control`` as the
-    keys of :class:`Setting`'s metadata."""
+    """A :class:`Setting` field that takes a number in ``[lo, hi]``; ``control``: metadata."""
     return field(default=default, metadata={"label": label, "range": (lo, hi), **control})
 
 
@@ -114,9 +87,7 @@ class Setting:
     Attributes
     ----------
     strategy : str
-        One of :func:`agecharge_edu.charging.strategies.interactive_strategies` (the
-        offline DFN takes minutes: it is read from the sweep's results only, on the
-        Pareto panel).
+        One of :func:`agecharge_edu.charging.strategies.interactive_strategies`.
     t_final_min : float
         Charge time [min], in [30, 240].
     gamma : float
@@ -126,37 +97,23 @@ class Setting:
     v_max_V : float
         Voltage bound [V], in [4, 4.3].
     eta2_min_V : float
-        The plating bound [V]: the lower bound of the side-reaction overpotential
-        ``eta2`` at the negative electrode / separator boundary, in [-0.5, -0.3].
-        The default ``-0.4`` is ``-U2`` of the cell's side reaction: no lithium
-        plating (:func:`agecharge_edu.charging.problem.default_output_bounds`); a value above it
-        (e.g. ``-0.39``) is tighter, one below it looser.
+        The plating bound [V] on ``eta2`` at the separator, in [-0.5, -0.3] (default
+        ``-0.4 = -U2``: no plating).
     surrogate : str
-        A key of :data:`SURROGATE_CHOICES`.
+        A key of ``SURROGATE_CHOICES``.
     n_intervals : int
-        Current intervals of the plan, in [10, 100] (the paper's 100; fewer is faster).
+        Current intervals of the plan, in [10, 100].
     loss_model : str
-        The planner's model of the loss in its subproblems
-        (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`): ``"exp"`` (default, the exact
-        exponential, as the sweep plans) or ``"quadratic"`` (its second-order model,
-        QP subproblems: a re-plan in about 0.6 of the time, the DFN's loss within
-        about 2e-4 relative, ``python benchmarks/rti.py``).
+        The planner's loss model (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`):
+        ``"exp"`` (default, exact) or ``"quadratic"`` (QP subproblems, faster).
 
     Notes
     -----
-    What each field accepts is declared once, in its metadata
-    (``dataclasses.fields(Setting)[i].metadata``): the constructor checks it, and the
-    dashboard (:class:`agecharge_edu.course.dashboard.Dashboard`) builds its controls
-    from it. The keys:
-
-    * ``"label"``: the control's caption;
-    * ``"choices"``: the values a choice field takes (a drop-down);
-    * ``"range"``: ``(lo, hi)``, the inclusive range of a number; ``"integer"``: True
-      for a whole number; ``"none"``: the caption of None where None is allowed too;
-    * for the control only: ``"step"``, ``"format"`` (its readout), ``"presets"`` (the
-      values it offers, a selection slider, or a drop-down with ``"none"`` and
-      ``"unit"``), ``"typed"`` (a number typed in rather than a slider, so that a value
-      outside the range reaches the explorer and its message).
+    Each field's metadata declares what it accepts; the constructor checks it and the
+    dashboard builds its controls from it: ``"label"``, ``"choices"``, ``"range"``
+    ``(lo, hi)``, ``"integer"``, ``"none"`` (the caption of None where allowed), and for
+    the control only ``"step"``, ``"format"``, ``"presets"``, ``"unit"`` and ``"typed"``
+    (a text box, so an out-of-range value reaches the explorer's message).
     """
 
     strategy: str = _choice(DEFAULT_STRATEGY, interactive_strategies, "strategy")
@@ -192,14 +149,7 @@ class Setting:
             object.__setattr__(self, name, float(value))
 
     def output_bounds(self) -> dict:
-        """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``.
-
-        Returns
-        -------
-        dict
-            ``{"voltage": (None, v_max_V), "eta2": (eta2_min_V, None)}``; at the
-            default setting this equals :func:`agecharge_edu.charging.problem.default_output_bounds`.
-        """
+        """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``."""
         return {"voltage": (None, self.v_max_V), "eta2": (self.eta2_min_V, None)}
 
     def problem(self, plant: DFN) -> ChargingProblem:
@@ -213,11 +163,7 @@ class Setting:
         )
 
     def relevant(self) -> Setting:
-        """The setting with the fields its strategy ignores reset (the cache key): a
-        strategy without a forgetting factor (option ``gamma``) ignores gamma, one without
-        a surrogate the surrogate, one without a planner the loss model, and a protocol
-        (CV at the cell's 4.2 V) the bounds and n. (The bounds still judge every charge:
-        :attr:`Snapshot.max_violation`.)"""
+        """The setting with the fields its strategy ignores reset to defaults (the cache key)."""
         entry = STRATEGIES[self.strategy]
         ignored = []
         if "gamma" not in entry.options:
@@ -232,6 +178,17 @@ class Setting:
         return replace(self, **{name: getattr(default, name) for name in ignored})
 
 
+def _series_property(name, doc):
+    """A :class:`Snapshot` property: the DFN's series ``name`` (empty if infeasible)."""
+
+    def series(self) -> np.ndarray:
+        if self.charge is None:
+            return np.zeros(0)
+        return np.asarray(getattr(self.charge.trajectory, name))
+
+    return property(series, doc=doc)
+
+
 @dataclass(frozen=True, eq=False)
 class Snapshot:
     """What the explorer shows for one setting: its charge, and where it came from.
@@ -240,27 +197,17 @@ class Snapshot:
     ----------
     setting : Setting
     status : Status
-        The charge's :attr:`agecharge_edu.charging.result.ChargeResult.status` (as the sweep
-        recorded it, for a charge read from its cache): ``"ok"`` (the target SOC
-        delivered), ``"short: ..."`` or ``"over: ..."`` (a real charge that missed it:
-        its series and results are kept), or ``"infeasible: <reason>"`` (no charge).
+        ``"ok"``, ``"short: ..."``, ``"over: ..."`` or ``"infeasible: <reason>"``.
     charge : ChargeResult or None
         The DFN charge (None for an infeasible request).
     compute_s : float
-        Wall time this update took (0 when it came from a cache).
+        Wall time this update took (0 from a cache).
     source : str
         ``"computed"``, ``"memory"`` or ``"sweep cache"``.
     at_target : LossAtTarget or None
-        The DFN's loss at exactly the target SOC
-        (:func:`agecharge_edu.charging.result.loss_at_target`: interpolated, or the
-        charge extended at its last current; ``how == "unreached"`` with the reason
-        when it cannot be), None for an infeasible request.
+        The DFN's loss at exactly the target SOC (None if infeasible).
 
-    The DFN's series are properties (``time_s``, ``current_A``, ``soc``,
-    ``voltage_V``, ``eta2_V`` (the side-reaction overpotential that the plating bound
-    holds), ``sn_surf``, ``q_loss`` [A h]), empty for an infeasible request, beside
-    the estimates ``soc_est`` and ``voltage_est`` (closed loop: the EKF; offline
-    surrogate: its prediction; else None).
+    The DFN's series are properties, empty for an infeasible request.
     """
 
     setting: Setting
@@ -283,45 +230,15 @@ class Snapshot:
         """A request that cannot be met: no charge, ``status`` says why."""
         return cls(setting, status, None, 0.0, source)
 
-    def _series(self, name):
-        if self.charge is None:
-            return np.zeros(0)
-        return np.asarray(getattr(self.charge.trajectory, name))
-
-    @property
-    def time_s(self) -> np.ndarray:
-        """Time [s]."""
-        return self._series("time")
-
-    @property
-    def current_A(self) -> np.ndarray:
-        """Current [A, + charging]."""
-        return self._series("current")
-
-    @property
-    def soc(self) -> np.ndarray:
-        """The DFN's SOC."""
-        return self._series("soc")
-
-    @property
-    def voltage_V(self) -> np.ndarray:
-        """The DFN's terminal voltage [V]."""
-        return self._series("voltage")
-
-    @property
-    def eta2_V(self) -> np.ndarray:
-        """The DFN's side-reaction overpotential at the separator [V]."""
-        return self._series("eta2")
-
-    @property
-    def sn_surf(self) -> np.ndarray:
-        """The DFN's negative surface stoichiometry at the separator."""
-        return self._series("sn_surf")
-
-    @property
-    def q_loss(self) -> np.ndarray:
-        """The DFN's cumulative capacity loss [A h]."""
-        return self._series("q_loss")
+    time_s = _series_property("time", "Time [s].")
+    current_A = _series_property("current", "Current [A, + charging].")
+    soc = _series_property("soc", "The DFN's SOC.")
+    voltage_V = _series_property("voltage", "The DFN's terminal voltage [V].")
+    eta2_V = _series_property("eta2", "The DFN's side-reaction overpotential at the separator [V].")
+    sn_surf = _series_property(
+        "sn_surf", "The DFN's negative surface stoichiometry at the separator."
+    )
+    q_loss = _series_property("q_loss", "The DFN's cumulative capacity loss [A h].")
 
     @property
     def soc_est(self) -> np.ndarray | None:
@@ -345,15 +262,12 @@ class Snapshot:
 
     @property
     def q_loss_Ah(self) -> float | None:
-        """The DFN's capacity loss [A h], also of a charge that missed its target
-        (None if infeasible)."""
+        """The DFN's capacity loss [A h] (None if infeasible)."""
         return None if self.charge is None else self.charge.q_loss_Ah
 
     @property
     def q_loss_at_target_Ah(self) -> float | None:
-        """The DFN's capacity loss at exactly the target SOC [A h] (:attr:`at_target`),
-        the loss a fair comparison uses; None if infeasible or the target is unreached
-        (:attr:`at_target` says why)."""
+        """The DFN's capacity loss at exactly the target SOC [A h] (None if unknown)."""
         return None if self.at_target is None else self.at_target.q_loss_Ah
 
     @property
@@ -368,9 +282,7 @@ class Snapshot:
 
     @property
     def max_violation(self) -> dict:
-        """Largest violation of each of the setting's bounds by the DFN, in V (empty if
-        infeasible): the charge's own (:attr:`ChargeResult.max_violation`), its problem
-        having the setting's bounds."""
+        """Largest violation of each of the setting's bounds by the DFN [V] (empty if infeasible)."""
         return {} if self.charge is None else self.charge.max_violation
 
 
@@ -384,8 +296,7 @@ class Explorer:
     pareto : pandas.DataFrame, optional
         A sweep table (``figures/pareto.csv``) for the Pareto panel.
     sweep_cache : str, optional
-        The sweep's cache folder (default the sweep's own): settings that are sweep
-        cases are read from it when they have been run.
+        The sweep's cache folder (default the sweep's own), read for sweep cases.
     """
 
     def __init__(self, plant: DFN | None = None, pareto=None, sweep_cache=None):
@@ -413,15 +324,9 @@ class Explorer:
         Parameters
         ----------
         progress : callable, optional
-            Called with the fraction of the charge done, from 0 to 1, while a charge
-            is computed: a progress bar's setter, e.g. ``lambda f: setattr(bar,
-            "value", f)`` for an ipywidgets ``FloatProgress`` ``bar``. Once per planned
-            interval for the closed loop, at the start and the end for the other
-            strategies; not called for a cache hit.
+            Called with the fraction done, 0 to 1, while a charge is computed.
         **changes
-            Fields of :class:`Setting` (``strategy``, ``t_final_min``, ``gamma``,
-            ``i_max_c``, ``v_max_V``, ``eta2_min_V``, ``surrogate``, ``n_intervals``,
-            ``loss_model``).
+            Fields of :class:`Setting`.
 
         Returns
         -------
@@ -447,9 +352,7 @@ class Explorer:
 
     # ------------------------------------------------------------------
     def _sweep_case(self, s: Setting):
-        """The sweep case this setting is, if any (the sweep plans 100 intervals with
-        the default bounds, :func:`agecharge_edu.charging.problem.default_output_bounds`, and the
-        default surrogate; protocols depend on neither)."""
+        """The sweep case this setting is, if any."""
         from agecharge_edu.studies.sweep import GAMMAS, SCENARIOS, Case
 
         entry = STRATEGIES[s.strategy]
@@ -467,8 +370,7 @@ class Explorer:
         return Case(s.strategy, scenario, s.t_final_min, gamma)
 
     def _at_target(self, result: ChargeResult) -> LossAtTarget:
-        """The charge's loss at exactly its target SOC; a cached series that stopped
-        short is not re-run here (seconds: too slow for a slider), and says so."""
+        """The charge's loss at exactly its target SOC; a cached short charge is not re-run."""
         if result.trajectory.final_state is None and result.final_soc < result.problem.soc_final:
             return LossAtTarget(
                 None, None, "not computed", "not computed: a cached short charge (no final state)"

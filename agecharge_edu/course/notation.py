@@ -1,10 +1,5 @@
-"""The course's notation: one table of symbols, units and signs.
-
-Lecture 01 shows it (:func:`notation_markdown`) and the course site's index lists it
-(:func:`notation_html`), both from ``_NOTATION``, so the two cannot disagree. The
-symbols follow the paper's (Closed-loop Optimal Ageing-Aware Charging of Li-ion
-Batteries Using a Surrogate Model); the code's names are the toolkit's.
-"""
+"""The course's notation: one table of symbols, units and signs, shown by lecture 01
+(:func:`notation_markdown`) and the site's index (:func:`notation_html`)."""
 
 from __future__ import annotations
 
@@ -16,21 +11,7 @@ __all__ = ["notation_html", "notation_markdown"]
 
 @dataclass(frozen=True)
 class _Symbol:
-    """One row of the notation table.
-
-    Attributes
-    ----------
-    tex : str
-        The symbol in TeX (for the lectures' Markdown).
-    text : str
-        The same symbol in plain Unicode (for pages without MathJax).
-    meaning : str
-        What it is, with its sign convention where it has one.
-    unit : str
-        Its SI unit inside the code ("-" for a ratio).
-    code : str
-        Where the toolkit holds it.
-    """
+    """One row of the notation table: TeX and Unicode symbol, meaning, SI unit, code name."""
 
     tex: str
     text: str
@@ -41,13 +22,7 @@ class _Symbol:
 
 #: The course's symbols, in the order the lectures meet them.
 _NOTATION = (
-    _Symbol(
-        "I",
-        "I",
-        "cell current, positive when charging (eq. 9)",
-        "A",
-        "current, currents",
-    ),
+    _Symbol("I", "I", "cell current, positive when charging (eq. 9)", "A", "current, currents"),
     _Symbol("V", "V", "terminal voltage", "V", "voltage"),
     _Symbol(
         "s",

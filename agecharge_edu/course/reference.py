@@ -1,20 +1,10 @@
 """The API reference, built with Sphinx beside the course: ``DIR/api`` of
 ``agecharge-edu lectures --html DIR``.
 
-:func:`stage_reference` runs Sphinx (autodoc, autosummary, numpydoc, the furo theme)
-in this process on the sources in ``docs/api`` of a clone (``conf.py`` and
-``index.rst``): a page per public module of the package, found by walking it, so a new
-module needs no list to be edited. The pages load nothing from the network: furo ships
-its assets, no inventory is fetched, and MathJax 2.7 is the course's own copy in
-``DIR/mathjax`` (the reference's pages point to ``../mathjax``), so the reference
-typesets its math only as part of the course site. Its index links back to the
-course's ``index.html``, which links to it.
-
-The sources are copied into a temporary folder and the pages written into a staging
-folder beside the target (:func:`agecharge_edu.storage.stage_dir`), which replaces the
-target only once Sphinx has finished (:func:`agecharge_edu.storage.replace_tree`):
-a failed build leaves the previous reference, or none, never half of one. The
-generated stubs stay in the temporary copy, never in the repository.
+:func:`stage_reference` runs Sphinx (autodoc, autosummary, numpydoc, furo) on
+``docs/api`` of a clone, into a staging folder that replaces the target only once the
+build has finished. The pages load nothing from the network: MathJax is the course's own
+copy in ``DIR/mathjax``.
 """
 
 from __future__ import annotations
@@ -28,12 +18,7 @@ import time
 from agecharge_edu.lazy import require
 from agecharge_edu.storage import replace_tree, stage_dir
 
-__all__ = [
-    "REFERENCE_PACKAGES",
-    "ReferenceBuildError",
-    "find_sources",
-    "stage_reference",
-]
+__all__ = ["REFERENCE_PACKAGES", "ReferenceBuildError", "find_sources", "stage_reference"]
 
 #: The packages (import names) the reference's build needs: the ``course`` extra's.
 REFERENCE_PACKAGES = ("sphinx", "numpydoc", "furo")
@@ -53,11 +38,10 @@ def find_sources(source=None, lectures=None) -> pathlib.Path:
     Parameters
     ----------
     source : path, optional
-        The folder itself. Default: ``docs/api`` of the clone the package sits in, else
-        beside the lectures' folder ``lectures`` (``lectures/../docs/api``), else
-        ``./docs/api``.
+        The folder itself. Default: ``docs/api`` of the package's clone, else
+        ``lectures/../docs/api``, else ``./docs/api``.
     lectures : path, optional
-        The lectures' folder, searched as said above.
+        The lectures' folder.
 
     Returns
     -------
@@ -83,10 +67,6 @@ def find_sources(source=None, lectures=None) -> pathlib.Path:
     return folder
 
 
-def _require_packages() -> None:
-    require(REFERENCE_PACKAGES, "the API reference")
-
-
 def stage_reference(target, source=None, strict: bool = False, log=print):
     """Build the reference into a staging folder beside ``target``; the caller puts it in
     place (:func:`agecharge_edu.storage.replace_tree`) or removes it.
@@ -98,10 +78,8 @@ def stage_reference(target, source=None, strict: bool = False, log=print):
     source : path, optional
         Its Sphinx sources (:func:`find_sources`).
     strict : bool
-        Fail on any warning (Sphinx's ``-W --keep-going``: every warning is reported
-        first).
+        Fail on any warning (after reporting them all).
     log : callable
-        Called with one line: the pages, the time and the warnings' count.
 
     Returns
     -------
@@ -115,7 +93,7 @@ def stage_reference(target, source=None, strict: bool = False, log=print):
     ImportError
         Sphinx, numpydoc or furo is missing (the ``course`` extra).
     """
-    _require_packages()
+    require(REFERENCE_PACKAGES, "the API reference")
     from sphinx.application import Sphinx
     from sphinx.util.docutils import docutils_namespace, patch_docutils
 
@@ -165,31 +143,8 @@ def stage_reference(target, source=None, strict: bool = False, log=print):
 
 
 def _build_reference(out_dir, source=None, strict: bool = False, log=print) -> list:
-    """Build the API reference into ``out_dir`` (``DIR/api`` beside the course).
-
-    Parameters
-    ----------
-    out_dir : path
-        The reference's folder, replaced whole once the build is done; its parent must
-        exist. Its pages take MathJax from ``out_dir/../mathjax`` (the course's copy).
-    source : path, optional
-        The Sphinx sources (:func:`find_sources`: ``docs/api`` of the clone).
-    strict : bool
-        Fail on any warning, after reporting them all.
-    log : callable
-
-    Returns
-    -------
-    list of str
-        Sphinx's warnings (none in a strict build).
-
-    Raises
-    ------
-    ReferenceBuildError
-        Sphinx failed, or warned with ``strict``; ``out_dir`` is left as it was.
-    ImportError
-        Sphinx, numpydoc or furo is missing (the ``course`` extra).
-    """
+    """Build the API reference into ``out_dir``, replaced whole; returns Sphinx's warnings
+    (:func:`stage_reference`)."""
     staging, warnings = stage_reference(out_dir, source=source, strict=strict, log=log)
     replace_tree(staging, out_dir)
     return warnings

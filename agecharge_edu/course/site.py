@@ -1,40 +1,11 @@
 """The course as a static website that works offline: ``agecharge-edu lectures --html DIR``.
 
-:func:`build_course` executes every lecture (``NN-title.ipynb``) top to bottom in a
-fresh kernel, then writes one page per lecture with its outputs (nbconvert's ``lab``
-template, extended here), an ``index.html``, a stylesheet and a local copy of MathJax:
-
-* **figures**: the kernels draw with the inline backend whatever ``MPLBACKEND`` the
-  calling process has (:func:`agecharge_edu.config.kernel_environment`);
-* **math**: typeset in the browser by MathJax 2.7 (HTML-CSS output with the STIX web
-  fonts), copied into
-  ``DIR/mathjax`` from the ``jupyter-server-mathjax`` package (the Jupyter project's
-  offline MathJax, the version nbconvert's templates are written for); no page loads
-  anything from the network (nbconvert's CDN scripts, require.js, mermaid and the
-  widget manager, are left out);
-* **navigation**: previous, next and contents links at the top and the bottom of
-  every page;
-* **an index**: the course's title, each lecture with the paper sections it covers
-  and the time it took to execute;
-* **the API reference**: built with Sphinx into ``DIR/api``
-  (:mod:`agecharge_edu.course.reference`), on the same local MathJax; the index links
-  to it and it links back;
-* **widgets**: a static page has no kernel, so a widget's output shows the HTML or
-  PNG that its display carries beside the widget (lecture 07's dashboard carries its
-  state and figure at the end of the build, :mod:`agecharge_edu.course.dashboard`); a
-  widget without one (a progress bar) is left out.
-
-Nbconvert's templates were chosen over Jupyter Book: the lectures are already
-executed here (in order, with one error naming the failing lecture and cell, and
-their times for the index), a course of eight pages needs a template, not a site
-generator, and Jupyter Book 2 is a Node.js program while Jupyter Book 1's widget
-and math support load from a CDN.
-
-A lecture that fails stops the build with an error naming the lecture and the failing
-cell before any page is written, and so does a failed build of the reference (it is
-built, into a staging folder, once every lecture has run); every file is written to a
-temporary file and renamed, and the reference's folder is renamed into place whole, so
-a failed build leaves no half-written page.
+:func:`build_course` executes every lecture (``NN-title.ipynb``) in a fresh kernel, then
+writes one page per lecture (nbconvert's ``lab`` template without its CDN scripts), an
+``index.html``, a stylesheet, a local MathJax 2.7 (from ``jupyter-server-mathjax``) and the
+API reference (:mod:`agecharge_edu.course.reference`). A widget shows the HTML or PNG its
+display carries. A failing lecture or reference stops the build before any page is
+written; files are written to temporary names and renamed.
 """
 
 from __future__ import annotations
@@ -45,7 +16,7 @@ import pathlib
 import re
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from agecharge_edu.config import kernel_environment
 from agecharge_edu.course import reference as api
@@ -53,14 +24,10 @@ from agecharge_edu.course.notation import notation_html
 from agecharge_edu.lazy import require
 from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
-__all__ = [
-    "LectureError",
-    "build_course",
-]
+__all__ = ["LectureError", "build_course"]
 
 _LECTURE = re.compile(r"^\d\d-[\w-]+\.ipynb$")
-#: A title's closing words on the paper: "(paper §2.2, Fig. 3)", "(beyond the paper)"
-#: or ": beyond the paper".
+#: A title's closing words on the paper: "(paper §2.2)", "(beyond the paper)", ": beyond the paper".
 _SECTIONS = re.compile(
     r"\s*(?:\(paper (?P<paper>[^)]*)\)|\(beyond the paper\)|:\s*beyond the paper)\s*$",
     re.IGNORECASE,
@@ -80,19 +47,7 @@ class LectureError(RuntimeError):
 
 @dataclass(frozen=True)
 class _Lecture:
-    """One executed lecture of the course.
-
-    Attributes
-    ----------
-    page : str
-        Its page's file name (``NN-title.html``).
-    title : str
-        The first level-1 heading of the notebook.
-    sections : str
-        The paper sections it covers (``_paper_sections``).
-    seconds : float
-        Wall time its execution took.
-    """
+    """One executed lecture: its page's file name, title, paper sections and run time [s]."""
 
     page: str
     title: str
@@ -101,23 +56,10 @@ class _Lecture:
 
 
 def _find_lectures(source=None) -> list:
-    """The lectures ``NN-title.ipynb`` of ``source``, in order.
-
-    Parameters
-    ----------
-    source : path, optional
-        Default: ``lectures/`` next to the package (a clone of the repository), else
-        ``./lectures``.
-
-    Raises
-    ------
-    FileNotFoundError
-        If the folder does not exist or holds no lecture.
-    """
+    """The lectures ``NN-title.ipynb`` of ``source`` (default: the clone's ``lectures/``,
+    else ``./lectures``), in order; FileNotFoundError if there is none."""
     if source is None:
-        beside = (
-            pathlib.Path(__file__).resolve().parents[2] / "lectures"
-        )  # the clone: agecharge_edu/course/ -> root
+        beside = pathlib.Path(__file__).resolve().parents[2] / "lectures"  # the clone's
         source = beside if beside.is_dir() else pathlib.Path("lectures")
     folder = pathlib.Path(source)
     if not folder.is_dir():
@@ -141,19 +83,7 @@ def _title(nb, fallback: str) -> str:
 
 
 def _paper_sections(title: str) -> str:
-    """The paper sections a lecture's title names.
-
-    Parameters
-    ----------
-    title : str
-        A lecture's title, e.g. ``"Lecture 02 — The surrogate (paper §2.2, §4.1, Fig. 3)"``.
-
-    Returns
-    -------
-    str
-        ``"§2.2, §4.1, Fig. 3"`` for that title; ``"beyond the paper"`` for a title that
-        says so; ``""`` for any other.
-    """
+    """``"... (paper §2.2, Fig. 3)"`` -> ``"§2.2, Fig. 3"``; ``"beyond the paper"`` or ``""``."""
     found = _SECTIONS.search(title)
     if found and found.group("paper"):
         return found.group("paper").strip()
@@ -234,16 +164,7 @@ _WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
 def _static_widgets(nb) -> None:
-    """Replace each widget output of an executed notebook by what a page without a
-    kernel can show.
-
-    Parameters
-    ----------
-    nb : nbformat.NotebookNode
-        Changed in place: a widget's output keeps the HTML or PNG its display carries
-        beside the widget (:class:`agecharge_edu.course.dashboard.Dashboard` carries its state
-        and figure); a widget with neither (a progress bar, a bare slider) is removed.
-    """
+    """In place: a widget output keeps the HTML or PNG beside it, or is removed."""
     for cell in nb.cells:
         if cell.cell_type != "code":
             continue
@@ -330,8 +251,7 @@ def _index_html(lectures, quick: bool, reference: bool = False) -> str:
 
 
 def _copy_mathjax(out: pathlib.Path) -> None:
-    """Copy MathJax from the ``jupyter-server-mathjax`` package into ``out/mathjax``
-    (:func:`agecharge_edu.storage.copy_tree`: once per version of the package)."""
+    """Copy MathJax from ``jupyter-server-mathjax`` into ``out/mathjax``."""
     from importlib.metadata import version
 
     import jupyter_server_mathjax
@@ -344,16 +264,8 @@ def _copy_mathjax(out: pathlib.Path) -> None:
     )
 
 
-def _require_course_packages(reference: bool = False) -> None:
-    packages = ("nbclient", "nbconvert", "nbformat", "ipykernel", "ipywidgets")
-    reference_packages = api.REFERENCE_PACKAGES if reference else ()
-    require((*packages, "jupyter_server_mathjax", *reference_packages), "the course build")
-
-
 def _execute(path, timeout, kernel_name, quick):
-    """Execute one lecture in a fresh kernel (in the lectures' folder, where
-    :func:`agecharge_edu.config.figures_dir` finds a clone's ``../figures``); returns
-    (notebook, seconds)."""
+    """Execute one lecture in a fresh kernel in its folder; returns (notebook, seconds)."""
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
@@ -363,7 +275,7 @@ def _execute(path, timeout, kernel_name, quick):
         nb,
         timeout=timeout,
         kernel_name=kernel_name,
-        store_widget_state=False,  # pages show the widgets' fallbacks (_static_widgets)
+        store_widget_state=False,  # pages show the widgets' fallbacks
         resources={"metadata": {"path": str(path.parent)}},
     )
     start = time.perf_counter()
@@ -406,28 +318,23 @@ def build_course(
     Parameters
     ----------
     out_dir : path
-        Folder for ``index.html``, one ``NN-title.html`` per lecture, ``course.css``,
-        ``course.json`` (the lectures' titles, sections and times), ``mathjax/`` and
-        ``api/`` (the API reference).
+        Folder for the pages, ``index.html``, ``course.css``, ``course.json``,
+        ``mathjax/`` and ``api/``.
     source : path, optional
-        The lectures' folder (``_find_lectures``). Lectures run with it as their
-        working directory, so their relative paths (``../figures``) hold.
+        The lectures' folder (default: the clone's); their working directory.
     quick : bool
-        Run in quick mode (``AGECHARGE_QUICK=1``): about a minute per lecture.
+        Run in quick mode (``AGECHARGE_QUICK=1``).
     timeout : float
         Seconds allowed per cell, > 0.
     kernel_name : str
     log : callable
     reference : bool
-        Build the API reference into ``out_dir/api`` too
-        (:func:`agecharge_edu.course.reference.stage_reference`, on ``docs/api`` of the
-        clone, or beside ``source``), after the lectures ran and before any page is
-        written, and link the index to it.
+        Also build the API reference into ``out_dir/api`` and link the index to it.
 
     Returns
     -------
     list of pathlib.Path
-        The lecture pages, in order (``index.html`` is beside them).
+        The lecture pages, in order.
 
     Raises
     ------
@@ -436,8 +343,7 @@ def build_course(
     agecharge_edu.course.reference.ReferenceBuildError
         Sphinx failed on the reference; no page is written.
     ImportError
-        A package the build needs is not installed (the ``course`` extra: Sphinx,
-        numpydoc and furo for the reference).
+        A package of the ``course`` extra is not installed.
     """
     if not (isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and timeout > 0):
         raise ValueError(f"timeout must be a number of seconds > 0, got {timeout!r}")
@@ -447,7 +353,9 @@ def build_course(
         )
     if not isinstance(reference, bool):
         raise ValueError(f"reference must be True or False, got {reference!r}")
-    _require_course_packages(reference)
+    packages = ("nbclient", "nbconvert", "nbformat", "ipykernel", "ipywidgets")
+    reference_packages = api.REFERENCE_PACKAGES if reference else ()
+    require((*packages, "jupyter_server_mathjax", *reference_packages), "the course build")
     import nbformat
 
     paths = _find_lectures(source)
@@ -500,14 +408,5 @@ def _write_site(out, executed, lectures, quick, reference, log) -> list:
         pages.append(page)
         log(f"-> {page}")
     write_text(out / "index.html", _index_html(lectures, quick, reference))
-    write_text(
-        out / "course.json",
-        json.dumps(
-            [
-                {"page": x.page, "title": x.title, "sections": x.sections, "seconds": x.seconds}
-                for x in lectures
-            ],
-            indent=1,
-        ),
-    )
+    write_text(out / "course.json", json.dumps([asdict(x) for x in lectures], indent=1))
     return pages

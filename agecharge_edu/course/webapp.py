@@ -2,21 +2,8 @@
 
 :func:`serve` writes a one-cell notebook that shows
 :meth:`agecharge_edu.course.dashboard.Dashboard.standalone` and serves it with Voila on
-``127.0.0.1`` only. Each browser tab gets its own kernel, runs the cell (a first
-charge, a few seconds) and shows the dashboard without the code: the controls, a
-``computing...`` status and a progress bar while a charge runs, the summary line and
-the figure. A setting the explorer refuses shows its message in the page; the server
-keeps running. Ctrl-C or SIGTERM stops the server and its kernels.
-
-A kernel runs whatever code it is sent, so the server is closed to other pages: the
-URL carries a random token (a request without it is refused), and a request whose
-``Host`` is not the loopback address is refused too (DNS rebinding: Voila itself
-allows any host).
-
-Voila rather than a panel or bokeh app: Voila serves the very ipywidgets dashboard
-that lecture 07 shows, so the notebook and the app are one piece of code (a panel
-app would be a second dashboard to keep in step with the first), and its page loads
-everything from the local server, nothing from a CDN.
+``127.0.0.1`` only, each tab in its own kernel. A kernel runs any code it is sent, so the
+URL carries a random token and a request whose ``Host`` is not the loopback is refused.
 """
 
 from __future__ import annotations
@@ -37,21 +24,8 @@ _HOST = "127.0.0.1"
 
 
 def _app_notebook(settings: dict | None = None, figures=None):
-    """The notebook Voila serves: a title and one cell showing the dashboard.
-
-    Parameters
-    ----------
-    settings : dict, optional
-        Initial values of the dashboard's controls (fields of
-        :class:`agecharge_edu.course.explorer.Setting`), validated here.
-    figures : path, optional
-        The folder of the sweep's ``pareto.csv`` for the Pareto panel (default: the
-        kernel's own :func:`agecharge_edu.config.figures_dir`).
-
-    Returns
-    -------
-    nbformat.NotebookNode
-    """
+    """The notebook Voila serves: a title and one cell showing the dashboard with
+    ``settings`` (validated) and the ``pareto.csv`` of ``figures`` (default: the kernel's)."""
     settings = _checked_settings(settings)
     import nbformat
 
@@ -75,8 +49,7 @@ def _app_notebook(settings: dict | None = None, figures=None):
 
 
 def _checked_settings(settings: dict | None) -> dict:
-    """The dashboard's initial settings, checked (a bad value fails here, before a
-    server starts and before any optional package is needed)."""
+    """The dashboard's initial settings, checked before any server or optional package."""
     from agecharge_edu.course.dashboard import CONTROL_NAMES
     from agecharge_edu.course.explorer import Setting
 
@@ -102,25 +75,19 @@ def _check_port(port) -> None:
             raise ValueError(f"cannot listen on {_HOST}:{port}: {exc.strerror}") from exc
 
 
-def _require_app_packages() -> None:
-    require(("voila.app", "ipywidgets", "ipykernel", "nbformat"), "agecharge-edu explore")
-
-
 def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = None, log=print):
     """Serve the explorer on ``http://127.0.0.1:<port>/?token=...`` until Ctrl-C or SIGTERM.
 
     Parameters
     ----------
     port : int
-        TCP port, 1-65535, free on 127.0.0.1 (default 8866, Voila's).
+        TCP port, 1-65535, free on 127.0.0.1.
     open_browser : bool
         Open the page in the default browser once the server listens.
     settings : dict, optional
-        Initial values of the dashboard's controls (``_app_notebook``).
+        Initial values of the dashboard's controls.
     log : callable
-        Receives a line before the surrogate of the initial setting is identified
-        (once, then read from the disk cache), the line with the URL, and one when the
-        server has stopped.
+        Receives the progress lines and the URL.
 
     Raises
     ------
@@ -133,13 +100,13 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
 
     settings = _checked_settings(settings)
     _check_port(port)
-    _require_app_packages()  # before anything imports them: one message names them all
+    # before anything imports them: one message names them all
+    require(("voila.app", "ipywidgets", "ipykernel", "nbformat"), "agecharge-edu explore")
     import nbformat
     from voila.app import Voila
 
     nb = _app_notebook(settings, figures=figures_dir())  # the clone's, seen from here
-    # identified here, into the disk cache the kernel reads: a first page load on an
-    # empty cache would otherwise wait for the identification (a minute or more)
+    # identified here, into the disk cache the kernel reads (a first page would wait)
     from agecharge_edu.course.explorer import Explorer, Setting
     from agecharge_edu.plant.dfn import DFN
 

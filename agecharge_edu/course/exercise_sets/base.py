@@ -18,7 +18,6 @@ class Exercise:
         ``"NN.k"``: lecture ``NN``, exercise ``k``.
     question : str
     unit : str
-        The unit the answer is expected in.
     reference : callable
         Computes the answer with the toolkit (no argument).
     rel, abs : float
@@ -26,8 +25,7 @@ class Exercise:
     hint : str
         Shown when an answer is wrong (never the answer).
     worked : str
-        The worked solution for teachers: how the reference is reached and what it
-        means (:func:`agecharge_edu.course.exercises.worked_solution`).
+        The worked solution for teachers.
     """
 
     key: str
@@ -43,9 +41,6 @@ class Exercise:
 @dataclass(frozen=True)
 class Discussion:
     """An exercise whose answer is an argument (a derivation, an explanation).
-
-    It has no self-check; :func:`agecharge_edu.course.exercises.solution` gives the
-    teacher's model answer.
 
     Attributes
     ----------

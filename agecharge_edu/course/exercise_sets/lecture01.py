@@ -19,11 +19,8 @@ def _cccv_2c():
 
 
 def cv_share(charge, v_max_V: float = 4.2) -> float:
-    """The share [%] of a CC-CV charge's time spent in its constant-voltage phase.
-
-    The CV phase starts at the first sample that sits at ``v_max_V`` (the plant's
-    voltage-controlled step meets it exactly).
-    """
+    """The share [%] of a CC-CV charge's time spent in its CV phase (from the first sample
+    at ``v_max_V``)."""
     traj = charge.trajectory
     k = int(np.argmax(traj.voltage >= v_max_V - 1e-9))
     if traj.voltage[k] < v_max_V - 1e-9:

@@ -10,8 +10,7 @@ from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 @functools.lru_cache(maxsize=2)
 def _plan_90(i_max_A=None):
-    """The 90-min plan of exercises 05.1-05.2 (30 intervals, from rest at SOC 0.2), with
-    the current cap ``i_max_A`` [A] (None: none)."""
+    """The 90-min plan of exercises 05.1-05.2 with the current cap ``i_max_A`` [A]."""
     from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
     from agecharge_edu.charging.problem import ChargingProblem
 

@@ -10,8 +10,7 @@ from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 
 def _pareto():
-    """The committed sweep's uncapped rows, every status (``"ok"``, ``"short: ..."``,
-    ``"over: ..."``, ``"infeasible: ..."``): each exercise filters what it needs."""
+    """The committed sweep's uncapped rows, every status."""
     import pandas as pd
 
     from agecharge_edu.config import figures_dir
@@ -22,8 +21,7 @@ def _pareto():
 
 @functools.lru_cache(maxsize=1)
 def cccv_at_target():
-    """CC-CV at 60 min on the DFN, and its loss at exactly SOC 0.9
-    (:func:`agecharge_edu.charging.result.loss_at_target`), computed once."""
+    """CC-CV at 60 min on the DFN, and its loss at exactly SOC 0.9, computed once."""
     from agecharge_edu.charging.problem import ChargingProblem
     from agecharge_edu.charging.strategies import charge
     from agecharge_edu.course.exercise_sets._shared import plant

@@ -15,17 +15,14 @@ def _explorer():
     return Explorer(plant())
 
 
-#: Exercise 07's strategy and intervals; 07.1 charges in 90 min, 07.2 in 60 min, where
-#: the voltage bound binds at the end of the charge (lecture 07 prints the bound
-#: activity; at 90 min neither bound is active), and tightens it to this [V].
+#: Exercise 07's strategy and intervals; 07.2 tightens the voltage bound to this [V].
 _SETTING_07 = dict(strategy="offline-surrogate", n_intervals=20)
 _TIGHT_V_MAX_V = 4.18
 
 
 def _charge_07(t_final_min, v_max_V=None):
-    """The explorer's charge of exercise 07 in ``t_final_min`` with the voltage bound
-    ``v_max_V`` (default the default bound; every other field at its default: the
-    shared explorer keeps its last setting). It must be a delivered charge."""
+    """The explorer's delivered charge of exercise 07 in ``t_final_min`` with the voltage
+    bound ``v_max_V`` (default: the default), every other field at its default."""
     from dataclasses import asdict
 
     from agecharge_edu.course.explorer import Setting
