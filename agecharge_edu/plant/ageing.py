@@ -1,26 +1,10 @@
 """Cells that are not the fresh 25 °C cell the surrogate was identified on.
 
-* :func:`aged_cell`: loss of cyclable lithium and a thicker SEI film, the two
-  consequences of the side reaction this toolkit models. Lithium lost to the film
-  leaves the negative electrode's reference inventory; the film's thickness grows by
-  ``(lost lithium / 2) x V_SEI`` per unit particle surface, and its resistance by
-  ``rho_SEI`` times that (the parameters below).
-* :func:`cell_at_temperature`: the same cell at another (uniform, constant)
-  temperature, through ``F / (R T)`` everywhere in the DFN and Arrhenius factors on
-  the transport and kinetic parameters.
-
-Both return a new :class:`~agecharge_edu.plant.cells.Cell`; nothing is mutated.
-
-Parameter sources
------------------
-* SEI: PyBaMM's ``Chen2020`` set: ratio of lithium moles to SEI moles 2, SEI partial
-  molar volume 9.585e-5 m^3/mol, SEI resistivity 2e5 Ohm m (with its initial
-  thickness 5 nm, the toolkit's ``R_f = 1e-3 Ohm m^2``).
-* Activation energies [J/mol]: PyBaMM's ``OKane2022`` set for the same LG M50
-  cell (O'Kane et al., Phys. Chem. Chem. Phys. 24 (2022) 7909): negative particle
-  diffusivity 3.03e4 (after Ecker et al. 2015), negative exchange current 3.5e4,
-  positive particle diffusivity 2.5e4, positive exchange current 1.78e4, electrolyte
-  diffusivity and conductivity 1.7e4, SEI growth 3.8e4.
+:func:`aged_cell` loses cyclable lithium to a thicker SEI film; :func:`cell_at_temperature`
+is the same cell at another uniform temperature (``F / RT`` and Arrhenius factors).
+Both return a new :class:`~agecharge_edu.plant.cells.Cell`. SEI properties: PyBaMM's
+``Chen2020``; activation energies: PyBaMM's ``OKane2022`` (O'Kane et al. 2022; the
+negative diffusivity after Ecker et al. 2015).
 """
 
 from __future__ import annotations
@@ -56,15 +40,11 @@ _T_REF = 298.15
 
 
 def film_growth_Ohm_m2(cell: Cell, lithium_loss_Ah: float) -> float:
-    """The film resistance added by ``lithium_loss_Ah`` of lithium lost to the SEI.
-
-    ``dR_f = rho_SEI V_SEI n_Li / (2 a_n delta_n A)`` with ``n_Li`` the lost lithium
-    [mol], spread uniformly over the negative particles' surface.
+    """The film resistance ``dR_f = rho_SEI V_SEI n_Li / (2 a_n delta_n A)`` of a lithium loss.
 
     Parameters
     ----------
     cell : Cell
-        Gives the negative electrode's particle surface.
     lithium_loss_Ah : float
         Lithium lost to the film [A h], >= 0.
 
@@ -93,12 +73,9 @@ def aged_cell(
     cell : Cell, optional
         Default the fresh ``chen2020()``.
     lithium_loss_Ah : float
-        Lithium lost [A h], in [0, 0.5 x the fresh window capacity). The negative
-        electrode's reference concentration falls by it, so the SOC window (defined
-        by the OCV limits) shrinks and shifts.
+        Lithium lost [A h], in [0, 0.5 x the fresh window capacity).
     extra_film_Ohm_m2 : float, optional
-        Film resistance added [Ohm m^2]; default :func:`film_growth_Ohm_m2` of the
-        same loss.
+        Film resistance added [Ohm m^2]; default :func:`film_growth_Ohm_m2` of the loss.
 
     Returns
     -------
@@ -130,18 +107,12 @@ def aged_cell(
 
 
 def function_name(fn) -> str:
-    """A stable name of a property function: ``module.qualname``, or its ``repr``.
-
-    The same in every process (no memory address), so that it can key a cache:
-    :func:`agecharge_edu.surrogate.identification.identify` names a cell's property
-    functions by it.
+    """A name of a property function, the same in every process: ``module.qualname`` or ``repr``.
 
     Parameters
     ----------
     fn : callable
-        A function (named by ``__module__.__qualname__``) or a callable object with a
-        stable ``repr`` (e.g. the Arrhenius-scaled functions of
-        :func:`cell_at_temperature`).
+        A function, or a callable object with a stable ``repr``.
 
     Returns
     -------
@@ -154,11 +125,7 @@ def function_name(fn) -> str:
 
 
 class _Scaled:
-    """``factor * fn(c)``: a picklable scaled property function.
-
-    Its ``repr`` names the wrapped function and the factor (``repr`` of the float:
-    exact), the same in every process.
-    """
+    """``factor * fn(c)``: a picklable scaled property function with a stable ``repr``."""
 
     def __init__(self, fn, factor: float):
         self.fn, self.factor = fn, float(factor)
@@ -187,9 +154,7 @@ def cell_at_temperature(temperature_K: float, cell: Cell | None = None) -> Cell:
     Returns
     -------
     Cell
-        Diffusivities, exchange-current constants, the electrolyte's transport and
-        the side reaction's exchange current scaled by ``exp(E/R (1/298.15 - 1/T))``
-        (``_ACTIVATION_J_MOL``); OCPs unchanged (no entropic term).
+        Transport and kinetic constants scaled by ``exp(E/R (1/298.15 - 1/T))``; OCPs unchanged.
     """
     if not (isinstance(temperature_K, (int, float)) and 263.15 <= temperature_K <= 333.15):
         raise ValueError(f"temperature_K must lie in [263.15, 333.15] K, got {temperature_K!r}")
@@ -243,7 +208,5 @@ def _cold() -> Cell:
     return cell_at_temperature(283.15)
 
 
-#: The plants of the mismatch study, by name: the fresh cell; the cell aged by 250 mAh
-#: of lithium loss (about 5 % of its capacity) with the film that adds; the fresh
-#: cell at 35 °C and at 10 °C.
+#: The plants of the mismatch study: fresh, aged by 250 mAh, at 35 °C and at 10 °C.
 PLANT_CELLS = {"fresh": chen2020, "aged": _aged, "hot": _hot, "cold": _cold}

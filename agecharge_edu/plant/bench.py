@@ -1,11 +1,4 @@
-"""What a test bench and a charger do with the plant: a voltage cut-off, a rest, a discharge.
-
-* :class:`VoltageCutoff`: a charger's voltage cut-off around a plant (the circuit
-  opens at the cut-off voltage and stays open);
-* :func:`rest_after`: the cell at zero current after a charge;
-* :func:`discharge`: a constant-current discharge down to an SOC;
-* :func:`delivered_Ah`: the charge a trajectory's current delivered.
-"""
+"""What a test bench and a charger do with the plant: a voltage cut-off, a rest, a discharge."""
 
 from __future__ import annotations
 
@@ -23,22 +16,10 @@ __all__ = ["VoltageCutoff", "delivered_Ah", "discharge", "rest_after"]
 class VoltageCutoff(SteppedPlant):
     """A charger's voltage cut-off around a plant: the circuit opens at ``cutoff_V``.
 
-    Once a step ends with the measured voltage at or above ``cutoff_V``, every later
-    step from that state (and from the states it leads to) applies zero current,
-    whatever current the strategy asks for: the charger has opened the circuit, and
-    the cell rests for what is left of the charge. It never closes again. Which states
-    are open is kept per state, so a strategy that tries a step and discards it (the
-    protocols do, at the switch to CV) is not latched by the discarded step.
-
-    A voltage-controlled step (a protocol's CV phase) holds at most ``cutoff_V``, and
-    is not opened by it: the CV phase ends at its current cut-off
-    (:class:`agecharge_edu.charging.protocols.CCCV`'s ``i_cut_A``).
-
-    The outputs of every step report the current the plant actually took
-    (``outputs.current_A``, 0 once open), which is what an observer should be fed;
-    ``simulate`` runs a profile through :meth:`step` (its trajectory's ``current`` is
-    the applied current). Everything else (``cell``, ``capacity_Ah``,
-    ``initial_state``, ``rest_outputs``, ...) is the wrapped plant's.
+    Once a step ends at or above ``cutoff_V``, every later step from that state
+    applies zero current (kept per state, so a discarded trial step does not latch).
+    A voltage-controlled step holds at most ``cutoff_V``. ``outputs.current_A`` is the
+    current applied; every other attribute is the wrapped plant's.
 
     Parameters
     ----------
@@ -66,7 +47,6 @@ class VoltageCutoff(SteppedPlant):
         Parameters
         ----------
         state : PlantState
-            A state this wrapper stepped to (any other state is closed).
 
         Returns
         -------
@@ -122,10 +102,7 @@ class VoltageCutoff(SteppedPlant):
 
 
 def delivered_Ah(trajectory: PlantTrajectory) -> float:
-    """The charge a trajectory's current delivered to the cell [A h].
-
-    ``current[k]`` is held over ``(time[k-1], time[k]]``, so the integral is exact:
-    ``sum(current[1:] * diff(time)) / 3600``.
+    """The charge a trajectory's current delivered to the cell [A h] (exact for zero-order hold).
 
     Parameters
     ----------

@@ -1,14 +1,8 @@
-"""Cell parameter sets.
+"""Cell parameter sets: a frozen :class:`Cell` of frozen regions, SI units in the field names.
 
-A cell is a frozen :class:`Cell` built from smaller frozen dataclasses, one per
-physical region, each field carrying its SI unit in its name. Functions of state
-(open-circuit potentials, electrolyte transport) travel with the numbers, each
-beside its analytical derivative, because the plant's Newton solver needs both.
-
-The one parameter set shipped is the LG M50 21700 cell of Chen et al. (2020),
-:func:`chen2020`, plus the capacity-loss side reaction of the paper's eqs. (5)-(7), with
-constants from PyBaMM's SEI model (:func:`chen2020` gives the sources).
-Change any value with :func:`dataclasses.replace`; validation runs again.
+Functions of state (OCPs, electrolyte transport) travel with the numbers, each beside
+its analytical derivative. :func:`chen2020` is the LG M50 of Chen et al. (2020) with the
+side reaction of eqs. (5)-(7). Change any value with :func:`dataclasses.replace`.
 """
 
 from __future__ import annotations
@@ -43,6 +37,13 @@ def _check_positive(obj, *names: str) -> None:
             raise ValueError(
                 f"{type(obj).__name__}.{name} must be a finite number > 0, got {value!r}"
             )
+
+
+def _check_nonnegative(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{type(obj).__name__}.{name} must be >= 0, got {value!r}")
 
 
 def _check_fraction(obj, *names: str) -> None:
@@ -80,11 +81,9 @@ class Electrode:
     conductivity_S_m : float
         Solid-phase conductivity ``sigma`` [S/m].
     c_init_mol_m3 : float
-        Particle concentration of the reference state that fixes the cyclable
-        lithium (PyBaMM's "Initial concentration in ... electrode") [mol/m^3].
+        Reference-state concentration that fixes the cyclable lithium [mol/m^3].
     ocp, docp : callable
-        Open-circuit potential ``U(sto)`` [V] of the stoichiometry and its
-        derivative ``dU/dsto`` [V].
+        Open-circuit potential ``U(sto)`` [V] and ``dU/dsto`` [V].
     """
 
     thickness_m: float
@@ -118,10 +117,7 @@ class Electrode:
                 "Electrode porosity + active_fraction must be <= 1, got "
                 f"{self.porosity} + {self.active_fraction}"
             )
-        for name in ("bruggeman_electrolyte", "bruggeman_electrode"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"Electrode.{name} must be >= 0, got {value!r}")
+        _check_nonnegative(self, "bruggeman_electrolyte", "bruggeman_electrode")
         if not 0.0 < self.c_init_mol_m3 < self.c_max_mol_m3:
             raise ValueError(
                 f"Electrode.c_init_mol_m3 must lie in (0, c_max_mol_m3), got {self.c_init_mol_m3!r}"
@@ -199,8 +195,7 @@ class SideReaction:
     U2_V : float
         Equilibrium potential ``U_2`` [V].
     R_f_Ohm_m2 : float
-        Film resistance ``R_f`` [Ohm m^2]; it also enters the main reaction's
-        overpotential (eq. 6 and PyBaMM's "distributed" SEI film resistance).
+        Film resistance ``R_f`` [Ohm m^2], also in the main overpotential (eq. 6).
     """
 
     alpha_c2: float = 0.5
@@ -210,22 +205,14 @@ class SideReaction:
 
     def __post_init__(self):
         _check_positive(self, "alpha_c2")
-        for name in ("i02_A_m2", "R_f_Ohm_m2"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"SideReaction.{name} must be >= 0, got {value!r}")
+        _check_nonnegative(self, "i02_A_m2", "R_f_Ohm_m2")
         if not math.isfinite(self.U2_V):
             raise ValueError(f"SideReaction.U2_V must be finite, got {self.U2_V!r}")
 
 
 @dataclass(frozen=True)
 class StoichiometryWindow:
-    """Electrode stoichiometries at SOC 0 and SOC 1 and the capacity between them.
-
-    SOC 0 is where the open-circuit voltage is the cell's ``v_min_V`` and SOC 1
-    where it is ``v_max_V``, at the cyclable lithium of the reference state (the
-    definition of PyBaMM's ``set_initial_state``).
-    """
+    """Electrode stoichiometries at SOC 0 and 1 (OCV ``v_min_V``, ``v_max_V``) and the capacity between."""
 
     x0: float
     x100: float
@@ -256,8 +243,7 @@ class Cell:
     temperature_K : float
         Cell temperature, constant [K].
     v_min_V, v_max_V : float
-        Open-circuit voltages that define SOC 0 and SOC 1 [V]; ``v_max_V`` is
-        also the default charging voltage limit.
+        Open-circuit voltages that define SOC 0 and SOC 1 [V].
     nominal_capacity_Ah : float
         Nominal capacity used for C-rates [A h].
     name : str
@@ -339,19 +325,9 @@ def _stoichiometry_window(cell: Cell) -> StoichiometryWindow:
     return StoichiometryWindow(x0, x100, y0, y100, capacity_Ah=(x100 - x0) * q_n)
 
 
-# ---------------------------------------------------------------------------
-# Chen et al. (2020): LG M50 21700, as PyBaMM's ``Chen2020`` parameter set
-# ---------------------------------------------------------------------------
-# Chang-Hui Chen, Ferran Brosa Planella, Kieran O'Regan, Dominika Gastol,
-# W. Dhammika Widanage and Emma Kendrick, "Development of experimental techniques
-# for parameterization of multi-scale lithium-ion battery models",
-# J. Electrochem. Soc. 167 (2020) 080534. Electrolyte: Nyman, Behm and Lindbergh,
-# Electrochim. Acta 53 (2008) 6356. Values and fits as in PyBaMM's
-# ``pybamm/input/parameters/lithium_ion/Chen2020.py``.
-
-
-# The OCP fits' tanh terms, sum_i w_i tanh(a_i (sto - b_i)), as (w, a, b) arrays
-# (evaluated as one array operation: these run several times per DFN time step).
+# Chen et al. (2020): LG M50 21700, as PyBaMM's ``Chen2020`` parameter set; electrolyte:
+# Nyman, Behm and Lindbergh, Electrochim. Acta 53 (2008) 6356.
+# The OCP fits' tanh terms, sum_i w_i tanh(a_i (sto - b_i)), as (w, a, b) arrays.
 _GRAPHITE_TANH = (
     np.array([-0.0909, -0.04478, -0.0205]),
     np.array([29.8538, 14.9159, 30.4444]),
@@ -369,12 +345,12 @@ def _tanh_sum(sto, terms):
     return np.dot(np.tanh(a * (sto[..., None] - b)), w)
 
 
-def graphite_ocp_chen2020(sto):
-    """LG M50 graphite OCP [V] of the stoichiometry (Chen et al. 2020).
+def _sech2(z):
+    return 1.0 - np.tanh(z) ** 2
 
-    ``1.9793 exp(-39.3631 x) + 0.2482 - 0.0909 tanh(29.8538 (x - 0.1234))
-    - 0.04478 tanh(14.9159 (x - 0.2769)) - 0.0205 tanh(30.4444 (x - 0.6103))``.
-    """
+
+def graphite_ocp_chen2020(sto):
+    """LG M50 graphite OCP [V] of the stoichiometry (Chen et al. 2020)."""
     sto = np.asarray(sto, dtype=float)
     return 1.9793 * np.exp(-39.3631 * sto) + 0.2482 + _tanh_sum(sto, _GRAPHITE_TANH)
 
@@ -382,24 +358,16 @@ def graphite_ocp_chen2020(sto):
 def graphite_docp_chen2020(sto):
     """Derivative of :func:`graphite_ocp_chen2020` with respect to sto [V]."""
     sto = np.asarray(sto, dtype=float)
-
-    def sech2(z):
-        return 1.0 - np.tanh(z) ** 2
-
     return (
         -1.9793 * 39.3631 * np.exp(-39.3631 * sto)
-        - 0.0909 * 29.8538 * sech2(29.8538 * (sto - 0.1234))
-        - 0.04478 * 14.9159 * sech2(14.9159 * (sto - 0.2769))
-        - 0.0205 * 30.4444 * sech2(30.4444 * (sto - 0.6103))
+        - 0.0909 * 29.8538 * _sech2(29.8538 * (sto - 0.1234))
+        - 0.04478 * 14.9159 * _sech2(14.9159 * (sto - 0.2769))
+        - 0.0205 * 30.4444 * _sech2(30.4444 * (sto - 0.6103))
     )
 
 
 def nmc_ocp_chen2020(sto):
-    """LG M50 NMC 811 OCP [V] of the stoichiometry (Chen et al. 2020).
-
-    ``-0.8090 x + 4.4875 - 0.0428 tanh(18.5138 (x - 0.5542))
-    - 17.7326 tanh(15.7890 (x - 0.3117)) + 17.5842 tanh(15.9308 (x - 0.3120))``.
-    """
+    """LG M50 NMC 811 OCP [V] of the stoichiometry (Chen et al. 2020)."""
     sto = np.asarray(sto, dtype=float)
     return -0.8090 * sto + 4.4875 + _tanh_sum(sto, _NMC_TANH)
 
@@ -407,15 +375,11 @@ def nmc_ocp_chen2020(sto):
 def nmc_docp_chen2020(sto):
     """Derivative of :func:`nmc_ocp_chen2020` with respect to sto [V]."""
     sto = np.asarray(sto, dtype=float)
-
-    def sech2(z):
-        return 1.0 - np.tanh(z) ** 2
-
     return (
         -0.8090
-        - 0.0428 * 18.5138 * sech2(18.5138 * (sto - 0.5542))
-        - 17.7326 * 15.7890 * sech2(15.7890 * (sto - 0.3117))
-        + 17.5842 * 15.9308 * sech2(15.9308 * (sto - 0.3120))
+        - 0.0428 * 18.5138 * _sech2(18.5138 * (sto - 0.5542))
+        - 17.7326 * 15.7890 * _sech2(15.7890 * (sto - 0.3117))
+        + 17.5842 * 15.9308 * _sech2(15.9308 * (sto - 0.3120))
     )
 
 
@@ -449,20 +413,12 @@ def chen2020(side_reaction: SideReaction | None = None) -> Cell:
     Parameters
     ----------
     side_reaction : SideReaction, optional
-        Defaults: ``alpha_c2 = 0.5``, ``i02 = 1.5e-10 A/m^2``,
-        ``U2 = 0.4 V``, ``R_f = 1e-3 Ohm m^2`` (PyBaMM's "reaction limited
-        (asymmetric)" SEI with transfer coefficient 1, its exchange current
-        scaled by 1e-3, and its SEI resistivity times initial thickness).
+        Default ``SideReaction()`` (after PyBaMM's "reaction limited (asymmetric)" SEI).
 
     Returns
     -------
     Cell
         5 A h nominal, 2.5-4.2 V SOC window, 298.15 K.
-
-    Notes
-    -----
-    Chen, Brosa Planella, O'Regan, Gastol, Widanage and Kendrick, J. Electrochem.
-    Soc. 167 (2020) 080534; numbers as in PyBaMM's ``Chen2020`` parameter set.
     """
     negative = Electrode(
         thickness_m=8.52e-5,

@@ -1,44 +1,15 @@
 """The Doyle-Fuller-Newman plant with a capacity-loss side reaction: its equations.
 
-This is the "real battery" of every experiment: eqs. (1)-(7) of the paper
-*Closed-loop Optimal Ageing-Aware Charging of Li-ion Batteries Using a Surrogate
-Model* (§2.1), on the LG M50 cell of Chen et al. (2020) as PyBaMM's ``Chen2020``
-parameter set gives it (:func:`agecharge_edu.plant.cells.chen2020`). The model is
-PyBaMM's DFN with its SEI side reaction, and this module is laid out like PyBaMM's
-``BasicDFN``: one section per equation, its residual beside its analytical Jacobian.
-
-The equations are discretised with finite volumes and implicit Euler. One Newton
-system per step holds the electrolyte concentration ``c_e``, both potentials and
-the interfacial current densities (:class:`Unknowns`); the particles are linear,
-so their implicit-Euler update is solved once per step size
-(:meth:`DFNEquations.particle_step`) and their surface concentration enters the
-Newton system as an exact affine function of the intercalation current.
-:class:`DFNEquations` is that system; :class:`DFN` adds the plant's states,
-outputs and capacity loss. Newton's method and the time stepping (``DFN.step``,
-``step_voltage``, ``simulate``) are in :mod:`agecharge_edu.plant.stepping`, the
-derivatives of a step and ``DFN.linearize`` in :mod:`agecharge_edu.plant.sensitivity`;
-both use only the public methods of these classes. The stepping's residual is
-``DFNEquations.fused`` (:mod:`agecharge_edu.plant.fused`): these methods' numbers, fused.
-
-Conventions (the paper's eq. (9)): the applied current ``I`` is positive when
-charging. Inside this module the literature's cell current density
-``i_cell = -I / A_surf`` (positive on discharge) is used, and interfacial current
-densities ``i = F j`` [A/m^2] are positive for lithium leaving the particles;
-``i_n = i_1 + i_2`` is the negative electrode's total (main plus side reaction)
-current density, as in PyBaMM's SEI model.
-
-Reading guide, with the equation each section implements (``# eq. (N)`` marks
-the code of equation N); :meth:`DFNEquations.residual` stacks eqs. (2)-(6) and
-:meth:`DFNEquations.jacobian` is their analytical Jacobian (a test checks it
-against finite differences):
-
-* side reaction, eqs. (5)-(6), and the Butler-Volmer main reaction: "Interfacial
-  reactions" (:meth:`DFNEquations.side_reaction_current`, ``reactions``);
-* particles, eq. (1): "Particles" (``particle_step``, ``update_particles``);
-* solid charge, eq. (3): "Current in the solid";
-* electrolyte charge, eq. (4): "Current in the electrolyte";
-* electrolyte diffusion, eq. (2): "Electrolyte concentration";
-* capacity loss, eq. (7): "Capacity loss" (:meth:`DFN.capacity_loss_Ah`).
+Eqs. (1)-(7) of the paper (§2.1) on the LG M50 cell of Chen et al. (2020), laid
+out like PyBaMM's ``BasicDFN``: one section per equation, its residual beside its
+analytical Jacobian (``# eq. (N)`` marks the code of equation N). Finite volumes
+and implicit Euler; one Newton system per step holds ``c_e``, both potentials and
+the interfacial current densities (:class:`Unknowns`), while the linear particles
+enter it as an exact affine function of the intercalation current.
+:class:`DFNEquations` is that system, :class:`DFN` the plant. Sign convention
+(eq. 9): the applied current ``I`` is positive when charging; inside, the cell
+current density ``i_cell = -I / A_surf`` and the interfacial current densities
+``i = F j`` are positive on discharge, and ``i_n = i_1 + i_2`` (main plus side).
 """
 
 from __future__ import annotations
@@ -59,13 +30,10 @@ __all__ = ["DFN"]
 
 
 class Unknowns(NamedTuple):
-    """Views of the blocks of a Newton vector, in their order in it.
+    """Views of the blocks of a Newton vector (or of residual rows), in their order.
 
-    Residual rows are laid out like the unknowns (each block's equation), so
-    residuals, perturbations and right-hand sides split the same way.
-    ``ce`` [mol/m^3] (eq. 2), ``pe`` [V] (eq. 4), the solid potentials ``psn``,
-    ``psp`` [V] (eq. 3) and the interfacial current densities ``i_n``, ``i_p``
-    [A/m^2] (Butler-Volmer; ``i_n`` includes the side reaction).
+    ``ce`` [mol/m^3] (eq. 2), ``pe`` [V] (eq. 4), ``psn``, ``psp`` [V] (eq. 3),
+    ``i_n``, ``i_p`` [A/m^2] (Butler-Volmer; ``i_n`` includes the side reaction).
     """
 
     ce: np.ndarray
@@ -79,9 +47,7 @@ class Unknowns(NamedTuple):
 class ParticleStep(NamedTuple):
     """One electrode's implicit-Euler particle update for one step length, eq. (1).
 
-    The shells after the step are ``c @ G_T + outer(i_1, g)`` (one row per
-    electrode node) and the surface concentration is ``c @ p + q i_1``, exact for
-    the discretised particle (``i_1``: intercalation current density [A/m^2]).
+    Shells after the step ``c @ G_T + outer(i_1, g)``, surface ``c @ p + q i_1``.
     """
 
     G_T: np.ndarray
@@ -93,10 +59,8 @@ class ParticleStep(NamedTuple):
 class Reactions(NamedTuple):
     """The interfacial reactions at a Newton vector (:meth:`DFNEquations.reactions`).
 
-    ``dphi_n = phi_s - phi_e - R_f i_n`` and ``dphi_p = phi_s - phi_e`` [V]; the
-    side-reaction current density ``i2 = F j_2`` (eq. 5) and the main one
-    ``i1 = i_n - i2`` in the negative electrode [A/m^2]; the surface
-    concentrations ``css_n``, ``css_p`` at the end of the step [mol/m^3].
+    ``dphi_n``, ``dphi_p`` [V]; ``i2 = F j_2`` (eq. 5), ``i1 = i_n - i2`` [A/m^2];
+    end-of-step surface concentrations ``css_n``, ``css_p`` [mol/m^3].
     """
 
     dphi_n: np.ndarray
@@ -108,11 +72,9 @@ class Reactions(NamedTuple):
 
 
 def _particle_operator(n_r: int, radius: float, diffusivity: float):
-    """Finite-volume Fick's law in a sphere, eq. (1).
+    """Finite-volume Fick's law in a sphere, eq. (1): ``V dc/dt = K c + b j``.
 
-    Returns the shell volumes ``V`` (divided by ``4 pi``), the stiffness matrix
-    ``K`` with ``V dc/dt = K c + b j`` and the boundary vector ``b`` for an
-    outward molar surface flux ``j``.
+    Returns the shell volumes ``V`` (over ``4 pi``), ``K`` and ``b`` (outward flux ``j``).
     """
     dr = radius / n_r
     faces = np.arange(n_r + 1) * dr
@@ -147,9 +109,6 @@ def _add_diagonal(J, r0, c0, vals):
 class DFNEquations:
     """The discretised DFN of one cell on one mesh: an implicit-Euler step, eqs. (1)-(6).
 
-    The Newton system of a step (:meth:`residual`, :meth:`jacobian`) and the
-    linear particle update it contains. :class:`DFN` is the plant built on it.
-
     Parameters
     ----------
     cell : Cell, optional
@@ -177,7 +136,7 @@ class DFNEquations:
         g = self.fused.geometry  # the geometry, derived once (agecharge_edu.plant.fused.sandwich)
         nn, np_, n = g.nn, g.np_, g.n
         self._nn, self._np, self._nx = nn, np_, n
-        self._dxn, self._dxs, self._dxp = g.dxn, g.dxs, g.dxp
+        self._dxn, self._dxp = g.dxn, g.dxp
         dx, eps = g.dx, g.eps
         self._dx, self._eps, self._tor, self._a = dx, eps, g.tor, g.a
         self._srcw_n, self._srcw_p = float((dx * self._a)[0]), float((dx * self._a)[-1])
@@ -256,10 +215,7 @@ class DFNEquations:
     # Interfacial reactions: side reaction, eqs. (5)-(6), and Butler-Volmer
     # ------------------------------------------------------------------
     def potential_differences(self, u: Unknowns):
-        """``phi_s - phi_e - R_f i_n`` (negative) and ``phi_s - phi_e`` (positive) [V].
-
-        Linear in the unknowns, so it maps their perturbations too.
-        """
+        """``phi_s - phi_e - R_f i_n`` (negative) and ``phi_s - phi_e`` (positive) [V]."""
         return u.psn - u.pe[: self._nn] - self._Rf * u.i_n, u.psp - u.pe[-self._np :]
 
     def side_reaction_overpotential(self, dphi_n):
@@ -350,11 +306,7 @@ class DFNEquations:
         _add_diagonal(J, r0, n - np_, -2.0 * shp * 0.5 * j0p / u.ce[-np_:])
 
     def butler_volmer_surface_slopes(self, u: Unknowns, rx: Reactions):
-        """``d r_BV / d c_ss`` of each electrode's main-reaction residual (all else fixed).
-
-        The residual's dependence on the surface value a step carries over from
-        the old shells (the tangent of a step, :mod:`agecharge_edu.plant.sensitivity`).
-        """
+        """``d r_BV / d c_ss`` of each electrode's main-reaction residual (all else fixed)."""
         out = []
         for el, _, dphi, css, ce in self._electrodes(u, rx):
             cmax = el.c_max_mol_m3
@@ -370,12 +322,7 @@ class DFNEquations:
     # Particles: eq. (1)
     # ------------------------------------------------------------------
     def particle_step(self, dt: float) -> tuple[ParticleStep, ParticleStep]:
-        """The implicit-Euler particle update of each electrode for a step ``dt``, eq. (1).
-
-        The surface concentration is the outer shell's value plus half a shell of
-        the flux boundary condition. Returns the negative electrode's, then the
-        positive's (cached per ``dt``).
-        """
+        """The implicit-Euler particle update (negative, positive) for a step ``dt``, eq. (1)."""
         hit = self._particle_cache.get(dt)
         if hit is not None:
             return hit
@@ -394,11 +341,7 @@ class DFNEquations:
         return self._particle_cache[dt]
 
     def update_particles(self, state: PlantState, dt: float, i1_n, i1_p):
-        """The shells ``(c_s_n, c_s_p)`` after a step of ``dt`` from ``state``, eq. (1).
-
-        ``i1_n``, ``i1_p`` are the intercalation current densities [A/m^2] of the
-        step (``Reactions.i1`` and ``Unknowns.i_p``).
-        """
+        """The shells ``(c_s_n, c_s_p)`` after a step of ``dt`` at intercalation ``i1_n``, ``i1_p``, eq. (1)."""
         neg, pos = self.particle_step(dt)
         c_n = state.c_s_n @ neg.G_T + i1_n[:, None] * neg.g  # eq. (1)
         return c_n, state.c_s_p @ pos.G_T + i1_p[:, None] * pos.g
@@ -407,11 +350,7 @@ class DFNEquations:
     # Current in the solid: eq. (3)
     # ------------------------------------------------------------------
     def _solid_charge(self, u: Unknowns, src, i_cell):
-        """eq. (3): i_s = -sigma dphi_s/dx, di_s/dx = -a F j, per electrode.
-
-        ``phi_s(0) = 0`` (the reference), ``i_s = 0`` at both electrode/separator
-        faces, ``i_s(L) = i_cell``. Linear: its Jacobian is in the template.
-        """
+        """eq. (3): i_s = -sigma dphi_s/dx, di_s/dx = -a F j; phi_s(0) = 0, i_s(L) = i_cell."""
         nn, np_, psn, psp = self._nn, self._np, u.psn, u.psp
         isn = np.zeros(nn + 1)
         isn[0] = -2.0 * self._sig_n / self._dxn * psn[0]
@@ -488,14 +427,11 @@ class DFNEquations:
         z : ndarray, (newton_size,)
         ctx : StepContext
         i_cell : float
-            Cell current density [A/m^2], positive on discharge (``-I / A``); in
-            voltage control it is the last unknown and the solver adds the row
-            ``terminal_voltage(z, i_cell) = V``.
+            Cell current density [A/m^2], positive on discharge (``-I / A``).
 
         Returns
         -------
         ndarray, (newton_size,)
-            Rows laid out like the unknowns (:meth:`unknowns`).
         """
         u = self.unknowns(z)
         rx = self.reactions(u, ctx)
@@ -513,11 +449,7 @@ class DFNEquations:
         return z[self._o[4] - 1] - self._r_half * i_cell
 
     def terminal_voltage_tangent(self, dz, d_current):
-        """:meth:`terminal_voltage`'s perturbation for ``dz`` and applied-current ``d_current`` [A].
-
-        Its derivative written out (``d i_cell = -d_current / A``) in the order
-        :mod:`agecharge_edu.plant.sensitivity` has always used.
-        """
+        """:meth:`terminal_voltage`'s perturbation for ``dz`` and ``d_current`` [A]."""
         return dz[self._o[4] - 1] + self._r_half / self.cell.electrode_area_m2 * d_current
 
     def _jacobian_template(self, n_unknowns: int) -> np.ndarray:
@@ -556,8 +488,7 @@ class DFNEquations:
         Parameters
         ----------
         z : ndarray
-            The Newton unknowns; one more entry (the cell current density) adds
-            the voltage-control row and column.
+            Newton unknowns (plus ``i_cell`` in voltage control).
         ctx : StepContext
 
         Returns
@@ -575,10 +506,6 @@ class DFNEquations:
 class DFN(DFNEquations, SteppedPlant):
     """The DFN plant for one cell on one mesh.
 
-    Its equations are :class:`DFNEquations`'; ``step``, ``step_voltage`` and
-    ``simulate`` are :class:`agecharge_edu.plant.stepping.SteppedPlant`'s; ``linearize``
-    differentiates a step (:mod:`agecharge_edu.plant.sensitivity`).
-
     Parameters
     ----------
     cell : Cell, optional
@@ -586,8 +513,7 @@ class DFN(DFNEquations, SteppedPlant):
     mesh : Mesh, optional
         Finite-volume mesh; default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
     newton_tol : float, optional
-        Newton stops when the scaled update is below this (concentrations in
-        units of ``c0``, potentials of ``RT/F``, current densities of 1 A/m^2).
+        Newton stops when the scaled update (:attr:`newton_scale`) is below this.
 
     Examples
     --------
@@ -614,20 +540,12 @@ class DFN(DFNEquations, SteppedPlant):
     # Capacity loss: eq. (7)
     # ------------------------------------------------------------------
     def capacity_loss_Ah(self, i2, dt: float) -> float:
-        """``Q_l``'s increment [A h] over a step of ``dt`` at side-reaction current ``i2``.
-
-        eq. (7), ``dQ_l/dt = -a A F int_0^delta_n j_2 dx``, with ``i2`` at the end of
-        the step (implicit Euler, like the rest).
-        """
+        """``Q_l``'s increment [A h] over a step of ``dt`` at side-reaction current ``i2``, eq. (7)."""
         dq = -dt * self.cell.electrode_area_m2 * float((self._loss_weights * i2).sum())
         return dq / 3600.0  # eq. (7)
 
     def capacity_loss_tangent(self, g2, d_dphi, dt: float):
-        """:meth:`capacity_loss_Ah`'s perturbation for ``d_dphi`` (eq. 7's derivative).
-
-        ``g2`` is :meth:`side_reaction_slope` at the step's ``i2``, ``d_dphi`` the
-        perturbations of ``dphi_n`` (one column each).
-        """
+        """:meth:`capacity_loss_Ah`'s perturbation for ``d_dphi`` at slope ``g2`` (eq. 7)."""
         w = self.cell.electrode_area_m2 * self._a[: self._nn] * self._dx[: self._nn]
         return -dt * (w * g2) @ d_dphi / 3600.0
 
@@ -639,20 +557,7 @@ class DFN(DFNEquations, SteppedPlant):
         return float((self._ce_weights * ce).sum() / self._ce_volume)
 
     def outputs(self, state: PlantState, z, css_n, css_p) -> PlantOutputs:
-        """The outputs at ``state`` from its Newton unknowns and surface concentrations.
-
-        Parameters
-        ----------
-        state : PlantState
-        z : ndarray
-            Its Newton unknowns.
-        css_n, css_p : ndarray
-            Surface concentrations at every electrode node [mol/m^3].
-
-        Returns
-        -------
-        PlantOutputs
-        """
+        """The outputs at ``state`` from its Newton unknowns ``z`` and surface concentrations."""
         neg, pos = self.cell.negative, self.cell.positive
         n, (psn, pe, i_n) = self._nx, z[self._delta_n_entries].reshape(3, 2).tolist()
         eta2 = [psn[k] - pe[k] - self._Rf * i_n[k] - self._U2 for k in (0, 1)]  # eq. (6)
@@ -675,19 +580,7 @@ class DFN(DFNEquations, SteppedPlant):
         )
 
     def rest_outputs(self, state: PlantState) -> PlantOutputs:
-        """Outputs of ``state`` itself (the first row of a trajectory).
-
-        At an initial (rest) state these are the open-circuit voltage and the
-        equilibrium values.
-
-        Parameters
-        ----------
-        state : PlantState
-
-        Returns
-        -------
-        PlantOutputs
-        """
+        """Outputs of ``state`` itself (the first row of a trajectory)."""
         u = self.unknowns(state.z)
         # the surface value of each particle: outer shell plus half a shell of flux
         css = [
@@ -713,7 +606,6 @@ class DFN(DFNEquations, SteppedPlant):
         Returns
         -------
         PlantState
-            Uniform particle and electrolyte concentrations, zero current.
         """
         if not (isinstance(soc, (int, float, np.floating)) and 0.0 <= soc <= 1.0):
             raise ValueError(f"soc must be a number in [0, 1], got {soc!r}")
@@ -755,10 +647,6 @@ class DFN(DFNEquations, SteppedPlant):
     def linearize(self, soc: float, dt: float = 1.0):
         """The discretised plant linearised at rest at ``soc``, as a ``control.StateSpace``.
 
-        ``x_{k+1} = A x_k + B I_k`` and ``y_k = C x_k + D I_k`` for the six outputs at
-        the end of the step (the time convention of the surrogate's eq. (12)), from
-        the implicit function theorem (:func:`agecharge_edu.plant.sensitivity.linearize`).
-
         Parameters
         ----------
         soc : float
@@ -769,8 +657,7 @@ class DFN(DFNEquations, SteppedPlant):
         Returns
         -------
         control.StateSpace
-            Discrete with sampling time ``dt``; states: the negative shells, the
-            positive shells, then ``c_e``.
+            Discrete, sampling time ``dt`` (:func:`agecharge_edu.plant.sensitivity.linearize`).
         """
         state = self.initial_state(soc)  # checks soc
         return sensitivity.linearize(self, state, check_dt(dt))

@@ -1,21 +1,10 @@
 """The DFN's Newton residual fused for speed: eqs. (2)-(6) in a few array operations.
 
-:class:`agecharge_edu.plant.dfn.DFNEquations` writes its residual one equation at a
-time (``residual``, the readable reference). Each of those small-array
-operations costs about as much NumPy call overhead as arithmetic, and a 1-s step
-evaluates the residual two or three times, so the time stepping
-(:mod:`agecharge_edu.plant.stepping`) uses this module's :class:`FusedResidual` instead:
-the same arithmetic, operation for operation, with both electrodes' reactions
-in one array (the negative electrode's nodes first), both electrolyte equations
-as the two rows of one array, index arrays computed once, and no named tuples or
-loops over electrodes. It computes the same numbers as the reference (bit for
-bit with the Chen2020 cell; a test asserts agreement to rounding), keeps no state
-between calls but a per-``dt`` cache (so it is reentrant), and depends on
-:mod:`agecharge_edu.plant.cells` and :mod:`agecharge_edu.plant.mesh` only.
-
-The equations are those of the paper *Closed-loop Optimal Ageing-Aware Charging
-of Li-ion Batteries Using a Surrogate Model* (§2.1); ``# eq. (N)`` marks the code
-of equation N, as in :mod:`agecharge_edu.plant.dfn`.
+:class:`FusedResidual` computes the numbers of ``DFNEquations.residual`` (the
+readable reference in :mod:`agecharge_edu.plant.dfn`), operation for operation,
+with both electrodes in one array (negative nodes first) and both electrolyte
+equations as the rows of one array; the time stepping uses it. ``# eq. (N)``
+marks the code of equation N of the paper.
 """
 
 from __future__ import annotations
@@ -38,9 +27,6 @@ __all__ = ["Sandwich", "FusedResidual"]
 @dataclass(frozen=True, eq=False)
 class Sandwich:
     """The finite-volume geometry of one cell on one mesh, and its constant coefficients.
-
-    Derived once (``_sandwich``) and read by both the per-equation reference
-    (:class:`agecharge_edu.plant.dfn.DFNEquations`) and the fused :class:`FusedResidual`.
 
     Attributes
     ----------
@@ -81,17 +67,7 @@ class Sandwich:
 
 
 def _sandwich(cell: Cell, mesh: Mesh) -> Sandwich:
-    """The :class:`Sandwich` of ``cell`` on ``mesh``.
-
-    Parameters
-    ----------
-    cell : Cell
-    mesh : Mesh
-
-    Returns
-    -------
-    Sandwich
-    """
+    """The :class:`Sandwich` of ``cell`` on ``mesh``."""
     neg, sep, pos, el = cell.negative, cell.separator, cell.positive, cell.electrolyte
     nn, ns, np_ = mesh.negative, mesh.separator, mesh.positive
     dxn, dxs, dxp = neg.thickness_m / nn, sep.thickness_m / ns, pos.thickness_m / np_
@@ -136,15 +112,13 @@ class FusedResidual:
     Attributes
     ----------
     geometry : Sandwich
-        The mesh's geometry and constant coefficients (:class:`agecharge_edu.plant.dfn.DFN`
-        reads them from here too).
+        The mesh's geometry and constant coefficients.
     size : int
-        Newton unknowns of a current-controlled step (``DFNEquations.newton_size``).
+        Newton unknowns of a current-controlled step.
     n_electrolyte : int
         Electrolyte cells: the first ``n_electrolyte`` unknowns are ``c_e``.
     n_negative : int
-        Negative-electrode nodes: the first ``n_negative`` entries of the
-        electrode arrays (:meth:`reactions`) are theirs, the rest the positive's.
+        Negative-electrode nodes (the first entries of the electrode arrays).
     c_max : ndarray
         Maximum particle concentration of each electrode node [mol/m^3].
     """
@@ -205,7 +179,7 @@ class FusedResidual:
         Returns
         -------
         capacity : ndarray, (n_electrolyte,)
-            ``F eps dx / dt`` per electrolyte cell [A m/mol] (read-only, shared).
+            ``F eps dx / dt`` per electrolyte cell [A m/mol] (read-only).
         surface_gain : ndarray, (ne,)
             ``qn`` at each negative node, ``qp`` at each positive node (read-only).
         """
@@ -225,7 +199,6 @@ class FusedResidual:
         z : ndarray
             Newton unknowns (entries past :attr:`size` are ignored).
         ctx : StepContext
-            The step's context (old surface values and their gains).
 
         Returns
         -------

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 __all__ = ["DEFAULT_MESH", "PYBAMM_MESH", "Mesh", "at_delta_n", "at_delta_p"]
 
@@ -27,31 +27,16 @@ class Mesh:
     particle_positive: int = 10
 
     def __post_init__(self):
-        for name in (
-            "negative",
-            "separator",
-            "positive",
-            "particle_negative",
-            "particle_positive",
-        ):
+        for name in (f.name for f in fields(self)):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 2:
                 raise ValueError(f"Mesh.{name} must be an integer >= 2, got {value!r}")
 
-    @property
-    def n_x(self) -> int:
-        """Total number of cells across the cell sandwich."""
-        return self.negative + self.separator + self.positive
 
-
-#: The reduced default, chosen by the convergence study in
-#: ``benchmarks/mesh_study.py`` (lecture 01 shows it): the coarsest mesh whose
-#: voltage, ``Q_l``, surface stoichiometry and electrolyte errors against a fine
-#: reference stay well inside the plant issue's limits.
+#: The reduced default, chosen by the convergence study ``benchmarks/mesh_study.py``.
 DEFAULT_MESH = Mesh(10, 5, 10, 10, 10)
 
-#: PyBaMM's classic mesh for its DFN: 20 finite volumes per region and per particle (its
-#: default before PyBaMM's particles moved to a 6-point polynomial method).
+#: PyBaMM's classic DFN mesh: 20 finite volumes per region and per particle.
 PYBAMM_MESH = Mesh(20, 20, 20, 20, 20)
 
 

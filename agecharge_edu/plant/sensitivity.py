@@ -1,27 +1,11 @@
 """Derivatives of the DFN plant's implicit-Euler step, and its linearisation.
 
-A step of :class:`agecharge_edu.plant.dfn.DFN` (:mod:`agecharge_edu.plant.stepping`) solves
-``R(z, x_k, I_k) = 0`` for its Newton unknowns ``z``, then sets
-``x_{k+1} = f(x_k, z)`` for the differential states ``x``: the negative particle
-shells, the positive shells, then ``c_e`` (``DFN.n_states`` of them, in that order,
-each electrode's shells node by node). The implicit function theorem with the
-analytical Jacobian ``J = dR/dz`` gives
-
-    dz = -J^-1 (R_x dx + R_I dI),
-
-and the chain rule through ``f``, the outputs and eq. (7) of the paper *Closed-loop
-Optimal Ageing-Aware Charging of Li-ion Batteries Using a Surrogate Model* gives
-the derivatives of the next state, of the six outputs and of the step's capacity
-loss. :func:`step_tangent` applies them to any number of perturbations at the cost
-of one factorisation; ``_step_matrices`` forms them densely and
+A step solves ``R(z, x_k, I_k) = 0`` for its Newton unknowns ``z`` and sets
+``x_{k+1} = f(x_k, z)`` for the differential states (negative shells, positive
+shells, then ``c_e``). The implicit function theorem with the analytical Jacobian
+gives ``dz = -J^-1 (R_x dx + R_I dI)``, and the chain rule the derivatives of the
+next state, the six outputs and the capacity loss (eq. 7): :func:`step_tangent`.
 :func:`linearize` is the plant linearised at rest (the surrogate's eq. (12)).
-:func:`agecharge_edu.charging.offline_dfn.sensitivities` chains :func:`step_tangent` over a
-whole run.
-
-``R_x`` and ``f`` are applied through their structure: the old shells enter the
-step only through each node's surface value ``p . shells`` and the shell update
-``G`` (:class:`agecharge_edu.plant.dfn.ParticleStep`), the old electrolyte only through
-eq. (2)'s accumulation term, and the current only through ``i_s(L) = -I / A``.
 """
 
 from __future__ import annotations
@@ -50,7 +34,6 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current):
     z : ndarray
         The step's converged Newton unknowns (current control).
     ctx : StepContext
-        The step's context (:meth:`~agecharge_edu.plant.dfn.DFNEquations.step_context`).
     dx : ndarray, (n_states, m)
         Perturbations of the differential states at the start of the step.
     d_current : ndarray, (m,)
@@ -118,26 +101,7 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current):
 
 
 def _step_matrices(model: DFN, z, ctx: StepContext):
-    """The dense derivatives of one implicit-Euler step at its converged unknowns.
-
-    :func:`step_tangent` applied to the identity.
-
-    Parameters
-    ----------
-    model : DFN
-    z : ndarray
-        The step's converged Newton unknowns.
-    ctx : StepContext
-
-    Returns
-    -------
-    AB : ndarray, (n_states, n_states + 1)
-        ``[dx_{k+1}/dx_k, dx_{k+1}/dI_k]``.
-    CD : ndarray, (6, n_states + 1)
-        Derivatives of the six outputs at the end of the step.
-    dq : ndarray, (n_states + 1,)
-        Derivative of the step's capacity loss increment [A h] (eq. 7).
-    """
+    """``(AB, CD, dq)``: :func:`step_tangent` applied to the identity (states, then current)."""
     n_x = model.n_states
     d_current = np.zeros(n_x + 1)
     d_current[-1] = 1.0
@@ -147,9 +111,7 @@ def _step_matrices(model: DFN, z, ctx: StepContext):
 def linearize(model: DFN, state: PlantState, dt: float):
     """The discretised plant linearised at the rest state ``state``, as a ``control.StateSpace``.
 
-    ``x_{k+1} = A x_k + B I_k`` and ``y_k = C x_k + D I_k`` for the six outputs at
-    the end of the step: the time convention of the surrogate's eq. (12). The
-    arguments are not validated (:meth:`agecharge_edu.plant.dfn.DFN.linearize` does that).
+    ``x_{k+1} = A x_k + B I_k``, ``y_k = C x_k + D I_k`` (outputs at the end of the step, eq. 12).
 
     Parameters
     ----------
@@ -162,7 +124,6 @@ def linearize(model: DFN, state: PlantState, dt: float):
     Returns
     -------
     control.StateSpace
-        Discrete with sampling time ``dt``; states as :func:`step_tangent`'s.
 
     Raises
     ------

@@ -1,36 +1,14 @@
 """Implicit-Euler time stepping of the DFN plant: Newton's method and its warm start.
 
-One step of :class:`agecharge_edu.plant.dfn.DFN` (:func:`advance`) solves the Newton
-system of its equations, :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` ``= 0``
-(eqs. (2)-(6) of the paper *Closed-loop Optimal Ageing-Aware Charging of Li-ion
-Batteries Using a Surrogate Model*), for the unknowns at the end of the step, then
-updates the particles (eq. 1) and the capacity loss (eq. 7) from them
-(``_finish_step``). Under current control the cell current density
-``i_cell = -I / A`` is given; under voltage control (the CV phase) it is one more
-unknown and one more row fixes the terminal voltage. What the step keeps from its
-start state is a :class:`StepContext`.
-
-The solver (:func:`newton`) is a chord iteration: it reuses the LU factors of the
-last step's Jacobian, refreshing them (full Newton) when the contraction is slower
-than 0.3 per iteration, with a backtracking line search that keeps the unknowns
-in the physical range. A step that continues the previous step's input starts
-from an extrapolation of the last states: the quadratic through the last three
-when they all held that input, else the line through the last two. Its residual
-is the model's :class:`~agecharge_edu.plant.fused.FusedResidual` (``model.fused``), the
-same numbers as :meth:`~agecharge_edu.plant.dfn.DFNEquations.residual` in fewer array
-operations, and so are the step's reactions (``_finish_step``). Factors and
-extrapolation rates travel with the state as its warm start (``_WarmStart``), so the same sequence of
-states gives bit-identical results, and results depend on them only to the Newton
-tolerance. A step that fails is retried as two half steps (four levels deep)
+A step (:func:`advance`) solves the model's Newton system for the unknowns at the
+end of the step (current control, or voltage control with ``i_cell`` one more
+unknown), then updates the particles (eq. 1) and the capacity loss (eq. 7).
+:func:`newton` is a chord iteration on the last step's LU factors with a
+backtracking line search; the factors and an extrapolation of the last states
+travel with the state (``_WarmStart``), so the same sequence of states gives
+bit-identical results. A failed step is retried as two half steps (four levels)
 before it raises :class:`~agecharge_edu.plant.trajectory.PlantError`.
-
-:class:`SteppedPlant` gives the plant its public ``step``, ``step_voltage`` and
-``simulate`` (``DFN.linearize`` is the plant's own, through
-:mod:`agecharge_edu.plant.sensitivity`, which sits above this module). The model is used through its public interface
-only: ``cell``, ``fused``, ``newton_size``, ``newton_scale``, ``newton_tol``,
-``step_context``, ``jacobian``, ``terminal_voltage``, ``unknowns``,
-``update_particles``, ``capacity_loss_Ah``, ``soc_of``, ``outputs``,
-``initial_state`` and ``rest_outputs``.
+:class:`SteppedPlant` gives the plant ``step``, ``step_voltage`` and ``simulate``.
 """
 
 from __future__ import annotations
@@ -56,9 +34,6 @@ __all__ = ["StepContext", "SteppedPlant", "advance", "check_dt", "factor", "newt
 class StepContext:
     """What one implicit-Euler step keeps fixed from the state it starts at.
 
-    Built by the model (:meth:`agecharge_edu.plant.dfn.DFNEquations.step_context`); its
-    residual, its Jacobian and the step's tangent read it.
-
     Attributes
     ----------
     dt : float
@@ -70,10 +45,9 @@ class StepContext:
     sn_old, sp_old : ndarray
         The start shells' share ``c @ p`` of each node's surface concentration.
     qn, qp : float
-        The intercalation current's share ``q`` (:class:`agecharge_edu.plant.dfn.ParticleStep`).
+        The intercalation current's share ``q`` (``ParticleStep.q``).
     surface_old : ndarray
-        ``sn_old`` and ``sp_old`` in one array (negative nodes first; those two
-        are views of it), for the fused residual (:mod:`agecharge_edu.plant.fused`).
+        ``sn_old`` and ``sp_old`` in one array (negative nodes first).
     surface_gain : ndarray
         ``qn`` at each negative node and ``qp`` at each positive node.
     """
@@ -93,23 +67,16 @@ class StepContext:
 class _WarmStart:
     """Where the solver left off at a state: the next step's warm start (opaque).
 
-    Stored in :attr:`agecharge_edu.plant.trajectory.PlantState.warm_start` by :func:`advance`.
-
     Attributes
     ----------
     factors : tuple
-        ``((dt, voltage_control), lu)``: the LU factors of the last Newton
-        Jacobian and the kind of step they belong to (``lu`` is None when the
-        last refresh found the Jacobian singular).
+        ``((dt, voltage_control), lu)``: the last Newton Jacobian's LU factors (or None).
     hold : tuple
         What the step held fixed: ``("I", amperes)`` or ``("V", volts)``.
     rates : tuple or None
-        ``(dz/dt, dI/dt)`` over the step, the predictor of a next step that holds
-        the same input (None after a change of input).
+        ``(dz/dt, dI/dt)`` over the step (None after a change of input).
     curvature : tuple or None
-        ``(d2z/dt2, d2I/dt2) / 2`` from this step's and the last step's rates
-        (second divided differences), when both held this input: with it the
-        predictor is the quadratic through the last three states.
+        Second divided differences of the last three states, when all held this input.
     dt : float
         The step's length [s].
     """
@@ -122,18 +89,7 @@ class _WarmStart:
 
 
 def factor(J):
-    """LU factors of a Jacobian, or None when it is singular (a Newton failure).
-
-    Parameters
-    ----------
-    J : ndarray
-        Square matrix.
-
-    Returns
-    -------
-    tuple or None
-        ``scipy.linalg.lu_factor``'s ``(lu, piv)``.
-    """
+    """``scipy.linalg.lu_factor(J)``'s ``(lu, piv)``, or None when ``J`` is singular."""
     with warnings.catch_warnings():
         warnings.simplefilter("error", LinAlgWarning)
         try:
@@ -157,7 +113,6 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     z : ndarray
         Initial guess (in voltage control with the cell current density appended).
     ctx : StepContext
-        The step's :meth:`~agecharge_edu.plant.dfn.DFNEquations.step_context`.
     i_cell : float or None
         Cell current density [A/m^2] (``-I / A``); None in voltage control.
     target_v : float or None
@@ -190,8 +145,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     def refactor(zz):
         return factor(model.jacobian(zz, ctx))
 
-    # A chord iteration on the previous step's factors, refreshed (full Newton)
-    # whenever the contraction is slower than 0.3 per iteration.
+    # chord iteration, refreshed (full Newton) when the contraction is slower than 0.3
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         r = residual(z)
         for guess in () if z_fallback is None else z_fallback:
@@ -211,9 +165,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
             lam = 1.0
             err = float((np.abs(dz) / scale).max())
             if err < 1e-6 and _error_left(err, err_prev) < tol:
-                # converged: a correction this small keeps z physical, so the
-                # residual at the new point (the line search's test) is not needed
-                # (lam = 1: the same err, and the same test, below)
+                # converged: a correction this small keeps z physical (no line search)
                 z_new, r_new = z + dz, None
             else:
                 while True:
@@ -249,28 +201,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
 
 
 def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: _WarmStart):
-    """The state and outputs at the end of a converged step.
-
-    Updates the particles (eq. 1) and the capacity loss (eq. 7) from the step's
-    unknowns ``z`` and checks that every concentration stays in its physical range.
-
-    Parameters
-    ----------
-    model : DFN
-    state : PlantState
-        The state the step started at.
-    z : ndarray
-        The converged Newton unknowns (current control).
-    ctx : StepContext
-    current : float
-        The step's applied current [A].
-    warm : _WarmStart
-        Stored in the new state.
-
-    Returns
-    -------
-    state : PlantState
-    outputs : PlantOutputs
+    """The state and outputs at the end of a converged step (particles, eq. 1; loss, eq. 7).
 
     Raises
     ------
@@ -282,8 +213,7 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
     _, i2, i1, css = fused.reactions(z, ctx)
     c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
     ce = z[: fused.n_electrolyte]
-    # one test of every range (NaN fails each comparison); the failing quantity only
-    # on failure
+    # one test of every range (NaN fails each comparison); which one only on failure
     inside = (
         c_n.min() > 0
         and c_p.min() > 0
@@ -324,22 +254,7 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
 
 
 def _limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
-    """Which physical limit a failed step from ``state`` ran into, for the error message.
-
-    Parameters
-    ----------
-    model : DFN
-    state : PlantState
-    ctx : StepContext
-
-    Returns
-    -------
-    quantity : str
-        A surface stoichiometry, the electrolyte concentration, or
-        ``"Newton iteration"`` when no limit is near.
-    why : str
-        The start of the message ("" for a plain Newton failure).
-    """
+    """``(quantity, why)``: the physical limit a failed step ran into, for the message."""
     neg, pos = model.cell.negative, model.cell.positive
     sn = ctx.sn_old / neg.c_max_mol_m3
     sp = ctx.sp_old / pos.c_max_mol_m3
@@ -359,10 +274,7 @@ def _limiting_quantity(model: DFN, state: PlantState, ctx: StepContext):
 def advance(
     model: DFN, state: PlantState, dt: float, current=None, voltage=None, depth: int = 0
 ) -> tuple[PlantState, PlantOutputs]:
-    """One implicit-Euler step of ``dt`` seconds at a given current or voltage.
-
-    The arguments are not validated (:meth:`agecharge_edu.plant.dfn.DFN.step` and
-    :meth:`~agecharge_edu.plant.dfn.DFN.step_voltage` do that).
+    """One implicit-Euler step of ``dt`` seconds at a given current or voltage (unvalidated).
 
     Parameters
     ----------
@@ -375,20 +287,17 @@ def advance(
     voltage : float, optional
         Terminal voltage to hold [V] (voltage control; then ``current`` is None).
     depth : int, optional
-        Halvings so far; a step that fails is retried as two half steps while
-        ``depth < 4``.
+        Halvings so far (a failed step is retried as two halves while ``depth < 4``).
 
     Returns
     -------
     state : PlantState
-        With its warm start.
     outputs : PlantOutputs
 
     Raises
     ------
     PlantError
-        Newton fails even on the smallest sub-steps, or a concentration leaves its
-        physical range.
+        Newton fails even on the smallest sub-steps, or a concentration leaves its range.
     """
     ctx = model.step_context(state, dt)
     area = model.cell.electrode_area_m2
@@ -397,11 +306,7 @@ def advance(
     z0, i0 = state.z, state.current_A
     fallback = None
     if warm is not None and warm.hold == hold and warm.rates is not None:
-        # Same input as the last step: extrapolate, through the last three states
-        # when they held it too (a predictor that usually leaves one chord
-        # iteration to do), else the last two. Where the extrapolation leaves the
-        # physical range (a surface concentration at saturation), the line, then
-        # the last state itself, are the guesses.
+        # same input: extrapolate (quadratic or line); fall back to the line, then the state
         def guess(z, current):
             return z if voltage is None else np.append(z, -current / area)
 
@@ -433,8 +338,7 @@ def advance(
         raise PlantError(f"{why}{info} (step of {what})", state.time_s, quantity)
     if voltage is not None:
         current = -float(z[-1]) * area
-    # rates across a change of input are jumps, not trends: keep them only when
-    # this step continued the previous one's input
+    # rates across a change of input are jumps, not trends
     rates = curvature = None
     if warm is not None and warm.hold == hold:
         rates = ((z[: model.newton_size] - state.z) / dt, (current - state.current_A) / dt)
@@ -446,8 +350,7 @@ def advance(
 
 
 def check_profile(current) -> np.ndarray:
-    """A current profile as a float array, or a ValueError naming it: a non-empty 1-D
-    array of finite currents [A] (the argument of every ``simulate``)."""
+    """A current profile as a float array: non-empty, 1-D, finite [A] (else ValueError)."""
     current = np.asarray(current, dtype=float)
     if current.ndim != 1 or current.size == 0:
         raise ValueError(f"current must be a non-empty 1-D array, got shape {current.shape}")
@@ -467,11 +370,7 @@ def check_dt(dt) -> float:
 class SteppedPlant:
     """The plant's public time stepping: a base of :class:`agecharge_edu.plant.dfn.DFN`.
 
-    ``step`` and ``step_voltage`` check their arguments and call :func:`advance`;
-    ``simulate`` runs a profile through ``step`` (so a wrapper that overrides ``step``,
-    :class:`agecharge_edu.plant.bench.VoltageCutoff`, simulates through it).
-    The subclass supplies the equations and states (the model interface listed
-    in this module's docstring, plus ``initial_state`` and ``rest_outputs``).
+    ``simulate`` runs through ``step``, so a wrapper that overrides ``step`` simulates through it.
     """
 
     def step(self, state: PlantState, current: float, dt: float = 1.0):
@@ -488,17 +387,14 @@ class SteppedPlant:
         Returns
         -------
         state : PlantState
-            The state at ``state.time_s + dt``.
         outputs : PlantOutputs
-            Voltage and virtual outputs at the new time.
 
         Raises
         ------
         ValueError
             ``current`` not finite, or ``dt <= 0``.
         PlantError
-            A stoichiometry would leave (0, 1), the electrolyte would be depleted,
-            or Newton fails even on sub-steps.
+            A concentration would leave its range, or Newton fails even on sub-steps.
         """
         if not (isinstance(current, (int, float, np.floating)) and math.isfinite(current)):
             raise ValueError(f"current must be a finite number of amperes, got {current!r}")
@@ -506,9 +402,6 @@ class SteppedPlant:
 
     def step_voltage(self, state: PlantState, voltage: float, dt: float = 1.0):
         """Advance ``dt`` seconds holding the terminal voltage at ``voltage``.
-
-        The current is an unknown of the same Newton system as everything else, so
-        the voltage is met exactly (to the Newton tolerance) at the end of the step.
 
         Parameters
         ----------

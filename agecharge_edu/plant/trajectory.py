@@ -1,9 +1,5 @@
-"""What the plant hands out: its state, its outputs, a trajectory, and its error.
-
-These types are shared by the DFN (:mod:`agecharge_edu.plant.dfn`), the protocols, the
-surrogate's identification, the observer, the MPC's predictions and the charging
-strategies. Units are SI; the applied current is positive when charging.
-"""
+"""What the plant hands out: its state, its outputs, a trajectory, and its error (SI units;
+the applied current is positive when charging)."""
 
 from __future__ import annotations
 
@@ -21,9 +17,7 @@ __all__ = [
     "PlantTrajectory",
 ]
 
-#: The surrogate's output vector. The order follows the paper: §3.1 makes ``eta2`` the
-#: second row of ``C``, ``D`` and ``h``, and the all-zero first column of ``N_A`` in eq. (24)
-#: says output 1 feeds no other output, a read-out of the states, as the voltage is.
+#: The surrogate's output vector, in the paper's order (§3.1, eq. (24)).
 OUTPUT_NAMES = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
 
@@ -58,18 +52,13 @@ class PlantState:
         Particle concentrations, one row per electrode cell, one column per
         radial shell from the centre outwards [mol/m^3].
     z : ndarray
-        Newton unknowns of the last step: electrolyte concentration, electrolyte
-        potential, solid potentials, interfacial current densities.
+        Newton unknowns of the last step.
     q_loss_Ah : float
         Cumulative capacity lost to the side reaction [A h], eq. (7).
     soc : float
         State of charge from the negative electrode's lithium content.
     warm_start : object or None
-        Where the solver left off (the stepper's warm start:
-        the last Newton Jacobian's LU factors and a predictor for the next step),
-        None at a state the plant did not step to. Opaque: results depend on it
-        only to the Newton tolerance, and it travels with the state so that the
-        same sequence of states gives bit-identical results.
+        Where the solver left off (opaque); None at a state the plant did not step to.
     """
 
     time_s: float
@@ -86,13 +75,9 @@ class PlantState:
 class PlantOutputs:
     """Measured and virtual outputs after one step (SI units).
 
-    ``eta2``, ``sn_surf`` and ``j2`` are taken at the negative electrode /
-    separator boundary ``x = delta_n``, ``sp_surf`` at ``x = L - delta_p`` (linear
-    extrapolation of the two nearest cell values); ``ce0`` and ``ceL`` are the
-    electrolyte concentrations next to the current collectors divided by the
-    average electrolyte concentration. ``temperature_K`` is the cell temperature a
-    BMS measures [K] (the DFN here is isothermal: its cell's constant
-    ``temperature_K``).
+    ``eta2``, ``sn_surf``, ``j2`` at ``x = delta_n``, ``sp_surf`` at ``L - delta_p``;
+    ``ce0``, ``ceL`` at the collectors over the mean concentration; ``temperature_K``
+    the cell's (isothermal) temperature.
     """
 
     time_s: float
@@ -116,11 +101,7 @@ class PlantOutputs:
 
 @dataclass(frozen=True, eq=False)
 class PlantTrajectory:
-    """A simulated charge: arrays of length N+1 starting at the initial state.
-
-    ``current[k]`` is the current applied over ``(time[k-1], time[k]]`` (zero-order
-    hold), so the outputs at ``time[k]`` are those produced by ``current[k]``;
-    ``current[0]`` is the current of the initial state (0 at rest).
+    """A simulated charge: arrays of length N+1; ``current[k]`` is held over ``(time[k-1], time[k]]``.
 
     Attributes
     ----------
@@ -130,12 +111,9 @@ class PlantTrajectory:
         normalised electrolyte concentrations [-], side-reaction flux at
         ``delta_n`` [mol/(m^2 s)] and cumulative capacity loss [A h].
     temperature_K : ndarray or None
-        The measured cell temperature [K]: the DFN's (isothermal) cell temperature,
-        or the temperature a surrogate was identified (or blended) at. None where it
-        was not recorded (a series stored before the plant reported it).
+        The measured cell temperature [K] (None where not recorded).
     final_state : PlantState or None
-        The state at ``time[-1]``, to continue from (None for a trajectory read back
-        from a file or a cache, which keeps the series only).
+        The state at ``time[-1]`` (None for a trajectory read back from a file).
     """
 
     time: np.ndarray
@@ -174,10 +152,7 @@ class PlantTrajectory:
         )
 
     def to_csv(self, path) -> None:
-        """Write the trajectory as CSV (atomically: :func:`agecharge_edu.storage.atomic_write`).
-
-        The last column is ``temperature_K`` if the trajectory has it.
-        """
+        """Write the trajectory as CSV, atomically (last column ``temperature_K`` if present)."""
         names = ("time", "current", "soc", *OUTPUT_NAMES, "j2", "q_loss")
         columns = ["time_s", "current_A", "soc", "voltage_V", "eta2_V", "sn_surf", "sp_surf"]
         columns += ["ce0", "ceL", "j2_mol_m2_s", "q_loss_Ah"]
