@@ -1,11 +1,7 @@
 """All of the package's plotting (the only package that imports matplotlib).
 
 Every function takes ``ax=None`` (or ``axes=None``) and returns what it drew on;
-times are shown in minutes and currents in A, at this edge only. The functions live
-in :mod:`~agecharge_edu.plotting.models` (the plant and the surrogate),
-:mod:`~agecharge_edu.plotting.results` (charges, the Pareto fronts, the explorer and
-the lifetime) and :mod:`~agecharge_edu.plotting.diagrams` (the paper's Figs. 1 and 2);
-this namespace holds them all.
+times are shown in minutes and currents in A, at this edge only.
 """
 
 from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save

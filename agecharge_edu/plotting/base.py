@@ -8,8 +8,7 @@ __all__ = ["explorer_figure", "png_bytes", "pyplot", "save"]
 
 
 def pyplot():
-    """``matplotlib.pyplot``, with a non-interactive backend where a Qt one would need a
-    display (the CLI, the tests and ``reproduce`` draw without one)."""
+    """``matplotlib.pyplot``, with a non-interactive backend instead of a Qt one."""
     import matplotlib
 
     if matplotlib.get_backend().lower().startswith("qt"):  # pragma: no cover
@@ -20,12 +19,7 @@ def pyplot():
 
 
 def save(fig, path, dpi: int = 120) -> str:
-    """Write a figure as PNG, atomically (:func:`agecharge_edu.storage.atomic_write`),
-    creating its folder, and close it.
-
-    The PNG carries no ``Software`` entry (matplotlib writes its version there by
-    default), so a figure drawn with the same pixels is the same file whatever the
-    matplotlib version.
+    """Write a figure as PNG (no ``Software`` entry), atomically, creating its folder; close it.
 
     Parameters
     ----------
@@ -52,9 +46,7 @@ def save(fig, path, dpi: int = 120) -> str:
 
 
 def explorer_figure():
-    """(fig, axes): :func:`~agecharge_edu.plotting.results.plot_explorer`'s six panels on
-    a bare ``Figure`` (no pyplot, no backend, nothing to close), which draws the same in
-    a notebook, Voila or a test."""
+    """(fig, axes): :func:`~agecharge_edu.plotting.results.plot_explorer`'s six panels on a bare ``Figure``."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(13, 6.5), layout="constrained")

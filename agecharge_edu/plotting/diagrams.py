@@ -1,9 +1,4 @@
-"""The paper's Figs. 1 and 2 as block diagrams, drawn locally with matplotlib only.
-
-:func:`surrogate_diagram` is the surrogate (Fig. 1, eqs. 8-10), :func:`loop_diagram`
-the closed loop (Fig. 2); both draw with one helper, :class:`_Diagram`: rounded blocks
-with their text, arrows and plain lines on an equal-aspect canvas without axes.
-"""
+"""The paper's Figs. 1 (the surrogate) and 2 (the closed loop) as block diagrams."""
 
 from __future__ import annotations
 
@@ -13,8 +8,7 @@ __all__ = ["loop_diagram", "surrogate_diagram"]
 
 
 class _Diagram:
-    """A block diagram on ``ax`` (a new figure of ``figsize`` when None): blocks,
-    arrows and lines of width ``lw`` in the limits ``xlim``, ``ylim``."""
+    """A block diagram on ``ax`` (a new figure of ``figsize`` when None), without axes."""
 
     def __init__(self, ax, figsize, xlim, ylim, lw):
         if ax is None:
@@ -26,8 +20,7 @@ class _Diagram:
         self.ax, self.lw = ax, lw
 
     def blocks(self, blocks: dict, colours: dict, fontsize: float):
-        """Each block ``name -> (x centre, y centre, width, height, text)``: a rounded
-        box of ``colours[name]`` (its gid the name) with its text at the centre."""
+        """Each block ``name -> (x, y, width, height, text)``: a rounded box (gid ``name``)."""
         from matplotlib.patches import FancyBboxPatch
 
         for name, (x, y, w, h, text) in blocks.items():
@@ -83,13 +76,7 @@ _SURROGATE_BLOCKS = {
 
 
 def surrogate_diagram(ax=None):
-    """Draw the surrogate of the paper's Fig. 1 as a block diagram.
-
-    The current :math:`I_k` drives two branches: the ARX model of eq. (10), whose
-    output is the dynamic part :math:`\\bar{\\mathbf y}_k`, and the Coulomb count of
-    eq. (9), whose SOC :math:`s_k` feeds the static map :math:`\\mathbf h(s)`. Their
-    sum is the surrogate's output, eq. (8): the voltage and the five virtual outputs.
-    Drawn with matplotlib only (no network, no image file).
+    """Draw the surrogate of the paper's Fig. 1 (eqs. 8-10) as a block diagram.
 
     Parameters
     ----------
@@ -99,8 +86,6 @@ def surrogate_diagram(ax=None):
     Returns
     -------
     matplotlib.axes.Axes
-        The axes drawn on (``ax.figure`` is its figure); the blocks' and signals'
-        labels are its ``texts``.
     """
     from matplotlib.patches import Circle
 
@@ -187,15 +172,7 @@ _LOOP_BLOCKS = {
 
 
 def loop_diagram(ax=None):
-    """Draw the closed loop of the paper's Fig. 2 as a block diagram.
-
-    The battery (the DFN plant) is charged with the current :math:`I_k`; its
-    measured voltage and current feed the EKF with forgetting, whose state estimate
-    :math:`\\hat{\\mathbf x}_k = [\\hat s_k; \\hat{\\bar{\\mathbf x}}_k]` (SOC and ARX
-    states of the surrogate) is the initial state of the shrinking-horizon MPC, which
-    re-plans the rest of the charge on the surrogate and applies its first current.
-    The charge time :math:`t_f`, the target SOC :math:`s_f` and the bounds enter the
-    MPC from outside. Drawn with matplotlib only (no network, no image file).
+    """Draw the closed loop of the paper's Fig. 2 (MPC, battery, EKF) as a block diagram.
 
     Parameters
     ----------
@@ -205,9 +182,7 @@ def loop_diagram(ax=None):
     Returns
     -------
     matplotlib.axes.Axes
-        The axes drawn on (``ax.figure`` is its figure); the blocks are its
-        ``patches`` (gids ``"mpc"``, ``"plant"``, ``"ekf"``), the blocks' and signals'
-        labels its ``texts``.
+        The blocks are its ``patches`` (gids ``"mpc"``, ``"plant"``, ``"ekf"``).
     """
     d = _Diagram(ax, (10, 4.2), (-0.6, 11.6), (-0.1, 5.3), lw=1.4)
     ax, arrow, line = d.ax, d.arrow, d.line

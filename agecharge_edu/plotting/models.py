@@ -40,7 +40,7 @@ def plot_trajectory(trajectory, axes=None, label=None, **style):
     ----------
     trajectory : PlantTrajectory
     axes : array of 8 matplotlib Axes, optional
-        Created (a 4 x 2 figure) when omitted; pass the result back in to overlay.
+        Pass the result back in to overlay.
     label : str, optional
     **style
         Passed to ``Axes.plot``.
@@ -130,16 +130,9 @@ def plot_validation(validation, axes=None):
     Parameters
     ----------
     validation : Validation or dict
-        One :class:`agecharge_edu.surrogate.validation.Validation`, or ``{label: Validation}`` of
-        several surrogates on the same profile (drawn in blue, orange, ...; the DFN and
-        ``h(s)`` from the first).
+        One :class:`agecharge_edu.surrogate.validation.Validation`, or ``{label: Validation}``
+        of several surrogates on the same profile.
     axes : sequence of 8 Axes, optional
-
-    Notes
-    -----
-    The dotted grey line is ``h(s)`` alone, the static map without dynamics. The loss
-    panel shows each surrogate's prediction with the paper's eq. (13) (dashed: with the
-    corrected loss model).
     """
     plt = pyplot()
     runs = validation if isinstance(validation, dict) else {"surrogate": validation}
@@ -181,19 +174,13 @@ def _default_omega(dt, low, n):
 def plot_bode(systems, labels, output, omega=None, axes=None, styles=None):
     """Bode magnitude and phase of one or several output channels for several systems.
 
-    Each system's response is computed once for all its outputs
-    (:func:`agecharge_edu.surrogate.analysis.frequency_response`: one
-    eigendecomposition, then a modal sum per frequency), so a 225-state DFN
-    linearisation costs well under a second.
-
     Parameters
     ----------
     systems : sequence of control.StateSpace
         Discrete systems with a ``"current"`` input (the first) and named outputs.
     labels : sequence of str
     output : str or sequence of str
-        Output name(s), e.g. ``"voltage"`` or ``("voltage", "eta2")``: one column of
-        plots each.
+        Output name(s): one column of plots each.
     omega : ndarray, optional
         Frequencies [rad/s]; default 200 from 1e-4 up to the Nyquist frequency.
     axes : ndarray of Axes, optional
@@ -239,11 +226,7 @@ def plot_bode(systems, labels, output, omega=None, axes=None, styles=None):
 
 
 def plot_nyquist_impedance(systems, labels, omega=None, ax=None, styles=None):
-    """Impedance-style Nyquist plot of the voltage channel: -Im Z against Re Z.
-
-    ``Z = dV/dI`` with charging current positive, so ``Re Z > 0`` is resistance.
-    Default frequencies: 300 from 10**-3.5 rad/s up to the Nyquist frequency.
-    """
+    """Impedance-style Nyquist plot of the voltage channel ``Z = dV/dI``: -Im Z against Re Z."""
     from agecharge_edu.surrogate.analysis import frequency_response
 
     plt = pyplot()

@@ -131,18 +131,17 @@ _MISSED_NOTE = "hollow: target SOC missed"
 
 
 def _missed(rows) -> np.ndarray:
-    """Which rows missed their target SOC (:attr:`agecharge_edu.charging.result.Status.missed`)."""
+    """Which rows missed their target SOC."""
     return np.array([Status.parse(s).missed for s in rows["status"]], dtype=bool)
 
 
 def _delivered(rows) -> np.ndarray:
-    """Which rows delivered their target SOC (:attr:`agecharge_edu.charging.result.Status.ok`)."""
+    """Which rows delivered their target SOC."""
     return np.array([Status.parse(s).ok for s in rows["status"]], dtype=bool)
 
 
 def _front_rows(table):
-    """The rows a Pareto front draws: ``"ok"`` and those that missed the target SOC
-    (drawn hollow); infeasible rows (no charge) are left out."""
+    """The rows a Pareto front draws: ``"ok"`` and those that missed the target SOC."""
     return table[_delivered(table) | _missed(table)]
 
 
@@ -170,9 +169,7 @@ def _note_missed(ax, size=4):
 
 
 def _curves(part):
-    """The curves of one scenario: ``(rows, label, style)`` per strategy (and gamma,
-    observer), as each strategy declares them (:meth:`~agecharge_edu.charging.strategies.Strategy.legend`,
-    :meth:`~agecharge_edu.charging.strategies.Strategy.curve_style`)."""
+    """The curves of one scenario: ``(rows, label, style)`` per strategy, gamma and observer."""
     observer = part["observer"] if "observer" in part else part["strategy"].map(lambda _: "")
     for (strategy, gamma, obs), grp in part.groupby(
         ["strategy", part["gamma"].fillna(-1.0), observer.fillna("")], sort=False
@@ -189,25 +186,18 @@ def _curves(part):
 def plot_pareto(table, axes=None, unit="mAh", relative=False):
     """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
 
-    The loss drawn is the DFN's at exactly the target SOC (``q_loss_at_target_Ah``,
-    :func:`agecharge_edu.charging.result.loss_at_target`) where the table has it, so
-    that every point is the cost of the same charge; else the loss as made
-    (``q_loss_Ah``): :func:`agecharge_edu.charging.result.loss_to_compare`. (To draw the
-    losses as made, pass the table without its ``q_loss_at_target_Ah`` column.)
+    The loss is :func:`agecharge_edu.charging.result.loss_to_compare`'s (at the target SOC
+    where the table has it); charges that missed their target SOC are hollow.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        The sweep's rows (:func:`agecharge_edu.studies.sweep.pareto`). Charges that missed
-        their target SOC (status ``"short: ..."`` or ``"over: ..."``) are drawn
-        with hollow markers (and a legend note); infeasible rows are left out.
+        The sweep's rows (:func:`agecharge_edu.studies.sweep.pareto`).
     axes : sequence of Axes, optional
-        One per scenario (two per scenario, a row each, with ``relative``).
+        One per scenario (two per scenario with ``relative``).
     unit : {"mAh", "%"}
     relative : bool
-        Add a second row: each strategy's loss relative to the reference optimum's
-        (:attr:`~agecharge_edu.charging.strategies.Strategy.reference`, the offline
-        DFN) at the same charge time and scenario, in per cent, so that gaps of 1-5 % show.
+        Add a row: each loss relative to the reference strategy's at the same time [%].
 
     Returns
     -------
@@ -265,13 +255,8 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
 def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.course.explorer.Snapshot`.
 
-    Panels: the current as a C-rate; SOC and voltage, the DFN's against the
-    estimate; the DFN's side-reaction overpotential ``eta2`` [mV] against the
-    plating bound ``eta2 >= eta2_min_V`` (:attr:`~agecharge_edu.course.explorer.Setting.eta2_min_V`);
-    the charge on the Pareto front (``pareto``, the sweep's table, drawn faintly;
-    charges that missed their target SOC as hollow markers, this one too); a
-    summary (the status first when it is not ``"ok"``). A charge that missed its
-    target SOC is drawn like a delivered one; an infeasible request has no series.
+    Panels: current, SOC, voltage, ``eta2`` against its plating bound, the charge on
+    the Pareto front (``pareto`` drawn faintly) and a summary.
 
     Parameters
     ----------
@@ -284,7 +269,6 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
     Returns
     -------
     ndarray of Axes
-        The six panels.
     """
     plt = pyplot()
     if not nominal_capacity_Ah > 0:
@@ -389,8 +373,7 @@ _STYLE_BAR = {
 
 
 def plot_lifetime(results, ax=None):
-    """Capacity retention against cycle number, one curve per
-    :class:`~agecharge_edu.studies.lifetime.LifetimeResult`, with the end-of-life line."""
+    """Capacity retention against cycle, one curve per ``LifetimeResult``, with the end-of-life line."""
     plt = pyplot()
     results = list(results)
     if not results:
