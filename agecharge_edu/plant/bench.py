@@ -42,16 +42,7 @@ class VoltageCutoff(SteppedPlant):
         return getattr(self.plant, name)
 
     def is_open(self, state: PlantState) -> bool:
-        """Whether the charger has opened the circuit at ``state``.
-
-        Parameters
-        ----------
-        state : PlantState
-
-        Returns
-        -------
-        bool
-        """
+        """Whether the charger has opened the circuit at ``state``."""
         return state in self._open
 
     def step(self, state: PlantState, current: float, dt: float = 1.0):

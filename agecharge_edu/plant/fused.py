@@ -30,11 +30,10 @@ class Sandwich:
 
     Attributes
     ----------
-    nn, ns, np_, n : int
-        Cells across the negative electrode, the separator, the positive electrode,
-        and all of them.
-    dxn, dxs, dxp : float
-        Cell widths of each region [m].
+    nn, np_, n : int
+        Cells across the negative electrode, the positive electrode, and all regions.
+    dxn, dxp : float
+        Cell widths of the electrodes [m].
     dx, eps, tor, a : ndarray, (n,)
         Width [m], porosity, ``eps ** bruggeman`` and specific surface area
         [m^2/m^3] (0 in the separator) of every cell.
@@ -49,11 +48,9 @@ class Sandwich:
     """
 
     nn: int
-    ns: int
     np_: int
     n: int
     dxn: float
-    dxs: float
     dxp: float
     dx: np.ndarray
     eps: np.ndarray
@@ -83,11 +80,9 @@ def _sandwich(cell: Cell, mesh: Mesh) -> Sandwich:
     f = F / (R * cell.temperature_K)
     return Sandwich(
         nn=nn,
-        ns=ns,
         np_=np_,
         n=nn + ns + np_,
         dxn=dxn,
-        dxs=dxs,
         dxp=dxp,
         dx=dx,
         eps=eps,
@@ -215,7 +210,7 @@ class FusedResidual:
         return self._reactions(z, ctx)[1:]
 
     def _reactions(self, z, ctx):
-        """:meth:`reactions`, after ``c_e`` at the electrode nodes."""
+        """``c_e`` at the electrode nodes, then :meth:`reactions`."""
         nn, ne, o2, o4 = self._nn, self._ne, self._o2, self._o4
         i_el = z[o4 : o4 + ne]
         ce_el, pe_el = z[self._gather].reshape(2, ne)

@@ -42,11 +42,11 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current):
     Returns
     -------
     dx_new : ndarray, (n_states, m)
-        The perturbations of the states at the end of the step.
+        Of the states at the end of the step.
     dy : ndarray, (6, m)
-        Those of the six outputs (``OUTPUT_NAMES``) at the end of the step.
+        Of the six outputs (``OUTPUT_NAMES``) at the end of the step.
     dq : ndarray, (m,)
-        Those of the step's capacity loss increment [A h] (eq. 7).
+        Of the step's capacity loss increment [A h] (eq. 7).
     """
     J = model.jacobian(z, ctx)
     dt, mesh, cell = ctx.dt, model.mesh, model.cell

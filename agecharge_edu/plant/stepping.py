@@ -125,8 +125,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     Returns
     -------
     tuple
-        ``(z, lu)``, the solution and the factors to hand the next step, or
-        ``(None, reason)``.
+        ``(z, lu)`` (the factors for the next step), or ``(None, reason)``.
     """
     voltage_mode = target_v is not None
     nz, tol = model.newton_size, model.newton_tol
