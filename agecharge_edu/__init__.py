@@ -16,21 +16,12 @@ Surrogate Model* stage by stage, one subpackage per stage of the data flow:
 A module imports only from its own layer, the layers listed before it, and the
 top-level utilities (``config``, ``storage``, ``constants``, ``metrics``).
 
-The names a first session needs are re-exported here, each imported on first use
-(importing the package loads no solver):
+The names a first session needs (``__all__``) are re-exported here, each imported on
+first use (importing the package loads no solver):
 
 >>> from agecharge_edu import DFN, ChargingProblem, charge, identify
 >>> problem = ChargingProblem(67 * 60.0)  # doctest: +SKIP
 >>> result = charge("closed-loop", DFN(), problem, surrogate=identify())  # doctest: +SKIP
-
-* the plant: :class:`DFN`, :class:`Cell`, :func:`chen2020`, the meshes and what a
-  simulation hands out (:class:`PlantTrajectory`, :class:`PlantState`,
-  :class:`PlantError`);
-* the surrogate: :func:`identify`, :class:`Surrogate`, :func:`validate`;
-* the observer: :func:`estimate`;
-* charging: :class:`ChargingProblem`, :func:`charge` over :data:`STRATEGIES`, its
-  :class:`ChargeResult`, and the protocols (:class:`CCCV`, :class:`MSCC`,
-  :func:`cccv_for_time`, :func:`mscc_for_time`).
 """
 
 from agecharge_edu._version import __version__

@@ -1,26 +1,11 @@
 """What the disk cache holds, and clearing it: the logic of ``agecharge-edu cache``.
 
-The cache folder (:func:`agecharge_edu.config.cache_root`: ``$AGECHARGE_CACHE``, else
-``~/.cache/agecharge-edu``) holds
-
-* the identified surrogates, ``surrogate-<kind>-<key>.npz``
-  (:func:`agecharge_edu.surrogate.identification.identify`);
-* the sweep's cases, ``sweep/<key>.json`` (the row) and ``sweep/<key>.npz`` (the series)
-  (:mod:`agecharge_edu.studies.sweep.runner`);
-* the surrogates' validation errors, ``validation/errors-<key>.json``
-  (:func:`agecharge_edu.surrogate.validation.cached_error_range`);
-* entries that could not be read, kept aside as ``<name>.corrupt``
-  (:func:`agecharge_edu.storage.read_cached`).
-
-Every key hashes the package version; ``<stem>.version`` beside an entry names it
-(:func:`agecharge_edu.storage.record_version`), so that entries can be grouped and
-cleared by version. An entry without one was written before versions were recorded (or
-its run stopped in between): its version is unknown, and counts as older.
-
-:func:`cache_entries` lists the entries, :func:`describe` writes the listing the
-command prints, :func:`select` picks what ``--clear`` (all of the package's files),
-``--clear --older-than-version`` or ``--clear-corrupt`` removes, and :func:`remove`
-removes it. Files that are not the package's are listed and left alone.
+The cache folder (:func:`agecharge_edu.config.cache_root`) holds the identified
+surrogates (``surrogate-<kind>-<key>.npz``), the sweep's cases (``sweep/<key>.json``
+and ``.npz``), the validation errors (``validation/errors-<key>.json``) and damaged
+entries set aside (``<name>.corrupt``). ``<stem>.version`` beside an entry names the
+package version that wrote it; an entry without one counts as older. Files that are not
+the package's are listed and left alone.
 """
 
 from __future__ import annotations
@@ -64,24 +49,22 @@ _TEMPORARY = re.compile(r"^tmp[^/]*\.tmp(\.npz)?$")  # storage.atomic_write's, l
 @dataclass(frozen=True)
 class CacheEntry:
     """One entry of the cache: the files of one surrogate, sweep case or validation run,
-    one ``.corrupt`` file, or one other file.
+    or one single file.
 
     Attributes
     ----------
     group : str
         A key of ``_GROUPS``.
     label : str
-        The surrogate's kind, the case's or validation's key, or the file's path
-        relative to the cache folder (corrupt, temporary and other files).
+        The surrogate's kind, the entry's key, or the file's path in the cache folder.
     files : tuple of str
-        Its files' paths (the entry itself, and its ``.version`` if any).
+        Its files' paths.
     size : int
         Their size [bytes].
     version : str or None
         The package version that wrote it, None when unknown.
     complete : bool
-        False for a sweep case with a series but no row (its run stopped before the
-        row was written) or a version file without its entry.
+        False for a sweep case with a series but no row, or a version file alone.
     """
 
     group: str
@@ -104,8 +87,7 @@ def cache_entries(root=None) -> list:
     Parameters
     ----------
     root : str or os.PathLike, optional
-        The cache folder; default :func:`agecharge_edu.config.cache_root`. A folder that
-        does not exist holds nothing.
+        The cache folder; default :func:`agecharge_edu.config.cache_root`.
 
     Returns
     -------
@@ -170,8 +152,7 @@ def _size(path) -> int:
 
 
 def _version_of(path):
-    """The version a ``.version`` file names, None if it cannot be read (metadata only: a
-    damaged one makes its entry's version unknown, nothing is moved)."""
+    """The version a ``.version`` file names, None if it cannot be read."""
     try:
         with open(path, encoding="utf-8") as fh:
             text = fh.read(100).strip()
@@ -181,21 +162,7 @@ def _version_of(path):
 
 
 def _is_older(version, than: str = __version__) -> bool:
-    """Whether an entry of ``version`` is older than the package version ``than``.
-
-    Parameters
-    ----------
-    version : str or None
-        None (unknown) counts as older.
-    than : str
-        Default: this package's version.
-
-    Returns
-    -------
-    bool
-        Compared as PEP 440 versions (numerically: ``0.9.0 < 0.10.0``); a newer one (a
-        downgraded package) is not older.
-    """
+    """Whether ``version`` (None: unknown, older) is older than ``than`` (PEP 440)."""
     if version is None:
         return True
     if version == than:
@@ -221,9 +188,7 @@ def select(entries, older_than_version: bool = False, corrupt: bool = False) -> 
     ----------
     entries : list of CacheEntry
     older_than_version : bool
-        Only the surrogates, sweep cases, validation entries and corrupt entries of an
-        older package version (``_is_older``; an unknown version, which corrupt
-        entries have, counts as older).
+        Only the package's entries of an older (or unknown) version.
     corrupt : bool
         Only the corrupt entries.
 
@@ -252,8 +217,7 @@ def remove(entries, root=None) -> tuple:
     Returns
     -------
     tuple of int
-        ``(files, bytes)`` removed (a file already gone, e.g. removed by a concurrent
-        clear, is not counted).
+        ``(files, bytes)`` removed.
     """
     root = os.path.abspath(os.fspath(root if root is not None else cache_root()))
     count = size = 0
@@ -275,8 +239,7 @@ def remove(entries, root=None) -> tuple:
 
 
 def human_size(size: int) -> str:
-    """A size in bytes as people read it: ``"512 B"``, ``"1.5 kB"``, ``"3.2 MB"`` (powers
-    of 1000, as ``pip cache`` prints them).
+    """A size in bytes as people read it: ``"512 B"``, ``"1.5 kB"``, ``"3.2 MB"``.
 
     Parameters
     ----------
@@ -302,17 +265,14 @@ def _version_label(version) -> str:
 
 
 def describe(entries, root=None, details: bool = True, header: bool = True) -> str:
-    """The listing ``agecharge-edu cache`` prints: the folder, its total size, and each
-    group of entries (surrogates one by one, sweep cases and validation entries by
-    package version, corrupt and other files one by one).
+    """The listing ``agecharge-edu cache`` prints: the folder, its size, each group.
 
     Parameters
     ----------
     entries : list of CacheEntry
         Of :func:`cache_entries`.
     root : str or os.PathLike, optional
-        The cache folder, for the heading; default
-        :func:`agecharge_edu.config.cache_root`.
+        The cache folder, for the heading.
     details : bool
         False: one line per group.
     header : bool

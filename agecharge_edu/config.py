@@ -64,10 +64,7 @@ def cache_root() -> str:
 def figures_dir() -> pathlib.Path:
     """The committed figures: ``$AGECHARGE_FIGURES``, else the repository's ``figures/``.
 
-    The repository's is found beside the package folder (an editable install or a
-    clone on ``sys.path``), else as ``./figures`` or ``../figures`` of the working
-    directory (a regular install run from the clone, or a lecture's kernel, which runs
-    in ``lectures/``); if none exists, the folder beside the package is returned.
+    Looked for beside the package folder, then as ``./figures`` or ``../figures``.
     """
     folder = os.environ.get(FIGURES_VARIABLE)
     if folder:
@@ -85,8 +82,7 @@ def figures_dir() -> pathlib.Path:
 
 @contextlib.contextmanager
 def _quick_mode(on: bool = True):
-    """Set ``AGECHARGE_QUICK`` for the duration of a ``with`` block (child processes,
-    e.g. notebook kernels, inherit it), then restore what was there."""
+    """Set ``AGECHARGE_QUICK`` for the duration of a ``with`` block, then restore it."""
     previous = os.environ.get(QUICK_VARIABLE)
     os.environ[QUICK_VARIABLE] = "1" if on else "0"
     try:
@@ -100,16 +96,8 @@ def _quick_mode(on: bool = True):
 
 def kernel_environment(quick: bool) -> dict:
     """The environment for a notebook kernel that builds a page: this process's, with
-    ``AGECHARGE_QUICK`` set by ``quick`` and ``MPLBACKEND`` set to the inline backend.
-
-    A kernel inherits ``MPLBACKEND``; ``MPLBACKEND=Agg`` (common on headless machines
-    and CI) would make its figures draw nowhere, and a page would have none.
-
-    The kernel's BLAS runs on one thread (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``
-    and ``MKL_NUM_THREADS``, unless set already): the lectures' matrices are small
-    (a 225-state linearised DFN at most), and on a small machine that runs anything
-    else, threads fighting over its cores make them slower than one thread does
-    (``python benchmarks/blas_threads.py`` measures what threads cost).
+    ``AGECHARGE_QUICK`` set by ``quick``, ``MPLBACKEND`` the inline backend and BLAS on
+    one thread (unless set already).
 
     Parameters
     ----------
@@ -130,8 +118,7 @@ def kernel_environment(quick: bool) -> dict:
 def blas_threads() -> int:
     """The BLAS threads of the package's computations: ``$AGECHARGE_BLAS_THREADS``, else 1.
 
-    ``0`` means leave the BLAS libraries as they are (their own default, usually one
-    thread per core).
+    ``0`` means leave the BLAS libraries as they are.
 
     Returns
     -------
@@ -157,18 +144,9 @@ def blas_threads() -> int:
 
 @contextlib.contextmanager
 def _one_blas_thread():
-    """Run a block with the BLAS libraries on :func:`blas_threads` threads (default one),
-    then restore them.
+    """Run a block with the BLAS libraries on :func:`blas_threads` threads, then restore them.
 
-    A sum split over two threads is added in another order than on one, so a result
-    computed with threaded BLAS differs in its last digits from one computed without,
-    and by how much depends on the thread count and on which thread finishes first.
-    On one thread a charge, an identification or a sweep case gives the same numbers
-    to the last bit whatever the machine's core count, its load or ``--jobs``.
-
-    NumPy's and SciPy's BLAS (each wheel ships its own OpenBLAS) are imported first:
-    ``threadpoolctl`` limits only the libraries loaded when the block starts. (cvxpy
-    loads SCS's OpenBLAS too, which the charges' Clarabel solves do not call.)
+    One thread gives the same numbers to the last bit whatever the core count or load.
     """
     threads = blas_threads()
     if threads == 0:

@@ -1,17 +1,9 @@
 """The environment that made a result: package versions, Python, platform and BLAS.
 
-``agecharge-edu reproduce`` writes two files beside ``pareto.csv``:
-
-* ``environment.json`` (``_environment_record``): the exact version of every
-  installed distribution, Python, the platform, the BLAS libraries as
-  ``threadpoolctl`` sees them (library, version, CPU kernel) and the BLAS threads
-  the computations ran on (:func:`agecharge_edu.config.blas_threads`);
-* ``constraints.txt`` (``_constraints_text``): one ``name==version`` line per
-  distribution, so that ``pip install -c figures/constraints.txt .`` installs the
-  package with exactly those versions.
-
-Neither holds a time stamp, a host name or a user's path: two runs in one environment
-write the same bytes.
+``agecharge-edu reproduce`` writes ``environment.json`` (every distribution's version,
+Python, the platform, the BLAS libraries and threads) and ``constraints.txt`` (for
+``pip install -c figures/constraints.txt .``) beside ``pareto.csv``. Neither holds a
+time stamp, a host name or a path: one environment writes the same bytes.
 """
 
 from __future__ import annotations
@@ -24,8 +16,7 @@ import sys
 
 __all__ = ["write_provenance"]
 
-#: The distribution these files describe the environment of (left out of the constraints:
-#: it is what ``pip install -c constraints.txt .`` installs).
+#: The distribution these files describe the environment of (not in the constraints).
 PROJECT = "agecharge-edu"
 
 
@@ -36,8 +27,7 @@ def _canonical(name: str) -> str:
 
 def _distributions() -> dict:
     """``{canonical name: version}`` of every installed distribution but this package
-    (whose version ``_environment_record`` gives from the source), sorted by name
-    (the first found on ``sys.path`` where one is installed twice, as Python imports it)."""
+    (the first on ``sys.path`` where one is installed twice), sorted by name."""
     from importlib.metadata import distributions
 
     found = {}
@@ -49,12 +39,8 @@ def _distributions() -> dict:
 
 
 def _blas() -> list:
-    """The BLAS libraries NumPy, SciPy and cvxpy load (SCS's, which cvxpy imports, though
-    the charges' Clarabel solves do not call it), with the threads they run on now.
-
-    All three are imported first, so that the record does not depend on what the
-    process happened to have loaded (a sweep's main process or its workers).
-    """
+    """The BLAS libraries NumPy, SciPy and cvxpy load, with the threads they run on now
+    (all three imported first, so the record does not depend on what was loaded)."""
     import cvxpy  # noqa: F401  (their BLAS libraries are loaded on import)
     import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
@@ -78,10 +64,8 @@ def _environment_record() -> dict:
     Returns
     -------
     dict
-        ``package`` (this package's version), ``python`` (version and implementation),
-        ``platform`` (system, machine, libc), ``blas`` (one entry per library, under the
-        thread limit in force where it is called), ``blas_threads`` (the package's
-        setting) and ``distributions`` (``{name: version}``).
+        ``package``, ``python``, ``platform``, ``blas``, ``blas_threads`` and
+        ``distributions`` (``{name: version}``).
     """
     from agecharge_edu._version import __version__
     from agecharge_edu.config import blas_threads

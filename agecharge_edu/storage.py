@@ -1,17 +1,10 @@
 """Files: the one atomic writer, the one cache reader, and the cache folders.
 
-Every file the package writes (trajectories, charge results, surrogates, sweep rows,
-figures, ``pareto.csv``, the course's pages) goes through :func:`atomic_write`: it
-is written to a temporary file in the destination folder and renamed over the
-destination, so an interrupted run leaves either the old file or the new one, never
-half of one.
-
-Every cache entry is read back through :func:`read_cached`: an entry that cannot be
-read, or that fails its own check, is a miss like an absent one, but it is first moved
-aside to ``<name>.corrupt`` (:func:`set_aside`, never deleted) and named in one
-:class:`CacheEntryWarning`, so the caller recomputes it and a damaged file never stops
-a run. :func:`record_version` notes beside an entry the package version that wrote it
-(``<stem>.version``), for ``agecharge-edu cache`` (:mod:`agecharge_edu.cache`).
+Every file the package writes goes through :func:`atomic_write` (a temporary file
+renamed over the destination: an interrupted run leaves the old file or the new one).
+Every cache entry is read back through :func:`read_cached`: a damaged entry is a miss,
+moved aside to ``<name>.corrupt`` with a :class:`CacheEntryWarning`, so a damaged file
+never stops a run.
 """
 
 from __future__ import annotations
@@ -45,8 +38,7 @@ __all__ = [
 #: The suffix a damaged cache entry is moved aside with (``surrogate-....npz.corrupt``).
 CORRUPT_SUFFIX = ".corrupt"
 
-#: The suffix of the file beside a cache entry that names the package version that
-#: wrote it (``<key>.json`` and ``<key>.npz``: ``<key>.version``).
+#: The suffix of the file beside a cache entry naming the version that wrote it.
 VERSION_SUFFIX = ".version"
 
 #: The errors of a write that found no room: no space, a file-size limit, a quota.
@@ -54,10 +46,7 @@ _FULL = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
 
 
 class DiskFullError(OSError):
-    """A write found no room in its folder (no space left, a file-size limit or a disk
-    quota: ``ENOSPC``, ``EFBIG``, ``EDQUOT``). Its message names the folder and says to
-    free space; :func:`atomic_write` raises it with the original error as
-    ``__cause__``, having removed its temporary file."""
+    """A write found no room in its folder (``ENOSPC``, ``EFBIG``, ``EDQUOT``)."""
 
     def __str__(self):
         return str(self.strerror)
@@ -86,15 +75,12 @@ def atomic_write(path, write, suffix: str = ".tmp") -> None:
     write : callable
         Called with the temporary file's path (a ``str``); it writes the content there.
     suffix : str
-        The temporary file's suffix (e.g. ``".tmp.npz"`` for writers that add an
-        extension otherwise).
+        The temporary file's suffix (e.g. ``".tmp.npz"``).
 
-    Notes
-    -----
-    The file gets the permissions a newly created file would (``0666`` less the
-    umask), not ``mkstemp``'s ``0600``. On any exception the temporary file is
-    removed and the destination is left as it was; a write that finds no room (a full
-    disk, a file-size limit, a quota) raises :class:`DiskFullError`, naming the folder.
+    Raises
+    ------
+    DiskFullError
+        The write found no room; the destination is left as it was.
     """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
@@ -130,10 +116,7 @@ def write_text(path, text: str) -> None:
 
 
 def copy_tree(source, target, stamp: str) -> bool:
-    """Copy the folder ``source`` to ``target``, unless ``target`` holds a copy made with
-    the same ``stamp`` (a version, say). The copy is made in a fresh temporary folder
-    beside ``target`` and renamed into place, so ``target`` is never half-copied, and
-    two builds at once do not share a staging folder.
+    """Copy the folder ``source`` to ``target`` (whole) unless it has the same ``stamp``.
 
     Parameters
     ----------
@@ -145,9 +128,7 @@ def copy_tree(source, target, stamp: str) -> bool:
     Returns
     -------
     bool
-        Whether it copied (False: ``target`` was up to date). A stamp that cannot be
-        read is a miss (:func:`read_cached`: set aside, with a warning), so the folder
-        is copied again.
+        Whether it copied (False: ``target`` was up to date).
     """
     import shutil
 
@@ -167,8 +148,7 @@ def copy_tree(source, target, stamp: str) -> bool:
 
 
 def stage_dir(target) -> str:
-    """A fresh, empty staging folder beside the folder ``target`` (same file system),
-    for :func:`replace_tree` to rename into place once it is complete.
+    """A fresh, empty staging folder beside the folder ``target``, for :func:`replace_tree`.
 
     Parameters
     ----------
@@ -178,18 +158,14 @@ def stage_dir(target) -> str:
     Returns
     -------
     str
-        The staging folder's path (``.NAME.XXXXXX`` beside ``target``): two builds at
-        once get two.
+        The staging folder's path (``.NAME.XXXXXX`` beside ``target``).
     """
     parent, name = os.path.split(os.path.abspath(os.fspath(target)))
     return tempfile.mkdtemp(prefix=f".{name}.", dir=parent)
 
 
 def replace_tree(staging, target) -> None:
-    """Put the complete folder ``staging`` in the place of ``target``: the old ``target``
-    (if any) is moved aside, ``staging`` renamed to ``target``, then the old one removed,
-    so ``target`` is never half-written: between the two renames it is briefly absent,
-    otherwise it is the old folder or the new one, whole.
+    """Put the complete folder ``staging`` in the place of ``target`` (never half-written).
 
     Parameters
     ----------
@@ -221,8 +197,7 @@ def replace_tree(staging, target) -> None:
 
 
 def cache_dir(*parts: str, folder=None, create: bool = True) -> str:
-    """A cache folder: ``folder`` if given, else :func:`agecharge_edu.config.cache_root`
-    joined with ``parts`` (e.g. ``cache_dir("sweep")``).
+    """A cache folder: ``folder`` if given, else the cache root joined with ``parts``.
 
     Parameters
     ----------
@@ -240,19 +215,14 @@ def cache_dir(*parts: str, folder=None, create: bool = True) -> str:
 
 
 class CacheEntryWarning(UserWarning):
-    """A cache entry could not be read or failed its check: it was moved aside to
-    ``<name>.corrupt`` and will be recomputed (:func:`read_cached`)."""
+    """A cache entry could not be read or failed its check: it was moved aside."""
 
 
 def read_cached(path, load, check=None, also=()):
     """A cache entry read back, or None on a miss (absent, unreadable or failing ``check``).
 
-    An entry that does not exist is a plain miss. One that ``load`` cannot read (any
-    exception: a truncated zip, an incomplete JSON document, bytes that are no UTF-8, a
-    missing array, a pickle...) or whose value ``check`` rejects is a miss too, but it is
-    first moved aside to ``<name>.corrupt`` (:func:`set_aside`; never deleted) and
-    named in one :class:`CacheEntryWarning`, so that the caller recomputes and rewrites
-    it. ``KeyboardInterrupt`` and ``SystemExit`` are not caught.
+    An entry that ``load`` cannot read (any exception) or that ``check`` rejects is
+    first moved aside (:func:`set_aside`).
 
     Parameters
     ----------
@@ -261,12 +231,9 @@ def read_cached(path, load, check=None, also=()):
     load : callable
         ``load(path)`` returns the entry's value (``path`` a ``str``).
     check : callable, optional
-        ``check(value)`` returns None for a good entry, else a short reason (``str``)
-        why it is not one (wrong shape, missing fields, non-finite values, another
-        case's labels); an exception it raises counts as a failed check too.
+        ``check(value)`` returns None for a good entry, else the reason (``str``).
     also : sequence of str or os.PathLike
-        Other files of the same entry, moved aside with it when it is damaged (a sweep
-        row with its series: the case is then recomputed whole).
+        Other files of the same entry, moved aside with it when it is damaged.
 
     Returns
     -------
@@ -322,8 +289,7 @@ def set_aside(path, reason: str, also=()) -> str:
     reason : str
         What is wrong with it, for the warning.
     also : sequence of str or os.PathLike
-        Files of the same entry to move aside with it, without a warning of their own
-        (a sweep row whose series is damaged: the case is recomputed whole).
+        Files of the same entry to move aside with it.
 
     Returns
     -------
@@ -334,12 +300,6 @@ def set_aside(path, reason: str, also=()) -> str:
     -----
     CacheEntryWarning
         Naming ``path``, ``reason`` and the copy kept.
-
-    Notes
-    -----
-    The move is an ``os.replace`` (atomic); an older ``.corrupt`` of the same name is
-    overwritten. The :class:`CacheEntryWarning` names the file, the reason and the
-    copy kept, and says the entry will be recomputed.
     """
     path = os.fspath(path)
     kept = path + CORRUPT_SUFFIX
@@ -365,11 +325,7 @@ def set_aside(path, reason: str, also=()) -> str:
 
 
 def load_npz(path) -> dict:
-    """The arrays of an ``.npz`` file, every member's CRC checked first.
-
-    ``numpy.load`` alone passes some damaged archives: a changed byte near the end of a
-    compressed member decompresses to other numbers without an error. No pickles are
-    loaded.
+    """The arrays of an ``.npz`` file, every member's CRC checked first (no pickles).
 
     Parameters
     ----------
@@ -383,8 +339,7 @@ def load_npz(path) -> dict:
     Raises
     ------
     zipfile.BadZipFile
-        If a member's CRC does not match (or the archive is not a zip); ``numpy.load``'s
-        own errors (``ValueError``, ``EOFError``, ...) for a damaged array.
+        If a member's CRC does not match (or the archive is not a zip).
     """
     import numpy as np
 
@@ -397,27 +352,12 @@ def load_npz(path) -> dict:
 
 
 def _version_path(path) -> str:
-    """The file naming the version of the cache entry ``path``: ``<stem>.version``.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A cache entry (``<key>.json``, ``surrogate-<kind>-<key>.npz``, ...).
-
-    Returns
-    -------
-    str
-    """
+    """The file naming the version of the cache entry ``path``: ``<stem>.version``."""
     return os.path.splitext(os.fspath(path))[0] + VERSION_SUFFIX
 
 
 def record_version(path) -> bool:
-    """Write the package version beside the cache entry ``path`` (``_version_path``),
-    atomically, once the entry is written (an entry without one, e.g. interrupted in
-    between or written by an older version, is of an unknown version).
-
-    The version is part of every entry's key (hashed, so the file name does not show
-    it); this file lets ``agecharge-edu cache`` group and clear entries by version.
+    """Write the package version beside the cache entry ``path``, for ``agecharge-edu cache``.
 
     Parameters
     ----------
@@ -427,8 +367,7 @@ def record_version(path) -> bool:
     Returns
     -------
     bool
-        Whether it was written: a failure (a full disk, say) leaves the complete entry
-        of an unknown version rather than failing the run that made it.
+        Whether it was written (a failure leaves an entry of unknown version).
     """
     try:
         write_text(_version_path(path), __version__)

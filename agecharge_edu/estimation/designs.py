@@ -1,22 +1,10 @@
 """The observer designs: the surrogate's EKF on the measured voltage, four ways.
 
-The paper's observer (§3.2, Figs. 5-6) is an EKF on the surrogate's state
-``[s; x_bar]`` that measures only the terminal voltage, with a forgetting factor
-applied to the whole state (:func:`~agecharge_edu.estimation.filters.paper_filter`, tuned
-by :func:`~agecharge_edu.estimation.filters.noise_model`). Its SOC row is an
-integrator of a *measured* current, so nothing but the initial-SOC uncertainty and
-the current sensor's error should move it. In the paper's filter the voltage
-innovation moves it too: the surrogate's own voltage error (10-20 mV on a charge) is
-read as SOC, and forgetting (the prior inflated by ``1/gamma`` every second) lets
-that error pull the SOC without limit.
-On the DFN the closed loop then stops 0.01-0.06 short of its target while its
-estimate says it arrived.
-
-:class:`SurrogateEKF` runs one design of :data:`DESIGNS`, each an
-:class:`ObserverDesign` subclass that builds its filter and says what the planner and
-the margins may take from it (compared side by side in lecture 04 and in
-``python benchmarks/observers.py``). A new design is one class with a ``name``,
-registered with :func:`register_observer`.
+The paper's observer (§3.2, Figs. 5-6) lets the voltage innovation move the SOC, an
+integrator of the measured current, so the surrogate's voltage error is read as SOC;
+the other designs keep the SOC's information. :class:`SurrogateEKF` runs one design of
+:data:`DESIGNS`, each an :class:`ObserverDesign` subclass registered with
+:func:`register_observer` (compared in lecture 04).
 """
 
 from __future__ import annotations
@@ -57,8 +45,7 @@ class ObserverSettings:
     current_std_A : float
         Current-sensor noise [A] (:func:`~agecharge_edu.estimation.filters.noise_model`).
     voltage_std_V : float
-        Voltage-sensor accuracy [V]: the noise of the rest measurement of
-        :meth:`SurrogateEKF.start`, which averaging does not remove.
+        Voltage-sensor accuracy [V], the noise of :meth:`SurrogateEKF.start`.
     disturbance_std_V : float
         Random-walk standard deviation of the voltage disturbance per step [V].
     """
@@ -99,10 +86,8 @@ class ObserverSettings:
 class ObserverDesign:
     """One design of the surrogate's EKF: how it builds its filter and what it offers.
 
-    A design is a subclass that sets :attr:`name` and :attr:`label` and overrides
-    :meth:`build` (and, where it measures more than the voltage or starts from the rest,
-    :meth:`measurement`, :meth:`counted` and :meth:`start`); :func:`register_observer`
-    adds an instance to :data:`DESIGNS`.
+    A subclass sets :attr:`name` and :attr:`label` and overrides :meth:`build` (and
+    :meth:`measurement`, :meth:`counted`, :meth:`start` where needed).
 
     Attributes
     ----------
@@ -111,17 +96,13 @@ class ObserverDesign:
     label : str
         How an estimate of this design is labelled.
     scheduled : bool
-        It builds a filter for an SOC-scheduled surrogate too (the other designs are tuned
-        by the paper ARX's innovation model, which that surrogate lacks). It also chooses
-        the surrogate a closed loop with this design plans on by default
-        (:attr:`surrogate_kind`).
+        It builds a filter for an SOC-scheduled surrogate too (and plans on one by
+        default, :attr:`surrogate_kind`).
     offset_free : bool
         It estimates a voltage disturbance (:attr:`SurrogateEKF.voltage_offset`) that
-        the planner adds to its voltage prediction (offset-free MPC), in place of the
-        voltage's validation back-off (:class:`~agecharge_edu.charging.margins.MarginPolicy`).
+        the planner adds to its voltage prediction, in place of the voltage's back-off.
     backs_off : bool
-        The planner keeps its outputs inside the bounds by the surrogate's validation
-        error (False: the paper's planner, which has no back-off).
+        The planner backs its outputs off the bounds by the surrogate's validation error.
     intersample : bool
         The closed loop keeps the plating bound between the planner's samples too.
     """
@@ -217,20 +198,9 @@ class DisturbanceDesign(ArxForgettingDesign):
     """Offset-free estimation (Muske & Badgwell 2002; Pannocchia & Rawlings 2003).
 
     An integrating disturbance ``d`` on the measured voltage, ``V = h_V(s) + C_V x_bar +
-    D_V I + d``, takes the surrogate's voltage error; forgetting acts on the disturbance
-    only (forgetting the ARX states too lets them trade places with ``d``, and the MPC,
-    which predicts with both, then mispredicts the voltage). With the voltage as the only
-    measurement an output disturbance and the SOC integrator cannot be told apart: for
-    the pair ``(s, d)`` the rank test ``rank [[I - A, -B_d], [C, C_d]] = n + n_d`` fails
-    (the SOC row of ``I - A`` is zero, so the SOC column carries only ``dh_V/ds``, a
-    multiple of the disturbance column). The design goes around it by giving the two
-    states their information at different times: the charge starts from rest, where the
-    surrogate is exact (``h`` is the rest map and ``x_bar = 0``), so one iterated update
-    on the rest voltage, with the voltage sensor's noise, fixes the SOC
-    (:meth:`SurrogateEKF.start`); during the charge the SOC has only the current sensor's
-    noise and ``d`` takes what the surrogate gets wrong. For an SOC-scheduled surrogate
-    the filter carries the SOC, the states that move the voltage and ``d``
-    (:func:`~agecharge_edu.estimation.filters.scheduled_filter`).
+    D_V I + d``, forgotten alone, takes the surrogate's voltage error. ``(s, d)`` are not
+    detectable from the voltage, so the SOC is fixed at rest (:meth:`SurrogateEKF.start`),
+    where the surrogate is exact, and then counted, never corrected.
     """
 
     name, label = "disturbance", "EKF (disturbance)"
@@ -268,20 +238,19 @@ class DisturbanceDesign(ArxForgettingDesign):
         x_post[0] = min(max(x_post[0], 0.0), 1.0)
         kf.x_prior, kf.P_prior = x_post, P_post
         observer.soc_count = float(x_post[0])
-        kf.consider = (0,)  # from now on the SOC is counted, not corrected (class docstring)
+        kf.consider = (0,)  # from now on the SOC is counted, not corrected
         if observer.carried is not None:
             observer.full[0] = x_post[0]
 
 
 #: The observer designs by name, in lecture 04's order.
 DESIGNS: dict = {}
-#: The closed loop's default (lecture 04 and ``benchmarks/observers.py`` give the numbers).
+#: The closed loop's default.
 DEFAULT_OBSERVER = "disturbance"
 
 
 def register_observer(design: ObserverDesign) -> ObserverDesign:
-    """Add an observer design to :data:`DESIGNS`, where the closed loop, the CLI, the
-    sweep and the explorer find it.
+    """Add an observer design to :data:`DESIGNS`.
 
     Parameters
     ----------
@@ -343,10 +312,8 @@ class SurrogateEKF:
     Attributes
     ----------
     kf : agecharge_edu.estimation.kalman.KalmanFilter
-        The filter; its state is ``[s; x_bar]``, plus the design's own states (``d``
-        last for an offset-free design). For an SOC-scheduled surrogate it carries the
-        SOC and the states that move the voltage (:attr:`carried`); the others follow
-        the current (:attr:`state` is the whole surrogate state).
+        The filter on ``[s; x_bar]`` plus the design's states (``d`` last); for an
+        SOC-scheduled surrogate only the states :attr:`carried`.
     settings : ObserverSettings
     spec : ObserverDesign
     """
@@ -380,18 +347,13 @@ class SurrogateEKF:
     def start(self, voltage_at_rest, iterations: int = 5) -> None:
         """Take the rest voltage before the charge.
 
-        For a design that starts from the rest (the offset-free one): an iterated EKF
-        update (Gauss-Newton on ``h_V``) on the mean of the rest samples, with the
-        voltage sensor's accuracy ``voltage_std_V`` as its noise (averaging removes white
-        noise, not a sensor's offset): at rest the surrogate's voltage is ``h_V(s)``
-        exactly, so this is an OCV look-up that fixes a wrong initial SOC. The other
-        designs ignore it (the paper's filter starts with the first step of the charge).
+        The offset-free design makes an iterated EKF update on the samples' mean
+        with noise ``voltage_std_V`` (an OCV look-up); the others ignore it.
 
         Parameters
         ----------
         voltage_at_rest : float or array_like
-            The measured open-circuit voltage at ``t = 0`` [V], or several samples
-            of it taken during the rest.
+            The open-circuit voltage at ``t = 0`` [V], or samples of the rest.
         iterations : int
             Gauss-Newton iterations of the update.
         """

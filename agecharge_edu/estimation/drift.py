@@ -1,38 +1,16 @@
 """What drifts in a cell and its sensors: a current-sensor bias and the capacity.
 
-The SOC row of every observer here is Coulomb counting of the *measured* current,
-eq. (9): ``s_{k+1} = s_k + dt I_meas,k / (3600 C)``. Two things the surrogate does not
-know make that count drift:
-
-* a **current-sensor bias** ``b``: the sensor reads ``I + b``, so the count gains
-  ``b t / (3600 C)``;
-* a **capacity** ``C`` that is not the fresh cell's (state of health): a charge of
-  ``Q`` moves the SOC by ``Q / (3600 C)``, not by ``Q / (3600 C_0)``.
-
-Under a constant current ``I`` both drift the SOC linearly in time, at the rates
-``b / (3600 C)`` and ``I (1/C - 1/C_0) / 3600``: one charge at one current cannot tell
-them apart. Two current levels can, and the simplest second level is zero: **at rest
-only the bias drifts the count.** A charger knows when the cell rests (before the
-charge starts, the circuit is open), so the current readings of the rest measure the
-bias directly, and a capacity error has no effect there. With the bias known, the SOC
-change between two rests, each read off the rest voltage, against the charge counted
-between them measures the capacity (the two-point capacity estimate of Plett, "Extended
-Kalman filtering for battery management systems of LiPB-based HEV battery packs,
-Part 3", J. Power Sources 134 (2004) 277, where the capacity is a filter parameter; the
-sensor bias as a filter state: Zhao, Duncan & Howey, "Observability analysis and state
-estimation of lithium-ion batteries in the presence of sensor biases", IEEE Trans.
-Control Syst. Technol. 25 (2017) 326).
+The SOC row of every observer counts the *measured* current, eq. (9): ``s_{k+1} = s_k +
+dt I_meas,k / (3600 C)``. A sensor bias ``b`` (it reads ``I + b``) and a capacity ``C``
+that is not the fresh cell's both make that count drift. At rest only the bias drifts
+it, so a rest's current readings measure the bias, and with the bias known the SOC
+change between two rests against the charge counted between them measures the capacity
+(Plett 2004, Part 3; the bias as a filter state: Zhao, Duncan & Howey 2017).
 
 :class:`DriftFilter` is that parameter filter, a two-state EKF on ``theta = [b, C]``
-beside the state observer (dual estimation, as in Plett 2004): :meth:`DriftFilter.at_rest`
-takes the current readings of a rest, :meth:`DriftFilter.between_rests` the SOC change
-between two rests. Its estimate, a :class:`DriftEstimate`, is what the closed loop
-subtracts from the measured current and the capacity it counts with, and it carries
-over from one charge to the next (the lifetime projection).
-
-Between two measurements the parameters are random walks (``drift_std_*`` per
-measurement): they drift slowly, and a filter that never forgets would stop learning
-(the role the paper gives its forgetting factor).
+beside the state observer (dual estimation), whose :class:`DriftEstimate` carries over
+from one charge to the next; between measurements the parameters are random walks.
+:func:`learn_ageing` learns the lithium lost from two rest voltages.
 """
 
 from __future__ import annotations
@@ -198,10 +176,7 @@ class DriftFilter:
     def at_rest(self, current_readings) -> DriftEstimate:
         """Learn the bias from the current sensor's readings while the cell rests.
 
-        At rest the true current is zero, so each reading is ``b + v`` with ``v`` the
-        sensor's white noise: a linear measurement of the bias alone, independent of
-        the capacity (a Kalman update with the readings' mean, of variance
-        ``current_std_A^2 / n``).
+        Each reading is ``b + v`` (white ``v``): a Kalman update with their mean.
 
         Parameters
         ----------
@@ -232,12 +207,8 @@ class DriftFilter:
     ) -> DriftEstimate:
         """Learn the capacity from the SOC change between two rests.
 
-        Each rest's SOC is read off its rest voltage (standard deviation ``soc_std``
-        each); between them the sensor counted ``charge_As`` over ``duration_s``, of
-        which ``b duration_s`` is its bias: ``s_after - s_before = (charge_As - b
-        duration_s) / (3600 C)``, linearised at the estimate (an EKF update on ``[b,
-        C]``, iterated: Gauss-Newton on the ``1/C``). The larger the charge between the
-        rests, the better ``C`` is observed.
+        ``s_after - s_before = (charge_As - b duration_s) / (3600 C)``, an iterated
+        EKF update on ``[b, C]`` (Gauss-Newton on the ``1/C``).
 
         Parameters
         ----------
@@ -279,13 +250,7 @@ class DriftFilter:
 
 
 def _update(x, P, H, r, innovation):
-    """A Kalman measurement update of a scalar measurement (Joseph form).
-
-    :func:`agecharge_edu.estimation.kalman.update` is the same update for a matrix
-    measurement, through a Cholesky solve; for a scalar this divides by ``S``
-    directly, and the two differ in the last bits, which every closed loop's learnt
-    bias (and so its charge) would carry.
-    """
+    """A Kalman measurement update of a scalar measurement (Joseph form)."""
     S = float((H @ P @ H.T)[0, 0]) + r
     K = (P @ H.T) / S
     x = x + K[:, 0] * innovation
@@ -310,8 +275,7 @@ class AgeingFit:
     voltage_std_V : float
         Accuracy of each rest voltage [V] (sensor and incomplete relaxation), > 0.
     soc_std : float
-        Prior standard deviation of the SOC at the first rest about its fresh-map
-        reading, > 0.
+        Prior standard deviation of the SOC at the first rest, > 0.
     iterations : int
         Gauss-Newton iterations (>= 1).
     """
@@ -338,18 +302,10 @@ def learn_ageing(
 ) -> DriftEstimate:
     """Learn the lithium lost from the voltages of two rests and the charge between them.
 
-    The cell's open-circuit voltage after losing ``L`` of cyclable lithium is
-    ``OCV_L(s)`` (:func:`agecharge_edu.plant.ageing.aged_cell`: the fresh electrodes'
-    open-circuit potentials on the aged window) and its capacity ``C(L)``. Two relaxed
-    rest voltages with a known charge between them are two equations in the SOC at
-    the first rest ``s_1`` and ``L``::
+    An iterated EKF update of the SOC at the first rest ``s_1`` and the loss ``L``
+    (open-circuit voltage ``OCV_L``, capacity ``C(L)``: :func:`~agecharge_edu.plant.ageing.aged_cell`)::
 
         V_1 = OCV_L(s_1),    V_2 = OCV_L(s_1 + (Q - b t) / (3600 C(L)))
-
-    with ``b`` the learned current-sensor bias. This is an iterated EKF update of ``[s_1,
-    L]`` from the prior ``L`` (the estimate's) and a wide ``s_1``; the capacity becomes
-    ``C(L)``. The rest map a loop reads the SOC with then is the aged one
-    (:func:`agecharge_edu.surrogate.adapt.with_ageing`), not the fresh cell's.
 
     Parameters
     ----------
@@ -432,11 +388,7 @@ def learn_ageing(
 
 
 def learn_from_rests(learned, fresh, trajectory, v_rest: float, rest_s: int, bias_A=0.0):
-    """What a charge and the rest after it teach a charger of the lithium lost.
-
-    The rest voltage before the charge (the trajectory's first), the last voltage of
-    the rest after it and the charge the sensor counted between them
-    (:func:`learn_ageing`).
+    """:func:`learn_ageing` from a charge (which starts from rest) and the rest after it.
 
     Parameters
     ----------

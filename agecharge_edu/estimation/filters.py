@@ -1,11 +1,7 @@
 """The surrogate's Kalman filters: the noise model, the voltage map and the filter builders.
 
-:func:`paper_filter` is the paper's observer (§3.2, Figs. 5-6): an EKF on the
-surrogate's state ``[s; x_bar]`` that measures only the terminal voltage, with a
-forgetting factor applied to the whole state, tuned by :func:`noise_model`.
-:func:`scheduled_filter` is the offset-free filter of an SOC-scheduled surrogate. The
-observer designs of :mod:`agecharge_edu.estimation.designs` are built from them; the
-filter's equations are in :mod:`agecharge_edu.estimation.kalman`.
+:func:`paper_filter` is the paper's observer (§3.2), tuned by :func:`noise_model`;
+:func:`scheduled_filter` the offset-free filter of an SOC-scheduled surrogate.
 """
 
 from __future__ import annotations
@@ -30,23 +26,13 @@ def _check_std(name: str, value) -> None:
 def noise_model(surrogate: Surrogate, current_std_A: float = 0.01):
     """The voltage-only EKF's ``Q, R, S``, from the surrogate's identification residuals.
 
-    The ARX model is in innovation form: ``x_bar_{k+1} = A x_bar_k + B I_k + K e_k``,
-    ``y_k = C x_bar_k + D I_k + e_k``, with ``e`` its one-step prediction error of
-    covariance ``R6`` (6 x 6, estimated from the residuals) and ``K`` its innovation
-    gain; so ``w = K e`` and ``v = e``, and ``Q = K R6 K^T``, ``S = K R6``. Only the
-    voltage is measured, and no innovation enters the SOC row, so with
-    ``K_a = [0; K]``
+    The ARX model in innovation form has ``w = K e``, ``v = e`` (``e`` of covariance
+    ``R6``, the residuals'); with ``K_a = [0; K]`` (no innovation in the SOC row)::
 
-        Q = K_a R6 K_a^T,    R = R6[V, V],    S = K_a R6[:, V].
+        Q = K_a R6 K_a^T,    R = R6[V, V],    S = K_a R6[:, V],
 
-    The SOC row is eq. (9), ``s_{k+1} = s_k + dt I_k / (3600 C_b)``, driven by the
-    *measured* current: a current sensor of standard deviation ``current_std_A``
-    (white, per sample) adds the process noise
-
-        Q[0, 0] = (dt current_std_A / (3600 C_b))^2
-
-    per step, uncorrelated with everything else: the rest of the SOC's row and column
-    of ``Q``, and its row of ``S``, are zero.
+    plus the current sensor's noise in the SOC row of eq. (9), ``Q[0, 0] = (dt
+    current_std_A / (3600 C_b))^2``.
 
     Parameters
     ----------
@@ -71,13 +57,8 @@ def noise_model(surrogate: Surrogate, current_std_A: float = 0.01):
 class VoltageMap:
     """The surrogate's rest voltage ``h_V(s)`` and its slope, in one float evaluation.
 
-    The EKF needs ``h_V`` and ``dh_V/ds`` at two states per step; the surrogate's
-    :meth:`~agecharge_edu.surrogate.model.Surrogate.h` and ``dh`` evaluate all six outputs
-    through scipy, ~10 us a call. This evaluates the voltage column of the same cubic
-    spline (``CubicSpline(soc_grid, h_grid, axis=0)``, extrapolated beyond the grid)
-    with scipy's own arithmetic, term by term, so that the numbers are the same to
-    the last bit; the constructor checks that against ``surrogate.h`` and
-    ``surrogate.dh`` and otherwise (e.g. a subclass with another ``h``) calls them.
+    The voltage column of the surrogate's spline with scipy's arithmetic, term by term
+    (the same numbers to the last bit, checked at construction; else ``h`` and ``dh``).
 
     Parameters
     ----------
@@ -165,15 +146,9 @@ def paper_filter(
 ) -> KalmanFilter:
     """The paper's observer (§3.2, Figs. 5-6): an EKF on ``[s; x_bar]`` that measures the voltage.
 
-    The model is the surrogate's eq. (12) with its voltage row as the only
-    measurement, ``V_k = h_V(s_k) + C_V x_bar_k + D_V I_k``: the
-    :class:`~agecharge_edu.estimation.kalman.KalmanFilter` linearises ``h_V`` at each step
-    (``C_k = [dh_V/ds, C_V]``) and forgets every state at the rate ``gamma`` (the
-    paper's scalar forgetting factor). It is tuned by :func:`noise_model`, and its
-    prior is ``[soc0; 0]`` (a start from rest) with covariance ``Q`` except for the
-    SOC's variance, ``soc_std^2``: one step of innovation noise on the ARX states.
-    :class:`SurrogateEKF` builds this filter for ``design="paper"``, and its other
-    designs from the same tuning and prior.
+    The surrogate's eq. (12) with the voltage, ``V_k = h_V(s_k) + C_V x_bar_k + D_V
+    I_k``, as the only measurement, tuned by :func:`noise_model`; its prior is ``[soc0;
+    0]`` with covariance ``Q`` but for the SOC's variance, ``soc_std^2``.
 
     Parameters
     ----------
@@ -214,22 +189,11 @@ def scheduled_filter(
 ) -> KalmanFilter:
     """The ``"disturbance"`` design's EKF for an SOC-scheduled surrogate.
 
-    State ``[s; x_V; d]``: the SOC (Coulomb counting of the measured current, eq. 9),
-    the surrogate's states that move the voltage (``states``, indices into ``[s;
-    x]``, the SOC first) and the voltage disturbance. The states are an output-error
-    model's, functions of the current history alone, so their process noise is zero,
-    and the model's error is the disturbance's to take (a random walk of
-    ``disturbance_std_V`` per step, forgotten at ``gamma``). The blend of the local
-    models makes the transition ``x_{k+1} = A x_k + B(s_k) phi(I_k)`` and the voltage
-    ``h_V(s) + C_V(s) x + D_V(s) phi(I) + d`` nonlinear in the SOC: a
-    :class:`~agecharge_edu.estimation.kalman.TransitionMap` and an input-reading
-    :class:`~agecharge_edu.estimation.kalman.OutputMap`, linearised every step. The voltage is
-    measured with the sensor's noise ``voltage_std_V``. As the module docstring says,
-    the SOC and ``d`` are not jointly detectable from the voltage during the charge, so
-    the voltage informs the SOC only at rest (:meth:`SurrogateEKF.start`); after it the
-    SOC is a consider state (``kf.consider``: counted, its covariance kept, never
-    corrected), so that the surrogate's transients at the start of a charge go to
-    ``d``, not to the SOC.
+    State ``[s; x_V; d]``: the SOC (eq. 9), the states that move the voltage
+    (``states``, indices into ``[s; x]``) and the voltage disturbance, a random walk of
+    ``disturbance_std_V`` per step forgotten at ``gamma`` (the other states have no
+    process noise: an output-error model's). The transition ``B(s) phi(I)`` and the
+    voltage ``h_V(s) + C_V(s) x + D_V(s) phi(I) + d`` are linearised every step.
     """
     dyn = states[1:] - 1
     n = dyn.size

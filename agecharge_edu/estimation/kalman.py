@@ -1,87 +1,43 @@
 """Kalman filter with forgetting factor and cross-correlated noise (paper §3.2).
 
-The observer of the paper is the Kalman filter with forgetting factor of Beelen et al.
-(2020), used as an extended Kalman filter on the surrogate. The paper's statement of
-it, eqs. (19)-(23), is garbled (e.g. ``L_k = P + C^T(...)^-1``) and its ``+``/``-``
-superscripts are swapped against the usual meaning; this module docstring is the
-corrected filter, in the form the code implements, so that it can be checked line by
-line against :func:`update`, :func:`predict` and :meth:`KalmanFilter.update`.
+The Kalman filter with forgetting factor of Beelen et al. (2020), used as an EKF on the
+surrogate. The paper's eqs. (19)-(23) are garbled; this is the corrected filter, in the
+form :func:`update`, :func:`predict` and :meth:`KalmanFilter.update` implement.
 
-Conventions
------------
-The model is the paper's eq. (17)::
+The model is eq. (17), with ``w``, ``v`` white and correlated within a step::
 
     x_{k+1} = A x_k + B u_k + w_k,        y_k = C x_k + D u_k + g(x_k) + v_k,
-
     E[w_k w_k^T] = Q,    E[v_k v_k^T] = R,    E[w_k v_k^T] = S,
 
-with white ``w``, ``v`` (uncorrelated across steps). ``g`` is an optional output
-nonlinearity (:class:`OutputMap`; the surrogate's ``h(s)``): with it the filter is an
-EKF that linearises the output at each step, ``C_k = C + dg/dx``. ``u_k`` is the input
-held over step ``k`` and ``y_k`` the measurement at its end (the surrogate's time
-indexing, eq. (12)). *Prior* quantities (``x_prior``, ``P_prior``; ``x^-_k`` in
-lecture 04) are predictions of step ``k`` before ``y_k``; *posterior* ones
-(``x_post``, ``P_post``; ``x^+_k``) include it.
+``g`` an optional output nonlinearity (:class:`OutputMap`, making the filter an EKF).
+``u_k`` is held over step ``k`` and ``y_k`` measured at its end (eq. (12)); *prior*
+quantities (``x_prior``, ``P_prior``) are before ``y_k``, *posterior* ones after.
+``S`` follows the innovation form of an ARX model, ``w_k = K e_k``, ``v_k = e_k``
+(Ljung 1999), so it enters the time update, not the gain (unlike Simon 2006, §7.1).
 
-The process noise is correlated with the measurement noise **of the same step**: this
-is the convention of an ARX model in innovation form, ``w_k = K e_k``, ``v_k = e_k``
-(Ljung, *System Identification*, 1999), so ``S = K R``, and it is the cross term of
-``scipy.linalg.solve_discrete_are(A.T, C.T, Q, R, s=S)``, the filter's steady state
-for ``gamma = 1`` (``tests/test_observer.py``). Simon, *Optimal State Estimation*
-(Wiley, 2006), §7.1, correlates ``w_{k-1}`` with ``v_k`` instead (the noise that
-drives ``x_k`` with the measurement of ``x_k``): there the correlation enters the
-gain, ``K_k = (P^- H^T + M)(H P^- H^T + H M + M^T H^T + R)^-1``. Here ``y_k`` carries
-information on ``w_k``, which drives ``x_{k+1}``, so it enters the time update.
-
-Measurement update, with forgetting factor ``0 < gamma <= 1`` (eqs. (19)-(21))::
+Measurement update, forgetting factor ``0 < gamma <= 1`` (eqs. (19)-(21))::
 
     C_k     = C + dg/dx(x_prior)
     e_k     = y_k - C x_prior - D u_k - g(x_prior)            (the innovation)
     Sigma_k = C_k P_prior C_k^T + gamma R
     L_k     = P_prior C_k^T Sigma_k^-1
     x_post  = x_prior + L_k e_k
-    P_post  = (1/gamma) (I - L_k C_k) P_prior
+    P_post  = (1/gamma) (I - L_k C_k) P_prior                  (in Joseph form)
 
-``P_post`` is computed in the equivalent Joseph form
-``(I - L_k C_k) P_prior (I - L_k C_k)^T / gamma + L_k R L_k^T`` (equal at this gain,
-and symmetric positive semidefinite in floating point), and ``L_k`` by a Cholesky
-solve with ``Sigma_k`` rather than an inverse.
+Forgetting inflates the prior by ``1/gamma`` (Simon 2006, §7.4, with ``alpha^2 =
+1/gamma``); a vector ``gamma`` inflates ``W P_prior W``, ``W = diag(gamma)^(-1/2)``.
 
-Forgetting is prior inflation: with ``P' = P_prior / gamma`` the equations are
-``Sigma_k = gamma (C_k P' C_k^T + R)``, ``L_k = P' C_k^T (C_k P' C_k^T + R)^-1`` and
-``P_post = (I - L_k C_k) P'``, an ordinary update on a prior trusted ``1/gamma``
-times less, so the filter follows new measurements more closely. This is Simon's
-fading-memory filter (2006, §7.4) with ``alpha^2 = 1/gamma``, except that Simon
-inflates only ``A P_post A^T`` and this filter, like the paper's eqs. (19)-(21), the
-whole prior (``Q`` included). A vector ``gamma`` (one factor per state) inflates
-``W P_prior W``, ``W = diag(gamma)^(-1/2)``, before an ordinary update (``gamma = 1``):
-a factor of 1 leaves that state's information untouched; a uniform vector is the
-scalar form.
-
-Time update, with the same-step correlation (eqs. (22)-(23))::
+Time update with the same-step correlation (eqs. (22)-(23))::
 
     C_k^+        = C + dg/dx(x_post)
     r_k          = y_k - C x_post - D u_k - g(x_post)          (the residual)
     x_prior_next = A x_post + B u_k + S R^-1 r_k
     P_prior_next = (A - S R^-1 C_k^+) P_post (A - S R^-1 C_k^+)^T + Q - S R^-1 S^T
 
-It follows from splitting ``w_k = S R^-1 v_k + w~_k``: ``w~_k`` is uncorrelated with
-``v_k`` and has covariance ``Q - S R^-1 S^T``, and ``v_k = y_k - C x_k - D u_k -
-g(x_k)`` is known up to the state's error, so the model becomes ``x_{k+1} = (A - S
-R^-1 C) x_k + B u_k + S R^-1 (y_k - D u_k - g(x_k)) + w~_k``, an ordinary model with
-uncorrelated noise, predicted from ``x_post`` (``g`` linearised there). Without ``S``
-it is the textbook ``x_prior_next = A x_post + B u_k``, ``P_prior_next = A P_post A^T
-+ Q``. A missing measurement (NaN or inf) skips the measurement update and the
-correction: ``x_post = x_prior``, then the textbook prediction.
-
-A :class:`TransitionMap` ``f(x, u)`` adds a transition nonlinearity, ``x_{k+1} = A
-x_k + B u_k + f(x_k, u_k) + w_k``: the time update then predicts with ``f`` at
-``x_post`` and propagates ``P`` with ``A + df/dx`` (without ``S``), and an output map
-may read the input too (``g(x, u)``): the EKF of the SOC-scheduled surrogate.
-
-For the surrogate, :func:`agecharge_edu.estimation.designs.paper_filter` builds the paper's
-filter and :func:`agecharge_edu.estimation.designs.noise_model` its ``Q, R, S``; lecture 04
-derives and tests all of it.
+Without ``S`` (or with a missing, NaN or inf, measurement, which also skips the
+measurement update) it is ``A x_post + B u_k``, ``A P_post A^T + Q``. A
+:class:`TransitionMap` adds ``f(x, u)`` to the transition (propagated with ``A +
+df/dx``), and an output map may read the input (``g(x, u)``).
 """
 
 from __future__ import annotations
@@ -122,8 +78,9 @@ class OutputMap:
         ``dg/dx (x) -> (p, n)``.
     value_and_jacobian : callable, optional
         ``x -> (g(x), dg/dx (x))`` in one call, the same numbers as ``value`` and
-        ``jacobian``; :meth:`KalmanFilter.update` uses it when given (an EKF step
-        needs both at two states), to evaluate ``g`` once per state.
+        ``jacobian``; used when given.
+    uses_input : bool
+        The map is ``g(x, u)``.
     """
 
     value: Callable[[np.ndarray], np.ndarray]
@@ -139,13 +96,12 @@ class OutputMap:
         x : ndarray, (n,)
             State.
         u : ndarray, optional
-            The input, passed on when the map ``uses_input`` (``g(x, u)``).
+            The input, passed on when the map ``uses_input``.
 
         Returns
         -------
         tuple
-            ``(g(x), dg/dx (x))``, from ``value_and_jacobian`` when it is given, else
-            from ``value`` and ``jacobian``.
+            ``(g(x), dg/dx (x))``.
         """
         args = (x, u) if self.uses_input else (x,)
         if self.value_and_jacobian is not None:
@@ -157,10 +113,7 @@ class OutputMap:
 class TransitionMap:
     """An additive state-transition nonlinearity ``f(x, u)`` and its Jacobian ``df/dx``.
 
-    With it the model is ``x_{k+1} = A x_k + B u_k + f(x_k, u_k) + w_k``, and the
-    time update predicts with ``f`` at ``x_post`` and propagates the covariance with
-    ``A + df/dx``: an EKF's time update. (The SOC-scheduled surrogate's
-    ``B(s) phi(I)`` is such a term.)
+    The model becomes ``x_{k+1} = A x_k + B u_k + f(x_k, u_k) + w_k``.
 
     Parameters
     ----------
@@ -188,12 +141,7 @@ def update(x_prior, P_prior, C_k, R, innovation, gamma=1.0):
     innovation : ndarray, (p,)
         ``y_k - y_hat(x_prior)``.
     gamma : float or ndarray, (n,)
-        Forgetting factor. A scalar is the paper's eqs. (19)-(21), applied to the
-        whole state. An array gives each state its own factor: the prior is
-        inflated as ``W P_prior W`` with ``W = diag(gamma)^(-1/2)`` before an ordinary
-        update, so that a factor of 1 leaves a state's information (and its
-        correlations with the other states) untouched. A uniform array equals the
-        scalar form.
+        Forgetting factor, one for the whole state or one per state (module docstring).
 
     Returns
     -------
@@ -272,16 +220,14 @@ class KalmanFilter:
     R : array_like, (p, p)
         Measurement-noise covariance, symmetric positive definite.
     S : array_like, (n, p), optional
-        ``E[w_k v_k^T]``, same-step cross-covariance; default none. The joint
-        covariance ``[[Q, S], [S^T, R]]`` must be positive semidefinite.
+        ``E[w_k v_k^T]``; ``[[Q, S], [S^T, R]]`` must be positive semidefinite.
     gamma : float or array_like, optional
         Forgetting factor in (0, 1]; 1 is the ordinary Kalman filter. An array of
         ``n`` factors forgets each state at its own rate (see :func:`update`).
     output_map : OutputMap, optional
         Additive output nonlinearity ``g(x)`` (or ``g(x, u)``); makes the filter an EKF.
     transition_map : TransitionMap, optional
-        Additive transition nonlinearity ``f(x, u)``; not with ``S`` (the same-step
-        correlation's correction is derived for a linear transition).
+        Additive transition nonlinearity ``f(x, u)``; not with ``S``.
 
     Attributes
     ----------
@@ -296,17 +242,12 @@ class KalmanFilter:
     Sigma : ndarray
         Its predicted covariance ``C P C^T + gamma R``.
     consider : tuple of int
-        States the measurement update must not correct (a Schmidt-Kalman filter's
-        consider states): their rows of the gain are set to zero, and the Joseph form
-        keeps ``P_post`` the covariance of that gain. Empty by default; set it between
-        updates (the offset-free observer makes the SOC one once its rest measurement
-        is taken, :meth:`agecharge_edu.estimation.designs.SurrogateEKF.start`).
+        States the measurement update does not correct (Schmidt-Kalman consider
+        states: zero rows of the gain); empty by default, settable between updates.
 
     Notes
     -----
-    ``Q``, ``R``, ``S``, ``gamma`` and the model are fixed at construction: the
-    products every update needs (``S R^-1``, ``S R^-1 S^T``, ``gamma R``, the
-    forgetting weights) are computed once there. Build a new filter to change them.
+    ``Q``, ``R``, ``S``, ``gamma`` and the model are fixed at construction.
     """
 
     def __init__(
@@ -413,17 +354,8 @@ class KalmanFilter:
     def update(self, u_k, y_k) -> None:
         """Process the measurement ``y_k`` taken with input ``u_k``, then predict.
 
-        Leaves ``x_post, P_post`` (after ``y_k``) and ``x_prior, P_prior`` (the
-        prediction for step k+1). A NaN or inf in ``y_k`` skips the measurement
-        update with a :class:`MissingMeasurementWarning`.
-
-        The step is :func:`update` followed by :func:`predict`, operation for
-        operation (the same numbers to the last bit), without their per-call work:
-        ``S R^-1``, ``S R^-1 S^T``, ``gamma R`` and the forgetting weights are
-        computed once, in the constructor, the Cholesky factor of ``Sigma_k`` comes
-        from LAPACK directly, the output map is evaluated once per state, and
-        operations that are exact no-ops (symmetrising a 1 x 1 ``Sigma_k``, dividing
-        by ``gamma = 1``) are left out.
+        :func:`update` then :func:`predict`, operation for operation (the same
+        numbers to the last bit); leaves ``x_post, P_post`` and ``x_prior, P_prior``.
 
         Parameters
         ----------
