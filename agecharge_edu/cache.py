@@ -255,7 +255,6 @@ def human_size(size: int) -> str:
         if value < 1000.0 or unit == "GB":
             return f"{int(value)} {unit}" if unit == "B" else f"{value:.1f} {unit}"
         value /= 1000.0
-    return f"{size} B"  # pragma: no cover
 
 
 def _version_label(version) -> str:
@@ -312,15 +311,9 @@ def describe(entries, root=None, details: bool = True, header: bool = True) -> s
             for version in ranked:
                 group_of = by_version[version]
                 unfinished = sum(not e.complete for e in group_of)
-                lines.append(
-                    f"  {_version_label(version)}: {len(group_of)}, "
-                    f"{human_size(sum(e.size for e in group_of))}"
-                    + (
-                        f" ({unfinished} unfinished: a series without its row)"
-                        if unfinished
-                        else ""
-                    )
-                )
+                note = f" ({unfinished} unfinished: a series without its row)" if unfinished else ""
+                size = human_size(sum(e.size for e in group_of))
+                lines.append(f"  {_version_label(version)}: {len(group_of)}, {size}{note}")
         else:
             for e in members:
                 lines.append(f"  {e.label}  {human_size(e.size)}")

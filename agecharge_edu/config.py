@@ -1,23 +1,15 @@
 """Every setting the environment can change, with its default, in one place.
 
 ============================  ==============================================
-``AGECHARGE_QUICK=1``         quick mode: shorter sweeps and coarser studies,
-                              so that every lecture runs in about a minute
-                              (the test suite and ``agecharge-edu course
-                              --quick`` set it for the kernels they start)
-``AGECHARGE_CACHE``           cache folder of identified surrogates and sweep
-                              charges (default ``~/.cache/agecharge-edu``)
-``AGECHARGE_FIGURES``         the folder of the committed figures and
-                              ``pareto.csv`` that lectures and exercises read
-                              (default the repository's ``figures/``)
-``AGECHARGE_BLAS_THREADS``    BLAS threads of a charge, an identification
-                              and a sweep case (default ``1``: results that
-                              do not depend on the core count, the load or
-                              ``--jobs``; ``0`` leaves BLAS as it is)
+``AGECHARGE_QUICK=1``         quick mode: shorter sweeps, coarser studies
+``AGECHARGE_CACHE``           cache folder (default ``~/.cache/agecharge-edu``)
+``AGECHARGE_FIGURES``         committed figures and ``pareto.csv`` (default
+                              the repository's ``figures/``)
+``AGECHARGE_BLAS_THREADS``    BLAS threads of the computations (default ``1``;
+                              ``0`` leaves BLAS as it is)
 ============================  ==============================================
 
-The functions read the environment when called, so a change made in this process
-(``_quick_mode``) is seen by what runs afterwards, including child kernels.
+The functions read the environment when called.
 """
 
 from __future__ import annotations

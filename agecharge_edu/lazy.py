@@ -1,11 +1,8 @@
 """What is imported when: lazy re-exports and optional packages.
 
-A subpackage re-exports its first names (``from agecharge_edu.charging import charge``)
-without importing their modules until a name is used (:func:`exports`, PEP 562):
-importing :mod:`agecharge_edu.plant` must not load cvxpy, python-control or pandas,
-which the charging and surrogate layers need, and a lower layer must not run a higher
-one's code. The course tools need packages of an extra; :func:`require` names all that
-are missing, and how to install them, before any of them is used.
+A subpackage re-exports its first names without importing their modules until a name
+is used (:func:`exports`, PEP 562), so a lower layer never loads a higher one's
+dependencies; :func:`require` names every missing package of an extra at once.
 """
 
 from __future__ import annotations
@@ -30,8 +27,7 @@ def exports(package: str, names: dict):
     Returns
     -------
     tuple of callable
-        ``(__getattr__, __dir__)``, to assign at the package's top level; a name is
-        imported on first use and then kept in the package's namespace.
+        ``(__getattr__, __dir__)``, to assign at the package's top level.
 
     Examples
     --------

@@ -39,12 +39,8 @@ def bound_violations(series, bounds: dict) -> dict:
 
 
 class EstimateErrors:
-    """The errors of an SOC and a voltage estimate, for any result that has them.
-
-    A mixin for the result types (:class:`agecharge_edu.charging.result.ChargeResult`,
-    :class:`agecharge_edu.estimation.designs.EstimationResult`): it reads their
-    ``soc_est``, ``soc_true``, ``voltage_est``, ``voltage_true`` and ``label``.
-    """
+    """The errors of an SOC and a voltage estimate: a mixin reading ``soc_est``,
+    ``soc_true``, ``voltage_est``, ``voltage_true`` and ``label``."""
 
     @property
     def soc_rmse(self) -> float:

@@ -71,9 +71,9 @@ def atomic_write(path, write, suffix: str = ".tmp") -> None:
     Parameters
     ----------
     path : str or os.PathLike
-        The destination. Its folder must exist.
+        The destination, in an existing folder.
     write : callable
-        Called with the temporary file's path (a ``str``); it writes the content there.
+        ``write(tmp)`` writes the content to the temporary path ``tmp`` (a ``str``).
     suffix : str
         The temporary file's suffix (e.g. ``".tmp.npz"``).
 
@@ -170,7 +170,7 @@ def replace_tree(staging, target) -> None:
     Parameters
     ----------
     staging : str or os.PathLike
-        A folder beside ``target`` (:func:`stage_dir`); removed if the rename fails.
+        A folder beside ``target`` (:func:`stage_dir`).
     target : str or os.PathLike
         The folder to replace (need not exist).
     """

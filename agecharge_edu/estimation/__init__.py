@@ -1,15 +1,10 @@
 """State estimation: the generic filter and the observer designs built on a surrogate.
 
-* :mod:`~agecharge_edu.estimation.kalman`: :class:`KalmanFilter`, the paper's
-  eqs. (17)-(23) (forgetting factor, cross-correlated noise), for any model;
-* :mod:`~agecharge_edu.estimation.filters`: the surrogate's filters (the paper's
-  :func:`paper_filter` and its noise model);
-* :mod:`~agecharge_edu.estimation.designs`: the observer designs (classes registered in
-  ``DESIGNS``) and :class:`SurrogateEKF`, which runs one;
-* :mod:`~agecharge_edu.estimation.runs`: :func:`estimate` on a plant trajectory;
-* :mod:`~agecharge_edu.estimation.drift`: what drifts (a current-sensor bias, the
-  capacity, the lithium lost), learned from rests: :class:`DriftFilter`,
-  :func:`learn_ageing`.
+:mod:`~agecharge_edu.estimation.kalman` holds :class:`KalmanFilter` (eqs. (17)-(23)),
+:mod:`~agecharge_edu.estimation.filters` the surrogate's filters,
+:mod:`~agecharge_edu.estimation.designs` the observer designs and :class:`SurrogateEKF`,
+:mod:`~agecharge_edu.estimation.runs` :func:`estimate`, and
+:mod:`~agecharge_edu.estimation.drift` what drifts, learned from rests.
 """
 
 from agecharge_edu.lazy import exports

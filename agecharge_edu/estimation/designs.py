@@ -36,8 +36,7 @@ class ObserverSettings:
     Attributes
     ----------
     gamma : float
-        Forgetting factor in (0, 1] (1: the ordinary EKF); where it acts depends on the
-        design.
+        Forgetting factor in (0, 1] (1: the ordinary EKF).
     soc0 : float
         Prior SOC, in [0, 1].
     soc_std : float
@@ -275,12 +274,7 @@ for _design in (PaperDesign(), ArxForgettingDesign(), CoulombDesign(), Disturban
 
 
 def design_of(observer: str | None = None) -> ObserverDesign:
-    """The design named ``observer`` (default :data:`DEFAULT_OBSERVER`).
-
-    Parameters
-    ----------
-    observer : str, optional
-        A name in :data:`DESIGNS`.
+    """The design named ``observer`` (a name in :data:`DESIGNS`; default :data:`DEFAULT_OBSERVER`).
 
     Returns
     -------
@@ -335,8 +329,7 @@ class SurrogateEKF:
                     f"(noise_model); an SOC-scheduled surrogate has none: use {usable}, "
                     "or identify(kind='paper') for the paper's designs"
                 )
-            # the filter carries the SOC, the voltage's states and d; the other outputs'
-            # states follow the measured current and the estimated SOC (no noise: none)
+            # the filter carries the SOC, the voltage's states and d; the others follow
             self.carried = surrogate.relevant_states(("voltage",))
             self.nx = self.carried.size
             self.full = surrogate.rest_state(self.settings.soc0)

@@ -51,8 +51,7 @@ class DriftEstimate:
     rests : int
         How many rests it has learned from.
     lithium_loss_Ah : float
-        Cyclable lithium lost to the SEI [A h], if learned (:func:`learn_ageing`); then
-        ``capacity_Ah`` is the aged window's.
+        Cyclable lithium lost to the SEI [A h], if learned (:func:`learn_ageing`).
     lithium_loss_std_Ah : float
         Its standard deviation [A h].
     """
@@ -302,8 +301,9 @@ def learn_ageing(
 ) -> DriftEstimate:
     """Learn the lithium lost from the voltages of two rests and the charge between them.
 
-    An iterated EKF update of the SOC at the first rest ``s_1`` and the loss ``L``
-    (open-circuit voltage ``OCV_L``, capacity ``C(L)``: :func:`~agecharge_edu.plant.ageing.aged_cell`)::
+    An iterated EKF update of the SOC at the first rest ``s_1`` and the loss ``L``, of
+    open-circuit voltage ``OCV_L`` and capacity ``C(L)``
+    (:func:`~agecharge_edu.plant.ageing.aged_cell`)::
 
         V_1 = OCV_L(s_1),    V_2 = OCV_L(s_1 + (Q - b t) / (3600 C(L)))
 
@@ -393,7 +393,7 @@ def learn_from_rests(learned, fresh, trajectory, v_rest: float, rest_s: int, bia
     Parameters
     ----------
     learned : DriftEstimate
-        The charge's own estimate (its ``info["learned"]``): the prior.
+        The charge's own estimate, the prior.
     fresh : Cell
         The fresh cell.
     trajectory : PlantTrajectory
@@ -403,7 +403,7 @@ def learn_from_rests(learned, fresh, trajectory, v_rest: float, rest_s: int, bia
     rest_s : int
         The rest's length [s].
     bias_A : float
-        The current sensor's bias: what it counted on top of the true current [A].
+        The current sensor's bias [A].
 
     Returns
     -------

@@ -118,23 +118,13 @@ def voltage_output_map(surrogate: Surrogate, n: int, p: int) -> OutputMap:
     ...]`` (``p`` outputs) and its Jacobian on ``n`` states (the SOC first)."""
     voltage = VoltageMap(surrogate)
 
-    def value(x):
-        g = np.zeros(p)
-        g[0] = voltage(x[0])[0]
-        return g
-
-    def jacobian(x):
-        J = np.zeros((p, n))
-        J[0, 0] = voltage(x[0])[1]
-        return J
-
     def both(x):
         h, dh = voltage(x[0])
         g, J = np.zeros(p), np.zeros((p, n))
         g[0], J[0, 0] = h, dh
         return g, J
 
-    return OutputMap(value, jacobian, both)
+    return OutputMap(lambda x: both(x)[0], lambda x: both(x)[1], both)
 
 
 def paper_filter(

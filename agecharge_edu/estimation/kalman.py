@@ -175,8 +175,7 @@ def predict(x_post, P_post, A, B, u, Q, S=None, R_chol=None, C_k=None, residual=
     C_k : ndarray, optional
         Output matrix, needed with ``S``.
     residual : ndarray, optional
-        ``y_k - y_hat(x_post)``, needed with ``S``; None skips the correction (a
-        missing measurement).
+        ``y_k - y_hat(x_post)``, needed with ``S``; None skips the correction.
 
     Returns
     -------
@@ -232,7 +231,7 @@ class KalmanFilter:
     Attributes
     ----------
     x_prior, P_prior : ndarray
-        Prediction for the next step (before its measurement).
+        Prediction for the next step.
     x_post, P_post : ndarray
         Estimate after the last measurement.
     K : ndarray
@@ -390,15 +389,7 @@ class KalmanFilter:
         self.x_post, self.P_post = self.x_prior.copy(), self.P_prior.copy()
         self.K = np.zeros((self.n, self.p))
         self.innovation = np.full(self.p, np.nan)
-        if self.transition_map is None:
-            self.x_prior, self.P_prior = predict(
-                self.x_post, self.P_post, self.A, self.B, u, self.Q
-            )
-        else:
-            f, F = self.transition_map.value_and_jacobian(self.x_post, u)
-            AF = self.A + F
-            self.x_prior = self.A @ self.x_post + self.B @ u + f
-            self.P_prior = _sym(AF @ self.P_post @ AF.T + self.Q)
+        self._time_update(self.x_post, self.P_post, u, None)
 
     def _linearised(self, x, u):
         """The output matrix at ``x`` and the predicted output: ``C_k`` and ``y_hat``."""
@@ -444,7 +435,7 @@ class KalmanFilter:
         return x_post, P_post
 
     def _time_update(self, x_post, P_post, u, y) -> None:
-        """The time update, :func:`predict` operation for operation."""
+        """The time update, :func:`predict` operation for operation (``y`` None: no correction)."""
         A, SRinv = self.A, self._SRinv
         if self.transition_map is not None:  # the EKF's time update
             f, F = self.transition_map.value_and_jacobian(x_post, u)
@@ -452,7 +443,7 @@ class KalmanFilter:
             x_prior = A @ x_post + self.B @ u + f
             P_prior = AF @ P_post @ AF.T
             P_prior += self.Q
-        elif SRinv is None:
+        elif SRinv is None or y is None:
             x_prior = A @ x_post + self.B @ u
             P_prior = A @ P_post @ A.T
             P_prior += self.Q

@@ -24,11 +24,8 @@ __all__ = ["EstimationResult", "estimate", "estimation_table", "open_loop"]
 class EstimationResult(EstimateErrors):
     """The DFN's SOC and voltage beside an observer's estimates.
 
-    Arrays are aligned with the plant trajectory (length N+1): ``soc_est[k]`` is the
-    estimate of the SOC at ``time[k]`` given the voltages up to ``time[k]``, and
-    ``voltage_est[k]`` the model's voltage there after the last measurement update.
-    ``soc_rmse`` and ``voltage_rmse`` are those of
-    :class:`agecharge_edu.metrics.EstimateErrors`.
+    Arrays are aligned with the plant trajectory: ``soc_est[k]`` is the SOC at
+    ``time[k]`` given the voltages up to ``time[k]``.
 
     Attributes
     ----------
@@ -67,16 +64,13 @@ def estimate(
     ----------
     surrogate : Surrogate
     trajectory : PlantTrajectory
-        The measured current and voltage (the DFN's other fields are only used to
-        score the estimate). It starts from rest.
+        The measured current and voltage, from rest (its other fields score the estimate).
     design : str
-        A name in :data:`~agecharge_edu.estimation.designs.DESIGNS` (``"paper"``: the
-        paper's filter of Figs. 5-6).
+        A name in :data:`~agecharge_edu.estimation.designs.DESIGNS`.
     soc0_guess : float, optional
         The filter's initial SOC; default the true one.
     **settings
-        Fields of :class:`~agecharge_edu.estimation.designs.ObserverSettings` other than
-        ``soc0``, e.g. ``gamma`` (the forgetting factor) and ``soc_std``.
+        Fields of :class:`~agecharge_edu.estimation.designs.ObserverSettings` but ``soc0``.
 
     Returns
     -------
@@ -97,34 +91,21 @@ def estimate(
         volt[k + 1] = ekf.voltage(current)
         soc[k + 1], std[k + 1] = ekf.soc, ekf.soc_std
     gamma = ekf.settings.gamma
-    return EstimationResult(
-        label=f"{DESIGNS[design].label}, gamma = {gamma:g}",
-        gamma=float(gamma),
-        time=trajectory.time,
-        current=trajectory.current,
-        soc_true=trajectory.soc,
-        soc_est=soc,
-        soc_std=std,
-        voltage_true=trajectory.voltage,
-        voltage_est=volt,
-    )
+    label = f"{DESIGNS[design].label}, gamma = {gamma:g}"
+    return _result(label, float(gamma), trajectory, soc, std, volt)
+
+
+def _result(label, gamma, trajectory, soc, std, volt) -> EstimationResult:
+    t = trajectory
+    return EstimationResult(label, gamma, t.time, t.current, t.soc, soc, std, t.voltage, volt)
 
 
 def open_loop(surrogate: Surrogate, trajectory: PlantTrajectory, soc0: float | None = None):
     """The surrogate run open loop on the trajectory's current: no correction at all."""
     soc0 = float(trajectory.soc[0]) if soc0 is None else float(soc0)
     pred = surrogate.simulate(trajectory.current[1:], soc0)
-    return EstimationResult(
-        label="open-loop surrogate",
-        gamma=None,
-        time=trajectory.time,
-        current=trajectory.current,
-        soc_true=trajectory.soc,
-        soc_est=pred.soc,
-        soc_std=np.zeros_like(pred.soc),
-        voltage_true=trajectory.voltage,
-        voltage_est=pred.voltage,
-    )
+    std = np.zeros_like(pred.soc)
+    return _result("open-loop surrogate", None, trajectory, pred.soc, std, pred.voltage)
 
 
 def estimation_table(results) -> pd.DataFrame:
