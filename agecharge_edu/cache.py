@@ -239,17 +239,7 @@ def remove(entries, root=None) -> tuple:
 
 
 def human_size(size: int) -> str:
-    """A size in bytes as people read it: ``"512 B"``, ``"1.5 kB"``, ``"3.2 MB"``.
-
-    Parameters
-    ----------
-    size : int
-        [bytes]
-
-    Returns
-    -------
-    str
-    """
+    """A size in bytes as people read it: ``"512 B"``, ``"1.5 kB"``, ``"3.2 MB"``."""
     value = float(size)
     for unit in ("B", "kB", "MB", "GB"):
         if value < 1000.0 or unit == "GB":

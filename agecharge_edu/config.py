@@ -89,16 +89,7 @@ def _quick_mode(on: bool = True):
 def kernel_environment(quick: bool) -> dict:
     """The environment for a notebook kernel that builds a page: this process's, with
     ``AGECHARGE_QUICK`` set by ``quick``, ``MPLBACKEND`` the inline backend and BLAS on
-    one thread (unless set already).
-
-    Parameters
-    ----------
-    quick : bool
-
-    Returns
-    -------
-    dict
-    """
+    one thread (unless set already)."""
     env = dict(os.environ)
     env[QUICK_VARIABLE] = "1" if quick else "0"
     env["MPLBACKEND"] = _INLINE_BACKEND

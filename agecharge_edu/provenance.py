@@ -90,17 +90,8 @@ def _environment_record() -> dict:
 
 
 def _constraints_text(record: dict | None = None) -> str:
-    """A pip constraints file pinning every distribution of ``record`` but this package.
-
-    Parameters
-    ----------
-    record : dict, optional
-        An ``_environment_record``; default this environment's.
-
-    Returns
-    -------
-    str
-    """
+    """A pip constraints file pinning every distribution of ``record`` (default this
+    environment's ``_environment_record``) but this package."""
     record = _environment_record() if record is None else record
     python = record["python"]["version"]
     lines = [
