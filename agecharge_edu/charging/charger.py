@@ -1,26 +1,11 @@
 """The closed loop of the paper's Fig. 2, as a charger composed of named steps.
 
-Following do-mpc's split of a controller, an estimator and a simulator, a charge with
-the observer in the loop is a :class:`Charger` (the controller and its estimator) run
-against a plant read through :class:`Sensors` (the simulator's measurement chain).
-Each interval of the charge goes through the charger's steps:
-
-1. :meth:`Charger.rest`: before the charge, the cell rests and the charger reads it
-   (:class:`RestReading`: the temperature, the rest voltage and the current sensor at
-   zero current, which measures its bias); :meth:`Charger.start` then builds the
-   planner on what it read (a callable planner, e.g. :class:`AdaptivePlanner`), the
-   observer (:class:`~agecharge_edu.estimation.designs.SurrogateEKF`, started from the
-   rest voltage) and the margin policy;
-2. :meth:`Charger.margins`: the output margins of the next plan
-   (:class:`~agecharge_edu.charging.margins.MarginPolicy`);
-3. :meth:`Charger.plan`: the shrinking-horizon MPC from the observer's state, falling
-   back on the previous plan when the solver fails (counted and reported);
-4. the plant step, 1 s at the planned current (:meth:`Charger.run`);
-5. :meth:`Charger.observe`: the observer's update on the measured current (its bias
-   removed) and voltage.
-
-:func:`closed_loop` builds a charger from keyword settings and runs it;
-:func:`~agecharge_edu.charging.strategies.charge` is the entry point that calls it.
+A :class:`Charger` (the controller and its estimator) runs against a plant read through
+:class:`Sensors`. Each charge goes: :meth:`Charger.rest` (read the resting cell),
+:meth:`Charger.start` (build planner, observer, margin policy), then per interval
+:meth:`Charger.margins`, :meth:`Charger.plan`, the plant step and
+:meth:`Charger.observe`. :func:`closed_loop` builds a charger from keyword settings
+and runs it.
 """
 
 from __future__ import annotations
@@ -55,11 +40,9 @@ __all__ = [
 
 
 def fresh_surrogate(surrogate, observer=None):
-    """The surrogate a strategy plans on: the one given, or the fresh cell's of the kind
-    named (identified once, then cached on disk), by default the kind of ``observer``'s
-    design (:attr:`~agecharge_edu.estimation.designs.ObserverDesign.surrogate_kind`). The
-    strategies plan on the fresh cell's model whatever the plant, since the mismatch is
-    the point of the robustness studies."""
+    """The surrogate a strategy plans on: the one given, or the fresh cell's of the kind named
+    (default the kind of ``observer``'s design).
+    """
     from agecharge_edu.surrogate.model import SURROGATE_KINDS, Surrogate
 
     if isinstance(surrogate, Surrogate):
@@ -79,11 +62,9 @@ def fresh_surrogate(surrogate, observer=None):
 
 
 def fresh_models(observer):
-    """The models a default closed loop chooses from: the fresh cell's surrogates at
-    several temperatures (:class:`agecharge_edu.surrogate.thermal.ThermalSurrogate`),
-    blended on the measured temperature, for the scheduled surrogate; the paper's ARX
-    (one temperature: its states differ between identifications, so it does not
-    blend) for the paper's designs."""
+    """The models a default closed loop chooses from: the thermal surrogates for the
+    scheduled design, the paper's ARX otherwise.
+    """
     from agecharge_edu.estimation.designs import design_of
 
     if design_of(observer).surrogate_kind != "scheduled":
@@ -100,15 +81,13 @@ class RestReading:
     Attributes
     ----------
     temperature_K : float
-        The cell temperature (:attr:`agecharge_edu.plant.trajectory.PlantOutputs.temperature_K`).
+        The cell temperature.
     voltage : ndarray
-        The voltage readings of the rest, one a second [V].
+        The rest's voltage readings, one a second [V].
     current : ndarray
-        The current sensor's readings of the rest [A]: the true current is zero, so
-        they are its bias and noise.
+        The current sensor's readings at zero current [A] (bias and noise).
     learned : agecharge_edu.estimation.drift.DriftEstimate
-        The current-sensor bias and the capacity after learning from this rest
-        (:meth:`agecharge_edu.estimation.drift.DriftFilter.at_rest`).
+        The current-sensor bias and the capacity after learning from this rest.
     """
 
     temperature_K: float
@@ -118,10 +97,7 @@ class RestReading:
 
 
 class AdaptivePlanner:
-    """The planner of a default closed loop, built on what the charger measured at rest
-    (:class:`RestReading`): the temperature blend of ``models`` at the measured
-    temperature (validated as its neighbours were), counting with the learned capacity,
-    or on the aged cell's rest map.
+    """The planner of a default closed loop, built on what the charger measured at rest.
 
     Parameters
     ----------
@@ -175,11 +151,9 @@ class Sensors:
     Attributes
     ----------
     voltage_noise_V : float
-        Standard deviation of white Gaussian noise on the measured voltage, in [0, 0.1) V
-        (0: a perfect sensor).
+        Standard deviation of white noise on the measured voltage, in [0, 0.1) V.
     current_bias_A : float
-        Offset of the current sensor: it reads ``I + current_bias_A`` while the plant
-        receives ``I`` (at rest too).
+        Offset of the current sensor: it reads ``I + current_bias_A``.
     seed : int
         Seed of the voltage noise.
     """
@@ -209,18 +183,15 @@ class ChargerSettings:
     Attributes
     ----------
     observer : str, optional
-        The observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`); None: the
-        default :data:`~agecharge_edu.estimation.designs.DEFAULT_OBSERVER`.
+        The observer design; None: the default design.
     gamma : float
         The observer's forgetting factor.
     soc0_guess : float, optional
         The observer's initial SOC (default the true ``problem.soc0``).
     soc_std : float
-        The observer's prior SOC standard deviation (the rest voltage then fixes the
-        SOC for an offset-free design).
+        The observer's prior SOC standard deviation.
     rest_s : int
-        Seconds of rest measured before the charge (>= 1): the existing pause before a
-        charge, not part of ``t_f``.
+        Seconds of rest measured before the charge (>= 1).
     margins : MarginSettings
         How the plans' margins follow the observer.
     """
@@ -273,20 +244,17 @@ class _Record:
 
 
 class Charger:
-    """The closed loop's controller and estimator, step by step (module docstring).
+    """The closed loop's controller and estimator, step by step.
 
     Parameters
     ----------
     planner : ShrinkingHorizonMPC or callable
-        The MPC, or a callable that builds it from the :class:`RestReading` (e.g.
-        :class:`AdaptivePlanner`); its problem is the charge's.
+        The MPC, or a callable that builds it from the :class:`RestReading`.
     problem : ChargingProblem, optional
         The charge's problem: required for a callable planner.
     settings : ChargerSettings, optional
     learned : agecharge_edu.estimation.drift.DriftEstimate, optional
-        What earlier charges learned (a previous result's ``info["learned"]``): the
-        prior of the current-sensor bias and the capacity. Default: no bias (100 mA
-        standard deviation) and the planner's capacity.
+        What earlier charges learned; default no bias and the planner's capacity.
     """
 
     def __init__(self, planner, problem=None, settings=None, learned=None):
@@ -340,8 +308,7 @@ class Charger:
         return RestReading(temperature_K, reading_V, reading_A, learned)
 
     def start(self, rest: RestReading) -> None:
-        """Build the planner (a callable's, on ``rest``), the observer started from the
-        rest voltage, and the margin policy."""
+        """Build the planner, the observer (from the rest voltage) and the margin policy."""
         from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
         from agecharge_edu.estimation.designs import SurrogateEKF
 
@@ -363,17 +330,14 @@ class Charger:
         self.currents, self._dip = mpc.initial_guess(self.observer.soc), None
 
     def margins(self, i: int):
-        """Step 2: the margins of the plan at interval ``i``
-        (:class:`~agecharge_edu.charging.margins.Margins`)."""
+        """Step 2: the margins of the plan at interval ``i``."""
         remaining = int(self.mpc.steps[i:].sum())
         return self.policy.margins(remaining, self.observer.voltage_offset, self._dip)
 
     def plan(self, i: int, record: _Record) -> float:
         """Step 3: re-plan from the observer's state at interval ``i``; the current to apply.
 
-        The first plan measures its own inter-sample dip and plans again with it. If a
-        plan fails (the solver's status says so), the previous plan is kept (its indices
-        are absolute, so it is already shifted) and the failure is recorded.
+        A failed plan keeps the previous one and is recorded.
         """
         mpc, state = self.mpc, self.observer.state
         margins = self.margins(i)
@@ -484,41 +448,26 @@ def closed_loop(
 ) -> ChargeResult:
     """Charge the DFN with the shrinking-horizon MPC and the EKF in the loop (Fig. 2).
 
-    Builds a :class:`Charger` and runs it (the module docstring lists its steps).
-
     Parameters
     ----------
     plant : DFN
     mpc : ShrinkingHorizonMPC or callable
-        The planner, or a callable that builds it from the :class:`RestReading`
-        (:class:`AdaptivePlanner`); then ``problem`` is required.
+        The planner, or a callable that builds it from the :class:`RestReading`.
     problem : ChargingProblem, optional
         The charge's problem, when ``mpc`` is a callable.
     learned : agecharge_edu.estimation.drift.DriftEstimate, optional
-        What earlier charges learned (a previous result's ``info["learned"]``).
+        What earlier charges learned.
     progress : callable, optional
         Called with the number of intervals done.
     **settings
-        Fields of :class:`ChargerSettings` (``observer``, ``gamma``, ``soc0_guess``,
-        ``soc_std``, ``rest_s``), of :class:`~agecharge_edu.charging.margins.MarginSettings`
-        (``fade_s``, ``plating_margin``, ``intersample``) and of :class:`Sensors`
-        (``voltage_noise_V``, ``current_bias_A``, ``seed``).
+        Fields of :class:`ChargerSettings`, :class:`~agecharge_edu.charging.margins.MarginSettings`
+        and :class:`Sensors`.
 
     Returns
     -------
     ChargeResult
-        Its ``info`` holds the ``observer``, the plans' ``backoff``, the
-        ``temperature_K`` measured, the surrogate planned on (``surrogate``), the
-        ``fallback_reasons`` (one per failed plan: its interval and the solver's status)
-        and ``learned``, the :class:`~agecharge_edu.estimation.drift.DriftEstimate` to
-        pass to the next charge.
-
-    Notes
-    -----
-    A failed plan keeps the previous one (or the constant-current guess) and is counted
-    in ``fallbacks``; an error of the plant itself
-    (:class:`agecharge_edu.plant.trajectory.PlantError`) or of the planner's input leaves
-    the loop.
+        ``info`` holds ``observer``, ``backoff``, ``temperature_K``, ``surrogate``,
+        ``fallback_reasons`` and ``learned``.
     """
     charger_settings, sensors = _split(settings)
     charger = Charger(mpc, problem, charger_settings, learned)

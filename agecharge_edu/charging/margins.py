@@ -1,30 +1,10 @@
-"""The output margins of the surrogate's plans: one policy for what keeps the DFN inside its bounds.
+"""The output margins of the surrogate's plans: what keeps the DFN inside its bounds.
 
-The surrogate errs, so a plan that only just keeps the surrogate's outputs inside the
-bounds takes the DFN's outside them. :class:`MarginPolicy` is the one place that turns
-what is known of that error into each plan's :class:`Margins`:
-
-* **the validation error** (:attr:`Margins.backoff`): a bounded output is kept inside
-  its bound by the surrogate's worst error on the validation profile in the bound's
-  unsafe direction (:func:`agecharge_edu.surrogate.validation.validation_error`,
-  :func:`~agecharge_edu.surrogate.validation.backoff_from`; Fig. 3). The plating bound
-  on ``eta2`` gets none: its worst validation error arises at low SOC and high
-  current, far from where the bound binds (``docs/methods.md``). An observer that
-  measures the voltage error (offset-free, :attr:`ObserverDesign.offset_free
-  <agecharge_edu.estimation.designs.ObserverDesign.offset_free>`) takes the
-  voltage's place in this list, and the paper's design has no back-off at all;
-* **the observer's disturbance** (:attr:`Margins.offset`): the MPC's voltage
-  prediction ``tau`` seconds ahead is corrected by ``b + (d - b) exp(-tau / fade_s)``,
-  the measured disturbance ``d`` now fading into the validation back-off ``b`` for the
-  far future (offset-free MPC, Pannocchia & Rawlings 2003);
-* **the plating margin**: a cell whose voltage runs above the surrogate's (``d > 0``)
-  runs its negative electrode's ``eta2`` below the model's too, so the plan keeps
-  ``eta2`` ``plating_margin * d`` above its bound, fading ahead as the voltage
-  correction does;
-* **the inter-sample dip**: the planner bounds its outputs at its quadrature samples;
-  under a constant current ``eta2`` falls through an interval, so each plan's plating
-  bound is tightened by how far the previous plan's own 1-s prediction dipped below
-  its samples (:func:`intersample_dip`).
+The surrogate errs, so a plan that only just keeps its outputs inside the bounds takes
+the DFN outside them. :class:`MarginPolicy` turns what is known of that error into each
+plan's :class:`Margins`: the validation back-off (Fig. 3), the observer's voltage
+disturbance fading ahead (offset-free MPC, Pannocchia & Rawlings 2003), the plating
+margin that follows it, and the inter-sample dip of ``eta2`` (:func:`intersample_dip`).
 """
 
 from __future__ import annotations
@@ -37,11 +17,7 @@ from agecharge_edu.charging.problem import ChargingProblem, quadrature
 
 __all__ = ["PLATING_MARGIN", "MarginPolicy", "MarginSettings", "Margins", "intersample_dip"]
 
-#: The plating margin per volt of measured voltage disturbance
-#: (:attr:`MarginSettings.plating_margin`), tuned on the cell at 20 °C only, as the 90th
-#: percentile of ``-e_eta2 / e_V`` over the seconds of its 60-min closed loop within
-#: 10 mV of the plating bound with ``e_V > 1 mV`` (the surrogate's errors in ``eta2``
-#: and in the voltage); lecture 08 reports the cases held out.
+#: The plating margin per volt of measured voltage disturbance [V/V].
 PLATING_MARGIN = 0.4
 
 
@@ -52,12 +28,9 @@ class Margins:
     Attributes
     ----------
     backoff : dict
-        ``{name: margin}``: the planner keeps the output ``margin`` inside each of the
-        problem's bounds on it (the surrogate's validation error).
+        ``{name: margin}``: how far inside each of the problem's bounds to keep the output.
     offset : dict
-        ``{name: offset}`` added to the surrogate's prediction of an output: a number
-        for the whole horizon, or one value per remaining second from the plan's first
-        interval (an estimate that fades ahead).
+        ``{name: offset}`` added to the prediction: a number, or one per remaining second.
     """
 
     backoff: dict = field(default_factory=dict)
@@ -75,14 +48,11 @@ class MarginSettings:
     Attributes
     ----------
     fade_s : float
-        How long an offset-free observer's voltage disturbance is trusted ahead [s].
+        How long the observer's voltage disturbance is trusted ahead [s].
     plating_margin : float
-        The plating bound's margin per volt of positive voltage disturbance [V/V], in
-        [0, 10]; 0 leaves the bound as it is.
+        The plating bound's margin per volt of positive voltage disturbance, in [0, 10].
     intersample : bool or None
-        Keep the plating bound between the planner's samples too; None: the observer
-        design's choice (:attr:`ObserverDesign.intersample
-        <agecharge_edu.estimation.designs.ObserverDesign.intersample>`).
+        Keep the plating bound between the planner's samples too; None: the design's choice.
     """
 
     fade_s: float = 600.0
@@ -108,13 +78,13 @@ class MarginPolicy:
         The planner's surrogate; its validation error gives the back-off.
     problem : ChargingProblem
     design : ObserverDesign, optional
-        The closed loop's observer design; None for an open-loop (offline) plan.
+        The closed loop's observer design; None for an open-loop plan.
     settings : MarginSettings, optional
 
     Attributes
     ----------
     backoff : dict
-        The constant back-off of every plan (:attr:`Margins.backoff`).
+        The constant back-off of every plan.
     """
 
     def __init__(self, surrogate, problem: ChargingProblem, design=None, settings=None):
@@ -147,13 +117,11 @@ class MarginPolicy:
         Parameters
         ----------
         remaining : int, optional
-            Seconds from the plan's first interval to the end of the charge (default
-            the whole charge).
+            Seconds from the plan's first interval to the end (default the whole charge).
         disturbance : float
             The observer's estimated voltage disturbance ``d`` now [V].
         dip : ndarray, optional
-            The previous plan's inter-sample dip of ``eta2`` (:func:`intersample_dip`),
-            per second from that plan's start; ignored unless :attr:`intersample`.
+            The previous plan's inter-sample dip of ``eta2``, per second.
 
         Returns
         -------
@@ -177,25 +145,19 @@ class MarginPolicy:
 def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.ndarray:
     """How far a plan's 1-s prediction of a lower-bounded output falls between its samples.
 
-    The planner bounds its outputs at the quadrature samples of each interval
-    (:func:`agecharge_edu.charging.problem.quadrature`); its 1-s prediction
-    (:attr:`agecharge_edu.charging.mpc.Plan.predicted`) shows where the output goes in
-    between. Per interval, the dip is the 1-s minimum less the samples' minimum (0 if
-    the samples see the minimum).
-
     Parameters
     ----------
     plan : agecharge_edu.charging.mpc.Plan
     problem : ChargingProblem
         The plan's problem.
     name : str
-        The output (default ``"eta2"``, the plating bound).
+        The output (default ``"eta2"``).
 
     Returns
     -------
     ndarray
-        One value per second from the start of interval ``plan.k`` (<= 0): the
-        interval's dip, the same for each of its seconds.
+        Per second from interval ``plan.k`` (<= 0): the 1-s minimum less the samples'
+        minimum of its interval.
     """
     interval, offset, _ = quadrature(problem)
     steps = problem.interval_steps()

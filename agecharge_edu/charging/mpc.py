@@ -1,44 +1,14 @@
 """Shrinking-horizon MPC for ageing-aware charging, as a sequential convex program (§3.1).
 
-The optimal control problem, eqs. (13)-(16), on the surrogate: choose ``n``
-piecewise-constant currents over ``t_f`` to minimise the side-reaction loss
-
-    sum_k alpha1 exp(alpha2 eta2_k)                                       (13)
-
-(or one of the other loss models of :data:`agecharge_edu.surrogate.model.LOSSES`: the
-``"corrected"`` one multiplies each term by ``exp(c_0 + c_I I_k + c_s s_k)``) subject
-to the surrogate's dynamics (12), current bounds (14), output bounds (15) and the
-final SOC (16). The surrogate is lifted to the intervals
-(:class:`agecharge_edu.charging.prediction.IntervalModel`: exactly, ``A^L`` and
-``sum_l A^l B``, for the paper's LTI surrogate; with the blend of the local models
-frozen over each interval for the SOC-scheduled one); the loss and the output bounds
-are evaluated at ``samples_per_interval`` midpoints of every interval, each standing
-for its share of the interval's seconds (a midpoint quadrature of the 1-s sum).
-
-The prediction is affine in the decision variables except through the SOC: ``h(s)``,
-and for the scheduled surrogate the blend of its local models and its ``asinh``
-input. Each SCP iteration linearises the interval model around the previous current
-profile (:meth:`~agecharge_edu.charging.prediction.IntervalModel.linearise`: a time-varying
-prediction along the iterate, exact to first order), keeps the exponential exact
-(exponential cone; or, with ``loss_model="quadratic"``, takes its second-order model
-around the previous samples, a QP), limits the SOC change by a trust region, and
-solves the convex subproblem with Clarabel. The problem is built once with
-``cp.Parameter`` objects (DPP): re-linearising, re-planning from a new state, and shrinking
-the horizon (the elapsed intervals are masked out) only change parameter values.
-
-Output bounds and the final SOC are soft, with an exact (l1) penalty, so that a
-mismatch between plant and model never makes a plan infeasible; violations are
-reported. A step is accepted only if it does not raise the true merit (the loss plus
-the penalised violations, evaluated with the nonlinear interval model), otherwise the
-trust region shrinks. Stopping rule: an accepted step moves the SOC trajectory by
-less than ``tol_soc`` (default 1e-3), or lowers the merit by less than ``tol_merit``
-(1e-4) relative, or ``max_iterations`` is reached. Of the paper's surrogate only the
-voltage and ``eta2`` rows of ``h`` are curved (``|h''| <= 41 V`` for this cell; the
-stoichiometries are affine in ``s``, ``tests/test_mpc.py``), so a final move of 1e-3
-leaves at most 2e-5 V of linearisation error, and the merit test has already priced
-it. Against IPOPT on the same OCP the cost agrees to 1e-6-2e-4 relative with no
-constraint violated (``python benchmarks/mpc_accuracy.py``; ``tests/test_mpc.py``
-asserts 0.5 % and 1e-6).
+Eqs. (13)-(16) on the surrogate: ``n`` piecewise-constant currents that minimise the
+side-reaction loss ``sum_k alpha1 exp(alpha2 eta2_k)`` (13) subject to the dynamics (12),
+current bounds (14), output bounds (15) and the final SOC (16). The surrogate is lifted
+to the intervals (:class:`~agecharge_edu.charging.prediction.IntervalModel`) and the loss
+and bounds are taken at ``samples_per_interval`` midpoints of every interval. Each SCP
+iteration linearises the interval model around the previous currents, keeps the
+exponential exact (or its quadratic model), bounds the SOC move by a trust region, and
+solves the convex, DPP subproblem with Clarabel; bounds and the final SOC are soft
+(exact l1 penalty) and a step is accepted only if the true merit does not rise.
 """
 
 from __future__ import annotations
@@ -59,15 +29,10 @@ from agecharge_edu.surrogate.model import LOSSES, Surrogate
 
 __all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
 
-#: The subproblem's models of the loss (eq. 13): ``"exp"`` exact (exponential cones),
-#: ``"quadratic"`` its second-order Taylor model around the iterate (a QP, SQP-style).
+#: The subproblem's models of the loss (eq. 13): exact, or its quadratic model (a QP).
 LOSS_MODELS = ("exp", "quadratic")
 
-#: Clarabel's settings for the SCP subproblems (:attr:`MPCSettings.solver_kwargs`): the
-#: gap tolerances are looser than its defaults (1e-8), which Clarabel approaches slowly
-#: on exponential cones; the static regularisation is Clarabel's default (1e-8).
-#: ``docs/methods.md`` gives the reasons, ``python benchmarks/mpc_accuracy.py`` what they
-#: cost in accuracy. The MPC copies it: change a copy.
+#: Clarabel's settings for the SCP subproblems (looser gaps than its 1e-8 defaults).
 CLARABEL_OPTIONS = {
     "static_regularization_constant": 1e-8,
     "tol_gap_rel": 1e-5,
@@ -80,18 +45,14 @@ CLARABEL_OPTIONS = {
 def _quadratic_loss(z, ns: int) -> dict:
     """The second-order model of eq. (13) in the loss exponents, and its parameters.
 
-    Each sample's loss is ``exp(z + log w)`` with the exponent ``z = alpha2 eta2`` (plus
-    ``c_I I + c_s s`` for the corrected loss), affine in the decision variables. Around
-    the iterate's exponents ``zbar``, with ``E = exp(zbar + log w)`` (0 for elapsed
-    samples): ``exp(z + log w) ~ E (1 + (z - zbar) + (z - zbar)^2 / 2)``, constants
-    dropped: ``grad z + (root z - shift)^2`` per sample with ``grad = E``,
-    ``root = sqrt(E / 2)`` and ``shift = root zbar``, each a parameter times the
-    variable (DPP).
+    Around the iterate's exponents ``zbar``, with ``E = exp(zbar + log w)``: per sample
+    ``grad z + (root z - shift)^2`` with ``grad = E``, ``root = sqrt(E / 2)``,
+    ``shift = root zbar`` (DPP).
 
     Parameters
     ----------
     z : cvxpy.Variable, (ns,)
-        The loss exponents (tied to the outputs by equality rows).
+        The loss exponents.
     ns : int
         Number of samples.
 
@@ -141,20 +102,17 @@ class Plan:
     Attributes
     ----------
     k : int
-        First interval the plan decides (the elapsed ones are masked out).
+        First interval the plan decides.
     currents : ndarray, (n,)
-        Planned current per interval [A]; entries before ``k`` are zero.
+        Planned current per interval [A]; zero before ``k``.
     steps : ndarray of int, (n,)
         Steps of ``dt`` per interval.
     predicted : PlantTrajectory
         The surrogate's 1-s prediction from the plan's initial state.
     q_loss_Ah : float
-        Predicted loss over the remaining intervals (the planner's loss model at every
-        second of the surrogate's 1-s prediction).
+        Predicted loss over the remaining intervals (1-s prediction).
     cost : float
-        The sampled objective (the loss model at the quadrature points, on the
-        nonlinear interval model) of
-        the accepted currents [A h].
+        The sampled objective of the accepted currents [A h].
     violation : dict
         Largest predicted bound violation per bounded output (and ``soc_final``).
     iterations : int
@@ -163,15 +121,10 @@ class Plan:
     solve_time_s : float
         Wall time of the whole plan.
     history : tuple of dict
-        One entry per SCP iteration (0 is the initial guess): ``trust`` radius,
-        SOC ``move``, true ``merit`` of the candidate, whether it was ``accepted``,
-        the subproblem's ``status`` and ``compile_s``, cvxpy's compilation time of
-        that solve [s] (0 for the guess): the first solve of a planner compiles
-        :attr:`ShrinkingHorizonMPC.subproblem`, every later one only re-applies
-        its parameters.
+        Per SCP iteration (0 is the guess): ``trust``, ``move``, ``merit``,
+        ``accepted``, ``status`` and ``compile_s`` (cvxpy's compilation time).
     bounds : dict
-        The output bounds the plan imposed: the problem's, tightened by its margins'
-        back-off.
+        The output bounds imposed: the problem's, tightened by the margins' back-off.
     """
 
     k: int
@@ -232,34 +185,20 @@ class MPCSettings:
     trust_soc : float
         Initial trust-region radius on the SOC trajectory.
     penalty : float
-        Exact-penalty weight of bound and final-SOC violations, per sample and per
-        0.01 of violation (0.001 for the final SOC), in units of the scaled loss
-        (a typical charge's loss is about 1).
+        Exact-penalty weight of violations, per sample and per 0.01 (0.001 for the
+        final SOC), in units of the scaled loss.
     solver : str
         cvxpy solver name (default Clarabel).
     solver_options : dict, optional
         Passed to the solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
     real_time : bool
-        False (default): every plan runs the full SCP to its stopping rule. True: the
-        real-time iteration (Diehl, Bock & Schloeder 2005): a plan at ``k = 0`` (the
-        start of a charge) runs the full SCP, every later plan exactly one SCP
-        iteration, linearised around ``warm`` (the closed loop's previous plan, whose
-        indices are absolute, so it is already shifted; without ``warm``, around the
-        constant-current guess). The step is kept unless it raises the true merit
-        (then ``warm`` is); the plan then is not converged, but the loop converges it
-        over the following plans (``python benchmarks/rti.py`` measures the loss this
-        costs).
+        The real-time iteration (Diehl, Bock & Schloeder 2005): full SCP at ``k = 0``,
+        one SCP iteration around ``warm`` at every later plan.
     loss_model : {"exp", "quadratic"}
-        The subproblem's model of the loss (eq. 13): ``"exp"`` (default) exact, one
-        exponential cone per sample; ``"quadratic"`` its second-order Taylor model
-        around the iterate's ``eta2`` samples (SQP-style), so each subproblem is a QP.
-        The acceptance test prices the true merit either way, so both converge to the
-        same plan (``python benchmarks/mpc_accuracy.py``).
+        The subproblem's model of the loss: exact exponential cones, or its
+        second-order Taylor model (a QP).
     loss : str
-        Which loss model the plan minimises (:data:`agecharge_edu.surrogate.model.LOSSES`):
-        the paper's eq. (13) by default. The ``"corrected"`` model predicts the DFN's
-        own loss more closely, but planned on, it ranks near-optimal charges worse than
-        eq. (13) does (lecture 06 measures both).
+        Which loss the plan minimises (:data:`agecharge_edu.surrogate.model.LOSSES`).
     """
 
     max_iterations: int = 8
@@ -296,8 +235,7 @@ class MPCSettings:
         Raises
         ------
         ValueError
-            ``options`` (named ``argument`` in the message) is not a dict, or names
-            something that is not a setting.
+            ``options`` (named ``argument``) is not a dict, or names no setting.
         """
         base = cls() if base is None else base
         if options is None or (isinstance(options, dict) and not options):
@@ -314,8 +252,7 @@ class MPCSettings:
 
     @property
     def solver_kwargs(self) -> dict:
-        """What the solve passes to the solver: :attr:`solver_options`, or for Clarabel
-        without them :data:`CLARABEL_OPTIONS`."""
+        """What the solve passes to the solver (Clarabel's default: :data:`CLARABEL_OPTIONS`)."""
         if self.solver_options is None and self.solver == "CLARABEL":
             return dict(CLARABEL_OPTIONS)
         return dict(self.solver_options or {})
@@ -337,17 +274,12 @@ class ShrinkingHorizonMPC:
     ----------
     settings : MPCSettings
     subproblem : cvxpy.Problem
-        The convex SCP subproblem, built once in the constructor with
-        ``cp.Parameter``s (DPP, ``subproblem.is_dpp()``): every plan only sets
-        parameter values (the state, the linearisation, the margins and the elapsed
-        intervals) and re-solves this object, so cvxpy compiles it on the first solve
-        and afterwards only re-applies its cached parameter map
-        (``subproblem.compilation_time``, and ``compile_s`` in :attr:`Plan.history`).
-        Its ``size_metrics`` give the size of the problem.
+        The convex SCP subproblem, built once with ``cp.Parameter``s (DPP); a plan only
+        sets parameter values and re-solves it.
     steps : ndarray of int
-        Steps of ``dt`` per interval (``problem.interval_steps()``).
+        Steps of ``dt`` per interval.
     model : agecharge_edu.charging.prediction.IntervalModel
-        The surrogate lifted to the intervals, which the subproblem linearises.
+        The surrogate lifted to the intervals.
     """
 
     def __init__(
@@ -375,9 +307,7 @@ class ShrinkingHorizonMPC:
         self._build()
 
     def _margins(self, margins, k: int):
-        """Take a plan's :class:`~agecharge_edu.charging.margins.Margins`: the bounds it
-        imposes (the problem's, tightened by the back-off) and its prediction offsets at
-        the samples and at every remaining second."""
+        """Take a plan's margins: the bounds it imposes and its prediction offsets."""
         backoff = {} if margins is None else dict(margins.backoff)
         for name, margin in backoff.items():
             if name not in self.problem.output_bounds:
@@ -463,9 +393,6 @@ class ShrinkingHorizonMPC:
         """Eqs. (12) lifted and (14), and the SOC's trust region: the constraint list."""
         n, nr = self.problem.n_intervals, X.shape[0]
         # Eq. (12) lifted: X[:, i+1] = live_i A^L X[:, i] + b_i I_i + g_i s_i + c_i + x0 [i+1 = k]
-        # (b, g, c are zero before interval k). Before interval k the states are pinned to
-        # zero, X[:, k] is the estimate, after it the dynamics hold; no row is ever empty, so
-        # no recompiling and no degenerate rows.
         cons = [X[:, 0] == self.x0_at[:, 0], Icur >= self.i_lo, Icur <= self.i_hi]  # eq. (14)
         ones = np.ones((nr, 1))
         for L, AL in self.model.lifted.items():
@@ -480,8 +407,9 @@ class ShrinkingHorizonMPC:
         return cons
 
     def _objective(self, output, X, I_s, cons):
-        """The loss of eq. (13) at the samples, scaled to order one (each sample stands for
-        its share of the interval's seconds); the quadratic model adds its rows to ``cons``."""
+        """The loss of eq. (13) at the samples, scaled to order one; the quadratic model adds
+        its rows to ``cons``.
+        """
         sur, pb, ns = self.surrogate, self.problem, self._s_int.size
         lm = self._loss = sur.loss_model(self.settings.loss)
         self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
@@ -498,10 +426,7 @@ class ShrinkingHorizonMPC:
         return self._quad["loss"]
 
     def _soft_bounds(self, output, X, cons):
-        """Eqs. (15)-(16), softened by slacks with an exact penalty: the penalty term.
-
-        The bounds are parameters, so each plan's margins tighten them without a rebuild.
-        """
+        """Eqs. (15)-(16), softened by slacks with an exact penalty: the penalty term."""
         ns, slack_terms = self._s_int.size, []
         bound = self._bound_par = {}
         for name, (lo, hi) in self._bounds.items():
@@ -524,8 +449,7 @@ class ShrinkingHorizonMPC:
         return self.settings.penalty * (sum(slack_terms) + soc_slack)
 
     def _exponent(self, prediction, currents):
-        """The loss exponent ``alpha2 eta2 (+ c_I I + c_s s)`` at the samples (without c0
-        and log w, which are in ``_log_w``)."""
+        """The loss exponent ``alpha2 eta2 (+ c_I I + c_s s)`` at the samples, without ``c0``."""
         eta2 = prediction.outputs["eta2"] + self._offset.get("eta2", 0.0)
         return self._loss.exponent(eta2, currents[self._s_int], prediction.soc) - self._loss.c0
 
@@ -561,10 +485,9 @@ class ShrinkingHorizonMPC:
         return live
 
     def _set_current_box(self, currents, live, trust):
-        """Eq. (14) and a trust region on the current: each interval's current moves by
-        at most ``trust / trust_soc`` C from the iterate's (1C at the initial radius).
-        The SOC trust region alone would let the current of a short interval jump by
-        several C, where the linearised ``eta2`` (and the exponential of it) is far off."""
+        """Eq. (14) and a trust region on the current: at most ``trust / trust_soc`` C of
+        change per interval.
+        """
         pb = self.problem
         # without i_max the solver still needs a finite box: 4C, far above any optimum
         hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
@@ -612,25 +535,17 @@ class ShrinkingHorizonMPC:
     ) -> Plan:
         """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
 
-        With ``real_time`` and ``k >= 1`` this is one SCP iteration from ``warm``
-        (a single solve); otherwise the full SCP.
-
         Parameters
         ----------
         x0 : array_like
             Surrogate state ``[s; x_bar]`` at the start of interval ``k``.
         k : int
-            First interval to decide (0 at the start of the charge).
+            First interval to decide.
         warm : ndarray, optional
-            Currents to start the SCP from (e.g. the previous plan); default a
-            constant current that just reaches ``soc_final``.
+            Currents to start the SCP from; default a constant current to ``soc_final``.
         margins : Margins, optional
-            The plan's output margins (:class:`agecharge_edu.charging.margins.MarginPolicy`
-            makes them): the back-off of the bounds and the offsets added to the
-            surrogate's prediction (a number for the whole horizon, or one value per
-            second from the start of interval ``k``). Default none: the problem's
-            bounds on the surrogate's own prediction. Only parameter values change:
-            no rebuild.
+            Back-off of the bounds and offsets added to the prediction (a number, or one
+            per second from interval ``k``); default none.
 
         Returns
         -------

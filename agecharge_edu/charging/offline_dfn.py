@@ -1,17 +1,10 @@
 """Open-loop optimal charging on the DFN itself: the paper's benchmark (§4.2, Fig. 4).
 
-The same OCP as the MPC's, eqs. (13)-(16), but posed on the DFN: the decision
-variables are the ``n`` piecewise-constant currents, the cost is the DFN's own
-capacity loss ``Q_l`` (eq. 7) and the constraints are the DFN's output bounds and
-final SOC. The gradients are exact: forward sensitivities through the implicit
-time stepper (:func:`sensitivities`), from the implicit function theorem with the
-plant's analytic Newton Jacobian, ``dz = -J^-1 (R_x dx + R_I dI)``, one step at a
-time. A sequential convex program (cvxpy + Clarabel) does the search.
-
-For speed the optimisation steps the DFN with ``substeps`` implicit-Euler steps per
-interval (:class:`SCPSettings`, default 2) instead of 1 s; the optimum is then applied
-to the 1-s DFN, whose ``Q_l`` is what is reported. The output bounds are imposed at
-the end of every optimisation step.
+The MPC's OCP, eqs. (13)-(16), posed on the DFN: the cost is the DFN's own capacity
+loss ``Q_l`` (eq. 7). Exact gradients come from forward sensitivities through the
+implicit stepper (:func:`sensitivities`, ``dz = -J^-1 (R_x dx + R_I dI)``); a sequential
+convex program (cvxpy + Clarabel) does the search on ``substeps`` steps per interval,
+and the optimum is judged on the 1-s DFN.
 """
 
 from __future__ import annotations
@@ -58,7 +51,7 @@ class Sensitivities:
         Gradient of ``q_loss_Ah`` [A h / A].
     d_final_soc : ndarray, (n,)
     q_steps : ndarray, (N,)
-        The loss increment of each step [A h] (they sum to ``q_loss_Ah``).
+        The loss increment of each step [A h].
     d_q_steps : ndarray, (N, n)
         Their gradients.
     """
@@ -100,8 +93,7 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
     Raises
     ------
     PlantError
-        If a step needs the plant's sub-stepping fallback (its derivative would not
-        be that of one implicit step): use more ``substeps``.
+        If a step needs the plant's sub-stepping fallback: use more ``substeps``.
     """
     currents = np.asarray(currents, dtype=float)
     durations = np.asarray(durations_s, dtype=float)
@@ -162,11 +154,6 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
 def priced(r: Sensitivities, loss, currents, durations_s, substeps, soc0, capacity_Ah):
     """``r`` with its loss replaced by a :class:`~agecharge_edu.surrogate.model.LossModel`'s.
 
-    Each step's loss is ``loss.per_step_C`` at the step's ``eta2`` (at its end), current
-    and SOC (at its start, Coulomb-counted as eq. 9), scaled from ``loss.dt`` to the
-    step's length; its gradient follows from ``d eta2 / dI`` (the sensitivities) and
-    the exponent's slopes in the current and the SOC.
-
     Returns
     -------
     Sensitivities
@@ -205,41 +192,29 @@ _SOC_WEIGHT = 100.0
 class ConvexSubproblem:
     """The convex model of the DFN OCP around a profile, built once (DPP).
 
-    One SCP iteration of :func:`offline_dfn` sets its parameters from a
-    :func:`sensitivities` run and solves it for the step ``d`` of the interval
-    currents (in C-rates). The loss of step ``k`` is modelled as
-    ``q_k exp(g_k . d / q_k)``: convex, and equal to the DFN's in value and gradient
-    at the linearisation point (the exponential is the shape of the side reaction's
-    Tafel kinetics). Outputs and the final SOC are linearised; bounds are soft (exact
-    penalty); ``|d| <= trust``.
-
-    The Jacobians are causal: step ``k`` (of interval ``k // substeps``) depends on
-    the currents up to its own interval only. Declaring that block lower triangular
-    sparsity to cvxpy (``causal=True``) halves the nonzeros and lets Clarabel's
-    sparse factorisation exploit it (``python benchmarks/offline_dfn.py`` times both).
+    The loss of step ``k`` is ``q_k exp(g_k . d / q_k)``, equal to the DFN's in value and
+    gradient at the linearisation point; outputs and the final SOC are linearised, the
+    bounds soft, ``|d| <= trust``.
 
     Parameters
     ----------
     n : int
         Decision variables (intervals).
     n_steps : int
-        DFN steps of a run (``n`` times the substeps).
+        DFN steps of a run.
     rows : list of tuple
-        One ``(output index, sign, offset)`` per output bound: the margin
-        ``sign * y + offset >= 0``.
+        One ``(output index, sign, offset)`` per bound: ``sign * y + offset >= 0``.
     penalty : float
         Weight of the bounds' slacks (the final SOC's weighs 100 times more).
     causal : bool, optional
-        Declare the Jacobians' causal sparsity (default) or keep them dense.
+        Declare the Jacobians' causal (block lower triangular) sparsity.
 
     Attributes
     ----------
     d : cvxpy.Variable
         The step, the solution after :meth:`solve`.
     i_bar, lo, hi, log_q, G, trust, y, J, s_gap, g_s : cvxpy.Parameter
-        The current profile and its bounds, the log step losses and their
-        gradients, the trust radius, each bound's margins and Jacobian, the final
-        SOC's margin and gradient (set ``G`` and ``J`` with :meth:`set_causal`).
+        The model's parameters (set ``G`` and ``J`` with :meth:`set_causal`).
     prob : cvxpy.Problem
     """
 
@@ -311,18 +286,14 @@ class SCPSettings:
     Parameters
     ----------
     substeps : int
-        DFN steps per interval during the optimisation (the optimum is applied to,
-        and judged on, the 1-s DFN).
+        DFN steps per interval during the optimisation.
     max_iterations : int
         SCP iterations at most.
     tol : float
         Stop when an accepted step lowers the merit by less than this, relative.
     penalty : float
-        Weight of bound violations (per 0.01 of an output, per step) against the
-        loss scaled to the initial profile's; a shortfall of the final SOC weighs
-        100 times more per 0.001, so that the bounds give way first when the DFN
-        cannot meet them all (it cannot keep ``sn_surf <= 0.93`` at short charge
-        times: the result then reports the smallest violations it found).
+        Weight of bound violations (per 0.01, per step) against the scaled loss; the
+        final SOC's shortfall weighs 100 times more per 0.001.
     """
 
     substeps: int = 2
@@ -361,8 +332,7 @@ def _bound_rows(problem: ChargingProblem) -> list:
 
 @dataclass(frozen=True, eq=False)
 class _Point:
-    """One DFN run of the SCP: the currents [C], their sensitivities, the bounds'
-    scaled margins, the final SOC's scaled gap and the scaled violation."""
+    """One DFN run of the SCP: currents [C], sensitivities, scaled margins and violation."""
 
     x: np.ndarray
     r: Sensitivities
@@ -383,8 +353,7 @@ class _DFNProgram:
         self.lo_c, self.hi_c = problem.i_min_A / self.one_c, hi / self.one_c  # [C]
 
     def start(self, initial) -> np.ndarray:
-        """The first currents [C]: ``initial`` [A] (default the constant current that
-        just reaches ``soc_final``) clipped to the current bounds."""
+        """The first currents [C]: ``initial`` [A] (default constant) clipped to the bounds."""
         problem, plant, n = self.problem, self.plant, self.problem.n_intervals
         if initial is None:
             c = (problem.soc_final - problem.soc0) * plant.capacity_Ah * 3600.0 / problem.t_final_s
@@ -426,10 +395,9 @@ class _DFNProgram:
 
 
 def _trust_step(program, sub, point, merit, q_ref, trust):
-    """Solve ``sub`` and shrink the trust radius until a step lowers the DFN's merit.
+    """Solve ``sub``, shrinking the trust radius until a step lowers the DFN's merit.
 
-    Returns the accepted point and its merit (None, None if the radius fell below
-    its minimum) and the trust radius for the next iteration.
+    Returns the accepted point and merit (None, None if none) and the next radius.
     """
     import cvxpy as cp
 
@@ -469,39 +437,26 @@ def offline_dfn(
 ) -> ChargeResult:
     """Optimise the ``n`` interval currents on the DFN, open loop (the paper's DFN).
 
-    A sequential convex program on the DFN's exact sensitivities: each iteration
-    builds the convex model of :class:`ConvexSubproblem` from one DFN run with forward
-    sensitivities, solves it (Clarabel), and accepts the step only if the DFN's
-    true merit (loss plus penalised violations) falls; otherwise the trust region
-    shrinks. Stops when an accepted step lowers the merit by less than
-    ``settings.tol`` (relative) or the trust region falls below 1e-4 C.
+    Each SCP iteration builds a :class:`ConvexSubproblem` from one sensitivity run and
+    accepts the step only if the DFN's true merit falls.
 
     Parameters
     ----------
     plant : DFN
     problem : ChargingProblem
-        Charge time, SOC window, current bounds and output bounds.
     initial : array_like, optional
-        Starting currents per interval [A]; default a constant current that just
-        reaches ``soc_final``.
+        Starting currents per interval [A]; default a constant current to ``soc_final``.
     settings : SCPSettings, optional
-        The program's steps per interval, iterations, tolerance and penalty
-        (default ``SCPSettings()``).
     strategy : str
         Name in the result.
     loss : LossModel, optional
-        Optimise this model of the loss (:class:`agecharge_edu.surrogate.model.LossModel`,
-        e.g. the paper's eq. (13)) on the DFN's own ``eta2``, current and SOC, instead of
-        the DFN's true loss (eq. 7): the experiment that separates what a loss model
-        costs from what a surrogate's dynamics cost (:mod:`agecharge_edu.studies.gap`). The
-        result is still judged on the 1-s DFN's true loss.
+        Optimise this loss model on the DFN's own outputs instead of the true loss.
 
     Returns
     -------
     ChargeResult
-        The optimum applied to the 1-s DFN; ``info`` holds the iterations, the
-        merit history, the optimisation's own ``Q_l`` (of ``loss`` when given) and the
-        currents.
+        The optimum on the 1-s DFN; ``info`` holds iterations, merit history, the
+        optimisation's ``Q_l`` and the currents.
     """
     start = time.perf_counter()
     settings = SCPSettings() if settings is None else settings
@@ -533,8 +488,7 @@ def offline_dfn(
 
 
 def _sequential_convex(program: _DFNProgram, initial):
-    """The SCP from ``initial``: returns the last accepted point, the iterations, the
-    merit history and whether the last iteration found a step."""
+    """The SCP from ``initial``: last accepted point, iterations, merit history, converged."""
     settings, n = program.settings, program.problem.n_intervals
     point = program.evaluate(program.start(initial))
     q_ref = max(point.r.q_loss_Ah, 1e-12)
@@ -566,16 +520,15 @@ def offline_dfn_star(
     plant, problem
         As :func:`offline_dfn`.
     initial_currents : ChargeResult or array_like
-        The closed loop at ``gamma = 0.995`` of the same problem, or its applied
-        1-s current (one value per step); its current averaged over each interval
-        is the start.
+        A closed loop of the same problem, or its applied 1-s current; averaged over
+        each interval.
     **kwargs
         Passed to :func:`offline_dfn`.
 
     Returns
     -------
     ChargeResult
-        As :func:`offline_dfn`'s, with strategy ``"offline-dfn-star"``.
+        Strategy ``"offline-dfn-star"``.
     """
     steps = problem.interval_steps()
     if isinstance(initial_currents, ChargeResult):

@@ -1,29 +1,15 @@
 """The surrogate over the OCP's intervals: the planner's prediction and its linearisation.
 
-The MPC (:mod:`agecharge_edu.charging.mpc`) decides ``n`` piecewise-constant currents and
-evaluates the loss and the output bounds at the quadrature samples of
-:func:`agecharge_edu.charging.problem.quadrature`. :class:`IntervalModel` is the surrogate
-lifted to those intervals. Over interval ``i`` (``L`` steps at current ``I_i``,
-from the state ``[s_i; x_i]``), with the blend of the local models frozen at the
-interval's mid-SOC ``s^m_i = s_i + (L / 2) kappa I_i`` (``kappa = dt / (3600
-C_b)``)::
+Over interval ``i`` (``L`` steps at current ``I_i``), with the blend of the local models
+frozen at the mid-SOC ``s^m_i = s_i + (L / 2) kappa I_i``, ``kappa = dt / (3600 C_b)``::
 
     x_{i+1} = A^L x_i + S_L B(s^m_i) phi(I_i),          S_L = sum_{l < L} A^l
     s_{i+1} = s_i + L kappa I_i                                                (eq. 9)
     y(j)    = h(s_j) + C(s_j) (A^j x_i + S_j B(s^m_i) phi(I_i)) + D(s_j) phi(I_i)
 
-at the sample ``j`` steps into the interval, ``s_j = s_i + j kappa I_i``. For the
-paper's surrogate (one LTI model, ``phi(I) = I``) this is eq. (12) lifted exactly;
-for the scheduled one the only approximation is the frozen input blend within an
-interval (at most 0.02 of SOC at 2C over a 36-s interval; the outputs' own blend
-is evaluated at each sample's SOC).
-
-:meth:`IntervalModel.linearise` gives the SCP's convex subproblem its data: around
-an iterate, the interval map and every sample output as affine functions of the
-interval's start state and current, ``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i``
-(the SOC enters the blend: ``g_i``) and ``y(j) = a_j . [s_i; x_i] + q_j I_i + c_j``.
-Only the states that move the requested outputs are carried
-(:meth:`agecharge_edu.surrogate.model.Surrogate.relevant_states`).
+at the sample ``j`` steps in, ``s_j = s_i + j kappa I_i``: eq. (12) lifted exactly for
+the paper's LTI surrogate. :meth:`IntervalModel.linearise` gives the affine model
+``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i``, ``y(j) = a_j . [s_i; x_i] + q_j I_i + c_j``.
 """
 
 from __future__ import annotations
@@ -67,14 +53,11 @@ class Linearisation:
     prediction : Prediction
         The iterate's own prediction.
     b, g, c : ndarray, (nr, n)
-        ``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i`` for the relevant states (SOC
-        row included: ``b = L kappa``, ``g = c = 0`` there; ``A^L`` is
-        :attr:`IntervalModel.lifted`).
+        ``x_{i+1} = A^L x_i + b_i I_i + g_i s_i + c_i`` for the relevant states.
     a : dict
         ``{name: (nr, ns)}``: the sample output's gradient in ``[s_i; x_i]``.
     q, const : dict
-        ``{name: (ns,)}``: its slope in ``I_i`` and the constant,
-        ``y(j) = a_j . [s_i; x_i] + q_j I_i + const_j``.
+        ``{name: (ns,)}``: its slope in ``I_i`` and the constant.
     """
 
     prediction: Prediction
@@ -87,7 +70,7 @@ class Linearisation:
 
 
 class IntervalModel:
-    """The surrogate lifted to the problem's intervals (module docstring).
+    """The surrogate lifted to the problem's intervals.
 
     Parameters
     ----------
@@ -95,7 +78,7 @@ class IntervalModel:
     problem : ChargingProblem
         Its intervals and quadrature samples.
     outputs : sequence of str
-        The outputs to predict (the planner's priced and bounded ones).
+        The outputs to predict.
 
     Attributes
     ----------
@@ -151,8 +134,7 @@ class IntervalModel:
             self.lifted[int(L)] = full
 
     def output_states(self, name: str) -> np.ndarray:
-        """Positions (in the carried states) of the states that move output ``name``:
-        the rows of :attr:`Linearisation.a` that can be nonzero."""
+        """Positions (in the carried states) of the states that move output ``name``."""
         if name not in self.outputs:
             raise ValueError(f"{name!r} is not one of this model's outputs {self.outputs}")
         own = self.surrogate.relevant_states((name,))
@@ -169,10 +151,9 @@ class IntervalModel:
         return self.states.size
 
     def _inputs(self, s_mid, currents):
-        """The interval's drive: ``u_i = B(s^m_i) phi(I_i)``, the ramp ``v_i = B'(s^m_i)
-        phi(I_i) kappa I_i`` of the blend across the interval (its first-order change
-        from the mid-SOC), and their derivatives in ``I_i`` (through ``s^m_i`` too) and
-        in ``s_i``."""
+        """The interval's drive ``u_i = B(s^m_i) phi(I_i)``, the blend's ramp ``v_i``, and their
+        derivatives in ``I_i`` and ``s_i``.
+        """
         sur = self.surrogate
         G, nd, m = self._B.shape
         W, dW, d2W = sur.weights(s_mid), sur.weight_slopes(s_mid), sur.weight_curvatures(s_mid)
@@ -212,8 +193,7 @@ class IntervalModel:
     def predict(self, x0, k: int, currents) -> Prediction:
         """The sampled outputs of ``currents`` (n,) from the full state ``x0`` at interval ``k``.
 
-        Samples of elapsed intervals are predicted as if the state there were zero;
-        callers mask them.
+        Samples of elapsed intervals are not meaningful; callers mask them.
         """
         return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=False)[0]
 

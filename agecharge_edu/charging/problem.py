@@ -1,12 +1,8 @@
 """The charging problem every strategy solves, and what makes it infeasible (§3.1).
 
-A :class:`ChargingProblem` says what is asked of a charge: from ``soc0`` to
-``soc_final`` in ``t_final_s`` seconds, with ``n_intervals`` piecewise-constant
-currents between ``i_min_A`` and ``i_max_A`` (eq. 14) and the output bounds of
-eq. (15). The MPC (:mod:`agecharge_edu.charging.mpc`), the offline DFN optimisation
-(:mod:`agecharge_edu.charging.offline_dfn`) and the protocols of the same duration
-(:mod:`agecharge_edu.charging.strategies`) all take one, and :func:`quadrature` is where the
-optimisers evaluate its loss and bounds.
+A :class:`ChargingProblem` asks for a charge from ``soc0`` to ``soc_final`` in
+``t_final_s`` with ``n_intervals`` piecewise-constant currents (eq. 14) and output
+bounds (eq. 15); :func:`quadrature` is where the optimisers evaluate its loss and bounds.
 """
 
 from __future__ import annotations
@@ -32,37 +28,30 @@ class InfeasibleProblemError(ValueError):
 #: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``.
 _BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
 
-#: The longest charge a problem may ask for [s]: 24 h. The plant is simulated in steps
-#: of ``dt`` (1 s), so a longer request is no fast charge but hours of computation and
-#: memory for its trajectory (a typo such as minutes given as seconds).
+#: The longest charge a problem may ask for [s]: 24 h.
 _MAX_T_FINAL_S = 86400.0
 
-#: The most current intervals a problem may ask for: each is a decision variable of
-#: the optimiser (and, in closed loop, one plan), so more would take days, not minutes
-#: (the paper's ``n = 100``).
+#: The most current intervals a problem may ask for.
 _MAX_N_INTERVALS = 10_000
 
 
 def _sample_offsets(steps: int, q: int) -> list:
-    """Step offsets of the ``q`` quadrature samples in an interval of ``steps`` steps:
-    ``floor((r + 1/2) steps / q)``, ``r = 0..q-1`` (see :func:`quadrature`)."""
+    """Step offsets ``floor((r + 1/2) steps / q)`` of the ``q`` samples in an interval."""
     return [min(steps - 1, int((r + 0.5) * steps / q)) for r in range(q)]
 
 
 def quadrature(problem: ChargingProblem):
     """The sample points at which the OCP evaluates the loss and the output bounds.
 
-    Interval ``i`` (``L`` steps) holds ``q = problem.samples_per_interval`` samples
-    at step offsets ``floor((r + 1/2) L / q)``, ``r = 0..q-1`` (midpoints of ``q``
-    equal sub-intervals), each standing for ``L dt / q`` seconds of eq. (13)'s sum.
+    Interval ``i`` (``L`` steps) holds ``q`` samples at offsets ``floor((r + 1/2) L / q)``,
+    each standing for ``L dt / q`` seconds of eq. (13)'s sum.
 
     Returns
     -------
     interval : ndarray of int, (n q,)
         Interval of each sample.
     offset : ndarray of int, (n q,)
-        Steps from the interval's start: the sample is the output during step
-        ``start + offset`` (row ``start + offset + 1`` of a 1-s trajectory).
+        Steps from the interval's start (row ``start + offset + 1`` of a 1-s trajectory).
     weight_s : ndarray, (n q,)
         Seconds each sample stands for; they sum to ``t_final_s``.
     """
@@ -77,20 +66,9 @@ def quadrature(problem: ChargingProblem):
 def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
     """The default output bounds: ``voltage <= 4.2 V`` and no lithium plating.
 
-    * ``voltage <= v_max``: the cell's upper cut-off, the paper's bound.
-    * ``eta2 >= eta2_min``: the lithium-plating condition at the negative electrode /
-      separator boundary, where plating starts (Arora, Doyle & White 1999): the
-      graphite surface must stay above the potential of lithium metal in the
-      electrolyte beside it, ``phi_s - phi_e - R_f i_n >= 0``. The side-reaction
-      overpotential of eq. (6) is ``eta2 = phi_s - phi_e - R_f i_n - U2``, so the
-      condition is ``eta2 >= -U2`` (``U2 = 0.4 V`` for the default cell): a bound on
-      an output the surrogate already has, at the point where ``eta2`` is taken.
-
-    These replace the paper's ``sn_surf <= 0.93`` (:func:`paper_output_bounds`),
-    a stand-in for plating that the paper calls "chosen artificially", which this
-    cell's own DFN optimum cannot keep at short charge times; there are no
-    electrolyte bounds (pass ``output_bounds`` to study them). ``docs/methods.md``
-    (The bounds) gives the reasons, lecture 05 the numbers.
+    ``eta2 >= -U2`` is the plating condition ``phi_s - phi_e - R_f i_n >= 0`` at the
+    negative electrode / separator boundary (Arora, Doyle & White 1999), on an output the
+    surrogate already has.
 
     Parameters
     ----------
@@ -103,10 +81,7 @@ def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
 
 
 def paper_output_bounds(v_max: float = 4.2) -> dict:
-    """The paper's bounds that this cell can meaningfully take: ``voltage <= 4.2 V``
-    and ``sn_surf <= 0.93`` (§4.1). Its ``sn_surf >= 0.52`` is violated at SOC 0.2
-    (the surface stoichiometry is about 0.20 there) and its electrolyte window even
-    by a 140-min constant-current charge, so they are left out."""
+    """The paper's bounds this cell can take: ``voltage <= 4.2 V`` and ``sn_surf <= 0.93`` (§4.1)."""
     return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
 
 
@@ -125,29 +100,21 @@ class ChargingProblem:
     i_min_A, i_max_A : float
         Current bounds [A]; ``i_max_A = None`` is no upper bound.
     output_bounds : dict
-        ``{name: (lower or None, upper or None)}`` for names among ``voltage``,
-        ``sn_surf``, ``sp_surf``, ``ce0``, ``ceL``; default
-        :func:`default_output_bounds`.
+        ``{name: (lower or None, upper or None)}``; default :func:`default_output_bounds`.
     samples_per_interval : int
         Quadrature points per interval for the loss and the output bounds.
     dt : float
-        Surrogate sampling time [s]; interval lengths are whole multiples of it.
+        Surrogate sampling time [s].
 
     Raises
     ------
     InfeasibleProblemError
-        ``soc_final <= soc0`` (checked here) or, in :meth:`check`,
-        ``soc_final`` unreachable at ``i_max_A`` within ``t_final_s``.
+        ``soc_final <= soc0`` (in :meth:`check`: unreachable at ``i_max_A``).
     ValueError
-        A field out of its range: ``t_final_s`` outside ``(0, 86400]`` s (24 h),
-        ``n_intervals`` outside ``1..10000``,
-        ``dt`` not positive, an SOC outside ``[0, 1]``, and the like.
+        A field out of its range (``t_final_s`` at most 24 h, ``n_intervals`` at most 10000).
 
     Notes
     -----
-    The paper's problem (§3.1): choose the piecewise-constant currents
-    :math:`I_0, \dots, I_{n-1}` (``n = n_intervals``) over :math:`t_f` (``t_final_s``) to
-
     .. math::
 
        \min \; Q_l = \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k}) \qquad (13)
@@ -227,21 +194,18 @@ class ChargingProblem:
         nominal_capacity_Ah: float | None = None,
         **kwargs,
     ) -> ChargingProblem:
-        """The problem of a charge in ``t_final_min`` minutes, with an optional current
-        cap as a C-rate: the units of the CLI, the sweep and the explorer.
+        """The problem of a charge in ``t_final_min`` minutes, with an optional C-rate cap.
 
         Parameters
         ----------
         t_final_min : float
             Charge time [min].
         i_max_c : float, optional
-            Current cap as a C-rate of ``nominal_capacity_Ah`` (None: no cap, or
-            ``i_max_A`` among ``kwargs``).
+            Current cap as a C-rate of ``nominal_capacity_Ah``.
         nominal_capacity_Ah : float, optional
-            The cell's nominal capacity [A h] (``Cell.nominal_capacity_Ah``); needed
-            with ``i_max_c``.
+            The cell's nominal capacity [A h]; needed with ``i_max_c``.
         **kwargs
-            The other fields of :class:`ChargingProblem` (SI units).
+            The other fields of :class:`ChargingProblem`.
 
         Returns
         -------

@@ -1,17 +1,9 @@
 """Standard charging protocols on the plant: CC-CV and multi-stage CC (MSCC).
 
-Both protocols run on :class:`agecharge_edu.plant.dfn.DFN` with its exact
-voltage-controlled step for the constant-voltage phase, and both stop exactly at
-the SOC target: the step that crosses it is repeated with the fraction of ``dt``
-that lands on the target, so the charge time is a continuous function of the
-current and the ``*_for_time`` helpers can solve for it.
-
-The SOC target is the plant's true SOC, which a charger cannot read. A charger ends
-the CV phase when its current falls to a cut-off instead (``i_cut_A``, e.g. C/20);
-give a protocol ``soc_target=None`` and an ``i_cut_A`` to charge that way (the
-lifetime projection does, :mod:`agecharge_edu.studies.lifetime`). The step that
-crosses the cut-off is repeated with the fraction of ``dt`` that lands on it
-(interpolated linearly in the current), as for the SOC target.
+Both run on the DFN, with its voltage-controlled step for the CV phase, and stop
+exactly at the SOC target (or, with ``soc_target=None``, at the current cut-off
+``i_cut_A``): the crossing step is repeated with the fraction of ``dt`` that lands on
+it, so the charge time is continuous in the current and ``*_for_time`` can solve for it.
 """
 
 from __future__ import annotations
@@ -37,8 +29,7 @@ __all__ = [
 
 
 def _check_window(soc0, soc_target):
-    """``soc0`` and ``soc_target`` in [0, 1], the target above the start; a target of
-    None (a charge that ends at its current cut-off) checks ``soc0`` only."""
+    """``soc0`` and ``soc_target`` in [0, 1], the target above the start (None: ``soc0`` only)."""
     pairs = (
         (("soc0", soc0),) if soc_target is None else (("soc0", soc0), ("soc_target", soc_target))
     )
@@ -57,15 +48,13 @@ class ProtocolCharge:
     ----------
     protocol : CCCV or MSCC
     trajectory : PlantTrajectory
-        Ends exactly at the SOC target, or at the current cut-off (its last step may
-        be shorter than ``dt``).
+        Ends exactly at the SOC target or the current cut-off.
     charge_time_s : float
         Time to reach the SOC target (or the current cut-off) [s].
     q_loss_Ah : float
         Capacity lost to the side reaction during the charge [A h].
     fine_runs, coarse_runs : int
-        The charges simulated to find this one, at ``dt`` and on coarser steps: 1
-        and 0 for a plain :meth:`CCCV.run`; the ``*_for_time`` searches count theirs.
+        The charges simulated to find this one, at ``dt`` and on coarser steps.
     """
 
     protocol: object
@@ -90,12 +79,8 @@ def _check_cutoff(i_cut_A, soc_target):
 
 
 def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=None):
-    """Run CC stages then CV at ``v_max``; each CC stage ends at ``v_max``.
-
-    ``stages`` is a sequence of (current, soc_end) pairs; a stage also ends when
-    the voltage reaches ``v_max``. After the last stage the voltage is held at
-    ``v_max`` until ``soc_target`` or until the current falls to ``i_cut``,
-    whichever comes first (either may be None, not both).
+    """Run CC stages, each a ``(current, soc_end)`` pair ending also at ``v_max``, then CV at
+    ``v_max`` until ``soc_target`` or the current falls to ``i_cut``.
     """
     state = plant.initial_state(soc0)
     outputs = [plant.rest_outputs(state)]
@@ -119,8 +104,7 @@ def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=
             )
         new, out = advance(state, dt)
         if not cv and out.voltage > v_max:
-            # the voltage limit is met during this step: hold it instead, unless
-            # holding it would need more current than the stage allows
+            # the voltage limit is met: hold it, unless that needs more current than the stage's
             trial, trial_out = plant.step_voltage(state, v_max, dt)
             if trial_out.current_A <= stages[stage][0]:
                 if stage + 1 < len(stages):
@@ -136,9 +120,7 @@ def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=
             state = new
             break
         if cv and i_cut is not None and out.current_A <= i_cut:
-            # the current cut-off falls inside this step: end there (a partial step,
-            # interpolated in the current), or at the full step if the current was
-            # already below the cut-off when the CV phase began
+            # the cut-off falls inside this step: end there (interpolated in the current)
             before = state.current_A
             if before > i_cut and before > out.current_A:
                 theta = (before - i_cut) / (before - out.current_A)
@@ -148,8 +130,7 @@ def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=
             state = new
             break
         if not cv and stage + 1 < len(stages) and new.soc >= stages[stage][1]:
-            # the stage's SOC break falls inside this step: switch there (a partial
-            # step), so that the charge time depends smoothly on the currents
+            # the stage's SOC break falls inside this step: switch there (a partial step)
             theta = (stages[stage][1] - state.soc) / (new.soc - state.soc)
             if theta > 1e-9:
                 new, out = advance(state, theta * dt)
@@ -170,11 +151,9 @@ class CCCV:
     v_max_V : float
         CV voltage [V].
     soc_target : float or None
-        The charge ends when the plant's (true) SOC reaches it; None for a charger,
-        which cannot read it (then ``i_cut_A`` ends the charge).
+        The charge ends at this true SOC; None: ``i_cut_A`` ends it.
     i_cut_A : float, optional
-        The CV phase ends when its current falls to this [A] (a charger's current
-        cut-off, e.g. C/20), or at ``soc_target`` if that comes first.
+        The CV phase ends when its current falls to this [A] (e.g. C/20).
     """
 
     current_A: float
@@ -214,13 +193,12 @@ class MSCC:
     currents_A : tuple of float
         Stage currents [A], positive and non-increasing.
     soc_breaks : tuple of float
-        SOC at which each stage but the last ends (one fewer than stages); a stage
-        also ends early when the voltage reaches ``v_max_V``.
+        SOC at which each stage but the last ends; a stage also ends at ``v_max_V``.
     v_max_V : float
     soc_target : float or None
         As :class:`CCCV`.
     i_cut_A : float, optional
-        As :class:`CCCV`: the end of the CV phase, if the last stage meets ``v_max_V``.
+        As :class:`CCCV`.
     """
 
     currents_A: tuple
@@ -254,19 +232,14 @@ class MSCC:
         return ProtocolCharge(self, traj, t)
 
 
-#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``: the search
-#: runs on the first, and the pair extrapolates the fine run's charge time.
+#: The coarse steps of the ``*_for_time`` searches, in units of ``dt``.
 _COARSE_STEPS = (20.0, 10.0)
 #: A ``*_for_time`` charge lasts ``t_final_s`` within this [s].
 _TIME_TOLERANCE_S = 1.0
 
 
 class _Search:
-    """The runs of one ``*_for_time`` search, each kept, and how many of each kind.
-
-    ``make(current)`` is the protocol at a scale current; ``what`` names its kind in
-    the message of an infeasible charge time.
-    """
+    """The runs of one ``*_for_time`` search, each kept, and how many of each kind."""
 
     def __init__(self, make, plant, t_final_s, soc0, soc_target, dt, what):
         if not (isinstance(t_final_s, (int, float)) and t_final_s > 0):
@@ -295,7 +268,6 @@ class _Search:
     def predicted_gap(self, current):
         """The fine run's gap, extrapolated from runs on 20 and 10 steps (Richardson).
 
-        The charge time's error is first order in the step, ``t(h) = t(0) + a h``, so
         ``t(dt) = t(h2) - (t(h1) - t(h2)) (h2 - dt) / (h1 - h2)``.
         """
         h1, h2 = _COARSE_STEPS[0] * self.dt, _COARSE_STEPS[1] * self.dt
@@ -319,9 +291,8 @@ class _Search:
 def _coarse_root(search, i_low, i_high, g_low):
     """Secant in ``x = 1 / I`` on the coarsest runs, safeguarded by bisection.
 
-    ``g_low`` (> 0) is the coarse gap at ``i_low``. Returns the last current and the
-    slope ``d gap / dx`` of the last secant (None if unknown), or None when even
-    ``i_high`` is too slow on coarse runs.
+    Returns the last current and the last secant's slope, or None when even ``i_high``
+    is too slow.
     """
     h = _COARSE_STEPS[0] * search.dt
     x_slow, x_min = 1.0 / i_low, 1.0 / i_high  # the gap grows with x
@@ -354,10 +325,9 @@ def _coarse_root(search, i_low, i_high, g_low):
 
 
 def _coarse_phase(search, i_low, i_max, fine):
-    """The coarse search and the first fine run it predicts.
+    """The coarse search and the first fine run it predicts (appended to ``fine``).
 
-    Appends each fine run's ``(current, gap)`` to ``fine``. Returns the current that
-    lasts ``t_final_s`` (or None) and the coarse secant's slope (None if unknown).
+    Returns the current that lasts ``t_final_s`` (or None) and the coarse slope.
     """
     tol = _TIME_TOLERANCE_S
     g_low = search.gap(i_low, _COARSE_STEPS[0] * search.dt)
@@ -383,10 +353,7 @@ def _coarse_phase(search, i_low, i_max, fine):
 
 
 def _fine_corrections(search, fine, slope, i_low, i_max):
-    """A Newton step on the coarse ``slope``, then secant steps, on fine runs.
-
-    Appends each run to ``fine``; returns the current that lasts ``t_final_s``, or None.
-    """
+    """A Newton step on the coarse ``slope``, then secant steps, on fine runs."""
     for _ in range(4):
         if fine and slope and (len(fine) < 2 or fine[-1][1] == fine[-2][1]):
             x = 1.0 / fine[-1][0] - fine[-1][1] / slope
@@ -406,8 +373,7 @@ def _fine_corrections(search, fine, slope, i_low, i_max):
 
 
 def _bracketed(search, fine, i_low, i_max):
-    """The fallback: a bracketed search (Brent) on fine runs, between the fine runs
-    found too slow and too fast; the fine run nearest ``t_final_s`` if it misses."""
+    """The fallback: Brent on fine runs between too slow and too fast; else the nearest run."""
     tol, gap = _TIME_TOLERANCE_S, search.gap
 
     def closest():  # a switching step can jump: the fine run nearest t_final_s
@@ -434,17 +400,8 @@ def _bracketed(search, fine, i_low, i_max):
 
 
 def _solve_for_time(search, i_max):
-    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s).
-
-    The search runs on coarse steps (``_COARSE_STEPS``): a secant in ``1 / I`` on
-    20-dt runs from the capacity's current, then the fine run's gap at that root is
-    extrapolated from a 10-dt run (Richardson) and the current shifted by it along
-    the secant's slope. One fine (dt) run at that current usually lands within
-    ``_TIME_TOLERANCE_S``; if it does not, Newton and secant steps on fine runs
-    correct it, and a bracketed search on fine runs is the last fallback.
-    """
-    # A pure CC charge at this current would take exactly t_final_s; CV only adds:
-    # i_low is the fastest a charge with a CV phase can be, within 1 s the answer.
+    """Find the scale current whose charge lasts ``t_final_s`` (within 1 s)."""
+    # a pure CC charge at i_low takes exactly t_final_s; CV only adds
     capacity, window = search.plant.capacity_Ah, search.soc_target - search.soc0
     i_low = min(capacity * window * 3600.0 / search.t_final_s, i_max)
     fine = []  # (current, gap) of the fine runs
@@ -479,7 +436,7 @@ def cccv_for_time(
     v_max_V : float, optional
         CV voltage; default the cell's ``v_max_V``.
     i_max_A : float, optional
-        Largest CC current searched [A]; default 3C of the nominal capacity.
+        Largest CC current searched [A]; default 3C.
     dt : float
 
     Returns
@@ -490,8 +447,7 @@ def cccv_for_time(
     Raises
     ------
     InfeasibleProblemError
-        (a ``ValueError``) If no CC current up to ``i_max_A`` is fast enough; the
-        message states the minimum feasible time.
+        (a ``ValueError``) If no CC current up to ``i_max_A`` is fast enough.
     """
     v_max = plant.cell.v_max_V if v_max_V is None else v_max_V
     i_max = 3.0 * plant.cell.nominal_capacity_Ah if i_max_A is None else i_max_A
@@ -510,7 +466,7 @@ class MSCCShape:
     ratios : tuple of float
         Each stage's current over the first's: starts with 1.0, non-increasing.
     soc_breaks : tuple of float
-        SOC at which each stage but the last ends (one fewer than ``ratios``).
+        SOC at which each stage but the last ends.
     """
 
     ratios: tuple = (1.0, 0.7, 0.4)
@@ -541,18 +497,14 @@ def mscc_for_time(
 ) -> ProtocolCharge:
     """The MSCC charge of ``shape`` that lasts ``t_final_s``.
 
-    Stages end at the shape's ``soc_breaks`` or at ``v_max_V``, whichever comes
-    first; a CV phase at ``v_max_V`` finishes the charge if the last stage meets it.
-
     Parameters
     ----------
     plant, t_final_s, soc0, soc_target, v_max_V, dt
         As :func:`cccv_for_time`.
     shape : MSCCShape, optional
-        The stages' current ratios and SOC breaks; default ``MSCCShape()``: 1, 0.7
-        and 0.4 of the first stage's current, switching at SOC 0.5 and 0.7.
+        Default ``MSCCShape()``: 1, 0.7 and 0.4, switching at SOC 0.5 and 0.7.
     i_max_A : float, optional
-        Largest first-stage current searched [A]; default 3C of the nominal capacity.
+        Largest first-stage current searched [A]; default 3C.
 
     Returns
     -------
@@ -576,7 +528,5 @@ def mscc_for_time(
     return _solve_for_time(search, i_max)
 
 
-#: Each protocol strategy's time solver, by its name in
-#: :data:`agecharge_edu.charging.strategies.STRATEGIES`: the protocol of that shape
-#: whose charge takes a given time.
+#: Each protocol strategy's time solver, by its name in ``STRATEGIES``.
 TIME_SOLVERS = {"cccv": cccv_for_time, "mscc": mscc_for_time}

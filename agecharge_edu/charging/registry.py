@@ -2,13 +2,9 @@
 
 :data:`STRATEGIES` maps a name to a :class:`Strategy`, which says how
 :func:`~agecharge_edu.charging.strategies.charge` runs it and what the sweep, the
-figures, the explorer, the CLI and the lifetime projection need of it: its kind, the
-options it takes, its label and plot style, the sweep case fields it takes, whether it is
-drawn in Figs. 5-8. They read the registry when they run, so a strategy added with
-:func:`register` reaches all of them. The built-in strategies are registered by
-:mod:`agecharge_edu.charging.strategies`, which re-exports these names: import them from
-there (importing it registers the built-ins); this module holds them so that
-:class:`~agecharge_edu.charging.result.ChargeResult` can read its strategy's label.
+figures, the explorer, the CLI and the lifetime projection need of it; they read it
+when they run, so a strategy added with :func:`register` reaches all of them. Import
+these names from :mod:`agecharge_edu.charging.strategies`, which registers the built-ins.
 """
 
 from __future__ import annotations
@@ -28,8 +24,7 @@ __all__ = [
     "strategies_of",
 ]
 
-#: The kinds of :class:`Strategy`: a standard protocol, a plan on the surrogate, or an
-#: optimisation on the DFN itself (minutes, not seconds).
+#: The kinds of :class:`Strategy`: a protocol, a plan on the surrogate, or a DFN optimisation.
 STRATEGY_KINDS = ("protocol", "surrogate", "dfn")
 
 #: The strategy the CLI's ``charge`` and the explorer start with.
@@ -43,13 +38,11 @@ class Variant:
     Attributes
     ----------
     suffix : str
-        Appended to the strategy's legend (:meth:`Strategy.legend`).
+        Appended to the strategy's legend.
     style : dict
-        Matplotlib keywords that replace the strategy's own in its curve.
+        Matplotlib keywords that replace the strategy's own.
     compared : bool
-        Whether the sweep's claims compare it as a strategy of its own (then its table
-        label, :meth:`Strategy.key`, carries ``-<observer>``); else its rows are left
-        out of the claims.
+        Whether the sweep's claims compare it as a strategy of its own.
     """
 
     suffix: str
@@ -59,66 +52,44 @@ class Variant:
 
 @dataclass(frozen=True)
 class Strategy:
-    """A way to charge: how :func:`~agecharge_edu.charging.strategies.charge` runs it, and
-    what the sweep, the figures, the
-    explorer, the CLI and the lifetime projection need to know of it.
+    """A way to charge: how it runs and what its consumers need to know of it.
 
     Attributes
     ----------
     name : str
-        The key in :data:`STRATEGIES` (what the CLI, the sweep and ``pareto.csv`` call it).
+        The key in :data:`STRATEGIES`.
     description : str
         One line for help texts.
     kind : str
-        One of :data:`STRATEGY_KINDS`: ``"protocol"`` (CC-CV, MSCC), ``"surrogate"``
-        (the MPC strategies, which plan on the surrogate) or ``"dfn"`` (the offline
-        optimisations on the DFN itself). A ``"dfn"`` strategy takes minutes: the
-        CLI's ``charge``, the explorer and the lifetime projection do not offer it
-        (:attr:`interactive`), and it optimises the fresh plant only.
+        One of :data:`STRATEGY_KINDS`; a ``"dfn"`` strategy takes minutes and is not
+        :attr:`interactive`.
     run : callable
-        ``run(plant, problem, **options)``: the charge, a
-        :class:`~agecharge_edu.charging.result.ChargeResult`.
+        ``run(plant, problem, **options)`` -> ChargeResult.
     options : frozenset of str
-        The keyword options of :func:`~agecharge_edu.charging.strategies.charge` it
-        takes besides the plant and the
-        problem; any other is an error.
+        The keyword options it takes; any other is an error.
     needs_surrogate : bool
-        Whether it plans on a surrogate (option ``surrogate``): the CLI and the
-        explorer identify one for it, and the sweep identifies it first.
+        Whether it plans on a surrogate (option ``surrogate``).
     case_fields : frozenset of str
-        The fields of a sweep case (:class:`agecharge_edu.studies.sweep.Case`) it takes:
-        each is passed to :func:`~agecharge_edu.charging.strategies.charge` as the option
-        of the same name (``observer``
-        and ``surrogate`` resolved to the sweep's defaults). A case of it may set no
-        other perturbation.
+        The sweep case fields it takes, each passed as the option of the same name.
     starts_from : callable, optional
-        ``starts_from(case) -> case``: for a strategy started from another charge
-        (DFN*), the sweep case of that charge; the sweep runs it first and passes its
-        currents as the option ``initial_currents``.
+        ``starts_from(case) -> case``: the sweep case whose currents it starts from.
     label : str
         Its name in legends (default its name).
     style : dict
         Matplotlib keywords of its curve in Fig. 4.
     gamma_colors : dict
-        For a strategy with a forgetting factor: the colour of each one's curve.
+        The colour of each forgetting factor's curve.
     variants : dict
-        Observer designs (:data:`agecharge_edu.estimation.designs.DESIGNS`) its curves
-        and labels tell apart, each a :class:`Variant`; a sweep case of a strategy
-        without ``"observer"`` in :attr:`case_fields` may set one of these.
+        Observer designs its curves and labels tell apart, each a :class:`Variant`.
     reference : bool
-        Whether it is the optimum the others are measured against (Fig. 4's relative
-        row, the claims).
+        Whether it is the optimum the others are measured against.
     figures : bool
         Whether its 67-min charges are drawn in Figs. 5-8.
     cost : float
-        Its rough run time relative to the others, for the sweep's schedule.
+        Its rough relative run time, for the sweep's schedule.
 
     Examples
     --------
-    Registering a strategy is one step (:func:`register`); from then on
-    :func:`~agecharge_edu.charging.strategies.charge`, the CLI, the sweep, Fig. 4 and the
-    explorer offer it:
-
     >>> from agecharge_edu.charging.strategies import STRATEGIES, protocol_charge
     >>> toy = Strategy(
     ...     "cccv-again", "CC-CV under another name", "protocol",
@@ -159,13 +130,11 @@ class Strategy:
 
     @property
     def interactive(self) -> bool:
-        """Whether a charge takes seconds (the CLI's ``charge``, the explorer, the lifetime
-        projection offer it) rather than minutes (the offline DFN optimisations)."""
+        """Whether a charge takes seconds rather than minutes."""
         return self.kind != "dfn"
 
     def legend(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' name in legends (``ChargeResult.label``, Figs. 4-8): its
-        :attr:`label`, the forgetting factor if any, and a :class:`Variant`'s suffix."""
+        """Its charges' name in legends: label, forgetting factor, a variant's suffix."""
         text = self.label or self.name
         if gamma is not None:
             text += f", gamma = {gamma:g}"
@@ -173,15 +142,13 @@ class Strategy:
         return text if variant is None else text + variant.suffix
 
     def key(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' label in the sweep's tables and claims: the name, ``-<observer>``
-        for a compared :class:`Variant`, and the forgetting factor (``"closed-loop 0.995"``)."""
+        """Its charges' label in the sweep's tables and claims (``"closed-loop 0.995"``)."""
         variant = self.variants.get(observer)
         text = self.name + (f"-{observer}" if variant is not None and variant.compared else "")
         return text if gamma is None else f"{text} {gamma:g}"
 
     def curve_style(self, gamma: float | None = None, observer: str | None = None) -> dict:
-        """The matplotlib keywords of its curve: :attr:`style`, the colour of ``gamma``
-        (:attr:`gamma_colors`) and a :class:`Variant`'s style."""
+        """The matplotlib keywords of its curve for ``gamma`` and ``observer``."""
         style = dict(self.style)
         if self.gamma_colors:
             style["color"] = self.gamma_colors.get(gamma)
@@ -196,9 +163,7 @@ STRATEGIES: dict = {}
 
 
 def register(strategy: Strategy) -> Strategy:
-    """Add a strategy to :data:`STRATEGIES` (after the others): the one step that makes
-    :func:`~agecharge_edu.charging.strategies.charge`, the CLI, the sweep, the figures and
-    the explorer offer it.
+    """Add a strategy to :data:`STRATEGIES` (after the others).
 
     Parameters
     ----------
@@ -229,7 +194,6 @@ def strategies_of(*kinds: str) -> tuple:
     Returns
     -------
     tuple of str
-        E.g. CC-CV and MSCC for ``"protocol"``.
     """
     unknown = [k for k in kinds if k not in STRATEGY_KINDS]
     if unknown:
@@ -238,8 +202,7 @@ def strategies_of(*kinds: str) -> tuple:
 
 
 def interactive_strategies() -> tuple:
-    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`): what
-    the CLI's ``charge``, the explorer and the lifetime projection offer.
+    """The strategies that take seconds, not minutes (:attr:`Strategy.interactive`).
 
     Returns
     -------
@@ -250,7 +213,6 @@ def interactive_strategies() -> tuple:
 
 
 def reference_strategy() -> str:
-    """The name of the strategy the others are measured against (:attr:`Strategy.reference`:
-    the offline DFN)."""
+    """The name of the strategy the others are measured against (the offline DFN)."""
     (name,) = (name for name, s in STRATEGIES.items() if s.reference)
     return name

@@ -1,10 +1,8 @@
 """The one result of a charge: :class:`ChargeResult`, judged on the DFN's own trajectory.
 
-Every strategy (:mod:`agecharge_edu.charging.strategies`) returns one, and a charge read back
-from the sweep's cache is one too (:meth:`ChargeResult.from_series`). Its capacity
-loss, final SOC, bound violations and whether it delivered the target SOC
-(:attr:`ChargeResult.status`, within :data:`SOC_TOLERANCE`) are read off the plant's
-trajectory, never off an estimate.
+Every strategy returns one, and a charge read back from the sweep's cache is one too.
+Its loss, final SOC, bound violations and :attr:`~ChargeResult.status` are read off the
+plant's trajectory, never off an estimate.
 """
 
 from __future__ import annotations
@@ -33,33 +31,27 @@ __all__ = [
     "loss_to_compare",
 ]
 
-#: A charge counts as delivered (:attr:`ChargeResult.status` ``"ok"``) when the DFN's
-#: final SOC is within this of ``problem.soc_final`` (either side).
+#: A charge is delivered when the DFN's final SOC is within this of ``problem.soc_final``.
 SOC_TOLERANCE = 2e-3
 
-#: How close the DFN must come to an output bound [V for voltage and eta2, else the
-#: output's own unit] for the bound to be named as what stopped a short charge.
+#: How close to an output bound counts as reaching it (names what stopped a short charge).
 _BOUND_REACHED = 5e-3
 #: A cap counts as held by the currents within this fraction of ``i_max_A``.
 _CAP_REL = 1e-3
 
-#: The longest extension :func:`loss_at_target` runs to carry a short charge on to its
-#: target SOC [s] (15 min: a charge 2e-3 short at C/20 needs under 3 min).
+#: The longest extension :func:`loss_at_target` runs [s].
 MAX_EXTENSION_S = 900.0
 #: Below this last current [A] a short charge is not extended (it would never arrive).
 _MIN_EXTENSION_CURRENT_A = 1e-3
 
-#: Trajectory arrays a stored series may lack: a series stored before the plant reported
-#: its temperature reads back with ``temperature_K=None`` (not recorded).
+#: Trajectory arrays a stored series may lack (read back as None).
 _OPTIONAL_SERIES = frozenset({"temperature_K"})
 
 
 class Status(str):
     """Whether a charge delivered its target SOC, and if not why: a kind and a reason.
 
-    A status is its text (``str(status)``, what the sweep's rows, ``pareto.csv`` and
-    the JSON summary hold): ``"ok"``, or ``"<kind>: <reason>"``. Build one with
-    ``Status(kind, reason)``; read one back from a row with :meth:`parse`.
+    A status is its text: ``"ok"``, or ``"<kind>: <reason>"``.
 
     Examples
     --------
@@ -70,10 +62,8 @@ class Status(str):
     Attributes
     ----------
     kind : str
-        One of :attr:`KINDS`: ``"ok"`` (delivered, within :data:`SOC_TOLERANCE`),
-        ``"short"`` or ``"over"`` (a charge that missed its target: its results are
-        kept), ``"infeasible"`` (a request that cannot be met: no charge) or
-        ``"failed"`` (a sweep case whose worker died twice: no charge).
+        One of :attr:`KINDS`: ``"ok"``, ``"short"`` or ``"over"`` (missed, results
+        kept), ``"infeasible"`` (no charge) or ``"failed"`` (worker died twice).
     reason : str
         Why, in one line (empty for ``"ok"``).
     """
@@ -108,7 +98,7 @@ class Status(str):
         Raises
         ------
         ValueError
-            Text that is no status (another kind, or not a string).
+            Text that is no status.
         """
         if isinstance(text, Status):
             return text
@@ -124,29 +114,23 @@ class Status(str):
 
     @property
     def missed(self) -> bool:
-        """Whether it is a charge that missed its target SOC (``"short"``, ``"over"``)."""
+        """Whether the charge missed its target SOC (``"short"``, ``"over"``)."""
         return self.kind in ("short", "over")
 
     @property
     def charged(self) -> bool:
-        """Whether there was a charge (delivered or missed), hence results and a series."""
+        """Whether there was a charge, hence results and a series."""
         return self.kind in ("ok", "short", "over")
 
 
 def loss_to_compare(table, at_target: bool = True):
-    """Each row's capacity loss [A h] to compare charges by: at exactly the target SOC
-    (``q_loss_at_target_Ah``, :func:`loss_at_target`) where the table has it, else as
-    made (``q_loss_Ah``: a table from before that column, or a charge the target was
-    not reached from).
-
-    The one loss the sweep's claims, Fig. 4, the explorer's Pareto panel and the
-    studies compare.
+    """Each row's capacity loss [A h] to compare charges by: at the target SOC where the
+    table has it, else as made.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of the sweep (:func:`agecharge_edu.studies.sweep.pareto`), or any table with
-        the columns ``q_loss_Ah`` and (optionally) ``q_loss_at_target_Ah``.
+        Columns ``q_loss_Ah`` and optionally ``q_loss_at_target_Ah``.
     at_target : bool
         False: the loss as made.
 
@@ -171,20 +155,15 @@ class LossAtTarget:
     Attributes
     ----------
     q_loss_Ah : float or None
-        ``Q_l`` where the DFN's SOC reaches the target [A h]; None when it was not
-        reached (``how == "unreached"``, ``reason`` says why).
+        ``Q_l`` where the DFN's SOC reaches the target [A h]; None when unreached.
     marginal_Ah : float or None
-        The marginal cost of charge at the end of the charge,
-        ``dQ_l/dSOC = (Q_l(target) - Q_l(target - band)) / band`` [A h per unit SOC];
-        None when unreached.
+        ``dQ_l/dSOC`` over the last ``band`` of SOC [A h per unit SOC].
     how : str
-        ``"interpolated"`` (the charge reached the target: ``Q_l`` read back where
-        its SOC crossed it), ``"extended"`` (it stopped short and was carried on at
-        its last current), ``"unreached"`` or (a caller's) ``"not computed"``.
+        ``"interpolated"``, ``"extended"``, ``"unreached"`` or ``"not computed"``.
     reason : str
         One line: where the value comes from, or why there is none.
     extension_s : float
-        How long the extension ran [s] (0 unless extended).
+        How long the extension ran [s].
     """
 
     q_loss_Ah: float | None
@@ -194,8 +173,7 @@ class LossAtTarget:
     extension_s: float = 0.0
 
     def as_row(self) -> dict:
-        """The sweep row's columns: ``q_loss_at_target_Ah``, ``dq_loss_dsoc_Ah`` and
-        ``at_target`` (the reason)."""
+        """The sweep row's columns ``q_loss_at_target_Ah``, ``dq_loss_dsoc_Ah``, ``at_target``."""
         return dict(
             q_loss_at_target_Ah=self.q_loss_Ah,
             dq_loss_dsoc_Ah=self.marginal_Ah,
@@ -217,8 +195,7 @@ def _crossing(soc, values, level):
 
 
 def _final_state(plant, traj: PlantTrajectory, dt: float):
-    """The trajectory's final state: its own, or rebuilt by running its currents again
-    from rest at its first SOC (a trajectory read back from a cache keeps no state)."""
+    """The trajectory's final state: its own, or rebuilt by re-running its currents from rest."""
     if traj.final_state is not None:
         return traj.final_state, "its final state"
     if abs(float(traj.current[0])) > 0.0:
@@ -246,34 +223,20 @@ def loss_at_target(
 ) -> LossAtTarget:
     """The DFN's capacity loss at exactly the target SOC, and the marginal cost of charge there.
 
-    A charge is delivered when it ends within :data:`SOC_TOLERANCE` of its target,
-    so two delivered charges may end up to ``2 * SOC_TOLERANCE`` apart, and their
-    losses as made differ by that charge's cost as well as by the strategies. This
-    puts every charge at the same SOC:
-
-    * if the DFN's SOC reached ``target_soc``, ``Q_l`` is interpolated linearly
-      between the two samples where the SOC first crossed it;
-    * if it stopped short, the DFN is run on from the final state at the last
-      current, one step of the trajectory's length at a time, until the SOC reaches
-      the target (then interpolated the same way), for at most ``max_extension_s``.
-      A last current below 1 mA, the cap, or a plant error give ``how ==
-      "unreached"``, ``q_loss_Ah = None`` and the reason; never a NaN.
-
-    The marginal cost ``dQ_l/dSOC`` is the secant over ``[target - band, target]``
-    on the same (possibly extended) series: what the last ``band`` of SOC cost.
+    A charge that reached the target is interpolated where its SOC first crossed it; one
+    that stopped short is run on at its last current for at most ``max_extension_s``.
+    The marginal cost is the secant over ``[target - band, target]``.
 
     Parameters
     ----------
     trajectory : PlantTrajectory
-        The DFN's charge (at least two samples, SOC starting below the target).
+        The DFN's charge (at least two samples, starting below the target).
     target_soc : float
         The target SOC, in (0, 1).
     plant : DFN, optional
         The plant that made the trajectory; needed only when the charge stopped short.
-        A trajectory without a final state (read back from a cache) is then run
-        again from rest at its first SOC to rebuild it (checked against its final SOC).
     band : float
-        Width of the SOC window of the marginal cost, in (0, target - soc[0]).
+        Width of the SOC window of the marginal cost.
     max_extension_s : float
         Longest extension [s], > 0.
 
@@ -284,10 +247,8 @@ def loss_at_target(
     Raises
     ------
     ValueError
-        A trajectory that is not a :class:`PlantTrajectory` or has fewer than two
-        samples, a target outside (0, 1) or not above the initial SOC, a band or cap
-        out of range, a short charge without a plant, or a final state that cannot
-        be rebuilt.
+        Invalid arguments, a short charge without a plant, or a final state that
+        cannot be rebuilt.
 
     Examples
     --------
@@ -376,15 +337,14 @@ class ChargeResult(EstimateErrors):
     Attributes
     ----------
     strategy : str
-        A key of :data:`agecharge_edu.charging.strategies.STRATEGIES` (or another name,
-        e.g. an offline DFN optimisation of another loss).
+        A key of :data:`~agecharge_edu.charging.strategies.STRATEGIES` (or another name).
     gamma : float or None
         Forgetting factor of the closed loop's observer.
     problem : ChargingProblem or None
     trajectory : PlantTrajectory
-        The DFN's time series (current, voltage, SOC, virtual outputs, ``q_loss``).
+        The DFN's time series.
     soc_est, voltage_est : ndarray or None
-        The observer's SOC and voltage estimates along the trajectory.
+        The observer's SOC and voltage estimates.
     charge_time_s : float
     wall_time_s : float
     plan_times_s : ndarray
@@ -393,15 +353,9 @@ class ChargeResult(EstimateErrors):
         Plans that failed and were replaced by the previous plan.
     first_plan : Plan or None
     info : dict
-        Strategy-specific details (e.g. the offline DFN optimiser's status).
+        Strategy-specific details.
     learned : object, optional
-        What the charge learnt of the cell, for the next charge to start from (the
-        closed loop's :class:`~agecharge_edu.estimation.drift.DriftEstimate`); None if
-        the strategy learns nothing.
-
-    The DFN's capacity loss (:attr:`q_loss_Ah`), :attr:`final_soc`, the bound
-    violations (:attr:`max_violation`) and whether the target SOC was delivered
-    (:attr:`status`, :attr:`shortfall`) are read off the trajectory.
+        What the charge learnt of the cell for the next charge (or None).
     """
 
     strategy: str
@@ -446,8 +400,7 @@ class ChargeResult(EstimateErrors):
 
     @property
     def shortfall(self) -> float:
-        """How far the DFN's final SOC stays below ``problem.soc_final`` (0 if it
-        reaches it, or if there is no problem)."""
+        """How far the DFN's final SOC stays below ``problem.soc_final`` (0 if none)."""
         if self.problem is None:
             return 0.0
         return max(0.0, float(self.problem.soc_final) - self.final_soc)
@@ -459,12 +412,8 @@ class ChargeResult(EstimateErrors):
         Returns
         -------
         Status
-            ``"ok"`` when the final SOC is within :data:`SOC_TOLERANCE` of
-            ``problem.soc_final`` (or there is no problem, hence no target);
-            ``"short: final SOC 0.5668 < target 0.9 (<reason>)"`` below it, the
-            reason naming what the trajectory shows was binding (the current cap,
-            an output bound, or neither: ``"the plan fell short ..."``);
-            ``"over: final SOC 0.9150 > target 0.9"`` above it.
+            ``"ok"`` within :data:`SOC_TOLERANCE` (or without a problem); ``"short: ..."``
+            naming what was binding; ``"over: ..."``.
         """
         if self.problem is None:
             return Status("ok")
@@ -479,9 +428,7 @@ class ChargeResult(EstimateErrors):
         return Status("short", f"final SOC {final:.4f} < target {target:g} ({reason})")
 
     def _binding(self) -> str:
-        """What the DFN trajectory shows was binding: the current cap held for most of
-        the charge, the output bounds the DFN came within ``_BOUND_REACHED`` of, or
-        neither (then it says so)."""
+        """What the trajectory shows was binding: the current cap, the bounds, or neither."""
         problem, traj = self.problem, self.trajectory
         found = []
         current = np.asarray(traj.current[1:])
@@ -531,10 +478,7 @@ class ChargeResult(EstimateErrors):
 
     @property
     def label(self) -> str:
-        """A short name for legends: its strategy's
-        (:meth:`agecharge_edu.charging.registry.Strategy.legend`, with the forgetting
-        factor and the observer design where they tell charges apart), or the
-        ``strategy`` itself for one not in the registry."""
+        """A short name for legends: its strategy's legend, or ``strategy`` itself."""
         entry = STRATEGIES.get(self.strategy)
         if entry is None:
             return self.strategy
@@ -555,13 +499,10 @@ class ChargeResult(EstimateErrors):
         Parameters
         ----------
         strategy : str
-            A key of :data:`agecharge_edu.charging.strategies.STRATEGIES`.
         problem : ChargingProblem or None
         series : mapping
-            The :class:`~agecharge_edu.plant.trajectory.PlantTrajectory` arrays by name
-            (``time``, ``current``, ``voltage``, ...; ``temperature_K`` optional: None
-            when the series lacks it), optionally ``soc_est``, ``voltage_est`` and the
-            scalar ``charge_time_s``.
+            The trajectory's arrays by name (``temperature_K`` optional), optionally
+            ``soc_est``, ``voltage_est`` and ``charge_time_s``.
         gamma : float, optional
         observer : str, optional
             The closed loop's observer design.
@@ -571,7 +512,7 @@ class ChargeResult(EstimateErrors):
         Returns
         -------
         ChargeResult
-            Without a final state (the series only), plans or fallbacks.
+            Without a final state, plans or fallbacks.
         """
         names = [f.name for f in fields(PlantTrajectory) if f.name != "final_state"]
         missing = [n for n in names if n not in series and n not in _OPTIONAL_SERIES]
@@ -593,8 +534,7 @@ class ChargeResult(EstimateErrors):
         )
 
     def series(self) -> dict:
-        """The arrays :meth:`from_series` reads back: the trajectory's, the estimates
-        (if any) and ``charge_time_s``."""
+        """The arrays :meth:`from_series` reads back."""
         traj = self.trajectory
         out = {
             f.name: np.asarray(getattr(traj, f.name))
@@ -608,9 +548,7 @@ class ChargeResult(EstimateErrors):
         return out
 
     def row(self, capacity_Ah: float) -> dict:
-        """The charge's scalar results, one column each (minutes at this edge): the
-        columns of a sweep row (:func:`agecharge_edu.studies.sweep.run_case`) and of
-        every table of charges.
+        """The charge's scalar results, the columns of a sweep row.
 
         Parameters
         ----------
@@ -620,11 +558,9 @@ class ChargeResult(EstimateErrors):
         Returns
         -------
         dict
-            ``status`` (the text of :attr:`status`), ``q_loss_Ah``, ``q_loss_pct`` (of
-            ``capacity_Ah``), ``final_soc``, ``charge_time_min``, one
-            ``max_violation_<output>`` per bounded output (:attr:`max_violation`),
-            ``max_sn_surf``, ``fallbacks``, ``peak_current_A``, ``wall_time_s`` and
-            ``shortfall``, in this order.
+            ``status``, ``q_loss_Ah``, ``q_loss_pct``, ``final_soc``, ``charge_time_min``,
+            ``max_violation_<output>``, ``max_sn_surf``, ``fallbacks``, ``peak_current_A``,
+            ``wall_time_s``, ``shortfall``.
         """
         traj = self.trajectory
         return dict(
@@ -642,9 +578,7 @@ class ChargeResult(EstimateErrors):
         )
 
     def summary(self, capacity_Ah: float) -> dict:
-        """:meth:`row` with the charge's labels and its plans, JSON-ready: ``strategy``,
-        ``gamma``, ``t_final_min`` (the problem's), the row's columns, ``plans`` and
-        ``median_plan_s``."""
+        """:meth:`row` with the charge's labels and plans, JSON-ready."""
         return dict(
             strategy=self.strategy,
             gamma=self.gamma,

@@ -1,29 +1,12 @@
 """Charging the DFN plant: the strategies, one entry point, and one result type.
 
 :func:`charge` runs any strategy of :data:`STRATEGIES` on a plant for a
-:class:`~agecharge_edu.charging.problem.ChargingProblem` and returns a :class:`ChargeResult`;
-the CLI, the sweep, the explorer and the lifetime projection all call it. The
-strategies (Fig. 4's legend order):
-
-* ``"cccv"``, ``"mscc"``: CC-CV and multi-stage CC of the same duration
-  (:func:`protocol_charge`);
-* ``"offline-surrogate"``: one plan at ``t = 0`` on the surrogate, applied open loop
-  (Khalik et al. 2021; :func:`offline_surrogate`);
-* ``"closed-loop"``: the paper's Fig. 2 (:func:`closed_loop`): the DFN steps at
-  1 s, the EKF updates every second on the measured voltage, and the MPC re-plans
-  every ``t_f / n`` from the estimate over the remaining intervals;
-* ``"offline-dfn"``, ``"offline-dfn-star"``: the optimum on the DFN itself
-  (:mod:`agecharge_edu.charging.offline_dfn`), DFN* started from the closed loop's profile.
-
-The list is :data:`STRATEGIES` (:mod:`agecharge_edu.charging.registry`) and nowhere else:
-each entry declares what the sweep, the figures, the explorer, the CLI and the lifetime
-projection need of it (its :attr:`Strategy.kind`, options, label, plot style, sweep
-fields, ...), and they read it when they run. This module registers the built-in
-strategies; a new one is one :func:`~agecharge_edu.charging.registry.register` call.
-
-Each result's capacity loss, final SOC and bound violations are the DFN's own.
-The solvers (cvxpy, the observer) are imported when a surrogate strategy runs, so
-importing this module is cheap.
+:class:`~agecharge_edu.charging.problem.ChargingProblem`; the CLI, the sweep, the
+explorer and the lifetime projection all call it. This module registers the built-in
+strategies (Fig. 4's legend order): ``"cccv"``, ``"mscc"``, ``"offline-surrogate"``
+(Khalik et al. 2021), ``"closed-loop"`` (Fig. 2), ``"offline-dfn"`` and
+``"offline-dfn-star"``; a new one is one
+:func:`~agecharge_edu.charging.registry.register` call.
 """
 
 from __future__ import annotations
@@ -128,34 +111,20 @@ def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None)
 
 @deterministic
 def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> ChargeResult:
-    """Charge ``plant`` with one strategy: the entry point of the CLI, the sweep, the
-    explorer and the lifetime projection.
+    """Charge ``plant`` with one strategy.
 
     Parameters
     ----------
     strategy : str
         A key of :data:`STRATEGIES`.
     plant : DFN
-        The plant to charge (the "real" battery).
+        The plant to charge.
     problem : ChargingProblem
-        What to deliver; checked first (:meth:`ChargingProblem.check`).
+        What to deliver; checked first.
     **options
-        The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``
-        (a :class:`~agecharge_edu.surrogate.model.Surrogate`, or a kind of
-        :data:`~agecharge_edu.surrogate.model.SURROGATE_KINDS`; default the fresh cell's
-        SOC-scheduled one, the paper's for ``observer="paper"``, identified once and
-        cached; the closed loop with its default kind plans on what its charger
-        measured at rest: the scheduled surrogates of several temperatures blended on
-        the measured temperature, counting with what it learnt of the cell, see
-        :func:`~agecharge_edu.charging.charger.closed_loop`; a Surrogate object is
-        planned on as it is), ``gamma`` and
-        ``observer`` for the closed loop, ``soc0_guess``, the sensor perturbations
-        and ``learned`` (what an earlier charge learnt) of :func:`closed_loop`,
-        ``initial_currents`` for DFN*, and for the two
-        surrogate planners ``planner_options``: settings of
-        :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC` (e.g. ``{"loss_model":
-        "quadratic"}``, a faster subproblem, or ``{"real_time": True}``; default its
-        exact SCP). An option the strategy does not take is an error, not ignored.
+        The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``,
+        ``gamma``, ``observer``, ``initial_currents``, ``planner_options``. An option
+        the strategy does not take is an error.
 
     Returns
     -------
@@ -199,14 +168,10 @@ def offline_surrogate(
     ----------
     plant : DFN
     mpc : ShrinkingHorizonMPC
-        The planner; the plan backs off the bounds by its surrogate's validation error
-        (:class:`~agecharge_edu.charging.margins.MarginPolicy` without an observer).
     soc0_guess : float, optional
-        The SOC the plan starts from (default the true ``problem.soc0``): a wrong
-        one is never corrected.
+        The SOC the plan starts from (default the true ``problem.soc0``).
     margins : Margins, optional
-        The plan's margins (default: :class:`~agecharge_edu.charging.margins.MarginPolicy`'s
-        for an open-loop plan, the validation back-off).
+        The plan's margins (default the open-loop validation back-off).
 
     Returns
     -------
@@ -245,15 +210,12 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     ----------
     plant : DFN
     problem : ChargingProblem
-        Its ``t_final_s``, ``soc0``, ``soc_final`` and ``i_max_A`` (the largest CC
-        current searched) are used.
     protocol : str
-        A strategy of kind ``"protocol"`` (:func:`strategies_of`): ``"cccv"`` or ``"mscc"``.
+        A strategy of kind ``"protocol"``: ``"cccv"`` or ``"mscc"``.
 
     Returns
     -------
     ChargeResult
-        Its :attr:`~ChargeResult.status` says whether the DFN reached ``soc_final``.
     """
     from agecharge_edu.charging.protocols import TIME_SOLVERS
 
@@ -280,8 +242,7 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
 
 
 def _dfn_star_start(case):
-    """The sweep case DFN* starts from: the closed loop of its observer at
-    :data:`DFN_STAR_START_GAMMA`."""
+    """The sweep case DFN* starts from: the closed loop at :data:`DFN_STAR_START_GAMMA`."""
     from dataclasses import replace
 
     return replace(case, strategy="closed-loop", gamma=DFN_STAR_START_GAMMA)
@@ -394,8 +355,7 @@ for _entry in (  # the built-in strategies, in Fig. 4's legend order
 
 
 def charge_table(results, capacity_Ah: float):
-    """One row per charge: DFN ``Q_l``, final SOC, its status and the largest bound
-    violations (:meth:`ChargeResult.row`, named for reading).
+    """One row per charge: DFN ``Q_l``, final SOC, status and the largest bound violations.
 
     Parameters
     ----------
@@ -406,10 +366,8 @@ def charge_table(results, capacity_Ah: float):
     Returns
     -------
     pandas.DataFrame
-        Columns ``strategy`` (:attr:`ChargeResult.label`), ``t_final_min`` (the charge
-        time), ``i_max_A``, ``Q_l [mAh]``, ``Q_l [%]``, ``final SOC``, ``status``
-        (:attr:`ChargeResult.status`: ``ok`` or why the target SOC was missed), one
-        ``max <output> violation`` per bounded output, and ``wall [s]``.
+        Columns ``strategy``, ``t_final_min``, ``i_max_A``, ``Q_l [mAh]``, ``Q_l [%]``,
+        ``final SOC``, ``status``, ``max <output> violation`` and ``wall [s]``.
     """
     import pandas as pd
 
@@ -456,13 +414,10 @@ def current_profiles(
     Returns
     -------
     list of ChargeResult
-        The offline surrogate charge first, then one closed loop per ``gamma``, each
-        with its own planner (as in the sweep, so the numbers agree).
+        The offline surrogate charge, then one closed loop per ``gamma``.
     """
     problem = ChargingProblem(t_final_s, n_intervals=n_intervals, i_max_A=i_max_A)
-    # a fresh planner per charge (charge builds one): the solver's cached state must not
-    # couple the charges (with gamma = 0.995 the loop is sensitive to the last bits of a
-    # solve)
+    # a fresh planner per charge: the solver's cached state must not couple the charges
     results = [charge("offline-surrogate", plant, problem, surrogate=surrogate)]
     results += [charge("closed-loop", plant, problem, surrogate=surrogate, gamma=g) for g in gammas]
     return results
