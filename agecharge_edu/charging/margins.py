@@ -156,8 +156,7 @@ def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.nd
     Returns
     -------
     ndarray
-        Per second from interval ``plan.k`` (<= 0): the 1-s minimum less the samples'
-        minimum of its interval.
+        Per second from interval ``plan.k``: its interval's 1-s minimum less its samples' (<= 0).
     """
     interval, offset, _ = quadrature(problem)
     steps = problem.interval_steps()

@@ -1,10 +1,9 @@
 """Open-loop optimal charging on the DFN itself: the paper's benchmark (§4.2, Fig. 4).
 
-The MPC's OCP, eqs. (13)-(16), posed on the DFN: the cost is the DFN's own capacity
-loss ``Q_l`` (eq. 7). Exact gradients come from forward sensitivities through the
-implicit stepper (:func:`sensitivities`, ``dz = -J^-1 (R_x dx + R_I dI)``); a sequential
-convex program (cvxpy + Clarabel) does the search on ``substeps`` steps per interval,
-and the optimum is judged on the 1-s DFN.
+The MPC's OCP, eqs. (13)-(16), posed on the DFN with its own loss ``Q_l`` (eq. 7). Exact
+gradients come from forward sensitivities through the implicit stepper (:func:`sensitivities`,
+``dz = -J^-1 (R_x dx + R_I dI)``); a sequential convex program (cvxpy + Clarabel) searches
+on ``substeps`` steps per interval, and the optimum is judged on the 1-s DFN.
 """
 
 from __future__ import annotations
@@ -43,7 +42,6 @@ class Sensitivities:
     outputs : ndarray, (N, 6)
         The six outputs (``OUTPUT_NAMES``) at the end of each step.
     q_loss_Ah : float
-        The DFN's capacity loss of the run.
     final_soc : float
     d_outputs : ndarray, (N, 6, n)
         Derivatives of the outputs with respect to the ``n`` interval currents [1/A].
@@ -192,9 +190,8 @@ _SOC_WEIGHT = 100.0
 class ConvexSubproblem:
     """The convex model of the DFN OCP around a profile, built once (DPP).
 
-    The loss of step ``k`` is ``q_k exp(g_k . d / q_k)``, equal to the DFN's in value and
-    gradient at the linearisation point; outputs and the final SOC are linearised, the
-    bounds soft, ``|d| <= trust``.
+    Step ``k``'s loss is ``q_k exp(g_k . d / q_k)`` (the DFN's value and gradient at the
+    iterate); outputs and the final SOC are linearised, the bounds soft, ``|d| <= trust``.
 
     Parameters
     ----------
@@ -292,8 +289,7 @@ class SCPSettings:
     tol : float
         Stop when an accepted step lowers the merit by less than this, relative.
     penalty : float
-        Weight of bound violations (per 0.01, per step) against the scaled loss; the
-        final SOC's shortfall weighs 100 times more per 0.001.
+        Weight of violations per 0.01 and step (the final SOC's: 100 times, per 0.001).
     """
 
     substeps: int = 2
@@ -455,8 +451,7 @@ def offline_dfn(
     Returns
     -------
     ChargeResult
-        The optimum on the 1-s DFN; ``info`` holds iterations, merit history, the
-        optimisation's ``Q_l`` and the currents.
+        The optimum on the 1-s DFN; ``info``: iterations, merits, ``Q_l`` and currents.
     """
     start = time.perf_counter()
     settings = SCPSettings() if settings is None else settings
@@ -520,8 +515,7 @@ def offline_dfn_star(
     plant, problem
         As :func:`offline_dfn`.
     initial_currents : ChargeResult or array_like
-        A closed loop of the same problem, or its applied 1-s current; averaged over
-        each interval.
+        A closed loop of the same problem, or its 1-s current; averaged per interval.
     **kwargs
         Passed to :func:`offline_dfn`.
 

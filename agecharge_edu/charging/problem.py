@@ -66,9 +66,8 @@ def quadrature(problem: ChargingProblem):
 def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
     """The default output bounds: ``voltage <= 4.2 V`` and no lithium plating.
 
-    ``eta2 >= -U2`` is the plating condition ``phi_s - phi_e - R_f i_n >= 0`` at the
-    negative electrode / separator boundary (Arora, Doyle & White 1999), on an output the
-    surrogate already has.
+    ``eta2 >= -U2`` is the plating condition ``phi_s - phi_e - R_f i_n >= 0`` at the negative
+    electrode / separator boundary (Arora, Doyle & White 1999).
 
     Parameters
     ----------
@@ -81,7 +80,7 @@ def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
 
 
 def paper_output_bounds(v_max: float = 4.2) -> dict:
-    """The paper's bounds this cell can take: ``voltage <= 4.2 V`` and ``sn_surf <= 0.93`` (§4.1)."""
+    """The paper's bounds this cell can take: ``voltage <= 4.2 V``, ``sn_surf <= 0.93`` (§4.1)."""
     return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
 
 
@@ -115,18 +114,9 @@ class ChargingProblem:
 
     Notes
     -----
-    .. math::
-
-       \min \; Q_l = \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k}) \qquad (13)
-
-    subject to the surrogate (12), the current bounds (14), the output bounds (15) and
-    the final SOC (16):
-
-    .. math::
-
-       i_{\min} \le I_j \le i_{\max}, \qquad
-       \underline y \le y_k \le \overline y, \qquad
-       s_N \ge s_f .
+    The OCP of §3.1: :math:`\min \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k})` (13) subject
+    to the surrogate (12), :math:`i_{\min} \le I_j \le i_{\max}` (14),
+    :math:`\underline y \le y_k \le \overline y` (15) and :math:`s_N \ge s_f` (16).
     """
 
     t_final_s: float

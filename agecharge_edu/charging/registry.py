@@ -1,10 +1,8 @@
 """The registry of charging strategies: what each one is, declared once.
 
-:data:`STRATEGIES` maps a name to a :class:`Strategy`, which says how
-:func:`~agecharge_edu.charging.strategies.charge` runs it and what the sweep, the
-figures, the explorer, the CLI and the lifetime projection need of it; they read it
-when they run, so a strategy added with :func:`register` reaches all of them. Import
-these names from :mod:`agecharge_edu.charging.strategies`, which registers the built-ins.
+:data:`STRATEGIES` maps a name to a :class:`Strategy`: how it runs and what the sweep, the
+figures, the explorer, the CLI and the lifetime projection need of it, read when they run.
+Import these names from :mod:`agecharge_edu.charging.strategies`, which registers the built-ins.
 """
 
 from __future__ import annotations
@@ -61,8 +59,7 @@ class Strategy:
     description : str
         One line for help texts.
     kind : str
-        One of :data:`STRATEGY_KINDS`; a ``"dfn"`` strategy takes minutes and is not
-        :attr:`interactive`.
+        One of :data:`STRATEGY_KINDS` (``"dfn"`` takes minutes: not :attr:`interactive`).
     run : callable
         ``run(plant, problem, **options)`` -> ChargeResult.
     options : frozenset of str
