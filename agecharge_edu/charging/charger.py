@@ -1,18 +1,16 @@
 """The closed loop of the paper's Fig. 2, as a charger composed of named steps.
 
 A :class:`Charger` (the controller and its estimator) runs against a plant read through
-:class:`Sensors`. Each charge goes: :meth:`Charger.rest` (read the resting cell),
-:meth:`Charger.start` (build planner, observer, margin policy), then per interval
-:meth:`Charger.margins`, :meth:`Charger.plan`, the plant step and
-:meth:`Charger.observe`. :func:`closed_loop` builds a charger from keyword settings
-and runs it.
+:class:`Sensors`: :meth:`~Charger.rest`, :meth:`~Charger.start`, then per interval
+:meth:`~Charger.margins`, :meth:`~Charger.plan`, the plant step and :meth:`~Charger.observe`.
+:func:`closed_loop` builds a charger from keyword settings and runs it.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,9 +38,7 @@ __all__ = [
 
 
 def fresh_surrogate(surrogate, observer=None):
-    """The surrogate a strategy plans on: the one given, or the fresh cell's of the kind named
-    (default the kind of ``observer``'s design).
-    """
+    """The surrogate a strategy plans on: the one given, or the fresh cell's of that kind."""
     from agecharge_edu.surrogate.model import SURROGATE_KINDS, Surrogate
 
     if isinstance(surrogate, Surrogate):
@@ -62,9 +58,7 @@ def fresh_surrogate(surrogate, observer=None):
 
 
 def fresh_models(observer):
-    """The models a default closed loop chooses from: the thermal surrogates for the
-    scheduled design, the paper's ARX otherwise.
-    """
+    """The models a default closed loop plans on: thermal surrogates, or the paper's ARX."""
     from agecharge_edu.estimation.designs import design_of
 
     if design_of(observer).surrogate_kind != "scheduled":
@@ -81,7 +75,6 @@ class RestReading:
     Attributes
     ----------
     temperature_K : float
-        The cell temperature.
     voltage : ndarray
         The rest's voltage readings, one a second [V].
     current : ndarray
@@ -105,7 +98,6 @@ class AdaptivePlanner:
         The fresh cell's models (:func:`fresh_models`).
     problem : ChargingProblem
     settings : MPCSettings, optional
-        The planner's settings.
     """
 
     def __init__(self, models, problem: ChargingProblem, settings=None):
@@ -125,8 +117,6 @@ class AdaptivePlanner:
 
     def __call__(self, rest: RestReading) -> ShrinkingHorizonMPC:
         """The planner for the charge that follows ``rest``."""
-        from dataclasses import replace
-
         from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
         from agecharge_edu.surrogate.adapt import with_ageing, with_capacity
         from agecharge_edu.surrogate.model import Surrogate
@@ -285,7 +275,6 @@ class Charger:
         self.planner, self.problem, self.learned = planner, problem, learned
         self.mpc = self.observer = self.policy = None
 
-    # -- the steps -------------------------------------------------------------------
     def rest(self, reading_V: float, reading_A: np.ndarray, temperature_K: float) -> RestReading:
         """Step 1: read the rest before the charge and learn the current sensor's bias.
 
@@ -296,7 +285,6 @@ class Charger:
         reading_A : ndarray
             The current sensor's readings at zero current [A].
         temperature_K : float
-            The cell temperature measured.
 
         Returns
         -------
@@ -335,10 +323,7 @@ class Charger:
         return self.policy.margins(remaining, self.observer.voltage_offset, self._dip)
 
     def plan(self, i: int, record: _Record) -> float:
-        """Step 3: re-plan from the observer's state at interval ``i``; the current to apply.
-
-        A failed plan keeps the previous one and is recorded.
-        """
+        """Step 3: re-plan at interval ``i`` (a failed plan keeps the last); its current."""
         mpc, state = self.mpc, self.observer.state
         margins = self.margins(i)
         plan = mpc.plan(state, i, warm=self.currents, margins=margins)
@@ -359,7 +344,6 @@ class Charger:
         """Step 5: the observer's update on one second's readings, the bias removed."""
         self.observer.update(current_A - self.bias, voltage_V)
 
-    # -- the loop --------------------------------------------------------------------
     def run(self, plant: DFN, sensors: Sensors | None = None, progress=None) -> ChargeResult:
         """Charge ``plant`` through the steps, one interval after another.
 
@@ -466,8 +450,7 @@ def closed_loop(
     Returns
     -------
     ChargeResult
-        ``info`` holds ``observer``, ``backoff``, ``temperature_K``, ``surrogate``,
-        ``fallback_reasons`` and ``learned``.
+        ``info``: observer, backoff, temperature_K, surrogate, fallback_reasons, learned.
     """
     charger_settings, sensors = _split(settings)
     charger = Charger(mpc, problem, charger_settings, learned)

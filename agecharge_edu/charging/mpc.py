@@ -43,23 +43,10 @@ CLARABEL_OPTIONS = {
 
 
 def _quadratic_loss(z, ns: int) -> dict:
-    """The second-order model of eq. (13) in the loss exponents, and its parameters.
+    """The second-order model of eq. (13) in the loss exponents ``z``, and its parameters.
 
-    Around the iterate's exponents ``zbar``, with ``E = exp(zbar + log w)``: per sample
-    ``grad z + (root z - shift)^2`` with ``grad = E``, ``root = sqrt(E / 2)``,
-    ``shift = root zbar`` (DPP).
-
-    Parameters
-    ----------
-    z : cvxpy.Variable, (ns,)
-        The loss exponents.
-    ns : int
-        Number of samples.
-
-    Returns
-    -------
-    dict
-        ``loss`` (the expression) and the parameters ``grad``, ``root``, ``shift``.
+    Around ``zbar``, with ``E = exp(zbar + log w)``: ``grad z + (root z - shift)^2`` per
+    sample, ``grad = E``, ``root = sqrt(E / 2)``, ``shift = root zbar`` (DPP).
     """
     grad = cp.Parameter(ns, name="loss_grad")
     root = cp.Parameter(ns, nonneg=True, name="loss_sqrt_curvature")
@@ -69,8 +56,7 @@ def _quadratic_loss(z, ns: int) -> dict:
 
 
 def _offsets_at(offset: dict, k: int, steps, sample_interval, sample_offset):
-    """An output offset at the quadrature samples (for the OCP) and at every remaining
-    second from interval ``k`` (for the reported violations)."""
+    """An output offset at the quadrature samples and at every remaining second from ``k``."""
     remaining = int(steps[k:].sum())
     start = np.concatenate([[0], np.cumsum(steps)])
     # seconds from the start of interval k to each sample (elapsed samples: 0)
@@ -121,8 +107,7 @@ class Plan:
     solve_time_s : float
         Wall time of the whole plan.
     history : tuple of dict
-        Per SCP iteration (0 is the guess): ``trust``, ``move``, ``merit``,
-        ``accepted``, ``status`` and ``compile_s`` (cvxpy's compilation time).
+        Per SCP iteration (0: the guess): trust, move, merit, accepted, status, compile_s.
     bounds : dict
         The output bounds imposed: the problem's, tightened by the margins' back-off.
     """
@@ -146,6 +131,10 @@ class Plan:
         return self.status in ("optimal", "optimal_inaccurate")
 
 
+#: The entries of each iteration in :attr:`Plan.history`, in the order ``_Iterate.log`` takes.
+_HISTORY_KEYS = ("iteration", "trust", "move", "merit", "accepted", "status", "compile_s")
+
+
 class _Iterate:
     """The SCP's state within one plan: the best currents so far and the record."""
 
@@ -155,19 +144,9 @@ class _Iterate:
         self.status, self.iterations, self.solved_once = "not solved", 0, False
         self.history = []
 
-    def log(self, iteration, trust, move, merit, accepted, status, compile_s):
+    def log(self, *entry):
         """Record one iteration in :attr:`Plan.history`."""
-        self.history.append(
-            dict(
-                iteration=iteration,
-                trust=trust,
-                move=move,
-                merit=merit,
-                accepted=accepted,
-                status=status,
-                compile_s=compile_s,
-            )
-        )
+        self.history.append(dict(zip(_HISTORY_KEYS, entry, strict=True)))
 
 
 @dataclass(frozen=True)
@@ -185,18 +164,15 @@ class MPCSettings:
     trust_soc : float
         Initial trust-region radius on the SOC trajectory.
     penalty : float
-        Exact-penalty weight of violations, per sample and per 0.01 (0.001 for the
-        final SOC), in units of the scaled loss.
+        Exact-penalty weight per sample and per 0.01 of violation (0.001 for the final SOC).
     solver : str
         cvxpy solver name (default Clarabel).
     solver_options : dict, optional
         Passed to the solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
     real_time : bool
-        The real-time iteration (Diehl, Bock & Schloeder 2005): full SCP at ``k = 0``,
-        one SCP iteration around ``warm`` at every later plan.
+        Real-time iteration (Diehl, Bock & Schloeder 2005): one SCP step a plan after ``k = 0``.
     loss_model : {"exp", "quadratic"}
-        The subproblem's model of the loss: exact exponential cones, or its
-        second-order Taylor model (a QP).
+        The subproblem's loss: exact (exponential cones) or its quadratic model (a QP).
     loss : str
         Which loss the plan minimises (:data:`agecharge_edu.surrogate.model.LOSSES`).
     """
@@ -266,7 +242,6 @@ class ShrinkingHorizonMPC:
     surrogate : Surrogate
     problem : ChargingProblem
     settings : MPCSettings, optional
-        Default ``MPCSettings()``.
     **options
         Fields of :class:`MPCSettings` to change, e.g. ``real_time=True``.
 
@@ -274,8 +249,7 @@ class ShrinkingHorizonMPC:
     ----------
     settings : MPCSettings
     subproblem : cvxpy.Problem
-        The convex SCP subproblem, built once with ``cp.Parameter``s (DPP); a plan only
-        sets parameter values and re-solves it.
+        The convex SCP subproblem, built once (DPP); a plan only sets its parameters.
     steps : ndarray of int
         Steps of ``dt`` per interval.
     model : agecharge_edu.charging.prediction.IntervalModel
@@ -333,7 +307,6 @@ class ShrinkingHorizonMPC:
         for (name, side), par in getattr(self, "_bound_par", {}).items():
             par.value = self._bounds[name][side]
 
-    # ------------------------------------------------------------------
     def _build(self):
         sur, pb = self.surrogate, self.problem
         n, q = pb.n_intervals, pb.samples_per_interval
@@ -342,13 +315,9 @@ class ShrinkingHorizonMPC:
         self.steps = model.steps
         self._cb = sur.capacity_Ah * 3600.0
         nr, ns = model.n_states, n * q
-        self._s_int, self._s_off, self._s_w = (
-            model.sample_interval,
-            model.sample_offset,
-            model.sample_weight_s,
-        )
+        self._s_int, self._s_off = model.sample_interval, model.sample_offset
+        self._s_w = model.sample_weight_s
 
-        # --- variables and parameters -----------------------------------------
         Icur = cp.Variable(n, name="current")
         X = cp.Variable((nr, n + 1), name="state")  # the carried states, the SOC in row 0
         # x0 placed in the column of interval k (zeros elsewhere): X[:, k] = x0
@@ -407,9 +376,7 @@ class ShrinkingHorizonMPC:
         return cons
 
     def _objective(self, output, X, I_s, cons):
-        """The loss of eq. (13) at the samples, scaled to order one; the quadratic model adds
-        its rows to ``cons``.
-        """
+        """The scaled loss of eq. (13) at the samples (its quadratic model adds to ``cons``)."""
         sur, pb, ns = self.surrogate, self.problem, self._s_int.size
         lm = self._loss = sur.loss_model(self.settings.loss)
         self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
@@ -453,7 +420,6 @@ class ShrinkingHorizonMPC:
         eta2 = prediction.outputs["eta2"] + self._offset.get("eta2", 0.0)
         return self._loss.exponent(eta2, currents[self._s_int], prediction.soc) - self._loss.c0
 
-    # ------------------------------------------------------------------
     def _soc_samples(self, s_start, currents):
         """SOC at interval starts (n+1) and at samples, from Coulomb counting."""
         charge = np.concatenate([[0.0], np.cumsum(currents * self.steps * self.problem.dt)])
@@ -485,9 +451,7 @@ class ShrinkingHorizonMPC:
         return live
 
     def _set_current_box(self, currents, live, trust):
-        """Eq. (14) and a trust region on the current: at most ``trust / trust_soc`` C of
-        change per interval.
-        """
+        """Eq. (14) and a trust region of ``trust / trust_soc`` C on each interval's current."""
         pb = self.problem
         # without i_max the solver still needs a finite box: 4C, far above any optimum
         hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
@@ -544,8 +508,7 @@ class ShrinkingHorizonMPC:
         warm : ndarray, optional
             Currents to start the SCP from; default a constant current to ``soc_final``.
         margins : Margins, optional
-            Back-off of the bounds and offsets added to the prediction (a number, or one
-            per second from interval ``k``); default none.
+            Back-off of the bounds and offsets added to the prediction; default none.
 
         Returns
         -------

@@ -78,7 +78,6 @@ class IntervalModel:
     problem : ChargingProblem
         Its intervals and quadrature samples.
     outputs : sequence of str
-        The outputs to predict.
 
     Attributes
     ----------
@@ -151,9 +150,7 @@ class IntervalModel:
         return self.states.size
 
     def _inputs(self, s_mid, currents):
-        """The interval's drive ``u_i = B(s^m_i) phi(I_i)``, the blend's ramp ``v_i``, and their
-        derivatives in ``I_i`` and ``s_i``.
-        """
+        """The interval's drive ``B(s^m_i) phi(I_i)``, the blend's ramp, and their derivatives."""
         sur = self.surrogate
         G, nd, m = self._B.shape
         W, dW, d2W = sur.weights(s_mid), sur.weight_slopes(s_mid), sur.weight_curvatures(s_mid)
@@ -191,10 +188,7 @@ class IntervalModel:
         return X, drive
 
     def predict(self, x0, k: int, currents) -> Prediction:
-        """The sampled outputs of ``currents`` (n,) from the full state ``x0`` at interval ``k``.
-
-        Samples of elapsed intervals are not meaningful; callers mask them.
-        """
+        """The sampled outputs of ``currents`` from ``x0`` at interval ``k`` (mask elapsed ones)."""
         return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=False)[0]
 
     def linearise(self, x0, k: int, currents) -> Linearisation:
@@ -204,9 +198,7 @@ class IntervalModel:
         -------
         Linearisation
         """
-        currents = np.asarray(currents, dtype=float)
-        prediction, lin = self._samples(x0, k, currents, derivatives=True)
-        return lin
+        return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=True)[1]
 
     def _samples(self, x0, k, currents, derivatives):
         sur = self.surrogate

@@ -79,9 +79,7 @@ def _check_cutoff(i_cut_A, soc_target):
 
 
 def _run_stages(plant: DFN, stages, v_max, soc0, soc_target, dt, t_max_s, i_cut=None):
-    """Run CC stages, each a ``(current, soc_end)`` pair ending also at ``v_max``, then CV at
-    ``v_max`` until ``soc_target`` or the current falls to ``i_cut``.
-    """
+    """CC stages ``(current, soc_end)``, each ending at ``v_max`` too, then CV to the end."""
     state = plant.initial_state(soc0)
     outputs = [plant.rest_outputs(state)]
     stage = 0
@@ -171,15 +169,9 @@ class CCCV:
     def run(self, plant: DFN, soc0: float = 0.2, dt: float = 1.0, t_max_s: float = 36000.0):
         """Charge ``plant`` from rest at ``soc0``; returns a :class:`ProtocolCharge`."""
         _check_window(soc0, self.soc_target)
+        stages = [(self.current_A, 2.0)]
         traj, t = _run_stages(
-            plant,
-            [(self.current_A, 2.0)],
-            self.v_max_V,
-            soc0,
-            self.soc_target,
-            dt,
-            t_max_s,
-            self.i_cut_A,
+            plant, stages, self.v_max_V, soc0, self.soc_target, dt, t_max_s, self.i_cut_A
         )
         return ProtocolCharge(self, traj, t)
 
@@ -291,8 +283,7 @@ class _Search:
 def _coarse_root(search, i_low, i_high, g_low):
     """Secant in ``x = 1 / I`` on the coarsest runs, safeguarded by bisection.
 
-    Returns the last current and the last secant's slope, or None when even ``i_high``
-    is too slow.
+    Returns the last current and secant slope, or None if even ``i_high`` is too slow.
     """
     h = _COARSE_STEPS[0] * search.dt
     x_slow, x_min = 1.0 / i_low, 1.0 / i_high  # the gap grows with x
@@ -325,10 +316,7 @@ def _coarse_root(search, i_low, i_high, g_low):
 
 
 def _coarse_phase(search, i_low, i_max, fine):
-    """The coarse search and the first fine run it predicts (appended to ``fine``).
-
-    Returns the current that lasts ``t_final_s`` (or None) and the coarse slope.
-    """
+    """The coarse search and its first fine run: the current found (or None) and the slope."""
     tol = _TIME_TOLERANCE_S
     g_low = search.gap(i_low, _COARSE_STEPS[0] * search.dt)
     if g_low <= 20.0 * search.dt and search.predicted_gap(i_low) <= 1.5 * tol:

@@ -16,7 +16,7 @@ import numpy as np
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.registry import STRATEGIES
 from agecharge_edu.metrics import EstimateErrors, bound_violations
-from agecharge_edu.plant.trajectory import PlantTrajectory
+from agecharge_edu.plant.trajectory import PlantError, PlantTrajectory
 from agecharge_edu.storage import atomic_write
 
 if TYPE_CHECKING:  # pragma: no cover - annotations only
@@ -124,8 +124,7 @@ class Status(str):
 
 
 def loss_to_compare(table, at_target: bool = True):
-    """Each row's capacity loss [A h] to compare charges by: at the target SOC where the
-    table has it, else as made.
+    """Each row's capacity loss [A h] to compare charges by: at the target SOC, else as made.
 
     Parameters
     ----------
@@ -247,8 +246,7 @@ def loss_at_target(
     Raises
     ------
     ValueError
-        Invalid arguments, a short charge without a plant, or a final state that
-        cannot be rebuilt.
+        Invalid arguments, a short charge without a plant, or an unrebuildable state.
 
     Examples
     --------
@@ -283,6 +281,9 @@ def loss_at_target(
         at, before = _crossing(s, qq, target), _crossing(s, qq, target - band)
         return LossAtTarget(at, (at - before) / band, how, reason, ext)
 
+    def unreached(reason, ext=0.0):
+        return LossAtTarget(None, None, "unreached", f"unreached: {reason}", ext)
+
     if soc.max() >= target:
         return found(soc, q, "interpolated", f"interpolated where the SOC crossed {target:g}")
     if plant is None:
@@ -292,17 +293,10 @@ def loss_at_target(
         )
     current = float(trajectory.current[-1])
     if current < _MIN_EXTENSION_CURRENT_A:
-        return LossAtTarget(
-            None,
-            None,
-            "unreached",
-            f"unreached: stopped at SOC {soc[-1]:.4f} with the last current {current:.3g} A ~ 0",
-        )
+        return unreached(f"stopped at SOC {soc[-1]:.4f} with the last current {current:.3g} A ~ 0")
     dt = float(trajectory.time[-1] - trajectory.time[-2])
     state, origin = _final_state(plant, trajectory, dt)
     s_ext, q_ext = [float(soc[-1])], [float(q[-1])]
-    from agecharge_edu.plant.trajectory import PlantError
-
     steps = int(np.ceil(max_extension_s / dt))
     try:
         for k in range(1, steps + 1):
@@ -319,12 +313,9 @@ def loss_at_target(
                     k * dt,
                 )
     except PlantError as exc:
-        return LossAtTarget(None, None, "unreached", f"unreached: the extension failed ({exc})")
-    return LossAtTarget(
-        None,
-        None,
-        "unreached",
-        f"unreached: {max_extension_s:g} s at the last current {current:.3g} A carry "
+        return unreached(f"the extension failed ({exc})")
+    return unreached(
+        f"{max_extension_s:g} s at the last current {current:.3g} A carry "
         f"SOC {soc[-1]:.4f} only to {s_ext[-1]:.4f}",
         steps * dt,
     )
@@ -412,8 +403,7 @@ class ChargeResult(EstimateErrors):
         Returns
         -------
         Status
-            ``"ok"`` within :data:`SOC_TOLERANCE` (or without a problem); ``"short: ..."``
-            naming what was binding; ``"over: ..."``.
+            ``"ok"`` within :data:`SOC_TOLERANCE`, else ``"short: ..."`` (why) or ``"over: ..."``.
         """
         if self.problem is None:
             return Status("ok")

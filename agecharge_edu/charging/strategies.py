@@ -1,27 +1,30 @@
 """Charging the DFN plant: the strategies, one entry point, and one result type.
 
-:func:`charge` runs any strategy of :data:`STRATEGIES` on a plant for a
-:class:`~agecharge_edu.charging.problem.ChargingProblem`; the CLI, the sweep, the
-explorer and the lifetime projection all call it. This module registers the built-in
-strategies (Fig. 4's legend order): ``"cccv"``, ``"mscc"``, ``"offline-surrogate"``
-(Khalik et al. 2021), ``"closed-loop"`` (Fig. 2), ``"offline-dfn"`` and
-``"offline-dfn-star"``; a new one is one
-:func:`~agecharge_edu.charging.registry.register` call.
+:func:`charge` runs any strategy of :data:`STRATEGIES` on a plant for a ``ChargingProblem``;
+the CLI, the sweep, the explorer and the lifetime projection all call it. This module
+registers the built-ins (Fig. 4's legend order): ``"cccv"``, ``"mscc"``,
+``"offline-surrogate"`` (Khalik et al. 2021), ``"closed-loop"`` (Fig. 2), ``"offline-dfn"``
+and ``"offline-dfn-star"``; a new one is one :func:`register` call.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import fields, replace
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from agecharge_edu.charging.charger import (
     AdaptivePlanner,
+    ChargerSettings,
+    Sensors,
     closed_loop,
     fresh_models,
     fresh_surrogate,
 )
+from agecharge_edu.charging.margins import MarginSettings
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.registry import (
     DEFAULT_STRATEGY,
@@ -42,7 +45,7 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = [  # the registry (agecharge_edu.charging.registry) with the built-ins registered
+__all__ = [
     "DEFAULT_STRATEGY",
     "STRATEGIES",
     "STRATEGY_KINDS",
@@ -62,13 +65,6 @@ __all__ = [  # the registry (agecharge_edu.charging.registry) with the built-ins
 
 #: The forgetting factor of the closed loop DFN* starts from.
 DFN_STAR_START_GAMMA = 0.995
-
-
-def _run_protocol(name):
-    def run(plant, problem):
-        return protocol_charge(plant, problem, name)
-
-    return run
 
 
 def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, planner_options=None):
@@ -160,9 +156,11 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
 
 
 def offline_surrogate(
-    plant: DFN, mpc: ShrinkingHorizonMPC, soc0_guess: float | None = None, margins=None
+    plant: DFN, mpc: ShrinkingHorizonMPC, soc0_guess: float | None = None
 ) -> ChargeResult:
     """One plan at ``t = 0`` on the surrogate, applied open loop to the DFN.
+
+    The plan backs off the bounds by the surrogate's validation error.
 
     Parameters
     ----------
@@ -170,8 +168,6 @@ def offline_surrogate(
     mpc : ShrinkingHorizonMPC
     soc0_guess : float, optional
         The SOC the plan starts from (default the true ``problem.soc0``).
-    margins : Margins, optional
-        The plan's margins (default the open-loop validation back-off).
 
     Returns
     -------
@@ -183,8 +179,7 @@ def offline_surrogate(
     start = time.perf_counter()
     surrogate, problem = mpc.surrogate, mpc.problem
     x0 = surrogate.rest_state(problem.soc0 if soc0_guess is None else float(soc0_guess))
-    if margins is None:
-        margins = MarginPolicy(surrogate, problem).margins()
+    margins = MarginPolicy(surrogate, problem).margins()
     plan = mpc.plan(x0, 0, margins=margins)
     profile = np.repeat(plan.currents, mpc.steps)
     traj = plant.simulate(profile, dt=problem.dt, soc0=problem.soc0)
@@ -243,30 +238,14 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
 
 def _dfn_star_start(case):
     """The sweep case DFN* starts from: the closed loop at :data:`DFN_STAR_START_GAMMA`."""
-    from dataclasses import replace
-
     return replace(case, strategy="closed-loop", gamma=DFN_STAR_START_GAMMA)
 
 
-#: The closed loop's options (:func:`closed_loop`'s, with the planner's settings).
+#: The closed loop's options: the fields of its settings, with the planner's.
 _CLOSED_LOOP_OPTIONS = frozenset(
-    {
-        "current_bias_A",
-        "fade_s",
-        "gamma",
-        "intersample",
-        "learned",
-        "observer",
-        "planner_options",
-        "plating_margin",
-        "progress",
-        "rest_s",
-        "seed",
-        "soc0_guess",
-        "soc_std",
-        "surrogate",
-        "voltage_noise_V",
-    }
+    {f.name for cls in (ChargerSettings, MarginSettings, Sensors) for f in fields(cls)}
+    - {"margins"}
+    | {"learned", "planner_options", "progress", "surrogate"}
 )
 #: The paper's own filter and planner (lecture 06), beside the fair observer.
 _PAPER = "paper"
@@ -276,7 +255,7 @@ for _entry in (  # the built-in strategies, in Fig. 4's legend order
         "cccv",
         "CC-CV of the same duration",
         "protocol",
-        _run_protocol("cccv"),
+        partial(protocol_charge, protocol="cccv"),
         style=dict(color="k", ls="--", marker="s"),
         figures=True,
         cost=0.7,
@@ -285,7 +264,7 @@ for _entry in (  # the built-in strategies, in Fig. 4's legend order
         "mscc",
         "multi-stage CC of the same duration",
         "protocol",
-        _run_protocol("mscc"),
+        partial(protocol_charge, protocol="mscc"),
         style=dict(color="0.45", ls="--", marker="D"),
         figures=True,
         cost=1.2,
