@@ -202,7 +202,9 @@ def test_a_strategys_declared_options_are_taken_by_what_runs_it():
         assert entry.options <= takes, (entry.name, sorted(entry.options - takes))
         assert entry.case_fields <= entry.options
     loop = STRATEGIES["closed-loop"]
-    assert loop.options == takes  # every setting of the loop is an option of the strategy
+    settings = {f.name for s in (ChargerSettings, MarginSettings, Sensors) for f in fields(s)}
+    loop_takes = _keywords(loop.run) | (_keywords(closed_loop) - {"problem"}) | settings
+    assert loop.options == loop_takes - {"margins"}  # every setting of the loop, no more
     assert "problem" not in loop.options  # charge's own argument
     assert {"fade_s", "voltage_noise_V", "planner_options", "surrogate"} <= loop.options
     assert STRATEGIES["offline-surrogate"].options == {"surrogate", "soc0_guess", "planner_options"}

@@ -114,8 +114,4 @@ def test_a_registered_strategy_is_a_sweep_row_a_curve_of_fig4_and_an_explorer_ch
     assert snap.q_loss_Ah == pytest.approx(row["q_loss_Ah"], rel=0, abs=0)
 
 
-# ---------------------------------------------------------------------------------------
-# A TOY OBSERVER DESIGN, registered in one place (agecharge_edu.estimation.designs.DESIGNS,
-# read at call time by the CLI's --observer choices, the sweep's Case checks and the
-# explorer), goes here: the lead adds it with the observer-design classes.
-# ---------------------------------------------------------------------------------------
+# A toy observer design, registered the same way, is tested in tests/test_registry_observer.py.

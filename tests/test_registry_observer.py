@@ -71,6 +71,33 @@ def test_a_registered_design_runs_in_the_closed_loop(toy, plant, surrogate):
     assert res.q_loss_Ah == parent.q_loss_Ah
 
 
+def test_a_registered_design_is_a_cli_choice_a_sweep_row_a_curve_of_fig4_and_an_explorer_choice(
+    toy, tmp_path
+):
+    """The CLI's ``--observer``, the sweep's cases, Fig. 4's legend (the design's label) and
+    the explorer's observer choices all read the registry."""
+    import dataclasses
+
+    import pandas as pd
+
+    from agecharge_edu.cli import build_parser
+    from agecharge_edu.course.explorer import Setting
+    from agecharge_edu.plotting import plot_pareto
+    from agecharge_edu.studies.sweep import Case, run_case
+
+    assert build_parser().parse_args(["charge", "--observer", toy.name]).observer == toy.name
+    case = Case("closed-loop", "i_min=0", 30.0, 1.0, n_intervals=6, observer=toy.name)
+    row = run_case(case, tmp_path)
+    assert row["observer"] == toy.name and row["q_loss_Ah"] > 0
+    assert toy.steps == 30 * 60  # the row's charge ran the toy's filter
+    table = pd.DataFrame([row, {**row, "t_final_min": 40.0}])
+    labels = plot_pareto(table)[0].get_legend_handles_labels()[1]
+    assert any(toy.label in label for label in labels), labels
+    (spec,) = (f for f in dataclasses.fields(Setting) if f.name == "observer")
+    assert toy.name in spec.metadata["choices"]
+    assert Setting(observer=toy.name).observer == toy.name
+
+
 def test_the_toy_is_not_left_in_the_registry():
     assert "toy-disturbance" not in designs.DESIGNS
     with pytest.raises(ValueError, match="observer must be one of"):
