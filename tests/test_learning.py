@@ -29,7 +29,7 @@ def test_a_perfect_sensor_charges_bit_for_bit_as_without_learning(plant, schedul
     plain = charge("closed-loop", plant, SHORT, surrogate=scheduled, learned=_certain(scheduled))
     np.testing.assert_array_equal(learned.trajectory.current, plain.trajectory.current)
     np.testing.assert_array_equal(learned.soc_est, plain.soc_est)
-    assert learned.info["learned"].current_bias_A == 0.0
+    assert learned.learned.current_bias_A == 0.0
 
 
 def test_the_bias_learned_at_rest_keeps_the_charge_on_target(plant, scheduled):
@@ -42,11 +42,11 @@ def test_the_bias_learned_at_rest_keeps_the_charge_on_target(plant, scheduled):
         current_bias_A=bias,
         learned=_certain(scheduled),
     )
-    assert abs(fooled.info["learned"].current_bias_A) < 1e-9  # it learned nothing ...
+    assert abs(fooled.learned.current_bias_A) < 1e-9  # it learned nothing ...
     assert fooled.final_soc < SHORT.soc_final - SOC_TOLERANCE  # ... so the test has teeth
     res = charge("closed-loop", plant, SHORT, surrogate=scheduled, current_bias_A=bias)
     assert abs(res.final_soc - SHORT.soc_final) <= SOC_TOLERANCE
-    est = res.info["learned"]
+    est = res.learned
     assert est.current_bias_A == pytest.approx(bias, abs=3 * est.current_bias_std_A)
     for sign in (1, -1):  # and a sensor that reads low
         low = charge("closed-loop", plant, SHORT, surrogate=scheduled, current_bias_A=-sign * bias)
@@ -61,9 +61,9 @@ def test_the_learned_estimate_carries_over_and_sharpens(plant, scheduled):
         SHORT,
         surrogate=scheduled,
         current_bias_A=0.05,
-        learned=first.info["learned"],
+        learned=first.learned,
     )
-    a, b = first.info["learned"], again.info["learned"]
+    a, b = first.learned, again.learned
     assert b.rests == a.rests + 1
     assert b.current_bias_std_A < a.current_bias_std_A
 
@@ -97,7 +97,7 @@ def test_an_aged_cell_is_charged_to_target_once_its_lithium_loss_is_learned(sche
         state, out = aged.step(state, 0.0, 1.0)
     counted_As = float(np.sum(first.trajectory.current[1:])) * problem.dt
     learned = learn_ageing(
-        first.info["learned"],
+        first.learned,
         fresh,
         float(first.trajectory.voltage[0]),
         out.voltage,

@@ -178,7 +178,7 @@ def test_a_c20_cut_off_charges_further_and_the_loss_per_ah_shows_it():
 
 def _fake_strategy(calls):
     """A strategy of the future closed loop's shape: takes ``learned`` and hands back
-    ``info["learned"]``; its charge is one minute at 1C (known current, quick)."""
+    ``learned``; its charge is one minute at 1C (known current, quick)."""
 
     def run(plant, problem, learned=None):
         calls.append(learned)
@@ -192,7 +192,7 @@ def _fake_strategy(calls):
             voltage_est=None,
             charge_time_s=float(traj.time[-1]),
             wall_time_s=0.0,
-            info={"learned": ("estimates after charge", len(calls))},
+            learned=("estimates after charge", len(calls)),
         )
 
     return strategies.Strategy(

@@ -406,9 +406,9 @@ class Charger:
                 backoff=dict(self.policy.backoff),
                 temperature_K=float(self.rest_reading.temperature_K),
                 surrogate=self.mpc.surrogate.description,
-                learned=self.rest_reading.learned,
                 fallback_reasons=tuple(record.fallbacks),
             ),
+            learned=self.rest_reading.learned,
         )
 
 
@@ -450,7 +450,8 @@ def closed_loop(
     Returns
     -------
     ChargeResult
-        ``info``: observer, backoff, temperature_K, surrogate, fallback_reasons, learned.
+        ``info``: observer, backoff, temperature_K, surrogate, fallback_reasons; ``learned``: the
+        :class:`~agecharge_edu.estimation.drift.DriftEstimate` to pass to the next charge.
     """
     charger_settings, sensors = _split(settings)
     charger = Charger(mpc, problem, charger_settings, learned)

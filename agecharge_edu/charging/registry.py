@@ -131,12 +131,19 @@ class Strategy:
         return self.kind != "dfn"
 
     def legend(self, gamma: float | None = None, observer: str | None = None) -> str:
-        """Its charges' name in legends: label, forgetting factor, a variant's suffix."""
+        """Its charges' name in legends: label, forgetting factor, and a variant's suffix
+        or, for another observer design than the default, the design's label."""
         text = self.label or self.name
         if gamma is not None:
             text += f", gamma = {gamma:g}"
         variant = self.variants.get(observer)
-        return text if variant is None else text + variant.suffix
+        if variant is not None:
+            return text + variant.suffix
+        from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
+
+        if observer is None or observer == DEFAULT_OBSERVER or observer not in DESIGNS:
+            return text
+        return f"{text} ({DESIGNS[observer].label})"  # another design: named by its own label
 
     def key(self, gamma: float | None = None, observer: str | None = None) -> str:
         """Its charges' label in the sweep's tables and claims (``"closed-loop 0.995"``)."""

@@ -47,6 +47,8 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 
 __all__ = [
     "DEFAULT_STRATEGY",
+    "DFN_STAR_START_GAMMA",
+    "GAMMAS",
     "STRATEGIES",
     "STRATEGY_KINDS",
     "Strategy",
@@ -63,6 +65,8 @@ __all__ = [
 ]
 
 
+#: The paper's forgetting factors of the closed loop (Figs. 4-7).
+GAMMAS = (1.0, 0.999, 0.995)
 #: The forgetting factor of the closed loop DFN* starts from.
 DFN_STAR_START_GAMMA = 0.995
 
@@ -99,8 +103,8 @@ def _run_offline_dfn(plant, problem):
 def _run_offline_dfn_star(plant, problem, initial_currents=None, surrogate=None):
     from agecharge_edu.charging.offline_dfn import offline_dfn_star
 
-    if initial_currents is None:  # DFN* starts from the closed loop at gamma = 0.995
-        start = _run_closed_loop(plant, problem, surrogate=surrogate, gamma=0.995)
+    if initial_currents is None:  # DFN* starts from the closed loop
+        start = _run_closed_loop(plant, problem, surrogate=surrogate, gamma=DFN_STAR_START_GAMMA)
         initial_currents = start.trajectory.current[1:]
     return offline_dfn_star(plant, problem, initial_currents)
 
@@ -374,7 +378,7 @@ def current_profiles(
     surrogate: Surrogate,
     t_final_s: float = 67 * 60.0,
     i_max_A: float | None = None,
-    gammas=(0.995, 0.999, 1.0),
+    gammas=tuple(sorted(GAMMAS)),
     n_intervals: int = 100,
 ) -> list:
     """The charges of Figs. 7 and 8: the offline surrogate plan and the closed loops.
