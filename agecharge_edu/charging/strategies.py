@@ -67,6 +67,8 @@ __all__ = [
 
 #: The paper's forgetting factors of the closed loop (Figs. 4-7).
 GAMMAS = (1.0, 0.999, 0.995)
+#: Them in Fig. 7's order.
+_FIG7_GAMMAS = tuple(sorted(GAMMAS))
 #: The forgetting factor of the closed loop DFN* starts from.
 DFN_STAR_START_GAMMA = 0.995
 
@@ -378,7 +380,7 @@ def current_profiles(
     surrogate: Surrogate,
     t_final_s: float = 67 * 60.0,
     i_max_A: float | None = None,
-    gammas=tuple(sorted(GAMMAS)),
+    gammas=None,
     n_intervals: int = 100,
 ) -> list:
     """The charges of Figs. 7 and 8: the offline surrogate plan and the closed loops.
@@ -390,8 +392,8 @@ def current_profiles(
         Charge time [s] (the paper's 67 min).
     i_max_A : float, optional
         Current cap (Fig. 8 uses 1C); default none (Fig. 7).
-    gammas : sequence of float
-        Forgetting factors of the closed loops.
+    gammas : sequence of float, optional
+        Forgetting factors of the closed loops (default :data:`GAMMAS`, smallest first).
     n_intervals : int
 
     Returns
@@ -402,5 +404,6 @@ def current_profiles(
     problem = ChargingProblem(t_final_s, n_intervals=n_intervals, i_max_A=i_max_A)
     # a fresh planner per charge: the solver's cached state must not couple the charges
     results = [charge("offline-surrogate", plant, problem, surrogate=surrogate)]
+    gammas = _FIG7_GAMMAS if gammas is None else gammas
     results += [charge("closed-loop", plant, problem, surrogate=surrogate, gamma=g) for g in gammas]
     return results
