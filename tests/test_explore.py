@@ -13,6 +13,7 @@ from agecharge_edu.charging.mpc import LOSS_MODELS
 from agecharge_edu.charging.problem import default_output_bounds
 from agecharge_edu.charging.strategies import interactive_strategies
 from agecharge_edu.course.explorer import SURROGATE_CHOICES, Explorer, Setting, Snapshot
+from agecharge_edu.estimation.designs import DESIGNS
 from agecharge_edu.studies.sweep import Case
 from agecharge_edu.studies.sweep.runner import row_labels
 
@@ -71,6 +72,7 @@ def test_every_declared_range_is_the_one_checked_and_named():
     assert choices["strategy"] == interactive_strategies()
     assert choices["surrogate"] == tuple(SURROGATE_CHOICES)
     assert choices["loss_model"] == LOSS_MODELS
+    assert choices["observer"] == tuple(DESIGNS)
     assert Setting(i_max_c=None).i_max_c is None  # "none": no cap
 
 

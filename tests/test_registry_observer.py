@@ -98,6 +98,12 @@ def test_a_registered_design_is_a_cli_choice_a_sweep_row_a_curve_of_fig4_and_an_
     assert Setting(observer=toy.name).observer == toy.name
 
 
+def test_the_explorers_default_observer_is_the_closed_loops():
+    from agecharge_edu.course import explorer
+
+    assert explorer._DEFAULT_OBSERVER == designs.DEFAULT_OBSERVER
+
+
 def test_the_toy_is_not_left_in_the_registry():
     assert "toy-disturbance" not in designs.DESIGNS
     with pytest.raises(ValueError, match="observer must be one of"):

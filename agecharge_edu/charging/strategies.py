@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import fields, replace
-from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -71,6 +70,13 @@ GAMMAS = (1.0, 0.999, 0.995)
 _FIG7_GAMMAS = tuple(sorted(GAMMAS))
 #: The forgetting factor of the closed loop DFN* starts from.
 DFN_STAR_START_GAMMA = 0.995
+
+
+def _run_protocol(name):
+    def run(plant, problem):  # protocol_charge looked up at each charge
+        return protocol_charge(plant, problem, name)
+
+    return run
 
 
 def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, planner_options=None):
@@ -261,7 +267,7 @@ for _entry in (  # the built-in strategies, in Fig. 4's legend order
         "cccv",
         "CC-CV of the same duration",
         "protocol",
-        partial(protocol_charge, protocol="cccv"),
+        _run_protocol("cccv"),
         style=dict(color="k", ls="--", marker="s"),
         figures=True,
         cost=0.7,
@@ -270,7 +276,7 @@ for _entry in (  # the built-in strategies, in Fig. 4's legend order
         "mscc",
         "multi-stage CC of the same duration",
         "protocol",
-        partial(protocol_charge, protocol="mscc"),
+        _run_protocol("mscc"),
         style=dict(color="0.45", ls="--", marker="D"),
         figures=True,
         cost=1.2,

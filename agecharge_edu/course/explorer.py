@@ -69,6 +69,17 @@ class _Registered(Sequence):
         return repr(tuple(self))
 
 
+def _observer_designs() -> tuple:
+    """The observer designs' names, read from their registry."""
+    from agecharge_edu.estimation.designs import DESIGNS
+
+    return tuple(DESIGNS)
+
+
+#: The closed loop's default observer design (``estimation.designs.DEFAULT_OBSERVER``).
+_DEFAULT_OBSERVER = "disturbance"
+
+
 def _choice(default, choices, label):
     """A :class:`Setting` field that takes one of ``choices`` (or of ``choices()``)."""
     choices = _Registered(choices) if callable(choices) else tuple(choices)
@@ -106,6 +117,10 @@ class Setting:
     loss_model : str
         The planner's loss model (:data:`agecharge_edu.charging.mpc.LOSS_MODELS`):
         ``"exp"`` (default, exact) or ``"quadratic"`` (QP subproblems, faster).
+    observer : str
+        The closed loop's observer design, a name in
+        :data:`agecharge_edu.estimation.designs.DESIGNS`; a design tuned by the paper
+        ARX (all but the offset-free one) needs the paper's surrogate.
 
     Notes
     -----
@@ -129,6 +144,7 @@ class Setting:
     surrogate: str = _choice("SOC-scheduled", SURROGATE_CHOICES, "surrogate")
     n_intervals: int = _number(50, 10, 100, "intervals", step=10, integer=True)
     loss_model: str = _choice("exp", LOSS_MODELS, "loss model")
+    observer: str = _choice(_DEFAULT_OBSERVER, _observer_designs, "observer")
 
     def __post_init__(self):
         for spec in fields(self):
@@ -172,6 +188,8 @@ class Setting:
             ignored.append("surrogate")
         if "planner_options" not in entry.options:
             ignored.append("loss_model")
+        if "observer" not in entry.options:
+            ignored.append("observer")
         if entry.kind == "protocol":
             ignored += ["v_max_V", "eta2_min_V", "n_intervals"]
         default = Setting()
@@ -359,7 +377,7 @@ class Explorer:
         if entry.kind != "protocol":
             if s.n_intervals != 100 or s.surrogate != Setting().surrogate or s.loss_model != "exp":
                 return None
-            if s.output_bounds() != default_output_bounds():
+            if s.output_bounds() != default_output_bounds() or s.observer != _DEFAULT_OBSERVER:
                 return None
         gamma = s.gamma if "gamma" in entry.case_fields else None
         if gamma is not None and gamma not in GAMMAS:
@@ -422,6 +440,8 @@ class Explorer:
             options["surrogate"] = self.surrogate(s.surrogate)
         if "gamma" in entry.options:  # the sweep's closed loop: its default observer
             options["gamma"] = s.gamma
+        if "observer" in entry.options and s.observer != _DEFAULT_OBSERVER:
+            options["observer"] = s.observer
         if "planner_options" in entry.options and s.loss_model != "exp":
             options["planner_options"] = {"loss_model": s.loss_model}
         try:
