@@ -1,25 +1,9 @@
 """A surrogate adapted to what a filter has learned about the cell it charges.
 
-The surrogate is identified on the fresh cell. Two things a battery management system
-learns change what it should count and read (:mod:`agecharge_edu.estimation.drift`):
-
-* the **capacity** of eq. (9), :func:`with_capacity`;
-* the **rest map** ``h(s)`` of an aged cell, :func:`with_ageing`. The ageing this
-  toolkit models is loss of cyclable lithium to the SEI
-  (:func:`agecharge_edu.plant.ageing.aged_cell`): the negative electrode holds less
-  lithium, so the SOC window (defined by the open-circuit-voltage limits) shrinks
-  and shifts against the electrodes' stoichiometries, and the open-circuit voltage
-  at a given SOC changes (at SOC 0.2 the cell aged by 0.25 Ah rests 14 mV below the
-  fresh one's, which the fresh map reads as SOC 0.2185). Given the lithium lost,
-  the aged cell's equilibrium map follows from the fresh cell's electrode
-  open-circuit potentials: the surrogate's phase 1 (the rest map) is recomputed for
-  it, and the capacity is its window's. This is degradation-mode analysis with one
-  mode, loss of lithium inventory (Birkl, Roberts, McTurk, Bruce & Howey, J. Power
-  Sources 341 (2017) 373; Dubarry, Truchot & Liaw, J. Power Sources 219 (2012) 204).
-
-The dynamic part (the local models) stays the fresh cell's, and so does its validation
-error range, which the derived surrogate carries
-(:attr:`~agecharge_edu.surrogate.model.Surrogate.error_range`).
+:func:`with_capacity` counts the SOC with a learned capacity (eq. 9); :func:`with_ageing`
+reads an aged cell's rest map ``h(s)``, recomputed from the fresh electrodes' potentials
+after a loss of lithium inventory (degradation-mode analysis: Birkl et al. 2017; Dubarry
+et al. 2012). The local models and their validation error range stay the fresh cell's.
 """
 
 from __future__ import annotations
@@ -61,8 +45,7 @@ def with_capacity(surrogate: Surrogate, capacity_Ah: float) -> Surrogate:
     Returns
     -------
     Surrogate
-        ``surrogate`` itself if the capacity is its own (so that nothing downstream
-        changes by a bit).
+        ``surrogate`` itself if the capacity is its own.
     """
     capacity_Ah = _check_capacity(capacity_Ah)
     if capacity_Ah == surrogate.capacity_Ah:
@@ -115,15 +98,12 @@ def aged_rest_map(cell: Cell, lithium_loss_Ah: float, n: int = 201):
 def with_ageing(surrogate: Surrogate, cell: Cell, lithium_loss_Ah: float) -> Surrogate:
     """The surrogate of ``cell`` after the loss of ``lithium_loss_Ah`` of cyclable lithium.
 
-    Its rest map ``h`` is the aged cell's (:func:`aged_rest_map`) and it counts with the
-    aged window's capacity; the local models are the fresh ones (module docstring).
+    Its rest map and capacity are the aged cell's (:func:`aged_rest_map`).
 
     Parameters
     ----------
     surrogate : Surrogate
-        Identified on ``cell`` (or on ``cell`` at another temperature: the rest map
-        has no temperature dependence here, the open-circuit potentials having no
-        entropic term).
+        Identified on ``cell`` (at any temperature).
     cell : Cell
         The fresh cell, at its reference temperature.
     lithium_loss_Ah : float

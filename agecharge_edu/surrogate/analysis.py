@@ -10,10 +10,7 @@ __all__ = ["channel_table", "frequency_response", "pole_table"]
 
 
 def pole_table(sys: control.StateSpace) -> pd.DataFrame:
-    """Poles of a discrete system with their magnitude and time constant.
-
-    The time constant of a pole ``p`` is ``-dt / ln|p|`` [s] (infinite on the unit
-    circle, zero at the origin).
+    """Poles of a discrete system with their magnitude and time constant ``-dt / ln|p|`` [s].
 
     Returns
     -------
@@ -32,10 +29,7 @@ def pole_table(sys: control.StateSpace) -> pd.DataFrame:
 
 
 def channel_table(sys: control.StateSpace) -> pd.DataFrame:
-    """Per output channel: DC gain from the input and the channel's zeros.
-
-    (Transmission zeros of the whole non-square system are not defined, so the
-    zeros are those of each single-input single-output channel.)
+    """Per output channel: DC gain from the input and the channel's (SISO) zeros.
 
     Returns
     -------
@@ -55,16 +49,9 @@ def channel_table(sys: control.StateSpace) -> pd.DataFrame:
 def frequency_response(sys: control.StateSpace, omega, input: int = 0) -> np.ndarray:
     """Frequency response of every output to one input of a discrete system, cheaply.
 
-    ``H(z) = C (z I - A)^{-1} b + d`` at ``z = exp(j omega dt)``. When ``A`` is
-    diagonalisable with a well-conditioned eigenvector matrix ``V`` (the linearised
-    DFN is: its poles are real), one eigendecomposition gives every frequency at
-    ``O(n)`` cost, the modal sum
-
-    ``H(z) = d + sum_i (C v_i) (w_i^T b) / (z - lambda_i)``,
-
-    with ``w_i^T`` the rows of ``V^{-1}``. Otherwise it solves ``(z I - A) x = b`` at
-    each frequency (what ``control.frequency_response`` does for every output
-    separately).
+    ``H(z) = C (z I - A)^{-1} b + d`` at ``z = exp(j omega dt)``, as the modal sum
+    ``d + sum_i (C v_i) (w_i^T b) / (z - lambda_i)`` when the eigenvectors are well
+    conditioned, else by a solve per frequency.
 
     Parameters
     ----------
@@ -82,8 +69,7 @@ def frequency_response(sys: control.StateSpace, omega, input: int = 0) -> np.nda
     Raises
     ------
     ValueError
-        A continuous system, an input that does not exist, or frequencies outside
-        ``[0, pi / dt]``.
+        A continuous system, no such input, or frequencies outside ``[0, pi / dt]``.
     """
     if not sys.isdtime(strict=True):
         raise ValueError("sys must be a discrete-time control.StateSpace")

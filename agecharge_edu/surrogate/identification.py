@@ -1,26 +1,10 @@
 """Identifying the surrogates on the DFN: the static map, the dynamics, the loss models (§2.2).
 
-Two phases (Khalik et al. 2021), for either kind of :data:`~agecharge_edu.surrogate.model.SURROGATE_KINDS`:
-
-1. ``h(s)``: the equilibrium (zero-current) value of each of the six outputs
-   ``[voltage, eta2, sn_surf, sp_surf, ce0, ceL]`` over the SOC range, as a cubic
-   spline, so that both ``h`` and ``dh/ds`` are smooth;
-2. the dynamics, fitted to ``y - h(s)`` from a seeded, designed excitation of
-   charging currents over the SOC range:
-
-   * ``kind="paper"``: the MIMO ARX model of eqs. (10)-(11) with the orders of eq. (24),
-     by equation-error least squares on four staircase experiments (:func:`excitation`);
-   * ``kind="scheduled"``: the SOC-scheduled model of :mod:`agecharge_edu.surrogate.scheduled`, by
-     output-error least squares on 32 staircases and smooth charges.
-
-Then the loss models' constants (:data:`agecharge_edu.surrogate.model.LOSSES`): the
-``"calibrated"`` pair against the DFN's own ``eta2``, and the ``"corrected"``
-factor against the surrogate's ``eta2`` along the same runs
-(``_fit_loss_correction``). :func:`identify` caches the result on disk, keyed by
-the kind and everything else it depends on, and reads it back through
-:func:`agecharge_edu.storage.read_cached`: a file that cannot be read or fails
-``_stored_problem`` is moved aside (``.corrupt``), with a warning, and identified
-again.
+Two phases (Khalik et al. 2021): ``h(s)``, the six outputs at rest over the SOC as a
+cubic spline; then the dynamics, fitted to ``y - h(s)`` on a seeded excitation (the ARX
+of eqs. 10-11 and 24 for ``kind="paper"``, :mod:`agecharge_edu.surrogate.scheduled` for
+``"scheduled"``); then the loss models' constants. :func:`identify` caches the result on
+disk (a damaged file is set aside and identified again).
 """
 
 from __future__ import annotations
@@ -65,12 +49,8 @@ _CACHE_FORMAT = 2
 def excitation(plant: DFN, seed: int = 0, dt: float = 1.0, n_experiments: int = 4):
     """The paper surrogate's identification input: seeded random charging staircases.
 
-    Each experiment starts at rest at a random SOC in [0.1, 0.3] and holds random
-    current levels for 20-240 s until the SOC reaches 0.95
-    (:func:`~agecharge_edu.surrogate.scheduled.staircase`). Levels are uniform up to
-    the ceiling of :func:`~agecharge_edu.surrogate.scheduled.current_ceiling_c`, and
-    one level in six is a rest. :func:`collect_data` cuts an experiment short if it
-    drives the plant to a physical limit.
+    From rest at a random SOC in [0.1, 0.3] to 0.95, levels held 20-240 s, one in six a
+    rest (:func:`~agecharge_edu.surrogate.scheduled.staircase`).
 
     Returns
     -------
@@ -124,7 +104,7 @@ class IdentificationData:
     Attributes
     ----------
     soc_grid, h_grid : ndarray
-        SOC grid and the six equilibrium outputs at each point.
+        The equilibrium map.
     soc0 : list of float
     currents : list of ndarray
         ``I_k`` of each experiment [A].
@@ -167,10 +147,9 @@ def collect_data(
     dt : float
         Sampling time [s].
     kind : {"paper", "scheduled"}
-        Whose excitation: :func:`excitation` (the paper's surrogate) or
-        :func:`agecharge_edu.surrogate.scheduled.excitation`.
+        Whose excitation.
     design : ScheduledDesign, optional
-        The scheduled excitation's design (default ``ScheduledDesign()``).
+        The scheduled excitation's design.
 
     Returns
     -------
@@ -187,24 +166,8 @@ def collect_data(
 
 
 def _fit_loss_correction(surrogate: Surrogate, data: IdentificationData) -> tuple:
-    """The ``"corrected"`` loss's ``(c_0, c_I, c_s)`` from the identification runs.
-
-    Along every run the surrogate predicts ``eta2``; the DFN's loss per step (the true
-    integral of eq. 7) is regressed, in logarithms, on the paper's eq. (13) at that
-    ``eta2`` and on the step's current and SOC::
-
-        log(loss_DFN) - log(alpha1) - alpha2 eta2_sur = c_0 + c_I I + c_s s
-
-    (charging steps only). ``alpha2`` keeps its physical value: the Tafel slope of the
-    side reaction. The correction takes up the electrode's non-uniform side reaction
-    (eq. 13 prices ``j2`` at the separator, where it peaks, over the whole thickness),
-    which grows with the current, and what the surrogate's ``eta2`` gets wrong.
-
-    Returns
-    -------
-    tuple of float
-        ``(c_0, c_I [1/A], c_s)``.
-    """
+    """The ``"corrected"`` loss's ``(c_0, c_I [1/A], c_s)``: on charging steps,
+    ``log(loss_DFN) - log(alpha1) - alpha2 eta2_sur = c_0 + c_I I + c_s s``."""
     rows, target = [], []
     for s0, cur, rate in zip(data.soc0, data.currents, data.loss_C, strict=True):
         pred = surrogate.simulate(cur, soc0=s0)
@@ -227,8 +190,7 @@ def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
 
 def cell_functions(cell) -> list:
     """Stable names of a cell's property functions, for cache keys (a cell's repr leaves
-    them out): ``module.qualname`` of a plain function, else its repr (e.g. the
-    Arrhenius-scaled ones of :func:`agecharge_edu.plant.ageing.cell_at_temperature`).
+    them out).
 
     Parameters
     ----------
@@ -237,7 +199,7 @@ def cell_functions(cell) -> list:
     Returns
     -------
     list of str
-        The open-circuit potentials' and the electrolyte diffusivity's and conductivity's.
+        The open-circuit potentials', the electrolyte diffusivity's and conductivity's.
     """
     return [
         function_name(f)
@@ -275,14 +237,10 @@ def identify(
     seed : int
         Seed of the excitation.
     cache : bool
-        Reuse (or store) the result in the cache folder
-        (:func:`agecharge_edu.storage.cache_dir`: ``$AGECHARGE_CACHE``), keyed by kind,
-        cell, mesh, orders or design, dt, seed and package version.
+        Reuse (or store) the result in :func:`agecharge_edu.storage.cache_dir`.
     data : IdentificationData, optional
-        Plant data from :func:`collect_data` of the same kind (e.g. to fit several ARX
-        orders on one set); never cached.
+        Plant data from :func:`collect_data` of the same kind; never cached.
     kind : {"scheduled", "paper"}
-        The SOC-scheduled surrogate (default: the fair strategies') or the paper's ARX.
     design : ScheduledDesign, optional
         The scheduled surrogate's structure; default ``ScheduledDesign()``.
 
@@ -366,24 +324,8 @@ def identify(
 
 
 def _stored_problem(arrays: dict, kind: str, orders=None, design=None):
-    """What is wrong with a surrogate's stored arrays, or None (the cache's check).
-
-    Parameters
-    ----------
-    arrays : dict
-        ``{name: ndarray}`` as :func:`identify` stores them.
-    kind : {"scheduled", "paper"}
-    orders : ARXOrders, optional
-        The paper ARX's orders (``kind="paper"``): the stored ones must be these.
-    design : ScheduledDesign, optional
-        The scheduled surrogate's structure (``kind="scheduled"``): the stored
-        matrices must be of its shapes.
-
-    Returns
-    -------
-    str or None
-        None when every array the kind needs is there, of the right shape, and finite.
-    """
+    """What is wrong with a surrogate's stored arrays (missing, misshapen, not finite,
+    other orders or design), or None (the cache's check)."""
     ny = len(OUTPUT_NAMES)
     if kind == "paper":
         names = ("a", "b", "na", "nb", "nk", "residual_std", "residuals", "n_samples")

@@ -1,45 +1,18 @@
 """The surrogate: a static SOC map ``h(s)`` plus linear dynamics, eq. (12) (paper §2.2).
 
-A :class:`Surrogate` predicts the DFN's six outputs ``[voltage, eta2, sn_surf,
-sp_surf, ce0, ceL]`` from the current::
+A :class:`Surrogate` predicts the DFN's six outputs from the current::
 
     x_{k+1} = A x_k + B(s_k) phi(I_k)                 s_{k+1} = s_k + dt I_k / C_b  (eq. 9)
     y_k     = h(s_k) + C(s_k) x_k + D(s_k) phi(I_k)
 
-with ``h`` the equilibrium (zero-current) outputs over the SOC, a cubic spline, and
-``(A, B, C, D)`` local models at the SOC points :attr:`Surrogate.schedule`, linearly
-interpolated between them. Two kinds (:data:`SURROGATE_KINDS`), both identified on
-the DFN by :func:`agecharge_edu.surrogate.identification.identify`:
-
-``"paper"``
-    The paper's: one MIMO ARX model (eqs. 10-11, orders of eq. 24) fitted by equation
-    error, realised as a state space (one local model, ``phi(I) = I``): exactly the
-    paper's eq. (12), :attr:`Surrogate.model`.
-``"scheduled"`` (the default of the fair strategies)
-    SOC-scheduled local models with prescribed poles and a static ``asinh`` input
-    nonlinearity, fitted by output error (:mod:`agecharge_edu.surrogate.scheduled` explains the
-    structure and why).
-
-Time indexing follows eqs. (9) and (12): at sample ``k`` the current ``I_k`` is held
-over ``(t_k, t_k + dt]``, ``s_k`` is the SOC at ``t_k``, and ``y_k`` is the plant's
-output at the end of that interval (implicit Euler puts the ohmic response to
-``I_k`` there).
-
-The loss model. The paper's eq. (13), ``alpha1 exp(alpha2 eta2_k)`` per step,
-replaces the integral of ``j2`` over the negative electrode by ``j2(delta_n)
-delta_n``. On this cell that over-predicts the DFN's loss by a factor of 1.7 (0.5C)
-to 3 (1.6C), because ``j2`` peaks at the separator, and the factor grows with the
-current. :data:`LOSSES` are three models of the loss per step:
-
-* ``"paper"``: eq. (13) with the paper's ``alpha1, alpha2`` (what the paper's OCP
-  minimises);
-* ``"calibrated"``: the same form with both constants fitted to the DFN's loss rate
-  against its own ``eta2(delta_n)`` on the identification data;
-* ``"corrected"``: eq. (13) times ``exp(c_0 + c_I I + c_s s)``, the three constants
-  fitted to the DFN's loss rate against the *surrogate's* ``eta2`` along the same
-  identification runs, with ``I`` and ``s`` the step's current and SOC. Its logarithm
-  is affine in ``eta2``, ``I`` and ``s``, so in the MPC it is still an exponential
-  cone of an affine function.
+``h`` is a cubic spline of the equilibrium outputs and ``(A, B, C, D)`` are local models
+at the SOC points :attr:`Surrogate.schedule`, blended between them: one MIMO ARX model
+for kind ``"paper"`` (eqs. 10-12, 24), the model of
+:mod:`agecharge_edu.surrogate.scheduled` for ``"scheduled"``. ``I_k`` is held over
+``(t_k, t_k + dt]``, ``s_k`` is the SOC at ``t_k`` and ``y_k`` the output at the end of
+the step. :data:`LOSSES` are the loss models: eq. (13) (``"paper"``), its constants
+fitted to the DFN (``"calibrated"``), and eq. (13) times ``exp(c_0 + c_I I + c_s s)``
+(``"corrected"``).
 """
 
 from __future__ import annotations
@@ -131,13 +104,8 @@ class LossModel:
 
        \mathrm{loss}_k = \alpha_1 \exp(\alpha_2 \eta_{2,k} + c_0 + c_I I_k + c_s s_k)
 
-    [C per step of ``dt``], with :math:`\eta_{2,k}` at the end of step :math:`k`,
-    :math:`I_k` its current and :math:`s_k` the SOC at its start (``c_current`` is
-    :math:`c_I`, ``c_soc`` :math:`c_s`). The paper's eq. (13) is ``c0 = c_current = c_soc = 0``. The
-    exponent is affine in ``eta2``, ``I`` and ``s``: in the MPC it is an exponential
-    cone of an affine function. The one home of this formula: the surrogate's
-    predictions, the MPC's objective and :func:`agecharge_edu.charging.offline_dfn.offline_dfn`
-    with a model of the loss all use it.
+    [C per step], with :math:`\eta_{2,k}` at the end of step :math:`k`, :math:`I_k` its
+    current and :math:`s_k` the SOC at its start; eq. (13) is ``c0 = c_current = c_soc = 0``.
 
     Attributes
     ----------
@@ -180,9 +148,7 @@ class LossModel:
 def validation_profile(plant, dt: float = 1.0) -> np.ndarray:
     """A 100-min charging current from SOC 0.2 to 0.9, unlike the excitation (Fig. 3).
 
-    A smooth, decaying current ``I(t) = I0 (0.35 + 0.65 exp(-t / 40 min))`` scaled to
-    deliver the charge exactly: the shape of an ageing-aware optimal profile, not
-    a staircase.
+    ``I(t) = I0 (0.35 + 0.65 exp(-t / 40 min))``, ``I0`` to deliver the charge exactly.
     """
     n = int(round(6000.0 / dt))
     t = np.arange(n) * dt
@@ -195,9 +161,7 @@ def pulse_profile(plant, dt: float = 1.0) -> np.ndarray:
     """A pulsed three-stage charge from SOC 0.2 to 0.9: the second validation profile.
 
     Pulses of 50 s with 10-s rests, at 1.5C up to SOC 0.45, 1C up to 0.7 and 0.5C up
-    to 0.9 (a pulse-charging protocol, with transients at every minute). It is used
-    by no identification and no tuning: it checks the surrogates on a dynamic input
-    unlike both their excitations and the smooth validation profile.
+    to 0.9.
     """
     c_nom, cap_As = plant.cell.nominal_capacity_Ah, plant.capacity_Ah * 3600.0
     on, off = int(round(50.0 / dt)), int(round(10.0 / dt))
@@ -211,8 +175,7 @@ def pulse_profile(plant, dt: float = 1.0) -> np.ndarray:
 
 
 def _blend_apply(W, M, v) -> np.ndarray:
-    """``M(s_k) v_k`` for every ``k``: ``W`` (N, G) blending weights, ``M`` (G, p, q) the
-    local models' matrices, ``v`` (N, q); one matrix product instead of N."""
+    """``M(s_k) v_k`` for every ``k``: weights ``W`` (N, G), ``M`` (G, p, q), ``v`` (N, q)."""
     G, p, q = M.shape
     blended = (W @ M.reshape(G, p * q)).reshape(-1, p, q)
     return np.einsum("kpq,kq->kp", blended, v)
@@ -242,8 +205,7 @@ class Surrogate:
     dt : float
         Sampling time [s].
     alpha1, alpha2 : float
-        The paper's loss constants: ``alpha1 = i02 a_s A_surf dt delta_n`` [C per
-        step] and ``alpha2 = -2 alpha_c2 F / (R T)`` [1/V].
+        Eq. (13): ``i02 a_s A_surf dt delta_n`` [C per step], ``-2 alpha_c2 F / (R T)`` [1/V].
     alpha1_fit, alpha2_fit : float
         The ``"calibrated"`` constants.
     loss_correction : tuple of float
@@ -251,8 +213,7 @@ class Surrogate:
     j2_scale : float
         ``i02 / F`` [mol/(m^2 s)], so ``j2 = -j2_scale exp(alpha2 eta2)``.
     residual_std : ndarray, (6,)
-        Standard deviation of the fit's residuals per output (one-step for the
-        paper's ARX, simulation for the scheduled model).
+        Standard deviation of the fit's residuals per output.
     arx : ARXModel or None
         The paper's ARX model (``kind="paper"``).
     orders : ARXOrders or None
@@ -262,13 +223,10 @@ class Surrogate:
     description : str
         Cell, mesh and seed the surrogate was identified on.
     temperature_K : float or None
-        The cell temperature the surrogate was identified (or blended) at [K]; its
-        predictions (:meth:`simulate`) report it as their ``temperature_K``. None:
-        unknown (the predictions then carry None).
+        The cell temperature it was identified (or blended) at [K]; None: unknown.
     error_range : dict or None
-        ``{name: (over, under)}``: the validation error a planner on it backs off by,
-        for a surrogate derived from validated ones (a temperature blend, a learned
-        capacity, an aged rest map); None: measured on demand against the default DFN
+        ``{name: (over, under)}`` a planner backs off by, for a surrogate derived from
+        validated ones; None: measured on demand
         (:func:`agecharge_edu.surrogate.validation.validation_error`).
     """
 
@@ -318,8 +276,7 @@ class Surrogate:
     # -- the static map -------------------------------------------------------
     @property
     def spline(self) -> CubicSpline:
-        """The cubic spline through ``(soc_grid, h_grid)`` that :meth:`h` and :meth:`dh`
-        evaluate (read it, do not change it)."""
+        """The cubic spline through ``(soc_grid, h_grid)`` (read it, do not change it)."""
         return self._spline
 
     def h(self, soc):
@@ -333,9 +290,7 @@ class Surrogate:
         ----------
         soc : float or array_like
         order : int
-            1 (default) for ``dh/ds``, the EKF's and the MPC's linearisation; 2 for
-            the curvature ``h''(s)`` that bounds the MPC's linearisation error; 3 is
-            piecewise constant (``h`` is a cubic spline) and higher orders are zero.
+            1 for ``dh/ds``, 2 for the curvature ``h''(s)``, 3 and up as the spline's.
 
         Returns
         -------
@@ -371,8 +326,7 @@ class Surrogate:
         return input_slopes(current, self.input_scales_A)
 
     def weights(self, soc) -> np.ndarray:
-        """The local models' blending weights at each SOC (N, G): a smooth interpolation
-        between neighbouring grid points (:func:`agecharge_edu.surrogate.scheduled.blend_weights`)."""
+        """The local models' blending weights at each SOC (N, G)."""
         if not self.scheduled:
             return np.ones((np.size(soc), 1))
         return blend_weights(soc, self._schedule_key)
@@ -396,9 +350,7 @@ class Surrogate:
 
     @cached_property
     def local_models(self) -> tuple:
-        """The dynamics of each local model as a discrete ``control.StateSpace``:
-        ``x_{k+1} = A x_k + B_g phi(I_k)``, ``y_k - h(s) = C_g x_k + D_g phi(I_k)``, one
-        per :attr:`schedule` point (the SOC state and ``h`` left out)."""
+        """Each local model's dynamics as a discrete ``control.StateSpace`` (output ``y - h``)."""
         return tuple(
             control.ss(
                 self.A,
@@ -414,8 +366,7 @@ class Surrogate:
 
     @cached_property
     def lti(self) -> control.StateSpace:
-        """The paper's FD-LTI part (its ARX realisation): the one local model of an
-        unscheduled surrogate."""
+        """The paper's FD-LTI part: the one local model of an unscheduled surrogate."""
         if self.scheduled:
             raise ValueError("a scheduled surrogate has one LTI model per SOC: use local_models")
         return self.local_models[0]
@@ -424,9 +375,7 @@ class Surrogate:
     def model(self) -> control.StateSpace:
         """Eq. (12): state ``[s; x_bar]``, ``A = diag(1, A_bar)``, ``B = [dt/C_b; B_bar]``.
 
-        Its output is ``y - h(s)``: add :meth:`h` of the first state to get ``y``. Only
-        the paper's surrogate (one local model, input ``I``) is eq. (12); a scheduled
-        one is :meth:`linearize`-d at an SOC.
+        Its output is ``y - h(s)``; the paper's surrogate only.
         """
         if self.scheduled or len(self.input_scales_A):
             raise ValueError(
@@ -453,11 +402,8 @@ class Surrogate:
     def linearize(self, soc: float) -> control.StateSpace:
         """The whole surrogate linearised at rest at ``soc``, input the current.
 
-        State ``[s; x_bar]``; output matrix ``[dh/ds(soc), C(soc)]``, input gains
-        ``B(soc) phi'(0)`` and ``D(soc) phi'(0)`` (at rest ``x_bar = 0`` and ``I = 0``,
-        so the blend's own SOC slope drops out). For the paper's surrogate this is
-        eq. (12) with ``C[:, 0] = dh/ds``, the matrix its EKF uses; compare either
-        with :meth:`agecharge_edu.plant.dfn.DFN.linearize`.
+        State ``[s; x_bar]``, output matrix ``[dh/ds(soc), C(soc)]``, input gains
+        ``B(soc) phi'(0)`` and ``D(soc) phi'(0)``.
         """
         if not (np.isfinite(soc) and 0.0 <= soc <= 1.0):
             raise ValueError(f"soc must lie in [0, 1], got {soc!r}")
@@ -483,9 +429,7 @@ class Surrogate:
     def relevant_states(self, outputs) -> np.ndarray:
         """The states (indices into ``[s; x_bar]``) that move any of ``outputs``.
 
-        The SOC, every state a named output reads in some local model, and every state
-        those depend on through ``A``: what a planner that only bounds and prices
-        ``outputs`` must carry (the scheduled model is block diagonal by output).
+        The SOC, every state an output reads, and every state those depend on through ``A``.
         """
         rows = [OUTPUT_NAMES.index(o) for o in outputs]
         need = np.any(np.abs(self.C[:, rows, :]) > 0, axis=(0, 1))
@@ -508,11 +452,7 @@ class Surrogate:
 
     # -- states and simulation ----------------------------------------------------
     def rest_state(self, soc: float) -> np.ndarray:
-        """The state ``[s; x_bar]`` of a cell at rest at ``soc``.
-
-        At rest the dynamics are empty (``x_bar = 0``) and the outputs are ``h(soc)``
-        exactly: the state a charge from rest starts from, for :meth:`simulate`,
-        :meth:`propagate` and the MPC.
+        """The state ``[s; x_bar]`` of a cell at rest at ``soc`` (outputs ``h(soc)``).
 
         Parameters
         ----------
@@ -570,10 +510,6 @@ class Surrogate:
     def propagate(self, current, x0) -> np.ndarray:
         """The states ``[s; x_bar]`` from ``x0`` under a current profile, step by step.
 
-        The exact 1-s recursion (the SOC row is eq. (9), Coulomb counting), e.g. to take
-        a plan's own prediction to the state at a later interval. :meth:`simulate`
-        gives the outputs of the same run.
-
         Parameters
         ----------
         current : array_like
@@ -584,8 +520,7 @@ class Surrogate:
         Returns
         -------
         ndarray, (N+1, n)
-            Row ``k`` is the state at ``t_k`` (row 0 is ``x0``, the last row the
-            state after the last step).
+            Row ``k`` is the state at ``t_k`` (row 0 is ``x0``).
         """
         current, x = self._checked(current, x0, allow_empty=True)
         if current.size == 0:
@@ -613,7 +548,7 @@ class Surrogate:
         loss : {"paper", "calibrated", "corrected"}
             The loss model (:meth:`loss_model`).
         current, soc : array_like
-            The step's current [A] and SOC at its start (the corrected model reads them).
+            The step's current [A] and SOC at its start.
         """
         return self.loss_model(loss).per_step_C(eta2, current, soc)
 
@@ -629,16 +564,12 @@ class Surrogate:
         loss : str
             Which of :data:`LOSSES` gives ``q_loss`` (default the paper's eq. 13).
         x0 : array_like, optional
-            Start from this state ``[s; x_bar]`` instead (``soc0`` is then ignored),
-            e.g. an observer's estimate.
+            Start from this state ``[s; x_bar]`` instead (``soc0`` is then ignored).
 
         Returns
         -------
         PlantTrajectory
-            Row 0 is the initial state (``h(soc0)`` at rest); row ``k`` is the
-            prediction at the end of step ``k``; ``j2`` and ``q_loss`` are
-            predicted from ``eta2``; ``temperature_K`` is :attr:`temperature_K`
-            throughout (None if unknown).
+            Row 0 is the initial state; row ``k`` the prediction at the end of step ``k``.
         """
         if x0 is None:
             if not 0.0 <= soc0 <= 1.0:

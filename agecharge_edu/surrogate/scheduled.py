@@ -1,56 +1,19 @@
 """The SOC-scheduled surrogate's identification: local models on an SOC grid (beyond the paper).
 
-The paper's surrogate (:func:`agecharge_edu.surrogate.identification.identify` with
-``kind="paper"``) is one MIMO ARX model, fitted by equation error (eq. 11) on
-``y - h(s)``. On the DFN it misses by 10-20 mV, and neither other orders nor SOC-scheduled ARX
-coefficients fitted the same way fix it (lecture 03), for two reasons this module
-addresses:
-
-* **the DFN is nonlinear in the current**: the Butler-Volmer kinetics make the
-  instantaneous voltage and ``eta2`` response an ``asinh`` of the current (at 1C a
-  linear model is 36 % too steep, at 2C 70 %: :func:`agecharge_edu.plant.dfn.DFN.linearize`
-  against the DFN). The model therefore has a static input nonlinearity, a
-  Hammerstein structure: the direct feed-through acts on
-  ``phi(I) = [I, asinh(I / a_1), asinh(I / a_2), asinh(I / a_3)]``;
-* **its dynamics change across the SOC window** (the electrodes' open-circuit slopes,
-  and with them the reaction distribution and the diffusion overpotentials), and
-  an equation-error fit of a low-order ARX at 1 s chases one-step errors rather than
-  the slow responses. The model's poles are therefore prescribed, spread over the
-  DFN's time scales (``time_constants_s``: 5, 60 and 1000 s), which makes it linear in
-  its remaining parameters *and* makes its one-step prediction its simulation:
-  least squares minimises the simulation (output) error directly. This is the
-  orthonormal-basis-function (OBF) form of a linear model, an ARX model's
-  output-error counterpart with a fixed denominator (Heuberger, Van den Hof &
-  Wahlberg, *Modelling and Identification with Rational Orthogonal Basis
-  Functions*, Springer 2005), and in its scheduled, LPV form Toth, Heuberger & Van
-  den Hof, *Automatica* 45 (2009) 1359.
-
-The model, per output ``o`` (``OUTPUT_NAMES``) and pole ``p = exp(-dt / tau)``::
+The model, per output ``o`` (``OUTPUT_NAMES``) and prescribed pole ``p = exp(-dt / tau)``::
 
     z^a_{k+1} = p z^a_k + (1 - p) beta^a(s_k) I_k         (SOC-scheduled input gains)
     z^b_{k+1} = p z^b_k + (1 - p) beta^b(s_k) I_k
     y_o,k = h_o(s_k) + sum_tau [(1 - s_k) z^a_k + s_k z^b_k] + D_o(s_k) phi(I_k)
 
-``beta`` and ``D`` blend their values at the grid ``soc_grid`` between neighbouring
-grid points (:func:`blend_weights`, a smooth interpolation; "blending" local models: Torchio, Magni,
-Braatz & Raimondo, *J. Electrochem. Soc.* 164 (2017) A949 switch local ARX models of
-the P2D model; Plett and Trimboli blend reduced-order models on SOC and
-temperature), and the output map is affine in ``s``. In state-space form
-``x_{k+1} = A x_k + B(s_k) phi(I_k)``, ``y_k = h(s_k) + C(s_k) x_k + D(s_k)
-phi(I_k)`` with a constant diagonal ``A``; ``B(s)``, ``C(s)``, ``D(s)`` interpolate
-the local models ``(A, B_g, C_g, D_g)`` of the grid points, so the blend equals each
-local model at its grid point and is continuous between them. The scheduling
-enters the input gains (the current charged at an SOC relaxes with that SOC's
-amplitude), which is what a single LTI model cannot represent.
-
-:func:`fit` is the least-squares problem: for every output it is linear in the
-``beta`` and ``D`` values at the grid points, so all six outputs share one design
-matrix (solved with a small ridge, for the grid points the data barely visit).
-:func:`excitation` is its identification input; it differs from the paper's
-(:func:`agecharge_edu.surrogate.identification.excitation`) in holding levels up to 10 min (the slow
-modes settle) and in adding smooth decaying charges with ripples, the shape an
-ageing-aware optimum has. Nothing here imports the surrogate: the results are
-arrays that :func:`agecharge_edu.surrogate.identification.identify` assembles.
+with the Hammerstein input ``phi(I) = [I, asinh(I / a_1), ...]`` and ``beta``, ``D``
+blended between their values at ``soc_grid`` (:func:`blend_weights`). With the poles
+fixed it is linear in its parameters and its one-step prediction is its simulation, so
+least squares (:func:`fit`) minimises the output error: the orthonormal-basis-function
+form (Heuberger, Van den Hof & Wahlberg 2005; LPV: Toth, Heuberger & Van den Hof 2009).
+In state-space form ``A`` is constant and diagonal and ``B(s)``, ``C(s)``, ``D(s)``
+blend the local models (Torchio et al. 2017; Plett and Trimboli). :func:`excitation` is
+its identification input. Nothing here imports the surrogate.
 """
 
 from __future__ import annotations
@@ -92,16 +55,13 @@ class ScheduledDesign:
     soc_grid : tuple of float
         SOC points of the local models, increasing, spanning [0, 1].
     asinh_scales_c : tuple of float
-        Scales ``a_m`` of the static nonlinearity ``asinh(I / a_m)``, as C-rates of the
-        cell's nominal capacity.
+        Scales ``a_m`` of ``asinh(I / a_m)``, as C-rates.
     n_experiments : int
-        Identification experiments (:func:`excitation`), half staircases and half
-        smooth charges.
+        Identification experiments (:func:`excitation`).
     ridge : float
-        Ridge weight of the least squares, relative to the scaled columns' mean square.
+        Ridge weight, relative to the scaled columns' mean square.
     affine_output : bool
-        The output map ``(1 - s) z^a + s z^b`` (two states per pole and output), or a
-        constant one, ``z`` (one).
+        The output map ``(1 - s) z^a + s z^b``, or ``z``.
     """
 
     time_constants_s: tuple = (5.0, 60.0, 1000.0)
@@ -140,21 +100,9 @@ class ScheduledDesign:
 def blend_weights(soc, grid) -> np.ndarray:
     """The local models' blending weights at ``soc`` on ``grid`` (N, G).
 
-    The blend is the cubic Hermite interpolant of the local models with
-    finite-difference (Catmull-Rom) slopes, ``m_j = (P_{j+1} - P_{j-1}) / (s_{j+1} -
-    s_{j-1})`` (one-sided at the ends): on ``[s_j, s_{j+1}]``, with ``t = (s - s_j) /
-    Delta``,
-
-        P(s) = h00(t) P_j + h01(t) P_{j+1} + Delta (h10(t) m_j + h11(t) m_{j+1}),
-
-    ``h00 = 2t^3 - 3t^2 + 1``, ``h01 = -2t^3 + 3t^2``, ``h10 = t^3 - 2t^2 + t``,
-    ``h11 = t^3 - t^2``. Linear in the local models, so a row of weights (nonzero on
-    the four nearest grid points, summing to 1) gives the blend. It equals the local
-    model at each grid point (``e_g`` there), reproduces any linear trend between
-    them, and is continuously differentiable in the SOC: a linear interpolation's
-    kinks would stall the MPC's sequential convex program, whose first-order model of
-    the blend would be wrong on one side of every grid point. Outside the grid the
-    weights are clamped to its ends.
+    The cubic Hermite interpolant of the local models with finite-difference
+    (Catmull-Rom) slopes ``m_j = (P_{j+1} - P_{j-1}) / (s_{j+1} - s_{j-1})`` (one-sided
+    at the ends), continuously differentiable in the SOC; clamped outside the grid.
 
     Parameters
     ----------
@@ -170,8 +118,7 @@ def blend_weights(soc, grid) -> np.ndarray:
 
 
 def blend_slopes(soc, grid) -> np.ndarray:
-    """The derivative of :func:`blend_weights` with respect to the SOC (N, G); zero
-    beyond the grid's ends."""
+    """The derivative of :func:`blend_weights` with respect to the SOC (N, G)."""
     return _hermite(soc, grid, 1)
 
 
@@ -182,11 +129,7 @@ def blend_curvatures(soc, grid) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _segment_polynomials(grid: tuple) -> np.ndarray:
-    """The blend weights on each grid segment as cubic polynomials in ``t``.
-
-    Returns ``P`` (G - 1, 4, G): on segment ``j``, ``W(t) = sum_k P[j, k] t^k`` (the
-    Hermite basis of :func:`blend_weights` applied to the finite-difference slopes).
-    """
+    """The blend weights on each grid segment as cubics: ``W(t) = sum_k P[j, k] t^k``."""
     g = np.asarray(grid, dtype=float)
     G = g.size
     T = np.zeros((G, G))  # slopes m = T P of grid values P
@@ -263,18 +206,15 @@ def input_slopes(current, scales_A) -> np.ndarray:
 
 
 def current_ceiling_c(soc: float) -> float:
-    """Every excitation's largest current at ``soc`` [C]: 2C up to SOC 0.6, falling
-    linearly to 0.3C at 0.95 (as fast charges do near full)."""
+    """Every excitation's largest current at ``soc`` [C]: 2C up to 0.6, 0.3C at 0.95."""
     return 2.0 - 1.7 * min(1.0, max(0.0, (soc - 0.6) / 0.35))
 
 
 def staircase(rng, s0: float, plant: DFN, hold, rest_share: float) -> np.ndarray:
-    """A charging staircase from rest at ``s0`` to SOC 0.95: the identification input
-    of both surrogates (the paper's, :func:`agecharge_edu.surrogate.identification.excitation`,
-    and the scheduled one's, :func:`excitation`).
+    """A charging staircase from rest at ``s0`` to SOC 0.95 (both surrogates' excitation).
 
-    Each level is held for ``hold(rng)``; it is a rest with probability ``rest_share``,
-    else uniform from 0.05C up to :func:`current_ceiling_c` at the SOC reached.
+    Each level is a rest with probability ``rest_share``, else uniform from 0.05C up to
+    :func:`current_ceiling_c`.
 
     Parameters
     ----------
@@ -282,10 +222,9 @@ def staircase(rng, s0: float, plant: DFN, hold, rest_share: float) -> np.ndarray
     s0 : float
         The starting SOC.
     plant : DFN
-        Its nominal and SOC-window capacities scale the currents and count the SOC.
     hold : callable
-        ``hold(rng) -> (steps, count, unit_s)``: the level's steps, and its duration
-        as ``count`` units of ``unit_s`` seconds (the SOC counts ``count * unit_s``).
+        ``hold(rng) -> (steps, count, unit_s)``: the level's steps and its duration
+        (``count * unit_s`` seconds).
     rest_share : float
         The share of levels that are rests.
 
@@ -313,7 +252,7 @@ def _smooth_charge(rng, s0, plant, dt):
     tau = rng.uniform(600.0, 4000.0)
     freq, phase = rng.uniform(1 / 600, 1 / 20, 4), rng.uniform(0, 2 * np.pi, 4)
     amp = rng.uniform(0.0, 0.25)
-    hold = max(1, int(round(5.0 / dt)))  # held 5 s: a new current every step costs the DFN twice
+    hold = max(1, int(round(5.0 / dt)))  # held 5 s
     s, out, k = s0, [], 0
     while s < 0.95:
         t = k * dt
@@ -329,14 +268,10 @@ def _smooth_charge(rng, s0, plant, dt):
 def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
     """The scheduled surrogate's identification input: staircases and smooth charges.
 
-    Each experiment starts at rest at an SOC in [0.05, 0.35] (stratified: the staircases
-    and the smooth runs each cover the range evenly) and charges to SOC 0.95. Even
-    experiments are staircases (:func:`staircase`): levels held for 10 s to 10 min
-    (log-uniform), one in eight a rest. Odd ones are smooth: a current decaying from
-    0.4-2C to 0.1-0.5C with a random time constant (10-67 min), rippled by up to 25 %
-    with four random sinusoids of 20 s to 10 min period, capped by the same ceiling
-    (:func:`current_ceiling_c`) and held for 5 s at a time. Seeded: the same ``seed``
-    gives the same currents.
+    From rest at stratified SOCs in [0.05, 0.35] to 0.95. Even experiments are
+    staircases (levels of 10 s to 10 min, log-uniform, one in eight a rest); odd ones
+    decay from 0.4-2C to 0.1-0.5C (time constant 10-67 min) with ripples of up to 25 %,
+    held 5 s at a time.
 
     Returns
     -------
@@ -372,12 +307,11 @@ class ScheduledFit:
     A : ndarray, (n,)
         The diagonal of the constant state matrix (the prescribed poles, one per state).
     B, C, D : ndarray
-        Local models on the SOC grid: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m),
-        ``m = 1 + len(asinh scales)`` inputs ``phi(I)``.
+        Local models on the SOC grid: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m).
     scales_A : tuple of float
         The asinh scales [A].
     state_outputs : ndarray of int, (n,)
-        The output each state belongs to (the realisation is block diagonal by output).
+        The output each state belongs to.
     residual_std : ndarray, (6,)
         Standard deviation of the simulation error on the identification data.
     """
@@ -392,12 +326,8 @@ class ScheduledFit:
 
 
 def _design_matrix(current, soc, poles, grid, scales_A, affine=True):
-    """Regressors of one experiment: ``(1 - s) x_gp``, ``s x_gp`` and ``w_g(s) phi(I)``
-    (``x_gp`` alone for a constant output map, ``affine=False``).
-
-    ``x_gp`` is the state of pole ``p`` driven by ``w_g(s) I`` (zero initial state:
-    every experiment starts from rest).
-    """
+    """Regressors of one experiment: ``(1 - s) x_gp``, ``s x_gp`` (or ``x_gp``) and
+    ``w_g(s) phi(I)``, with ``x_gp`` pole ``p`` driven by ``w_g(s) I`` from rest."""
     W = blend_weights(soc, grid)
     states = []
     for g in range(grid.size):
@@ -418,17 +348,14 @@ def fit(
 
     Parameters
     ----------
-    currents : list of ndarray
-        ``I_k`` of each experiment [A].
-    socs : list of ndarray
-        ``s_k`` (Coulomb-counted, eq. 9) of each experiment.
+    currents, socs : list of ndarray
+        ``I_k`` [A] and ``s_k`` (eq. 9) of each experiment.
     residual_outputs : list of ndarray
         ``y_k - h(s_k)``, (N, 6) per experiment.
     design : ScheduledDesign
     nominal_capacity_Ah : float
         Sets the asinh scales in amperes.
     dt : float
-        Sampling time [s].
 
     Returns
     -------
@@ -450,8 +377,7 @@ def fit(
         rhs += Phi.T @ np.asarray(y, float)
         sq += np.sum(Phi * Phi, axis=0)
         count += Phi.shape[0]
-    # column scaling, so that one ridge fits all columns (a grid point no run visits has
-    # all-zero columns: the ridge sets them to zero)
+    # column scaling, so that one ridge fits all columns
     scale = np.where(sq > 0, np.sqrt(sq / count), 1.0)
     scaled = gram / np.outer(scale, scale) + design.ridge * count * np.eye(n_cols)
     theta = np.linalg.solve(scaled, rhs / scale[:, None]) / scale[:, None]  # (n_cols, 6)
@@ -483,8 +409,7 @@ def fit(
 def run_experiments(plant: DFN, socs, currents, dt: float = 1.0):
     """Run identification experiments on ``plant``, each from rest at its SOC.
 
-    An experiment that drives the plant to a physical limit (e.g. a full graphite
-    surface) is cut a minute before it.
+    An experiment that drives the plant to a physical limit is cut a minute before it.
 
     Returns
     -------
@@ -506,12 +431,11 @@ def run_experiments(plant: DFN, socs, currents, dt: float = 1.0):
 
 
 def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
-    """Run :func:`excitation` on ``plant`` (:func:`run_experiments`).
+    """Run :func:`excitation` on ``plant``.
 
     Returns
     -------
-    soc0 : list of float
-    currents : list of ndarray
-    trajectories : list of PlantTrajectory
+    soc0, currents, trajectories : list
+        As :func:`run_experiments`.
     """
     return run_experiments(plant, *excitation(plant, design, seed, dt), dt)

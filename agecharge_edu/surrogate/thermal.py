@@ -1,39 +1,16 @@
 """Surrogates identified at a few temperatures, blended on the measured temperature.
 
-A BMS measures the cell temperature (the plant reports it:
-:attr:`agecharge_edu.plant.trajectory.PlantOutputs.temperature_K`). Reduced-order
-models of a cell change with it, and the standard remedy is a small family of models
-identified at a few temperatures and blended between them on the measurement
-(Plett and Trimboli blend reduced-order models on temperature and SOC). A
-:class:`ThermalSurrogate` holds such a family: the scheduled surrogate
-(:func:`agecharge_edu.surrogate.identification.identify`) of the DFN at each grid
-temperature, :data:`TEMPERATURES_C` by default, and :meth:`ThermalSurrogate.at`
-blends the two neighbours of a temperature into one
-:class:`~agecharge_edu.surrogate.model.Surrogate`.
-
-The cell at another temperature is :func:`agecharge_edu.plant.ageing.cell_at_temperature`:
-diffusivities, exchange currents, the electrolyte's transport and the side reaction's
-exchange current scaled by Arrhenius factors ``exp(E/R (1/T_ref - 1/T))``. The blend
-follows that law: its weight is linear in the inverse temperature,
+A :class:`ThermalSurrogate` holds the surrogates of the DFN at grid temperatures
+(:func:`agecharge_edu.plant.ageing.cell_at_temperature`, Arrhenius-scaled);
+:meth:`ThermalSurrogate.at` blends the two neighbours of a temperature with a weight
+linear in ``1/T``,
 
 .. math::
 
    w = \\frac{1/T - 1/T_{lo}}{1/T_{hi} - 1/T_{lo}},
 
-the rate-like constants (``alpha1``, ``alpha1_fit``, ``j2_scale``) are interpolated in
-their logarithms (exact for a pure Arrhenius factor), and everything else linearly
-with ``w`` (``alpha2 = -2 alpha_c2 F / (R T)`` is linear in ``1/T``, so it is exact
-too). The local models share their state basis, the prescribed poles of the
-scheduled surrogate (:mod:`agecharge_edu.surrogate.scheduled`), so their ``B``, ``C``
-and ``D`` can be interpolated entry by entry; the paper's ARX surrogates realise a
-different state basis at each temperature and are not blended (at a grid
-temperature one is still served as it is).
-
-The DFN of this package is isothermal within a charge: the cell stays at the
-temperature it starts at. A closed loop therefore blends once, on the temperature it
-measures at rest before the charge, and plans and estimates on that one surrogate.
-The grid point 298.15 K is the reference cell itself, so the 25 °C model *is* the
-default surrogate, read from the same cache file.
+the rate-like constants in their logarithms, the rest linearly. Only scheduled models,
+which share their state basis (the prescribed poles), blend.
 """
 
 from __future__ import annotations
@@ -94,10 +71,7 @@ def _celsius(temperature_K: float) -> str:
 class ThermalSurrogate:
     """Surrogates identified at grid temperatures, blended on the measured one.
 
-    Each local model is identified lazily, on first use, by
-    ``identify(DFN(cell_at_temperature(T, cell), mesh), kind=kind, seed=seed, dt=dt)``
-    (``DFN(cell, mesh)`` itself at :data:`REFERENCE_K`), kept in this object and cached
-    on disk by :func:`~agecharge_edu.surrogate.identification.identify`.
+    Each local model is identified on first use (on :meth:`plant`) and kept.
 
     Attributes
     ----------
@@ -108,16 +82,13 @@ class ThermalSurrogate:
     temperatures_K : tuple of float
         The grid [K]: at least two, increasing, each in [263.15, 333.15].
     kind : {"scheduled", "paper"}
-        The local models' kind. Only ``"scheduled"`` models blend (they share a state
-        basis); ``"paper"`` models are served at grid temperatures only.
+        The local models' kind; ``"paper"`` models are served at grid temperatures only.
     seed : int
         The identification's excitation seed.
     dt : float
         Sampling time [s].
     models : dict
-        Local models at hand, ``{T_K: Surrogate}`` at grid temperatures (e.g. of
-        :meth:`from_models`); the others are identified when first needed and added
-        here. The dict given is copied.
+        Local models at hand, ``{T_K: Surrogate}`` at grid temperatures (copied).
     """
 
     cell: Cell
@@ -178,8 +149,7 @@ class ThermalSurrogate:
         models : dict
             ``{T_K: Surrogate}``, at least two, all of one kind and one ``dt``.
         cell : Cell, optional
-            The reference cell (default ``chen2020()``): what :meth:`plant` and
-            :meth:`error_range` validate the models against.
+            The reference cell (default ``chen2020()``).
         mesh : Mesh, optional
             Default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
         seed : int
@@ -206,8 +176,7 @@ class ThermalSurrogate:
 
     @property
     def capacity_Ah(self) -> float:
-        """The reference cell's capacity (its OCV window) [A h]: every local model's, the
-        open-circuit potentials having no temperature dependence here."""
+        """The reference cell's capacity (its OCV window) [A h]: every local model's."""
         return self.cell.window.capacity_Ah
 
     # -- the grid -----------------------------------------------------------------
@@ -233,8 +202,6 @@ class ThermalSurrogate:
         Returns
         -------
         DFN
-            ``DFN(cell, mesh)`` at :data:`REFERENCE_K`, else
-            ``DFN(cell_at_temperature(temperature_K, cell), mesh)``.
         """
         T = _checked_temperature(temperature_K)
         if T == REFERENCE_K:
@@ -252,8 +219,6 @@ class ThermalSurrogate:
         Returns
         -------
         Surrogate
-            Identified on :meth:`plant` at that temperature on first use (cached on
-            disk), then the same object.
         """
         T = self._grid_point(temperature_K)
         if T not in self.models:
@@ -271,9 +236,8 @@ class ThermalSurrogate:
         Returns
         -------
         dict
-            ``{T_grid: weight}``: the two neighbours, ``1 - w`` and ``w`` with ``w``
-            linear in ``1/T`` (module docstring); one grid temperature with weight 1
-            at a grid point or outside the grid (clamped to its end).
+            ``{T_grid: weight}``: two neighbours, or one (weight 1) at a grid point or
+            outside the grid.
         """
         T = _checked_temperature(temperature_K)
         grid = self.temperatures_K
@@ -295,9 +259,7 @@ class ThermalSurrogate:
     def at(self, temperature_K: float) -> Surrogate:
         """The surrogate at ``temperature_K``: the blend of its two grid neighbours.
 
-        Only the two neighbours are identified (lazily). At a grid temperature it is
-        the local model itself (the same object). Outside the grid it is the end
-        model, clamped: nothing is extrapolated.
+        At a grid temperature the local model itself; outside the grid the end model.
 
         Parameters
         ----------
@@ -307,18 +269,11 @@ class ThermalSurrogate:
         Returns
         -------
         Surrogate
-            With ``h_grid``, ``B``, ``C``, ``D``, ``residual_std``, ``alpha2``,
-            ``alpha2_fit``, ``loss_correction`` and ``capacity_Ah`` interpolated
-            linearly in the weight ``w`` of :meth:`weights`, ``alpha1``,
-            ``alpha1_fit`` and ``j2_scale`` in their logarithms; its
-            ``temperature_K`` is ``temperature_K`` and its ``description`` says
-            what it blends.
 
         Raises
         ------
         ValueError
-            For a temperature out of range, or one between grid points of
-            ``"paper"`` models (they share no state basis to blend in).
+            A temperature out of range, or between grid points of ``"paper"`` models.
         """
         weights = self.weights(temperature_K)
         if len(weights) == 1:
@@ -367,12 +322,7 @@ class ThermalSurrogate:
     def error_range(self, temperature_K: float) -> dict:
         """The blended validation error range at ``temperature_K`` (the back-off's input).
 
-        Each local model is validated against its own plant (:meth:`plant` at its
-        grid temperature) on the default validation profile, by
-        :func:`~agecharge_edu.surrogate.validation.cached_error_range`; the blend's
-        range is the weighted combination (:meth:`weights`) of its neighbours'. At a
-        grid temperature (and outside the grid, clamped) it is that model's own; between
-        grid points of ``"paper"`` models it raises, as :meth:`at` does.
+        The :meth:`weights`-weighted sum of the neighbours' ranges, each against its own plant.
 
         Parameters
         ----------
@@ -382,8 +332,7 @@ class ThermalSurrogate:
         Returns
         -------
         dict
-            ``{name: (over, under)}`` for the six outputs
-            (:meth:`agecharge_edu.surrogate.validation.Validation.error_range`).
+            ``{name: (over, under)}`` for the six outputs.
         """
         self.at(temperature_K)  # checks the temperature, and that the two models blend
         ranges = {
@@ -400,8 +349,7 @@ class ThermalSurrogate:
         }
 
     def _validation_plant(self, T: float) -> DFN | None:
-        """None (the default plant, under its old cache key) where :meth:`plant` is
-        ``DFN()``; else :meth:`plant`."""
+        """None (the default plant's cache key) where :meth:`plant` is ``DFN()``, else it."""
         if T == REFERENCE_K and self.mesh == DEFAULT_MESH and self.cell == chen2020():
             return None
         return self.plant(T)
@@ -426,20 +374,15 @@ def thermal_surrogate(
     seed: int = 0,
     dt: float = 1.0,
 ) -> ThermalSurrogate:
-    """A :class:`ThermalSurrogate` of ``plant`` over a grid of temperatures.
-
-    Nothing is identified here: each local model is, when first needed.
+    """A :class:`ThermalSurrogate` of ``plant`` over a grid of temperatures (none identified yet).
 
     Parameters
     ----------
     plant : DFN, optional
-        The plant at the reference temperature :data:`REFERENCE_K` (default
-        ``DFN()``): its cell and mesh.
+        At :data:`REFERENCE_K` (default ``DFN()``).
     temperatures_C : sequence of float
-        The grid [°C]: at least two, increasing, each in [-10, 60] °C; default
-        :data:`TEMPERATURES_C`.
+        The grid [°C]: at least two, increasing, each in [-10, 60] °C.
     kind : {"scheduled", "paper"}
-        The local models' kind (only ``"scheduled"`` ones blend).
     seed : int
         The identification's excitation seed.
     dt : float

@@ -33,17 +33,14 @@ class Validation:
     Attributes
     ----------
     table : pandas.DataFrame
-        Per channel (the six outputs and ``j2``): RMSE and NRMSE (RMSE over the
-        DFN's range) of the surrogate and of ``h(s)`` alone.
-    dfn, surrogate : PlantTrajectory
-        The two trajectories (the surrogate's ``q_loss`` from the paper's constants).
-    corrected : PlantTrajectory
-        The surrogate's trajectory with the corrected loss model.
+        Per channel (the six outputs and ``j2``): RMSE and NRMSE of the surrogate and
+        of ``h(s)`` alone.
+    dfn, surrogate, corrected : PlantTrajectory
+        The DFN's, and the surrogate's with the paper's and the corrected loss.
     h_only : ndarray, (N+1) x 6
-        ``h(s)`` along the Coulomb-counted SOC: the static map without dynamics.
+        ``h(s)`` along the Coulomb-counted SOC.
     q_loss_dfn_Ah, q_loss_calibrated_Ah, q_loss_paper_Ah, q_loss_corrected_Ah : float
-        Capacity loss of the DFN and as predicted with the calibrated, the paper's and
-        the corrected loss model (:data:`agecharge_edu.surrogate.model.LOSSES`).
+        Capacity loss of the DFN and as predicted with each loss model.
     """
 
     table: pd.DataFrame
@@ -62,10 +59,7 @@ class Validation:
         Returns
         -------
         dict
-            ``{name: (over, under)}`` for each of the six outputs: ``over`` the most
-            the DFN's output exceeds the surrogate's prediction, ``max(y_DFN - y_sur)``,
-            and ``under`` the most it falls short, ``max(y_sur - y_DFN)`` (after the
-            initial row).
+            ``{name: (over, under)}``: ``max(y_DFN - y_sur)`` and ``max(y_sur - y_DFN)``.
         """
         out = {}
         for name in OUTPUT_NAMES:
@@ -74,21 +68,19 @@ class Validation:
         return out
 
     def backoff(self, bounds: dict, exclude=()) -> dict:
-        """The constraint back-off for ``bounds``: the surrogate's worst error on this
-        profile in each bound's unsafe direction (:func:`backoff_from`).
+        """The constraint back-off for ``bounds`` on this profile (:func:`backoff_from`).
 
         Parameters
         ----------
         bounds : dict
-            ``{name: (lower or None, upper or None)}``, as ``ChargingProblem``'s.
+            ``{name: (lower or None, upper or None)}``.
         exclude : sequence of str
-            Outputs to leave without a back-off (e.g. the voltage, which a closed
-            loop corrects with its estimated disturbance instead).
+            Outputs to leave without a back-off.
 
         Returns
         -------
         dict
-            ``{name: margin}`` for every bounded output not excluded.
+            ``{name: margin}``.
         """
         return backoff_from(self.error_range(), bounds, exclude)
 
@@ -180,7 +172,7 @@ def order_study(
     plant : DFN
     candidates : dict of str -> ARXOrders
     data : IdentificationData, optional
-        Shared identification data (collected once when omitted).
+        Shared identification data.
     current : array_like, optional
         Validation profile (default the 100-min profile).
     soc0 : float
@@ -188,8 +180,7 @@ def order_study(
     Returns
     -------
     pandas.DataFrame
-        One row per candidate: states, parameters, stability, NRMSE per output and
-        the relative ``Q_l`` errors (paper's and calibrated constants).
+        One row per candidate: states, parameters, stability, NRMSE, ``Q_l`` errors.
     """
     from agecharge_edu.surrogate.identification import collect_data
 
@@ -216,16 +207,9 @@ def order_study(
 
 
 def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
-    """The constraint back-off for ``bounds`` from a surrogate's validation errors: the
-    one function that computes it (:meth:`Validation.backoff` calls it; the margin policy of the surrogate
-    strategies, :class:`~agecharge_edu.charging.margins.MarginPolicy`, gives it
-    :func:`validation_error`).
+    """The constraint back-off for ``bounds`` from a surrogate's validation errors.
 
-    For an upper bound it is the most the DFN's output exceeded the surrogate's
-    prediction (``over``, floored at 0); for a lower bound the most it fell short
-    (``under``). A planner that keeps the surrogate's output that far inside the bound
-    keeps the DFN's inside it wherever the surrogate errs no worse than on the
-    validation profile.
+    ``over`` (floored at 0) for an upper bound, ``under`` for a lower one.
 
     Parameters
     ----------
@@ -258,10 +242,7 @@ def backoff_from(error_range: dict, bounds: dict, exclude=()) -> dict:
 def validation_error(surrogate: Surrogate) -> dict:
     """The validation error range a planner on ``surrogate`` backs off by.
 
-    The surrogate's own :attr:`~agecharge_edu.surrogate.model.Surrogate.error_range`
-    where it carries one (a surrogate derived from validated ones: a temperature blend,
-    one counting with a learned capacity, one on an aged rest map), else its
-    :func:`cached_error_range` against the default ``DFN()``.
+    Its own ``error_range`` where it carries one, else :func:`cached_error_range`.
 
     Parameters
     ----------
@@ -278,25 +259,14 @@ def validation_error(surrogate: Surrogate) -> dict:
 
 
 def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
-    """:meth:`Validation.error_range` of ``surrogate`` against ``plant`` (default: the
-    default ``DFN()``) on the default validation profile (Fig. 3), computed once and
-    cached.
-
-    Validating costs a 100-min DFN run; every surrogate strategy's planner needs its
-    result (the constraint back-off, :func:`validation_error`), so it is kept on disk
-    beside the surrogates (``<cache>/validation``), keyed by the surrogate's
-    content and the package version, and, for a given ``plant``, by the plant's cell
-    (its parameters and property functions) and mesh. A cache file that cannot be read
-    or is incomplete is moved aside (``.corrupt``, with a
-    :class:`~agecharge_edu.storage.CacheEntryWarning`) and recomputed
-    (:func:`agecharge_edu.storage.read_cached`).
+    """:meth:`Validation.error_range` of ``surrogate`` against ``plant`` on the default
+    validation profile (Fig. 3), cached on disk (``<cache>/validation``).
 
     Parameters
     ----------
     surrogate : Surrogate
     plant : DFN, optional
-        The plant to validate against, e.g. ``DFN(cell_at_temperature(T))`` for a
-        surrogate identified at ``T``. Default ``DFN()``.
+        The plant to validate against; default ``DFN()``.
 
     Returns
     -------
@@ -346,8 +316,7 @@ def _dump_json(data, path) -> None:
 
 
 def _range_key(surrogate: Surrogate, plant: DFN | None = None) -> str:
-    """The key of a surrogate's validation error range: its content and the package
-    version, and the plant's cell and mesh when it is not the default ``DFN()``."""
+    """The key of a surrogate's validation error range (its content, version, plant)."""
     import hashlib
 
     from agecharge_edu._version import __version__
