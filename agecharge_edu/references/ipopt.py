@@ -1,25 +1,10 @@
 """An independent solution of the sampled OCP, eqs. (13)-(16), with CasADi and IPOPT.
 
-This is the yardstick for :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC`: the same
-optimal control problem (the same currents, quadrature points, bounds and final
-SOC, see :func:`agecharge_edu.charging.problem.quadrature`), but built independently of the
-MPC's lifting, linearisation and slacks:
-
-* the outputs at the sample points come from simulating the 1-s surrogate, not from
-  the MPC's lifted interval model: for the paper's LTI surrogate with a unit pulse in
-  each interval (single shooting, ``_sample_maps``); for the SOC-scheduled one
-  step by step in CasADi (``_casadi_samples``: its blend and its ``asinh`` inputs
-  are nonlinear in the currents), so that IPOPT solves the 1-s surrogate's OCP
-  exactly, where the MPC expands the blend over each interval;
-* ``h(s)`` is the surrogate's own cubic spline, rewritten exactly as a CasADi
-  B-spline (``_casadi_h``), so IPOPT sees the same nonlinearity with exact
-  first and second derivatives;
-* the output bounds and the final SOC are hard constraints.
-
-:func:`evaluate` measures any current profile on this sampled OCP with numpy and
-``Surrogate.simulate``, so that both solutions are judged by a third party.
-
-CasADi is a test extra (``pip install ".[test]"``); it is imported on first use.
+The yardstick for :class:`agecharge_edu.charging.mpc.ShrinkingHorizonMPC`: the same
+problem (:func:`agecharge_edu.charging.problem.quadrature`), built independently of the
+MPC's lifting, linearisation and slacks, on the 1-s surrogate itself (``h(s)`` as an exact
+CasADi B-spline) with hard bounds. :func:`evaluate` measures any current profile on it
+with numpy. CasADi (a test extra) is imported on first use.
 """
 
 from __future__ import annotations
@@ -50,12 +35,7 @@ def _casadi():
 
 
 def _casadi_h(surrogate: Surrogate):
-    """``h(s)`` of ``surrogate`` as a CasADi function ``s -> (6,)``, exactly.
-
-    The surrogate's ``scipy`` cubic spline is converted to its B-spline form
-    (knots and coefficients, per output) and handed to ``casadi.bspline``; the two
-    agree to rounding inside the SOC grid.
-    """
+    """``h(s)`` of ``surrogate`` as a CasADi B-spline ``s -> (6,)``, exactly."""
     from scipy.interpolate import BSpline, CubicSpline
 
     ca = _casadi()
@@ -73,9 +53,8 @@ def _casadi_h(surrogate: Surrogate):
 
 
 def _casadi_blend(surrogate: Surrogate, s, kind):
-    """The blend weights of the local models at the symbolic SOC ``s`` (of the CasADi
-    type ``kind``, SX or MX), exactly :func:`agecharge_edu.surrogate.scheduled.blend_weights` (a
-    piecewise cubic, clamped)."""
+    """:func:`agecharge_edu.surrogate.scheduled.blend_weights` at the symbolic SOC ``s``
+    (CasADi type ``kind``, SX or MX), exactly."""
     from agecharge_edu.surrogate.scheduled import blend_weights
 
     ca = _casadi()
@@ -102,10 +81,7 @@ def _casadi_blend(surrogate: Surrogate, s, kind):
 def _casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, currents, names):
     """The sampled outputs of the 1-s surrogate as CasADi expressions of the currents.
 
-    Step by step from ``x0`` at the start of interval ``k``: ``x_{t+1} = A x_t + B(s_t)
-    phi(I_t)``, ``y_t = h(s_t) + C(s_t) x_t + D(s_t) phi(I_t)`` with the blend of
-    :func:`agecharge_edu.surrogate.scheduled.blend_weights`, only the states that move ``names``
-    (:meth:`~agecharge_edu.surrogate.model.Surrogate.relevant_states`).
+    Step by step from ``x0`` at the start of interval ``k``, only the states that move ``names``.
 
     Parameters
     ----------
@@ -117,8 +93,7 @@ def _casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, 
     Returns
     -------
     dict
-        ``{name: MX (ns_live,)}``, ``"soc"`` (the SOC at each live sample) and
-        ``"soc_final"``.
+        ``{name: MX (ns_live,)}``, ``"soc"``, ``"current"`` (at each live sample), ``"soc_final"``.
     """
     ca = _casadi()
     steps = problem.interval_steps()
@@ -167,10 +142,7 @@ def _casadi_samples(surrogate: Surrogate, problem: ChargingProblem, x0, k: int, 
 
 
 def _sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0):
-    """Affine maps from the currents to the outputs at the sample points.
-
-    By simulating the 1-s surrogate (eq. 12) from ``x0`` at the start of interval
-    ``k``, and with a unit current in each interval.
+    """Affine maps from the currents to the outputs at the sample points (eq. 12, from ``x0``).
 
     Returns
     -------
@@ -178,13 +150,13 @@ def _sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0)
         ``lin`` (ns, 6, n) and ``off`` (ns, 6): ``y - h(s)`` at sample ``j`` is
         ``lin[j] @ I + off[j]``; ``soc_lin`` (ns, n), ``soc_off`` (ns,): the SOC
         at the sample; ``final_lin`` (n,), ``final_off``: the final SOC; ``live``
-        (ns,) marks samples in intervals ``>= k``; ``weight_s`` (ns,).
+        (ns,) marks samples in intervals ``>= k``.
     """
     m = surrogate.model
     A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
     steps = problem.interval_steps()
     n, nx = steps.size, A.shape[0]
-    interval, offset, weight = quadrature(problem)
+    interval, offset, _ = quadrature(problem)
     starts = np.concatenate([[0], np.cumsum(steps)])
     sample_step = starts[interval] + offset  # the global step of each sample
     ns = sample_step.size
@@ -215,7 +187,6 @@ def _sample_maps(surrogate: Surrogate, problem: ChargingProblem, x0, k: int = 0)
         final_lin=X[0].copy(),
         final_off=float(x[0]),
         live=live,
-        weight_s=weight,
     )
 
 
@@ -236,9 +207,8 @@ def evaluate(
     Returns
     -------
     dict
-        ``cost_Ah`` (eq. 13 at the samples), ``outputs`` ``{name: (ns_live,)}``,
-        ``final_soc``, and ``violation``: the largest violation of each output
-        bound, of the current bounds and of the final SOC (0 when met).
+        ``cost_Ah``, ``outputs`` ``{name: (ns_live,)}``, ``final_soc``, and ``violation``:
+        the largest violation of each bound (0 when met).
     """
     currents = np.asarray(currents, dtype=float)
     steps = problem.interval_steps()
@@ -280,9 +250,8 @@ class ReferenceSolution:
         The sampled loss of eq. (13) at the solution [A h].
     status : str
         IPOPT's return status.
-    iterations : int
-    solve_time_s : float
-        Wall time of ``nlpsol`` (building the problem excluded).
+    iterations, solve_time_s : int, float
+        IPOPT's iterations and the wall time of ``nlpsol`` [s].
     """
 
     currents: np.ndarray
@@ -311,8 +280,7 @@ class IpoptOCP:
     tol : float
         IPOPT's ``tol`` and ``constr_viol_tol``.
     loss : str
-        The loss model minimised (:data:`agecharge_edu.surrogate.model.LOSSES`), the MPC's
-        default eq. (13).
+        The loss model minimised (:data:`agecharge_edu.surrogate.model.LOSSES`).
     """
 
     def __init__(
@@ -332,8 +300,7 @@ class IpoptOCP:
                 f"k must be an interval index in [0, {problem.n_intervals - 1}], got {k!r}"
             )
         self.problem, self.k, self._cap = problem, int(k), surrogate.capacity_Ah
-        n = problem.n_intervals
-        nl = n - self.k
+        nl = problem.n_intervals - self.k
         cur = ca.MX.sym("I", nl)
         interval, _, weight = quadrature(problem)
         live = interval >= self.k
@@ -387,9 +354,8 @@ class IpoptOCP:
         self._lam_g = None
 
     def solve(self, warm=None, warm_duals: bool = False) -> ReferenceSolution:
-        """Solve from ``warm`` currents (n,), default a constant current.
-
-        ``warm_duals=True`` also reuses the multipliers of the previous solve.
+        """Solve from ``warm`` currents (n,), default a constant current (``warm_duals``: and
+        the previous multipliers).
 
         Returns
         -------

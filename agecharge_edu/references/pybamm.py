@@ -1,9 +1,7 @@
 """PyBaMM's DFN as an independent reference for the plant (optional dependency).
 
-The reference is PyBaMM's full DFN with ``{"SEI": "reaction limited
-(asymmetric)"}`` on the ``Chen2020`` parameter set, with the side reaction of
-this toolkit's side reaction (:func:`agecharge_edu.plant.cells.chen2020`) mapped onto PyBaMM's
-SEI parameters:
+PyBaMM's DFN with ``{"SEI": "reaction limited (asymmetric)"}`` on ``Chen2020``, the side
+reaction mapped onto PyBaMM's SEI parameters:
 
 ===============================  ===============================================
 paper                            PyBaMM
@@ -14,9 +12,8 @@ paper                            PyBaMM
 ``R_f``                          "SEI resistivity [Ohm.m]" x "Initial SEI thickness [m]"
 ===============================  ===============================================
 
-Outputs are extracted exactly as :class:`agecharge_edu.plant.dfn.DFN` defines them, so
-the two can be compared channel by channel. PyBaMM's sign convention (positive =
-discharge) is converted here and only here.
+Outputs are extracted as :class:`agecharge_edu.plant.dfn.DFN` defines them; PyBaMM's sign
+convention (positive = discharge) is converted here and only here.
 """
 
 from __future__ import annotations
@@ -55,12 +52,8 @@ def _import_pybamm():
 
 def _check_cell(cell: Cell) -> None:
     ref = chen2020(cell.side_reaction)
-    if (cell.negative, cell.separator, cell.positive, cell.electrolyte) != (
-        ref.negative,
-        ref.separator,
-        ref.positive,
-        ref.electrolyte,
-    ) or cell.electrode_area_m2 != ref.electrode_area_m2:
+    names = ("negative", "separator", "positive", "electrolyte", "electrode_area_m2")
+    if not all(getattr(cell, n) == getattr(ref, n) for n in names):
         raise ValueError(
             "cell: the PyBaMM reference maps only the Chen2020 cell (any side reaction)"
         )
@@ -84,17 +77,12 @@ def build_pybamm_simulation(
     cell : Cell, optional
         Must be :func:`agecharge_edu.plant.cells.chen2020` (its side reaction may vary).
     mesh : Mesh, optional
-        Points per region and per particle (:data:`agecharge_edu.plant.mesh.PYBAMM_MESH`, 20
-        everywhere, by default). Every domain is discretised as the plant is: uniform
-        finite volumes, in the particles too (recent PyBaMM defaults to a polynomial
-        Galerkin method there, which would compare two discretisations, not two codes).
+        Points per region and per particle.
     particles : {"finite-volume", "polynomial"}
-        The particles' discretisation: ``"finite-volume"`` (the plant's, the default) or
-        ``"polynomial"``, PyBaMM's symmetric polynomial Galerkin method (PyBaMM's own
-        default since 26.12, closer to the converged solution at equal points).
+        The particles' discretisation: the plant's uniform finite volumes, or PyBaMM's
+        symmetric polynomial Galerkin method (PyBaMM >= 26.12).
     soc0 : float, optional
-        Initial SOC, set with ``set_initial_state`` before the voltage cut-offs are
-        widened to 2.0-5.0 V so that they never stop a profile.
+        Initial SOC (the voltage cut-offs are widened to 2.0-5.0 V).
 
     Returns
     -------
@@ -159,31 +147,25 @@ def run_pybamm(
     mesh: Mesh = PYBAMM_MESH,
     particles: str = "finite-volume",
 ) -> PlantTrajectory:
-    """Run a zero-order-hold current profile (A, + charging) on PyBaMM's DFN
-    (built by :func:`build_pybamm_simulation`), like :meth:`agecharge_edu.plant.dfn.DFN.simulate`.
-
-    The profile is split into constant segments, each solved by IDAKLU and
-    sampled every ``dt``.
+    """Run a zero-order-hold current profile on PyBaMM's DFN, like
+    :meth:`agecharge_edu.plant.dfn.DFN.simulate` (constant segments, sampled every ``dt``).
 
     Parameters
     ----------
     current : array_like
         One current per step [A], positive = charging.
-    dt : float
-        Step [s].
-    soc0 : float
-        Initial SOC.
+    dt, soc0 : float
+        Step [s]; initial SOC.
     cell : Cell, optional
-        Must be :func:`agecharge_edu.plant.cells.chen2020` (its side reaction may vary).
+        Chen2020 (any side reaction).
     mesh : Mesh
-        PyBaMM's points per region and per particle.
     particles : {"finite-volume", "polynomial"}
         The particles' discretisation (:func:`build_pybamm_simulation`).
 
     Returns
     -------
     PlantTrajectory
-        With the fields of the plant's trajectory (``final_state`` is None).
+        ``final_state`` is None.
     """
     current = np.asarray(current, dtype=float)
     cell = cell if cell is not None else chen2020()

@@ -1,19 +1,9 @@
 """The surrogate: a static SOC map ``h(s)`` and linear dynamics identified from DFN data.
 
-* :mod:`~agecharge_edu.surrogate.arx`: MIMO ARX least squares and its exact
-  ``control.StateSpace`` realisation (the paper's surrogate, Section 3);
-* :mod:`~agecharge_edu.surrogate.scheduled`: the SOC-scheduled (LPV) model's
-  structure, excitation and output-error fit;
-* :mod:`~agecharge_edu.surrogate.model`: :class:`Surrogate` (either kind) and
-  :class:`LossModel` (eq. 13);
-* :mod:`~agecharge_edu.surrogate.identification`: :func:`identify` (cached on disk);
-* :mod:`~agecharge_edu.surrogate.validation`: :func:`validate` (Fig. 3) and the
-  constraint back-off drawn from it;
-* :mod:`~agecharge_edu.surrogate.thermal`: :class:`ThermalSurrogate`, surrogates
-  identified at a few temperatures and blended on the measured one;
-* :mod:`~agecharge_edu.surrogate.adapt`: a surrogate adapted to what a filter learnt
-  (a capacity, an aged cell's rest map);
-* :mod:`~agecharge_edu.surrogate.analysis`: pole and channel tables.
+Modules: ``arx`` (MIMO ARX least squares), ``scheduled`` (the SOC-scheduled model),
+``model`` (:class:`Surrogate`, :class:`LossModel`), ``identification`` (:func:`identify`),
+``validation`` (:func:`validate`, Fig. 3), ``thermal`` (temperature blends), ``adapt``
+(learned capacity, aged rest map) and ``analysis`` (pole and channel tables).
 """
 
 from agecharge_edu.lazy import exports

@@ -23,16 +23,6 @@ from agecharge_edu.surrogate.validation import validation_error
 __all__ = ["with_ageing", "with_capacity"]
 
 
-def _check_capacity(capacity_Ah):
-    if not (
-        isinstance(capacity_Ah, (int, float, np.floating))
-        and math.isfinite(capacity_Ah)
-        and capacity_Ah > 0
-    ):
-        raise ValueError(f"capacity_Ah must be a positive number of A h, got {capacity_Ah!r}")
-    return float(capacity_Ah)
-
-
 def with_capacity(surrogate: Surrogate, capacity_Ah: float) -> Surrogate:
     """The surrogate counting the SOC with another capacity (eq. 9's ``C_b``).
 
@@ -47,16 +37,21 @@ def with_capacity(surrogate: Surrogate, capacity_Ah: float) -> Surrogate:
     Surrogate
         ``surrogate`` itself if the capacity is its own.
     """
-    capacity_Ah = _check_capacity(capacity_Ah)
+    if not (
+        isinstance(capacity_Ah, (int, float, np.floating))
+        and math.isfinite(capacity_Ah)
+        and capacity_Ah > 0
+    ):
+        raise ValueError(f"capacity_Ah must be a positive number of A h, got {capacity_Ah!r}")
+    capacity_Ah = float(capacity_Ah)
     if capacity_Ah == surrogate.capacity_Ah:
         return surrogate
-    counted = replace(
+    return replace(
         surrogate,
         capacity_Ah=capacity_Ah,
         description=f"{surrogate.description}; counting {capacity_Ah:.4f} A h",
         error_range=validation_error(surrogate),
     )
-    return counted
 
 
 @lru_cache(maxsize=64)
@@ -98,7 +93,7 @@ def aged_rest_map(cell: Cell, lithium_loss_Ah: float, n: int = 201):
 def with_ageing(surrogate: Surrogate, cell: Cell, lithium_loss_Ah: float) -> Surrogate:
     """The surrogate of ``cell`` after the loss of ``lithium_loss_Ah`` of cyclable lithium.
 
-    Its rest map and capacity are the aged cell's (:func:`aged_rest_map`).
+    Its rest map and capacity are the aged cell's (``aged_rest_map``).
 
     Parameters
     ----------
@@ -120,11 +115,10 @@ def with_ageing(surrogate: Surrogate, cell: Cell, lithium_loss_Ah: float) -> Sur
     soc, rows, capacity = aged_rest_map(cell, lithium_loss_Ah, len(surrogate.soc_grid))
     if not np.allclose(soc, surrogate.soc_grid, rtol=0, atol=1e-12):
         raise ValueError("the surrogate's rest map is not on an even SOC grid from 0 to 1")
-    aged = replace(
+    return replace(
         surrogate,
         h_grid=np.array(rows),
         capacity_Ah=capacity,
         description=f"{surrogate.description}; aged by {1e3 * lithium_loss_Ah:.1f} mAh of lithium",
         error_range=validation_error(surrogate),
     )
-    return aged

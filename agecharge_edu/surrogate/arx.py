@@ -5,11 +5,8 @@ The model, with order matrices as MATLAB's ``arx`` takes them::
     y_i(k) + sum_j sum_{l=1}^{na[i,j]} a_ijl y_j(k-l)
            = sum_m sum_{l=0}^{nb[i,m]-1} b_iml u_m(k - nk[i,m] - l) + e_i(k)
 
-``na`` is ny x ny (the leading 1 of ``A_ii`` is not counted), ``nb`` and ``nk``
-are ny x nu; ``nk = 0`` is direct feed-through (the ohmic drop shows at once; the
-paper's eq. (12) has ``D != 0``, so its "monic" B polynomials cannot be meant
-literally).
-Each output row is its own linear least-squares problem, eq. (11).
+``na`` is ny x ny (the leading 1 of ``A_ii`` not counted), ``nb`` and ``nk`` ny x nu;
+``nk = 0`` is direct feed-through. Each output row is its own least-squares problem, eq. (11).
 """
 
 from __future__ import annotations
@@ -30,15 +27,13 @@ class UnstableModelWarning(UserWarning):
 def lsim(A, B, C, D, u, x0=None, block: int = 64):
     """Simulate ``x(k+1) = A x(k) + B u(k)``, ``y(k) = C x(k) + D u(k)`` quickly.
 
-    The same recursion as a step-by-step loop, evaluated in blocks of ``block``
-    steps: the block-start states by the recursion, the outputs inside a block
-    from the free response and the block Toeplitz matrix of Markov parameters.
-    The result equals the loop's to rounding.
+    In blocks of ``block`` steps (block Toeplitz matrix of Markov parameters); equal to
+    the step-by-step loop to rounding.
 
     Parameters
     ----------
     A, B, C, D : array_like
-        Discrete-time state-space matrices (nx x nx, nx x nu, ny x nx, ny x nu).
+        Discrete-time state-space matrices.
     u : array_like, shape (N, nu)
     x0 : array_like, optional
         Initial state (default zero).
@@ -85,12 +80,9 @@ def lsim(A, B, C, D, u, x0=None, block: int = 64):
 
 def _as_experiments(data, name, width=None):
     """A list of 2-D float arrays (samples x channels) from one array or a list."""
-    if isinstance(data, (list, tuple)):
-        exps = [np.asarray(d, dtype=float) for d in data]
-    else:
-        exps = [np.asarray(data, dtype=float)]
+    exps = data if isinstance(data, (list, tuple)) else [data]
     out = []
-    for k, e in enumerate(exps):
+    for k, e in enumerate(np.asarray(d, dtype=float) for d in exps):
         if e.ndim == 1:
             e = e[:, None]
         if e.ndim != 2:
@@ -172,7 +164,6 @@ class ARXModel:
         ulag = np.max(np.where(self.nb > 0, self.nk + self.nb - 1, 0), axis=0)  # per input m
         return ylag, ulag, int(ylag.sum() + ulag.sum())
 
-    # -- text ---------------------------------------------------------------
     def _names(self):
         ys = self.output_names or tuple(f"y{i + 1}" for i in range(self.ny))
         us = self.input_names or tuple(f"u{m + 1}" for m in range(self.nu))
@@ -226,7 +217,6 @@ class ARXModel:
             "B": {us[m]: self.b[i, m, : self.nb[i, m]].copy() for m in range(self.nu)},
         }
 
-    # -- simulation -----------------------------------------------------------
     def _u(self, u):
         u = np.asarray(u, dtype=float)
         if u.ndim == 1:
@@ -238,9 +228,7 @@ class ARXModel:
         return u
 
     def predict(self, u, y) -> np.ndarray:
-        """One-step-ahead prediction ``y_hat(k)`` from measured past outputs, eq. (10).
-
-        Samples before the start are taken as zero (a start from rest).
+        """One-step-ahead prediction ``y_hat(k)`` from measured past outputs (from rest), eq. (10).
 
         Parameters
         ----------
@@ -285,14 +273,8 @@ class ARXModel:
         u = self._u(u)
         return lsim(*self._realization(), u)[0]
 
-    # -- state space ------------------------------------------------------------
     def _realization(self):
-        """Shift-register realisation: the state holds past outputs and inputs.
-
-        ``x(k) = [y_j(k-1..k-L_j) for each j, u_m(k-1..k-M_m) for each m]`` with
-        ``L_j = max_i na[i, j]`` and ``M_m = max_i (nk + nb - 1)``; the output
-        equation is the ARX row itself, so the recursion is reproduced exactly.
-        """
+        """Shift-register realisation: the state holds past outputs and inputs."""
         ylag, ulag, n = self._lags()
         ny, nu = self.ny, self.nu
         ypos = np.concatenate([[0], np.cumsum(ylag)])[:-1]
@@ -332,9 +314,7 @@ class ARXModel:
     def innovation_gain(self) -> np.ndarray:
         """``K`` of the innovation form ``x_{k+1} = A x_k + B u_k + K e_k``, ``y_k = C x_k + D u_k + e_k``.
 
-        In the shift-register realisation the slot that stores ``y_j(k)`` receives the
-        measured output, i.e. the prediction plus the innovation ``e_j``: ``K`` holds
-        a 1 there and zeros elsewhere.
+        A 1 in the slot that stores ``y_j(k)``, zeros elsewhere.
 
         Returns
         -------
@@ -363,8 +343,7 @@ class ARXModel:
         dt : float
             Sampling time [s].
         minimal : bool
-            Remove uncontrollable and unobservable states
-            (``_minimal_realization``); the input-output map is unchanged.
+            Remove uncontrollable and unobservable states.
 
         Returns
         -------
@@ -380,17 +359,8 @@ class ARXModel:
 
 
 def _minimal_realization(A, B, C, D, tol: float = 1e-10):
-    """Drop the uncontrollable, then the unobservable, part of ``(A, B, C, D)``.
-
-    Orthogonal projections onto the controllable subspace (range of the
-    controllability matrix) and then onto the observable one, each found by an
-    SVD with relative tolerance ``tol``. A numpy replacement for
-    ``control.minreal``, which needs slycot.
-
-    Returns
-    -------
-    A, B, C, D : ndarray
-    """
+    """Drop the uncontrollable, then the unobservable, part of ``(A, B, C, D)`` (SVD,
+    relative tolerance ``tol``): ``control.minreal`` without slycot."""
     A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C, D))
     n = A.shape[0]
     if n == 0:
@@ -436,9 +406,7 @@ def fit_arx(u, y, na, nb, nk=0, output_names=(), input_names=()) -> ARXModel:
     Raises
     ------
     ValueError
-        Order matrices of the wrong shape or negative; ``u`` and ``y`` of
-        different lengths; NaN in the data; fewer regression rows than
-        parameters in some output row.
+        Bad order matrices, ``u`` and ``y`` of different lengths, NaN, too few samples.
 
     Warns
     -----

@@ -105,9 +105,8 @@ class IdentificationData:
     ----------
     soc_grid, h_grid : ndarray
         The equilibrium map.
-    soc0 : list of float
-    currents : list of ndarray
-        ``I_k`` of each experiment [A].
+    soc0, currents : list
+        Each experiment's initial SOC and ``I_k`` [A].
     residual_outputs : list of ndarray
         ``y_k - h(s_k)``, (N, 6) per experiment.
     eta2, loss_C : list of ndarray
@@ -142,10 +141,8 @@ def collect_data(
     Parameters
     ----------
     plant : DFN
-    seed : int
-        Seed of the excitation.
-    dt : float
-        Sampling time [s].
+    seed, dt : int, float
+        Seed of the excitation; sampling time [s].
     kind : {"paper", "scheduled"}
         Whose excitation.
     design : ScheduledDesign, optional
@@ -232,10 +229,8 @@ def identify(
         Default: ``DFN()`` (Chen2020 on the reduced default mesh).
     orders : ARXOrders, optional
         The ARX orders of ``kind="paper"``; default the paper's eq. (24).
-    dt : float
-        Sampling time [s].
-    seed : int
-        Seed of the excitation.
+    dt, seed : float, int
+        Sampling time [s]; seed of the excitation.
     cache : bool
         Reuse (or store) the result in :func:`agecharge_edu.storage.cache_dir`.
     data : IdentificationData, optional
@@ -287,16 +282,8 @@ def identify(
             output_names=OUTPUT_NAMES,
             input_names=("current",),
         )
-        arrays.update(
-            a=arx.a,
-            b=arx.b,
-            na=arx.na,
-            nb=arx.nb,
-            nk=arx.nk,
-            residual_std=arx.residual_std,
-            residuals=np.array(arx.residuals),
-            n_samples=arx.n_samples,
-        )
+        names = ("a", "b", "na", "nb", "nk", "residual_std", "residuals", "n_samples")
+        arrays.update({k: getattr(arx, k) for k in names}, residuals=np.array(arx.residuals))
     else:
         socs = [
             coulomb(s0, c, dt, plant.capacity_Ah)
@@ -377,12 +364,7 @@ def _build(plant, kind, orders, design, dt, seed, arrays):
     arx = None
     if kind == "paper":
         arx = ARXModel(
-            arrays["na"],
-            arrays["nb"],
-            arrays["nk"],
-            arrays["a"],
-            arrays["b"],
-            arrays["residual_std"],
+            *(arrays[k] for k in ("na", "nb", "nk", "a", "b", "residual_std")),
             int(arrays["n_samples"]),
             OUTPUT_NAMES,
             ("current",),

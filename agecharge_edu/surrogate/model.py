@@ -111,14 +111,12 @@ class LossModel:
     ----------
     name : str
         One of :data:`LOSSES`.
-    alpha1 : float
-        [C per step].
-    alpha2 : float
-        [1/V].
+    alpha1, alpha2 : float
+        [C per step], [1/V].
     c0, c_current, c_soc : float
         The correction: [-], [1/A], [-].
     dt : float
-        The step the constants are per [s].
+        The step [s].
     """
 
     name: str
@@ -190,20 +188,17 @@ class Surrogate:
     kind : str
         One of :data:`SURROGATE_KINDS`.
     soc_grid, h_grid : ndarray
-        Equilibrium outputs (rows) at each SOC of the grid: ``h``'s cubic spline.
+        Equilibrium outputs (rows) at each SOC of the grid.
     A : ndarray, (n, n)
-        The dynamic part's state matrix (the same for every local model).
+        The state matrix of every local model.
     schedule : ndarray, (G,)
-        SOC of each local model; one point (``G = 1``) is a single LTI model.
+        SOC of each local model.
     B, C, D : ndarray
-        The local models: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m), for the
-        ``m`` inputs ``phi(I)`` (:attr:`input_names`).
+        The local models: ``B`` (G, n, m), ``C`` (G, 6, n), ``D`` (G, 6, m).
     input_scales_A : tuple of float
         The scales ``a`` of the ``asinh(I / a)`` inputs [A]; empty: ``phi(I) = I``.
-    capacity_Ah : float
-        ``C_b`` of eq. (9) [A h].
-    dt : float
-        Sampling time [s].
+    capacity_Ah, dt : float
+        ``C_b`` of eq. (9) [A h]; the sampling time [s].
     alpha1, alpha2 : float
         Eq. (13): ``i02 a_s A_surf dt delta_n`` [C per step], ``-2 alpha_c2 F / (R T)`` [1/V].
     alpha1_fit, alpha2_fit : float
@@ -214,12 +209,10 @@ class Surrogate:
         ``i02 / F`` [mol/(m^2 s)], so ``j2 = -j2_scale exp(alpha2 eta2)``.
     residual_std : ndarray, (6,)
         Standard deviation of the fit's residuals per output.
-    arx : ARXModel or None
-        The paper's ARX model (``kind="paper"``).
-    orders : ARXOrders or None
-        Its orders.
+    arx, orders : ARXModel, ARXOrders or None
+        The paper's ARX model and its orders (``kind="paper"``).
     design : ScheduledDesign or None
-        The scheduled model's structure (``kind="scheduled"``).
+        The scheduled model's structure.
     description : str
         Cell, mesh and seed the surrogate was identified on.
     temperature_K : float or None
@@ -273,7 +266,6 @@ class Surrogate:
         object.__setattr__(self, "_spline", CubicSpline(self.soc_grid, self.h_grid, axis=0))
         object.__setattr__(self, "_schedule_key", tuple(float(s) for s in self.schedule))
 
-    # -- the static map -------------------------------------------------------
     @property
     def spline(self) -> CubicSpline:
         """The cubic spline through ``(soc_grid, h_grid)`` (read it, do not change it)."""
@@ -295,13 +287,12 @@ class Surrogate:
         Returns
         -------
         ndarray
-            Shape (6,) for a scalar ``soc``, (N, 6) for an array.
+            (6,) or (N, 6).
         """
         if not (isinstance(order, (int, np.integer)) and order >= 1):
             raise ValueError(f"order must be a positive integer, got {order!r}")
         return self._spline(np.asarray(soc, dtype=float), int(order))
 
-    # -- the local models and their blend ----------------------------------------
     @property
     def scheduled(self) -> bool:
         """Whether the dynamics change with the SOC (more than one local model)."""
@@ -382,17 +373,21 @@ class Surrogate:
                 "eq. (12) is the paper's LTI surrogate; this one is scheduled on the SOC: "
                 "use linearize(soc) or local_models"
             )
+        return self._with_soc(self.B[0], np.zeros((len(OUTPUT_NAMES), 1)), self.C[0], self.D[0])
+
+    def _with_soc(self, B_bar, C_soc, C_bar, D) -> control.StateSpace:
+        """The state space of state ``[s; x_bar]``, input the current."""
         n = self.A.shape[0]
         A = np.zeros((n + 1, n + 1))
         A[0, 0] = 1.0
         A[1:, 1:] = self.A
-        B = np.vstack([[[self.dt / (self.capacity_Ah * 3600.0)]], self.B[0]])
-        C = np.hstack([np.zeros((len(OUTPUT_NAMES), 1)), self.C[0]])
+        B = np.vstack([[[self.dt / (self.capacity_Ah * 3600.0)]], B_bar])
+        C = np.hstack([C_soc, C_bar])
         return control.ss(
             A,
             B,
             C,
-            self.D[0],
+            D,
             self.dt,
             inputs=["current"],
             outputs=list(OUTPUT_NAMES),
@@ -409,21 +404,8 @@ class Surrogate:
             raise ValueError(f"soc must lie in [0, 1], got {soc!r}")
         Bs, Cs, Ds = self.blend(soc)
         slope = self.input_slopes(0.0)[0]
-        n = self.A.shape[0]
-        A = np.zeros((n + 1, n + 1))
-        A[0, 0] = 1.0
-        A[1:, 1:] = self.A
-        B = np.vstack([[[self.dt / (self.capacity_Ah * 3600.0)]], (Bs @ slope)[:, None]])
-        C = np.hstack([self.dh(float(soc))[:, None], Cs])
-        return control.ss(
-            A,
-            B,
-            C,
-            (Ds @ slope)[:, None],
-            self.dt,
-            inputs=["current"],
-            outputs=list(OUTPUT_NAMES),
-            states=["soc"] + [f"x{k + 1}" for k in range(n)],
+        return self._with_soc(
+            (Bs @ slope)[:, None], self.dh(float(soc))[:, None], Cs, (Ds @ slope)[:, None]
         )
 
     def relevant_states(self, outputs) -> np.ndarray:
@@ -450,7 +432,6 @@ class Surrogate:
         digest.update(np.array([self.capacity_Ah, *self.input_scales_A], dtype=float).tobytes())
         return digest.hexdigest()[:20]
 
-    # -- states and simulation ----------------------------------------------------
     def rest_state(self, soc: float) -> np.ndarray:
         """The state ``[s; x_bar]`` of a cell at rest at ``soc`` (outputs ``h(soc)``).
 

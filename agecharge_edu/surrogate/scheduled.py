@@ -214,7 +214,7 @@ def staircase(rng, s0: float, plant: DFN, hold, rest_share: float) -> np.ndarray
     """A charging staircase from rest at ``s0`` to SOC 0.95 (both surrogates' excitation).
 
     Each level is a rest with probability ``rest_share``, else uniform from 0.05C up to
-    :func:`current_ceiling_c`.
+    ``current_ceiling_c``.
 
     Parameters
     ----------

@@ -75,18 +75,14 @@ class ThermalSurrogate:
 
     Attributes
     ----------
-    cell : Cell
-        The reference cell, at :data:`REFERENCE_K`.
-    mesh : Mesh
-        The plant's mesh.
+    cell, mesh : Cell, Mesh
+        The reference cell (at ``REFERENCE_K``) and the plant's mesh.
     temperatures_K : tuple of float
         The grid [K]: at least two, increasing, each in [263.15, 333.15].
     kind : {"scheduled", "paper"}
         The local models' kind; ``"paper"`` models are served at grid temperatures only.
-    seed : int
-        The identification's excitation seed.
-    dt : float
-        Sampling time [s].
+    seed, dt : int, float
+        The identification's excitation seed; sampling time [s].
     models : dict
         Local models at hand, ``{T_K: Surrogate}`` at grid temperatures (copied).
     """
@@ -148,10 +144,8 @@ class ThermalSurrogate:
         ----------
         models : dict
             ``{T_K: Surrogate}``, at least two, all of one kind and one ``dt``.
-        cell : Cell, optional
-            The reference cell (default ``chen2020()``).
-        mesh : Mesh, optional
-            Default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
+        cell, mesh : Cell, Mesh, optional
+            The reference cell and mesh (default ``chen2020()``, :data:`DEFAULT_MESH`).
         seed : int
             Recorded only (no model is identified).
 
@@ -179,7 +173,6 @@ class ThermalSurrogate:
         """The reference cell's capacity (its OCV window) [A h]: every local model's."""
         return self.cell.window.capacity_Ah
 
-    # -- the grid -----------------------------------------------------------------
     def _grid_point(self, temperature_K, name: str = "temperature_K") -> float:
         """The grid temperature ``temperature_K`` is (to 1e-9 K), or a ValueError."""
         if isinstance(temperature_K, Real) and math.isfinite(temperature_K):
@@ -192,7 +185,7 @@ class ThermalSurrogate:
         )
 
     def plant(self, temperature_K: float) -> DFN:
-        """The DFN at ``temperature_K``: the reference cell's at :data:`REFERENCE_K`.
+        """The DFN at ``temperature_K``: the reference cell's at ``REFERENCE_K``.
 
         Parameters
         ----------
@@ -245,17 +238,14 @@ class ThermalSurrogate:
             return {grid[0]: 1.0}
         if T >= grid[-1]:
             return {grid[-1]: 1.0}
+        if T in grid:
+            return {T: 1.0}
         for lo, hi in pairwise(grid):
-            if T == lo:
-                return {lo: 1.0}
-            if T == hi:
-                return {hi: 1.0}
             if lo < T < hi:
                 w = (1.0 / T - 1.0 / lo) / (1.0 / hi - 1.0 / lo)
                 return {lo: 1.0 - w, hi: w}
         raise AssertionError("unreachable: T lies in the grid")  # pragma: no cover
 
-    # -- the blend ------------------------------------------------------------------
     def at(self, temperature_K: float) -> Surrogate:
         """The surrogate at ``temperature_K``: the blend of its two grid neighbours.
 
@@ -379,14 +369,12 @@ def thermal_surrogate(
     Parameters
     ----------
     plant : DFN, optional
-        At :data:`REFERENCE_K` (default ``DFN()``).
+        At ``REFERENCE_K`` (default ``DFN()``).
     temperatures_C : sequence of float
         The grid [°C]: at least two, increasing, each in [-10, 60] °C.
     kind : {"scheduled", "paper"}
-    seed : int
-        The identification's excitation seed.
-    dt : float
-        Sampling time [s].
+    seed, dt : int, float
+        The identification's excitation seed; sampling time [s].
 
     Returns
     -------

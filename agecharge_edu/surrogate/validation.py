@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from agecharge_edu._version import __version__
 from agecharge_edu.config import deterministic
 from agecharge_edu.metrics import rmse
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantTrajectory
-from agecharge_edu.surrogate.identification import IdentificationData, identify
+from agecharge_edu.storage import atomic_write, cache_dir, read_cached, record_version
+from agecharge_edu.surrogate.identification import (
+    IdentificationData,
+    cell_functions,
+    collect_data,
+    identify,
+)
 from agecharge_edu.surrogate.model import ARXOrders, Surrogate, validation_profile
 
 __all__ = [
@@ -112,8 +122,7 @@ def validate(
 
     Parameters
     ----------
-    surrogate : Surrogate
-    plant : DFN
+    surrogate, plant : Surrogate, DFN
     current : array_like, optional
         Default :func:`agecharge_edu.surrogate.model.validation_profile`.
     soc0 : float
@@ -182,8 +191,6 @@ def order_study(
     pandas.DataFrame
         One row per candidate: states, parameters, stability, NRMSE, ``Q_l`` errors.
     """
-    from agecharge_edu.surrogate.identification import collect_data
-
     data = collect_data(plant) if data is None else data
     current = validation_profile(plant) if current is None else np.asarray(current)
     dfn = plant.simulate(current, soc0=soc0)
@@ -273,10 +280,6 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     dict
         ``{name: (over, under)}`` for the six outputs.
     """
-    import os
-
-    from agecharge_edu.storage import atomic_write, cache_dir, read_cached, record_version
-
     if plant is not None and not isinstance(plant, DFN):
         raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
     key = _range_key(surrogate, plant)
@@ -290,8 +293,6 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
 
 
 def _load_range(path) -> dict:
-    import json
-
     with open(path, encoding="utf-8") as fh:
         return {name: tuple(pair) for name, pair in json.load(fh).items()}
 
@@ -309,19 +310,12 @@ def _range_problem(found: dict):
 
 
 def _dump_json(data, path) -> None:
-    import json
-
     with open(path, "w") as fh:
         json.dump(data, fh)
 
 
 def _range_key(surrogate: Surrogate, plant: DFN | None = None) -> str:
     """The key of a surrogate's validation error range (its content, version, plant)."""
-    import hashlib
-
-    from agecharge_edu._version import __version__
-    from agecharge_edu.surrogate.identification import cell_functions
-
     text = surrogate.fingerprint + __version__
     if plant is not None:
         text += repr((plant.cell, cell_functions(plant.cell), plant.mesh))
