@@ -54,9 +54,8 @@ def excitation(plant: DFN, seed: int = 0, dt: float = 1.0, n_experiments: int = 
 
     Returns
     -------
-    soc0 : list of float
-    currents : list of ndarray
-        One current per step [A], per experiment.
+    soc0, currents : list
+        Each experiment's initial SOC and currents [A].
     """
 
     def hold(rng):  # 20-240 s, counted in seconds

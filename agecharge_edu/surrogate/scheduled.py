@@ -275,9 +275,8 @@ def excitation(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1
 
     Returns
     -------
-    soc0 : list of float
-    currents : list of ndarray
-        One current per step [A], per experiment.
+    soc0, currents : list
+        Each experiment's initial SOC and currents [A].
     """
 
     def hold(rng):  # log-uniform in [10 s, 10 min]
@@ -413,10 +412,8 @@ def run_experiments(plant: DFN, socs, currents, dt: float = 1.0):
 
     Returns
     -------
-    soc0 : list of float
-    currents : list of ndarray
-        The currents run (cut where the plant stopped).
-    trajectories : list of PlantTrajectory
+    soc0, currents, trajectories : list
+        The currents as run (cut where the plant stopped) and their trajectories.
     """
     kept, trajs = [], []
     for s0, cur in zip(socs, currents, strict=True):
