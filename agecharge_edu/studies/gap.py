@@ -1,21 +1,9 @@
 """Where a surrogate strategy's loss above the DFN's optimum comes from (lecture 06).
 
-A plan made on a surrogate loses more on the DFN than the DFN's own optimum for two
-reasons: the **loss model** (the paper's eq. (13) prices the side reaction at the
-separator, where it peaks, over the whole electrode) and the **dynamics** (the
-surrogate's ``eta2`` and voltage are not the DFN's). Two experiments separate them,
-each judged on the DFN's own trajectory:
-
-1. the loss model alone: optimise the loss model on the DFN's *own* dynamics
-   (:func:`agecharge_edu.charging.offline_dfn.offline_dfn` with ``loss=``). Its excess over the
-   DFN's optimum is what the loss model costs with perfect dynamics;
-2. the rest of the surrogate plan's excess is what the dynamics cost.
-
-A third number says how far the surrogate *ranks* charges otherwise than the DFN: its own
-price of the DFN's optimum above its price of its own plan (:attr:`GapSplit.misranking`).
-The plan is the surrogate's optimum, so it prices the DFN's optimum higher (or equal);
-an exact surrogate would price the two alike, and the more it prefers its own plan,
-which the DFN prices higher, the more it is misled by its model, not by the optimiser.
+The excess splits into the **loss model** (eq. (13) optimised on the DFN's own dynamics,
+:func:`agecharge_edu.charging.offline_dfn.offline_dfn` with ``loss=``) and the rest, the
+**dynamics**; :attr:`GapSplit.misranking` says how far the surrogate ranks charges
+otherwise than the DFN.
 """
 
 from __future__ import annotations
@@ -42,7 +30,7 @@ class GapSplit:
     surrogate : str
         The surrogate's kind.
     loss : str
-        The loss model the plan and experiment 1 minimise.
+        The loss model the plan minimises.
     optimum, loss_model_optimum, plan : ChargeResult
         On the DFN: its own optimum, the loss model's optimum on the DFN's dynamics, and
         the surrogate's plan (open loop).
@@ -103,14 +91,11 @@ def gap_split(
     surrogate : Surrogate
     problem : ChargingProblem
     loss : str
-        The loss model (:data:`agecharge_edu.surrogate.model.LOSSES`) the plan minimises and
-        experiment 1 optimises on the DFN.
+        The loss model (:data:`agecharge_edu.surrogate.model.LOSSES`).
     optimum : ChargeResult, optional
-        The DFN's own optimum of ``problem`` (the reference strategy's charge), if
-        already computed.
+        The DFN's own optimum of ``problem``, if already computed.
     loss_model_optimum : ChargeResult, optional
-        Experiment 1's optimum, if already computed for the same loss model (the paper's
-        eq. 13 has the cell's constants, the same for both surrogates).
+        The loss model's optimum on the DFN, if already computed for ``loss``.
 
     Returns
     -------

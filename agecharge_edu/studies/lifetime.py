@@ -1,50 +1,13 @@
 """Lifetime projection: repeated charges of a cell that ages by its own side reaction.
 
-Each cycle charges the DFN from SOC 0.2 towards 0.9 with one strategy, lets it rest
-(``rest_after_min``, 30 min by default: a parked car), then discharges it at a constant
-current back to SOC 0.2. The lithium the side reaction consumed (both
-half cycles) leaves the cyclable inventory and thickens the SEI film
-(:func:`agecharge_edu.plant.ageing.aged_cell`), so the next cycle runs on an older cell.
-The surrogate (for the MPC strategies) stays the one identified on the fresh cell.
-
-**One stopping rule for every strategy, one a charger can apply.** A charger measures
-the voltage and the current, not the SOC. Every charge therefore runs through
-:class:`~agecharge_edu.plant.bench.VoltageCutoff`: once a step ends with the measured voltage at or above the
-cut-off (default the problem's voltage bound, 4.2 V), the charger opens the circuit,
-and the cell rests at zero current for what is left of the strategy's charge window.
-The strategies themselves are untouched (CC-CV, MSCC, the offline plan and the closed
-loop all meet the same wrapper), and the voltage can overshoot the cut-off by no more
-than its rise within one step (1 s). The rest is part of the charge: its side reaction
-counts in the charge's loss, and every surrogate strategy's charge lasts its window.
-
-The protocols cannot time-match on the aged cell (that search ends at the true SOC).
-They are tuned **once, on the fresh cell**: the CC current (MSCC: the stage currents)
-is the one whose charge reaches SOC 0.9 in the charge time
-(:func:`agecharge_edu.charging.protocols.cccv_for_time`). On every cycle the protocol
-then runs CC to the cut-off voltage and CV at it until the current falls to the
-current cut-off (``cv_cutoff_c``; by default the current at which the fresh cell's
-time-matched charge reached SOC 0.9, so the fresh cell's charge is the time-matched
-one; ``cv_cutoff_c=0.05`` is a C/20 charger, which charges further and for longer).
-MSCC's stage breaks still read the DFN's SOC: its stages are not a charger's rule.
-
-**Judged per ampere-hour.** A strategy that stops early loses less lithium per cycle
-because it delivers less, so the results report the charge each cycle delivered
-(:attr:`LifetimeResult.delivered_Ah`) and the loss per ampere-hour: of the charge
-(lithium lost during the charge / the charge it delivered) and of the cycle (lithium
-lost in charge and discharge / the charge the discharge took out).
-
-A charge loses about 0.01 % of the capacity, so simulating every cycle to end of
-life would take thousands of charges. The projection simulates one cycle per block
-of ``block_cycles`` and applies its loss to the whole block ("cycle jumping"): the
-ageing rate is assumed constant within a block.
-
-Assumptions, stated once: this extrapolates **one** side reaction (the paper's
-eq. 5, with its constant kinetics), with the lost lithium spread uniformly over the
-negative particles. It has no other ageing mechanism (no lithium plating, particle
-cracking, loss of active material or electrolyte decomposition), a constant
-temperature and no rest periods beyond the one after each charge and the charger's
-open circuit inside the charge window. The discharge is the test bench's, not a charger's: it ends at the DFN's SOC
-0.2. It ranks strategies; it does not predict a cell's life.
+Each simulated cycle charges the DFN from SOC 0.2 towards 0.9 with one strategy behind a
+charger's voltage cut-off (:class:`~agecharge_edu.plant.bench.VoltageCutoff`), rests
+(``rest_after_min``) and discharges at a constant current back to SOC 0.2; the lithium
+lost ages the cell (:func:`agecharge_edu.plant.ageing.aged_cell`) for the next cycle. One
+simulated cycle stands for a block of ``block_cycles`` ("cycle jumping"). The protocols
+are tuned once, on the fresh cell, then run CC-CV to the cut-offs (:class:`Cutoffs`).
+One side reaction (eq. 5) only: the projection ranks strategies, it does not predict a
+cell's life.
 """
 
 from __future__ import annotations
@@ -79,17 +42,13 @@ SOC_START, SOC_TARGET = 0.2, 0.9
 class LifetimeResult:
     """The capacity of a cell cycled with one strategy, and what each cycle delivered.
 
-    The per-block arrays describe the one simulated cycle of each block; all charges
-    ran through the same charger cut-offs (module docstring).
-
     Attributes
     ----------
     strategy : str
     t_final_min : float
-        Charge time of every charge [min] (a surrogate strategy's window; the
-        protocols' CC current is tuned to it on the fresh cell).
+        Charge time of every charge [min].
     cycles : ndarray, (n_blocks + 1,)
-        Cycle number at the start of each block (0 first) and after the last.
+        Cycle number at the start of each block and after the last.
     capacity_Ah : ndarray
         The cell's SOC-window capacity at those cycles.
     retention : ndarray
@@ -97,37 +56,29 @@ class LifetimeResult:
     loss_per_cycle_Ah : ndarray, (n_blocks,)
         Lithium lost in the simulated cycle of each block (charge + discharge).
     charge_loss_Ah : ndarray, (n_blocks,)
-        Of which during the charge (including any open-circuit rest after the voltage
-        cut-off, inside the charge window).
+        Of which during the charge (its open-circuit rest included).
     final_soc : ndarray, (n_blocks,)
         The DFN's SOC at the end of each simulated charge.
     eol_retention : float
     cycles_to_eol : float
-        Cycles until ``retention`` falls to ``eol_retention``, interpolated; beyond
-        the last block, extrapolated at the last block's rate. A count of cycles,
-        not of charge: a strategy that delivers less per cycle lasts more cycles;
-        compare :attr:`loss_per_Ah` for the cost per ampere-hour.
+        Cycles until ``retention`` falls to ``eol_retention`` (interpolated, or
+        extrapolated at the last block's rate).
     extrapolated : bool
         True if ``cycles_to_eol`` lies beyond the simulated blocks.
     status : tuple of str
-        :attr:`agecharge_edu.charging.result.ChargeResult.status` of each simulated
-        charge: ``"ok"``, or how the charge missed its target SOC on the aged cell.
+        Each simulated charge's :attr:`~agecharge_edu.charging.result.ChargeResult.status`.
     delivered_Ah : ndarray, (n_blocks,)
-        The charge each simulated charge delivered [A h] (:func:`~agecharge_edu.plant.bench.delivered_Ah` of the
-        DFN's trajectory).
+        The charge each simulated charge delivered [A h].
     discharged_Ah : ndarray, (n_blocks,)
         The charge the discharge back to SOC 0.2 took out [A h].
     charge_loss_per_Ah : ndarray, (n_blocks,)
-        ``charge_loss_Ah / delivered_Ah``: lithium lost per ampere-hour charged [-].
+        ``charge_loss_Ah / delivered_Ah`` [-].
     loss_per_Ah : ndarray, (n_blocks,)
-        ``loss_per_cycle_Ah / discharged_Ah``: lithium lost in the cycle per
-        ampere-hour it delivered to the load [-].
+        ``loss_per_cycle_Ah / discharged_Ah`` [-].
     charge_time_s : ndarray, (n_blocks,)
-        How long each charge lasted [s]: the window for the surrogate strategies,
-        until the current cut-off for the protocols.
+        How long each charge lasted [s].
     max_voltage_V : ndarray, (n_blocks,)
-        The DFN's highest terminal voltage in each charge [V]: at most ``cutoff_V``
-        plus the rise of the one step that reached it.
+        The DFN's highest terminal voltage in each charge [V].
     cutoff_V : float
         The charger's voltage cut-off [V].
     cv_cutoff_A : float or None
@@ -162,8 +113,7 @@ class LifetimeResult:
 
 
 def _protocol_charger(strategy, fresh, t_final_s, cutoff_V, cv_cutoff_c):
-    """The protocol tuned on the fresh cell, as a charger runs it: its time-matched
-    CC current(s), CV at ``cutoff_V`` until the current cut-off, no SOC target."""
+    """The protocol tuned on the fresh cell, run to the cut-offs with no SOC target."""
     from agecharge_edu.charging.protocols import TIME_SOLVERS
 
     tuned = TIME_SOLVERS[strategy](
@@ -177,8 +127,7 @@ def _protocol_charger(strategy, fresh, t_final_s, cutoff_V, cv_cutoff_c):
 
 
 def _charge_once(strategy, plant, problem, protocol, options):
-    """One charge of ``plant`` (a :class:`~agecharge_edu.plant.bench.VoltageCutoff`): the protocol as a charger
-    runs it, or the strategy through :func:`agecharge_edu.charging.strategies.charge`."""
+    """One charge of ``plant`` (a :class:`~agecharge_edu.plant.bench.VoltageCutoff`)."""
     from agecharge_edu.charging.result import ChargeResult
     from agecharge_edu.charging.strategies import charge
 
@@ -200,9 +149,8 @@ def _charge_once(strategy, plant, problem, protocol, options):
 
 
 def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
-    """What a learning charger knows after a charge and its rest: the result's estimate
-    (the bias of the rest before it) with the lithium loss learnt from the two rests,
-    extrapolated to the next block (:func:`project_lifetime`'s Notes)."""
+    """What a learning charger knows after a charge and its rest, extrapolated to the
+    next block."""
     from agecharge_edu.estimation.drift import DriftEstimate, learn_from_rests
 
     learned = result.info.get("learned")
@@ -229,10 +177,7 @@ class Cycling:
     discharge_c : float
         Discharge current as a C-rate of the nominal capacity, in (0, 3].
     rest_after_min : float
-        The rest after every charge, before its discharge [min], in [0, 600] (a parked
-        car): the same for every strategy, its loss counted in the cycle's. Its last
-        voltage is what a learning closed loop reads the lithium loss from
-        (:func:`project_lifetime`'s Notes).
+        The rest after every charge, before its discharge [min], in [0, 600].
     eol_retention : float
         End of life: this fraction of the fresh capacity, in (0, 1).
     """
@@ -264,18 +209,15 @@ class Cycling:
 
 @dataclass(frozen=True)
 class Cutoffs:
-    """The charger's stopping rule (module docstring).
+    """The charger's stopping rule.
 
     Attributes
     ----------
     cutoff_V : float, optional
-        The charger's voltage cut-off [V], above the rest voltage at SOC 0.2 and at
-        most the cell's ``v_max_V``; default the problem's voltage bound (4.2 V).
-        The protocols hold their CV phase at it.
+        Voltage cut-off [V] (default the problem's voltage bound); the protocols' CV.
     cv_cutoff_c : float, optional
-        The protocols' current cut-off, a C-rate of the nominal capacity in (0, 1]
-        (e.g. 0.05 for C/20); default the current at which the fresh cell's
-        time-matched charge reached SOC 0.9. The other strategies have no CV phase.
+        The protocols' current cut-off as a C-rate, in (0, 1]; default the current at
+        which the fresh cell's time-matched charge reached SOC 0.9.
     """
 
     cutoff_V: float | None = None
@@ -287,8 +229,7 @@ class Cutoffs:
             raise ValueError(f"cv_cutoff_c must be None or lie in (0, 1] (C-rate), got {c!r}")
 
     def voltage(self, fresh: Cell, problem) -> float:
-        """The voltage cut-off [V] (default the problem's voltage bound, else the cell's
-        ``v_max_V``), checked against the cell."""
+        """The voltage cut-off [V], checked against the cell."""
         cutoff_V = self.cutoff_V
         if cutoff_V is None:
             bound = problem.output_bounds.get("voltage", (None, None))[1]
@@ -337,9 +278,8 @@ class _Projection:
             )
 
     def cycle(self, lost, learned, history):
-        """One simulated cycle of the cell that lost ``lost`` of lithium: its row
-        ``(cycle loss, charge loss, final SOC, delivered, discharged, charge time, top
-        voltage)``, the charge's status and what the charger learnt."""
+        """One simulated cycle of the cell that lost ``lost``: its row, status and what
+        the charger learnt."""
         from agecharge_edu.plant.bench import VoltageCutoff, delivered_Ah, discharge, rest_after
 
         plant = DFN(aged_cell(self.fresh, lithium_loss_Ah=lost))
@@ -385,31 +325,22 @@ def project_lifetime(
 ) -> LifetimeResult:
     """Cycle a cell with ``strategy`` behind one charger cut-off and project its capacity.
 
-    The charger's rules, the protocols' tuning and the assumptions are in the module
-    docstring.
-
     Parameters
     ----------
     strategy : str
-        One of :func:`agecharge_edu.charging.strategies.interactive_strategies`
-        (lecture 08 compares :data:`LIFETIME_STRATEGIES`).
+        One of :func:`agecharge_edu.charging.strategies.interactive_strategies`.
     t_final_min : float
-        Charge time [min] of every charge: the surrogate strategies' window, and the
-        time the protocols are tuned to on the fresh cell.
+        Charge time [min] of every charge.
     n_intervals : int
-        Plan intervals of the MPC strategies.
     cycling : Cycling
-        The blocks, the discharge, the rest after each charge and the end of life.
     cutoffs : Cutoffs
-        The charger's voltage cut-off and the protocols' current cut-off.
     cell : Cell, optional
         The fresh cell (default ``chen2020()``).
     progress : callable, optional
         Called with 1 after each block.
     **options
-        The strategy's options (:func:`agecharge_edu.charging.strategies.charge`):
-        ``gamma`` (default 0.999 for a strategy that takes it) and ``surrogate``
-        (default the one identified on the fresh cell; Notes).
+        The strategy's options (``gamma`` default 0.999; ``surrogate`` default the
+        fresh cell's).
 
     Returns
     -------
@@ -418,25 +349,8 @@ def project_lifetime(
     Raises
     ------
     ValueError
-        An argument outside its range (the message names it), a ``block_cycles``
-        so coarse that one jump loses half the capacity, or a charge that delivered
-        no charge.
-
-    Notes
-    -----
-    A strategy that takes a ``learned`` option (:attr:`Strategy.options
-    <agecharge_edu.charging.strategies.Strategy.options>`) is handed what its charger
-    learnt (None before the first charge), so that it carries over from one
-    simulated cycle to the next: the current-sensor bias of the rest before each
-    charge (its ``info["learned"]``) and the lithium lost, from the voltages at the
-    end of the rest before the charge and of the rest after it, with the charge
-    counted between them (:func:`agecharge_edu.estimation.drift.learn_from_rests`). Each
-    simulated cycle stands for ``block_cycles`` cycles, over which a real charger
-    would have learnt every time, so the projection extrapolates the learnt loss to
-    the next block linearly, by the change between the last two estimates (none
-    before the second block: the first aged block is charged with what the fresh
-    cell taught, an estimate one block old). Without a surrogate given, the closed
-    loop plans on its default models (the temperature blend, aged by what it learnt).
+        An argument outside its range, a ``block_cycles`` so coarse that one jump
+        loses half the capacity, or a charge that delivered nothing.
     """
     from agecharge_edu.charging.problem import ChargingProblem
     from agecharge_edu.charging.strategies import interactive_strategies
@@ -507,8 +421,7 @@ def _result(run, rows, statuses, cycles, caps, t_final_min):
 
 
 def _end_of_life(retention, cycles, eol_retention):
-    """Cycles to ``eol_retention``, interpolated, or extrapolated at the last block's
-    rate (``math.inf`` if the last block lost nothing); and whether extrapolated."""
+    """Cycles to ``eol_retention`` (``math.inf`` if never) and whether extrapolated."""
     below = np.flatnonzero(retention <= eol_retention)
     if below.size:
         k = below[0]

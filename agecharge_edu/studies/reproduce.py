@@ -1,16 +1,8 @@
 """``agecharge-edu reproduce``: every figure of the paper (3-8) and the results CSV.
 
-* Fig. 3: both surrogates (the SOC-scheduled one and the paper's ARX) against the DFN on
-  the validation profile.
-* Fig. 4: the Pareto fronts, DFN capacity loss against charge time (the sweep), and
-  each strategy's loss relative to the offline DFN's.
-* Figs. 5-6: SOC and voltage estimates in closed loop, 67 min.
-* Figs. 7-8: current profiles at 67 min, without and with the 1C cap.
-
-The charges go through the sweep runner (:mod:`agecharge_edu.studies.sweep`): parallel,
-cached, resumable. ``quick`` sweeps three charge times (67, 100, 140 min) and the
-``i_min = 0`` scenario only: the 67-min charges of Figs. 5-7 are then part of the
-sweep, and Fig. 8 (the capped scenario) is left to the full run.
+Fig. 3 validates both surrogates, Fig. 4 is the sweep's Pareto fronts, Figs. 5-6 the
+closed loop's estimates and Figs. 7-8 the current profiles at 67 min (without and with
+the 1C cap). The charges go through the sweep runner (parallel, cached, resumable).
 """
 
 from __future__ import annotations
@@ -46,8 +38,7 @@ _PAPER_DESIGN = "paper"
 _FIGURE_T_MIN = 67.0
 _FIGURE_GAMMAS = tuple(sorted(GAMMAS))
 
-#: The file beside ``pareto.csv`` that holds each case's wall time: the one number that
-#: differs between two runs, kept out of the tables so that they are bit-identical.
+#: The file beside ``pareto.csv`` that holds each case's wall time (kept out of the tables).
 TIMINGS = "timings.csv"
 
 
@@ -60,16 +51,13 @@ def _write_table(out_dir, name: str, table) -> None:
 
 
 def _observer_first(name: str) -> bool:
-    """Sort key: the strategies with an observer (their estimate is the EKF's) before the
-    open-loop ones (their estimate is the plan's prediction), as Figs. 5-6 draw them."""
+    """Sort key: the strategies with an observer before the open-loop ones."""
     return "observer" not in STRATEGIES[name].options
 
 
 def _figure_cases(n_intervals: int = 100) -> dict:
-    """The 67-min charges of Figs. 5-8, per scenario: every strategy drawn in the figures
-    (:attr:`~agecharge_edu.charging.strategies.Strategy.figures`; the closed loops at gamma
-    0.995, 0.999, 1), and under :data:`PAPER` those that plan on a surrogate, with the
-    paper's filter and ARX."""
+    """The 67-min charges of Figs. 5-8, per scenario, and under :data:`PAPER` those that
+    plan on a surrogate, with the paper's filter and ARX."""
 
     def of(strategy, scenario, **perturbation):
         gammas = _FIGURE_GAMMAS if "gamma" in STRATEGIES[strategy].case_fields else (None,)
@@ -94,9 +82,7 @@ def _figure_cases(n_intervals: int = 100) -> dict:
 
 
 def _sweep_cases(t_finals, scenarios) -> list:
-    """The sweep's cases: every strategy, and beside the fair closed loop the paper's own
-    (its filter and planner) with DFN* started from it at gamma = 0.995, as the paper ran
-    DFN* (lecture 06)."""
+    """The sweep's cases: every strategy, and the paper's own closed loop and DFN* from it."""
     own = [
         name
         for name, entry in STRATEGIES.items()
@@ -107,7 +93,7 @@ def _sweep_cases(t_finals, scenarios) -> list:
 
 
 def _fig3(plant, save) -> None:
-    """Fig. 3: both surrogates (from the cache the sweep filled) on the validation profile."""
+    """Fig. 3: both surrogates on the validation profile."""
     from agecharge_edu import plotting
     from agecharge_edu.surrogate.identification import identify
     from agecharge_edu.surrogate.model import validation_profile
@@ -125,8 +111,7 @@ def _fig3(plant, save) -> None:
 
 
 def _fig4(table, save) -> None:
-    """Fig. 4 of the fair strategies, and with the paper's own closed loop beside the fair
-    one and the reference optimum (lecture 06)."""
+    """Fig. 4 of the fair strategies, and with the paper's own closed loop."""
     from agecharge_edu import plotting
 
     paper = table["observer"].eq(_PAPER_DESIGN).to_numpy()
@@ -143,8 +128,7 @@ def _fig4(table, save) -> None:
 
 
 def _figs5_to_8(figs, views, plant, save, log) -> None:
-    """Figs. 5-6 (the estimates in closed loop, and with the paper's filter) and Figs. 7-8
-    (the current profiles, without and with the cap) of the 67-min charges."""
+    """Figs. 5-6 (the estimates) and Figs. 7-8 (the current profiles) at 67 min."""
     from agecharge_edu import plotting
 
     def estimating(group):  # the charges with an estimate, the observers' first
@@ -175,8 +159,7 @@ def _figs5_to_8(figs, views, plant, save, log) -> None:
 
 
 def _write_figure_tables(out_dir, figs, rows_of) -> None:
-    """``charges-67min.csv`` (the figures' charges) and :data:`TIMINGS` (every case's wall
-    time)."""
+    """``charges-67min.csv`` (the figures' charges) and :data:`TIMINGS`."""
     import pandas as pd
 
     from agecharge_edu.storage import atomic_write
@@ -209,22 +192,15 @@ def reproduce(
     progress: bool = True,
     log=print,
 ):
-    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``), ``pareto.csv``,
-    ``charges-67min.csv`` (the charges of Figs. 5-8), what made them (``environment.json``
-    and ``constraints.txt``, :mod:`agecharge_edu.provenance`) and each case's wall time
-    (``timings.csv``: the tables hold none, so that two runs write the same bytes).
-
-    Every computation runs its BLAS on one thread (:func:`agecharge_edu.config.deterministic`),
-    so the tables do not depend on ``jobs``, the core count or the load.
+    """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``),
+    ``pareto.csv``, ``charges-67min.csv``, the provenance files and ``timings.csv``.
 
     Parameters
     ----------
     out_dir : str
-        Folder for ``fig3-validation.png`` ... ``fig8-current-profiles-1C.png`` and
-        ``pareto.csv``.
+        Output folder.
     quick : bool
-        Three charge times (67, 100, 140 min) and ``i_min = 0`` only (Figs. 3-7; Fig. 8
-        is the capped scenario's).
+        Three charge times (67, 100, 140 min) and ``i_min = 0`` only (no Fig. 8).
     jobs, scheduler, cache_dir, progress
         As :func:`agecharge_edu.studies.sweep.run_cases`.
     log : callable
@@ -233,9 +209,7 @@ def reproduce(
     Returns
     -------
     pandas.DataFrame
-        The sweep's table (also in ``pareto.csv``). ``table.attrs["failed"]`` names
-        the cases (sweep and figures) that failed (``status="failed: ..."``: their
-        worker died twice); the figures are written without them.
+        The sweep's table; ``table.attrs["failed"]`` names the cases that failed.
     """
     import pandas as pd
 

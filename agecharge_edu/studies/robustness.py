@@ -1,35 +1,13 @@
 """Beyond the paper: how far do its conclusions carry off its idealised setting?
 
-One route. A :class:`Mismatch` says what is wrong with a charge: the test cell (a key of
-:data:`agecharge_edu.plant.ageing.PLANT_CELLS`, or the tuning cell at 20 °C), the
-current sensor's bias, the voltage sensor's noise (and its seed), the controller's
-initial SOC guess, and whether the charger has seen one charge of this cell before
-(``learnt``: a charge and a 30-min rest, :func:`learning_charge`). :func:`study`
-charges every case with each charger asked for at every charge time and returns one
-row per charge, built from :meth:`~agecharge_edu.charging.result.ChargeResult.summary`
-(:func:`charge_case`). The chargers (:data:`CHARGERS`; lecture 08's are
-:data:`ORACLE_CHARGERS`, the first three):
-
-* ``"closed loop"``: ``charge("closed-loop", plant, problem)`` with every option
-  default (it blends the surrogates of several temperatures on the temperature it
-  measures and learns the sensor's bias at its rest), given the case's sensors;
-* ``"oracle"``: the closed loop on the surrogate identified on the test cell itself,
-  told the true current (its sensor's bias removed), with the same noise;
-* ``"offline"``: the offline plan on the fresh 25 °C surrogate (it measures nothing);
-* ``"cccv"``: CC-CV, which uses no model and no estimate.
-
-Each charger is handed only what its strategy takes
-(:attr:`agecharge_edu.charging.strategies.Strategy.options`), so cases that differ in
-what a charger does not read are one charge for it, computed once. The tables:
-:func:`oracle_table` scores the goals and the loss against the oracle,
-:func:`summary` gives the statistics over groups of charges (a seeded Monte Carlo
-of :func:`cases`), :func:`feedback_value` sets the closed loop beside the offline
-plan. A charge that missed its target SOC (``"short: ..."``, ``"over: ..."``) is a
-result and stays in the tables, flagged; the bounds judged are the default ones
-(``voltage <= 4.2 V`` and the plating condition ``eta2 >= -0.4 V``).
-
-:data:`ORACLE_CASES` are lecture 08's; the closed loop's defaults were tuned on
-:data:`TUNING_CASES` only.
+A :class:`Mismatch` says what is wrong with a charge: the test cell, the current sensor's
+bias, the voltage sensor's noise (and its seed), the controller's initial SOC guess, and
+whether the charger has seen one charge of this cell before (``learnt``).
+:func:`study` charges every case with each of :data:`CHARGERS` (the closed loop, the
+oracle: the closed loop on the test cell's own surrogate told the true current, the
+offline plan, CC-CV) at every charge time, one row per charge; :func:`oracle_table`,
+:func:`summary` and :func:`feedback_value` tabulate them. Each charger is handed only
+what its strategy takes, so cases that differ in what it does not read are one charge.
 """
 
 from __future__ import annotations
@@ -86,8 +64,7 @@ class Mismatch:
     Attributes
     ----------
     cell : str
-        The test cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`
-        (``"fresh"``, ``"aged"``, ``"hot"``, ``"cold"``) or ``"20 °C"``.
+        A key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`, or ``"20 °C"``.
     current_bias_A : float
         The current sensor reads this much too much [A], in (-5, 5).
     voltage_noise_V : float
@@ -97,8 +74,7 @@ class Mismatch:
     soc0_guess : float or None
         The controller's initial SOC, in [0, 1) (None: the truth).
     learnt : bool
-        The closed loop starts from what one earlier charge of this cell taught it
-        (:func:`learning_charge`).
+        The closed loop starts from one earlier charge (:func:`learning_charge`).
     """
 
     cell: str = "fresh"
@@ -129,10 +105,7 @@ class Mismatch:
         return DFN(_CELLS[self.cell]())
 
     def seen_by(self, who: str) -> Mismatch:
-        """The part of the case the charger ``who`` reads: the rest at its default.
-
-        Two cases with the same ``seen_by(who)`` are one charge for ``who``.
-        """
+        """The part of the case the charger ``who`` reads: the rest at its default."""
         from agecharge_edu.charging.strategies import STRATEGIES
 
         strategy, withheld = _charger(who)
@@ -182,10 +155,7 @@ def cases(cells=("fresh",), soc0_guesses=(None,), seeds=(0,), **sensors) -> dict
     Parameters
     ----------
     cells : sequence of str
-        Test cells (:attr:`Mismatch.cell`), e.g. ``tuple(PLANT_CELLS)`` for the
-        plant-model mismatch.
     soc0_guesses : sequence of float or None
-        The controller's initial SOCs.
     seeds : sequence of int
         Seeds of the voltage noise (a Monte Carlo: ``range(n)``).
     **sensors
@@ -194,7 +164,7 @@ def cases(cells=("fresh",), soc0_guesses=(None,), seeds=(0,), **sensors) -> dict
     Returns
     -------
     dict
-        Name -> :class:`Mismatch`; a name lists the case's cell, guess and seed.
+        Name -> :class:`Mismatch`.
     """
     out = {}
     for cell in cells:
@@ -210,12 +180,8 @@ def cases(cells=("fresh",), soc0_guesses=(None,), seeds=(0,), **sensors) -> dict
 
 
 def learning_charge(plant, problem, rest_min: float = 30.0, **options):
-    """A charge the charger learns the cell from: the closed loop, then a rest.
-
-    The lithium lost is learnt from the rest voltage before the charge, the relaxed
-    voltage at the end of the rest after it and the charge counted between them
-    (:func:`agecharge_edu.estimation.drift.learn_from_rests`), on top of the current-sensor
-    bias the loop learnt at its own rest.
+    """A charge the charger learns the cell from: the closed loop, then a rest
+    (:func:`agecharge_edu.estimation.drift.learn_from_rests`).
 
     Parameters
     ----------
@@ -224,12 +190,11 @@ def learning_charge(plant, problem, rest_min: float = 30.0, **options):
     rest_min : float
         The rest after the charge [min] (> 0).
     **options
-        The closed loop's options (its sensors).
+        The closed loop's options.
 
     Returns
     -------
     agecharge_edu.estimation.drift.DriftEstimate
-        What the next charge starts from (``charge(..., learned=...)``).
     """
     from agecharge_edu.charging.strategies import charge
     from agecharge_edu.estimation.drift import learn_from_rests
@@ -268,24 +233,21 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
     Parameters
     ----------
     case : str
-        The case's name (the row's ``case``).
+        The case's name.
     mismatch : Mismatch
     who : str
         One of :data:`CHARGERS`.
     t_final_min : float
-        Charge time [min].
     n_intervals : int
 
     Returns
     -------
     dict
-        ``case``, ``who``, the fields of ``mismatch``, then
-        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (``strategy``,
-        ``final_soc``, ``status``, ``shortfall``, ``q_loss_Ah``, ``wall_time_s``, ...)
-        with ``max_violation`` as ``max_violation_voltage`` and ``max_violation_eta2``
-        (the worst excess over each bound [V], 0 if met), ``q_loss_mAh`` and
-        ``max_sn_surf``. A request that cannot be met is a row whose ``status`` is
-        ``"infeasible: <reason>"`` and whose results are None.
+        ``case``, ``who``, the fields of ``mismatch``, the charge's
+        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (``max_violation``
+        split into ``max_violation_voltage`` and ``_eta2``), ``q_loss_mAh`` and
+        ``max_sn_surf``; an infeasible request has ``status`` ``"infeasible: ..."``
+        and None results.
     """
     from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
 
@@ -332,9 +294,8 @@ def study(
     Parameters
     ----------
     cases : dict
-        Name -> :class:`Mismatch` (e.g. :data:`ORACLE_CASES`, :func:`cases`).
+        Name -> :class:`Mismatch`.
     t_finals_min : sequence of float
-        Charge times [min].
     chargers : sequence of str
         Of :data:`CHARGERS`.
     n_intervals : int
@@ -346,8 +307,7 @@ def study(
     Returns
     -------
     pandas.DataFrame
-        One row per (charge time, case, charger), :func:`charge_case`'s. A charge the
-        case shares with another (:meth:`Mismatch.seen_by`) is run once.
+        One row per (charge time, case, charger), :func:`charge_case`'s.
     """
     import pandas as pd
 
@@ -383,13 +343,12 @@ def study(
 
 
 def _missed(status):
-    """Which rows are charges that missed their target SOC (``"short: ..."``,
-    ``"over: ..."``)."""
+    """Which rows are charges that missed their target SOC."""
     return status.astype(str).str.startswith(("short:", "over:"))
 
 
 def _infeasible(status):
-    """Which rows are requests that could not be met (no charge, no results)."""
+    """Which rows are requests that could not be met."""
     return status.astype(str).str.startswith("infeasible")
 
 
@@ -398,27 +357,21 @@ _STATS = ("q_loss_mAh", "final_soc", "max_violation_voltage", "max_violation_eta
 
 
 def summary(table, by=("who",)):
-    """Mean, standard deviation, minimum and maximum of the loss, the final SOC and
-    the voltage and plating violations over the charges of each group (e.g. the
-    Monte Carlo runs), with how many of them missed their target SOC.
+    """Statistics of the loss, final SOC and violations over each group of charges.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        A study's rows. Every charge counts, also one that missed its target SOC
-        (status ``"short: ..."`` or ``"over: ..."``); only infeasible requests,
-        which have no results, are left out of the statistics (and counted).
+        A study's rows; infeasible requests are counted, not described.
     by : sequence of str
         The grouping columns.
 
     Returns
     -------
     pandas.DataFrame
-        One row per group, columns ``(quantity, statistic)`` for ``q_loss_mAh``,
-        ``final_soc``, ``max_violation_voltage`` and ``max_violation_eta2``
-        (``mean``, ``std``, ``min``, ``max``, ``count``), then
-        ``("missed target", "count")``: the charges whose status is not ``"ok"``
-        (short or over), and ``("infeasible", "count")``.
+        One row per group, columns ``(quantity, statistic)`` (``mean``, ``std``,
+        ``min``, ``max``, ``count``), ``("missed target", "count")`` and
+        ``("infeasible", "count")``.
     """
     import pandas as pd
 
@@ -446,8 +399,8 @@ def _target():
 
 
 def feedback_value(table, group: str):
-    """What the feedback buys in each group of a study: the closed loop against the
-    offline plan, side by side.
+    """What the feedback buys in each group of a study: the closed loop beside the
+    offline plan.
 
     Parameters
     ----------
@@ -459,10 +412,8 @@ def feedback_value(table, group: str):
     Returns
     -------
     pandas.DataFrame
-        One row per group with both chargers' charges (short charges included:
-        their miss is the point; infeasible requests left out): ``SOC miss, closed
-        loop`` and ``SOC miss, offline`` (``|final SOC - target|``, the target from
-        the case's problem, SOC 0.9) and ``loss, closed loop / offline``.
+        One row per group: ``SOC miss, closed loop``, ``SOC miss, offline`` and
+        ``loss, closed loop / offline``.
     """
     import pandas as pd
 
@@ -520,11 +471,10 @@ def oracle_table(rows):
     Returns
     -------
     pandas.DataFrame
-        One row per (case, ``t_f``): each charger's final SOC, worst voltage over 4.2 V
-        and plating [mV] and loss [mAh]; ``loss vs oracle [%]``; and the goals, each
-        ``True`` or ``False``: ``SOC ok`` (within 2e-3 of 0.9), ``over ok`` (<= 5 mV),
-        ``plating ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle) and ``beats
-        offline`` (no worse than the offline plan on any of the first three).
+        One row per (case, ``t_f``): each charger's final SOC, violations [mV] and loss
+        [mAh], ``loss vs oracle [%]`` and the goals ``SOC ok`` (within 2e-3), ``over
+        ok`` (<= 5 mV), ``plating ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle)
+        and ``beats offline``.
     """
     import pandas as pd
 

@@ -31,34 +31,25 @@ class Case:
     Attributes
     ----------
     strategy : str
-        A key of :data:`agecharge_edu.charging.strategies.STRATEGIES` (Fig. 4's legend).
+        A key of :data:`agecharge_edu.charging.strategies.STRATEGIES`.
     scenario : str
         A key of :data:`SCENARIOS`.
     t_final_min : float
-        Charge time [min] (the sweep's edge unit).
+        Charge time [min].
     gamma : float or None
-        Forgetting factor (given for the strategies that take one, the closed loop).
+        Forgetting factor (for the strategies that take one).
     n_intervals : int
     plant_cell : str
-        The plant's cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`
-        (the robustness study's mismatch; the surrogate is always the fresh cell's).
+        The plant's cell: a key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`.
     soc0_guess, voltage_noise_V, current_bias_A, seed
-        The robustness study's other perturbations (:mod:`agecharge_edu.studies.robustness`).
+        Perturbations of the charge (the nominal charge by default).
     observer : str or None
         The observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`) of a
-        strategy that takes one (the closed loop); None (or the name of the default) is
-        the default, :data:`agecharge_edu.estimation.designs.DEFAULT_OBSERVER`; ``"paper"``
-        is the paper's filter and planner, for its own Fig. 4. A strategy that takes
-        none may take one of its variants
-        (:attr:`~agecharge_edu.charging.strategies.Strategy.variants`): ``"paper"`` starts
-        DFN* from the paper's own closed loop at gamma = 0.995 (as the paper ran it)
-        instead of the fair one, labelled ``"<DFN*>-paper"``
-        (:func:`~agecharge_edu.studies.sweep.table.label`). (Resolved when the case runs,
-        so that the sweep module imports no solver.)
+        strategy that takes one, or one of a strategy's
+        :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (``"paper"``:
+        DFN* started from the paper's own closed loop); None is the default.
     surrogate : str or None
-        The surrogate the strategy plans on (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`);
-        None is :func:`surrogate_kind_of`'s default: the paper's for the paper's filter,
-        the SOC-scheduled one otherwise.
+        The surrogate the strategy plans on (None: :func:`surrogate_kind_of`).
     """
 
     strategy: str
@@ -110,9 +101,8 @@ class Case:
         self._check_perturbations(entry)
 
     def _check_observer(self, entry):
-        """An observer design: any for a strategy that takes one, else one of its
-        :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (DFN* started from
-        the paper's own closed loop); the default's name is None (one key per charge)."""
+        """An observer design: any for a strategy that takes one, else one of its variants;
+        the default's name is None (one key per charge)."""
         from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
 
         designs = tuple(DESIGNS)
@@ -160,9 +150,7 @@ class Case:
 
     def options(self) -> dict:
         """The options of :func:`~agecharge_edu.charging.strategies.charge` this case
-        sets: each of its strategy's
-        :attr:`~agecharge_edu.charging.strategies.Strategy.case_fields`, with the
-        observer and the surrogate resolved (:func:`observer_of`, :func:`surrogate_kind_of`)."""
+        sets, the observer and surrogate resolved."""
         resolved = {"observer": observer_of, "surrogate": surrogate_kind_of}
         fields = STRATEGIES[self.strategy].case_fields
         return {
@@ -172,8 +160,7 @@ class Case:
         }
 
     def fields(self) -> dict:
-        """The case as a dict, without the perturbations left at their defaults (so
-        that the sweep's keys and rows do not depend on the robustness studies)."""
+        """The case as a dict, without the perturbations left at their defaults."""
         out = asdict(self)
         for name, default in _PERTURBATION_DEFAULTS.items():
             if out[name] == default:
@@ -188,8 +175,7 @@ class Case:
         return DFN(PLANT_CELLS[self.plant_cell]())
 
     def problem(self) -> ChargingProblem:
-        """The case's charging problem: ``t_final_min``, ``n_intervals``, and the
-        scenario's current cap as a C-rate of its plant cell's nominal capacity."""
+        """The case's charging problem (the scenario's cap a C-rate of its cell)."""
         from agecharge_edu.plant.ageing import PLANT_CELLS
 
         return ChargingProblem.from_minutes(
@@ -231,12 +217,7 @@ def cases(
     observers=(None,),
 ) -> list:
     """The sweep's cases: every strategy (and gamma, and observer where it takes them)
-    at every charge time and scenario.
-
-    ``strategies`` defaults to every one of :data:`~agecharge_edu.charging.strategies.STRATEGIES`.
-    ``observers`` applies to the strategies that take one, and to a strategy's
-    :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (``"paper"`` for DFN*:
-    started from the paper's own closed loop, ``"offline-dfn-star-paper"``)."""
+    at every charge time and scenario (``strategies`` default: all)."""
     out = []
     for scenario in scenarios:
         for t in t_finals_min:
@@ -262,9 +243,7 @@ def observer_of(case: Case) -> str:
 
 
 def surrogate_kind_of(case: Case) -> str:
-    """The surrogate a case's strategy plans on: its own, else the paper's for the
-    paper's own closed loop (``observer="paper"``) and the SOC-scheduled one for every
-    fair strategy."""
+    """The surrogate a case's strategy plans on: its own, else its observer design's."""
     from agecharge_edu.estimation.designs import design_of
 
     return case.surrogate or design_of(case.observer).surrogate_kind

@@ -1,27 +1,10 @@
 """Running the sweep's cases: one at a time, or many in parallel, with a disk cache.
 
-:func:`run_case` computes one case (or loads it from the on-disk cache);
-:func:`run_cases` runs many in parallel, through ``concurrent.futures`` or a
-``dask.distributed`` scheduler, with a progress bar.
-
-The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time series,
-:meth:`agecharge_edu.charging.result.ChargeResult.series`) per case, keyed by a hash of the
-case and the package version, and ``<key>.version`` naming that version
-(:func:`agecharge_edu.storage.record_version`). All are written atomically
-(:func:`agecharge_edu.storage.atomic_write`), the row after the series (and the version
-after the row), so an interrupted run leaves no corrupt entry and a rerun skips every
-finished case. They are read back through :func:`agecharge_edu.storage.read_cached`: a
-row that cannot be read or is not its case's (``_row_problem``), or whose series
-cannot be read or is incomplete (``_series_problem``), is moved aside to
-``<name>.corrupt``, with a warning, and the case is computed again.
-
-Faults: a case is computed under a lock of its own (``<key>.lock``, ``flock``), so two
-runs on one cache compute it once (the second waits, then loads it). A worker that
-dies (killed, out of memory) costs the cases it ran one retry, each alone in a fresh
-worker; a case whose worker dies again is reported failed (``status="failed: ..."``,
-no results, not cached, a warning names it) and the rest of the sweep completes. On
-Ctrl-C the workers are stopped (SIGTERM ends their case cleanly: no temporary file is
-left) and the finished cases stay cached.
+:func:`run_case` computes one case (or loads it from the cache); :func:`run_cases` runs
+many through ``concurrent.futures`` or ``dask.distributed``. The cache holds per case a
+row (``<key>.json``), its series (``<key>.npz``) and the version that wrote it, written
+atomically, the row last, so an interrupted run leaves no corrupt entry and a rerun
+skips every finished case; an unreadable entry is set aside and computed again.
 """
 
 from __future__ import annotations
@@ -48,24 +31,21 @@ from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surr
 
 __all__ = ["cached_row", "load_series", "row_labels", "run_case", "run_cases"]
 
-#: The arrays every stored series has (``_series_problem``), of one length.
+#: The arrays every stored series has, of one length.
 _SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
 
-#: The labels a stored row must share with its case (``_row_problem``).
+#: The labels a stored row must share with its case.
 _ROW_LABELS = ("strategy", "scenario", "t_final_min")
 
 
 def cache_dir_of(folder=None, create: bool = True) -> str:
-    """The sweep's cache folder: ``folder``, else ``<cache root>/sweep``
-    (:func:`agecharge_edu.config.cache_root`)."""
+    """The sweep's cache folder: ``folder``, else ``<cache root>/sweep``."""
     return storage.cache_dir("sweep", folder=folder, create=create)
 
 
 def _compute(case: Case, cache_dir):
-    """The case's charge, through :func:`agecharge_edu.charging.strategies.charge` with the
-    case's options (:meth:`Case.options`); a strategy started from another charge
-    (:attr:`~agecharge_edu.charging.strategies.Strategy.starts_from`, DFN*) gets that
-    case's currents, run (or loaded) first."""
+    """The case's plant and charge; a strategy started from another charge (DFN*) gets
+    that charge's currents, run (or loaded) first."""
     from agecharge_edu.charging.strategies import charge
 
     plant = case.plant()
@@ -80,15 +60,13 @@ def _compute(case: Case, cache_dir):
 
 
 def _at_target(result, plant) -> dict:
-    """A finished charge's loss at exactly its target SOC, as the row's columns
-    (:meth:`~agecharge_edu.charging.result.LossAtTarget.as_row`)."""
+    """A finished charge's loss at exactly its target SOC, as the row's columns."""
     return result.loss_at_target(plant).as_row()
 
 
 def _complete(row: dict, case: Case, folder) -> dict:
-    """A cached row from before the loss at the target SOC was reported, completed from
-    its stored series (the plant re-run where the charge must be extended) and
-    written back; rows that have it, or have no series, are returned as they are."""
+    """A cached row without the loss at the target SOC, completed from its series and
+    written back; other rows as they are."""
     if "q_loss_at_target_Ah" in row:
         return row
     if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
@@ -113,9 +91,8 @@ def _complete(row: dict, case: Case, folder) -> dict:
 
 
 def row_labels(case: Case) -> dict:
-    """The columns of a case's row that name it: its fields, the observer design of a
-    strategy that takes one (or of the charge a variant starts from: DFN*) and the
-    surrogate of one that plans on it (``None`` for the others)."""
+    """The columns of a case's row that name it: its fields, its observer and surrogate
+    (``None`` where the strategy takes none)."""
     row = case.fields()
     fields = STRATEGIES[case.strategy].case_fields
     named = "observer" in fields or case.observer is not None  # DFN*: its start's
@@ -131,14 +108,8 @@ def run_case(case: Case, cache_dir=None) -> dict:
     Returns
     -------
     dict
-        The case's row of the sweep table (see :func:`agecharge_edu.studies.sweep.table.pareto`). Its ``status`` is
-        the charge's :attr:`~agecharge_edu.charging.result.ChargeResult.status`:
-        ``"ok"`` when the DFN delivered the target SOC, ``"short: ..."`` or
-        ``"over: ..."`` when it missed it (the results are kept, and ``shortfall``
-        says by how much SOC it stayed below). A request that cannot be met (e.g.
-        a protocol too slow for ``t_f`` under the cap) gives a row whose
-        ``status`` is ``"infeasible: <reason>"`` and whose results are empty
-        (``None``, ``shortfall`` included), never a silent NaN.
+        The case's row of :func:`~agecharge_edu.studies.sweep.table.pareto`; a request
+        that cannot be met has ``status`` ``"infeasible: <reason>"`` and None results.
     """
     folder = cache_dir_of(cache_dir)
     row = cached_row(case, folder)
@@ -154,10 +125,8 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
 @contextlib.contextmanager
 def _claim(stem):
-    """Hold ``<stem>.lock`` (an exclusive ``flock``) while a case is computed, so that
-    two runs on one cache compute it once: the second waits, then loads the entry. A
-    lock the system cannot give (no ``fcntl``, no room for the file) is done without:
-    the writes are atomic anyway, the case is then merely computed twice."""
+    """Hold ``<stem>.lock`` (an exclusive ``flock``) while a case is computed, if the
+    system can give it."""
     try:
         import fcntl
 
@@ -174,8 +143,7 @@ def _claim(stem):
 
 
 def _locked(path, fcntl) -> int:
-    """A descriptor of ``path`` holding its ``flock``; retried if the file was removed
-    (by the holder before it let go) while this process waited."""
+    """A descriptor of ``path`` holding its ``flock`` (retried if the file was removed)."""
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -262,11 +230,8 @@ def _computed_row(case: Case, folder, stem) -> dict:
 def cached_row(case: Case, cache_dir=None):
     """The cached row of a finished case, or None if it has not been run.
 
-    A row that cannot be read or fails ``_row_problem``, or whose series (a charged
-    case has one) is missing, cannot be read or fails ``_series_problem``, is a
-    miss: the row and its series are moved aside to ``<name>.corrupt``, with one
-    :class:`~agecharge_edu.storage.CacheEntryWarning`, and the case is computed again
-    by the next :func:`run_case`.
+    An unreadable or wrong row or series is moved aside to ``<name>.corrupt``, with
+    one :class:`~agecharge_edu.storage.CacheEntryWarning`, and is a miss.
 
     Parameters
     ----------
@@ -292,18 +257,7 @@ def cached_row(case: Case, cache_dir=None):
 
 
 def _row_problem(case: Case):
-    """The check of a stored row of ``case`` (:func:`agecharge_edu.storage.read_cached`).
-
-    Parameters
-    ----------
-    case : Case
-
-    Returns
-    -------
-    callable
-        ``check(row)``: None for a row of ``case`` (a dict with a ``status`` and the
-        case's ``_ROW_LABELS``, and its other fields where it has them), else why not.
-    """
+    """``check(row)`` of a stored row of ``case``: None if it is the case's, else why not."""
     labels = {k: v for k, v in case.fields().items() if k not in ("observer", "surrogate")}
 
     def check(row):
@@ -324,20 +278,7 @@ def _row_problem(case: Case):
 
 
 def _series_problem(series: dict):
-    """What is wrong with a stored series, or None (the check of :func:`load_series`).
-
-    Parameters
-    ----------
-    series : dict
-        ``{name: ndarray}`` as read from ``<key>.npz``.
-
-    Returns
-    -------
-    str or None
-        None when it has the ``_SERIES_REQUIRED`` arrays, every array but the
-        scalars is of the length of ``time`` (at least one sample), and ``time`` is
-        finite.
-    """
+    """What is wrong with a stored series ``{name: ndarray}``, or None."""
     missing = [name for name in _SERIES_REQUIRED if name not in series]
     if missing:
         return f"it lacks the arrays {missing}"
@@ -389,10 +330,8 @@ def load_series(case: Case, cache_dir=None) -> dict:
     Raises
     ------
     FileNotFoundError
-        If the case has not been run (or was infeasible), or its series could not be
-        read or failed ``_series_problem`` (it is then moved aside to
-        ``<key>.npz.corrupt`` with its row, with a warning, and the next
-        :func:`run_case` of the case computes it again).
+        If the case has not been run (or was infeasible), or its series is unreadable
+        (then set aside with its row).
     """
     stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
     path = stem + ".npz"
@@ -413,28 +352,24 @@ def run_cases(
     jobs : int, optional
         Worker processes (default: all cores). ``1`` runs in this process.
     scheduler : str or dask.distributed.Client, optional
-        A ``dask.distributed`` scheduler address (``"tcp://host:port"``) or client;
-        the cases then run on its workers instead of local processes.
+        A ``dask.distributed`` scheduler address or client to run the cases on.
     cache_dir : str, optional
-        Default ``<surrogate cache>/sweep``.
+        Default ``<cache root>/sweep``.
     progress : bool
         Show a tqdm progress bar.
 
     Returns
     -------
     list of dict
-        One row per case, in the order of ``case_list``. On local worker processes, a
-        case whose worker died twice (killed, out of memory) has the row of
-        :func:`row_labels` with ``status="failed: <reason>"`` and empty results; it is
-        not cached (a rerun retries it) and a ``RuntimeWarning`` names it.
+        One row per case, in order; a case whose worker died twice has
+        ``status="failed: <reason>"``, no results, and is not cached.
 
     Raises
     ------
     KeyboardInterrupt
-        On Ctrl-C (SIGINT), once the workers are stopped: the finished cases are
-        cached, no temporary file is left, and a rerun resumes.
+        On Ctrl-C, once the workers are stopped (the finished cases stay cached).
     agecharge_edu.storage.DiskFullError
-        When the cache's disk is full; the entries written so far are whole.
+        When the cache's disk is full.
     """
     case_list = list(case_list)
     folder = cache_dir_of(cache_dir)
@@ -481,9 +416,7 @@ def run_cases(
     return rows
 
 
-#: Tasks of the schedule besides the cases: each surrogate's identification
-#: (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`), which the surrogate strategies wait
-#: for instead of identifying it on every worker.
+#: Tasks of the schedule besides the cases: each surrogate's identification.
 _IDENTIFY = {
     "scheduled": "identify the scheduled surrogate",
     "paper": "identify the paper surrogate",
@@ -491,9 +424,8 @@ _IDENTIFY = {
 
 
 def _prerequisites(case: Case) -> tuple:
-    """What a case waits for: a strategy started from another charge (DFN*) that charge,
-    a capped protocol its uncapped twin (whose result it may reuse), a strategy that
-    plans on a surrogate the identification."""
+    """What a case waits for: the charge DFN* starts from, a capped protocol's uncapped
+    twin, or a surrogate's identification."""
     entry = STRATEGIES[case.strategy]
     if entry.starts_from is not None:
         return (entry.starts_from(case),)
@@ -505,8 +437,7 @@ def _prerequisites(case: Case) -> tuple:
 
 
 class _Stop(SystemExit):
-    """Raised in a worker by SIGTERM: its case unwinds (removing its temporary files),
-    then the worker ends (:func:`_run_task`); an idle worker just ends, quietly."""
+    """Raised in a worker by SIGTERM: its case unwinds, then the worker ends."""
 
 
 def _on_sigterm(signum, frame):
@@ -515,16 +446,14 @@ def _on_sigterm(signum, frame):
 
 
 def _worker_init():
-    """A sweep worker: Ctrl-C is its parent's to handle (:meth:`_Workers.close` stops the
-    workers), and SIGTERM ends the case in hand cleanly rather than mid-write."""
+    """A sweep worker: Ctrl-C is its parent's, SIGTERM ends its case cleanly."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 class _Workers:
     """The sweep's local worker processes: one pool, renewed when a worker dies, and a
-    fresh one-worker pool for each task retried alone (so that a second death is its
-    own). :meth:`close` with ``stop`` ends the workers' cases (SIGTERM) and joins them."""
+    one-worker pool for each task retried alone."""
 
     def __init__(self, jobs: int):
         self.jobs = jobs
@@ -575,8 +504,7 @@ class _Workers:
             pool.shutdown(wait=False)
 
     def close(self, stop: bool = False):
-        """Shut the pools down (pending tasks cancelled); ``stop``: end the running
-        cases first (SIGTERM: each removes its temporary files), as on Ctrl-C."""
+        """Shut the pools down; ``stop``: end the running cases first (SIGTERM)."""
         pools = [self.pool] + [pool for pool, _ in self.alone.values()]
         if stop:
             for process in multiprocessing.active_children():
@@ -597,8 +525,7 @@ def _name(task) -> str:
 
 
 def _failed_row(case: Case, reason: str) -> dict:
-    """The row of a case that could not be computed: its labels, ``status="failed:
-    <reason>"`` and no results (never cached)."""
+    """The row of a case that could not be computed (never cached)."""
     return {**row_labels(case), **_no_results(Status("failed", reason), None)}
 
 
@@ -623,8 +550,7 @@ def _task(task, folder):
 
 
 def _priorities(tasks) -> dict:
-    """Each task's cost plus that of the tasks waiting for it (a critical-path rank:
-    a closed loop that DFN* waits for goes before the other closed loops)."""
+    """Each task's cost plus that of the tasks waiting for it (a critical-path rank)."""
     prio = {t: (STRATEGIES[t.strategy].cost if isinstance(t, Case) else 0.0) for t in tasks}
     for t in tasks:
         if isinstance(t, Case):
@@ -638,14 +564,8 @@ def _priorities(tasks) -> dict:
 
 
 def _schedule(case_list, todo, rows, executor, slots, folder, bar):
-    """Priority list scheduling on ``slots`` workers.
-
-    At most ``slots`` tasks are in flight, so a free worker takes the ready task of
-    the highest priority (:func:`_priorities`, longest first). A task whose
-    prerequisite (:func:`_prerequisites`) is still to run waits for it instead of
-    computing it a second time on another worker; prerequisites outside the list
-    are computed (or loaded) by the case itself.
-    """
+    """Priority list scheduling on ``slots`` workers; a task waits for its
+    prerequisites in the list (a dead worker's tasks are retried once, alone)."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     slots_of = {}  # a case listed twice runs once
@@ -725,6 +645,4 @@ def _dask_client(scheduler):
         ) from exc
     if isinstance(scheduler, Client):
         return scheduler
-    if isinstance(scheduler, str):
-        return Client(scheduler)
-    return Client(scheduler)  # a cluster object, e.g. LocalCluster
+    return Client(scheduler)  # an address, or a cluster object (e.g. LocalCluster)

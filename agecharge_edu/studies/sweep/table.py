@@ -1,11 +1,5 @@
-"""The sweep as a table: Fig. 4's Pareto data, a finished charge read back, and the
-paper's claims checked against the table.
-
-:func:`pareto` runs (or reads) the paper's sweep as a tidy ``pandas.DataFrame``;
-:func:`view` reads one finished case back as a
-:class:`~agecharge_edu.charging.result.ChargeResult`; :func:`claims` checks the paper's
-comparisons on a table of delivered charges, by the one loss to compare
-(:func:`agecharge_edu.charging.result.loss_to_compare`).
+"""The sweep as a table: Fig. 4's Pareto data (:func:`pareto`), a finished charge read
+back (:func:`view`), and the paper's claims checked on delivered charges (:func:`claims`).
 """
 
 from __future__ import annotations
@@ -34,23 +28,17 @@ def pareto(
     Parameters
     ----------
     t_finals_min, scenarios, strategies, gammas
-        The cases (:func:`~agecharge_edu.studies.sweep.cases`; ``strategies`` default every
-        registered one).
+        The cases (:func:`~agecharge_edu.studies.sweep.cases`).
     csv : str, optional
         Also write the table there.
     **run
-        ``jobs``, ``scheduler``, ``cache_dir``, ``progress`` of
-        :func:`~agecharge_edu.studies.sweep.run_cases`.
+        Options of :func:`~agecharge_edu.studies.sweep.run_cases`.
 
     Returns
     -------
     pandas.DataFrame
-        One row per case: ``strategy``, ``scenario``, ``t_final_min``, ``gamma``,
-        ``q_loss_Ah``, ``q_loss_pct`` (of capacity), ``final_soc``,
-        ``charge_time_min``, ``max_violation_voltage``, ``max_violation_eta2``,
-        ``max_sn_surf``, ``shortfall``, ``observer`` (closed loops), ``surrogate``
-        (the kind the surrogate strategies planned on), ``fallbacks``,
-        ``wall_time_s``, ``status`` and ``n_intervals``.
+        One row per case: its labels, losses, final SOC, charge time, violations,
+        ``status`` and ``wall_time_s``.
     """
     import pandas as pd
 
@@ -62,7 +50,7 @@ def pareto(
 
 
 def view(case: Case, cache_dir=None):
-    """A finished case read back from the cache, as a :class:`~agecharge_edu.charging.result.ChargeResult`.
+    """A finished case read back from the cache.
 
     Parameters
     ----------
@@ -95,15 +83,13 @@ def view(case: Case, cache_dir=None):
 
 
 def label(table):
-    """Each row's strategy label (:meth:`~agecharge_edu.charging.strategies.Strategy.key`):
-    the strategy, with the forgetting factor (``"closed-loop 0.995"``) and a compared
-    variant's observer (``"offline-dfn-star-paper"``), as the claims and lecture 06's
-    tables name them.
+    """Each row's strategy label (:meth:`~agecharge_edu.charging.strategies.Strategy.key`),
+    e.g. ``"closed-loop 0.995"``, ``"offline-dfn-star-paper"``.
 
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of :func:`pareto` (columns ``strategy``, ``gamma`` and optionally ``observer``).
+        Rows of :func:`pareto`.
 
     Returns
     -------
@@ -125,10 +111,8 @@ def label(table):
 
 
 def optimal_labels() -> tuple:
-    """The labels (:func:`label`) of the optimising strategies, every one but the protocols:
-    the offline surrogate, the closed loops at every forgetting factor of :data:`GAMMAS`,
-    the offline DFN, DFN* from the fair closed loop and DFN* as the paper ran it (each
-    compared :class:`~agecharge_edu.charging.strategies.Variant`)."""
+    """The labels (:func:`label`) of the optimising strategies (all but the protocols),
+    with each compared variant."""
     out = []
     for entry in STRATEGIES.values():
         if entry.kind == "protocol":
@@ -140,21 +124,8 @@ def optimal_labels() -> tuple:
 
 
 def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
-    """The smallest loss difference [A h] a claim may call a verdict.
-
-    A charge is delivered when its DFN ends within ``tolerance`` of the target SOC,
-    so "the same charge" means any end point in ``[target - tolerance, target +
-    tolerance]``. Near the target, ``Q_l`` grows with the SOC at the marginal cost of
-    charge ``m = dQ_l/dSOC`` (:attr:`agecharge_edu.charging.result.LossAtTarget.marginal_Ah`),
-    so charge ``a``'s loss over that window spans ``Q_a +- tolerance * m_a``, and
-    likewise ``b``'s. Two losses whose windows overlap,
-
-    ``|Q_a - Q_b| <= tolerance * (m_a + m_b)``,
-
-    could swap order by moving either end point within the tolerance: that is a
-    tie, not a verdict. (Comparing losses as made, the charges' own end points are
-    up to ``2 * tolerance`` apart and the same bound is the first-order size of the
-    stopping noise.)
+    """The smallest loss difference [A h] a claim may call a verdict:
+    ``tolerance * (m_a + m_b)``, where ``m = dQ_l/dSOC`` at the target.
 
     Parameters
     ----------
@@ -183,47 +154,25 @@ _CLAIM_MARGIN = 1e-3
 def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
     """The paper's comparisons of §4.2, checked on a sweep table.
 
-    Each claim pairs two capacity losses at the same scenario and charge time (for
-    the cap, the same strategy and charge time in both scenarios). Only delivered
-    charges (``status == "ok"``) are compared, and of the strategies' variants only the
-    compared ones (:class:`~agecharge_edu.charging.strategies.Variant`: DFN* started
-    from the paper's own filter, ``"offline-dfn-star-paper"``): a charge that missed
-    its target SOC is not comparable, and pairs with a missing side are left out
-    (``holds_in`` counts the pairs compared). A claim holds in a pair when the first
-    loses less by more than the pair's threshold; within it the pair is a tie. What
-    the threshold is depends on which losses are compared:
-
-    * ``at_target=True`` (the default): the DFN's losses at exactly the target SOC
-      (:func:`~agecharge_edu.charging.result.loss_to_compare`), where the table has
-      them. Both sides are the cost of the same charge, so where the charges stopped
-      no longer enters; what is left is the comparison's numerical noise, far below
-      the relative ``margin``, which is the threshold.
-    * ``at_target=False``: the losses as made (``q_loss_Ah``). Two delivered charges
-      may end anywhere within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE` of
-      the target, so the threshold is the larger of ``margin`` and
-      :func:`verdict_threshold` of the two marginal costs of charge
-      (``dq_loss_dsoc_Ah``, where the table has it): the difference that moving either
-      end point within the tolerance could undo.
+    Each claim pairs two delivered charges' losses at the same scenario and charge
+    time; it holds in a pair when the first loses less by more than the pair's
+    threshold (within it, a tie).
 
     Parameters
     ----------
     table : pandas.DataFrame
-        Rows of :func:`pareto` (e.g. ``pd.read_csv("figures/pareto.csv")``).
+        Rows of :func:`pareto`.
     margin : float
-        Relative margin for "better" and for a tie (beside the tolerance's threshold
-        when the losses are compared as made), in [0, 0.1).
+        Relative margin for "better" and for a tie, in [0, 0.1).
     at_target : bool
-        False: compare the losses as made (``q_loss_Ah``), with the tolerance's
-        threshold.
+        True: compare the losses at the target SOC (threshold ``margin``); False: the
+        losses as made, threshold also :func:`verdict_threshold`.
 
     Returns
     -------
     pandas.DataFrame
         One row per claim: ``claim``, ``holds_in`` (``"n/m"``), ``ties``,
-        ``median_gain_pct`` (of the second loss), ``threshold_pct`` (the median
-        pair's threshold, in % of the second loss), ``verdict`` (``"reproduced"``,
-        ``"partly"``, ``"not reproduced"``, or ``"not compared (no pairs)"``) and
-        ``basis`` (which loss and which threshold were compared).
+        ``median_gain_pct``, ``threshold_pct``, ``verdict`` and ``basis``.
     """
     import pandas as pd
 
@@ -234,8 +183,8 @@ def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
 
 
 class _Losses:
-    """The delivered charges of a sweep table by (label, scenario, charge time): their loss
-    to compare and marginal cost, and the verdict of a claim on pairs of them."""
+    """The delivered charges of a sweep table by (label, scenario, charge time), and the
+    verdict of a claim on pairs of them."""
 
     def __init__(self, table, margin: float, at_target: bool):
         import pandas as pd
@@ -306,8 +255,7 @@ class _Losses:
 
 
 def _compared_rows(table) -> np.ndarray:
-    """Which rows the claims may compare: all but those of a strategy's variants that are
-    not compared on their own (the paper's own closed loop)."""
+    """Which rows the claims may compare: all but uncompared variants'."""
     if "observer" not in table:
         return np.ones(len(table), dtype=bool)
 
