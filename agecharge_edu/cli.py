@@ -533,19 +533,16 @@ def _command_simulate(args) -> int:
 def main(argv=None) -> int:
     """Entry point of the ``agecharge-edu`` console script."""
     args = build_parser().parse_args(argv)
+    commands = {
+        "simulate": _command_simulate,
+        "charge": _command_charge,
+        "reproduce": _command_reproduce,
+        "lectures": _command_lectures,
+        "explore": _command_explore,
+        "cache": _command_cache,
+    }
     try:
-        if args.command == "simulate":
-            return _command_simulate(args)
-        if args.command == "charge":
-            return _command_charge(args)
-        if args.command == "reproduce":
-            return _command_reproduce(args)
-        if args.command == "lectures":
-            return _command_lectures(args)
-        if args.command == "explore":
-            return _command_explore(args)
-        if args.command == "cache":
-            return _command_cache(args)
+        return commands[args.command](args)
     except (
         ValueError,
         PlantError,
@@ -563,7 +560,6 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 130
-    return 1  # pragma: no cover
 
 
 if __name__ == "__main__":  # pragma: no cover

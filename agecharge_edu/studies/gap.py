@@ -32,11 +32,9 @@ class GapSplit:
     loss : str
         The loss model the plan minimises.
     optimum, loss_model_optimum, plan : ChargeResult
-        On the DFN: its own optimum, the loss model's optimum on the DFN's dynamics, and
-        the surrogate's plan (open loop).
+        On the DFN: its optimum, the loss model's optimum, the surrogate's plan.
     price_of_optimum_Ah, price_of_plan_Ah : float
-        The surrogate's own prediction of the loss (with ``loss``) of the DFN's optimum
-        and of its plan.
+        The surrogate's own loss of the DFN's optimum and of its plan.
     """
 
     surrogate: str

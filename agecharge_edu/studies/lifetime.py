@@ -30,8 +30,7 @@ __all__ = [
     "project_lifetime",
 ]
 
-#: The strategies lecture 08 compares (any of
-#: :func:`agecharge_edu.charging.strategies.interactive_strategies` can be projected).
+#: The strategies lecture 08 compares.
 LIFETIME_STRATEGIES = ("closed-loop", "offline-surrogate", "cccv")
 
 #: The projection's SOC window: every charge starts at rest at SOC 0.2, aims at 0.9.
@@ -53,10 +52,8 @@ class LifetimeResult:
         The cell's SOC-window capacity at those cycles.
     retention : ndarray
         ``capacity_Ah / capacity_Ah[0]``.
-    loss_per_cycle_Ah : ndarray, (n_blocks,)
-        Lithium lost in the simulated cycle of each block (charge + discharge).
-    charge_loss_Ah : ndarray, (n_blocks,)
-        Of which during the charge (its open-circuit rest included).
+    loss_per_cycle_Ah, charge_loss_Ah : ndarray, (n_blocks,)
+        Lithium lost in each block's simulated cycle, and during its charge.
     final_soc : ndarray, (n_blocks,)
         The DFN's SOC at the end of each simulated charge.
     eol_retention : float
@@ -67,22 +64,16 @@ class LifetimeResult:
         True if ``cycles_to_eol`` lies beyond the simulated blocks.
     status : tuple of str
         Each simulated charge's :attr:`~agecharge_edu.charging.result.ChargeResult.status`.
-    delivered_Ah : ndarray, (n_blocks,)
-        The charge each simulated charge delivered [A h].
-    discharged_Ah : ndarray, (n_blocks,)
-        The charge the discharge back to SOC 0.2 took out [A h].
-    charge_loss_per_Ah : ndarray, (n_blocks,)
-        ``charge_loss_Ah / delivered_Ah`` [-].
-    loss_per_Ah : ndarray, (n_blocks,)
-        ``loss_per_cycle_Ah / discharged_Ah`` [-].
+    delivered_Ah, discharged_Ah : ndarray, (n_blocks,)
+        The charge each charge delivered and each discharge took out [A h].
+    charge_loss_per_Ah, loss_per_Ah : ndarray, (n_blocks,)
+        ``charge_loss_Ah / delivered_Ah`` and ``loss_per_cycle_Ah / discharged_Ah``.
     charge_time_s : ndarray, (n_blocks,)
         How long each charge lasted [s].
     max_voltage_V : ndarray, (n_blocks,)
         The DFN's highest terminal voltage in each charge [V].
-    cutoff_V : float
-        The charger's voltage cut-off [V].
-    cv_cutoff_A : float or None
-        The protocols' current cut-off [A] (None for the other strategies).
+    cutoff_V, cv_cutoff_A : float
+        The voltage cut-off [V] and the protocols' current cut-off [A] (else None).
     """
 
     strategy: str

@@ -30,7 +30,7 @@ __all__ = ["reproduce"]
 QUICK_T_FINALS_MIN = (67, 100, 140)
 
 FREE, CAPPED = tuple(SCENARIOS)
-#: The key of :func:`_figure_cases` for the paper's own closed loops (Figs. 5-6 as published).
+#: The key of :func:`_figure_cases` for the paper's own closed loops.
 PAPER = "paper's filter"
 #: The observer design (and surrogate kind) of the paper's own filter and planner.
 _PAPER_DESIGN = "paper"

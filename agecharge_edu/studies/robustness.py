@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from agecharge_edu.plant.ageing import PLANT_CELLS
+from agecharge_edu.plant.ageing import PLANT_CELLS, cell_at_temperature
 
 __all__ = [
     "ORACLE_CASES",
@@ -32,15 +32,8 @@ __all__ = [
 ]
 
 
-def _cell_at_20C():
-    from agecharge_edu.plant.ageing import cell_at_temperature
-
-    return cell_at_temperature(293.15)
-
-
-#: The test cells a case can name: :data:`~agecharge_edu.plant.ageing.PLANT_CELLS` and
-#: the cell at 20 °C the closed loop's defaults were tuned on.
-_CELLS = {**PLANT_CELLS, "20 °C": _cell_at_20C}
+#: The test cells a case can name (20 °C: the closed loop's tuning cell).
+_CELLS = {**PLANT_CELLS, "20 °C": lambda: cell_at_temperature(293.15)}
 
 #: The charge each charger of :data:`CHARGERS` runs, and what it is not told.
 _CHARGERS = {

@@ -1,12 +1,5 @@
-"""The Pareto sweep of §4.2 (Fig. 4): every strategy at every charge time, on the DFN.
-
-* :mod:`~agecharge_edu.studies.sweep.cases`: what to charge (:class:`Case`, :func:`cases`);
-* :mod:`~agecharge_edu.studies.sweep.runner`: running cases in parallel with a disk cache
-  (:func:`run_case`, :func:`run_cases`, :func:`load_series`);
-* :mod:`~agecharge_edu.studies.sweep.table`: the sweep as a table (:func:`pareto`), a finished
-  charge read back (:func:`view`), and the paper's claims checked (:func:`claims`), by the
-  one loss to compare (:func:`loss_to_compare`).
-"""
+"""The Pareto sweep of §4.2 (Fig. 4): every strategy at every charge time, on the DFN:
+its cases (``cases``), a cached parallel runner (``runner``) and its tables (``table``)."""
 
 from agecharge_edu.charging.result import loss_to_compare
 from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, Case, cases

@@ -70,10 +70,9 @@ class Case:
             raise ValueError(f"strategy must be one of {tuple(STRATEGIES)}, got {self.strategy!r}")
         if self.scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
-        if not (isinstance(self.t_final_min, (int, float)) and self.t_final_min > 0):
-            raise ValueError(
-                f"t_final_min must be a positive number of minutes, got {self.t_final_min!r}"
-            )
+        t = self.t_final_min
+        if not (isinstance(t, (int, float)) and t > 0):
+            raise ValueError(f"t_final_min must be a positive number of minutes, got {t!r}")
         entry = STRATEGIES[self.strategy]
         if ("gamma" in entry.case_fields) != (self.gamma is not None):
             raise ValueError(f"gamma is given for {_taking('gamma')} cases, and only for them")
@@ -118,10 +117,9 @@ class Case:
     def _check_perturbations(self, entry):
         from agecharge_edu.plant.ageing import PLANT_CELLS
 
-        if self.plant_cell not in PLANT_CELLS:
-            raise ValueError(
-                f"plant_cell must be one of {tuple(PLANT_CELLS)}, got {self.plant_cell!r}"
-            )
+        cell = self.plant_cell
+        if cell not in PLANT_CELLS:
+            raise ValueError(f"plant_cell must be one of {tuple(PLANT_CELLS)}, got {cell!r}")
         if self.plant_cell != "fresh" and entry.kind == "dfn":
             raise ValueError("plant_cell: the offline DFN optimises the fresh plant only")
         if self.soc0_guess is not None:
@@ -135,12 +133,9 @@ class Case:
                 name not in entry.case_fields
             ):
                 raise ValueError(f"{name} applies to {_taking(name)} cases only")
-        if not (
-            isinstance(self.voltage_noise_V, (int, float)) and 0.0 <= self.voltage_noise_V < 0.1
-        ):
-            raise ValueError(
-                f"voltage_noise_V must lie in [0, 0.1) V, got {self.voltage_noise_V!r}"
-            )
+        noise = self.voltage_noise_V
+        if not (isinstance(noise, (int, float)) and 0.0 <= noise < 0.1):
+            raise ValueError(f"voltage_noise_V must lie in [0, 0.1) V, got {noise!r}")
         if not (isinstance(self.current_bias_A, (int, float)) and abs(self.current_bias_A) < 5.0):
             raise ValueError(f"current_bias_A must lie in (-5, 5) A, got {self.current_bias_A!r}")
         if not (isinstance(self.seed, int) and self.seed >= 0):

@@ -59,11 +59,6 @@ def _compute(case: Case, cache_dir):
     return plant, charge(case.strategy, plant, problem, **options)
 
 
-def _at_target(result, plant) -> dict:
-    """A finished charge's loss at exactly its target SOC, as the row's columns."""
-    return result.loss_at_target(plant).as_row()
-
-
 def _complete(row: dict, case: Case, folder) -> dict:
     """A cached row without the loss at the target SOC, completed from its series and
     written back; other rows as they are."""
@@ -84,7 +79,7 @@ def _complete(row: dict, case: Case, folder) -> dict:
                 "dq_loss_dsoc_Ah": None,
                 "at_target": f"not computed: its series cannot be read ({exc})",
             }
-        row.update(_at_target(result, case.plant()))
+        row.update(result.loss_at_target(case.plant()).as_row())
     stem = os.path.join(folder, case.key())
     atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
     return row
@@ -177,20 +172,13 @@ def _drop_stale_lock(stem) -> None:
 
 def _no_results(status: Status, wall_time_s) -> dict:
     """The result columns of a row without a charge (infeasible, or failed)."""
+    results = ("q_loss_Ah", "q_loss_pct", "final_soc", "charge_time_min")
+    violations = tuple(f"max_violation_{k}" for k in default_output_bounds())
     return dict(
         status=str(status),
-        q_loss_Ah=None,
-        q_loss_pct=None,
-        final_soc=None,
-        charge_time_min=None,
-        **{f"max_violation_{k}": None for k in default_output_bounds()},
-        max_sn_surf=None,
-        fallbacks=None,
-        peak_current_A=None,
+        **dict.fromkeys(results + violations + ("max_sn_surf", "fallbacks", "peak_current_A")),
         wall_time_s=wall_time_s,
-        shortfall=None,
-        q_loss_at_target_Ah=None,
-        dq_loss_dsoc_Ah=None,
+        **dict.fromkeys(("shortfall", "q_loss_at_target_Ah", "dq_loss_dsoc_Ah")),
         at_target="no charge",
     )
 
@@ -213,7 +201,7 @@ def _computed_row(case: Case, folder, stem) -> dict:
         row.update(_no_results(Status("infeasible", str(exc)), time.perf_counter() - start))
     else:
         row.update(result.row(plant.capacity_Ah))
-        row.update(wall_time_s=time.perf_counter() - start, **_at_target(result, plant))
+        row.update(wall_time_s=time.perf_counter() - start, **result.loss_at_target(plant).as_row())
         arrays = result.series()
 
         def write_npz(tmp):
@@ -323,15 +311,12 @@ def _uncapped_twin(case: Case, folder):
 
 
 def load_series(case: Case, cache_dir=None) -> dict:
-    """The time series of a finished case: ``time``, ``current``, ``voltage``, ``soc``,
-    ``sn_surf``, ``eta2``, ``ce0``, ``ceL``, ``q_loss`` (and ``soc_est``,
-    ``voltage_est`` for the closed loop and the offline surrogate).
+    """The time series of a finished case (``time``, ``current``, ``voltage``, ...).
 
     Raises
     ------
     FileNotFoundError
-        If the case has not been run (or was infeasible), or its series is unreadable
-        (then set aside with its row).
+        If the case has not been run (or was infeasible), or its series is unreadable.
     """
     stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
     path = stem + ".npz"
@@ -350,7 +335,7 @@ def run_cases(
     ----------
     case_list : sequence of Case
     jobs : int, optional
-        Worker processes (default: all cores). ``1`` runs in this process.
+        Worker processes (default: all cores; ``1``: this process).
     scheduler : str or dask.distributed.Client, optional
         A ``dask.distributed`` scheduler address or client to run the cases on.
     cache_dir : str, optional
@@ -524,11 +509,6 @@ def _name(task) -> str:
     return f"{what} at {task.t_final_min:g} min ({task.scenario})"
 
 
-def _failed_row(case: Case, reason: str) -> dict:
-    """The row of a case that could not be computed (never cached)."""
-    return {**row_labels(case), **_no_results(Status("failed", reason), None)}
-
-
 def _run_task(task, folder):
     try:
         return _task(task, folder)
@@ -623,7 +603,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
                 )
                 result = None
                 if isinstance(task, Case):
-                    result = _failed_row(task, f"{why}, twice")
+                    failed = Status("failed", f"{why}, twice")  # never cached
+                    result = {**row_labels(task), **_no_results(failed, None)}
                     _drop_stale_lock(os.path.join(folder, task.key()))
             else:
                 if robust:

@@ -278,41 +278,28 @@ def _paper_claims(losses: _Losses) -> list:
     optimal = optimal_labels()
     capped = next((s for s, cap in SCENARIOS.items() if cap is not None), None)
     uncapped = next(s for s, cap in SCENARIOS.items() if cap is None)
+
+    def vs(a, b):  # a against b (a tuple: the best of them) at every scenario and charge time
+        bs = b if isinstance(b, tuple) else None
+        return [(q(a, s, t), best(q(n, s, t) for n in bs) if bs else q(b, s, t)) for s, t in grid]
+
     out = [
-        (
-            f"closed loop (gamma = {GAMMAS[0]:g}) beats the offline surrogate",
-            [(q(loops[0], s, t), q(plan, s, t)) for s, t in grid],
-        ),
-        (
-            f"closed loop (gamma = {GAMMAS[-1]:g}) beats the offline surrogate",
-            [(q(loops[-1], s, t), q(plan, s, t)) for s, t in grid],
-        ),
+        (f"closed loop (gamma = {GAMMAS[0]:g}) beats the offline surrogate", vs(loops[0], plan)),
+        (f"closed loop (gamma = {GAMMAS[-1]:g}) beats the offline surrogate", vs(loops[-1], plan)),
     ]
     out += [
-        (
-            f"gamma {GAMMAS[i + 1]:g} loses less than gamma {GAMMAS[i]:g}",
-            [(q(loops[i + 1], s, t), q(loops[i], s, t)) for s, t in grid],
-        )
+        (f"gamma {GAMMAS[i + 1]:g} loses less than gamma {GAMMAS[i]:g}", vs(loops[i + 1], loops[i]))
         for i in range(len(GAMMAS) - 1)
     ]
     protocols = strategies_of("protocol")
     out += [
-        (
-            "offline DFN beats every surrogate-based strategy",
-            [(q(dfn, s, t), best(q(n, s, t) for n in surrogate_based)) for s, t in grid],
-        ),
+        ("offline DFN beats every surrogate-based strategy", vs(dfn, surrogate_based)),
         (
             "offline DFN is the lowest-loss delivered charge",
-            [
-                (q(dfn, s, t), best(q(n, s, t) for n in (*protocols, *surrogate_based)))
-                for s, t in grid
-            ],
+            vs(dfn, (*protocols, *surrogate_based)),
         ),
-        ("DFN* improves on the offline DFN", [(q(star, s, t), q(dfn, s, t)) for s, t in grid]),
-        (
-            "DFN* as the paper ran it improves on the offline DFN",
-            [(q(f"{star}-paper", s, t), q(dfn, s, t)) for s, t in grid],
-        ),
+        ("DFN* improves on the offline DFN", vs(star, dfn)),
+        ("DFN* as the paper ran it improves on the offline DFN", vs(f"{star}-paper", dfn)),
     ]
     out += [
         (
