@@ -22,8 +22,7 @@ class MeshStudy:
     Attributes
     ----------
     table : pandas.DataFrame
-        One row per mesh: its unknowns per step, voltage RMSE [V], relative
-        ``Q_l`` error, ``sn_surf`` RMSE, ``ce0``/``ceL`` RMSE, wall time [s].
+        One row per mesh: unknowns, the RMSEs, the relative ``Q_l`` error, wall time.
     reference : PlantTrajectory
     """
 
@@ -32,11 +31,8 @@ class MeshStudy:
 
 
 def dynamic_profile() -> np.ndarray:
-    """The validation profile of the plant: 2,700 one-second currents [A].
-
-    10 min at 1C (5 A), a 5-min rest, a 2-min 1C discharge, 15 min at 1.5C, a
-    2-min rest, a 1-min 2C discharge pulse and 10 min at 0.5C.
-    """
+    """The validation profile of the plant: 2,700 one-second currents [A] (1C, rest, 1C
+    discharge, 1.5C, rest, 2C discharge pulse, 0.5C)."""
     return np.concatenate(
         [
             np.full(600, 5.0),
@@ -93,8 +89,7 @@ def mesh_study(meshes, current, reference: PlantTrajectory | Mesh, cell=None, so
 
 
 def cc_charge_current(plant: DFN, minutes: float, soc0=0.2, soc_final=0.9) -> float:
-    """The constant current [A] that takes ``plant`` from ``soc0`` to ``soc_final``
-    in ``minutes`` (ignoring the tiny side-reaction loss)."""
+    """The constant current [A] that charges ``plant`` ``soc0 -> soc_final`` in ``minutes``."""
     return plant.capacity_Ah * (soc_final - soc0) * 60.0 / minutes
 
 

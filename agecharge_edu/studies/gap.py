@@ -27,10 +27,8 @@ class GapSplit:
 
     Attributes
     ----------
-    surrogate : str
-        The surrogate's kind.
-    loss : str
-        The loss model the plan minimises.
+    surrogate, loss : str
+        The surrogate's kind and the loss model the plan minimises.
     optimum, loss_model_optimum, plan : ChargeResult
         On the DFN: its optimum, the loss model's optimum, the surrogate's plan.
     price_of_optimum_Ah, price_of_plan_Ah : float
@@ -62,14 +60,12 @@ class GapSplit:
 
     @property
     def misranking(self) -> float:
-        """How much more the surrogate prices the DFN's optimum than its own plan, relative
-        (the DFN says the opposite, by :attr:`total`)."""
+        """How much more the surrogate prices the DFN's optimum than its own plan, relative."""
         return self.price_of_optimum_Ah / self.price_of_plan_Ah - 1.0
 
     @property
     def delivered(self) -> bool:
-        """Whether all three charges delivered their target SOC: a split of undelivered
-        charge is no split."""
+        """Whether all three charges delivered their target SOC."""
         return all(r.status == "ok" for r in (self.optimum, self.loss_model_optimum, self.plan))
 
 
@@ -121,11 +117,7 @@ def gap_split(
 
 
 def gap_table(splits) -> pd.DataFrame:
-    """One row per :class:`GapSplit`: the parts in per cent and the ranking check.
-
-    Columns ``surrogate``, ``loss``, ``t_final_min``, ``i_max_A``, ``total [%]``,
-    ``loss model [%]``, ``dynamics [%]``, ``misranking [%]`` and ``delivered``.
-    """
+    """One row per :class:`GapSplit`: the parts and the misranking in per cent."""
     rows = []
     for s in splits:
         rows.append(

@@ -48,10 +48,8 @@ class LifetimeResult:
         Charge time of every charge [min].
     cycles : ndarray, (n_blocks + 1,)
         Cycle number at the start of each block and after the last.
-    capacity_Ah : ndarray
-        The cell's SOC-window capacity at those cycles.
-    retention : ndarray
-        ``capacity_Ah / capacity_Ah[0]``.
+    capacity_Ah, retention : ndarray
+        The cell's SOC-window capacity at those cycles, and its fraction of the first.
     loss_per_cycle_Ah, charge_loss_Ah : ndarray, (n_blocks,)
         Lithium lost in each block's simulated cycle, and during its charge.
     final_soc : ndarray, (n_blocks,)
@@ -140,8 +138,7 @@ def _charge_once(strategy, plant, problem, protocol, options):
 
 
 def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
-    """What a learning charger knows after a charge and its rest, extrapolated to the
-    next block."""
+    """What a learning charger knows after a charge and its rest, for the next block."""
     from agecharge_edu.estimation.drift import DriftEstimate, learn_from_rests
 
     learned = result.info.get("learned")
@@ -269,8 +266,7 @@ class _Projection:
             )
 
     def cycle(self, lost, learned, history):
-        """One simulated cycle of the cell that lost ``lost``: its row, status and what
-        the charger learnt."""
+        """One simulated cycle: its row, status and what the charger learnt."""
         from agecharge_edu.plant.bench import VoltageCutoff, delivered_Ah, discharge, rest_after
 
         plant = DFN(aged_cell(self.fresh, lithium_loss_Ah=lost))

@@ -56,8 +56,7 @@ def _observer_first(name: str) -> bool:
 
 
 def _figure_cases(n_intervals: int = 100) -> dict:
-    """The 67-min charges of Figs. 5-8, per scenario, and under :data:`PAPER` those that
-    plan on a surrogate, with the paper's filter and ARX."""
+    """The 67-min charges of Figs. 5-8, per scenario and with the paper's filter (``PAPER``)."""
 
     def of(strategy, scenario, **perturbation):
         gammas = _FIGURE_GAMMAS if "gamma" in STRATEGIES[strategy].case_fields else (None,)

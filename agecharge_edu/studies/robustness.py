@@ -1,13 +1,10 @@
 """Beyond the paper: how far do its conclusions carry off its idealised setting?
 
-A :class:`Mismatch` says what is wrong with a charge: the test cell, the current sensor's
-bias, the voltage sensor's noise (and its seed), the controller's initial SOC guess, and
-whether the charger has seen one charge of this cell before (``learnt``).
-:func:`study` charges every case with each of :data:`CHARGERS` (the closed loop, the
-oracle: the closed loop on the test cell's own surrogate told the true current, the
-offline plan, CC-CV) at every charge time, one row per charge; :func:`oracle_table`,
-:func:`summary` and :func:`feedback_value` tabulate them. Each charger is handed only
-what its strategy takes, so cases that differ in what it does not read are one charge.
+A :class:`Mismatch` says what is wrong with a charge (the cell, the sensors, the initial
+SOC guess, an earlier charge learnt from). :func:`study` charges every case with each of
+:data:`CHARGERS` (the closed loop; the oracle, the closed loop on the test cell's own
+surrogate told the true current; the offline plan; CC-CV) at every charge time;
+:func:`oracle_table`, :func:`summary` and :func:`feedback_value` tabulate the rows.
 """
 
 from __future__ import annotations
@@ -60,10 +57,8 @@ class Mismatch:
         A key of :data:`agecharge_edu.plant.ageing.PLANT_CELLS`, or ``"20 °C"``.
     current_bias_A : float
         The current sensor reads this much too much [A], in (-5, 5).
-    voltage_noise_V : float
-        Standard deviation of the voltage sensor's white noise [V], in [0, 0.1).
-    seed : int
-        Seed of the noise (>= 0).
+    voltage_noise_V, seed : float, int
+        Standard deviation [V] of the voltage sensor's white noise, in [0, 0.1), its seed.
     soc0_guess : float or None
         The controller's initial SOC, in [0, 1) (None: the truth).
     learnt : bool
@@ -236,11 +231,8 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
     Returns
     -------
     dict
-        ``case``, ``who``, the fields of ``mismatch``, the charge's
-        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (``max_violation``
-        split into ``max_violation_voltage`` and ``_eta2``), ``q_loss_mAh`` and
-        ``max_sn_surf``; an infeasible request has ``status`` ``"infeasible: ..."``
-        and None results.
+        ``case``, ``who``, the fields of ``mismatch`` and the charge's
+        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (None if infeasible).
     """
     from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
 

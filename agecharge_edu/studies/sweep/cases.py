@@ -44,10 +44,8 @@ class Case:
     soc0_guess, voltage_noise_V, current_bias_A, seed
         Perturbations of the charge (the nominal charge by default).
     observer : str or None
-        The observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`) of a
-        strategy that takes one, or one of a strategy's
-        :attr:`~agecharge_edu.charging.strategies.Strategy.variants` (``"paper"``:
-        DFN* started from the paper's own closed loop); None is the default.
+        An observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`) or one of
+        the strategy's variants (``"paper"``: DFN* from the paper's closed loop).
     surrogate : str or None
         The surrogate the strategy plans on (None: :func:`surrogate_kind_of`).
     """
@@ -100,8 +98,7 @@ class Case:
         self._check_perturbations(entry)
 
     def _check_observer(self, entry):
-        """An observer design: any for a strategy that takes one, else one of its variants;
-        the default's name is None (one key per charge)."""
+        """An observer design or variant of the strategy; the default's name is None."""
         from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, DESIGNS
 
         designs = tuple(DESIGNS)
@@ -144,8 +141,7 @@ class Case:
         object.__setattr__(self, "current_bias_A", float(self.current_bias_A))
 
     def options(self) -> dict:
-        """The options of :func:`~agecharge_edu.charging.strategies.charge` this case
-        sets, the observer and surrogate resolved."""
+        """The options of :func:`~agecharge_edu.charging.strategies.charge` this case sets."""
         resolved = {"observer": observer_of, "surrogate": surrogate_kind_of}
         fields = STRATEGIES[self.strategy].case_fields
         return {
@@ -211,8 +207,7 @@ def cases(
     n_intervals: int = 100,
     observers=(None,),
 ) -> list:
-    """The sweep's cases: every strategy (and gamma, and observer where it takes them)
-    at every charge time and scenario (``strategies`` default: all)."""
+    """The sweep's cases: every strategy, gamma and observer at every time and scenario."""
     out = []
     for scenario in scenarios:
         for t in t_finals_min:

@@ -44,8 +44,7 @@ def cache_dir_of(folder=None, create: bool = True) -> str:
 
 
 def _compute(case: Case, cache_dir):
-    """The case's plant and charge; a strategy started from another charge (DFN*) gets
-    that charge's currents, run (or loaded) first."""
+    """The case's plant and charge (DFN* after the charge it starts from)."""
     from agecharge_edu.charging.strategies import charge
 
     plant = case.plant()
@@ -60,8 +59,7 @@ def _compute(case: Case, cache_dir):
 
 
 def _complete(row: dict, case: Case, folder) -> dict:
-    """A cached row without the loss at the target SOC, completed from its series and
-    written back; other rows as they are."""
+    """A cached row, completed with the loss at the target SOC where it lacks it."""
     if "q_loss_at_target_Ah" in row:
         return row
     if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
@@ -86,8 +84,7 @@ def _complete(row: dict, case: Case, folder) -> dict:
 
 
 def row_labels(case: Case) -> dict:
-    """The columns of a case's row that name it: its fields, its observer and surrogate
-    (``None`` where the strategy takes none)."""
+    """The columns of a case's row that name it: its fields, observer and surrogate."""
     row = case.fields()
     fields = STRATEGIES[case.strategy].case_fields
     named = "observer" in fields or case.observer is not None  # DFN*: its start's
@@ -120,8 +117,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
 @contextlib.contextmanager
 def _claim(stem):
-    """Hold ``<stem>.lock`` (an exclusive ``flock``) while a case is computed, if the
-    system can give it."""
+    """Hold ``<stem>.lock`` (an exclusive ``flock``, if there is one) while a case runs."""
     try:
         import fcntl
 
@@ -409,8 +405,7 @@ _IDENTIFY = {
 
 
 def _prerequisites(case: Case) -> tuple:
-    """What a case waits for: the charge DFN* starts from, a capped protocol's uncapped
-    twin, or a surrogate's identification."""
+    """What a case waits for: DFN*'s start, a capped protocol's twin, an identification."""
     entry = STRATEGIES[case.strategy]
     if entry.starts_from is not None:
         return (entry.starts_from(case),)
@@ -437,8 +432,7 @@ def _worker_init():
 
 
 class _Workers:
-    """The sweep's local worker processes: one pool, renewed when a worker dies, and a
-    one-worker pool for each task retried alone."""
+    """The sweep's local worker processes (a one-worker pool per task retried alone)."""
 
     def __init__(self, jobs: int):
         self.jobs = jobs
@@ -544,8 +538,7 @@ def _priorities(tasks) -> dict:
 
 
 def _schedule(case_list, todo, rows, executor, slots, folder, bar):
-    """Priority list scheduling on ``slots`` workers; a task waits for its
-    prerequisites in the list (a dead worker's tasks are retried once, alone)."""
+    """Priority list scheduling on ``slots`` workers (a task waits for its prerequisites)."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     slots_of = {}  # a case listed twice runs once
@@ -569,10 +562,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
         ]
         for j in ready[: slots - len(running)]:
             pending.remove(j)
-            if j in retried:
-                running[executor.submit(_run_task, tasks[j], folder, alone=True)] = j
-            else:
-                running[executor.submit(_run_task, tasks[j], folder)] = j
+            alone = {"alone": True} if j in retried else {}  # only _Workers retry
+            running[executor.submit(_run_task, tasks[j], folder, **alone)] = j
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         if robust and any(executor.died(f) and f not in executor.alone for f in done):
             # the pool broke: every task in it is lost (or has just finished)

@@ -111,8 +111,7 @@ def label(table):
 
 
 def optimal_labels() -> tuple:
-    """The labels (:func:`label`) of the optimising strategies (all but the protocols),
-    with each compared variant."""
+    """The labels (:func:`label`) of the optimising strategies and compared variants."""
     out = []
     for entry in STRATEGIES.values():
         if entry.kind == "protocol":
@@ -183,8 +182,7 @@ def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
 
 
 class _Losses:
-    """The delivered charges of a sweep table by (label, scenario, charge time), and the
-    verdict of a claim on pairs of them."""
+    """A sweep table's delivered charges, and the verdict of a claim on pairs of them."""
 
     def __init__(self, table, margin: float, at_target: bool):
         import pandas as pd
@@ -205,16 +203,13 @@ class _Losses:
         self.margin = margin
         self.times = sorted(set(ok["t_final_min"]))
         self.grid = [(s, t) for s in SCENARIOS if s in set(ok["scenario"]) for t in self.times]
+        rel = f"{margin:g} relative"
         if same_charge:
-            self.basis = f"loss at the target SOC; threshold {margin:g} relative"
+            self.basis = f"loss at the target SOC; threshold {rel}"
         elif self.has_marginal:
-            self.basis = (
-                f"loss as made; threshold max({margin:g} relative, SOC_TOLERANCE x (m_a + m_b))"
-            )
+            self.basis = f"loss as made; threshold max({rel}, SOC_TOLERANCE x (m_a + m_b))"
         else:
-            self.basis = (
-                f"loss as made; threshold {margin:g} relative (no marginal costs in the table)"
-            )
+            self.basis = f"loss as made; threshold {rel} (no marginal costs in the table)"
 
     def q(self, name, scenario, t):
         """One charge's (loss, marginal cost); NaN where the table has no such charge."""
