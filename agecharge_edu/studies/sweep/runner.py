@@ -1,27 +1,10 @@
 """Running the sweep's cases: one at a time, or many in parallel, with a disk cache.
 
-:func:`run_case` computes one case (or loads it from the on-disk cache);
-:func:`run_cases` runs many in parallel, through ``concurrent.futures`` or a
-``dask.distributed`` scheduler, with a progress bar.
-
-The cache holds one ``<key>.json`` (the row) and one ``<key>.npz`` (the time series,
-:meth:`agecharge_edu.charging.result.ChargeResult.series`) per case, keyed by a hash of the
-case and the package version, and ``<key>.version`` naming that version
-(:func:`agecharge_edu.storage.record_version`). All are written atomically
-(:func:`agecharge_edu.storage.atomic_write`), the row after the series (and the version
-after the row), so an interrupted run leaves no corrupt entry and a rerun skips every
-finished case. They are read back through :func:`agecharge_edu.storage.read_cached`: a
-row that cannot be read or is not its case's (``_row_problem``), or whose series
-cannot be read or is incomplete (``_series_problem``), is moved aside to
-``<name>.corrupt``, with a warning, and the case is computed again.
-
-Faults: a case is computed under a lock of its own (``<key>.lock``, ``flock``), so two
-runs on one cache compute it once (the second waits, then loads it). A worker that
-dies (killed, out of memory) costs the cases it ran one retry, each alone in a fresh
-worker; a case whose worker dies again is reported failed (``status="failed: ..."``,
-no results, not cached, a warning names it) and the rest of the sweep completes. On
-Ctrl-C the workers are stopped (SIGTERM ends their case cleanly: no temporary file is
-left) and the finished cases stay cached.
+:func:`run_case` computes one case (or loads it from the cache); :func:`run_cases` runs
+many through ``concurrent.futures`` or ``dask.distributed``. The cache holds per case a
+row (``<key>.json``), its series (``<key>.npz``) and the version that wrote it, written
+atomically, the row last, so an interrupted run leaves no corrupt entry and a rerun
+skips every finished case; an unreadable entry is set aside and computed again.
 """
 
 from __future__ import annotations
@@ -48,24 +31,20 @@ from agecharge_edu.studies.sweep.cases import SCENARIOS, Case, observer_of, surr
 
 __all__ = ["cached_row", "load_series", "row_labels", "run_case", "run_cases"]
 
-#: The arrays every stored series has (``_series_problem``), of one length.
+#: The arrays every stored series has, of one length.
 _SERIES_REQUIRED = ("time", "current", "voltage", "soc", "q_loss")
 
-#: The labels a stored row must share with its case (``_row_problem``).
+#: The labels a stored row must share with its case.
 _ROW_LABELS = ("strategy", "scenario", "t_final_min")
 
 
 def cache_dir_of(folder=None, create: bool = True) -> str:
-    """The sweep's cache folder: ``folder``, else ``<cache root>/sweep``
-    (:func:`agecharge_edu.config.cache_root`)."""
+    """The sweep's cache folder: ``folder``, else ``<cache root>/sweep``."""
     return storage.cache_dir("sweep", folder=folder, create=create)
 
 
 def _compute(case: Case, cache_dir):
-    """The case's charge, through :func:`agecharge_edu.charging.strategies.charge` with the
-    case's options (:meth:`Case.options`); a strategy started from another charge
-    (:attr:`~agecharge_edu.charging.strategies.Strategy.starts_from`, DFN*) gets that
-    case's currents, run (or loaded) first."""
+    """The case's plant and charge (DFN* after the charge it starts from)."""
     from agecharge_edu.charging.strategies import charge
 
     plant = case.plant()
@@ -79,16 +58,8 @@ def _compute(case: Case, cache_dir):
     return plant, charge(case.strategy, plant, problem, **options)
 
 
-def _at_target(result, plant) -> dict:
-    """A finished charge's loss at exactly its target SOC, as the row's columns
-    (:meth:`~agecharge_edu.charging.result.LossAtTarget.as_row`)."""
-    return result.loss_at_target(plant).as_row()
-
-
 def _complete(row: dict, case: Case, folder) -> dict:
-    """A cached row from before the loss at the target SOC was reported, completed from
-    its stored series (the plant re-run where the charge must be extended) and
-    written back; rows that have it, or have no series, are returned as they are."""
+    """A cached row, completed with the loss at the target SOC where it lacks it."""
     if "q_loss_at_target_Ah" in row:
         return row
     if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
@@ -106,16 +77,14 @@ def _complete(row: dict, case: Case, folder) -> dict:
                 "dq_loss_dsoc_Ah": None,
                 "at_target": f"not computed: its series cannot be read ({exc})",
             }
-        row.update(_at_target(result, case.plant()))
+        row.update(result.loss_at_target(case.plant()).as_row())
     stem = os.path.join(folder, case.key())
     atomic_write(stem + ".json", lambda tmp: _dump(row, tmp))
     return row
 
 
 def row_labels(case: Case) -> dict:
-    """The columns of a case's row that name it: its fields, the observer design of a
-    strategy that takes one (or of the charge a variant starts from: DFN*) and the
-    surrogate of one that plans on it (``None`` for the others)."""
+    """The columns of a case's row that name it: its fields, observer and surrogate."""
     row = case.fields()
     fields = STRATEGIES[case.strategy].case_fields
     named = "observer" in fields or case.observer is not None  # DFN*: its start's
@@ -131,14 +100,8 @@ def run_case(case: Case, cache_dir=None) -> dict:
     Returns
     -------
     dict
-        The case's row of the sweep table (see :func:`agecharge_edu.studies.sweep.table.pareto`). Its ``status`` is
-        the charge's :attr:`~agecharge_edu.charging.result.ChargeResult.status`:
-        ``"ok"`` when the DFN delivered the target SOC, ``"short: ..."`` or
-        ``"over: ..."`` when it missed it (the results are kept, and ``shortfall``
-        says by how much SOC it stayed below). A request that cannot be met (e.g.
-        a protocol too slow for ``t_f`` under the cap) gives a row whose
-        ``status`` is ``"infeasible: <reason>"`` and whose results are empty
-        (``None``, ``shortfall`` included), never a silent NaN.
+        The case's row of :func:`~agecharge_edu.studies.sweep.table.pareto`; a request
+        that cannot be met has ``status`` ``"infeasible: <reason>"`` and None results.
     """
     folder = cache_dir_of(cache_dir)
     row = cached_row(case, folder)
@@ -154,10 +117,7 @@ def run_case(case: Case, cache_dir=None) -> dict:
 
 @contextlib.contextmanager
 def _claim(stem):
-    """Hold ``<stem>.lock`` (an exclusive ``flock``) while a case is computed, so that
-    two runs on one cache compute it once: the second waits, then loads the entry. A
-    lock the system cannot give (no ``fcntl``, no room for the file) is done without:
-    the writes are atomic anyway, the case is then merely computed twice."""
+    """Hold ``<stem>.lock`` (an exclusive ``flock``, if there is one) while a case runs."""
     try:
         import fcntl
 
@@ -174,8 +134,7 @@ def _claim(stem):
 
 
 def _locked(path, fcntl) -> int:
-    """A descriptor of ``path`` holding its ``flock``; retried if the file was removed
-    (by the holder before it let go) while this process waited."""
+    """A descriptor of ``path`` holding its ``flock`` (retried if the file was removed)."""
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -209,20 +168,13 @@ def _drop_stale_lock(stem) -> None:
 
 def _no_results(status: Status, wall_time_s) -> dict:
     """The result columns of a row without a charge (infeasible, or failed)."""
+    results = ("q_loss_Ah", "q_loss_pct", "final_soc", "charge_time_min")
+    violations = tuple(f"max_violation_{k}" for k in default_output_bounds())
     return dict(
         status=str(status),
-        q_loss_Ah=None,
-        q_loss_pct=None,
-        final_soc=None,
-        charge_time_min=None,
-        **{f"max_violation_{k}": None for k in default_output_bounds()},
-        max_sn_surf=None,
-        fallbacks=None,
-        peak_current_A=None,
+        **dict.fromkeys(results + violations + ("max_sn_surf", "fallbacks", "peak_current_A")),
         wall_time_s=wall_time_s,
-        shortfall=None,
-        q_loss_at_target_Ah=None,
-        dq_loss_dsoc_Ah=None,
+        **dict.fromkeys(("shortfall", "q_loss_at_target_Ah", "dq_loss_dsoc_Ah")),
         at_target="no charge",
     )
 
@@ -245,7 +197,7 @@ def _computed_row(case: Case, folder, stem) -> dict:
         row.update(_no_results(Status("infeasible", str(exc)), time.perf_counter() - start))
     else:
         row.update(result.row(plant.capacity_Ah))
-        row.update(wall_time_s=time.perf_counter() - start, **_at_target(result, plant))
+        row.update(wall_time_s=time.perf_counter() - start, **result.loss_at_target(plant).as_row())
         arrays = result.series()
 
         def write_npz(tmp):
@@ -262,11 +214,8 @@ def _computed_row(case: Case, folder, stem) -> dict:
 def cached_row(case: Case, cache_dir=None):
     """The cached row of a finished case, or None if it has not been run.
 
-    A row that cannot be read or fails ``_row_problem``, or whose series (a charged
-    case has one) is missing, cannot be read or fails ``_series_problem``, is a
-    miss: the row and its series are moved aside to ``<name>.corrupt``, with one
-    :class:`~agecharge_edu.storage.CacheEntryWarning`, and the case is computed again
-    by the next :func:`run_case`.
+    An unreadable or wrong row or series is moved aside to ``<name>.corrupt``, with
+    one :class:`~agecharge_edu.storage.CacheEntryWarning`, and is a miss.
 
     Parameters
     ----------
@@ -292,18 +241,7 @@ def cached_row(case: Case, cache_dir=None):
 
 
 def _row_problem(case: Case):
-    """The check of a stored row of ``case`` (:func:`agecharge_edu.storage.read_cached`).
-
-    Parameters
-    ----------
-    case : Case
-
-    Returns
-    -------
-    callable
-        ``check(row)``: None for a row of ``case`` (a dict with a ``status`` and the
-        case's ``_ROW_LABELS``, and its other fields where it has them), else why not.
-    """
+    """``check(row)`` of a stored row of ``case``: None if it is the case's, else why not."""
     labels = {k: v for k, v in case.fields().items() if k not in ("observer", "surrogate")}
 
     def check(row):
@@ -324,20 +262,7 @@ def _row_problem(case: Case):
 
 
 def _series_problem(series: dict):
-    """What is wrong with a stored series, or None (the check of :func:`load_series`).
-
-    Parameters
-    ----------
-    series : dict
-        ``{name: ndarray}`` as read from ``<key>.npz``.
-
-    Returns
-    -------
-    str or None
-        None when it has the ``_SERIES_REQUIRED`` arrays, every array but the
-        scalars is of the length of ``time`` (at least one sample), and ``time`` is
-        finite.
-    """
+    """What is wrong with a stored series ``{name: ndarray}``, or None."""
     missing = [name for name in _SERIES_REQUIRED if name not in series]
     if missing:
         return f"it lacks the arrays {missing}"
@@ -382,17 +307,12 @@ def _uncapped_twin(case: Case, folder):
 
 
 def load_series(case: Case, cache_dir=None) -> dict:
-    """The time series of a finished case: ``time``, ``current``, ``voltage``, ``soc``,
-    ``sn_surf``, ``eta2``, ``ce0``, ``ceL``, ``q_loss`` (and ``soc_est``,
-    ``voltage_est`` for the closed loop and the offline surrogate).
+    """The time series of a finished case (``time``, ``current``, ``voltage``, ...).
 
     Raises
     ------
     FileNotFoundError
-        If the case has not been run (or was infeasible), or its series could not be
-        read or failed ``_series_problem`` (it is then moved aside to
-        ``<key>.npz.corrupt`` with its row, with a warning, and the next
-        :func:`run_case` of the case computes it again).
+        If the case has not been run (or was infeasible), or its series is unreadable.
     """
     stem = os.path.join(cache_dir_of(cache_dir, create=False), case.key())
     path = stem + ".npz"
@@ -411,30 +331,26 @@ def run_cases(
     ----------
     case_list : sequence of Case
     jobs : int, optional
-        Worker processes (default: all cores). ``1`` runs in this process.
+        Worker processes (default: all cores; ``1``: this process).
     scheduler : str or dask.distributed.Client, optional
-        A ``dask.distributed`` scheduler address (``"tcp://host:port"``) or client;
-        the cases then run on its workers instead of local processes.
+        A ``dask.distributed`` scheduler address or client to run the cases on.
     cache_dir : str, optional
-        Default ``<surrogate cache>/sweep``.
+        Default ``<cache root>/sweep``.
     progress : bool
         Show a tqdm progress bar.
 
     Returns
     -------
     list of dict
-        One row per case, in the order of ``case_list``. On local worker processes, a
-        case whose worker died twice (killed, out of memory) has the row of
-        :func:`row_labels` with ``status="failed: <reason>"`` and empty results; it is
-        not cached (a rerun retries it) and a ``RuntimeWarning`` names it.
+        One row per case, in order; a case whose worker died twice has
+        ``status="failed: <reason>"``, no results, and is not cached.
 
     Raises
     ------
     KeyboardInterrupt
-        On Ctrl-C (SIGINT), once the workers are stopped: the finished cases are
-        cached, no temporary file is left, and a rerun resumes.
+        On Ctrl-C, once the workers are stopped (the finished cases stay cached).
     agecharge_edu.storage.DiskFullError
-        When the cache's disk is full; the entries written so far are whole.
+        When the cache's disk is full.
     """
     case_list = list(case_list)
     folder = cache_dir_of(cache_dir)
@@ -481,9 +397,7 @@ def run_cases(
     return rows
 
 
-#: Tasks of the schedule besides the cases: each surrogate's identification
-#: (:data:`agecharge_edu.surrogate.model.SURROGATE_KINDS`), which the surrogate strategies wait
-#: for instead of identifying it on every worker.
+#: Tasks of the schedule besides the cases: each surrogate's identification.
 _IDENTIFY = {
     "scheduled": "identify the scheduled surrogate",
     "paper": "identify the paper surrogate",
@@ -491,9 +405,7 @@ _IDENTIFY = {
 
 
 def _prerequisites(case: Case) -> tuple:
-    """What a case waits for: a strategy started from another charge (DFN*) that charge,
-    a capped protocol its uncapped twin (whose result it may reuse), a strategy that
-    plans on a surrogate the identification."""
+    """What a case waits for: DFN*'s start, a capped protocol's twin, an identification."""
     entry = STRATEGIES[case.strategy]
     if entry.starts_from is not None:
         return (entry.starts_from(case),)
@@ -505,8 +417,7 @@ def _prerequisites(case: Case) -> tuple:
 
 
 class _Stop(SystemExit):
-    """Raised in a worker by SIGTERM: its case unwinds (removing its temporary files),
-    then the worker ends (:func:`_run_task`); an idle worker just ends, quietly."""
+    """Raised in a worker by SIGTERM: its case unwinds, then the worker ends."""
 
 
 def _on_sigterm(signum, frame):
@@ -515,16 +426,13 @@ def _on_sigterm(signum, frame):
 
 
 def _worker_init():
-    """A sweep worker: Ctrl-C is its parent's to handle (:meth:`_Workers.close` stops the
-    workers), and SIGTERM ends the case in hand cleanly rather than mid-write."""
+    """A sweep worker: Ctrl-C is its parent's, SIGTERM ends its case cleanly."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 class _Workers:
-    """The sweep's local worker processes: one pool, renewed when a worker dies, and a
-    fresh one-worker pool for each task retried alone (so that a second death is its
-    own). :meth:`close` with ``stop`` ends the workers' cases (SIGTERM) and joins them."""
+    """The sweep's local worker processes (a one-worker pool per task retried alone)."""
 
     def __init__(self, jobs: int):
         self.jobs = jobs
@@ -575,8 +483,7 @@ class _Workers:
             pool.shutdown(wait=False)
 
     def close(self, stop: bool = False):
-        """Shut the pools down (pending tasks cancelled); ``stop``: end the running
-        cases first (SIGTERM: each removes its temporary files), as on Ctrl-C."""
+        """Shut the pools down; ``stop``: end the running cases first (SIGTERM)."""
         pools = [self.pool] + [pool for pool, _ in self.alone.values()]
         if stop:
             for process in multiprocessing.active_children():
@@ -594,12 +501,6 @@ def _name(task) -> str:
     what = task.strategy + ("" if task.gamma is None else f" {task.gamma:g}")
     what += "" if task.observer is None else f", observer {task.observer}"
     return f"{what} at {task.t_final_min:g} min ({task.scenario})"
-
-
-def _failed_row(case: Case, reason: str) -> dict:
-    """The row of a case that could not be computed: its labels, ``status="failed:
-    <reason>"`` and no results (never cached)."""
-    return {**row_labels(case), **_no_results(Status("failed", reason), None)}
 
 
 def _run_task(task, folder):
@@ -623,8 +524,7 @@ def _task(task, folder):
 
 
 def _priorities(tasks) -> dict:
-    """Each task's cost plus that of the tasks waiting for it (a critical-path rank:
-    a closed loop that DFN* waits for goes before the other closed loops)."""
+    """Each task's cost plus that of the tasks waiting for it (a critical-path rank)."""
     prio = {t: (STRATEGIES[t.strategy].cost if isinstance(t, Case) else 0.0) for t in tasks}
     for t in tasks:
         if isinstance(t, Case):
@@ -638,14 +538,7 @@ def _priorities(tasks) -> dict:
 
 
 def _schedule(case_list, todo, rows, executor, slots, folder, bar):
-    """Priority list scheduling on ``slots`` workers.
-
-    At most ``slots`` tasks are in flight, so a free worker takes the ready task of
-    the highest priority (:func:`_priorities`, longest first). A task whose
-    prerequisite (:func:`_prerequisites`) is still to run waits for it instead of
-    computing it a second time on another worker; prerequisites outside the list
-    are computed (or loaded) by the case itself.
-    """
+    """Priority list scheduling on ``slots`` workers (a task waits for its prerequisites)."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     slots_of = {}  # a case listed twice runs once
@@ -669,10 +562,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
         ]
         for j in ready[: slots - len(running)]:
             pending.remove(j)
-            if j in retried:
-                running[executor.submit(_run_task, tasks[j], folder, alone=True)] = j
-            else:
-                running[executor.submit(_run_task, tasks[j], folder)] = j
+            alone = {"alone": True} if j in retried else {}  # only _Workers retry
+            running[executor.submit(_run_task, tasks[j], folder, **alone)] = j
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         if robust and any(executor.died(f) and f not in executor.alone for f in done):
             # the pool broke: every task in it is lost (or has just finished)
@@ -703,7 +594,8 @@ def _schedule(case_list, todo, rows, executor, slots, folder, bar):
                 )
                 result = None
                 if isinstance(task, Case):
-                    result = _failed_row(task, f"{why}, twice")
+                    failed = Status("failed", f"{why}, twice")  # never cached
+                    result = {**row_labels(task), **_no_results(failed, None)}
                     _drop_stale_lock(os.path.join(folder, task.key()))
             else:
                 if robust:
@@ -725,6 +617,4 @@ def _dask_client(scheduler):
         ) from exc
     if isinstance(scheduler, Client):
         return scheduler
-    if isinstance(scheduler, str):
-        return Client(scheduler)
-    return Client(scheduler)  # a cluster object, e.g. LocalCluster
+    return Client(scheduler)  # an address, or a cluster object (e.g. LocalCluster)
