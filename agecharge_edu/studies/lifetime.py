@@ -141,7 +141,7 @@ def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):
     """What a learning charger knows after a charge and its rest, for the next block."""
     from agecharge_edu.estimation.drift import DriftEstimate, learn_from_rests
 
-    learned = result.info.get("learned")
+    learned = result.learned
     if not isinstance(learned, DriftEstimate) or v_rest is None:
         return learned, history  # nothing a rest can add to
     learned = learn_from_rests(learned, fresh, result.trajectory, v_rest, rest_s)

@@ -196,7 +196,7 @@ def learning_charge(plant, problem, rest_min: float = 30.0, **options):
     _, _, v_rest = rest_after(plant, first.trajectory.final_state, rest_s)
     bias = options.get("current_bias_A", 0.0)
     return learn_from_rests(
-        first.info["learned"], chen2020(), first.trajectory, v_rest, rest_s, bias
+        first.learned, chen2020(), first.trajectory, v_rest, rest_s, bias
     )
 
 
@@ -250,15 +250,8 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
             "status": f"infeasible: {exc}",
             **dict.fromkeys(results + bounds),
         }
-    summary_ = res.summary(plant.capacity_Ah)
-    viol = summary_.pop("max_violation")
-    row.update(summary_, t_final_min=float(t_final_min))
-    row.update(
-        q_loss_mAh=1e3 * res.q_loss_Ah,
-        max_violation_voltage=viol.get("voltage", 0.0),
-        max_violation_eta2=viol.get("eta2", 0.0),
-        max_sn_surf=float(res.trajectory.sn_surf.max()),
-    )
+    row.update(res.summary(plant.capacity_Ah), t_final_min=float(t_final_min))
+    row.update(q_loss_mAh=1e3 * res.q_loss_Ah)
     return row
 
 
