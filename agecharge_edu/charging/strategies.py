@@ -46,7 +46,6 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
 
 __all__ = [
     "DEFAULT_STRATEGY",
-    "DFN_STAR_START_GAMMA",
     "GAMMAS",
     "STRATEGIES",
     "STRATEGY_KINDS",
@@ -60,6 +59,7 @@ __all__ = [
     "interactive_strategies",
     "offline_surrogate",
     "protocol_charge",
+    "protocol_result",
     "strategies_of",
 ]
 
@@ -235,16 +235,37 @@ def protocol_charge(plant: DFN, problem: ChargingProblem, protocol: str = "cccv"
     run = helper(
         plant, problem.t_final_s, soc0=problem.soc0, soc_target=problem.soc_final, **kwargs
     )
-    traj = run.trajectory
+    return protocol_result(protocol, problem, run, time.perf_counter() - start)
+
+
+def protocol_result(strategy: str, problem: ChargingProblem, run, wall_time_s: float, **info):
+    """The :class:`ChargeResult` of a protocol's run: its trajectory and charge time.
+
+    Parameters
+    ----------
+    strategy : str
+        The result's strategy.
+    problem : ChargingProblem
+    run : ProtocolCharge
+        What the protocol ran.
+    wall_time_s : float
+    **info
+        Kept in the result's ``info``.
+
+    Returns
+    -------
+    ChargeResult
+    """
     return ChargeResult(
-        strategy=protocol,
+        strategy=strategy,
         gamma=None,
         problem=problem,
-        trajectory=traj,
+        trajectory=run.trajectory,
         soc_est=None,
         voltage_est=None,
         charge_time_s=float(run.charge_time_s),
-        wall_time_s=time.perf_counter() - start,
+        wall_time_s=wall_time_s,
+        info=info,
     )
 
 

@@ -117,24 +117,13 @@ def _protocol_charger(strategy, fresh, t_final_s, cutoff_V, cv_cutoff_c):
 
 def _charge_once(strategy, plant, problem, protocol, options):
     """One charge of ``plant`` (a :class:`~agecharge_edu.plant.bench.VoltageCutoff`)."""
-    from agecharge_edu.charging.result import ChargeResult
-    from agecharge_edu.charging.strategies import charge
+    from agecharge_edu.charging.strategies import charge, protocol_result
 
     if protocol is None:
         return charge(strategy, plant, problem, **options)
     start = time.perf_counter()
     run = protocol.run(plant, SOC_START, problem.dt, 4.0 * problem.t_final_s + 3600.0)
-    return ChargeResult(
-        strategy=strategy,
-        gamma=None,
-        problem=problem,
-        trajectory=run.trajectory,
-        soc_est=None,
-        voltage_est=None,
-        charge_time_s=float(run.charge_time_s),
-        wall_time_s=time.perf_counter() - start,
-        info={"protocol": protocol},
-    )
+    return protocol_result(strategy, problem, run, time.perf_counter() - start, protocol=protocol)
 
 
 def _learn(fresh: Cell, result, v_rest, rest_s: int, history: list):

@@ -195,9 +195,7 @@ def learning_charge(plant, problem, rest_min: float = 30.0, **options):
     rest_s = int(round(60 * rest_min))
     _, _, v_rest = rest_after(plant, first.trajectory.final_state, rest_s)
     bias = options.get("current_bias_A", 0.0)
-    return learn_from_rests(
-        first.learned, chen2020(), first.trajectory, v_rest, rest_s, bias
-    )
+    return learn_from_rests(first.learned, chen2020(), first.trajectory, v_rest, rest_s, bias)
 
 
 def _charge(who, mismatch, plant, problem):
