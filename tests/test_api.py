@@ -218,7 +218,8 @@ def _defined_in(tree, name: str) -> bool:
 
 def _received() -> set:
     """The names the public docstrings give as a type: of a parameter, an attribute,
-    a returned value, a raised exception or a warning (a user receives these)."""
+    a returned value, a raised exception or a warning (a user receives these), and the
+    bases of the public classes (their pages show them)."""
     import warnings
 
     from numpydoc.docscrape import NumpyDocString
@@ -230,6 +231,8 @@ def _received() -> set:
                 continue
             if node.name.startswith("_") and node.name != "__init__":
                 continue
+            if isinstance(node, ast.ClassDef):  # a public class's bases are documented with it
+                found.update(b.id for b in node.bases if isinstance(b, ast.Name))
             doc = ast.get_docstring(node)
             if not doc:
                 continue

@@ -27,7 +27,7 @@ from agecharge_edu.metrics import bound_violations
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 from agecharge_edu.surrogate.model import LOSSES, Surrogate
 
-__all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "Plan", "ShrinkingHorizonMPC"]
+__all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "MPCSettings", "Plan", "ShrinkingHorizonMPC"]
 
 #: The subproblem's models of the loss (eq. 13): exact, or its quadratic model (a QP).
 LOSS_MODELS = ("exp", "quadratic")

@@ -114,8 +114,14 @@ class ChargingProblem:
 
     Notes
     -----
-    The OCP of §3.1: :math:`\min \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k})` (13) subject
-    to the surrogate (12), :math:`i_{\min} \le I_j \le i_{\max}` (14),
+    The paper's problem (§3.1): choose the piecewise-constant currents
+    :math:`I_0, \dots, I_{n-1}` over :math:`t_f` to
+
+    .. math::
+
+       \min \; Q_l = \sum_k \alpha_1 \exp(\alpha_2 \bar\eta_{2,k}) \qquad (13)
+
+    subject to the surrogate (12), :math:`i_{\min} \le I_j \le i_{\max}` (14),
     :math:`\underline y \le y_k \le \overline y` (15) and :math:`s_N \ge s_f` (16).
     """
 

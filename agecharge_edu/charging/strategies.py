@@ -128,7 +128,8 @@ def charge(strategy: str, plant: DFN, problem: ChargingProblem, **options) -> Ch
     plant : DFN
         The plant to charge.
     problem : ChargingProblem
-        What to deliver; checked first.
+        What to deliver (:class:`~agecharge_edu.charging.problem.ChargingProblem`);
+        checked first.
     **options
         The strategy's own options (:attr:`Strategy.options`), e.g. ``surrogate``,
         ``gamma``, ``observer``, ``initial_currents``, ``planner_options``. An option

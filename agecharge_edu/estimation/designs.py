@@ -307,7 +307,7 @@ class SurrogateEKF:
     ----------
     kf : agecharge_edu.estimation.kalman.KalmanFilter
         The filter on ``[s; x_bar]`` plus the design's states (``d`` last); for an
-        SOC-scheduled surrogate only the states :attr:`carried`.
+        SOC-scheduled surrogate only the states ``carried``.
     settings : ObserverSettings
     spec : ObserverDesign
     """

@@ -4,7 +4,7 @@ Eqs. (1)-(7) of the paper (§2.1) on the LG M50 cell of Chen et al. (2020), laid
 out like PyBaMM's ``BasicDFN``: one section per equation, its residual beside its
 analytical Jacobian (``# eq. (N)`` marks the code of equation N). Finite volumes
 and implicit Euler; one Newton system per step holds ``c_e``, both potentials and
-the interfacial current densities (:class:`Unknowns`), while the linear particles
+the interfacial current densities (``Unknowns``), while the linear particles
 enter it as an exact affine function of the intercalation current.
 :class:`DFNEquations` is that system, :class:`DFN` the plant. Sign convention
 (eq. 9): the applied current ``I`` is positive when charging; inside, the cell
@@ -26,7 +26,7 @@ from agecharge_edu.plant.mesh import DEFAULT_MESH, Mesh, at_delta_n, at_delta_p
 from agecharge_edu.plant.stepping import StepContext, SteppedPlant, check_dt
 from agecharge_edu.plant.trajectory import PlantOutputs, PlantState
 
-__all__ = ["DFN"]
+__all__ = ["DFN", "DFNEquations"]
 
 
 class Unknowns(NamedTuple):

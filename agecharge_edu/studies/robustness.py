@@ -2,7 +2,7 @@
 
 A :class:`Mismatch` says what is wrong with a charge (the cell, the sensors, the initial
 SOC guess, an earlier charge learnt from). :func:`study` charges every case with each of
-:data:`CHARGERS` (the closed loop; the oracle, the closed loop on the test cell's own
+``CHARGERS`` (the closed loop; the oracle, the closed loop on the test cell's own
 surrogate told the true current; the offline plan; CC-CV) at every charge time;
 :func:`oracle_table`, :func:`summary` and :func:`feedback_value` tabulate the rows.
 """
@@ -32,7 +32,7 @@ __all__ = [
 #: The test cells a case can name (20 °C: the closed loop's tuning cell).
 _CELLS = {**PLANT_CELLS, "20 °C": lambda: cell_at_temperature(293.15)}
 
-#: The charge each charger of :data:`CHARGERS` runs, and what it is not told.
+#: The charge each charger of ``CHARGERS`` runs, and what it is not told.
 _CHARGERS = {
     "closed loop": ("closed-loop", ()),
     "oracle": ("closed-loop", ("current_bias_A", "learnt")),
@@ -222,7 +222,7 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
         The case's name.
     mismatch : Mismatch
     who : str
-        One of :data:`CHARGERS`.
+        One of ``CHARGERS``.
     t_final_min : float
     n_intervals : int
 
@@ -273,7 +273,7 @@ def study(
         Name -> :class:`Mismatch`.
     t_finals_min : sequence of float
     chargers : sequence of str
-        Of :data:`CHARGERS`.
+        Of ``CHARGERS``.
     n_intervals : int
     jobs : int, optional
         Processes to charge in (default 1: in this one).

@@ -47,7 +47,7 @@ class Case:
         An observer design (:data:`agecharge_edu.estimation.designs.DESIGNS`) or one of
         the strategy's variants (``"paper"``: DFN* from the paper's closed loop).
     surrogate : str or None
-        The surrogate the strategy plans on (None: :func:`surrogate_kind_of`).
+        The surrogate the strategy plans on (None: ``surrogate_kind_of``).
     """
 
     strategy: str

@@ -221,7 +221,7 @@ def cached_row(case: Case, cache_dir=None):
     ----------
     case : Case
     cache_dir : str, optional
-        The sweep's cache folder (default :func:`cache_dir_of`); not created.
+        The sweep's cache folder (default ``cache_dir_of``); not created.
 
     Returns
     -------
