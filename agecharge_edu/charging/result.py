@@ -23,10 +23,11 @@ if TYPE_CHECKING:  # pragma: no cover - annotations only
     from agecharge_edu.charging.mpc import Plan
 
 __all__ = [
-    "SOC_TOLERANCE",
     "ChargeResult",
     "LossAtTarget",
+    "SOC_TOLERANCE",
     "Status",
+    "crossing",
     "loss_at_target",
     "loss_to_compare",
 ]
@@ -180,8 +181,19 @@ class LossAtTarget:
         )
 
 
-def _crossing(soc, values, level):
-    """``values`` interpolated linearly where ``soc`` first reaches ``level`` (None if never)."""
+def crossing(soc, values, level):
+    """``values`` interpolated linearly where ``soc`` first reaches ``level`` (None if never).
+
+    Parameters
+    ----------
+    soc, values : ndarray
+        A rising series and the series to read where it crosses.
+    level : float
+
+    Returns
+    -------
+    float or None
+    """
     above = np.flatnonzero(soc >= level)
     if above.size == 0:
         return None
@@ -278,7 +290,7 @@ def loss_at_target(
         )
 
     def found(s, qq, how, reason, ext=0.0):
-        at, before = _crossing(s, qq, target), _crossing(s, qq, target - band)
+        at, before = crossing(s, qq, target), crossing(s, qq, target - band)
         return LossAtTarget(at, (at - before) / band, how, reason, ext)
 
     def unreached(reason, ext=0.0):

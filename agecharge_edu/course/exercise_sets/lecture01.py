@@ -6,7 +6,8 @@ import functools
 
 import numpy as np
 
-from agecharge_edu.course.exercise_sets._shared import crossing, plant
+from agecharge_edu.charging.result import crossing
+from agecharge_edu.course.exercise_sets._shared import plant
 from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 
@@ -35,7 +36,9 @@ def _cc_loss_mAh(c_rate: float) -> float:
     current = c_rate * dfn.cell.nominal_capacity_Ah
     steps = int(np.ceil(0.7 * dfn.capacity_Ah * 3600.0 / current)) + 5
     traj = dfn.simulate(np.full(steps, current), soc0=0.2)
-    t = crossing(traj.time, traj.soc, 0.9)
+    t = crossing(traj.soc, traj.time, 0.9)  # the time SOC 0.9 is reached
+    if t is None:
+        raise RuntimeError("the charge never reaches SOC 0.9")
     return 1e3 * float(np.interp(t, traj.time, traj.q_loss))
 
 
