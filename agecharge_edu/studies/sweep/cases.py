@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 
 from agecharge_edu._version import __version__
 from agecharge_edu.charging.problem import ChargingProblem
-from agecharge_edu.charging.strategies import STRATEGIES
+from agecharge_edu.charging.strategies import GAMMAS, STRATEGIES
 
 __all__ = ["GAMMAS", "SCENARIOS", "T_FINALS_MIN", "Case", "cases"]
 
@@ -20,8 +20,6 @@ __all__ = ["GAMMAS", "SCENARIOS", "T_FINALS_MIN", "Case", "cases"]
 SCENARIOS = {"i_min=0": None, "i_min=0, i_max=1C": 1.0}
 #: Charge times of the sweep [min].
 T_FINALS_MIN = tuple(range(60, 141, 10))
-#: Forgetting factors of the closed loops.
-GAMMAS = (1.0, 0.999, 0.995)
 
 
 @dataclass(frozen=True)
