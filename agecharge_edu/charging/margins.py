@@ -94,19 +94,22 @@ class MarginPolicy:
         self.settings = settings = MarginSettings() if settings is None else settings
         bounds = problem.output_bounds
         offset_free = design is not None and design.offset_free
-        if design is not None and not design.backs_off:
+        backs_off = design is None or design.backs_off
+        self._fade = offset_free and "voltage" in bounds
+        # the validation error, read once, where a back-off or the fade's prior needs it
+        error = validation_error(surrogate) if backs_off or self._fade else None
+        if not backs_off:
             self.backoff = {}
         else:
             exclude = ("eta2", "voltage") if offset_free else ("eta2",)
-            self.backoff = backoff_from(validation_error(surrogate), bounds, exclude)
-        self._fade = offset_free and "voltage" in bounds
+            self.backoff = backoff_from(error, bounds, exclude)
         self._plating = self._fade and settings.plating_margin > 0 and "eta2" in bounds
         intersample = settings.intersample
         if intersample is None:
             intersample = design is not None and design.intersample
         self.intersample = bool(intersample) and design is not None and "eta2" in bounds
         if self._fade:
-            prior = backoff_from(validation_error(surrogate), {"voltage": bounds["voltage"]})
+            prior = backoff_from(error, {"voltage": bounds["voltage"]})
             self._prior = prior["voltage"]
             tau = np.arange(int(problem.interval_steps().sum())) * problem.dt
             self._decay = np.exp(-tau / settings.fade_s)
