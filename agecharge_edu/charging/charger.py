@@ -275,7 +275,9 @@ class Charger:
         self.planner, self.problem, self.learned = planner, problem, learned
         self.mpc = self.observer = self.policy = None
 
-    def rest(self, reading_V: float, reading_A: np.ndarray, temperature_K: float) -> RestReading:
+    def rest(
+        self, reading_V: np.ndarray, reading_A: np.ndarray, temperature_K: float
+    ) -> RestReading:
         """Step 1: read the rest before the charge and learn the current sensor's bias.
 
         Parameters
