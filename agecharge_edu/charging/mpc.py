@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, fields, replace
 import cvxpy as cp
 import numpy as np
 
+from agecharge_edu.charging.condensed import CondensedSubproblem, SubproblemData
 from agecharge_edu.charging.margins import Margins
 from agecharge_edu.charging.prediction import IntervalModel
 from agecharge_edu.charging.problem import ChargingProblem
@@ -27,7 +28,19 @@ from agecharge_edu.metrics import bound_violations
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 from agecharge_edu.surrogate.model import LOSSES, Surrogate
 
-__all__ = ["CLARABEL_OPTIONS", "LOSS_MODELS", "MPCSettings", "Plan", "ShrinkingHorizonMPC"]
+__all__ = [
+    "BACKENDS",
+    "SubproblemData",
+    "CLARABEL_OPTIONS",
+    "LOSS_MODELS",
+    "MPCSettings",
+    "Plan",
+    "ShrinkingHorizonMPC",
+]
+
+#: How the SCP subproblem is solved: the condensed Newton-SQP with DAQP
+#: (:mod:`agecharge_edu.charging.condensed`), or the cvxpy problem (the reference).
+BACKENDS = ("daqp", "cvxpy")
 
 #: The subproblem's models of the loss (eq. 13): exact, or its quadratic model (a QP).
 LOSS_MODELS = ("exp", "quadratic")
@@ -165,10 +178,13 @@ class MPCSettings:
         Initial trust-region radius on the SOC trajectory.
     penalty : float
         Exact-penalty weight per sample and per 0.01 of violation (0.001 for the final SOC).
+    backend : {"daqp", "cvxpy"}
+        The subproblem's solver: condensed Newton-SQP with DAQP, or the cvxpy problem
+        (the reference, solved by ``solver``).
     solver : str
-        cvxpy solver name (default Clarabel).
+        cvxpy solver name of the ``"cvxpy"`` backend (default Clarabel).
     solver_options : dict, optional
-        Passed to the solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
+        Passed to the cvxpy solver (default for Clarabel: :data:`CLARABEL_OPTIONS`).
     real_time : bool
         Real-time iteration (Diehl, Bock & Schloeder 2005): one SCP step a plan after ``k = 0``.
     loss_model : {"exp", "quadratic"}
@@ -182,6 +198,7 @@ class MPCSettings:
     tol_merit: float = 1e-4
     trust_soc: float = 0.05
     penalty: float = 100.0
+    backend: str = "cvxpy"
     solver: str = "CLARABEL"
     solver_options: dict | None = None
     real_time: bool = False
@@ -199,6 +216,8 @@ class MPCSettings:
             raise ValueError(f"real_time must be True or False, got {self.real_time!r}")
         if self.loss_model not in LOSS_MODELS:
             raise ValueError(f"loss_model must be one of {LOSS_MODELS}, got {self.loss_model!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         if not (self.solver_options is None or isinstance(self.solver_options, dict)):
@@ -304,19 +323,29 @@ class ShrinkingHorizonMPC:
             self._offset, self._offset_1s = _offsets_at(
                 margins.offset, k, self.steps, self._s_int, self._s_off
             )
-        for (name, side), par in getattr(self, "_bound_par", {}).items():
-            par.value = self._bounds[name][side]
 
     def _build(self):
         sur, pb = self.surrogate, self.problem
-        n, q = pb.n_intervals, pb.samples_per_interval
         used = ["eta2"] + [k for k in self._bounds if k != "eta2"]
         model = self.model = IntervalModel(sur, pb, used)
         self.steps = model.steps
         self._cb = sur.capacity_Ah * 3600.0
-        nr, ns = model.n_states, n * q
         self._s_int, self._s_off = model.sample_interval, model.sample_offset
         self._s_w = model.sample_weight_s
+        self._rows = {k: model.output_states(k) for k in used}
+        self._used = used
+        lm = self._loss = sur.loss_model(self.settings.loss)
+        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
+        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        if self.settings.backend == "cvxpy":
+            self._build_cvxpy()
+        else:
+            self._fast = CondensedSubproblem(self)
+
+    def _build_cvxpy(self):
+        """The subproblem as a DPP cvxpy problem, built once (the reference backend)."""
+        n, nr, ns = self.problem.n_intervals, self.model.n_states, self._s_int.size
+        used = self._used
 
         Icur = cp.Variable(n, name="current")
         X = cp.Variable((nr, n + 1), name="state")  # the carried states, the SOC in row 0
@@ -335,7 +364,6 @@ class ShrinkingHorizonMPC:
         self.g = cp.Parameter((nr, n), name="g_soc")
         self.c = cp.Parameter((nr, n), name="c_const")
         # each sample output: a . X_i + q I_i + c0, over the states that move the output
-        self._rows = {k: model.output_states(k) for k in used}
         self.a = {k: cp.Parameter((self._rows[k].size, ns), name=f"a_{k}") for k in used}
         self.q = {k: cp.Parameter(ns, name=f"q_{k}") for k in used}
         self.c0 = {k: cp.Parameter(ns, name=f"c0_{k}") for k in used}
@@ -356,7 +384,6 @@ class ShrinkingHorizonMPC:
         if not self.subproblem.is_dpp():  # pragma: no cover - a programming error
             raise RuntimeError("the MPC subproblem is not DPP")
         self._I, self._X = Icur, X
-        self._used = used
 
     def _dynamics(self, X, Icur) -> list:
         """Eqs. (12) lifted and (14), and the SOC's trust region: the constraint list."""
@@ -377,10 +404,7 @@ class ShrinkingHorizonMPC:
 
     def _objective(self, output, X, I_s, cons):
         """The scaled loss of eq. (13) at the samples (its quadratic model adds to ``cons``)."""
-        sur, pb, ns = self.surrogate, self.problem, self._s_int.size
-        lm = self._loss = sur.loss_model(self.settings.loss)
-        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
-        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        lm, ns = self._loss, self._s_int.size
         exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
         if lm.c_current or lm.c_soc:
             soc_s = X[0, self._s_int] + cp.multiply(self._s_off * self.model.kappa, I_s)
@@ -439,35 +463,63 @@ class ShrinkingHorizonMPC:
         out[k:] = max(current, self.problem.i_min_A)
         return out
 
-    def _set_masks(self, x0, k):
-        n = self.problem.n_intervals
-        live = (np.arange(n) >= k).astype(float)
-        x0_at = np.zeros((self._X.shape[0], n + 1))
-        x0_at[:, k] = np.asarray(x0, dtype=float)[self.model.states]
-        self.x0_at.value = x0_at
-        self.live_x.value = np.tile(live, (self._X.shape[0], 1))
-        self.live_s.value = live[self._s_int]
-        self.log_live_s.value = np.where(live[self._s_int] > 0, 0.0, -200.0)
-        return live
-
-    def _set_current_box(self, currents, live, trust):
+    def _current_box(self, currents, live, trust):
         """Eq. (14) and a trust region of ``trust / trust_soc`` C on each interval's current."""
         pb = self.problem
         # without i_max the solver still needs a finite box: 4C, far above any optimum
         hi = 4.0 * self.surrogate.capacity_Ah if pb.i_max_A is None else pb.i_max_A
         step = trust / self.settings.trust_soc * self.surrogate.capacity_Ah
-        self.i_lo.value = np.where(live > 0, np.maximum(pb.i_min_A, currents - step), 0.0)
-        self.i_hi.value = np.where(live > 0, np.minimum(hi, currents + step), 0.0)
+        lo = np.where(live > 0, np.maximum(pb.i_min_A, currents - step), 0.0)
+        hi = np.where(live > 0, np.minimum(hi, currents + step), 0.0)
+        return lo, hi
 
-    def _linearise(self, x0, k, currents):
-        """Set the subproblem's model parameters from the interval model around ``currents``."""
-        lin = self.model.linearise(x0, k, currents)
+    def solve_subproblem(self, data: SubproblemData) -> tuple:
+        """Solve one SCP subproblem with this planner's backend.
+
+        Parameters
+        ----------
+        data : SubproblemData
+            The subproblem, as an SCP iteration of :meth:`plan` poses it.
+
+        Returns
+        -------
+        currents : ndarray or None
+            The subproblem's currents [A] (None when it was not solved).
+        status : str
+            ``"optimal"``, ``"optimal_inaccurate"`` or a failure (cvxpy's names).
+        compile_s : float
+            cvxpy's compile time of this solve (0 for the ``"daqp"`` backend).
+        """
+        if self.settings.backend != "cvxpy":
+            currents, status = self._fast.solve(data)
+            return currents, status, 0.0
+        self._set_parameters(data)
+        status, compile_s = self._solve()
+        value = self._I.value
+        return (None if value is None else np.asarray(value, dtype=float)), status, compile_s
+
+    def _set_parameters(self, data: SubproblemData):
+        """The cvxpy subproblem's parameters from ``data``."""
+        n, nr, k, lin = self.problem.n_intervals, self._X.shape[0], data.k, data.lin
+        live = (np.arange(n) >= k).astype(float)
+        x0_at = np.zeros((nr, n + 1))
+        x0_at[:, k] = data.x0
+        self.x0_at.value = x0_at
+        self.live_x.value = np.tile(live, (nr, 1))
+        self.live_s.value = live[self._s_int]
+        self.log_live_s.value = np.where(live[self._s_int] > 0, 0.0, -200.0)
+        self.i_lo.value, self.i_hi.value = data.box
         self.b.value, self.g.value, self.c.value = lin.b, lin.g, lin.c
         for name in self._used:
             self.a[name].value = lin.a[name][self._rows[name]]
             self.q[name].value = lin.q[name]
-            self.c0[name].value = lin.const[name] + self._offset.get(name, 0.0)
-        return lin
+            self.c0[name].value = lin.const[name] + data.offset.get(name, 0.0)
+        for (name, side), par in self._bound_par.items():
+            par.value = data.bounds[name][side]
+        if self.settings.loss_model == "quadratic":
+            self._set_quadratic(data.zbar, live[self._s_int])
+        self.sbar.value = data.sbar
+        self.trust.value = data.trust
 
     def _set_quadratic(self, zbar, live_s):
         """The quadratic model's parameters around the iterate's loss exponents ``zbar``."""
@@ -523,7 +575,7 @@ class ShrinkingHorizonMPC:
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {nx} finite numbers, got shape {x0.shape}")
         self._margins(margins, k)
-        live = self._set_masks(x0, k)
+        live = (np.arange(n) >= k).astype(float)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
         loss, merit = self._evaluate(x0, k, guess)
@@ -570,13 +622,19 @@ class ShrinkingHorizonMPC:
         """One SCP iteration from ``it`` (changed in place); True when the SCP stops."""
         n, tol = self.problem.n_intervals, self.settings.tol_soc
         s_int, _ = self._soc_samples(x0[0], it.best)
-        self._linearise(x0, k, it.best)
-        if self.settings.loss_model == "quadratic":
-            self._set_quadratic(it.best_z, live[self._s_int])
-        self.sbar.value = live * s_int[:n]
-        self.trust.value = it.trust
-        self._set_current_box(it.best, live, it.trust)
-        it.status, compile_s = self._solve()
+        data = SubproblemData(
+            lin=self.model.linearise(x0, k, it.best),
+            x0=x0[self.model.states],
+            k=int(k),
+            bounds=self._bounds,
+            offset=self._offset,
+            currents=it.best,
+            sbar=live * s_int[:n],
+            trust=it.trust,
+            box=self._current_box(it.best, live, it.trust),
+            zbar=it.best_z,
+        )
+        new, it.status, compile_s = self.solve_subproblem(data)
         if it.status not in ("optimal", "optimal_inaccurate"):
             it.log(it.iterations, it.trust, 0.0, it.merit, False, it.status, compile_s)
             if one_step or it.trust <= 10 * tol:
@@ -584,7 +642,6 @@ class ShrinkingHorizonMPC:
             it.trust *= 0.5  # a smaller step is an easier subproblem
             return False
         it.solved_once = True
-        new = np.asarray(self._I.value, dtype=float)
         new[:k] = 0.0
         new_loss, new_merit = self._evaluate(x0, k, new)
         s_new, _ = self._soc_samples(x0[0], new)
