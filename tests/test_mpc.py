@@ -120,7 +120,9 @@ def test_default_bounds_are_the_cut_off_voltage_and_the_plating_condition(plant)
 
 # --- the convex subproblem --------------------------------------------------------
 def test_subproblem_is_dpp_and_never_rebuilt(surrogate, planners, monkeypatch):
-    problem, mpc, first = planners["67min"]
+    problem, _, _ = planners["67min"]
+    mpc = ShrinkingHorizonMPC(surrogate, problem, backend="cvxpy")  # the reference backend
+    first = mpc.plan(surrogate.rest_state(problem.soc0))
     built = mpc.subproblem  # the problem as the constructor built it
     assert built.is_dpp() and built.is_dcp(dpp=True)
     assert cp.exp in built.objective.atoms()  # the exponential cost is kept exact
@@ -146,8 +148,11 @@ def test_subproblem_is_dpp_and_never_rebuilt(surrogate, planners, monkeypatch):
     first_compile = first.history[1]["compile_s"]
     replan = [h["compile_s"] for h in again.history[1:]]
     assert replan and max(replan) < 0.25 * first_compile, (first_compile, replan)
-    # the counter sees a build: a new planner constructs exactly one problem
-    ShrinkingHorizonMPC(surrogate, problem)
+    # the counter sees a build: a new planner constructs exactly one problem ...
+    ShrinkingHorizonMPC(surrogate, problem, backend="cvxpy")
+    assert len(constructed) == 1
+    # ... and the condensed backend none
+    ShrinkingHorizonMPC(surrogate, problem, backend="daqp")
     assert len(constructed) == 1
 
 
@@ -371,15 +376,15 @@ def test_real_time_must_be_a_bool(surrogate, value):
 
 
 def _counting_solves(mpc, monkeypatch):
-    """Count the convex solves of ``mpc`` from here on."""
+    """Count the convex subproblems ``mpc`` solves from here on."""
     solves = []
-    solve = mpc.subproblem.solve
+    solve = mpc.solve_subproblem
 
-    def counting(*args, **kwargs):
+    def counting(data):
         solves.append(1)
-        return solve(*args, **kwargs)
+        return solve(data)
 
-    monkeypatch.setattr(mpc.subproblem, "solve", counting)
+    monkeypatch.setattr(mpc, "solve_subproblem", counting)
     return solves
 
 
@@ -432,8 +437,12 @@ def quadratic_planners(surrogate, planners):
 def test_quadratic_subproblem_is_a_dpp_qp(planners, quadratic_planners):
     """No exponential cone in the quadratic model's subproblem (the exact model has one
     per sample), and it stays DPP."""
-    problem, exact, _ = planners["67min"]
-    mpc, plan = quadratic_planners["67min"]
+    problem, _, _ = planners["67min"]
+    _, plan = quadratic_planners["67min"]
+    exact = ShrinkingHorizonMPC(quadratic_planners["67min"][0].surrogate, problem, backend="cvxpy")
+    mpc = ShrinkingHorizonMPC(
+        exact.surrogate, problem, backend="cvxpy", loss_model="quadratic"
+    )  # the reference backend's problems
     assert mpc.settings.loss_model == "quadratic" and exact.settings.loss_model == "exp"
     assert mpc.subproblem.is_dpp() and mpc.subproblem.is_qp() and not exact.subproblem.is_qp()
     cones = {

@@ -61,13 +61,13 @@ def test_a_scheduled_surrogate_takes_only_the_disturbance_design(scheduled):
             SurrogateEKF(scheduled, design)
 
 
-def test_the_planner_prices_the_loss_model_it_is_given(scheduled):
+@pytest.mark.parametrize("backend", ["daqp", "cvxpy"])
+def test_the_planner_prices_the_loss_model_it_is_given(scheduled, backend):
     problem = ChargingProblem.from_minutes(100, n_intervals=25)
     plans = {}
     for loss in ("paper", "corrected"):
-        mpc = ShrinkingHorizonMPC(scheduled, problem, loss=loss)
+        mpc = ShrinkingHorizonMPC(scheduled, problem, loss=loss, backend=backend)
         plans[loss] = mpc.plan(scheduled.rest_state(0.2))
-        assert mpc.subproblem.is_dpp()
         # the plan's 1-s prediction prices its own loss model
         pred = scheduled.simulate(
             np.repeat(plans[loss].currents, mpc.steps), soc0=0.2, loss=loss

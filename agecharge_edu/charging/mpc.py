@@ -198,7 +198,7 @@ class MPCSettings:
     tol_merit: float = 1e-4
     trust_soc: float = 0.05
     penalty: float = 100.0
-    backend: str = "cvxpy"
+    backend: str = "daqp"
     solver: str = "CLARABEL"
     solver_options: dict | None = None
     real_time: bool = False
