@@ -90,8 +90,8 @@ def atomic_write(path, write, suffix: str = ".tmp") -> None:
         if exc.errno in _FULL:
             raise _no_room(exc, path, folder) from exc
         raise
-    os.close(fd)
-    try:
+    try:  # from here an interrupt (Ctrl-C) removes the temporary file
+        os.close(fd)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)

@@ -1,6 +1,6 @@
 """Every speed figure of the interactive goals, each beside PyBaMM's stepping of the same cell.
 
-    python benchmarks/speed.py [--repeats 3] [--profile] [--reproduce] [--full]
+    python benchmarks/speed.py [--repeats 3] [--profile] [--identify] [--reproduce] [--full]
 
 The reference is PyBaMM's ``Simulation.step`` (IDAKLU, ``save=False``) of the same
 Chen2020 cell with the same side reaction, measured in the same run:
@@ -9,17 +9,20 @@ Chen2020 cell with the same side reaction, measured in the same run:
   reduced default mesh and at PyBaMM's mesh (goals 0.06x and 0.05x);
 * **closed loop**: a 67-min closed loop (gamma 0.999, 100 intervals: 4,020 plant and
   EKF steps, 100 plans) against PyBaMM taking 1,800 one-second steps of a 1C charge
-  (goal 0.7x), with the exact planner (the default) and with its faster option, the
-  QP model of the loss (``planner_options={"loss_model": "quadratic"}``);
+  (goal 0.25x), with the default planner (the condensed subproblem by DAQP), its
+  reference (``backend="cvxpy"``: cvxpy and Clarabel) and the QP model of the loss;
+  and each one's median warm re-plan (goal 5 ms);
 * **explorer**: one ``Explorer.update`` per strategy at its default setting, computed
   (no cache hit; goal 1 s each, CC-CV's search included);
 * with ``--profile``: where one closed loop's time goes (``cProfile``): the plans
-  (and, of them, Clarabel's own solves), the plant steps and the observer updates,
-  as shares of the charge;
+  (and, of them, the condensed subproblems, their DAQP solves and the interval model),
+  the plant steps and the observer updates, as shares of the charge;
+* with ``--identify``: identifying the SOC-scheduled surrogate from an empty cache, in a
+  subprocess (goal 15 s, one run);
 * with ``--reproduce``: ``agecharge-edu reproduce --quick`` from an empty cache, in a
-  subprocess (goal 15x the closed-loop reference, one run);
-* with ``--full``: the full ``agecharge-edu reproduce`` from an empty cache (goal
-  5 min on 2 cores, one run; 6 min 37 s on 2026-12-15).
+  subprocess (goal 60 s, one run);
+* with ``--full``: the full ``agecharge-edu reproduce --jobs 2`` from an empty cache
+  (goal 8 min on 2 cores, one run).
 
 Each figure but the reproduce runs is the median of ``--repeats`` runs. Nothing here is
 a timed test: the goals are printed beside the figures.
@@ -83,9 +86,9 @@ def closed_loop(repeats: int, reference: float) -> None:
     validation_error(surrogate)  # the margins' back-off: validated (or read) outside it
     problem = ChargingProblem.from_minutes(67)
 
-    def one(planner_options=None):
+    def one(planner_options=None, plans=None):
         start = time.perf_counter()
-        charge(
+        result = charge(
             "closed-loop",
             plant,
             problem,
@@ -93,17 +96,25 @@ def closed_loop(repeats: int, reference: float) -> None:
             gamma=0.999,
             planner_options=planner_options,
         )
+        if plans is not None:
+            plans.append(float(statistics.median(result.plan_times_s[1:])))
         return time.perf_counter() - start
 
     print("closed loop: 67 min, gamma 0.999, 100 intervals")
-    _row("one charge (4,020 steps, 100 plans)", _median(one, repeats), reference, 0.7)
-    quadratic = {"loss_model": "quadratic"}  # the faster, approximate planner option
-    _row(
-        "  the same, planner_options=QP loss model",
-        _median(lambda: one(quadratic), repeats),
-        reference,
-        0.7,
-    )
+    warm = {}
+    for label, options in (
+        ("one charge, the default (backend daqp)", None),
+        ("  the same, backend cvxpy (the reference)", {"backend": "cvxpy"}),
+        ("  the same, the quadratic loss model", {"loss_model": "quadratic"}),
+    ):
+        plans = warm.setdefault(label, [])
+        _row(label, _median(lambda o=options, p=plans: one(o, p), repeats), reference, 0.25)
+    for label, plans in warm.items():
+        ms = 1e3 * statistics.median(plans)
+        verdict = "met" if ms <= 5.0 else "not met"
+        print(
+            f"  median warm re-plan, {label.strip():36s} {ms:7.2f} ms   (goal <= 5 ms: {verdict})"
+        )
 
 
 def profile() -> None:
@@ -138,7 +149,13 @@ def profile() -> None:
         ("plans (ShrinkingHorizonMPC.plan)", "agecharge_edu/charging/mpc.py", "plan"),
         ("plant steps (DFN.step)", "agecharge_edu/plant/stepping.py", "step"),
         ("observer updates (SurrogateEKF.update)", "agecharge_edu/estimation/designs.py", "update"),
-        ("  of the plans: Clarabel's solves", "conic_solvers/clarabel_conif.py", "solve_via_data"),
+        (
+            "  of the plans: the condensed subproblems",
+            "agecharge_edu/charging/condensed.py",
+            "solve",
+        ),
+        ("  of the plans: their DAQP solves", "agecharge_edu/charging/condensed.py", "_qp_on"),
+        ("  of the plans: the interval model", "agecharge_edu/charging/prediction.py", "_samples"),
     ):
         print(f"  {label:46s} {100 * cumulative(module, function) / total:5.1f} %")
     plans = result.plan_times_s
@@ -166,27 +183,43 @@ def explorer(repeats: int) -> None:
         print(f"  {strategy:46s} {seconds:9.4f} s   ({verdict})")
 
 
+def identification(reference: float) -> None:
+    code = "from agecharge_edu.plant.dfn import DFN; from agecharge_edu.surrogate.identification import identify; identify(DFN())"
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "AGECHARGE_CACHE": cache}
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+        seconds = time.perf_counter() - start
+    print("identifying the scheduled surrogate from an empty cache (one run, Python included)")
+    verdict = "met" if seconds <= 15.0 else "not met"
+    print(
+        f"  {'identify(DFN())':46s} {seconds:9.1f} s   ({seconds / reference:.1f}x PyBaMM's "
+        f"reference; goal <= 15 s: {verdict})"
+    )
+
+
 def reproduce(quick: bool, reference: float | None) -> None:
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         command = [sys.executable, "-m", "agecharge_edu.cli", "reproduce", "--out", out]
-        command += ["--no-progress"] + (["--quick"] if quick else [])
+        command += ["--no-progress"] + (["--quick"] if quick else ["--jobs", "2"])
         env = {**os.environ, "AGECHARGE_CACHE": cache, "MPLBACKEND": "Agg"}
         start = time.perf_counter()
         subprocess.run(command, env=env, check=True, capture_output=True)
         seconds = time.perf_counter() - start
-    if quick:
-        print("reproduce --quick from an empty cache (one run)")
-        _row("agecharge-edu reproduce --quick", seconds, reference, 15.0)
-    else:
-        verdict = "met" if seconds <= 300.0 else "not met"
-        print("full reproduce from an empty cache (one run)")
-        print(f"  {'agecharge-edu reproduce':46s} {seconds:9.1f} s   (goal <= 300 s: {verdict})")
+    label = "agecharge-edu reproduce --quick" if quick else "agecharge-edu reproduce --jobs 2"
+    goal = 60.0 if quick else 480.0
+    print(f"{'quick' if quick else 'full'} reproduce from an empty cache (one run)")
+    if reference is not None:
+        print(f"  ({seconds / reference:.1f}x PyBaMM's 1,800 steps at 1C)")
+    verdict = "met" if seconds <= goal else "not met"
+    print(f"  {label:46s} {seconds:9.1f} s   (goal <= {goal:g} s: {verdict})")
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="runs per median (default 3)")
     parser.add_argument("--profile", action="store_true", help="where a closed loop's time goes")
+    parser.add_argument("--identify", action="store_true", help="also time an identification")
     parser.add_argument("--reproduce", action="store_true", help="also time reproduce --quick")
     parser.add_argument("--full", action="store_true", help="also time the full reproduce")
     args = parser.parse_args()
@@ -197,6 +230,8 @@ def main():
     explorer(args.repeats)
     if args.profile:
         profile()
+    if args.identify:
+        identification(reference)
     if args.reproduce:
         reproduce(True, reference)
     if args.full:

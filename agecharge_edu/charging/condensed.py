@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CondensedSubproblem", "SubproblemData", "elastic_qp"]
+__all__ = ["CondensedSubproblem", "SubproblemData"]
 
 _INF = 1e30  # DAQP's infinity
 
