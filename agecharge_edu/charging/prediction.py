@@ -97,6 +97,7 @@ class IntervalModel:
             if name not in OUTPUT_NAMES:
                 raise ValueError(f"outputs: {name!r} is not one of {OUTPUT_NAMES}")
         self.surrogate, self.problem, self.outputs = surrogate, problem, outputs
+        self._last = None  # the last forward pass: (key, result)
         self.states = surrogate.relevant_states(outputs)
         dyn = self.states[1:] - 1  # the carried dynamic states
         A = surrogate.A[np.ix_(dyn, dyn)]
@@ -169,7 +170,20 @@ class IntervalModel:
         return u, du_dI, du_ds, v, dv_dI, dv_ds, phi, dphi
 
     def _forward(self, x0, k, currents):
-        """Interval-start states and the drive, from interval ``k``."""
+        """Interval-start states and the drive, from interval ``k`` (the last one remembered).
+
+        An SCP iteration evaluates its iterate and then linearises around it: the second
+        call finds the first's result (the same arrays, not recomputed).
+        """
+        x0 = np.asarray(x0, dtype=float)
+        key = (int(k), x0.tobytes(), currents.tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        out = self._rolled(x0, k, currents)
+        self._last = (key, out)
+        return out
+
+    def _rolled(self, x0, k, currents):
         n = self.steps.size
         x = np.asarray(x0, dtype=float)[self.states]
         soc_start = (
