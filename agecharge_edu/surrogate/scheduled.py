@@ -150,25 +150,44 @@ def _segment_polynomials(grid: tuple) -> np.ndarray:
     return P
 
 
+#: The last scalar evaluation per order: ``{order: ((soc, grid), weights)}`` (read-only).
+_LAST_SCALAR: dict = {}
+
+
 def _hermite(soc, grid, order):
     key = grid if isinstance(grid, tuple) else tuple(float(v) for v in np.asarray(grid).ravel())
+    if np.ndim(soc) == 0:  # one SOC (the EKF, every step; often the same SOC twice)
+        last = _LAST_SCALAR.get(order)
+        if last is not None and last[0] == (float(soc), key):
+            return last[1]
+        weights = _hermite_scalar(float(soc), key, order)
+        weights.flags.writeable = False
+        _LAST_SCALAR[order] = ((float(soc), key), weights)
+        return weights
+    return _hermite_array(soc, key, order)
+
+
+def _hermite_scalar(raw, key, order):
     P = _segment_polynomials(key)
     lo, hi = key[0], key[-1]
-    if np.ndim(soc) == 0:  # one SOC (the EKF, every step): plain floats
-        raw = float(soc)
-        s = min(max(raw, lo), hi)
-        j = min(max(bisect_right(key, s) - 1, 0), len(key) - 2)
-        width = key[j + 1] - key[j]
-        t = (s - key[j]) / width
-        if order and not lo <= raw <= hi:
-            return np.zeros((1, len(key)))
-        if order == 0:
-            powers = np.array([1.0, t, t * t, t * t * t])
-        elif order == 1:
-            powers = np.array([0.0, 1.0, 2.0 * t, 3.0 * t * t]) / width
-        else:
-            powers = np.array([0.0, 0.0, 2.0, 6.0 * t]) / (width * width)
-        return (powers @ P[j])[None, :]
+    s = min(max(raw, lo), hi)
+    j = min(max(bisect_right(key, s) - 1, 0), len(key) - 2)
+    width = key[j + 1] - key[j]
+    t = (s - key[j]) / width
+    if order and not lo <= raw <= hi:
+        return np.zeros((1, len(key)))
+    if order == 0:
+        powers = np.array([1.0, t, t * t, t * t * t])
+    elif order == 1:
+        powers = np.array([0.0, 1.0, 2.0 * t, 3.0 * t * t]) / width
+    else:
+        powers = np.array([0.0, 0.0, 2.0, 6.0 * t]) / (width * width)
+    return (powers @ P[j])[None, :]
+
+
+def _hermite_array(soc, key, order):
+    P = _segment_polynomials(key)
+    lo, hi = key[0], key[-1]
     g = np.asarray(key)
     raw = np.atleast_1d(np.asarray(soc, dtype=float))
     s = np.clip(raw, lo, hi)
