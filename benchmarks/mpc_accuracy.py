@@ -9,9 +9,9 @@
    60 and 140 min: SCP cost against CasADi + IPOPT on the same sampled OCP, and
    the largest constraint violation of each (``agecharge_edu.references.ipopt.evaluate``), with the
    exact exponential loss (``loss_model="exp"``) and its quadratic model (``"quadratic"``).
-2. Clarabel's default tolerances (1e-8) against the MPC's looser ones (and those
-   with the static regularisation 1e-7 the MPC used before), on the 67-min plan
-   from rest: cost change and median warm re-plan time.
+2. The cvxpy backend: Clarabel's default tolerances (1e-8) against the MPC's looser ones
+   (and those with the static regularisation 1e-7 the MPC used before), and the default
+   daqp backend, on the 67-min plan from rest: cost change and median warm re-plan time.
 3. The largest curvature of ``h(s)`` per output on SOC [0.15, 0.95] (the MPC's
    linearisation error bound), and the blocked ``lsim`` against a step loop for
    the surrogate's 4020-step prediction.
@@ -82,11 +82,16 @@ def main():
     print(f"Clarabel tolerances on the 67-min plan (median of {args.repeats} warm re-plans):")
     costs = {}
     for name, opts in (
-        ("defaults (1e-8)", {}),
-        ("MPC's, reg 1e-7", dict(CLARABEL_OPTIONS, static_regularization_constant=1e-7)),
-        ("MPC's", dict(CLARABEL_OPTIONS)),
+        ("defaults (1e-8)", {"solver_options": {}}),
+        (
+            "MPC's, reg 1e-7",
+            {"solver_options": dict(CLARABEL_OPTIONS, static_regularization_constant=1e-7)},
+        ),
+        ("MPC's", {"solver_options": dict(CLARABEL_OPTIONS)}),
+        ("daqp backend", None),
     ):
-        mpc = ShrinkingHorizonMPC(surrogate, problem, solver_options=opts)
+        backend = {"backend": "daqp"} if opts is None else {"backend": "cvxpy", **opts}
+        mpc = ShrinkingHorizonMPC(surrogate, problem, **backend)
         plan = mpc.plan(x0)
         wobble = plan.currents * (1 + 0.02 * np.sin(np.arange(plan.currents.size)))
         times = [mpc.plan(x0, 0, warm=wobble).solve_time_s for _ in range(args.repeats)]
@@ -94,9 +99,10 @@ def main():
         print(
             f"  {name:16s} cost {costs[name]:.9e} Ah, re-plan {1e3 * statistics.median(times):6.1f} ms"
         )
-    a, b, c = costs.values()
+    a, b, c, d = costs.values()
     print(f"  cost change of the MPC's against the defaults {c / a - 1:+.1e} (relative)")
     print(f"  ... against the MPC's former static regularisation 1e-7 {c / b - 1:+.1e}")
+    print(f"  the daqp backend against Clarabel's defaults {d / a - 1:+.1e}")
 
     soc = np.linspace(0.15, 0.95, 4001)
     curvature = np.max(np.abs(surrogate.dh(soc, order=2)), axis=0)

@@ -52,8 +52,10 @@ def test_fast_subproblems_equal_the_cvxpy_optimum(
 ):
     surrogate = request.getfixturevalue("surrogate" if which == "paper" else "scheduled")
     fast, posed = _subproblems(surrogate, problem, soc, k, margins, options)
-    reference = ShrinkingHorizonMPC(surrogate, problem, **options)
-    tight = ShrinkingHorizonMPC(surrogate, problem, solver_options=TIGHT, **options)
+    reference = ShrinkingHorizonMPC(surrogate, problem, backend="cvxpy", **options)
+    tight = ShrinkingHorizonMPC(
+        surrogate, problem, backend="cvxpy", solver_options=TIGHT, **options
+    )
     compared = 0
     for data in posed:
         ours, status, _ = fast.solve_subproblem(data)
@@ -107,3 +109,6 @@ def test_elastic_qp_equals_the_exact_l1_optimum():
 def test_backend_is_checked():
     with pytest.raises(ValueError, match="backend must be one of"):
         MPCSettings(backend="osqp")
+    with pytest.raises(ValueError, match="give them with backend='cvxpy'"):
+        MPCSettings(solver_options={"max_iter": 10})  # the default backend has no cvxpy solver
+    assert MPCSettings().backend == "daqp"

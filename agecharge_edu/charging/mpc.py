@@ -222,6 +222,11 @@ class MPCSettings:
             raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
         if not (self.solver_options is None or isinstance(self.solver_options, dict)):
             raise ValueError(f"solver_options must be a dict or None, got {self.solver_options!r}")
+        if self.solver_options is not None and self.backend != "cvxpy":
+            raise ValueError(
+                f"solver_options are the cvxpy solver's: give them with backend='cvxpy', "
+                f"not {self.backend!r}"
+            )
 
     @classmethod
     def of(cls, options=None, base=None, argument: str = "planner_options") -> MPCSettings:
