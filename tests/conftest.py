@@ -6,6 +6,8 @@ that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the fi
 test to ask for one pays for it, and which test is first depends on the selection.
 """
 
+import os
+
 import pytest
 
 from agecharge_edu.plant.dfn import DFN
@@ -17,7 +19,11 @@ SLOW_MARKERS = ("lectures", "browser", "pybamm")
 #: Fixtures whose set-up takes seconds or more: an identification of a surrogate, the
 #: course site's build (every lecture executed; it also marks its users ``lectures``),
 #: and the API reference's build (``tests/test_reference.py``).
-SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "course_site", "reference"})
+SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "scheduled_10c", "course_site", "reference"})
+
+#: Worker processes of the session's identifications: the surrogates are the serial
+#: run's bit for bit (``tests/test_scheduled.py``), so their cache entries are too.
+JOBS = os.cpu_count() or 1
 
 
 def pytest_collection_modifyitems(config, items):
@@ -52,7 +58,7 @@ def surrogate(plant, surrogate_cache):
     session)."""
     from agecharge_edu.surrogate.identification import identify
 
-    return identify(plant, kind="paper")
+    return identify(plant, kind="paper", jobs=JOBS)
 
 
 @pytest.fixture(scope="session")
@@ -61,7 +67,19 @@ def scheduled(plant, surrogate_cache):
     once per session)."""
     from agecharge_edu.surrogate.identification import identify
 
-    return identify(plant, kind="scheduled")
+    return identify(plant, kind="scheduled", jobs=JOBS)
+
+
+@pytest.fixture(scope="session")
+def scheduled_10c(surrogate_cache):
+    """The SOC-scheduled surrogate of the cell at 10 °C (the thermal family's grid point
+    below 25 °C), identified once per session into the session's cache, where
+    :class:`~agecharge_edu.surrogate.thermal.ThermalSurrogate` and the closed loop find
+    it."""
+    from agecharge_edu.plant.ageing import cell_at_temperature
+    from agecharge_edu.surrogate.identification import identify
+
+    return identify(DFN(cell_at_temperature(283.15)), kind="scheduled", jobs=JOBS)
 
 
 @pytest.fixture(scope="session")

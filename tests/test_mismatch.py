@@ -1,8 +1,8 @@
 """Feedback under mismatch: a plant at another temperature, charged with no option.
 
 The cell at 14 °C is charged on the blend of the 10 and 25 °C models; the 10 °C model
-is identified once per session (shared with ``tests/test_thermal.py`` through the
-session's surrogate cache)."""
+is identified once per session (the session fixture ``scheduled_10c``, shared with
+``tests/test_thermal.py`` through the session's surrogate cache)."""
 
 import pytest
 
@@ -17,7 +17,7 @@ COLD = 287.15  # 14 °C, between the grid points 10 and 25 °C
 
 
 @pytest.fixture(scope="module")
-def cold_charge(scheduled):
+def cold_charge(scheduled, scheduled_10c):
     """The default closed loop on the cell at 14 °C: nothing but the plant and the problem
     (90 min: 60 min at 10-14 °C is beyond what the bounds allow, lecture 08)."""
     plant = DFN(cell_at_temperature(COLD))

@@ -72,7 +72,7 @@ def test_a_registered_design_runs_in_the_closed_loop(toy, plant, surrogate):
 
 
 def test_a_registered_design_is_a_cli_choice_a_sweep_row_a_curve_of_fig4_and_an_explorer_choice(
-    toy, tmp_path
+    toy, tmp_path, scheduled
 ):
     """The CLI's ``--observer``, the sweep's cases, Fig. 4's legend (the design's label) and
     the explorer's observer choices all read the registry."""

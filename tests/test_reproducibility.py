@@ -187,16 +187,40 @@ def test_the_committed_quick_reference_is_the_full_run_on_their_shared_cases(nam
     assert (both["status_full"] == both["status_quick"]).all()
 
 
-def _compare(old, new, *options) -> subprocess.CompletedProcess:
-    script = ROOT / "benchmarks" / "compare_pareto.py"
-    args = [sys.executable, str(script), *options, str(old), str(new)]
+COMPARE = ROOT / "benchmarks" / "compare_pareto.py"
+
+
+def _compare_script(old, new, *options) -> subprocess.CompletedProcess:
+    """``benchmarks/compare_pareto.py`` run as a user runs it, in a new interpreter."""
+    args = [sys.executable, str(COMPARE), *options, str(old), str(new)]
     return subprocess.run(args, capture_output=True, text=True, timeout=120)
+
+
+def _compare(old, new, *options) -> subprocess.CompletedProcess:
+    """The same script's ``main`` in this process: its exit code (argparse's errors
+    included), what it prints and what it writes to stderr."""
+    import contextlib
+    import importlib.util
+    import io
+
+    spec = importlib.util.spec_from_file_location("compare_pareto", COMPARE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = module.main([*options, str(old), str(new)])
+        except SystemExit as exc:  # parser.error: exit code 2, the message on stderr
+            code = exc.code
+    return subprocess.CompletedProcess(["compare_pareto.py"], code, out.getvalue(), err.getvalue())
 
 
 def test_the_comparison_tells_identity_from_drift_and_drift_from_a_change(tmp_path):
     reference = ROOT / "figures/quick/pareto.csv"
     table = pd.read_csv(reference)
-    assert _compare(reference, reference, "--tolerance", "0").returncode == 0
+    identical = _compare_script(reference, reference, "--tolerance", "0")
+    assert identical.returncode == 0 and "identical, wall times aside" in identical.stdout
+    assert _compare(reference, reference, "--tolerance", "0").stdout == identical.stdout
     for factor, default_agrees in ((1 + 1e-4, True), (1 + 2e-3, False)):
         moved = table.copy()
         moved.loc[3, "q_loss_at_target_Ah"] *= factor

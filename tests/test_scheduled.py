@@ -17,8 +17,10 @@ from agecharge_edu.surrogate.scheduled import (
     ScheduledDesign,
     blend_slopes,
     blend_weights,
+    excitation,
     fit,
     input_features,
+    run_experiments,
 )
 
 GRID = np.linspace(0.0, 1.0, 11)
@@ -119,6 +121,28 @@ def test_bad_designs_are_refused():
         identify(kind="scheduled", design=(5.0, 60.0))
     with pytest.raises(ValueError, match="applies to kind='scheduled'"):
         identify(kind="paper", design=ScheduledDesign())
+
+
+def test_the_experiments_run_in_worker_processes_give_the_serial_run_bit_for_bit(plant):
+    socs, currents = excitation(plant, ScheduledDesign(n_experiments=4))
+    socs, currents = socs + [0.9], [c[:400] for c in currents] + [np.full(900, 10.0)]
+    serial = run_experiments(plant, socs, currents)
+    parallel = run_experiments(plant, socs, currents, jobs=2)
+    assert serial[2][-1].current.size < 900  # the last one hit a limit and was cut
+    assert serial[0] == parallel[0]
+    for one, other in zip(serial[1], parallel[1], strict=True):
+        assert one.tobytes() == other.tobytes()
+    for one, other in zip(serial[2], parallel[2], strict=True):
+        for name in ("time", "current", "voltage", "soc", "eta2", "j2", "q_loss", "outputs"):
+            assert (
+                np.asarray(getattr(one, name)).tobytes()
+                == np.asarray(getattr(other, name)).tobytes()
+            )
+    for jobs in (0, 1.5, True):
+        with pytest.raises(ValueError, match="jobs must be a positive integer"):
+            run_experiments(plant, socs, currents, jobs=jobs)
+    with pytest.raises(ValueError, match="jobs must be a positive integer"):
+        identify(plant, kind="scheduled", jobs=0)
 
 
 # -- accuracy on the DFN ---------------------------------------------------------------------

@@ -286,9 +286,9 @@ def test_the_factory_builds_the_default_grid_in_kelvin():
 
 # -- one real identification away from 25 °C ------------------------------------------------
 @pytest.fixture(scope="module")
-def real(scheduled):
-    """The default family with its 25 °C model (the session's, from the cache) and its
-    10 °C model identified here, once."""
+def real(scheduled, scheduled_10c):
+    """The default family with its 25 °C and 10 °C models (the session's, from the
+    cache)."""
     th = thermal_surrogate()
     th.local(REFERENCE_K)
     th.local(COLD)

@@ -133,7 +133,7 @@ def _data_from_runs(plant, soc_grid, h_grid, socs, currents, trajectories, dt):
 
 @deterministic
 def collect_data(
-    plant: DFN, seed: int = 0, dt: float = 1.0, kind: str = "paper", design=None
+    plant: DFN, seed: int = 0, dt: float = 1.0, kind: str = "paper", design=None, jobs: int = 1
 ) -> IdentificationData:
     """Run the two identification phases' experiments on ``plant``.
 
@@ -146,6 +146,10 @@ def collect_data(
         Whose excitation.
     design : ScheduledDesign, optional
         The scheduled excitation's design.
+    jobs : int
+        Worker processes for the experiments
+        (:func:`~agecharge_edu.surrogate.scheduled.run_experiments`); the data are the
+        same bit for bit whatever ``jobs``.
 
     Returns
     -------
@@ -153,9 +157,9 @@ def collect_data(
     """
     soc_grid, h_grid = equilibrium_map(plant)
     if kind == "scheduled":
-        runs = collect(plant, design or ScheduledDesign(), seed, dt)
+        runs = collect(plant, design or ScheduledDesign(), seed, dt, jobs)
     elif kind == "paper":
-        runs = run_experiments(plant, *excitation(plant, seed, dt), dt)
+        runs = run_experiments(plant, *excitation(plant, seed, dt), dt, jobs)
     else:
         raise ValueError(f"kind must be one of {SURROGATE_KINDS}, got {kind!r}")
     return _data_from_runs(plant, soc_grid, h_grid, *runs, dt)
@@ -219,6 +223,7 @@ def identify(
     *,
     kind: str = "scheduled",
     design: ScheduledDesign | None = None,
+    jobs: int = 1,
 ) -> Surrogate:
     """Identify a surrogate of ``plant`` in two phases (``h(s)``, then the dynamics).
 
@@ -237,6 +242,9 @@ def identify(
     kind : {"scheduled", "paper"}
     design : ScheduledDesign, optional
         The scheduled surrogate's structure; default ``ScheduledDesign()``.
+    jobs : int
+        Worker processes for the plant's experiments (:func:`collect_data`); the
+        surrogate is the same bit for bit whatever ``jobs``, and so is its cache entry.
 
     Returns
     -------
@@ -255,6 +263,8 @@ def identify(
         raise ValueError(f"orders must be an ARXOrders, got {type(orders).__name__}")
     if design is not None and not isinstance(design, ScheduledDesign):
         raise ValueError(f"design must be a ScheduledDesign, got {type(design).__name__}")
+    if not (isinstance(jobs, (int, np.integer)) and not isinstance(jobs, bool) and jobs >= 1):
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
     structure = orders if kind == "paper" else design
     key = _cache_key(plant, kind, structure, dt, seed)
     path = os.path.join(cache_dir(), f"surrogate-{kind}-{key}.npz")
@@ -263,7 +273,7 @@ def identify(
         stored = read_cached(path, load_npz, lambda a: _stored_problem(a, kind, orders, design))
         if stored is not None:
             return _build(plant, kind, orders, design, dt, seed, stored)
-    data = data if data is not None else collect_data(plant, seed, dt, kind, design)
+    data = data if data is not None else collect_data(plant, seed, dt, kind, design, jobs)
     eta, rate = np.concatenate(data.eta2), np.concatenate(data.loss_C)
     keep = np.concatenate(data.currents) > 0
     # log(loss per step) = log(alpha1_fit) + alpha2_fit * eta2(delta_n): linear least squares

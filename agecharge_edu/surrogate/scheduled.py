@@ -26,6 +26,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.signal import lfilter
 
+from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 
@@ -405,34 +406,77 @@ def fit(
     return ScheduledFit(A, B, C, D, scales, state_outputs, np.std(np.vstack(res), axis=0))
 
 
-def run_experiments(plant: DFN, socs, currents, dt: float = 1.0):
+def run_experiments(plant: DFN, socs, currents, dt: float = 1.0, jobs: int = 1):
     """Run identification experiments on ``plant``, each from rest at its SOC.
 
     An experiment that drives the plant to a physical limit is cut a minute before it.
+
+    Parameters
+    ----------
+    plant : DFN
+    socs, currents : list
+        Each experiment's initial SOC and currents [A].
+    dt : float
+        Sampling time [s].
+    jobs : int
+        Worker processes; 1 runs the experiments here, one after another. The
+        experiments are independent and each runs with one BLAS thread, so the result
+        is the same bit for bit whatever ``jobs``.
 
     Returns
     -------
     soc0, currents, trajectories : list
         The currents as run (cut where the plant stopped) and their trajectories.
     """
-    kept, trajs = [], []
-    for s0, cur in zip(socs, currents, strict=True):
-        try:
-            traj = plant.simulate(cur, dt=dt, soc0=s0)
-        except PlantError as err:
-            cur = cur[: max(60, int(err.time_s / dt) - 60)]
-            traj = plant.simulate(cur, dt=dt, soc0=s0)
-        kept.append(cur)
-        trajs.append(traj)
-    return list(socs), kept, trajs
+    if not (isinstance(jobs, (int, np.integer)) and not isinstance(jobs, bool) and jobs >= 1):
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    socs, currents = list(socs), list(currents)
+    if len(socs) != len(currents):
+        raise ValueError(
+            f"socs and currents must have one entry per experiment, got {len(socs)} "
+            f"and {len(currents)}"
+        )
+    jobs = min(int(jobs), len(socs))
+    if jobs <= 1:
+        runs = [_run_experiment(plant, s0, cur, dt) for s0, cur in zip(socs, currents, strict=True)]
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        longest_first = sorted(range(len(socs)), key=lambda i: -np.size(currents[i]))
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {
+                i: pool.submit(_run_experiment, plant, socs[i], currents[i], dt)
+                for i in longest_first
+            }
+            runs = [futures[i].result() for i in range(len(socs))]
+    return socs, [cur for cur, _ in runs], [traj for _, traj in runs]
 
 
-def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0):
+@deterministic
+def _run_experiment(plant: DFN, s0: float, cur, dt: float):
+    """One experiment of :func:`run_experiments`: ``(currents as run, trajectory)``."""
+    try:
+        return cur, plant.simulate(cur, dt=dt, soc0=s0)
+    except PlantError as err:
+        cur = cur[: max(60, int(err.time_s / dt) - 60)]
+        return cur, plant.simulate(cur, dt=dt, soc0=s0)
+
+
+def collect(plant: DFN, design: ScheduledDesign, seed: int = 0, dt: float = 1.0, jobs: int = 1):
     """Run :func:`excitation` on ``plant``.
+
+    Parameters
+    ----------
+    plant : DFN
+    design : ScheduledDesign
+    seed, dt : int, float
+        Seed of the excitation; sampling time [s].
+    jobs : int
+        Worker processes (:func:`run_experiments`).
 
     Returns
     -------
     soc0, currents, trajectories : list
         As :func:`run_experiments`.
     """
-    return run_experiments(plant, *excitation(plant, design, seed, dt), dt)
+    return run_experiments(plant, *excitation(plant, design, seed, dt), dt, jobs)
