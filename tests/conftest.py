@@ -18,8 +18,11 @@ SLOW_MARKERS = ("lectures", "browser", "pybamm")
 
 #: Fixtures whose set-up takes seconds or more: an identification of a surrogate, the
 #: course site's build (every lecture executed; it also marks its users ``lectures``),
-#: and the API reference's build (``tests/test_reference.py``).
-SLOW_FIXTURES = frozenset({"surrogate", "scheduled", "scheduled_10c", "course_site", "reference"})
+#: and the API reference's build (``api_reference``, read by ``tests/test_reference.py``
+#: and copied into the course site).
+SLOW_FIXTURES = frozenset(
+    {"surrogate", "scheduled", "scheduled_10c", "course_site", "reference", "api_reference"}
+)
 
 #: Worker processes of the session's identifications: the surrogates are the serial
 #: run's bit for bit (``tests/test_scheduled.py``), so their cache entries are too.
@@ -93,19 +96,56 @@ QUICK_MARKER = "kernel quick mode:"
 
 
 @pytest.fixture(scope="session")
-def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled):
+def api_reference(tmp_path_factory):
+    """The package's API reference, built once per session by Sphinx, strictly (any
+    warning fails it): ``(folder, warnings, log lines)``. ``tests/test_reference.py``
+    checks it; the course site's build takes a copy of it instead of building it again
+    (the course build's own Sphinx run is tested on a tiny source in test_course.py)."""
+    from agecharge_edu.course.reference import _build_reference
+
+    out = tmp_path_factory.mktemp("reference") / "api"
+    lines = []
+    warnings = _build_reference(out, strict=True, log=lines.append)
+    return out, warnings, lines
+
+
+def _copied_reference(built):
+    """A stand-in for :func:`agecharge_edu.course.reference.stage_reference` that stages a
+    copy of the session's strict build (the same sources, so the same pages)."""
+    import pathlib
+    import shutil
+
+    from agecharge_edu.storage import stage_dir
+
+    folder, warnings, lines = built
+
+    def stage(target, source=None, strict=False, log=print):
+        staging = pathlib.Path(stage_dir(target))
+        shutil.copytree(folder, staging, dirs_exist_ok=True)  # stage_dir made it, empty
+        for line in lines:
+            log(line)
+        return staging, list(warnings)
+
+    return stage
+
+
+@pytest.fixture(scope="session")
+def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled, api_reference):
     """The course site of the repository's lectures, built once per session as CI builds
     it: quick mode, with ``MPLBACKEND=Agg`` in the environment. Every lecture gets one
     more cell that prints the kernel's own quick mode (:data:`QUICK_MARKER`).
 
     Returns the site's folder; ``course.json`` beside the pages holds each lecture's
     execution time. Both surrogates are identified (into the session's cache) before the
-    kernels start, so that no lecture's time includes an identification.
+    kernels start, so that no lecture's time includes an identification. The API
+    reference in ``api/`` is the session's strict build (``api_reference``), staged and
+    put in place by the course build as its own would be.
     """
     import pathlib
 
     import nbformat
 
+    from agecharge_edu.course import reference
     from agecharge_edu.course.site import _find_lectures, build_course
 
     repo = pathlib.Path(__file__).parents[1]
@@ -124,6 +164,7 @@ def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled):
     mp.setenv("MPLBACKEND", "Agg")  # as .ci/run sets it: the pages must have figures anyway
     # lecture 06 reads the committed full sweep (cached results are allowed there)
     mp.setenv("AGECHARGE_FIGURES", str(repo / "figures"))
+    mp.setattr(reference, "stage_reference", _copied_reference(api_reference))
     try:
         build_course(site, source=source, quick=True, timeout=300, log=print)
     finally:

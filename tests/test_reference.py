@@ -1,8 +1,8 @@
 """The API reference (``docs/api``, built by Sphinx beside the course): a page per public
 module, the functions and classes with their parameters, offline, and written whole or
-not at all. The reference is built once here, strictly (any Sphinx warning fails: a
-broken reference or a bad role in a docstring); the browser checks are in
-test_browser.py, on the course site's copy."""
+not at all. The reference is built once per session (``api_reference`` in conftest.py),
+strictly (any Sphinx warning fails: a broken reference or a bad role in a docstring); the
+browser checks are in test_browser.py, on the course site's copy of that build."""
 
 import importlib
 import inspect
@@ -29,10 +29,10 @@ PUBLIC = ["agecharge_edu"] + [
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    out = tmp_path_factory.mktemp("site") / "api"
-    lines = []
-    warnings = _build_reference(out, strict=True, log=lines.append)
+def reference(api_reference):
+    """The session's strict build of the package's reference (``conftest.api_reference``,
+    also the course site's)."""
+    out, warnings, lines = api_reference
     assert warnings == []
     assert re.fullmatch(r"api/: \d+ pages of the API reference in \d+ s, 0 warnings", lines[0])
     return out

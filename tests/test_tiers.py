@@ -36,6 +36,10 @@ def test_the_fast_tier_leaves_out_lectures_browser_pybamm_and_identifications():
     assert not any(
         "test_observer_designs.py::test_every_design_in_the_registry_builds" in t for t in fast
     )
+    # and so is one whose sweep case plans on the default (scheduled) surrogate
+    assert not any(
+        "test_registry_observer.py::test_a_registered_design_is_a_cli" in t for t in fast
+    )
 
 
 def test_a_misspelt_marker_is_an_error(tmp_path):
