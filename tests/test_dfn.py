@@ -328,8 +328,10 @@ def test_cell_and_mesh_types_are_checked():
 
 def test_a_converged_step_needs_about_two_residual_evaluations(monkeypatch):
     """The chord iteration with its quadratic predictor: a 1C charge converges in about
-    two corrections per step, and the last (tiny) one needs no residual evaluation."""
-    plant = DFN()
+    two corrections per step, and the last (tiny) one needs no residual evaluation.
+    (The numpy kernel's Newton calls ``fused.residual``; the compiled one runs the same
+    iteration inside numba, checked against it in tests/test_plant_kernel.py.)"""
+    plant = DFN(kernel="numpy")
     calls = [0]
     residual = plant.fused.residual  # the stepping's (fused) residual
 
@@ -475,11 +477,14 @@ def test_voltage_steps_are_reproducible_bit_for_bit(plant):
 
 
 @pytest.mark.slow
-def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
+def test_a_charge_into_surface_saturation_keeps_stepping(monkeypatch):
     """At 1C past SOC 1 the negative surface saturates: the quadratic predictor
     overshoots c_max there, and the step falls back to the line, then the last state,
-    without halving a step."""
+    without halving a step (counted on the numpy kernel, whose Newton calls
+    ``fused.residual``)."""
     import agecharge_edu.plant.stepping as stepping
+
+    plant = DFN(kernel="numpy")
 
     outside, depths = [], []
     residual, advance = plant.fused.residual, stepping.advance
@@ -501,3 +506,8 @@ def test_a_charge_into_surface_saturation_keeps_stepping(plant, monkeypatch):
     assert np.all(np.isfinite(traj.voltage)) and np.all(np.diff(traj.soc) > 0)
     c_max = plant.cell.negative.c_max_mol_m3
     assert 0.999 * c_max < traj.final_state.c_s_n.max() < c_max  # saturated, inside
+    depths.clear()  # the compiled kernel takes the same path
+    fast = DFN(kernel="numba").simulate(np.full(3600, 5.0), soc0=0.2)
+    assert max(depths) == 0 and fast.time[-1] == 3600.0
+    np.testing.assert_allclose(fast.soc, traj.soc, rtol=1e-12)
+    np.testing.assert_allclose(fast.q_loss, traj.q_loss, rtol=1e-9)

@@ -514,6 +514,18 @@ class DFN(DFNEquations, SteppedPlant):
         Finite-volume mesh; default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
     newton_tol : float, optional
         Newton stops when the scaled update (:attr:`newton_scale`) is below this.
+    kernel : {"auto", "numba", "numpy"}, optional
+        The residual and Jacobian the time stepping uses: ``"numpy"`` the reference
+        (:class:`~agecharge_edu.plant.fused.FusedResidual` and :meth:`jacobian`),
+        ``"numba"`` the compiled :class:`~agecharge_edu.plant.kernel.CompiledResidual`
+        (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows),
+        ``"auto"`` (default) the compiled one where the cell allows, else the reference.
+        The two agree to rounding, not bit for bit.
+
+    Attributes
+    ----------
+    kernel : str
+        The kernel chosen: ``"numba"`` or ``"numpy"``.
 
     Examples
     --------
@@ -525,11 +537,30 @@ class DFN(DFNEquations, SteppedPlant):
     0.362
     """
 
-    def __init__(self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9):
+    def __init__(
+        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="auto"
+    ):
         super().__init__(cell, mesh)
         if not 0 < newton_tol < 1e-3:
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.newton_tol = float(newton_tol)
+        if kernel not in ("auto", "numba", "numpy"):
+            raise ValueError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
+        if kernel != "numpy":
+            from agecharge_edu.plant import kernel as compiled
+
+            if kernel == "numba" or compiled.compiled_properties(self.cell) is not None:
+                self.fused = compiled.CompiledResidual(
+                    self.cell, self.mesh, self._jacobian_template
+                )
+                kernel = "numba"
+        self.kernel = "numba" if kernel == "numba" else "numpy"
+
+    def newton_jacobian(self, z, ctx: StepContext) -> np.ndarray:
+        """The Jacobian the time stepping factors: the kernel's, or :meth:`jacobian`'s numbers."""
+        if self.kernel == "numba":
+            return self.fused.jacobian(z, ctx)
+        return self.jacobian(z, ctx)
 
     @property
     def capacity_Ah(self) -> float:

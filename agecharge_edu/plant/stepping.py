@@ -127,6 +127,8 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     tuple
         ``(z, lu)`` (the factors for the next step), or ``(None, reason)``.
     """
+    if model.kernel == "numba":  # the same iteration, compiled
+        return model.fused.newton(model, z, ctx, i_cell, target_v, lu, z_fallback)
     voltage_mode = target_v is not None
     nz, tol = model.newton_size, model.newton_tol
     scale = model.newton_scale if not voltage_mode else np.append(model.newton_scale, 1.0)
@@ -142,7 +144,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
         return r
 
     def refactor(zz):
-        return factor(model.jacobian(zz, ctx))
+        return factor(model.newton_jacobian(zz, ctx))
 
     # chord iteration, refreshed (full Newton) when the contraction is slower than 0.3
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
