@@ -5,8 +5,9 @@
 The reference is PyBaMM's ``Simulation.step`` (IDAKLU, ``save=False``) of the same
 Chen2020 cell with the same side reaction, measured in the same run:
 
-* **plant step**: our 1-s step (``DFN.step``) against PyBaMM's 1-s step, at our
-  reduced default mesh and at PyBaMM's mesh (goals 0.06x and 0.05x);
+* **plant step**: our 1-s step (``DFN.step``, its numpy kernel and its compiled
+  default) against PyBaMM's 1-s step, at our reduced default mesh and at PyBaMM's
+  mesh (goal 0.05x);
 * **closed loop**: a 67-min closed loop (gamma 0.999, 100 intervals: 4,020 plant and
   EKF steps, 100 plans) against PyBaMM taking 1,800 one-second steps of a 1C charge
   (goal 0.7x), with the exact planner (the default) and with its faster option, the
@@ -59,13 +60,17 @@ def plant_steps(repeats: int) -> float:
     print(f"plant: 1-s steps at 1C ({one_c:g} A) from SOC 0.2, {ONE_C_STEPS} steps per run")
     reference = None
     for label, mesh, goal in (
-        ("reduced default 10/5/10, r 10", DEFAULT_MESH, 0.06),
+        ("reduced default 10/5/10, r 10", DEFAULT_MESH, 0.05),
         ("PyBaMM's mesh 20/20/20, r 20", PYBAMM_MESH, 0.05),
     ):
-        ours = _median(lambda m=mesh: plant_step.ours(m, ONE_C_STEPS, one_c), repeats)
         theirs = _median(lambda m=mesh: plant_step.theirs(m, ONE_C_STEPS, one_c), repeats)
         print(f"  PyBaMM, {label:38s} {1e3 * theirs / ONE_C_STEPS:9.4f} ms per step")
-        _row(f"ours, {label}", 1e3 * ours / ONE_C_STEPS, 1e3 * theirs / ONE_C_STEPS, goal, "ms")
+        for kernel in plant_step.KERNELS:  # the numpy reference, then the compiled default
+            ours = _median(
+                lambda m=mesh, k=kernel: plant_step.ours(m, ONE_C_STEPS, one_c, k), repeats
+            )
+            name = f"ours ({kernel}), {label}"
+            _row(name, 1e3 * ours / ONE_C_STEPS, 1e3 * theirs / ONE_C_STEPS, goal, "ms")
         if mesh is DEFAULT_MESH:
             reference = theirs
     print(f"  reference: PyBaMM's {ONE_C_STEPS} steps at 1C, reduced mesh: {reference:.2f} s")
