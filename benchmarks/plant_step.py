@@ -1,8 +1,8 @@
 """Seconds per one-second plant step: the DFN's numpy and compiled kernels against PyBaMM.
 
 All run the same 60-minute CC charge (0.7 x window capacity, SOC 0.2 -> 0.9) one
-1-s step at a time: ours with ``DFN.step`` (``kernel="numpy"``, the reference, and
-``kernel="numba"``, the compiled default), PyBaMM with ``Simulation.step`` (IDAKLU,
+1-s step at a time: ours with ``DFN.step`` (``kernel="numpy"``, the reference and default, and
+``kernel="numba"``, the compiled kernel), PyBaMM with ``Simulation.step`` (IDAKLU,
 ``save=False``), at PyBaMM's default mesh and at our reduced default. Each figure is
 the median of ``--repeats`` runs, measured side by side in one process whose numba
 cache is warm (compiled outside the clock).
@@ -30,7 +30,7 @@ from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 KERNELS = ("numpy", "numba")
 
 
-def ours(mesh, steps, current, kernel="auto"):
+def ours(mesh, steps, current, kernel="numpy"):
     """Seconds for ``steps`` one-second steps of our plant at ``current`` [A]."""
     plant = DFN(mesh=mesh, kernel=kernel)
     plant.step(plant.initial_state(0.2), current)  # compiled (or loaded) outside the clock
@@ -67,7 +67,7 @@ print(time.perf_counter() - start)
 """
 
 
-def first_charge(steps, cache, kernel="auto"):
+def first_charge(steps, cache, kernel="numba"):
     """Seconds of a fresh process's import, plant and first charge, numba cache ``cache``."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["AGECHARGE_CACHE"] = cache

@@ -5,8 +5,8 @@
 The reference is PyBaMM's ``Simulation.step`` (IDAKLU, ``save=False``) of the same
 Chen2020 cell with the same side reaction, measured in the same run:
 
-* **plant step**: our 1-s step (``DFN.step``, its numpy kernel and its compiled
-  default) against PyBaMM's 1-s step, at our reduced default mesh and at PyBaMM's
+* **plant step**: our 1-s step (``DFN.step``, its numpy kernel, the default, and its
+  compiled one) against PyBaMM's 1-s step, at our reduced default mesh and at PyBaMM's
   mesh (goal 0.05x);
 * **closed loop**: a 67-min closed loop (gamma 0.999, 100 intervals: 4,020 plant and
   EKF steps, 100 plans) against PyBaMM taking 1,800 one-second steps of a 1C charge
@@ -65,7 +65,7 @@ def plant_steps(repeats: int) -> float:
     ):
         theirs = _median(lambda m=mesh: plant_step.theirs(m, ONE_C_STEPS, one_c), repeats)
         print(f"  PyBaMM, {label:38s} {1e3 * theirs / ONE_C_STEPS:9.4f} ms per step")
-        for kernel in plant_step.KERNELS:  # the numpy reference, then the compiled default
+        for kernel in plant_step.KERNELS:  # the numpy reference (default), then the compiled one
             ours = _median(
                 lambda m=mesh, k=kernel: plant_step.ours(m, ONE_C_STEPS, one_c, k), repeats
             )

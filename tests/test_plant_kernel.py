@@ -42,17 +42,18 @@ def _size(plant, z, ctx, i_cell):
 
 
 def test_the_kernel_is_chosen_by_the_cell():
-    assert DFN().kernel == "numba" and isinstance(DFN().fused, CompiledResidual)
-    assert DFN(kernel="numpy").kernel == "numpy"
-    assert DFN(cell_at_temperature(283.15)).kernel == "numba"  # Arrhenius-scaled
-    assert DFN(aged_cell(lithium_loss_Ah=0.25)).kernel == "numba"
+    assert DFN().kernel == "numpy"  # the reference is the default
+    auto = DFN(kernel="auto")
+    assert auto.kernel == "numba" and isinstance(auto.fused, CompiledResidual)
+    assert DFN(cell_at_temperature(283.15), kernel="auto").kernel == "numba"  # Arrhenius
+    assert DFN(aged_cell(lithium_loss_Ah=0.25), kernel="auto").kernel == "numba"
     el = chen2020().electrolyte
     custom = dataclasses.replace(
         chen2020(),
         electrolyte=dataclasses.replace(el, conductivity=lambda c: 1.01 * el.conductivity(c)),
     )
     assert compiled_properties(custom) is None
-    assert DFN(custom).kernel == "numpy"  # auto: the reference where the cell's are unknown
+    assert DFN(custom, kernel="auto").kernel == "numpy"  # the reference: unknown functions
     with pytest.raises(ValueError, match="kernel='numpy'"):
         DFN(custom, kernel="numba")
     with pytest.raises(ValueError, match="kernel"):
@@ -137,7 +138,7 @@ def test_numba_is_imported_lazily_and_caches_in_the_package_cache(tmp_path):
         "assert 'numba' not in sys.modules\n"
         "d.DFN(kernel='numpy').simulate([5.0] * 3)\n"
         "assert 'numba' not in sys.modules\n"
-        "d.DFN().simulate([5.0] * 3)\n"
+        "d.DFN(kernel='numba').simulate([5.0] * 3)\n"
         "import numba\n"
         "print(numba.config.CACHE_DIR)\n"
     )
@@ -148,3 +149,13 @@ def test_numba_is_imported_lazily_and_caches_in_the_package_cache(tmp_path):
     )
     assert done.stdout.strip() == str(tmp_path / "numba")
     assert any((tmp_path / "numba").rglob("*.nbi"))  # numba's cache index files
+
+
+def test_a_compiled_plant_pickles():
+    import pickle
+
+    plant = DFN(kernel="numba")
+    copy = pickle.loads(pickle.dumps(plant))
+    assert copy.kernel == "numba"
+    a, b = plant.simulate(np.full(60, 5.0)), copy.simulate(np.full(60, 5.0))
+    assert np.array_equal(a.voltage, b.voltage)

@@ -21,6 +21,7 @@ __all__ = [
     "cell_at_temperature",
     "film_growth_Ohm_m2",
     "function_name",
+    "scaled_parts",
 ]
 
 #: SEI film properties (PyBaMM ``Chen2020``).
@@ -135,6 +136,25 @@ class _Scaled:
 
     def __repr__(self) -> str:
         return f"_Scaled({function_name(self.fn)}, {self.factor!r})"
+
+
+def scaled_parts(fn):
+    """``(base, factor)`` of a property function :func:`cell_at_temperature` scaled.
+
+    Parameters
+    ----------
+    fn : callable
+        A property function of a cell (an OCP, a transport property, a derivative).
+
+    Returns
+    -------
+    tuple
+        ``(base, factor)`` with ``fn(c) == factor * base(c)`` when ``fn`` is a scaled
+        function of :func:`cell_at_temperature`, else ``(fn, 1.0)``.
+    """
+    if isinstance(fn, _Scaled):
+        return fn.fn, fn.factor
+    return fn, 1.0
 
 
 def _arrhenius(energy: float, temperature_K: float) -> float:

@@ -514,13 +514,15 @@ class DFN(DFNEquations, SteppedPlant):
         Finite-volume mesh; default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
     newton_tol : float, optional
         Newton stops when the scaled update (:attr:`newton_scale`) is below this.
-    kernel : {"auto", "numba", "numpy"}, optional
-        The residual and Jacobian the time stepping uses: ``"numpy"`` the reference
+    kernel : {"numpy", "numba", "auto"}, optional
+        The residual, Jacobian and Newton iteration the time stepping uses:
+        ``"numpy"`` (default) the reference
         (:class:`~agecharge_edu.plant.fused.FusedResidual` and :meth:`jacobian`),
         ``"numba"`` the compiled :class:`~agecharge_edu.plant.kernel.CompiledResidual`
-        (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows),
-        ``"auto"`` (default) the compiled one where the cell allows, else the reference.
-        The two agree to rounding, not bit for bit.
+        (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows;
+        several times faster a step), ``"auto"`` the compiled one where the cell
+        allows, else the reference. The two agree to rounding, not bit for bit, and a
+        closed loop near a bound can amplify rounding (see the kernel's module).
 
     Attributes
     ----------
@@ -538,14 +540,14 @@ class DFN(DFNEquations, SteppedPlant):
     """
 
     def __init__(
-        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="auto"
+        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="numpy"
     ):
         super().__init__(cell, mesh)
         if not 0 < newton_tol < 1e-3:
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.newton_tol = float(newton_tol)
         if kernel not in ("auto", "numba", "numpy"):
-            raise ValueError(f"kernel must be 'auto', 'numba' or 'numpy', got {kernel!r}")
+            raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
         if kernel != "numpy":
             from agecharge_edu.plant import kernel as compiled
 

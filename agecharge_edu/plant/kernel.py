@@ -7,8 +7,13 @@ built with ``kernel="numpy"``). The compiled loops know the property functions o
 :func:`~agecharge_edu.plant.cells.chen2020` (its two OCPs and the Nyman electrolyte,
 also Arrhenius-scaled as :func:`~agecharge_edu.plant.ageing.cell_at_temperature`
 makes them): :func:`compiled_properties` says whether a cell has them. The
-transcendental functions are the C library's, not numpy's vectorised ones, so the
-two kernels agree to rounding (about 1e-15 relative), not bit for bit.
+transcendental functions are the C library's, not numpy's vectorised ones, and the
+chord iteration's triangular solves are the loops' own, not LAPACK's, so the two
+kernels agree to rounding (about 1e-15 relative in a residual, 1e-14 in an open-loop
+charge's loss), not bit for bit. A closed loop amplifies that where a plan sits on a
+bound: there any rounding-level change (this kernel, or the numpy residual scaled by
+``1 + 4.5e-16``) can move a charge's loss by 1e-4 relative. ``DFN(kernel="numba")``
+(or ``"auto"``) chooses this kernel; the default is the numpy reference.
 
 numba is imported on first use, with its cache in the package's cache folder
 (``$AGECHARGE_CACHE/numba``): the first plant step of a fresh cache compiles, the
@@ -23,10 +28,11 @@ import os
 import numpy as np
 
 from agecharge_edu.plant import cells
+from agecharge_edu.plant.ageing import scaled_parts
 from agecharge_edu.plant.fused import FusedResidual
 from agecharge_edu.plant.stepping import factor
 
-__all__ = ["CompiledResidual", "compiled_properties", "numba_cache_dir"]
+__all__ = ["CompiledResidual", "compiled_properties"]
 
 # the property functions the compiled loops know: (electrode OCP pair) and electrolyte pairs
 _OCPS = (
@@ -38,23 +44,12 @@ _CONDUCTIVITY = (
     cells.electrolyte_conductivity_nyman2008,
     cells.electrolyte_dconductivity_nyman2008,
 )
-_N_SCALARS = 12  # the scalars at the head of the parameter vector
 
 
 def _factor(fn, dfn, known):
     """The factor ``a`` when ``(fn, dfn)`` is ``known`` times ``a`` (1.0 unscaled), else None."""
-    from agecharge_edu.plant.ageing import _Scaled
-
-    if (fn, dfn) == known:
-        return 1.0
-    if (
-        isinstance(fn, _Scaled)
-        and isinstance(dfn, _Scaled)
-        and (fn.fn, dfn.fn) == known
-        and fn.factor == dfn.factor
-    ):
-        return fn.factor
-    return None
+    (base, a), (dbase, da) = scaled_parts(fn), scaled_parts(dfn)
+    return a if (base, dbase) == known and a == da else None
 
 
 def compiled_properties(cell: cells.Cell):
@@ -78,27 +73,22 @@ def compiled_properties(cell: cells.Cell):
     return None if fd is None or fk is None else (fd, fk)
 
 
-def numba_cache_dir() -> str:
-    """The folder of numba's compiled-code cache: ``numba`` in the package's cache folder.
-
-    ``$NUMBA_CACHE_DIR``, when set, takes precedence (numba's own setting).
-    """
-    from agecharge_edu.config import cache_root
-
-    return os.path.join(cache_root(), "numba")
-
-
 @functools.cache
 def _kernels():
-    """The compiled loops' module (numba imported, and its cache set, here)."""
-    folder = os.environ.get("NUMBA_CACHE_DIR") or numba_cache_dir()
-    os.environ["NUMBA_CACHE_DIR"] = folder  # read when numba is first imported
+    """The compiled loops' module, numba imported (and its cache folder set) here.
+
+    The cache is ``numba`` in the package's cache folder, unless ``NUMBA_CACHE_DIR``
+    (numba's own setting) names another.
+    """
     import numba
 
-    numba.config.CACHE_DIR = folder  # and where numba was imported before us
-    from agecharge_edu.plant import _numba_loops
+    from agecharge_edu.config import cache_root
 
-    return _numba_loops
+    if not numba.config.CACHE_DIR:  # read by the decorators, as kernel_loops defines them
+        numba.config.CACHE_DIR = os.path.join(cache_root(), "numba")
+    from agecharge_edu.plant import kernel_loops
+
+    return kernel_loops
 
 
 class CompiledResidual(FusedResidual):
@@ -124,18 +114,30 @@ class CompiledResidual(FusedResidual):
             )
         super().__init__(cell, mesh)
         self._template = template
-        loops = _kernels()
-        self._residual_fn, self._jacobian_fn = loops.newton_residual, loops.jacobian
-        self._chord = loops.chord
+        self._link()
         self._params = self._pack(cell, *factors)
         r_half = 0.5 * self.geometry.dxp / self.geometry.sig_p  # DFN.terminal_voltage's
         self._params[10] = r_half
         self._scale_v = None  # the voltage control's newton_scale, on first use
 
+    def _link(self):
+        """Fetch the compiled functions (after construction, or unpickling)."""
+        loops = _kernels()
+        self._residual_fn, self._jacobian_fn = loops.newton_residual, loops.jacobian
+        self._chord = loops.chord
+
+    def __getstate__(self):
+        unlinked = ("_residual_fn", "_jacobian_fn", "_chord")
+        return {k: v for k, v in self.__dict__.items() if k not in unlinked}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._link()
+
     def _pack(self, cell, fd, fk):
         """The parameter vector: scalars, then tor, d, srcw, rf, c_max, k2, kface."""
         g = self.geometry
-        scalars = np.zeros(_N_SCALARS)
+        scalars = np.zeros(_kernels().N_SCALARS)
         scalars[:10] = (
             self._half_f,
             self._chi,

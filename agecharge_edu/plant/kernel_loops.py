@@ -1,6 +1,6 @@
 """The numba-compiled loops of :mod:`agecharge_edu.plant.kernel` (imports numba).
 
-Import it through ``kernel._kernels()``, which points numba's cache at the package's
+Imported by the kernel on first use, which points numba's cache at the package's
 cache folder first.
 """
 
@@ -10,7 +10,9 @@ import numba
 import numpy as np
 
 from agecharge_edu.constants import F
-from agecharge_edu.plant.kernel import _N_SCALARS as N_SCALARS
+
+#: The scalars at the head of the parameter vector (CompiledResidual._pack).
+N_SCALARS = 12
 
 jit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
 
