@@ -2,7 +2,8 @@
 
 Cells (:mod:`~agecharge_edu.plant.cells`, :mod:`~agecharge_edu.plant.ageing`), meshes,
 the equations (:mod:`~agecharge_edu.plant.dfn`; :mod:`~agecharge_edu.plant.fused` is the
-same residual fused for speed: change both together), the time stepping, the step's
+same residual fused for speed, :mod:`~agecharge_edu.plant.kernel` compiled with numba:
+change them together), the time stepping, the step's
 derivatives and what the plant hands out (:mod:`~agecharge_edu.plant.trajectory`).
 """
 

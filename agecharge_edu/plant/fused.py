@@ -3,8 +3,9 @@
 :class:`FusedResidual` computes the numbers of ``DFNEquations.residual`` (the
 readable reference in :mod:`agecharge_edu.plant.dfn`), operation for operation,
 with both electrodes in one array (negative nodes first) and both electrolyte
-equations as the rows of one array; the time stepping uses it. ``# eq. (N)``
-marks the code of equation N of the paper.
+equations as the rows of one array; the time stepping uses it (or its compiled
+twin, :class:`agecharge_edu.plant.kernel.CompiledResidual`, with ``DFN(kernel="numba")``).
+``# eq. (N)`` marks the code of equation N of the paper.
 """
 
 from __future__ import annotations

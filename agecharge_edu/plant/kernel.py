@@ -9,11 +9,11 @@ also Arrhenius-scaled as :func:`~agecharge_edu.plant.ageing.cell_at_temperature`
 makes them): :func:`compiled_properties` says whether a cell has them. The
 transcendental functions are the C library's, not numpy's vectorised ones, and the
 chord iteration's triangular solves are the loops' own, not LAPACK's, so the two
-kernels agree to rounding (about 1e-15 relative in a residual, 1e-14 in an open-loop
-charge's loss), not bit for bit. A closed loop amplifies that where a plan sits on a
-bound: there any rounding-level change (this kernel, or the numpy residual scaled by
-``1 + 4.5e-16``) can move a charge's loss by 1e-4 relative. ``DFN(kernel="numba")``
-(or ``"auto"``) chooses this kernel; the default is the numpy reference.
+kernels agree to rounding (tests/test_plant_kernel.py holds them to it), not bit for
+bit. A closed loop whose plan sits on a bound can amplify that: there any
+rounding-level change (this kernel, or the numpy residual scaled by one ulp) moves a
+charge's loss by far more than rounding. ``DFN(kernel="numba")`` (or ``"auto"``)
+chooses this kernel; the default is the numpy reference.
 
 numba is imported on first use, with its cache in the package's cache folder
 (``$AGECHARGE_CACHE/numba``): the first plant step of a fresh cache compiles, the
