@@ -17,6 +17,7 @@ from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.kernel import CompiledResidual, compiled_properties
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
+from agecharge_edu.plant.trajectory import PlantError
 
 MESHES = pytest.mark.parametrize("mesh", [DEFAULT_MESH, PYBAMM_MESH], ids=["default", "pybamm"])
 
@@ -159,3 +160,19 @@ def test_a_compiled_plant_pickles():
     assert copy.kernel == "numba"
     a, b = plant.simulate(np.full(60, 5.0)), copy.simulate(np.full(60, 5.0))
     assert np.array_equal(a.voltage, b.voltage)
+
+
+@pytest.mark.parametrize(
+    "current, soc0, steps", [(5.0, 0.9, 3600), (60.0, 0.3, 600)], ids=["overcharge", "12C"]
+)
+def test_the_compiled_kernel_fails_where_numpy_fails(current, soc0, steps):
+    """Past the physical range (a full negative surface; electrolyte depletion) both
+    kernels raise the same PlantError at the same time (their halvings, fallbacks and
+    refreshed factors on the way agree)."""
+    errors = []
+    for plant in _pair():
+        with pytest.raises(PlantError) as info:
+            plant.simulate(np.full(steps, current), soc0=soc0)
+        errors.append(info.value)
+    assert errors[0].quantity == errors[1].quantity
+    assert errors[0].time_s == errors[1].time_s
