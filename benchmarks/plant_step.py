@@ -5,7 +5,8 @@ All run the same 60-minute CC charge (0.7 x window capacity, SOC 0.2 -> 0.9) one
 ``kernel="numba"``, the compiled kernel), PyBaMM with ``Simulation.step`` (IDAKLU,
 ``save=False``), at PyBaMM's default mesh and at our reduced default. Each figure is
 the median of ``--repeats`` runs, measured side by side in one process whose numba
-cache is warm (compiled outside the clock).
+cache is warm (compiled outside the clock); ours run on the package's BLAS threads
+(``AGECHARGE_BLAS_THREADS``, one by default), as a charge does.
 
 With ``--first``, also the first charge in a fresh process: ``import agecharge_edu``,
 the plant and its 60-min charge, from an empty numba cache (it compiles) and from
@@ -24,12 +25,14 @@ import sys
 import tempfile
 import time
 
+from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 
 KERNELS = ("numpy", "numba")
 
 
+@deterministic  # on the package's BLAS threads (one by default), as a charge runs
 def ours(mesh, steps, current, kernel="numpy"):
     """Seconds for ``steps`` one-second steps of our plant at ``current`` [A]."""
     plant = DFN(mesh=mesh, kernel=kernel)
