@@ -553,7 +553,7 @@ class DFN(DFNEquations, SteppedPlant):
 
             if kernel == "numba" or compiled.compiled_properties(self.cell) is not None:
                 self.fused = compiled.CompiledResidual(
-                    self.cell, self.mesh, self._jacobian_template
+                    self.cell, self.mesh, self._jacobian_template, self._w_n
                 )
                 kernel = "numba"
         self.kernel = "numba" if kernel == "numba" else "numpy"

@@ -103,9 +103,11 @@ class CompiledResidual(FusedResidual):
     template : callable
         ``template(size)``: the constant part of the Jacobian for ``size`` unknowns
         (``DFNEquations._jacobian_template``).
+    shell_weights : ndarray
+        The negative particle's shell volumes over their sum (``DFN.soc_of``'s weights).
     """
 
-    def __init__(self, cell, mesh, template):
+    def __init__(self, cell, mesh, template, shell_weights):
         factors = compiled_properties(cell)
         if factors is None:
             raise ValueError(
@@ -113,7 +115,7 @@ class CompiledResidual(FusedResidual):
                 "electrolyte (possibly Arrhenius-scaled); use kernel='numpy' for this cell"
             )
         super().__init__(cell, mesh)
-        self._template = template
+        self._template, self._shell_weights = template, shell_weights
         self._link()
         self._params = self._pack(cell, *factors)
         r_half = 0.5 * self.geometry.dxp / self.geometry.sig_p  # DFN.terminal_voltage's
@@ -124,10 +126,10 @@ class CompiledResidual(FusedResidual):
         """Fetch the compiled functions (after construction, or unpickling)."""
         loops = _kernels()
         self._residual_fn, self._jacobian_fn = loops.newton_residual, loops.jacobian
-        self._chord = loops.chord
+        self._chord, self._finish = loops.chord, loops.finish
 
     def __getstate__(self):
-        unlinked = ("_residual_fn", "_jacobian_fn", "_chord")
+        unlinked = ("_residual_fn", "_jacobian_fn", "_chord", "_finish")
         return {k: v for k, v in self.__dict__.items() if k not in unlinked}
 
     def __setstate__(self, state):
@@ -245,3 +247,25 @@ class CompiledResidual(FusedResidual):
             if lu is None:
                 return None, "the Newton Jacobian is singular"
             err_prev, refreshed = np.inf, True
+
+    def finish(self, model, state, z, ctx):
+        """The arithmetic of :func:`~agecharge_edu.plant.stepping._finish_step`, compiled.
+
+        Returns
+        -------
+        tuple
+            ``(c_n, c_p, i2, css, inside, dq, soc)``: the shells after the step
+            (eq. 1), ``F j_2`` [A/m^2] and the surface concentrations, whether every
+            concentration is inside its range, the capacity loss's increment [A h]
+            (eq. 7) and the SOC after the step.
+        """
+        neg, pos = model.particle_step(ctx.dt)
+        c_n, c_p, i2, css, inside, loss_sum, x_sum = self._finish(
+            z, ctx.surface_old, ctx.surface_gain, self._params, self._n, self._nn,
+            state.c_s_n, state.c_s_p, neg.G_T, neg.g, pos.G_T, pos.g, self._shell_weights,
+        )  # fmt: skip
+        cell = model.cell
+        dq = -ctx.dt * cell.electrode_area_m2 * loss_sum / 3600.0  # eq. (7)
+        w = cell.window
+        x_avg = x_sum / self._nn / cell.negative.c_max_mol_m3
+        return c_n, c_p, i2, css, inside, dq, (x_avg - w.x0) / (w.x100 - w.x0)

@@ -340,3 +340,64 @@ def chord(
         err_prev = err
         it += 1
     return 4, z, r, it, err_prev
+
+
+@jit
+def _shells(c, G, g, i1, first, c_max):
+    """eq. (1): ``c @ G + outer(i1[first:], g)``, and whether every shell is in (0, c_max)."""
+    m, r = c.shape
+    new = np.empty((m, r))
+    ok = True
+    for i in range(m):
+        for j in range(r):
+            s = 0.0
+            for k in range(r):
+                s += c[i, k] * G[k, j]
+            v = s + i1[first + i] * g[j]
+            new[i, j] = v
+            if not (0.0 < v < c_max):
+                ok = False
+    return new, ok
+
+
+@jit
+def finish(z, surface_old, gain, p, n, nn, c_n, c_p, G_n, g_n, G_p, g_p, weights):
+    """stepping._finish_step's arithmetic: reactions, shells (eq. 1), range test, eq. (7)'s sum.
+
+    Returns ``(c_n, c_p, i2, css, inside, loss_sum, x_sum)``: the shells after the
+    step, ``F j_2`` and the surface concentrations, whether every concentration is
+    inside its range, ``sum(a dx i2)`` over the negative nodes, and the sum of the
+    negative shells' means with the shell ``weights``.
+    """
+    ne = surface_old.shape[0]
+    tor, d, srcw, rf, cmax, k2, kface = unpack(p, n, nn, ne)
+    neg_i02, neg_beta2, u2 = p[3], p[4], p[5]
+    o2, o4 = 2 * n, 2 * n + ne
+    i2 = np.empty(nn)
+    i1 = np.empty(ne)
+    css = np.empty(ne)
+    inside = True
+    for k in range(ne):  # eqs. (5)-(6) and eq. (1)'s surface value
+        node = k if k < nn else n - ne + k
+        i_el = z[o4 + k]
+        dphi = z[o2 + k] - z[n + node] - rf[k] * i_el
+        i1[k] = i_el
+        if k < nn:
+            i2[k] = neg_i02 * np.exp(neg_beta2 * (dphi - u2))
+            i1[k] = i_el - i2[k]
+        css[k] = surface_old[k] + gain[k] * i1[k]
+        if not (0.0 < css[k] and css[k] - cmax[k] < 0.0):
+            inside = False
+    for i in range(n):
+        if not z[i] > 0.0:
+            inside = False
+    new_n, ok_n = _shells(c_n, G_n, g_n, i1, 0, cmax[0])
+    new_p, ok_p = _shells(c_p, G_p, g_p, i1, nn, cmax[ne - 1])
+    loss_sum = 0.0
+    for k in range(nn):
+        loss_sum += srcw[k] * i2[k]  # a dx (srcw) times F j_2, eq. (7)
+    x_sum = 0.0
+    for i in range(nn):
+        for j in range(new_n.shape[1]):
+            x_sum += new_n[i, j] * weights[j]
+    return new_n, new_p, i2, css, inside and ok_n and ok_p, loss_sum, x_sum

@@ -211,19 +211,22 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
     """
     fused = model.fused  # the reactions of model.reactions, both electrodes in one array
     nn, c_max = fused.n_negative, fused.c_max
-    _, i2, i1, css = fused.reactions(z, ctx)
-    c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
     ce = z[: fused.n_electrolyte]
-    # one test of every range (NaN fails each comparison); which one only on failure
-    inside = (
-        c_n.min() > 0
-        and c_p.min() > 0
-        and css.min() > 0
-        and ce.min() > 0
-        and c_n.max() < c_max[0]
-        and c_p.max() < c_max[-1]
-        and (css - c_max).max() < 0
-    )
+    if model.kernel == "numba":  # the same arithmetic, compiled
+        c_n, c_p, i2, css, inside, dq, soc = fused.finish(model, state, z, ctx)
+    else:
+        _, i2, i1, css = fused.reactions(z, ctx)
+        c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
+        # one test of every range (NaN fails each comparison); which one only on failure
+        inside = (
+            c_n.min() > 0
+            and c_p.min() > 0
+            and css.min() > 0
+            and ce.min() > 0
+            and c_n.max() < c_max[0]
+            and c_p.max() < c_max[-1]
+            and (css - c_max).max() < 0
+        )
     if not inside:
         neg, pos = model.cell.negative, model.cell.positive
         css_n, css_p = css[:nn], css[nn:]
@@ -240,15 +243,16 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
                     state.time_s,
                     label,
                 )
-    q_loss = state.q_loss_Ah + model.capacity_loss_Ah(i2, ctx.dt)  # eq. (7)
+    if model.kernel != "numba":
+        dq, soc = model.capacity_loss_Ah(i2, ctx.dt), model.soc_of(c_n)  # eq. (7)
     new = PlantState(
         state.time_s + ctx.dt,
         float(current),
         c_n,
         c_p,
         z[: model.newton_size].copy(),
-        q_loss,
-        model.soc_of(c_n),
+        state.q_loss_Ah + dq,
+        soc,
         warm,
     )
     return new, model.outputs(new, z, css[:nn], css[nn:])
