@@ -514,6 +514,20 @@ class DFN(DFNEquations, SteppedPlant):
         Finite-volume mesh; default :data:`agecharge_edu.plant.mesh.DEFAULT_MESH`.
     newton_tol : float, optional
         Newton stops when the scaled update (:attr:`newton_scale`) is below this.
+    kernel : {"numpy", "numba", "auto"}, optional
+        The residual, Jacobian and Newton iteration the time stepping uses:
+        ``"numpy"`` (default) the reference
+        (:class:`~agecharge_edu.plant.fused.FusedResidual` and :meth:`jacobian`),
+        ``"numba"`` the compiled :class:`~agecharge_edu.plant.kernel.CompiledResidual`
+        (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows;
+        several times faster a step), ``"auto"`` the compiled one where the cell
+        allows, else the reference. The two agree to rounding, not bit for bit, and a
+        closed loop near a bound can amplify rounding (see the kernel's module).
+
+    Attributes
+    ----------
+    kernel : str
+        The kernel chosen: ``"numba"`` or ``"numpy"``.
 
     Examples
     --------
@@ -525,11 +539,30 @@ class DFN(DFNEquations, SteppedPlant):
     0.362
     """
 
-    def __init__(self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9):
+    def __init__(
+        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="numpy"
+    ):
         super().__init__(cell, mesh)
         if not 0 < newton_tol < 1e-3:
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.newton_tol = float(newton_tol)
+        if kernel not in ("auto", "numba", "numpy"):
+            raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
+        if kernel != "numpy":
+            from agecharge_edu.plant import kernel as compiled
+
+            if kernel == "numba" or compiled.compiled_properties(self.cell) is not None:
+                self.fused = compiled.CompiledResidual(
+                    self.cell, self.mesh, self._jacobian_template, self._w_n
+                )
+                kernel = "numba"
+        self.kernel = "numba" if kernel == "numba" else "numpy"
+
+    def newton_jacobian(self, z, ctx: StepContext) -> np.ndarray:
+        """The Jacobian the time stepping factors: the kernel's, or :meth:`jacobian`'s numbers."""
+        if self.kernel == "numba":
+            return self.fused.jacobian(z, ctx)
+        return self.jacobian(z, ctx)
 
     @property
     def capacity_Ah(self) -> float:

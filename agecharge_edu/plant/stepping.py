@@ -127,6 +127,8 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     tuple
         ``(z, lu)`` (the factors for the next step), or ``(None, reason)``.
     """
+    if model.kernel == "numba":  # the same iteration, compiled
+        return model.fused.newton(model, z, ctx, i_cell, target_v, lu, z_fallback)
     voltage_mode = target_v is not None
     nz, tol = model.newton_size, model.newton_tol
     scale = model.newton_scale if not voltage_mode else np.append(model.newton_scale, 1.0)
@@ -142,7 +144,7 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
         return r
 
     def refactor(zz):
-        return factor(model.jacobian(zz, ctx))
+        return factor(model.newton_jacobian(zz, ctx))
 
     # chord iteration, refreshed (full Newton) when the contraction is slower than 0.3
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -209,19 +211,22 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
     """
     fused = model.fused  # the reactions of model.reactions, both electrodes in one array
     nn, c_max = fused.n_negative, fused.c_max
-    _, i2, i1, css = fused.reactions(z, ctx)
-    c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
     ce = z[: fused.n_electrolyte]
-    # one test of every range (NaN fails each comparison); which one only on failure
-    inside = (
-        c_n.min() > 0
-        and c_p.min() > 0
-        and css.min() > 0
-        and ce.min() > 0
-        and c_n.max() < c_max[0]
-        and c_p.max() < c_max[-1]
-        and (css - c_max).max() < 0
-    )
+    if model.kernel == "numba":  # the same arithmetic, compiled
+        c_n, c_p, i2, css, inside, dq, soc = fused.finish(model, state, z, ctx)
+    else:
+        _, i2, i1, css = fused.reactions(z, ctx)
+        c_n, c_p = model.update_particles(state, ctx.dt, i1[:nn], i1[nn:])
+        # one test of every range (NaN fails each comparison); which one only on failure
+        inside = (
+            c_n.min() > 0
+            and c_p.min() > 0
+            and css.min() > 0
+            and ce.min() > 0
+            and c_n.max() < c_max[0]
+            and c_p.max() < c_max[-1]
+            and (css - c_max).max() < 0
+        )
     if not inside:
         neg, pos = model.cell.negative, model.cell.positive
         css_n, css_p = css[:nn], css[nn:]
@@ -238,15 +243,16 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
                     state.time_s,
                     label,
                 )
-    q_loss = state.q_loss_Ah + model.capacity_loss_Ah(i2, ctx.dt)  # eq. (7)
+    if model.kernel != "numba":
+        dq, soc = model.capacity_loss_Ah(i2, ctx.dt), model.soc_of(c_n)  # eq. (7)
     new = PlantState(
         state.time_s + ctx.dt,
         float(current),
         c_n,
         c_p,
         z[: model.newton_size].copy(),
-        q_loss,
-        model.soc_of(c_n),
+        state.q_loss_Ah + dq,
+        soc,
         warm,
     )
     return new, model.outputs(new, z, css[:nn], css[nn:])
