@@ -43,8 +43,8 @@ def _size(plant, z, ctx, i_cell):
 
 
 def test_the_kernel_is_chosen_by_the_cell():
-    assert DFN().kernel == "numpy"  # the reference is the default
-    auto = DFN(kernel="auto")
+    assert DFN(kernel="numpy").kernel == "numpy"  # the reference, on request
+    auto = DFN()  # the default: "auto"
     assert auto.kernel == "numba" and isinstance(auto.fused, CompiledResidual)
     assert DFN(cell_at_temperature(283.15), kernel="auto").kernel == "numba"  # Arrhenius
     assert DFN(aged_cell(lithium_loss_Ah=0.25), kernel="auto").kernel == "numba"

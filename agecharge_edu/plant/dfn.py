@@ -516,12 +516,12 @@ class DFN(DFNEquations, SteppedPlant):
         Newton stops when the scaled update (:attr:`newton_scale`) is below this.
     kernel : {"numpy", "numba", "auto"}, optional
         The residual, Jacobian and Newton iteration the time stepping uses:
-        ``"numpy"`` (default) the reference
+        ``"numpy"`` the reference
         (:class:`~agecharge_edu.plant.fused.FusedResidual` and :meth:`jacobian`),
         ``"numba"`` the compiled :class:`~agecharge_edu.plant.kernel.CompiledResidual`
         (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows;
-        several times faster a step), ``"auto"`` the compiled one where the cell
-        allows, else the reference. The two agree to rounding, not bit for bit, and a
+        several times faster a step), ``"auto"`` (default) the compiled one where the
+        cell allows, else the reference. The two agree to rounding, not bit for bit, and a
         closed loop near a bound can amplify rounding (see the kernel's module).
 
     Attributes
@@ -540,7 +540,7 @@ class DFN(DFNEquations, SteppedPlant):
     """
 
     def __init__(
-        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="numpy"
+        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="auto"
     ):
         super().__init__(cell, mesh)
         if not 0 < newton_tol < 1e-3:

@@ -12,8 +12,8 @@ chord iteration's triangular solves are the loops' own, not LAPACK's, so the two
 kernels agree to rounding (tests/test_plant_kernel.py holds them to it), not bit for
 bit. A closed loop whose plan sits on a bound can amplify that: there any
 rounding-level change (this kernel, or the numpy residual scaled by one ulp) moves a
-charge's loss by far more than rounding. ``DFN(kernel="numba")`` (or ``"auto"``)
-chooses this kernel; the default is the numpy reference.
+charge's loss by far more than rounding. ``DFN()`` (``kernel="auto"``) chooses this
+kernel for the cells it knows; ``DFN(kernel="numpy")`` the reference.
 
 numba is imported on first use, with its cache in the package's cache folder
 (``$AGECHARGE_CACHE/numba``): the first plant step of a fresh cache compiles, the
