@@ -136,7 +136,7 @@ def test_charge_that_misses_its_target_exits_3_and_says_why(tmp_path, capsys, su
     assert f"status          {summary['status']}" in captured.out
     err = captured.err.strip().splitlines()[-1]
     assert err.startswith(f"agecharge-edu: target SOC 0.9 not reached: {final:.4f} (")
-    assert "voltage bound 4.2 V reached" in err  # the DFN peaks above 4.2 V
+    assert "eta2 bound -0.4 V reached" in err  # the plan rides the plating bound
     assert err.endswith(")") and summary["status"].endswith(err.partition(" (")[2])
 
 

@@ -2,8 +2,9 @@
 
 Every SCP subproblem a fast plan poses is solved again by the cvxpy problem with
 Clarabel at tight tolerances (an independent solver of the same convex program). Where
-that reference reports ``optimal``, the two objectives agree to 1e-6 and the currents to
-1e-4 A; the fast path is never worse than the reference at its default tolerances by
+that reference reports ``optimal`` and kept the hard rows (the box and the trust region),
+the two objectives agree to 1e-6 and the currents to 1e-4 A; where it only almost solved
+it, the fast objective is at most 1e-6 above its; the fast path is never worse than the reference at its default tolerances by
 more than their gap, 1e-5.
 """
 
@@ -63,14 +64,23 @@ def test_fast_subproblems_equal_the_cvxpy_optimum(
         lo, hi = data.box
         assert np.all(ours >= lo - 1e-9) and np.all(ours <= hi + 1e-9)
         f_ours = fast._fast.objective(data, ours)
+        assert fast._fast.hard_violation(data, ours) <= 1e-9, name
         theirs, ref_status, _ = reference.solve_subproblem(data)
-        if ref_status in ("optimal", "optimal_inaccurate"):
+        # a reference that breaks the hard rows (Clarabel's feasibility tolerance) can buy
+        # a lower objective with the slack it took: compared only where it kept them
+        solved = ("optimal", "optimal_inaccurate")
+        if ref_status in solved and fast._fast.hard_violation(data, theirs) <= 1e-9:
             assert f_ours <= fast._fast.objective(data, theirs) * (1 + 1e-5), name
         exact, exact_status, _ = tight.solve_subproblem(data)
-        if exact_status != "optimal":  # Clarabel could not reach the tight tolerances
+        # at 1e-12 Clarabel often reports "almost solved" (optimal_inaccurate): compared
+        # where it kept the hard rows
+        if exact_status not in solved or fast._fast.hard_violation(data, exact) > 1e-9:
             continue
         compared += 1
         f_exact = fast._fast.objective(data, exact)
+        if exact_status != "optimal":  # almost solved: ours at least as good
+            assert f_ours <= f_exact * (1 + 1e-6), name
+            continue
         assert f_ours == pytest.approx(f_exact, rel=1e-6), name
         if currents:
             np.testing.assert_allclose(ours, exact, rtol=0, atol=1e-4, err_msg=name)

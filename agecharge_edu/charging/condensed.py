@@ -279,6 +279,27 @@ class CondensedSubproblem:
         self._w = w
         return z0, Gz, A, bl, bu, w
 
+    def hard_violation(self, data: SubproblemData, currents) -> float:
+        """How far ``currents`` break the subproblem's hard rows: the box and the trust region.
+
+        Parameters
+        ----------
+        data : SubproblemData
+        currents : array_like, (n,)
+
+        Returns
+        -------
+        float
+            The largest violation [A for the box, SOC for the trust region]; 0 if none.
+        """
+        _, _, A, bl, bu, w = self._pose(data)
+        u = np.asarray(currents, dtype=float)[data.k :]
+        lo, hi = data.box[0][data.k :], data.box[1][data.k :]
+        Au = (A @ u)[w == 0]
+        rows = np.maximum(Au - bu[w == 0], 0.0) + np.maximum(bl[w == 0] - Au, 0.0)
+        box = np.maximum(u - hi, 0.0) + np.maximum(lo - u, 0.0)
+        return float(max(np.max(rows, initial=0.0), np.max(box, initial=0.0)))
+
     def objective(self, data: SubproblemData, currents) -> float:
         """The subproblem's objective at ``currents`` (its loss model and l1 penalties).
 

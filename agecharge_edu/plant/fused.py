@@ -193,7 +193,7 @@ class FusedResidual:
         Parameters
         ----------
         z : ndarray
-            Newton unknowns (entries past :attr:`size` are ignored).
+            Newton unknowns (entries past ``size`` are ignored).
         ctx : StepContext
 
         Returns
@@ -228,12 +228,12 @@ class FusedResidual:
         Parameters
         ----------
         z : ndarray
-            Newton unknowns; entries past :attr:`size` (voltage control) are ignored.
+            Newton unknowns; entries past ``size`` (voltage control) are ignored.
         ctx : StepContext
         i_cell : float
             Cell current density [A/m^2], positive on discharge.
         out : ndarray, optional
-            Where to write the residual (its first :attr:`size` entries); default new.
+            Where to write the residual (its first ``size`` entries); default new.
 
         Returns
         -------

@@ -249,7 +249,7 @@ class CompiledResidual(FusedResidual):
             err_prev, refreshed = np.inf, True
 
     def finish(self, model, state, z, ctx):
-        """The arithmetic of :func:`~agecharge_edu.plant.stepping._finish_step`, compiled.
+        """The arithmetic of the stepping's ``_finish_step``, compiled.
 
         Returns
         -------

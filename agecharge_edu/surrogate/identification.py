@@ -184,7 +184,9 @@ def _cache_key(plant: DFN, kind: str, structure, dt: float, seed: int) -> str:
     cell, fns = plant.cell, cell_functions(plant.cell)
     text = repr(
         (kind, cell, fns, plant.mesh, structure, float(dt), int(seed), _CACHE_FORMAT, __version__)
-    ) + getattr(plant, "kernel", "numpy")  # the kernels agree to rounding, not bit for bit
+    )
+    if getattr(plant, "kernel", "numba") != "numba":  # the kernels agree to rounding only
+        text += plant.kernel
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 

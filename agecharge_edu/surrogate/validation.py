@@ -318,5 +318,7 @@ def _range_key(surrogate: Surrogate, plant: DFN | None = None) -> str:
     """The key of a surrogate's validation error range (its content, version, plant)."""
     text = surrogate.fingerprint + __version__
     if plant is not None:
-        text += repr((plant.cell, cell_functions(plant.cell), plant.mesh, plant.kernel))
+        text += repr((plant.cell, cell_functions(plant.cell), plant.mesh))
+        if plant.kernel != "numba":  # the kernels agree to rounding, not bit for bit
+            text += plant.kernel
     return hashlib.sha256(text.encode()).hexdigest()[:20]
