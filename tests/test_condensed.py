@@ -46,6 +46,7 @@ def _subproblems(surrogate, problem, soc, k, margins, options):
     return fast, posed
 
 
+@pytest.mark.slow  # identifies a surrogate (through getfixturevalue, unseen by the tiers)
 @pytest.mark.parametrize("which", ["paper", "scheduled"])
 @pytest.mark.parametrize(("name", "problem", "soc", "k", "margins", "options", "currents"), CASES)
 def test_fast_subproblems_equal_the_cvxpy_optimum(
