@@ -105,14 +105,14 @@ def test_elastic_qp_equals_the_exact_l1_optimum():
     bl = np.array([-1e30, -1e30])
     bu = np.array([0.5, 0.2])
     w = np.array([2.0, 0.0])
-    d, converged = elastic_qp(H, g, A, bl, bu, w, (np.full(2, -5.0), np.full(2, 5.0)))
+    d, converged = elastic_qp(H, g, (A, bl, bu, w), (np.full(2, -5.0), np.full(2, 5.0)))
     assert converged
     # unconstrained d = (1, 1) breaks the soft row by 1.5 at a marginal cost 2 > 1: the
     # optimum keeps it, d1 + d2 = 0.5 by symmetry d = (0.25, 0.25) (multiplier 0.75 < 2)
     np.testing.assert_allclose(d, [0.25, 0.25], atol=1e-7)
     # at a weight below the multiplier the row breaks: d = (1, 1) - 0.5 (1, 1) = (0.5, 0.5)
-    d, converged = elastic_qp(H, g, A, bl, bu, np.array([0.5, 0.0]), (np.full(2, -5.0),
-                                                                     np.full(2, 5.0)))  # fmt: skip
+    box = (np.full(2, -5.0), np.full(2, 5.0))
+    d, converged = elastic_qp(H, g, (A, bl, bu, np.array([0.5, 0.0])), box)
     assert converged
     np.testing.assert_allclose(d, [0.5, 0.5], atol=1e-7)
 

@@ -8,10 +8,7 @@ without a modelling layer:
    (``M_i = A^L + g_i e_0^T``) is rolled out from ``X_k = x_0``, so every state, sampled
    output and loss exponent is affine in the live currents ``u = I[k:]``:
    ``z = z_0 + G_z u``. The states are eliminated and the problem is dense in ``u``.
-2. **Screening.** A bound row that cannot be reached anywhere in the current box (its
-   maximum over the box, ``sum max(G, 0) hi + min(G, 0) lo``, keeps the bound) can never
-   be active: it is dropped. The box is hard, so this is exact.
-3. **Newton-SQP.** The exact loss ``sum_j exp(z_j + log w_j)`` is minimised by Newton
+2. **Newton-SQP.** The exact loss ``sum_j exp(z_j + log w_j)`` is minimised by Newton
    steps: each is the QP with the loss's exact gradient ``G_z^T e`` and Hessian
    ``G_z^T diag(e) G_z`` under the linear rows, solved by DAQP (Arnström, Bemporad &
    Axehill 2022, a dual active-set solver) and accepted by an Armijo search on the
@@ -20,6 +17,9 @@ without a modelling layer:
    exact-penalty optimum has no slack. Where they do not (or the rows cannot all be
    kept), the QP is solved in elastic form, each soft row with its own slack at cost
    ``w_j``.
+3. **A working set.** Each QP sees only the rows the iterate breaks and those an earlier
+   QP of the subproblem found broken; a row the step breaks joins and the QP is solved
+   again, so the set is a speed-up, not an approximation.
 4. **Stop** when the model's predicted decrease is below ``tol`` of the objective, or the
    Newton step below ``step_tol``.
 
@@ -199,14 +199,6 @@ class CondensedSubproblem:
         w.append(np.array([self._penalty / 0.001]))
         return np.vstack(A), np.concatenate(bl), np.concatenate(bu), np.concatenate(w)
 
-    @staticmethod
-    def _screen(A, bl, bu, lo, hi):
-        """Rows that some current in the box ``[lo, hi]`` can make active (the rest: dropped)."""
-        pos, neg = np.maximum(A, 0.0), np.minimum(A, 0.0)
-        top = pos @ hi + neg @ lo
-        bottom = pos @ lo + neg @ hi
-        return (top > bu) | (bottom < bl)
-
     # -- the objective ------------------------------------------------------------------
 
     def _loss_value(self, u, z0, Gz):
@@ -234,18 +226,15 @@ class CondensedSubproblem:
         """
         while True:
             rows = np.flatnonzero(work)
-            d, flag, active = self._qp_on(H, g, A[rows], bl[rows], bu[rows], lo, hi, rows)
+            d, flag = self._qp_on(H, g, A[rows], bl[rows], bu[rows], lo, hi, rows)
             if flag not in _SOLVED:
                 return d, flag, work
             Ad = A @ d
             broken = ((Ad > bu + self._primal_tol) | (Ad < bl - self._primal_tol)) & ~work
-            if self._w.size and np.any(broken):
-                work = work | broken
-                self.last["rounds"] += 1
-                continue
-            new_work = np.zeros_like(work)
-            new_work[rows[active]] = True
-            return d, flag, work
+            if not np.any(broken):
+                return d, flag, work
+            work = work | broken
+            self.last["rounds"] += 1
 
     def _qp_on(self, H, g, A, bl, bu, lo, hi, rows):
         """DAQP on the rows ``rows``: hard first; elastic where the soft rows cannot be kept."""
@@ -259,11 +248,11 @@ class CondensedSubproblem:
         if flag in _SOLVED:
             lam = np.asarray(info["lam"])[nl:]
             if np.all(np.abs(lam[soft]) <= self._w[rows][soft] * (1 + 1e-9)):
-                return np.asarray(d), flag, np.abs(lam) > 0
+                return np.asarray(d), flag
         # elastic: each soft row may break at its penalty weight (Newton's l1 QP)
-        d, converged = elastic_qp(H, g, A, bl, bu, self._w[rows], (lo, hi))
+        d, converged = elastic_qp(H, g, (A, bl, bu, self._w[rows]), (lo, hi))
         self.last["elastic"] += 1
-        return d, (1 if converged else -99), np.zeros(rows.size, dtype=bool)
+        return d, (1 if converged else -99)
 
     # -- the solve ------------------------------------------------------------------------
 
@@ -369,7 +358,7 @@ class CondensedSubproblem:
         return currents, status
 
 
-def elastic_qp(H, g, A, bl, bu, w, box, tol: float = 1e-8, max_iterations: int = 60):
+def elastic_qp(H, g, rows, box, tol: float = 1e-8, max_iterations: int = 60):
     """The l1-elastic QP by a dense primal-dual interior-point method (Mehrotra).
 
     Minimises ``0.5 d'Hd + g'd + sum_j w_j dist(A_j d, [bl_j, bu_j])`` subject to
@@ -382,11 +371,9 @@ def elastic_qp(H, g, A, bl, bu, w, box, tol: float = 1e-8, max_iterations: int =
     H : ndarray, (nl, nl)
         Positive semi-definite Hessian.
     g : ndarray, (nl,)
-    A : ndarray, (m, nl)
-    bl, bu : ndarray, (m,)
-        Row bounds (beyond ``+-1e29``: none).
-    w : ndarray, (m,)
-        Each row's penalty weight; 0 makes it hard.
+    rows : tuple of ndarray
+        ``(A, bl, bu, w)``: the rows ``A`` (m, nl), their bounds ``bl, bu`` (m,; beyond
+        ``+-1e29``: none) and each one's penalty weight ``w`` (m,; 0 makes it hard).
     box : tuple of ndarray
         ``(lo, hi)`` with ``lo <= 0 <= hi``.
     tol : float
@@ -399,6 +386,7 @@ def elastic_qp(H, g, A, bl, bu, w, box, tol: float = 1e-8, max_iterations: int =
     d : ndarray, (nl,)
     converged : bool
     """
+    A, bl, bu, w = rows
     # each row scaled to unit weight (soft) or unit norm (hard): multipliers of one size
     norms = np.maximum(np.max(np.abs(A), axis=1, initial=0.0), 1e-300)
     r = np.where(w > 0, w, 1.0 / norms)

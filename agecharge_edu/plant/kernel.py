@@ -30,7 +30,7 @@ import numpy as np
 from agecharge_edu.plant import cells
 from agecharge_edu.plant.ageing import scaled_parts
 from agecharge_edu.plant.fused import FusedResidual
-from agecharge_edu.plant.stepping import factor
+from agecharge_edu.plant.stepping import factor, start
 
 __all__ = ["CompiledResidual", "compiled_properties"]
 
@@ -217,18 +217,9 @@ class CompiledResidual(FusedResidual):
         def refactor(zz):
             return factor(self.jacobian(zz, ctx))
 
-        r = residual(z)
-        for guess in () if z_fallback is None else z_fallback:
-            if np.isfinite(r).all():
-                break
-            z = guess
-            r = residual(z)
-        if not np.isfinite(r).all():
-            return None, "the initial guess is outside the physical range"
-        if lu is None:  # factored at the guess chosen (a physical one)
-            lu = refactor(z)
-            if lu is None:
-                return None, "the Newton Jacobian is singular"
+        z, r, lu = start(residual, refactor, z, lu, z_fallback)
+        if z is None:
+            return None, r
         it, err_prev, refreshed, tol = 0, np.inf, False, model.newton_tol
         while True:
             code, z, r, it, err_prev = self._chord(

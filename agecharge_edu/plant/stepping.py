@@ -27,7 +27,7 @@ from agecharge_edu.plant.trajectory import PlantError, PlantOutputs, PlantState,
 if TYPE_CHECKING:  # pragma: no cover
     from agecharge_edu.plant.dfn import DFN
 
-__all__ = ["StepContext", "SteppedPlant", "advance", "check_dt", "factor", "newton"]
+__all__ = ["StepContext", "SteppedPlant", "advance", "check_dt", "factor", "newton", "start"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +104,40 @@ def _error_left(err, err_prev):
     return err if not 0.0 < rho < 0.5 else err * rho / (1.0 - rho)
 
 
+def start(residual, refactor, z, lu, z_fallback=None):
+    """Newton's starting point: the first physical guess, its residual and its factors.
+
+    Parameters
+    ----------
+    residual, refactor : callable
+        ``residual(z)`` and ``refactor(z)`` (the LU factors, or None when singular).
+    z : ndarray
+        The first guess.
+    lu : tuple or None
+        Factors to start with (None: factor at the guess chosen).
+    z_fallback : sequence of ndarray, optional
+        Guesses to try in turn when ``z`` is outside the physical range.
+
+    Returns
+    -------
+    tuple
+        ``(z, r, lu)``, or ``(None, reason, None)``.
+    """
+    r = residual(z)
+    for guess in () if z_fallback is None else z_fallback:
+        if np.isfinite(r).all():
+            break
+        z = guess
+        r = residual(z)
+    if not np.isfinite(r).all():
+        return None, "the initial guess is outside the physical range", None
+    if lu is None:  # factored at the guess chosen (a physical one)
+        lu = refactor(z)
+        if lu is None:
+            return None, "the Newton Jacobian is singular", None
+    return z, r, lu
+
+
 def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=None):
     """Solve one implicit step for its Newton unknowns.
 
@@ -148,18 +182,9 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
 
     # chord iteration, refreshed (full Newton) when the contraction is slower than 0.3
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        r = residual(z)
-        for guess in () if z_fallback is None else z_fallback:
-            if np.isfinite(r).all():
-                break
-            z = guess
-            r = residual(z)
-        if not np.isfinite(r).all():
-            return None, "the initial guess is outside the physical range"
-        if lu is None:  # factored at the guess chosen (a physical one)
-            lu = refactor(z)
-            if lu is None:
-                return None, "the Newton Jacobian is singular"
+        z, r, lu = start(residual, refactor, z, lu, z_fallback)
+        if z is None:
+            return None, r
         err_prev, refreshed = np.inf, False
         for iteration in range(40):
             dz = dgetrs(lu[0], lu[1], -r)[0]  # = lu_solve, without its checks
