@@ -1,13 +1,14 @@
 """The planner's two backends on whole charges: the DFN's loss, the final SOC, the time.
 
-    python benchmarks/mpc_backends.py [--quick]
+    python benchmarks/mpc_backends.py [--quick] [--case N]
 
 Each charge runs three times on the DFN: with the default backend (``"daqp"``, the
 condensed subproblem), with the reference (``"cvxpy"``, Clarabel at the planner's
 default tolerances, :data:`~agecharge_edu.charging.mpc.CLARABEL_OPTIONS`), and with the
 reference at tolerances near Clarabel's limits (the program's optimum). It prints each
 one's DFN loss at the end of the charge, the relative moves between them, the final SOC,
-the status, the wall time and the median plan. The fast path is judged on the DFN's own
+the status, the largest voltage, the first plan's SCP merit (on the surrogate: the loss
+and the bounds' l1 penalty, lower is better), the wall time and the median plan. The fast path is judged on the DFN's own
 trajectory, as every result is; its tests (``tests/test_condensed.py``) compare the
 subproblems themselves.
 """
@@ -44,15 +45,18 @@ CASES = [
         {"gamma": 0.995, "current_bias_A": 0.05, "voltage_noise_V": 0.002},
     ),
     ("closed-loop", 67, {}, {"observer": "arx-forgetting", "surrogate": "paper"}),
+    ("offline-surrogate", 10, {}, {"surrogate": "paper"}),  # unreachable: the penalty decides
 ]
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the first three cases only")
+    parser.add_argument("--case", type=int, help="this case only (an index into CASES)")
     args = parser.parse_args()
     plant = DFN()
-    for strategy, minutes, problem_options, options in CASES[: 3 if args.quick else None]:
+    cases = CASES[: 3 if args.quick else None] if args.case is None else [CASES[args.case]]
+    for strategy, minutes, problem_options, options in cases:
         problem = ChargingProblem.from_minutes(minutes, **problem_options)
         print(f"{strategy}, {minutes} min {problem_options or ''} {options or ''}")
         runs = {}
@@ -63,10 +67,13 @@ def main():
             runs[name] = result
             plans = result.plan_times_s
             median = 1e3 * statistics.median(plans) if plans.size else float("nan")
+            first = result.first_plan
+            merit = min(h["merit"] for h in first.history) if first is not None else float("nan")
             print(
                 f"  {name:13s} loss {1e3 * result.trajectory.q_loss[-1]:.9f} mAh, final SOC "
-                f"{result.trajectory.soc[-1]:.6f}, {result.status.kind}, {wall:6.2f} s, "
-                f"median plan {median:6.2f} ms"
+                f"{result.trajectory.soc[-1]:.6f}, {result.status.kind}, max voltage "
+                f"{result.trajectory.voltage.max():.3f} V, first plan's merit {merit:.6g}, "
+                f"{wall:6.2f} s, median plan {median:6.2f} ms"
             )
         loss = {name: float(r.trajectory.q_loss[-1]) for name, r in runs.items()}
         print(

@@ -19,7 +19,7 @@ Chen2020 cell with the same side reaction, measured in the same run:
   (and, of them, the condensed subproblems, their DAQP solves and the interval model),
   the plant steps and the observer updates, as shares of the charge;
 * with ``--identify``: identifying the SOC-scheduled surrogate from an empty cache, in a
-  subprocess (goal 15 s, one run);
+  subprocess, serially and with ``jobs=2`` (goal 15 s, one run each);
 * with ``--reproduce``: ``agecharge-edu reproduce --quick`` from an empty cache, in a
   subprocess (goal 60 s, one run);
 * with ``--full``: the full ``agecharge-edu reproduce --jobs 2`` from an empty cache
@@ -189,18 +189,24 @@ def explorer(repeats: int) -> None:
 
 
 def identification(reference: float) -> None:
-    code = "from agecharge_edu.plant.dfn import DFN; from agecharge_edu.surrogate.identification import identify; identify(DFN())"
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "AGECHARGE_CACHE": cache}
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
-        seconds = time.perf_counter() - start
-    print("identifying the scheduled surrogate from an empty cache (one run, Python included)")
-    verdict = "met" if seconds <= 15.0 else "not met"
-    print(
-        f"  {'identify(DFN())':46s} {seconds:9.1f} s   ({seconds / reference:.1f}x PyBaMM's "
-        f"reference; goal <= 15 s: {verdict})"
-    )
+    print("identifying the scheduled surrogate from an empty cache (one run each, Python and")
+    print("the plant kernel's compilation included)")
+    for jobs in (1, 2):
+        code = (
+            "from agecharge_edu.plant.dfn import DFN; "
+            "from agecharge_edu.surrogate.identification import identify; "
+            f"identify(DFN(), jobs={jobs})"
+        )
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "AGECHARGE_CACHE": cache}
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+            seconds = time.perf_counter() - start
+        verdict = "met" if seconds <= 15.0 else "not met"
+        print(
+            f"  {f'identify(DFN(), jobs={jobs})':46s} {seconds:9.1f} s   ({seconds / reference:.1f}x "
+            f"PyBaMM's reference; goal <= 15 s: {verdict})"
+        )
 
 
 def reproduce(quick: bool, reference: float | None) -> None:

@@ -522,7 +522,7 @@ class DFN(DFNEquations, SteppedPlant):
         (for the cells :func:`~agecharge_edu.plant.kernel.compiled_properties` knows;
         several times faster a step), ``"auto"`` (default) the compiled one where the
         cell allows, else the reference. The two agree to rounding, not bit for bit, and a
-        closed loop near a bound can amplify rounding (see the kernel's module).
+        closed loop near a bound carries rounding into its loss (see the kernel's module).
 
     Attributes
     ----------

@@ -10,9 +10,8 @@ makes them): :func:`compiled_properties` says whether a cell has them. The
 transcendental functions are the C library's, not numpy's vectorised ones, and the
 chord iteration's triangular solves are the loops' own, not LAPACK's, so the two
 kernels agree to rounding (tests/test_plant_kernel.py holds them to it), not bit for
-bit. A closed loop whose plan sits on a bound can amplify that: there any
-rounding-level change (this kernel, or the numpy residual scaled by one ulp) moves a
-charge's loss by far more than rounding. ``DFN()`` (``kernel="auto"``) chooses this
+bit. A closed loop whose plan rides a bound carries that rounding into its loss
+(``benchmarks/rounding.py`` measures how far, with either planner backend). ``DFN()`` (``kernel="auto"``) chooses this
 kernel for the cells it knows; ``DFN(kernel="numpy")`` the reference.
 
 numba is imported on first use, with its cache in the package's cache folder
