@@ -23,6 +23,7 @@ __all__ = [
     "QUICK",
     "blas_threads",
     "cache_root",
+    "compiled_module",
     "deterministic",
     "figures_dir",
     "kernel_environment",
@@ -51,6 +52,31 @@ def cache_root() -> str:
     return os.environ.get(
         CACHE_VARIABLE, os.path.join(os.path.expanduser("~"), ".cache", "agecharge-edu")
     )
+
+
+def compiled_module(name: str):
+    """The numba-compiled module ``name``, numba imported (and its cache folder set) first.
+
+    numba's cache is ``numba`` in the cache folder (:func:`cache_root`), unless
+    ``NUMBA_CACHE_DIR`` (numba's own setting) names another: the first call of a fresh
+    cache compiles, later ones load the compiled code.
+
+    Parameters
+    ----------
+    name : str
+        The module's import name, e.g. ``"agecharge_edu.estimation.compiled_loops"``.
+
+    Returns
+    -------
+    module
+    """
+    import importlib
+
+    import numba
+
+    if not numba.config.CACHE_DIR:  # read by the decorators, as the module defines them
+        numba.config.CACHE_DIR = os.path.join(cache_root(), "numba")
+    return importlib.import_module(name)
 
 
 def figures_dir() -> pathlib.Path:

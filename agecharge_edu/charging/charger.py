@@ -184,6 +184,8 @@ class ChargerSettings:
         Seconds of rest measured before the charge (>= 1).
     margins : MarginSettings
         How the plans' margins follow the observer.
+    observer_kernel : {"auto", "numba", "numpy"}
+        The observer step's code (``ObserverSettings.kernel``; ``"numpy"`` the reference).
     """
 
     observer: str | None = None
@@ -192,9 +194,16 @@ class ChargerSettings:
     soc_std: float = 0.02
     rest_s: int = 60
     margins: MarginSettings = field(default_factory=MarginSettings)
+    observer_kernel: str = "auto"
 
     def __post_init__(self):
+        from agecharge_edu.estimation.compiled import KERNELS
         from agecharge_edu.estimation.designs import DEFAULT_OBSERVER, design_of
+
+        if self.observer_kernel not in KERNELS:
+            raise ValueError(
+                f"observer_kernel must be one of {KERNELS}, got {self.observer_kernel!r}"
+            )
 
         design_of(self.observer)  # a known design
         if self.observer is None:
@@ -312,8 +321,9 @@ class Charger:
         s, problem = self.settings, mpc.problem
         guess = problem.soc0 if s.soc0_guess is None else float(s.soc0_guess)
         self.observer = SurrogateEKF(
-            mpc.surrogate, s.observer, gamma=s.gamma, soc0=guess, soc_std=s.soc_std
-        )
+            mpc.surrogate, s.observer, gamma=s.gamma, soc0=guess, soc_std=s.soc_std,
+            kernel=s.observer_kernel,
+        )  # fmt: skip
         self.observer.start(rest.voltage)
         self.policy = MarginPolicy(mpc.surrogate, problem, s.design, s.margins)
         self.mpc, self.rest_reading, self.bias = mpc, rest, rest.learned.current_bias_A

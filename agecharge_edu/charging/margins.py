@@ -162,12 +162,11 @@ def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.nd
         Per second from interval ``plan.k``: its interval's 1-s minimum less its samples' (<= 0).
     """
     interval, offset, _ = quadrature(problem)
-    steps = problem.interval_steps()
-    start = np.concatenate([[0], np.cumsum(steps)]) - np.sum(steps[: plan.k])
+    steps = problem.interval_steps()[plan.k :]
+    start = np.concatenate([[0], np.cumsum(steps)[:-1]])  # each interval's first second
     y = np.asarray(getattr(plan.predicted, name), dtype=float)
-    out = np.zeros(int(steps[plan.k :].sum()))
-    for i in range(plan.k, steps.size):
-        a, b = int(start[i]), int(start[i + 1])
-        sampled = y[a + offset[interval == i] + 1]
-        out[a:b] = min(float(np.min(y[a + 1 : b + 1]) - np.min(sampled)), 0.0)
-    return out
+    live = interval >= plan.k  # samples in order, samples_per_interval to an interval
+    sampled = y[start[interval[live] - plan.k] + offset[live] + 1]
+    lowest = np.minimum.reduceat(y[1:], start)  # each interval's 1-s minimum
+    dip = lowest - sampled.reshape(steps.size, -1).min(axis=1)
+    return np.repeat(np.minimum(dip, 0.0), steps)

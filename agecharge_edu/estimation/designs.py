@@ -9,6 +9,7 @@ the other designs keep the SOC's information. :class:`SurrogateEKF` runs one des
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import control
@@ -47,6 +48,12 @@ class ObserverSettings:
         Voltage-sensor accuracy [V], the noise of :meth:`SurrogateEKF.start`.
     disturbance_std_V : float
         Random-walk standard deviation of the voltage disturbance per step [V].
+    kernel : {"auto", "numba", "numpy"}
+        The step's code: ``"numpy"`` the reference filter
+        (:class:`~agecharge_edu.estimation.kalman.KalmanFilter`); ``"numba"`` the compiled
+        step (:class:`~agecharge_edu.estimation.compiled.CompiledObserver`, the
+        ``"disturbance"`` design on an SOC-scheduled surrogate only); ``"auto"`` the
+        compiled step where it exists. The two agree to rounding.
     """
 
     gamma: float = 1.0
@@ -55,6 +62,7 @@ class ObserverSettings:
     current_std_A: float = 0.01
     voltage_std_V: float = 1e-3
     disturbance_std_V: float = 1e-3
+    kernel: str = "auto"
 
     def __post_init__(self):
         if not (isinstance(self.gamma, (int, float)) and 0.0 < self.gamma <= 1.0):
@@ -65,6 +73,10 @@ class ObserverSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 < value < 1.0):
                 raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
+        from agecharge_edu.estimation.compiled import KERNELS
+
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel must be one of {KERNELS}, got {self.kernel!r}")
 
     @classmethod
     def of(cls, options: dict, **changes) -> ObserverSettings:
@@ -336,6 +348,20 @@ class SurrogateEKF:
         else:
             self.nx = surrogate.model.nstates
         self.kf = self.spec.build(surrogate, self.settings)
+        self.compiled, self._voltage = self._compiled(self.settings.kernel), None
+
+    def _compiled(self, kernel):
+        """The compiled step for ``kernel`` (None: the numpy filter's)."""
+        from agecharge_edu.estimation.compiled import CompiledObserver, compiled_supported
+
+        if kernel == "numpy" or (kernel == "auto" and compiled_supported(self) is not None):
+            return None
+        return CompiledObserver(self)  # kernel "numba": a ValueError where it does not exist
+
+    @property
+    def kernel(self) -> str:
+        """The kernel chosen: ``"numba"`` or ``"numpy"``."""
+        return "numpy" if self.compiled is None else "numba"
 
     def start(self, voltage_at_rest, iterations: int = 5) -> None:
         """Take the rest voltage before the charge.
@@ -357,6 +383,16 @@ class SurrogateEKF:
 
     def update(self, current: float, voltage: float) -> None:
         """Process one step: the current held over it and the voltage at its end."""
+        self._voltage = None
+        if self.compiled is not None:
+            if not (isinstance(current, (int, float, np.floating)) and math.isfinite(current)):
+                raise ValueError(f"u_k must be 1 finite number(s), got {current!r}")
+            if not isinstance(voltage, (int, float, np.floating)):
+                raise ValueError(f"y_k must be one voltage [V], got {voltage!r}")
+            v_post = self.compiled.step(current, voltage)
+            if v_post is not None:  # the compiled step took it (else: the numpy filter)
+                self._voltage = (self.kf.x_post, float(current), v_post)
+                return
         self.kf.update(current, self.spec.measurement(self, voltage))
         self.spec.counted(self, current)
         if self.carried is not None:  # the states the filter does not carry
@@ -389,4 +425,7 @@ class SurrogateEKF:
 
     def voltage(self, current: float) -> float:
         """The model's voltage after the last measurement update [V]."""
+        last = self._voltage  # the compiled step's, at the same estimate and current
+        if last is not None and last[0] is self.kf.x_post and last[1] == current:
+            return float(last[2])
         return float(self.kf.output(self.kf.x_post, current)[0])

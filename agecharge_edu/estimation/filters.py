@@ -95,6 +95,16 @@ class VoltageMap:
         slope = slope + c0 * (d * d) * 3.0
         return value, slope
 
+    @property
+    def breaks(self) -> np.ndarray:
+        """The spline's break points (its ``x``)."""
+        return np.array(self._breaks)
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """Each segment's cubic ``c0 d^3 + c1 d^2 + c2 d + c3``, ``d = s - break``, (segments, 4)."""
+        return np.array(self._coef)
+
     def __call__(self, s: float):
         """``(h_V(s), dh_V/ds(s))`` as floats.
 

@@ -478,9 +478,12 @@ class Surrogate:
         states[0, 1:] = x0[1:]
         poles = np.diag(self.A)
         if np.array_equal(self.A, np.diag(poles)):  # one first-order recursion per state
-            decay = np.cumprod(np.tile(poles, (current.size, 1)), axis=0)
-            for j, p in enumerate(poles):
-                states[1:, 1 + j] = lfilter([1.0], [1.0, -p], drive[:, j]) + decay[:, j] * x0[1 + j]
+            # the states that share a pole, filtered as one array (the same recursion each)
+            for p in np.unique(poles):
+                cols = np.flatnonzero(poles == p)
+                decay = np.cumprod(np.full(current.size, p))[:, None]
+                filtered = lfilter([1.0], [1.0, -p], drive[:, cols], axis=0)
+                states[1:, 1 + cols] = filtered + decay * x0[1 + cols]
         else:  # the recursion itself, step by step (the paper's ARX: a handful of states)
             x = states[0, 1:]
             for k in range(current.size):

@@ -42,6 +42,7 @@ __all__ = [
     "blend_weights",
     "input_features",
     "input_slopes",
+    "segment_polynomials",
 ]
 
 
@@ -128,9 +129,26 @@ def blend_curvatures(soc, grid) -> np.ndarray:
     return _hermite(soc, grid, 2)
 
 
+def segment_polynomials(grid) -> np.ndarray:
+    """The blend weights on each grid segment as cubics: ``W(t) = sum_k P[j, k] t^k``.
+
+    Parameters
+    ----------
+    grid : array_like, (G,)
+        Increasing grid points.
+
+    Returns
+    -------
+    ndarray, (G - 1, 4, G)
+        ``P[j]``: on segment ``j``, ``t = (s - grid[j]) / (grid[j+1] - grid[j])``, the
+        weights :func:`blend_weights` gives are ``[1, t, t^2, t^3] @ P[j]`` (read-only).
+    """
+    return _segment_polynomials(tuple(float(v) for v in np.asarray(grid).ravel()))
+
+
 @lru_cache(maxsize=16)
 def _segment_polynomials(grid: tuple) -> np.ndarray:
-    """The blend weights on each grid segment as cubics: ``W(t) = sum_k P[j, k] t^k``."""
+    """:func:`segment_polynomials` of a tuple of floats (cached)."""
     g = np.asarray(grid, dtype=float)
     G = g.size
     T = np.zeros((G, G))  # slopes m = T P of grid values P
@@ -148,6 +166,7 @@ def _segment_polynomials(grid: tuple) -> np.ndarray:
         P[j] = width * (np.outer(h10, T[j]) + np.outer(h11, T[j + 1]))
         P[j, :, j] += h00
         P[j, :, j + 1] += h01
+    P.flags.writeable = False  # cached: shared by every caller
     return P
 
 
