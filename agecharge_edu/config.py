@@ -27,6 +27,7 @@ __all__ = [
     "deterministic",
     "figures_dir",
     "kernel_environment",
+    "numba_cache",
 ]
 
 QUICK_VARIABLE = "AGECHARGE_QUICK"
@@ -72,11 +73,26 @@ def compiled_module(name: str):
     """
     import importlib
 
+    numba_cache()
+    return importlib.import_module(name)
+
+
+def numba_cache() -> str:
+    """Point numba's cache at ``numba`` in the cache folder (unless ``NUMBA_CACHE_DIR`` is set).
+
+    The compiled modules call it before their decorators, which read it: however they
+    are imported, their compiled code is cached there, not beside the package.
+
+    Returns
+    -------
+    str
+        numba's cache folder.
+    """
     import numba
 
-    if not numba.config.CACHE_DIR:  # read by the decorators, as the module defines them
+    if not numba.config.CACHE_DIR:
         numba.config.CACHE_DIR = os.path.join(cache_root(), "numba")
-    return importlib.import_module(name)
+    return numba.config.CACHE_DIR
 
 
 def figures_dir() -> pathlib.Path:

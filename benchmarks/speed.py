@@ -11,8 +11,9 @@ Chen2020 cell with the same side reaction, measured in the same run:
 * **closed loop**: a 67-min closed loop (gamma 0.999, 100 intervals: 4,020 plant and
   EKF steps, 100 plans) against PyBaMM taking 1,800 one-second steps of a 1C charge
   (goal 0.25x), with the default planner (the condensed subproblem by DAQP), its
-  reference (``backend="cvxpy"``: cvxpy and Clarabel) and the QP model of the loss;
-  and each one's median warm re-plan (goal 5 ms);
+  reference (``backend="cvxpy"``: cvxpy and Clarabel), the QP model of the loss and
+  the numpy observer (the compiled step's reference); and each one's median warm
+  re-plan (goal 5 ms);
 * **explorer**: one ``Explorer.update`` per strategy at its default setting, computed
   (no cache hit; goal 1 s each, CC-CV's search included);
 * with ``--profile``: where one closed loop's time goes (``cProfile``): the plans
@@ -91,7 +92,7 @@ def closed_loop(repeats: int, reference: float) -> None:
     validation_error(surrogate)  # the margins' back-off: validated (or read) outside it
     problem = ChargingProblem.from_minutes(67)
 
-    def one(planner_options=None, plans=None):
+    def one(planner_options=None, plans=None, observer_kernel="auto"):
         start = time.perf_counter()
         result = charge(
             "closed-loop",
@@ -100,6 +101,7 @@ def closed_loop(repeats: int, reference: float) -> None:
             surrogate=surrogate,
             gamma=0.999,
             planner_options=planner_options,
+            observer_kernel=observer_kernel,
         )
         if plans is not None:
             plans.append(float(statistics.median(result.plan_times_s[1:])))
@@ -107,13 +109,15 @@ def closed_loop(repeats: int, reference: float) -> None:
 
     print("closed loop: 67 min, gamma 0.999, 100 intervals")
     warm = {}
-    for label, options in (
-        ("one charge, the default (backend daqp)", None),
-        ("  the same, backend cvxpy (the reference)", {"backend": "cvxpy"}),
-        ("  the same, the quadratic loss model", {"loss_model": "quadratic"}),
+    for label, options, kernel in (
+        ("one charge, the default (backend daqp)", None, "auto"),
+        ("  the same, backend cvxpy (the reference)", {"backend": "cvxpy"}, "auto"),
+        ("  the same, the quadratic loss model", {"loss_model": "quadratic"}, "auto"),
+        ("  the same, the numpy observer (the reference)", None, "numpy"),
     ):
         plans = warm.setdefault(label, [])
-        _row(label, _median(lambda o=options, p=plans: one(o, p), repeats), reference, 0.25)
+        seconds = _median(lambda o=options, p=plans, c=kernel: one(o, p, c), repeats)
+        _row(label, seconds, reference, 0.25)
     for label, plans in warm.items():
         ms = 1e3 * statistics.median(plans)
         verdict = "met" if ms <= 5.0 else "not met"

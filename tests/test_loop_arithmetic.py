@@ -1,6 +1,7 @@
 """Vectorised pieces of the closed loop against the plain loops they replace.
 
-The inter-sample dip of a plan (``margins.intersample_dip``) and the scheduled
+The inter-sample dip of a plan (``margins.intersample_dip``, on the 1-s outputs the plan
+computes, ``Plan.outputs_1s``, against its full prediction, ``Plan.predicted``) and the scheduled
 surrogate's first-order recursions (``Surrogate.propagate``, the states that share a pole
 filtered together) are checked against loops written out here, interval by interval and
 state by state.
@@ -8,6 +9,7 @@ state by state.
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from agecharge_edu.charging.margins import intersample_dip
 from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
@@ -34,14 +36,15 @@ def test_the_intersample_dip_is_the_interval_loop(scheduled, minutes, k):
     problem = ChargingProblem.from_minutes(minutes)
     mpc = ShrinkingHorizonMPC(scheduled, problem)
     x0 = scheduled.rest_state(problem.soc0 + 0.7 * k / problem.n_intervals * 0.7)
-    plan = mpc.plan(x0, k)
-    dip = intersample_dip(plan, problem)
-    assert np.array_equal(dip, _dip_by_intervals(plan, problem))
+    with threadpool_limits(1):  # as a charge runs: one BLAS thread, the same numbers
+        plan = mpc.plan(x0, k)
+        dip = intersample_dip(plan, problem)  # from the plan's own 1-s outputs
+        assert np.array_equal(dip, _dip_by_intervals(plan, problem))  # from its trajectory
+        for name in ("voltage", "sn_surf"):  # any output, not only the plating one
+            assert np.array_equal(
+                intersample_dip(plan, problem, name), _dip_by_intervals(plan, problem, name)
+            )
     assert dip.size == int(problem.interval_steps()[k:].sum()) and np.all(dip <= 0.0)
-    for name in ("voltage", "sn_surf"):  # any output, not only the plating one
-        assert np.array_equal(
-            intersample_dip(plan, problem, name), _dip_by_intervals(plan, problem, name)
-        )
 
 
 @pytest.mark.slow

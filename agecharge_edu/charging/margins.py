@@ -164,7 +164,8 @@ def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.nd
     interval, offset, _ = quadrature(problem)
     steps = problem.interval_steps()[plan.k :]
     start = np.concatenate([[0], np.cumsum(steps)[:-1]])  # each interval's first second
-    y = np.asarray(getattr(plan.predicted, name), dtype=float)
+    y = plan.outputs_1s.get(name)  # computed with the plan; else from the full prediction
+    y = np.asarray(getattr(plan.predicted, name) if y is None else y, dtype=float)
     live = interval >= plan.k  # samples in order, samples_per_interval to an interval
     sampled = y[start[interval[live] - plan.k] + offset[live] + 1]
     lowest = np.minimum.reduceat(y[1:], start)  # each interval's 1-s minimum

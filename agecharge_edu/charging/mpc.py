@@ -13,6 +13,7 @@ solves the convex, DPP subproblem with Clarabel; bounds and the final SOC are so
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import dataclass, field, fields, replace
@@ -106,8 +107,6 @@ class Plan:
         Planned current per interval [A]; zero before ``k``.
     steps : ndarray of int, (n,)
         Steps of ``dt`` per interval.
-    predicted : PlantTrajectory
-        The surrogate's 1-s prediction from the plan's initial state.
     q_loss_Ah : float
         Predicted loss over the remaining intervals (1-s prediction).
     cost : float
@@ -123,12 +122,17 @@ class Plan:
         Per SCP iteration (0: the guess): trust, move, merit, accepted, status, compile_s.
     bounds : dict
         The output bounds imposed: the problem's, tightened by the margins' back-off.
+    outputs_1s : dict
+        The 1-s prediction of ``eta2`` and of the bounded outputs, ``{name: (N+1,)}``:
+        :attr:`predicted`'s columns, computed with the plan (the same numbers on one
+        BLAS thread, as the package's charges run).
+    predicted_by : PlantTrajectory or callable
+        :attr:`predicted`, or the call that computes it when first read.
     """
 
     k: int
     currents: np.ndarray
     steps: np.ndarray
-    predicted: object
     q_loss_Ah: float
     cost: float
     violation: dict
@@ -137,6 +141,22 @@ class Plan:
     solve_time_s: float
     history: tuple = ()
     bounds: dict = field(default_factory=dict)
+    outputs_1s: dict = field(default_factory=dict)
+    predicted_by: object = None
+
+    @property
+    def predicted(self):
+        """The surrogate's 1-s prediction from the plan's initial state (a PlantTrajectory).
+
+        Computed when first read (a closed loop reads only :attr:`outputs_1s`), then kept.
+        """
+        if callable(self.predicted_by):
+            object.__setattr__(self, "predicted_by", self.predicted_by())
+        return self.predicted_by
+
+    def __getstate__(self):
+        """Pickled with its prediction computed (not the planner that computes it)."""
+        return {**self.__dict__, "predicted_by": self.predicted}
 
     @property
     def ok(self) -> bool:
@@ -332,7 +352,8 @@ class ShrinkingHorizonMPC:
     def _build(self):
         sur, pb = self.surrogate, self.problem
         used = ["eta2"] + [k for k in self._bounds if k != "eta2"]
-        model = self.model = IntervalModel(sur, pb, used)
+        live_only = self.settings.backend != "cvxpy"  # the condensed one reads the live samples
+        model = self.model = IntervalModel(sur, pb, used, live_only=live_only)
         self.steps = model.steps
         self._cb = sur.capacity_Ah * 3600.0
         self._s_int, self._s_off = model.sample_interval, model.sample_offset
@@ -593,20 +614,21 @@ class ShrinkingHorizonMPC:
                 break
         if it.solved_once and it.status not in ("optimal", "optimal_inaccurate"):
             it.status = "optimal_inaccurate"  # the last accepted iterate came from a solve
-        predicted = self._predict(x0, k, it.best)
+        soc, outputs, q_loss = self._predict_outputs(x0, k, it.best)
         return Plan(
             k=int(k),
             currents=it.best,
             steps=self.steps.copy(),
-            predicted=predicted,
-            q_loss_Ah=float(predicted.q_loss[-1]),
+            q_loss_Ah=float(q_loss[-1]),
             cost=it.loss * self._scale / 3600.0,
-            violation=self._violations(predicted),
+            violation=self._violations(soc, outputs),
             iterations=it.iterations,
             status=it.status,
             solve_time_s=time.perf_counter() - start,
             history=tuple(it.history),
             bounds=dict(self._bounds),
+            outputs_1s=outputs,
+            predicted_by=functools.partial(self._predict, x0.copy(), k, it.best),
         )
 
     def _solve(self) -> tuple:
@@ -669,9 +691,15 @@ class ShrinkingHorizonMPC:
             np.repeat(currents[k:], self.steps[k:]), x0=x0, loss=self.settings.loss
         )
 
-    def _violations(self, traj) -> dict:
+    def _predict_outputs(self, x0, k, currents):
+        """:meth:`_predict`'s SOC, ``eta2`` and bounded outputs and loss (the same numbers)."""
+        return self.surrogate.simulate_outputs(
+            np.repeat(currents[k:], self.steps[k:]), x0, tuple(self._bounds), self.settings.loss
+        )
+
+    def _violations(self, soc, outputs) -> dict:
         bounds, off = self._bounds, self._offset_1s
-        series = {name: getattr(traj, name)[1:] + off.get(name, 0.0) for name in bounds}
+        series = {name: outputs[name][1:] + off.get(name, 0.0) for name in bounds}
         out = bound_violations(series, bounds)
-        out["soc_final"] = max(0.0, self.problem.soc_final - float(traj.soc[-1]))
+        out["soc_final"] = max(0.0, self.problem.soc_final - float(soc[-1]))
         return out

@@ -78,6 +78,10 @@ class IntervalModel:
     problem : ChargingProblem
         Its intervals and quadrature samples.
     outputs : sequence of str
+    live_only : bool
+        Compute the samples of the intervals from ``k`` only, the elapsed ones' entries
+        zero (what the condensed subproblem reads); else every sample, the elapsed ones
+        masked by the subproblem (what the cvxpy subproblem's parameters hold).
 
     Attributes
     ----------
@@ -91,13 +95,15 @@ class IntervalModel:
         Each sample's interval and its steps from the interval's start.
     """
 
-    def __init__(self, surrogate: Surrogate, problem: ChargingProblem, outputs):
+    def __init__(self, surrogate: Surrogate, problem: ChargingProblem, outputs, live_only=False):
         outputs = tuple(outputs)
         for name in outputs:
             if name not in OUTPUT_NAMES:
                 raise ValueError(f"outputs: {name!r} is not one of {OUTPUT_NAMES}")
         self.surrogate, self.problem, self.outputs = surrogate, problem, outputs
         self._last = None  # the last forward pass: (key, result)
+        self.live_only = bool(live_only)
+        self._per_interval = problem.samples_per_interval
         self.states = surrogate.relevant_states(outputs)
         dyn = self.states[1:] - 1  # the carried dynamic states
         A = surrogate.A[np.ix_(dyn, dyn)]
@@ -126,6 +132,14 @@ class IntervalModel:
         self._Aj = powers[self.sample_offset]  # (ns, nd, nd)
         self._Sj = sums[self.sample_offset]
         self._Rj = ramps[self.sample_offset] - half[self.sample_interval][:, None, None] * self._Sj
+        # a diagonal A (the scheduled surrogate's poles) makes the interval maps diagonal
+        eye = np.eye(nd, dtype=bool)
+        diagonal = all(np.all(M[:, ~eye] == 0.0) for M in (self._AL, self._SL, self._RL))
+        self._diagonals = None
+        if diagonal:
+            self._diagonals = tuple(
+                np.diagonal(M, axis1=1, axis2=2) for M in (self._AL, self._SL, self._RL)
+            )
         self.lifted = {}
         for L in np.unique(self.steps):
             full = np.zeros((nd + 1, nd + 1))
@@ -196,8 +210,15 @@ class IntervalModel:
         u, v = drive[0], drive[3]
         X = np.zeros((self.n_states, n + 1))
         X[:, k] = x
+        X[0, k + 1 :] = soc[k + 1 :]
+        if self._diagonals is not None:  # the same products and sums, one state at a time
+            a, s_u, r_v = self._diagonals
+            s_u, r_v = s_u * u, r_v * v
+            Xt = X[1:].T  # (n + 1, nd), a view
+            for i in range(k, n):
+                Xt[i + 1] = a[i] * Xt[i] + s_u[i] + r_v[i]
+            return X, drive
         for i in range(k, n):
-            X[0, i + 1] = soc[i + 1]
             X[1:, i + 1] = self._AL[i] @ X[1:, i] + self._SL[i] @ u[i] + self._RL[i] @ v[i]
         return X, drive
 
@@ -215,15 +236,40 @@ class IntervalModel:
         return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=True)[1]
 
     def _samples(self, x0, k, currents, derivatives):
+        """The prediction (and linearisation) at every sample, or from interval ``k``'s."""
+        if not self.live_only or k == 0:
+            return self._sampled(x0, k, currents, derivatives, 0)
+        j0 = k * self._per_interval  # the first live sample (samples are in interval order)
+        prediction, lin = self._sampled(x0, k, currents, derivatives, j0)
+        ns = self.sample_interval.size
+
+        def full(a):  # the elapsed samples' entries zero, along the last axis
+            out = np.zeros(a.shape[:-1] + (ns,))
+            out[..., j0:] = a
+            return out
+
+        prediction = Prediction(
+            prediction.states,
+            full(prediction.soc),
+            {name: full(y) for name, y in prediction.outputs.items()},
+        )
+        if lin is None:
+            return prediction, None
+        a, q, const = ({n: full(d[n]) for n in d} for d in (lin.a, lin.q, lin.const))
+        return prediction, Linearisation(prediction, lin.b, lin.g, lin.c, a, q, const)
+
+    def _sampled(self, x0, k, currents, derivatives, j0):
+        """:meth:`_samples` over the samples from ``j0``."""
         sur = self.surrogate
         X, (u, du_dI, du_ds, v, dv_dI, dv_ds, phi, dphi) = self._forward(x0, k, currents)
-        si, off = self.sample_interval, self.sample_offset
+        si, off = self.sample_interval[j0:], self.sample_offset[j0:]
+        Aj, Sj, Rj = self._Aj[j0:], self._Sj[j0:], self._Rj[j0:]
         Ii = currents[si]
         s = X[0, si] + off * self._kappa * Ii  # SOC at each sample
         xj = (
-            np.einsum("jab,jb->ja", self._Aj, X[1:, si].T)
-            + np.einsum("jab,jb->ja", self._Sj, u[si])
-            + np.einsum("jab,jb->ja", self._Rj, v[si])
+            np.einsum("jab,jb->ja", Aj, X[1:, si].T)
+            + np.einsum("jab,jb->ja", Sj, u[si])
+            + np.einsum("jab,jb->ja", Rj, v[si])
         )  # (ns, nd)
         G, no, nd = self._C.shape
         m = self._D.shape[2]
@@ -254,9 +300,9 @@ class IntervalModel:
             + np.einsum("jon,jn->jo", dCs, xj)
             + np.einsum("jom,jm->jo", dDs, phi[si])
         )  # at fixed x(j) and phi
-        CS = np.einsum("jon,jnb->job", Cs, self._Sj)  # C(s_j) S_j
-        CR = np.einsum("jon,jnb->job", Cs, self._Rj)  # C(s_j) R_j
-        dy_dx = np.einsum("jon,jnb->job", Cs, self._Aj)  # (ns, no, nd)
+        CS = np.einsum("jon,jnb->job", Cs, Sj)  # C(s_j) S_j
+        CR = np.einsum("jon,jnb->job", Cs, Rj)  # C(s_j) R_j
+        dy_dx = np.einsum("jon,jnb->job", Cs, Aj)  # (ns, no, nd)
         dy_dsi = (
             dy_ds + np.einsum("job,jb->jo", CS, du_ds[si]) + np.einsum("job,jb->jo", CR, dv_ds[si])
         )

@@ -11,6 +11,9 @@ import math
 import numba
 import numpy as np
 
+from agecharge_edu.config import numba_cache
+
+numba_cache()  # before the decorators: the cache in the package's cache folder
 jit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
 
 

@@ -562,34 +562,81 @@ class Surrogate:
         current, x = self._checked(current, x0, allow_empty=False)
         if loss not in LOSSES:
             raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
-        y = np.empty((current.size + 1, len(OUTPUT_NAMES)))
-        if not self.scheduled and not self.input_scales_A:  # eq. (12) as one LTI model
-            m = self.model
-            A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
-            y[0] = C @ x
-            y[1:] = lsim(A, B, C, D, current[:, None], x0=x)[0]  # y_k = C x_k + D I_k
-            soc = x[0] + np.concatenate([[0.0], np.cumsum(B[0, 0] * current)])
-        else:
-            states, phi, W = self._run(current, x)
-            soc = states[:, 0]
-            y[0] = _blend_apply(self.weights(soc[:1]), self.C, x[None, 1:])[0]
-            y[1:] = _blend_apply(W, self.C, states[:-1, 1:]) + _blend_apply(W, self.D, phi)
-        y[0] += self.h(soc[0])  # ... + h(s_k)
-        y[1:] += self.h(soc[:-1])
-        per_step = self.loss_per_step_C(y[1:, 1], loss, current, soc[:-1])
-        cols = {name: y[:, k] for k, name in enumerate(OUTPUT_NAMES)}
+        soc, cols = self._outputs(current, x, OUTPUT_NAMES)
+        y_eta2 = cols["eta2"]
         return PlantTrajectory(
             time=np.arange(current.size + 1) * self.dt,
             current=np.concatenate([[0.0], current]),
             soc=soc,
-            j2=-self.j2_scale * np.exp(self.alpha2 * y[:, 1]),
-            q_loss=np.concatenate([[0.0], np.cumsum(per_step / 3600.0)]),
+            j2=-self.j2_scale * np.exp(self.alpha2 * y_eta2),
+            q_loss=self._q_loss(y_eta2, loss, current, soc),
             temperature_K=None
             if self.temperature_K is None
             else np.full(current.size + 1, float(self.temperature_K)),
             final_state=None,
             **cols,
         )
+
+    def simulate_outputs(self, current, x0, names, loss: str = "paper") -> tuple:
+        """Some outputs of :meth:`simulate`, the same numbers, the others not computed.
+
+        Parameters
+        ----------
+        current : array_like
+            One current per step [A], positive = charging.
+        x0 : array_like
+            The state ``[s; x_bar]`` at the start.
+        names : sequence of str
+            Outputs of :data:`~agecharge_edu.plant.trajectory.OUTPUT_NAMES`.
+        loss : str
+            Which of :data:`LOSSES` gives ``q_loss``.
+
+        Returns
+        -------
+        soc : ndarray, (N+1,)
+        outputs : dict
+            ``{name: (N+1,)}`` for ``names`` and ``"eta2"``.
+        q_loss : ndarray, (N+1,)
+            The cumulative loss [Ah], as :meth:`simulate`'s.
+        """
+        names = tuple(dict.fromkeys(("eta2", *names)))
+        unknown = [n for n in names if n not in OUTPUT_NAMES]
+        if unknown:
+            raise ValueError(f"names: {unknown} are not among {OUTPUT_NAMES}")
+        current, x = self._checked(current, x0, allow_empty=False)
+        if loss not in LOSSES:
+            raise ValueError(f"loss must be one of {LOSSES}, got {loss!r}")
+        soc, cols = self._outputs(current, x, names)
+        return soc, cols, self._q_loss(cols["eta2"], loss, current, soc)
+
+    def _outputs(self, current, x, names) -> tuple:
+        """The SOC and the outputs ``names`` of a simulation (eq. 12), row 0 the initial one.
+
+        A subset of the local models' output rows gives the same numbers in its columns
+        as all of them (each column is its own blend and sum).
+        """
+        rows = [OUTPUT_NAMES.index(name) for name in names]
+        y = np.empty((current.size + 1, len(rows)))
+        if not self.scheduled and not self.input_scales_A:  # eq. (12) as one LTI model
+            m = self.model
+            A, B, C, D = (np.asarray(M, dtype=float) for M in (m.A, m.B, m.C, m.D))
+            y[0] = (C @ x)[rows]
+            y[1:] = lsim(A, B, C, D, current[:, None], x0=x)[0][:, rows]  # y_k = C x_k + D I_k
+            soc = x[0] + np.concatenate([[0.0], np.cumsum(B[0, 0] * current)])
+        else:
+            states, phi, W = self._run(current, x)
+            soc = states[:, 0]
+            C, D = self.C[:, rows], self.D[:, rows]
+            y[0] = _blend_apply(self.weights(soc[:1]), C, x[None, 1:])[0]
+            y[1:] = _blend_apply(W, C, states[:-1, 1:]) + _blend_apply(W, D, phi)
+        y[0] += self.h(soc[0])[rows]  # ... + h(s_k)
+        y[1:] += self.h(soc[:-1])[:, rows]
+        return soc, {name: y[:, k] for k, name in enumerate(names)}
+
+    def _q_loss(self, eta2, loss, current, soc) -> np.ndarray:
+        """The cumulative loss [Ah] of eq. (13) along a simulation's ``eta2``."""
+        per_step = self.loss_per_step_C(eta2[1:], loss, current, soc[:-1])
+        return np.concatenate([[0.0], np.cumsum(per_step / 3600.0)])
 
     def __str__(self) -> str:
         head = (
