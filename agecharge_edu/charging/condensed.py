@@ -31,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import cho_solve
 
 __all__ = ["CondensedSubproblem", "SubproblemData"]
 
@@ -480,7 +481,7 @@ class _InteriorPoint:
         rho_l, rho_h = self.r_lo - r_lc / self.ll, self.r_hi - r_hc / self.lh
         dl, dh = self.ll / self.zl, self.lh / self.zh
         rhs = -self.r_d - self.G.T @ (self.D * rho) + dl * rho_l - dh * rho_h
-        dd = np.linalg.solve(self.L.T, np.linalg.solve(self.L, rhs))
+        dd = cho_solve((self.L, True), rhs)  # two triangular solves with the factor
         dlam = self.D * (self.G @ dd + rho)
         dll, dlh = dl * (-dd + rho_l), dh * (dd + rho_h)
         dz = (-r_zc - self.z * dlam) / self.lam
