@@ -96,6 +96,7 @@ class CompiledObserver:
             np.ascontiguousarray(states, dtype=np.int64),
         )
         self._step = _loops().ekf_step
+        self._args = {cons: (*self._consts, cons) for cons in (False, True)}  # packed once
 
     def step(self, current: float, voltage: float) -> float | None:
         """One second's update on ``current`` [A] and the measured ``voltage`` [V].
@@ -112,7 +113,7 @@ class CompiledObserver:
             return None
         x_post, P_post, L, e, Sigma, x_prior, P_prior, full, v_post = self._step(
             kf.x_prior, kf.P_prior, observer.full, float(current), float(voltage),
-            (*self._consts, kf.consider == (0,)),
+            self._args[kf.consider == (0,)],
         )  # fmt: skip
         kf.x_post, kf.P_post, kf.K = x_post, P_post, L[:, None]
         kf.innovation, kf.Sigma = np.array([e]), np.array([[Sigma]])
