@@ -4,6 +4,8 @@ A test is ``slow`` when it is marked so, when it is marked ``lectures``, ``brows
 ``pybamm`` (each of those takes seconds to minutes), or when it uses a session fixture
 that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the first
 test to ask for one pays for it, and which test is first depends on the selection.
+
+The whole session runs on the package's one BLAS thread (``one_blas_thread``).
 """
 
 import os
@@ -37,6 +39,28 @@ def pytest_collection_modifyitems(config, items):
             item.get_closest_marker(name) for name in SLOW_MARKERS
         ):
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def one_blas_thread():
+    """The whole session on the BLAS threads the package's own runs take
+    (:func:`~agecharge_edu.config.blas_threads`: one, unless ``AGECHARGE_BLAS_THREADS``
+    says otherwise; 0 leaves BLAS as it is), not only inside its ``deterministic``
+    functions: a test's own linear algebra (a reference solution, a dense Jacobian at
+    PyBaMM's mesh) then gives the same numbers on any machine, and two BLAS threads
+    fighting other processes for two cores cannot make a small factorisation take
+    seconds. A test that needs more threads sets them itself (test_reproducibility.py)."""
+    from agecharge_edu.config import blas_threads
+
+    threads = blas_threads()
+    if threads == 0:
+        yield
+        return
+    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS beside NumPy's, to be limited)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=threads):
+        yield
 
 
 @pytest.fixture(scope="session", autouse=True)
