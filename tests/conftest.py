@@ -5,15 +5,26 @@ A test is ``slow`` when it is marked so, when it is marked ``lectures``, ``brows
 that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the first
 test to ask for one pays for it, and which test is first depends on the selection.
 
-The whole session runs on the package's one BLAS thread (``one_blas_thread``).
+The whole session runs on the package's one BLAS thread (``one_blas_thread``). It
+caches its surrogates in a temporary folder (``surrogate_cache``), but numba's compiled
+code in the user's own cache folder (``NUMBA_CACHE_DIR``, set below before anything
+imports numba): the first session on an empty cache compiles it once, the later ones,
+and every process a test starts, load it.
 """
 
 import os
 
 import pytest
 
+from agecharge_edu.config import cache_root
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import PYBAMM_MESH
+
+#: numba's cache: where the package itself would put it (``$AGECHARGE_CACHE/numba``, read
+#: before ``surrogate_cache`` points ``AGECHARGE_CACHE`` at the session's folder), unless
+#: the user names one. tests/test_plant_kernel.py checks the package's own choice of
+#: folder in a process without this variable.
+os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(cache_root(), "numba"))
 
 #: Markers that imply ``slow``.
 SLOW_MARKERS = ("lectures", "browser", "pybamm")
