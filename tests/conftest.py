@@ -26,6 +26,9 @@ from agecharge_edu.plant.mesh import PYBAMM_MESH
 #: folder in a process without this variable.
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(cache_root(), "numba"))
 
+#: ``pytester`` runs pytest in this process on a folder of its own (tests/test_tiers.py).
+pytest_plugins = ["pytester"]
+
 #: Markers that imply ``slow``.
 SLOW_MARKERS = ("lectures", "browser", "pybamm")
 

@@ -42,10 +42,11 @@ def test_the_fast_tier_leaves_out_lectures_browser_pybamm_and_identifications():
     )
 
 
-def test_a_misspelt_marker_is_an_error(tmp_path):
-    (tmp_path / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
-    (tmp_path / "test_x.py").write_text(
-        "import pytest\n\n\n@pytest.mark.slwo\ndef test_x():\n    pass\n"
-    )
-    code, _, done = _collect("test_x.py", cwd=tmp_path)
-    assert code != 0 and "'slwo' not found in `markers`" in done.stdout + done.stderr
+def test_a_misspelt_marker_is_an_error(pytester):
+    """Collected by pytest in this process (``pytester``: its own folder, this
+    repository's pyproject.toml, no conftest), as a fresh ``pytest`` there would."""
+    pytester.makefile(".toml", pyproject=(ROOT / "pyproject.toml").read_text())
+    pytester.makepyfile(test_x="import pytest\n\n\n@pytest.mark.slwo\ndef test_x():\n    pass\n")
+    done = pytester.runpytest_inprocess("--collect-only", "-q", "-p", "no:cacheprovider")
+    assert done.ret != 0
+    assert "'slwo' not found in `markers`" in done.stdout.str() + done.stderr.str()
