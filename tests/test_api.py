@@ -6,6 +6,7 @@ nothing outside its module uses (or only the tests), module by module.
 """
 
 import ast
+import functools
 import importlib
 import json
 import pathlib
@@ -71,6 +72,12 @@ def test_the_subpackages_still_import_by_name():
 
 # ---------------------------------------------------------------------------------------
 # Who uses each name of an __all__
+
+
+@functools.cache
+def _tree(path: pathlib.Path) -> ast.Module:
+    """A package file's syntax tree, parsed once (read, never changed)."""
+    return ast.parse(path.read_text())
 
 
 def _module_name(path: pathlib.Path) -> str:
@@ -143,11 +150,11 @@ def _parses(code: str) -> bool:
     return True
 
 
-def _identifiers(source: str) -> set:
-    """Every name the code reads: names, attributes and imported names (the package's
-    own ``_EXPORTS`` entries are definitions, not uses)."""
+def _identifiers(source) -> set:
+    """Every name the code (a string, or its parsed tree) reads: names, attributes and
+    imported names (the package's own ``_EXPORTS`` entries are definitions, not uses)."""
     try:
-        tree = ast.parse(source)
+        tree = ast.parse(source) if isinstance(source, str) else source
     except SyntaxError:
         return set()
     found = set()
@@ -164,14 +171,14 @@ def _identifiers(source: str) -> set:
 def _sources():
     """``(kind, name, identifiers)`` of every file whose code may use the package."""
     for path in sorted((ROOT / "agecharge_edu").rglob("*.py")):
-        tree = ast.parse(path.read_text())
+        body = _tree(path).body
         if path.name == "__init__.py":  # a re-export is not a use
-            tree.body = [
+            body = [
                 n
-                for n in tree.body
+                for n in body
                 if not (isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "_EXPORTS")
             ]
-        yield "package", _module_name(path), _identifiers(ast.unparse(tree))
+        yield "package", _module_name(path), _identifiers(ast.Module(body, type_ignores=[]))
     for path in sorted((ROOT / "benchmarks").glob("*.py")):
         yield "benchmarks", path.name, _identifiers(path.read_text())
     for path in sorted((ROOT / "lectures").glob("*.ipynb")):
@@ -194,7 +201,7 @@ def exported_names() -> dict:
     ``__init__`` re-exports from its modules (they are counted where defined)."""
     found = {}
     for path in sorted((ROOT / "agecharge_edu").rglob("*.py")):
-        tree = ast.parse(path.read_text())
+        tree = _tree(path)
         names = _static_all(tree)
         if names is None:
             continue
@@ -226,7 +233,7 @@ def _received() -> set:
 
     found = set()
     for path in sorted((ROOT / "agecharge_edu").rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in ast.walk(_tree(path)):
             if not isinstance(node, (ast.FunctionDef, ast.ClassDef)):
                 continue
             if node.name.startswith("_") and node.name != "__init__":
@@ -265,11 +272,12 @@ def usage() -> dict:
     return table
 
 
-def unused() -> dict:
-    """``{module: [names]}`` that nothing but the tests (or nothing at all) uses."""
+def unused(table: dict | None = None) -> dict:
+    """``{module: [names]}`` that nothing but the tests (or nothing at all) uses, read
+    off ``table`` (default: :func:`usage`)."""
     return {
         module: sorted(n for n, kinds in names.items() if not kinds - {"tests"})
-        for module, names in usage().items()
+        for module, names in (usage() if table is None else table).items()
         if any(not kinds - {"tests"} for kinds in names.values())
     }
 
@@ -278,14 +286,20 @@ def unused() -> dict:
 KNOWN: dict = {}
 
 
-def test_every_name_of_an_all_is_used_outside_its_module():
+@pytest.fixture(scope="module")
+def usage_table():
+    """:func:`usage`, computed once for the tests that read it."""
+    return usage()
+
+
+def test_every_name_of_an_all_is_used_outside_its_module(usage_table):
     """Nothing but ``KNOWN`` (which shrinks to empty as its modules are pruned): a name
     pruned from a known module must leave ``KNOWN`` too."""
-    assert unused() == KNOWN
+    assert unused(usage_table) == KNOWN
 
 
-def test_the_usage_check_sees_a_lecture_and_ignores_a_definition():
-    table = usage()
+def test_the_usage_check_sees_a_lecture_and_ignores_a_definition(usage_table):
+    table = usage_table
     assert "lectures" in table["agecharge_edu.charging.offline_dfn"]["sensitivities"]
     assert "package" in table["agecharge_edu.plant.dfn"]["DFN"]
 
