@@ -161,6 +161,23 @@ def test_no_file_cites_what_the_repository_does_not_have():
     assert bad == []
 
 
+def _run_time_imports(tree):
+    """The ``import`` and ``from ... import`` statements of a module, lazy ones inside
+    functions included, those under ``if TYPE_CHECKING:`` (either branch) left out.
+
+    An import is a statement, and no expression holds a statement, so the walk does not
+    descend into expressions."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            continue
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+            continue
+        todo.extend(n for n in ast.iter_child_nodes(node) if not isinstance(n, ast.expr))
+
+
 def _import_graph(root: pathlib.Path = ROOT) -> dict:
     """Module -> the package modules it imports at run time (lazy imports inside
     functions included, ``if TYPE_CHECKING:`` blocks left out), read from the package
@@ -172,24 +189,15 @@ def _import_graph(root: pathlib.Path = ROOT) -> dict:
     graph = {}
     for module, path in names.items():
         package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-        tree = ast.parse(path.read_text())
-        typing_only = {
-            id(n)
-            for node in ast.walk(tree)
-            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
-            for n in ast.walk(node)
-        }
         graph[module] = set()
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import) and id(node) not in typing_only:
+        for node in _run_time_imports(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
                 for alias in node.names:  # import agecharge_edu.x.y: x.y and its packages
                     parts = alias.name.split(".")
                     for n in range(2, len(parts) + 1):
                         name = ".".join(parts[:n])
                         if name in names and name != module:
                             graph[module].add(name)
-                continue
-            if not isinstance(node, ast.ImportFrom) or id(node) in typing_only:
                 continue
             base = package.split(".")[: len(package.split(".")) - node.level + 1]
             target = ".".join(base + [node.module or ""]).rstrip(".") if node.level else node.module
@@ -251,8 +259,14 @@ def _upward_imports(graph: dict) -> list:
     ]
 
 
-def test_every_import_runs_down_the_layers():
-    graph = _import_graph()
+@pytest.fixture(scope="module")
+def graph():
+    """The repository's import graph (:func:`_import_graph`), read once for the tests that
+    check it."""
+    return _import_graph()
+
+
+def test_every_import_runs_down_the_layers(graph):
     assert graph["agecharge_edu.studies.robustness"] >= {"agecharge_edu.plant.ageing"}
     assert "agecharge_edu.studies.sweep.cases" in graph["agecharge_edu.studies.sweep.table"]
     assert _upward_imports(graph) == []
@@ -274,16 +288,15 @@ def test_the_layer_check_fails_on_a_planted_upward_import(tmp_path):
     )
 
 
-def test_the_top_level_holds_few_modules_and_every_module_has_a_layer():
+def test_the_top_level_holds_few_modules_and_every_module_has_a_layer(graph):
     top = sorted(p.stem for p in (ROOT / "agecharge_edu").glob("*.py") if p.stem != "__init__")
     assert len(top) <= 10, top
-    for module in _import_graph():
+    for module in graph:
         if module != "agecharge_edu":
             _layer(module)
 
 
-def test_no_import_cycle():
-    graph = _import_graph()
+def test_no_import_cycle(graph):
     done, path = set(), []
 
     def visit(module):
