@@ -21,10 +21,11 @@ from agecharge_edu import storage
 from agecharge_edu._version import __version__
 from agecharge_edu.studies.sweep import Case, cached_row, load_series, run_case
 
-#: Two cheap cases (a CC-CV charge takes about a second): the one damaged, and a
-#: neighbour whose entry must stay untouched.
-CASE = Case("cccv", "i_min=0", 67.0, None, 100)
-OTHER = Case("cccv", "i_min=0", 100.0, None, 100)
+#: Two cheap cases (CC-CV charges close to the shortest it can reach, 41 min: each is a
+#: fraction of a second, and the damaged one is computed again in most tests): the one
+#: damaged, and a neighbour whose entry must stay untouched.
+CASE = Case("cccv", "i_min=0", 50.0, None, 100)
+OTHER = Case("cccv", "i_min=0", 55.0, None, 100)
 
 #: The columns that differ between two runs of the same case.
 TIMING = ("wall_time_s",)
