@@ -4,14 +4,30 @@ A test is ``slow`` when it is marked so, when it is marked ``lectures``, ``brows
 ``pybamm`` (each of those takes seconds to minutes), or when it uses a session fixture
 that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the first
 test to ask for one pays for it, and which test is first depends on the selection.
+
+The whole session runs on the package's one BLAS thread (``one_blas_thread``). It
+caches its surrogates in a temporary folder (``surrogate_cache``), but numba's compiled
+code in the user's own cache folder (``NUMBA_CACHE_DIR``, set below before anything
+imports numba): the first session on an empty cache compiles it once, the later ones,
+and every process a test starts, load it.
 """
 
 import os
 
 import pytest
 
+from agecharge_edu.config import cache_root
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import PYBAMM_MESH
+
+#: numba's cache: where the package itself would put it (``$AGECHARGE_CACHE/numba``, read
+#: before ``surrogate_cache`` points ``AGECHARGE_CACHE`` at the session's folder), unless
+#: the user names one. tests/test_plant_kernel.py checks the package's own choice of
+#: folder in a process without this variable.
+os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(cache_root(), "numba"))
+
+#: ``pytester`` runs pytest in this process on a folder of its own (tests/test_tiers.py).
+pytest_plugins = ["pytester"]
 
 #: Markers that imply ``slow``.
 SLOW_MARKERS = ("lectures", "browser", "pybamm")
@@ -37,6 +53,28 @@ def pytest_collection_modifyitems(config, items):
             item.get_closest_marker(name) for name in SLOW_MARKERS
         ):
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def one_blas_thread():
+    """The whole session on the BLAS threads the package's own runs take
+    (:func:`~agecharge_edu.config.blas_threads`: one, unless ``AGECHARGE_BLAS_THREADS``
+    says otherwise; 0 leaves BLAS as it is), not only inside its ``deterministic``
+    functions: a test's own linear algebra (a reference solution, a dense Jacobian at
+    PyBaMM's mesh) then gives the same numbers on any machine, and two BLAS threads
+    fighting other processes for two cores cannot make a small factorisation take
+    seconds. A test that needs more threads sets them itself (test_reproducibility.py)."""
+    from agecharge_edu.config import blas_threads
+
+    threads = blas_threads()
+    if threads == 0:
+        yield
+        return
+    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS beside NumPy's, to be limited)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=threads):
+        yield
 
 
 @pytest.fixture(scope="session", autouse=True)
