@@ -95,7 +95,7 @@ def voltage(x, phi, W, Cg, Dg, breaks, coef):
 
 
 @jit
-def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter, in the open)
+def ekf_step(x, P, full, u, y, consts):
     """One ``KalmanFilter.update`` of the ``"disturbance"`` design's filter, and the
     observer's full state (``SurrogateEKF.update``).
 
@@ -103,13 +103,26 @@ def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter
     packs. Returns ``x_post, P_post, L, innovation, Sigma, x_prior, P_prior, full`` and
     the voltage at ``x_post`` (``SurrogateEKF.voltage``).
     """
-    scales, grid, polys, breaks, coef, A, kappa, Q, R, W2, Bg, Cg, Dg, Af, Bf, carried, cons = (
-        consts
-    )
+    scales, grid, polys, breaks, coef = consts[:5]
+    Cg, Dg, Af, Bf, carried = consts[11:16]
+    phi = inputs(u, scales)
+    x_post, P_post, L, innovation, Sigma = measure(x, P, phi, y, consts)
+    Wp = blend(x_post[0], grid, polys, 0)
+    x_prior, P_prior = time_update(x_post, P_post, u, phi, Wp, consts)
+    new = carry(full, phi, Wp, Af, Bf, carried, x_prior)
+    v_post, _, _ = voltage(x_post, phi, Wp, Cg, Dg, breaks, coef)
+    return x_post, P_post, L, innovation, Sigma, x_prior, P_prior, new, v_post
+
+
+@jit
+def measure(x, P, phi, y, consts):
+    """The measurement update (``KalmanFilter._measure``), ``C_k = C + dg/dx``, ``C = e_d``."""
+    grid, polys, breaks, coef = consts[1:5]
+    R, W2 = consts[8:10]
+    Cg, Dg = consts[11:13]
+    cons = consts[16]
     N = x.size
     n = N - 2
-    phi = inputs(u, scales)
-    # the measurement update (KalmanFilter._measure), C_k = C + dg/dx with C = e_d
     W = blend(x[0], grid, polys, 0)
     dW = blend(x[0], grid, polys, 1)
     y_hat, dh, local = voltage(x, phi, W, Cg, Dg, breaks, coef)
@@ -129,11 +142,7 @@ def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter
     for i in range(N):
         for j in range(N):
             Pw[i, j] = P[i, j] * W2[i, j]
-    for i in range(N):
-        for j in range(i, N):
-            v = 0.5 * (Pw[i, j] + Pw[j, i])
-            Pw[i, j] = v
-            Pw[j, i] = v
+    _symmetrise(Pw)
     CP = np.zeros(N)
     for j in range(N):
         acc = 0.0
@@ -161,9 +170,18 @@ def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter
         for j in range(N):
             P_post[i, j] += L[i] * R * L[j]
     _symmetrise(P_post)
-    # the time update (KalmanFilter._time_update with the transition map)
-    Wp = blend(x_post[0], grid, polys, 0)
+    return x_post, P_post, L, innovation, Sigma
+
+
+@jit
+def time_update(x_post, P_post, u, phi, Wp, consts):
+    """The time update with the transition map (``KalmanFilter._time_update``)."""
+    grid, polys = consts[1:3]
+    A, kappa, Q = consts[5:8]
+    Bg = consts[10]
     dWp = blend(x_post[0], grid, polys, 1)
+    N = x_post.size
+    n = N - 2
     AF = A.copy()
     x_prior = np.empty(N)
     for i in range(N):
@@ -188,7 +206,12 @@ def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter
         for j in range(N):
             P_prior[i, j] += Q[i, j]
     _symmetrise(P_prior)
-    # the states the filter does not carry (SurrogateEKF.update)
+    return x_prior, P_prior
+
+
+@jit
+def carry(full, phi, Wp, Af, Bf, carried, x_prior):
+    """The surrogate's full state a step on, the filter's states from ``x_prior``."""
     m = full.size - 1
     new = np.empty(full.size)
     new[0] = full[0]
@@ -204,8 +227,7 @@ def ekf_step(x, P, full, u, y, consts):  # noqa: PLR0915 (one step of the filter
         new[1 + i] = acc
     for i in range(carried.size):
         new[carried[i]] = x_prior[i]
-    v_post, _, _ = voltage(x_post, phi, Wp, Cg, Dg, breaks, coef)
-    return x_post, P_post, L, innovation, Sigma, x_prior, P_prior, new, v_post
+    return new
 
 
 @jit
