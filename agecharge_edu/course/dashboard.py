@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import base64
 import html
+import time
 from dataclasses import fields
 
 from agecharge_edu.course.explorer import Explorer, Setting, Snapshot
 
-__all__ = ["CONTROL_NAMES", "Dashboard"]
+__all__ = ["CONTROL_NAMES", "RENDERERS", "Dashboard"]
 
 #: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in order.
 CONTROL_NAMES = tuple(spec.name for spec in fields(Setting))
+
+#: The ways a :class:`Dashboard` redraws its figure (its ``renderer``).
+RENDERERS = ("in-place", "reference")
 
 _STYLES = {
     "ready": "color: #26a269",
@@ -66,6 +70,11 @@ class Dashboard:
         The sweep's table for the Pareto panel (default ``explorer.pareto``).
     dpi : int
         Resolution of the figure, 20-600.
+    renderer : {"in-place", "reference"}
+        How the figure is redrawn: ``"in-place"`` (default) updates the artists of one
+        :class:`agecharge_edu.plotting.ExplorerFigure`; ``"reference"`` draws it anew
+        with :func:`agecharge_edu.plotting.plot_explorer` on a constrained layout. Both
+        show the same data, labels and axis limits.
     **settings
         Initial values of the controls (fields of :class:`Setting`).
 
@@ -84,9 +93,17 @@ class Dashboard:
         The charge shown (None before the first redraw).
     error : str or None
         The message of the last refused setting or failed charge.
+    figure : ExplorerFigure or None
+        The figure the ``"in-place"`` renderer updates (None for ``"reference"``).
+    timings : dict
+        Wall times [s] of the last redraw shown: ``update_s`` (:meth:`Explorer.update`)
+        and ``render_s`` (the figure drawn and encoded); the status line carries them as
+        ``data-update-s`` and ``data-render-s``.
     """
 
-    def __init__(self, explorer: Explorer, pareto=None, dpi: int = 90, **settings):
+    def __init__(
+        self, explorer: Explorer, pareto=None, dpi: int = 90, renderer="in-place", **settings
+    ):
         import ipywidgets as W
 
         from agecharge_edu import plotting
@@ -98,15 +115,24 @@ class Dashboard:
         unknown = set(settings) - set(CONTROL_NAMES)
         if unknown:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
+        if renderer not in RENDERERS:
+            raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
         initial = Setting(**settings)  # validates
         self.explorer = explorer
         self.pareto = explorer.pareto if pareto is None else pareto
         self.nominal_capacity_Ah = explorer.plant.cell.nominal_capacity_Ah
-        self.fig, self.axes = plotting.explorer_figure()
-        plotting.png_bytes(self.fig, dpi)  # validates dpi
+        self.renderer = renderer
+        if renderer == "in-place":  # validates dpi
+            self.figure = plotting.ExplorerFigure(self.nominal_capacity_Ah, self.pareto, dpi)
+            self.fig, self.axes = self.figure.fig, self.figure.axes
+        else:
+            self.figure = None
+            self.fig, self.axes = plotting.explorer_figure()
+            plotting.png_bytes(self.fig, dpi)  # validates dpi
         self.dpi = dpi
         self.snapshot: Snapshot | None = None
         self.error: str | None = None
+        self.timings: dict = {}
         self._handle = None
         self.controls = {
             spec.name: _control(W, spec, getattr(initial, spec.name)) for spec in fields(Setting)
@@ -173,29 +199,27 @@ class Dashboard:
         Snapshot or None
             The charge shown, or None if refused or failed (:attr:`error` says why).
         """
-        from agecharge_edu import plotting
-
         self.status.value = self._status_html("computing", "computing...")
         self.bar.value = 0.0
+        start = time.perf_counter()
         try:
             snap = self.explorer.update(progress=self._progress, **self.settings())
-            plotting.plot_explorer(
-                snap, self.nominal_capacity_Ah, pareto=self.pareto, axes=self.axes
-            )
-            image = plotting.png_bytes(self.fig, self.dpi)
+            computed = time.perf_counter()
+            image = self._render(snap)
         except Exception as exc:  # noqa: BLE001 - a front end shows it, it must not crash
             self.error = f"{type(exc).__name__}: {exc}"
             self.status.value = self._status_html("error", self.error)
             self._refresh_display()
             return None
+        self.timings = {"update_s": computed - start, "render_s": time.perf_counter() - computed}
         self.image.value = image
         self.bar.value = 1.0
         self.snapshot, self.error = snap, None
         self.summary.value = html.escape(self.describe(snap))
         if snap.delivered:
-            self.status.value = self._status_html("ready", "ready")
+            self.status.value = self._status_html("ready", "ready", self.timings)
         else:  # infeasible, or a charge that missed its target SOC: flagged
-            self.status.value = self._status_html("missed", snap.status)
+            self.status.value = self._status_html("missed", snap.status, self.timings)
         self._refresh_display()
         return snap
 
@@ -225,6 +249,15 @@ class Dashboard:
         return self
 
     # ------------------------------------------------------------------
+    def _render(self, snap) -> bytes:
+        """The figure of ``snap`` as PNG bytes, drawn by :attr:`renderer`."""
+        from agecharge_edu import plotting
+
+        if self.figure is not None:
+            return self.figure.show(snap).png()
+        plotting.plot_explorer(snap, self.nominal_capacity_Ah, pareto=self.pareto, axes=self.axes)
+        return plotting.png_bytes(self.fig, self.dpi)
+
     def _changed(self, change):
         self.redraw()
 
@@ -232,9 +265,13 @@ class Dashboard:
         self.bar.value = float(fraction)
 
     @staticmethod
-    def _status_html(kind, text):
+    def _status_html(kind, text, timings=None):
+        data = "".join(
+            f' data-{name.replace("_", "-")}="{value:.4f}"'
+            for name, value in (timings or {}).items()
+        )
         return (
-            f'<span class="agecharge-{kind}" data-state="{kind}" style="{_STYLES[kind]}">'
+            f'<span class="agecharge-{kind}" data-state="{kind}"{data} style="{_STYLES[kind]}">'
             f"{html.escape(text)}</span>"
         )
 

@@ -6,6 +6,7 @@ times are shown in minutes and currents in A, at this edge only.
 
 from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save
 from agecharge_edu.plotting.diagrams import loop_diagram, surrogate_diagram
+from agecharge_edu.plotting.explorer import ExplorerFigure
 from agecharge_edu.plotting.models import (
     PANELS,
     plot_bode,
@@ -30,6 +31,7 @@ from agecharge_edu.plotting.results import (
 
 __all__ = [
     "PANELS",
+    "ExplorerFigure",
     "explorer_figure",
     "loop_diagram",
     "plot_bode",

@@ -280,8 +280,7 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         ax.clear()
     s = snapshot.setting
     t = snapshot.time_s / 60.0
-    observed = "observer" in STRATEGIES[s.strategy].options
-    est = "EKF" if observed else "surrogate prediction"
+    est = _explorer_estimate(s)
     charged = snapshot.time_s.size > 0  # ok, or a real charge that missed its target
     if charged:
         axes[0].step(t[1:], snapshot.current_A[1:] / nominal_capacity_Ah, where="pre", lw=1.4)
@@ -298,51 +297,82 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
         axes[3].plot(t, 1e3 * snapshot.eta2_V, color="tab:red", lw=1.6, label="DFN")
         axes[3].axhline(1e3 * s.eta2_min_V, color="k", ls=":", lw=1.0, label="plating bound")
         axes[3].legend(fontsize=8)
-    for ax, title in zip(
-        axes[:4],
-        ("current [C-rate]", "SOC [-]", "voltage [V]", r"$\bar\eta_2$ (plating) [mV]"),
-        strict=True,
-    ):
+    for ax, title in zip(axes[:4], _EXPLORER_TITLES, strict=True):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("time [min]")
         ax.grid(True, alpha=0.3)
     ax = axes[4]
     if pareto is not None:
-        drawn = _front_rows(pareto)
-        scenario = "i_min=0" if s.i_max_c is None else "i_min=0, i_max=1C"
-        part = drawn[drawn["scenario"] == scenario]
-        any_missed = False
-        for grp, label, _ in _curves(part):
-            x, y = grp["t_final_min"], 1e3 * loss_to_compare(grp)
-            (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
-            any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
-        if any_missed:
-            _note_missed(ax, 3)
+        _explorer_front(ax, pareto, _explorer_scenario(s))
     if charged:
-        missed = not snapshot.status.ok  # hollow, like the sweep's charges that missed
-        at = getattr(snapshot, "at_target", None)
-        shown = snapshot.q_loss_Ah if at is None or at.q_loss_Ah is None else at.q_loss_Ah
-        ax.plot(
-            s.t_final_min,
-            1e3 * shown,
-            "*",
-            color="k",
-            mfc="none" if missed else "k",
-            ms=14,
-            label="this charge" + (" (target SOC missed)" if missed else ""),
-        )
-    ax.set_title("on the Pareto front (DFN)", fontsize=10)
-    ax.set_xlabel("charge time t_f [min]")
-    ax.set_ylabel("capacity loss [mAh]")
-    ax.grid(True, alpha=0.3)
+        x, y, style = _explorer_star(snapshot)
+        ax.plot(x, y, "*", **style)
+    _explorer_front_frame(ax)
     if ax.get_legend_handles_labels()[0]:  # nothing to label: no sweep and no charge
         ax.legend(fontsize=6, ncol=2)
     ax = axes[5]
     ax.axis("off")
+    ax.text(0.02, 0.95, _explorer_summary(snapshot), va="top", family="monospace", fontsize=10)
+    return axes
+
+
+#: The titles of the explorer's four time panels.
+_EXPLORER_TITLES = ("current [C-rate]", "SOC [-]", "voltage [V]", r"$\bar\eta_2$ (plating) [mV]")
+
+
+def _explorer_estimate(setting) -> str:
+    """The legend label of the strategy's estimate: the EKF's, or the surrogate's prediction."""
+    return "EKF" if "observer" in STRATEGIES[setting.strategy].options else "surrogate prediction"
+
+
+def _explorer_scenario(setting) -> str:
+    """The sweep scenario whose front the explorer's Pareto panel shows for ``setting``."""
+    return "i_min=0" if setting.i_max_c is None else "i_min=0, i_max=1C"
+
+
+def _explorer_front(ax, pareto, scenario) -> list:
+    """The sweep's front of ``scenario`` drawn faintly on ``ax``: the artists drawn."""
+    lines, collections = len(ax.lines), len(ax.collections)
+    drawn = _front_rows(pareto)
+    part = drawn[drawn["scenario"] == scenario]
+    any_missed = False
+    for grp, label, _ in _curves(part):
+        x, y = grp["t_final_min"], 1e3 * loss_to_compare(grp)
+        (line,) = ax.plot(x, y, lw=0.9, alpha=0.45, label=label)
+        any_missed |= _hollow(ax, x, y, _missed(grp), line.get_color(), "o", 3)
+    if any_missed:
+        _note_missed(ax, 3)
+    return [*ax.lines[lines:], *ax.collections[collections:]]
+
+
+def _explorer_star(snapshot):
+    """``(x, y, style)`` of the charge's star on the Pareto panel (hollow if it missed)."""
+    missed = not snapshot.status.ok  # hollow, like the sweep's charges that missed
+    at = getattr(snapshot, "at_target", None)
+    shown = snapshot.q_loss_Ah if at is None or at.q_loss_Ah is None else at.q_loss_Ah
+    style = dict(
+        color="k",
+        mfc="none" if missed else "k",
+        ms=14,
+        label="this charge" + (" (target SOC missed)" if missed else ""),
+    )
+    return snapshot.setting.t_final_min, 1e3 * shown, style
+
+
+def _explorer_front_frame(ax):
+    """The Pareto panel's title, labels and grid."""
+    ax.set_title("on the Pareto front (DFN)", fontsize=10)
+    ax.set_xlabel("charge time t_f [min]")
+    ax.set_ylabel("capacity loss [mAh]")
+    ax.grid(True, alpha=0.3)
+
+
+def _explorer_summary(snapshot) -> str:
+    """The text of the explorer's summary panel: why it missed, the losses, the source."""
     lines = []
     if not snapshot.status.ok:  # infeasible, or a charge that missed its target SOC: why
         lines = textwrap.wrap(snapshot.status, 60)[:3]
-    if charged:
+    if snapshot.time_s.size > 0:
         at = getattr(snapshot, "at_target", None)
         lines += [
             f"Q_l = {1e3 * snapshot.q_loss_Ah:.4f} mAh",
@@ -351,8 +381,7 @@ def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
             *(f"max {k} violation = {1e3 * v:.3g} mV" for k, v in snapshot.max_violation.items()),
         ]
     lines += ["", f"{snapshot.source}, {snapshot.compute_s:.1f} s"]
-    ax.text(0.02, 0.95, "\n".join(lines), va="top", family="monospace", fontsize=10)
-    return axes
+    return "\n".join(lines)
 
 
 def _at_target_lines(at):
