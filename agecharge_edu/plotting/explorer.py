@@ -26,10 +26,10 @@ from agecharge_edu.plotting.results import (
 __all__ = ["ExplorerFigure"]
 
 #: The fixed layout: each panel's ``[left, bottom, width, height]`` in figure fractions,
-#: where a constrained layout puts them for a typical charge (room on the right for the
-#: summary's lines).
+#: about where a constrained layout puts them, with room on the left for six-character
+#: tick labels (a constant current) and on the right for the summary's lines.
 LAYOUT = tuple(
-    (left, bottom, 0.258, 0.3876) for bottom in (0.5744, 0.0752) for left in (0.0406, 0.3606, 0.652)
+    (left, bottom, 0.255, 0.3876) for bottom in (0.5744, 0.0752) for left in (0.052, 0.369, 0.658)
 )
 
 #: The PNG's zlib level: 1 encodes several times faster than 6 for a few percent more bytes.
@@ -133,8 +133,9 @@ class ExplorerFigure:
             self._eta2_bound.set_ydata([1e3 * s.eta2_min_V, 1e3 * s.eta2_min_V])
         self._show_front(snapshot, charged)
         self._text.set_text(_explorer_summary(snapshot))
+        bounds = {2: self._v_bound, 3: self._eta2_bound}
         for k, ax in enumerate(self.axes[:5]):
-            self._rescale(ax)
+            self._rescale(ax, bounds.get(k))
             self._legend(k, charged or k == 4)
         self.snapshot = snapshot
         return self
@@ -207,15 +208,28 @@ class ExplorerFigure:
         self._placed = True
 
     @staticmethod
-    def _rescale(ax):
-        """The limits a cleared panel would get from the visible artists ((0, 1) if none)."""
+    def _rescale(ax, bound=None):
+        """The limits the reference gives a cleared panel ((0, 1) if it shows nothing).
+
+        As there, a ``bound`` line widens the panel only if it lies outside the limits
+        of the rest (with their margins).
+        """
+        shown = bound is not None and bound.get_visible()
+        if shown:
+            bound.set_visible(False)
         ax.relim(visible_only=True)
-        if np.isfinite(ax.dataLim.get_points()).all():
-            ax.set_autoscale_on(True)
-            ax.autoscale_view()
-        else:
+        if not np.isfinite(ax.dataLim.get_points()).all():
             ax.set_xlim(0.0, 1.0)
             ax.set_ylim(0.0, 1.0)
+            return
+        ax.set_autoscale_on(True)
+        ax.autoscale_view()
+        if shown:
+            bound.set_visible(True)
+            lo, hi = ax.get_ybound()
+            if not lo <= bound.get_ydata()[0] <= hi:
+                ax.relim(visible_only=True)
+                ax.autoscale_view()
 
     def _legend(self, k, shown):
         """Panel ``k``'s legend of its visible labelled lines, rebuilt if they changed."""
