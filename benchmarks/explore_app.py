@@ -133,8 +133,9 @@ def main():
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=args.chromium, args=ARGS)
-            for k in range(args.repeats):
-                if k:
+            page = None
+            for _ in range(args.repeats):
+                if page is not None:
                     page.close()
                 page = browser.new_page(viewport={"width": 1300, "height": 1000})
                 start_s = time.perf_counter()

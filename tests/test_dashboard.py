@@ -7,7 +7,7 @@ from dataclasses import fields
 
 import pytest
 
-from agecharge_edu.course.dashboard import CONTROL_NAMES, Dashboard
+from agecharge_edu.course.dashboard import CONTROL_NAMES, RENDERERS, Dashboard
 from agecharge_edu.course.explorer import Explorer, Setting
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
@@ -127,3 +127,26 @@ def test_bad_arguments_name_themselves(plant, surrogate):
         Dashboard(explorer, t_final_min=5.0)
     with pytest.raises(ValueError, match=r"dpi must be an integer in \[20, 600\]"):
         Dashboard(explorer, dpi=0)
+
+
+def test_both_renderers_draw_the_charge_and_say_how_long_it_took(plant, surrogate, tmp_path):
+    """The in-place figure (default) and the reference's redraw show the same charge; the
+    status line carries the update's and the rendering's wall times."""
+    explorer = Explorer(plant, sweep_cache=str(tmp_path / "sweep"))
+    settings = dict(strategy="offline-surrogate", t_final_min=90.0, n_intervals=10)
+    live, reference = (Dashboard(explorer, renderer=r, **settings) for r in RENDERERS)
+    assert live.renderer == "in-place" and live.figure is not None and reference.figure is None
+    shown = [d.redraw() for d in (live, reference)]
+    assert shown[1].source == "memory" and shown[1].charge is shown[0].charge  # one charge
+    for dashboard in (live, reference):
+        assert dashboard.image.value[:8] == b"\x89PNG\r\n\x1a\n"
+        assert set(dashboard.timings) == {"update_s", "render_s"}
+        assert all(t >= 0.0 for t in dashboard.timings.values())
+        status = dashboard.status.value
+        assert 'data-state="ready"' in status and 'data-render-s="' in status
+        assert f'data-update-s="{dashboard.timings["update_s"]:.4f}"' in status
+    assert live.axes[3].lines[0].get_ydata().tolist() == (1e3 * shown[0].eta2_V).tolist()
+    with pytest.raises(ValueError, match=r"renderer must be one of \('in-place', 'reference'\)"):
+        Dashboard(explorer, renderer="svg")
+    with pytest.raises(ValueError, match=r"dpi must be an integer in \[20, 600\]"):
+        Dashboard(explorer, dpi=0, renderer="reference")
