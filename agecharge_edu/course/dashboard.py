@@ -72,8 +72,8 @@ class Dashboard:
         Resolution of the figure, 20-600.
     renderer : {"in-place", "reference"}
         How the figure is redrawn: ``"in-place"`` (default) updates the artists of one
-        :class:`agecharge_edu.plotting.ExplorerFigure`; ``"reference"`` draws it anew
-        with :func:`agecharge_edu.plotting.plot_explorer` on a constrained layout. Both
+        :class:`agecharge_edu.plotting.explorer.ExplorerFigure`; ``"reference"`` draws it anew
+        with :func:`agecharge_edu.plotting.results.plot_explorer` on a constrained layout. Both
         show the same data, labels and axis limits.
     **settings
         Initial values of the controls (fields of :class:`Setting`).

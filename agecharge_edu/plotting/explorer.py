@@ -141,7 +141,7 @@ class ExplorerFigure:
         return self
 
     def png(self) -> bytes:
-        """The figure as PNG bytes: the Agg canvas drawn and encoded at :data:`PNG_LEVEL`.
+        """The figure as PNG bytes: the Agg canvas drawn and encoded at zlib level ``PNG_LEVEL``.
 
         The Pareto panel without its star is drawn only when its front, limits or legend
         changed, and otherwise restored from the pixels of that drawing; the star is drawn
