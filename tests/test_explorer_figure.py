@@ -16,7 +16,7 @@ from agecharge_edu import plotting  # noqa: E402
 from agecharge_edu.charging.problem import ChargingProblem  # noqa: E402
 from agecharge_edu.charging.result import ChargeResult, LossAtTarget  # noqa: E402
 from agecharge_edu.course.explorer import Explorer, Setting, Snapshot  # noqa: E402
-from agecharge_edu.plotting.explorer import LAYOUT, ExplorerFigure  # noqa: E402
+from agecharge_edu.plotting import ExplorerFigure  # noqa: E402
 
 ONE_C = 5.0
 
@@ -189,7 +189,7 @@ def test_the_fixed_layout_keeps_the_panels_apart(protocol_snapshots):
     """Tick labels, titles, axis labels and legends of the five plotting panels stay
     inside the figure and off each other, for each kind of charge."""
     live = ExplorerFigure(ONE_C, pareto=_table())
-    assert len(LAYOUT) == 6
+    assert len(ExplorerFigure.LAYOUT) == 6
     for snap in protocol_snapshots:
         live.show(snap).png()
         renderer = live.fig.canvas.get_renderer()

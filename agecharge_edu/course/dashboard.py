@@ -15,7 +15,7 @@ from dataclasses import fields
 
 from agecharge_edu.course.explorer import Explorer, Setting, Snapshot
 
-__all__ = ["CONTROL_NAMES", "RENDERERS", "Dashboard"]
+__all__ = ["CONTROL_NAMES", "Dashboard"]
 
 #: The controls: one per field of :class:`agecharge_edu.course.explorer.Setting`, in order.
 CONTROL_NAMES = tuple(spec.name for spec in fields(Setting))
@@ -72,7 +72,7 @@ class Dashboard:
         Resolution of the figure, 20-600.
     renderer : {"in-place", "reference"}
         How the figure is redrawn: ``"in-place"`` (default) updates the artists of one
-        :class:`agecharge_edu.plotting.explorer.ExplorerFigure`; ``"reference"`` draws it anew
+        :class:`agecharge_edu.plotting.results.ExplorerFigure`; ``"reference"`` draws it anew
         with :func:`agecharge_edu.plotting.results.plot_explorer` on a constrained layout. Both
         show the same data, labels and axis limits.
     **settings

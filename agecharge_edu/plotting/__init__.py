@@ -6,7 +6,6 @@ times are shown in minutes and currents in A, at this edge only.
 
 from agecharge_edu.plotting.base import explorer_figure, png_bytes, pyplot, save
 from agecharge_edu.plotting.diagrams import loop_diagram, surrogate_diagram
-from agecharge_edu.plotting.explorer import ExplorerFigure
 from agecharge_edu.plotting.models import (
     PANELS,
     plot_bode,
@@ -21,6 +20,7 @@ from agecharge_edu.plotting.models import (
     plot_validation,
 )
 from agecharge_edu.plotting.results import (
+    ExplorerFigure,
     plot_charges,
     plot_current_profiles,
     plot_estimates,
