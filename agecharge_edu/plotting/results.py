@@ -429,6 +429,8 @@ class ExplorerFigure:
         On an Agg canvas.
     axes : ndarray of 6 Axes
         The panels, in :func:`~agecharge_edu.plotting.results.plot_explorer`'s order.
+    snapshot : Snapshot or None
+        The snapshot shown (None before the first :meth:`show`).
     """
 
     #: Each panel's ``[left, bottom, width, height]`` in figure fractions: about where a
@@ -440,8 +442,8 @@ class ExplorerFigure:
         for left in (0.052, 0.369, 0.658)
     )
 
-    #: The PNG's zlib level: 1 encodes several times faster than 6 for a few percent more
-    #: bytes.
+    #: The PNG's zlib level: 1 encodes faster than the default 6, for about the same bytes
+    #: on a figure of lines and text.
     PNG_LEVEL = 1
 
     def __init__(self, nominal_capacity_Ah, pareto=None, dpi: int = 90):
