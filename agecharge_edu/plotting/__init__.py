@@ -20,6 +20,7 @@ from agecharge_edu.plotting.models import (
     plot_validation,
 )
 from agecharge_edu.plotting.results import (
+    ExplorerFigure,
     plot_charges,
     plot_current_profiles,
     plot_estimates,
@@ -30,6 +31,7 @@ from agecharge_edu.plotting.results import (
 
 __all__ = [
     "PANELS",
+    "ExplorerFigure",
     "explorer_figure",
     "loop_diagram",
     "plot_bode",
