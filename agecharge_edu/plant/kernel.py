@@ -21,15 +21,18 @@ later ones load the compiled code.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 
 import numpy as np
 
+from agecharge_edu.constants import F
 from agecharge_edu.plant import cells
 from agecharge_edu.plant.ageing import scaled_parts
 from agecharge_edu.plant.fused import FusedResidual
-from agecharge_edu.plant.stepping import factor, start
+from agecharge_edu.plant.stepping import _WarmStart, check_ranges, factor, start
+from agecharge_edu.plant.trajectory import PlantOutputs, PlantState, PlantTrajectory
 
 __all__ = ["CompiledResidual", "compiled_properties"]
 
@@ -72,6 +75,24 @@ def compiled_properties(cell: cells.Cell):
     return None if fd is None or fk is None else (fd, fk)
 
 
+#: Why a compiled step failed, by kernel_loops.step's code (stepping.newton's reasons).
+_FAILURES = (
+    None,
+    "the initial guess is outside the physical range",
+    "the Newton Jacobian is singular",
+    "no Newton step stays in the physical range",
+    "Newton did not converge",
+)
+#: The rows of kernel_loops.step's output table: PlantOutputs' fields, in order.
+OUTPUT_ROWS = tuple(field.name for field in dataclasses.fields(PlantOutputs))
+_J2 = OUTPUT_ROWS.index("j2")  # the row the compiled step leaves to numpy's exp
+#: kernel_loops.step's warm-start flags: the same input held (``_WarmStart.hold``), its
+#: rates and curvature known, factors for this step length and control.
+SAME_HOLD, RATES, CURVATURE, FACTORS = 1, 2, 4, 8
+# what kernel_loops.step gets for a warm start's unset parts (factors: Fortran-ordered)
+_NO_VECTOR, _NO_LU, _NO_PIV = np.empty(0), np.empty((2, 2), order="F"), np.empty(0, np.int32)
+
+
 @functools.cache
 def _kernels():
     """The compiled loops' module, numba imported (and its cache folder set) here.
@@ -104,6 +125,16 @@ class CompiledResidual(FusedResidual):
         (``DFNEquations._jacobian_template``).
     shell_weights : ndarray
         The negative particle's shell volumes over their sum (``DFN.soc_of``'s weights).
+
+    Attributes
+    ----------
+    compiled_steps : bool
+        True (the default, for meshes of at most 128 electrolyte cells: numpy's
+        summation block, which the compiled outputs follow): each step is one compiled
+        call (:meth:`advance`) and ``DFN.simulate`` one loop of them
+        (:meth:`simulate`). False: the stepwise path, the chord iteration compiled but
+        driven from Python (:meth:`newton`, :meth:`finish`). The two give the same
+        numbers bit for bit; set it False on a plant's ``fused`` to step the other way.
     """
 
     def __init__(self, cell, mesh, template, shell_weights):
@@ -120,15 +151,19 @@ class CompiledResidual(FusedResidual):
         r_half = 0.5 * self.geometry.dxp / self.geometry.sig_p  # DFN.terminal_voltage's
         self._params[10] = r_half
         self._scale_v = None  # the voltage control's newton_scale, on first use
+        self.compiled_steps = self._n <= 128  # (kernel_loops.numpy_sum's one block)
+        self._constants = None  # kernel_loops.step's plant tuple, on first use
+        self._steps: dict[float, tuple] = {}  # kernel_loops.step's per_dt, by dt
 
     def _link(self):
         """Fetch the compiled functions (after construction, or unpickling)."""
         loops = _kernels()
         self._residual_fn, self._jacobian_fn = loops.newton_residual, loops.jacobian
         self._chord, self._finish = loops.chord, loops.finish
+        self._step = loops.step
 
     def __getstate__(self):
-        unlinked = ("_residual_fn", "_jacobian_fn", "_chord", "_finish")
+        unlinked = ("_residual_fn", "_jacobian_fn", "_chord", "_finish", "_step")
         return {k: v for k, v in self.__dict__.items() if k not in unlinked}
 
     def __setstate__(self, state):
@@ -259,3 +294,166 @@ class CompiledResidual(FusedResidual):
         w = cell.window
         x_avg = x_sum / self._nn / cell.negative.c_max_mol_m3
         return c_n, c_p, i2, css, inside, dq, (x_avg - w.x0) / (w.x100 - w.x0)
+
+    def _plant_constants(self, model):
+        """kernel_loops.step's ``plant`` tuple (Jacobian templates in Fortran order)."""
+        cell, g, size = model.cell, self.geometry, self.size
+        weights = g.eps * g.dx  # DFN.mean_electrolyte's
+        w = cell.window
+        k = np.array(
+            [cell.electrode_area_m2, w.x0, w.x100, np.sum(weights), float(cell.temperature_K)]
+        )
+        scale = model.newton_scale
+        return (
+            self._params,
+            self._n,
+            self._nn,
+            k,
+            np.asfortranarray(self._template(size)),
+            np.asfortranarray(self._template(size + 1)),
+            scale,
+            np.append(scale, 1.0),
+            weights,
+            self._shell_weights,
+        )
+
+    def _step_data(self, model, dt):
+        """kernel_loops.step's ``per_dt`` tuple for ``dt``, and the particles' ``p`` (cached)."""
+        hit = self._steps.get(dt)
+        if hit is None:
+            neg, pos = model.particle_step(dt)
+            capacity, gain = self.step_arrays(dt, neg.q, pos.q)
+            hit = self._steps[dt] = ((capacity, gain, neg.G_T, neg.g, pos.G_T, pos.g), neg.p, pos.p)
+        return hit
+
+    def _solve(self, model, state, dt, current, voltage, out, col):
+        """One step in one compiled call: the new state (its outputs in ``out[:, col]``,
+        all but j2), or why Newton failed (a str).
+
+        Raises
+        ------
+        PlantError
+            A concentration left its range.
+        """
+        per_dt, p_n, p_p = self._steps.get(dt) or self._step_data(model, dt)
+        if self._constants is None:
+            self._constants = self._plant_constants(model)
+        voltage_mode = voltage is not None
+        hold = ("V", voltage) if voltage_mode else ("I", current)
+        warm = state.warm_start
+        flags, rates, curvature, lu = 0, (_NO_VECTOR, 0.0), (_NO_VECTOR, 0.0), (_NO_LU, _NO_PIV)
+        warm_dt = 0.0
+        if warm is not None:
+            warm_dt = warm.dt
+            if warm.hold == hold:
+                flags = SAME_HOLD
+                if warm.rates is not None:
+                    flags, rates = flags | RATES, warm.rates
+                    if warm.curvature is not None:
+                        flags, curvature = flags | CURVATURE, warm.curvature
+            factors = warm.factors
+            if factors is not None and factors[0] == (dt, voltage_mode) and factors[1] is not None:
+                flags, lu = flags | FACTORS, factors[1]
+        c_n, c_p = state.c_s_n, state.c_s_p
+        code, z, *factors, rz, ri, cz, ci, c_n, c_p, css, inside = self._step(
+            (state.z, c_n, c_p, np.concatenate([c_n @ p_n, c_p @ p_p]), state.current_A,
+             state.time_s, state.q_loss_Ah),
+            (dt, voltage if voltage_mode else current, voltage_mode, model.newton_tol),
+            (flags, *rates, *curvature, warm_dt, *lu),
+            per_dt,
+            self._constants,
+            out,
+            col,
+        )  # fmt: skip
+        if code:
+            return _FAILURES[code]
+        time_s, current_A, *_, soc, q_loss, _ = out[:, col].tolist()
+        if not inside:
+            check_ranges(model, state, c_n, c_p, css, z[: self._n], current_A)
+        warm_next = _WarmStart(
+            ((dt, voltage_mode), tuple(factors[:2]) if factors[2] else None),
+            hold,
+            (rz, ri) if flags & SAME_HOLD else None,
+            (cz, ci) if flags & RATES else None,
+            dt,
+        )
+        return PlantState(
+            time_s, current_A, c_n, c_p, z[: self.size].copy(), q_loss, soc, warm_next
+        )
+
+    def advance(self, model, state, dt, current=None, voltage=None):
+        """``stepping._advance`` in one compiled call (kernel_loops.step), bit for bit.
+
+        Parameters
+        ----------
+        model : DFN
+        state : PlantState
+        dt : float
+            Step length [s].
+        current, voltage : float or None
+            The amperes (current control) or volts (voltage control) held.
+
+        Returns
+        -------
+        tuple or str
+            ``(state, outputs)``, or why Newton failed (``stepping.advance`` halves
+            the step, or raises).
+
+        Raises
+        ------
+        PlantError
+            A concentration left its range.
+        """
+        out = np.empty((len(OUTPUT_ROWS), 1))
+        new = self._solve(model, state, dt, current, voltage, out, 0)
+        if isinstance(new, str):
+            return new
+        row = out[:, 0].tolist()
+        row[_J2] = float(model.side_reaction_current(row[3])) / F  # eq. (5), numpy's exp
+        return new, PlantOutputs(*row)
+
+    def simulate(self, model, current, dt, state):
+        """``SteppedPlant.simulate``'s steps in one loop, bit for bit.
+
+        Parameters
+        ----------
+        model : DFN
+        current : ndarray
+            One current per step [A] (checked).
+        dt : float
+            Step length [s] (checked).
+        state : PlantState
+            The state to start at.
+
+        Returns
+        -------
+        PlantTrajectory
+        """
+        table = np.empty((len(OUTPUT_ROWS), current.size + 1))
+        first = model.rest_outputs(state)
+        table[:, 0] = [getattr(first, name) for name in OUTPUT_ROWS]
+        solve = self._solve
+        for col, value in enumerate(current.tolist(), start=1):
+            new = solve(model, state, dt, value, None, table, col)
+            if isinstance(new, str):  # Newton failed: the step's halvings, or its PlantError
+                new, out = model.step(state, value, dt)
+                table[:, col] = [getattr(out, name) for name in OUTPUT_ROWS]
+            state = new
+        j2 = model.side_reaction_current(table[3, 1:]) / F  # eq. (5), as one numpy exp
+        table[_J2, 1:] = j2
+        rows = dict(zip(OUTPUT_ROWS, table, strict=True))
+        return PlantTrajectory(
+            time=rows["time_s"],
+            current=rows["current_A"],
+            voltage=rows["voltage"],
+            soc=rows["soc"],
+            eta2=rows["eta2"],
+            sn_surf=rows["sn_surf"],
+            sp_surf=rows["sp_surf"],
+            ce0=rows["ce0"],
+            ceL=rows["ceL"],
+            j2=rows["j2"],
+            q_loss=rows["q_loss_Ah"],
+            temperature_K=rows["temperature_K"],
+            final_state=state,
+        )

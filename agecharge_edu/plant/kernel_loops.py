@@ -8,13 +8,21 @@ import functools
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.np.linalg import ensure_lapack
 
 from agecharge_edu.constants import F
+from agecharge_edu.plant.kernel import CURVATURE, FACTORS, OUTPUT_ROWS, RATES, SAME_HOLD
+
+_J2 = OUTPUT_ROWS.index("j2")  # the row step leaves to numpy (its exp is not libm's)
 
 #: The scalars at the head of the parameter vector (CompiledResidual._pack).
 N_SCALARS = 12
 
 jit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
+# inlined into its callers in numba's IR: one copy of the optimised code, not one per
+# level of calls (a callee's library is optimised again inside every caller's)
+inlined = functools.partial(jit, inline="always")
 
 
 @jit
@@ -401,3 +409,281 @@ def finish(z, surface_old, gain, p, n, nn, c_n, c_p, G_n, g_n, G_p, g_p, weights
         for j in range(new_n.shape[1]):
             x_sum += new_n[i, j] * weights[j]
     return new_n, new_p, i2, css, inside and ok_n and ok_p, loss_sum, x_sum
+
+
+# LAPACK's getrf as numba's own np.linalg calls it: scipy's (scipy.linalg.cython_lapack),
+# the routine scipy.linalg.lu_factor calls, so the factors are lu_factor's bit for bit.
+ensure_lapack()
+_GETRF = types.ExternalFunction(
+    "numba_xxgetrf",
+    types.intc(
+        types.char,  # kind
+        types.intp,  # m
+        types.intp,  # n
+        types.CPointer(types.float64),  # a (Fortran order), overwritten by its factors
+        types.intp,  # lda
+        types.CPointer(types.int32),  # ipiv (1-based)
+    ),
+)
+_DOUBLE = ord("d")
+
+
+@inlined
+def refactor(z, capacity, surface_old, gain, p, n, nn, template):
+    """``stepping.factor(DFN.newton_jacobian(z))``: ``(lu, piv, regular)``.
+
+    The Jacobian is :func:`jacobian`'s on a Fortran-ordered copy of ``template``,
+    factored in place by LAPACK's getrf (scipy's, as ``scipy.linalg.lu_factor``
+    calls it; ``piv`` 0-based as lu_factor's); ``regular`` is False where getrf
+    finds an exactly zero pivot (lu_factor's LinAlgWarning).
+    """
+    J = jacobian(z, capacity, surface_old, gain, p, n, nn, template.T.copy().T)
+    m = J.shape[0]
+    piv = np.empty(m, np.int32)
+    info = _GETRF(_DOUBLE, m, m, J.ctypes, m, piv.ctypes)
+    for i in range(m):
+        piv[i] -= 1
+    return J, piv, info == 0
+
+
+@jit
+def numpy_sum(a):
+    """``np.sum(a)`` of a contiguous 1-D float array of at most 128 entries (numpy sums such
+    a span in one block of eight accumulators; longer ones it halves, not done here)."""
+    return 0.0 + _pairwise_block(a, 0, a.shape[0])
+
+
+@jit
+def _pairwise_block(a, lo, m):
+    """numpy's pairwise_sum of ``a[lo : lo + m]``, ``m <= 128``: eight accumulators."""
+    if m < 8:
+        s = 0.0
+        for i in range(lo, lo + m):
+            s += a[i]
+        return s
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    while i < lo + m - m % 8:
+        r0, r1, r2, r3 = r0 + a[i], r1 + a[i + 1], r2 + a[i + 2], r3 + a[i + 3]
+        r4, r5, r6, r7 = r4 + a[i + 4], r5 + a[i + 5], r6 + a[i + 6], r7 + a[i + 7]
+        i += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + m:
+        s += a[i]
+        i += 1
+    return s
+
+
+@jit
+def _guess(z, current, area, size):
+    """stepping.advance's guess at ``z``: ``z`` itself, or (voltage control, ``size`` one
+    more) with ``i_cell = -current / area`` appended."""
+    if size == z.shape[0]:
+        return z
+    out = np.empty(size)
+    for j in range(z.shape[0]):
+        out[j] = z[j]
+    out[size - 1] = -current / area
+    return out
+
+
+@jit
+def _ahead(z, h, rate):
+    """``z + h * rate``, element by element as numpy's."""
+    out = np.empty(z.shape[0])
+    for j in range(z.shape[0]):
+        out[j] = z[j] + h * rate[j]
+    return out
+
+
+@inlined
+def _residual_at(z, i_cell, target_v, arrays, p, n, nn):
+    """newton_residual into a new array (what the stepwise path's Newton evaluates)."""
+    capacity, ce_old, surface_old, gain = arrays
+    out = np.empty(z.shape[0])
+    if np.isnan(target_v):
+        return residual(z, i_cell, capacity, ce_old, surface_old, gain, p, n, nn, out)
+    ic = z[z.shape[0] - 1]
+    residual(z, ic, capacity, ce_old, surface_old, gain, p, n, nn, out)
+    o4 = 2 * n + surface_old.shape[0]
+    out[out.shape[0] - 1] = z[o4 - 1] - p[10] * ic - target_v
+    return out
+
+
+_START, _AGAIN, _SLOW = 1, 2, 3  # why _newton factors: no factors yet, go on, hand on
+
+
+@inlined
+def _newton(
+    guesses, n_guesses, lu, piv, has_lu, i_cell, target_v, scale, tol, arrays, p, n, nn, template
+):
+    """CompiledResidual.newton (stepping.start, then chord's iteration), the factoring in one place.
+
+    Returns ``(code, z, lu, piv, has_lu)``: code 0 converged, else 1 guess outside the
+    physical range, 2 singular Jacobian, 3 no step stays in the range, 4 no convergence
+    (the reasons of stepping.newton).
+    """
+    capacity, ce_old, surface_old, gain = arrays
+    for k in range(n_guesses):  # stepping.start: the guesses in turn, while outside
+        z = guesses[k]
+        r = _residual_at(z, i_cell, target_v, arrays, p, n, nn)
+        if _finite(r):
+            break
+    if not _finite(r):
+        return 1, z, lu, piv, False
+    why = 0 if has_lu else _START
+    it, err_prev, refreshed = 0, np.inf, False
+    while True:
+        if why:  # factor at z
+            lu, piv, has_lu = refactor(z, capacity, surface_old, gain, p, n, nn, template)
+            if why == _SLOW:  # slow chord convergence: hand the next step fresh factors
+                return 0, z, lu, piv, has_lu
+            if not has_lu:
+                return 2, z, lu, piv, False
+            if why == _AGAIN:
+                err_prev, refreshed = np.inf, True
+            why = 0
+        if it >= 40:
+            return 4, z, lu, piv, False
+        # one chord iteration (kernel_loops.chord's)
+        minus_r = np.empty(r.shape[0])
+        for j in range(r.shape[0]):
+            minus_r[j] = -r[j]
+        dz = lu_solve(lu, piv, minus_r)
+        lam = 1.0
+        err = _scaled_max(dz, scale, 1.0)
+        if err < 1e-6 and _error_left(err, err_prev) < tol:
+            z_new, r_new = _ahead(z, 1.0, dz), r  # converged: no line search
+        else:
+            while True:
+                z_new = _ahead(z, lam, dz)
+                r_new = _residual_at(z_new, i_cell, target_v, arrays, p, n, nn)
+                if _finite(r_new) or lam < 1e-6:
+                    break
+                lam *= 0.5
+            if lam < 1e-6:
+                if refreshed:
+                    return 3, z, lu, piv, False
+                it, why = it + 1, _AGAIN
+                continue
+        if lam != 1.0:
+            err = _scaled_max(dz, scale, lam)
+        z, r = z_new, r_new
+        if _error_left(err, err_prev) < tol:
+            if it >= 3 and not refreshed:
+                why = _SLOW
+                continue
+            return 0, z, lu, piv, True
+        refreshed = False
+        if err > 1e-3 or err > 0.3 * err_prev or lam < 1.0:
+            it, why = it + 1, _AGAIN
+            continue
+        err_prev = err
+        it += 1
+
+
+@jit
+def step(state, drive, warm, per_dt, plant, out, col):
+    """stepping.advance's step in one call: guess, chord Newton, particles, loss, outputs.
+
+    The same operations in the same order as the stepwise path (``stepping._advance``
+    with this kernel's ``newton`` and ``finish``), which stays the reference.
+
+    Parameters
+    ----------
+    state : tuple
+        ``(z, c_s_n, c_s_p, surface_old, current, time, q_loss)`` of the state stepped
+        from; ``surface_old`` its shells' ``c @ p`` (numpy's, by the caller).
+    drive : tuple
+        ``(dt, value, voltage_mode, newton_tol)``: the amperes or volts held.
+    warm : tuple
+        ``(flags, rate_z, rate_i, curv_z, curv_i, warm_dt, lu, piv)``: the warm start,
+        ``flags`` of SAME_HOLD, RATES, CURVATURE and FACTORS (what is unset is unused).
+    per_dt : tuple
+        ``(capacity, gain, G_n, g_n, G_p, g_p)`` for ``dt``.
+    plant : tuple
+        ``(p, n, nn, k, template, template_v, scale, scale_v, ce_weights, shell_weights)``;
+        ``k`` = ``(area, x0, x100, electrolyte volume, temperature)``.
+    out : ndarray, (len(OUTPUT_ROWS), m)
+        Column ``col`` gets the outputs after the step, in OUTPUT_ROWS' order (PlantOutputs'
+        fields), all but j2 (NaN: the caller's, with numpy's exp).
+
+    Returns
+    -------
+    tuple
+        ``(code, z, lu, piv, has_lu, rate_z, rate_i, curv_z, curv_i, c_s_n, c_s_p,
+        css, inside)``: code 0, or _newton's failure (then the rest is unset); the
+        Newton unknowns, the factors for the next step, the rates and curvature (as
+        the flags say), the shells, the surface concentrations and whether every
+        concentration is inside its range.
+    """
+    z_old, c_n, c_p, surface, i_old, t_old, q_old = state
+    dt, value, voltage_mode, tol = drive
+    flags, rate_z, rate_i, curv_z, curv_i, warm_dt, lu, piv = warm
+    capacity, gain, G_n, g_n, G_p, g_p = per_dt
+    p, n, nn, k, template, template_v, scale, scale_v, ce_w, shell_w = plant
+    area, nz, ne = k[0], z_old.shape[0], surface.shape[0]
+    size = nz + 1 if voltage_mode else nz
+    arrays = (capacity, z_old[:n], surface, gain)
+    # same input: extrapolate (quadratic or line); fall back to the line, then the state
+    z, n_fallback = _guess(z_old, i_old, area, size), 0
+    first = second = z
+    if flags & SAME_HOLD and flags & RATES:
+        linear = _guess(_ahead(z_old, dt, rate_z), i_old + dt * rate_i, area, size)
+        if flags & CURVATURE:
+            ahead = dt + warm_dt
+            rz, ri = _ahead(rate_z, ahead, curv_z), rate_i + ahead * curv_i
+            first, second, n_fallback = linear, z, 2
+            z = _guess(_ahead(z_old, dt, rz), i_old + dt * ri, area, size)
+        else:
+            first, n_fallback, z = z, 1, linear
+    if voltage_mode:
+        target_v, i_cell, tmpl, sc = value, 0.0, template_v, scale_v
+    else:
+        target_v, i_cell, tmpl, sc = np.nan, -value / area, template, scale
+    code, z, lu, piv, has_lu = _newton(
+        (z, first, second), n_fallback + 1, lu, piv, flags & FACTORS != 0,
+        i_cell, target_v, sc, tol, arrays, p, n, nn, tmpl,
+    )  # fmt: skip
+    if code != 0:
+        return code, z, lu, piv, False, rate_z, rate_i, curv_z, curv_i, c_n, c_p, surface, False
+    current = -z[nz] * area if voltage_mode else value
+    # rates across a change of input are jumps, not trends
+    new_rz, new_ri, new_cz, new_ci = rate_z, rate_i, curv_z, curv_i
+    if flags & SAME_HOLD:
+        new_rz, new_ri = np.empty(nz), (current - i_old) / dt
+        for j in range(nz):
+            new_rz[j] = (z[j] - z_old[j]) / dt
+        if flags & RATES:  # second divided differences of the last three states
+            span = dt + warm_dt
+            new_cz, new_ci = np.empty(nz), (new_ri - rate_i) / span
+            for j in range(nz):
+                new_cz[j] = (new_rz[j] - rate_z[j]) / span
+    c_n, c_p, i2, css, inside, loss_sum, x_sum = finish(
+        z, surface, gain, p, n, nn, c_n, c_p, G_n, g_n, G_p, g_p, shell_w
+    )
+    # the state and the outputs (stepping._finish_step, DFN.outputs)
+    rf, cmax = unpack(p, n, nn, ne)[3:5]
+    dq = -dt * area * loss_sum / 3600.0  # eq. (7)
+    x_avg = x_sum / nn / cmax[0]
+    o2, o4 = 2 * n, 2 * n + ne
+    eta2_a = z[o2 + nn - 2] - z[n + nn - 2] - rf[0] * z[o4 + nn - 2] - p[5]  # eq. (6)
+    eta2_b = z[o2 + nn - 1] - z[n + nn - 1] - rf[0] * z[o4 + nn - 1] - p[5]
+    weighted = np.empty(n)
+    for j in range(n):
+        weighted[j] = ce_w[j] * z[j]
+    c_avg = numpy_sum(weighted) / k[3]
+    out[0, col] = t_old + dt
+    out[1, col] = current
+    out[2, col] = z[o4 - 1] - p[10] * (-current / area)  # DFN.terminal_voltage
+    out[3, col] = 1.5 * eta2_b - 0.5 * eta2_a  # at delta_n
+    out[4, col] = (1.5 * css[nn - 1] - 0.5 * css[nn - 2]) / cmax[0]
+    out[5, col] = (1.5 * css[nn] - 0.5 * css[nn + 1]) / cmax[ne - 1]
+    out[6, col] = z[0] / c_avg
+    out[7, col] = z[n - 1] / c_avg
+    out[_J2, col] = np.nan
+    out[9, col] = (x_avg - k[1]) / (k[2] - k[1])
+    out[10, col] = q_old + dq
+    out[11, col] = k[4]
+    return 0, z, lu, piv, has_lu, new_rz, new_ri, new_cz, new_ci, c_n, c_p, css, inside

@@ -226,6 +226,46 @@ def newton(model: DFN, z, ctx: StepContext, i_cell, target_v, lu, z_fallback=Non
     return None, "Newton did not converge"
 
 
+def check_ranges(model: DFN, state: PlantState, c_n, c_p, css, ce, current) -> None:
+    """Raise the PlantError of the first concentration outside its range, if one is.
+
+    Parameters
+    ----------
+    model : DFN
+    state : PlantState
+        The state the step started at.
+    c_n, c_p : ndarray
+        The shells after the step [mol/m^3].
+    css : ndarray
+        The surface concentrations after the step, negative nodes first [mol/m^3].
+    ce : ndarray
+        The electrolyte concentration after the step [mol/m^3].
+    current : float
+        The step's current [A] (for the message).
+
+    Raises
+    ------
+    PlantError
+        Naming the first of the particle, surface and electrolyte ranges left.
+    """
+    neg, pos = model.cell.negative, model.cell.positive
+    nn = model.fused.n_negative
+    css_n, css_p = css[:nn], css[nn:]
+    for label, ok in (
+        ("negative particle concentration", np.all((c_n > 0) & (c_n < neg.c_max_mol_m3))),
+        ("negative surface stoichiometry", np.all((css_n > 0) & (css_n < neg.c_max_mol_m3))),
+        ("positive particle concentration", np.all((c_p > 0) & (c_p < pos.c_max_mol_m3))),
+        ("positive surface stoichiometry", np.all((css_p > 0) & (css_p < pos.c_max_mol_m3))),
+        ("electrolyte concentration", np.all(ce > 0)),
+    ):
+        if not ok:
+            raise PlantError(
+                f"the {label} left its physical range during a step of {current:+.4g} A",
+                state.time_s,
+                label,
+            )
+
+
 def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: _WarmStart):
     """The state and outputs at the end of a converged step (particles, eq. 1; loss, eq. 7).
 
@@ -253,21 +293,7 @@ def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, wa
             and (css - c_max).max() < 0
         )
     if not inside:
-        neg, pos = model.cell.negative, model.cell.positive
-        css_n, css_p = css[:nn], css[nn:]
-        for label, ok in (
-            ("negative particle concentration", np.all((c_n > 0) & (c_n < neg.c_max_mol_m3))),
-            ("negative surface stoichiometry", np.all((css_n > 0) & (css_n < neg.c_max_mol_m3))),
-            ("positive particle concentration", np.all((c_p > 0) & (c_p < pos.c_max_mol_m3))),
-            ("positive surface stoichiometry", np.all((css_p > 0) & (css_p < pos.c_max_mol_m3))),
-            ("electrolyte concentration", np.all(ce > 0)),
-        ):
-            if not ok:
-                raise PlantError(
-                    f"the {label} left its physical range during a step of {current:+.4g} A",
-                    state.time_s,
-                    label,
-                )
+        check_ranges(model, state, c_n, c_p, css, ce, current)
     if model.kernel != "numba":
         dq, soc = model.capacity_loss_Ah(i2, ctx.dt), model.soc_of(c_n)  # eq. (7)
     new = PlantState(
@@ -306,6 +332,10 @@ def advance(
 ) -> tuple[PlantState, PlantOutputs]:
     """One implicit-Euler step of ``dt`` seconds at a given current or voltage (unvalidated).
 
+    With the compiled kernel (and its ``compiled_steps``, the default) the step is one
+    compiled call (:meth:`~agecharge_edu.plant.kernel.CompiledResidual.advance`), the
+    same numbers bit for bit as the stepwise path here.
+
     Parameters
     ----------
     model : DFN
@@ -328,6 +358,29 @@ def advance(
     ------
     PlantError
         Newton fails even on the smallest sub-steps, or a concentration leaves its range.
+    """
+    if model.kernel == "numba" and model.fused.compiled_steps:
+        done = model.fused.advance(model, state, dt, current, voltage)
+    else:
+        done = _advance(model, state, dt, current, voltage)
+    if not isinstance(done, str):
+        return done
+    if depth < 4:  # retry as two half steps before giving up
+        half = 0.5 * dt
+        mid, _ = advance(model, state, half, current, voltage, depth + 1)
+        return advance(model, mid, half, current, voltage, depth + 1)
+    what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
+    quantity, why = _limiting_quantity(model, state, model.step_context(state, dt))
+    raise PlantError(f"{why}{done} (step of {what})", state.time_s, quantity)
+
+
+def _advance(model: DFN, state: PlantState, dt: float, current, voltage):
+    """:func:`advance`'s step, stepwise: ``(state, outputs)``, or why Newton failed (a str).
+
+    Raises
+    ------
+    PlantError
+        A concentration left its range.
     """
     ctx = model.step_context(state, dt)
     area = model.cell.electrode_area_m2
@@ -359,13 +412,7 @@ def advance(
     else:
         z, info = newton(model, np.append(z0, -i0 / area), ctx, None, voltage, lu, fallback)
     if z is None:
-        if depth < 4:  # retry as two half steps before giving up
-            half = 0.5 * dt
-            mid, _ = advance(model, state, half, current, voltage, depth + 1)
-            return advance(model, mid, half, current, voltage, depth + 1)
-        what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
-        quantity, why = _limiting_quantity(model, state, ctx)
-        raise PlantError(f"{why}{info} (step of {what})", state.time_s, quantity)
+        return info
     if voltage is not None:
         current = -float(z[-1]) * area
     # rates across a change of input are jumps, not trends
@@ -377,6 +424,20 @@ def advance(
             curvature = ((rates[0] - warm.rates[0]) / span, (rates[1] - warm.rates[1]) / span)
     warm_next = _WarmStart((kind, info), hold, rates, curvature, dt)
     return _finish_step(model, state, z, ctx, current, warm_next)
+
+
+def _steps_in_one_loop(plant) -> bool:
+    """Whether ``plant.simulate`` may run its steps in the compiled kernel's loop.
+
+    Only where a step is this module's: ``plant``'s class keeps :meth:`SteppedPlant.step`
+    and ``advance`` is this module's own (a wrapper or a patched ``advance`` steps through).
+    """
+    return (
+        type(plant).step is SteppedPlant.step
+        and advance is _ADVANCE
+        and getattr(plant, "kernel", None) == "numba"
+        and plant.fused.compiled_steps
+    )
 
 
 def check_profile(current) -> np.ndarray:
@@ -397,10 +458,15 @@ def check_dt(dt) -> float:
     return float(dt)
 
 
+_ADVANCE = advance  # (see _steps_in_one_loop)
+
+
 class SteppedPlant:
     """The plant's public time stepping: a base of :class:`agecharge_edu.plant.dfn.DFN`.
 
     ``simulate`` runs through ``step``, so a wrapper that overrides ``step`` simulates through it.
+    (With the compiled kernel and this class's own ``step``, ``simulate`` runs the same
+    steps in one loop, :meth:`~agecharge_edu.plant.kernel.CompiledResidual.simulate`.)
     """
 
     def step(self, state: PlantState, current: float, dt: float = 1.0):
@@ -474,6 +540,8 @@ class SteppedPlant:
         dt = check_dt(dt)
         if state is None:
             state = self.initial_state(soc0)
+        if _steps_in_one_loop(self):  # the same steps, without a Python object per step
+            return self.fused.simulate(self, current, dt, state)
         outputs = [self.rest_outputs(state)]
         for value in current:
             state, out = self.step(state, float(value), dt)
