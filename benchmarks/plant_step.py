@@ -1,12 +1,16 @@
 """Seconds per one-second plant step: the DFN's numpy and compiled kernels against PyBaMM.
 
 All run the same 60-minute CC charge (0.7 x window capacity, SOC 0.2 -> 0.9) one
-1-s step at a time: ours with ``DFN.step`` (``kernel="numpy"``, the reference and default, and
-``kernel="numba"``, the compiled kernel), PyBaMM with ``Simulation.step`` (IDAKLU,
-``save=False``), at PyBaMM's default mesh and at our reduced default. Each figure is
-the median of ``--repeats`` runs, measured side by side in one process whose numba
-cache is warm (compiled outside the clock); ours run on the package's BLAS threads
-(``AGECHARGE_BLAS_THREADS``, one by default), as a charge does.
+1-s step at a time: ours with ``DFN.step`` (``kernel="numpy"``, the reference;
+``kernel="numba"`` stepwise, its chord iteration compiled and driven from Python,
+``fused.compiled_steps = False``; and the default, each step one compiled call), and
+``DFN.simulate`` (the default's steps in one loop); PyBaMM with ``Simulation.step``
+(IDAKLU, ``save=False``), at PyBaMM's default mesh and at our reduced default. A
+last row, at the reduced mesh, steps a closed loop's way: 4,020 steps, a new
+current every second (3.5 + 1.5 sin(t / 50 s) A), so that most steps factor a new
+Jacobian. Each figure is the median of ``--repeats`` runs, measured side by side in
+one process whose numba cache is warm (compiled outside the clock); ours run on the
+package's BLAS threads (``AGECHARGE_BLAS_THREADS``, one by default), as a charge does.
 
 With ``--first``, also the first charge in a fresh process: ``import agecharge_edu``,
 the plant and its 60-min charge, from an empty numba cache (it compiles) and from
@@ -25,22 +29,41 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
 
-KERNELS = ("numpy", "numba")
+KERNELS = ("numpy", "numba")  # (benchmarks/speed.py's: ours with each kernel's default)
+#: Ours, in the table: (label, kernel, compiled steps, through simulate).
+VARIANTS = (
+    ("numpy", "numpy", False, False),
+    ("stepwise", "numba", False, False),
+    ("numba", "numba", True, False),
+    ("simulate", "numba", True, True),
+)
+
+
+def ours(mesh, steps, current, kernel="numpy"):
+    """Seconds for ``steps`` one-second steps of our plant at ``current`` [A]."""
+    return variant(mesh, np.full(steps, float(current)), kernel)
 
 
 @deterministic  # on the package's BLAS threads (one by default), as a charge runs
-def ours(mesh, steps, current, kernel="numpy"):
-    """Seconds for ``steps`` one-second steps of our plant at ``current`` [A]."""
+def variant(mesh, currents, kernel="numpy", compiled_steps=True, simulate=False):
+    """Seconds for one-second steps of our plant at ``currents`` [A], one a step."""
     plant = DFN(mesh=mesh, kernel=kernel)
-    plant.step(plant.initial_state(0.2), current)  # compiled (or loaded) outside the clock
-    state = plant.initial_state(0.2)
+    if kernel == "numba":
+        plant.fused.compiled_steps = compiled_steps
+    plant.simulate(currents[:3], soc0=0.2)  # compiled (or loaded) outside the clock
     start = time.perf_counter()
-    for _ in range(steps):
-        state, _ = plant.step(state, current)
+    if simulate:
+        plant.simulate(currents, soc0=0.2)
+    else:
+        state = plant.initial_state(0.2)
+        for value in currents.tolist():
+            state, _ = plant.step(state, value)
     return time.perf_counter() - start
 
 
@@ -91,24 +114,30 @@ def main():
     parser.add_argument("--first", action="store_true", help="also a fresh process's first charge")
     args = parser.parse_args()
     current = 0.7 * DFN().capacity_Ah
-    print(f"{args.steps} one-second steps at {current:.3f} A, median of {args.repeats} runs")
+    print(f"{args.steps} one-second steps at {current:.3f} A, median of {args.repeats} runs [ms]")
+    names = [label for label, *_ in VARIANTS]
     print(
-        f"{'mesh':<31}{'numpy [ms]':>11}{'numba [ms]':>11}{'PyBaMM [ms]':>12}"
-        f"{'numpy/PyB':>10}{'numba/PyB':>10}{'numba/numpy':>12}"
+        f"{'mesh':<31}" + "".join(f"{name:>10}" for name in names) + f"{'PyBaMM':>9}"
+        f"{'numba/PyB':>10}{'numba/stepwise':>15}"
     )
-    for label, mesh in (
-        ("PyBaMM default 20/20/20, r 20", PYBAMM_MESH),
-        ("reduced default 10/5/10, r 10", DEFAULT_MESH),
+    varying = 3.5 + 1.5 * np.sin(np.arange(4020) / 50.0)
+    for label, mesh, currents in (
+        ("PyBaMM default 20/20/20, r 20", PYBAMM_MESH, np.full(args.steps, current)),
+        ("reduced default 10/5/10, r 10", DEFAULT_MESH, np.full(args.steps, current)),
+        ("  the same, new current each s", DEFAULT_MESH, varying),
     ):
-        runs = {name: [] for name in (*KERNELS, "pybamm")}
+        runs = {name: [] for name in (*names, "pybamm")}
         for _ in range(args.repeats):  # interleaved, so that the load falls on all alike
-            for kernel in KERNELS:
-                runs[kernel].append(ours(mesh, args.steps, current, kernel))
+            for name, kernel, compiled_steps, simulate in VARIANTS:
+                runs[name].append(variant(mesh, currents, kernel, compiled_steps, simulate))
             runs["pybamm"].append(theirs(mesh, args.steps, current))
-        a, b, c = (1e3 * statistics.median(runs[k]) / args.steps for k in (*KERNELS, "pybamm"))
+        ms = {k: 1e3 * statistics.median(v) / len(currents) for k, v in runs.items()}
+        ms["pybamm"] = 1e3 * statistics.median(runs["pybamm"]) / args.steps
         print(
-            f"{label:<31}{a:>11.4f}{b:>11.4f}{c:>12.4f}{a / c:>10.3f}{b / c:>10.3f}{b / a:>12.3f}"
-        )
+            f"{label:<31}" + "".join(f"{ms[name]:>10.4f}" for name in names)
+            + f"{ms['pybamm']:>9.4f}{ms['numba'] / ms['pybamm']:>10.3f}"
+            + f"{ms['numba'] / ms['stepwise']:>15.3f}"
+        )  # fmt: skip
     if args.first:
         print(f"first charge in a fresh process ({args.steps} steps, import included), medians:")
         with tempfile.TemporaryDirectory() as folder:

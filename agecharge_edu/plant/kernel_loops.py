@@ -399,7 +399,7 @@ def finish(z, surface_old, gain, p, n, nn, c_n, c_p, G_n, g_n, G_p, g_p, weights
     for i in range(n):
         if not z[i] > 0.0:
             inside = False
-    new_n, ok_n = _shells(c_n, G_n, g_n, i1, 0, cmax[0])
+    new_n, ok_n = _shells(c_n, G_n, g_n, i1, np.int64(0), cmax[0])  # (int64: one _shells)
     new_p, ok_p = _shells(c_p, G_p, g_p, i1, nn, cmax[ne - 1])
     loss_sum = 0.0
     for k in range(nn):
