@@ -135,7 +135,11 @@ def test_the_profiles_take_the_rare_paths(monkeypatch):
 
 @pytest.mark.parametrize(
     "cell, mesh",
-    [(None, PYBAMM_MESH), (cell_at_temperature(283.15), None), (aged_cell(lithium_loss_Ah=0.25), None)],
+    [
+        (None, PYBAMM_MESH),
+        (cell_at_temperature(283.15), None),
+        (aged_cell(lithium_loss_Ah=0.25), None),
+    ],
     ids=["pybamm-mesh", "10C", "aged"],
 )
 def test_other_cells_and_meshes_step_bit_for_bit(cell, mesh):

@@ -14,6 +14,15 @@ bit. A closed loop whose plan rides a bound carries that rounding into its loss
 (``benchmarks/rounding.py`` measures how far, with either planner backend). ``DFN()`` (``kernel="auto"``) chooses this
 kernel for the cells it knows; ``DFN(kernel="numpy")`` the reference.
 
+With this kernel a step is one compiled call (:meth:`CompiledResidual.advance`:
+the extrapolated guess, the chord iteration with the factors of LAPACK's getrf as
+scipy calls it, the particles, the loss and the outputs), and ``DFN.simulate`` one
+loop of such calls (:meth:`CompiledResidual.simulate`). They are the same operations
+in the same order as the stepwise path, which drives the same loops from Python
+(``CompiledResidual.compiled_steps = False``), and they give the same numbers bit for
+bit (tests/test_plant_fused_loop.py). The rare steps, a halving or a failure, take
+the same path through ``stepping.advance``.
+
 numba is imported on first use, with its cache in the package's cache folder
 (``$AGECHARGE_CACHE/numba``): the first plant step of a fresh cache compiles, the
 later ones load the compiled code.
@@ -21,7 +30,6 @@ later ones load the compiled code.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import os
 
@@ -31,7 +39,7 @@ from agecharge_edu.constants import F
 from agecharge_edu.plant import cells
 from agecharge_edu.plant.ageing import scaled_parts
 from agecharge_edu.plant.fused import FusedResidual
-from agecharge_edu.plant.stepping import _WarmStart, check_ranges, factor, start
+from agecharge_edu.plant.stepping import WarmStart, check_ranges, factor, start
 from agecharge_edu.plant.trajectory import PlantOutputs, PlantState, PlantTrajectory
 
 __all__ = ["CompiledResidual", "compiled_properties"]
@@ -83,12 +91,6 @@ _FAILURES = (
     "no Newton step stays in the physical range",
     "Newton did not converge",
 )
-#: The rows of kernel_loops.step's output table: PlantOutputs' fields, in order.
-OUTPUT_ROWS = tuple(field.name for field in dataclasses.fields(PlantOutputs))
-_J2 = OUTPUT_ROWS.index("j2")  # the row the compiled step leaves to numpy's exp
-#: kernel_loops.step's warm-start flags: the same input held (``_WarmStart.hold``), its
-#: rates and curvature known, factors for this step length and control.
-SAME_HOLD, RATES, CURVATURE, FACTORS = 1, 2, 4, 8
 # what kernel_loops.step gets for a warm start's unset parts (factors: Fortran-ordered)
 _NO_VECTOR, _NO_LU, _NO_PIV = np.empty(0), np.empty((2, 2), order="F"), np.empty(0, np.int32)
 
@@ -335,6 +337,7 @@ class CompiledResidual(FusedResidual):
         PlantError
             A concentration left its range.
         """
+        loops = _kernels()
         per_dt, p_n, p_p = self._steps.get(dt) or self._step_data(model, dt)
         if self._constants is None:
             self._constants = self._plant_constants(model)
@@ -346,14 +349,14 @@ class CompiledResidual(FusedResidual):
         if warm is not None:
             warm_dt = warm.dt
             if warm.hold == hold:
-                flags = SAME_HOLD
+                flags = loops.SAME_HOLD
                 if warm.rates is not None:
-                    flags, rates = flags | RATES, warm.rates
+                    flags, rates = flags | loops.RATES, warm.rates
                     if warm.curvature is not None:
-                        flags, curvature = flags | CURVATURE, warm.curvature
+                        flags, curvature = flags | loops.CURVATURE, warm.curvature
             factors = warm.factors
             if factors is not None and factors[0] == (dt, voltage_mode) and factors[1] is not None:
-                flags, lu = flags | FACTORS, factors[1]
+                flags, lu = flags | loops.FACTORS, factors[1]
         c_n, c_p = state.c_s_n, state.c_s_p
         code, z, *factors, rz, ri, cz, ci, c_n, c_p, css, inside = self._step(
             (state.z, c_n, c_p, np.concatenate([c_n @ p_n, c_p @ p_p]), state.current_A,
@@ -370,11 +373,11 @@ class CompiledResidual(FusedResidual):
         time_s, current_A, *_, soc, q_loss, _ = out[:, col].tolist()
         if not inside:
             check_ranges(model, state, c_n, c_p, css, z[: self._n], current_A)
-        warm_next = _WarmStart(
+        warm_next = WarmStart(
             ((dt, voltage_mode), tuple(factors[:2]) if factors[2] else None),
             hold,
-            (rz, ri) if flags & SAME_HOLD else None,
-            (cz, ci) if flags & RATES else None,
+            (rz, ri) if flags & loops.SAME_HOLD else None,
+            (cz, ci) if flags & loops.RATES else None,
             dt,
         )
         return PlantState(
@@ -404,12 +407,13 @@ class CompiledResidual(FusedResidual):
         PlantError
             A concentration left its range.
         """
-        out = np.empty((len(OUTPUT_ROWS), 1))
+        loops = _kernels()
+        out = np.empty((len(loops.OUTPUT_ROWS), 1))
         new = self._solve(model, state, dt, current, voltage, out, 0)
         if isinstance(new, str):
             return new
         row = out[:, 0].tolist()
-        row[_J2] = float(model.side_reaction_current(row[3])) / F  # eq. (5), numpy's exp
+        row[loops.J2] = float(model.side_reaction_current(row[3])) / F  # eq. (5), numpy's exp
         return new, PlantOutputs(*row)
 
     def simulate(self, model, current, dt, state):
@@ -429,19 +433,21 @@ class CompiledResidual(FusedResidual):
         -------
         PlantTrajectory
         """
-        table = np.empty((len(OUTPUT_ROWS), current.size + 1))
+        loops = _kernels()
+        rows = loops.OUTPUT_ROWS
+        table = np.empty((len(rows), current.size + 1))
         first = model.rest_outputs(state)
-        table[:, 0] = [getattr(first, name) for name in OUTPUT_ROWS]
+        table[:, 0] = [getattr(first, name) for name in rows]
         solve = self._solve
         for col, value in enumerate(current.tolist(), start=1):
             new = solve(model, state, dt, value, None, table, col)
             if isinstance(new, str):  # Newton failed: the step's halvings, or its PlantError
                 new, out = model.step(state, value, dt)
-                table[:, col] = [getattr(out, name) for name in OUTPUT_ROWS]
+                table[:, col] = [getattr(out, name) for name in rows]
             state = new
         j2 = model.side_reaction_current(table[3, 1:]) / F  # eq. (5), as one numpy exp
-        table[_J2, 1:] = j2
-        rows = dict(zip(OUTPUT_ROWS, table, strict=True))
+        table[loops.J2, 1:] = j2
+        rows = dict(zip(rows, table, strict=True))
         return PlantTrajectory(
             time=rows["time_s"],
             current=rows["current_A"],

@@ -4,6 +4,7 @@ Imported by the kernel on first use, which points numba's cache at the package's
 cache folder first.
 """
 
+import dataclasses
 import functools
 
 import numba
@@ -12,9 +13,14 @@ from numba.core import types
 from numba.np.linalg import ensure_lapack
 
 from agecharge_edu.constants import F
-from agecharge_edu.plant.kernel import CURVATURE, FACTORS, OUTPUT_ROWS, RATES, SAME_HOLD
+from agecharge_edu.plant.trajectory import PlantOutputs
 
-_J2 = OUTPUT_ROWS.index("j2")  # the row step leaves to numpy (its exp is not libm's)
+#: The rows of :func:`step`'s output table: PlantOutputs' fields, in order.
+OUTPUT_ROWS = tuple(field.name for field in dataclasses.fields(PlantOutputs))
+J2 = OUTPUT_ROWS.index("j2")  # the row step leaves to the caller (numpy's exp, not libm's)
+#: :func:`step`'s warm-start flags: the same input held (``stepping.WarmStart.hold``),
+#: its rates and curvature known, factors for this step length and control.
+SAME_HOLD, RATES, CURVATURE, FACTORS = 1, 2, 4, 8
 
 #: The scalars at the head of the parameter vector (CompiledResidual._pack).
 N_SCALARS = 12
@@ -682,7 +688,7 @@ def step(state, drive, warm, per_dt, plant, out, col):
     out[5, col] = (1.5 * css[nn] - 0.5 * css[nn + 1]) / cmax[ne - 1]
     out[6, col] = z[0] / c_avg
     out[7, col] = z[n - 1] / c_avg
-    out[_J2, col] = np.nan
+    out[J2, col] = np.nan
     out[9, col] = (x_avg - k[1]) / (k[2] - k[1])
     out[10, col] = q_old + dq
     out[11, col] = k[4]

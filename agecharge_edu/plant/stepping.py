@@ -5,7 +5,7 @@ end of the step (current control, or voltage control with ``i_cell`` one more
 unknown), then updates the particles (eq. 1) and the capacity loss (eq. 7).
 :func:`newton` is a chord iteration on the last step's LU factors with a
 backtracking line search; the factors and an extrapolation of the last states
-travel with the state (``_WarmStart``), so the same sequence of states gives
+travel with the state (``WarmStart``), so the same sequence of states gives
 bit-identical results. A failed step is retried as two half steps (four levels)
 before it raises :class:`~agecharge_edu.plant.trajectory.PlantError`.
 :class:`SteppedPlant` gives the plant ``step``, ``step_voltage`` and ``simulate``.
@@ -27,7 +27,17 @@ from agecharge_edu.plant.trajectory import PlantError, PlantOutputs, PlantState,
 if TYPE_CHECKING:  # pragma: no cover
     from agecharge_edu.plant.dfn import DFN
 
-__all__ = ["StepContext", "SteppedPlant", "advance", "check_dt", "factor", "newton", "start"]
+__all__ = [
+    "StepContext",
+    "SteppedPlant",
+    "WarmStart",
+    "advance",
+    "check_dt",
+    "check_ranges",
+    "factor",
+    "newton",
+    "start",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +74,7 @@ class StepContext:
 
 
 @dataclass(frozen=True, eq=False)
-class _WarmStart:
+class WarmStart:
     """Where the solver left off at a state: the next step's warm start (opaque).
 
     Attributes
@@ -266,7 +276,7 @@ def check_ranges(model: DFN, state: PlantState, c_n, c_p, css, ce, current) -> N
             )
 
 
-def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: _WarmStart):
+def _finish_step(model: DFN, state: PlantState, z, ctx: StepContext, current, warm: WarmStart):
     """The state and outputs at the end of a converged step (particles, eq. 1; loss, eq. 7).
 
     Raises
@@ -422,7 +432,7 @@ def _advance(model: DFN, state: PlantState, dt: float, current, voltage):
         if warm.rates is not None:  # second divided differences of the last three states
             span = dt + warm.dt
             curvature = ((rates[0] - warm.rates[0]) / span, (rates[1] - warm.rates[1]) / span)
-    warm_next = _WarmStart((kind, info), hold, rates, curvature, dt)
+    warm_next = WarmStart((kind, info), hold, rates, curvature, dt)
     return _finish_step(model, state, z, ctx, current, warm_next)
 
 
