@@ -31,7 +31,6 @@ later ones load the compiled code.
 from __future__ import annotations
 
 import functools
-import os
 
 import numpy as np
 
@@ -97,20 +96,11 @@ _NO_VECTOR, _NO_LU, _NO_PIV = np.empty(0), np.empty((2, 2), order="F"), np.empty
 
 @functools.cache
 def _kernels():
-    """The compiled loops' module, numba imported (and its cache folder set) here.
+    """The compiled loops' module (:func:`agecharge_edu.config.compiled_module`: numba's
+    cache in the package's cache folder, unless ``NUMBA_CACHE_DIR`` names another)."""
+    from agecharge_edu.config import compiled_module
 
-    The cache is ``numba`` in the package's cache folder, unless ``NUMBA_CACHE_DIR``
-    (numba's own setting) names another.
-    """
-    import numba
-
-    from agecharge_edu.config import cache_root
-
-    if not numba.config.CACHE_DIR:  # read by the decorators, as kernel_loops defines them
-        numba.config.CACHE_DIR = os.path.join(cache_root(), "numba")
-    from agecharge_edu.plant import kernel_loops
-
-    return kernel_loops
+    return compiled_module("agecharge_edu.plant.kernel_loops")
 
 
 class CompiledResidual(FusedResidual):

@@ -1,7 +1,7 @@
 """The numba-compiled loops of :mod:`agecharge_edu.plant.kernel` (imports numba).
 
-Imported by the kernel on first use, which points numba's cache at the package's
-cache folder first.
+Imported by the kernel on first use; numba's cache is the package's cache folder
+(:func:`agecharge_edu.config.numba_cache`), however it is imported.
 """
 
 import dataclasses
@@ -12,6 +12,7 @@ import numpy as np
 from numba.core import types
 from numba.np.linalg import ensure_lapack
 
+from agecharge_edu.config import numba_cache
 from agecharge_edu.constants import F
 from agecharge_edu.plant.trajectory import PlantOutputs
 
@@ -25,6 +26,7 @@ SAME_HOLD, RATES, CURVATURE, FACTORS = 1, 2, 4, 8
 #: The scalars at the head of the parameter vector (CompiledResidual._pack).
 N_SCALARS = 12
 
+numba_cache()  # before the decorators: the cache in the package's cache folder
 jit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
 # inlined into its callers in numba's IR: one copy of the optimised code, not one per
 # level of calls (a callee's library is optimised again inside every caller's)
