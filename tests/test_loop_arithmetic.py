@@ -66,3 +66,22 @@ def test_the_shared_pole_recursion_is_the_state_by_state_one(scheduled):
         want[k + 1, 1:] = poles * want[k, 1:] + drive[k]
     want[:, 0] = soc
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("names", [("voltage",), ("voltage", "sn_surf"), ("ce0", "ceL"), ()])
+def test_simulate_outputs_are_simulates_columns(scheduled, surrogate, names):
+    rng = np.random.default_rng(11)
+    current = np.r_[np.full(200, 8.0), rng.uniform(-3.0, 9.0, 700), np.zeros(50)]
+    for model in (scheduled, surrogate):  # the blend of local models, and one LTI model
+        x0 = model.rest_state(0.25)
+        x0[1:] = rng.normal(0.0, 0.02, x0.size - 1)
+        with threadpool_limits(1):
+            full = model.simulate(current, x0=x0, loss="corrected")
+            soc, outputs, q_loss = model.simulate_outputs(current, x0, names, "corrected")
+        assert set(outputs) == {"eta2", *names}
+        assert np.array_equal(soc, full.soc) and np.array_equal(q_loss, full.q_loss)
+        for name, y in outputs.items():
+            assert np.array_equal(y, getattr(full, name)), name
+    with pytest.raises(ValueError, match="names"):
+        scheduled.simulate_outputs(current, x0, ("temperature",))

@@ -604,7 +604,8 @@ class ShrinkingHorizonMPC:
         live = (np.arange(n) >= k).astype(float)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
-        loss, merit = self._evaluate(x0, k, guess)
+        self.model.linearise(x0, k, guess)  # the first SCP iteration's, whose prediction
+        loss, merit = self._evaluate(x0, k, guess)  # evaluates the guess
         it = _Iterate(guess, loss, merit, self._z_last, self.settings.trust_soc)
         it.log(0, self.settings.trust_soc, 0.0, it.merit, True, "guess", 0.0)
         one_step = self.settings.real_time and k > 0  # the real-time iteration

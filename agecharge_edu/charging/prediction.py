@@ -102,6 +102,7 @@ class IntervalModel:
                 raise ValueError(f"outputs: {name!r} is not one of {OUTPUT_NAMES}")
         self.surrogate, self.problem, self.outputs = surrogate, problem, outputs
         self._last = None  # the last forward pass: (key, result)
+        self._last_lin = None  # the last linearisation: (key, Linearisation)
         self.live_only = bool(live_only)
         self._per_interval = problem.samples_per_interval
         self.states = surrogate.relevant_states(outputs)
@@ -223,17 +224,35 @@ class IntervalModel:
         return X, drive
 
     def predict(self, x0, k: int, currents) -> Prediction:
-        """The sampled outputs of ``currents`` from ``x0`` at interval ``k`` (mask elapsed ones)."""
-        return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=False)[0]
+        """The sampled outputs of ``currents`` from ``x0`` at interval ``k`` (mask elapsed ones).
+
+        The last linearisation's own prediction when it was of the same currents (the
+        same numbers: both come from one computation).
+        """
+        currents = np.asarray(currents, dtype=float)
+        last = self._last_lin
+        if last is not None and last[0] == self._key(x0, k, currents):
+            return last[1].prediction
+        return self._samples(x0, k, currents, derivatives=False)[0]
 
     def linearise(self, x0, k: int, currents) -> Linearisation:
-        """The prediction of ``currents`` and its affine model.
+        """The prediction of ``currents`` and its affine model (the last one remembered).
 
         Returns
         -------
         Linearisation
         """
-        return self._samples(x0, k, np.asarray(currents, dtype=float), derivatives=True)[1]
+        currents = np.asarray(currents, dtype=float)
+        key = self._key(x0, k, currents)
+        if self._last_lin is not None and self._last_lin[0] == key:
+            return self._last_lin[1]
+        lin = self._samples(x0, k, currents, derivatives=True)[1]
+        self._last_lin = (key, lin)
+        return lin
+
+    @staticmethod
+    def _key(x0, k, currents):
+        return int(k), np.asarray(x0, dtype=float).tobytes(), currents.tobytes()
 
     def _samples(self, x0, k, currents, derivatives):
         """The prediction (and linearisation) at every sample, or from interval ``k``'s."""

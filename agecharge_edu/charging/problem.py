@@ -7,6 +7,7 @@ bounds (eq. 15); :func:`quadrature` is where the optimisers evaluate its loss an
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -55,11 +56,19 @@ def quadrature(problem: ChargingProblem):
     weight_s : ndarray, (n q,)
         Seconds each sample stands for; they sum to ``t_final_s``.
     """
-    steps, q = problem.interval_steps(), problem.samples_per_interval
-    n = steps.size
-    interval = np.repeat(np.arange(n), q)
+    steps = problem.interval_steps()
+    return _quadrature(tuple(int(L) for L in steps), problem.samples_per_interval, problem.dt)
+
+
+@functools.lru_cache(maxsize=64)
+def _quadrature(steps: tuple, q: int, dt: float):
+    """:func:`quadrature` of the intervals' ``steps`` (cached, its arrays read-only)."""
+    steps = np.array(steps)
+    interval = np.repeat(np.arange(steps.size), q)
     offset = np.array([o for L in steps for o in _sample_offsets(int(L), q)], dtype=int)
-    weight = np.repeat(steps / q, q) * problem.dt
+    weight = np.repeat(steps / q, q) * dt
+    for array in (interval, offset, weight):
+        array.flags.writeable = False
     return interval, offset, weight
 
 

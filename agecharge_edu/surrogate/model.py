@@ -465,25 +465,31 @@ class Surrogate:
             raise ValueError(f"x0 must be {self.nstates} finite numbers, got shape {x.shape}")
         return current, x
 
-    def _run(self, current, x0):
-        """States at every step start (N+1, nstates) and ``phi``, the blend weights."""
+    def _run(self, current, x0, only=None):
+        """States at every step start (N+1, nstates) and ``phi``, the blend weights.
+
+        ``only`` (indices into ``x_bar``), with a diagonal ``A``: those states alone, the
+        others zero (each state is its own recursion, so theirs are the same numbers).
+        """
         soc = x0[0] + np.concatenate([[0.0], np.cumsum(current)]) * self.dt / (
             self.capacity_Ah * 3600.0
         )  # eq. (9)
         phi = self.inputs(current)
         W = self.weights(soc[:-1])
-        drive = _blend_apply(W, self.B, phi)  # B(s_k) phi(I_k)
-        states = np.empty((current.size + 1, self.nstates))
+        poles = np.diag(self.A)
+        diagonal = np.array_equal(self.A, np.diag(poles))
+        dyn = np.arange(poles.size) if only is None or not diagonal else np.asarray(only)
+        drive = _blend_apply(W, self.B[:, dyn], phi)  # B(s_k) phi(I_k), its rows dyn
+        states = np.zeros((current.size + 1, self.nstates))
         states[:, 0] = soc
         states[0, 1:] = x0[1:]
-        poles = np.diag(self.A)
-        if np.array_equal(self.A, np.diag(poles)):  # one first-order recursion per state
+        if diagonal:  # one first-order recursion per state
             # the states that share a pole, filtered as one array (the same recursion each)
-            for p in np.unique(poles):
-                cols = np.flatnonzero(poles == p)
+            for p in np.unique(poles[dyn]):
+                cols = np.flatnonzero(poles[dyn] == p)  # in drive's columns
                 decay = np.cumprod(np.full(current.size, p))[:, None]
                 filtered = lfilter([1.0], [1.0, -p], drive[:, cols], axis=0)
-                states[1:, 1 + cols] = filtered + decay * x0[1 + cols]
+                states[1:, 1 + dyn[cols]] = filtered + decay * x0[1 + dyn[cols]]
         else:  # the recursion itself, step by step (the paper's ARX: a handful of states)
             x = states[0, 1:]
             for k in range(current.size):
@@ -624,7 +630,10 @@ class Surrogate:
             y[1:] = lsim(A, B, C, D, current[:, None], x0=x)[0][:, rows]  # y_k = C x_k + D I_k
             soc = x[0] + np.concatenate([[0.0], np.cumsum(B[0, 0] * current)])
         else:
-            states, phi, W = self._run(current, x)
+            only = None  # the states these outputs read (all for every output)
+            if len(rows) < len(OUTPUT_NAMES):
+                only = self.relevant_states(names)[1:] - 1
+            states, phi, W = self._run(current, x, only)
             soc = states[:, 0]
             C, D = self.C[:, rows], self.D[:, rows]
             y[0] = _blend_apply(self.weights(soc[:1]), C, x[None, 1:])[0]
