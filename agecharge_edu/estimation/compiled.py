@@ -4,7 +4,7 @@ The closed loop's observer (the ``"disturbance"`` design on an SOC-scheduled sur
 :func:`~agecharge_edu.estimation.filters.scheduled_filter`) updates an 8-state EKF and
 propagates the surrogate's other states every second. In numpy that is some sixty small
 array operations a step, each paying Python's and numpy's overhead;
-:func:`~agecharge_edu.estimation.compiled_loops.ekf_step` does the same arithmetic, in
+``compiled_loops.ekf_step`` does the same arithmetic, in
 the same order, as one compiled call. The numpy filter
 (:class:`~agecharge_edu.estimation.kalman.KalmanFilter`) stays the reference, chosen
 with ``ObserverSettings(kernel="numpy")``; the two agree to rounding, not bit for bit
@@ -104,7 +104,7 @@ class CompiledObserver:
         Returns
         -------
         float or None
-            The model's voltage after the update (:meth:`SurrogateEKF.voltage`), or None
+            The model's voltage after the update (:meth:`~agecharge_edu.estimation.designs.SurrogateEKF.voltage`), or None
             when the step is not the compiled one's to take (a missing measurement, or
             consider states other than the SOC): the numpy filter then takes it.
         """

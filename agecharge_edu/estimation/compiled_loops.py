@@ -1,7 +1,8 @@
 """The numba-compiled step of :mod:`agecharge_edu.estimation.compiled` (imports numba).
 
-Imported by :func:`agecharge_edu.config.numba_module` on first use, which points numba's
-cache at the package's cache folder first. Every function here is the numpy code it
+Imported by :func:`agecharge_edu.config.compiled_module` on first use; numba's cache is
+the package's cache folder (:func:`agecharge_edu.config.numba_cache`), however it is
+imported. Every function here is the numpy code it
 names, operation for operation, written as loops over the few states of the filter.
 """
 

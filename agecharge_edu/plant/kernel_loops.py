@@ -16,10 +16,10 @@ from agecharge_edu.config import numba_cache
 from agecharge_edu.constants import F
 from agecharge_edu.plant.trajectory import PlantOutputs
 
-#: The rows of :func:`step`'s output table: PlantOutputs' fields, in order.
+#: The rows of ``step``'s output table: PlantOutputs' fields, in order.
 OUTPUT_ROWS = tuple(field.name for field in dataclasses.fields(PlantOutputs))
 J2 = OUTPUT_ROWS.index("j2")  # the row step leaves to the caller (numpy's exp, not libm's)
-#: :func:`step`'s warm-start flags: the same input held (``stepping.WarmStart.hold``),
+#: ``step``'s warm-start flags: the same input held (``stepping.WarmStart.hold``),
 #: its rates and curvature known, factors for this step length and control.
 SAME_HOLD, RATES, CURVATURE, FACTORS = 1, 2, 4, 8
 
