@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import errno
 import secrets
+import signal
 import socket
 import sys
 import tempfile
@@ -141,7 +142,28 @@ def serve(port: int = 8866, open_browser: bool = True, settings: dict | None = N
                 import webbrowser
 
                 threading.Timer(1.0, webbrowser.open, [url]).start()
-            app.start()  # returns after Ctrl-C or SIGTERM, its kernels shut down
-        except KeyboardInterrupt:  # Ctrl-C before Voila's own loop catches it
+            previous = signal.signal(signal.SIGINT, _stop_on_ctrl_c(app))
+            try:
+                app.start()  # returns after Ctrl-C or SIGTERM, its kernels shut down
+            finally:
+                signal.signal(signal.SIGINT, previous)
+        except KeyboardInterrupt:  # Ctrl-C before Voila's loop runs
             pass
     log("agecharge-edu explore: stopped")
+
+
+def _stop_on_ctrl_c(app):
+    """A SIGINT handler that stops Voila's loop as its own SIGTERM handler does.
+
+    A KeyboardInterrupt raised wherever the loop happens to be can leave it unable to
+    shut its kernels down; stopping the loop from a callback lets ``Voila.start`` shut
+    them down and return. Before the loop runs, Ctrl-C is a KeyboardInterrupt.
+    """
+
+    def handler(sig, frame):
+        loop = getattr(app, "ioloop", None)
+        if loop is None:
+            raise KeyboardInterrupt
+        loop.add_callback_from_signal(loop.stop)
+
+    return handler
