@@ -171,7 +171,13 @@ def blas_threads() -> int:
 def _one_blas_thread():
     """Run a block with the BLAS libraries on :func:`blas_threads` threads, then restore them.
 
-    One thread gives the same numbers to the last bit whatever the core count or load.
+    One thread gives the same numbers to the last bit whatever the core count or load;
+    ``AGECHARGE_BLAS_THREADS=0`` leaves BLAS as it is. :func:`deterministic` runs a
+    function inside it; the test session runs inside it whole (``tests/conftest.py``).
+
+    Yields
+    ------
+    None
     """
     threads = blas_threads()
     if threads == 0:

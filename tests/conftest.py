@@ -5,7 +5,7 @@ A test is ``slow`` when it is marked so, when it is marked ``lectures``, ``brows
 that identifies a surrogate or builds the course (:data:`SLOW_FIXTURES`): the first
 test to ask for one pays for it, and which test is first depends on the selection.
 
-The whole session runs on the package's one BLAS thread (``one_blas_thread``). It
+The whole session runs on the package's one BLAS thread (``session_blas_threads``). It
 caches its surrogates in a temporary folder (``surrogate_cache``), but numba's compiled
 code in the user's own cache folder (``NUMBA_CACHE_DIR``, set below before anything
 imports numba): the first session on an empty cache compiles it once, the later ones,
@@ -56,7 +56,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 @pytest.fixture(scope="session", autouse=True)
-def one_blas_thread():
+def session_blas_threads():
     """The whole session on the BLAS threads the package's own runs take
     (:func:`~agecharge_edu.config.blas_threads`: one, unless ``AGECHARGE_BLAS_THREADS``
     says otherwise; 0 leaves BLAS as it is), not only inside its ``deterministic``
@@ -64,16 +64,9 @@ def one_blas_thread():
     PyBaMM's mesh) then gives the same numbers on any machine, and two BLAS threads
     fighting other processes for two cores cannot make a small factorisation take
     seconds. A test that needs more threads sets them itself (test_reproducibility.py)."""
-    from agecharge_edu.config import blas_threads
+    from agecharge_edu.config import _one_blas_thread  # deterministic's own
 
-    threads = blas_threads()
-    if threads == 0:
-        yield
-        return
-    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS beside NumPy's, to be limited)
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=threads):
+    with _one_blas_thread():
         yield
 
 

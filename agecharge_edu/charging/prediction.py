@@ -191,7 +191,7 @@ class IntervalModel:
         call finds the first's result (the same arrays, not recomputed).
         """
         x0 = np.asarray(x0, dtype=float)
-        key = (int(k), x0.tobytes(), currents.tobytes())
+        key = self._key(x0, k, currents)
         if self._last is not None and self._last[0] == key:
             return self._last[1]
         out = self._rolled(x0, k, currents)

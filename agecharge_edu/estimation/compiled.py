@@ -2,7 +2,7 @@
 
 The closed loop's observer (the ``"disturbance"`` design on an SOC-scheduled surrogate,
 :func:`~agecharge_edu.estimation.filters.scheduled_filter`) updates an 8-state EKF and
-propagates the surrogate's other states every second. In numpy that is some sixty small
+propagates the surrogate's other states every second. In numpy that is dozens of small
 array operations a step, each paying Python's and numpy's overhead;
 ``compiled_loops.ekf_step`` does the same arithmetic, in
 the same order, as one compiled call. The numpy filter

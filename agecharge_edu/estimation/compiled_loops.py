@@ -13,9 +13,11 @@ import numba
 import numpy as np
 
 from agecharge_edu.config import numba_cache
+from agecharge_edu.estimation.filters import cubic_and_slope
 
 numba_cache()  # before the decorators: the cache in the package's cache folder
 jit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
+cubic = jit(cubic_and_slope)  # VoltageMap's arithmetic, compiled
 
 
 @jit
@@ -62,18 +64,7 @@ def rest_voltage(s, breaks, coef):
     i = 0
     while i < last and breaks[i + 1] <= s:  # bisect_right - 1, clipped to [0, last]
         i += 1
-    c0, c1, c2, c3 = coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3]
-    d = s - breaks[i]
-    value = 0.0 + c3 * 1.0 * 1.0
-    z = d
-    value = value + c2 * z * 1.0
-    z = z * d
-    value = value + c1 * z * 1.0
-    value = value + c0 * (z * d) * 1.0
-    slope = 0.0 + c2 * 1.0 * 1.0
-    slope = slope + c1 * d * 2.0
-    slope = slope + c0 * (d * d) * 3.0
-    return value, slope
+    return cubic(coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3], s - breaks[i])
 
 
 @jit

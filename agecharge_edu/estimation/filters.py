@@ -15,7 +15,13 @@ import numpy as np
 from agecharge_edu.estimation.kalman import KalmanFilter, OutputMap, TransitionMap
 from agecharge_edu.surrogate.model import Surrogate
 
-__all__ = ["noise_model", "paper_filter", "scheduled_filter", "voltage_output_map"]
+__all__ = [
+    "cubic_and_slope",
+    "noise_model",
+    "paper_filter",
+    "scheduled_filter",
+    "voltage_output_map",
+]
 
 
 def _check_std(name: str, value) -> None:
@@ -54,6 +60,37 @@ def noise_model(surrogate: Surrogate, current_std_A: float = 0.01):
     return Q, R6[:1, :1].copy(), K @ R6[:, :1]
 
 
+def cubic_and_slope(c0: float, c1: float, c2: float, c3: float, d: float) -> tuple:
+    """A spline segment's ``c0 d^3 + c1 d^2 + c2 d + c3`` and its slope, as scipy sums them.
+
+    scipy's ``evaluate_poly1``: the sum of ``c[k] * z * prefactor`` with ``z = d^j`` built
+    up, term by term (the same numbers to the last bit); the compiled observer step
+    compiles this function itself.
+
+    Parameters
+    ----------
+    c0, c1, c2, c3 : float
+        The segment's coefficients, highest power first.
+    d : float
+        The distance from the segment's break point.
+
+    Returns
+    -------
+    tuple of float
+        ``(value, slope)``.
+    """
+    value = 0.0 + c3 * 1.0 * 1.0
+    z = d
+    value = value + c2 * z * 1.0
+    z = z * d
+    value = value + c1 * z * 1.0
+    value = value + c0 * (z * d) * 1.0
+    slope = 0.0 + c2 * 1.0 * 1.0
+    slope = slope + c1 * d * 2.0
+    slope = slope + c0 * (d * d) * 3.0
+    return value, slope
+
+
 class VoltageMap:
     """The surrogate's rest voltage ``h_V(s)`` and its slope, in one float evaluation.
 
@@ -82,18 +119,7 @@ class VoltageMap:
             return math.nan, math.nan
         i = min(max(bisect_right(self._breaks, s) - 1, 0), self._last)
         c0, c1, c2, c3 = self._coef[i]
-        d = s - self._breaks[i]
-        # scipy's evaluate_poly1: sum of c[k] * z * prefactor, z = d^j built up
-        value = 0.0 + c3 * 1.0 * 1.0
-        z = d
-        value = value + c2 * z * 1.0
-        z = z * d
-        value = value + c1 * z * 1.0
-        value = value + c0 * (z * d) * 1.0
-        slope = 0.0 + c2 * 1.0 * 1.0
-        slope = slope + c1 * d * 2.0
-        slope = slope + c0 * (d * d) * 3.0
-        return value, slope
+        return cubic_and_slope(c0, c1, c2, c3, s - self._breaks[i])
 
     @property
     def breaks(self) -> np.ndarray:

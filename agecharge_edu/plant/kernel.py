@@ -437,19 +437,4 @@ class CompiledResidual(FusedResidual):
             state = new
         j2 = model.side_reaction_current(table[3, 1:]) / F  # eq. (5), as one numpy exp
         table[loops.J2, 1:] = j2
-        rows = dict(zip(rows, table, strict=True))
-        return PlantTrajectory(
-            time=rows["time_s"],
-            current=rows["current_A"],
-            voltage=rows["voltage"],
-            soc=rows["soc"],
-            eta2=rows["eta2"],
-            sn_surf=rows["sn_surf"],
-            sp_surf=rows["sp_surf"],
-            ce0=rows["ce0"],
-            ceL=rows["ceL"],
-            j2=rows["j2"],
-            q_loss=rows["q_loss_Ah"],
-            temperature_K=rows["temperature_K"],
-            final_state=state,
-        )
+        return PlantTrajectory.from_columns(dict(zip(rows, table, strict=True)), state)

@@ -510,13 +510,7 @@ def _residual_at(z, i_cell, target_v, arrays, p, n, nn):
     """newton_residual into a new array (what the stepwise path's Newton evaluates)."""
     capacity, ce_old, surface_old, gain = arrays
     out = np.empty(z.shape[0])
-    if np.isnan(target_v):
-        return residual(z, i_cell, capacity, ce_old, surface_old, gain, p, n, nn, out)
-    ic = z[z.shape[0] - 1]
-    residual(z, ic, capacity, ce_old, surface_old, gain, p, n, nn, out)
-    o4 = 2 * n + surface_old.shape[0]
-    out[out.shape[0] - 1] = z[o4 - 1] - p[10] * ic - target_v
-    return out
+    return newton_residual(z, i_cell, target_v, capacity, ce_old, surface_old, gain, p, n, nn, out)
 
 
 _START, _AGAIN, _SLOW = 1, 2, 3  # why _newton factors: no factors yet, go on, hand on

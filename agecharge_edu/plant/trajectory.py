@@ -143,6 +143,19 @@ class PlantTrajectory:
         """Stack a list of :class:`PlantOutputs` into a trajectory."""
         names = ("time_s", "current_A", *OUTPUT_NAMES, "j2", "soc", "q_loss_Ah", "temperature_K")
         cols = {name: np.array([getattr(o, name) for o in outputs]) for name in names}
+        return cls.from_columns(cols, final_state)
+
+    @classmethod
+    def from_columns(cls, columns: dict, final_state: PlantState):
+        """A trajectory from one array per :class:`PlantOutputs` field (``time_s`` ...).
+
+        Parameters
+        ----------
+        columns : dict
+            ``{field: (N+1,)}`` for every field of :class:`PlantOutputs`.
+        final_state : PlantState
+        """
+        cols = dict(columns)
         return cls(
             time=cols.pop("time_s"),
             current=cols.pop("current_A"),
