@@ -57,7 +57,8 @@ def _markdown(path):
 @pytest.mark.parametrize("path", LECTURES, ids=[p.stem for p in LECTURES])
 def test_every_lecture_states_its_objectives_and_prerequisites_and_ends_with_a_summary(path):
     """The scaffolding of a lecture: what a student will be able to do, what it builds on
-    (an earlier lecture, or "none" for the first), and what it taught."""
+    (an earlier lecture, or "none" for the first), how long it takes, and what it
+    taught."""
     text = _markdown(path)
     opening = "\n".join(text[:2])  # the title cell, or the cell right after it
     assert re.search(r"\*\*Objectives\.?\*\*", opening), f"{path.name}: no objectives"
@@ -65,6 +66,11 @@ def test_every_lecture_states_its_objectives_and_prerequisites_and_ends_with_a_s
     assert prerequisites, f"{path.name}: no prerequisites"
     if path.name[:2] != "01":
         assert re.search(r"[Ll]ectures? 0\d", prerequisites.group(1)), path.name
+    time = re.search(r"\*\*Time\.\*\* about (\d+) minutes \(quick mode: about (\d+) s\)", opening)
+    assert time, (
+        f"{path.name}: no expected time (**Time.** about N minutes (quick mode: about M s))"
+    )
+    assert 20 <= int(time.group(1)) <= 120, f"{path.name}: a lecture is a session of 20-120 minutes"
     closing = "\n".join(text[-6:])  # the summary comes before the exercises
     assert re.search(r"(\*\*Summary\.?\*\*|^#+ Summary)", closing, re.M), f"{path.name}: no summary"
 
