@@ -89,7 +89,7 @@ def default_output_bounds(v_max: float = 4.2, eta2_min: float = -0.4) -> dict:
 
 
 def paper_output_bounds(v_max: float = 4.2) -> dict:
-    """The paper's bounds this cell can take: ``voltage <= 4.2 V``, ``sn_surf <= 0.93`` (§4.1)."""
+    """The paper's bounds this cell can take: ``voltage <= 4.2 V``, ``sn_surf <= 0.93`` (§4.2)."""
     return {"voltage": (None, v_max), "sn_surf": (None, 0.93)}
 
 
