@@ -216,6 +216,20 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="leave out the API reference (DIR/api; built from docs/api of this clone)",
     )
+    cl = sub.add_parser(
+        "check-lectures",
+        help="check that every claim of the lectures' prose is backed by an asserting cell",
+        description="Read every lecture's Markdown sentence by sentence and list the claims "
+        "(a percentage, a comparison or verdict, a number quoted to two decimals) that no "
+        "asserting code cell beside them backs, nor a <!-- backed: ID --> or <!-- given --> "
+        "marker (agecharge_edu.course.prose). Exits 1 when one is unbacked.",
+    )
+    cl.add_argument(
+        "--source",
+        default=None,
+        metavar="DIR",
+        help="the lectures' folder (default: lectures/ of this clone)",
+    )
     ca = sub.add_parser(
         "cache",
         help="show what the disk cache holds, or clear it",
@@ -305,6 +319,27 @@ def _command_explore(args) -> int:
         settings={"n_intervals": args.intervals, "t_final_min": 90.0},
     )
     return 0
+
+
+def _command_check_lectures(args) -> int:
+    import json
+
+    from agecharge_edu.course.prose import find_claims, unbacked_claims
+    from agecharge_edu.course.site import _find_lectures
+
+    unbacked_total = 0
+    for path in _find_lectures(args.source):
+        found = find_claims(json.loads(path.read_text()))
+        unbacked = unbacked_claims(path)
+        given = sum(c.backed_by == "given" for c in found)
+        print(
+            f"{path.name}: {len(found)} claims, {len(found) - given - len(unbacked)} backed "
+            f"by a cell, {given} given, {len(unbacked)} unbacked"
+        )
+        for claim in unbacked:
+            print(f"  cell {claim.cell}: {claim.sentence} ({claim.problem})")
+        unbacked_total += len(unbacked)
+    return 1 if unbacked_total else 0
 
 
 def _command_lectures(args) -> int:
@@ -540,6 +575,7 @@ def main(argv=None) -> int:
         "lectures": _command_lectures,
         "explore": _command_explore,
         "cache": _command_cache,
+        "check-lectures": _command_check_lectures,
     }
     try:
         return commands[args.command](args)

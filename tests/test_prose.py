@@ -111,3 +111,22 @@ def test_a_marker_must_name_an_asserting_code_cell(tmp_path):
     assert "asserts nothing" in problems["m1"] and "no such code cell" in problems["m2"]
     with pytest.raises(ValueError, match="malformed marker"):
         unbacked_claims(_write(tmp_path, [_md("bad", "Less. <!-- backed -->")]))
+
+
+def test_the_command_lists_each_lectures_claims_and_fails_on_an_unbacked_one(tmp_path, capsys):
+    from agecharge_edu.cli import main
+
+    folder = tmp_path / "lectures"
+    folder.mkdir()
+    cells = [_code("c", "assert 1 < 2"), _md("m", "One is less than two.")]
+    (folder / "01-a.ipynb").write_text(_write(tmp_path, cells).read_text())
+    assert main(["check-lectures", "--source", str(folder)]) == 0
+    assert (
+        "01-a.ipynb: 1 claims, 1 backed by a cell, 0 given, 0 unbacked" in capsys.readouterr().out
+    )
+    cells.append(_md("n", "Three is more than two."))
+    (folder / "02-b.ipynb").write_text(_write(tmp_path, cells[1:]).read_text())
+    assert main(["check-lectures", "--source", str(folder)]) == 1
+    out = capsys.readouterr().out
+    assert "02-b.ipynb: 2 claims, 0 backed by a cell, 0 given, 2 unbacked" in out
+    assert "cell n: Three is more than two." in out
