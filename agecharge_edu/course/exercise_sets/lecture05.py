@@ -3,77 +3,117 @@
 from __future__ import annotations
 
 import functools
+import math
 
 from agecharge_edu.course.exercise_sets._shared import plant, surrogate
 from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
-
-@functools.lru_cache(maxsize=2)
-def _plan_90(i_max_A=None):
-    """The 90-min plan of exercises 05.1-05.2 with the current cap ``i_max_A`` [A]."""
-    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
-    from agecharge_edu.charging.problem import ChargingProblem
-
-    problem = ChargingProblem(90 * 60.0, n_intervals=30, i_max_A=i_max_A)
-    return ShrinkingHorizonMPC(surrogate(), problem).plan(surrogate().rest_state(0.2), 0)
+#: The step of exercise 05.1: it lowers eta2 by this much [V].
+_ETA2_STEP_V = 0.025
 
 
 def _ref_05_1():
-    return 1e3 * float(_plan_90().predicted.q_loss[-1])
+    from agecharge_edu.constants import F, R
+
+    cell = plant().cell
+    alpha2 = -2.0 * cell.side_reaction.alpha_c2 * F / (R * cell.temperature_K)
+    x = alpha2 * -_ETA2_STEP_V  # the change of the term's exponent
+    return 100.0 * ((1.0 + x + x**2 / 2.0) / math.exp(x) - 1.0)
+
+
+@functools.lru_cache(maxsize=2)
+def _plan_70(i_max_A=None):
+    """The 70-min plan of exercise 05.2 (30 intervals) with the current cap ``i_max_A`` [A]."""
+    from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+    from agecharge_edu.charging.problem import ChargingProblem
+
+    problem = ChargingProblem(70 * 60.0, n_intervals=30, i_max_A=i_max_A)
+    return ShrinkingHorizonMPC(surrogate(), problem).plan(surrogate().rest_state(0.2), 0)
 
 
 def _ref_05_2():
     one_c = plant().cell.nominal_capacity_Ah
-    free = float(_plan_90().predicted.q_loss[-1])
-    capped = float(_plan_90(one_c).predicted.q_loss[-1])
+    free = float(_plan_70().predicted.q_loss[-1])
+    capped = float(_plan_70(one_c).predicted.q_loss[-1])
     return 100.0 * (capped - free) / free
+
+
+def _final_soc_05_5(soc0_guess=None):
+    """The final SOC of exercise 05.5's closed loop (default observer, gamma 0.999)."""
+    from agecharge_edu.charging.problem import ChargingProblem
+    from agecharge_edu.charging.strategies import charge
+
+    options = {} if soc0_guess is None else {"soc0_guess": soc0_guess}
+    problem = ChargingProblem(67 * 60.0, n_intervals=20)
+    return charge("closed-loop", plant(), problem, gamma=0.999, **options).final_soc
+
+
+def _ref_05_5():
+    return 1e4 * (_final_soc_05_5(0.3) - _final_soc_05_5())
 
 
 #: The lecture's exercises, in order.
 EXERCISES = [
     Exercise(
         "05.1",
-        "Plan a 90-min charge with 30 intervals on the surrogate from rest at SOC 0.2 "
-        "(one plan, I >= 0, the default bounds). What capacity loss [mAh] does the "
-        "plan predict?",
-        "mAh",
+        "Derive, then check: SQP models each term alpha1 exp(alpha2 eta2) of eq. (13) by "
+        "its second-order Taylor polynomial around the iterate. With the paper's alpha2 = "
+        "-2 alpha_c2 F / (R T), alpha_c2 = 0.5 and T = 298.15 K, what is the model's "
+        "relative error, 100 (model - exact) / exact, for one term when a step lowers "
+        "eta2 by 25 mV?",
+        "%",
         _ref_05_1,
         rel=0.01,
-        hint="ShrinkingHorizonMPC(surrogate, ChargingProblem(5400, n_intervals=30)).plan(x0) "
-        "from x0 = surrogate.rest_state(0.2); plan.q_loss_Ah is in A h",
-        worked="Build the problem ChargingProblem(5400, n_intervals=30), plan once from the "
-        "rest state at SOC 0.2 and read the plan's predicted loss (the surrogate's 1-s "
-        "prediction of eq. 13), in mAh. It is the surrogate's prediction, not the DFN's: "
-        "eq. (13) on the paper's surrogate predicts more loss than the DFN has (lecture "
-        "06 compares the two).",
+        abs=0.05,
+        hint="write the term as exp(alpha2 eta_bar) e^x with x = alpha2 (eta2 - eta_bar), "
+        "the change of its exponent; the model replaces e^x by 1 + x + x^2/2. Mind the sign "
+        "of x: alpha2 < 0 and eta2 falls",
+        worked="Around the iterate eta_bar the term is alpha1 exp(alpha2 eta_bar) e^x, with "
+        "x = alpha2 (eta2 - eta_bar). SQP's second-order model keeps 1 + x + x^2/2 of e^x, "
+        "so its relative error is (1 + x + x^2/2) e^(-x) - 1, whatever alpha1 and eta_bar "
+        "are. Here alpha2 = -2 alpha_c2 F / (R T) = -F / (R T) at alpha_c2 = 0.5 (the "
+        "surrogate's alpha2) and the step lowers eta2 by 0.025 V, so x = 0.025 F / (R T), "
+        "a little under 1: the side reaction speeds up as eta2 falls, and the model prices "
+        "it short by about x^3/6 of the term. SCP keeps the term exact (an exponential cone): "
+        "its model errs only by the linearisation of h(s) inside eta2.",
     ),
     Exercise(
         "05.2",
-        "Predict, then verify: the 90-min plan of 05.1 with a 1C cap (i_max_A = 5.0 A, "
-        "the nominal capacity's 1C). Predict from the uncapped plan's peak current "
-        "whether the cap changes the plan, and the sign of the change of its predicted "
-        "loss. Then compute: by how many per cent does the predicted loss change with "
-        "the cap, 100 (Q_capped - Q_free) / Q_free?",
+        "Predict, then verify: plan a 70-min charge from rest at SOC 0.2 on 30 "
+        "intervals (the default bounds), without a current cap and with a 1C cap (i_max_A = 5.0 A, the nominal "
+        "capacity's 1C). Predict from the uncapped plan's peak current whether the cap "
+        "changes the plan, and the sign of the change of its predicted loss "
+        "(plan.predicted.q_loss[-1]). Then compute the change, "
+        "100 (Q_capped - Q_free) / Q_free.",
         "%",
         _ref_05_2,
-        rel=0.05,
-        abs=0.01,
-        hint="plan both problems (ChargingProblem(..., i_max_A=5.0) for the cap) and compare "
-        "plan.q_loss_Ah; a cap that cuts the optimum cannot make the planned loss smaller",
+        rel=0.03,
+        abs=0.05,
+        hint="plan both problems (ChargingProblem(4200, n_intervals=30) and the same with "
+        "i_max_A=5.0) from surrogate.rest_state(0.2) and compare plan.predicted.q_loss[-1]; "
+        "a cap that cuts the optimum cannot make the planned loss smaller",
         worked="The uncapped plan's peak current is its first interval's and exceeds 1C "
         "(plan.currents.max() / 5), so the cap cuts the optimum: the feasible set shrinks "
-        "and the optimal cost cannot fall; it rises. The rise is small because only the "
-        "first minutes of the plan exceed 1C: the charge the cap takes out of them is "
-        "moved into the next intervals, at a slightly higher SOC and loss rate. This is "
-        "Fig. 8 against Fig. 7 on one plan.",
+        "and the optimal cost cannot fall; it rises. It rises by a few per cent, not by a "
+        "rounding, because at 70 min the first few intervals run above 1C (count them: "
+        "(plan.currents > 5).sum()); the charge the cap takes out of them has to go in "
+        "later, at a higher SOC where the loss rate is higher, and more of it against the "
+        "voltage limit. The effect is the planner's, not its stopping rule's: re-planned "
+        "with ShrinkingHorizonMPC(..., tol_soc=1e-5, tol_merit=1e-6, max_iterations=30) "
+        "the number moves by far less than the check's tolerance. (At 90 min the uncapped "
+        "plan exceeds 1C only in its first minutes, and the same change is a small "
+        "fraction of this one, too close to the planner's tolerance to check; at 60 min "
+        "it is about twice this one.) Lecture 07 shows the "
+        "same on the DFN: Fig. 8 against Fig. 7.",
     ),
     Discussion(
         "05.3",
-        "The planner checks the output bounds at its samples only (two per interval). "
-        "With samples_per_interval=1 the 60-min plan's 1-s prediction goes over 4.2 V "
-        "further than the default's. Where within an interval of constant current does "
-        "the voltage peak, and why can one sample per interval let the charge break the "
-        "bound?",
+        "The planner checks the output bounds at its samples only (two per interval). Plan "
+        "the 60-min charge with samples_per_interval=1 and with the default 2, and find "
+        "the peak of each plan's 1-s voltage prediction. Which goes further over 4.2 V, "
+        "where within an interval of constant current does the voltage peak, and why?",
+        "One sample per interval lets the 1-s prediction go further over 4.2 V: compare "
+        "plan.predicted.voltage.max() (and plan.violation['voltage']) of the two plans. "
         "Under a constant charging current the terminal voltage rises through the "
         "interval: the SOC (and the OCV) rise, and the surrogate's dynamic overpotential "
         "builds up towards its steady value after the current steps up. So the voltage "
@@ -106,29 +146,42 @@ EXERCISES = [
         "electrolyte window gives a ceL violation while the current still charges the "
         "cell. A mismatch between the DFN and the surrogate then shows up as a reported "
         "violation, never as a failed plan; the DFN's own violations are reported for "
-        "every charge (ChargeResult.max_violation).",
+        "every charge (ChargeResult.max_violation). The lecture's offline DFN asked to "
+        "keep sn_surf <= 0.93 is the same mechanism on the DFN: it returns the charge "
+        "that breaks the bound least for its price, and says by how much.",
     ),
-    Discussion(
+    Exercise(
         "05.5",
-        "Start the closed loop's observer from a wrong SOC (soc0_guess=0.3, the true SOC "
-        "0.2). Predict how much the loss and the final SOC change with the default "
-        "observer and with the paper's filter (observer='paper'), and explain the "
-        "difference.",
-        "The default (offset-free 'disturbance') observer starts from the rest before "
-        "the charge: at rest the surrogate is exact (x_bar = 0, the voltage is h(s)), so "
-        "one iterated update on the rest voltage, with the voltage sensor's accuracy, is "
-        "an OCV look-up that replaces the wrong prior (SurrogateEKF.start). What is left "
-        "of the error is the prior's small weight against the sensor's: from then on the "
-        "SOC is counted, not corrected, so that residual stays, and the final SOC on the "
-        "DFN is short by about it. The paper's filter ignores the rest, but its voltage "
-        "innovation moves the SOC at every step (lecture 04): it pulls the estimate to "
-        "whatever SOC explains the measured voltage, so a wrong start is forgotten within "
-        "minutes, and the loop ends where it ends from the true start. Its shortfall "
+        "Predict, then verify: start the closed loop's observer from a wrong SOC "
+        "(charge('closed-loop', plant, ChargingProblem(67 * 60.0, n_intervals=20), "
+        "gamma=0.999, soc0_guess=0.3), the true SOC 0.2). Predict, for the default "
+        "observer and for the paper's filter (observer='paper'), whether the final SOC "
+        "moves, and why the two differ. Then compute, for the default observer, the "
+        "change of the final SOC against the same loop from the true SOC, in units of "
+        "1e-4: 1e4 (final SOC from the guess - final SOC from the true start).",
+        "1e-4",
+        _ref_05_5,
+        rel=0.1,
+        abs=0.5,
+        hint="run the loop twice (with and without soc0_guess=0.3) and subtract the two "
+        "results' final_soc; the sign says whether the loop delivered more or less. "
+        "result.soc_est[0], the estimate after the rest, tells you what to expect",
+        worked="The default (offset-free 'disturbance') observer starts from the rest "
+        "before the charge: at rest the surrogate is exact (its dynamic state is zero and "
+        "the voltage is h(s)), so one iterated update on the rest voltage, with the "
+        "voltage sensor's accuracy, is an OCV look-up that replaces the wrong prior "
+        "(SurrogateEKF.start). What is left of the error is the prior's small weight "
+        "against the sensor's: result.soc_est[0] - 0.2 of the run from the guess. From "
+        "then on the SOC is counted, not corrected, so that residual stays: the loop "
+        "believes the cell fuller than it is and stops short by about it. The answer is "
+        "therefore negative and close to -1e4 (soc_est[0] - 0.2). The paper's filter "
+        "ignores the rest, but its voltage innovation moves the SOC at every step "
+        "(lecture 04): it pulls the estimate to whatever SOC explains the measured "
+        "voltage, so a wrong start is forgotten within minutes, and its final SOC hardly "
+        "moves (run the same pair with observer='paper'); its shortfall from the target "
         "comes from the surrogate's own voltage error read as SOC, not from the start. "
-        "In a run at 67 min (20 intervals, gamma = 0.999) the default loop ended at SOC "
-        "0.8991 from the guess 0.3 against 0.8999 from the true start (its estimate "
-        "after the rest: 0.2008), the paper's filter at 0.8902 against 0.8903. The "
-        "losses move with the delivered charge. The lesson: a wrong initial SOC is cheap "
-        "to fix with a rest; an observer that reads model error as SOC is not.",
+        "The losses move with the delivered charge: compare them at the target SOC "
+        "(ChargeResult.loss_at_target), not as made. The lesson: a wrong initial SOC is "
+        "cheap to fix with a rest; an observer that reads model error as SOC is not.",
     ),
 ]
