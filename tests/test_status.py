@@ -165,13 +165,21 @@ def test_a_short_case_reaches_the_sweep_row(tmp_path, surrogate):
     assert row["shortfall"] == pytest.approx(0.9 - row["final_soc"], abs=1e-12)
     assert row["q_loss_Ah"] > 0  # the results are kept
     # new columns last, in the order they came: pareto.csv keeps its order
-    assert list(row)[-4:] == ["shortfall", "q_loss_at_target_Ah", "dq_loss_dsoc_Ah", "at_target"]
+    assert list(row)[-5:] == [
+        "shortfall",
+        "q_loss_at_target_Ah",
+        "dq_loss_dsoc_Ah",
+        "at_target",
+        "extension_s",
+    ]
+    assert row["extension_s"] == 0.0 or row["at_target"].startswith(("extended", "unreached"))
     assert load_series(case, folder)["soc"][-1] == pytest.approx(row["final_soc"])
     assert run_case(case, folder) == row  # and cached as such
 
     infeasible = run_case(Case("cccv", "i_min=0, i_max=1C", 30.0), folder)
     assert infeasible["status"].startswith("infeasible")
-    assert infeasible["shortfall"] is None and list(infeasible)[-4] == "shortfall"
+    assert infeasible["shortfall"] is None and list(infeasible)[-5] == "shortfall"
+    assert infeasible["extension_s"] is None
 
 
 # --- the plots -------------------------------------------------------------------
@@ -229,6 +237,26 @@ def test_the_pareto_plot_draws_a_short_charge_hollow():
     ok_only.loc[ok_only["status"] == SHORT, "status"] = "ok"
     ax = plotting.plot_pareto(ok_only)[0]
     assert not ax.collections and "hollow: target SOC missed" not in _legend(ax)
+    matplotlib.pyplot.close(ax.figure)
+
+
+def test_the_pareto_plot_draws_losses_at_the_target_and_an_unreached_one_as_a_cross():
+    from agecharge_edu import plotting
+
+    table = _table()
+    # at the target: cccv's 60-min charge is read back at SOC 0.9 (a little below as made);
+    # the short surrogate charge never reached it: no loss at the target
+    table["q_loss_at_target_Ah"] = [5.9e-4, 4e-4, 5e-4, None, None]
+    ax = plotting.plot_pareto(table)[0]
+    (cccv,) = [line for line in ax.lines if line.get_label() == "cccv"]
+    assert list(cccv.get_ydata()) == [pytest.approx(0.59), pytest.approx(0.4)]
+    (sur,) = [line for line in ax.lines if line.get_label() == "offline-surrogate"]
+    assert np.isnan(sur.get_ydata()[1])  # off the curve
+    (cross,) = ax.collections  # drawn as a cross at its loss as made, not hollow
+    assert cross.get_offsets().tolist() == [[100.0, pytest.approx(0.3)]]
+    labels = _legend(ax)
+    assert "x: target SOC not reached, loss as made" in labels
+    assert "hollow: target SOC missed" not in labels
     matplotlib.pyplot.close(ax.figure)
 
 

@@ -173,11 +173,14 @@ class LossAtTarget:
     extension_s: float = 0.0
 
     def as_row(self) -> dict:
-        """The sweep row's columns ``q_loss_at_target_Ah``, ``dq_loss_dsoc_Ah``, ``at_target``."""
+        """The sweep row's columns ``q_loss_at_target_Ah``, ``dq_loss_dsoc_Ah``, ``at_target``
+        and ``extension_s`` (how long the DFN ran on past the charge's end to reach the
+        target: 0 for a charge that went past it)."""
         return dict(
             q_loss_at_target_Ah=self.q_loss_Ah,
             dq_loss_dsoc_Ah=self.marginal_Ah,
             at_target=self.reason,
+            extension_s=float(self.extension_s),
         )
 
 

@@ -186,11 +186,34 @@ def _curves(part):
         yield grp.sort_values("t_final_min"), label, style
 
 
+#: Legend text of the crosses: charges that never reached their target SOC.
+_UNREACHED_NOTE = "x: target SOC not reached, loss as made"
+
+
+def _pareto_losses(grp):
+    """A curve's losses to draw [A h] and which of them were never at the target SOC.
+
+    At the target SOC where the table has it (:func:`loss_to_compare`); a row whose charge
+    never reached it (``q_loss_at_target_Ah`` empty) has only its loss as made, which is
+    not the same charge: it is returned apart, to be drawn off the curve.
+    """
+    import pandas as pd
+
+    loss = loss_to_compare(grp).to_numpy()
+    if "q_loss_at_target_Ah" not in grp:  # a table from before the column: as made
+        return loss, np.zeros(len(grp), dtype=bool)
+    at = pd.to_numeric(grp["q_loss_at_target_Ah"], errors="coerce").to_numpy(dtype=float)
+    return loss, ~np.isfinite(at) & np.isfinite(loss)
+
+
 def plot_pareto(table, axes=None, unit="mAh", relative=False):
     """Fig. 4: the DFN's capacity loss against the charge time, per strategy and scenario.
 
-    The loss is :func:`agecharge_edu.charging.result.loss_to_compare`'s (at the target SOC
-    where the table has it); charges that missed their target SOC are hollow.
+    Every loss is at exactly the target SOC
+    (:func:`agecharge_edu.charging.result.loss_to_compare`; a table without
+    ``q_loss_at_target_Ah`` draws losses as made). A charge that missed its target SOC is
+    drawn hollow, at its loss once completed to the target; one that never reached it
+    has no loss at the target: it is drawn as a cross at its loss as made, off the curve.
 
     Parameters
     ----------
@@ -223,25 +246,36 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
             squeeze=False,
         )
     axes = np.asarray(axes).reshape(rows, len(scenarios))
-    any_missed = False
+    any_missed = any_unreached = False
     for col, scenario in enumerate(scenarios):
         part = drawn[drawn["scenario"] == scenario]
         bench = part[part["strategy"] == reference_strategy()]
         reference = loss_to_compare(bench).set_axis(bench["t_final_min"])
         for grp, label, style in _curves(part):
-            miss = _missed(grp)
-            loss = loss_to_compare(grp).to_numpy()
+            loss, unreached = _pareto_losses(grp)
+            miss = _missed(grp) & ~unreached
             per_ah = grp["q_loss_pct"].astype(float).to_numpy() / grp["q_loss_Ah"].to_numpy()
             ys = [1e3 * loss if unit == "mAh" else loss * per_ah]
             if relative:
                 ref = reference.reindex(grp["t_final_min"]).to_numpy()
                 ys.append(100.0 * (loss / ref - 1.0))
             for ax, y in zip(axes[:, col], ys, strict=False):
+                on_curve = np.where(unreached, np.nan, y)
                 (line,) = ax.plot(
-                    grp["t_final_min"], y, label=label, lw=1.3, ms=4, markevery=list(~miss), **style
+                    grp["t_final_min"],
+                    on_curve,
+                    label=label,
+                    lw=1.3,
+                    ms=4,
+                    markevery=list(~miss & ~unreached),
+                    **style,
                 )
                 marker = style.get("marker", "o")
                 any_missed |= _hollow(ax, grp["t_final_min"], y, miss, line.get_color(), marker, 4)
+                if unreached.any():
+                    x = grp["t_final_min"].to_numpy()[unreached]
+                    ax.scatter(x, y[unreached], marker="x", s=25, color=line.get_color(), zorder=3)
+                    any_unreached = True
         axes[0, col].set_title(scenario, fontsize=10)
         axes[-1, col].set_xlabel("charge time t_f [min]")
         for ax in axes[:, col]:
@@ -251,6 +285,8 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
         axes[1, 0].set_ylabel("above the offline DFN's loss [%]")
     if any_missed:
         _note_missed(axes[0, 0])
+    if any_unreached:
+        axes[0, 0].plot([], [], ls="none", marker="x", ms=5, color="0.3", label=_UNREACHED_NOTE)
     axes[0, 0].legend(fontsize=8)
     return axes.ravel()
 

@@ -6,6 +6,7 @@ from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, C
 from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_case, run_cases
 from agecharge_edu.studies.sweep.table import (
     claims,
+    extension_minutes,
     label,
     optimal_labels,
     pareto,
@@ -21,6 +22,7 @@ __all__ = [
     "cached_row",
     "cases",
     "claims",
+    "extension_minutes",
     "label",
     "load_series",
     "loss_to_compare",

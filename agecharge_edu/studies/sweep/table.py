@@ -10,9 +10,17 @@ from agecharge_edu.charging.result import SOC_TOLERANCE, Status, loss_to_compare
 from agecharge_edu.charging.strategies import STRATEGIES, reference_strategy, strategies_of
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, Case, cases
-from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_cases
+from agecharge_edu.studies.sweep.runner import _extension_of, cached_row, load_series, run_cases
 
-__all__ = ["claims", "label", "optimal_labels", "pareto", "verdict_threshold", "view"]
+__all__ = [
+    "claims",
+    "extension_minutes",
+    "label",
+    "optimal_labels",
+    "pareto",
+    "verdict_threshold",
+    "view",
+]
 
 
 def pareto(
@@ -122,6 +130,39 @@ def optimal_labels() -> tuple:
     return tuple(out)
 
 
+def extension_minutes(table):
+    """How many minutes each row's charge was run on past its end to reach the target SOC.
+
+    :func:`~agecharge_edu.charging.result.loss_at_target` completes a charge that stopped
+    short by running the DFN on at its last current; its loss at the target is the loss
+    of a charge that many minutes longer. Read from ``extension_s``, or, in a table from
+    before that column, from the ``at_target`` text.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Rows of :func:`pareto` (columns ``extension_s`` or ``at_target``).
+
+    Returns
+    -------
+    pandas.Series
+        Minutes: 0 for a charge that went past the target, NaN where it was not reached
+        (or the table says neither).
+    """
+    import pandas as pd
+
+    if "extension_s" in table:
+        seconds = pd.to_numeric(table["extension_s"], errors="coerce").astype(float)
+        if "q_loss_at_target_Ah" in table:  # no loss at the target: no extension to report
+            at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce")
+            seconds = seconds.where(np.isfinite(at))
+    elif "at_target" in table:
+        seconds = table["at_target"].map(_extension_of).astype(float)
+    else:
+        seconds = pd.Series(np.nan, index=table.index)
+    return seconds / 60.0
+
+
 def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
     """The smallest loss difference [A h] a claim may call a verdict:
     ``tolerance * (m_a + m_b)``, where ``m = dQ_l/dSOC`` at the target.
@@ -170,8 +211,11 @@ def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
     Returns
     -------
     pandas.DataFrame
-        One row per claim: ``claim``, ``holds_in`` (``"n/m"``), ``ties``,
-        ``median_gain_pct``, ``threshold_pct``, ``verdict`` and ``basis``.
+        One row per claim: ``claim``, ``holds_in`` (``"n/m"``), ``ties`` (pairs within
+        their threshold), ``reversed`` (pairs where the second loses less by more than
+        it), ``median_gain_pct``, ``threshold_pct``, ``verdict`` (``"reproduced"``,
+        ``"partly"``, ``"tie"`` when every pair is within its threshold, ``"not
+        reproduced"``, or ``"not compared (no pairs)"``) and ``basis``.
     """
     import pandas as pd
 
@@ -234,19 +278,29 @@ class _Losses:
         ties = sum(abs(a - b) <= tol for a, b, tol in pairs)
         gain = float(np.median([100 * (b - a) / b for a, b, _ in pairs])) if pairs else np.nan
         thr = float(np.median([100 * tol / b for _, b, tol in pairs])) if pairs else np.nan
-        if not pairs:
-            verdict = "not compared (no pairs)"
-        else:
-            verdict = "reproduced" if n == len(pairs) else ("partly" if n else "not reproduced")
         return dict(
             claim=name,
             holds_in=f"{n}/{len(pairs)}",
             ties=ties,
+            reversed=len(pairs) - n - ties,
             median_gain_pct=round(gain, 2),
             threshold_pct=round(thr, 2),
-            verdict=verdict,
+            verdict=_verdict(n, ties, len(pairs)),
             basis=self.basis,
         )
+
+
+def _verdict(holds: int, ties: int, pairs: int) -> str:
+    """A claim's verdict from its pairs' counts: ``"reproduced"`` (holds in every pair),
+    ``"tie"`` (no pair beyond its threshold either way: within the comparison's noise),
+    ``"not reproduced"`` (holds in none, the reverse in some), ``"partly"`` (the rest)."""
+    if pairs == 0:
+        return "not compared (no pairs)"
+    if holds == pairs:
+        return "reproduced"
+    if holds == 0:
+        return "tie" if ties == pairs else "not reproduced"
+    return "partly"
 
 
 def _compared_rows(table) -> np.ndarray:
