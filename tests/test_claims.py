@@ -69,4 +69,6 @@ def test_extension_minutes_reads_the_column_or_an_old_tables_text():
     new = old.assign(extension_s=[0.0, 130.0, 900.0, None])
     assert extension_minutes(new).iloc[:2].tolist() == [0.0, pytest.approx(130 / 60)]
     assert extension_minutes(new).iloc[2:].isna().all()  # no loss at the target
+    mixed = new.assign(extension_s=[0.0, None, None, None])  # a cache of old and new rows
+    assert extension_minutes(mixed).iloc[1] == pytest.approx(130 / 60)
     assert np.isnan(extension_minutes(pd.DataFrame({"q_loss_Ah": [1.0]})).iloc[0])

@@ -13,7 +13,6 @@ import contextlib
 import json
 import multiprocessing
 import os
-import re
 import signal
 import time
 import warnings
@@ -59,36 +58,9 @@ def _compute(case: Case, cache_dir):
     return plant, charge(case.strategy, plant, problem, **options)
 
 
-#: How :func:`~agecharge_edu.charging.result.loss_at_target` writes an extension's length.
-_EXTENDED_BY = re.compile(r"^extended .* by ([0-9.eE+-]+) s at ")
-
-
-def _extension_of(reason) -> float | None:
-    """How long [s] a charge was run on to reach its target SOC, read off its ``at_target``
-    text (a row written before the ``extension_s`` column): 0 for a charge interpolated
-    where it crossed the target, None where the target was not reached or no charge ran.
-
-    Parameters
-    ----------
-    reason : str
-        A row's ``at_target`` (:attr:`~agecharge_edu.charging.result.LossAtTarget.reason`).
-
-    Returns
-    -------
-    float or None
-    """
-    text = str(reason)
-    if text.startswith("interpolated"):
-        return 0.0
-    found = _EXTENDED_BY.match(text)
-    return float(found.group(1)) if found else None
-
-
 def _complete(row: dict, case: Case, folder) -> dict:
     """A cached row, completed with the loss at the target SOC where it lacks it."""
-    if "q_loss_at_target_Ah" in row:
-        if "extension_s" not in row:  # a row from before the column: its reason says it
-            row = {**row, "extension_s": _extension_of(row.get("at_target"))}
+    if "q_loss_at_target_Ah" in row:  # (a row without extension_s: its at_target says it)
         return row
     if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
         row.update(

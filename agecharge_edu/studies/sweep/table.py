@@ -4,13 +4,15 @@ back (:func:`view`), and the paper's claims checked on delivered charges (:func:
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from agecharge_edu.charging.result import SOC_TOLERANCE, Status, loss_to_compare
 from agecharge_edu.charging.strategies import STRATEGIES, reference_strategy, strategies_of
 from agecharge_edu.storage import atomic_write
 from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, Case, cases
-from agecharge_edu.studies.sweep.runner import _extension_of, cached_row, load_series, run_cases
+from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_cases
 
 __all__ = [
     "claims",
@@ -130,6 +132,31 @@ def optimal_labels() -> tuple:
     return tuple(out)
 
 
+#: How :func:`~agecharge_edu.charging.result.loss_at_target` writes an extension's length.
+_EXTENDED_BY = re.compile(r"^extended .* by ([0-9.eE+-]+) s at ")
+
+
+def _extension_of(reason) -> float | None:
+    """How long [s] a charge was run on to reach its target SOC, read off its ``at_target``
+    text (a row written before the ``extension_s`` column): 0 for a charge interpolated
+    where it crossed the target, None where the target was not reached or no charge ran.
+
+    Parameters
+    ----------
+    reason : str
+        A row's ``at_target`` (:attr:`~agecharge_edu.charging.result.LossAtTarget.reason`).
+
+    Returns
+    -------
+    float or None
+    """
+    text = str(reason)
+    if text.startswith("interpolated"):
+        return 0.0
+    found = _EXTENDED_BY.match(text)
+    return float(found.group(1)) if found else None
+
+
 def extension_minutes(table):
     """How many minutes each row's charge was run on past its end to reach the target SOC.
 
@@ -151,15 +178,15 @@ def extension_minutes(table):
     """
     import pandas as pd
 
+    seconds = pd.Series(np.nan, index=table.index)
     if "extension_s" in table:
         seconds = pd.to_numeric(table["extension_s"], errors="coerce").astype(float)
-        if "q_loss_at_target_Ah" in table:  # no loss at the target: no extension to report
-            at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce")
-            seconds = seconds.where(np.isfinite(at))
-    elif "at_target" in table:
-        seconds = table["at_target"].map(_extension_of).astype(float)
-    else:
-        seconds = pd.Series(np.nan, index=table.index)
+    if "at_target" in table:  # rows from before the column (a cache may mix both)
+        said = table["at_target"].map(_extension_of).astype(float)
+        seconds = seconds.where(np.isfinite(seconds), said)
+    if "q_loss_at_target_Ah" in table:  # no loss at the target: no extension to report
+        at = pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce")
+        seconds = seconds.where(np.isfinite(at))
     return seconds / 60.0
 
 
