@@ -94,8 +94,9 @@ EXERCISES = [
         "exp(g_k[0] / q_k) / s.q_loss_Ah - 1) per cent (solution() computes it). The DFN "
         "itself, sensitivities(plant, [9, 5, 3], [120] * 3, 0.3, 4).q_loss_Ah, changes by "
         "a little less; the linear prediction 100 s.d_q_loss[0] / s.q_loss_Ah by clearly "
-        "less still, about three times further from the DFN than the model's. The side reaction "
-        "grows exponentially with its overpotential, which rises with the current: a model "
+        "less still, about three times further from the DFN than the model's. The side "
+        "reaction grows exponentially with its overpotential, which rises with the "
+        "current: a model "
         "exponential in the step follows it over steps of an ampere, where a linear one "
         "does not, which is what lets the SCP take long steps and still have the DFN "
         "accept them.",
