@@ -60,10 +60,12 @@ def _compute(case: Case, cache_dir):
 
 def _complete(row: dict, case: Case, folder) -> dict:
     """A cached row, completed with the loss at the target SOC where it lacks it."""
-    if "q_loss_at_target_Ah" in row:
+    if "q_loss_at_target_Ah" in row:  # (a row without extension_s: its at_target says it)
         return row
     if row.get("q_loss_Ah") is None:  # infeasible: no charge, no series
-        row.update(q_loss_at_target_Ah=None, dq_loss_dsoc_Ah=None, at_target="no charge")
+        row.update(
+            q_loss_at_target_Ah=None, dq_loss_dsoc_Ah=None, at_target="no charge", extension_s=None
+        )
     else:
         from agecharge_edu.charging.result import ChargeResult
 
@@ -76,6 +78,7 @@ def _complete(row: dict, case: Case, folder) -> dict:
                 "q_loss_at_target_Ah": None,
                 "dq_loss_dsoc_Ah": None,
                 "at_target": f"not computed: its series cannot be read ({exc})",
+                "extension_s": None,
             }
         row.update(result.loss_at_target(case.plant()).as_row())
     stem = os.path.join(folder, case.key())
@@ -176,6 +179,7 @@ def _no_results(status: Status, wall_time_s) -> dict:
         wall_time_s=wall_time_s,
         **dict.fromkeys(("shortfall", "q_loss_at_target_Ah", "dq_loss_dsoc_Ah")),
         at_target="no charge",
+        extension_s=None,
     )
 
 
