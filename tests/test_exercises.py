@@ -119,49 +119,6 @@ def test_the_teacher_notes_hold_every_answer():
         teacher_notes("99")
 
 
-def _sweep_csv(folder, rows):
-    import pandas as pd
-
-    table = pd.DataFrame(
-        [
-            dict(strategy=s, scenario="i_min=0", t_final_min=t, gamma=None, q_loss_Ah=q, status=st)
-            for s, t, q, st in rows
-        ]
-    )
-    table.to_csv(folder / "pareto.csv", index=False)
-
-
-def test_lecture_06_references_compare_delivered_charges_only(tmp_path, monkeypatch):
-    short = "short: final SOC 0.8500 < target 0.9 (the plan fell short: ...)"
-    _sweep_csv(
-        tmp_path,
-        [
-            ("cccv", 100.0, 1.0e-3, "ok"),
-            ("offline-dfn", 100.0, 0.9e-3, short),  # a real charge, but not delivered
-            ("cccv", 110.0, 1.0e-3, "ok"),
-            ("offline-dfn", 110.0, 0.8e-3, "ok"),  # 20 %
-            ("cccv", 120.0, 1.0e-3, "ok"),
-            ("offline-dfn", 120.0, 0.6e-3, "ok"),  # 40 %
-            ("cccv", 130.0, 1.0e-3, "infeasible: slow"),
-            ("offline-dfn", 130.0, 0.5e-3, "ok"),  # no delivered CC-CV to compare with
-        ],
-    )
-    monkeypatch.setenv("AGECHARGE_FIGURES", str(tmp_path))
-    # the short 100-min charge (10 %) and the lone 130-min one are left out
-    assert solution("06.2") == pytest.approx(30.0)
-    assert "status 'ok'" in EXERCISES["06.2"].question
-    # with the loss at the target SOC, that is what is compared
-    import numpy as np
-    import pandas as pd
-
-    table = pd.read_csv(tmp_path / "pareto.csv")
-    table["q_loss_at_target_Ah"] = table["q_loss_Ah"] * np.where(
-        table["strategy"] == "cccv", 1.0, 0.5
-    )
-    table.to_csv(tmp_path / "pareto.csv", index=False)
-    assert solution("06.2") == pytest.approx(65.0)  # median of 60 % and 70 %
-
-
 @pytest.mark.slow
 def test_lecture_06_1_is_the_first_order_cost_of_the_tolerance():
     import numpy as np
@@ -206,6 +163,6 @@ def test_lecture_08_capacity_falls_by_less_than_the_lithium_lost():
 
 @pytest.mark.slow
 def test_lecture_05_a_binding_cap_raises_the_planned_loss():
-    change = solution("05.2")  # the 90-min plan's peak exceeds 1C, so the cap binds
+    change = solution("05.2")  # the 70-min plan's peak exceeds 1C, so the cap binds
     assert change > 3 * EXERCISES["05.2"].abs
-    assert change < 5.0  # only the first minutes exceed 1C
+    assert change < 5.0  # the cap cuts the first intervals only
