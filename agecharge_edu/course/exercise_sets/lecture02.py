@@ -30,11 +30,11 @@ def _ref_02_2():
 
     sur, run = surrogate(), _validation_run()
     current = run.current[1:]
-    ybar = run.outputs[1:] - sur.h(coulomb(0.2, current, sur.dt, sur.capacity_Ah))
-    one_step = sur.arx.predict(current, ybar)[:, 1]  # the eta2 row
+    ytilde = run.outputs[1:] - sur.h(coulomb(0.2, current, sur.dt, sur.capacity_Ah))
+    one_step = sur.arx.predict(current, ytilde)[:, 1]  # the eta2 row
     free_run = sur.arx.simulate(current)[:, 1]
     rms = lambda e: float(np.sqrt(np.mean(e**2)))  # noqa: E731
-    return rms(free_run - ybar[:, 1]) / rms(one_step - ybar[:, 1])
+    return rms(free_run - ytilde[:, 1]) / rms(one_step - ytilde[:, 1])
 
 
 #: The lecture's exercises, in order.
@@ -60,14 +60,14 @@ EXERCISES = [
     Exercise(
         "02.2",
         "Predict, then verify. Run the paper's ARX (surrogate.arx) on the validation "
-        "profile twice: one step ahead (ARXModel.predict, fed the DFN's own past outputs "
+        "profile twice: as a one-step predictor (ARXModel.predict, fed the DFN's own past outputs "
         "y - h(s)) and in free-run simulation (ARXModel.simulate, fed its own). What is "
         "the ratio of the eta2 row's simulation RMSE to its one-step-ahead RMSE, both "
         "against the DFN's y - h(s)? Predict first whether it is near 1, and why.",
         "-",
         _ref_02_2,
         rel=0.03,
-        hint="simulate the DFN on validation_profile(plant) from soc0=0.2; ybar = "
+        hint="simulate the DFN on validation_profile(plant) from soc0=0.2; ytilde = "
         "outputs[1:] - surrogate.h(coulomb(0.2, current, 1.0, plant.capacity_Ah)); "
         "column 1 is eta2",
         worked="The one-step-ahead prediction is what eq. (11) minimises: each step is "
