@@ -57,7 +57,7 @@ EXERCISES = [
         "Predict, then verify. Section 7 printed the share of its charge time that "
         "section 3's 1C CC-CV charge spends in its CV phase. Charge the DFN with CC-CV at 2C (10 A) to 4.2 V, from rest at "
         "SOC 0.2 to SOC 0.9: what share of its charge time [%] is spent in the CV phase? "
-        "Write down first whether you expect more or less than at 1C, and why.",
+        "Do you expect more or less than at 1C, and why? Write it down first.",
         "%",
         _ref_01_1,
         abs=1.0,
@@ -90,10 +90,10 @@ EXERCISES = [
     ),
     Discussion(
         "01.3",
-        "Derive the criterion of section 6: the capacity loss of a constant-current charge "
-        "between two fixed SOCs grows with the current if, and only if, the overpotential "
-        "eta2 at the separator falls by more than RT / (2 alpha_c2 F) per e-fold of the "
-        "current. Start from eqs. (5)-(7).",
+        "Derive the criterion of section 6 from eqs. (5)-(7): by how much must the "
+        "overpotential eta2 at the separator fall per e-fold of the current for the "
+        "capacity loss of a constant-current charge between two fixed SOCs to grow with "
+        "the current?",
         "Eq. (7) gives Q_l as the time integral of -a_s A_surf F int j2 dx, and eqs. (5)-(6) "
         "make j2 = -(i02 / F) exp(-2 alpha_c2 F eta2 / RT). The side reaction is fastest "
         "at the separator, so take eta2 there as representative (a constant factor for "

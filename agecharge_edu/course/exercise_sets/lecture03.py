@@ -35,6 +35,14 @@ def _ref_03_2():
     return float(1.0 - slowest**3600)
 
 
+def _ref_03_4():
+    from scipy.optimize import brentq
+
+    mu_2 = brentq(lambda mu: np.sin(mu) - mu * np.cos(mu), 2.0 * np.pi, 2.5 * np.pi)
+    neg = plant().cell.negative
+    return float(neg.particle_radius_m**2 / (mu_2**2 * neg.diffusivity_m2_s))
+
+
 #: The lecture's exercises, in order.
 EXERCISES = [
     Exercise(
@@ -94,24 +102,27 @@ EXERCISES = [
         "thicknesses), not on the kinetics or the SOC. The SOC-dependent slow modes only "
         "set how long ce0 takes to get there.",
     ),
-    Discussion(
+    Exercise(
         "03.4",
-        "The paper's ARX has a slowest pole near R_n^2 / D_n of the negative particle. Why "
-        "is that no evidence that the pole models diffusion in the particle, and what "
-        "does it model?",
-        "R^2/D is a scale, not a mode. Separating variables in the sphere with no flux at "
-        "r = R gives modes sin(mu r / R) / r with tan(mu) = mu, decaying as "
-        "exp(-mu^2 D t / R^2): the slowest particle mode is R^2 / (mu_1^2 D) with "
-        "mu_1 = 4.493, about twenty times faster than R^2/D, and the positive particle's "
-        "slowest mode is also far from the ARX's pole. The DFN's linearisation shows "
-        "what is slow: modes of lithium redistributing between particles at different "
-        "depths of the electrode, driven by the OCV slope, whose time constants move by "
-        "orders of magnitude across the SOC window; the ARX's pole falls in a gap of the "
-        "DFN's spectrum, between the modes that do not move with the SOC (the nearest "
-        "is tens of percent faster) and these slow ones. Identified on charges that "
-        "sweep the SOC, the ARX fits one pole as a compromise over the moving modes (and, "
-        "at high SOC, modes so slow that over a charge they look like integrators): an "
-        "average over a "
-        "spectrum. Its closeness to R_n^2/D_n is a coincidence of magnitude.",
+        "Derive, then check. The negative particle's second-slowest diffusion mode: between "
+        "which two multiples of pi / 2 does the second positive root mu_2 of tan(mu) = mu "
+        "lie, and what is the time constant R_n^2 / (mu_2^2 D_n) of that mode? Predict "
+        "first in which decade of the DFN's poles table it falls.",
+        "s",
+        _ref_03_4,
+        rel=0.02,
+        hint="tan(mu) = mu is sin(mu) - mu cos(mu) = 0; find the next interval after "
+        "(pi, 3 pi / 2) where that function changes sign and use brentq as section 1 does; "
+        "R_n and D_n are plant.cell.negative.particle_radius_m and .diffusivity_m2_s",
+        worked="Write tan(mu) = mu as f(mu) = sin(mu) - mu cos(mu) = 0, smooth everywhere. "
+        "Between the poles of tan, f changes sign once per branch: f(2 pi) = -2 pi < 0 and "
+        "f(5 pi / 2) = 1 > 0, so mu_2 lies in (2 pi, 5 pi / 2), just below 5 pi / 2 "
+        "(tan grows to meet the line mu there). Solve f = 0 on that interval (brentq). "
+        "The mode decays as exp(-mu_2^2 D_n t / R_n^2), so its time constant is "
+        "R_n^2 / (mu_2^2 D_n): R_n^2 / D_n (section 1 prints it) divided by mu_2^2, "
+        "about three times mu_1^2, so about a third of the slowest particle mode's time "
+        "constant, in the 10-100 s decade. The particle's modes form a ladder "
+        "mu_k ~ (k + 1/2) pi falling off as 1/k^2: none of them is near the ARX's "
+        "slowest pole.",
     ),
 ]
