@@ -141,9 +141,17 @@ _NOTATION = (
         r"D_e(c_e),\ \kappa(c_e)",
         "D_e, κ",
         "the electrolyte's salt diffusivity and ionic conductivity (functions of c_e); "
-        "the effective values are times ε_e^b (Bruggeman, b = 1.5)",
+        "the effective values are times ε_e^b_e (Bruggeman)",
         "m² s⁻¹, S m⁻¹",
         "Electrolyte.diffusivity, Electrolyte.conductivity",
+    ),
+    _Symbol(
+        r"b_e,\ b_s",
+        "b_e, b_s",
+        "Bruggeman exponents: effective transport is ε_e^b_e (electrolyte), ε_s^b_s (solid) "
+        "times the bulk value",
+        "-",
+        "bruggeman_electrolyte, bruggeman_electrode",
     ),
     _Symbol(
         r"\sigma",
