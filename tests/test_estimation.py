@@ -77,6 +77,35 @@ def test_soc_converges_from_a_wrong_start(surrogate, charge):
     assert np.all(err[charge.time >= 600] < 0.02), err[charge.time >= 600].max()
 
 
+def test_a_shorter_last_step_is_counted_for_its_length(plant, surrogate, charge):
+    """The CC-CV charge stops at SOC 0.9 between two samples (its last step is a
+    fraction of a second): the estimate at its end counts that step's charge over its
+    length, not over a whole ``dt``. So Coulomb counting from an exact start is wrong by
+    exactly the charge the DFN's side reaction took, ``Q_l / C_b``."""
+    steps = np.diff(charge.time)
+    assert np.all(steps[:-1] == surrogate.dt) and 0.0 < steps[-1] < 0.1 * surrogate.dt
+    side = charge.q_loss[-1] / surrogate.capacity_Ah
+    for res in (estimate(surrogate, charge, design="disturbance"), open_loop(surrogate, charge)):
+        assert res.final_soc_error == pytest.approx(side, rel=1e-6)
+        assert len(res.soc_est) == len(charge.time)
+        to_soc = steps[-1] * charge.current[-1] / (3600.0 * surrogate.capacity_Ah)
+        assert res.soc_est[-1] - res.soc_est[-2] == pytest.approx(to_soc, rel=1e-9)
+    res = estimate(surrogate, charge, design="paper", gamma=0.995)
+    assert res.voltage_est[-1] == res.voltage_est[-2] and res.soc_std[-1] == res.soc_std[-2]
+
+
+def test_a_trajectory_not_sampled_every_dt_is_refused(plant, surrogate):
+    traj = plant.simulate(np.full(30, 5.0), soc0=0.3)
+    from dataclasses import replace
+
+    bad = replace(traj, time=np.r_[traj.time[:10], traj.time[10:] + 0.5])
+    for run in (lambda: estimate(surrogate, bad), lambda: open_loop(surrogate, bad)):
+        with pytest.raises(ValueError, match="trajectory must be sampled every dt"):
+            run()
+    whole = estimate(surrogate, traj, design="disturbance")  # no shorter last step
+    assert len(whole.soc_est) == len(traj.time)
+
+
 @pytest.mark.parametrize("gamma", [0.999, 0.995])
 def test_forgetting_stays_finite_and_bounded(surrogate, charge, gamma):
     res = estimate(surrogate, charge, design="paper", gamma=gamma, soc0_guess=0.35)

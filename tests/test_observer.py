@@ -121,6 +121,19 @@ def test_forgetting_inflates_the_covariance():
     np.testing.assert_allclose(kf.K, L, rtol=1e-10)
 
 
+def test_the_measurement_gain_is_L_and_K_is_the_same_array():
+    """``kf.L`` is eq. (20)'s gain ``L_k``; ``kf.K``, its older name, is the same array."""
+    sys, Q, R, S = _system(seed=6)
+    kf = KalmanFilter(sys, Q, R, S, gamma=0.95)
+    assert kf.L is kf.K and not np.any(kf.L)  # zero before the first update
+    kf.reset(np.zeros(4), np.eye(4))
+    kf.update([0.5], [1.0, -1.0])
+    P = np.eye(4)
+    L = P @ sys.C.T @ np.linalg.inv(sys.C @ P @ sys.C.T + 0.95 * R)
+    np.testing.assert_allclose(kf.L, L, rtol=1e-10)
+    assert kf.L is kf.K and kf.L.shape == (4, 2)
+
+
 def test_missing_measurement_predicts_only():
     sys, Q, R, S = _system(seed=5)
     kf = KalmanFilter(sys, Q, R, S)

@@ -234,8 +234,11 @@ class KalmanFilter:
         Prediction for the next step.
     x_post, P_post : ndarray
         Estimate after the last measurement.
+    L : ndarray
+        The last measurement-update gain ``L_k`` of eq. (20), (n, p).
     K : ndarray
-        The last measurement-update gain ``L_k``.
+        The same gain, the same array as ``L`` (its older name; the course keeps ``K``
+        for the ARX's innovation-form gain).
     innovation : ndarray
         The last ``y_k - y_hat(x_prior)``.
     Sigma : ndarray
@@ -328,6 +331,20 @@ class KalmanFilter:
         self.K = np.zeros((self.n, self.p))
         self.innovation = np.zeros(self.p)
         self.Sigma = np.zeros((self.p, self.p))
+
+    @property
+    def L(self) -> np.ndarray:
+        """The last measurement-update gain ``L_k = P_prior C_k^T Sigma_k^-1`` (eq. (20)).
+
+        Zero before the first update and after a skipped (missing) measurement; the
+        rows of :attr:`consider` states are zero. The same array as ``K``.
+
+        Returns
+        -------
+        ndarray
+            (n, p).
+        """
+        return self.K
 
     def output(self, x, u) -> np.ndarray:
         """The model's output ``C x + D u + g(x)`` at state ``x`` and input ``u``."""

@@ -25,7 +25,11 @@ class EstimationResult(EstimateErrors):
     """The DFN's SOC and voltage beside an observer's estimates.
 
     Arrays are aligned with the plant trajectory: ``soc_est[k]`` is the SOC at
-    ``time[k]`` given the voltages up to ``time[k]``.
+    ``time[k]`` given the voltages up to ``time[k]``. An observer is sampled every
+    ``surrogate.dt``; a trajectory's last step may be shorter (a protocol stopped by an
+    event between samples): at its end the SOC estimate is the last sample's advanced by
+    the charge counted over that step's length (eq. (9)), the voltage estimate and the
+    SOC's standard deviation are the last sample's (see :func:`estimate`).
 
     Attributes
     ----------
@@ -64,7 +68,10 @@ def estimate(
     ----------
     surrogate : Surrogate
     trajectory : PlantTrajectory
-        The measured current and voltage, from rest (its other fields score the estimate).
+        The measured current and voltage, from rest (its other fields score the estimate),
+        sampled every ``surrogate.dt``. Its last step may be shorter (a protocol stopped
+        between samples): the observer takes no sample there; the SOC estimate at its
+        end is the last sample's plus the charge counted over its length (eq. (9)).
     design : str
         A name in :data:`~agecharge_edu.estimation.designs.DESIGNS`.
     soc0_guess : float, optional
@@ -75,14 +82,19 @@ def estimate(
     Returns
     -------
     EstimationResult
+
+    Raises
+    ------
+    ValueError
+        A step of the trajectory, other than a shorter last one, is not ``surrogate.dt``.
     """
     soc0 = float(trajectory.soc[0]) if soc0_guess is None else float(soc0_guess)
+    n, last = _samples(trajectory, surrogate.dt)
     ekf = SurrogateEKF(surrogate, design, ObserverSettings.of(settings, soc0=soc0))
     ekf.start(float(trajectory.voltage[0]))  # the trajectory starts from rest
-    n = len(trajectory.time) - 1
-    soc = np.empty(n + 1)
-    std = np.empty(n + 1)
-    volt = np.empty(n + 1)
+    soc = np.empty(len(trajectory.time))
+    std = np.empty_like(soc)
+    volt = np.empty_like(soc)
     soc[0], std[0] = ekf.soc, ekf.soc_std
     volt[0] = surrogate.h(ekf.soc)[0] + ekf.voltage_offset
     for k in range(n):
@@ -90,9 +102,53 @@ def estimate(
         ekf.update(current, trajectory.voltage[k + 1])
         volt[k + 1] = ekf.voltage(current)
         soc[k + 1], std[k + 1] = ekf.soc, ekf.soc_std
+    _partial_step(surrogate, trajectory, last, soc, std, volt)
     gamma = ekf.settings.gamma
     label = f"{DESIGNS[design].label}, gamma = {gamma:g}"
     return _result(label, float(gamma), trajectory, soc, std, volt)
+
+
+def _samples(trajectory: PlantTrajectory, dt: float) -> tuple:
+    """The trajectory's whole steps of ``dt`` and the length of a shorter last one.
+
+    Returns
+    -------
+    n, last : int, float
+        ``n`` steps of ``dt`` from the start; ``last`` the length [s] of the step after
+        them (0 when every step is whole).
+
+    Raises
+    ------
+    ValueError
+        A step other than the last is not ``dt`` long, or the last is longer.
+    """
+    steps = np.diff(np.asarray(trajectory.time, dtype=float))
+    whole = np.abs(steps - dt) <= 1e-6 * dt
+    if steps.size and not whole[-1] and 0.0 < steps[-1] < dt:
+        whole, last = whole[:-1], float(steps[-1])
+    else:
+        last = 0.0
+    if not whole.all():
+        k = int(np.flatnonzero(~whole)[0])
+        raise ValueError(
+            f"trajectory must be sampled every dt = {dt:g} s (the observer's step; only its "
+            f"last step may be shorter), got a step of {steps[k]:g} s at t = "
+            f"{trajectory.time[k]:g} s"
+        )
+    return whole.size, last
+
+
+def _partial_step(surrogate, trajectory, last, soc, std, volt) -> None:
+    """The end of a shorter last step, ``last`` seconds long (0: none), in place.
+
+    No sample of the observer: the SOC is the last sample's plus the charge counted over
+    ``last`` seconds (eq. (9)); the voltage estimate and the SOC's std are held.
+    """
+    if last == 0.0:
+        return
+    charge_As = last * float(trajectory.current[-1])
+    soc[-1] = soc[-2] + charge_As / (3600.0 * surrogate.capacity_Ah)  # eq. (9) over `last`
+    std[-1], volt[-1] = std[-2], volt[-2]
 
 
 def _result(label, gamma, trajectory, soc, std, volt) -> EstimationResult:
@@ -101,11 +157,29 @@ def _result(label, gamma, trajectory, soc, std, volt) -> EstimationResult:
 
 
 def open_loop(surrogate: Surrogate, trajectory: PlantTrajectory, soc0: float | None = None):
-    """The surrogate run open loop on the trajectory's current: no correction at all."""
+    """The surrogate run open loop on the trajectory's current: no correction at all.
+
+    Parameters
+    ----------
+    surrogate : Surrogate
+    trajectory : PlantTrajectory
+        Sampled every ``surrogate.dt``; its last step may be shorter (:func:`estimate`).
+    soc0 : float, optional
+        The initial SOC; default the true one.
+
+    Returns
+    -------
+    EstimationResult
+    """
     soc0 = float(trajectory.soc[0]) if soc0 is None else float(soc0)
-    pred = surrogate.simulate(trajectory.current[1:], soc0)
-    std = np.zeros_like(pred.soc)
-    return _result("open-loop surrogate", None, trajectory, pred.soc, std, pred.voltage)
+    n, last = _samples(trajectory, surrogate.dt)
+    pred = surrogate.simulate(trajectory.current[1 : n + 1], soc0)
+    soc, volt = np.append(pred.soc, np.nan), np.append(pred.voltage, np.nan)
+    if last == 0.0:
+        soc, volt = soc[:-1], volt[:-1]
+    std = np.zeros_like(soc)
+    _partial_step(surrogate, trajectory, last, soc, std, volt)
+    return _result("open-loop surrogate", None, trajectory, soc, std, volt)
 
 
 def estimation_table(results) -> pd.DataFrame:
