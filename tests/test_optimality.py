@@ -46,9 +46,8 @@ def test_the_disturbance_observer_counts_the_soc_once_it_has_read_it_at_rest(
     run = cccv_for_time(plant, 67 * 60.0).trajectory
     for model in (scheduled, surrogate):
         est = estimate(model, run, gamma=0.999, design="disturbance", soc0_guess=0.3)
-        counted = est.soc_est[0] + np.concatenate([[0.0], np.cumsum(run.current[1:])]) / (
-            3600.0 * model.capacity_Ah
-        )
+        charge_As = np.cumsum(np.diff(run.time) * run.current[1:])  # its last step is shorter
+        counted = est.soc_est[0] + np.concatenate([[0.0], charge_As]) / (3600.0 * model.capacity_Ah)
         assert abs(est.soc_est[0] - 0.2) < 2e-3  # the rest voltage corrected the guess
         np.testing.assert_allclose(est.soc_est, counted, atol=1e-9)
         # the DFN's SOC lags the count only by the side reaction's charge

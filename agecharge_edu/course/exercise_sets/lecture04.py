@@ -34,6 +34,41 @@ def _ref_04_2():
     return 1e3 * float(np.sqrt(C @ P @ C.T + R)[0, 0])
 
 
+def _ref_04_3():
+    import control
+
+    from agecharge_edu.estimation.filters import noise_model
+    from agecharge_edu.estimation.kalman import KalmanFilter
+
+    c = float(surrogate().dh(0.8)[0])
+    R = noise_model(surrogate())[1]
+    sys = control.ss([[1.0]], [[1.0]], [[c]], [[0.0]], 1.0)
+    kf = KalmanFilter(sys, np.zeros((1, 1)), R, gamma=0.995)
+    kf.reset([0.8], [[0.1**2]])
+    for _ in range(5000):  # converges at the rate gamma per step
+        kf.update(0.0, c * 0.8)
+    return float(kf.L[0, 0])
+
+
+_WORKED_04_3 = (
+    "Measurement update with forgetting: Sigma = c^2 P + gamma R, L = P c / Sigma, P+ = "
+    "(1 - L c) P / gamma = P gamma R / (Sigma gamma) = P R / (c^2 P + gamma R). With A = 1 "
+    "and Q = 0 the next prior is P+, so a fixed point P > 0 solves c^2 P + gamma R = R: "
+    "P = (1 - gamma) R / c^2, and there L = P c / (c^2 P + gamma R) = (1 - gamma) R / c / R "
+    "= (1 - gamma) / c, whatever R. Evaluate c = surrogate.dh(0.8)[0], then (1 - 0.995) / c; "
+    "the KalmanFilter on control.ss([[1]], [[1]], [[c]], [[0]], 1) with Q = 0, R = "
+    "noise_model(surrogate)[1] and gamma = 0.995, updated a few thousand times, gives kf.L "
+    "to many digits (p = c^2 P / R follows p -> p / (p + gamma), which converges at the "
+    "rate gamma per step). Reading: the information 1 / P = c^2 / ((1 - gamma) R) is that "
+    "of 1 / (1 - gamma) measurements, so forgetting keeps a window of about 1 / (1 - "
+    "gamma) samples and the gain never falls below (1 - gamma) / c; at gamma = 1 P and L "
+    "fall to zero and the estimate settles on what it has seen. In the paper's filter "
+    "the ARX states are forgotten too and explain the same voltage, so its SOC keeps "
+    "far less than this bound: the lecture's account shows its standard deviation "
+    "growing along the charge at gamma = 0.995."
+)
+
+
 #: The lecture's exercises, in order.
 EXERCISES = [
     Exercise(
@@ -78,28 +113,49 @@ EXERCISES = [
         "the identification residual; the rest is the uncertainty of the states the "
         "voltage does not see and of the SOC.",
     ),
-    Discussion(
+    Exercise(
         "04.3",
-        "Show that forgetting is prior inflation: the measurement update with forgetting "
-        "factor gamma (Sigma = C P C^T + gamma R, L = P C^T Sigma^-1, P+ = (I - L C) P / "
-        "gamma in its Joseph form) is an ordinary Kalman update on the prior covariance "
-        "P' = P / gamma. What does that say about Q, and how does it differ from Simon's "
-        "fading-memory filter?",
-        "Substitute P = gamma P'. Then Sigma = gamma C P' C^T + gamma R = gamma (C P' C^T + "
-        "R) = gamma Sigma', and L = gamma P' C^T (gamma Sigma')^-1 = P' C^T Sigma'^-1 = L': "
-        "the gain, and hence the posterior mean x+ = x- + L e, are those of an ordinary "
-        "update with prior P'. The covariance: (I - L C) P / gamma = (I - L' C) P', the "
-        "ordinary posterior of P'; in Joseph form (I - L C) P (I - L C)^T / gamma + L R L^T "
-        "= (I - L' C) P' (I - L' C)^T + L' R L'^T, the ordinary Joseph form of P'. So every "
-        "step divides the prior by gamma before an ordinary update: the filter behaves as "
-        "if its prediction were 1/gamma times less certain than computed, and leans on the "
-        "measurement. Since P- = A P+ A^T + Q (plus the S terms), the whole prior is "
-        "inflated, Q included: it is equivalent to an ordinary filter with A P+ A^T / gamma "
-        "and Q / gamma. Simon's fading-memory filter (2006, sec. 7.4) inflates only "
-        "alpha^2 A P+ A^T and adds Q unscaled; the two coincide with alpha^2 = 1/gamma when "
-        "Q = 0. Only the innovation covariance reported, Sigma = gamma Sigma', differs by "
-        "the factor gamma. At gamma < 1 the information about slow states (the SOC) is "
-        "thrown away every step, which is why the SOC estimate follows the voltage "
-        "residual more as gamma falls.",
+        "Derive, then check: an SOC-only filter, s_{k+1} = s_k + kappa I_k with no process "
+        "noise (A = 1, Q = 0), measures y_k = c s_k + v_k (noise variance R) and forgets "
+        "at gamma. Derive the prior variance P it settles to and its gain L = P c / (c^2 P "
+        "+ gamma R) there, as formulas in gamma, c and R. Then evaluate L [1/V] for gamma "
+        "= 0.995, c = dh_V/ds of the paper's surrogate at SOC 0.8 (surrogate.dh(0.8)) and "
+        "R from noise_model(surrogate), and check your formula against the toolkit's "
+        "KalmanFilter run on that scalar model for a few thousand steps.",
+        "1/V",
+        _ref_04_3,
+        rel=0.002,
+        hint="With forgetting, P+ = (1 - L c) P / gamma = P R / (c^2 P + gamma R); with A = 1 "
+        "and Q = 0 the next prior is P+. Solve P = P R / (c^2 P + gamma R) for P > 0. To "
+        "check: KalmanFilter(control.ss([[1.0]], [[1.0]], [[c]], [[0.0]], 1.0), "
+        "np.zeros((1, 1)), R, gamma=0.995), then kf.L after many update(0.0, c s).",
+        worked=_WORKED_04_3,
+    ),
+    Discussion(
+        "04.4",
+        "The 'disturbance' design reads the SOC from the rest voltage, then only counts "
+        "the measured current: no voltage during the charge corrects it. Name the errors "
+        "of its SOC estimate that therefore stay uncorrected until the next rest, say how "
+        "each grows over a charge (with time, with the charge delivered, or not at all), "
+        "and what the toolkit does about each.",
+        "Four. (1) The rest reading's own error: the reading weighs the rest voltage "
+        "(the sensor's accuracy sigma_V, voltage_std_V) against the prior, so it is off by "
+        "about sigma_V / (dh_V/ds) plus the small pull of a wrong prior (the lecture's "
+        "start at SOC 0.35 shows the pull), constant over the charge. (2) A "
+        "current-sensor bias b: counted every second, it adds b t / (3600 C_b), linear in "
+        "time whatever the current. The charger measures b from the rest's current "
+        "readings (Charger.rest, DriftFilter.at_rest) and subtracts it "
+        "(Charger.observe). (3) A capacity error: the count divides the charge by C_b, so "
+        "a relative error eps of the capacity makes the SOC's increase wrong by eps times "
+        "that increase: it grows with the charge delivered. The drift filter "
+        "(agecharge_edu.estimation.drift) learns the capacity from the SOC change "
+        "between two rests against the charge counted between them, and carries it to "
+        "the next charge (lecture 08). (4) The side reaction's charge, which the DFN's "
+        "SOC loses and the count does not: Q_l / C_b, growing with the side reaction's "
+        "rate over the charge; it is the design's whole final error from a true start in the "
+        "lecture, and the next rest reading absorbs it. Why not correct them from the "
+        "voltage: the SOC and a voltage disturbance are not jointly detectable (the rank "
+        "test), so any correction would take the surrogate's voltage error for SOC, which "
+        "is exactly the paper's filter's drift.",
     ),
 ]
