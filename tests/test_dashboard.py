@@ -150,3 +150,28 @@ def test_both_renderers_draw_the_charge_and_say_how_long_it_took(plant, surrogat
         Dashboard(explorer, renderer="svg")
     with pytest.raises(ValueError, match=r"dpi must be an integer in \[20, 600\]"):
         Dashboard(explorer, dpi=0, renderer="reference")
+
+
+def test_the_summary_compares_at_the_target_and_says_a_short_charge_missed_it(dashboard):
+    """The loss at the target SOC first, the minutes a short charge was run on past t_f
+    beside it, the loss as made after, and "missed its target" where it did."""
+    from dataclasses import replace
+
+    from agecharge_edu.charging.result import LossAtTarget
+
+    good = dashboard.redraw()
+    line = Dashboard.describe(good)
+    assert good.delivered and "missed" not in line
+    extension = good.at_target.extension_s / 60.0  # a few seconds at most, within the tolerance
+    assert (f"extended {extension:.2f} min past t_f" in line) == (extension > 0)
+    assert f"Q_l = {1e3 * good.q_loss_at_target_Ah:.4f} mAh at the target SOC" in line
+    assert f"as made {1e3 * good.q_loss_Ah:.4f} mAh" in line
+    extended = LossAtTarget(6e-4, 2e-3, "extended", "extended ... by 130 s", 130.0)
+    short = replace(good, status="short: final SOC 0.8855 < target 0.9", at_target=extended)
+    line = Dashboard.describe(short)
+    assert "0.6000 mAh at the target SOC, extended 2.17 min past t_f" in line
+    assert "missed its target [short: final SOC 0.8855" in line
+    unreached = LossAtTarget(None, None, "unreached", "unreached: stopped at SOC 0.85")
+    line = Dashboard.describe(replace(short, at_target=unreached))
+    assert "as made (at the target SOC: unreached: stopped at SOC 0.85)" in line
+    assert "missed its target" in line and "past t_f" not in line

@@ -230,7 +230,7 @@ def test_a_computed_charge_that_misses_its_target_keeps_its_status(explorer, mon
     (star,) = [line for line in axes[4].lines if line.get_marker() == "*"]
     assert star.get_markerfacecolor() == "none" and "missed" in star.get_label()
     text = axes[5].texts[0].get_text()
-    assert text.startswith("short: final SOC") and "Q_l = " in text
+    assert text.startswith("missed its target: short: final SOC") and "Q_l = " in text
     # carrying SOC 0.23 to 0.9 at 1 A takes hours, past the extension's cap: there is no
     # loss at the target, and the summary says why
     assert snap.at_target.how == "unreached" and "Q_l at the target SOC: unreached" in text
@@ -281,3 +281,38 @@ def test_the_dashboard_draws_a_snapshot_and_the_front(explorer):
     assert star and star[0].get_xdata()[0] == 60.0
     assert "Q_l" in axes[5].texts[0].get_text()
     matplotlib.pyplot.close(axes[0].figure)
+
+
+def test_the_observer_choice_decides_what_gamma_does(explorer):
+    """Lecture 07's experiment, gamma = 1 against 0.98: the paper's filter forgets every
+    state, the SOC's too, so gamma moves its charge; the default observer forgets only
+    its voltage disturbance. A paper-tuned design on the SOC-scheduled surrogate is
+    refused with the fix named, and the setting stays as it was."""
+    base = dict(strategy="closed-loop", t_final_min=60.0, n_intervals=10)
+    before = explorer.setting
+    with pytest.raises(ValueError, match=r"observer 'paper' is tuned by the paper ARX.*surrogate"):
+        explorer.update(**base, observer="paper")
+    assert explorer.setting == before
+    assert Setting(observer="paper").observer == "paper"  # a field on its own is valid
+    paper = dict(base, surrogate="paper (eq. 24)", observer="paper")
+    one, forgets = (explorer.update(**paper, gamma=g) for g in (1.0, 0.98))
+    assert forgets.source == "computed"  # gamma is part of the key of the paper's filter
+    assert abs(forgets.soc_est[-1] - one.soc_est[-1]) > 0.005
+    assert abs(forgets.q_loss_Ah / one.q_loss_Ah - 1) > 0.01
+    ours = [explorer.update(**base, observer="disturbance", gamma=g) for g in (1.0, 0.98)]
+    assert all(s.delivered for s in ours)
+    assert abs(ours[1].q_loss_Ah / ours[0].q_loss_Ah - 1) < 0.01  # it counts the charge
+
+
+def test_a_short_charges_extension_is_read_from_the_sweep_row(explorer, tmp_path):
+    case = Case("mscc", "i_min=0", 60.0)
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    status = "short: final SOC 0.8855 < target 0.9 (voltage bound 4.2 V reached)"
+    reason = "extended from its final state by 130 s at 2.09 A (from SOC 0.8855)"
+    row = {"status": status, "q_loss_Ah": 1.25e-3, "q_loss_at_target_Ah": 1.3e-3}
+    _fake_case(folder, case, {**row, "at_target": reason}, final_soc=0.8855)
+    snap = explorer.update(strategy="mscc", t_final_min=60.0)
+    assert snap.missed and snap.at_target.extension_s == 130.0
+    assert snap.extension_min == pytest.approx(130.0 / 60.0)
+    assert snap.q_loss_at_target_Ah == 1.3e-3

@@ -60,6 +60,13 @@ def _control(W, spec, value):
     return W.FloatSlider(value=value, min=lo, max=hi, step=meta["step"], **readout, **slider)
 
 
+def _observes(setting) -> bool:
+    """Whether the setting's strategy runs an observer (the closed loop)."""
+    from agecharge_edu.charging.strategies import STRATEGIES
+
+    return "observer" in STRATEGIES[setting.strategy].options
+
+
 class Dashboard:
     """The explorer's controls, status, summary and figure as one ipywidget.
 
@@ -219,23 +226,33 @@ class Dashboard:
         if snap.delivered:
             self.status.value = self._status_html("ready", "ready", self.timings)
         else:  # infeasible, or a charge that missed its target SOC: flagged
-            self.status.value = self._status_html("missed", snap.status, self.timings)
+            text = f"missed its target: {snap.status}" if snap.missed else snap.status
+            self.status.value = self._status_html("missed", text, self.timings)
         self._refresh_display()
         return snap
 
     @staticmethod
     def describe(snap: Snapshot) -> str:
-        """One line on a charge: strategy, charge time, loss, final SOC, status, source."""
+        """One line on a charge: strategy (and observer), charge time, the loss at the
+        target SOC with the minutes a short charge was extended past ``t_f``, the loss as
+        made, final SOC, ``missed its target`` where it did, and the source."""
         s = snap.setting
-        head = f"{s.strategy} at {s.t_final_min:g} min"
+        observer = f" ({s.observer} observer)" if _observes(s) else ""
+        head = f"{s.strategy}{observer} at {s.t_final_min:g} min"
         if not snap.charged:
             return f"{head}: {snap.status}"
-        flag = "" if snap.delivered else f" [{snap.status}]"
-        at = snap.q_loss_at_target_Ah
-        target = "" if at is None else f" ({1e3 * at:.4f} mAh at the target SOC)"
+        at, made = snap.q_loss_at_target_Ah, f"{1e3 * snap.q_loss_Ah:.4f} mAh"
+        if at is None:
+            why = "not computed" if snap.at_target is None else snap.at_target.reason
+            loss = f"Q_l = {made} as made (at the target SOC: {why})"
+        else:
+            extension = snap.extension_min
+            extended = f", extended {extension:.2f} min past t_f" if extension else ""
+            loss = f"Q_l = {1e3 * at:.4f} mAh at the target SOC{extended} (as made {made})"
+        flag = f", missed its target [{snap.status}]" if snap.missed else ""
         return (
-            f"{head}: Q_l = {1e3 * snap.q_loss_Ah:.4f} mAh{target}, final SOC "
-            f"{snap.final_soc:.3f}{flag} ({snap.source}, {snap.compute_s:.1f} s)"
+            f"{head}: {loss}, final SOC {snap.final_soc:.3f}{flag} "
+            f"({snap.source}, {snap.compute_s:.1f} s)"
         )
 
     def show(self) -> Dashboard:

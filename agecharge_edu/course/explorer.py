@@ -3,7 +3,9 @@
 An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the DFN
 charge of one strategy at one :class:`Setting` (charge time, forgetting factor, current
 cap, the output bounds of :func:`agecharge_edu.charging.problem.default_output_bounds`,
-surrogate). What does not change between settings is reused: the surrogates (identified
+surrogate, the closed loop's observer design). A snapshot carries the DFN's loss at
+exactly the target SOC and, for a charge that stopped short, how long that loss's
+extension ran past ``t_f``. What does not change between settings is reused: the surrogates (identified
 once, cached on disk), every charge computed (in memory) and the sweep's cached charges.
 """
 
@@ -119,8 +121,13 @@ class Setting:
         ``"exp"`` (default, exact) or ``"quadratic"`` (QP subproblems, faster).
     observer : str
         The closed loop's observer design, a name in
-        :data:`agecharge_edu.estimation.designs.DESIGNS`; a design tuned by the paper
-        ARX (all but the offset-free one) needs the paper's surrogate.
+        :data:`agecharge_edu.estimation.designs.DESIGNS`. ``gamma`` acts where the
+        design forgets: ``"paper"`` (the paper's filter) forgets every state, the SOC's
+        too; ``"arx-forgetting"`` and ``"coulomb"`` the ARX states only; the default
+        ``"disturbance"`` only its voltage disturbance (its SOC is counted), so there
+        ``gamma`` changes little. A design tuned by the paper ARX (all but
+        ``"disturbance"``) needs one of the paper's surrogates (:meth:`Explorer.update`
+        refuses it on the SOC-scheduled one).
 
     Notes
     -----
@@ -289,6 +296,20 @@ class Snapshot:
         return None if self.at_target is None else self.at_target.q_loss_Ah
 
     @property
+    def extension_min(self) -> float | None:
+        """How long :func:`~agecharge_edu.charging.result.loss_at_target` ran a short
+        charge on past ``t_f`` to reach the target SOC [min]: 0 for a charge that reached
+        it, None when there is no loss at the target."""
+        if self.at_target is None or self.at_target.q_loss_Ah is None:
+            return None
+        return self.at_target.extension_s / 60.0
+
+    @property
+    def missed(self) -> bool:
+        """Whether a charge was made and missed its target SOC (``"short"``, ``"over"``)."""
+        return self.charged and not self.status.ok
+
+    @property
     def final_soc(self) -> float | None:
         """The DFN's final SOC (None if infeasible)."""
         return None if self.charge is None else self.charge.final_soc
@@ -302,6 +323,31 @@ class Snapshot:
     def max_violation(self) -> dict:
         """Largest violation of each of the setting's bounds by the DFN [V] (empty if infeasible)."""
         return {} if self.charge is None else self.charge.max_violation
+
+
+def _check_observer(setting: Setting) -> None:
+    """Refuse a closed loop whose observer design cannot filter on the chosen surrogate:
+    the paper-tuned designs (all but the offset-free one) need a paper ARX."""
+    from agecharge_edu.estimation.designs import design_of
+
+    if "observer" not in STRATEGIES[setting.strategy].options:
+        return
+    kind = SURROGATE_CHOICES[setting.surrogate][0]
+    if kind == "scheduled" and not design_of(setting.observer).scheduled:
+        papers = tuple(name for name, (k, _) in SURROGATE_CHOICES.items() if k == "paper")
+        raise ValueError(
+            f"observer {setting.observer!r} is tuned by the paper ARX's noise model: with it, "
+            f"surrogate must be one of {papers}, got {setting.surrogate!r} (or choose "
+            f"observer={_DEFAULT_OBSERVER!r}, which filters on either)"
+        )
+
+
+def _extension_s(reason: str) -> float:
+    """The seconds a sweep row's ``at_target`` says its charge was extended (0 if none)."""
+    import re
+
+    found = re.match(r"extended .*?by ([0-9.]+) s", reason)
+    return float(found.group(1)) if found else 0.0
 
 
 class Explorer:
@@ -349,6 +395,12 @@ class Explorer:
         Returns
         -------
         Snapshot
+
+        Raises
+        ------
+        ValueError
+            A field out of its range, an unknown field, or a closed loop whose
+            ``observer`` is tuned by the paper ARX on the SOC-scheduled ``surrogate``.
         """
         if progress is not None and not callable(progress):
             raise ValueError(f"progress must be a callable taking a fraction, got {progress!r}")
@@ -356,6 +408,7 @@ class Explorer:
         if unknown:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
         setting = replace(self.setting, **changes)  # validates
+        _check_observer(setting)
         self.setting = setting
         key = setting.relevant()
         if key in self._memory:
@@ -418,7 +471,8 @@ class Explorer:
         if "q_loss_at_target_Ah" in row:  # the sweep's own, with its reason
             value = row["q_loss_at_target_Ah"]
             how = "unreached" if value is None else str(row["at_target"]).split(" ")[0]
-            at = LossAtTarget(value, row.get("dq_loss_dsoc_Ah"), how, row["at_target"])
+            reason = str(row["at_target"])
+            at = LossAtTarget(value, row.get("dq_loss_dsoc_Ah"), how, reason, _extension_s(reason))
         return Snapshot(s, status, result, source="sweep cache", at_target=at)
 
     def _compute(self, s: Setting, progress=None) -> Snapshot:

@@ -374,7 +374,8 @@ def _explorer_summary(snapshot) -> str:
     """The text of the explorer's summary panel: why it missed, the losses, the source."""
     lines = []
     if not snapshot.status.ok:  # infeasible, or a charge that missed its target SOC: why
-        lines = textwrap.wrap(snapshot.status, 60)[:3]
+        missed = snapshot.time_s.size > 0  # a charge was made
+        lines = textwrap.wrap(("missed its target: " if missed else "") + snapshot.status, 60)[:3]
     if snapshot.time_s.size > 0:
         at = getattr(snapshot, "at_target", None)
         lines += [
@@ -393,7 +394,8 @@ def _at_target_lines(at):
         return []
     if at.q_loss_Ah is None:
         return textwrap.wrap(f"Q_l at the target SOC: {at.reason}", 60)[:2]
-    return [f"Q_l at the target SOC = {1e3 * at.q_loss_Ah:.4f} mAh ({at.how})"]
+    extended = f", +{at.extension_s / 60.0:.2f} min past t_f" if at.extension_s else ""
+    return [f"Q_l at the target SOC = {1e3 * at.q_loss_Ah:.4f} mAh ({at.how}{extended})"]
 
 
 def _check_dpi(dpi):
