@@ -35,8 +35,20 @@ def _charge_07(t_final_min, v_max_V=None):
     return snap
 
 
+#: Exercise 07.1's closed loop: the paper's filter and planner on the paper's surrogate.
+_PAPER_LOOP_07 = dict(
+    strategy="closed-loop",
+    t_final_min=67.0,
+    n_intervals=20,
+    surrogate="paper (eq. 24)",
+    observer="paper",
+    gamma=0.995,
+)
+
+
 def _ref_07_1():
-    return 1e3 * _charge_07(90.0).q_loss_Ah  # the default bounds
+    snap = _explorer().update(**_PAPER_LOOP_07)
+    return float(snap.soc_est[-1] - snap.final_soc)  # the estimate minus the truth
 
 
 def _ref_07_2():
@@ -49,37 +61,54 @@ def _ref_07_2():
 EXERCISES = [
     Exercise(
         "07.1",
-        "With the explorer: the offline surrogate at 90 min and 20 intervals, default "
-        "bounds (voltage <= 4.2 V, no plating: eta2 >= -0.4 V). What is the DFN's "
-        "capacity loss [mAh]?",
-        "mAh",
+        "Predict, then verify. The explorer's closed loop at 67 min with 20 intervals, "
+        "the paper's filter and planner on the paper's surrogate (observer='paper', "
+        "surrogate='paper (eq. 24)') at gamma = 0.995. From the lecture's account of "
+        "why the paper's filter stops short, predict the sign of the filter's final SOC "
+        "estimate minus the DFN's final SOC. Then compute it: soc_est[-1] - final_soc "
+        "of the explorer's snapshot.",
+        "-",
         _ref_07_1,
-        rel=0.005,
-        hint="explorer.update(strategy='offline-surrogate', t_final_min=90, n_intervals=20)",
+        abs=0.004,
+        hint="explorer.update(strategy='closed-loop', t_final_min=67, n_intervals=20, "
+        "surrogate='paper (eq. 24)', observer='paper', gamma=0.995); the snapshot has "
+        "soc_est and final_soc",
+        worked="At gamma = 0.995 the paper's filter forgets every state, the SOC's too, "
+        "and the account (the sweep's and the 67-min charges' status lines) has its "
+        "estimate ending below the truth at every charge time from 60 to 120 min: "
+        "predict a negative sign. One explorer update with the settings of the question "
+        "gives the snapshot; subtract its final_soc from soc_est[-1]. With 20 intervals "
+        "the numbers differ from the sweep's 100 (0.787 against 0.847 there), the sign "
+        "does not.",
     ),
     Exercise(
         "07.2",
-        "The same strategy and intervals at t_f = 60 min, where the voltage bound binds at "
-        "the end of the charge: tighten it to 4.18 V (v_max_V = 4.18). By how many per "
-        "cent does the loss change against 60 min with the default bound (both charges "
-        "deliver SOC 0.9)?",
+        "Predict, then verify. The offline surrogate at t_f = 60 min and 20 intervals, "
+        "where the voltage bound binds at the end of the charge: tighten it to 4.18 V "
+        "(v_max_V = 4.18). Predict the sign of the change of the DFN's loss from what a "
+        "tighter active bound does to the planner's optimum. Then compute: by how many "
+        "per cent does the loss change against 60 min with the default bound (both "
+        "charges deliver SOC 0.9)?",
         "%",
         _ref_07_2,
         abs=0.2,
-        hint="explorer.update(t_final_min=60, v_max_V=4.2), then v_max_V=4.18; "
-        "100 (Q_tight - Q_default) / Q_default; it can be either sign",
-        worked="Two explorer updates of the offline surrogate at 60 min and 20 intervals, "
-        "the default voltage bound and then v_max_V = 4.18, both delivering SOC 0.9, and "
-        "the relative change of the DFN's loss. Exercise 07.3 asks for its sign.",
+        hint="explorer.update(strategy='offline-surrogate', t_final_min=60, "
+        "n_intervals=20, v_max_V=4.2), then v_max_V=4.18; 100 (Q_tight - Q_default) / "
+        "Q_default",
+        worked="A tighter bound shrinks the planner's feasible set, and where the bound is "
+        "active its optimum rises: predict a positive change. Two explorer updates of "
+        "the offline surrogate at 60 min and 20 intervals, the default voltage bound and "
+        "then v_max_V = 4.18, both delivering SOC 0.9, and the relative change of the "
+        "DFN's loss. Exercise 07.3 asks why the sign holds on the DFN too.",
     ),
     Discussion(
         "07.3",
         "Explain the sign of 07.2's change: tightening the voltage bound from 4.2 to "
         "4.18 V at 60 min changes the DFN's loss in the direction you computed. Why that "
-        "direction, and does the same tightening change anything at 90 min?",
-        "The change is positive: the tighter bound costs loss (the reference of 07.2, "
-        "about +3 % when this was written; the plan's own predicted loss rose too, by "
-        "more, about +9 %). The planner minimises eq. (13) on the surrogate subject to "
+        "direction, and does the same tightening change anything at 90 min? (Compute it.)",
+        "The change is positive: the tighter bound costs loss (solution('07.2') gives it; "
+        "compare the two plans' own predicted losses, plan.q_loss_Ah, to see that the "
+        "plan's rises too). The planner minimises eq. (13) on the surrogate subject to "
         "the bounds. Tightening a bound shrinks the feasible set, so the optimum of the "
         "planner's problem cannot fall; where the bound is active (it is at 60 min: "
         "lecture 07 prints the voltage bound's activity on the plan) its Lagrange "
@@ -91,10 +120,34 @@ EXERCISES = [
         "negative and the loss rate, exponential in eta2, is higher. On the DFN the "
         "argument is not a theorem (the DFN's loss is not what the plan minimises, and "
         "the plan is applied open loop), so the sign had to be computed: it is the "
-        "plan's sign. At 90 min the voltage bound is not active: the plan's voltage "
-        "peaks about 21 mV inside the default bound less its back-off, below even the "
-        "tightened one, so the tightening cuts nothing off the optimum and the plan and "
-        "the DFN's loss are unchanged, to the solver's tolerance (computed: a change of "
-        "about 0.001 %). A bound that is not active has a zero multiplier.",
+        "plan's sign. At 90 min the voltage bound is not active: compute the plan's "
+        "largest voltage (evaluate(surrogate, problem, plan.currents)['outputs']"
+        "['voltage'].max()) against 4.2 V less the back-off beta, and it sits below even "
+        "the tightened bound, so the tightening cuts nothing off the optimum; the two "
+        "90-min explorer updates (v_max_V = 4.2 and 4.18) give the same DFN loss to the "
+        "solver's tolerance. A bound that is not active has a zero multiplier.",
+    ),
+    Discussion(
+        "07.4",
+        "In the lecture's experiment gamma = 0.98 moved the paper's filter's charge and "
+        "left the default observer's almost where it was. From what each observer "
+        "design forgets (lecture 04), explain why, and say what the forgetting factor's "
+        "memory is at gamma = 0.98, 0.995 and 0.999 in seconds of 1-s samples.",
+        "The paper's filter applies its scalar forgetting factor to every state's "
+        "covariance, the SOC's included: each step the prior covariance is divided by "
+        "gamma, so old information fades with a memory of about 1/(1 - gamma) samples: "
+        "50 s at 0.98, 200 s at 0.995, 1000 s at 0.999, none at 1. With the SOC's "
+        "information forgotten, the SOC is re-estimated from the recent voltage, and "
+        "the part of the paper surrogate's voltage error that the filter puts on the "
+        "SOC moves the estimate by that voltage over the OCV's slope. The planner plans "
+        "from that estimate and stops when it reads the target (or when the surrogate, "
+        "from that state, predicts plating), so gamma changes when and how the charge "
+        "ends, and its loss at the target. The default 'disturbance' design fixes the "
+        "SOC at rest, where the surrogate is exact, and then counts it: the voltage "
+        "never corrects it, and gamma forgets only the integrating voltage disturbance "
+        "d, which the planner adds to its voltage prediction (fading into the back-off "
+        "beta). A shorter memory of d changes how fast it follows the measured error "
+        "but not the SOC, which decides when the charge ends: the charge barely moves. "
+        "Gamma matters where the observer forgets a state the plan depends on.",
     ),
 ]
