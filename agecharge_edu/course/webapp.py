@@ -39,7 +39,12 @@ def _app_notebook(settings: dict | None = None, figures=None):
             "Lecture 07's dashboard: change a control and the DFN charges again with that "
             "setting (a closed loop takes a few seconds). The figure shows the current, the "
             "SOC and voltage (DFN and estimate), the plating overpotential against its "
-            "bound and the charge on the Pareto front of the sweep."
+            "bound and the charge on the Pareto front of the sweep; the summary compares "
+            "losses at the target SOC, with the minutes a short charge was run on past "
+            "t_f. The observer control chooses the closed loop's filter: the forgetting "
+            "factor gamma acts where it forgets (the paper's filter, on the paper's "
+            "surrogate, forgets every state; the default, offset-free one only its voltage "
+            "disturbance)."
         ),
         nbformat.v4.new_code_cell(
             "from agecharge_edu.course.dashboard import Dashboard\n\n"

@@ -47,7 +47,11 @@ _PAPER_LOOP_07 = dict(
 
 
 def _ref_07_1():
-    snap = _explorer().update(**_PAPER_LOOP_07)
+    from dataclasses import asdict
+
+    from agecharge_edu.course.explorer import Setting
+
+    snap = _explorer().update(**asdict(Setting(**_PAPER_LOOP_07)))  # every other field default
     return float(snap.soc_est[-1] - snap.final_soc)  # the estimate minus the truth
 
 
