@@ -1,4 +1,4 @@
-"""Lecture 07's exercises: the explorer."""
+"""Lecture 07's exercises: the closed loop at work, the paper's own run and the explorer."""
 
 from __future__ import annotations
 
@@ -82,8 +82,8 @@ EXERCISES = [
         "estimate ending below the truth at every charge time from 60 to 120 min: "
         "predict a negative sign. One explorer update with the settings of the question "
         "gives the snapshot; subtract its final_soc from soc_est[-1]. With 20 intervals "
-        "the numbers differ from the sweep's 100 (0.787 against 0.847 there), the sign "
-        "does not.",
+        "the numbers differ from those of the sweep's 100 (the committed 67-min row's "
+        "estimate and final SOC), the sign does not.",
     ),
     Exercise(
         "07.2",
