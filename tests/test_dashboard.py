@@ -175,3 +175,17 @@ def test_the_summary_compares_at_the_target_and_says_a_short_charge_missed_it(da
     line = Dashboard.describe(replace(short, at_target=unreached))
     assert "as made (at the target SOC: unreached: stopped at SOC 0.85)" in line
     assert "missed its target" in line and "past t_f" not in line
+
+
+def test_the_observer_control_refuses_a_design_the_surrogate_cannot_carry(plant, surrogate):
+    """The observer is a control; a paper-tuned design on the SOC-scheduled surrogate is
+    refused at construction, and from the controls shown in the status line."""
+    explorer = Explorer(plant)
+    assert "observer" in CONTROL_NAMES
+    with pytest.raises(ValueError, match="surrogate must be one of"):
+        Dashboard(explorer, strategy="closed-loop", observer="paper")
+    board = Dashboard(explorer, strategy="offline-surrogate", t_final_min=90.0, n_intervals=10)
+    board.controls["strategy"].value = "closed-loop"
+    board.controls["observer"].value = "paper"  # on the SOC-scheduled surrogate
+    assert board.error.startswith("ValueError: observer 'paper' is tuned by the paper ARX")
+    assert 'data-state="error"' in board.status.value

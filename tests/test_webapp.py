@@ -91,3 +91,12 @@ def test_the_surrogate_is_identified_before_the_server_starts(monkeypatch):
         webapp.serve(port=port, open_browser=False, log=lines.append)
     assert asked == [Setting().surrogate]
     assert "identifying once (then cached on disk)" in lines[0]
+
+
+def test_an_observer_the_surrogate_cannot_carry_is_refused_before_serving():
+    pytest.importorskip("nbformat")  # the course extra
+    with pytest.raises(ValueError, match=r"observer 'paper' is tuned by the paper ARX"):
+        _app_notebook({"strategy": "closed-loop", "observer": "paper"})
+    settings = {"strategy": "closed-loop", "observer": "paper", "surrogate": "paper (eq. 24)"}
+    (cell,) = [c.source for c in _app_notebook(settings).cells if c.cell_type == "code"]
+    assert "'observer': 'paper'" in cell

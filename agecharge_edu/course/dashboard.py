@@ -124,7 +124,7 @@ class Dashboard:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
         if renderer not in RENDERERS:
             raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
-        initial = Setting(**settings)  # validates
+        initial = Setting(**settings).check_observer()  # validates
         self.explorer = explorer
         self.pareto = explorer.pareto if pareto is None else pareto
         self.nominal_capacity_Ah = explorer.plant.cell.nominal_capacity_Ah

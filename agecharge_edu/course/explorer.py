@@ -171,6 +171,35 @@ class Setting:
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
             object.__setattr__(self, name, float(value))
 
+    def check_observer(self) -> Setting:
+        """Refuse a closed loop whose observer design cannot filter on the chosen
+        surrogate: the designs tuned by the paper ARX (all but ``"disturbance"``) need
+        one of the paper's surrogates.
+
+        Returns
+        -------
+        Setting
+            ``self``, if its strategy runs no observer or the pair fits.
+
+        Raises
+        ------
+        ValueError
+            Naming ``observer``, ``surrogate`` and the choices that fit.
+        """
+        from agecharge_edu.estimation.designs import design_of
+
+        if "observer" not in STRATEGIES[self.strategy].options:
+            return self
+        kind = SURROGATE_CHOICES[self.surrogate][0]
+        if kind == "scheduled" and not design_of(self.observer).scheduled:
+            papers = tuple(name for name, (k, _) in SURROGATE_CHOICES.items() if k == "paper")
+            raise ValueError(
+                f"observer {self.observer!r} is tuned by the paper ARX's noise model: with "
+                f"it, surrogate must be one of {papers}, got {self.surrogate!r} (or choose "
+                f"observer={_DEFAULT_OBSERVER!r}, which filters on either)"
+            )
+        return self
+
     def output_bounds(self) -> dict:
         """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``."""
         return {"voltage": (None, self.v_max_V), "eta2": (self.eta2_min_V, None)}
@@ -325,23 +354,6 @@ class Snapshot:
         return {} if self.charge is None else self.charge.max_violation
 
 
-def _check_observer(setting: Setting) -> None:
-    """Refuse a closed loop whose observer design cannot filter on the chosen surrogate:
-    the paper-tuned designs (all but the offset-free one) need a paper ARX."""
-    from agecharge_edu.estimation.designs import design_of
-
-    if "observer" not in STRATEGIES[setting.strategy].options:
-        return
-    kind = SURROGATE_CHOICES[setting.surrogate][0]
-    if kind == "scheduled" and not design_of(setting.observer).scheduled:
-        papers = tuple(name for name, (k, _) in SURROGATE_CHOICES.items() if k == "paper")
-        raise ValueError(
-            f"observer {setting.observer!r} is tuned by the paper ARX's noise model: with it, "
-            f"surrogate must be one of {papers}, got {setting.surrogate!r} (or choose "
-            f"observer={_DEFAULT_OBSERVER!r}, which filters on either)"
-        )
-
-
 def _extension_s(reason: str) -> float:
     """The seconds a sweep row's ``at_target`` says its charge was extended (0 if none)."""
     import re
@@ -408,7 +420,7 @@ class Explorer:
         if unknown:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
         setting = replace(self.setting, **changes)  # validates
-        _check_observer(setting)
+        setting.check_observer()
         self.setting = setting
         key = setting.relevant()
         if key in self._memory:

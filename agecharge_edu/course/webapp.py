@@ -63,7 +63,7 @@ def _checked_settings(settings: dict | None) -> dict:
     unknown = set(settings) - set(CONTROL_NAMES)
     if unknown:
         raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(CONTROL_NAMES)}")
-    Setting(**settings)
+    Setting(**settings).check_observer()
     return settings
 
 
