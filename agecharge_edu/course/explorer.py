@@ -3,7 +3,9 @@
 An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the DFN
 charge of one strategy at one :class:`Setting` (charge time, forgetting factor, current
 cap, the output bounds of :func:`agecharge_edu.charging.problem.default_output_bounds`,
-surrogate). What does not change between settings is reused: the surrogates (identified
+surrogate, the closed loop's observer design). A snapshot carries the DFN's loss at
+exactly the target SOC and, for a charge that stopped short, how long that loss's
+extension ran past ``t_f``. What does not change between settings is reused: the surrogates (identified
 once, cached on disk), every charge computed (in memory) and the sweep's cached charges.
 """
 
@@ -119,8 +121,13 @@ class Setting:
         ``"exp"`` (default, exact) or ``"quadratic"`` (QP subproblems, faster).
     observer : str
         The closed loop's observer design, a name in
-        :data:`agecharge_edu.estimation.designs.DESIGNS`; a design tuned by the paper
-        ARX (all but the offset-free one) needs the paper's surrogate.
+        :data:`agecharge_edu.estimation.designs.DESIGNS`. ``gamma`` acts where the
+        design forgets: ``"paper"`` (the paper's filter) forgets every state, the SOC's
+        too; ``"arx-forgetting"`` and ``"coulomb"`` the ARX states only; the default
+        ``"disturbance"`` only its voltage disturbance (its SOC is counted), so there
+        ``gamma`` changes little. A design tuned by the paper ARX (all but
+        ``"disturbance"``) needs one of the paper's surrogates (:meth:`Explorer.update`
+        refuses it on the SOC-scheduled one).
 
     Notes
     -----
@@ -163,6 +170,35 @@ class Setting:
             if not (isinstance(value, (int, float)) and lo <= value <= hi):
                 raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
             object.__setattr__(self, name, float(value))
+
+    def check_observer(self) -> Setting:
+        """Refuse a closed loop whose observer design cannot filter on the chosen
+        surrogate: the designs tuned by the paper ARX (all but ``"disturbance"``) need
+        one of the paper's surrogates.
+
+        Returns
+        -------
+        Setting
+            ``self``, if its strategy runs no observer or the pair fits.
+
+        Raises
+        ------
+        ValueError
+            Naming ``observer``, ``surrogate`` and the choices that fit.
+        """
+        from agecharge_edu.estimation.designs import design_of
+
+        if "observer" not in STRATEGIES[self.strategy].options:
+            return self
+        kind = SURROGATE_CHOICES[self.surrogate][0]
+        if kind == "scheduled" and not design_of(self.observer).scheduled:
+            papers = tuple(name for name, (k, _) in SURROGATE_CHOICES.items() if k == "paper")
+            raise ValueError(
+                f"observer {self.observer!r} is tuned by the paper ARX's noise model: with "
+                f"it, surrogate must be one of {papers}, got {self.surrogate!r} (or choose "
+                f"observer={_DEFAULT_OBSERVER!r}, which filters on either)"
+            )
+        return self
 
     def output_bounds(self) -> dict:
         """The setting's output bounds: ``voltage <= v_max_V`` and ``eta2 >= eta2_min_V``."""
@@ -289,6 +325,20 @@ class Snapshot:
         return None if self.at_target is None else self.at_target.q_loss_Ah
 
     @property
+    def extension_min(self) -> float | None:
+        """How long :func:`~agecharge_edu.charging.result.loss_at_target` ran a short
+        charge on past ``t_f`` to reach the target SOC [min]: 0 for a charge that reached
+        it, None when there is no loss at the target."""
+        if self.at_target is None or self.at_target.q_loss_Ah is None:
+            return None
+        return self.at_target.extension_s / 60.0
+
+    @property
+    def missed(self) -> bool:
+        """Whether a charge was made and missed its target SOC (``"short"``, ``"over"``)."""
+        return self.charged and not self.status.ok
+
+    @property
     def final_soc(self) -> float | None:
         """The DFN's final SOC (None if infeasible)."""
         return None if self.charge is None else self.charge.final_soc
@@ -302,6 +352,14 @@ class Snapshot:
     def max_violation(self) -> dict:
         """Largest violation of each of the setting's bounds by the DFN [V] (empty if infeasible)."""
         return {} if self.charge is None else self.charge.max_violation
+
+
+def _extension_s(reason: str) -> float:
+    """The seconds a sweep row's ``at_target`` says its charge was extended (0 if none)."""
+    import re
+
+    found = re.match(r"extended .*?by ([0-9.]+) s", reason)
+    return float(found.group(1)) if found else 0.0
 
 
 class Explorer:
@@ -349,6 +407,12 @@ class Explorer:
         Returns
         -------
         Snapshot
+
+        Raises
+        ------
+        ValueError
+            A field out of its range, an unknown field, or a closed loop whose
+            ``observer`` is tuned by the paper ARX on the SOC-scheduled ``surrogate``.
         """
         if progress is not None and not callable(progress):
             raise ValueError(f"progress must be a callable taking a fraction, got {progress!r}")
@@ -356,6 +420,7 @@ class Explorer:
         if unknown:
             raise ValueError(f"unknown setting(s) {sorted(unknown)}; use {list(asdict(Setting()))}")
         setting = replace(self.setting, **changes)  # validates
+        setting.check_observer()
         self.setting = setting
         key = setting.relevant()
         if key in self._memory:
@@ -418,7 +483,8 @@ class Explorer:
         if "q_loss_at_target_Ah" in row:  # the sweep's own, with its reason
             value = row["q_loss_at_target_Ah"]
             how = "unreached" if value is None else str(row["at_target"]).split(" ")[0]
-            at = LossAtTarget(value, row.get("dq_loss_dsoc_Ah"), how, row["at_target"])
+            reason = str(row["at_target"])
+            at = LossAtTarget(value, row.get("dq_loss_dsoc_Ah"), how, reason, _extension_s(reason))
         return Snapshot(s, status, result, source="sweep cache", at_target=at)
 
     def _compute(self, s: Setting, progress=None) -> Snapshot:
