@@ -135,16 +135,22 @@ def test_lecture_06_1_is_the_first_order_cost_of_the_tolerance():
     assert 0 < solution("06.1") < 10
 
 
-def test_lecture_07_exercises_move_the_binding_bound(plant, surrogate):
+def test_lecture_07_exercises_are_what_a_students_explorer_gives(plant, surrogate):
     from agecharge_edu.course.explorer import Explorer
 
-    for key in ("07.1", "07.2"):
-        assert "sn_max" not in EXERCISES[key].question + EXERCISES[key].hint
+    loop = Explorer(plant).update(
+        strategy="closed-loop",
+        t_final_min=67.0,
+        n_intervals=20,
+        surrogate="paper (eq. 24)",
+        observer="paper",
+        gamma=0.995,
+    )
+    assert solution("07.1") == pytest.approx(loop.soc_est[-1] - loop.final_soc, rel=1e-6)
+    assert solution("07.1") < -3 * EXERCISES["07.1"].abs  # behind the truth: the account's sign
     assert "v_max_V = 4.18" in EXERCISES["07.2"].question
-    explorer = Explorer(plant)  # the reference is what a student's explorer gives
+    explorer = Explorer(plant)  # a fresh explorer: every other field at its default
     setting = dict(strategy="offline-surrogate", n_intervals=20)
-    at_90 = explorer.update(**setting, t_final_min=90.0)
-    assert solution("07.1") == pytest.approx(1e3 * at_90.q_loss_Ah, rel=1e-6)
     default = explorer.update(**setting, t_final_min=60.0)
     tight = explorer.update(**setting, t_final_min=60.0, v_max_V=4.18)
     assert default.delivered and tight.delivered
