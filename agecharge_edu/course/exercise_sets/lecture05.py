@@ -38,20 +38,6 @@ def _ref_05_2():
     return 100.0 * (capped - free) / free
 
 
-def _final_soc_05_5(soc0_guess=None):
-    """The final SOC of exercise 05.5's closed loop (default observer, gamma 0.999)."""
-    from agecharge_edu.charging.problem import ChargingProblem
-    from agecharge_edu.charging.strategies import charge
-
-    options = {} if soc0_guess is None else {"soc0_guess": soc0_guess}
-    problem = ChargingProblem(67 * 60.0, n_intervals=20)
-    return charge("closed-loop", plant(), problem, gamma=0.999, **options).final_soc
-
-
-def _ref_05_5():
-    return 1e4 * (_final_soc_05_5(0.3) - _final_soc_05_5())
-
-
 #: The lecture's exercises, in order.
 EXERCISES = [
     Exercise(
@@ -149,39 +135,5 @@ EXERCISES = [
         "every charge (ChargeResult.max_violation). The lecture's offline DFN asked to "
         "keep sn_surf <= 0.93 is the same mechanism on the DFN: it returns the charge "
         "that breaks the bound least for its price, and says by how much.",
-    ),
-    Exercise(
-        "05.5",
-        "Predict, then verify: start the closed loop's observer from a wrong SOC "
-        "(charge('closed-loop', plant, ChargingProblem(67 * 60.0, n_intervals=20), "
-        "gamma=0.999, soc0_guess=0.3), the true SOC 0.2). Predict, for the default "
-        "observer and for the paper's filter (observer='paper'), whether the final SOC "
-        "moves, and why the two differ. Then compute, for the default observer, the "
-        "change of the final SOC against the same loop from the true SOC, in units of "
-        "1e-4: 1e4 (final SOC from the guess - final SOC from the true start).",
-        "1e-4",
-        _ref_05_5,
-        rel=0.1,
-        abs=0.5,
-        hint="run the loop twice (with and without soc0_guess=0.3) and subtract the two "
-        "results' final_soc; the sign says whether the loop delivered more or less. "
-        "result.soc_est[0], the estimate after the rest, tells you what to expect",
-        worked="The default (offset-free 'disturbance') observer starts from the rest "
-        "before the charge: at rest the surrogate is exact (its dynamic state is zero and "
-        "the voltage is h(s)), so one iterated update on the rest voltage, with the "
-        "voltage sensor's accuracy, is an OCV look-up that replaces the wrong prior "
-        "(SurrogateEKF.start). What is left of the error is the prior's small weight "
-        "against the sensor's: result.soc_est[0] - 0.2 of the run from the guess. From "
-        "then on the SOC is counted, not corrected, so that residual stays: the loop "
-        "believes the cell fuller than it is and stops short by about it. The answer is "
-        "therefore negative and close to -1e4 (soc_est[0] - 0.2). The paper's filter "
-        "ignores the rest, but its voltage innovation moves the SOC at every step "
-        "(lecture 04): it pulls the estimate to whatever SOC explains the measured "
-        "voltage, so a wrong start is forgotten within minutes, and its final SOC hardly "
-        "moves (run the same pair with observer='paper'); its shortfall from the target "
-        "comes from the surrogate's own voltage error read as SOC, not from the start. "
-        "The losses move with the delivered charge: compare them at the target SOC "
-        "(ChargeResult.loss_at_target), not as made. The lesson: a wrong initial SOC is "
-        "cheap to fix with a rest; an observer that reads model error as SOC is not.",
     ),
 ]
