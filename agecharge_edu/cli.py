@@ -325,10 +325,10 @@ def _command_check_lectures(args) -> int:
     import json
 
     from agecharge_edu.course.prose import find_claims, unbacked_claims
-    from agecharge_edu.course.site import _find_lectures
+    from agecharge_edu.course.site import find_lectures
 
     unbacked_total = 0
-    for path in _find_lectures(args.source):
+    for path in find_lectures(args.source):
         found = find_claims(json.loads(path.read_text()))
         unbacked = unbacked_claims(path)
         given = sum(c.backed_by == "given" for c in found)

@@ -177,11 +177,11 @@ def course_site(tmp_path_factory, surrogate_cache, surrogate, scheduled, api_ref
     import nbformat
 
     from agecharge_edu.course import reference
-    from agecharge_edu.course.site import _find_lectures, build_course
+    from agecharge_edu.course.site import build_course, find_lectures
 
     repo = pathlib.Path(__file__).parents[1]
     source = tmp_path_factory.mktemp("lectures")
-    for path in _find_lectures(repo / "lectures"):
+    for path in find_lectures(repo / "lectures"):
         nb = nbformat.read(path, as_version=4)
         nb.cells.append(
             nbformat.v4.new_code_cell(

@@ -12,7 +12,7 @@ import pytest
 
 from agecharge_edu.cli import main
 from agecharge_edu.course import reference as api
-from agecharge_edu.course.site import LectureError, _find_lectures, _paper_sections, build_course
+from agecharge_edu.course.site import LectureError, _paper_sections, build_course, find_lectures
 
 TINY_REFERENCE = "Tiny reference\n==============\n\n`The course <../index.html>`_.\n"
 
@@ -126,12 +126,12 @@ def test_the_command_reports_a_missing_folder(tmp_path, capsys):
     assert code == 2
     assert "lectures folder" in capsys.readouterr().err
     with pytest.raises(FileNotFoundError, match="no lecture"):
-        _find_lectures(tmp_path)
+        find_lectures(tmp_path)
 
 
 def test_the_repository_lectures_are_found_from_any_working_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # not the clone: the lectures beside the package are found
-    names = [p.name for p in _find_lectures()]
+    names = [p.name for p in find_lectures()]
     assert names == sorted(names) and names[0].startswith("01-")
 
 

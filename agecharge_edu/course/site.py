@@ -24,7 +24,7 @@ from agecharge_edu.course.notation import notation_html
 from agecharge_edu.lazy import require
 from agecharge_edu.storage import copy_tree, replace_tree, write_text
 
-__all__ = ["LectureError", "build_course"]
+__all__ = ["LectureError", "build_course", "find_lectures"]
 
 _LECTURE = re.compile(r"^\d\d-[\w-]+\.ipynb$")
 #: A title's closing words on the paper: "(paper §2.2)", "(beyond the paper)", ": beyond the paper".
@@ -55,9 +55,23 @@ class _Lecture:
     seconds: float
 
 
-def _find_lectures(source=None) -> list:
-    """The lectures ``NN-title.ipynb`` of ``source`` (default: the clone's ``lectures/``,
-    else ``./lectures``), in order; FileNotFoundError if there is none."""
+def find_lectures(source=None) -> list:
+    """The lectures ``NN-title.ipynb`` of a folder, in order.
+
+    Parameters
+    ----------
+    source : str or path-like, optional
+        The folder (default: the clone's ``lectures/``, else ``./lectures``).
+
+    Returns
+    -------
+    list of pathlib.Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder is missing or holds no lecture.
+    """
     if source is None:
         beside = pathlib.Path(__file__).resolve().parents[2] / "lectures"  # the clone's
         source = beside if beside.is_dir() else pathlib.Path("lectures")
@@ -358,7 +372,7 @@ def build_course(
     require((*packages, "jupyter_server_mathjax", *reference_packages), "the course build")
     import nbformat
 
-    paths = _find_lectures(source)
+    paths = find_lectures(source)
     api_source = api.find_sources(lectures=paths[0].parent) if reference else None
     titles = [_title(nbformat.read(p, as_version=4), p.stem) for p in paths]
     executed, lectures = [], []
