@@ -144,6 +144,11 @@ def test_a_study_charges_every_case_and_its_tables_read_them():
     assert stats.loc[("offline", 0.3), ("q_loss_mAh", "count")] == 2  # not dropped
     value = robustness.feedback_value(table, "case").set_index("case")
     assert value.loc["fresh, SOC guess 0.3", "SOC miss, offline"] > 0.05
+    # every charge's loss at the target SOC, and the minutes a short one was run on
+    ok = table[table["status"] == "ok"]
+    assert ok["q_loss_at_target_Ah"].notna().all() and (ok["extension_min"] >= 0).all()
+    assert wrong["extension_min"] > 0 and wrong["at_target"].startswith(("extended", "unreached"))
+    assert by.loc[("aged", "offline"), "extension_min"] == 0.0  # crossed 0.9 on its way
 
 
 @pytest.mark.slow
@@ -218,3 +223,7 @@ def test_feedback_value_sets_the_closed_loop_beside_the_offline_plan():
     ]  # "cold" has no closed-loop charge to compare
     with pytest.raises(ValueError, match="group"):
         robustness.feedback_value(table, "plant")
+    # where the rows have the loss at the target SOC, that is what is compared
+    at = table.assign(q_loss_at_target_Ah=[3e-4, 6e-4, 6e-4, None, None])
+    ratio = robustness.feedback_value(at, "cell").iloc[0]["loss, closed loop / offline"]
+    assert ratio == 0.5

@@ -24,7 +24,7 @@ from agecharge_edu.studies.sweep import (
 )
 from agecharge_edu.studies.sweep.runner import row_labels
 
-__all__ = ["reproduce"]
+__all__ = ["oracle_study", "reproduce"]
 
 #: Charge times of ``--quick`` [min].
 QUICK_T_FINALS_MIN = (67, 100, 140)
@@ -181,6 +181,34 @@ def _failed(rows_of) -> list:
     ]
 
 
+#: The columns of a charge's row that the oracle study's table leaves out (its timings).
+_ORACLE_UNTIMED = ("wall_time_s", "median_plan_s")
+
+
+@deterministic
+def oracle_study(out_dir="figures", jobs: int | None = None) -> str:
+    """Lecture 08's oracle study, every case (held out and tuned on) at 60 and 90 min:
+    :func:`agecharge_edu.studies.robustness.study`'s rows, written as ``oracle.csv``.
+
+    Parameters
+    ----------
+    out_dir : str
+        Output folder.
+    jobs : int, optional
+        Processes (default 1).
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    from agecharge_edu.studies.robustness import ORACLE_CASES, TUNING_CASES, study
+
+    rows = study({**ORACLE_CASES, **TUNING_CASES}, jobs=jobs)
+    _write_table(out_dir, "oracle.csv", rows.drop(columns=list(_ORACLE_UNTIMED), errors="ignore"))
+    return os.path.join(out_dir, "oracle.csv")
+
+
 @deterministic
 def reproduce(
     out_dir="figures",
@@ -192,7 +220,8 @@ def reproduce(
     log=print,
 ):
     """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``),
-    ``pareto.csv``, ``charges-67min.csv``, the provenance files and ``timings.csv``.
+    ``pareto.csv``, ``charges-67min.csv``, the provenance files, ``timings.csv`` and
+    (unless ``quick``) lecture 08's ``oracle.csv`` (:func:`oracle_study`).
 
     Parameters
     ----------
@@ -252,6 +281,8 @@ def reproduce(
         return [view(c, cache_dir) for c in group if Status.parse(rows_of[c]["status"]).charged]
 
     _figs5_to_8(figs, views, plant, save, log)
+    if not quick:
+        log(f"wrote {oracle_study(out_dir, jobs)}")
     table.attrs["failed"] = list(dict.fromkeys(_failed(rows_of)))
     log(f"reproduce: {time.perf_counter() - start:.0f} s")
     return table

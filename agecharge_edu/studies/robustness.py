@@ -5,6 +5,11 @@ SOC guess, an earlier charge learnt from). :func:`study` charges every case with
 ``CHARGERS`` (the closed loop; the oracle, the closed loop on the test cell's own
 surrogate told the true current; the offline plan; CC-CV) at every charge time;
 :func:`oracle_table`, :func:`summary` and :func:`feedback_value` tabulate the rows.
+
+Losses are compared at the target SOC
+(:func:`agecharge_edu.charging.result.loss_at_target`: a short charge is extended at
+its last current, and the minutes it took are reported beside its loss), and a
+difference within its own noise (:func:`loss_noise`) is a tie.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from agecharge_edu.charging.result import SOC_TOLERANCE
 from agecharge_edu.plant.ageing import PLANT_CELLS, cell_at_temperature
 
 __all__ = [
@@ -23,6 +29,7 @@ __all__ = [
     "charge_case",
     "feedback_value",
     "learning_charge",
+    "loss_noise",
     "oracle_table",
     "study",
     "summary",
@@ -229,8 +236,11 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
     Returns
     -------
     dict
-        ``case``, ``who``, the fields of ``mismatch`` and the charge's
-        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` (None if infeasible).
+        ``case``, ``who``, the fields of ``mismatch``, the charge's
+        :meth:`~agecharge_edu.charging.result.ChargeResult.summary` and its loss at the
+        target SOC (:meth:`~agecharge_edu.charging.result.LossAtTarget.as_row`, and
+        ``extension_min``, the minutes a short charge was run on to reach it); None
+        where infeasible.
     """
     from agecharge_edu.charging.problem import ChargingProblem, InfeasibleProblemError
 
@@ -246,11 +256,16 @@ def charge_case(case: str, mismatch: Mismatch, who: str, t_final_min: float, n_i
             **row,
             "t_final_min": float(t_final_min),
             "status": f"infeasible: {exc}",
-            **dict.fromkeys(results + bounds),
+            **dict.fromkeys(results + bounds + _AT_TARGET),
         }
     row.update(res.summary(plant.capacity_Ah), t_final_min=float(t_final_min))
-    row.update(q_loss_mAh=1e3 * res.q_loss_Ah)
+    at = res.loss_at_target(plant)
+    row.update(q_loss_mAh=1e3 * res.q_loss_Ah, **at.as_row(), extension_min=at.extension_s / 60)
     return row
+
+
+#: The columns :func:`charge_case` adds for the loss at the target SOC.
+_AT_TARGET = ("q_loss_at_target_Ah", "dq_loss_dsoc_Ah", "at_target", "extension_min")
 
 
 def _task(args):
@@ -389,7 +404,8 @@ def feedback_value(table, group: str):
     -------
     pandas.DataFrame
         One row per group: ``SOC miss, closed loop``, ``SOC miss, offline`` and
-        ``loss, closed loop / offline``.
+        ``loss, closed loop / offline`` (at the target SOC where a row has it, as made
+        where it has none, as :func:`~agecharge_edu.charging.result.loss_to_compare`).
     """
     import pandas as pd
 
@@ -397,8 +413,9 @@ def feedback_value(table, group: str):
         raise ValueError(f"group must be a column of the table, got {group!r}")
     target = _target()
     rows = []
-    ran = ~_infeasible(table["status"])
-    for key, part in table[ran].groupby(group, sort=False):
+    ran = table[~_infeasible(table["status"])]
+    ran = ran.assign(compared=_compared_mAh(ran))
+    for key, part in ran.groupby(group, sort=False):
         by = part.set_index("who")
         if {"closed loop", "offline"} <= set(by.index):
             cl, off = by.loc["closed loop"], by.loc["offline"]
@@ -407,10 +424,92 @@ def feedback_value(table, group: str):
                     group: key,
                     "SOC miss, closed loop": round(abs(cl.final_soc - target), 4),
                     "SOC miss, offline": round(abs(off.final_soc - target), 4),
-                    "loss, closed loop / offline": round(cl.q_loss_mAh / off.q_loss_mAh, 3),
+                    "loss, closed loop / offline": round(cl.compared / off.compared, 3),
                 }
             )
     return pd.DataFrame(rows)
+
+
+def _compared_mAh(table):
+    """Each row's loss to compare [mAh]: at the target SOC where it has one, else as made."""
+    import pandas as pd
+
+    made = pd.to_numeric(table["q_loss_mAh"], errors="coerce").astype(float)
+    if "q_loss_at_target_Ah" not in table:
+        return made
+    at = 1e3 * pd.to_numeric(table["q_loss_at_target_Ah"], errors="coerce").astype(float)
+    return at.where(at.notna(), made)
+
+
+def loss_noise(q_a, marginal_a, q_b, marginal_b):
+    """The noise of a difference of two losses at the target SOC [A h].
+
+    ``SOC_TOLERANCE (m_a + m_b) + tol_merit (Q_a + Q_b)``: a charge is delivered anywhere
+    within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE` of the target, so how
+    it charged its last ``SOC_TOLERANCE`` of SOC (ended there, run on at its last
+    current, or crossed on its way past) moves its loss at the target by up to its
+    marginal cost ``m = dQ_l/dSOC`` over that band
+    (:func:`agecharge_edu.studies.sweep.table.verdict_threshold`); and each plan stops
+    when a step lowers its merit by less than
+    :attr:`~agecharge_edu.charging.mpc.MPCSettings.tol_merit` of it.
+
+    Parameters
+    ----------
+    q_a, q_b : float
+        The two losses at the target [A h], >= 0.
+    marginal_a, marginal_b : float
+        Their marginal costs of charge at the target [A h per unit SOC], >= 0.
+
+    Returns
+    -------
+    float
+    """
+    from agecharge_edu.charging.mpc import MPCSettings
+    from agecharge_edu.studies.sweep.table import verdict_threshold
+
+    for name, q in (("q_a", q_a), ("q_b", q_b)):
+        if not (isinstance(q, (int, float)) and q >= 0):
+            raise ValueError(f"{name} must be a loss >= 0 A h, got {q!r}")
+    return float(verdict_threshold(marginal_a, marginal_b) + MPCSettings().tol_merit * (q_a + q_b))
+
+
+#: The closed loop's loss at the target may exceed the oracle's by this, beyond the noise.
+_LOSS_GOAL = 0.03
+
+
+def _at_target(r):
+    """A row's (loss at the target [A h], marginal cost), or None where it has none."""
+    q, m = r.get("q_loss_at_target_Ah"), r.get("dq_loss_dsoc_Ah")
+    try:
+        q, m = float(q), float(m)
+    except (TypeError, ValueError):
+        return None
+    return (q, m) if q == q and m == m else None  # NaN: unreached
+
+
+def _versus_oracle(new, orc):
+    """The closed loop's loss at the target against the oracle's: the numbers and verdict."""
+    from agecharge_edu.charging.result import Status
+
+    mine, theirs = _at_target(new), _at_target(orc)
+    if mine is None or theirs is None:
+        who = "closed loop" if mine is None else "oracle"
+        return {"vs oracle": f"not compared: the {who} never reached the target", "loss ok": False}
+    (qa, ma), (qb, mb) = mine, theirs
+    diff, noise = qa - qb, loss_noise(qa, ma, qb, mb)
+    if not Status.parse(new.status).ok:
+        verdict = f"missed ({Status.parse(new.status).kind})"
+    elif not Status.parse(orc.status).ok:
+        verdict = f"oracle missed ({Status.parse(orc.status).kind})"
+    else:
+        verdict = "tie" if abs(diff) <= noise else ("lower" if diff < 0 else "higher")
+    return {
+        "loss vs oracle [%]": round(100 * diff / qb, 2),
+        "noise [%]": round(100 * noise / qb, 2),
+        "vs oracle": verdict,
+        "loss ok": verdict in ("tie", "lower")
+        or (verdict == "higher" and diff - noise <= _LOSS_GOAL * qb),
+    }
 
 
 def _scores(by, target):
@@ -419,17 +518,15 @@ def _scores(by, target):
     new = by.loc["closed loop"]
     over, plating = 1e3 * new.max_violation_voltage, 1e3 * new.max_violation_eta2
     if "oracle" in by.index:
-        orc = by.loc["oracle"]
-        rec["loss vs oracle [%]"] = round(100 * (new.q_loss_mAh / orc.q_loss_mAh - 1), 2)
-        rec["loss ok"] = bool(new.q_loss_mAh <= 1.03 * orc.q_loss_mAh)
+        rec.update(_versus_oracle(new, by.loc["oracle"]))
     miss = abs(new.final_soc - target)
-    rec["SOC ok"] = bool(miss <= 2e-3)
+    rec["SOC ok"] = bool(miss <= SOC_TOLERANCE)
     rec["over ok"] = bool(over <= 5.0)
     rec["plating ok"] = bool(plating <= 2.0)
     if "offline" in by.index:
         off = by.loc["offline"]
         rec["beats offline"] = bool(
-            miss <= max(abs(off.final_soc - target), 2e-3)
+            miss <= max(abs(off.final_soc - target), SOC_TOLERANCE)
             and over <= max(1e3 * off.max_violation_voltage, 5.0)
             and plating <= max(1e3 * off.max_violation_eta2, 2.0)
         )
@@ -439,6 +536,10 @@ def _scores(by, target):
 def oracle_table(rows):
     """The closed loop against the oracle and the offline plan, per case and charge time.
 
+    Losses are compared at the target SOC (:func:`charge_case`'s
+    ``q_loss_at_target_Ah``); a difference within :func:`loss_noise` is a tie, and a
+    charge that missed its target says so instead of a loss verdict.
+
     Parameters
     ----------
     rows : pandas.DataFrame or sequence of dict
@@ -447,27 +548,45 @@ def oracle_table(rows):
     Returns
     -------
     pandas.DataFrame
-        One row per (case, ``t_f``): each charger's final SOC, violations [mV] and loss
-        [mAh], ``loss vs oracle [%]`` and the goals ``SOC ok`` (within 2e-3), ``over
-        ok`` (<= 5 mV), ``plating ok`` (<= 2 mV), ``loss ok`` (<= 3 % above the oracle)
-        and ``beats offline``.
+        One row per (case, ``t_f``): each charger's final SOC, violations [mV], loss as
+        made and at the target [mAh] and ``extension [min]`` (how long a short charge
+        was run on to reach the target); ``loss vs oracle [%]`` (at the target),
+        ``noise [%]``, ``vs oracle`` (``"tie"``, ``"lower"``, ``"higher"``, ``"missed
+        (short)"``, ``"missed (over)"``, ``"oracle missed (...)"`` or ``"not compared:
+        ..."``) and the goals ``SOC ok`` (within ``SOC_TOLERANCE``), ``over ok`` (<= 5
+        mV), ``plating ok`` (<= 2 mV), ``loss ok`` (a tie or lower, or higher by at most 3
+        % beyond the noise; False where it missed its target) and ``beats offline`` (no
+        further from the target, no further over the bounds).
     """
     import pandas as pd
 
     target = _target()
     df = pd.DataFrame(rows)
+    for column in _AT_TARGET:
+        if column not in df:
+            df[column] = None
     out = []
     for (case, t), part in df.groupby(["case", "t_final_min"], sort=False):
         by = part.set_index("who")
         rec = {"case": case, "t_f [min]": t}
         for who in CHARGERS:
             if who in by.index:
-                r = by.loc[who]
-                rec[f"SOC, {who}"] = round(r.final_soc, 4)
-                rec[f"over [mV], {who}"] = round(1e3 * r.max_violation_voltage, 1)
-                rec[f"plating [mV], {who}"] = round(1e3 * r.max_violation_eta2, 1)
-                rec[f"Q_l [mAh], {who}"] = round(r.q_loss_mAh, 4)
+                rec.update(_charger_columns(who, by.loc[who]))
         if "closed loop" in by.index:
             rec.update(_scores(by, target))
         out.append(rec)
     return pd.DataFrame(out)
+
+
+def _charger_columns(who, r):
+    """One charger's columns of :func:`oracle_table`."""
+    at = _at_target(r)
+    extension = r.get("extension_min")
+    return {
+        f"SOC, {who}": round(r.final_soc, 4),
+        f"over [mV], {who}": round(1e3 * r.max_violation_voltage, 1),
+        f"plating [mV], {who}": round(1e3 * r.max_violation_eta2, 1),
+        f"Q_l [mAh], {who}": round(r.q_loss_mAh, 4),
+        f"Q_l at target [mAh], {who}": None if at is None else round(1e3 * at[0], 4),
+        f"extension [min], {who}": None if extension is None else round(float(extension), 2),
+    }

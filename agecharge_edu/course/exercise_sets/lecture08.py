@@ -6,6 +6,10 @@ from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 #: The lithium lost by the aged cell of lecture 08's section 4 and exercise 08.1 [A h].
 _LITHIUM_LOSS_AH = 0.25
+#: The SOCs of the two rests of lecture 08's section 4 (exercise 08.2).
+_REST_SOCS = (0.2, 0.9)
+#: The voltage sensor's bias of exercise 08.2 [V].
+_VOLTAGE_BIAS_V = 5e-3
 
 
 def _ref_08_1():
@@ -18,10 +22,20 @@ def _ref_08_1():
 
 
 def _ref_08_2():
-    from agecharge_edu.plant.ageing import film_growth_Ohm_m2
+    """The lithium loss [mAh] section 4's two-rest fit learns when both rest voltages
+    read ``_VOLTAGE_BIAS_V`` high (the same call as the lecture's, voltages shifted)."""
+    from agecharge_edu.estimation.drift import AgeingFit, DriftEstimate, learn_ageing
+    from agecharge_edu.plant.ageing import aged_cell
     from agecharge_edu.plant.cells import chen2020
 
-    return 1e3 * film_growth_Ohm_m2(chen2020(), 0.010)
+    fresh = chen2020()
+    aged = aged_cell(fresh, lithium_loss_Ah=_LITHIUM_LOSS_AH)
+    low, high = _REST_SOCS
+    v1, v2 = (float(aged.ocv(s)) + _VOLTAGE_BIAS_V for s in _REST_SOCS)
+    q = (high - low) * aged.window.capacity_Ah * 3600
+    prior = DriftEstimate.prior(fresh.window.capacity_Ah)
+    est = learn_ageing(prior, fresh, v1, v2, q, 5400.0, AgeingFit(1e-4))
+    return 1e3 * est.lithium_loss_Ah
 
 
 #: The lecture's exercises, in order.
@@ -47,40 +61,69 @@ EXERCISES = [
         "higher, so the cut-off is reached with the negative electrode emptied a little "
         "further: x0 falls too, and the window gains back a little charge at its bottom. "
         "So the capacity falls by less than the lithium lost: the ratio is just below 1. "
-        "Degradation-mode analysis calls this loss of lithium inventory; how much of it "
-        "shows as capacity depends on where the electrodes' OCP curves are steep at the "
-        "window's ends.",
+        "Compute it as (chen2020().window.capacity_Ah - aged_cell(chen2020(), "
+        "lithium_loss_Ah=0.25).window.capacity_Ah) / 0.25. Degradation-mode analysis "
+        "calls this loss of lithium inventory; how much of it shows as capacity depends "
+        "on where the electrodes' OCP curves are steep at the window's ends.",
     ),
     Exercise(
         "08.2",
-        "How much film resistance [mOhm m^2] does the loss of 10 mAh of lithium to the "
-        "SEI add to the fresh cell?",
-        "mOhm m^2",
+        "Predict, then verify: the voltage sensor reads b = 5 mV too high at both rests "
+        "of section 4 (the aged cell at SOC 0.2 and 0.9, the charge between them counted "
+        "exactly). Predict whether learn_ageing, given these readings, learns more or "
+        "less than the true 250 mAh of lithium lost, and whether the error is of the "
+        "size of the standard deviation it reports (a few mAh) or far larger. Then "
+        "compute the lithium loss it learns [mAh]: section 4's call with both rest "
+        "voltages raised by b.",
+        "mAh",
         _ref_08_2,
-        rel=0.01,
-        hint="agecharge_edu.plant.ageing.film_growth_Ohm_m2(cell, lithium_loss_Ah), in Ohm m^2",
+        abs=3.0,
+        hint="learn_ageing(DriftEstimate.prior(C0), fresh, aged.ocv(0.2) + b, "
+        "aged.ocv(0.9) + b, q, 5400.0, AgeingFit(1e-4)) with section 4's q; its "
+        "lithium_loss_Ah is in A h",
+        worked="learn_ageing fits V_1 = OCV_L(s_1) and V_2 = OCV_L(s_1 + Q / (3600 C(L))) "
+        "for the SOC at the first rest s_1 and the lithium lost L, with the voltages "
+        "trusted to AgeingFit(1e-4).voltage_std_V = 0.1 mV. A bias b adds to both "
+        "voltages. Sliding s_1 alone would shift V_1 by b but V_2 by a different amount, "
+        "since the OCV slope at SOC 0.9 differs from the slope at 0.2; the fit explains "
+        "the rest of the mismatch with L, which changes the map's shape and the capacity "
+        "that turns Q into an SOC change. Since the rest voltages change by only a few "
+        "mV per hundred mAh of lithium lost at a fixed counted charge, a 5-mV bias moves "
+        "L by of order a hundred mAh, far beyond the reported standard deviation (which "
+        "only propagates the 0.1-mV noise the fit was told of, not a bias it does not "
+        "model). Compute it: est = learn_ageing(DriftEstimate.prior(C0), fresh, "
+        "float(aged.ocv(0.2)) + 0.005, float(aged.ocv(0.9)) + 0.005, q, 5400.0, "
+        "AgeingFit(1e-4)) with q = 0.7 aged.window.capacity_Ah 3600; the answer is "
+        "1e3 est.lithium_loss_Ah, above 250: a high reading is taken for more lithium "
+        "lost. Exercise 08.3 asks why, and what would tell the two apart.",
     ),
     Discussion(
         "08.3",
-        "A charger meets an aged cell it has never seen and reads one relaxed rest "
-        "voltage before the first charge. Why can that one reading not tell the SOC from "
-        "the lithium lost, and what does learn_ageing need besides it?",
-        "The rest voltage is one equation, V_1 = OCV_L(s_1), in two unknowns, the SOC s_1 "
-        "and the lithium lost L. For every assumed L the aged map OCV_L is a monotone "
-        "function of the SOC, so some s_1 explains V_1 exactly: a fresh-cell reading "
-        "(L = 0) and an aged reading at another SOC give the same voltage, and nothing "
-        "in a single reading prefers one. (Section 4 prints the size: the aged cell at "
-        "SOC 0.2 rests at a voltage the fresh map reads as a higher SOC.) A second "
-        "relaxed rest at a different SOC, with the charge Q counted between the two, adds "
-        "V_2 = OCV_L(s_1 + Q / (3600 C(L))): two equations for two unknowns. They "
-        "separate because L changes both the map's shape (the electrodes' OCPs are read "
-        "at shifted stoichiometries) and the capacity C(L) that converts Q into an SOC "
-        "change, while s_1 only slides along one curve. The two rests should be far "
-        "apart in SOC (section 4 uses 0.2 and 0.9) and well relaxed, since the "
-        "sensitivity of the pair to L is small and a rest that has not relaxed biases "
-        "the voltage: learn_ageing solves the pair as an iterated EKF update from the "
-        "prior, and its standard deviation (printed in section 4) grows with the voltage "
-        "noise. This is why the first charge on an unknown aged cell runs on the fresh "
-        "map, and the lithium lost is learnt from that charge's rests for the next one.",
+        "In exercise 08.2 a voltage-sensor bias of a few millivolts moved the lithium "
+        "loss that learn_ageing learns far beyond the standard deviation learn_ageing "
+        "reports. Why is the two-rest fit so sensitive to a common voltage bias, why "
+        "does its own standard deviation not show the error, and what measurement or "
+        "model change would separate a voltage bias from the lithium lost?",
+        "The fit has two equations, V_1 = OCV_L(s_1) and V_2 = OCV_L(s_1 + Q / (3600 "
+        "C(L))), in two unknowns, the SOC at the first rest s_1 and the lithium lost L. "
+        "A bias b of the voltage sensor is a third unknown it does not carry, so it must "
+        "explain b with s_1 and L. Sliding s_1 moves both voltages by the local OCV "
+        "slopes, which differ between the two rests; what a common shift leaves "
+        "unexplained goes into L. L itself is weakly observable: at a fixed counted "
+        "charge it moves the rest voltages by only a few mV per hundred mAh (through "
+        "the shape of the aged map and the capacity C(L) that turns Q into an SOC "
+        "change), so a few mV of bias are read as of order a hundred mAh. The standard "
+        "deviation learn_ageing reports propagates only the voltage noise it is told of "
+        "(AgeingFit.voltage_std_V) and the prior through the linearised equations: a "
+        "bias is a model error, not noise, and no amount of averaging shrinks it. To "
+        "separate the two: add a third equation, a third relaxed rest at an SOC where "
+        "the OCV slope differs again (three rests, three unknowns), or calibrate the "
+        "voltage sensor at a state whose voltage is known (a reference cell or a "
+        "precision meter at service); or carry b as a state of the filter with an "
+        "honest prior (Zhao, Duncan & Howey 2017 carry sensor biases as states), which "
+        "at least makes the reported uncertainty of L include it. Raising "
+        "voltage_std_V to the sensor's real accuracy is the cheapest honest fix: the "
+        "learnt L then reports an uncertainty of the size of its possible error, and "
+        "a charger can decide how far to trust the aged map.",
     ),
 ]
