@@ -82,8 +82,11 @@ def test_reproduce_quick_writes_every_figure_and_the_csv(tmp_path, monkeypatch, 
 
 def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, surrogate):
     monkeypatch.setattr(rp, "run_cases", fake_run_cases)
+    studied = []
+    monkeypatch.setattr(rp, "oracle_study", lambda out_dir, jobs: studied.append(out_dir))
     out = tmp_path / "figs"
     table = rp.reproduce(out, cache_dir=tmp_path / "c", progress=False, log=lambda *_: None)
+    assert studied == [out]  # lecture 08's oracle study: the full run's only
     (png,) = out.glob("fig8-*.png")
     assert png.stat().st_size > 10_000
     assert set(table["scenario"]) == {"i_min=0", "i_min=0, i_max=1C"}
@@ -126,3 +129,18 @@ def test_a_failed_case_leaves_the_figures_and_ends_the_command_with_4(
         "agecharge-edu: 1 charges failed (their worker died twice; the figures are written "
         "without them; rerun to retry them): mscc at 67 min (i_min=0)"
     )
+
+
+def test_the_oracle_study_writes_every_case_without_its_timings(tmp_path, monkeypatch):
+    from agecharge_edu.studies import robustness
+
+    def study(cases, **kwargs):
+        return pd.DataFrame(
+            [{"case": k, "who": "oracle", "wall_time_s": 1.0, "q_loss_mAh": 0.5} for k in cases]
+        )
+
+    monkeypatch.setattr(robustness, "study", study)
+    path = rp.oracle_study(tmp_path, jobs=2)
+    rows = pd.read_csv(path)
+    assert list(rows["case"]) == [*robustness.ORACLE_CASES, *robustness.TUNING_CASES]
+    assert "wall_time_s" not in rows  # two runs differ in nothing else
