@@ -24,7 +24,7 @@ from agecharge_edu.studies.sweep import (
 )
 from agecharge_edu.studies.sweep.runner import row_labels
 
-__all__ = ["oracle_study", "reproduce"]
+__all__ = ["reproduce"]
 
 #: Charge times of ``--quick`` [min].
 QUICK_T_FINALS_MIN = (67, 100, 140)
