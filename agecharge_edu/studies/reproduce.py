@@ -221,7 +221,7 @@ def reproduce(
 ):
     """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``),
     ``pareto.csv``, ``charges-67min.csv``, the provenance files, ``timings.csv`` and
-    (unless ``quick``) lecture 08's ``oracle.csv`` (:func:`oracle_study`).
+    (unless ``quick``) lecture 08's ``oracle.csv`` (``oracle_study``).
 
     Parameters
     ----------
