@@ -111,3 +111,12 @@ def test_a_charge_that_missed_its_target_says_so_with_its_extension():
     t = oracle_table(never + rows[1:]).iloc[0]
     assert t["vs oracle"].startswith("not compared") and not t["loss ok"]
     assert t["extension [min], closed loop"] == 15.0
+
+
+def test_an_oracle_that_missed_is_named_and_the_loss_goal_still_read():
+    rows = [
+        _row("closed loop", 0.9, 1.0, 1.01),
+        _row("oracle", 0.895, 0.98, 1.0, status="short: final SOC 0.8950 < target 0.9 (...)"),
+    ]
+    t = oracle_table(rows).iloc[0]
+    assert t["vs oracle"] == "oracle missed (short)" and t["loss ok"] and t["SOC ok"]

@@ -507,8 +507,7 @@ def _versus_oracle(new, orc):
         "loss vs oracle [%]": round(100 * diff / qb, 2),
         "noise [%]": round(100 * noise / qb, 2),
         "vs oracle": verdict,
-        "loss ok": verdict in ("tie", "lower")
-        or (verdict == "higher" and diff - noise <= _LOSS_GOAL * qb),
+        "loss ok": Status.parse(new.status).ok and diff - noise <= _LOSS_GOAL * qb,
     }
 
 
@@ -554,9 +553,9 @@ def oracle_table(rows):
         ``noise [%]``, ``vs oracle`` (``"tie"``, ``"lower"``, ``"higher"``, ``"missed
         (short)"``, ``"missed (over)"``, ``"oracle missed (...)"`` or ``"not compared:
         ..."``) and the goals ``SOC ok`` (within ``SOC_TOLERANCE``), ``over ok`` (<= 5
-        mV), ``plating ok`` (<= 2 mV), ``loss ok`` (a tie or lower, or higher by at most 3
-        % beyond the noise; False where it missed its target) and ``beats offline`` (no
-        further from the target, no further over the bounds).
+        mV), ``plating ok`` (<= 2 mV), ``loss ok`` (delivered, and at most 3 % above the
+        oracle's loss beyond the noise) and ``beats offline`` (no further from the
+        target, no further over the bounds).
     """
     import pandas as pd
 
