@@ -307,11 +307,18 @@ _NOTATION = (
         "MarginPolicy.backoff",
     ),
     _Symbol(
-        r"b",
-        "b",
-        "the current sensor's bias: it reads I + b (lecture 08)",
+        r"b_I",
+        "b_I",
+        "the current sensor's bias: it reads I + b_I (lecture 08)",
         "A",
         "current_bias_A",
+    ),
+    _Symbol(
+        r"b",
+        "b",
+        "the voltage sensor's bias: it reads V + b (lecture 08)",
+        "V",
+        "bias_V (exercise 08.2)",
     ),
 )
 
