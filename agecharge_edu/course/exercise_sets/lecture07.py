@@ -1,4 +1,4 @@
-"""Lecture 07's exercises: the closed loop at work, the paper's own run and the explorer."""
+"""Lecture 07's exercises: the closed loop at work and the paper's own run."""
 
 from __future__ import annotations
 
@@ -13,26 +13,6 @@ def _explorer():
     from agecharge_edu.course.explorer import Explorer
 
     return Explorer(plant())
-
-
-#: Exercise 07's strategy and intervals; 07.2 tightens the voltage bound to this [V].
-_SETTING_07 = dict(strategy="offline-surrogate", n_intervals=20)
-_TIGHT_V_MAX_V = 4.18
-
-
-def _charge_07(t_final_min, v_max_V=None):
-    """The explorer's delivered charge of exercise 07 in ``t_final_min`` with the voltage
-    bound ``v_max_V`` (default: the default), every other field at its default."""
-    from dataclasses import asdict
-
-    from agecharge_edu.course.explorer import Setting
-
-    bound = {} if v_max_V is None else {"v_max_V": v_max_V}
-    setting = Setting(**_SETTING_07, t_final_min=t_final_min, **bound)
-    snap = _explorer().update(**asdict(setting))
-    if not snap.delivered:
-        raise RuntimeError(f"exercise 07: the explorer's charge is not delivered: {snap.status}")
-    return snap
 
 
 #: Exercise 07.1's closed loop: the paper's filter and planner on the paper's surrogate.
@@ -55,14 +35,8 @@ def _ref_07_1():
     return float(snap.soc_est[-1] - snap.final_soc)  # the estimate minus the truth
 
 
-def _ref_07_2():
-    default = _charge_07(60.0).q_loss_Ah
-    tight = _charge_07(60.0, _TIGHT_V_MAX_V).q_loss_Ah
-    return 100.0 * (tight - default) / default
-
-
-def _final_soc_07_5(soc0_guess=None):
-    """The final SOC of exercise 07.5's closed loop (default observer, gamma 0.999)."""
+def _final_soc_07_2(soc0_guess=None):
+    """The final SOC of exercise 07.2's closed loop (default observer, gamma 0.999)."""
     from agecharge_edu.charging.problem import ChargingProblem
     from agecharge_edu.charging.strategies import charge
 
@@ -71,8 +45,8 @@ def _final_soc_07_5(soc0_guess=None):
     return charge("closed-loop", plant(), problem, gamma=0.999, **options).final_soc
 
 
-def _ref_07_5():
-    return 1e4 * (_final_soc_07_5(0.3) - _final_soc_07_5())
+def _ref_07_2():
+    return 1e4 * (_final_soc_07_2(0.3) - _final_soc_07_2())
 
 
 #: The lecture's exercises, in order.
@@ -101,75 +75,6 @@ EXERCISES = [
     ),
     Exercise(
         "07.2",
-        "Predict, then verify. The offline surrogate at t_f = 60 min and 20 intervals, "
-        "where the voltage bound binds at the end of the charge: tighten it to 4.18 V "
-        "(v_max_V = 4.18). Predict the sign of the change of the DFN's loss from what a "
-        "tighter active bound does to the planner's optimum. Then compute: by how many "
-        "per cent does the loss change against 60 min with the default bound (both "
-        "charges deliver SOC 0.9)?",
-        "%",
-        _ref_07_2,
-        abs=0.2,
-        hint="explorer.update(strategy='offline-surrogate', t_final_min=60, "
-        "n_intervals=20, v_max_V=4.2), then v_max_V=4.18; 100 (Q_tight - Q_default) / "
-        "Q_default",
-        worked="A tighter bound shrinks the planner's feasible set, and where the bound is "
-        "active its optimum rises: predict a positive change. Two explorer updates of "
-        "the offline surrogate at 60 min and 20 intervals, the default voltage bound and "
-        "then v_max_V = 4.18, both delivering SOC 0.9, and the relative change of the "
-        "DFN's loss. Exercise 07.3 asks why the sign holds on the DFN too.",
-    ),
-    Discussion(
-        "07.3",
-        "Explain the sign of 07.2's change: tightening the voltage bound from 4.2 to "
-        "4.18 V at 60 min changes the DFN's loss in the direction you computed. Why that "
-        "direction, and does the same tightening change anything at 90 min? (Compute it.)",
-        "The change is positive: the tighter bound costs loss (solution('07.2') gives it; "
-        "compare the two plans' own predicted losses, plan.q_loss_Ah, to see that the "
-        "plan's rises too). The planner minimises eq. (13) on the surrogate subject to "
-        "the bounds. Tightening a bound shrinks the feasible set, so the optimum of the "
-        "planner's problem cannot fall; where the bound is active (it is at 60 min: "
-        "lecture 07 prints the voltage bound's activity on the plan) its Lagrange "
-        "multiplier is positive and the optimum rises, to first order by the multiplier "
-        "times 20 mV. Physically: the voltage limit shapes the CV-like tail at the end of "
-        "the charge. Held 20 mV lower, the tail's current must fall sooner and further, "
-        "and since the charge must still reach SOC 0.9 in 60 min, the missing charge "
-        "moves into the earlier, higher-current part of the charge, where eta2 is more "
-        "negative and the loss rate, exponential in eta2, is higher. On the DFN the "
-        "argument is not a theorem (the DFN's loss is not what the plan minimises, and "
-        "the plan is applied open loop), so the sign had to be computed: it is the "
-        "plan's sign. At 90 min the voltage bound is not active: compute the plan's "
-        "largest voltage (evaluate(surrogate, problem, plan.currents)['outputs']"
-        "['voltage'].max()) against 4.2 V less the back-off beta, and it sits below even "
-        "the tightened bound, so the tightening cuts nothing off the optimum; the two "
-        "90-min explorer updates (v_max_V = 4.2 and 4.18) give the same DFN loss to the "
-        "solver's tolerance. A bound that is not active has a zero multiplier.",
-    ),
-    Discussion(
-        "07.4",
-        "In the lecture's experiment gamma = 0.98 moved the paper's filter's charge and "
-        "left the default observer's almost where it was. From what each observer "
-        "design forgets (lecture 04), explain why, and say what the forgetting factor's "
-        "memory is at gamma = 0.98, 0.995 and 0.999 in seconds of 1-s samples.",
-        "The paper's filter applies its scalar forgetting factor to every state's "
-        "covariance, the SOC's included: each step the prior covariance is divided by "
-        "gamma, so old information fades with a memory of about 1/(1 - gamma) samples: "
-        "50 s at 0.98, 200 s at 0.995, 1000 s at 0.999, none at 1. With the SOC's "
-        "information forgotten, the SOC is re-estimated from the recent voltage, and "
-        "the part of the paper surrogate's voltage error that the filter puts on the "
-        "SOC moves the estimate by that voltage over the OCV's slope. The planner plans "
-        "from that estimate and stops when it reads the target (or when the surrogate, "
-        "from that state, predicts plating), so gamma changes when and how the charge "
-        "ends, and its loss at the target. The default 'disturbance' design fixes the "
-        "SOC at rest, where the surrogate is exact, and then counts it: the voltage "
-        "never corrects it, and gamma forgets only the integrating voltage disturbance "
-        "d, which the planner adds to its voltage prediction (fading into the back-off "
-        "beta). A shorter memory of d changes how fast it follows the measured error "
-        "but not the SOC, which decides when the charge ends: the charge barely moves. "
-        "Gamma matters where the observer forgets a state the plan depends on.",
-    ),
-    Exercise(
-        "07.5",
         "Predict, then verify: start the closed loop's observer from a wrong SOC "
         "(charge('closed-loop', plant, ChargingProblem(67 * 60.0, n_intervals=20), "
         "gamma=0.999, soc0_guess=0.3), the true SOC 0.2). Predict, for the default "
@@ -178,7 +83,7 @@ EXERCISES = [
         "change of the final SOC against the same loop from the true SOC, in units of "
         "1e-4: 1e4 (final SOC from the guess - final SOC from the true start).",
         "1e-4",
-        _ref_07_5,
+        _ref_07_2,
         rel=0.1,
         abs=0.5,
         hint="run the loop twice (with and without soc0_guess=0.3) and subtract the two "
@@ -201,5 +106,34 @@ EXERCISES = [
         "The losses move with the delivered charge: compare them at the target SOC "
         "(ChargeResult.loss_at_target), not as made. The lesson: a wrong initial SOC is "
         "cheap to fix with a rest; an observer that reads model error as SOC is not.",
+    ),
+    Discussion(
+        "07.3",
+        "The closed loop written out updates the observer every second but re-plans only "
+        "every t_f / n seconds, and each plan's voltage margin fades from the observer's "
+        "disturbance d now into the offline back-off beta far ahead. Why not keep d as "
+        "the margin over the whole remaining horizon, and why not use beta alone? What "
+        "would re-planning every second buy, and what would it cost?",
+        "d is what the surrogate gets wrong about the battery's voltage now: the "
+        "offset-free observer integrates the measured error, so at the present it is "
+        "better information than any prior. But the surrogate's error moves with the "
+        "SOC and the current, and the voltage bound binds at the end of the charge (the "
+        "bound activity of Figs. 7 and 8), where the current and the SOC are not those "
+        "of now. Carried to the end, a d measured early (a transient at the start, or an "
+        "error of the wrong sign for the tail) would loosen the binding bound, and the "
+        "DFN would run over 4.2 V, or tighten it for nothing and cost loss. beta, the "
+        "surrogate's worst validation error, is a safe margin where nothing is measured, "
+        "but alone it ignores the measurement: it backs off by the worst case even when "
+        "the battery is known to sit below the model. The fade (600 s) is a prior on how "
+        "long a measured error persists; as the horizon shrinks, the end of the charge "
+        "comes within it and the measured d takes over. Re-planning every second: by "
+        "the principle of optimality a plan re-made from its own predicted state returns "
+        "its own tail (lecture 05), so a new plan only changes anything when the "
+        "estimate or d has moved away from the plan's prediction; with n intervals the "
+        "loop already re-plans whenever that can matter, and re-planning every second "
+        "would multiply the solves by t_f / n (each one an SCP of several convex "
+        "programs) for corrections smaller than the solver's tolerance. The observer, "
+        "by contrast, must see every sample: it is cheap, and every sample is "
+        "information.",
     ),
 ]

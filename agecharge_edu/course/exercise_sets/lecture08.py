@@ -1,7 +1,10 @@
-"""Lecture 08's exercises: robustness and lifetime."""
+"""Lecture 08's exercises: robustness and lifetime, and the explorer (08.4-08.6)."""
 
 from __future__ import annotations
 
+import functools
+
+from agecharge_edu.course.exercise_sets._shared import plant
 from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
 #: The lithium lost by the aged cell of lecture 08's section 4 and exercise 08.1 [A h].
@@ -36,6 +39,39 @@ def _ref_08_2():
     prior = DriftEstimate.prior(fresh.window.capacity_Ah)
     est = learn_ageing(prior, fresh, v1, v2, q, 5400.0, AgeingFit(1e-4))
     return 1e3 * est.lithium_loss_Ah
+
+
+@functools.lru_cache(maxsize=1)
+def _explorer():
+    from agecharge_edu.course.explorer import Explorer
+
+    return Explorer(plant())
+
+
+#: Exercise 08.4's strategy and intervals; it tightens the voltage bound to this [V].
+_SETTING_08 = dict(strategy="offline-surrogate", n_intervals=20)
+_TIGHT_V_MAX_V = 4.18
+
+
+def _charge_08(t_final_min, v_max_V=None):
+    """The explorer's delivered charge of exercise 08.4 in ``t_final_min`` with the voltage
+    bound ``v_max_V`` (default: the default), every other field at its default."""
+    from dataclasses import asdict
+
+    from agecharge_edu.course.explorer import Setting
+
+    bound = {} if v_max_V is None else {"v_max_V": v_max_V}
+    setting = Setting(**_SETTING_08, t_final_min=t_final_min, **bound)
+    snap = _explorer().update(**asdict(setting))
+    if not snap.delivered:
+        raise RuntimeError(f"exercise 08.4: the explorer's charge is not delivered: {snap.status}")
+    return snap
+
+
+def _ref_08_4():
+    default = _charge_08(60.0).q_loss_Ah
+    tight = _charge_08(60.0, _TIGHT_V_MAX_V).q_loss_Ah
+    return 100.0 * (tight - default) / default
 
 
 #: The lecture's exercises, in order.
@@ -125,5 +161,74 @@ EXERCISES = [
         "voltage_std_V to the sensor's real accuracy is the cheapest honest fix: the "
         "learnt L then reports an uncertainty of the size of its possible error, and "
         "a charger can decide how far to trust the aged map.",
+    ),
+    Exercise(
+        "08.4",
+        "Predict, then verify. The offline surrogate at t_f = 60 min and 20 intervals, "
+        "where the voltage bound binds at the end of the charge: tighten it to 4.18 V "
+        "(v_max_V = 4.18). Predict the sign of the change of the DFN's loss from what a "
+        "tighter active bound does to the planner's optimum. Then compute: by how many "
+        "per cent does the loss change against 60 min with the default bound (both "
+        "charges deliver SOC 0.9)?",
+        "%",
+        _ref_08_4,
+        abs=0.2,
+        hint="explorer.update(strategy='offline-surrogate', t_final_min=60, "
+        "n_intervals=20, v_max_V=4.2), then v_max_V=4.18; 100 (Q_tight - Q_default) / "
+        "Q_default",
+        worked="A tighter bound shrinks the planner's feasible set, and where the bound is "
+        "active its optimum rises: predict a positive change. Two explorer updates of "
+        "the offline surrogate at 60 min and 20 intervals, the default voltage bound and "
+        "then v_max_V = 4.18, both delivering SOC 0.9, and the relative change of the "
+        "DFN's loss. Exercise 08.5 asks why the sign holds on the DFN too.",
+    ),
+    Discussion(
+        "08.5",
+        "Explain the sign of 08.4's change: tightening the voltage bound from 4.2 to "
+        "4.18 V at 60 min changes the DFN's loss in the direction you computed. Why that "
+        "direction, and does the same tightening change anything at 90 min? (Compute it.)",
+        "The change is positive: the tighter bound costs loss (solution('08.4') gives it; "
+        "compare the two plans' own predicted losses, plan.q_loss_Ah, to see that the "
+        "plan's rises too). The planner minimises eq. (13) on the surrogate subject to "
+        "the bounds. Tightening a bound shrinks the feasible set, so the optimum of the "
+        "planner's problem cannot fall; where the bound is active (it is at 60 min: "
+        "lecture 07 prints the voltage bound's activity on the plan) its Lagrange "
+        "multiplier is positive and the optimum rises, to first order by the multiplier "
+        "times 20 mV. Physically: the voltage limit shapes the CV-like tail at the end of "
+        "the charge. Held 20 mV lower, the tail's current must fall sooner and further, "
+        "and since the charge must still reach SOC 0.9 in 60 min, the missing charge "
+        "moves into the earlier, higher-current part of the charge, where eta2 is more "
+        "negative and the loss rate, exponential in eta2, is higher. On the DFN the "
+        "argument is not a theorem (the DFN's loss is not what the plan minimises, and "
+        "the plan is applied open loop), so the sign had to be computed: it is the "
+        "plan's sign. At 90 min the voltage bound is not active: compute the plan's "
+        "largest voltage (evaluate(surrogate, problem, plan.currents)['outputs']"
+        "['voltage'].max()) against 4.2 V less the back-off beta, and it sits below even "
+        "the tightened bound, so the tightening cuts nothing off the optimum; the two "
+        "90-min explorer updates (v_max_V = 4.2 and 4.18) give the same DFN loss to the "
+        "solver's tolerance. A bound that is not active has a zero multiplier.",
+    ),
+    Discussion(
+        "08.6",
+        "In the lecture's experiment gamma = 0.98 moved the paper's filter's charge and "
+        "left the default observer's almost where it was. From what each observer "
+        "design forgets (lecture 04), explain why, and say what the forgetting factor's "
+        "memory is at gamma = 0.98, 0.995 and 0.999 in seconds of 1-s samples.",
+        "The paper's filter applies its scalar forgetting factor to every state's "
+        "covariance, the SOC's included: each step the prior covariance is divided by "
+        "gamma, so old information fades with a memory of about 1/(1 - gamma) samples: "
+        "50 s at 0.98, 200 s at 0.995, 1000 s at 0.999, none at 1. With the SOC's "
+        "information forgotten, the SOC is re-estimated from the recent voltage, and "
+        "the part of the paper surrogate's voltage error that the filter puts on the "
+        "SOC moves the estimate by that voltage over the OCV's slope. The planner plans "
+        "from that estimate and stops when it reads the target (or when the surrogate, "
+        "from that state, predicts plating), so gamma changes when and how the charge "
+        "ends, and its loss at the target. The default 'disturbance' design fixes the "
+        "SOC at rest, where the surrogate is exact, and then counts it: the voltage "
+        "never corrects it, and gamma forgets only the integrating voltage disturbance "
+        "d, which the planner adds to its voltage prediction (fading into the back-off "
+        "beta). A shorter memory of d changes how fast it follows the measured error "
+        "but not the SOC, which decides when the charge ends: the charge barely moves. "
+        "Gamma matters where the observer forgets a state the plan depends on.",
     ),
 ]
