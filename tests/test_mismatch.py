@@ -73,26 +73,26 @@ def test_the_oracle_table_scores_each_goal():
 
 
 def test_a_loss_difference_within_its_noise_is_a_tie_and_beyond_it_a_verdict():
-    noise = robustness.loss_noise(1e-3, 2e-3, 1e-3, 2e-3)  # A h
-    assert noise == pytest.approx(SOC_TOLERANCE * 4e-3 + MPCSettings().tol_merit * 2e-3)
-    rel = noise / 1e-3  # 0.82 % of a 1-mAh loss
+    noise = robustness.loss_noise(1e-3, 1e-3)  # A h
+    assert noise == pytest.approx(1e-3 * 1e-3 + MPCSettings().tol_merit * 2e-3)
+    rel = noise / 1e-3  # 0.12 % of a 1-mAh loss: the claims' margin and two plans' tolerance
     for diff, verdict in ((0.5, "tie"), (-0.5, "tie"), (2.0, "higher"), (-2.0, "lower")):
         mine = 1.0 + diff * rel  # mAh, the oracle's 1.0
         rows = [_row("closed loop", 0.9, 1.0, mine), _row("oracle", 0.9, 1.0, 1.0)]
         t = oracle_table(rows).iloc[0]
         assert t["vs oracle"] == verdict, diff
-        expected = robustness.loss_noise(1e-3 * mine, 2e-3, 1e-3, 2e-3) / 1e-3
+        expected = robustness.loss_noise(1e-3 * mine, 1e-3) / 1e-3
         assert t["noise [%]"] == round(100 * expected, 2)
     # higher beyond the noise, yet within 3 % of the oracle's beyond it: the goal holds
-    rows = [_row("closed loop", 0.9, 1.0, 1.035), _row("oracle", 0.9, 1.0, 1.0)]
+    rows = [_row("closed loop", 0.9, 1.0, 1.031), _row("oracle", 0.9, 1.0, 1.0)]
     t = oracle_table(rows).iloc[0]
     assert t["vs oracle"] == "higher" and t["loss ok"]
     rows = [_row("closed loop", 0.9, 1.0, 1.05), _row("oracle", 0.9, 1.0, 1.0)]
     assert not oracle_table(rows).iloc[0]["loss ok"]
     with pytest.raises(ValueError, match="q_a"):
-        robustness.loss_noise(-1.0, 0.0, 0.0, 0.0)
-    with pytest.raises(ValueError, match="marginal"):
-        robustness.loss_noise(1.0, -1.0, 0.0, 0.0)
+        robustness.loss_noise(-1.0, 0.0)
+    with pytest.raises(ValueError, match="q_b"):
+        robustness.loss_noise(1.0, float("nan"))
 
 
 def test_a_charge_that_missed_its_target_says_so_with_its_extension():

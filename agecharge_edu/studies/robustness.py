@@ -441,36 +441,34 @@ def _compared_mAh(table):
     return at.where(at.notna(), made)
 
 
-def loss_noise(q_a, marginal_a, q_b, marginal_b):
+def loss_noise(q_a, q_b):
     """The noise of a difference of two losses at the target SOC [A h].
 
-    ``SOC_TOLERANCE (m_a + m_b) + tol_merit (Q_a + Q_b)``: a charge is delivered anywhere
-    within :data:`~agecharge_edu.charging.result.SOC_TOLERANCE` of the target, so how
-    it charged its last ``SOC_TOLERANCE`` of SOC (ended there, run on at its last
-    current, or crossed on its way past) moves its loss at the target by up to its
-    marginal cost ``m = dQ_l/dSOC`` over that band
-    (:func:`agecharge_edu.studies.sweep.table.verdict_threshold`); and each plan stops
-    when a step lowers its merit by less than
-    :attr:`~agecharge_edu.charging.mpc.MPCSettings.tol_merit` of it.
+    ``margin max(Q_a, Q_b) + tol_merit (Q_a + Q_b)``. Both losses are the cost of the
+    same charge, to exactly the target SOC, so the tolerance of "delivered" drops out
+    of the comparison (lecture 06, *Comparing at exactly the target charge*); what is
+    left is numerical: the claims' margin
+    (:func:`agecharge_edu.studies.sweep.table.claims`, 0.1 %), which holds the
+    interpolation and the extension of a short charge (they move a loss by a few
+    hundredths of a per cent), and each plan's stopping tolerance
+    (:attr:`~agecharge_edu.charging.mpc.MPCSettings.tol_merit` of its merit).
 
     Parameters
     ----------
     q_a, q_b : float
         The two losses at the target [A h], >= 0.
-    marginal_a, marginal_b : float
-        Their marginal costs of charge at the target [A h per unit SOC], >= 0.
 
     Returns
     -------
     float
     """
     from agecharge_edu.charging.mpc import MPCSettings
-    from agecharge_edu.studies.sweep.table import verdict_threshold
+    from agecharge_edu.studies.sweep.table import CLAIM_MARGIN
 
     for name, q in (("q_a", q_a), ("q_b", q_b)):
         if not (isinstance(q, (int, float)) and q >= 0):
             raise ValueError(f"{name} must be a loss >= 0 A h, got {q!r}")
-    return float(verdict_threshold(marginal_a, marginal_b) + MPCSettings().tol_merit * (q_a + q_b))
+    return float(CLAIM_MARGIN * max(q_a, q_b) + MPCSettings().tol_merit * (q_a + q_b))
 
 
 #: The closed loop's loss at the target may exceed the oracle's by this, beyond the noise.
@@ -495,8 +493,8 @@ def _versus_oracle(new, orc):
     if mine is None or theirs is None:
         who = "closed loop" if mine is None else "oracle"
         return {"vs oracle": f"not compared: the {who} never reached the target", "loss ok": False}
-    (qa, ma), (qb, mb) = mine, theirs
-    diff, noise = qa - qb, loss_noise(qa, ma, qb, mb)
+    (qa, _), (qb, _) = mine, theirs
+    diff, noise = qa - qb, loss_noise(qa, qb)
     if not Status.parse(new.status).ok:
         verdict = f"missed ({Status.parse(new.status).kind})"
     elif not Status.parse(orc.status).ok:

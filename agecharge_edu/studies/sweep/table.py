@@ -15,6 +15,7 @@ from agecharge_edu.studies.sweep.cases import GAMMAS, SCENARIOS, T_FINALS_MIN, C
 from agecharge_edu.studies.sweep.runner import cached_row, load_series, run_cases
 
 __all__ = [
+    "CLAIM_MARGIN",
     "claims",
     "extension_minutes",
     "label",
@@ -215,10 +216,10 @@ def verdict_threshold(marginal_a, marginal_b, tolerance: float = SOC_TOLERANCE):
 
 
 #: Better by more than this fraction counts as better; within it, a tie.
-_CLAIM_MARGIN = 1e-3
+CLAIM_MARGIN = 1e-3
 
 
-def claims(table, margin: float = _CLAIM_MARGIN, at_target: bool = True):
+def claims(table, margin: float = CLAIM_MARGIN, at_target: bool = True):
     """The paper's comparisons of §4.2, checked on a sweep table.
 
     Each claim pairs two delivered charges' losses at the same scenario and charge
