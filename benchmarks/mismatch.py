@@ -15,6 +15,11 @@ stored in ``benchmarks/out/mismatch/`` as it ends, so an interrupted run resumes
 (delete the folder after changing the code).
 
     python benchmarks/mismatch.py [--jobs N] [--times 60 90] [--cases ...] [--who ...]
+    python benchmarks/mismatch.py --rows figures/oracle.csv --markdown
+
+``--rows`` reads the rows of a run (``agecharge-edu reproduce`` writes the whole study to
+``figures/oracle.csv``) instead of charging; ``--markdown`` prints the table of
+``docs/results.md``.
 """
 
 from __future__ import annotations
@@ -79,16 +84,13 @@ def main():
     ap.add_argument("--times", type=float, nargs="+", default=[60.0, 90.0])
     ap.add_argument("--cases", nargs="+", default=list(ALL_CASES))
     ap.add_argument("--who", nargs="+", default=list(ORACLE_CHARGERS))
+    ap.add_argument("--rows", default=None, metavar="CSV", help="read the rows, do not charge")
+    ap.add_argument("--markdown", action="store_true", help="the table of docs/results.md")
     args = ap.parse_args()
-    os.makedirs(OUT, exist_ok=True)
-    _identify_first(args.cases, args.who)
-    tasks = [(c, w, t) for t in args.times for c in args.cases for w in args.who]
-    unique = {}
-    for task in tasks:  # one charge per distinct charge, then every case reads it
-        unique.setdefault(_path(*task), task)
-    with ProcessPoolExecutor(args.jobs) as pool:
-        list(pool.map(_task, unique.values()))
-    rows = [_task(task) for task in tasks]
+    rows = pd.read_csv(args.rows) if args.rows else _charge_all(args)
+    if args.markdown:
+        print(_markdown(oracle_table(rows)))
+        return
     pd.set_option("display.width", 250)
     pd.set_option("display.max_columns", 60)
     table = oracle_table(rows)
@@ -100,6 +102,49 @@ def main():
     for goal in goals:
         if goal in held:
             print(f"{goal}: {int(held[goal].sum())} of {len(held)} held-out (case, t_f)")
+
+
+def _charge_all(args):
+    os.makedirs(OUT, exist_ok=True)
+    _identify_first(args.cases, args.who)
+    tasks = [(c, w, t) for t in args.times for c in args.cases for w in args.who]
+    unique = {}
+    for task in tasks:  # one charge per distinct charge, then every case reads it
+        unique.setdefault(_path(*task), task)
+    with ProcessPoolExecutor(args.jobs) as pool:
+        list(pool.map(_task, unique.values()))
+    return [_task(task) for task in tasks]
+
+
+def _cell(r, who):
+    """One charger's cell: final SOC / mV over / mV of plating / Q_l at SOC 0.9 [mAh], and
+    the minutes a short charge was run on to get there."""
+    q = r[f"Q_l at target [mAh], {who}"]
+    ext = r[f"extension [min], {who}"]
+    at = "unreached" if q != q else f"{q:.3f}" + (f" (+{ext:.2f} min)" if ext >= 0.005 else "")
+    return (
+        f"{r[f'SOC, {who}']:.4f} / {r[f'over [mV], {who}']:.1f} / "
+        f"{r[f'plating [mV], {who}']:.1f} / {at}"
+    )
+
+
+def _markdown(table):
+    goals = ["SOC ok", "over ok", "plating ok", "loss ok", "beats offline"]
+    lines = [
+        "| case | t_f | closed loop | oracle | offline | loss vs oracle at 0.9 | verdict | "
+        "goals (SOC, over, plating, loss, beats offline) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for _, r in table.iterrows():
+        vs = r["loss vs oracle [%]"]
+        loss = "-" if vs != vs else f"{vs:+.2f} % (noise {r['noise [%]']:.2f} %)"
+        verdict = str(r["vs oracle"]).split(":")[0]
+        marks = " ".join("y" if r[g] else "n" for g in goals)
+        lines.append(
+            f"| {r['case']} | {r['t_f [min]']:.0f} | {_cell(r, 'closed loop')} | "
+            f"{_cell(r, 'oracle')} | {_cell(r, 'offline')} | {loss} | {verdict} | {marks} |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
