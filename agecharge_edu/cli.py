@@ -230,6 +230,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="the lectures' folder (default: lectures/ of this clone)",
     )
+    tn = sub.add_parser(
+        "teacher-notes",
+        help="write the exercises' worked solutions and model answers (for teachers)",
+        description="Write every exercise's question, worked solution and answer as "
+        "Markdown: a teacher's notebook. The references are computed (the DFN and the "
+        "surrogates, cached): the first run takes minutes. The students' self-check does "
+        "not import these answers.",
+    )
+    tn.add_argument(
+        "--lecture", default=None, metavar="NN", help="one lecture's exercises (01 .. 08)"
+    )
+    tn.add_argument("--output", required=True, metavar="FILE", help="the Markdown file to write")
     ca = sub.add_parser(
         "cache",
         help="show what the disk cache holds, or clear it",
@@ -263,8 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     ca.set_defaults(usage_error=ca.error)
     ex = sub.add_parser(
         "explore",
-        help="serve lecture 07's explorer as a local web app",
-        description="Serve lecture 07's dashboard (Explorer.update behind controls) as a web "
+        help="serve lecture 08's explorer as a local web app",
+        description="Serve lecture 08's dashboard (Explorer.update behind controls) as a web "
         "page on http://127.0.0.1:PORT/ with Voila, until Ctrl-C or SIGTERM.",
     )
     ex.add_argument(
@@ -340,6 +352,16 @@ def _command_check_lectures(args) -> int:
             print(f"  cell {claim.cell}: {claim.sentence} ({claim.problem})")
         unbacked_total += len(unbacked)
     return 1 if unbacked_total else 0
+
+
+def _command_teacher_notes(args) -> int:
+    from agecharge_edu.course.teacher import teacher_notes
+    from agecharge_edu.storage import write_text
+
+    notes = teacher_notes(args.lecture)
+    write_text(args.output, notes)
+    print(f"wrote the teacher's notes to {args.output}")
+    return 0
 
 
 def _command_lectures(args) -> int:
@@ -576,6 +598,7 @@ def main(argv=None) -> int:
         "explore": _command_explore,
         "cache": _command_cache,
         "check-lectures": _command_check_lectures,
+        "teacher-notes": _command_teacher_notes,
     }
     try:
         return commands[args.command](args)

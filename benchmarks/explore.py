@@ -1,4 +1,4 @@
-"""How fast the explorer of lecture 07 answers a change of one control.
+"""How fast the explorer of lecture 08 answers a change of one control.
 
     python benchmarks/explore.py [--repeats 3] [--intervals 50]
 

@@ -171,9 +171,9 @@ def test_the_navigation_links_resolve_and_lead_through_the_course(course_site, o
     page.wait_for_url("**/index.html")
 
 
-def test_lecture_07_shows_the_dashboard_as_the_build_left_it(course_site, offline, tmp_path):
+def test_lecture_08_shows_the_dashboard_as_the_build_left_it(course_site, offline, tmp_path):
     page, _ = offline
-    open_page(page, course_site, "07-closed-loop-at-work.html")
+    open_page(page, course_site, "08-explore-then-break-it.html")
     dashboard = page.locator(".agecharge-dashboard")
     assert dashboard.count() == 1
     figure = dashboard.locator("img.agecharge-figure")

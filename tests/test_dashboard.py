@@ -1,4 +1,4 @@
-"""Lecture 07's dashboard, headless: its controls run Explorer.update, its status says
+"""Lecture 08's dashboard, headless: its controls run Explorer.update, its status says
 what is happening, a bad setting is shown and not raised, and its display carries a
 static copy of its state for pages without a kernel."""
 

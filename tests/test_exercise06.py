@@ -4,7 +4,8 @@ step's change of the DFN's loss, closer to the DFN than the linear model."""
 import numpy as np
 import pytest
 
-from agecharge_edu.course.exercises import EXERCISES, solution
+from agecharge_edu.course.exercises import EXERCISES
+from agecharge_edu.course.teacher import solution
 
 
 @pytest.mark.slow

@@ -7,15 +7,8 @@ import pathlib
 
 import pytest
 
-from agecharge_edu.course.exercises import (
-    EXERCISES,
-    Discussion,
-    Exercise,
-    check,
-    solution,
-    teacher_notes,
-    worked_solution,
-)
+from agecharge_edu.course.exercises import EXERCISES, Discussion, Exercise, check
+from agecharge_edu.course.teacher import solution, teacher_notes, worked_solution
 
 LECTURES = sorted((pathlib.Path(__file__).parents[1] / "lectures").glob("[0-9][0-9]-*.ipynb"))
 
@@ -148,17 +141,23 @@ def test_lecture_07_exercises_are_what_a_students_explorer_gives(plant, surrogat
     )
     assert solution("07.1") == pytest.approx(loop.soc_est[-1] - loop.final_soc, rel=1e-6)
     assert solution("07.1") < -3 * EXERCISES["07.1"].abs  # behind the truth: the account's sign
-    assert "v_max_V = 4.18" in EXERCISES["07.2"].question
+
+
+@pytest.mark.slow
+def test_lecture_08_explorer_exercise_moves_the_binding_bound(plant, surrogate):
+    from agecharge_edu.course.explorer import Explorer
+
+    assert "v_max_V = 4.18" in EXERCISES["08.4"].question
     explorer = Explorer(plant)  # a fresh explorer: every other field at its default
     setting = dict(strategy="offline-surrogate", n_intervals=20)
     default = explorer.update(**setting, t_final_min=60.0)
     tight = explorer.update(**setting, t_final_min=60.0, v_max_V=4.18)
     assert default.delivered and tight.delivered
     change = 100.0 * (tight.q_loss_Ah - default.q_loss_Ah) / default.q_loss_Ah
-    assert solution("07.2") == pytest.approx(change, rel=1e-6)
-    assert abs(change) > 3 * EXERCISES["07.2"].abs  # the bound binds: not a guess of 0
-    assert change > 0  # the sign discussion 07.3 explains
-    assert "positive" in solution("07.3")
+    assert solution("08.4") == pytest.approx(change, rel=1e-6)
+    assert abs(change) > 3 * EXERCISES["08.4"].abs  # the bound binds: not a guess of 0
+    assert change > 0  # the sign discussion 08.5 explains
+    assert "positive" in solution("08.5")
 
 
 def test_lecture_08_capacity_falls_by_less_than_the_lithium_lost():
@@ -172,3 +171,79 @@ def test_lecture_05_a_binding_cap_raises_the_planned_loss():
     change = solution("05.2")  # the 70-min plan's peak exceeds 1C, so the cap binds
     assert change > 3 * EXERCISES["05.2"].abs
     assert change < 5.0  # the cap cuts the first intervals only
+
+
+def test_the_students_check_does_not_import_the_answers():
+    """The self-check a lecture imports leaves the teacher's package unloaded, and names
+    no answer: the answers are not one call away from the student."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, agecharge_edu.course.exercises as ex; "
+        "assert 'agecharge_edu.course.teacher' not in sys.modules, 'imported'; "
+        "assert not {'solution', 'worked_solution', 'teacher_notes'} & set(dir(ex)), 'exported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_every_exercise_has_a_worked_solution_or_a_model_answer():
+    from agecharge_edu.course import teacher
+
+    assert set(teacher._WORKED) == set(NUMERIC)
+    assert set(teacher._MODEL_ANSWERS) == set(DISCUSSIONS)
+    for key in NUMERIC:
+        text = teacher._WORKED[key]
+        text = text() if callable(text) else text
+        assert len(text) > 80, f"{key}: the worked solution is too thin"
+    for key in DISCUSSIONS:
+        assert "when this was written" not in solution(key), key
+
+
+def _above(path, key):
+    """The lecture's Markdown and code above the cell that checks ``key``."""
+    cells = json.loads(path.read_text())["cells"]
+    out = []
+    for cell in cells:
+        source = "".join(cell["source"])
+        if f'check("{key}"' in source:
+            return "\n".join(out)
+        out.append(source)
+    raise AssertionError(f"{path.name} does not check {key}")
+
+
+def _forms(value):
+    """How a reference number could be quoted: 2 to 4 significant digits, and as a
+    percentage of its 2-4 significant digits where it is a fraction."""
+    forms = set()
+    for digits in (2, 3, 4):
+        text = f"{value:.{digits}g}"
+        if len(text.lstrip("-").replace(".", "").lstrip("0")) >= 2:  # 2+ informative digits
+            forms.add(text)
+    return forms
+
+
+@pytest.mark.slow  # it computes every reference
+@pytest.mark.parametrize("key", NUMERIC)
+def test_no_exercise_has_its_answer_in_the_lecture_above_it(key):
+    """An exercise is not a look-up of a number the lecture already wrote out."""
+    import re
+
+    path = next(p for p in LECTURES if p.name.startswith(key[:2]))
+    above = _above(path, key)
+    for form in _forms(solution(key)):
+        pattern = rf"(?<![\d.]){re.escape(form)}(?![\d])"
+        assert not re.search(pattern, above), f"{key}: its answer {form} is in the lecture above it"
+
+
+@pytest.mark.slow  # it computes lecture 02's references
+def test_the_teacher_notes_command_writes_one_lecture(tmp_path, capsys):
+    from agecharge_edu.cli import main
+
+    out = tmp_path / "notes.md"
+    assert main(["teacher-notes", "--lecture", "02", "--output", str(out)]) == 0
+    text = out.read_text()
+    assert "**Exercise 02.1.**" in text and "**Exercise 01.1.**" not in text
+    assert "Answer:" in text
+    assert main(["teacher-notes", "--lecture", "99", "--output", str(out)]) == 2
+    assert "lecture must be one of" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""The explorer of lecture 07, driven headlessly (the widgets call the same update)."""
+"""The explorer of lecture 08, driven headlessly (the widgets call the same update)."""
 
 import json
 import os
@@ -284,7 +284,7 @@ def test_the_dashboard_draws_a_snapshot_and_the_front(explorer):
 
 
 def test_the_observer_choice_decides_what_gamma_does(explorer):
-    """Lecture 07's experiment, gamma = 1 against 0.98: the paper's filter forgets every
+    """Lecture 08's experiment, gamma = 1 against 0.98: the paper's filter forgets every
     state, the SOC's too, so gamma moves its charge; the default observer forgets only
     its voltage disturbance. A paper-tuned design on the SOC-scheduled surrogate is
     refused with the fix named, and the setting stays as it was."""

@@ -1,2 +1,2 @@
 """The course: the lectures' offline site (:mod:`~agecharge_edu.course.site`), the
-exercises, lecture 07's explorer, its ipywidgets dashboard and its Voila web app."""
+exercises, lecture 08's explorer, its ipywidgets dashboard and its Voila web app."""

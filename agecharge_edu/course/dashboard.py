@@ -1,4 +1,4 @@
-"""Lecture 07's dashboard: :meth:`Explorer.update` behind ipywidgets controls.
+"""Lecture 08's dashboard: :meth:`Explorer.update` behind ipywidgets controls.
 
 One :class:`Dashboard` serves the notebook (``.show()``), the web app
 (:mod:`agecharge_edu.course.webapp`) and the static course page, for which its display

@@ -1,10 +1,11 @@
-"""The lectures' exercises and their self-checks.
+"""The lectures' exercises and their self-checks, for students.
 
 An :class:`Exercise` has a number for an answer: ``check("05.1", answer)`` compares it
 with the toolkit's reference within a tolerance and says "correct" or raises an
 ``AssertionError`` with a hint (never the answer). A :class:`Discussion` has an argument
-for an answer. Teachers get :func:`solution`, :func:`worked_solution` and
-:func:`teacher_notes`. The exercises live in :mod:`agecharge_edu.course.exercise_sets`.
+for an answer. The exercises live in :mod:`agecharge_edu.course.exercise_sets`. The
+answers, worked solutions and model answers are for teachers, in
+:mod:`agecharge_edu.course.teacher`, which this module does not import.
 """
 
 from __future__ import annotations
@@ -14,15 +15,7 @@ import math
 from agecharge_edu.course.exercise_sets import ALL
 from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
 
-__all__ = [
-    "EXERCISES",
-    "Discussion",
-    "Exercise",
-    "check",
-    "solution",
-    "teacher_notes",
-    "worked_solution",
-]
+__all__ = ["EXERCISES", "Discussion", "Exercise", "check"]
 
 #: Every exercise, by key.
 EXERCISES = {e.key: e for e in ALL}
@@ -32,44 +25,6 @@ def _exercise(key) -> Exercise | Discussion:
     if key not in EXERCISES:
         raise ValueError(f"no exercise {key!r}; the exercises are {sorted(EXERCISES)}")
     return EXERCISES[key]
-
-
-def solution(key: str) -> float | str:
-    """The answer of exercise ``key``: the toolkit's reference number of an
-    :class:`Exercise`, the model answer (text) of a :class:`Discussion`."""
-    ex = _exercise(key)
-    if isinstance(ex, Discussion):
-        return ex.answer
-    return float(ex.reference())
-
-
-def worked_solution(key: str) -> str:
-    """The worked solution of exercise ``key`` for teachers, with its reference number."""
-    ex = _exercise(key)
-    if isinstance(ex, Discussion):
-        return ex.answer
-    value = solution(key)
-    text = f"{value:.6g} {ex.unit}"
-    return f"{ex.worked}\n\nAnswer: {text}." if ex.worked else f"Answer: {text}."
-
-
-def teacher_notes(lecture: str | None = None) -> str:
-    """Every exercise's question and worked solution as Markdown, a teacher's notebook.
-
-    Parameters
-    ----------
-    lecture : str, optional
-        ``"01"`` .. ``"08"``: that lecture's exercises only (default: all).
-    """
-    keys = [k for k in EXERCISES if lecture is None or k.startswith(f"{lecture}.")]
-    if not keys:
-        raise ValueError(f"lecture must be one of {sorted({k[:2] for k in EXERCISES})}")
-    parts = []
-    for key in keys:
-        ex = EXERCISES[key]
-        unit = f" [{ex.unit}]" if isinstance(ex, Exercise) else " (discussion)"
-        parts.append(f"**Exercise {key}.**{unit} {ex.question}\n\n{worked_solution(key)}")
-    return "\n\n".join(parts) + "\n"
 
 
 def check(key: str, answer=None) -> bool:
@@ -112,7 +67,7 @@ def check(key: str, answer=None) -> bool:
         raise ValueError(f"answer must be a number in {ex.unit}, got {answer!r}") from None
     if not math.isfinite(value):
         raise ValueError(f"answer must be a finite number in {ex.unit}, got {answer!r}")
-    ref = solution(key)
+    ref = float(ex.reference())
     tol = max(ex.rel * abs(ref), ex.abs)
     if abs(value - ref) > tol:
         raise AssertionError(

@@ -1,4 +1,4 @@
-"""The interactive explorer behind lecture 07: one charge per setting, fast.
+"""The interactive explorer behind lecture 08: one charge per setting, fast.
 
 An :class:`Explorer` answers :meth:`Explorer.update` with a :class:`Snapshot`: the DFN
 charge of one strategy at one :class:`Setting` (charge time, forgetting factor, current

@@ -253,7 +253,7 @@ def _index_html(lectures, quick: bool, reference: bool = False) -> str:
         f"<p>Every lecture was executed top to bottom in a fresh kernel, in {mode}, "
         f"in {total:.0f} s in all, by <code>agecharge-edu lectures --html</code> "
         f"(agecharge-edu {__version__}). Open a notebook in Jupyter to run it yourself, "
-        "and <code>agecharge-edu explore</code> for lecture 07's explorer.</p>\n"
+        "and <code>agecharge-edu explore</code> for lecture 08's explorer.</p>\n"
         + (
             f"<p class='course-api'><a href='{API_INDEX}'>API reference</a>: every module "
             "of the package, generated from its docstrings.</p>\n"

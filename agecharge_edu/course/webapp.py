@@ -1,4 +1,4 @@
-"""``agecharge-edu explore``: lecture 07's explorer as a local web app.
+"""``agecharge-edu explore``: lecture 08's explorer as a local web app.
 
 :func:`serve` writes a one-cell notebook that shows
 :meth:`agecharge_edu.course.dashboard.Dashboard.standalone` and serves it with Voila on
@@ -36,7 +36,7 @@ def _app_notebook(settings: dict | None = None, figures=None):
     nb.cells = [
         nbformat.v4.new_markdown_cell(
             "# agecharge-edu: the explorer\n\n"
-            "Lecture 07's dashboard: change a control and the DFN charges again with that "
+            "Lecture 08's dashboard: change a control and the DFN charges again with that "
             "setting (a closed loop takes a few seconds). The figure shows the current, the "
             "SOC and voltage (DFN and estimate), the plating overpotential against its "
             "bound and the charge on the Pareto front of the sweep; the summary compares "

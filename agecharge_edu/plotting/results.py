@@ -292,7 +292,7 @@ def plot_pareto(table, axes=None, unit="mAh", relative=False):
 
 
 def plot_explorer(snapshot, nominal_capacity_Ah, pareto=None, axes=None):
-    """Lecture 07's dashboard: one explorer :class:`~agecharge_edu.course.explorer.Snapshot`.
+    """Lecture 08's dashboard: one explorer :class:`~agecharge_edu.course.explorer.Snapshot`.
 
     Panels: current, SOC, voltage, ``eta2`` against its plating bound, the charge on
     the Pareto front (``pareto`` drawn faintly) and a summary.
@@ -441,7 +441,7 @@ def _check_dpi(dpi):
 
 
 class ExplorerFigure:
-    """Lecture 07's six panels on one figure whose artists are updated in place.
+    """Lecture 08's six panels on one figure whose artists are updated in place.
 
     :func:`plot_explorer` is the reference: it clears its axes and draws a snapshot from
     scratch, with a constrained layout. An ``ExplorerFigure`` shows an explorer

@@ -24,8 +24,8 @@ class Exercise:
         Tolerance: ``|answer - reference| <= max(rel |reference|, abs)``.
     hint : str
         Shown when an answer is wrong (never the answer).
-    worked : str
-        The worked solution for teachers.
+
+    The worked solution is for teachers, in :mod:`agecharge_edu.course.teacher`.
     """
 
     key: str
@@ -35,7 +35,6 @@ class Exercise:
     rel: float = 0.0
     abs: float = 0.0
     hint: str = ""
-    worked: str = ""
 
 
 @dataclass(frozen=True)
@@ -47,10 +46,9 @@ class Discussion:
     key : str
         ``"NN.k"``.
     question : str
-    answer : str
-        The model answer.
+
+    The model answer is for teachers, in :mod:`agecharge_edu.course.teacher`.
     """
 
     key: str
     question: str
-    answer: str

@@ -63,12 +63,6 @@ EXERCISES = [
         abs=1.0,
         hint="CCCV(current_A=10.0).run(plant); the CV phase begins at the first sample "
         "where trajectory.voltage reaches 4.2 V; compare that time with charge_time_s",
-        worked="CCCV(10.0).run(plant) charges at 10 A until the terminal voltage meets "
-        "4.2 V, then holds it. At 2C the overpotentials (ohmic, kinetic, concentration) "
-        "are twice as large as at 1C, so 4.2 V is met at a much lower SOC, and the CV "
-        "phase, where the current decays as the overpotentials relax, has to deliver "
-        "most of the charge: far more than at 1C. The CV phase starts at the first "
-        "sample at 4.2 V; its share is 1 - t_CV / t_charge.",
     ),
     Exercise(
         "01.2",
@@ -81,12 +75,6 @@ EXERCISES = [
         rel=0.02,
         hint="simulate np.full(n, current) from soc0=0.2 for long enough, and read "
         "traj.q_loss where traj.soc crosses 0.9 (interpolate)",
-        worked="Q_l is the time integral of the loss rate, eq. (7). At twice the current "
-        "the charge takes half as long, so an unchanged rate would give a ratio of 0.5. "
-        "The rate is exp(-2 alpha_c2 F eta2 / RT) times the side reaction's exchange "
-        "current, and eta2 at the separator falls (more negative) with the current, "
-        "so the rate grows faster than the time shrinks: the ratio is well above 1, "
-        "which is the trade-off of section 6 (Discussion 01.3 gives the criterion).",
     ),
     Discussion(
         "01.3",
@@ -94,40 +82,11 @@ EXERCISES = [
         "overpotential eta2 at the separator fall per e-fold of the current for the "
         "capacity loss of a constant-current charge between two fixed SOCs to grow with "
         "the current?",
-        "Eq. (7) gives Q_l as the time integral of -a_s A_surf F int j2 dx, and eqs. (5)-(6) "
-        "make j2 = -(i02 / F) exp(-2 alpha_c2 F eta2 / RT). The side reaction is fastest "
-        "at the separator, so take eta2 there as representative (a constant factor for "
-        "the spatial integral does not change the argument): Q_l ~ t_f * K * "
-        "exp(-2 alpha_c2 F eta2 / RT), with K constant and eta2 a typical (e.g. "
-        "time-averaged) value over the charge. A CC charge from s_0 to s_f takes "
-        "t_f = C_b (s_f - s_0) / I, so t_f ~ 1/I. Take logarithms: ln Q_l = const - ln I "
-        "- (2 alpha_c2 F / RT) eta2(I). Differentiate with respect to u = ln I (an "
-        "e-fold of current is du = 1): d ln Q_l / du = -1 - (2 alpha_c2 F / RT) "
-        "d eta2 / du. The loss grows with the current when this is positive, i.e. when "
-        "-d eta2 / d ln I > RT / (2 alpha_c2 F): eta2 must fall by more than "
-        "RT / (2 alpha_c2 F) (25.7 mV at 298 K with alpha_c2 = 0.5) per e-fold of the "
-        "current. Then the faster charge loses more lithium even though it lasts "
-        "shorter, and there is a trade-off to optimise; if eta2 moves less (e.g. a cell "
-        "whose separator overpotential is dominated by the equilibrium potential, or a "
-        "symmetric side reaction), the loss falls with the current and the fastest "
-        "charge is also the gentlest. Exercise 01.2's ratio measures it: ln(ratio) / ln 2 "
-        "= d ln Q_l / d ln I > 0.",
     ),
     Discussion(
         "01.4",
         "Run the mesh study of section 4 with 6 radial shells per particle instead of 10 "
         "(the rest of the default mesh unchanged). Which output would you expect to "
         "suffer most, and why?",
-        "The surface stoichiometry sn_surf (and sp_surf). Solid diffusion, eq. (1), is "
-        "linear, and under a current the concentration in a particle bends sharply in a "
-        "thin layer below its surface, the thinner the larger the current and the "
-        "shorter the time since it changed (its depth scales as sqrt(D_s t)). Finite "
-        "volumes with few shells smear that layer: the outermost shell's average lags "
-        "the true surface value, so the surface excursion is under-estimated. The "
-        "voltage follows through U_n(sn_surf) and U_p(sp_surf), and eta2 through the "
-        "negative's surface potential, which the loss then amplifies exponentially "
-        "(exp(-2 alpha_c2 F eta2 / RT): a millivolt is several per cent of Q_l). The "
-        "electrolyte outputs ce0, ceL hardly change, since they are resolved by the "
-        "through-thickness mesh, not the radial one.",
     ),
 ]

@@ -54,14 +54,6 @@ EXERCISES = [
         hint="write the term as exp(alpha2 eta_bar) e^x with x = alpha2 (eta2 - eta_bar), "
         "the change of its exponent; the model replaces e^x by 1 + x + x^2/2. Mind the sign "
         "of x: alpha2 < 0 and eta2 falls",
-        worked="Around the iterate eta_bar the term is alpha1 exp(alpha2 eta_bar) e^x, with "
-        "x = alpha2 (eta2 - eta_bar). SQP's second-order model keeps 1 + x + x^2/2 of e^x, "
-        "so its relative error is (1 + x + x^2/2) e^(-x) - 1, whatever alpha1 and eta_bar "
-        "are. Here alpha2 = -2 alpha_c2 F / (R T) = -F / (R T) at alpha_c2 = 0.5 (the "
-        "surrogate's alpha2) and the step lowers eta2 by 0.025 V, so x = 0.025 F / (R T), "
-        "a little under 1: the side reaction speeds up as eta2 falls, and the model prices "
-        "it short by about x^3/6 of the term. SCP keeps the term exact (an exponential cone): "
-        "its model errs only by the linearisation of h(s) inside eta2.",
     ),
     Exercise(
         "05.2",
@@ -78,19 +70,6 @@ EXERCISES = [
         hint="plan both problems (ChargingProblem(4200, n_intervals=30) and the same with "
         "i_max_A=5.0) from surrogate.rest_state(0.2) and compare plan.predicted.q_loss[-1]; "
         "a cap that cuts the optimum cannot make the planned loss smaller",
-        worked="The uncapped plan's peak current is its first interval's and exceeds 1C "
-        "(plan.currents.max() / 5), so the cap cuts the optimum: the feasible set shrinks "
-        "and the optimal cost cannot fall; it rises. It rises by a few per cent, not by a "
-        "rounding, because at 70 min the first few intervals run above 1C (count them: "
-        "(plan.currents > 5).sum()); the charge the cap takes out of them has to go in "
-        "later, at a higher SOC where the loss rate is higher, and more of it against the "
-        "voltage limit. The effect is the planner's, not its stopping rule's: re-planned "
-        "with ShrinkingHorizonMPC(..., tol_soc=1e-5, tol_merit=1e-6, max_iterations=30) "
-        "the number moves by far less than the check's tolerance. (At 90 min the uncapped "
-        "plan exceeds 1C only in its first minutes, and the same change is a small "
-        "fraction of this one, too close to the planner's tolerance to check; at 60 min "
-        "it is about twice this one.) Lecture 07 shows the "
-        "same on the DFN: Fig. 8 against Fig. 7.",
     ),
     Discussion(
         "05.3",
@@ -98,21 +77,6 @@ EXERCISES = [
         "the 60-min charge with samples_per_interval=1 and with the default 2, and find "
         "the peak of each plan's 1-s voltage prediction. Which goes further over 4.2 V, "
         "where within an interval of constant current does the voltage peak, and why?",
-        "One sample per interval lets the 1-s prediction go further over 4.2 V: compare "
-        "plan.predicted.voltage.max() (and plan.violation['voltage']) of the two plans. "
-        "Under a constant charging current the terminal voltage rises through the "
-        "interval: the SOC (and the OCV) rise, and the surrogate's dynamic overpotential "
-        "builds up towards its steady value after the current steps up. So the voltage "
-        "is highest at the interval's end. One sample sits at the interval's midpoint "
-        "(the quadrature takes the midpoints of q equal sub-intervals), so the plan can hold "
-        "the midpoint at 4.2 V and let the second half of every interval climb above it; "
-        "the optimiser even prefers it, because a higher current in the CV-like tail "
-        "delivers the charge sooner. Two samples (at a quarter and three quarters) see "
-        "closer to the end, and the plan's own 1-s prediction (plan.violation, and the "
-        "inter-sample dip of lecture 08) measures what is left. The remedy is more "
-        "samples, a margin that follows the measured dip, or a bound at the interval "
-        "ends. The loss quadrature is the other side of the same choice: one sample "
-        "prices eq. (13) at the midpoint only, a coarser quadrature of the 1-s sum.",
     ),
     Discussion(
         "05.4",
@@ -120,20 +84,5 @@ EXERCISES = [
         "What does the planner return when they cannot all hold (the electrolyte window "
         "ce in [0.4, 1.6] at 60 min), and why is that better in a closed loop than hard "
         "bounds?",
-        "With hard bounds an infeasible subproblem has no solution: the solver returns a "
-        "status, not a current, and a closed loop must then invent a fallback at every "
-        "re-plan where the surrogate, the estimate or the bounds leave no room. With "
-        "exact l1 penalties the subproblem is always feasible: each bound gets a slack, "
-        "and the cost adds penalty x slack. Above a finite penalty weight (larger than "
-        "the constraint's Lagrange multiplier) the soft problem has the hard problem's "
-        "solution whenever that exists, so nothing is lost where the bounds can hold. "
-        "Where they cannot, the planner returns the plan that violates them least in "
-        "the weighted l1 sense and reports the violation (plan.violation): at 60 min the "
-        "electrolyte window gives a ceL violation while the current still charges the "
-        "cell. A mismatch between the DFN and the surrogate then shows up as a reported "
-        "violation, never as a failed plan; the DFN's own violations are reported for "
-        "every charge (ChargeResult.max_violation). The lecture's offline DFN asked to "
-        "keep sn_surf <= 0.93 is the same mechanism on the DFN: it returns the charge "
-        "that breaks the bound least for its price, and says by how much.",
     ),
 ]

@@ -65,13 +65,6 @@ EXERCISES = [
         hint="explorer.update(strategy='closed-loop', t_final_min=67, n_intervals=20, "
         "surrogate='paper (eq. 24)', observer='paper', gamma=0.995); the snapshot has "
         "soc_est and final_soc",
-        worked="At gamma = 0.995 the paper's filter forgets every state, the SOC's too, "
-        "and the account (the sweep's and the 67-min charges' status lines) has its "
-        "estimate ending below the truth at every charge time from 60 to 120 min: "
-        "predict a negative sign. One explorer update with the settings of the question "
-        "gives the snapshot; subtract its final_soc from soc_est[-1]. With 20 intervals "
-        "the numbers differ from those of the sweep's 100 (the committed 67-min row's "
-        "estimate and final SOC), the sign does not.",
     ),
     Exercise(
         "07.2",
@@ -89,23 +82,6 @@ EXERCISES = [
         hint="run the loop twice (with and without soc0_guess=0.3) and subtract the two "
         "results' final_soc; the sign says whether the loop delivered more or less. "
         "result.soc_est[0], the estimate after the rest, tells you what to expect",
-        worked="The default (offset-free 'disturbance') observer starts from the rest "
-        "before the charge: at rest the surrogate is exact (its dynamic state is zero and "
-        "the voltage is h(s)), so one iterated update on the rest voltage, with the "
-        "voltage sensor's accuracy, is an OCV look-up that replaces the wrong prior "
-        "(SurrogateEKF.start). What is left of the error is the prior's small weight "
-        "against the sensor's: result.soc_est[0] - 0.2 of the run from the guess. From "
-        "then on the SOC is counted, not corrected, so that residual stays: the loop "
-        "believes the cell fuller than it is and stops short by about it. The answer is "
-        "therefore negative and close to -1e4 (soc_est[0] - 0.2). The paper's filter "
-        "ignores the rest, but its voltage innovation moves the SOC at every step "
-        "(lecture 04): it pulls the estimate to whatever SOC explains the measured "
-        "voltage, so a wrong start is forgotten within minutes, and its final SOC hardly "
-        "moves (run the same pair with observer='paper'); its shortfall from the target "
-        "comes from the surrogate's own voltage error read as SOC, not from the start. "
-        "The losses move with the delivered charge: compare them at the target SOC "
-        "(ChargeResult.loss_at_target), not as made. The lesson: a wrong initial SOC is "
-        "cheap to fix with a rest; an observer that reads model error as SOC is not.",
     ),
     Discussion(
         "07.3",
@@ -114,26 +90,5 @@ EXERCISES = [
         "disturbance d now into the offline back-off beta far ahead. Why not keep d as "
         "the margin over the whole remaining horizon, and why not use beta alone? What "
         "would re-planning every second buy, and what would it cost?",
-        "d is what the surrogate gets wrong about the battery's voltage now: the "
-        "offset-free observer integrates the measured error, so at the present it is "
-        "better information than any prior. But the surrogate's error moves with the "
-        "SOC and the current, and the voltage bound binds at the end of the charge (the "
-        "bound activity of Figs. 7 and 8), where the current and the SOC are not those "
-        "of now. Carried to the end, a d measured early (a transient at the start, or an "
-        "error of the wrong sign for the tail) would loosen the binding bound, and the "
-        "DFN would run over 4.2 V, or tighten it for nothing and cost loss. beta, the "
-        "surrogate's worst validation error, is a safe margin where nothing is measured, "
-        "but alone it ignores the measurement: it backs off by the worst case even when "
-        "the battery is known to sit below the model. The fade (600 s) is a prior on how "
-        "long a measured error persists; as the horizon shrinks, the end of the charge "
-        "comes within it and the measured d takes over. Re-planning every second: by "
-        "the principle of optimality a plan re-made from its own predicted state returns "
-        "its own tail (lecture 05), so a new plan only changes anything when the "
-        "estimate or d has moved away from the plan's prediction; with n intervals the "
-        "loop already re-plans whenever that can matter, and re-planning every second "
-        "would multiply the solves by t_f / n (each one an SCP of several convex "
-        "programs) for corrections smaller than the solver's tolerance. The observer, "
-        "by contrast, must see every sample: it is cheap, and every sample is "
-        "information.",
     ),
 ]
