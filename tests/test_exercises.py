@@ -213,12 +213,12 @@ def _above(path, key):
 
 
 def _forms(value):
-    """How a reference number could be quoted: 2 to 4 significant digits, and as a
-    percentage of its 2-4 significant digits where it is a fraction."""
+    """How a reference number could be quoted: 3 and 4 significant digits (two digits
+    would match the lecture's settings, a 0.98 forgetting factor or an 80-min charge)."""
     forms = set()
-    for digits in (2, 3, 4):
+    for digits in (3, 4):
         text = f"{value:.{digits}g}"
-        if len(text.lstrip("-").replace(".", "").lstrip("0")) >= 2:  # 2+ informative digits
+        if len(text.lstrip("-").replace(".", "").lstrip("0")) >= 3:  # 3+ informative digits
             forms.add(text)
     return forms
 
@@ -247,3 +247,18 @@ def test_the_teacher_notes_command_writes_one_lecture(tmp_path, capsys):
     assert "Answer:" in text
     assert main(["teacher-notes", "--lecture", "99", "--output", str(out)]) == 2
     assert "lecture must be one of" in capsys.readouterr().err
+
+
+def test_the_answer_check_catches_a_quoted_answer_and_not_a_setting(tmp_path):
+    import re
+
+    path = tmp_path / "01-x.ipynb"
+    cells = [
+        {"cell_type": "markdown", "source": ["At 80 min and gamma 0.98 the share is 80.31 %."]},
+        {"cell_type": "code", "source": ['check("01.1", None)']},
+    ]
+    path.write_text(json.dumps({"cells": cells}))
+    above = _above(path, "01.1")
+    found = [f for f in _forms(80.31087) if re.search(rf"(?<![\d.]){re.escape(f)}(?![\d])", above)]
+    assert found == ["80.31"]
+    assert not [f for f in _forms(0.9811) if re.search(rf"(?<![\d.]){re.escape(f)}(?![\d])", above)]
