@@ -1,3 +1,3 @@
 """The package version (one home: the cache keys and ``pyproject.toml`` read it)."""
 
-__version__ = "0.14.0"
+__version__ = "0.15.0"
