@@ -375,7 +375,7 @@ def test_the_app_refuses_requests_without_its_token_or_from_another_host(app):
 def test_a_control_change_redraws_the_figure_and_the_summary(app_page, tmp_path):
     page = app_page
     before, src = page.inner_text(".agecharge-summary"), figure_src(page)
-    assert before.startswith("closed-loop at 90 min: Q_l = ")
+    assert before.startswith("closed-loop (disturbance observer) at 90 min: Q_l = ")
     page.evaluate(
         """() => {
         window.statesSeen = [];

@@ -273,5 +273,6 @@ def test_the_explorer_draws_short_rows_hollow_and_states_a_missed_target(gentle)
     assert len(hollow.get_facecolors()) == 0
     assert "hollow: target SOC missed" in _legend(axes[4])
     text = axes[5].texts[0].get_text()
-    assert text.replace("\n", " ").startswith(SHORT)  # wrapped, not cut at 120 characters
+    # it says the target was missed, then the status whole: wrapped, not cut at 120 characters
+    assert text.replace("\n", " ").startswith(f"missed its target: {SHORT}")
     matplotlib.pyplot.close(axes[0].figure)
