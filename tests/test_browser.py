@@ -394,7 +394,9 @@ def test_a_control_change_redraws_the_figure_and_the_summary(app_page, tmp_path)
     page.wait_for_selector(".agecharge-status [data-state=ready]")
     assert "computing" in page.evaluate("window.statesSeen")  # shown while it ran
     after = page.inner_text(".agecharge-summary")
-    assert after != before and after.startswith("closed-loop at 120 min: Q_l = ")
+    assert after != before and after.startswith(
+        "closed-loop (disturbance observer) at 120 min: Q_l = "
+    )
     assert figure_src(page) != src
     shot = tmp_path / "explorer-app.png"
     page.screenshot(path=str(shot))
