@@ -153,7 +153,8 @@ def test_lecture_08_explorer_exercise_moves_the_binding_bound(plant, surrogate):
     default = explorer.update(**setting, t_final_min=60.0)
     tight = explorer.update(**setting, t_final_min=60.0, v_max_V=4.18)
     assert default.delivered and tight.delivered
-    change = 100.0 * (tight.q_loss_Ah - default.q_loss_Ah) / default.q_loss_Ah
+    at = (default.q_loss_at_target_Ah, tight.q_loss_at_target_Ah)  # both at SOC 0.9
+    change = 100.0 * (at[1] - at[0]) / at[0]
     assert solution("08.4") == pytest.approx(change, rel=1e-6)
     assert abs(change) > 3 * EXERCISES["08.4"].abs  # the bound binds: not a guess of 0
     assert change > 0  # the sign discussion 08.5 explains

@@ -250,7 +250,7 @@ _NOTATION = (
         r"\mathbf K",
         "K",
         "the ARX model's innovation-form gain, x_{k+1} = A x_k + B I_k + K e_k "
-        "(lecture 02); used for no other gain",
+        "(lecture 03); used for no other gain",
         "-",
         "ARXModel.innovation_gain()",
     ),

@@ -78,10 +78,12 @@ EXERCISES = [
     ),
     Discussion(
         "01.3",
-        "Derive the criterion of section 6 from eqs. (5)-(7): by how much must the "
-        "overpotential eta2 at the separator fall per e-fold of the current for the "
-        "capacity loss of a constant-current charge between two fixed SOCs to grow with "
-        "the current?",
+        "Section 6 states the criterion for a trade-off: the overpotential eta2 at the "
+        "separator must fall by more than RT / (2 alpha_c2 F) per e-fold of the current. "
+        "Derive it from eqs. (5)-(7) for a constant-current charge between two fixed "
+        "SOCs, and evaluate the threshold in mV at 25 °C and at 10 °C (alpha_c2 = 0.5): "
+        "does a cold cell need a steeper or a gentler fall of eta2 for the faster charge "
+        "to lose more?",
     ),
     Discussion(
         "01.4",

@@ -67,9 +67,13 @@ EXERCISES = [
     ),
     Discussion(
         "02.3",
-        "Why does the equation-error fit of eq. (11) bias the slow modes of the paper's "
-        "ARX, and why does prescribing the poles (the SOC-scheduled surrogate) turn the "
-        "fit into an output-error one?",
+        "The lecture says the equation-error fit of eq. (11) biases the slow modes. Show "
+        "it on the simplest case: a first-order system x_k = a x_{k-1} + w_k measured as "
+        "y_k = x_k + v_k, with white w and v. Derive the limit of the least-squares "
+        "estimate of a from regressing y_k on y_{k-1}, say why it pulls a slow pole (a "
+        "near 1) towards zero and by how much its time constant shrinks for a small noise "
+        "ratio, and why fixing the poles (the scheduled surrogate's fit) removes this "
+        "bias.",
     ),
     Discussion(
         "02.4",

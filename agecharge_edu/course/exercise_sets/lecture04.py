@@ -79,7 +79,7 @@ EXERCISES = [
     ),
     Exercise(
         "04.3",
-        "Derive, then check: an SOC-only filter, s_{k+1} = s_k + kappa I_k with no process "
+        "Derive, then check: an SOC-only filter, s_{k+1} = s_k + (dt / 3600 C_b) I_k with no process "
         "noise (A = 1, Q = 0), measures y_k = c s_k + v_k (noise variance R) and forgets "
         "at gamma. Derive the prior variance P it settles to and its gain L = P c / (c^2 P "
         "+ gamma R) there, as formulas in gamma, c and R. Then evaluate L [1/V] for gamma "

@@ -80,9 +80,11 @@ EXERCISES = [
     ),
     Discussion(
         "05.4",
-        "The output bounds and the final SOC are soft (exact l1 penalties on slacks). "
-        "What does the planner return when they cannot all hold (the electrolyte window "
-        "ce in [0.4, 1.6] at 60 min), and why is that better in a closed loop than hard "
-        "bounds?",
+        "The output bounds and the final SOC are soft (exact l1 penalties on slacks). An "
+        "exact penalty gives back the hard-bounded optimum whenever one exists, if its "
+        "weight is large enough: how large, in terms of the hard problem's Lagrange "
+        "multipliers, and why can no finite weight do it for a smooth (squared) penalty? "
+        "Then say what the planner returns at 60 min with the electrolyte window ce in "
+        "[0.4, 1.6], which no charge keeps, and what a closed loop gains from that.",
     ),
 ]

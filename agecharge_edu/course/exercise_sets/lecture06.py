@@ -84,9 +84,11 @@ EXERCISES = [
     ),
     Discussion(
         "06.3",
-        "Where a plain protocol (MSCC) beats the surrogate strategies, why can it? Check "
-        "the table first: with the SOC-scheduled surrogate, does MSCC still beat any of "
-        "them? Then, from the gap split of this lecture: why did it beat the paper's "
-        "ARX's plan, and why not at every charge time?",
+        "Predict, then argue. Lecture 02's corrected loss model fits the DFN's own loss "
+        "far better than eq. (13). Planned on it, does the SOC-scheduled surrogate land "
+        "nearer the DFN's optimum than with eq. (13)? Predict before you run python "
+        "benchmarks/gap_split.py, which splits that plan's excess as this lecture splits "
+        "the others; then explain with the two parts of the split how a better fit of the "
+        "loss can give a worse plan.",
     ),
 ]

@@ -86,9 +86,10 @@ EXERCISES = [
     Discussion(
         "07.3",
         "The closed loop written out updates the observer every second but re-plans only "
-        "every t_f / n seconds, and each plan's voltage margin fades from the observer's "
-        "disturbance d now into the offline back-off beta far ahead. Why not keep d as "
-        "the margin over the whole remaining horizon, and why not use beta alone? What "
-        "would re-planning every second buy, and what would it cost?",
+        "every t_f / n seconds. What would re-planning every second buy, and what would "
+        "it cost? Estimate the cost for the 67-min charge from the re-plan time you can "
+        "measure (time one plan), and say which of the loop's errors (the estimate's, the "
+        "surrogate's voltage error, the plan's sampling of the bounds) re-planning more "
+        "often can and cannot reduce.",
     ),
 ]

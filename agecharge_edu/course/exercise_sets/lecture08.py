@@ -69,8 +69,8 @@ def _charge_08(t_final_min, v_max_V=None):
 
 
 def _ref_08_4():
-    default = _charge_08(60.0).q_loss_Ah
-    tight = _charge_08(60.0, _TIGHT_V_MAX_V).q_loss_Ah
+    default = _charge_08(60.0).q_loss_at_target_Ah  # both at SOC 0.9: the same charge
+    tight = _charge_08(60.0, _TIGHT_V_MAX_V).q_loss_at_target_Ah
     return 100.0 * (tight - default) / default
 
 
@@ -119,14 +119,14 @@ EXERCISES = [
         "where the voltage bound binds at the end of the charge: tighten it to 4.18 V "
         "(v_max_V = 4.18). Predict the sign of the change of the DFN's loss from what a "
         "tighter active bound does to the planner's optimum. Then compute: by how many "
-        "per cent does the loss change against 60 min with the default bound (both "
-        "charges deliver SOC 0.9)?",
+        "per cent does the DFN's loss at the target SOC (snap.q_loss_at_target_Ah) change "
+        "against 60 min with the default bound (both charges deliver SOC 0.9)?",
         "%",
         _ref_08_4,
         abs=0.2,
         hint="explorer.update(strategy='offline-surrogate', t_final_min=60, "
         "n_intervals=20, v_max_V=4.2), then v_max_V=4.18; 100 (Q_tight - Q_default) / "
-        "Q_default",
+        "Q_default, with each Q the snapshot's loss at the target SOC",
     ),
     Discussion(
         "08.5",

@@ -36,7 +36,7 @@ WORKED = {
     "active its optimum rises: predict a positive change. Two explorer updates of "
     "the offline surrogate at 60 min and 20 intervals, the default voltage bound and "
     "then v_max_V = 4.18, both delivering SOC 0.9, and the relative change of the "
-    "DFN's loss. Exercise 08.5 asks why the sign holds on the DFN too.",
+    "DFN's loss at SOC 0.9 (the same charge for both). Exercise 08.5 asks why the sign holds on the DFN too.",
 }
 
 #: Each discussion's model answer, by key.
