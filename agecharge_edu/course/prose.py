@@ -37,7 +37,8 @@ _VERDICT_WORDS = (
     "largest|smaller|smallest|faster|fastest|slower|slowest|cheaper|cheapest|costlier|"
     "ahead|behind|beats?|outperforms?|exceeds?|exceeded|within|ties?|tied|wins?|"
     "fails?|failed|passes|passed|holds|held|agrees?|agreed|matches|doubles|halves|"
-    "over-predicts?|under-predicts?|overshoots?|undershoots?"
+    "over-predicts?|under-predicts?|overshoots?|undershoots?|closer|closest|nearer|nearest|"
+    "farther|farthest|steeper|greater"
 )
 _VERDICT = re.compile(rf"\b({_VERDICT_WORDS})\b", re.I)
 _PERCENT = re.compile(r"\d\s*(%|\\%|per\s+cent)", re.I)
