@@ -341,8 +341,11 @@ def _command_check_lectures(args) -> int:
 
     unbacked_total = 0
     for path in find_lectures(args.source):
-        found = find_claims(json.loads(path.read_text()))
-        unbacked = unbacked_claims(path)
+        notebook = json.loads(path.read_text())
+        try:
+            found, unbacked = find_claims(notebook), unbacked_claims(notebook)
+        except ValueError as exc:
+            raise ValueError(f"{path.name}: {exc}") from None
         given = sum(c.backed_by == "given" for c in found)
         print(
             f"{path.name}: {len(found)} claims, {len(found) - given - len(unbacked)} backed "

@@ -150,7 +150,13 @@ def find_claims(notebook: dict) -> list[Claim]:
     -------
     list of Claim
         In the order of the lecture.
+
+    Raises
+    ------
+    ValueError
+        If a marker is malformed.
     """
+    _check_markers(notebook)
     cells = notebook["cells"]
     asserting = {
         c.get("id"): _asserts("".join(c["source"])) for c in cells if c["cell_type"] == "code"
@@ -201,14 +207,30 @@ def _judge(cell_id, sentence, kind, marker, near, asserting) -> Claim:
     )
 
 
-def unbacked_claims(path) -> list[Claim]:
+def _check_markers(notebook: dict) -> None:
+    """Raise on a malformed marker (``<!-- backed -->`` without an id, an id on ``given``)."""
+    for cell in notebook["cells"]:
+        if cell["cell_type"] != "markdown":
+            continue
+        for comment in _ANY_MARKER.finditer("".join(cell["source"])):
+            word = comment.group(1).strip().split(":")[0].strip()
+            marker = _MARKER.fullmatch(comment.group(0))
+            wrong = marker is None or (marker.group(1) == "backed") != bool(marker.group(2))
+            if word in ("backed", "given") and wrong:
+                raise ValueError(
+                    f"cell {cell.get('id')}: malformed marker {comment.group(0)!r}; write "
+                    "<!-- given --> or <!-- backed: CELL_ID -->"
+                )
+
+
+def unbacked_claims(source) -> list[Claim]:
     """The claims of a lecture that no asserting cell backs, and the markers that name no
     asserting cell.
 
     Parameters
     ----------
-    path : str or path-like
-        A notebook (``.ipynb``).
+    source : str, path-like or dict
+        A notebook (``.ipynb``), or one already read (:func:`find_claims`'s).
 
     Returns
     -------
@@ -221,17 +243,5 @@ def unbacked_claims(path) -> list[Claim]:
         If a marker is malformed (``<!-- backed -->`` without an id, or an unknown
         marker word).
     """
-    notebook = json.loads(pathlib.Path(path).read_text())
-    for cell in notebook["cells"]:
-        if cell["cell_type"] != "markdown":
-            continue
-        for comment in _ANY_MARKER.finditer("".join(cell["source"])):
-            word = comment.group(1).strip().split(":")[0].strip()
-            marker = _MARKER.fullmatch(comment.group(0))
-            wrong = marker is None or (marker.group(1) == "backed") != bool(marker.group(2))
-            if word in ("backed", "given") and wrong:
-                raise ValueError(
-                    f"{pathlib.Path(path).name}, cell {cell.get('id')}: malformed marker "
-                    f"{comment.group(0)!r}; write <!-- given --> or <!-- backed: CELL_ID -->"
-                )
+    notebook = source if isinstance(source, dict) else json.loads(pathlib.Path(source).read_text())
     return [c for c in find_claims(notebook) if c.backed_by is None]

@@ -476,13 +476,12 @@ _LOSS_GOAL = 0.03
 
 
 def _at_target(r):
-    """A row's (loss at the target [A h], marginal cost), or None where it has none."""
-    q, m = r.get("q_loss_at_target_Ah"), r.get("dq_loss_dsoc_Ah")
+    """A row's loss at the target [A h], or None where it has none (unreached)."""
     try:
-        q, m = float(q), float(m)
+        q = float(r.get("q_loss_at_target_Ah"))
     except (TypeError, ValueError):
         return None
-    return (q, m) if q == q and m == m else None  # NaN: unreached
+    return q if q == q else None  # NaN: unreached
 
 
 def _versus_oracle(new, orc):
@@ -493,7 +492,7 @@ def _versus_oracle(new, orc):
     if mine is None or theirs is None:
         who = "closed loop" if mine is None else "oracle"
         return {"vs oracle": f"not compared: the {who} never reached the target", "loss ok": False}
-    (qa, _), (qb, _) = mine, theirs
+    qa, qb = mine, theirs
     diff, noise = qa - qb, loss_noise(qa, qb)
     if not Status.parse(new.status).ok:
         verdict = f"missed ({Status.parse(new.status).kind})"
@@ -584,6 +583,6 @@ def _charger_columns(who, r):
         f"over [mV], {who}": round(1e3 * r.max_violation_voltage, 1),
         f"plating [mV], {who}": round(1e3 * r.max_violation_eta2, 1),
         f"Q_l [mAh], {who}": round(r.q_loss_mAh, 4),
-        f"Q_l at target [mAh], {who}": None if at is None else round(1e3 * at[0], 4),
+        f"Q_l at target [mAh], {who}": None if at is None else round(1e3 * at, 4),
         f"extension [min], {who}": None if extension is None else round(float(extension), 2),
     }

@@ -8,31 +8,26 @@ one module per lecture (``teacher.lectureNN``).
 
 from __future__ import annotations
 
-from agecharge_edu.course.exercise_sets import ALL
+import importlib
+
+from agecharge_edu.course.exercise_sets import MODULES
 from agecharge_edu.course.exercise_sets.base import Discussion, Exercise
-from agecharge_edu.course.teacher import (
-    lecture01,
-    lecture02,
-    lecture03,
-    lecture04,
-    lecture05,
-    lecture06,
-    lecture07,
-    lecture08,
-)
+from agecharge_edu.course.exercises import EXERCISES
 
 __all__ = ["solution", "teacher_notes", "worked_solution"]
 
-_MODULES = (lecture01, lecture02, lecture03, lecture04, lecture05, lecture06, lecture07, lecture08)
+#: One module of answers per lecture, named as its module of exercises (``lectureNN``).
+_MODULES = tuple(
+    importlib.import_module(f"{__name__}.{m.__name__.rpartition('.')[2]}") for m in MODULES
+)
 _WORKED = {k: v for m in _MODULES for k, v in m.WORKED.items()}
 _MODEL_ANSWERS = {k: v for m in _MODULES for k, v in m.MODEL_ANSWERS.items()}
-_EXERCISES = {e.key: e for e in ALL}
 
 
 def _exercise(key) -> Exercise | Discussion:
-    if key not in _EXERCISES:
-        raise ValueError(f"no exercise {key!r}; the exercises are {sorted(_EXERCISES)}")
-    return _EXERCISES[key]
+    if key not in EXERCISES:
+        raise ValueError(f"no exercise {key!r}; the exercises are {sorted(EXERCISES)}")
+    return EXERCISES[key]
 
 
 def _text(value) -> str:
@@ -89,12 +84,12 @@ def teacher_notes(lecture: str | None = None) -> str:
     ValueError
         If ``lecture`` names no lecture with exercises.
     """
-    keys = [k for k in _EXERCISES if lecture is None or k.startswith(f"{lecture}.")]
+    keys = [k for k in EXERCISES if lecture is None or k.startswith(f"{lecture}.")]
     if not keys:
-        raise ValueError(f"lecture must be one of {sorted({k[:2] for k in _EXERCISES})}")
+        raise ValueError(f"lecture must be one of {sorted({k[:2] for k in EXERCISES})}")
     parts = []
     for key in keys:
-        ex = _EXERCISES[key]
+        ex = EXERCISES[key]
         unit = f" [{ex.unit}]" if isinstance(ex, Exercise) else " (discussion)"
         parts.append(f"**Exercise {key}.**{unit} {ex.question}\n\n{worked_solution(key)}")
     return "\n\n".join(parts) + "\n"
