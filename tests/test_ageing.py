@@ -5,8 +5,8 @@ import pytest
 
 from agecharge_edu.constants import F, R
 from agecharge_edu.plant.ageing import (
-    _ACTIVATION_J_MOL,
     _SEI,
+    ACTIVATION_J_MOL,
     PLANT_CELLS,
     aged_cell,
     cell_at_temperature,
@@ -62,7 +62,7 @@ def test_temperature_scales_by_arrhenius_and_reference_is_identity():
     c = np.array([800.0, 1200.0])
     assert np.allclose(same.electrolyte.conductivity(c), fresh.electrolyte.conductivity(c))
     hot = cell_at_temperature(308.15)
-    factor = np.exp(_ACTIVATION_J_MOL["negative_rate"] / R * (1 / 298.15 - 1 / 308.15))
+    factor = np.exp(ACTIVATION_J_MOL["negative_rate"] / R * (1 / 298.15 - 1 / 308.15))
     assert hot.negative.rate_constant / fresh.negative.rate_constant == pytest.approx(factor)
     assert hot.side_reaction.i02_A_m2 > fresh.side_reaction.i02_A_m2
     assert np.all(hot.electrolyte.diffusivity(c) > fresh.electrolyte.diffusivity(c))

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from agecharge_edu.constants import F, R
-from agecharge_edu.plant.ageing import _ACTIVATION_J_MOL, cell_at_temperature
+from agecharge_edu.plant.ageing import ACTIVATION_J_MOL, cell_at_temperature
 from agecharge_edu.plant.cells import chen2020
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.mesh import DEFAULT_MESH
@@ -45,7 +45,7 @@ def _fake(T, seed=0, kind="scheduled") -> Surrogate:
     G, n, m = len(design.soc_grid), 3, 4
     s = 298.15 / T
     soc = np.linspace(0.0, 1.0, 11)
-    arr = math.exp(_ACTIVATION_J_MOL["sei_rate"] / R * (1 / 298.15 - 1 / T))
+    arr = math.exp(ACTIVATION_J_MOL["sei_rate"] / R * (1 / 298.15 - 1 / T))
     return Surrogate(
         kind=kind,
         soc_grid=soc,

@@ -16,6 +16,7 @@ from agecharge_edu.constants import F, R
 from agecharge_edu.plant.cells import Cell, chen2020
 
 __all__ = [
+    "ACTIVATION_J_MOL",
     "PLANT_CELLS",
     "aged_cell",
     "cell_at_temperature",
@@ -28,7 +29,7 @@ __all__ = [
 _SEI = {"li_per_sei": 2.0, "molar_volume_m3_mol": 9.585e-5, "resistivity_Ohm_m": 2.0e5}
 
 #: Activation energies [J/mol] (PyBaMM ``OKane2022``, LG M50).
-_ACTIVATION_J_MOL = {
+ACTIVATION_J_MOL = {
     "negative_diffusivity": 3.03e4,
     "negative_rate": 3.5e4,
     "positive_diffusivity": 2.5e4,
@@ -184,7 +185,7 @@ def cell_at_temperature(temperature_K: float, cell: Cell | None = None) -> Cell:
             f"cell must be at {_T_REF} K (its reference values), got {cell.temperature_K}"
         )
     T = float(temperature_K)
-    a = {k: _arrhenius(e, T) for k, e in _ACTIVATION_J_MOL.items()}
+    a = {k: _arrhenius(e, T) for k, e in ACTIVATION_J_MOL.items()}
     el = cell.electrolyte
     ad, ak = a["electrolyte_diffusivity"], a["electrolyte_conductivity"]
     electrolyte = replace(

@@ -22,8 +22,10 @@ from agecharge_edu.constants import F
 from agecharge_edu.plant import sensitivity
 from agecharge_edu.plant.cells import Cell, chen2020
 from agecharge_edu.plant.fused import FusedResidual
+from agecharge_edu.plant.heat import HeatBalance
 from agecharge_edu.plant.mesh import DEFAULT_MESH, Mesh, at_delta_n, at_delta_p
 from agecharge_edu.plant.stepping import StepContext, SteppedPlant, check_dt
+from agecharge_edu.plant.thermal import REFERENCE_K, LumpedThermal
 from agecharge_edu.plant.trajectory import PlantOutputs, PlantState
 
 __all__ = ["DFN", "DFNEquations"]
@@ -417,6 +419,29 @@ class DFNEquations:
         _add_diagonal(J, 1, 0, F * aL)
 
     # ------------------------------------------------------------------
+    # Another temperature (the thermal plant, agecharge_edu.plant.heat)
+    # ------------------------------------------------------------------
+    def _retarget(self, cell: Cell) -> None:
+        """Hold the equations' temperature-dependent coefficients at ``cell``'s (in place)."""
+        self.cell = cell
+        self.fused = self.fused.retarget(cell)
+        g = self.fused.geometry
+        self._f, self._chi = g.f, g.chi
+        self._beta2 = 2.0 * cell.side_reaction.alpha_c2 * self._f
+        self._i02 = cell.side_reaction.i02_A_m2
+        self._vol_n, self._K_n, self._b_n = _particle_operator(
+            self.mesh.particle_negative,
+            cell.negative.particle_radius_m,
+            cell.negative.diffusivity_m2_s,
+        )
+        self._vol_p, self._K_p, self._b_p = _particle_operator(
+            self.mesh.particle_positive,
+            cell.positive.particle_radius_m,
+            cell.positive.diffusivity_m2_s,
+        )
+        self._particle_cache = {}
+
+    # ------------------------------------------------------------------
     # The Newton system: eqs. (2)-(6), their Jacobian, the terminal voltage
     # ------------------------------------------------------------------
     def residual(self, z, ctx: StepContext, i_cell):
@@ -503,7 +528,7 @@ class DFNEquations:
         return J
 
 
-class DFN(DFNEquations, SteppedPlant):
+class DFN(HeatBalance, DFNEquations, SteppedPlant):
     """The DFN plant for one cell on one mesh.
 
     Parameters
@@ -540,9 +565,26 @@ class DFN(DFNEquations, SteppedPlant):
     """
 
     def __init__(
-        self, cell: Cell | None = None, mesh: Mesh | None = None, newton_tol=1e-9, kernel="auto"
+        self,
+        cell: Cell | None = None,
+        mesh: Mesh | None = None,
+        newton_tol=1e-9,
+        kernel="auto",
+        thermal: LumpedThermal | None = None,
     ):
         super().__init__(cell, mesh)
+        if thermal is not None:
+            if not isinstance(thermal, LumpedThermal):
+                raise ValueError(
+                    f"thermal must be a LumpedThermal or None, got {type(thermal).__name__}"
+                )
+            if self.cell.temperature_K != REFERENCE_K:
+                raise ValueError(
+                    f"cell: a thermal plant takes the cell at its reference {REFERENCE_K} K "
+                    f"(the temperature follows from thermal), got {self.cell.temperature_K} K"
+                )
+        self.thermal = thermal
+        self._reference_cell = self.cell
         if not 0 < newton_tol < 1e-3:
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.newton_tol = float(newton_tol)
@@ -557,6 +599,7 @@ class DFN(DFNEquations, SteppedPlant):
                 )
                 kernel = "numba"
         self.kernel = "numba" if kernel == "numba" else "numpy"
+        self._temperature_now = float(self.cell.temperature_K)
 
     def newton_jacobian(self, z, ctx: StepContext) -> np.ndarray:
         """The Jacobian the time stepping factors: the kernel's, or :meth:`jacobian`'s numbers."""
@@ -609,7 +652,9 @@ class DFN(DFNEquations, SteppedPlant):
             j2=float(self.side_reaction_current(eta2_b)) / F,  # eq. (5) at delta_n
             soc=state.soc,
             q_loss_Ah=state.q_loss_Ah,
-            temperature_K=float(self.cell.temperature_K),  # isothermal: the cell's own
+            temperature_K=float(  # isothermal: the cell's own
+                self.cell.temperature_K if state.temperature_K is None else state.temperature_K
+            ),
         )
 
     def rest_outputs(self, state: PlantState) -> PlantOutputs:
@@ -652,7 +697,11 @@ class DFN(DFNEquations, SteppedPlant):
         u.ce[:] = cell.electrolyte.c0_mol_m3
         u.pe[:] = -un
         u.psp[:] = up - un
-        return PlantState(0.0, 0.0, c_n, c_p, z, 0.0, float(soc))
+        if self.thermal is None:
+            return PlantState(0.0, 0.0, c_n, c_p, z, 0.0, float(soc))
+        return PlantState(
+            0.0, 0.0, c_n, c_p, z, 0.0, float(soc), temperature_K=self.thermal.start_K
+        )
 
     def soc_of(self, c_s_n: np.ndarray) -> float:
         """SOC from the lithium in the negative particles (``PlantState.c_s_n``)."""

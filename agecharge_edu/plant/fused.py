@@ -10,7 +10,8 @@ twin, :class:`agecharge_edu.plant.kernel.CompiledResidual`, with ``DFN(kernel="n
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -129,7 +130,7 @@ class FusedResidual:
         # layout of the Newton vector: ce, phi_e (n each), phi_s (ne), i (ne)
         self._o2, self._o4 = 2 * n, 2 * n + ne
         self.size = 2 * n + 2 * ne
-        dxn, dxp, dx, f = g.dxn, g.dxp, g.dx, g.f
+        dxn, dxp, dx = g.dxn, g.dxp, g.dx
 
         def electrodes(negative, positive):
             return np.concatenate([np.full(nn, negative), np.full(np_, positive)])
@@ -137,23 +138,18 @@ class FusedResidual:
         a = g.a
         self._tor = g.tor
         self._faraday_volume = F * g.eps * dx  # eq. (2)'s accumulation coefficient times dt
-        self._per_dt: dict[float, tuple] = {}
         self._d = g.d
-        self._half_f = 0.5 * f
-        self._chi = g.chi
         self._one_tp = 1.0 - el.transference_number
-        self._diffusivity, self._conductivity = el.diffusivity, el.conductivity
         # the electrode nodes in the electrolyte's numbering, and c_e, phi_e there
         nodes = np.r_[0:nn, n - np_ : n]
         self._gather = np.concatenate([nodes, n + nodes])
         self._nodes = nodes
         self._srcw = electrodes(float((dx * a)[0]), float((dx * a)[-1]))  # dx a per node
         side = cell.side_reaction
-        self._neg_i02, self._neg_beta2 = -side.i02_A_m2, -2.0 * side.alpha_c2 * f
         self._u2 = side.U2_V
         self._rf = electrodes(side.R_f_Ohm_m2, 0.0)  # the film: negative electrode only
         self.c_max = electrodes(neg.c_max_mol_m3, pos.c_max_mol_m3)
-        self._k2 = electrodes(2.0 * neg.rate_constant, 2.0 * pos.rate_constant)
+        self._temperature_coefficients(cell)
         self._ocp_n, self._ocp_p = neg.ocp, pos.ocp
         sig_n, sig_p = g.sig_n, g.sig_p
         # eq. (3)'s faces in both electrodes, no current through the separator's faces
@@ -161,6 +157,44 @@ class FusedResidual:
             [np.full(nn - 1, -sig_n / dxn), [0.0], np.full(np_ - 1, -sig_p / dxp)]
         )
         self._kface, self._k0 = kface, -2.0 * sig_n / dxn  # phi_s(0) = 0
+
+    def _temperature_coefficients(self, cell: Cell) -> None:
+        """Set what depends on the cell's temperature: ``F / RT`` and the Arrhenius constants."""
+        g, side = self.geometry, cell.side_reaction
+        f = F / (R * cell.temperature_K)
+        if f != g.f:  # (a retarget: the geometry's F / RT and eq. (4)'s coefficient)
+            chi = 2.0 * (1.0 - cell.electrolyte.transference_number) / f
+            self.geometry = g = replace(g, f=f, chi=chi)
+        self._per_dt: dict[float, tuple] = {}
+        self._half_f = 0.5 * g.f
+        self._chi = g.chi
+        self._diffusivity = cell.electrolyte.diffusivity
+        self._conductivity = cell.electrolyte.conductivity
+        self._neg_i02, self._neg_beta2 = -side.i02_A_m2, -2.0 * side.alpha_c2 * g.f
+        nn, np_ = self._nn, self._ne - self._nn
+        self._k2 = np.concatenate(
+            [
+                np.full(nn, 2.0 * cell.negative.rate_constant),
+                np.full(np_, 2.0 * cell.positive.rate_constant),
+            ]
+        )
+
+    def retarget(self, cell: Cell) -> FusedResidual:
+        """This residual for ``cell``, the same cell at another temperature (a copy).
+
+        Parameters
+        ----------
+        cell : Cell
+            ``cell_at_temperature(T, reference)`` of the cell this residual was built for.
+
+        Returns
+        -------
+        FusedResidual
+            Its temperature-dependent coefficients those of ``cell``; the rest shared.
+        """
+        new = copy.copy(self)
+        new._temperature_coefficients(cell)
+        return new
 
     def step_arrays(self, dt: float, qn: float, qp: float):
         """``StepContext.capacity`` and ``surface_gain`` of a step of ``dt`` [s] (cached).

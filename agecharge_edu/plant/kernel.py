@@ -162,6 +162,18 @@ class CompiledResidual(FusedResidual):
         self.__dict__.update(state)
         self._link()
 
+    def retarget(self, cell):
+        """:meth:`FusedResidual.retarget`, with the parameter vector and the step data for ``cell``."""
+        new = super().retarget(cell)
+        new._params = new._pack(cell, *compiled_properties(cell))
+        new._params[10] = self._params[10]
+        new._steps = {}
+        if self._constants is not None:  # the same templates; this temperature's parameters
+            k = self._constants[3].copy()
+            k[4] = float(cell.temperature_K)
+            new._constants = (new._params, *self._constants[1:3], k, *self._constants[4:])
+        return new
+
     def _pack(self, cell, fd, fk):
         """The parameter vector: scalars, then tor, d, srcw, rf, c_max, k2, kface."""
         g = self.geometry

@@ -369,12 +369,15 @@ def advance(
     PlantError
         Newton fails even on the smallest sub-steps, or a concentration leaves its range.
     """
+    thermal = getattr(model, "thermal", None) is not None
+    if thermal:  # the step holds the cell's parameters at the temperature it starts at
+        model.set_temperature(state.temperature_K)
     if model.kernel == "numba" and model.fused.compiled_steps:
         done = model.fused.advance(model, state, dt, current, voltage)
     else:
         done = _advance(model, state, dt, current, voltage)
     if not isinstance(done, str):
-        return done
+        return model.heat_step(state, *done, dt) if thermal else done
     if depth < 4:  # retry as two half steps before giving up
         half = 0.5 * dt
         mid, _ = advance(model, state, half, current, voltage, depth + 1)
@@ -445,6 +448,7 @@ def _steps_in_one_loop(plant) -> bool:
     return (
         type(plant).step is SteppedPlant.step
         and advance is _ADVANCE
+        and getattr(plant, "thermal", None) is None
         and getattr(plant, "kernel", None) == "numba"
         and plant.fused.compiled_steps
     )

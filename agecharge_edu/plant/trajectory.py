@@ -59,6 +59,9 @@ class PlantState:
         State of charge from the negative electrode's lithium content.
     warm_start : object or None
         Where the solver left off (opaque); None at a state the plant did not step to.
+    temperature_K : float or None
+        The cell's temperature [K] on a thermal plant (``DFN(thermal=...)``); None on
+        an isothermal one (the cell's own).
     """
 
     time_s: float
@@ -69,6 +72,7 @@ class PlantState:
     q_loss_Ah: float
     soc: float
     warm_start: object | None = field(default=None, repr=False)
+    temperature_K: float | None = None
 
 
 @dataclass(frozen=True)
@@ -77,7 +81,7 @@ class PlantOutputs:
 
     ``eta2``, ``sn_surf``, ``j2`` at ``x = delta_n``, ``sp_surf`` at ``L - delta_p``;
     ``ce0``, ``ceL`` at the collectors over the mean concentration; ``temperature_K``
-    the cell's (isothermal) temperature.
+    the cell's temperature (constant on an isothermal plant).
     """
 
     time_s: float

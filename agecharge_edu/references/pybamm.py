@@ -63,11 +63,58 @@ def _check_cell(cell: Cell) -> None:
 PARTICLE_METHODS = ("finite-volume", "polynomial")
 
 
+def _arrhenius_functions(pybamm, pv):
+    """The transport properties Arrhenius-scaled as ``cell_at_temperature`` scales ours.
+
+    PyBaMM's ``Chen2020`` leaves the particle and electrolyte transport constant in
+    ``T`` (its exchange currents already carry our activation energies).
+    """
+    from agecharge_edu.plant.ageing import ACTIVATION_J_MOL
+    from agecharge_edu.plant.thermal import REFERENCE_K
+
+    def arrhenius(energy, T):
+        return pybamm.exp(energy / pybamm.constants.R * (1.0 / REFERENCE_K - 1.0 / T))
+
+    e = ACTIVATION_J_MOL
+    d_n, d_p = (
+        pv["Negative particle diffusivity [m2.s-1]"],
+        pv["Positive particle diffusivity [m2.s-1]"],
+    )
+    d_e, k_e = pv["Electrolyte diffusivity [m2.s-1]"], pv["Electrolyte conductivity [S.m-1]"]
+    return {
+        "Negative particle diffusivity [m2.s-1]": lambda sto, T: (
+            d_n * arrhenius(e["negative_diffusivity"], T)
+        ),
+        "Positive particle diffusivity [m2.s-1]": lambda sto, T: (
+            d_p * arrhenius(e["positive_diffusivity"], T)
+        ),
+        "Electrolyte diffusivity [m2.s-1]": lambda c, T: (
+            d_e(c, T) * arrhenius(e["electrolyte_diffusivity"], T)
+        ),
+        "Electrolyte conductivity [S.m-1]": lambda c, T: (
+            k_e(c, T) * arrhenius(e["electrolyte_conductivity"], T)
+        ),
+        "SEI growth activation energy [J.mol-1]": e["sei_rate"],
+    }
+
+
+def _thermal_parameters(thermal) -> dict:
+    """PyBaMM's names for a :class:`~agecharge_edu.plant.thermal.LumpedThermal`'s values."""
+    return {
+        "Ambient temperature [K]": thermal.ambient_K,
+        "Initial temperature [K]": thermal.start_K,
+        "Total heat transfer coefficient [W.m-2.K-1]": thermal.h_W_m2K,
+        "Cell cooling surface area [m2]": thermal.cooling_area_m2,
+        "Cell volume [m3]": thermal.cell_volume_m3,
+    }
+
+
 def build_pybamm_simulation(
     cell: Cell | None = None,
     mesh: Mesh = PYBAMM_MESH,
     soc0: float = 0.2,
     particles: str = "finite-volume",
+    thermal=None,
 ):
     """Build (do not run) a ``pybamm.Simulation`` of the reference DFN, the current an
     input; :func:`run_pybamm` runs a profile on it.
@@ -83,6 +130,11 @@ def build_pybamm_simulation(
         symmetric polynomial Galerkin method (PyBaMM >= 26.12).
     soc0 : float, optional
         Initial SOC (the voltage cut-offs are widened to 2.0-5.0 V).
+    thermal : LumpedThermal, optional
+        PyBaMM's ``{"thermal": "lumped"}`` DFN with these values (and its heat of
+        mixing as ``thermal.heat_of_mixing``); its transport properties Arrhenius-scaled
+        as :func:`~agecharge_edu.plant.ageing.cell_at_temperature` scales the plant's.
+        Default isothermal.
 
     Returns
     -------
@@ -112,7 +164,14 @@ def build_pybamm_simulation(
     pv.set_initial_state(float(soc0))
     pv.update({"Upper voltage cut-off [V]": 5.0, "Lower voltage cut-off [V]": 2.0})
     pv.update({_CURRENT: "[input]"})
-    model = pybamm.lithium_ion.DFN(_SEI_OPTIONS)
+    options = dict(_SEI_OPTIONS)
+    if thermal is not None:
+        if any(thermal.entropic_V_K):
+            raise ValueError("thermal: the PyBaMM reference maps only entropic_V_K = (0, 0)")
+        pv.update(_arrhenius_functions(pybamm, pv))
+        pv.update(_thermal_parameters(thermal))
+        options.update(thermal="lumped", **{"heat of mixing": str(thermal.heat_of_mixing).lower()})
+    model = pybamm.lithium_ion.DFN(options)
     var_pts = {
         "x_n": mesh.negative,
         "x_s": mesh.separator,
@@ -146,6 +205,7 @@ def run_pybamm(
     cell: Cell | None = None,
     mesh: Mesh = PYBAMM_MESH,
     particles: str = "finite-volume",
+    thermal=None,
 ) -> PlantTrajectory:
     """Run a zero-order-hold current profile on PyBaMM's DFN, like
     :meth:`agecharge_edu.plant.dfn.DFN.simulate` (constant segments, sampled every ``dt``).
@@ -161,15 +221,18 @@ def run_pybamm(
     mesh : Mesh
     particles : {"finite-volume", "polynomial"}
         The particles' discretisation (:func:`build_pybamm_simulation`).
+    thermal : LumpedThermal, optional
+        PyBaMM's lumped thermal DFN (:func:`build_pybamm_simulation`); default isothermal.
 
     Returns
     -------
     PlantTrajectory
-        ``final_state`` is None.
+        ``final_state`` is None; ``temperature_K`` PyBaMM's volume-averaged cell
+        temperature (the cell's own, isothermal).
     """
     current = np.asarray(current, dtype=float)
     cell = cell if cell is not None else chen2020()
-    sim = build_pybamm_simulation(cell, mesh, soc0, particles)
+    sim = build_pybamm_simulation(cell, mesh, soc0, particles, thermal)
     breaks = np.flatnonzero(np.diff(current)) + 1
     starts = np.r_[0, breaks]
     stops = np.r_[breaks, current.size]
@@ -197,7 +260,17 @@ def run_pybamm(
     )
     eta2 = dphi - cell.side_reaction.U2_V - cell.side_reaction.R_f_Ohm_m2 * j_tot
     eta2_b = 1.5 * eta2[-1] - 0.5 * eta2[-2]
-    beta2 = 2.0 * cell.side_reaction.alpha_c2 * F / (R * cell.temperature_K)
+    if thermal is None:
+        temperature = np.full(eta2_b.shape, float(cell.temperature_K))  # isothermal, as the DFN
+        i02 = np.full(eta2_b.shape, cell.side_reaction.i02_A_m2)
+    else:
+        from agecharge_edu.plant.ageing import ACTIVATION_J_MOL
+
+        temperature = var("Volume-averaged cell temperature [K]")
+        i02 = cell.side_reaction.i02_A_m2 * np.exp(
+            ACTIVATION_J_MOL["sei_rate"] / R * (1.0 / cell.temperature_K - 1.0 / temperature)
+        )
+    beta2 = 2.0 * cell.side_reaction.alpha_c2 * F / (R * temperature)
     x_avg = var("Average negative particle stoichiometry")
     q = var("Loss of capacity to negative SEI [A.h]")
     cur = -var("Current [A]")
@@ -212,8 +285,8 @@ def run_pybamm(
         sp_surf=1.5 * sp[0] - 0.5 * sp[1],
         ce0=ce[0] / cell.electrolyte.c0_mol_m3,
         ceL=ce[-1] / cell.electrolyte.c0_mol_m3,
-        j2=-cell.side_reaction.i02_A_m2 / F * np.exp(-beta2 * eta2_b),
+        j2=-i02 / F * np.exp(-beta2 * eta2_b),
         q_loss=q - q[0],
-        temperature_K=np.full(cur.shape, float(cell.temperature_K)),  # isothermal, as the DFN
+        temperature_K=temperature,
         final_state=None,
     )
