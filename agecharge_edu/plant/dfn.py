@@ -549,10 +549,19 @@ class DFN(HeatBalance, DFNEquations, SteppedPlant):
         cell allows, else the reference. The two agree to rounding, not bit for bit, and a
         closed loop near a bound carries rounding into its loss (see the kernel's module).
 
+    thermal : LumpedThermal, optional
+        A lumped energy balance (:mod:`agecharge_edu.plant.thermal`): the cell's
+        temperature is a state, its parameters follow it. Default None: isothermal at
+        ``cell.temperature_K``. ``cell`` must then be at its reference 298.15 K.
+
     Attributes
     ----------
     kernel : str
         The kernel chosen: ``"numba"`` or ``"numpy"``.
+    thermal : LumpedThermal or None
+    reference_cell : Cell
+        The cell the plant was built with (on a thermal plant, ``cell`` is the cell at
+        the temperature of the step in hand).
 
     Examples
     --------
@@ -584,7 +593,7 @@ class DFN(HeatBalance, DFNEquations, SteppedPlant):
                     f"(the temperature follows from thermal), got {self.cell.temperature_K} K"
                 )
         self.thermal = thermal
-        self._reference_cell = self.cell
+        self.reference_cell = self.cell  #: the cell at its reference temperature
         if not 0 < newton_tol < 1e-3:
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.newton_tol = float(newton_tol)

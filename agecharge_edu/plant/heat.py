@@ -162,7 +162,7 @@ class HeatBalance:
             return
         if self.thermal is None:
             raise ValueError("set_temperature: this plant is isothermal (thermal=None)")
-        self._retarget(cell_at_temperature(float(temperature_K), self._reference_cell))
+        self._retarget(cell_at_temperature(float(temperature_K), self.reference_cell))
         self._temperature_now = float(temperature_K)
 
     def heat_step(self, start: PlantState, state: PlantState, outputs: PlantOutputs, dt: float):
@@ -195,14 +195,29 @@ class HeatBalance:
         heat = self.heat_sources(
             state.z, ctx, state.c_s_n, state.c_s_p, i_cell, self.thermal.entropic_V_K
         )
-        q = heat.total if self.thermal.heat_of_mixing else heat.total - heat.mixing
-        T = self.thermal.advance(start.temperature_K, q, dt)
+        if not self.thermal.heat_of_mixing:
+            heat = heat._replace(mixing=0.0)
+        T = self.thermal.advance(start.temperature_K, heat.total, dt)
+        self.check_temperature(T, start, state.current_A)
+        return replace(state, temperature_K=T), replace(outputs, temperature_K=T)
+
+    def check_temperature(self, temperature_K: float, start: PlantState, current: float):
+        """Raise a PlantError when a step's temperature left the property functions' range.
+
+        Parameters
+        ----------
+        temperature_K : float
+            The temperature after the step [K].
+        start : PlantState
+            The state the step started at.
+        current : float
+            The step's current [A] (for the message).
+        """
         lo, hi = TEMPERATURE_RANGE_K
-        if not lo <= T <= hi:
+        if not lo <= temperature_K <= hi:
             raise PlantError(
-                f"the cell temperature reached {T:.2f} K, outside [{lo}, {hi}] K where "
-                f"its property functions hold (step of {state.current_A:+.4g} A)",
+                f"the cell temperature reached {temperature_K:.2f} K, outside [{lo}, {hi}] K "
+                f"where its property functions hold (step of {current:+.4g} A)",
                 start.time_s,
                 "cell temperature",
             )
-        return replace(state, temperature_K=T), replace(outputs, temperature_K=T)

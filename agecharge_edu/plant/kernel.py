@@ -103,6 +103,14 @@ def _kernels():
     return compiled_module("agecharge_edu.plant.kernel_loops")
 
 
+@functools.cache
+def _thermal_kernels():
+    """The thermal step's compiled loops (kernel_thermal), as :func:`_kernels`."""
+    from agecharge_edu.config import compiled_module
+
+    return compiled_module("agecharge_edu.plant.kernel_thermal")
+
+
 class CompiledResidual(FusedResidual):
     """:class:`~agecharge_edu.plant.fused.FusedResidual` with numba-compiled loops.
 
@@ -146,6 +154,10 @@ class CompiledResidual(FusedResidual):
         self.compiled_steps = self._n <= 128  # (kernel_loops.numpy_sum's one block)
         self._constants = None  # kernel_loops.step's plant tuple, on first use
         self._steps: dict[float, tuple] = {}  # kernel_loops.step's per_dt, by dt
+        self._thermal = (
+            None  # kernel_thermal.thermal_step's constants, on a thermal plant's first step
+        )
+        self._capacity: dict[float, np.ndarray] = {}  # F eps dx / dt, by dt (thermal steps)
 
     def _link(self):
         """Fetch the compiled functions (after construction, or unpickling)."""
@@ -153,9 +165,12 @@ class CompiledResidual(FusedResidual):
         self._residual_fn, self._jacobian_fn = loops.newton_residual, loops.jacobian
         self._chord, self._finish = loops.chord, loops.finish
         self._step = loops.step
+        self._thermal_step = None  # kernel_thermal.thermal_step, on a thermal plant's first step
+        if getattr(self, "_thermal", None) is not None:
+            self._thermal_step = _thermal_kernels().thermal_step
 
     def __getstate__(self):
-        unlinked = ("_residual_fn", "_jacobian_fn", "_chord", "_finish", "_step")
+        unlinked = ("_residual_fn", "_jacobian_fn", "_chord", "_finish", "_step", "_thermal_step")
         return {k: v for k, v in self.__dict__.items() if k not in unlinked}
 
     def __setstate__(self, state):
@@ -330,9 +345,57 @@ class CompiledResidual(FusedResidual):
             hit = self._steps[dt] = ((capacity, gain, neg.G_T, neg.g, pos.G_T, pos.g), neg.p, pos.p)
         return hit
 
+    def _thermal_constants(self, model):
+        """kernel_thermal.thermal_step's ``thermal`` tuple but its temperature (built once)."""
+        from agecharge_edu.plant.ageing import ACTIVATION_J_MOL
+        from agecharge_edu.plant.thermal import REFERENCE_K
+
+        loops = _thermal_kernels()
+        ref, th, mesh = model.reference_cell, model.thermal, model.mesh
+        neg, pos, side = ref.negative, ref.positive, ref.side_reaction
+        values = {
+            "alpha_c2": side.alpha_c2,
+            "i02": side.i02_A_m2,
+            "rate_n": neg.rate_constant,
+            "rate_p": pos.rate_constant,
+            "diffusivity_n": neg.diffusivity_m2_s,
+            "diffusivity_p": pos.diffusivity_m2_s,
+            "one_tp": 1.0 - ref.electrolyte.transference_number,
+            "reference_K": REFERENCE_K,
+        }
+        g = self.geometry
+        geo = np.array(
+            [
+                g.sig_n / g.dxn,
+                g.sig_p / g.dxp,
+                ref.electrode_area_m2,
+                side.U2_V,
+                *th.entropic_V_K,
+                neg.particle_radius_m,
+                pos.particle_radius_m,
+                neg.surface_area_m2_m3,
+                pos.surface_area_m2_m3,
+                neg.thickness_m,
+                pos.thickness_m,
+                float(th.heat_of_mixing),
+            ]
+        )
+        return (
+            self._params.copy(),  # (its temperature-dependent entries are remade at each T)
+            np.array([values[k] for k in loops.COEFFICIENTS]),
+            np.array([ACTIVATION_J_MOL[k] for k in loops.ENERGIES]),
+            mesh.particle_negative,
+            mesh.particle_positive,
+            geo,
+            (th.heat_capacity_J_K, th.conductance_W_K, th.ambient_K),
+        )
+
     def _solve(self, model, state, dt, current, voltage, out, col):
         """One step in one compiled call: the new state (its outputs in ``out[:, col]``,
-        all but j2), or why Newton failed (a str).
+        all but j2 on an isothermal plant), or why Newton failed (a str).
+
+        On a thermal plant (``model.thermal``), kernel_thermal.thermal_step: the step at
+        the state's temperature and the temperature's own step.
 
         Raises
         ------
@@ -340,7 +403,16 @@ class CompiledResidual(FusedResidual):
             A concentration left its range.
         """
         loops = _kernels()
-        per_dt, p_n, p_p = self._steps.get(dt) or self._step_data(model, dt)
+        thermal = model.thermal is not None
+        if thermal:
+            if self._thermal is None:
+                self._thermal = self._thermal_constants(model)
+                self._thermal_step = _thermal_kernels().thermal_step
+            capacity = self._capacity.get(dt)
+            if capacity is None:
+                capacity = self._capacity[dt] = self._faraday_volume / dt
+        else:
+            per_dt, p_n, p_p = self._steps.get(dt) or self._step_data(model, dt)
         if self._constants is None:
             self._constants = self._plant_constants(model)
         voltage_mode = voltage is not None
@@ -360,16 +432,27 @@ class CompiledResidual(FusedResidual):
             if factors is not None and factors[0] == (dt, voltage_mode) and factors[1] is not None:
                 flags, lu = flags | loops.FACTORS, factors[1]
         c_n, c_p = state.c_s_n, state.c_s_p
-        code, z, *factors, rz, ri, cz, ci, c_n, c_p, css, inside = self._step(
-            (state.z, c_n, c_p, np.concatenate([c_n @ p_n, c_p @ p_p]), state.current_A,
-             state.time_s, state.q_loss_Ah),
-            (dt, voltage if voltage_mode else current, voltage_mode, model.newton_tol),
-            (flags, *rates, *curvature, warm_dt, *lu),
-            per_dt,
-            self._constants,
-            out,
-            col,
-        )  # fmt: skip
+        drive = (dt, voltage if voltage_mode else current, voltage_mode, model.newton_tol)
+        if thermal:
+            T = float(state.temperature_K)
+            (code, z, *factors, rz, ri, cz, ci, c_n, c_p, css, inside), _, T_new = (
+                self._thermal_step(
+                    (state.z, c_n, c_p, state.current_A, state.time_s, state.q_loss_Ah),
+                    drive, (flags, *rates, *curvature, warm_dt, *lu), (capacity,),
+                    self._constants, out, col, (T, *self._thermal),
+                )
+            )  # fmt: skip
+        else:
+            code, z, *factors, rz, ri, cz, ci, c_n, c_p, css, inside = self._step(
+                (state.z, c_n, c_p, np.concatenate([c_n @ p_n, c_p @ p_p]), state.current_A,
+                 state.time_s, state.q_loss_Ah),
+                drive,
+                (flags, *rates, *curvature, warm_dt, *lu),
+                per_dt,
+                self._constants,
+                out,
+                col,
+            )  # fmt: skip
         if code:
             return _FAILURES[code]
         time_s, current_A, *_, soc, q_loss, _ = out[:, col].tolist()
@@ -382,8 +465,13 @@ class CompiledResidual(FusedResidual):
             (cz, ci) if flags & loops.RATES else None,
             dt,
         )
+        if not thermal:
+            return PlantState(
+                time_s, current_A, c_n, c_p, z[: self.size].copy(), q_loss, soc, warm_next
+            )
+        model.check_temperature(T_new, state, current_A)
         return PlantState(
-            time_s, current_A, c_n, c_p, z[: self.size].copy(), q_loss, soc, warm_next
+            time_s, current_A, c_n, c_p, z[: self.size].copy(), q_loss, soc, warm_next, T_new
         )
 
     def advance(self, model, state, dt, current=None, voltage=None):
@@ -415,7 +503,8 @@ class CompiledResidual(FusedResidual):
         if isinstance(new, str):
             return new
         row = out[:, 0].tolist()
-        row[loops.J2] = float(model.side_reaction_current(row[3])) / F  # eq. (5), numpy's exp
+        if model.thermal is None:  # (the thermal step's j2 is its own, at its temperature)
+            row[loops.J2] = float(model.side_reaction_current(row[3])) / F  # eq. (5), numpy's exp
         return new, PlantOutputs(*row)
 
     def simulate(self, model, current, dt, state):

@@ -369,20 +369,26 @@ def advance(
     PlantError
         Newton fails even on the smallest sub-steps, or a concentration leaves its range.
     """
+    # a thermal plant's step holds the cell's parameters at the temperature it starts at:
+    # the compiled step makes them, the stepwise path sets them (then its heat_step)
     thermal = getattr(model, "thermal", None) is not None
-    if thermal:  # the step holds the cell's parameters at the temperature it starts at
-        model.set_temperature(state.temperature_K)
     if model.kernel == "numba" and model.fused.compiled_steps:
         done = model.fused.advance(model, state, dt, current, voltage)
     else:
+        if thermal:
+            model.set_temperature(state.temperature_K)
         done = _advance(model, state, dt, current, voltage)
+        if thermal and not isinstance(done, str):
+            done = model.heat_step(state, *done, dt)
     if not isinstance(done, str):
-        return model.heat_step(state, *done, dt) if thermal else done
+        return done
     if depth < 4:  # retry as two half steps before giving up
         half = 0.5 * dt
         mid, _ = advance(model, state, half, current, voltage, depth + 1)
         return advance(model, mid, half, current, voltage, depth + 1)
     what = f"{current:+.4g} A" if voltage is None else f"{voltage:.4g} V"
+    if thermal:
+        model.set_temperature(state.temperature_K)
     quantity, why = _limiting_quantity(model, state, model.step_context(state, dt))
     raise PlantError(f"{why}{done} (step of {what})", state.time_s, quantity)
 
