@@ -78,6 +78,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--v-max", type=float, default=None, help="CV voltage [V] (default: the cell's)"
     )
     sim.add_argument("--mesh", choices=("default", "pybamm"), default="default")
+    sim.add_argument(
+        "--ambient",
+        type=float,
+        default=None,
+        metavar="CELSIUS",
+        help="a thermal plant (lumped energy balance) in this ambient, -10 to 60 °C "
+        "(default: isothermal at 25 °C)",
+    )
+    sim.add_argument(
+        "--h",
+        type=float,
+        default=10.0,
+        metavar="W_M2K",
+        help="the thermal plant's heat-transfer coefficient [W/(m^2 K)] (default 10, "
+        "natural convection)",
+    )
     sim.add_argument("--plot", metavar="PNG", help="write a figure of the charge")
     sim.add_argument("--csv", metavar="CSV", help="write the trajectory as CSV")
     ch = sub.add_parser(
@@ -539,8 +555,24 @@ def _print_charge(result, plant) -> None:
     print(f"wall time       {result.wall_time_s:.2f} s")
 
 
+def _thermal(args):
+    """The ``LumpedThermal`` of ``--ambient`` and ``--h``, or None (isothermal)."""
+    if args.ambient is None:
+        return None
+    from agecharge_edu.plant.thermal import LumpedThermal
+
+    try:
+        return LumpedThermal(ambient_K=args.ambient + 273.15, h_W_m2K=args.h)
+    except ValueError as exc:  # in the CLI's units
+        raise ValueError(
+            f"--ambient must lie in [-10, 60] °C and --h be >= 0 W/(m^2 K), got "
+            f"{args.ambient} °C and {args.h}"
+        ) from exc
+
+
 def _command_simulate(args) -> int:
-    plant = DFN(mesh=PYBAMM_MESH if args.mesh == "pybamm" else DEFAULT_MESH)
+    thermal = _thermal(args)
+    plant = DFN(mesh=PYBAMM_MESH if args.mesh == "pybamm" else DEFAULT_MESH, thermal=thermal)
     v_max = plant.cell.v_max_V if args.v_max is None else args.v_max
     start = time.perf_counter()
     if args.c_rate is not None:
@@ -573,6 +605,12 @@ def _command_simulate(args) -> int:
         f"capacity loss   {charge.q_loss_Ah:.4e} Ah = {100 * charge.q_loss_Ah / cap:.4f} % of capacity"
     )
     print(f"max voltage     {traj.voltage.max():.4f} V")
+    if thermal is not None:
+        print(
+            f"temperature     {traj.temperature_K[0] - 273.15:.1f} -> peak "
+            f"{traj.temperature_K.max() - 273.15:.2f} °C (ambient {args.ambient:g} °C, "
+            f"h {args.h:g} W/(m^2 K))"
+        )
     print(
         f"max sn_surf     {traj.sn_surf.max():.4f}   min ce0 {traj.ce0.min():.3f}   max ceL {traj.ceL.max():.3f}"
     )

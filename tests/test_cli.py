@@ -39,6 +39,22 @@ def test_simulate_for_time(capsys):
     assert "charge time     40.0" in capsys.readouterr().out
 
 
+def test_simulate_on_the_thermal_plant_prints_and_writes_its_temperature(tmp_path, capsys):
+    """--ambient makes the plant thermal: the CSV's temperature starts at the ambient and
+    rises; an ambient outside the property range is refused in the CLI's units."""
+    out = tmp_path / "warm.csv"
+    args = ["simulate", "--c-rate", "1.5", "--soc-target", "0.5", "--ambient", "10"]
+    assert main([*args, "--csv", str(out)]) == 0
+    assert "temperature     10.0 -> peak" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    temperature = [float(r["temperature_K"]) for r in rows]
+    assert temperature[0] == pytest.approx(283.15)
+    assert max(temperature) > 283.15 + 5.0
+    assert main(["simulate", "--c-rate", "1", "--ambient", "75"]) == 2
+    assert "--ambient must lie in [-10, 60] °C" in capsys.readouterr().err
+    assert main(["simulate", "--c-rate", "1", "--ambient", "20", "--h", "-1"]) == 2
+
+
 def test_infeasible_time_is_a_clear_error(capsys):
     assert main(["simulate", "--t-final", "10"]) == 2
     assert "minimum is" in capsys.readouterr().err
