@@ -120,6 +120,17 @@ class CondensedSubproblem:
         self._primal_tol = 1e-9
         self.last = {}
 
+    def retarget(self, mpc) -> None:
+        """Take ``mpc``'s loss model, log weights and capacity after its ``retarget``.
+
+        Parameters
+        ----------
+        mpc : ShrinkingHorizonMPC
+        """
+        self._kappa = mpc.model.kappa
+        self._log_w = mpc._log_w
+        self._loss = mpc._loss
+
     # -- condensing ---------------------------------------------------------------------
 
     def _roll_out(self, data):

@@ -355,18 +355,45 @@ class ShrinkingHorizonMPC:
         live_only = self.settings.backend != "cvxpy"  # the condensed one reads the live samples
         model = self.model = IntervalModel(sur, pb, used, live_only=live_only)
         self.steps = model.steps
-        self._cb = sur.capacity_Ah * 3600.0
         self._s_int, self._s_off = model.sample_interval, model.sample_offset
         self._s_w = model.sample_weight_s
         self._rows = {k: model.output_states(k) for k in used}
         self._used = used
-        lm = self._loss = sur.loss_model(self.settings.loss)
-        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
-        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        self._take_loss()
         if self.settings.backend == "cvxpy":
             self._build_cvxpy()
         else:
             self._fast = CondensedSubproblem(self)
+
+    def _take_loss(self):
+        """The surrogate's loss model (eq. 13), its scale and the samples' log weights."""
+        sur, pb = self.surrogate, self.problem
+        lm = self._loss = sur.loss_model(self.settings.loss)
+        self._scale = sur.alpha1 * np.exp(sur.alpha2 * -0.35) * self.steps.sum()  # typical [C]
+        self._log_w = np.log(lm.alpha1 * self._s_w / pb.dt / self._scale) + lm.c0
+        self._cb = sur.capacity_Ah * 3600.0
+
+    def retarget(self, surrogate: Surrogate) -> None:
+        """Plan on ``surrogate`` from the next plan on: the cell's model at another temperature.
+
+        A closed loop that follows the measured temperature calls it between plans with
+        the blend of a :class:`~agecharge_edu.surrogate.thermal.ThermalSurrogate` at that
+        temperature. The problem, the intervals and the subproblem (the cvxpy problem
+        and its parameters, or the condensed one) stay; the interval model's arrays, the
+        loss model's constants (eq. 13) and the capacity are ``surrogate``'s. The result
+        is the plan a planner built on ``surrogate`` would make.
+
+        Parameters
+        ----------
+        surrogate : Surrogate
+            Sharing this one's state basis, SOC schedule, input scales and ``dt``.
+        """
+        self.model.retarget(surrogate)  # (checks that it can)
+        self.problem.check(surrogate.capacity_Ah)
+        self.surrogate = surrogate
+        self._take_loss()
+        if self.settings.backend != "cvxpy":
+            self._fast.retarget(self)
 
     def _build_cvxpy(self):
         """The subproblem as a DPP cvxpy problem, built once (the reference backend)."""
@@ -429,14 +456,27 @@ class ShrinkingHorizonMPC:
         return cons
 
     def _objective(self, output, X, I_s, cons):
-        """The scaled loss of eq. (13) at the samples (its quadratic model adds to ``cons``)."""
-        lm, ns = self._loss, self._s_int.size
-        exponent = lm.alpha2 * output("eta2")  # eq. (13) (corrected: + c_I I + c_s s)
-        if lm.c_current or lm.c_soc:
-            soc_s = X[0, self._s_int] + cp.multiply(self._s_off * self.model.kappa, I_s)
-            exponent = exponent + lm.c_current * I_s + lm.c_soc * soc_s
+        """The scaled loss of eq. (13) at the samples (its quadratic model adds to ``cons``).
+
+        The loss model's constants are parameters (:meth:`_set_parameters`), so that a
+        :meth:`retarget` keeps the problem: the exponent ``alpha2 eta2 + c_I I + c_s s``
+        as ``alpha2`` times ``eta2``'s own parameters, plus ``c_I`` and ``c_s`` terms.
+        """
+        ns, rows = self._s_int.size, self._rows["eta2"]
+        self.z_a = cp.Parameter((rows.size, ns), name="exponent_a")  # alpha2 a_eta2
+        self.z_q = cp.Parameter(ns, name="exponent_q")  # alpha2 q_eta2 + c_I + c_s kappa j
+        self.z_c = cp.Parameter(ns, name="exponent_c")  # alpha2 c0_eta2
+        self.z_s = cp.Parameter(name="exponent_soc")  # c_s
+        self.log_w = cp.Parameter(ns, name="log_weights")
+        X_s = X[rows][:, self._s_int]
+        exponent = (  # eq. (13) (corrected: + c_I I + c_s s)
+            cp.sum(cp.multiply(self.z_a, X_s), axis=0)
+            + cp.multiply(self.z_q, I_s)
+            + self.z_c
+            + self.z_s * X[0, self._s_int]
+        )
         if self.settings.loss_model == "exp":  # exact: one exponential cone per sample
-            return cp.sum(cp.exp(exponent + self._log_w + self.log_live_s))
+            return cp.sum(cp.exp(exponent + self.log_w + self.log_live_s))
         z = cp.Variable(ns, name="loss_exponent")  # its second-order model around the iterate
         cons.append(z == exponent)
         self._quad = _quadratic_loss(z, ns)
@@ -540,6 +580,16 @@ class ShrinkingHorizonMPC:
             self.a[name].value = lin.a[name][self._rows[name]]
             self.q[name].value = lin.q[name]
             self.c0[name].value = lin.const[name] + data.offset.get(name, 0.0)
+        lm = self._loss  # the exponent of eq. (13): alpha2 eta2 + c_I I + c_s s
+        self.z_a.value = lm.alpha2 * self.a["eta2"].value
+        self.z_q.value = (
+            lm.alpha2 * self.q["eta2"].value
+            + lm.c_current
+            + lm.c_soc * self._s_off * self.model.kappa
+        )
+        self.z_c.value = lm.alpha2 * self.c0["eta2"].value
+        self.z_s.value = lm.c_soc
+        self.log_w.value = self._log_w
         for (name, side), par in self._bound_par.items():
             par.value = data.bounds[name][side]
         if self.settings.loss_model == "quadratic":

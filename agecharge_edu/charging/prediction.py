@@ -100,23 +100,17 @@ class IntervalModel:
         for name in outputs:
             if name not in OUTPUT_NAMES:
                 raise ValueError(f"outputs: {name!r} is not one of {OUTPUT_NAMES}")
-        self.surrogate, self.problem, self.outputs = surrogate, problem, outputs
-        self._last = None  # the last forward pass: (key, result)
-        self._last_lin = None  # the last linearisation: (key, Linearisation)
+        self.problem, self.outputs = problem, outputs
         self.live_only = bool(live_only)
         self._per_interval = problem.samples_per_interval
         self.states = surrogate.relevant_states(outputs)
         dyn = self.states[1:] - 1  # the carried dynamic states
         A = surrogate.A[np.ix_(dyn, dyn)]
-        self._B = surrogate.B[:, dyn, :]  # (G, nd, m)
-        rows = [OUTPUT_NAMES.index(o) for o in outputs]
-        self._C = surrogate.C[:, rows][:, :, dyn]  # (G, no, nd)
-        self._D = surrogate.D[:, rows, :]  # (G, no, m)
-        self._rows = rows
+        self._rows = [OUTPUT_NAMES.index(o) for o in outputs]
+        self._take(surrogate)
         nd = dyn.size
         self.steps = problem.interval_steps()
         self.sample_interval, self.sample_offset, self.sample_weight_s = quadrature(problem)
-        self._kappa = problem.dt / (3600.0 * surrogate.capacity_Ah)
         longest = int(self.steps.max())
         powers = np.empty((longest + 1, nd, nd))  # A^j
         sums = np.empty((longest + 1, nd, nd))  # S_j = sum_{l < j} A^l
@@ -147,6 +141,47 @@ class IntervalModel:
             full[0, 0] = 1.0
             full[1:, 1:] = powers[L]
             self.lifted[int(L)] = full
+
+    def _take(self, surrogate: Surrogate) -> None:
+        """The surrogate's input and output arrays over the carried states, its capacity."""
+        dyn, rows = self.states[1:] - 1, self._rows
+        self.surrogate = surrogate
+        self._B = surrogate.B[:, dyn, :]  # (G, nd, m)
+        self._C = surrogate.C[:, rows][:, :, dyn]  # (G, no, nd)
+        self._D = surrogate.D[:, rows, :]  # (G, no, m)
+        self._kappa = self.problem.dt / (3600.0 * surrogate.capacity_Ah)
+        self._last = None  # the last forward pass: (key, result)
+        self._last_lin = None  # the last linearisation: (key, Linearisation)
+
+    def retarget(self, surrogate: Surrogate) -> None:
+        """Lift ``surrogate`` instead: the same cell's model at another temperature.
+
+        It must share this one's state basis (``A``, the prescribed poles), its SOC
+        schedule and its input scales, as the blends of a
+        :class:`~agecharge_edu.surrogate.thermal.ThermalSurrogate` do: the lifted powers
+        of ``A`` stay, the input and output arrays and the capacity are ``surrogate``'s.
+
+        Parameters
+        ----------
+        surrogate : Surrogate
+        """
+        old = self.surrogate
+        if not isinstance(surrogate, Surrogate):
+            raise ValueError(f"surrogate must be a Surrogate, got {type(surrogate).__name__}")
+        same = (
+            surrogate.nstates == old.nstates
+            and np.array_equal(surrogate.A, old.A)
+            and np.array_equal(surrogate.schedule, old.schedule)
+            and tuple(surrogate.input_scales_A) == tuple(old.input_scales_A)
+            and surrogate.dt == old.dt
+            and np.array_equal(surrogate.relevant_states(self.outputs), self.states)
+        )
+        if not same:
+            raise ValueError(
+                "surrogate: a retarget needs the same state basis (A), SOC schedule, input "
+                "scales and dt as the surrogate it replaces (a ThermalSurrogate's blends share them)"
+            )
+        self._take(surrogate)
 
     def output_states(self, name: str) -> np.ndarray:
         """Positions (in the carried states) of the states that move output ``name``."""
