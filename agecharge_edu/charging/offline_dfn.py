@@ -17,7 +17,7 @@ from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.sensitivity import step_tangent
+from agecharge_edu.plant.sensitivity import state_size, step_tangent
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 
 __all__ = [
@@ -39,11 +39,13 @@ class Sensitivities:
     ----------
     time : ndarray, (N + 1,)
         Time [s] at the end of each step (0 first).
-    outputs : ndarray, (N, 6)
-        The six outputs (``OUTPUT_NAMES``) at the end of each step.
+    outputs : ndarray, (N, 6) or (N, 7)
+        The six outputs (``OUTPUT_NAMES``) at the end of each step; on a thermal plant
+        the temperature [K] after it as a seventh
+        (:func:`~agecharge_edu.plant.sensitivity.output_names`).
     q_loss_Ah : float
     final_soc : float
-    d_outputs : ndarray, (N, 6, n)
+    d_outputs : ndarray, (N, 6, n) or (N, 7, n)
         Derivatives of the outputs with respect to the ``n`` interval currents [1/A].
     d_q_loss : ndarray, (n,)
         Gradient of ``q_loss_Ah`` [A h / A].
@@ -71,6 +73,9 @@ def _step_lengths(durations_s, substeps: int):
 
 def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps: int = 1):
     """Simulate ``currents`` held for ``durations_s`` each, with forward sensitivities.
+
+    On a thermal plant (``DFN(thermal=...)``) the temperature is a state of the
+    tangent and the seventh output.
 
     Parameters
     ----------
@@ -104,7 +109,8 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
     n = currents.size
     state = plant.initial_state(soc0)
     nn, rn = plant.mesh.negative, plant.mesh.particle_negative
-    S = np.zeros((plant.n_states, n))  # dx_k / dI
+    thermal = plant.thermal is not None
+    S = np.zeros((state_size(plant), n))  # dx_k / dI (the temperature last, if thermal)
     unit = np.eye(n)  # d I_i / d I
     dq = np.zeros(n)
     times, outs, douts, qs, dqs = [0.0], [], [], [], []
@@ -112,8 +118,10 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
         zip(currents, _step_lengths(durations, substeps), strict=True)
     ):
         for dt in steps:
+            _hold(plant, state)
             ctx = plant.step_context(state, float(dt))
             new, out = plant.step(state, float(current), float(dt))
+            _hold(plant, state)
             if abs(new.time_s - state.time_s - dt) > 1e-9 or not _single_step(
                 plant, new, ctx, current
             ):
@@ -124,7 +132,9 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
                     "Newton iteration",
                 )
             live = slice(0, i + 1)  # only intervals up to i have influenced the state
-            S[:, live], dy, dqk = step_tangent(plant, new.z, ctx, S[:, live], unit[i, live])
+            S[:, live], dy, dqk = step_tangent(
+                plant, new.z, ctx, S[:, live], unit[i, live], state
+            )
             full = np.zeros((dy.shape[0], n))
             full[:, live] = dy
             douts.append(full)
@@ -133,7 +143,7 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
             dq += row
             dqs.append(row)
             qs.append(new.q_loss_Ah - state.q_loss_Ah)
-            outs.append(out.vector)
+            outs.append(np.append(out.vector, out.temperature_K) if thermal else out.vector)
             times.append(new.time_s)
             state = new
     return Sensitivities(
@@ -174,6 +184,12 @@ def priced(r: Sensitivities, loss, currents, durations_s, substeps, soc0, capaci
     d_exp[np.arange(N), owner] += loss.c_current
     dq = q[:, None] * d_exp
     return replace(r, q_steps=q, d_q_steps=dq, q_loss_Ah=float(q.sum()), d_q_loss=dq.sum(axis=0))
+
+
+def _hold(plant, state):
+    """On a thermal plant, hold the parameters at ``state``'s temperature (its step's)."""
+    if plant.thermal is not None:
+        plant.set_temperature(state.temperature_K)
 
 
 def _single_step(plant, new, ctx, current):
