@@ -132,9 +132,7 @@ def sensitivities(plant: DFN, currents, durations_s, soc0: float = 0.2, substeps
                     "Newton iteration",
                 )
             live = slice(0, i + 1)  # only intervals up to i have influenced the state
-            S[:, live], dy, dqk = step_tangent(
-                plant, new.z, ctx, S[:, live], unit[i, live], state
-            )
+            S[:, live], dy, dqk = step_tangent(plant, new.z, ctx, S[:, live], unit[i, live], state)
             full = np.zeros((dy.shape[0], n))
             full[:, live] = dy
             douts.append(full)
