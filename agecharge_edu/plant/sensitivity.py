@@ -161,7 +161,7 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current, start: PlantSta
     if thermal:
         shells_T = _shells_temperature_slope(model, start, slopes, rx.i1, u.i_p)
         dx_new[:off_e] += np.outer(shells_T, dT)
-        dcss_n += np.outer(ctx_T[0] - neg.q * d_i2, dT)  # (q d_i2 is inside di1)
+        dcss_n += np.outer(ctx_T[0], dT)  # (i_2's own share is inside di1)
         dcss_p += np.outer(ctx_T[1], dT)
     c_avg = model.mean_electrolyte(u.ce)
     dy = np.empty((len(OUTPUT_NAMES), m))
