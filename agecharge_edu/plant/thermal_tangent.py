@@ -200,6 +200,26 @@ def _mixing_gradient(c, css, i1, el, n_r, k_D):
     return w * g_c, w * g_css, w * g_i1, w * k_D * inner
 
 
+def _electrolyte_ohmic_gradient(g, el, u, T: float, gu) -> float:
+    """Add the partials of ``Q_ohm,e = -sum_f w_f (chi d ln c - d phi_e)_f d phi_e,f`` to ``gu``.
+
+    ``w_f`` the face's harmonic-mean conductivity over its width; returns ``d/dT`` (the
+    conductivity's Arrhenius factor and ``chi = 2RT/F (1 - t+)``), per plate area.
+    """
+    chi = 2.0 * (1.0 - el.transference_number) * R * T / F
+    kf, hl, hr = _harmonic_partials(g.tor * el.conductivity(u.ce))
+    dkappa = g.tor * el.dconductivity(u.ce)
+    w = kf / g.d
+    dlc, dpe = np.diff(np.log(u.ce)), np.diff(u.pe)
+    drive = chi * dlc - dpe
+    gu.pe[:] += _diff_transpose(-w * (drive - dpe))
+    s, t = -drive * dpe, -w * chi * dpe  # d/dw_f, d/d(d ln c)_f
+    gu.ce[:-1] += s * hl * dkappa[:-1] / g.d - t / u.ce[:-1]
+    gu.ce[1:] += s * hr * dkappa[1:] / g.d + t / u.ce[1:]
+    q_e = -float(w @ (drive * dpe))
+    return _log_slope("electrolyte_conductivity", T) * q_e - chi / T * float(w @ (dlc * dpe))
+
+
 def heat_gradient(
     model: DFN, z, ctx: StepContext, c_s_n, c_s_p, i_cell, entropic=(0.0, 0.0), terms=None
 ):
@@ -242,20 +262,8 @@ def heat_gradient(
         gu.psn[0] += 4.0 * k_n * u.psn[0]
         gu.psp[:] += 2.0 * k_p * _diff_transpose(np.diff(u.psp))
         g_ic += 2.0 * (0.5 * g.dxp / g.sig_p) * i_cell
-    if "ohmic_electrolyte" in terms:  # -sum_f w_f (chi d ln c - d phi_e)_f d phi_e,f
-        chi = 2.0 * (1.0 - el.transference_number) * R * T / F
-        kappa = g.tor * el.conductivity(u.ce)
-        dkappa = g.tor * el.dconductivity(u.ce)
-        kf, hl, hr = _harmonic_partials(kappa)
-        w = kf / g.d
-        dlc, dpe = np.diff(np.log(u.ce)), np.diff(u.pe)
-        drive = chi * dlc - dpe
-        gu.pe[:] += _diff_transpose(-w * (drive - dpe))
-        s, t = -drive * dpe, -w * chi * dpe  # d/dw_f, d/d(d ln c)_f
-        gu.ce[:-1] += s * hl * dkappa[:-1] / g.d - t / u.ce[:-1]
-        gu.ce[1:] += s * hr * dkappa[1:] / g.d + t / u.ce[1:]
-        q_e = -float(w @ (drive * dpe))
-        g_T += _log_slope("electrolyte_conductivity", T) * q_e - chi / T * float(w @ (dlc * dpe))
+    if "ohmic_electrolyte" in terms:
+        g_T += _electrolyte_ohmic_gradient(g, el, u, T, gu)
     if "reaction" in terms:  # a [i_1 (dphi - U) + i_2 (dphi - U_2)], dphi = phi_s - phi_e
         drop_n, drop_p = u.psn - u.pe[:nn], u.psp - u.pe[-np_:]
         i_n = rx.i1 + rx.i2
