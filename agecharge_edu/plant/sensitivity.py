@@ -6,6 +6,13 @@ shells, then ``c_e``). The implicit function theorem with the analytical Jacobia
 gives ``dz = -J^-1 (R_x dx + R_I dI)``, and the chain rule the derivatives of the
 next state, the six outputs and the capacity loss (eq. 7): :func:`step_tangent`.
 :func:`linearize` is the plant linearised at rest (the surrogate's eq. (12)).
+
+On a thermal plant (``DFN(thermal=LumpedThermal(...))``) the state ends with the cell
+temperature ``T`` and the outputs with the temperature after the step
+(:func:`state_size`, :func:`output_names`): ``dz = -J^-1 (R_x dx + R_I dI + R_T dT)``
+with ``R_T`` from :mod:`agecharge_edu.plant.thermal_tangent`, and
+``dT_{k+1} = a dT_k + b dQ_k`` (``LumpedThermal.advance_gain``), ``dQ_k`` the heat's
+exact derivative. The isothermal plant's tangent is untouched.
 """
 
 from __future__ import annotations
@@ -132,8 +139,9 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current, start: PlantSta
     if thermal:  # R_T dT: the parameters, and the context's surface share and gain
         slopes = particle_step_slopes(model, dt)
         r_T, d_i2 = temperature_slopes(model, z, ctx)
-        ctx_T = (start.c_s_n @ slopes[0].p + slopes[0].q * rx.i1, start.c_s_p @ slopes[1].p)
-        ctx_T = (ctx_T[0], ctx_T[1] + slopes[1].q * u.i_p)  # d c_ss / dT, z fixed
+        # the context's own: sn_old = c @ p(T), sp_old likewise, and q(T) (eq. 1)
+        d_old = (start.c_s_n @ slopes[0].p, start.c_s_p @ slopes[1].p)
+        ctx_T = (d_old[0] + slopes[0].q * rx.i1, d_old[1] + slopes[1].q * u.i_p)  # d c_ss/dT
         rhs += np.outer(r_T, dT)
         rows.i_n[:] += np.outer(slope_n * ctx_T[0], dT)
         rows.i_p[:] += np.outer(slope_p * ctx_T[1], dT)
@@ -175,8 +183,7 @@ def step_tangent(model: DFN, z, ctx: StepContext, dx, d_current, start: PlantSta
     if not thermal:
         return dx_new, dy, dq
     dq = dq + model.capacity_loss_Ah(d_i2, dt) * dT
-    d_surface = (surf_n + np.outer(start.c_s_n @ slopes[0].p, dT), surf_p)
-    d_surface = (d_surface[0], d_surface[1] + np.outer(start.c_s_p @ slopes[1].p, dT))
+    d_surface = (surf_n + np.outer(d_old[0], dT), surf_p + np.outer(d_old[1], dT))
     dQ = _heat_tangent(model, (z, ctx, start, slopes), dz, dx_new[:off_e], d_surface, d_current, dT)
     a, b = model.thermal.advance_gain(dt)
     dT_new = a * dT + b * dQ  # implicit Euler of the lumped balance, linear in (T_k, Q_k)
