@@ -18,9 +18,10 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def blends():
+def blends(scheduled, scheduled_10c):
+    """Two blends of the 10 and 25 °C models (identified once per session)."""
     models = thermal_surrogate()
-    return models.at(288.15), models.at(303.15)
+    return models.at(285.15), models.at(295.15)
 
 
 @pytest.mark.parametrize("backend", ["daqp", "cvxpy"])

@@ -115,9 +115,26 @@ class AdaptivePlanner:
 
         return getattr(self.models, "cell", None) or chen2020()
 
-    def __call__(self, rest: RestReading) -> ShrinkingHorizonMPC:
-        """The planner for the charge that follows ``rest``."""
-        from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+    @property
+    def follows_temperature(self) -> bool:
+        """Whether its models blend at any temperature (a ``ThermalSurrogate``'s scheduled ones)."""
+        from agecharge_edu.surrogate.model import Surrogate
+
+        return not isinstance(self.models, Surrogate) and self.models.kind == "scheduled"
+
+    def surrogate_at(self, rest: RestReading, temperature_K: float):
+        """The surrogate for a cell at ``temperature_K``, adapted to what ``rest`` learned.
+
+        Parameters
+        ----------
+        rest : RestReading
+        temperature_K : float
+            The measured cell temperature [K].
+
+        Returns
+        -------
+        Surrogate
+        """
         from agecharge_edu.surrogate.adapt import with_ageing, with_capacity
         from agecharge_edu.surrogate.model import Surrogate
 
@@ -125,12 +142,17 @@ class AdaptivePlanner:
         if isinstance(models, Surrogate):
             surrogate = models
         else:  # the blend at the measured temperature, validated as its neighbours were
-            surrogate = models.at(rest.temperature_K)
-            surrogate = replace(surrogate, error_range=models.error_range(rest.temperature_K))
+            surrogate = models.at(temperature_K)
+            surrogate = replace(surrogate, error_range=models.error_range(temperature_K))
         if learned.lithium_loss_Ah > 0:  # the aged cell's rest map and capacity
-            surrogate = with_ageing(surrogate, self.cell, learned.lithium_loss_Ah)
-        else:
-            surrogate = with_capacity(surrogate, learned.capacity_Ah)
+            return with_ageing(surrogate, self.cell, learned.lithium_loss_Ah)
+        return with_capacity(surrogate, learned.capacity_Ah)
+
+    def __call__(self, rest: RestReading) -> ShrinkingHorizonMPC:
+        """The planner for the charge that follows ``rest``."""
+        from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
+
+        surrogate = self.surrogate_at(rest, rest.temperature_K)
         return ShrinkingHorizonMPC(surrogate, self.problem, self.settings)
 
 
@@ -186,6 +208,12 @@ class ChargerSettings:
         How the plans' margins follow the observer.
     observer_kernel : {"auto", "numba", "numpy"}
         The observer step's code (``ObserverSettings.kernel``; ``"numpy"`` the reference).
+    follow_temperature_K : float or None
+        With models that blend on temperature (the default loop's), the observer and the
+        planner move to the blend at the measured cell temperature, measured every
+        second, before a plan when it has moved this far [K] from the last blend's.
+        None: the blend at the rest's temperature for the whole charge. On a cell whose
+        temperature does not move (an isothermal plant) the two are the same charge.
     """
 
     observer: str | None = None
@@ -195,6 +223,7 @@ class ChargerSettings:
     rest_s: int = 60
     margins: MarginSettings = field(default_factory=MarginSettings)
     observer_kernel: str = "auto"
+    follow_temperature_K: float | None = 0.25
 
     def __post_init__(self):
         from agecharge_edu.estimation.compiled import KERNELS
@@ -217,6 +246,13 @@ class ChargerSettings:
             raise ValueError(f"soc_std must lie in (0, 1), got {self.soc_std!r}")
         if not isinstance(self.margins, MarginSettings):
             raise ValueError(f"margins must be a MarginSettings, got {self.margins!r}")
+        follow = self.follow_temperature_K
+        if follow is not None and not (
+            isinstance(follow, (int, float)) and math.isfinite(follow) and follow > 0
+        ):
+            raise ValueError(
+                f"follow_temperature_K must be a temperature step > 0 K or None, got {follow!r}"
+            )
         if not (isinstance(self.rest_s, (int, np.integer)) and self.rest_s >= 1):
             raise ValueError(
                 f"rest_s must be a positive whole number of seconds, got {self.rest_s!r}"
@@ -239,6 +275,7 @@ class _Record:
     voltage_est: list = field(default_factory=list)
     plan_times: list = field(default_factory=list)
     fallbacks: list = field(default_factory=list)
+    blends: list = field(default_factory=list)
     first: object = None
 
 
@@ -327,6 +364,7 @@ class Charger:
         self.observer.start(rest.voltage)
         self.policy = MarginPolicy(mpc.surrogate, problem, s.design, s.margins)
         self.mpc, self.rest_reading, self.bias = mpc, rest, rest.learned.current_bias_A
+        self._blend_K = float(rest.temperature_K)  # the temperature the models are at
         self.currents, self._dip = mpc.initial_guess(self.observer.soc), None
 
     def margins(self, i: int):
@@ -334,8 +372,28 @@ class Charger:
         remaining = int(self.mpc.steps[i:].sum())
         return self.policy.margins(remaining, self.observer.voltage_offset, self._dip)
 
+    def follow(self, temperature_K: float, record: _Record) -> None:
+        """Move the observer and the planner to the blend at the measured temperature.
+
+        Where the models blend on temperature and it has moved at least
+        ``settings.follow_temperature_K`` from the last blend's (else nothing).
+        """
+        step, planner = self.settings.follow_temperature_K, self.planner
+        if step is None or not getattr(planner, "follows_temperature", False):
+            return
+        if abs(temperature_K - self._blend_K) < step:
+            return
+        surrogate = planner.surrogate_at(self.rest_reading, temperature_K)
+        self.mpc.retarget(surrogate)
+        self.observer.retarget(surrogate)
+        s = self.settings
+        self.policy = MarginPolicy(surrogate, self.mpc.problem, s.design, s.margins)
+        self._blend_K = float(temperature_K)
+        record.blends.append(self._blend_K)
+
     def plan(self, i: int, record: _Record) -> float:
         """Step 3: re-plan at interval ``i`` (a failed plan keeps the last); its current."""
+        self.follow(record.outputs[-1].temperature_K, record)
         mpc, state = self.mpc, self.observer.state
         margins = self.margins(i)
         plan = mpc.plan(state, i, warm=self.currents, margins=margins)
@@ -419,6 +477,7 @@ class Charger:
                 temperature_K=float(self.rest_reading.temperature_K),
                 surrogate=self.mpc.surrogate.description,
                 fallback_reasons=tuple(record.fallbacks),
+                blends_K=tuple(record.blends),
             ),
             learned=self.rest_reading.learned,
         )
@@ -462,7 +521,8 @@ def closed_loop(
     Returns
     -------
     ChargeResult
-        ``info``: observer, backoff, temperature_K, surrogate, fallback_reasons; ``learned``: the
+        ``info``: observer, backoff, temperature_K (at rest), surrogate, fallback_reasons,
+        blends_K (the temperatures the models moved to during the charge); ``learned``: the
         :class:`~agecharge_edu.estimation.drift.DriftEstimate` to pass to the next charge.
     """
     charger_settings, sensors = _split(settings)

@@ -350,6 +350,40 @@ class SurrogateEKF:
         self.kf = self.spec.build(surrogate, self.settings)
         self.compiled, self._voltage = self._compiled(self.settings.kernel), None
 
+    def retarget(self, surrogate) -> None:
+        """Filter on ``surrogate`` from the next step on, the estimate kept.
+
+        A closed loop that follows the measured temperature calls it with the blend of a
+        :class:`~agecharge_edu.surrogate.thermal.ThermalSurrogate` at that temperature:
+        the design's filter is built on ``surrogate`` and takes the running estimate
+        (states, covariances, the last update's gain and innovation, the states it
+        considers), the states it does not carry and the Coulomb count.
+
+        Parameters
+        ----------
+        surrogate : Surrogate
+            Of the same structure (an SOC-scheduled model with the same voltage states).
+        """
+        old = self.surrogate
+        same = (
+            surrogate.scheduled == old.scheduled
+            and surrogate.nstates == old.nstates
+            and np.array_equal(
+                surrogate.relevant_states(("voltage",)), old.relevant_states(("voltage",))
+            )
+        )
+        if not same:
+            raise ValueError(
+                "surrogate: a retarget needs a surrogate of the same structure (kind, states "
+                "and the states that move the voltage)"
+            )
+        kf, prev = self.spec.build(surrogate, self.settings), self.kf
+        for name in ("x_prior", "P_prior", "x_post", "P_post", "K", "innovation", "Sigma"):
+            setattr(kf, name, np.array(getattr(prev, name), dtype=float, copy=True))
+        kf.consider = prev.consider
+        self.surrogate, self.kf, self._voltage = surrogate, kf, None
+        self.compiled = self._compiled(self.settings.kernel)
+
     def _compiled(self, kernel):
         """The compiled step for ``kernel`` (None: the numpy filter's)."""
         from agecharge_edu.estimation.compiled import CompiledObserver, compiled_supported
