@@ -98,10 +98,19 @@ class AdaptivePlanner:
         The fresh cell's models (:func:`fresh_models`).
     problem : ChargingProblem
     settings : MPCSettings, optional
+    heat_model : HeatModel, optional
+        The surrogate's heat model, for a bound on ``temperature_K``
+        (:mod:`agecharge_edu.surrogate.heat_model`).
+    heat_error : dict, optional
+        Its validation error range (``{"temperature_K": (over, under)}``): the bound's
+        back-off (:class:`~agecharge_edu.charging.margins.MarginPolicy`).
     """
 
-    def __init__(self, models, problem: ChargingProblem, settings=None):
+    def __init__(
+        self, models, problem: ChargingProblem, settings=None, heat_model=None, heat_error=None
+    ):
         self.models, self.problem, self.settings = models, problem, settings
+        self.heat_model, self.heat_error = heat_model, heat_error
 
     @property
     def capacity_Ah(self) -> float:
@@ -153,7 +162,9 @@ class AdaptivePlanner:
         from agecharge_edu.charging.mpc import ShrinkingHorizonMPC
 
         surrogate = self.surrogate_at(rest, rest.temperature_K)
-        return ShrinkingHorizonMPC(surrogate, self.problem, self.settings)
+        return ShrinkingHorizonMPC(
+            surrogate, self.problem, self.settings, heat_model=self.heat_model
+        )
 
 
 @dataclass(frozen=True)
@@ -362,7 +373,8 @@ class Charger:
             kernel=s.observer_kernel,
         )  # fmt: skip
         self.observer.start(rest.voltage)
-        self.policy = MarginPolicy(mpc.surrogate, problem, s.design, s.margins)
+        self.heat_error = getattr(self.planner, "heat_error", None)
+        self.policy = MarginPolicy(mpc.surrogate, problem, s.design, s.margins, self.heat_error)
         self.mpc, self.rest_reading, self.bias = mpc, rest, rest.learned.current_bias_A
         self._blend_K = float(rest.temperature_K)  # the temperature the models are at
         self.currents, self._dip = mpc.initial_guess(self.observer.soc), None
@@ -387,20 +399,32 @@ class Charger:
         self.mpc.retarget(surrogate)
         self.observer.retarget(surrogate)
         s = self.settings
-        self.policy = MarginPolicy(surrogate, self.mpc.problem, s.design, s.margins)
+        self.policy = MarginPolicy(
+            surrogate, self.mpc.problem, s.design, s.margins, self.heat_error
+        )
         self._blend_K = float(temperature_K)
         record.blends.append(self._blend_K)
+
+    def heat(self, record: _Record):
+        """``(T, E)`` for a plan with a temperature bound: the temperature measured last
+        and the heat model's store of the currents so far; None without one."""
+        model = self.mpc.heat_model
+        if model is None:
+            return None
+        currents = np.array([out.current_A for out in record.outputs[1:]])
+        stored = float(model.storage(currents)[-1]) if currents.size else 0.0
+        return float(record.outputs[-1].temperature_K), stored
 
     def plan(self, i: int, record: _Record) -> float:
         """Step 3: re-plan at interval ``i`` (a failed plan keeps the last); its current."""
         self.follow(record.outputs[-1].temperature_K, record)
-        mpc, state = self.mpc, self.observer.state
+        mpc, state, heat = self.mpc, self.observer.state, self.heat(record)
         margins = self.margins(i)
-        plan = mpc.plan(state, i, warm=self.currents, margins=margins)
+        plan = mpc.plan(state, i, warm=self.currents, margins=margins, heat=heat)
         if self.policy.intersample and plan.ok:
             if self._dip is None:  # the first plan: measure its dip, then plan again
                 again = margins.tightened("eta2", intersample_dip(plan, mpc.problem))
-                plan = mpc.plan(state, i, warm=plan.currents, margins=again)
+                plan = mpc.plan(state, i, warm=plan.currents, margins=again, heat=heat)
             self._dip = intersample_dip(plan, mpc.problem) if plan.ok else self._dip
         record.plan_times.append(plan.solve_time_s)
         record.first = plan if record.first is None else record.first

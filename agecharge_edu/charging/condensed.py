@@ -67,6 +67,9 @@ class SubproblemData:
         ``(lo, hi)``: the current box of eq. (14) intersected with the trust region [A].
     zbar : ndarray, (ns,), optional
         The iterate's loss exponents (the quadratic model's expansion point).
+    temperature : TemperatureLinearisation, optional
+        The iterate's sampled temperature and its slope in the live currents, for a
+        bound on ``temperature_K`` (:mod:`agecharge_edu.charging.heat_bound`).
     """
 
     lin: object
@@ -79,6 +82,7 @@ class SubproblemData:
     trust: float
     box: tuple
     zbar: np.ndarray | None = None
+    temperature: object = None
 
 
 class CondensedSubproblem:
@@ -164,6 +168,9 @@ class CondensedSubproblem:
             off = data.offset.get(name, 0.0)
             y0 = y0 + (off[live] if np.ndim(off) else off)
             out[name] = (y0, G)
+        if data.temperature is not None:  # T_bar + J (u - u_bar), at the live samples
+            t = data.temperature
+            out["temperature_K"] = (t.temperature - t.jacobian @ data.currents[k:], t.jacobian)
         soc0 = X0[rel, 0]
         Gs = S[rel, 0, :].copy()
         Gs[np.arange(live.size), rel] += self._s_off[live] * self._kappa

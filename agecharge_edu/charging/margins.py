@@ -14,8 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agecharge_edu.charging.problem import ChargingProblem, quadrature
+from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 
-__all__ = ["PLATING_MARGIN", "MarginPolicy", "MarginSettings", "Margins", "intersample_dip"]
+__all__ = [
+    "PLATING_MARGIN",
+    "MarginPolicy",
+    "MarginSettings",
+    "Margins",
+    "intersample_dip",
+    "offsets_at",
+]
 
 #: The plating margin per volt of measured voltage disturbance [V/V].
 PLATING_MARGIN = 0.4
@@ -80,6 +88,10 @@ class MarginPolicy:
     design : ObserverDesign, optional
         The closed loop's observer design; None for an open-loop plan.
     settings : MarginSettings, optional
+    heat_error : dict, optional
+        ``{"temperature_K": (over, under)}``: the heat model's validation error range
+        (``surrogate.heat_model.cached_heat_error_range``), the back-off of a bound on
+        ``temperature_K``; default none (no back-off on it).
 
     Attributes
     ----------
@@ -87,7 +99,9 @@ class MarginPolicy:
         The constant back-off of every plan.
     """
 
-    def __init__(self, surrogate, problem: ChargingProblem, design=None, settings=None):
+    def __init__(
+        self, surrogate, problem: ChargingProblem, design=None, settings=None, heat_error=None
+    ):
         from agecharge_edu.surrogate.validation import backoff_from, validation_error
 
         self.problem = problem
@@ -102,6 +116,10 @@ class MarginPolicy:
             self.backoff = {}
         else:
             exclude = ("eta2", "voltage") if offset_free else ("eta2",)
+            if heat_error is None:
+                exclude += ("temperature_K",)
+            else:
+                error = {**error, **heat_error}
             self.backoff = backoff_from(error, bounds, exclude)
         self._plating = self._fade and settings.plating_margin > 0 and "eta2" in bounds
         intersample = settings.intersample
@@ -171,3 +189,46 @@ def intersample_dip(plan, problem: ChargingProblem, name: str = "eta2") -> np.nd
     lowest = np.minimum.reduceat(y[1:], start)  # each interval's 1-s minimum
     dip = lowest - sampled.reshape(steps.size, -1).min(axis=1)
     return np.repeat(np.minimum(dip, 0.0), steps)
+
+
+def offsets_at(offset: dict, k: int, steps, sample_interval, sample_offset):
+    """An output offset at the quadrature samples and at every remaining second from ``k``.
+
+    Parameters
+    ----------
+    offset : dict
+        ``{name: number or one per remaining second}`` (:attr:`Margins.offset`).
+    k : int
+        The plan's first interval.
+    steps : ndarray of int
+        Steps per interval.
+    sample_interval, sample_offset : ndarray of int
+        Each quadrature sample's interval and its steps from the interval's start.
+
+    Returns
+    -------
+    tuple of dict
+        ``(at_samples, at_seconds)``.
+    """
+    remaining = int(steps[k:].sum())
+    start = np.concatenate([[0], np.cumsum(steps)])
+    # seconds from the start of interval k to each sample (elapsed samples: 0)
+    second = np.maximum(start[sample_interval] + sample_offset - start[k], 0)
+    at_samples, at_seconds = {}, {}
+    for name, value in offset.items():
+        arr = np.asarray(value, dtype=float)
+        if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
+            raise ValueError(
+                f"margins.offset: {name!r}: {value!r} must be a finite offset (a number, or "
+                f"one per remaining second) of one of {OUTPUT_NAMES}"
+            )
+        if arr.ndim == 0:
+            at_samples[name], at_seconds[name] = float(arr), float(arr)
+            continue
+        if arr.size < remaining:
+            raise ValueError(
+                f"margins.offset[{name!r}] needs an offset for each of the {remaining} "
+                f"remaining seconds, got {arr.size}"
+            )
+        at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
+    return at_samples, at_seconds

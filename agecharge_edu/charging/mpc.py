@@ -14,6 +14,7 @@ solves the convex, DPP subproblem with Clarabel; bounds and the final SOC are so
 from __future__ import annotations
 
 import functools
+import math
 import time
 import warnings
 from dataclasses import dataclass, field, fields, replace
@@ -22,11 +23,11 @@ import cvxpy as cp
 import numpy as np
 
 from agecharge_edu.charging.condensed import CondensedSubproblem, SubproblemData
-from agecharge_edu.charging.margins import Margins
+from agecharge_edu.charging.heat_bound import TemperatureRows
+from agecharge_edu.charging.margins import Margins, offsets_at
 from agecharge_edu.charging.prediction import IntervalModel
 from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.metrics import bound_violations
-from agecharge_edu.plant.trajectory import OUTPUT_NAMES
 from agecharge_edu.surrogate.model import LOSSES, Surrogate
 
 __all__ = [
@@ -67,32 +68,6 @@ def _quadratic_loss(z, ns: int) -> dict:
     shift = cp.Parameter(ns, name="loss_shift")
     loss = grad @ z + cp.sum_squares(cp.multiply(root, z) - shift)
     return dict(loss=loss, grad=grad, root=root, shift=shift)
-
-
-def _offsets_at(offset: dict, k: int, steps, sample_interval, sample_offset):
-    """An output offset at the quadrature samples and at every remaining second from ``k``."""
-    remaining = int(steps[k:].sum())
-    start = np.concatenate([[0], np.cumsum(steps)])
-    # seconds from the start of interval k to each sample (elapsed samples: 0)
-    second = np.maximum(start[sample_interval] + sample_offset - start[k], 0)
-    at_samples, at_seconds = {}, {}
-    for name, value in offset.items():
-        arr = np.asarray(value, dtype=float)
-        if name not in OUTPUT_NAMES or arr.ndim > 1 or not np.all(np.isfinite(arr)):
-            raise ValueError(
-                f"margins.offset: {name!r}: {value!r} must be a finite offset (a number, or "
-                f"one per remaining second) of one of {OUTPUT_NAMES}"
-            )
-        if arr.ndim == 0:
-            at_samples[name], at_seconds[name] = float(arr), float(arr)
-            continue
-        if arr.size < remaining:
-            raise ValueError(
-                f"margins.offset[{name!r}] needs an offset for each of the {remaining} "
-                f"remaining seconds, got {arr.size}"
-            )
-        at_samples[name], at_seconds[name] = arr[second], arr[:remaining]
-    return at_samples, at_seconds
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,6 +261,10 @@ class ShrinkingHorizonMPC:
     surrogate : Surrogate
     problem : ChargingProblem
     settings : MPCSettings, optional
+    heat_model : HeatModel, optional
+        The surrogate's heat model (:class:`~agecharge_edu.surrogate.heat_model.HeatModel`),
+        which predicts the temperature a bound on ``temperature_K`` holds
+        (:mod:`agecharge_edu.charging.heat_bound`); required for such a bound.
     **options
         Fields of :class:`MPCSettings` to change, e.g. ``real_time=True``.
 
@@ -305,6 +284,7 @@ class ShrinkingHorizonMPC:
         surrogate: Surrogate,
         problem: ChargingProblem,
         settings: MPCSettings | None = None,
+        heat_model=None,
         **options,
     ):
         if not isinstance(surrogate, Surrogate):
@@ -318,8 +298,14 @@ class ShrinkingHorizonMPC:
                 f"problem.dt ({problem.dt}) must equal the surrogate's dt ({surrogate.dt})"
             )
         problem.check(surrogate.capacity_Ah)
+        if "temperature_K" in problem.output_bounds and heat_model is None:
+            raise ValueError(
+                "heat_model: a bound on temperature_K needs the surrogate's heat model "
+                "(agecharge_edu.surrogate.heat_model.HeatModel) to predict the temperature"
+            )
         self.settings = settings = MPCSettings.of(options, settings, "options")
-        self.surrogate, self.problem = surrogate, problem
+        self.surrogate, self.problem, self.heat_model = surrogate, problem, heat_model
+        self._heat_start = None  # (T, E) now: the plan's temperature and heat store
         self.solver_options = settings.solver_kwargs
         self._margins(None, 0)  # no margins until a plan sets them
         self._build()
@@ -333,8 +319,9 @@ class ShrinkingHorizonMPC:
                     f"backoff: {name!r} has no bound in the problem; use one of "
                     f"{tuple(self.problem.output_bounds)}"
                 )
-            if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
-                raise ValueError(f"backoff[{name!r}] must lie in [0, 1), got {margin!r}")
+            most = 20.0 if name == "temperature_K" else 1.0  # kelvin, or volts and fractions
+            if not (isinstance(margin, (int, float)) and 0.0 <= margin < most):
+                raise ValueError(f"backoff[{name!r}] must lie in [0, {most:g}), got {margin!r}")
         self._bounds = {
             name: (
                 None if lo is None else lo + backoff.get(name, 0.0),
@@ -345,15 +332,19 @@ class ShrinkingHorizonMPC:
         if margins is None or not margins.offset:
             self._offset, self._offset_1s = {}, {}
         else:
-            self._offset, self._offset_1s = _offsets_at(
+            self._offset, self._offset_1s = offsets_at(
                 margins.offset, k, self.steps, self._s_int, self._s_off
             )
 
     def _build(self):
         sur, pb = self.surrogate, self.problem
-        used = ["eta2"] + [k for k in self._bounds if k != "eta2"]
+        used = ["eta2"] + [k for k in self._bounds if k not in ("eta2", "temperature_K")]
+        heated = "temperature_K" in self._bounds
+        if heated and "voltage" not in used:  # the heat model reads the voltage
+            used.append("voltage")
         live_only = self.settings.backend != "cvxpy"  # the condensed one reads the live samples
         model = self.model = IntervalModel(sur, pb, used, live_only=live_only)
+        self._temp = TemperatureRows(self.heat_model, model) if heated else None
         self.steps = model.steps
         self._s_int, self._s_off = model.sample_interval, model.sample_offset
         self._s_w = model.sample_weight_s
@@ -421,6 +412,7 @@ class ShrinkingHorizonMPC:
         self.q = {k: cp.Parameter(ns, name=f"q_{k}") for k in used}
         self.c0 = {k: cp.Parameter(ns, name=f"c0_{k}") for k in used}
         I_s = Icur[self._s_int]  # each sample's interval
+        self._I_var = Icur
 
         def output(name):
             X_s = X[self._rows[name]][:, self._s_int]
@@ -486,8 +478,15 @@ class ShrinkingHorizonMPC:
         """Eqs. (15)-(16), softened by slacks with an exact penalty: the penalty term."""
         ns, slack_terms = self._s_int.size, []
         bound = self._bound_par = {}
+        if self._temp is not None:  # T_bar + J (I - I_bar) at the samples (heat_bound)
+            n = self.problem.n_intervals
+            self.t_jac = cp.Parameter((ns, n), name="temperature_jacobian")
+            self.t_const = cp.Parameter(ns, name="temperature_const")
         for name, (lo, hi) in self._bounds.items():
-            y = output(name)
+            if name == "temperature_K":
+                y = self.t_jac @ self._I_var + self.t_const
+            else:
+                y = output(name)
             # slacks in units of 0.01 of the output (10 mV, 1 % of a stoichiometry)
             if hi is not None:
                 sl = cp.Variable(ns, nonneg=True, name=f"slack_{name}_hi")
@@ -590,6 +589,9 @@ class ShrinkingHorizonMPC:
         self.z_c.value = lm.alpha2 * self.c0["eta2"].value
         self.z_s.value = lm.c_soc
         self.log_w.value = self._log_w
+        if self._temp is not None:
+            jac_const = self._temp.parameters(data.temperature, k, data.currents)
+            self.t_jac.value, self.t_const.value = jac_const
         for (name, side), par in self._bound_par.items():
             par.value = data.bounds[name][side]
         if self.settings.loss_model == "quadratic":
@@ -613,17 +615,27 @@ class ShrinkingHorizonMPC:
         loss = float(np.sum(live * np.exp(zbar + self._log_w)))
         viol = 0.0
         for name, (lo, hi) in self._bounds.items():
+            if name == "temperature_K":  # (below: the heat model's)
+                continue
             y = prediction.outputs[name] + self._offset.get(name, 0.0)
             if hi is not None:
                 viol += float(np.sum(live * np.maximum(y - hi, 0.0))) / 0.01
             if lo is not None:
                 viol += float(np.sum(live * np.maximum(lo - y, 0.0))) / 0.01
+        hi = self._bounds.get("temperature_K", (None, None))[1]
+        if hi is not None:
+            viol += self._temp.violation(prediction, currents, k, self._heat_start, hi) / 0.01
         viol += max(0.0, self.problem.soc_final - prediction.states[0, -1]) / 0.001
         self._z_last = zbar  # the iterate's loss exponents, for the quadratic model
         return loss, loss + self.settings.penalty * viol
 
     def plan(
-        self, x0, k: int = 0, warm: np.ndarray | None = None, margins: Margins | None = None
+        self,
+        x0,
+        k: int = 0,
+        warm: np.ndarray | None = None,
+        margins: Margins | None = None,
+        heat: tuple | None = None,
     ) -> Plan:
         """Plan the currents of intervals ``k..n-1`` from the surrogate state ``x0``.
 
@@ -637,6 +649,10 @@ class ShrinkingHorizonMPC:
             Currents to start the SCP from; default a constant current to ``soc_final``.
         margins : Margins, optional
             Back-off of the bounds and offsets added to the prediction; default none.
+        heat : tuple, optional
+            ``(T, E)``: the cell's temperature now [K] and the heat model's store [J]
+            (``HeatModel.storage`` of the currents so far); required with a bound on
+            ``temperature_K``, default ``(ambient, 0)``.
 
         Returns
         -------
@@ -651,6 +667,12 @@ class ShrinkingHorizonMPC:
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {nx} finite numbers, got shape {x0.shape}")
         self._margins(margins, k)
+        if self._temp is not None:
+            heat = (self.heat_model.ambient_K, 0.0) if heat is None else heat
+            T_now, E_now = (float(v) for v in heat)
+            if not (math.isfinite(T_now) and T_now > 0 and math.isfinite(E_now) and E_now >= 0):
+                raise ValueError(f"heat must be (T [K] > 0, E [J] >= 0), got {heat!r}")
+            self._heat_start = (T_now, E_now)
         live = (np.arange(n) >= k).astype(float)
         guess = self.initial_guess(x0[0], k) if warm is None else np.asarray(warm, float).copy()
         guess[:k] = 0.0
@@ -711,7 +733,13 @@ class ShrinkingHorizonMPC:
             trust=it.trust,
             box=self._current_box(it.best, live, it.trust),
             zbar=it.best_z,
-        )
+            temperature=None
+            if self._temp is None
+            else self._temp.linearise(
+                self.model.linearise(x0, k, it.best), x0[self.model.states], k, it.best,
+                self._heat_start,
+            ),
+        )  # fmt: skip
         new, it.status, compile_s = self.solve_subproblem(data)
         if it.status not in ("optimal", "optimal_inaccurate"):
             it.log(it.iterations, it.trust, 0.0, it.merit, False, it.status, compile_s)
@@ -743,10 +771,22 @@ class ShrinkingHorizonMPC:
         )
 
     def _predict_outputs(self, x0, k, currents):
-        """:meth:`_predict`'s SOC, ``eta2`` and bounded outputs and loss (the same numbers)."""
-        return self.surrogate.simulate_outputs(
-            np.repeat(currents[k:], self.steps[k:]), x0, tuple(self._bounds), self.settings.loss
+        """:meth:`_predict`'s SOC, ``eta2`` and bounded outputs and loss (the same numbers);
+        the temperature from the heat model on the predicted voltage (its offset added)."""
+        profile = np.repeat(currents[k:], self.steps[k:])
+        names = tuple(b for b in self._bounds if b != "temperature_K")
+        if self._temp is not None and "voltage" not in names:
+            names += ("voltage",)
+        soc, outputs, q_loss = self.surrogate.simulate_outputs(
+            profile, x0, names, self.settings.loss
         )
+        if self._temp is not None:
+            voltage = outputs["voltage"][1:] + self._offset_1s.get("voltage", 0.0)
+            outputs = dict(outputs)
+            outputs["temperature_K"] = self._temp.along(
+                profile, voltage, float(soc[0]), self._heat_start
+            )
+        return soc, outputs, q_loss
 
     def _violations(self, soc, outputs) -> dict:
         bounds, off = self._bounds, self._offset_1s

@@ -26,8 +26,10 @@ class InfeasibleProblemError(ValueError):
     """The charging request cannot be met whatever the controller does."""
 
 
-#: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``.
-_BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL")
+#: The outputs a problem may bound: the names of ``ChargingProblem.output_bounds``
+#: (``temperature_K``: the cell's temperature [K], which a plan predicts with a heat
+#: model, :mod:`agecharge_edu.charging.heat_bound`).
+_BOUNDED_OUTPUTS = ("voltage", "eta2", "sn_surf", "sp_surf", "ce0", "ceL", "temperature_K")
 
 #: The longest charge a problem may ask for [s]: 24 h.
 _MAX_T_FINAL_S = 86400.0

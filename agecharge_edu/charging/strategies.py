@@ -87,18 +87,41 @@ def _run_offline_surrogate(plant, problem, surrogate=None, soc0_guess=None, plan
     return offline_surrogate(plant, mpc, soc0_guess=soc0_guess)
 
 
-def _run_closed_loop(plant, problem, surrogate=None, planner_options=None, **options):
+def _heat_model(plant, problem, heat_model):
+    """``(heat model, its error range)`` of a problem with a temperature bound, else Nones.
+
+    Default: identified on the plant's own cooling (``plant.thermal``) and validated there.
+    """
+    if "temperature_K" not in problem.output_bounds:
+        return None, None
+    from agecharge_edu.surrogate.heat_model import cached_heat_error_range, identify_heat_model
+
+    thermal = getattr(plant, "thermal", None)
+    if thermal is None:
+        raise ValueError(
+            "problem: a bound on temperature_K needs a thermal plant (DFN(thermal=...)), "
+            "whose temperature the charger measures"
+        )
+    model = identify_heat_model(thermal) if heat_model is None else heat_model
+    return model, cached_heat_error_range(model, thermal)
+
+
+def _run_closed_loop(
+    plant, problem, surrogate=None, planner_options=None, heat_model=None, **options
+):
     from agecharge_edu.charging.mpc import MPCSettings, ShrinkingHorizonMPC
     from agecharge_edu.estimation.designs import design_of
 
     observer = options.get("observer")
     settings = MPCSettings.of(planner_options)
+    heat, heat_error = _heat_model(plant, problem, heat_model)
     if surrogate is None or (
         isinstance(surrogate, str) and surrogate == design_of(observer).surrogate_kind
     ):  # the charger's own models, chosen on what it measures at rest
-        make = AdaptivePlanner(fresh_models(observer), problem, settings)
+        make = AdaptivePlanner(fresh_models(observer), problem, settings, heat, heat_error)
         return closed_loop(plant, make, problem=problem, **options)
-    mpc = ShrinkingHorizonMPC(fresh_surrogate(surrogate, observer), problem, settings)
+    surrogate = fresh_surrogate(surrogate, observer)
+    mpc = ShrinkingHorizonMPC(surrogate, problem, settings, heat_model=heat)
     return closed_loop(plant, mpc, **options)
 
 
@@ -279,7 +302,7 @@ def _dfn_star_start(case):
 _CLOSED_LOOP_OPTIONS = frozenset(
     {f.name for cls in (ChargerSettings, MarginSettings, Sensors) for f in fields(cls)}
     - {"margins"}
-    | {"learned", "planner_options", "progress", "surrogate"}
+    | {"learned", "planner_options", "progress", "surrogate", "heat_model"}
 )
 #: The paper's own filter and planner (lecture 06), beside the fair observer.
 _PAPER = "paper"
