@@ -45,12 +45,12 @@ import hashlib
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from numbers import Real
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.optimize import minimize_scalar
+from scipy.optimize import minimize_scalar, nnls
 from scipy.signal import lfilter
 
 from agecharge_edu._version import __version__
@@ -76,7 +76,9 @@ __all__ = [
     "voltage_rows",
 ]
 
-_CACHE_FORMAT = 1
+_CACHE_FORMAT = 2
+#: The identified parameters, in the order of the cache's ``params``.
+_PARAMS = ("heat_capacity_J_K", "conductance_W_K", "storage_J_A2", "storage_time_s")
 #: The range the storage time constant ``tau_E`` is searched in [s].
 _TAU_RANGE_S = (20.0, 3000.0)
 
@@ -185,12 +187,6 @@ class HeatModel:
             **params,
         )
 
-    @property
-    def time_constant_s(self) -> float:
-        """``C / G`` [s] (infinite when adiabatic)."""
-        g = self.conductance_W_K
-        return math.inf if g == 0 else self.heat_capacity_J_K / g
-
     def ocv(self, soc, order: int = 0):
         """``U(s)`` [V], or its ``order``-th derivative."""
         return self._ocv(np.asarray(soc, dtype=float), order)
@@ -200,67 +196,31 @@ class HeatModel:
         return soc0 + np.cumsum(current) * self.dt / (self.capacity_Ah * 3600.0)
 
     def storage(self, current, storage0: float = 0.0) -> np.ndarray:
-        """``E_0 .. E_N`` of eq. (3) [J]: the energy stored in the gradients.
-
-        Parameters
-        ----------
-        current : array_like, (N,)
-        storage0 : float
-            ``E_0`` (0 at rest).
-
-        Returns
-        -------
-        ndarray, (N+1,)
-        """
+        """``E_0 .. E_N`` of eq. (3) [J] after the currents ``I_0 .. I_{N-1}`` from ``E_0``
+        ``storage0`` (0 from rest): the energy stored in the gradients."""
         cur = _check_series("current", current)
         a = math.exp(-self.dt / self.storage_time_s)
         drive = (1.0 - a) * self.storage_J_A2 * cur**2
         rest, _ = lfilter([1.0], [1.0, -a], drive, zi=[a * float(storage0)])
         return np.concatenate([[float(storage0)], rest])
 
-    def heat(self, current, voltage, soc0: float, storage0: float = 0.0) -> np.ndarray:
-        """``Q_k`` of eq. (2) for a voltage at the cell's own temperature [W].
-
-        Parameters
-        ----------
-        current, voltage : array_like, (N,)
-            ``I_k`` [A] and the voltage at the end of each step [V].
-        soc0 : float
-        storage0 : float
-
-        Returns
-        -------
-        ndarray, (N,)
-        """
-        cur = _check_series("current", current)
-        volt = _check_series("voltage", voltage, cur.size)
-        energy = self.storage(cur, storage0)
-        return cur * (volt - self.ocv(self.end_soc(cur, soc0))) - np.diff(energy) / self.dt
-
     def _inputs(self, T0, current, voltage, soc0, ambient_K, voltage_temperatures_K):
         T0 = _check_kelvin("T0", T0)
         ambient = self.ambient_K if ambient_K is None else _check_kelvin("ambient_K", ambient_K)
         cur = _check_series("current", current)
         volt = np.asarray(voltage, dtype=float)
-        if volt.ndim == 1:
-            volt = volt[None]
+        volt = volt[None] if volt.ndim == 1 else volt
         if volt.ndim != 2 or volt.shape[1] != cur.size or not np.all(np.isfinite(volt)):
+            raise ValueError(f"voltage must be finite, of shape (N,) or (n_T, N), N = {cur.size}")
+        given = voltage_temperatures_K
+        temps = np.array([T0]) if given is None else np.atleast_1d(np.asarray(given, float))
+        if temps.shape != (volt.shape[0],) or not np.all(np.isfinite(temps) & (temps > 0)):
             raise ValueError(
-                f"voltage must be finite, of shape (N,) or (n_T, N) with N = {cur.size}"
+                f"voltage_temperatures_K must hold one temperature [K] per voltage row "
+                f"({volt.shape[0]}; None for one row at the cell's temperature), got {given!r}"
             )
-        if voltage_temperatures_K is None:
-            if volt.shape[0] != 1:
-                raise ValueError("voltage_temperatures_K must name the temperature of each row")
-            temps = np.array([T0])
-        else:
-            temps = np.atleast_1d(np.asarray(voltage_temperatures_K, dtype=float))
-            if temps.shape != (volt.shape[0],) or not np.all(np.isfinite(temps)):
-                raise ValueError(
-                    f"voltage_temperatures_K must hold one temperature per voltage row "
-                    f"({volt.shape[0]}), got {voltage_temperatures_K!r}"
-                )
-            if np.any(np.diff(temps) <= 0) or temps[0] <= 0:
-                raise ValueError("voltage_temperatures_K must be positive and increasing")
+        if np.any(np.diff(temps) <= 0):
+            raise ValueError(f"voltage_temperatures_K must be increasing, got {given!r}")
         s0 = _check_positive("soc0", soc0, zero_ok=True)
         return T0, ambient, cur, volt, temps, s0
 
@@ -395,10 +355,7 @@ class HeatModel:
             dV = np.asarray(voltage_slope, dtype=float)
             dV = dV[None] if dV.ndim == 2 else dV
             if dV.shape != (volt.shape[0], n, m) or not np.all(np.isfinite(dV)):
-                raise ValueError(
-                    f"voltage_slope must be a finite array of shape (N, m) or (n_T, N, m) = "
-                    f"{(volt.shape[0], n, m)}"
-                )
+                raise ValueError(f"voltage_slope must be finite, (N, m) or {(volt.shape[0], n, m)}")
         return self._run(T0, cur, volt, s0, amb, temps, float(storage0), (dI, dV))[1]
 
 
@@ -468,23 +425,8 @@ def _thermal_plant(thermal, cell=None, mesh=None) -> DFN:
     return DFN(cell, mesh, thermal=thermal)
 
 
-def _regressors(model_ocv, current, voltage, temperature, soc0, ambient, tau, dt, capacity):
-    """Eqs. (1)-(3) as ``A [C, G, kappa] = I (V - U)`` on a run (equation error)."""
-    probe = HeatModel(1.0, 0.0, 1.0, tau, *model_ocv, capacity, ambient, dt)
-    power = current * (voltage - probe.ocv(probe.end_soc(current, soc0)))
-    store = np.diff(probe.storage(current)) / dt  # dE/dt per unit kappa
-    A = np.column_stack([np.diff(temperature) / dt, temperature[1:] - ambient, store])
-    return A, power
-
-
 def fit_heat_balance(
-    current,
-    voltage,
-    temperature,
-    soc0: float,
-    ambient_K: float,
-    surrogate: Surrogate,
-    heat_capacity_J_K: float | None = None,
+    current, voltage, temperature, soc0: float, like: HeatModel, fit_capacity: bool = False
 ) -> HeatModel:
     """Least squares of eqs. (1)-(3) on one run: ``G``, ``kappa``, ``tau_E`` (and ``C``).
 
@@ -497,49 +439,41 @@ def fit_heat_balance(
         ``I_k`` [A] and the voltage at the end of each step [V].
     temperature : array_like, (N+1,)
         ``T_0 .. T_N`` [K].
-    soc0, ambient_K : float
-    surrogate : Surrogate
-        Whose ``h_V(s)`` is ``U(s)``.
-    heat_capacity_J_K : float, optional
-        ``C``, known; None: fitted too.
+    soc0 : float
+    like : HeatModel
+        Its ``U(s)``, capacity, step and ambient (the run's) are kept, and its ``C``
+        unless ``fit_capacity``.
+    fit_capacity : bool
 
     Returns
     -------
     HeatModel
+        ``like`` with the fitted parameters.
     """
-    from scipy.optimize import nnls
-
     cur = _check_series("current", current)
     volt = _check_series("voltage", voltage, cur.size)
     temp = _check_series("temperature", temperature, cur.size + 1)
-    ambient = _check_kelvin("ambient_K", ambient_K)
-    if not isinstance(surrogate, Surrogate):
-        raise ValueError(f"surrogate must be a Surrogate, got {type(surrogate).__name__}")
-    known = (
-        None
-        if heat_capacity_J_K is None
-        else _check_positive("heat_capacity_J_K", heat_capacity_J_K)
-    )
-    ocv = (np.asarray(surrogate.soc_grid, float), np.asarray(surrogate.h_grid, float)[:, 0])
-    dt, cap = float(surrogate.dt), float(surrogate.capacity_Ah)
+    if not isinstance(like, HeatModel):
+        raise ValueError(f"like must be a HeatModel, got {type(like).__name__}")
+    if not isinstance(fit_capacity, bool):
+        raise ValueError(f"fit_capacity must be True or False, got {fit_capacity!r}")
+    power = cur * (volt - like.ocv(like.end_soc(cur, _check_positive("soc0", soc0, True))))
+    heating = np.column_stack([np.diff(temp) / like.dt, temp[1:] - like.ambient_K])
+    C = like.heat_capacity_J_K
 
     def solve(log_tau):
-        A, y = _regressors(ocv, cur, volt, temp, soc0, ambient, math.exp(log_tau), dt, cap)
-        if known is not None:
-            y, A = y - known * A[:, 0], A[:, 1:]
-        x, res = nnls(A, y)
-        return (np.concatenate([[known], x]) if known is not None else x), res
+        unit = replace(like, storage_J_A2=1.0, storage_time_s=math.exp(log_tau))
+        A = np.column_stack([heating, np.diff(unit.storage(cur)) / like.dt])  # [C, G, kappa]
+        x, res = nnls(A, power) if fit_capacity else nnls(A[:, 1:], power - C * A[:, 0])
+        return (x if fit_capacity else np.concatenate([[C], x])), res
 
+    bounds = tuple(math.log(t) for t in _TAU_RANGE_S)
     found = minimize_scalar(
-        lambda lt: solve(lt)[1],
-        bounds=tuple(math.log(t) for t in _TAU_RANGE_S),
-        method="bounded",
-        options={"xatol": 1e-4},
+        lambda lt: solve(lt)[1], bounds=bounds, method="bounded", options={"xatol": 1e-7}
     )
     (C, G, kappa), _ = solve(found.x)
-    return HeatModel.from_surrogate(
-        surrogate,
-        ambient,
+    return replace(
+        like,
         heat_capacity_J_K=float(C),
         conductance_W_K=float(G),
         storage_J_A2=float(kappa),
@@ -568,13 +502,11 @@ def _heat_key(plant: DFN, surrogate: Surrogate, seed, top_c, fit_capacity) -> st
 
 def _stored_problem(arrays: dict):
     """Why a stored heat model is not one (its four parameters, finite), or None."""
-    params = arrays.get("params")
-    if params is None or np.shape(params) != (4,):
-        return "it lacks the array params of shape (4,)"
-    if np.asarray(params).dtype.kind != "f" or not np.all(np.isfinite(params)):
-        return "its params are not all finite numbers"
-    if params[0] <= 0 or params[3] <= 0 or params[1] < 0 or params[2] < 0:
-        return "its params are out of range"
+    p = arrays.get("params")
+    if p is None or np.shape(p) != (4,) or np.asarray(p).dtype.kind != "f":
+        return "it lacks the float array params of shape (4,)"
+    if not (np.all(np.isfinite(p)) and p[0] > 0 and p[3] > 0 and p[1] >= 0 and p[2] >= 0):
+        return "its params are not finite numbers in range"
     return None
 
 
@@ -637,41 +569,28 @@ def identify_heat_model(
     if cache:
         stored = read_cached(path, load_npz, _stored_problem)
         if stored is not None:
-            C, G, kappa, tau = (float(v) for v in stored["params"])
+            values = dict(zip(_PARAMS, map(float, stored["params"]), strict=True))
             return HeatModel.from_surrogate(
-                surrogate,
-                th.ambient_K,
-                heat_capacity_J_K=C,
-                conductance_W_K=G,
-                storage_J_A2=kappa,
-                storage_time_s=tau,
-                description=description,
+                surrogate, th.ambient_K, description=description, **values
             )
     _, (current,), (traj,) = run_experiments(plant, [soc0], [current], surrogate.dt)
-    model = fit_heat_balance(
-        current,
-        traj.voltage[1:],
-        traj.temperature_K,
-        soc0,
-        th.ambient_K,
-        surrogate,
-        None if fit_capacity else th.heat_capacity_J_K,
-    )
-    params = np.array(
-        [model.heat_capacity_J_K, model.conductance_W_K, model.storage_J_A2, model.storage_time_s]
-    )
-    if cache:
-        atomic_write(path, lambda tmp: np.savez(tmp, params=params), suffix=".tmp.npz")
-        record_version(path)
-    return HeatModel.from_surrogate(
+    like = HeatModel.from_surrogate(
         surrogate,
         th.ambient_K,
-        heat_capacity_J_K=float(params[0]),
-        conductance_W_K=float(params[1]),
-        storage_J_A2=float(params[2]),
-        storage_time_s=float(params[3]),
+        heat_capacity_J_K=th.heat_capacity_J_K,
+        conductance_W_K=th.conductance_W_K,
+        storage_J_A2=0.0,
+        storage_time_s=300.0,
         description=description,
     )
+    model = fit_heat_balance(
+        current, traj.voltage[1:], traj.temperature_K, soc0, like, fit_capacity
+    )
+    if cache:
+        params = [getattr(model, n) for n in _PARAMS]
+        atomic_write(path, lambda tmp: np.savez(tmp, params=np.array(params)), suffix=".tmp.npz")
+        record_version(path)
+    return model
 
 
 # ----------------------------------------------------------------------
@@ -794,9 +713,7 @@ def validate_heat_model(
     plant = _thermal_plant(thermal, mesh=mesh)
     current = validation_profile(plant, model.dt) if current is None else current
     current = _check_series("current", current)
-    surrogates = (
-        thermal_surrogate(DFN(plant.cell, plant.mesh)) if surrogates is None else surrogates
-    )
+    surrogates = _default_surrogates(plant) if surrogates is None else surrogates
     traj = plant.simulate(current, dt=model.dt, soc0=soc0)
     rows, temps = voltage_rows(surrogates, current, soc0)
     T0, ambient = float(traj.temperature_K[0]), plant.thermal.ambient_K
@@ -806,6 +723,11 @@ def validate_heat_model(
         predicted_K=model.predict(T0, current, rows, soc0, ambient, temps),
         measured_voltage_K=model.predict(T0, current, traj.voltage[1:], soc0, ambient),
     )
+
+
+def _default_surrogates(plant: DFN) -> ThermalSurrogate:
+    """``thermal_surrogate()`` of a fresh plant's cell and mesh (before it runs)."""
+    return thermal_surrogate(DFN(plant.cell, plant.mesh))
 
 
 def cached_heat_error_range(model: HeatModel, thermal, surrogates=None, mesh=None) -> dict:
@@ -827,25 +749,18 @@ def cached_heat_error_range(model: HeatModel, thermal, surrogates=None, mesh=Non
         ``{"temperature_K": (over, under)}``.
     """
     plant = _thermal_plant(thermal, mesh=mesh)
-    fields_ = (
-        model.heat_capacity_J_K,
-        model.conductance_W_K,
-        model.storage_J_A2,
-        model.storage_time_s,
-        model.ambient_K,
-        model.capacity_Ah,
-        model.dt,
-        np.asarray(model.ocv_V).tobytes().hex()[:64],
-    )
-    if surrogates is None or isinstance(surrogates, ThermalSurrogate):
-        ts = surrogates
-        who = ("thermal", None) if ts is None else (ts.temperatures_K, ts.kind, ts.seed, ts.dt)
-    elif isinstance(surrogates, Surrogate):
-        who = surrogates.fingerprint
+    surrogates = _default_surrogates(plant) if surrogates is None else surrogates
+    if isinstance(surrogates, ThermalSurrogate):
+        who = [surrogates.local(T).fingerprint for T in surrogates.temperatures_K]
     else:
-        raise ValueError(
-            f"surrogates must be a ThermalSurrogate or a Surrogate, got {type(surrogates).__name__}"
-        )
+        if not isinstance(surrogates, Surrogate):
+            raise ValueError(
+                "surrogates must be a ThermalSurrogate or a Surrogate, got "
+                f"{type(surrogates).__name__}"
+            )
+        who = surrogates.fingerprint
+    fields_ = [getattr(model, n) for n in (*_PARAMS, "ambient_K", "capacity_Ah", "dt")]
+    fields_.append(hashlib.sha256(np.asarray(model.ocv_V, float).tobytes()).hexdigest())
     text = repr((fields_, plant.thermal, plant.cell, plant.mesh, plant.kernel, who, __version__))
     key = hashlib.sha256(text.encode()).hexdigest()[:20]
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
