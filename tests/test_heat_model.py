@@ -21,6 +21,7 @@ from agecharge_edu.plant.ageing import cell_at_temperature
 from agecharge_edu.plant.dfn import DFN
 from agecharge_edu.plant.thermal import LumpedThermal
 from agecharge_edu.surrogate.heat_model import (
+    VOLTAGE_GRID_C,
     HeatModel,
     HeatValidation,
     cached_heat_error_range,
@@ -33,7 +34,7 @@ from agecharge_edu.surrogate.heat_model import (
 )
 from agecharge_edu.surrogate.identification import identify
 from agecharge_edu.surrogate.model import validation_profile
-from agecharge_edu.surrogate.thermal import ThermalSurrogate
+from agecharge_edu.surrogate.thermal import TEMPERATURES_C, ThermalSurrogate
 
 SOC = np.linspace(0.0, 1.0, 41)
 
@@ -193,6 +194,12 @@ def test_the_three_profiles_are_distinct_and_deliver_their_charge(plant):
     val = validation_profile(plant)
     assert len({ident.size, held.size, val.size}) == 3
     assert not np.array_equal(heat_identification_profile(plant, seed=1)[1], ident)
+
+
+def test_the_default_voltage_rows_span_the_blends_grid_and_a_hot_cell():
+    """A cell warming from 40 °C with poor cooling passes 50 °C: the rows reach 55 °C."""
+    assert set(TEMPERATURES_C) < set(VOLTAGE_GRID_C)
+    assert max(VOLTAGE_GRID_C) == 55.0 and sorted(VOLTAGE_GRID_C) == list(VOLTAGE_GRID_C)
 
 
 def test_bad_input_is_refused_by_name(plant):

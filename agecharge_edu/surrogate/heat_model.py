@@ -65,6 +65,7 @@ from agecharge_edu.surrogate.scheduled import run_experiments
 from agecharge_edu.surrogate.thermal import ThermalSurrogate, thermal_surrogate
 
 __all__ = [
+    "VOLTAGE_GRID_C",
     "HeatModel",
     "HeatValidation",
     "cached_heat_error_range",
@@ -76,6 +77,9 @@ __all__ = [
     "voltage_rows",
 ]
 
+#: The grid of the default voltage rows [°C]: ``thermal.TEMPERATURES_C`` and 55 °C, so
+#: that a cell warming past 40 °C is read between rows, not beyond them.
+VOLTAGE_GRID_C = (0.0, 10.0, 25.0, 40.0, 55.0)
 _CACHE_FORMAT = 2
 #: The identified parameters, in the order of the cache's ``params``.
 _PARAMS = ("heat_capacity_J_K", "conductance_W_K", "storage_J_A2", "storage_time_s")
@@ -201,7 +205,7 @@ class HeatModel:
         cur = _check_series("current", current)
         a = math.exp(-self.dt / self.storage_time_s)
         drive = (1.0 - a) * self.storage_J_A2 * cur**2
-        rest, _ = lfilter([1.0], [1.0, -a], drive, zi=[a * float(storage0)])
+        rest, _ = lfilter([1.0], [1.0, -a], drive, zi=[a * float(storage0)])  # eq. (3)
         return np.concatenate([[float(storage0)], rest])
 
     def _inputs(self, T0, current, voltage, soc0, ambient_K, voltage_temperatures_K):
@@ -253,8 +257,8 @@ class HeatModel:
                 w = (x - inv[j]) / span
                 dw = -x * x / span  # dw/dT
                 v = (1.0 - w) * voltage[j, k] + w * voltage[j + 1, k]
-            q = current[k] * (v - ocv[k]) - dq_store[k]
-            T[k + 1] = (c * T[k] + q + g * ambient_K) / (c + g)
+            q = current[k] * (v - ocv[k]) - dq_store[k]  # eq. (2)
+            T[k + 1] = (c * T[k] + q + g * ambient_K) / (c + g)  # eq. (1)
             if slopes is None:
                 continue
             dvdT = 0.0 if temps.size == 1 else (voltage[j + 1, k] - voltage[j, k]) * dw
@@ -700,7 +704,7 @@ def validate_heat_model(
         Default :func:`~agecharge_edu.surrogate.model.validation_profile`.
     soc0 : float
     surrogates : ThermalSurrogate or Surrogate, optional
-        Default ``thermal_surrogate()`` of the plant (0, 10, 25 and 40 °C).
+        Default ``thermal_surrogate`` of the plant on :data:`VOLTAGE_GRID_C`.
     mesh : Mesh, optional
         The plant's mesh.
 
@@ -726,8 +730,8 @@ def validate_heat_model(
 
 
 def _default_surrogates(plant: DFN) -> ThermalSurrogate:
-    """``thermal_surrogate()`` of a fresh plant's cell and mesh (before it runs)."""
-    return thermal_surrogate(DFN(plant.cell, plant.mesh))
+    """The thermal surrogate on :data:`VOLTAGE_GRID_C` of a fresh plant (before it runs)."""
+    return thermal_surrogate(DFN(plant.cell, plant.mesh), VOLTAGE_GRID_C)
 
 
 def cached_heat_error_range(model: HeatModel, thermal, surrogates=None, mesh=None) -> dict:
