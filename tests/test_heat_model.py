@@ -216,6 +216,7 @@ def test_bad_input_is_refused_by_name(plant):
         (lambda: model.predict(300.0, [], V, 0.2), "current must be a non-empty"),
         (lambda: model.predict(300.0, cur, V, -0.1), "soc0 must be a finite number >= 0"),
         (lambda: model.predict(300.0, cur, V, 0.2, 200.0), "ambient_K must be"),
+        (lambda: model.predict(300.0, cur, V, 0.2, storage0=-1.0), "storage0 must be"),
         (
             lambda: model.predict(300.0, cur, np.vstack([V, V]), 0.2),
             "voltage_temperatures_K must hold one temperature",

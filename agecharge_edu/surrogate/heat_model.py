@@ -14,8 +14,8 @@ from what the surrogate knows, the current ``I`` (+ charging), the terminal volt
 ``I (V - U(s))`` is the electrical power beyond the open-circuit voltage ``U(s)`` (the
 surrogate's rest voltage ``h_V(s)``): the heat of Bernardi et al. (1985, J. Electrochem.
 Soc. 132, 5) without its reversible part (Chen2020's ``dU/dT = 0``). The DFN stores part
-of that power, for minutes, in its concentration gradients and gives it back as heat of
-mixing when the current falls; ``E`` is that store, a first-order lag of ``kappa I^2``.
+of that power, for minutes, in its concentration gradients and gives it back as heat when
+they relax (after the current falls); ``E`` is that store, a lag of ``kappa I^2``.
 
 Discretised as the plant (1-s steps, implicit Euler, the heat of step ``k`` that of its
 end)::
@@ -208,8 +208,9 @@ class HeatModel:
         rest, _ = lfilter([1.0], [1.0, -a], drive, zi=[a * float(storage0)])  # eq. (3)
         return np.concatenate([[float(storage0)], rest])
 
-    def _inputs(self, T0, current, voltage, soc0, ambient_K, voltage_temperatures_K):
+    def _inputs(self, T0, current, voltage, soc0, ambient_K, voltage_temperatures_K, storage0):
         T0 = _check_kelvin("T0", T0)
+        _check_positive("storage0", storage0, zero_ok=True)
         ambient = self.ambient_K if ambient_K is None else _check_kelvin("ambient_K", ambient_K)
         cur = _check_series("current", current)
         volt = np.asarray(voltage, dtype=float)
@@ -299,7 +300,8 @@ class HeatModel:
         ambient_K : float, optional
             Default :attr:`ambient_K`.
         voltage_temperatures_K : array_like, optional
-            Increasing, one per voltage row; None: one row, at the cell's temperature.
+            Increasing, one per voltage row; None: one row, at the cell's temperature
+            (a single row is read as it is, whatever its temperature).
         storage0 : float
             ``E_0`` [J] (:meth:`storage` of the currents so far; 0 from rest).
 
@@ -309,7 +311,7 @@ class HeatModel:
             ``T_0 .. T_N``.
         """
         T0, amb, cur, volt, temps, s0 = self._inputs(
-            T0, current, voltage, soc0, ambient_K, voltage_temperatures_K
+            T0, current, voltage, soc0, ambient_K, voltage_temperatures_K, storage0
         )
         return self._run(T0, cur, volt, s0, amb, temps, float(storage0))
 
@@ -346,7 +348,7 @@ class HeatModel:
             ``dT_k/du``; its first row is zero.
         """
         T0, amb, cur, volt, temps, s0 = self._inputs(
-            T0, current, voltage, soc0, ambient_K, voltage_temperatures_K
+            T0, current, voltage, soc0, ambient_K, voltage_temperatures_K, storage0
         )
         n = cur.size
         dI = np.eye(n) if current_slope is None else np.asarray(current_slope, dtype=float)
