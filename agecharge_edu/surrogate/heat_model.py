@@ -45,6 +45,7 @@ import hashlib
 import json
 import math
 import os
+from bisect import bisect_left
 from dataclasses import dataclass, field, replace
 from numbers import Real
 
@@ -231,48 +232,44 @@ class HeatModel:
 
     def _run(self, T0, current, voltage, soc0, ambient_K, temps, storage0, slopes=None):
         """Eqs. (1)-(3) forward; with ``slopes = (dI/du, dV/du)`` also ``dT/du``."""
-        c, g = self.heat_capacity_J_K / self.dt, self.conductance_W_K
-        inv = 1.0 / temps
-        n = current.size
+        if temps.size == 1:  # one row: a second, equal one (the weight then moves nothing)
+            voltage, temps = np.vstack([voltage, voltage]), np.array([temps[0], temps[0] + 1])
+            slopes = None if slopes is None else (slopes[0], np.concatenate([slopes[1]] * 2))
+        c, g, n = self.heat_capacity_J_K / self.dt, self.conductance_W_K, current.size
         end_soc = self.end_soc(current, soc0)
-        ocv, docv = self.ocv(end_soc), self.ocv(end_soc, 1)
-        energy = self.storage(current, storage0)
-        dq_store = np.diff(energy) / self.dt
-        T = np.empty(n + 1)
-        T[0] = T0
-        if slopes is not None:
-            dI, dV = slopes
-            m = dI.shape[1]
-            dT = np.zeros((n + 1, m))
-            ds = np.cumsum(dI, axis=0) * self.dt / (self.capacity_Ah * 3600.0)
-            a = math.exp(-self.dt / self.storage_time_s)
-            dE = np.zeros(m)
-        for k in range(n):
+        ocv = self.ocv(end_soc)
+        store = np.diff(self.storage(current, storage0)) / self.dt
+        inv = 1.0 / temps
+        neg, top, rows = (-inv).tolist(), temps.size - 2, voltage.tolist()  # -1/T increasing
+        cur, U, S = current.tolist(), ocv.tolist(), store.tolist()
+        T, js, ws = [float(T0)], [0] * n, [0.0] * n
+        for k in range(n):  # python floats: sequential, as eq. (2) reads the voltage at T_k
             x = 1.0 / T[k]
-            if temps.size == 1:
-                j, w, dw = 0, 0.0, 0.0
-                v = voltage[0, k]
-            else:
-                j = int(np.clip(np.searchsorted(-inv, -x) - 1, 0, temps.size - 2))
-                span = inv[j + 1] - inv[j]
-                w = (x - inv[j]) / span
-                dw = -x * x / span  # dw/dT
-                v = (1.0 - w) * voltage[j, k] + w * voltage[j + 1, k]
-            q = current[k] * (v - ocv[k]) - dq_store[k]  # eq. (2)
-            T[k + 1] = (c * T[k] + q + g * ambient_K) / (c + g)  # eq. (1)
-            if slopes is None:
-                continue
-            dvdT = 0.0 if temps.size == 1 else (voltage[j + 1, k] - voltage[j, k]) * dw
-            dv = dV[j, k] if temps.size == 1 else (1.0 - w) * dV[j, k] + w * dV[j + 1, k]
-            dE_next = a * dE + (1.0 - a) * self.storage_J_A2 * 2.0 * current[k] * dI[k]
-            dq = (
-                dI[k] * (v - ocv[k])
-                + current[k] * (dv + dvdT * dT[k] - docv[k] * ds[k])
-                - (dE_next - dE) / self.dt
-            )
-            dE = dE_next
-            dT[k + 1] = (c * dT[k] + dq) / (c + g)
-        return T if slopes is None else (T, dT)
+            j = min(max(bisect_left(neg, -x) - 1, 0), top)
+            w = (x + neg[j]) / (neg[j] - neg[j + 1])  # linear in 1/T, extrapolated at the ends
+            v = rows[j][k] + w * (rows[j + 1][k] - rows[j][k])
+            q = cur[k] * (v - U[k]) - S[k]  # eq. (2)
+            T.append((c * T[k] + q + g * ambient_K) / (c + g))  # eq. (1)
+            js[k], ws[k] = j, w
+        T = np.array(T)
+        if slopes is None:
+            return T
+        dI, dV = slopes
+        k, j, w = np.arange(n), np.array(js), np.array(ws)
+        V0, V1 = voltage[j, k], voltage[j + 1, k]
+        dvdT = -(V1 - V0) / (T[:-1] ** 2 * (inv[j + 1] - inv[j]))
+        dv = (1.0 - w)[:, None] * dV[j, k] + w[:, None] * dV[j + 1, k]
+        ds = np.cumsum(dI, axis=0) * self.dt / (self.capacity_Ah * 3600.0)
+        a = math.exp(-self.dt / self.storage_time_s)
+        drive = current[:, None] * dI
+        dE = lfilter([2.0 * (1.0 - a) * self.storage_J_A2], [1.0, -a], drive, axis=0)
+        dE_step = np.diff(dE, axis=0, prepend=0.0)  # d(E_{k+1} - E_k)/du
+        excess = (V0 + w * (V1 - V0) - ocv)[:, None]
+        docv = self.ocv(end_soc, 1)[:, None]
+        b = (dI * excess + current[:, None] * (dv - docv * ds) - dE_step / self.dt) / (c + g)
+        # dT_{k+1} = a_k dT_k + b_k, a_k = (c + I_k dV/dT) / (c + g): products and sums
+        gain = np.cumprod((c + current * dvdT) / (c + g))[:, None]
+        return T, np.vstack([np.zeros((1, dI.shape[1])), gain * np.cumsum(b / gain, axis=0)])
 
     def predict(
         self,
