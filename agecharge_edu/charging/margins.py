@@ -116,10 +116,10 @@ class MarginPolicy:
             self.backoff = {}
         else:
             exclude = ("eta2", "voltage") if offset_free else ("eta2",)
-            if heat_error is None:
-                exclude += ("temperature_K",)
-            else:
+            if heat_error is not None:
                 error = {**error, **heat_error}
+            elif "temperature_K" in bounds:  # no validation of the heat model: no back-off
+                exclude += ("temperature_K",)
             self.backoff = backoff_from(error, bounds, exclude)
         self._plating = self._fade and settings.plating_margin > 0 and "eta2" in bounds
         intersample = settings.intersample

@@ -70,12 +70,10 @@ __all__ = [
     "HeatModel",
     "HeatValidation",
     "cached_heat_error_range",
-    "fit_heat_balance",
     "heat_heldout_profile",
     "heat_identification_profile",
     "identify_heat_model",
     "validate_heat_model",
-    "voltage_rows",
 ]
 
 #: The grid of the default voltage rows [°C]: ``thermal.TEMPERATURES_C`` and 55 °C, so
