@@ -17,7 +17,7 @@ from agecharge_edu.charging.problem import ChargingProblem
 from agecharge_edu.charging.result import ChargeResult
 from agecharge_edu.config import deterministic
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.sensitivity import state_size, step_tangent
+from agecharge_edu.plant.sensitivity import output_names, state_size, step_tangent
 from agecharge_edu.plant.trajectory import OUTPUT_NAMES, PlantError
 
 __all__ = [
@@ -328,11 +328,20 @@ _SOLVER_OPTIONS = {"static_regularization_constant": 1e-7, "tol_gap_rel": 1e-6, 
 _TRUST_START, _TRUST_MIN = 0.5, 1e-4
 
 
-def _bound_rows(problem: ChargingProblem) -> list:
-    """``(output index, sign, offset)`` per output bound: margin ``sign * y + offset >= 0``."""
+def _bound_rows(problem: ChargingProblem, names=OUTPUT_NAMES) -> list:
+    """``(output index, sign, offset)`` per output bound: margin ``sign * y + offset >= 0``.
+
+    ``names``: the sensitivities' outputs (``plant.sensitivity.output_names``: on a
+    thermal plant ``temperature_K`` too, so that its bound is one of the rows).
+    """
     rows = []
     for name, (lo, hi_b) in problem.output_bounds.items():
-        o = OUTPUT_NAMES.index(name)
+        if name not in names:
+            raise ValueError(
+                f"problem: the offline DFN cannot bound {name!r} on this plant (its outputs "
+                f"are {names}; a bound on temperature_K needs a thermal plant)"
+            )
+        o = names.index(name)
         if hi_b is not None:
             rows.append((o, -1.0, hi_b))
         if lo is not None:
@@ -358,7 +367,7 @@ class _DFNProgram:
         self.plant, self.problem, self.settings, self.loss = plant, problem, settings, loss
         self.durations = problem.interval_steps() * problem.dt
         self.one_c = plant.cell.nominal_capacity_Ah  # decision variables in C-rates
-        self.rows = _bound_rows(problem)
+        self.rows = _bound_rows(problem, output_names(plant))
         hi = 4.0 * self.one_c if problem.i_max_A is None else problem.i_max_A
         self.lo_c, self.hi_c = problem.i_min_A / self.one_c, hi / self.one_c  # [C]
 
