@@ -27,6 +27,7 @@ from agecharge_edu.plotting.results import (
     plot_explorer,
     plot_lifetime,
     plot_pareto,
+    plot_thermal_fronts,
 )
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "plot_pareto",
     "plot_static_map",
     "plot_step",
+    "plot_thermal_fronts",
     "plot_tradeoff",
     "plot_trajectory",
     "plot_validation",

@@ -703,3 +703,76 @@ def plot_lifetime(results, ax=None):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return ax
+
+
+#: Colours and labels of the thermal study's strategies (``studies.thermal.STRATEGIES``).
+_THERMAL_STYLE = {
+    "isothermal": ("tab:gray", "closed loop, isothermal plan"),
+    "thermal": ("tab:red", "closed loop, following the heat"),
+    "offline-dfn": ("k", "offline DFN optimum"),
+    "cccv": ("tab:blue", "CC-CV"),
+    "mscc": ("tab:green", "MSCC"),
+}
+
+
+def plot_thermal_fronts(table, axes=None, bounded=True):
+    """The thermal study's fronts: the thermal DFN's loss at the target SOC against the
+    charge time, one panel per ambient, per strategy (poor cooling solid, good dashed).
+
+    A charge that never reached its target is drawn as a cross at its loss as made, off
+    its curve; one that broke a bound (a temperature 0.5 K over its bound, or a voltage
+    or plating bound by more than 5 mV) is drawn hollow.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        :func:`agecharge_edu.studies.thermal.thermal_study`'s rows.
+    axes : sequence of Axes, optional
+        One per ambient.
+    bounded : bool
+        Draw the rows with the temperature bound (else those without, where run).
+
+    Returns
+    -------
+    ndarray of Axes
+    """
+    plt = pyplot()
+    part = table[table["bounded"] == bounded]
+    if not bounded:  # the strategies that do not read the bound, as they ran
+        part = table[
+            (table["bounded"] == bounded) | ~table["strategy"].isin(["thermal", "offline-dfn"])
+        ]
+    ambients = sorted(dict.fromkeys(part["ambient_C"]))
+    if axes is None:
+        _, axes = plt.subplots(
+            1, len(ambients), figsize=(5 * len(ambients), 4.2), constrained_layout=True,
+            squeeze=False,
+        )  # fmt: skip
+    axes = np.asarray(axes).reshape(-1)
+    for ax, ambient in zip(axes, ambients, strict=True):
+        here = part[part["ambient_C"] == ambient]
+        for (strategy, cooling), grp in here.groupby(["strategy", "cooling"], sort=False):
+            grp = grp.sort_values("t_final_min")
+            colour, label = _THERMAL_STYLE.get(strategy, ("tab:purple", strategy))
+            loss = grp["q_loss_at_target_Ah"].astype(float).to_numpy()
+            made = grp["q_loss_Ah"].astype(float).to_numpy()
+            t = grp["t_final_min"].to_numpy()
+            broke = (
+                (grp["over_temperature_K"] > 0.5)
+                | (grp["over_voltage_mV"] > 5.0)
+                | (grp["plating_mV"] > 5.0)
+            ).to_numpy()
+            style = "-" if cooling == "poor" else "--"
+            ax.plot(t, 1e3 * loss, style, color=colour, lw=1.3,
+                    label=f"{label} ({cooling} cooling)")  # fmt: skip
+            ok = ~np.isnan(loss)
+            ax.plot(t[ok & ~broke], 1e3 * loss[ok & ~broke], "o", color=colour, ms=4)
+            ax.plot(t[ok & broke], 1e3 * loss[ok & broke], "o", mfc="none", color=colour, ms=6)
+            ax.plot(t[~ok], 1e3 * made[~ok], "x", color=colour, ms=7)
+        ax.set_title(f"ambient {ambient:g} °C")
+        ax.set_xlabel("charge time [min]")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("capacity loss at the target SOC [mAh]")
+    axes[-1].legend(fontsize=7, loc="upper right")
+    return axes

@@ -209,6 +209,34 @@ def oracle_study(out_dir="figures", jobs: int | None = None) -> str:
     return os.path.join(out_dir, "oracle.csv")
 
 
+def thermal_files(out_dir="figures", jobs: int | None = None, log=print) -> tuple:
+    """Lecture 09's thermal study (:func:`agecharge_edu.studies.thermal.thermal_study`, the
+    whole grid, with and without the temperature bound): ``thermal.csv`` and its fronts
+    at the three ambients, ``thermal.png``.
+
+    Parameters
+    ----------
+    out_dir : str
+        Output folder.
+    jobs : int, optional
+        Processes (default 1).
+    log : callable
+
+    Returns
+    -------
+    tuple of str
+        The paths written.
+    """
+    from agecharge_edu import plotting
+    from agecharge_edu.studies.thermal import thermal_study
+
+    table = thermal_study(jobs=jobs)
+    _write_table(out_dir, "thermal.csv", table)
+    axes = plotting.plot_thermal_fronts(table)
+    path = plotting.save(axes[0].figure, os.path.join(out_dir, "thermal.png"))
+    return os.path.join(out_dir, "thermal.csv"), path
+
+
 @deterministic
 def reproduce(
     out_dir="figures",
@@ -221,7 +249,8 @@ def reproduce(
 ):
     """Run the sweep and the figure charges; write Figs. 3-8 (3-7 if ``quick``),
     ``pareto.csv``, ``charges-67min.csv``, the provenance files, ``timings.csv`` and
-    (unless ``quick``) lecture 08's ``oracle.csv`` (``oracle_study``).
+    (unless ``quick``) lecture 08's ``oracle.csv`` (``oracle_study``) and lecture 09's
+    ``thermal.csv`` and ``thermal.png`` (``thermal_files``).
 
     Parameters
     ----------
@@ -283,6 +312,8 @@ def reproduce(
     _figs5_to_8(figs, views, plant, save, log)
     if not quick:
         log(f"wrote {oracle_study(out_dir, jobs)}")
+        for path in thermal_files(out_dir, jobs):
+            log(f"wrote {path}")
     table.attrs["failed"] = list(dict.fromkeys(_failed(rows_of)))
     log(f"reproduce: {time.perf_counter() - start:.0f} s")
     return table

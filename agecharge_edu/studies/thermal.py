@@ -31,6 +31,7 @@ from agecharge_edu.charging.problem import ChargingProblem, default_output_bound
 
 __all__ = [
     "AMBIENTS_C",
+    "BOUND_READERS",
     "COOLING",
     "STRATEGIES",
     "T_FINALS_MIN",
@@ -138,13 +139,22 @@ def thermal_point(
     )
 
 
+#: The strategies a temperature bound changes (the others do not read it).
+BOUND_READERS = ("thermal", "offline-dfn")
+
+
+def _point(task):
+    return thermal_point(*task)
+
+
 def thermal_study(
     t_finals_min=T_FINALS_MIN,
     ambients_C=AMBIENTS_C,
     coolings=tuple(COOLING),
     strategies=STRATEGIES,
-    bounded: bool = True,
+    unbounded: bool = True,
     n_intervals: int = 100,
+    jobs: int | None = None,
     progress=None,
 ):
     """Every strategy at every study point: :func:`thermal_point`'s rows.
@@ -153,26 +163,41 @@ def thermal_study(
     ----------
     t_finals_min, ambients_C, coolings, strategies
         The grid (defaults: the whole study).
-    bounded : bool
-        With the temperature bound.
+    unbounded : bool
+        Also charge the strategies a temperature bound changes (:data:`BOUND_READERS`)
+        without it: the bound's cost.
     n_intervals : int
+    jobs : int, optional
+        Processes (default 1: in this one).
     progress : callable, optional
-        Called with each row as it is done.
+        Called with each row as it is done (in this process only).
 
     Returns
     -------
     pandas.DataFrame
-        One row per (charge time, ambient, cooling, strategy).
+        One row per (charge time, ambient, cooling, strategy, bounded).
     """
     import pandas as pd
 
-    rows = []
-    for t in t_finals_min:
-        for ambient in ambients_C:
-            for cooling in coolings:
-                for strategy in strategies:
-                    row = thermal_point(t, ambient, cooling, strategy, bounded, n_intervals)
-                    rows.append(row)
-                    if progress is not None:
-                        progress(row)
+    if jobs is not None and not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs must be None or a positive integer, got {jobs!r}")
+    tasks = [
+        (t, ambient, cooling, strategy, bounded, n_intervals)
+        for t in t_finals_min
+        for ambient in ambients_C
+        for cooling in coolings
+        for strategy in strategies
+        for bounded in ((True, False) if unbounded and strategy in BOUND_READERS else (True,))
+    ]
+    if jobs is None or jobs == 1:
+        rows = []
+        for task in tasks:
+            rows.append(_point(task))
+            if progress is not None:
+                progress(rows[-1])
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs) as pool:
+            rows = list(pool.map(_point, tasks))
     return pd.DataFrame(rows)
