@@ -18,14 +18,25 @@ convention (positive = discharge) is converted here and only here.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from agecharge_edu.constants import F, R
+from agecharge_edu.metrics import rmse
 from agecharge_edu.plant.cells import Cell, chen2020
 from agecharge_edu.plant.mesh import PYBAMM_MESH, Mesh
 from agecharge_edu.plant.trajectory import PlantTrajectory
 
-__all__ = ["PARTICLE_METHODS", "pybamm_available", "build_pybamm_simulation", "run_pybamm"]
+__all__ = [
+    "PARTICLE_METHODS",
+    "PYBAMM_HEAT_SOURCES",
+    "ThermalAgreement",
+    "pybamm_available",
+    "build_pybamm_simulation",
+    "run_pybamm",
+    "thermal_agreement",
+]
 
 _SEI_OPTIONS = {"SEI": "reaction limited (asymmetric)"}
 _CURRENT = "Current function [A]"
@@ -289,4 +300,80 @@ def run_pybamm(
         q_loss=q - q[0],
         temperature_K=temperature,
         final_state=None,
+    )
+
+
+#: PyBaMM's lumped model's heat, by source [W], as ``HeatSources`` groups the plant's:
+#: ``{PyBaMM variable: the HeatSources fields it sums}``.
+PYBAMM_HEAT_SOURCES = {
+    "Ohmic heating [W]": ("ohmic_solid", "ohmic_electrolyte"),
+    "Irreversible electrochemical heating [W]": ("reaction",),
+    "Reversible heating [W]": ("reversible",),
+    "Heat of mixing [W]": ("mixing",),
+}
+
+
+@dataclass(frozen=True)
+class ThermalAgreement:
+    """How a thermal plant's trajectory agrees with PyBaMM's lumped DFN on one profile.
+
+    Attributes
+    ----------
+    voltage_rmse_V : float
+        Terminal-voltage RMSE from sample 1 on (the states after each step).
+    temperature_rmse_K : float
+        Cell-temperature RMSE from sample 1 on.
+    peak_K, peak_reference_K : float
+        The largest temperature of the plant and of PyBaMM.
+    q_loss_error : float
+        ``Q_l`` at the end relative to PyBaMM's, minus one.
+    """
+
+    voltage_rmse_V: float
+    temperature_rmse_K: float
+    peak_K: float
+    peak_reference_K: float
+    q_loss_error: float
+
+    @property
+    def peak_difference_K(self) -> float:
+        """The plant's peak temperature minus PyBaMM's [K]."""
+        return self.peak_K - self.peak_reference_K
+
+
+def thermal_agreement(ours: PlantTrajectory, reference: PlantTrajectory) -> ThermalAgreement:
+    """Compare a thermal plant's trajectory with :func:`run_pybamm`'s on the same profile.
+
+    The RMSEs skip sample 0: the plant's row 0 is the rest state before the first step,
+    PyBaMM's ``t = 0`` point the consistent initial state with the first current already
+    on (its voltage the rest voltage plus the IR jump, some 0.2 V at 1.5C). Sample 0 is
+    a convention, not an error of either model; from sample 1 on both report the state
+    at the end of each 1-s step. The peaks take every sample; both start at the same
+    temperature.
+
+    Parameters
+    ----------
+    ours : PlantTrajectory
+        ``DFN(thermal=...).simulate(current, soc0=...)``.
+    reference : PlantTrajectory
+        ``run_pybamm(current, soc0=..., thermal=...)``, the same current, SOC and thermal
+        settings.
+
+    Returns
+    -------
+    ThermalAgreement
+
+    Raises
+    ------
+    ValueError
+        The two trajectories are not sampled at the same times.
+    """
+    if ours.time.shape != reference.time.shape or not np.allclose(ours.time, reference.time):
+        raise ValueError("ours and reference must be sampled at the same times (one profile)")
+    return ThermalAgreement(
+        voltage_rmse_V=rmse(ours.voltage[1:], reference.voltage[1:]),
+        temperature_rmse_K=rmse(ours.temperature_K[1:], reference.temperature_K[1:]),
+        peak_K=float(np.max(ours.temperature_K)),
+        peak_reference_K=float(np.max(reference.temperature_K)),
+        q_loss_error=float(ours.q_loss[-1] / reference.q_loss[-1] - 1.0),
     )
