@@ -17,15 +17,25 @@ reduced default mesh against the same PyBaMM runs; the heat by source at the end
 the CC charge, ours (``DFN.heat_sources``) against PyBaMM's; the wall time of each run
 (ours: building the plant and ``simulate``; PyBaMM: building, discretising and solving).
 
-    python benchmarks/thermal_pybamm.py
+With ``--diagnose``, where the differences come from: the heat by source in the first
+100 s of the CC charge (after a current step the plant's mixing heat leads PyBaMM's:
+the two take the particle's surface concentration differently, the plant from the
+boundary flux, PyBaMM by linear extrapolation of the last two shells); the plant run
+along PyBaMM's own temperature (the part of the Q_l error the temperature explains);
+and the 10 °C cases on finer common meshes (the differences are discretisation: they
+shrink as both models converge).
+
+    python benchmarks/thermal_pybamm.py [--diagnose]
 """
 
+import argparse
+import dataclasses
 import time
 
 import numpy as np
 
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH
+from agecharge_edu.plant.mesh import DEFAULT_MESH, PYBAMM_MESH, Mesh
 from agecharge_edu.plant.thermal import LumpedThermal
 from agecharge_edu.references.pybamm import (
     PYBAMM_HEAT_SOURCES,
@@ -39,6 +49,8 @@ from agecharge_edu.studies.discretisation import dynamic_profile
 PROFILES = {"cc-1.5C": (np.full(1500, 7.5), 0.1), "dynamic": (dynamic_profile(), 0.2)}
 #: ``(ambient [K], h [W/(m^2 K)])``.
 SETTINGS = [(283.15, 10.0), (283.15, 50.0), (298.15, 10.0), (298.15, 50.0)]
+#: A finer mesh common to both models (``--diagnose``): every goal met on it.
+FINE_MESH = Mesh(40, 20, 40, 40, 40)
 #: The goals: voltage RMSE [V], temperature RMSE [K], |peak difference| [K], |Q_l error|.
 GOALS = (5e-3, 0.3, 0.5, 0.02)
 
@@ -149,7 +161,82 @@ def _wall_times(runs):
         )
 
 
+def _early_heat(ambient=283.15, h=10.0, times=(1, 2, 5, 10, 20, 50, 100)):
+    """The heat by source [W] in the first 100 s of the CC charge, ours and PyBaMM's."""
+    current, soc0 = PROFILES["cc-1.5C"]
+    thermal = LumpedThermal(ambient_K=ambient, h_W_m2K=h)
+    plant = DFN(mesh=PYBAMM_MESH, thermal=thermal)
+    sim = build_pybamm_simulation(soc0=soc0, thermal=thermal)
+    n = max(times)
+    sim.step(
+        dt=float(n),
+        t_interp=np.linspace(0.0, n, n + 1),
+        inputs={"Current function [A]": -float(current[0])},
+    )
+    sol = sim.solution
+    i_cell = -float(current[0]) / plant.cell.electrode_area_m2
+    print(
+        f"\nthe first {n} s of the CC charge, ambient {ambient - 273.15:.0f} °C, h = {h:.0f}: "
+        "heat [W] ours / PyBaMM, and the voltage [V]"
+    )
+    print(f"{'t [s]':>5s} {'ohmic':>15s} {'irreversible':>15s} {'mixing':>15s} {'voltage':>15s}")
+    state = plant.initial_state(soc0)
+    for k in range(1, n + 1):
+        new, out = plant.step(state, float(current[0]))
+        if k in times:
+            plant.set_temperature(state.temperature_K)
+            ctx = plant.step_context(state, 1.0)
+            q = plant.heat_sources(new.z, ctx, new.c_s_n, new.c_s_p, i_cell)
+            ref = [float(sol[name].entries[k]) for name in PYBAMM_HEAT_SOURCES]
+            print(
+                f"{k:5d} {q.ohmic_solid + q.ohmic_electrolyte:7.4f}/{ref[0]:7.4f} "
+                f"{q.reaction:7.4f}/{ref[1]:7.4f} {q.mixing:7.4f}/{ref[3]:7.4f} "
+                f"{out.voltage:7.4f}/{float(sol['Voltage [V]'].entries[k]):7.4f}"
+            )
+        state = new
+
+
+def _along_pybamms_temperature(runs):
+    """Q_l's error with the plant stepped at PyBaMM's temperature (T_k held over each step)."""
+    print("\nQ_l error [%] with the plant's own temperature and along PyBaMM's (PyBaMM's mesh)")
+    for row in runs:
+        current, soc0 = PROFILES[row["profile"]]
+        plant = DFN(
+            mesh=PYBAMM_MESH, thermal=LumpedThermal(ambient_K=row["ambient"], h_W_m2K=row["h"])
+        )
+        state, ref = plant.initial_state(soc0), row["ref"]
+        for k, value in enumerate(current):
+            state = dataclasses.replace(state, temperature_K=float(ref.temperature_K[k]))
+            state, _ = plant.step(state, float(value))
+        own = thermal_agreement(row["pybamm_mesh"], ref).q_loss_error
+        along = state.q_loss_Ah / ref.q_loss[-1] - 1.0
+        print(
+            f"{row['profile']:9s} {row['ambient'] - 273.15:4.0f} °C h {row['h']:3.0f}: "
+            f"own {100 * own:+6.2f}, along PyBaMM's {100 * along:+6.2f}"
+        )
+
+
+def _finer_meshes():
+    """The 10 °C cases with both models on finer common meshes."""
+    print("\nthe 10 °C cases with the plant and PyBaMM on the same finer mesh")
+    for mesh in (PYBAMM_MESH, Mesh(20, 20, 20, 40, 40), FINE_MESH):
+        for name, h in (("cc-1.5C", 50.0), ("dynamic", 10.0)):
+            current, soc0 = PROFILES[name]
+            thermal = LumpedThermal(ambient_K=283.15, h_W_m2K=h)
+            ours = DFN(mesh=mesh, thermal=thermal).simulate(current, soc0=soc0)
+            ref = run_pybamm(current, soc0=soc0, thermal=thermal, mesh=mesh)
+            a = thermal_agreement(ours, ref)
+            print(
+                f"x {mesh.negative}/{mesh.separator}/{mesh.positive}, r {mesh.particle_negative}"
+                f" {name:9s} h {h:3.0f}: V {1e3 * a.voltage_rmse_V:5.2f} mV, "
+                f"T {a.temperature_rmse_K:.3f} K, Q_l {100 * a.q_loss_error:+6.2f} %"
+            )
+
+
 if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--diagnose", action="store_true", help="where the differences come from")
+    args = ap.parse_args()
     DFN(mesh=DEFAULT_MESH, thermal=LumpedThermal()).simulate(np.full(5, 1.0))  # compile first
     runs = _runs()
     print("the plant at PyBaMM's mesh (20/20/20, r 20) against PyBaMM's lumped DFN there")
@@ -161,3 +248,7 @@ if __name__ == "__main__":
     _heat_at_end_of_cc(283.15, 10.0)
     _heat_at_end_of_cc(298.15, 50.0)
     _wall_times(runs)
+    if args.diagnose:
+        _early_heat()
+        _along_pybamms_temperature(runs)
+        _finer_meshes()

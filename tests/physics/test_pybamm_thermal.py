@@ -13,12 +13,17 @@ Goals: voltage RMSE <= 5 mV, temperature RMSE <= 0.3 K, peak temperature within
 an error (``references.pybamm.thermal_agreement``): the plant's row 0 is the rest
 state before the first step, PyBaMM's ``t = 0`` point already has the current on.
 
-Q_l misses 2 % at 10 °C ambient (-2.5 to -2.6 %; ``Q_L_MISSES``, strict xfails):
-the side reaction's rate moves some 4 % per millivolt of ``eta_2``, and the plant's
-surface concentrations (from the boundary flux, PyBaMM's linear extrapolation of the
-last two shells) and its constant film resistance (PyBaMM's grows with the SEI) put
-its ``eta_2`` about half a millivolt above PyBaMM's; the isothermal plant shows the
-same (``benchmarks/thermal_pybamm.py``).
+Q_l misses 2 % in three of the four 10 °C cases (-2.5 to -2.6 %; ``Q_L_MISSES``,
+strict xfails), a discretisation difference rather than a thermal one. The side
+reaction's rate moves about 4 % per millivolt of ``eta_2`` (``2 alpha_c2 F / RT``),
+and at PyBaMM's mesh the two discretisations differ by about half a millivolt: the
+particles' surface concentration (the plant's from the boundary flux, PyBaMM's
+extrapolated linearly from the last two shells; 34 mV apart in voltage one second
+after a current step, a few after a minute) and the discretisation across the cell.
+The same surface value closes the plant's mixing heat (its outer half shell), so for
+a minute after each current step the plant's mixing heat leads PyBaMM's and the plant
+runs up to 0.16 K warmer. On a finer mesh common to both (``FINE_MESH``) every goal holds
+with room (``benchmarks/thermal_pybamm.py --diagnose``).
 """
 
 import dataclasses
@@ -27,7 +32,7 @@ import numpy as np
 import pytest
 
 from agecharge_edu.plant.dfn import DFN
-from agecharge_edu.plant.mesh import PYBAMM_MESH
+from agecharge_edu.plant.mesh import PYBAMM_MESH, Mesh
 from agecharge_edu.plant.thermal import LumpedThermal
 from agecharge_edu.studies.discretisation import dynamic_profile
 
@@ -46,6 +51,8 @@ PROFILES = {"cc-1.5C": (np.full(1500, 7.5), 0.1), "dynamic": (dynamic_profile(),
 AMBIENTS_K = (283.15, 298.15)
 H_W_M2K = (10.0, 50.0)
 CASES = [(p, a, h) for p in PROFILES for a in AMBIENTS_K for h in H_W_M2K]
+#: A finer mesh common to both models, on which the Q_l misses are met.
+FINE_MESH = Mesh(40, 20, 40, 40, 40)
 #: The cases whose Q_l misses the 2 % goal (the module docstring says why).
 Q_L_MISSES = {("dynamic", 283.15, 10.0), ("cc-1.5C", 283.15, 50.0), ("dynamic", 283.15, 50.0)}
 
@@ -92,6 +99,18 @@ def test_voltage_and_temperature_follow_pybamm(runs, profile, ambient, h):
 def test_capacity_loss_follows_pybamm(runs, profile, ambient, h):
     ours, ref = runs(profile, ambient, h)
     assert abs(thermal_agreement(ours, ref).q_loss_error) <= 0.02
+
+
+def test_on_a_finer_common_mesh_the_capacity_loss_meets_the_goal():
+    """The 1.5C CC charge at 10 °C, h = 50 (Q_l -2.5 % at PyBaMM's mesh): with both
+    models on ``FINE_MESH`` Q_l agrees within 1 % and the voltage within 1.5 mV."""
+    current, soc0 = PROFILES["cc-1.5C"]
+    thermal = LumpedThermal(ambient_K=283.15, h_W_m2K=50.0)
+    ours = DFN(mesh=FINE_MESH, thermal=thermal).simulate(current, soc0=soc0)
+    a = thermal_agreement(ours, run_pybamm(current, soc0=soc0, thermal=thermal, mesh=FINE_MESH))
+    assert abs(a.q_loss_error) <= 0.01
+    assert a.voltage_rmse_V <= 1.5e-3
+    assert a.temperature_rmse_K <= 0.05
 
 
 def test_the_comparison_skips_only_the_first_sample_a_convention(runs):
