@@ -39,6 +39,7 @@ from agecharge_edu.studies.discretisation import dynamic_profile
 pytest.importorskip("pybamm")
 from agecharge_edu.references.pybamm import (
     PYBAMM_HEAT_SOURCES,
+    ThermalAgreement,
     build_pybamm_simulation,
     run_pybamm,
     thermal_agreement,
@@ -119,6 +120,8 @@ def test_the_comparison_skips_only_the_first_sample_a_convention(runs):
     ours, ref = runs("cc-1.5C", 283.15, 10.0)
     assert ref.voltage[0] - ours.voltage[0] > 0.1
     a = thermal_agreement(ours, ref)
+    assert isinstance(a, ThermalAgreement)
+    assert a.peak_difference_K == a.peak_K - a.peak_reference_K
     moved = np.r_[ref.voltage[0] + 1.0, ref.voltage[1:]]
     assert thermal_agreement(ours, dataclasses.replace(ref, voltage=moved)) == a
     moved = ref.voltage.copy()
