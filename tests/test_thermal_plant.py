@@ -181,3 +181,14 @@ def test_both_kernels_step_the_thermal_plant_alike():
     np.testing.assert_allclose(a.temperature_K, b.temperature_K, rtol=0, atol=1e-8)
     np.testing.assert_allclose(a.voltage, b.voltage, rtol=0, atol=1e-9)
     assert a.q_loss[-1] == pytest.approx(b.q_loss[-1], rel=1e-9)
+
+
+def test_a_plant_error_crosses_a_process_boundary_whole():
+    """A worker's PlantError (a cell past 60 °C in a study's process pool) reaches the
+    parent with its message, time and quantity."""
+    import pickle
+
+    err = PlantError("the cell temperature reached 334.00 K", 812.0, "cell temperature")
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is PlantError and str(back) == str(err)
+    assert (back.time_s, back.quantity) == (812.0, "cell temperature")

@@ -34,8 +34,12 @@ class PlantError(RuntimeError):
 
     def __init__(self, message: str, time_s: float, quantity: str):
         super().__init__(f"t = {time_s:.1f} s: {message}")
+        self.message = message
         self.time_s = time_s
         self.quantity = quantity
+
+    def __reduce__(self):  # picklable (a worker process raises it to its parent)
+        return (type(self), (self.message, self.time_s, self.quantity))
 
 
 @dataclass(frozen=True, eq=False)

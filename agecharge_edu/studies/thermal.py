@@ -27,7 +27,12 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from agecharge_edu.charging.problem import ChargingProblem, default_output_bounds
+from agecharge_edu.charging.problem import (
+    ChargingProblem,
+    InfeasibleProblemError,
+    default_output_bounds,
+)
+from agecharge_edu.plant.trajectory import PlantError
 
 __all__ = [
     "AMBIENTS_C",
@@ -99,7 +104,9 @@ def thermal_point(
         The point, ``status``, ``final_soc``, ``q_loss_at_target_Ah`` (None: unreached),
         ``extension_s``, ``peak_temperature_C``, ``over_temperature_K``,
         ``over_voltage_mV``, ``plating_mV`` (how far ``eta2`` went below its bound),
-        ``wall_time_s``.
+        ``wall_time_s``; a charge the plant could not take (``PlantError``, e.g. a cell
+        that passed 60 °C) or a protocol that cannot last the charge time has the status
+        ``failed: <why>`` and no measures.
     """
     from agecharge_edu.plant.dfn import DFN
     from agecharge_edu.plant.thermal import LumpedThermal
@@ -111,8 +118,19 @@ def thermal_point(
     thermal = LumpedThermal(ambient_K=ambient_C + 273.15, h_W_m2K=COOLING[cooling])
     plant = DFN(thermal=thermal)
     problem = _problem(t_final_min, bounded, n_intervals)
+    point = dict(
+        t_final_min=float(t_final_min),
+        ambient_C=float(ambient_C),
+        cooling=cooling,
+        h_W_m2K=COOLING[cooling],
+        strategy=strategy,
+        bounded=bool(bounded),
+    )
     start = time.perf_counter()
-    result = _charge(strategy, plant, problem)
+    try:
+        result = _charge(strategy, plant, problem)
+    except (PlantError, InfeasibleProblemError) as exc:  # reported, not scored
+        return {**point, "status": f"failed: {exc}", **dict.fromkeys(_MEASURES)}
     wall = time.perf_counter() - start
     at = result.loss_at_target(plant)
     traj = result.trajectory
@@ -120,12 +138,7 @@ def thermal_point(
     eta2_min = problem.output_bounds["eta2"][0]
     peak = float(traj.temperature_K.max())
     return dict(
-        t_final_min=float(t_final_min),
-        ambient_C=float(ambient_C),
-        cooling=cooling,
-        h_W_m2K=COOLING[cooling],
-        strategy=strategy,
-        bounded=bool(bounded),
+        **point,
         status=str(result.status),
         final_soc=float(result.final_soc),
         q_loss_Ah=float(result.q_loss_Ah),
@@ -138,6 +151,19 @@ def thermal_point(
         wall_time_s=wall,
     )
 
+
+#: A row's measures (None in a row whose charge failed).
+_MEASURES = (
+    "final_soc",
+    "q_loss_Ah",
+    "q_loss_at_target_Ah",
+    "extension_s",
+    "peak_temperature_C",
+    "over_temperature_K",
+    "over_voltage_mV",
+    "plating_mV",
+    "wall_time_s",
+)
 
 #: The strategies a temperature bound changes (the others do not read it).
 BOUND_READERS = ("thermal", "offline-dfn")
