@@ -57,6 +57,7 @@ def test_the_fronts_have_a_panel_per_ambient_and_cross_the_missed_charges():
                 rows.append(dict(
                     t_final_min=t, ambient_C=ambient, cooling="poor", strategy=strategy,
                     bounded=True, q_loss_Ah=1e-3, q_loss_at_target_Ah=np.nan if missed else 1e-3,
+                    final_soc=0.85 if missed else 0.9,
                     over_temperature_K=0.0, over_voltage_mV=0.0, plating_mV=0.0,
                 ))  # fmt: skip
     axes = plot_thermal_fronts(pd.DataFrame(rows))

@@ -719,9 +719,10 @@ def plot_thermal_fronts(table, axes=None, bounded=True):
     """The thermal study's fronts: the thermal DFN's loss at the target SOC against the
     charge time, one panel per ambient, per strategy (poor cooling solid, good dashed).
 
-    A charge that never reached its target is drawn as a cross at its loss as made, off
-    its curve; one that broke a bound (a temperature 0.5 K over its bound, or a voltage
-    or plating bound by more than 5 mV) is drawn hollow.
+    A charge that never reached its target is drawn as a cross at its loss as made; one
+    that missed it (ended more than 0.002 from SOC 0.9: its loss once completed to the
+    target) or broke a bound (a temperature 0.5 K over its bound, or a voltage or
+    plating bound by more than 5 mV) is drawn hollow; the curves join the others.
 
     Parameters
     ----------
@@ -761,9 +762,11 @@ def plot_thermal_fronts(table, axes=None, bounded=True):
                 (grp["over_temperature_K"] > 0.5)
                 | (grp["over_voltage_mV"] > 5.0)
                 | (grp["plating_mV"] > 5.0)
+                | ((grp["final_soc"] - 0.9).abs() > 2e-3)
             ).to_numpy()
             style = "-" if cooling == "poor" else "--"
-            ax.plot(t, 1e3 * loss, style, color=colour, lw=1.3,
+            on_curve = np.where(broke, np.nan, 1e3 * loss)
+            ax.plot(t, on_curve, style, color=colour, lw=1.3,
                     label=f"{label} ({cooling} cooling)")  # fmt: skip
             ok = ~np.isnan(loss)
             ax.plot(t[ok & ~broke], 1e3 * loss[ok & ~broke], "o", color=colour, ms=4)
