@@ -77,7 +77,7 @@ def teacher_notes(lecture: str | None = None) -> str:
     Parameters
     ----------
     lecture : str, optional
-        ``"01"`` .. ``"08"``: that lecture's exercises only (default: all).
+        ``"01"`` .. ``"09"``: that lecture's exercises only (default: all).
 
     Raises
     ------
