@@ -46,7 +46,7 @@ EXERCISES = [
         "exp(E/R (1/T_ref - 1/T)) and E = ACTIVATION_J_MOL['sei_rate'] (alpha_c2 = 0.5). "
         "Derive the |eta_2| at which the rate does not depend on the temperature: "
         "beyond it (eta_2 more negative) a warmer cell loses less at the same eta_2, "
-        "short of it more. Then compute it [mV].",
+        "short of it more. Then compute it, in mV.",
         "mV",
         _ref_09_1,
         abs=2.0,
