@@ -74,10 +74,11 @@ EXERCISES = [
         "The closed loop that follows the temperature re-plans every interval on the "
         "surrogate blended at the temperature it measures, and holds that blend for the "
         "whole horizon; the offline DFN optimum plans on the thermal plant itself. From "
-        "the study's numbers (the loss at the target and the peak temperature of each), "
-        "explain why the offline optimum warms the cell early, why the loop cannot, and "
-        "what the planner would need to foresee the heat (say which of its parts would "
-        "change, and what it would cost).",
+        "the study's numbers (the loss at the target and the peak temperature of each) "
+        "and the live point's trajectories, explain why the offline optimum holds back "
+        "its current at first and heats the cell to the bound in the middle of the "
+        "charge, why the loop cannot, and what the planner would need to foresee the "
+        "heat (say which of its parts would change, and what it would cost).",
     ),
     Discussion(
         "09.4",
