@@ -255,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         "not import these answers.",
     )
     tn.add_argument(
-        "--lecture", default=None, metavar="NN", help="one lecture's exercises (01 .. 08)"
+        "--lecture", default=None, metavar="NN", help="one lecture's exercises (01 .. 09)"
     )
     tn.add_argument("--output", required=True, metavar="FILE", help="the Markdown file to write")
     ca = sub.add_parser(

@@ -33,7 +33,7 @@ __all__ = ["HeatBalance", "HeatSources"]
 
 
 class HeatSources(NamedTuple):
-    """The heat a step's end-of-step solution generates [W] (:meth:`DFNEquations.heat_sources`).
+    """The heat a step's end-of-step solution generates [W] (:meth:`HeatBalance.heat_sources`).
 
     ``ohmic_solid`` and ``ohmic_electrolyte`` (Joule heat, the electrolyte's with its
     diffusion potential), ``reaction`` (irreversible: the main reactions' overpotential

@@ -8,7 +8,7 @@ model, against which ``tests/test_thermal_plant.py`` checks it) with
    C_{th} \\frac{dT}{dt} = Q - h A (T - T_{amb}),
    \\qquad Q = Q_{ohm,s} + Q_{ohm,e} + Q_{rxn} + Q_{rev} + Q_{mix},
 
-the heat sources of ``DFNEquations.heat_sources`` (each written beside its code),
+the heat sources of ``DFN.heat_sources`` (:mod:`agecharge_edu.plant.heat`, each beside its code),
 integrated across the electrodes and the separator and multiplied by the electrode
 area. The effective heat capacity ``C_th = V_cell rho c_p`` follows PyBaMM's lumped
 model: the cell's volume times the thickness-weighted mean of density times specific

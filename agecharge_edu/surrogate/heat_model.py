@@ -524,7 +524,7 @@ def identify_heat_model(
     """Identify the heat balance of eqs. (1)-(3) on the thermal DFN, for one cooling setting.
 
     The plant runs :func:`heat_identification_profile` from rest at its ambient; its
-    current, voltage and temperature are fitted by :func:`fit_heat_balance`. The heat
+    current, voltage and temperature are fitted by ``fit_heat_balance``. The heat
     capacity is the cell's (``LumpedThermal.heat_capacity_J_K``: the cell's mass and
     heat capacity are the cell's, whatever it is mounted in); the conductance, which is
     the installation's, is identified.
@@ -639,7 +639,7 @@ class HeatValidation:
     dfn_K : ndarray, (N+1,)
         The plant's temperature.
     predicted_K : ndarray, (N+1,)
-        The heat model's, on the surrogate's predicted voltage (:func:`voltage_rows`).
+        The heat model's, on the surrogate's predicted voltage (``voltage_rows``).
     measured_voltage_K : ndarray, (N+1,)
         The heat model's on the plant's own (measured) voltage.
     """
@@ -689,7 +689,7 @@ def validate_heat_model(
     """Compare ``model`` with the thermal DFN on ``current`` (default the 100-min profile).
 
     The prediction runs open loop from the plant's starting temperature, on the
-    voltage that ``surrogates`` predict (:func:`voltage_rows`), read at the predicted
+    voltage that ``surrogates`` predict (``voltage_rows``), read at the predicted
     temperature.
 
     Parameters
