@@ -84,9 +84,12 @@ def test_reproduce_full_writes_fig8_and_both_scenarios(tmp_path, monkeypatch, su
     monkeypatch.setattr(rp, "run_cases", fake_run_cases)
     studied = []
     monkeypatch.setattr(rp, "oracle_study", lambda out_dir, jobs: studied.append(out_dir))
+    heated = []
+    monkeypatch.setattr(rp, "thermal_files", lambda out_dir, jobs: heated.append(out_dir) or ())
     out = tmp_path / "figs"
     table = rp.reproduce(out, cache_dir=tmp_path / "c", progress=False, log=lambda *_: None)
     assert studied == [out]  # lecture 08's oracle study: the full run's only
+    assert heated == [out]  # and lecture 09's thermal study
     (png,) = out.glob("fig8-*.png")
     assert png.stat().st_size > 10_000
     assert set(table["scenario"]) == {"i_min=0", "i_min=0, i_max=1C"}
@@ -144,3 +147,25 @@ def test_the_oracle_study_writes_every_case_without_its_timings(tmp_path, monkey
     rows = pd.read_csv(path)
     assert list(rows["case"]) == [*robustness.ORACLE_CASES, *robustness.TUNING_CASES]
     assert "wall_time_s" not in rows  # two runs differ in nothing else
+
+
+def test_the_thermal_study_writes_its_table_without_timings_and_its_fronts(tmp_path, monkeypatch):
+    from agecharge_edu.studies import thermal
+
+    def study(jobs=None):
+        rows = []
+        for ambient in (10.0, 25.0, 40.0):
+            for t in (60.0, 90.0):
+                rows.append(dict(
+                    t_final_min=t, ambient_C=ambient, cooling="poor", strategy="cccv",
+                    bounded=True, final_soc=0.9, q_loss_Ah=1e-3, q_loss_at_target_Ah=1e-3,
+                    over_temperature_K=0.0, over_voltage_mV=0.0, plating_mV=0.0,
+                    wall_time_s=1.0,
+                ))  # fmt: skip
+        return pd.DataFrame(rows)
+
+    monkeypatch.setattr(thermal, "thermal_study", study)
+    csv, png = rp.thermal_files(tmp_path, jobs=2)
+    rows = pd.read_csv(csv)
+    assert len(rows) == 6 and "wall_time_s" not in rows
+    assert os.path.getsize(png) > 10_000
