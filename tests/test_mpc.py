@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agecharge_edu.charging import mpc as mpc_module
+from agecharge_edu.charging import cvxpy_subproblem
 from agecharge_edu.charging.margins import Margins
 from agecharge_edu.charging.mpc import CLARABEL_OPTIONS, MPCSettings, ShrinkingHorizonMPC
 from agecharge_edu.charging.problem import (
@@ -135,7 +135,7 @@ def test_subproblem_is_dpp_and_never_rebuilt(surrogate, planners, monkeypatch):
             constructed.append(self)
             super().__init__(*args, **kwargs)
 
-    monkeypatch.setattr(mpc_module.cp, "Problem", Counting)
+    monkeypatch.setattr(cvxpy_subproblem.cp, "Problem", Counting)  # (the reference backend's)
     # a re-plan later in the charge, from the plan's own prediction, on the same problem
     k = 50
     x_k = _state_at(surrogate, first, int(first.steps[:k].sum()))
