@@ -113,10 +113,7 @@ def _heat_at_end_of_cc(ambient, h):
     plant = DFN(mesh=PYBAMM_MESH, thermal=thermal)
     start = plant.simulate(current[:-1], soc0=soc0).final_state
     new, _ = plant.step(start, float(current[-1]))
-    plant.set_temperature(start.temperature_K)  # the step's parameters, as heat_step holds
-    ctx = plant.step_context(start, 1.0)
-    i_cell = -float(current[-1]) / plant.cell.electrode_area_m2
-    ours = plant.heat_sources(new.z, ctx, new.c_s_n, new.c_s_p, i_cell, thermal.entropic_V_K)
+    ours = plant.heat_of(start, new)
     sim = build_pybamm_simulation(soc0=soc0, thermal=thermal)
     n = current.size
     sim.step(
@@ -174,7 +171,6 @@ def _early_heat(ambient=283.15, h=10.0, times=(1, 2, 5, 10, 20, 50, 100)):
         inputs={"Current function [A]": -float(current[0])},
     )
     sol = sim.solution
-    i_cell = -float(current[0]) / plant.cell.electrode_area_m2
     print(
         f"\nthe first {n} s of the CC charge, ambient {ambient - 273.15:.0f} °C, h = {h:.0f}: "
         "heat [W] ours / PyBaMM, and the voltage [V]"
@@ -184,9 +180,7 @@ def _early_heat(ambient=283.15, h=10.0, times=(1, 2, 5, 10, 20, 50, 100)):
     for k in range(1, n + 1):
         new, out = plant.step(state, float(current[0]))
         if k in times:
-            plant.set_temperature(state.temperature_K)
-            ctx = plant.step_context(state, 1.0)
-            q = plant.heat_sources(new.z, ctx, new.c_s_n, new.c_s_p, i_cell)
+            q = plant.heat_of(state, new)
             ref = [float(sol[name].entries[k]) for name in PYBAMM_HEAT_SOURCES]
             print(
                 f"{k:5d} {q.ohmic_solid + q.ohmic_electrolyte:7.4f}/{ref[0]:7.4f} "

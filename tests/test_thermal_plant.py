@@ -100,10 +100,7 @@ def test_at_rest_the_cell_relaxes_to_the_ambient_as_implicit_euler_says(kernel):
 def _heat(plant, start, current):
     """The heat of one step of ``current`` from ``start``."""
     new, _ = plant.step(start, current)
-    plant.set_temperature(start.temperature_K)
-    ctx = plant.step_context(start, 1.0)
-    i_cell = -current / plant.cell.electrode_area_m2
-    return plant.heat_sources(new.z, ctx, new.c_s_n, new.c_s_p, i_cell)
+    return plant.heat_of(start, new)
 
 
 def test_every_irreversible_source_heats_on_charge_and_on_discharge():

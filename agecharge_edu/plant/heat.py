@@ -165,6 +165,30 @@ class HeatBalance:
         self._retarget(cell_at_temperature(float(temperature_K), self.reference_cell))
         self._temperature_now = float(temperature_K)
 
+    def heat_of(self, start: PlantState, state: PlantState, dt: float = 1.0) -> HeatSources:
+        """The heat sources of the step from ``start`` to ``state`` (:meth:`heat_sources`
+        of its solution, the parameters at the step's temperature).
+
+        Parameters
+        ----------
+        start : PlantState
+            The state the step started at.
+        state : PlantState
+            The state it reached (``DFN.step(start, current, dt)``'s).
+        dt : float
+            The step's length [s].
+
+        Returns
+        -------
+        HeatSources
+            All five, the heat of mixing too (whether the balance counts it or not).
+        """
+        self.set_temperature(start.temperature_K)
+        ctx = self.step_context(start, dt)
+        i_cell = -state.current_A / self.cell.electrode_area_m2
+        entropic = (0.0, 0.0) if self.thermal is None else self.thermal.entropic_V_K
+        return self.heat_sources(state.z, ctx, state.c_s_n, state.c_s_p, i_cell, entropic)
+
     def heat_step(self, start: PlantState, state: PlantState, outputs: PlantOutputs, dt: float):
         """The temperature after a step from ``start`` to ``state`` (the lumped balance).
 
@@ -189,12 +213,7 @@ class HeatBalance:
         PlantError
             The temperature leaves the range of the property functions.
         """
-        self.set_temperature(start.temperature_K)
-        ctx = self.step_context(start, dt)
-        i_cell = -state.current_A / self.cell.electrode_area_m2
-        heat = self.heat_sources(
-            state.z, ctx, state.c_s_n, state.c_s_p, i_cell, self.thermal.entropic_V_K
-        )
+        heat = self.heat_of(start, state, dt)
         if not self.thermal.heat_of_mixing:
             heat = heat._replace(mixing=0.0)
         T = self.thermal.advance(start.temperature_K, heat.total, dt)

@@ -209,7 +209,7 @@ def oracle_study(out_dir="figures", jobs: int | None = None) -> str:
     return os.path.join(out_dir, "oracle.csv")
 
 
-def thermal_files(out_dir="figures", jobs: int | None = None, log=print) -> tuple:
+def thermal_files(out_dir="figures", jobs: int | None = None) -> tuple:
     """Lecture 09's thermal study (:func:`agecharge_edu.studies.thermal.thermal_study`, the
     whole grid, with and without the temperature bound): ``thermal.csv`` and its fronts
     at the three ambients, ``thermal.png``.
@@ -220,7 +220,6 @@ def thermal_files(out_dir="figures", jobs: int | None = None, log=print) -> tupl
         Output folder.
     jobs : int, optional
         Processes (default 1).
-    log : callable
 
     Returns
     -------

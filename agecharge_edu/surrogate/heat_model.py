@@ -42,7 +42,6 @@ error range) and :func:`heat_heldout_profile` (used for no fitting nor selection
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 from bisect import bisect_left
@@ -64,6 +63,7 @@ from agecharge_edu.surrogate.identification import cell_functions, identify
 from agecharge_edu.surrogate.model import Surrogate, validation_profile
 from agecharge_edu.surrogate.scheduled import run_experiments
 from agecharge_edu.surrogate.thermal import ThermalSurrogate, thermal_surrogate
+from agecharge_edu.surrogate.validation import stored_error_range
 
 __all__ = [
     "VOLTAGE_GRID_C",
@@ -764,30 +764,8 @@ def cached_heat_error_range(model: HeatModel, thermal, surrogates=None, mesh=Non
     fields_.append(hashlib.sha256(np.asarray(model.ocv_V, float).tobytes()).hexdigest())
     text = repr((fields_, plant.thermal, plant.cell, plant.mesh, plant.kernel, who, __version__))
     key = hashlib.sha256(text.encode()).hexdigest()[:20]
-    path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
-    found = read_cached(path, _load_range, check=_range_problem)
-    if found is None:
-        found = validate_heat_model(model, thermal, None, 0.2, surrogates, mesh).error_range()
-        atomic_write(path, lambda tmp: _dump_json(found, tmp))
-        record_version(path)
-    return found
-
-
-def _load_range(path) -> dict:
-    with open(path, encoding="utf-8") as fh:
-        return {name: tuple(pair) for name, pair in json.load(fh).items()}
-
-
-def _range_problem(found: dict):
-    """Why a stored temperature error range is not one, or None."""
-    pair = found.get("temperature_K") if isinstance(found, dict) else None
-    if set(found) != {"temperature_K"} or pair is None or len(pair) != 2:
-        return "it is not a {'temperature_K': (over, under)} range"
-    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pair):
-        return "its entries are not finite"
-    return None
-
-
-def _dump_json(data, path) -> None:
-    with open(path, "w") as fh:
-        json.dump(data, fh)
+    return stored_error_range(
+        key,
+        ("temperature_K",),
+        lambda: validate_heat_model(model, thermal, None, 0.2, surrogates, mesh).error_range(),
+    )

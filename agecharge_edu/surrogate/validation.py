@@ -29,6 +29,7 @@ __all__ = [
     "backoff_from",
     "cached_error_range",
     "order_study",
+    "stored_error_range",
     "validate",
     "validation_error",
 ]
@@ -282,11 +283,47 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
     """
     if plant is not None and not isinstance(plant, DFN):
         raise ValueError(f"plant must be a DFN or None, got {type(plant).__name__}")
-    key = _range_key(surrogate, plant)
+    return stored_error_range(
+        _range_key(surrogate, plant),
+        OUTPUT_NAMES,
+        lambda: validate(surrogate, DFN() if plant is None else plant).error_range(),
+    )
+
+
+def stored_error_range(key: str, names, compute) -> dict:
+    """An error range cached in ``<cache>/validation/errors-<key>.json``: read, or computed
+    and written (atomically) when missing or not a range of ``names``.
+
+    Parameters
+    ----------
+    key : str
+        The cache key (what the range depends on, hashed).
+    names : sequence of str
+        The outputs the range must name.
+    compute : callable
+        ``compute()`` -> ``{name: (over, under)}``.
+
+    Returns
+    -------
+    dict
+    """
+    names = tuple(names)
+
+    def problem(found: dict):
+        """Why a stored range is not one (``names``, a finite pair each), or None."""
+        if set(found) != set(names):
+            return f"it names {sorted(found)}, not the outputs {list(names)}"
+        if not all(
+            len(p) == 2 and all(isinstance(v, (int, float)) and np.isfinite(v) for v in p)
+            for p in found.values()
+        ):
+            return "its entries are not finite (over, under) pairs"
+        return None
+
     path = os.path.join(cache_dir("validation"), f"errors-{key}.json")
-    found = read_cached(path, _load_range, check=_range_problem)
+    found = read_cached(path, _load_range, check=problem)
     if found is None:
-        found = validate(surrogate, DFN() if plant is None else plant).error_range()
+        found = compute()
         atomic_write(path, lambda tmp: _dump_json(found, tmp))
         record_version(path)
     return found
@@ -295,18 +332,6 @@ def cached_error_range(surrogate: Surrogate, plant: DFN | None = None) -> dict:
 def _load_range(path) -> dict:
     with open(path, encoding="utf-8") as fh:
         return {name: tuple(pair) for name, pair in json.load(fh).items()}
-
-
-def _range_problem(found: dict):
-    """Why a stored error range is not one (six outputs, a finite pair each), or None."""
-    if set(found) != set(OUTPUT_NAMES):
-        return f"it names {sorted(found)}, not the outputs {list(OUTPUT_NAMES)}"
-    if not all(
-        len(p) == 2 and all(isinstance(v, (int, float)) and np.isfinite(v) for v in p)
-        for p in found.values()
-    ):
-        return "its entries are not finite (over, under) pairs"
-    return None
 
 
 def _dump_json(data, path) -> None:

@@ -140,10 +140,7 @@ def test_the_heat_sources_match_pybamms_at_the_end_of_the_cc_charge():
     plant = DFN(mesh=PYBAMM_MESH, thermal=thermal)
     start = plant.simulate(current[:-1], soc0=soc0).final_state
     new, _ = plant.step(start, float(current[-1]))
-    plant.set_temperature(start.temperature_K)
-    ctx = plant.step_context(start, 1.0)
-    i_cell = -float(current[-1]) / plant.cell.electrode_area_m2
-    ours = plant.heat_sources(new.z, ctx, new.c_s_n, new.c_s_p, i_cell)
+    ours = plant.heat_of(start, new)
     sim = build_pybamm_simulation(soc0=soc0, thermal=thermal)
     n = current.size
     sim.step(
