@@ -26,13 +26,18 @@ from agecharge_edu.studies.thermal import (
 
 
 def _print(row):
+    if row["final_soc"] is None:  # the plant could not take the charge
+        print(f"{row['t_final_min']:4.0f} {row['ambient_C']:4.0f} {row['cooling']:>5} "
+              f"{row['strategy']:<12} {row['status']}", flush=True)  # fmt: skip
+        return
     loss = row["q_loss_at_target_Ah"]
     loss = "   missed" if loss is None else f"{1e3 * loss:9.4f}"
     print(
         f"{row['t_final_min']:4.0f} {row['ambient_C']:4.0f} {row['cooling']:>5} "
         f"{row['strategy']:<12} {row['final_soc']:7.4f} {loss} {row['extension_s']:6.0f} "
         f"{row['peak_temperature_C']:6.2f} {row['over_temperature_K']:5.2f} "
-        f"{row['over_voltage_mV']:6.2f} {row['plating_mV']:6.2f} {row['wall_time_s']:6.1f}",
+        f"{row['over_voltage_mV']:6.2f} {row['plating_mV']:6.2f} {row['wall_time_s']:6.1f}"
+        + ("" if row["status"] == "ok" else f"  {row['status']}"),
         flush=True,
     )
 
